@@ -7,7 +7,7 @@ use shearfree::demo::{run_demo, DemoScene};
 use shearfree::error::Error;
 use shearfree::foliation::FoliationSpec;
 use shearfree::geometry::Geometry;
-use shearfree::points::{parse_grid, parse_params, parse_point};
+use shearfree::points::{check_explicit_point, parse_grid, parse_params, parse_point};
 use shearfree::report;
 use shearfree::stress::FormulaStress;
 use std::process::ExitCode;
@@ -84,7 +84,7 @@ struct CheckArgs {
     #[arg(long, value_name = "A0:A1:N,B0:B1:M", allow_hyphen_values = true)]
     grid: Option<String>,
     /// Relative tolerance of the agreement.
-    #[arg(long, value_name = "REL", default_value_t = DEFAULT_TOL)]
+    #[arg(long, value_name = "REL", default_value_t = DEFAULT_TOL, allow_hyphen_values = true)]
     tol: f64,
     /// Print one JSON object instead of the report.
     #[arg(long)]
@@ -161,7 +161,9 @@ fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     )?;
     let mut points = Vec::new();
     for s in &a.at {
-        points.push(parse_point(s)?);
+        let p = parse_point(s)?;
+        check_explicit_point(a.geometry, p)?;
+        points.push(p);
     }
     if let Some(g) = &a.grid {
         points.extend(parse_grid(g)?.points());

@@ -153,3 +153,15 @@ pub fn parse_params(items: &[String], reserved: &[&str]) -> Result<Params, Error
     }
     Ok(params)
 }
+
+/// A point typed with `--at` must lie in the scene: r > 0 in the
+/// axisymmetric scene. (Grid points on the axis are reported per point.)
+pub fn check_explicit_point(geometry: crate::geometry::Geometry, p: [f64; 2]) -> Result<(), Error> {
+    if geometry == crate::geometry::Geometry::Axisymmetric && p[0] <= 0.0 {
+        return Err(Error::Invalid(format!(
+            "--at {},{}: r = {} is on or behind the axis; the axisymmetric scene needs r > 0",
+            p[0], p[1], p[0]
+        )));
+    }
+    Ok(())
+}

@@ -1,0 +1,242 @@
+//! The `shearfree` binary: interface, exit statuses, clear errors, and a
+//! snapshot of the human-readable `check` report.
+
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_shearfree"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn check_json_has_the_documented_keys() {
+    let o = run(&[
+        "check",
+        "--omega",
+        "0.5*erfc((r - Rs)/W)",
+        "--param",
+        "Rs=1",
+        "--param",
+        "W=0.1",
+        "--at",
+        "0.95,0.3",
+        "--at",
+        "1.05,0.1",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let pts = v["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 2);
+    for key in [
+        "coords",
+        "theta",
+        "kappa1",
+        "kappa3",
+        "connection",
+        "div_closed_form",
+        "div_frame",
+        "div_cartesian",
+    ] {
+        assert!(!pts[0][key].is_null(), "missing {key}");
+    }
+    assert_eq!(pts[0]["connection"].as_array().unwrap().len(), 3);
+    assert_eq!(pts[0]["connection"][0][0].as_array().unwrap().len(), 3);
+    assert_eq!(pts[1]["coords"], serde_json::json!([1.05, 0.1]));
+    assert!(v["summary"]["max_rel_disagreement"].as_f64().unwrap() < 1e-12);
+    assert!(v["summary"]["max_abs_disagreement"].is_number());
+}
+
+#[test]
+fn negative_coordinates_as_typed() {
+    for at in [["--at", "-0.2,0.15"], ["--at=-0.2,0.15", ""]] {
+        let mut args = vec!["check", "--geometry", "planar", "--theta", "0.3*x - 0.2*z"];
+        args.extend(at.iter().filter(|s| !s.is_empty()));
+        args.push("--json");
+        let o = run(&args);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+        assert_eq!(v["points"][0]["coords"], serde_json::json!([-0.2, 0.15]));
+    }
+}
+
+#[test]
+fn grid_and_family_input() {
+    let o = run(&[
+        "check",
+        "--family",
+        "B + 0.5*z^2",
+        "--label",
+        "B",
+        "--grid",
+        "0.5:1.5:3,0:0.6:4",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["points"].as_array().unwrap().len(), 12);
+}
+
+#[test]
+fn bad_input_exits_2_with_a_clear_message() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["check", "--omega", "0.5*erfc((r-1)/", "--at", "1,0.2"],
+            "expected",
+        ),
+        (
+            &["check", "--omega", "rr - z", "--at", "1,0.2"],
+            "unknown name `rr`",
+        ),
+        (
+            &["check", "--omega", "foo(r)", "--at", "1,0.2"],
+            "unknown function `foo`",
+        ),
+        (
+            &["check", "--omega", "r", "--pp", "1 +", "--at", "1,0.2"],
+            "--pp",
+        ),
+        (
+            &["check", "--omega", "r", "--at", "0,0.2"],
+            "on or behind the axis",
+        ),
+        (&["check", "--omega", "r", "--at", "1"], "two coordinates"),
+        (&["check", "--omega", "r", "--at", "1,abc"], "not a number"),
+        (
+            &["check", "--omega", "r", "--grid", "0:1:0,0:1:3"],
+            "at least 1",
+        ),
+        (
+            &["check", "--omega", "r", "--grid", "0:1:100000,0:1:100000"],
+            "limit",
+        ),
+        (
+            &["check", "--omega", "r", "--param", "W", "--at", "1,0.2"],
+            "NAME=VALUE",
+        ),
+        (
+            &["check", "--omega", "r", "--param", "r=2", "--at", "1,0.2"],
+            "coordinate",
+        ),
+        (
+            &["check", "--omega", "r", "--tol", "-1", "--at", "1,0.2"],
+            "--tol",
+        ),
+        (
+            &[
+                "check",
+                "--geometry",
+                "spherical",
+                "--omega",
+                "r",
+                "--at",
+                "1,0.2",
+            ],
+            "unknown geometry",
+        ),
+        (&["check", "--at", "1,0.2"], "required"),
+        (
+            &["check", "--omega", "r", "--theta", "0", "--at", "1,0.2"],
+            "cannot be used",
+        ),
+        (
+            &[
+                "check", "--family", "A + z", "--label", "z", "--at", "1,0.2",
+            ],
+            "clashes",
+        ),
+    ];
+    for (args, needle) in cases {
+        let o = run(args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: `{err}` lacks `{needle}`");
+        assert!(!err.contains("panicked"), "{args:?} panicked: {err}");
+        assert!(stdout(&o).is_empty(), "{args:?} printed results");
+    }
+}
+
+#[test]
+fn undefined_points_exit_1_with_reasons() {
+    // A grid through the axis, and a degenerate gradient at the ellipses' centre.
+    let o = run(&[
+        "check",
+        "--omega",
+        "-((r-1)^2 + (z-0.5)^2)",
+        "--grid",
+        "0:1:3,0.5:0.5:1",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let pts = v["points"].as_array().unwrap();
+    assert_eq!(pts[0]["status"], "undefined");
+    assert!(pts[0]["reason"].as_str().unwrap().contains("axis"));
+    assert_eq!(pts[1]["status"], "ok");
+    assert_eq!(pts[2]["status"], "undefined");
+    assert!(pts[2]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("grad omega = 0"));
+    assert_eq!(v["summary"]["undefined"], 2);
+    // A label that does not exist, in the text report.
+    let o = run(&["check", "--family", "A^2 + 1", "--at", "0.5,0.1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stdout(&o).contains("UNDEFINED: no curve of the family passes through this point"));
+}
+
+#[test]
+fn tolerance_decides_the_verdict() {
+    // A tolerance below rounding makes an agreeing point a disagreement: exit 1.
+    let o = run(&[
+        "check",
+        "--omega",
+        "sin(3*r)*cosh(2*z)",
+        "--grid",
+        "0.5:1.5:4,0:1:4",
+        "--tol",
+        "1e-30",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stdout(&o).contains("DISAGREE"));
+}
+
+#[test]
+fn check_report_snapshot() {
+    let o = run(&[
+        "check",
+        "--omega",
+        "0.5*erfc((r - 1 + z^2.5)/0.08)",
+        "--at",
+        "0.95,0.3",
+        "--at",
+        "1.02,0.1",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let mut settings = insta::Settings::clone_current();
+    settings.set_snapshot_path("../snapshots");
+    settings.set_prepend_module_to_snapshot(false);
+    // Disagreements are rounding noise; pin only that they are below 1e-13.
+    settings.add_filter(r"\d\.\d+e-(1[3-9]|[2-9]\d|\d{3})", "[<1e-13]");
+    settings.bind(|| insta::assert_snapshot!("check_report_erfc", stdout(&o)));
+}
+
+#[test]
+fn demo_runs_and_agrees() {
+    let o = run(&["demo", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["check"]["undefined"], 0);
+    assert!(v["check"]["max_rel_disagreement"].as_f64().unwrap() < 1e-12);
+    assert_eq!(v["check"]["points"], 936);
+}
