@@ -9,7 +9,10 @@ use shearfree::geometry::Geometry::{self, Axisymmetric, Planar};
 
 /// (geometry, kind, formula, h range, z range): strongly curved sheets and
 /// theta far from 0 included (ellipses cover all angles; theta fields up to ±1.5).
-const CASES: &[(Geometry, &str, &str, [f64; 2], [f64; 2])] = &[
+/// (scene, input kind, formula, h range, z range).
+type Case = (Geometry, &'static str, &'static str, [f64; 2], [f64; 2]);
+
+const CASES: &[Case] = &[
     (
         Axisymmetric,
         "omega",
@@ -156,8 +159,8 @@ fn frame_is_orthonormal_right_handed_and_connection_antisymmetric() {
                 e2[2] * e3[0] - e2[0] * e3[2],
                 e2[0] * e3[1] - e2[1] * e3[0],
             ];
-            for k in 0..3 {
-                assert!((cross[k] - f.e[0][k]).abs() < 1e-15);
+            for (c, e) in cross.iter().zip(f.e[0]) {
+                assert!((c - e).abs() < 1e-15);
             }
             for a in 0..3 {
                 for b in 0..3 {
