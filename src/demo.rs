@@ -100,6 +100,9 @@ impl StressModel for DemoStress {
 /// scene and the frame along the centre of the shear zone.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct DemoReport {
+    /// The scene's parameters.
+    #[serde(skip)]
+    pub scene: DemoScene,
     /// The scene's level function as a formula.
     pub omega: String,
     /// The grid the check ran on.
@@ -108,6 +111,12 @@ pub struct DemoReport {
     pub check: crate::check::CheckSummary,
     /// (z, r, theta, kappa1, kappa3) at r = Rc(z) for a few heights.
     pub center_line: Vec<[f64; 5]>,
+    /// Unger's centre curve for the demo's H and Rs, or why there is none.
+    pub unger: Result<crate::unger::UngerSolution, crate::unger::UngerError>,
+    /// The power-law family scan for alpha in {0, 0.4, 1}.
+    pub family_scan: Vec<crate::family_scan::ScanResult>,
+    /// The planar tension test for alpha = 0.5 and 1.5.
+    pub tension: Vec<crate::tension::TensionResult>,
 }
 
 impl serde::Serialize for crate::points::Grid {
@@ -157,10 +166,45 @@ pub fn run_demo(scene: &DemoScene) -> DemoReport {
                 .map(|f| [z, r, f.theta, f.kappa1, f.kappa3])
         })
         .collect();
+    let unger = crate::unger::solve(scene.height, scene.rs, &Default::default()).map(|mut s| {
+        s.curve.clear();
+        s
+    });
+    let scan_opt = crate::family_scan::ScanOptions {
+        height: scene.height,
+        rs: scene.rs,
+        ..Default::default()
+    };
+    let family_scan = crate::family_scan::family_scan(&[0.0, 0.4, 1.0], &scan_opt, scene.mu)
+        .map(|v| {
+            v.into_iter()
+                .map(|mut r| {
+                    r.curves.clear();
+                    r
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    let tension = [0.5, 1.5]
+        .iter()
+        .map(|&a| {
+            crate::tension::tension_test(
+                a,
+                scene.height,
+                scene.rho_g,
+                &crate::tension::DEFAULT_AMPLITUDES,
+                19,
+            )
+        })
+        .collect();
     DemoReport {
+        scene: *scene,
         omega: scene.omega_formula(),
         grid,
         check: report.summary,
         center_line,
+        unger,
+        family_scan,
+        tension,
     }
 }

@@ -333,6 +333,17 @@ impl Expr {
         })
     }
 
+    /// A constant formula in the variables `vars`.
+    pub fn constant(value: f64, vars: &[&str]) -> Expr {
+        Expr {
+            source: format!("{value}"),
+            vars: vars.iter().map(|s| s.to_string()).collect(),
+            tree: Node::Num(value),
+            tape: vec![Op::Const(value)],
+            max_stack: 1,
+        }
+    }
+
     /// The formula as it was given.
     pub fn source(&self) -> &str {
         &self.source

@@ -49,9 +49,11 @@ impl<F: ScalarField> ScalarField for &F {
 macro_rules! scalar_field {
     ([$($cap:ident),* $(,)?] |$a:ident, $b:ident| $body:expr) => {{
         #[allow(non_camel_case_types)]
+        #[derive(Clone, Copy, Debug)]
         struct __ClosureField { $($cap: f64,)* }
         impl $crate::field::ScalarField for __ClosureField {
             #[inline]
+            #[allow(unused_variables)]
             fn value<D: $crate::num_dual::DualNum<Primitive = f64> + Copy>(&self, $a: D, $b: D) -> D {
                 $(let $cap = self.$cap;)*
                 $body

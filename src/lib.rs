@@ -23,18 +23,27 @@
 #![warn(missing_docs)]
 
 pub mod check;
+pub mod constitutive;
 pub mod demo;
 pub mod divergence;
 pub mod error;
 pub mod expr;
+pub mod family_scan;
 pub mod field;
 pub mod foliation;
 pub mod frame;
 pub mod geometry;
+pub mod ode;
+pub mod output;
+pub mod plot;
 pub mod points;
 pub mod report;
+pub mod residual;
 pub mod special;
 pub mod stress;
+pub mod tension;
+pub mod trace;
+pub mod unger;
 
 /// Re-exported so that [`scalar_field!`] works without a direct dependency.
 pub use num_dual;

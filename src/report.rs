@@ -144,7 +144,8 @@ pub fn demo_text(d: &DemoReport) -> String {
     let _ = writeln!(out, "  omega(r, z) = {}", d.omega);
     let _ = writeln!(
         out,
-        "  stress: P = rho g (H - z), tau = mu P, P' = P  (rho g = 1, mu = 0.4, H = 0.6)"
+        "  stress: P = rho g (H - z), tau = mu P, P' = P  (rho g = {}, mu = {}, H = {})",
+        d.scene.rho_g, d.scene.mu, d.scene.height
     );
     let _ = writeln!(out);
     let _ = writeln!(
@@ -196,6 +197,49 @@ pub fn demo_text(d: &DemoReport) -> String {
     let _ = writeln!(out);
     let _ = writeln!(
         out,
+        "constant mu cannot give wide shear zones (constant mu = {}, nu = 1, hydrostatic):",
+        d.scene.mu
+    );
+    match &d.unger {
+        Ok(u) => {
+            let _ = writeln!(out, "  Unger's centre curve (eq:alpha): R_c = {:.4} at H/Rs = {}; Fenistein's law gives {:.4}; torque f[r] = {:.4e}",
+                u.rc, u.height / u.rs, crate::unger::fenistein_rc(u.height, u.rs), u.torque);
+        }
+        Err(e) => {
+            let _ = writeln!(out, "  Unger's centre curve: {e}");
+        }
+    }
+    for r in &d.family_scan {
+        let fit = r
+            .fitted_exponent
+            .map(|f| format!("{f:.3}"))
+            .unwrap_or_else(|| "-".into());
+        let verdict = match r.leading_order_vanishes {
+            Some(true) => "bounded: lowest order balances",
+            Some(false) => "diverges like z^(alpha-2): force balance fails",
+            None => "nonlinear regime",
+        };
+        let _ = writeln!(
+            out,
+            "  r0 + A z^{}: |residual| ~ z^{fit} near the bottom (alpha-2 = {:.1}): {verdict}",
+            r.alpha,
+            r.alpha - 2.0
+        );
+    }
+    for t in &d.tension {
+        let frac = t
+            .negative_fraction
+            .map(|x| format!("{:.0}%", 100.0 * x))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            out,
+            "  planar sheets x = A z^{}: P' required by eq:27 is negative on {frac} of the zone",
+            t.alpha
+        );
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
         "{}",
         if s.agree {
             format!("verdict: AGREE - the three divergences agree to {:.1e} relative everywhere on the grid", s.max_rel_disagreement)
@@ -206,5 +250,250 @@ pub fn demo_text(d: &DemoReport) -> String {
             )
         }
     );
+    out
+}
+
+/// Render a residual evaluation.
+pub fn residual_text(r: &crate::residual::ResidualReport, header: &str) -> String {
+    use crate::residual::ResidualOutcome;
+    let mut out = String::new();
+    let [h, z] = r.geometry.coordinate_names();
+    let _ = writeln!(out, "{header}");
+    let _ = writeln!(
+        out,
+        "{:>10} {:>10} {:>14} {:>14} {:>14} {:>14} {:>12}",
+        h, z, "theta", "R1", "R2", "R3", "|R|/rho g"
+    );
+    for p in &r.points {
+        match &p.outcome {
+            ResidualOutcome::Ok(v) => {
+                let rel = v
+                    .relative
+                    .map(|x| format!("{x:.3e}"))
+                    .unwrap_or_else(|| "-".into());
+                let _ = writeln!(
+                    out,
+                    "{:>10.4} {:>10.4} {:>14} {:>14} {:>14} {:>14} {:>12}",
+                    p.coords[0],
+                    p.coords[1],
+                    sci(v.theta),
+                    sci(v.residual[0]),
+                    sci(v.residual[1]),
+                    sci(v.residual[2]),
+                    rel
+                );
+            }
+            ResidualOutcome::Undefined { reason, .. } => {
+                let _ = writeln!(
+                    out,
+                    "{:>10.4} {:>10.4}   UNDEFINED: {reason}",
+                    p.coords[0], p.coords[1]
+                );
+            }
+        }
+    }
+    let s = &r.summary;
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "summary over {} point(s), {} undefined:",
+        s.points, s.undefined
+    );
+    let _ = writeln!(
+        out,
+        "  max |R|        {:.3e}{}",
+        s.max,
+        s.max_relative
+            .map(|x| format!("  ({x:.3e} rho g)"))
+            .unwrap_or_default()
+    );
+    let _ = writeln!(out, "  RMS |R|        {:.3e}", s.rms);
+    let _ = writeln!(
+        out,
+        "  max |R1|, |R2|, |R3|  {:.3e}, {:.3e}, {:.3e}",
+        s.max_component[0], s.max_component[1], s.max_component[2]
+    );
+    if let Some(w) = s.worst_point {
+        let _ = writeln!(out, "  largest at     {h} = {}, {z} = {}", w[0], w[1]);
+    }
+    out
+}
+
+/// Render one Unger solution.
+pub fn unger_text(s: &crate::unger::UngerSolution) -> String {
+    let mut out = String::new();
+    let fen = crate::unger::fenistein_rc(s.height, s.rs);
+    let _ = writeln!(
+        out,
+        "Unger's centre curve (eq:alpha, constant mu, nu = 1, hydrostatic), H = {}, Rs = {}",
+        s.height, s.rs
+    );
+    let _ = writeln!(
+        out,
+        "  R_c = r(H)             {:.8}   (1 - R_c/Rs = {:.6e})",
+        s.rc,
+        1.0 - s.rc / s.rs
+    );
+    let _ = writeln!(
+        out,
+        "  Fenistein's law        {:.8}   (1 - R_c/Rs = (H/Rs)^(5/2) = {:.6e})",
+        fen,
+        1.0 - fen / s.rs
+    );
+    let _ = writeln!(out, "  r'(0)                  {:.8}", s.slope_at_bottom);
+    let _ = writeln!(out, "  torque f[r] (eq:26)    {:.8e}", s.torque);
+    for [rc, t] in &s.other_roots {
+        let _ = writeln!(
+            out,
+            "  other solution         R_c = {rc:.8}, torque {t:.8e} (larger: not the minimiser)"
+        );
+    }
+    let _ = writeln!(out, "  curve:");
+    let _ = writeln!(out, "{:>12} {:>14}", "z", "r");
+    let step = (s.curve.len() / 10).max(1);
+    for (i, p) in s.curve.iter().enumerate() {
+        if i % step == 0 || i + 1 == s.curve.len() {
+            let _ = writeln!(out, "{:>12.6} {:>14.8}", p[0], p[1]);
+        }
+    }
+    out
+}
+
+/// Render the family scan, with the conclusion in words drawn from the numbers.
+pub fn family_scan_text(
+    results: &[crate::family_scan::ScanResult],
+    opt: &crate::family_scan::ScanOptions,
+) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "Power-law family r(z) = r0(z) + A z^alpha around Unger's centre curve r0 (constant mu), H = {}, Rs = {}", opt.height, opt.rs);
+    let _ = writeln!(
+        out,
+        "|force residual| ~ z^p near the bottom, fitted on a log-log range (4 level curves each):"
+    );
+    let _ = writeln!(
+        out,
+        "{:>7} {:>10} {:>10} {:>22} {:>12} {:>10}",
+        "alpha", "fitted p", "alpha-2", "fit range z", "slope pert.", "leading"
+    );
+    for r in results {
+        let fit = r
+            .fitted_exponent
+            .map(|f| format!("{f:.4}"))
+            .unwrap_or_else(|| "-".into());
+        let lead = match r.leading_order_vanishes {
+            Some(true) => "vanishes",
+            Some(false) => "z^(a-2)",
+            None => "nonlinear",
+        };
+        let _ = writeln!(
+            out,
+            "{:>7} {:>10} {:>10.4} {:>22} {:>12.1e} {:>10}",
+            r.alpha,
+            fit,
+            r.alpha - 2.0,
+            format!("[{:.1e}, {:.1e}]", r.fit_range[0], r.fit_range[1]),
+            r.max_slope_perturbation,
+            lead
+        );
+    }
+    let vanish: Vec<String> = results
+        .iter()
+        .filter(|r| r.leading_order_vanishes == Some(true))
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let divergent: Vec<String> = results
+        .iter()
+        .filter(|r| r.leading_order_vanishes == Some(false))
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let nonlinear: Vec<String> = results
+        .iter()
+        .filter(|r| r.regime == "nonlinear")
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let _ = writeln!(out);
+    if !vanish.is_empty() {
+        let _ = writeln!(
+            out,
+            "alpha = {}: the residual stays bounded as z -> 0; the lowest order balances.",
+            vanish.join(", ")
+        );
+    }
+    if !divergent.is_empty() {
+        let _ = writeln!(out, "alpha = {}: the residual grows like z^(alpha-2), the A alpha (alpha-1) z^(alpha-2) term of r''; force balance fails at lowest order.", divergent.join(", "));
+    }
+    if !nonlinear.is_empty() {
+        let _ = writeln!(out, "alpha = {}: the amplitude turns the sheets horizontal over the fit range (nonlinear regime): not fitted.", nonlinear.join(", "));
+    }
+    let _ = writeln!(out, "conclusion: with constant mu only alpha = 0 or 1 are consistent (reference, after eq:alpha); widening zones r ~ z^alpha with 0 < alpha < 1 are excluded.");
+    out
+}
+
+/// Render the tension test.
+pub fn tension_text(results: &[crate::tension::TensionResult]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "Planar split-bottom cell, constant mu: balance requires P' kappa1 = rho g sin(theta) (eq:27)");
+    if let Some(r) = results.first() {
+        let amps: Vec<String> = r.amplitudes.iter().map(|a| a.to_string()).collect();
+        let _ = writeln!(
+            out,
+            "sheets x = A z^alpha, A in ±{{{}}}, {} <= z <= {}:",
+            amps.join(", "),
+            r.z_range[0],
+            r.z_range[1]
+        );
+    }
+    let _ = writeln!(
+        out,
+        "{:>7} {:>10} {:>16} {:>16} {:>8}",
+        "alpha", "P' < 0", "min P'", "max P'", "points"
+    );
+    for r in results {
+        let f = |v: Option<f64>, p: usize| {
+            v.map(|x| format!("{x:.*e}", p))
+                .unwrap_or_else(|| "-".into())
+        };
+        let frac = r
+            .negative_fraction
+            .map(|x| format!("{:.1}%", 100.0 * x))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            out,
+            "{:>7} {:>10} {:>16} {:>16} {:>8}",
+            r.alpha,
+            frac,
+            f(r.min_required_pp, 4),
+            f(r.max_required_pp, 4),
+            r.points
+        );
+        if r.straight > 0 {
+            let _ = writeln!(
+                out,
+                "{:>7} {} point(s) with kappa1 = 0 (straight sheets): P' unbounded, skipped",
+                "", r.straight
+            );
+        }
+    }
+    let up: Vec<String> = results
+        .iter()
+        .filter(|r| r.negative_fraction == Some(1.0))
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let out_ok: Vec<String> = results
+        .iter()
+        .filter(|r| r.negative_fraction == Some(0.0))
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let _ = writeln!(out);
+    if !up.is_empty() {
+        let _ = writeln!(out, "alpha = {}: upward-bending sheets need P' < 0 everywhere: tension, impossible without cohesion.", up.join(", "));
+    }
+    if !out_ok.is_empty() {
+        let _ = writeln!(
+            out,
+            "alpha = {}: outward-bending sheets keep P' > 0 everywhere.",
+            out_ok.join(", ")
+        );
+    }
     out
 }

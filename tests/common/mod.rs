@@ -34,3 +34,31 @@ pub fn default_stress(g: Geometry) -> FormulaStress {
 pub fn expr(src: &str, vars: &[&str]) -> Expr {
     Expr::parse(src, vars, &Params::new()).unwrap()
 }
+
+/// Round every float in a JSON value to `digits` significant digits, so that
+/// snapshots are stable across machines.
+pub fn round_json(v: &mut serde_json::Value, digits: i32) {
+    match v {
+        serde_json::Value::Number(n) => {
+            if let Some(x) = n.as_f64() {
+                if x != 0.0 && x.is_finite() && !n.is_i64() && !n.is_u64() {
+                    let p = digits - 1 - x.abs().log10().floor() as i32;
+                    let s = 10f64.powi(p);
+                    let r = (x * s).round() / s;
+                    *v = serde_json::json!(r);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(|x| round_json(x, digits)),
+        serde_json::Value::Object(o) => o.values_mut().for_each(|x| round_json(x, digits)),
+        _ => {}
+    }
+}
+
+/// insta settings that keep snapshots in the top-level `snapshots/` folder.
+pub fn snapshot_settings() -> insta::Settings {
+    let mut s = insta::Settings::clone_current();
+    s.set_snapshot_path("../snapshots");
+    s.set_prepend_module_to_snapshot(false);
+    s
+}

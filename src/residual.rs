@@ -1,0 +1,205 @@
+//! Force-balance residuals: R = div(sigma) - F along (e1, e2, e3), with the
+//! divergence from eq. (18) and the stress from a constitutive law; the
+//! derivatives of mu(theta(x)) and nu(theta(x)) come from AD.
+
+use crate::constitutive::Constitutive;
+use crate::divergence::{div_closed_form, frame_and_stress};
+use crate::error::Undefined;
+use crate::foliation::Foliation;
+use crate::geometry::Geometry;
+use serde::Serialize;
+use std::fmt::Write;
+
+/// Values at a point where the frame is defined.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ResidualValues {
+    /// Sheet angle.
+    pub theta: f64,
+    /// d theta / dx^1.
+    pub kappa1: f64,
+    /// d theta / dx^3.
+    pub kappa3: f64,
+    /// [P', P, tau] at the point.
+    pub stress: [f64; 3],
+    /// [R1, R2, R3] = div(sigma) - F along (e1, e2, e3).
+    pub residual: [f64; 3],
+    /// |R| (Euclidean norm).
+    pub norm: f64,
+    /// |R| / (rho g); absent when rho g = 0.
+    pub relative: Option<f64>,
+}
+
+/// The residual at one point, or why it is undefined.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ResidualPoint {
+    /// Scene coordinates.
+    pub coords: [f64; 2],
+    /// Values or reason.
+    #[serde(flatten)]
+    pub outcome: ResidualOutcome,
+}
+
+/// Values or the reason there are none.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum ResidualOutcome {
+    /// Defined.
+    Ok(ResidualValues),
+    /// Undefined.
+    Undefined {
+        /// Human-readable reason.
+        reason: String,
+        /// Machine-readable reason.
+        detail: Undefined,
+    },
+}
+
+/// Summary over the points.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ResidualSummary {
+    /// Points evaluated.
+    pub points: usize,
+    /// Points where the frame is undefined.
+    pub undefined: usize,
+    /// Largest |R|.
+    pub max: f64,
+    /// Largest |R| / (rho g), when rho g != 0.
+    pub max_relative: Option<f64>,
+    /// Root mean square of |R| over defined points.
+    pub rms: f64,
+    /// Largest |R_i| per component.
+    pub max_component: [f64; 3],
+    /// Where |R| is largest.
+    pub worst_point: Option<[f64; 2]>,
+}
+
+/// A residual evaluation over points.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ResidualReport {
+    /// The scene.
+    pub geometry: Geometry,
+    /// Per point.
+    pub points: Vec<ResidualPoint>,
+    /// Summary.
+    pub summary: ResidualSummary,
+}
+
+/// R = div(sigma) - F at (h, z).
+pub fn residual_at<F: Foliation>(
+    geometry: Geometry,
+    foliation: &F,
+    law: &Constitutive,
+    h: f64,
+    z: f64,
+) -> Result<ResidualValues, Undefined> {
+    let (frame, jet) = frame_and_stress(geometry, foliation, law, h, z)?;
+    let div = div_closed_form(&frame, &jet);
+    let f = law.body.along_frame(frame.theta);
+    let residual = [div[0] - f[0], div[1] - f[1], div[2] - f[2]];
+    let norm = residual.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let rho_g = law.body.rho_g.abs();
+    Ok(ResidualValues {
+        theta: frame.theta,
+        kappa1: frame.kappa1,
+        kappa3: frame.kappa3,
+        stress: jet.value,
+        residual,
+        norm,
+        relative: (rho_g > 0.0).then(|| norm / rho_g),
+    })
+}
+
+/// Residuals at every point, with a summary.
+pub fn run_residual<F: Foliation>(
+    geometry: Geometry,
+    foliation: &F,
+    law: &Constitutive,
+    points: &[[f64; 2]],
+) -> ResidualReport {
+    let points: Vec<ResidualPoint> = points
+        .iter()
+        .map(|p| ResidualPoint {
+            coords: *p,
+            outcome: match residual_at(geometry, foliation, law, p[0], p[1]) {
+                Ok(v) => ResidualOutcome::Ok(v),
+                Err(u) => ResidualOutcome::Undefined {
+                    reason: u.to_string(),
+                    detail: u,
+                },
+            },
+        })
+        .collect();
+    let mut s = ResidualSummary {
+        points: points.len(),
+        undefined: 0,
+        max: 0.0,
+        max_relative: None,
+        rms: 0.0,
+        max_component: [0.0; 3],
+        worst_point: None,
+    };
+    let mut sum2 = 0.0;
+    let mut defined = 0usize;
+    for p in &points {
+        match &p.outcome {
+            ResidualOutcome::Ok(v) => {
+                defined += 1;
+                sum2 += v.norm * v.norm;
+                for (m, r) in s.max_component.iter_mut().zip(v.residual) {
+                    *m = m.max(r.abs());
+                }
+                if s.worst_point.is_none() || v.norm > s.max {
+                    s.max = v.norm;
+                    s.worst_point = Some(p.coords);
+                    s.max_relative = v.relative;
+                }
+            }
+            ResidualOutcome::Undefined { .. } => s.undefined += 1,
+        }
+    }
+    if defined > 0 {
+        s.rms = (sum2 / defined as f64).sqrt();
+    }
+    ResidualReport {
+        geometry,
+        points,
+        summary: s,
+    }
+}
+
+/// The report as CSV: a header line, then one row per point; undefined points
+/// have empty value cells and their reason in the last column.
+pub fn to_csv(report: &ResidualReport) -> String {
+    let [h, z] = report.geometry.coordinate_names();
+    let mut out = format!("{h},{z},status,theta,kappa1,kappa3,R1,R2,R3,norm,relative,reason\n");
+    for p in &report.points {
+        match &p.outcome {
+            ResidualOutcome::Ok(v) => {
+                let rel = v.relative.map(|r| format!("{r:e}")).unwrap_or_default();
+                let _ = writeln!(
+                    out,
+                    "{:e},{:e},ok,{:e},{:e},{:e},{:e},{:e},{:e},{:e},{rel},",
+                    p.coords[0],
+                    p.coords[1],
+                    v.theta,
+                    v.kappa1,
+                    v.kappa3,
+                    v.residual[0],
+                    v.residual[1],
+                    v.residual[2],
+                    v.norm
+                );
+            }
+            ResidualOutcome::Undefined { reason, .. } => {
+                let _ = writeln!(
+                    out,
+                    "{:e},{:e},undefined,,,,,,,,,\"{}\"",
+                    p.coords[0],
+                    p.coords[1],
+                    reason.replace('"', "'")
+                );
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,186 @@
+//! Residuals vanish for exact solutions of the force balance.
+
+mod common;
+use common::*;
+use shearfree::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::expr::Params;
+use shearfree::foliation::{CurveFamily, LevelSet};
+use shearfree::geometry::Geometry::{self, Axisymmetric, Planar};
+use shearfree::residual::{residual_at, run_residual};
+use shearfree::unger::{self, CenterCurve, Curve, UngerOptions};
+
+fn law(g: Geometry, mu: &str, pressure: &str, h: f64, rho_g: f64, incline: f64) -> Constitutive {
+    let law = LawFormulas {
+        mu,
+        nu: "1",
+        pressure,
+    };
+    Constitutive::from_formulas(g, law, h, BodyForce { rho_g, incline }, &Params::new()).unwrap()
+}
+
+#[test]
+fn hydrostatic_rest_has_no_residual_for_any_sheets() {
+    // tau = 0 (mu = 0), P' = P = rho g (H - z): div(sigma) = F whatever the sheets.
+    let mut rng = Rng(5);
+    for (g, src) in [
+        (Axisymmetric, "sin(3*r)*cosh(2*z) - z^3"),
+        (Planar, "-(x^2 + 4*(z - 0.5)^2)"),
+    ] {
+        let fol = foliation("omega", src, g);
+        let l = law(g, "0", "hydrostatic", 1.0, 2.5, 0.0);
+        for _ in 0..50 {
+            let (h, z) = (rng.uniform(0.2, 1.5), rng.uniform(0.0, 0.9));
+            let v = residual_at(g, &fol, &l, h, z).unwrap();
+            assert!(v.norm <= 1e-14 * 2.5, "{g} at ({h}, {z}): {:?}", v.residual);
+        }
+    }
+}
+
+#[test]
+fn planar_shear_straight_sheets() {
+    // No gravity, constant pressure, horizontal sheets, constant mu: exact.
+    let fol = foliation("omega", "z", Planar);
+    let l = law(Planar, "0.45", "1.7", 1.0, 0.0, 0.0);
+    let rep = run_residual(Planar, &fol, &l, &[[0.1, 0.2], [-3.0, 0.7], [2.0, 0.99]]);
+    assert_eq!(rep.summary.undefined, 0);
+    assert!(rep.summary.max <= 1e-15, "{:?}", rep.summary);
+    // With a friction that is not constant along x the balance fails: the test can fail.
+    let bad = law(Planar, "0.45", "1.7 + 0.1*x", 1.0, 0.0, 0.0);
+    assert!(residual_at(Planar, &fol, &bad, 0.1, 0.2).unwrap().norm > 1e-3);
+}
+
+#[test]
+fn inclined_plane_needs_mu_equal_tan_beta() {
+    // z normal to the incline, gravity tilted by beta along e2: mu = tan(beta) is exact.
+    for beta in [0.2_f64, 0.4, 0.55] {
+        let fol = foliation("omega", "z", Planar);
+        let exact = law(
+            Planar,
+            &format!("tan({beta})"),
+            "hydrostatic",
+            1.0,
+            1.0,
+            beta,
+        );
+        for (x, z) in [(0.0, 0.1), (1.3, 0.5), (-2.0, 0.9)] {
+            let v = residual_at(Planar, &fol, &exact, x, z).unwrap();
+            assert!(v.norm <= 1e-15, "beta {beta}: {:?}", v.residual);
+        }
+        // Any other friction leaves an e2 imbalance of rho g |sin(beta) - mu cos(beta)|.
+        let off = law(Planar, "0.3", "hydrostatic", 1.0, 1.0, beta);
+        let v = residual_at(Planar, &fol, &off, 0.0, 0.5).unwrap();
+        assert!((v.residual[1].abs() - (beta.sin() - 0.3 * beta.cos()).abs()).abs() < 1e-14);
+    }
+}
+
+/// Largest |R2| of constant-mu flow along a Chebyshev interpolant of the
+/// values of Unger's numerical centre curve (integrator tolerance `tol`):
+/// kappa1 comes from the interpolated data, not from eq:alpha.
+fn r2_along_interpolated_unger_curve(tol: f64) -> f64 {
+    let h = 0.6;
+    let sol = unger::solve(
+        h,
+        1.0,
+        &UngerOptions {
+            tol,
+            samples: 41,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let r0 = CenterCurve::new(&sol);
+    let cheb = unger::ChebyshevCurve::fit(|z| r0.state(z).0, 0.0, h, 40);
+    struct Shift<'a>(&'a unger::ChebyshevCurve);
+    impl shearfree::field::ScalarField for Shift<'_> {
+        fn value<D: num_dual::DualNum<Primitive = f64> + Copy>(&self, z: D, a: D) -> D {
+            self.0.r(z) + a
+        }
+    }
+    let fam = CurveFamily::new(Shift(&cheb));
+    let l = Constitutive::constant_mu(0.4, h, 1.0);
+    (1..40)
+        .map(|i| {
+            let z = h * (0.05 + 0.85 * i as f64 / 40.0);
+            let v = residual_at(Axisymmetric, &fam, &l, cheb.r(z), z).unwrap();
+            assert!(v.residual[0].abs() < 1e-14 && v.residual[2].abs() < 1e-14);
+            v.residual[1].abs()
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn unger_centre_curve_balances_forces_to_the_ode_tolerance() {
+    // R1 and R3 vanish identically (hydrostatic P, nu = 1); R2 vanishes to the
+    // accuracy of the numerical solution and shrinks as the tolerance does, down
+    // to a floor of about 2e-11 set by rounding in the interpolant's second derivative.
+    let loose = r2_along_interpolated_unger_curve(1e-4);
+    let tight = r2_along_interpolated_unger_curve(1e-12);
+    assert!(tight < 1e-8, "R2 along the tight solution: {tight:e}");
+    eprintln!("R2 along the interpolated curve: tol 1e-4 {loose:e}, tol 1e-12 {tight:e}");
+    // (Measured: 8.3e-10 -> 1.7e-11; the loose run is limited by its output
+    // spacing, which caps the step at H/40, as much as by its tolerance.)
+    assert!(
+        tight < loose / 20.0,
+        "no convergence: {loose:e} -> {tight:e}"
+    );
+}
+
+#[test]
+fn the_residual_pipeline_reproduces_eq_alpha_along_unger_curve() {
+    // CenterCurve takes r0'' from eq:alpha itself, so along it R2 = 0 tests the
+    // pipeline (label solve, AD kappa1, eq. (18), hydrostatic P): eq:24 with eq:25
+    // is eq:alpha. R1 and R3 vanish identically.
+    let h = 0.6;
+    let sol = unger::solve(
+        h,
+        1.0,
+        &UngerOptions {
+            tol: 1e-12,
+            samples: 2001,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let r0 = CenterCurve::new(&sol);
+    let fam = CurveFamily::new(shearfree::family_scan::PowerLawFamily {
+        r0: &r0,
+        alpha: 0.0,
+    });
+    let l = Constitutive::constant_mu(0.4, h, 1.0);
+    let mut worst = 0.0f64;
+    for i in 1..40 {
+        let z = h * i as f64 / 41.0;
+        let v = residual_at(Axisymmetric, &fam, &l, r0.r(z), z).unwrap();
+        assert!(v.residual[0].abs() < 1e-14 && v.residual[2].abs() < 1e-14);
+        worst = worst.max(v.residual[1].abs());
+    }
+    assert!(worst < 1e-13, "largest R2 along r0: {worst:e}");
+    // Off the curve (a shifted neighbour) it does not vanish.
+    let v = residual_at(Axisymmetric, &fam, &l, r0.r(0.3) + 0.05, 0.3).unwrap();
+    assert!(v.residual[1].abs() > 1e-3);
+}
+
+#[test]
+fn friction_derivatives_enter_through_ad() {
+    // With mu(theta), d mu/dx^3 = mu'(theta) kappa3 appears in R2; compare the AD
+    // residual with the hand-expanded e2 balance at random points.
+    let g = Planar;
+    let fol = LevelSet(expr("-(x^2 + 4*(z - 0.5)^2)", &["x", "z"]));
+    let l = law(g, "0.5*(1 - 0.75*theta^2)", "hydrostatic", 1.0, 1.0, 0.0);
+    let mut rng = Rng(9);
+    for _ in 0..30 {
+        let (x, z) = (rng.uniform(0.2, 1.5), rng.uniform(0.0, 0.9));
+        let v = residual_at(g, &fol, &l, x, z).unwrap();
+        let (t, k1, k3) = (v.theta, v.kappa1, v.kappa3);
+        let p = 1.0 - z;
+        let mu = 0.5 * (1.0 - 0.75 * t * t);
+        let dmu = -0.75 * t;
+        // d tau/dx^3 = mu' kappa3 P + mu dP/dx^3 with dP/dx^3 = -sin(theta).
+        let r2 = dmu * k3 * p - mu * t.sin() + k1 * mu * p;
+        assert!(
+            (v.residual[1] - r2).abs() < 1e-13,
+            "{} vs {r2}",
+            v.residual[1]
+        );
+    }
+}

@@ -1,0 +1,147 @@
+//! Unger's centre curve: convergence, small-H asymptotics, the singular
+//! surface, the Euler-Lagrange equivalence and the no-band case.
+
+mod common;
+use common::*;
+use num_dual::DualNum;
+use shearfree::unger::{self, Curve, UngerError, UngerOptions};
+
+fn solve(h: f64, tol: f64) -> unger::UngerSolution {
+    unger::solve(
+        h,
+        1.0,
+        &UngerOptions {
+            tol,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+#[test]
+fn converges_under_tolerance_refinement() {
+    let rcs: Vec<f64> = [1e-6, 1e-8, 1e-10, 1e-12]
+        .iter()
+        .map(|&t| solve(0.6, t).rc)
+        .collect();
+    let diffs: Vec<f64> = rcs.windows(2).map(|w| (w[1] - w[0]).abs()).collect();
+    assert!(diffs[2] < 1e-9, "{diffs:?}");
+    assert!(diffs[1] < 1e-7, "{diffs:?}");
+    assert!(diffs[2] <= diffs[0], "no convergence: {diffs:?}");
+    // The series start does not matter either.
+    let a = unger::solve(
+        0.6,
+        1.0,
+        &UngerOptions {
+            series_start: 1e-3,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let b = unger::solve(
+        0.6,
+        1.0,
+        &UngerOptions {
+            series_start: 1e-5,
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    assert!((a.rc - b.rc).abs() < 1e-9);
+}
+
+#[test]
+fn small_height_limit() {
+    // For H << Rs the curve is r = Rc + (H - z)^2/(2 Rc) to leading order, so
+    // Rs = Rc + H^2/(2 Rc) and 1 - Rc/Rs -> (H/Rs)^2 / 2.
+    for h in [0.002, 0.01, 0.03] {
+        let s = solve(h, 1e-12);
+        let shift = 1.0 - s.rc;
+        let rel = (shift / (h * h / 2.0) - 1.0).abs();
+        assert!(
+            rel < h * h,
+            "H = {h}: 1 - Rc = {shift:e}, H^2/2 = {:e}",
+            h * h / 2.0
+        );
+    }
+}
+
+#[test]
+fn naive_integration_into_the_surface_fails() {
+    // Shooting upward from the bottom with the exact slope r'(0) and RK4: the
+    // last step evaluates r'/(H - z) at z = H, a 0/0: the slope there is garbage
+    // (NaN or infinite) although the true curve is flat there.
+    let s = solve(0.6, 1e-12);
+    let naive = unger::naive_slope_at_surface(0.6, 1.0, s.slope_at_bottom, 1000);
+    assert!(
+        !naive.is_finite() || naive.abs() > 1.0,
+        "naive slope at the surface {naive}"
+    );
+    // The series start gives a regular curve, flat at the surface.
+    let last = s.slope.last().copied().unwrap();
+    assert!(last.abs() < 1e-12);
+}
+
+#[test]
+fn no_band_for_deep_layers_is_reported() {
+    for h in [0.8, 1.0, 2.0] {
+        let e = unger::solve(h, 1.0, &UngerOptions::default()).unwrap_err();
+        assert!(matches!(e, UngerError::NoBand { .. }), "{e:?}");
+    }
+    assert!(matches!(
+        unger::solve(-1.0, 1.0, &UngerOptions::default()),
+        Err(UngerError::Invalid(_))
+    ));
+}
+
+/// A random smooth trial curve r(z) = c0 + c1 z + c2 z^2 + c3 sin(c4 z).
+struct Trial([f64; 5]);
+
+impl Curve for Trial {
+    fn r<D: DualNum<Primitive = f64> + Copy>(&self, z: D) -> D {
+        let c = self.0;
+        z * z * c[2] + z * c[1] + c[0] + (z * c[4]).sin() * c[3]
+    }
+}
+
+#[test]
+fn euler_lagrange_of_the_torque_is_eq_alpha() {
+    let mut rng = Rng(21);
+    let h = 0.7;
+    for _ in 0..200 {
+        let trial = Trial([
+            rng.uniform(0.5, 1.5),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-1.0, 1.0),
+            rng.uniform(-0.2, 0.2),
+            rng.uniform(0.5, 5.0),
+        ]);
+        let z = rng.uniform(0.0, 0.95 * h);
+        let el = unger::euler_lagrange(&trial, z, h);
+        let ode = unger::alpha_residual(&trial, z, h);
+        let c = trial.r(num_dual::Dual64::from_re(z).derivative());
+        let factor = unger::euler_lagrange_factor(z, c.re, c.eps, h);
+        assert!(
+            (el * factor - ode).abs() <= 1e-12 * (1.0 + ode.abs()),
+            "EL*factor {} vs {ode}",
+            el * factor
+        );
+    }
+}
+
+#[test]
+fn sweep_snapshot() {
+    let rows: Vec<serde_json::Value> = [0.1, 0.3, 0.5, 0.7, 0.9]
+        .iter()
+        .map(|&h| match unger::solve(h, 1.0, &UngerOptions::default()) {
+            Ok(s) => {
+                serde_json::json!({"height": h, "rc": s.rc, "slope_at_bottom": s.slope_at_bottom,
+                "torque": s.torque, "fenistein_rc": unger::fenistein_rc(h, 1.0)})
+            }
+            Err(e) => serde_json::json!({"height": h, "error": e.to_string()}),
+        })
+        .collect();
+    let mut v = serde_json::Value::Array(rows);
+    round_json(&mut v, 6);
+    snapshot_settings().bind(|| insta::assert_json_snapshot!("unger_sweep", v));
+}
