@@ -247,8 +247,16 @@ fn residual_json_csv_and_svg() {
     std::fs::create_dir_all(&dir).unwrap();
     let (csv, svg) = (dir.join("r.csv"), dir.join("r.svg"));
     let o = run(&[
-        "residual", "--omega", "0.5*erfc((r-1+z^2.5)/0.08)", "--grid", "0.8:1.1:7,0.05:0.55:5",
-        "--json", "--csv", csv.to_str().unwrap(), "--svg", svg.to_str().unwrap(),
+        "residual",
+        "--omega",
+        "0.5*erfc((r-1+z^2.5)/0.08)",
+        "--grid",
+        "0.8:1.1:7,0.05:0.55:5",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
@@ -263,12 +271,30 @@ fn residual_json_csv_and_svg() {
     assert!(lines[0].starts_with("r,z,status,theta,kappa1,kappa3,R1,R2,R3"));
     assert_eq!(lines[1].split(',').count(), lines[0].split(',').count());
     let pic = std::fs::read_to_string(&svg).unwrap();
-    assert!(pic.starts_with("<svg") && pic.contains("<polyline") && pic.matches("<rect").count() > 35);
+    assert!(
+        pic.starts_with("<svg") && pic.contains("<polyline") && pic.matches("<rect").count() > 35
+    );
     // --svg needs a grid.
-    let o = run(&["residual", "--omega", "r", "--at", "1,0.2", "--svg", svg.to_str().unwrap()]);
+    let o = run(&[
+        "residual",
+        "--omega",
+        "r",
+        "--at",
+        "1,0.2",
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     // A directory is not a file.
-    let o = run(&["residual", "--omega", "r", "--at", "1,0.2", "--csv", dir.to_str().unwrap()]);
+    let o = run(&[
+        "residual",
+        "--omega",
+        "r",
+        "--at",
+        "1,0.2",
+        "--csv",
+        dir.to_str().unwrap(),
+    ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("directory"));
     std::fs::remove_dir_all(&dir).unwrap();
@@ -277,10 +303,42 @@ fn residual_json_csv_and_svg() {
 #[test]
 fn residual_bad_law_input() {
     for (args, needle) in [
-        (vec!["residual", "--omega", "r", "--at", "1,0.2", "--mu", "0.4*thta"], "unknown name `thta`"),
-        (vec!["residual", "--omega", "r", "--at", "1,0.2", "--pressure", "1 - q"], "--pressure"),
-        (vec!["residual", "--omega", "r", "--at", "1,0.2", "--incline", "0.3"], "planar"),
-        (vec!["residual", "--omega", "r", "--at", "1,0.2", "--rho-g", "nan"], "finite"),
+        (
+            vec![
+                "residual", "--omega", "r", "--at", "1,0.2", "--mu", "0.4*thta",
+            ],
+            "unknown name `thta`",
+        ),
+        (
+            vec![
+                "residual",
+                "--omega",
+                "r",
+                "--at",
+                "1,0.2",
+                "--pressure",
+                "1 - q",
+            ],
+            "--pressure",
+        ),
+        (
+            vec![
+                "residual",
+                "--omega",
+                "r",
+                "--at",
+                "1,0.2",
+                "--incline",
+                "0.3",
+            ],
+            "planar",
+        ),
+        (
+            vec![
+                "residual", "--omega", "r", "--at", "1,0.2", "--rho-g", "nan",
+            ],
+            "finite",
+        ),
     ] {
         let o = run(&args);
         assert_eq!(o.status.code(), Some(2), "{args:?}: {}", stderr(&o));
@@ -298,7 +356,8 @@ fn unger_json_and_no_band() {
     }
     let curve = v["curve"].as_array().unwrap();
     assert_eq!(curve[0][0], 0.0);
-    assert_eq!(curve[0][1], 1.0);
+    // r(0) = Rs to the shooting accuracy (integrator tolerance 1e-11).
+    assert!((curve[0][1].as_f64().unwrap() - 1.0).abs() < 1e-9);
     let o = run(&["unger", "--height", "0.9", "--json"]);
     assert_eq!(o.status.code(), Some(1));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
@@ -318,10 +377,22 @@ fn unger_json_and_no_band() {
 
 #[test]
 fn family_scan_and_tension_json() {
-    let o = run(&["family-scan", "--height", "0.6", "--alpha", "0.3,1", "--json"]);
+    let o = run(&[
+        "family-scan",
+        "--height",
+        "0.6",
+        "--alpha",
+        "0.3,1",
+        "--json",
+    ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
-    for key in ["alpha", "fitted_exponent", "fit_range", "leading_order_vanishes"] {
+    for key in [
+        "alpha",
+        "fitted_exponent",
+        "fit_range",
+        "leading_order_vanishes",
+    ] {
         assert!(!v[0][key].is_null(), "missing {key}");
     }
     assert_eq!(v[1]["leading_order_vanishes"], true);
@@ -333,8 +404,14 @@ fn family_scan_and_tension_json() {
     for key in ["alpha", "min_required_pp", "max_required_pp"] {
         assert!(!v[0][key].is_null(), "missing {key}");
     }
-    assert_eq!(run(&["family-scan", "--alpha", "a,b"]).status.code(), Some(2));
+    assert_eq!(
+        run(&["family-scan", "--alpha", "a,b"]).status.code(),
+        Some(2)
+    );
     assert_eq!(run(&["tension", "--alpha", "-1"]).status.code(), Some(2));
     let text = stdout(&run(&["family-scan", "--alpha", "0,0.4,1"]));
-    assert!(text.contains("alpha = 0, 1: the residual stays bounded"), "{text}");
+    assert!(
+        text.contains("alpha = 0, 1: the residual stays bounded"),
+        "{text}"
+    );
 }
