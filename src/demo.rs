@@ -11,6 +11,9 @@ use crate::special;
 use crate::stress::StressModel;
 use num_dual::DualNum;
 
+/// q of the orientation-dependent friction in the demo's headline (the reference's figure).
+pub const DEMO_Q: f64 = 1.5;
+
 /// Parameters of the demo scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct DemoScene {
@@ -117,6 +120,8 @@ pub struct DemoReport {
     pub family_scan: Vec<crate::family_scan::ScanResult>,
     /// The planar tension test for alpha = 0.5 and 1.5.
     pub tension: Vec<crate::tension::TensionResult>,
+    /// The small-theta exponent for q = 1.5 (curves left out).
+    pub small_theta: Option<crate::small_theta::SmallThetaReport>,
 }
 
 impl serde::Serialize for crate::points::Grid {
@@ -206,5 +211,12 @@ pub fn run_demo(scene: &DemoScene) -> DemoReport {
         unger,
         family_scan,
         tension,
+        small_theta: Some({
+            let mut st = crate::small_theta::small_theta_analysis(
+                &crate::small_theta::SmallThetaOptions::new(DEMO_Q),
+            );
+            st.curves.clear();
+            st
+        }),
     }
 }

@@ -22,6 +22,7 @@
 
 #![warn(missing_docs)]
 
+pub mod characteristics;
 pub mod check;
 pub mod constitutive;
 pub mod demo;
@@ -39,6 +40,7 @@ pub mod plot;
 pub mod points;
 pub mod report;
 pub mod residual;
+pub mod small_theta;
 pub mod special;
 pub mod stress;
 pub mod tension;

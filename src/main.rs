@@ -52,6 +52,36 @@ enum Command {
     FamilyScan(FamilyScanArgs),
     /// The planar tension contradiction (eq:27) for sheets x = A z^alpha.
     Tension(TensionArgs),
+    /// Orientation-dependent friction: eq:30, its solution eq:res, the exponent 1/(1+q), eq:full.
+    SmallTheta(SmallThetaArgs),
+}
+
+#[derive(Args)]
+#[command(
+    after_help = "Examples:\n  shearfree small-theta --q 1.5 --svg figure.svg\n  \
+shearfree small-theta --q 1 --mu '1 - 0.5*theta^2 + 0.1*theta^4' --json"
+)]
+struct SmallThetaArgs {
+    /// q of mu(theta) = mu0 (1 - q theta^2 / 2) (eq:28).
+    #[arg(long, value_name = "Q", allow_hyphen_values = true)]
+    q: f64,
+    /// Filling height H.
+    #[arg(
+        long,
+        value_name = "H",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    height: f64,
+    /// mu(theta) for the full equation eq:full (default: the quadratic law of eq:28 with mu0 = 1).
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    mu: Option<String>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Draw the reference's figure (constant-omega lines, log-log inset) to FILE.
+    #[arg(long, value_name = "FILE")]
+    svg: Option<PathBuf>,
 }
 
 const FORMULA_HELP: &str =
@@ -291,6 +321,7 @@ fn main() -> ExitCode {
         Command::Unger(a) => unger_cmd(a),
         Command::FamilyScan(a) => family_scan_cmd(a),
         Command::Tension(a) => tension_cmd(a),
+        Command::SmallTheta(a) => small_theta_cmd(a),
     };
     match result {
         Ok(code) => code,
@@ -617,4 +648,55 @@ fn tension_cmd(a: TensionArgs) -> Result<ExitCode, Error> {
         print!("{}", report::tension_text(&results));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
+    use shearfree::small_theta::{
+        compare_full, figure_curves, quadratic_mu, small_theta_analysis, SmallThetaOptions,
+    };
+    if !(a.q.is_finite() && a.q > -1.0) {
+        return Err(Error::Invalid(format!(
+            "--q {}: needs q > -1 (the exponent is 1/(1+q))",
+            a.q
+        )));
+    }
+    if !(a.height.is_finite() && a.height > 0.0) {
+        return Err(Error::Invalid(format!(
+            "--height {}: must be positive",
+            a.height
+        )));
+    }
+    let mu =
+        match &a.mu {
+            Some(src) => shearfree::expr::Expr::parse(src, &["theta"], &Default::default())
+                .map_err(|e| Error::Formula {
+                    context: "--mu".into(),
+                    source: e,
+                })?,
+            None => quadratic_mu(a.q)?,
+        };
+    let opt = SmallThetaOptions {
+        height: a.height,
+        ..SmallThetaOptions::new(a.q)
+    };
+    let rep = small_theta_analysis(&opt);
+    let offsets = shearfree::small_theta::FIGURE_OFFSETS;
+    let full = compare_full(&opt, &mu, &offsets[1..5]);
+    if let Some(path) = &a.svg {
+        let curves = figure_curves(a.q, a.height, &offsets);
+        let full_pts: Vec<Vec<[f64; 2]>> = full.curves.iter().map(|c| c.full.clone()).collect();
+        let svg = shearfree::plot::small_theta_figure_svg(a.q, a.height, &curves, &full_pts)?;
+        write_atomic(path, svg.as_bytes())?;
+    }
+    if a.json {
+        let mut v = serde_json::to_value(&rep).map_err(|e| Error::Invalid(e.to_string()))?;
+        let mut f = serde_json::to_value(&full).map_err(|e| Error::Invalid(e.to_string()))?;
+        shearfree::small_theta::thin_points(&mut v, 100);
+        shearfree::small_theta::thin_points(&mut f, 100);
+        v["full"] = f;
+        println!("{}", to_json(&v)?);
+    } else {
+        print!("{}", report::small_theta_text(&rep, &full));
+    }
+    Ok(status(rep.fitted_exponent.is_some()))
 }

@@ -93,11 +93,58 @@ pub fn integrate_with_stats<const N: usize, F>(
 where
     F: Fn(f64, &[f64; N]) -> [f64; N],
 {
+    let (traj, stop, stats) = integrate_until(f, x0, x1, y0, tol, n_out, |_, _| None);
+    match stop {
+        None => Ok((traj, stats)),
+        Some(why) => Err(why),
+    }
+}
+
+/// Like [`integrate`], but `stop(x, y)` is asked at every output point and
+/// may end the integration with a reason; a failure of the integrator also
+/// ends it. Returns the outputs reached, the reason it stopped early (if it
+/// did), and step statistics.
+pub fn integrate_until<const N: usize, F, S>(
+    f: F,
+    x0: f64,
+    x1: f64,
+    y0: [f64; N],
+    tol: f64,
+    n_out: usize,
+    stop: S,
+) -> (Trajectory<N>, Option<String>, Stats)
+where
+    F: Fn(f64, &[f64; N]) -> [f64; N],
+    S: Fn(f64, &[f64; N]) -> Option<String>,
+{
+    let mut out = Vec::with_capacity(n_out.max(2));
+    let mut stats = Stats::default();
+    let why = step_to_outputs(&f, x0, x1, y0, tol, n_out, &stop, &mut out, &mut stats).err();
+    (out, why, stats)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn step_to_outputs<const N: usize, F, S>(
+    f: &F,
+    x0: f64,
+    x1: f64,
+    y0: [f64; N],
+    tol: f64,
+    n_out: usize,
+    stop: &S,
+    out: &mut Trajectory<N>,
+    stats: &mut Stats,
+) -> Result<(), String>
+where
+    F: Fn(f64, &[f64; N]) -> [f64; N],
+    S: Fn(f64, &[f64; N]) -> Option<String>,
+{
     let n_out = n_out.max(2);
     let dir = if x1 >= x0 { 1.0 } else { -1.0 };
     let span = (x1 - x0).abs();
-    let mut stats = Stats::default();
-    let mut out = Vec::with_capacity(n_out);
+    if let Some(why) = stop(x0, &y0) {
+        return Err(why);
+    }
     out.push((x0, y0));
     let (mut x, mut y) = (x0, y0);
     let mut h = span * 1e-3;
@@ -165,9 +212,12 @@ where
                 }
             }
         }
+        if let Some(why) = stop(target, &y) {
+            return Err(why);
+        }
         out.push((target, y));
     }
-    Ok((out, stats))
+    Ok(())
 }
 
 #[cfg(test)]

@@ -497,3 +497,76 @@ pub fn tension_text(results: &[crate::tension::TensionResult]) -> String {
     }
     out
 }
+
+/// Render the small-theta analysis and the full-equation comparison.
+pub fn small_theta_text(
+    r: &crate::small_theta::SmallThetaReport,
+    full: &crate::small_theta::FullComparison,
+) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Orientation-dependent friction mu(theta) = mu0 (1 - q theta^2/2), q = {}, H = {}",
+        r.q, r.height
+    );
+    let _ = writeln!(out, "small-theta theory (eq:30), solved by eq:res; level curves dx/dz = tan(theta) (Dormand-Prince, adaptive):");
+    match r.fitted_exponent {
+        Some(f) => {
+            let _ = writeln!(out, "  fitted exponent x ~ z^alpha     {f:.5}");
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "  fitted exponent                 - (no curve reached the fit range)"
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "  expected 1/(1+q) (eq:wide)      {:.5}",
+        r.expected_exponent
+    );
+    let _ = writeln!(out, "  fit range                       {:.1e} <= z <= {:.1e}  ({} curves, |theta| <= {:.3} there)",
+        r.fit_range[0], r.fit_range[1], r.curves.len(), r.max_theta_in_fit);
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "full equation eq:full by characteristics, mu(theta) = {}:",
+        full.mu
+    );
+    if let Some(f) = full.fitted_exponent {
+        let _ = writeln!(
+            out,
+            "  fitted exponent on the same range {f:.5} (data from eq:res at z = {:.1e})",
+            full.boundary_heights[0]
+        );
+    }
+    let _ = writeln!(
+        out,
+        "  level curves through mid-height offsets (data at z_b = {:.3}):",
+        full.boundary_heights[1]
+    );
+    let _ = writeln!(
+        out,
+        "{:>10} {:>22} {:>18} {:>22}",
+        "x/H at H/2", "max |x/x_small - 1|", "z reached", "theta at the ends"
+    );
+    for c in &full.curves {
+        let _ = writeln!(
+            out,
+            "{:>10.3} {:>22.3e} {:>18} {:>22}",
+            c.start[0] / r.height,
+            c.max_rel_deviation,
+            format!("[{:.3}, {:.3}]", c.z_reached[0], c.z_reached[1]),
+            format!("[{:.3}, {:.3}]", c.theta_at_ends[0], c.theta_at_ends[1])
+        );
+    }
+    let _ = writeln!(out, "  the deviation from the small-theta curves grows with theta, as the neglected O(theta^3) terms do.");
+    for b in &full.breakdowns {
+        let _ = writeln!(out, "  breakdown: {b}");
+    }
+    let _ = writeln!(out, "  below z_b the solution is not computed: near the slit theta grows like z^(alpha-1) along the curves and the");
+    let _ = writeln!(out, "  small-angle (and quasi-static) assumptions fail; towards the free surface eq:res diverges like");
+    let _ = writeln!(out, "  1/((1 - z/H) ln(1 - z/H)), and the curves end where theta leaves the friction law's range or the fan.");
+    out
+}

@@ -415,3 +415,46 @@ fn family_scan_and_tension_json() {
         "{text}"
     );
 }
+
+#[test]
+fn small_theta_cli_json_and_figure() {
+    let svg = std::env::temp_dir().join(format!("shearfree-fig-{}.svg", std::process::id()));
+    let o = run(&[
+        "small-theta",
+        "--q",
+        "1.5",
+        "--json",
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    for key in [
+        "q",
+        "fitted_exponent",
+        "expected_exponent",
+        "curves",
+        "fit_range",
+        "full",
+    ] {
+        assert!(!v[key].is_null(), "missing {key}");
+    }
+    assert!((v["fitted_exponent"].as_f64().unwrap() - 0.4).abs() < 0.02);
+    assert!(v["curves"][0]["points"].as_array().unwrap().len() > 10);
+    let pic = std::fs::read_to_string(&svg).unwrap();
+    // Two panels with curves, axis labels, the dashed power line.
+    assert!(
+        pic.matches("<polyline").count() > 20,
+        "too few curves drawn"
+    );
+    assert!(pic.contains("z^0.400"));
+    assert!(pic.contains("x (distance from the centre plane)"));
+    std::fs::remove_file(&svg).unwrap();
+    assert_eq!(run(&["small-theta", "--q", "-2"]).status.code(), Some(2));
+    assert_eq!(
+        run(&["small-theta", "--q", "1", "--mu", "1 - thta"])
+            .status
+            .code(),
+        Some(2)
+    );
+}

@@ -1,0 +1,216 @@
+//! Orientation-dependent friction: eq:res solves eq:30, the neglected terms
+//! are O(theta^3), the exponent is 1/(1+q), and the full-equation solver
+//! reduces to the small-theta one.
+
+mod common;
+use common::*;
+use shearfree::characteristics::CharacteristicSolver;
+use shearfree::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::expr::Params;
+use shearfree::field::ScalarField;
+use shearfree::foliation::AngleField;
+use shearfree::frame::seed2;
+use shearfree::geometry::Geometry::Planar;
+use shearfree::residual::residual_at;
+use shearfree::small_theta::*;
+
+#[test]
+fn eq_res_solves_eq_30_to_rounding() {
+    let mut rng = Rng(30);
+    for _ in 0..500 {
+        let q = rng.uniform(0.1, 4.0);
+        let h = rng.uniform(0.5, 2.0);
+        let field = ResField { q, height: h };
+        let (x, z) = (rng.uniform(-0.5, 0.5) * h, rng.uniform(0.01, 0.95) * h);
+        let (xd, zd) = seed2(x, z);
+        let (r, scale) = eq30_residual(field.value(xd, zd), z, q, h);
+        assert!(
+            r.abs() <= 1e-12 * scale,
+            "q {q}, ({x}, {z}): {r:e} of {scale:e}"
+        );
+    }
+}
+
+#[test]
+fn eq_res_misses_eq_full_by_the_next_order_in_theta() {
+    // At fixed z, theta is proportional to x: the eq:full residual of eq:res must
+    // fall like theta^3 (the retained terms are O(theta)).
+    for q in [0.5, 1.5, 3.0] {
+        let field = AngleField(ResField { q, height: 1.0 });
+        let mu = quadratic_mu(q).unwrap();
+        for z in [0.1, 0.4, 0.7] {
+            let xs = [1e-1, 3e-2, 1e-2, 3e-3];
+            let mut lt = Vec::new();
+            let mut lr = Vec::new();
+            for x in xs {
+                let (r, _) = full_residual_at(&field, &mu, 1.0, x, z).unwrap();
+                let t: f64 = ResField { q, height: 1.0 }.value(x, z);
+                lt.push(t.abs().ln());
+                lr.push(r.abs().ln());
+            }
+            let slope = shearfree::family_scan::fit_slope(&lt, &lr);
+            assert!(
+                (slope - 3.0).abs() < 0.05,
+                "q {q}, z {z}: |eq:full residual| ~ theta^{slope}"
+            );
+        }
+    }
+}
+
+#[test]
+fn eq_full_is_the_e2_balance_divided_by_mu_p() {
+    // With nu = 1 and hydrostatic P, eq:full is R2 / (mu P): check it on a field
+    // that solves neither.
+    let fol = AngleField(expr("0.3*sin(2*x) + 0.2*z*x", &["x", "z"]));
+    let mu_src = "0.5*(1 - 0.8*theta^2)";
+    let law = Constitutive::from_formulas(
+        Planar,
+        LawFormulas {
+            mu: mu_src,
+            nu: "1",
+            pressure: "hydrostatic",
+        },
+        1.0,
+        BodyForce {
+            rho_g: 1.0,
+            incline: 0.0,
+        },
+        &Params::new(),
+    )
+    .unwrap();
+    let mu = expr(mu_src, &["theta"]);
+    let mut rng = Rng(2);
+    for _ in 0..50 {
+        let (x, z) = (rng.uniform(-1.0, 1.0), rng.uniform(0.05, 0.9));
+        let v = residual_at(Planar, &fol, &law, x, z).unwrap();
+        let (full, _) = full_residual_at(&fol, &mu, 1.0, x, z).unwrap();
+        let mu_v = v.stress[2] / v.stress[1];
+        assert!((v.residual[1] / (mu_v * (1.0 - z)) - full).abs() < 1e-12 * (1.0 + full.abs()));
+    }
+}
+
+#[test]
+fn fitted_exponent_is_one_over_one_plus_q() {
+    for q in [0.5, 1.0, 1.5, 3.0] {
+        let r = small_theta_analysis(&SmallThetaOptions::new(q));
+        let fit = r.fitted_exponent.expect("curves reach the fit range");
+        assert!((fit - 1.0 / (1.0 + q)).abs() < 0.02, "q {q}: {fit}");
+        // The fit range is inside the small-z, small-theta region, and reported.
+        assert!(r.fit_range[1] <= 0.02 * r.height && r.fit_range[0] > 0.0);
+        assert!(
+            r.max_theta_in_fit <= 0.05,
+            "theta up to {}",
+            r.max_theta_in_fit
+        );
+        assert_eq!(r.curves.len(), 3);
+    }
+}
+
+#[test]
+fn full_solver_reduces_to_small_theta_and_solves_eq_full() {
+    let q = 1.5;
+    let res = ResField { q, height: 1.0 };
+    let mu = quadratic_mu(q).unwrap();
+    let solver = CharacteristicSolver {
+        mu: mu.clone(),
+        height: 1.0,
+        zb: 0.01,
+        boundary: res,
+        tol: 1e-12,
+    };
+    let mut devs = Vec::new();
+    for x in [1e-2, 1e-3] {
+        let mut worst = 0.0f64;
+        for z in [0.2, 0.5, 0.8] {
+            let (jet, _) = solver.jet(x, z, x).unwrap();
+            let small: f64 = res.value(x, z);
+            worst = worst.max((jet.re / small - 1.0).abs());
+            // Its eq:full residual, from the independent AD residual, is at the
+            // integrator's tolerance.
+            let (r, scale) = full_residual(jet, z, &mu, 1.0).unwrap();
+            assert!(
+                r.abs() <= 1e-9 * scale,
+                "eq:full residual {r:e} (scale {scale:e})"
+            );
+        }
+        devs.push(worst);
+    }
+    // theta 10x smaller: the relative difference falls like theta^2 (x100).
+    assert!(devs[1] < devs[0] / 50.0, "{devs:?}");
+    assert!(devs[1] < 1e-4, "{devs:?}");
+    // With q theta^2 -> 0 by q -> 0 at fixed theta, too.
+    let near = CharacteristicSolver {
+        mu: quadratic_mu(1e-6).unwrap(),
+        height: 1.0,
+        zb: 0.01,
+        boundary: ResField {
+            q: 1e-6,
+            height: 1.0,
+        },
+        tol: 1e-12,
+    };
+    let (jet, _) = near.jet(1e-3, 0.5, 1e-3).unwrap();
+    let small: f64 = ResField {
+        q: 1e-6,
+        height: 1.0,
+    }
+    .value(1e-3, 0.5);
+    assert!((jet.re / small - 1.0).abs() < 1e-4);
+}
+
+#[test]
+fn breakdowns_are_reported_not_papered_over() {
+    let q = 1.5;
+    let res = ResField { q, height: 1.0 };
+    let solver = CharacteristicSolver {
+        mu: quadratic_mu(q).unwrap(),
+        height: 1.0,
+        zb: 0.01,
+        boundary: res,
+        tol: 1e-10,
+    };
+    use shearfree::characteristics::Breakdown;
+    assert!(matches!(
+        solver.jet(0.01, 1.0, 0.01),
+        Err(Breakdown::Surface { .. })
+    ));
+    assert!(matches!(
+        solver.jet(0.01, 0.005, 0.01),
+        Err(Breakdown::BelowData { .. })
+    ));
+    // x = 0.5 at mid-height is still reached (from x0 ~ 0.005); x = 2 lies beyond
+    // the fan: the characteristics that would get there turn horizontal first.
+    assert!(solver.jet(0.5, 0.5, 0.5).is_ok());
+    assert!(matches!(
+        solver.jet(2.0, 0.5, 2.0),
+        Err(Breakdown::Horizontal { .. })
+    ));
+    let c = compare_full(
+        &SmallThetaOptions::new(q),
+        &quadratic_mu(q).unwrap(),
+        &[0.02, 0.2],
+    );
+    assert!(!c.breakdowns.is_empty());
+    // Curves with larger theta deviate more from the small-theta ones.
+    assert!(c.curves[1].max_rel_deviation > 10.0 * c.curves[0].max_rel_deviation);
+    assert!((c.fitted_exponent.unwrap() - 0.4).abs() < 0.02);
+}
+
+#[test]
+fn small_theta_json_snapshot() {
+    let r = small_theta_analysis(&SmallThetaOptions::new(1.5));
+    let mut v = serde_json::json!({
+        "q": r.q,
+        "fitted_exponent": r.fitted_exponent,
+        "expected_exponent": r.expected_exponent,
+        "fit_range": r.fit_range,
+        "max_theta_in_fit": r.max_theta_in_fit,
+        "curves": r.curves.iter().map(|c| serde_json::json!({
+            "start": c.curve.start,
+            "fitted_exponent": c.fitted_exponent,
+            "points": c.curve.points.iter().step_by(80).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+    });
+    round_json(&mut v, 4);
+    snapshot_settings().bind(|| insta::assert_json_snapshot!("small_theta_q1.5", v));
+}
