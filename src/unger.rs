@@ -280,8 +280,12 @@ pub fn fenistein_rc(height: f64, rs: f64) -> f64 {
 /// straight into the singular surface. Returns r'(z) at the last step it
 /// reached; used to show why the solver starts on the series at the surface.
 pub fn naive_slope_at_surface(height: f64, rs: f64, slope0: f64, steps: usize) -> f64 {
-    let dz = height / steps as f64;
-    let (mut z, mut r, mut p) = (0.0, rs, slope0);
+    alpha_rk4(height, 0.0, rs, slope0, height / steps as f64, steps).1
+}
+
+/// `steps` classical RK4 steps of size `dz` for `eq:alpha` from (z, r, r');
+/// returns (r, r') at the end.
+fn alpha_rk4(height: f64, mut z: f64, mut r: f64, mut p: f64, dz: f64, steps: usize) -> (f64, f64) {
     let f = |z: f64, r: f64, p: f64| alpha_rhs(z, r, p, height);
     for _ in 0..steps {
         let k1 = (p, f(z, r, p));
@@ -298,7 +302,7 @@ pub fn naive_slope_at_surface(height: f64, rs: f64, slope0: f64, steps: usize) -
         p += dz / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
         z += dz;
     }
-    p
+    (r, p)
 }
 
 /// Unger's centre curve as a smooth function r0(z) that AD can differentiate:
@@ -334,28 +338,10 @@ impl CenterCurve {
             .partition_point(|n| n.0 <= z)
             .saturating_sub(1)
             .min(self.nodes.len().saturating_sub(2));
-        let (z0, mut r, mut p) = self.nodes[idx];
+        let (z0, r, p) = self.nodes[idx];
         let total = z - z0;
         let n = ((total.abs() / (self.height * 1e-4)).ceil() as usize).max(1);
-        let h = total / n as f64;
-        let mut zz = z0;
-        let f = |z: f64, r: f64, p: f64| alpha_rhs(z, r, p, self.height);
-        for _ in 0..n {
-            let k1 = (p, f(zz, r, p));
-            let k2 = (
-                p + 0.5 * h * k1.1,
-                f(zz + 0.5 * h, r + 0.5 * h * k1.0, p + 0.5 * h * k1.1),
-            );
-            let k3 = (
-                p + 0.5 * h * k2.1,
-                f(zz + 0.5 * h, r + 0.5 * h * k2.0, p + 0.5 * h * k2.1),
-            );
-            let k4 = (p + h * k3.1, f(zz + h, r + h * k3.0, p + h * k3.1));
-            r += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-            p += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
-            zz += h;
-        }
-        (r, p)
+        alpha_rk4(self.height, z0, r, p, total / n as f64, n)
     }
 }
 
