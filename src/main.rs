@@ -54,6 +54,24 @@ enum Command {
     Tension(TensionArgs),
     /// Orientation-dependent friction: eq:30, its solution eq:res, the exponent 1/(1+q), eq:full.
     SmallTheta(SmallThetaArgs),
+    /// Run a scene file: derive the balance equations symbolically and verify every step.
+    Derive(DeriveArgs),
+}
+
+#[derive(Args)]
+#[command(
+    after_help = "Example:\n  shearfree derive derivations/couette-constant-mu.toml\n\n\
+The files in derivations/ reproduce the results of the reference; docs/derivations.md explains the format."
+)]
+struct DeriveArgs {
+    /// The scene file (TOML).
+    file: PathBuf,
+    /// Print the equations in LaTeX.
+    #[arg(long)]
+    latex: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -322,6 +340,7 @@ fn main() -> ExitCode {
         Command::FamilyScan(a) => family_scan_cmd(a),
         Command::Tension(a) => tension_cmd(a),
         Command::SmallTheta(a) => small_theta_cmd(a),
+        Command::Derive(a) => derive_cmd(a),
     };
     match result {
         Ok(code) => code,
@@ -699,4 +718,15 @@ fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
         print!("{}", report::small_theta_text(&rep, &full));
     }
     Ok(status(rep.fitted_exponent.is_some()))
+}
+
+fn derive_cmd(a: DeriveArgs) -> Result<ExitCode, Error> {
+    let scene = shearfree::scene::Scene::load(&a.file)?;
+    let rep = shearfree::derivation::run(&scene)?;
+    if a.json {
+        println!("{}", to_json(&rep)?);
+    } else {
+        print!("{}", shearfree::derivation::render(&rep, a.latex));
+    }
+    Ok(status(rep.pass))
 }

@@ -458,3 +458,58 @@ fn small_theta_cli_json_and_figure() {
         Some(2)
     );
 }
+
+#[test]
+fn derive_command() {
+    let f = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/derivations/couette-constant-mu.toml"
+    );
+    let o = run(&["derive", f]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stdout(&o).contains("r'' = (1 + r'^2) (2/r + r'/(H - z))"));
+    let o = run(&["derive", f, "--latex"]);
+    assert!(
+        stdout(&o).contains("\\kappa_1 = \\frac{2 \\cos\\theta}{r}"),
+        "{}",
+        stdout(&o)
+    );
+    let o = run(&["derive", f, "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["pass"], true);
+    assert!(v["steps"].as_array().unwrap().len() >= 5);
+    assert!(v["checks"][0]["figure"].is_string());
+    // A failing check exits 1; bad files exit 2 and name the file.
+    let dir = std::env::temp_dir().join(format!("shearfree-derive-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let wrong = dir.join("wrong.toml");
+    let src = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/derivations/inclined-plane.toml"
+    ))
+    .unwrap();
+    std::fs::write(&wrong, src.replace("mu = \"tan(beta)\"", "mu = \"0.3\"")).unwrap();
+    assert_eq!(
+        run(&["derive", wrong.to_str().unwrap()]).status.code(),
+        Some(1)
+    );
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "title = \"t\"\ngeometry = \"planar\"\ngrid = \"0:1:2,0:1:2\"\nfoo = 1\n[foliation]\nomega = \"z\"\n").unwrap();
+    let o = run(&["derive", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("bad.toml:4") && stderr(&o).contains("foo"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run(&["derive", dir.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("directory"));
+    let o = run(&["derive", dir.join("missing.toml").to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    std::fs::write(&bad, [0xff, 0xfe, 0x00]).unwrap();
+    let o = run(&["derive", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("UTF-8"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
