@@ -36,7 +36,17 @@ impl BodyForce {
     /// (e1 . e_z = cos(theta), e3 . e_z = sin(theta)).
     pub fn along_frame(&self, theta: f64) -> [f64; 3] {
         let (s, c) = theta.sin_cos();
-        let (sb, cb) = self.incline.sin_cos();
+        self.along_frame_sc(s, c)
+    }
+
+    /// F along (e1, e2, e3) from (sin(theta), cos(theta)).
+    #[inline]
+    pub fn along_frame_sc(&self, s: f64, c: f64) -> [f64; 3] {
+        let (sb, cb) = if self.incline == 0.0 {
+            (0.0, 1.0)
+        } else {
+            self.incline.sin_cos()
+        };
         [-self.rho_g * cb * c, -self.rho_g * sb, -self.rho_g * cb * s]
     }
 }

@@ -82,8 +82,9 @@ impl ScalarField for DemoOmega {
     fn value<D: DualNum<Primitive = f64> + Copy>(&self, r: D, z: D) -> D {
         let s = &self.0;
         let rc = (-(z / s.rs).powf(2.5) + 1.0) * s.rs;
-        let w = ((z + s.z0) / s.height).powf(0.4) * s.w0;
-        special::erfc((r - rc) / w) * 0.5
+        // 1/W = ((z + z0)/H)^(-0.4) / W0: a power instead of a division.
+        let w_inv = ((z + s.z0) / s.height).powf(-0.4) * (1.0 / s.w0);
+        special::erfc((r - rc) * w_inv) * 0.5
     }
 }
 

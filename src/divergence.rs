@@ -41,7 +41,7 @@ pub fn frame_and_stress<F: Foliation, S: StressModel>(
 ) -> Result<(ShearFreeFrame, StressJet), Undefined> {
     ShearFreeFrame::check_point(geometry, h, z)?;
     let (hd, zd) = seed2(h, z);
-    let theta: Jet2 = foliation.theta(hd, zd)?;
+    let theta: Jet2 = foliation.theta_jet(h, z)?;
     let frame = ShearFreeFrame::from_theta(geometry, [h, z], theta)?;
     let s = stress.components(hd, zd, theta);
     let jet = StressJet {
@@ -67,16 +67,40 @@ pub fn frame_and_stress<F: Foliation, S: StressModel>(
 ///  dP/dx^3 + (P - P') kappa1];
 /// in the planar scene the 1/r terms are absent.
 pub fn div_closed_form(frame: &ShearFreeFrame, stress: &StressJet) -> [f64; 3] {
-    let [pp, p, tau] = stress.value;
-    let (s, c) = frame.theta.sin_cos();
-    let inv_r = match frame.geometry {
-        Geometry::Axisymmetric => 1.0 / frame.coords[0],
+    eq18(
+        frame.geometry,
+        frame.coords[0],
+        frame.theta.sin_cos(),
+        [frame.kappa1, frame.kappa3],
+        stress.value,
+        [
+            frame.d(0, stress.grad[0]),
+            frame.d(2, stress.grad[2]),
+            frame.d(2, stress.grad[1]),
+        ],
+    )
+}
+
+/// The left-hand sides of eq. (18) from (sin(theta), cos(theta)), the
+/// curvatures, the stress values and the three frame derivatives it needs,
+/// [dP'/dx^1, dtau/dx^3, dP/dx^3]; `h` is r in the axisymmetric scene.
+#[inline]
+pub fn eq18(
+    geometry: Geometry,
+    h: f64,
+    (s, c): (f64, f64),
+    kappa: [f64; 2],
+    [pp, p, tau]: [f64; 3],
+    d: [f64; 3],
+) -> [f64; 3] {
+    let inv_r = match geometry {
+        Geometry::Axisymmetric => 1.0 / h,
         Geometry::Planar => 0.0,
     };
     [
-        frame.d(0, stress.grad[0]) + (p - pp) * (frame.kappa3 - s * inv_r),
-        frame.d(2, stress.grad[2]) + (frame.kappa1 - 2.0 * c * inv_r) * tau,
-        frame.d(2, stress.grad[1]) + (p - pp) * frame.kappa1,
+        d[0] + (p - pp) * (kappa[1] - s * inv_r),
+        d[1] + (kappa[0] - 2.0 * c * inv_r) * tau,
+        d[2] + (p - pp) * kappa[0],
     ]
 }
 

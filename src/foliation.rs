@@ -18,14 +18,47 @@
 use crate::error::Undefined;
 use crate::expr::Expr;
 use crate::field::ScalarField;
+use crate::frame::{seed2, Jet2};
 use crate::special;
 use nalgebra::{Const, U1};
-use num_dual::{Dual, Dual64, DualNum, DualSVec};
+use num_dual::{Derivative, Dual, Dual2SVec64, Dual64, DualNum, DualSVec};
 
 /// A foliation of the scene by shear-free sheets.
 pub trait Foliation {
     /// The sheet angle theta at (h, z), with as many derivatives as `D` carries.
     fn theta<D: DualNum<Primitive = f64> + Copy>(&self, h: D, z: D) -> Result<D, Undefined>;
+
+    /// theta with its gradient in (h, z): what the frame, the curvatures and
+    /// eq. (18) need. The default evaluates [`Foliation::theta`] with a
+    /// first-order dual; level sets override it with one evaluation of omega
+    /// as a flat second-order dual (value, gradient, Hessian).
+    fn theta_jet(&self, h: f64, z: f64) -> Result<Jet2, Undefined> {
+        let (hd, zd) = seed2(h, z);
+        self.theta(hd, zd)
+    }
+}
+
+/// grad omega = (g_h, g_z): checked and rescaled by a power of two (exact),
+/// so that the angle's derivatives, which involve |grad omega|^2, neither
+/// underflow nor overflow. Returns the scale factor k.
+fn gradient_scale(gh: f64, gz: f64) -> Result<f64, Undefined> {
+    let scale = gh.abs().max(gz.abs());
+    if !scale.is_finite() || gh.is_nan() || gz.is_nan() {
+        return Err(Undefined::NonFinite {
+            what: "grad omega".into(),
+        });
+    }
+    if scale == 0.0 {
+        return Err(Undefined::DegenerateGradient);
+    }
+    if scale < GRADIENT_UNDERFLOW {
+        return Err(Undefined::GradientUnderflow { magnitude: scale });
+    }
+    // 2^-e with e the binary exponent of `scale` (a normal number here), built
+    // from its bits: exact, and much cheaper than powi(log2).
+    let e = ((scale.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+    let biased = (1023 - e).clamp(1, 2046) as u64;
+    Ok(f64::from_bits(biased << 52))
 }
 
 /// Sheets as the level sets of omega(h, z) (in the Couette cell, omega is the
@@ -59,22 +92,30 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         let w = self.0.value(hh, zz);
         let g = w.eps.unwrap_generic(Const::<2>, U1);
         let (gh, gz) = (g[0], g[1]);
-        let scale = gh.re().abs().max(gz.re().abs());
-        if !scale.is_finite() || gh.re().is_nan() || gz.re().is_nan() {
-            return Err(Undefined::NonFinite {
-                what: "grad omega".into(),
-            });
-        }
-        if scale == 0.0 {
-            return Err(Undefined::DegenerateGradient);
-        }
-        if scale < GRADIENT_UNDERFLOW {
-            return Err(Undefined::GradientUnderflow { magnitude: scale });
-        }
-        // Rescale by a power of two (exact) so that atan2's derivatives,
-        // which involve |grad omega|^2, neither underflow nor overflow.
-        let k = 2f64.powi(-scale.log2().round() as i32);
+        let k = gradient_scale(gh.re(), gz.re())?;
         Ok(special::atan2(gz * k, -gh * k))
+    }
+
+    fn theta_jet(&self, h: f64, z: f64) -> Result<Jet2, Undefined> {
+        // One evaluation of omega with value, gradient and Hessian by AD; then
+        // the chain rule of theta = atan2(y, x), y = d_z omega, x = -d_h omega:
+        // d theta = (x dy - y dx)/(x^2 + y^2).
+        let hh = Dual2SVec64::<2>::from_re(h).derivative(0);
+        let zz = Dual2SVec64::<2>::from_re(z).derivative(1);
+        let w = self.0.value(hh, zz);
+        let g = w.v1.unwrap_generic(U1, Const::<2>);
+        let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
+        let k = gradient_scale(g[0], g[1])?;
+        let (gh, gz) = (g[0] * k, g[1] * k);
+        let (hhh, hhz, hzz) = (hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k);
+        let n2 = gh * gh + gz * gz;
+        let theta = gz.atan2(-gh);
+        let t_h = (-gh * hhz + gz * hhh) / n2;
+        let t_z = (-gh * hzz + gz * hhz) / n2;
+        Ok(Jet2::new(
+            theta,
+            Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
+        ))
     }
 }
 
@@ -253,6 +294,14 @@ impl Foliation for FoliationSpec {
             FoliationSpec::Level(l) => l.theta(h, z),
             FoliationSpec::Angle(a) => a.theta(h, z),
             FoliationSpec::Family(f) => f.theta(h, z),
+        }
+    }
+
+    fn theta_jet(&self, h: f64, z: f64) -> Result<Jet2, Undefined> {
+        match self {
+            FoliationSpec::Level(l) => l.theta_jet(h, z),
+            FoliationSpec::Angle(a) => a.theta_jet(h, z),
+            FoliationSpec::Family(f) => f.theta_jet(h, z),
         }
     }
 }

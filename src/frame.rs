@@ -100,8 +100,7 @@ impl ShearFreeFrame {
         z: f64,
     ) -> Result<Self, Undefined> {
         Self::check_point(geometry, h, z)?;
-        let (hd, zd) = seed2(h, z);
-        let theta = foliation.theta(hd, zd)?;
+        let theta = foliation.theta_jet(h, z)?;
         Self::from_theta(geometry, [h, z], theta)
     }
 

@@ -22,6 +22,7 @@
 
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod characteristics;
 pub mod check;
 pub mod constitutive;

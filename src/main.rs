@@ -56,6 +56,41 @@ enum Command {
     SmallTheta(SmallThetaArgs),
     /// Run a scene file: derive the balance equations symbolically and verify every step.
     Derive(DeriveArgs),
+    /// Speed against accuracy: AD, hand-written derivatives, finite differences, JAX, SymPy.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+#[command(
+    after_help = "Runs W1 (frame pipeline, 1e6 points), W2 (Cartesian check, 2e5 points) and W3 \
+(3000 x 3000 streamed grid summary) for every method, and the JAX and SymPy peers when python3 has \
+them (`python3 -m pip install jax sympy scipy numpy`). Takes a few minutes; --quick about a tenth."
+)]
+struct BenchArgs {
+    /// Smaller workloads.
+    #[arg(long)]
+    quick: bool,
+    /// Print the JSON report.
+    #[arg(long)]
+    json: bool,
+    /// Write the speed-against-accuracy chart to FILE.
+    #[arg(long, value_name = "FILE")]
+    svg: Option<PathBuf>,
+    /// Skip the Python peers.
+    #[arg(long)]
+    no_peers: bool,
+    /// (internal) run one measurement and print its JSON line.
+    #[arg(long, hide = true)]
+    worker: Option<String>,
+    /// (internal) where the worker writes its output sample.
+    #[arg(long, hide = true)]
+    worker_out: Option<PathBuf>,
+    /// (internal) repetitions.
+    #[arg(long, hide = true, default_value_t = 3)]
+    reps: usize,
+    /// (internal) output rows the worker writes.
+    #[arg(long, hide = true, default_value_t = 0)]
+    sample: usize,
 }
 
 #[derive(Args)]
@@ -341,6 +376,7 @@ fn main() -> ExitCode {
         Command::Tension(a) => tension_cmd(a),
         Command::SmallTheta(a) => small_theta_cmd(a),
         Command::Derive(a) => derive_cmd(a),
+        Command::Bench(a) => bench_cmd(a),
     };
     match result {
         Ok(code) => code,
@@ -729,4 +765,44 @@ fn derive_cmd(a: DeriveArgs) -> Result<ExitCode, Error> {
         print!("{}", shearfree::derivation::render(&rep, a.latex));
     }
     Ok(status(rep.pass))
+}
+
+fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
+    use shearfree::bench::suite::{run_bench, table, BenchConfig};
+    if let Some(spec) = &a.worker {
+        let job =
+            serde_json::from_str(spec).map_err(|e| Error::Invalid(format!("--worker: {e}")))?;
+        let out = shearfree::bench::run_job(job, a.reps, a.worker_out.as_deref(), a.sample)?;
+        println!(
+            "{}",
+            serde_json::to_string(&out).map_err(|e| Error::Invalid(e.to_string()))?
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let mut cfg = if a.quick {
+        BenchConfig::quick()
+    } else {
+        BenchConfig::full()
+    };
+    cfg.peers = !a.no_peers;
+    let exe = std::env::current_exe()
+        .map_err(|e| Error::Invalid(format!("cannot find this binary: {e}")))?;
+    let dir = std::env::temp_dir().join(format!("shearfree-bench-{}", std::process::id()));
+    let mut log = |m: &str| eprintln!("bench: {m}");
+    let result = run_bench(&cfg, &exe, &dir, &mut log);
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut v = result?;
+    let chart = v
+        .as_object_mut()
+        .and_then(|o| o.remove("chart_svg"))
+        .and_then(|c| c.as_str().map(String::from));
+    if let (Some(path), Some(svg)) = (&a.svg, chart) {
+        write_atomic(path, svg.as_bytes())?;
+    }
+    if a.json {
+        println!("{}", to_json(&v)?);
+    } else {
+        print!("{}", table(&v));
+    }
+    Ok(ExitCode::SUCCESS)
 }

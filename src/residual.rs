@@ -2,11 +2,13 @@
 //! divergence from eq. (18) and the stress from a constitutive law; the
 //! derivatives of mu(theta(x)) and nu(theta(x)) come from AD.
 
-use crate::constitutive::Constitutive;
-use crate::divergence::{div_closed_form, frame_and_stress};
+use crate::constitutive::{BodyForce, Constitutive};
+use crate::divergence::eq18;
 use crate::error::Undefined;
 use crate::foliation::Foliation;
+use crate::frame::{grad2, seed2, ShearFreeFrame};
 use crate::geometry::Geometry;
+use crate::stress::StressModel;
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -84,7 +86,7 @@ pub struct ResidualReport {
     pub summary: ResidualSummary,
 }
 
-/// R = div(sigma) - F at (h, z).
+/// R = div(sigma) - F at (h, z) for a constitutive law.
 pub fn residual_at<F: Foliation>(
     geometry: Geometry,
     foliation: &F,
@@ -92,17 +94,58 @@ pub fn residual_at<F: Foliation>(
     h: f64,
     z: f64,
 ) -> Result<ResidualValues, Undefined> {
-    let (frame, jet) = frame_and_stress(geometry, foliation, law, h, z)?;
-    let div = div_closed_form(&frame, &jet);
-    let f = law.body.along_frame(frame.theta);
+    residual_with(geometry, foliation, law, law.body, h, z)
+}
+
+/// R = div(sigma) - F at (h, z) for any stress model and body force, with
+/// only what eq. (18) needs: theta and its gradient, kappa1, kappa3 and the
+/// stress jet (no connection table, no frame vectors).
+pub fn residual_with<F: Foliation, S: StressModel>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    h: f64,
+    z: f64,
+) -> Result<ResidualValues, Undefined> {
+    ShearFreeFrame::check_point(geometry, h, z)?;
+    let (hd, zd) = seed2(h, z);
+    let theta = foliation.theta_jet(h, z)?;
+    let gt = grad2(theta);
+    if !(theta.re.is_finite() && gt[0].is_finite() && gt[1].is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "theta or its gradient".into(),
+        });
+    }
+    let (s, c) = theta.re.sin_cos();
+    let d1 = |g: [f64; 2]| s * g[0] + c * g[1];
+    let d3 = |g: [f64; 2]| -c * g[0] + s * g[1];
+    let (kappa1, kappa3) = (d1(gt), d3(gt));
+    let st = stress.components(hd, zd, theta);
+    let value = [st[0].re, st[1].re, st[2].re];
+    let (gpp, gp, gtau) = (grad2(st[0]), grad2(st[1]), grad2(st[2]));
+    let div = eq18(
+        geometry,
+        h,
+        (s, c),
+        [kappa1, kappa3],
+        value,
+        [d1(gpp), d3(gtau), d3(gp)],
+    );
+    let f = body.along_frame_sc(s, c);
     let residual = [div[0] - f[0], div[1] - f[1], div[2] - f[2]];
+    if !residual.iter().all(|v| v.is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "the stress or its gradient".into(),
+        });
+    }
     let norm = residual.iter().map(|v| v * v).sum::<f64>().sqrt();
-    let rho_g = law.body.rho_g.abs();
+    let rho_g = body.rho_g.abs();
     Ok(ResidualValues {
-        theta: frame.theta,
-        kappa1: frame.kappa1,
-        kappa3: frame.kappa3,
-        stress: jet.value,
+        theta: theta.re,
+        kappa1,
+        kappa3,
+        stress: value,
         residual,
         norm,
         relative: (rho_g > 0.0).then(|| norm / rho_g),

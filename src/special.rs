@@ -11,7 +11,12 @@ use num_dual::DualNum;
 
 const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
 
+/// Highest derivative order these functions carry (num-dual's types go to 3;
+/// nesting adds orders, so allow some headroom).
+const MAX_ORDER: usize = 15;
+
 /// Horner evaluation of `sum_k c[k] dx^k` where `c[k]` already contains `1/k!`.
+#[inline]
 fn taylor<D: DualNum<Primitive = f64> + Copy>(coeffs: &[f64], dx: D) -> D {
     let mut acc = D::from(coeffs[coeffs.len() - 1]);
     for &c in coeffs[..coeffs.len() - 1].iter().rev() {
@@ -20,13 +25,16 @@ fn taylor<D: DualNum<Primitive = f64> + Copy>(coeffs: &[f64], dx: D) -> D {
     acc
 }
 
-/// Taylor coefficients `erf^(k)(x0)/k!` for `k = 0..=n`, with `erf(x0)`
-/// supplied by the caller (so erfc can pass its own accurate value).
-fn erf_coefficients(x0: f64, value: f64, sign: f64, n: usize) -> Vec<f64> {
-    let mut c = Vec::with_capacity(n + 1);
-    c.push(value);
+/// Taylor coefficients `erf^(k)(x0)/k!` for `k = 0..=n` (n <= MAX_ORDER),
+/// with `erf(x0)` supplied by the caller (so erfc can pass its own accurate
+/// value); written into a stack array, returned with the count used.
+#[inline]
+fn erf_coefficients(x0: f64, value: f64, sign: f64, n: usize) -> ([f64; MAX_ORDER + 1], usize) {
+    let n = n.min(MAX_ORDER);
+    let mut c = [0.0; MAX_ORDER + 1];
+    c[0] = value;
     if n == 0 {
-        return c;
+        return (c, 1);
     }
     // erf^(k+1)(x) = 2/sqrt(pi) (-1)^k H_k(x) exp(-x^2), physicists' Hermite H_k.
     let g = TWO_OVER_SQRT_PI * (-x0 * x0).exp();
@@ -35,27 +43,27 @@ fn erf_coefficients(x0: f64, value: f64, sign: f64, n: usize) -> Vec<f64> {
     for k in 0..n {
         factorial *= (k + 1) as f64;
         let parity = if k % 2 == 0 { 1.0 } else { -1.0 };
-        c.push(sign * g * parity * h / factorial);
+        c[k + 1] = sign * g * parity * h / factorial;
         let h_next = 2.0 * x0 * h - 2.0 * k as f64 * h_prev;
         h_prev = h;
         h = h_next;
     }
-    c
+    (c, n + 1)
 }
 
 /// The error function erf(x), exact to every order of the dual number `D`.
 pub fn erf<D: DualNum<Primitive = f64> + Copy>(x: D) -> D {
     let x0 = x.re();
-    let c = erf_coefficients(x0, libm::erf(x0), 1.0, D::NDERIV);
-    taylor(&c, x - x0)
+    let (c, n) = erf_coefficients(x0, libm::erf(x0), 1.0, D::NDERIV);
+    taylor(&c[..n], x - x0)
 }
 
 /// The complementary error function erfc(x) = 1 - erf(x), exact to every order
 /// of `D`; its value is computed directly (no cancellation in the tail x >> 1).
 pub fn erfc<D: DualNum<Primitive = f64> + Copy>(x: D) -> D {
     let x0 = x.re();
-    let c = erf_coefficients(x0, libm::erfc(x0), -1.0, D::NDERIV);
-    taylor(&c, x - x0)
+    let (c, n) = erf_coefficients(x0, libm::erfc(x0), -1.0, D::NDERIV);
+    taylor(&c[..n], x - x0)
 }
 
 /// The angle of the vector (x, y), atan2(y, x), with derivatives that stay

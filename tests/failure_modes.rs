@@ -1,0 +1,197 @@
+//! Where methods lose accuracy or break, and how the tool says so.
+
+mod common;
+use common::*;
+use shearfree::bench::{closed_form, fd, points, reference, zone_u};
+use shearfree::demo::DemoScene;
+use shearfree::error::Undefined;
+use shearfree::foliation::Foliation;
+use shearfree::frame::ShearFreeFrame;
+use shearfree::geometry::Geometry::{Axisymmetric, Planar};
+
+fn fd_error(h: f64, pts: &[[f64; 2]], refs: &[[f64; 6]], col: usize) -> f64 {
+    let s = DemoScene::default();
+    let norm = refs.iter().map(|r| r[col].abs()).fold(0.0, f64::max);
+    pts.iter()
+        .zip(refs)
+        .filter_map(|(p, r)| {
+            fd::w1_point(&s, 1.0, h, p[0], p[1]).map(|o| (o[col] - r[col]).abs() / norm)
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn finite_differences_have_a_v_curve_and_second_derivatives_are_worse() {
+    // In the shear zone, where FD works at all.
+    let pts: Vec<[f64; 2]> = points(4000)
+        .into_iter()
+        .filter(|p| zone_u(*p).abs() < 2.0)
+        .take(300)
+        .collect();
+    let refs = reference(&pts);
+    let hs: Vec<f64> = (1..=10).map(|k| 10f64.powi(-k)).collect();
+    let theta: Vec<f64> = hs.iter().map(|&h| fd_error(h, &pts, &refs, 0)).collect();
+    let kappa: Vec<f64> = hs.iter().map(|&h| fd_error(h, &pts, &refs, 1)).collect();
+    let best = |e: &[f64]| {
+        e.iter().cloned().enumerate().fold(
+            (0, f64::INFINITY),
+            |a, (i, v)| if v < a.1 { (i, v) } else { a },
+        )
+    };
+    let (it, et) = best(&theta);
+    let (ik, ek) = best(&kappa);
+    // V shape: truncation error on the large-h side, round-off on the small-h side.
+    assert!(
+        it > 0 && it < hs.len() - 1,
+        "theta: best step at the edge, {theta:?}"
+    );
+    assert!(
+        theta[0] > 100.0 * et && theta[hs.len() - 1] > 100.0 * et,
+        "{theta:?}"
+    );
+    // First derivatives (theta) do better than second (kappa1), and at a smaller step.
+    assert!(ek > 10.0 * et, "theta {et:e}, kappa1 {ek:e}");
+    assert!(
+        hs[ik] >= hs[it],
+        "kappa1's best step {} is below theta's {}",
+        hs[ik],
+        hs[it]
+    );
+    // Round-off of second differences ~ eps/h^2: at h = 1e-10 kappa is garbage.
+    assert!(kappa[9] > 1.0);
+}
+
+#[test]
+fn finite_differences_fail_in_the_erfc_tails_where_ad_does_not() {
+    // Far outside the zone omega saturates to 0 or 1 in f64, the differences vanish
+    // and FD has no direction at all; AD still gets the derivatives from erfc'.
+    let s = DemoScene::default();
+    let p = [0.5, 0.05];
+    assert!(zone_u(p).abs() > 10.0);
+    assert!(fd::w1_point(&s, 1.0, 1e-5, p[0], p[1]).is_none());
+    let ad = ShearFreeFrame::at(
+        Axisymmetric,
+        &shearfree::foliation::LevelSet(s.omega()),
+        p[0],
+        p[1],
+    )
+    .unwrap();
+    let exact = reference(&[p])[0];
+    assert!(
+        (ad.theta - exact[0]).abs() < 1e-14
+            && (ad.kappa1 - exact[1]).abs() < 1e-12 * exact[1].abs().max(1.0)
+    );
+}
+
+#[test]
+fn gradient_underflow_in_the_erfc_tails_is_detected_and_the_argument_fixes_it() {
+    let g = Axisymmetric;
+    // omega = 0.5 erfc((r - 1)/0.02): at r = 1.53, u = 26.5, |grad omega| ~ 1e-305 (subnormal range);
+    // at r = 1.6, u = 30, it underflows to 0.
+    let erfc = foliation("omega", "0.5*erfc((r - 1)/0.02)", g);
+    let under = ShearFreeFrame::at(g, &erfc, 1.53, 0.3).unwrap_err();
+    assert!(
+        matches!(under, Undefined::GradientUnderflow { .. }),
+        "{under:?}"
+    );
+    assert!(under.to_string().contains("better-scaled level function"));
+    let zero = ShearFreeFrame::at(g, &erfc, 1.6, 0.3).unwrap_err();
+    assert_eq!(zero, Undefined::DegenerateGradient);
+    // The argument of erfc has the same level sets (and orientation, as -u): defined everywhere.
+    let arg = foliation("omega", "-(r - 1)/0.02", g);
+    for r in [1.05, 1.53, 1.6, 3.0] {
+        let f = ShearFreeFrame::at(g, &arg, r, 0.3).unwrap();
+        assert_eq!(f.theta, 0.0);
+    }
+    // Where both are defined they give the same frame.
+    let a = ShearFreeFrame::at(g, &erfc, 1.05, 0.3).unwrap();
+    let b = ShearFreeFrame::at(g, &arg, 1.05, 0.3).unwrap();
+    assert!((a.theta - b.theta).abs() < 1e-15 && (a.kappa1 - b.kappa1).abs() < 1e-12);
+}
+
+#[test]
+fn near_the_axis_hoop_terms_blow_up_and_are_reported() {
+    let g = Axisymmetric;
+    let fol = foliation("omega", "-r - 0.3*z^2", g);
+    let stress = default_stress(g);
+    // Close to the axis the hoop terms grow like 1/r but stay finite and the three
+    // divergences still agree; at r = 1e-310 (subnormal) 1/r overflows: reported.
+    for r in [1e-3, 1e-8] {
+        let p = shearfree::check::check_point(g, &fol, &stress, r, 0.4);
+        let shearfree::check::Outcome::Ok(v) = p.outcome else {
+            panic!("r = {r}: {:?}", p.outcome)
+        };
+        assert!(
+            v.rel_disagreement < 1e-12,
+            "r = {r}: {}",
+            v.rel_disagreement
+        );
+        assert!(v.connection[1][1][2].abs() > 0.9 / r);
+    }
+    let p = shearfree::check::check_point(g, &fol, &stress, 1e-310, 0.4);
+    assert!(
+        matches!(p.outcome, shearfree::check::Outcome::Undefined { .. }),
+        "{:?}",
+        p.outcome
+    );
+}
+
+#[test]
+fn at_the_free_surface_the_small_theta_field_diverges_and_is_reported() {
+    use shearfree::small_theta::{full_residual_at, level_curve, quadratic_mu, ResField};
+    let field = shearfree::foliation::AngleField(ResField {
+        q: 1.5,
+        height: 1.0,
+    });
+    // ln(1 - z/H) = ln 0 at z = H: not a number, reported per point.
+    assert!(field
+        .theta(0.1_f64, 1.0_f64)
+        .map(|t| !t.is_finite())
+        .unwrap_or(true));
+    let e = full_residual_at(&field, &quadratic_mu(1.5).unwrap(), 1.0, 0.1, 1.0);
+    assert!(matches!(e, Err(Undefined::NonFinite { .. })), "{e:?}");
+    let f = ShearFreeFrame::at(Planar, &field, 0.1, 1.0);
+    assert!(f.is_err(), "{f:?}");
+    // A level curve heading for the surface stops and says why.
+    let c = level_curve(&field, [0.05, 0.5], [0.1, 0.999999], 1.2, 1e-10, 200);
+    assert!(!c.stopped.is_empty(), "{:?}", c.points.last());
+    assert!(c.stopped[0].contains("theta") || c.stopped[0].contains("undefined"));
+}
+
+#[test]
+fn power_law_families_near_the_bottom() {
+    // x = A z^alpha: near z = 0 the sheets turn horizontal (theta -> pi/2) and the
+    // derivatives grow like powers of 1/z; finite at z = 1e-6, then the frame is
+    // reported undefined instead of printing infinities.
+    let fol = foliation("family", "A*z^0.4", Planar);
+    let f = ShearFreeFrame::at(Planar, &fol, 0.1 * 1e-6f64.powf(0.4), 1e-6).unwrap();
+    assert!((f.theta - std::f64::consts::FRAC_PI_2).abs() < 0.01);
+    assert!(
+        f.kappa3.is_finite() && f.kappa3.abs() > 1e3,
+        "kappa3 = {}",
+        f.kappa3
+    );
+    for z in [1e-100_f64, 1e-300] {
+        let bad = ShearFreeFrame::at(Planar, &fol, 0.1 * z.powf(0.4), z);
+        assert!(bad.is_err(), "z = {z}: {bad:?}");
+    }
+    let at_zero = ShearFreeFrame::at(Planar, &fol, 0.0, 0.0);
+    assert!(at_zero.is_err());
+}
+
+#[test]
+fn closed_form_and_reference_agree_to_f64_rounding() {
+    // The double-double reference is the closed form at higher precision: they
+    // agree to f64 rounding, and AD agrees with both (the benchmark's accuracy claim).
+    let pts = points(500);
+    let refs = reference(&pts);
+    let s = DemoScene::default();
+    let fol = shearfree::foliation::LevelSet(s.omega());
+    for (p, r) in pts.iter().zip(&refs) {
+        let c = closed_form::w1_point::<f64>(&s, 1.0, p[0], p[1]);
+        assert!((c[0] - r[0]).abs() < 1e-15, "{c:?} vs {r:?}");
+        let f = ShearFreeFrame::at(Axisymmetric, &fol, p[0], p[1]).unwrap();
+        assert!((f.theta - r[0]).abs() < 1e-14);
+        assert!((f.kappa1 - r[1]).abs() <= 1e-12 * r[1].abs().max(1.0));
+    }
+}
