@@ -21,6 +21,9 @@
 //! ```
 
 #![warn(missing_docs)]
+// No panics on a path a caller can reach with bad input: errors are values.
+#![deny(clippy::unwrap_used, clippy::expect_used, clippy::panic)]
+#![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod bench;
 pub mod characteristics;
