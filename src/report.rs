@@ -30,6 +30,11 @@ pub fn verdict(report: &CheckReport) -> String {
             "verdict: DISAGREE - largest relative disagreement {:.2e} > tol {:.0e} at {:?}; {} of {} point(s) undefined",
             s.max_rel_disagreement, s.tol, s.worst_point.unwrap_or([f64::NAN; 2]), s.undefined, s.points
         )
+    } else if defined == 0 {
+        format!(
+            "verdict: INCOMPLETE - the frame is undefined at all {} point(s); nothing was compared",
+            s.points
+        )
     } else {
         format!(
             "verdict: INCOMPLETE - {} of {} point(s) undefined; the defined ones agree to {:.1e} relative (tol {:.0e})",

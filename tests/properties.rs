@@ -48,7 +48,10 @@ fn foliation_src(g: Geometry) -> impl Strategy<Value = (&'static str, String)> {
         match kind {
             0 => ("omega", format!("-{h} + {k:.6}*z + 0.3*({sum})")),
             1 => ("theta", format!("{k:.6} + 0.5*({sum})")),
-            _ => ("family", format!("A*(1 + 0.2*z^2) + 0.2*({})", zs.join(" + "))),
+            _ => (
+                "family",
+                format!("A*(1 + 0.2*z^2) + 0.2*({})", zs.join(" + ")),
+            ),
         }
     })
 }
@@ -56,12 +59,20 @@ fn foliation_src(g: Geometry) -> impl Strategy<Value = (&'static str, String)> {
 fn stress_src(g: Geometry) -> impl Strategy<Value = [String; 3]> {
     let h = g.horizontal();
     proptest::collection::vec(term(h), 3).prop_map(move |t| {
-        [format!("1.2 + {}", t[0]), format!("1 + {} - 0.3*z", t[1]), format!("0.4 + {}", t[2])]
+        [
+            format!("1.2 + {}", t[0]),
+            format!("1 + {} - 0.3*z", t[1]),
+            format!("0.4 + {}", t[2]),
+        ]
     })
 }
 
 fn point(g: Geometry) -> impl Strategy<Value = (f64, f64)> {
-    let hr = if g == Geometry::Axisymmetric { 0.3..2.0 } else { -1.0..1.0 };
+    let hr = if g == Geometry::Axisymmetric {
+        0.3..2.0
+    } else {
+        -1.0..1.0
+    };
     (hr, 0.0..1.0f64)
 }
 
