@@ -291,6 +291,31 @@ pub fn w3_eval(side: usize) -> [f64; 2] {
     [mx, (s2 / (side * side) as f64).sqrt()]
 }
 
+/// The best wall time of `reps` runs of `f`.
+fn time_best(reps: usize, mut f: impl FnMut() -> Result<()>) -> Result<f64> {
+    let mut best = f64::INFINITY;
+    for _ in 0..reps.max(1) {
+        let t = std::time::Instant::now();
+        f()?;
+        best = best.min(t.elapsed().as_secs_f64());
+    }
+    Ok(best)
+}
+
+/// Rows without a finite result, and the first `sample` rows as little-endian bytes.
+fn failures_and_sample<const K: usize>(out: &[[f64; K]], sample: usize) -> (usize, Vec<u8>) {
+    let failed = out
+        .iter()
+        .filter(|o| o.iter().any(|v| !v.is_finite()))
+        .count();
+    let bytes = out
+        .iter()
+        .take(sample)
+        .flat_map(|o| o.iter().flat_map(|v| v.to_le_bytes()))
+        .collect();
+    (failed, bytes)
+}
+
 /// Run one job in this process, writing up to `sample` output rows to `out`.
 pub fn run_job(
     job: Job,
@@ -298,8 +323,7 @@ pub fn run_job(
     out_path: Option<&Path>,
     sample: usize,
 ) -> Result<WorkerOutput> {
-    let reps = reps.max(1);
-    let mut best = f64::INFINITY;
+    let best;
     let mut failed = 0;
     let mut summary = None;
     let n;
@@ -313,44 +337,26 @@ pub fn run_job(
             n = nn;
             let pts = points(nn);
             let mut out = vec![[0.0; 6]; nn];
-            for _ in 0..reps {
-                let t = std::time::Instant::now();
-                pool.install(|| w1_eval(method, &pts, &mut out))?;
-                best = best.min(t.elapsed().as_secs_f64());
-            }
-            failed = out
-                .iter()
-                .filter(|o| o.iter().any(|v| !v.is_finite()))
-                .count();
-            for o in out.iter().take(sample) {
-                o.iter().for_each(|v| bytes.extend(v.to_le_bytes()));
-            }
+            best = time_best(reps, || pool.install(|| w1_eval(method, &pts, &mut out)))?;
+            (failed, bytes) = failures_and_sample(&out, sample);
         }
         Job::W2 { n: nn, .. } => {
             n = nn;
             let pts = points(nn);
             let phis = azimuths(nn);
             let mut out = vec![[0.0; 3]; nn];
-            for _ in 0..reps {
-                let t = std::time::Instant::now();
+            best = time_best(reps, || {
                 pool.install(|| w2_eval(&pts, &phis, &mut out));
-                best = best.min(t.elapsed().as_secs_f64());
-            }
-            failed = out
-                .iter()
-                .filter(|o| o.iter().any(|v| !v.is_finite()))
-                .count();
-            for o in out.iter().take(sample) {
-                o.iter().for_each(|v| bytes.extend(v.to_le_bytes()));
-            }
+                Ok(())
+            })?;
+            (failed, bytes) = failures_and_sample(&out, sample);
         }
         Job::W3 { side, .. } => {
             n = side * side;
-            for _ in 0..reps {
-                let t = std::time::Instant::now();
+            best = time_best(reps, || {
                 summary = Some(pool.install(|| w3_eval(side)));
-                best = best.min(t.elapsed().as_secs_f64());
-            }
+                Ok(())
+            })?;
         }
     }
     if let Some(p) = out_path {

@@ -344,29 +344,23 @@ impl Poly {
             .min()
     }
 
+    /// The value of each term at the given atom values.
+    fn term_values<'a>(&'a self, value: &'a dyn Fn(Atom) -> f64) -> impl Iterator<Item = f64> + 'a {
+        self.0.iter().map(move |(m, c)| {
+            let coef = *c.numer() as f64 / *c.denom() as f64;
+            m.0.iter()
+                .fold(coef, |acc, (a, n)| acc * value(*a).powi(*n))
+        })
+    }
+
     /// Evaluate with numeric values for the atoms.
     pub fn eval(&self, value: &dyn Fn(Atom) -> f64) -> f64 {
-        self.0
-            .iter()
-            .map(|(m, c)| {
-                let coef = *c.numer() as f64 / *c.denom() as f64;
-                m.0.iter()
-                    .fold(coef, |acc, (a, n)| acc * value(*a).powi(*n))
-            })
-            .sum()
+        self.term_values(value).sum()
     }
 
     /// The sum of |terms| at the given values (the scale of rounding).
     pub fn eval_scale(&self, value: &dyn Fn(Atom) -> f64) -> f64 {
-        self.0
-            .iter()
-            .map(|(m, c)| {
-                let coef = *c.numer() as f64 / *c.denom() as f64;
-                m.0.iter()
-                    .fold(coef, |acc, (a, n)| acc * value(*a).powi(*n))
-                    .abs()
-            })
-            .sum()
+        self.term_values(value).map(f64::abs).sum()
     }
 }
 
