@@ -7,6 +7,7 @@ use crate::foliation::Foliation;
 use crate::frame::Connection;
 use crate::geometry::Geometry;
 use crate::stress::StressModel;
+use rayon::prelude::*;
 use serde::Serialize;
 
 /// Azimuth (rad) at which the 3D Cartesian cross-check is evaluated; a
@@ -165,15 +166,17 @@ fn evaluate<F: Foliation, S: StressModel>(
 }
 
 /// Check eq. (18) at every point and summarise against `tol`.
-pub fn run_check<F: Foliation, S: StressModel>(
+pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
     geometry: Geometry,
     foliation: &F,
     stress: &S,
     points: &[[f64; 2]],
     tol: f64,
 ) -> CheckReport {
+    // Points are independent: evaluated on all cores, collected in order, and
+    // summarised sequentially, so the report does not depend on the thread count.
     let points: Vec<PointCheck> = points
-        .iter()
+        .par_iter()
         .map(|p| check_point(geometry, foliation, stress, p[0], p[1]))
         .collect();
     let mut summary = CheckSummary {

@@ -9,6 +9,7 @@ use crate::foliation::Foliation;
 use crate::frame::{grad2, seed2, ShearFreeFrame};
 use crate::geometry::Geometry;
 use crate::stress::StressModel;
+use rayon::prelude::*;
 use serde::Serialize;
 use std::fmt::Write;
 
@@ -153,14 +154,15 @@ pub fn residual_with<F: Foliation, S: StressModel>(
 }
 
 /// Residuals at every point, with a summary.
-pub fn run_residual<F: Foliation>(
+pub fn run_residual<F: Foliation + Sync>(
     geometry: Geometry,
     foliation: &F,
     law: &Constitutive,
     points: &[[f64; 2]],
 ) -> ResidualReport {
+    // In parallel, collected in order; the summary below is sequential.
     let points: Vec<ResidualPoint> = points
-        .iter()
+        .par_iter()
         .map(|p| ResidualPoint {
             coords: *p,
             outcome: match residual_at(geometry, foliation, law, p[0], p[1]) {

@@ -8,8 +8,13 @@ use shearfree::frame::ShearFreeFrame;
 use shearfree::geometry::Geometry;
 
 fn files(kind: &str) -> Vec<std::path::PathBuf> {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_corpus").join(kind);
-    let mut v: Vec<_> = std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().path()).collect();
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/fuzz_corpus")
+        .join(kind);
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     v.sort();
     v
 }
@@ -23,7 +28,9 @@ fn expression_corpus_replays_without_panic() {
     let mut parsed = 0;
     for path in &all {
         let data = std::fs::read(path).unwrap();
-        let Ok(src) = std::str::from_utf8(&data) else { continue };
+        let Ok(src) = std::str::from_utf8(&data) else {
+            continue;
+        };
         if let Ok(e) = Expr::parse(src, &["r", "z"], &params) {
             parsed += 1;
             let _ = e.eval(&[0.9_f64, 0.3]);
@@ -33,7 +40,11 @@ fn expression_corpus_replays_without_panic() {
         }
     }
     // The corpus exercises both the error paths and real formulas.
-    assert!(parsed > 0 && parsed < all.len(), "{parsed} of {} parsed", all.len());
+    assert!(
+        parsed > 0 && parsed < all.len(),
+        "{parsed} of {} parsed",
+        all.len()
+    );
 }
 
 #[test]

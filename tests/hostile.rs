@@ -143,3 +143,50 @@ fn output_is_deterministic_across_runs_and_threads() {
     assert_eq!(one[0].to_bits(), two[0].to_bits());
     assert_eq!(one[1].to_bits(), two[1].to_bits());
 }
+
+#[test]
+fn grid_reports_do_not_depend_on_the_thread_count() {
+    use shearfree::expr::Params;
+    use shearfree::foliation::FoliationSpec;
+    use shearfree::geometry::Geometry;
+    let g = Geometry::Axisymmetric;
+    let fol = FoliationSpec::from_formula(
+        "omega",
+        "0.5*erfc((r-1+z^2.5)/0.08)",
+        g,
+        "A",
+        &Params::new(),
+    )
+    .unwrap();
+    let stress =
+        shearfree::stress::FormulaStress::from_formulas(g, None, None, None, &Params::new())
+            .unwrap();
+    let pts = shearfree::points::parse_grid("0.05:1.2:40,0:0.6:30")
+        .unwrap()
+        .points();
+    let on = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(|| {
+                serde_json::to_string(&shearfree::check::run_check(g, &fol, &stress, &pts, 1e-10))
+                    .unwrap()
+            })
+    };
+    assert_eq!(on(1), on(2));
+}
+
+#[test]
+fn a_missing_peer_is_reported_as_skipped() {
+    let dir = std::env::temp_dir().join(format!("shearfree-peer-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let r =
+        shearfree::bench::peers::run(&dir, "p.py", "import no_such_module_for_shearfree\n", &[]);
+    let why = r.unwrap_err();
+    assert!(
+        why.contains("not installed") || why.contains("python3 not available"),
+        "{why}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
