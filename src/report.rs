@@ -243,6 +243,22 @@ pub fn demo_text(d: &DemoReport) -> String {
         );
     }
     let _ = writeln!(out);
+    let _ = writeln!(out, "orientation-dependent friction gives wide zones:");
+    if let Some(st) = &d.small_theta {
+        match st.fitted_exponent {
+            Some(f) => {
+                let _ = writeln!(
+                    out,
+                    "  mu(theta) = mu0 (1 - q theta^2/2), q = {}: the level curves of eq:res grow as x ~ z^{f:.4} near the bottom; 1/(1+q) = {:.4} (eq:wide)",
+                    st.q, st.expected_exponent
+                );
+            }
+            None => {
+                let _ = writeln!(out, "  q = {}: no level curve reached the fit range", st.q);
+            }
+        }
+    }
+    let _ = writeln!(out);
     let _ = writeln!(
         out,
         "{}",

@@ -513,3 +513,20 @@ fn derive_command() {
     assert!(stderr(&o).contains("UTF-8"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn demo_text_has_every_headline() {
+    let o = run(&["demo"]);
+    let t = stdout(&o);
+    for needle in [
+        "eq. (18) check",
+        "Unger's centre curve",
+        "r0 + A z^0.4",
+        "eq:27",
+        "z^0.40",
+        "1/(1+q) = 0.4000",
+        "verdict: AGREE",
+    ] {
+        assert!(t.contains(needle), "demo lacks `{needle}`:\n{t}");
+    }
+}
