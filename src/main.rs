@@ -3,7 +3,10 @@
 
 use clap::{ArgGroup, Args, Parser, Subcommand};
 use serde_json::json;
-use shearfree::check::{run_check, DEFAULT_TOL};
+use shearfree::check::run_check;
+
+/// `--tol`'s default as the help shows it; the same number as `shearfree::check::DEFAULT_TOL` (tested below).
+const DEFAULT_TOL_TEXT: &str = "1e-10";
 use shearfree::constitutive::{BodyForce, Constitutive, LawFormulas, DEFAULT_MU, DEFAULT_NU};
 use shearfree::demo::{run_demo, DemoScene};
 use shearfree::error::Error;
@@ -192,7 +195,7 @@ struct CheckArgs {
     #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
     tau: Option<String>,
     /// Relative tolerance of the agreement.
-    #[arg(long, value_name = "REL", default_value_t = DEFAULT_TOL, allow_hyphen_values = true)]
+    #[arg(long, value_name = "REL", default_value = DEFAULT_TOL_TEXT, allow_hyphen_values = true)]
     tol: f64,
     /// Print one JSON object instead of the report.
     #[arg(long)]
@@ -805,4 +808,15 @@ fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
         print!("{}", table(&v));
     }
     Ok(ExitCode::SUCCESS)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn tol_default_text_is_the_library_default() {
+        assert_eq!(
+            super::DEFAULT_TOL_TEXT.parse::<f64>().ok(),
+            Some(shearfree::check::DEFAULT_TOL)
+        );
+    }
 }
