@@ -78,24 +78,9 @@ pub fn integrate<const N: usize, F>(
 where
     F: Fn(f64, &[f64; N]) -> [f64; N],
 {
-    integrate_with_stats(f, x0, x1, y0, tol, n_out).map(|(v, _)| v)
-}
-
-/// [`integrate`], also returning step statistics.
-pub fn integrate_with_stats<const N: usize, F>(
-    f: F,
-    x0: f64,
-    x1: f64,
-    y0: [f64; N],
-    tol: f64,
-    n_out: usize,
-) -> Result<(Trajectory<N>, Stats), String>
-where
-    F: Fn(f64, &[f64; N]) -> [f64; N],
-{
-    let (traj, stop, stats) = integrate_until(f, x0, x1, y0, tol, n_out, |_, _| None);
+    let (traj, stop, _) = integrate_until(f, x0, x1, y0, tol, n_out, |_, _| None);
     match stop {
-        None => Ok((traj, stats)),
+        None => Ok(traj),
         Some(why) => Err(why),
     }
 }
