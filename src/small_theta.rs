@@ -151,7 +151,7 @@ pub fn level_curve<F: Foliation>(
             )
         } else if z_end > 0.0 && start[1] > 0.0 {
             let (lz0, lz1) = (start[1].ln(), z_end.ln());
-            integrate_until(
+            let out = integrate_until(
                 |s: f64, y: &[f64; 1]| {
                     let z = s.exp();
                     [rhs(z, y)[0] * z]
@@ -162,8 +162,13 @@ pub fn level_curve<F: Foliation>(
                 tol,
                 n_out,
                 |s: f64, y: &[f64; 1]| stop(s.exp(), y),
-            )
-            .map_x(f64::exp)
+            );
+            // Back from ln z to z.
+            let (mut traj, why, stats) = out;
+            for p in &mut traj {
+                p.0 = p.0.exp();
+            }
+            (traj, why, stats)
         } else {
             integrate_until(rhs, start[1], z_end, [start[0]], tol, n_out, stop)
         };
@@ -178,19 +183,6 @@ pub fn level_curve<F: Foliation>(
         start,
         points,
         stopped,
-    }
-}
-
-trait MapX {
-    fn map_x(self, f: fn(f64) -> f64) -> Self;
-}
-
-impl<const N: usize> MapX for (crate::ode::Trajectory<N>, Option<String>, crate::ode::Stats) {
-    fn map_x(mut self, f: fn(f64) -> f64) -> Self {
-        for p in &mut self.0 {
-            p.0 = f(p.0);
-        }
-        self
     }
 }
 
