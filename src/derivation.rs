@@ -10,6 +10,7 @@ use crate::foliation::{Foliation, LevelSet};
 use crate::frame::ShearFreeFrame;
 use crate::geometry::Geometry;
 use crate::residual::run_residual;
+use crate::rng::SplitMix64 as Rng;
 use crate::scene::{CheckSpec, Scene};
 use crate::stress::StressModel;
 use crate::symbolic::derive::{self, Equation};
@@ -318,20 +319,6 @@ impl AtomValues {
             }
             Atom::Q | Atom::ThetaX | Atom::ThetaZ => f64::NAN,
         }
-    }
-}
-
-/// A small deterministic generator for the random points of the checks.
-struct Rng(u64);
-
-impl Rng {
-    fn uniform(&mut self, a: f64, b: f64) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        z ^= z >> 31;
-        a + (b - a) * ((z >> 11) as f64 / (1u64 << 53) as f64)
     }
 }
 

@@ -45,6 +45,7 @@ pub mod plot;
 pub mod points;
 pub mod report;
 pub mod residual;
+pub mod rng;
 pub mod scene;
 pub mod small_theta;
 pub mod special;

@@ -39,16 +39,9 @@ pub const SEED: u64 = 20060331;
 
 /// The workloads' points: r uniform in [0.5, 1.2], z uniform in [0.05, 0.55].
 pub fn points(n: usize) -> Vec<[f64; 2]> {
-    let mut s = SEED;
-    let mut next = move || {
-        s = s.wrapping_add(0x9E3779B97F4A7C15);
-        let mut z = s;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D049BB133111EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = crate::rng::SplitMix64(SEED);
     (0..n)
-        .map(|_| [0.5 + 0.7 * next(), 0.05 + 0.5 * next()])
+        .map(|_| [0.5 + 0.7 * rng.unit(), 0.05 + 0.5 * rng.unit()])
         .collect()
 }
 
