@@ -7,13 +7,13 @@
 //! into a field generic over the dual number type, so forward-mode AD gives
 //! every derivative the frame and the divergence need.
 
-use shearfree::check::run_check;
-use shearfree::foliation::LevelSet;
-use shearfree::frame::ShearFreeFrame;
-use shearfree::geometry::Geometry;
+use shearfree::ad::special::erfc;
+use shearfree::kernel::check::run_check;
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::model::foliation::LevelSet;
+use shearfree::model::geometry::Geometry;
+use shearfree::model::stress::StressFields;
 use shearfree::scalar_field;
-use shearfree::special::erfc;
-use shearfree::stress::StressFields;
 
 fn main() {
     let (rs, width, height) = (1.0, 0.07, 0.6);
@@ -41,12 +41,12 @@ fn main() {
 
     // Hydrostatic pressure with constant friction, also as closures.
     let stress = StressFields {
-        pp: scalar_field!([height] | _r, z | -z + height),
-        p: scalar_field!([height] | _r, z | -z + height),
-        tau: scalar_field!([height] | _r, z | (-z + height) * 0.4),
+        pp: scalar_field!([height], |_r, z| -z + height),
+        p: scalar_field!([height], |_r, z| -z + height),
+        tau: scalar_field!([height], |_r, z| (-z + height) * 0.4),
     };
     let points: Vec<[f64; 2]> = (0..5).map(|i| [0.8 + 0.05 * i as f64, 0.25]).collect();
-    let report = run_check(Geometry::Axisymmetric, &foliation, &stress, &points, 1e-10);
+    let report = run_check(Geometry::Axisymmetric, &foliation, &stress, &points, 1e-10).unwrap();
     println!(
         "eq. (18) vs moving frame vs Cartesian at {} points: max relative difference {:.1e}",
         report.summary.points, report.summary.max_rel_disagreement

@@ -1,13 +1,13 @@
 //! Errors as values: what the library reports instead of panicking.
 
 use crate::expr::ExprError;
-use serde::Serialize;
 use thiserror::Error;
 
 /// Why the shear-free frame is not defined at a point. Reported per point,
 /// never as a silent NaN.
-#[derive(Clone, Debug, PartialEq, Serialize, Error)]
-#[serde(tag = "kind", rename_all = "snake_case")]
+#[derive(Clone, Debug, PartialEq, Error)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
 pub enum Undefined {
     /// The axisymmetric frame is singular on the axis r = 0 (and r < 0 is
     /// outside the scene).
@@ -27,34 +27,166 @@ pub enum Undefined {
         magnitude: f64,
     },
     /// The label of the curve family through the point could not be found.
-    #[error("no curve of the family passes through this point: {detail}")]
+    #[error("no curve of the family passes through this point: {why} (label A near {near:e})")]
     LabelNotFound {
-        /// What the solver tried.
-        detail: String,
+        /// What went wrong in the label solve.
+        why: &'static str,
+        /// The label value the solve started from or stopped at.
+        near: f64,
+    },
+    /// A quantity that must be positive here is not (e.g. mu(theta) under a
+    /// logarithm).
+    #[error("{what} = {value} is not positive here")]
+    NotPositive {
+        /// Which quantity.
+        what: &'static str,
+        /// Its value.
+        value: f64,
     },
     /// A value or a derivative came out NaN or infinite.
     #[error("{what} is not finite here (domain error in a formula?)")]
     NonFinite {
         /// Which quantity.
-        what: String,
+        what: &'static str,
     },
 }
 
 /// Errors the library reports for bad input (nothing evaluated).
+///
+/// A library error names the *quantity* that is wrong (`mu`, `height`,
+/// `point`), never a command-line flag or a file key: the layer that read the
+/// value adds that with [`Error::context`] (the CLI adds `--mu`, the scene
+/// reader ``key `stress.mu` ``).
 #[derive(Debug, Error)]
 pub enum Error {
     /// A formula does not parse.
-    #[error("in {context}: {source}")]
+    #[error("formula for {quantity}: {source}")]
     Formula {
-        /// Which option or key held the formula.
-        context: String,
+        /// Which quantity the formula gives (`omega`, `mu`, `pressure`, ...).
+        quantity: &'static str,
         /// The parse error, with position.
+        #[source]
         source: ExprError,
     },
-    /// A command-line or file value is malformed or out of range.
+    /// A number outside the range its quantity allows.
+    #[error("{quantity} = {value}: {expected}")]
+    OutOfRange {
+        /// The quantity (`height`, `q`, `tol`, ...).
+        quantity: &'static str,
+        /// The value given.
+        value: f64,
+        /// What is allowed, as a phrase ("must be positive").
+        expected: &'static str,
+    },
+    /// A value that does not have the form its quantity needs.
+    #[error("{quantity} `{text}`: {reason}")]
+    Malformed {
+        /// The quantity (`point`, `grid`, `parameter`, ...).
+        quantity: &'static str,
+        /// The text given.
+        text: String,
+        /// What is wrong with it, and what would be right.
+        reason: String,
+    },
+    /// Reading or writing a file failed.
+    #[error("cannot {action} {}: {source}", path.display())]
+    Io {
+        /// `read`, `write`, `create`, ...
+        action: &'static str,
+        /// The file.
+        path: std::path::PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An error with the place it came from (a flag, a file key) in front.
+    #[error("{context}: {source}")]
+    Context {
+        /// Where the value came from, e.g. `--mu` or ``bad.toml:4: key `stress.mu` ``.
+        context: String,
+        /// The error itself.
+        #[source]
+        source: Box<Error>,
+    },
+    /// A study that the computation depends on failed (e.g. no Unger curve
+    /// for the family scan of the demo).
+    #[error("{what}: {source}")]
+    Study {
+        /// Which study.
+        what: &'static str,
+        /// Why it failed.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// Any other bad input, described in words.
     #[error("{0}")]
     Invalid(String),
 }
 
+impl Error {
+    /// Put where the bad value came from in front of the message.
+    pub fn context(self, context: impl Into<String>) -> Error {
+        Error::Context {
+            context: context.into(),
+            source: Box::new(self),
+        }
+    }
+
+    /// The quantity this error is about, if it names one (looking through
+    /// [`Error::Context`]).
+    pub fn quantity(&self) -> Option<&'static str> {
+        match self {
+            Error::Formula { quantity, .. }
+            | Error::OutOfRange { quantity, .. }
+            | Error::Malformed { quantity, .. } => Some(quantity),
+            Error::Context { source, .. } => source.quantity(),
+            Error::Io { .. } | Error::Study { .. } | Error::Invalid(_) => None,
+        }
+    }
+
+    /// The unknown name in a formula, if that is what this error is about (so
+    /// that a front end can say how to give it a value).
+    pub fn unknown_name(&self) -> Option<&str> {
+        match self {
+            Error::Formula { source, .. } => source.unknown.as_deref(),
+            Error::Context { source, .. } => source.unknown_name(),
+            _ => None,
+        }
+    }
+}
+
+/// Check that `value` is finite and lies in the range `ok` describes.
+/// `expected` is the phrase shown when it does not ("must be positive").
+pub fn ensure(quantity: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<f64> {
+    if value.is_finite() && ok {
+        Ok(value)
+    } else {
+        Err(Error::OutOfRange {
+            quantity,
+            value,
+            expected,
+        })
+    }
+}
+
 /// Result type of the library.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn context_keeps_the_quantity_and_prefixes_the_message() {
+        let e = ensure("height", f64::INFINITY, true, "must be a finite number")
+            .unwrap_err()
+            .context("--height");
+        assert_eq!(e.quantity(), Some("height"));
+        assert_eq!(
+            e.to_string(),
+            "--height: height = inf: must be a finite number"
+        );
+        assert!(ensure("q", -2.0, -2.0 > -1.0, "needs q > -1").is_err());
+        assert_eq!(ensure("q", 0.5, 0.5 > -1.0, "needs q > -1").unwrap(), 0.5);
+    }
+}

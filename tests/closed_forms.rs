@@ -5,9 +5,9 @@ mod common;
 use approx::assert_relative_eq;
 use common::*;
 use shearfree::error::Undefined;
-use shearfree::foliation::{CurveFamily, Foliation};
-use shearfree::frame::ShearFreeFrame;
-use shearfree::geometry::Geometry::{self, Axisymmetric, Planar};
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::model::foliation::{CurveFamily, Foliation};
+use shearfree::model::geometry::Geometry::{self, Axisymmetric, Planar};
 
 fn frame(g: Geometry, kind: &str, src: &str, h: f64, z: f64) -> ShearFreeFrame {
     ShearFreeFrame::at(g, &foliation(kind, src, g), h, z).unwrap()
@@ -176,8 +176,8 @@ fn theta_near_vertical_e1_is_smooth() {
     let g = Planar;
     let fol = foliation("omega", "z - 0.3*x^2", g);
     let stress = default_stress(g);
-    let p = shearfree::check::check_point(g, &fol, &stress, 0.0, 0.4);
-    let shearfree::check::Outcome::Ok(v) = p.outcome else {
+    let p = shearfree::kernel::check::check_point(g, &fol, &stress, 0.0, 0.4);
+    let shearfree::Outcome::Ok(v) = p.outcome else {
         panic!("{:?}", p.outcome)
     };
     assert_relative_eq!(v.theta, std::f64::consts::FRAC_PI_2, epsilon = 1e-15);

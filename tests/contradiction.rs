@@ -3,12 +3,12 @@
 
 mod common;
 use common::*;
-use shearfree::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::expr::Params;
-use shearfree::family_scan::{family_scan, ScanOptions};
-use shearfree::geometry::Geometry::Planar;
-use shearfree::residual::residual_at;
-use shearfree::tension::{tension_test, DEFAULT_AMPLITUDES};
+use shearfree::kernel::residual::residual_at;
+use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::geometry::Geometry::Planar;
+use shearfree::studies::family_scan::{family_scan, ScanOptions};
+use shearfree::studies::tension::{tension_test, DEFAULT_AMPLITUDES};
 
 #[test]
 fn family_scan_recovers_alpha_minus_two_and_flags_zero_and_one() {
@@ -56,17 +56,17 @@ fn large_amplitude_is_detected_as_nonlinear() {
 #[test]
 fn tension_for_upward_bending_sheets() {
     for alpha in [0.2, 0.4, 0.5, 0.7, 0.9] {
-        let t = tension_test(alpha, 1.0, 1.0, &DEFAULT_AMPLITUDES, 19);
+        let t = tension_test(alpha, 1.0, 1.0, &DEFAULT_AMPLITUDES, 19).unwrap();
         assert_eq!(t.negative_fraction, Some(1.0), "alpha {alpha}");
         assert!(t.max_required_pp.unwrap() < 0.0);
         assert_eq!(t.points, 2 * DEFAULT_AMPLITUDES.len() * 19);
     }
     for alpha in [1.5, 2.0, 3.0] {
-        let t = tension_test(alpha, 1.0, 1.0, &DEFAULT_AMPLITUDES, 19);
+        let t = tension_test(alpha, 1.0, 1.0, &DEFAULT_AMPLITUDES, 19).unwrap();
         assert_eq!(t.negative_fraction, Some(0.0), "alpha {alpha}");
         assert!(t.min_required_pp.unwrap() > 0.0);
     }
-    let straight = tension_test(1.0, 1.0, 1.0, &DEFAULT_AMPLITUDES, 19);
+    let straight = tension_test(1.0, 1.0, 1.0, &DEFAULT_AMPLITUDES, 19).unwrap();
     assert_eq!(straight.negative_fraction, None);
     assert_eq!(straight.straight, 2 * DEFAULT_AMPLITUDES.len() * 19);
 }

@@ -4,11 +4,11 @@
 
 mod common;
 use common::*;
+use shearfree::derivation::scene::Scene;
 use shearfree::derivation::{render, run};
-use shearfree::divergence::{div_closed_form, frame_and_stress};
-use shearfree::frame::ShearFreeFrame;
-use shearfree::geometry::Geometry::{self, Axisymmetric, Planar};
-use shearfree::scene::Scene;
+use shearfree::kernel::divergence::{div_closed_form, frame_and_stress};
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::model::geometry::Geometry::{self, Axisymmetric, Planar};
 use shearfree::symbolic::derive::{balance, connection};
 use shearfree::symbolic::term::{Atom, Field, Poly};
 

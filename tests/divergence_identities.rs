@@ -3,9 +3,10 @@
 
 mod common;
 use common::*;
-use shearfree::check::{check_point, Outcome};
-use shearfree::frame::ShearFreeFrame;
-use shearfree::geometry::Geometry::{self, Axisymmetric, Planar};
+use shearfree::kernel::check::check_point;
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::model::geometry::Geometry::{self, Axisymmetric, Planar};
+use shearfree::Outcome;
 
 /// (geometry, kind, formula, h range, z range): strongly curved sheets and
 /// theta far from 0 included (ellipses cover all angles; theta fields up to ±1.5).

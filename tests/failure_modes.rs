@@ -3,11 +3,11 @@
 mod common;
 use common::*;
 use shearfree::bench::{closed_form, fd, points, reference, zone_u};
-use shearfree::demo::DemoScene;
 use shearfree::error::Undefined;
-use shearfree::foliation::Foliation;
-use shearfree::frame::ShearFreeFrame;
-use shearfree::geometry::Geometry::{Axisymmetric, Planar};
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::model::foliation::Foliation;
+use shearfree::model::geometry::Geometry::{Axisymmetric, Planar};
+use shearfree::studies::demo::DemoScene;
 
 fn fd_error(h: f64, pts: &[[f64; 2]], refs: &[[f64; 6]], col: usize) -> f64 {
     let s = DemoScene::default();
@@ -71,7 +71,7 @@ fn finite_differences_fail_in_the_erfc_tails_where_ad_does_not() {
     assert!(fd::w1_point(&s, 1.0, 1e-5, p[0], p[1]).is_none());
     let ad = ShearFreeFrame::at(
         Axisymmetric,
-        &shearfree::foliation::LevelSet(s.omega()),
+        &shearfree::model::foliation::LevelSet(s.omega()),
         p[0],
         p[1],
     )
@@ -117,8 +117,8 @@ fn near_the_axis_hoop_terms_blow_up_and_are_reported() {
     // Close to the axis the hoop terms grow like 1/r but stay finite and the three
     // divergences still agree; at r = 1e-310 (subnormal) 1/r overflows: reported.
     for r in [1e-3, 1e-8] {
-        let p = shearfree::check::check_point(g, &fol, &stress, r, 0.4);
-        let shearfree::check::Outcome::Ok(v) = p.outcome else {
+        let p = shearfree::kernel::check::check_point(g, &fol, &stress, r, 0.4);
+        let shearfree::Outcome::Ok(v) = p.outcome else {
             panic!("r = {r}: {:?}", p.outcome)
         };
         assert!(
@@ -128,9 +128,9 @@ fn near_the_axis_hoop_terms_blow_up_and_are_reported() {
         );
         assert!(v.connection[1][1][2].abs() > 0.9 / r);
     }
-    let p = shearfree::check::check_point(g, &fol, &stress, 1e-310, 0.4);
+    let p = shearfree::kernel::check::check_point(g, &fol, &stress, 1e-310, 0.4);
     assert!(
-        matches!(p.outcome, shearfree::check::Outcome::Undefined { .. }),
+        matches!(p.outcome, shearfree::Outcome::Undefined { .. }),
         "{:?}",
         p.outcome
     );
@@ -138,8 +138,8 @@ fn near_the_axis_hoop_terms_blow_up_and_are_reported() {
 
 #[test]
 fn at_the_free_surface_the_small_theta_field_diverges_and_is_reported() {
-    use shearfree::small_theta::{full_residual_at, level_curve, quadratic_mu, ResField};
-    let field = shearfree::foliation::AngleField(ResField {
+    use shearfree::studies::small_theta::{full_residual_at, level_curve, quadratic_mu, ResField};
+    let field = shearfree::model::foliation::AngleField(ResField {
         q: 1.5,
         height: 1.0,
     });
@@ -186,7 +186,7 @@ fn closed_form_and_reference_agree_to_f64_rounding() {
     let pts = points(500);
     let refs = reference(&pts);
     let s = DemoScene::default();
-    let fol = shearfree::foliation::LevelSet(s.omega());
+    let fol = shearfree::model::foliation::LevelSet(s.omega());
     for (p, r) in pts.iter().zip(&refs) {
         let c = closed_form::w1_point::<f64>(&s, 1.0, p[0], p[1]);
         assert!((c[0] - r[0]).abs() < 1e-15, "{c:?} vs {r:?}");

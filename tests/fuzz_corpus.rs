@@ -3,9 +3,9 @@
 //! targets in fuzz/fuzz_targets, which must not panic on any of them.
 
 use shearfree::expr::{Expr, Params};
-use shearfree::foliation::LevelSet;
-use shearfree::frame::ShearFreeFrame;
-use shearfree::geometry::Geometry;
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::model::foliation::LevelSet;
+use shearfree::model::geometry::Geometry;
 
 fn files(kind: &str) -> Vec<std::path::PathBuf> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -54,7 +54,7 @@ fn scene_corpus_replays_without_panic() {
     for path in &all {
         let data = std::fs::read(path).unwrap();
         if let Ok(src) = std::str::from_utf8(&data) {
-            let _ = shearfree::scene::Scene::parse("corpus.toml", src);
+            let _ = shearfree::derivation::scene::Scene::parse("corpus.toml", src);
         }
     }
 }

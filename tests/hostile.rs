@@ -88,12 +88,12 @@ fn interrupted_writes_keep_the_old_file() {
     std::fs::write(&target, "old, complete content\n").unwrap();
     // Writing into a path whose parent is missing fails and leaves the old file alone.
     let bad = dir.join("missing").join("x.csv");
-    assert!(shearfree::output::write_atomic(&bad, b"new").is_err());
+    assert!(shearfree::render::output::write_atomic(&bad, b"new").is_err());
     assert_eq!(
         std::fs::read_to_string(&target).unwrap(),
         "old, complete content\n"
     );
-    shearfree::output::write_atomic(&target, b"new content\n").unwrap();
+    shearfree::render::output::write_atomic(&target, b"new content\n").unwrap();
     assert_eq!(std::fs::read_to_string(&target).unwrap(), "new content\n");
     let names: Vec<String> = std::fs::read_dir(&dir)
         .unwrap()
@@ -147,8 +147,8 @@ fn output_is_deterministic_across_runs_and_threads() {
 #[test]
 fn grid_reports_do_not_depend_on_the_thread_count() {
     use shearfree::expr::Params;
-    use shearfree::foliation::FoliationSpec;
-    use shearfree::geometry::Geometry;
+    use shearfree::model::foliation::FoliationSpec;
+    use shearfree::model::geometry::Geometry;
     let g = Geometry::Axisymmetric;
     let fol = FoliationSpec::from_formula(
         "omega",
@@ -159,9 +159,9 @@ fn grid_reports_do_not_depend_on_the_thread_count() {
     )
     .unwrap();
     let stress =
-        shearfree::stress::FormulaStress::from_formulas(g, None, None, None, &Params::new())
+        shearfree::model::stress::FormulaStress::from_formulas(g, None, None, None, &Params::new())
             .unwrap();
-    let pts = shearfree::points::parse_grid("0.05:1.2:40,0:0.6:30")
+    let pts = shearfree::model::points::parse_grid("0.05:1.2:40,0:0.6:30")
         .unwrap()
         .points();
     let on = |n: usize| {
@@ -170,8 +170,10 @@ fn grid_reports_do_not_depend_on_the_thread_count() {
             .build()
             .unwrap()
             .install(|| {
-                serde_json::to_string(&shearfree::check::run_check(g, &fol, &stress, &pts, 1e-10))
-                    .unwrap()
+                serde_json::to_string(
+                    &shearfree::kernel::check::run_check(g, &fol, &stress, &pts, 1e-10).unwrap(),
+                )
+                .unwrap()
             })
     };
     assert_eq!(on(1), on(2));

@@ -7,12 +7,13 @@
 mod common;
 use common::*;
 use proptest::prelude::*;
-use shearfree::check::{check_point, Outcome};
-use shearfree::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::expr::Params;
-use shearfree::frame::ShearFreeFrame;
-use shearfree::geometry::Geometry;
-use shearfree::residual::residual_at;
+use shearfree::kernel::check::check_point;
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::kernel::residual::residual_at;
+use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::geometry::Geometry;
+use shearfree::Outcome;
 
 /// Cases per property.
 const CASES: u32 = 256;
@@ -87,7 +88,7 @@ proptest! {
     #[test]
     fn three_divergences_agree((g, (kind, src), st, (h, z)) in case()) {
         let fol = foliation(kind, &src, g);
-        let stress = shearfree::stress::FormulaStress::from_formulas(g, Some(&st[0]), Some(&st[1]), Some(&st[2]), &Params::new()).unwrap();
+        let stress = shearfree::model::stress::FormulaStress::from_formulas(g, Some(&st[0]), Some(&st[1]), Some(&st[2]), &Params::new()).unwrap();
         let p = check_point(g, &fol, &stress, h, z);
         // Undefined points are rejected (counted by proptest, which fails when too many are).
         prop_assume!(matches!(p.outcome, Outcome::Ok(_)));

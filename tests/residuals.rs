@@ -2,12 +2,12 @@
 
 mod common;
 use common::*;
-use shearfree::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::expr::Params;
-use shearfree::foliation::{CurveFamily, LevelSet};
-use shearfree::geometry::Geometry::{self, Axisymmetric, Planar};
-use shearfree::residual::{residual_at, run_residual};
-use shearfree::unger::{self, CenterCurve, Curve, UngerOptions};
+use shearfree::kernel::residual::{residual_at, run_residual};
+use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::foliation::{CurveFamily, LevelSet};
+use shearfree::model::geometry::Geometry::{self, Axisymmetric, Planar};
+use shearfree::studies::unger::{self, CenterCurve, Curve, UngerOptions};
 
 fn law(g: Geometry, mu: &str, pressure: &str, h: f64, rho_g: f64, incline: f64) -> Constitutive {
     let law = LawFormulas {
@@ -91,7 +91,7 @@ fn r2_along_interpolated_unger_curve(tol: f64) -> f64 {
     let r0 = CenterCurve::new(&sol);
     let cheb = unger::ChebyshevCurve::fit(|z| r0.state(z).0, 0.0, h, 40);
     struct Shift<'a>(&'a unger::ChebyshevCurve);
-    impl shearfree::field::ScalarField for Shift<'_> {
+    impl shearfree::model::field::ScalarField for Shift<'_> {
         fn value<D: num_dual::DualNum<Primitive = f64> + Copy>(&self, z: D, a: D) -> D {
             self.0.r(z) + a
         }
@@ -142,7 +142,7 @@ fn the_residual_pipeline_reproduces_eq_alpha_along_unger_curve() {
     )
     .unwrap();
     let r0 = CenterCurve::new(&sol);
-    let fam = CurveFamily::new(shearfree::family_scan::PowerLawFamily {
+    let fam = CurveFamily::new(shearfree::studies::family_scan::PowerLawFamily {
         r0: &r0,
         alpha: 0.0,
     });

@@ -4,15 +4,15 @@
 
 mod common;
 use common::*;
-use shearfree::characteristics::CharacteristicSolver;
-use shearfree::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::expr::Params;
-use shearfree::field::ScalarField;
-use shearfree::foliation::AngleField;
-use shearfree::frame::seed2;
-use shearfree::geometry::Geometry::Planar;
-use shearfree::residual::residual_at;
-use shearfree::small_theta::*;
+use shearfree::kernel::frame::seed2;
+use shearfree::kernel::residual::residual_at;
+use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::field::ScalarField;
+use shearfree::model::foliation::AngleField;
+use shearfree::model::geometry::Geometry::Planar;
+use shearfree::studies::characteristics::CharacteristicSolver;
+use shearfree::studies::small_theta::*;
 
 #[test]
 fn eq_res_solves_eq_30_to_rounding() {
@@ -48,7 +48,7 @@ fn eq_res_misses_eq_full_by_the_next_order_in_theta() {
                 lt.push(t.abs().ln());
                 lr.push(r.abs().ln());
             }
-            let slope = shearfree::family_scan::fit_slope(&lt, &lr);
+            let slope = shearfree::studies::family_scan::fit_slope(&lt, &lr);
             assert!(
                 (slope - 3.0).abs() < 0.05,
                 "q {q}, z {z}: |eq:full residual| ~ theta^{slope}"
@@ -92,7 +92,7 @@ fn eq_full_is_the_e2_balance_divided_by_mu_p() {
 #[test]
 fn fitted_exponent_is_one_over_one_plus_q() {
     for q in [0.5, 1.0, 1.5, 3.0] {
-        let r = small_theta_analysis(&SmallThetaOptions::new(q));
+        let r = small_theta_analysis(&SmallThetaOptions::new(q)).unwrap();
         let fit = r.fitted_exponent.expect("curves reach the fit range");
         assert!((fit - 1.0 / (1.0 + q)).abs() < 0.02, "q {q}: {fit}");
         // The fit range is inside the small-z, small-theta region, and reported.
@@ -169,7 +169,7 @@ fn breakdowns_are_reported_not_papered_over() {
         boundary: res,
         tol: 1e-10,
     };
-    use shearfree::characteristics::Breakdown;
+    use shearfree::studies::characteristics::Breakdown;
     assert!(matches!(
         solver.jet(0.01, 1.0, 0.01),
         Err(Breakdown::Surface { .. })
@@ -198,7 +198,7 @@ fn breakdowns_are_reported_not_papered_over() {
 
 #[test]
 fn small_theta_json_snapshot() {
-    let r = small_theta_analysis(&SmallThetaOptions::new(1.5));
+    let r = small_theta_analysis(&SmallThetaOptions::new(1.5)).unwrap();
     let mut v = serde_json::json!({
         "q": r.q,
         "fitted_exponent": r.fitted_exponent,

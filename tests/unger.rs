@@ -4,7 +4,7 @@
 mod common;
 use common::*;
 use num_dual::DualNum;
-use shearfree::unger::{self, Curve, UngerError, UngerOptions};
+use shearfree::studies::unger::{self, Curve, UngerError, UngerOptions};
 
 fn solve(h: f64, tol: f64) -> unger::UngerSolution {
     unger::solve(
@@ -90,7 +90,7 @@ fn no_band_for_deep_layers_is_reported() {
     }
     assert!(matches!(
         unger::solve(-1.0, 1.0, &UngerOptions::default()),
-        Err(UngerError::Invalid(_))
+        Err(UngerError::Input(_))
     ));
 }
 

@@ -15,7 +15,7 @@ fuzz_target!(|data: &[u8]| {
         let z = shearfree::num_dual::Dual2_64::from_re(0.3);
         let _ = e.eval(&[r, z]);
         // The same formula as a foliation: frame and check must not panic either.
-        let fol = shearfree::foliation::LevelSet(e.clone());
-        let _ = shearfree::frame::ShearFreeFrame::at(shearfree::geometry::Geometry::Axisymmetric, &fol, 0.9, 0.3);
+        let fol = shearfree::model::foliation::LevelSet(e.clone());
+        let _ = shearfree::kernel::frame::ShearFreeFrame::at(shearfree::model::geometry::Geometry::Axisymmetric, &fol, 0.9, 0.3);
     }
 });

@@ -5,5 +5,5 @@ use libfuzzer_sys::fuzz_target;
 
 fuzz_target!(|data: &[u8]| {
     let Ok(src) = std::str::from_utf8(data) else { return };
-    let _ = shearfree::scene::Scene::parse("fuzz.toml", src);
+    let _ = shearfree::derivation::scene::Scene::parse("fuzz.toml", src);
 });

@@ -8,7 +8,7 @@
 //! theta_z = (Rc'' + u_z W' + u W'')/(1 + t^2), u_z = -(Rc' + u W')/W.
 //! Stress: P = rho g (H - z), P' = nu P, tau = mu P (constant mu, nu).
 
-use crate::demo::DemoScene;
+use crate::studies::demo::DemoScene;
 use std::ops::{Add, Div, Mul, Neg, Sub};
 use twofloat::TwoFloat;
 

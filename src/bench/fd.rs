@@ -1,8 +1,8 @@
 //! Central finite differences on the value of omega: the method the AD path
 //! replaces, for the benchmark's accuracy-against-step study.
 
-use crate::demo::DemoScene;
-use crate::field::ScalarField;
+use crate::model::field::ScalarField;
+use crate::studies::demo::DemoScene;
 
 /// The six W1 outputs from central differences of omega with step `h`
 /// (first derivatives by two-point, second by three- and four-point stencils);

@@ -18,16 +18,16 @@ pub mod fd;
 pub mod peers;
 pub mod suite;
 
-use crate::constitutive::{BodyForce, Constitutive, LawFormulas};
-use crate::demo::DemoScene;
-use crate::divergence::div_cartesian;
+use crate::ad::DualF64;
 use crate::error::{Error, Result};
-use crate::field::ScalarField;
-use crate::foliation::{AngleField, Foliation, FoliationSpec, LevelSet};
-use crate::geometry::Geometry;
-use crate::residual::residual_with;
-use crate::stress::StressModel;
-use num_dual::DualNum;
+use crate::kernel::divergence::div_cartesian;
+use crate::kernel::residual::residual_with;
+use crate::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use crate::model::field::ScalarField;
+use crate::model::foliation::{AngleField, Foliation, FoliationSpec, LevelSet};
+use crate::model::geometry::Geometry;
+use crate::model::stress::StressModel;
+use crate::studies::demo::DemoScene;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -39,7 +39,7 @@ pub const SEED: u64 = 20060331;
 
 /// The workloads' points: r uniform in [0.5, 1.2], z uniform in [0.05, 0.55].
 pub fn points(n: usize) -> Vec<[f64; 2]> {
-    let mut rng = crate::rng::SplitMix64(SEED);
+    let mut rng = crate::numerics::rng::SplitMix64(SEED);
     (0..n)
         .map(|_| [0.5 + 0.7 * rng.unit(), 0.05 + 0.5 * rng.unit()])
         .collect()
@@ -60,7 +60,7 @@ pub struct DemoTheta(pub DemoScene);
 
 impl ScalarField for DemoTheta {
     #[inline]
-    fn value<D: DualNum<Primitive = f64> + Copy>(&self, r: D, z: D) -> D {
+    fn value<D: DualF64>(&self, r: D, z: D) -> D {
         let s = &self.0;
         let zr = z / s.rs;
         let rc = (-zr.powf(2.5) + 1.0) * s.rs;

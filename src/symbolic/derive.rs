@@ -5,7 +5,7 @@
 //! dP/dx^3, the small-angle expansion).
 
 use super::term::{q, Atom, Field, Monomial, Poly};
-use crate::geometry::Geometry;
+use crate::model::geometry::Geometry;
 
 /// An equation lhs = rhs together with the factors that relate it to the
 /// force balance it came from: lhs - rhs = sum_c factors[c] R_c, where

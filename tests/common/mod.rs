@@ -2,13 +2,13 @@
 #![allow(dead_code)]
 
 use shearfree::expr::{Expr, Params};
-use shearfree::foliation::FoliationSpec;
-use shearfree::geometry::Geometry;
-use shearfree::stress::FormulaStress;
+use shearfree::model::foliation::FoliationSpec;
+use shearfree::model::geometry::Geometry;
+use shearfree::model::stress::FormulaStress;
 
 /// The library's deterministic generator, under the tests' name.
 #[allow(unused_imports)]
-pub use shearfree::rng::SplitMix64 as Rng;
+pub use shearfree::numerics::rng::SplitMix64 as Rng;
 
 pub fn foliation(kind: &str, src: &str, g: Geometry) -> FoliationSpec {
     FoliationSpec::from_formula(kind, src, g, "A", &Params::new()).unwrap()

@@ -1,0 +1,24 @@
+//! First-order jets in the two scene coordinates (h, z): seeding and reading
+//! off the gradient.
+
+use nalgebra::{Const, U1};
+use num_dual::DualSVec64;
+
+/// Dual numbers in the two scene coordinates (first derivatives only).
+pub type Jet2 = DualSVec64<2>;
+
+/// The gradient part (d_h, d_z) of a first-order dual in the scene coordinates.
+#[inline]
+pub fn grad2(x: Jet2) -> [f64; 2] {
+    let g = x.eps.unwrap_generic(Const::<2>, U1);
+    [g[0], g[1]]
+}
+
+/// Seed the scene coordinates (h, z) as first-order duals.
+#[inline]
+pub fn seed2(h: f64, z: f64) -> (Jet2, Jet2) {
+    (
+        Jet2::from_re(h).derivative(0),
+        Jet2::from_re(z).derivative(1),
+    )
+}

@@ -1,0 +1,129 @@
+//! Special functions for generic dual numbers.
+//!
+//! `num-dual` 0.15 has no error function, and its `atan2` is `atan(y/x)` with
+//! the real part patched, whose derivatives overflow when `x` is zero (sheets
+//! at theta = ±pi/2). The functions here are exact to all orders carried by
+//! the dual type `D`: they expand the function in a truncated Taylor series
+//! around the real part, `f(x) = sum_k f^(k)(x0) (x - x0)^k / k!`, which is
+//! exact because `(x - x0)` is nilpotent of order `D::NDERIV + 1`.
+
+use super::DualF64;
+
+const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
+
+/// Highest derivative order these functions carry (num-dual's types go to 3;
+/// nesting adds orders, so allow some headroom).
+const MAX_ORDER: usize = 15;
+
+/// Horner evaluation of `sum_k c[k] dx^k` where `c[k]` already contains `1/k!`.
+#[inline]
+fn taylor<D: DualF64>(coeffs: &[f64], dx: D) -> D {
+    let mut acc = D::from(coeffs[coeffs.len() - 1]);
+    for &c in coeffs[..coeffs.len() - 1].iter().rev() {
+        acc = acc * dx + c;
+    }
+    acc
+}
+
+/// Taylor coefficients `erf^(k)(x0)/k!` for `k = 0..=n` (n <= MAX_ORDER),
+/// with `erf(x0)` supplied by the caller (so erfc can pass its own accurate
+/// value); written into a stack array, returned with the count used.
+#[inline]
+fn erf_coefficients(x0: f64, value: f64, sign: f64, n: usize) -> ([f64; MAX_ORDER + 1], usize) {
+    let n = n.min(MAX_ORDER);
+    let mut c = [0.0; MAX_ORDER + 1];
+    c[0] = value;
+    if n == 0 {
+        return (c, 1);
+    }
+    // erf^(k+1)(x) = 2/sqrt(pi) (-1)^k H_k(x) exp(-x^2), physicists' Hermite H_k.
+    let g = TWO_OVER_SQRT_PI * (-x0 * x0).exp();
+    let (mut h_prev, mut h) = (0.0_f64, 1.0_f64); // H_{-1} (unused), H_0
+    let mut factorial = 1.0_f64;
+    for k in 0..n {
+        factorial *= (k + 1) as f64;
+        let parity = if k % 2 == 0 { 1.0 } else { -1.0 };
+        c[k + 1] = sign * g * parity * h / factorial;
+        let h_next = 2.0 * x0 * h - 2.0 * k as f64 * h_prev;
+        h_prev = h;
+        h = h_next;
+    }
+    (c, n + 1)
+}
+
+/// The error function erf(x), exact to every order of the dual number `D`.
+pub fn erf<D: DualF64>(x: D) -> D {
+    let x0 = x.re();
+    let (c, n) = erf_coefficients(x0, libm::erf(x0), 1.0, D::NDERIV);
+    taylor(&c[..n], x - x0)
+}
+
+/// The complementary error function erfc(x) = 1 - erf(x), exact to every order
+/// of `D`; its value is computed directly (no cancellation in the tail x >> 1).
+pub fn erfc<D: DualF64>(x: D) -> D {
+    let x0 = x.re();
+    let (c, n) = erf_coefficients(x0, libm::erfc(x0), -1.0, D::NDERIV);
+    taylor(&c[..n], x - x0)
+}
+
+/// The angle of the vector (x, y), atan2(y, x), with derivatives that stay
+/// finite wherever (x, y) != 0, including x = 0.
+///
+/// The vector is rotated by the real angle theta0 = atan2(y0, x0) so that its
+/// real part lies on the positive axis; the remaining angle is then
+/// `atan(y'/x')` with `x'` bounded away from zero.
+pub fn atan2<D: DualF64>(y: D, x: D) -> D {
+    let (y0, x0) = (y.re(), x.re());
+    let theta0 = y0.atan2(x0);
+    let (s, c) = theta0.sin_cos();
+    let xr = x * c + y * s;
+    let yr = y * c - x * s;
+    (yr / xr).atan() + theta0 - (yr.re() / xr.re()).atan()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::{Dual2_64, Dual3_64, DualSVec64};
+
+    #[test]
+    fn erf_derivatives_match_closed_form() {
+        for &x0 in &[-2.5, -0.3, 0.0, 0.7, 3.1] {
+            let d = erf(Dual3_64::from_re(x0).derivative());
+            let g = TWO_OVER_SQRT_PI * (-x0 * x0).exp();
+            assert!((d.re - libm::erf(x0)).abs() < 1e-16);
+            assert!((d.v1 - g).abs() <= 1e-15 * g.max(1e-300));
+            assert!((d.v2 - (-2.0 * x0 * g)).abs() <= 1e-15);
+            assert!((d.v3 - (4.0 * x0 * x0 - 2.0) * g).abs() <= 1e-14);
+            let e = erfc(Dual2_64::from_re(x0).derivative());
+            assert!((e.v1 + g).abs() <= 1e-15);
+            assert!((e.v2 - 2.0 * x0 * g).abs() <= 1e-15);
+        }
+    }
+
+    #[test]
+    fn erfc_tail_keeps_relative_precision() {
+        let e = erfc(Dual2_64::from_re(20.0).derivative());
+        // erfc(20) ~ 5.4e-176; the value must not be 1 - erf(20) = 0.
+        assert!(e.re > 5.0e-176 && e.re < 6.0e-176);
+        assert!(e.v1 < 0.0);
+    }
+
+    #[test]
+    fn atan2_is_smooth_through_vertical() {
+        // At x = 0 the naive atan(y/x) derivative is infinite; ours is -y/(x^2+y^2) = -1.
+        let x = DualSVec64::<2>::from_re(0.0).derivative(0);
+        let y = DualSVec64::<2>::from_re(1.0).derivative(1);
+        let t = atan2(y, x);
+        let g = t.eps.unwrap_generic(nalgebra::Const::<2>, nalgebra::U1);
+        assert!((t.re - std::f64::consts::FRAC_PI_2).abs() < 1e-16);
+        assert!((g[0] + 1.0).abs() < 1e-15 && g[1].abs() < 1e-15);
+        for &(yy, xx) in &[(0.3, -0.8), (-0.4, -0.2), (2.0, 1.0)] {
+            let t = atan2(Dual2_64::from_re(yy).derivative(), Dual2_64::from_re(xx));
+            let n = xx * xx + yy * yy;
+            assert!((t.re - f64::atan2(yy, xx)).abs() < 1e-15);
+            assert!((t.v1 - xx / n).abs() < 1e-15);
+            assert!((t.v2 + 2.0 * xx * yy / (n * n)).abs() < 1e-14);
+        }
+    }
+}

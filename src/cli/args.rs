@@ -1,0 +1,366 @@
+//! The command line's arguments (clap definitions and help texts).
+
+use clap::{ArgGroup, Args, Parser, Subcommand};
+use shearfree::model::constitutive::{DEFAULT_MU, DEFAULT_NU};
+use shearfree::model::geometry::Geometry;
+use std::path::PathBuf;
+
+/// `--tol`'s default as the help shows it; the same number as `shearfree::kernel::check::DEFAULT_TOL` (tested below).
+pub const DEFAULT_TOL_TEXT: &str = "1e-10";
+
+#[derive(Parser)]
+#[command(
+    name = "shearfree",
+    version,
+    about = "Force balance on shear-free sheets in slow, dense granular flow",
+    long_about = "Force balance on shear-free sheets (SFS) in slow, dense granular flow, after \
+Depken, van Hecke and van Saarloos, Phys. Rev. E 73, 031302 (2006).\n\n\
+Exit status: 0 success, 1 a check failed, a point is undefined or no solution exists, 2 bad input."
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand)]
+pub enum Command {
+    /// Run the main job on the embedded split-bottom Couette scene.
+    Demo {
+        /// Print one JSON object instead of the report.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Frame, curvatures, connection coefficients and the eq. (18) check at points.
+    Check(Box<CheckArgs>),
+    /// Force-balance residual div(sigma) - F of a foliation and a friction law.
+    Residual(Box<ResidualArgs>),
+    /// Unger's centre curve: eq:alpha with r(0) = Rs, regular at the free surface.
+    Unger(UngerArgs),
+    /// The alpha in {0, 1} argument: residuals of r0(z) + A z^alpha near the bottom.
+    FamilyScan(FamilyScanArgs),
+    /// The planar tension contradiction (eq:27) for sheets x = A z^alpha.
+    Tension(TensionArgs),
+    /// Orientation-dependent friction: eq:30, its solution eq:res, the exponent 1/(1+q), eq:full.
+    SmallTheta(SmallThetaArgs),
+    /// Run a scene file: derive the balance equations symbolically and verify every step.
+    Derive(DeriveArgs),
+    /// Speed against accuracy: AD, hand-written derivatives, finite differences, JAX, SymPy.
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+#[command(
+    after_help = "Runs W1 (frame pipeline, 1e6 points), W2 (Cartesian check, 2e5 points) and W3 \
+(3000 x 3000 streamed grid summary) for every method, and the JAX and SymPy peers when python3 has \
+them (`python3 -m pip install jax sympy scipy numpy`). Takes a few minutes; --quick about a tenth."
+)]
+pub struct BenchArgs {
+    /// Smaller workloads.
+    #[arg(long)]
+    pub quick: bool,
+    /// Print the JSON report.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the speed-against-accuracy chart to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+    /// Skip the Python peers.
+    #[arg(long)]
+    pub no_peers: bool,
+    /// (internal) run one measurement and print its JSON line.
+    #[arg(long, hide = true)]
+    pub worker: Option<String>,
+    /// (internal) where the worker writes its output sample.
+    #[arg(long, hide = true)]
+    pub worker_out: Option<PathBuf>,
+    /// (internal) repetitions.
+    #[arg(long, hide = true, default_value_t = 3)]
+    pub reps: usize,
+    /// (internal) output rows the worker writes.
+    #[arg(long, hide = true, default_value_t = 0)]
+    pub sample: usize,
+}
+
+#[derive(Args)]
+#[command(
+    after_help = "Example:\n  shearfree derive derivations/couette-constant-mu.toml\n\n\
+The files in derivations/ reproduce the results of the reference; docs/derivations.md explains the format."
+)]
+pub struct DeriveArgs {
+    /// The scene file (TOML).
+    pub file: PathBuf,
+    /// Print the equations in LaTeX.
+    #[arg(long)]
+    pub latex: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+#[command(
+    after_help = "Examples:\n  shearfree small-theta --q 1.5 --svg figure.svg\n  \
+shearfree small-theta --q 1 --mu '1 - 0.5*theta^2 + 0.1*theta^4' --json"
+)]
+pub struct SmallThetaArgs {
+    /// q of mu(theta) = mu0 (1 - q theta^2 / 2) (eq:28).
+    #[arg(long, value_name = "Q", allow_hyphen_values = true)]
+    pub q: f64,
+    /// Filling height H.
+    #[arg(
+        long,
+        value_name = "H",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub height: f64,
+    /// mu(theta) for the full equation eq:full (default: the quadratic law of eq:28 with mu0 = 1).
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub mu: Option<String>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Draw the reference's figure (constant-omega lines, log-log inset) to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+}
+
+pub const FORMULA_HELP: &str =
+    "Formulas: + - * / ^ (right-assoc., binds tighter than unary minus), pi, \
+sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc.";
+
+/// Options shared by `check` and `residual`: the scene, the foliation, the points.
+#[derive(Args)]
+#[command(group(ArgGroup::new("foliation").required(true).args(["omega", "theta", "family"])))]
+#[command(group(ArgGroup::new("where").required(true).args(["at", "grid"])))]
+pub struct SceneArgs {
+    /// Scene: axisymmetric (coordinates r, z; e2 = e_phi) or planar (x, z; e2 = e_y).
+    #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
+    pub geometry: Geometry,
+    /// Level function omega of the scene coordinates; the sheets are its level sets.
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub omega: Option<String>,
+    /// Angle field theta (angle of e1 with the z axis) of the scene coordinates.
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub theta: Option<String>,
+    /// Curve family h = f(z; LABEL) (h = r or x), e.g. 'A + 0.5*z^2'.
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub family: Option<String>,
+    /// Name of the family's label parameter.
+    #[arg(long, value_name = "NAME", default_value = "A")]
+    pub label: String,
+    /// A named parameter for the formulas (repeatable).
+    #[arg(long = "param", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub params: Vec<String>,
+    /// A point in scene coordinates (repeatable); negative values work: --at -0.2,0.15.
+    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
+    pub at: Vec<String>,
+    /// A grid A0:A1:N,B0:B1:M (N values of the first coordinate, M of z).
+    #[arg(long, value_name = "A0:A1:N,B0:B1:M", allow_hyphen_values = true)]
+    pub grid: Option<String>,
+}
+
+#[derive(Args)]
+#[command(after_help = format!("Examples:\n  \
+shearfree check --omega '0.5*erfc((r-1+z^2.5)/0.08)' --at 0.95,0.3\n  \
+shearfree check --geometry planar --theta '0.3*x - 0.2*z' --grid -0.5:0.5:5,0.1:0.5:3 --json\n  \
+shearfree check --family 'A + 0.5*z^2' --label A --at 1.1,0.2\n\n\
+Default stress fields (h = r or x): P' = 1.3 + 0.2*h - 0.4*z^2, P = 1 + 0.5*z - 0.3*h*z + 0.2*h^2, \
+tau = 0.4 - 0.1*h + 0.25*z*h.\n{FORMULA_HELP}"))]
+pub struct CheckArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Stress P' (normal stress along e1) as a formula of the coordinates.
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub pp: Option<String>,
+    /// Stress P (normal stress along e2 and e3).
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub p: Option<String>,
+    /// Shear stress tau between the sheets.
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
+    pub tau: Option<String>,
+    /// Relative tolerance of the agreement.
+    #[arg(long, value_name = "REL", default_value = DEFAULT_TOL_TEXT, allow_hyphen_values = true)]
+    pub tol: f64,
+    /// Print one JSON object instead of the report.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+#[command(after_help = format!("Examples:\n  \
+shearfree residual --omega '0.5*erfc((r-1+z^2.5)/0.08)' --grid 0.8:1.1:31,0.05:0.55:26 --svg map.svg\n  \
+shearfree residual --family 'A + 0.3*z^0.4' --mu '0.5*(1 - 0.75*theta^2)' --at 0.2,0.1 --json\n  \
+shearfree residual --geometry planar --omega z --incline 0.3 --mu 'tan(0.3)' --at 0,0.2\n\n\
+R = div(sigma) - F along (e1, e2, e3), div(sigma) from eq. (18) with tau = mu(theta) P, P' = nu(theta) P.\n{FORMULA_HELP}"))]
+pub struct ResidualArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Effective friction mu(theta) = tau/P, a formula in theta.
+    #[arg(long, value_name = "EXPR", default_value = DEFAULT_MU, allow_hyphen_values = true)]
+    pub mu: String,
+    /// Normal-stress ratio nu(theta) = P'/P, a formula in theta.
+    #[arg(long, value_name = "EXPR", default_value = DEFAULT_NU, allow_hyphen_values = true)]
+    pub nu: String,
+    /// Pressure: `hydrostatic` (P = rho g (H - z)) or a formula of the coordinates.
+    #[arg(
+        long,
+        value_name = "hydrostatic|EXPR",
+        default_value = "hydrostatic",
+        allow_hyphen_values = true
+    )]
+    pub pressure: String,
+    /// Filling height H (free surface at z = H).
+    #[arg(
+        long,
+        value_name = "H",
+        default_value_t = 0.6,
+        allow_hyphen_values = true
+    )]
+    pub height: f64,
+    /// rho g (the body force is F = -rho g e_z).
+    #[arg(
+        long = "rho-g",
+        value_name = "G",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub rho_g: f64,
+    /// Planar scene only: incline angle beta; gravity tilts along e2,
+    /// F = -rho g (cos(beta) e_z + sin(beta) e2), P = rho g cos(beta) (H - z).
+    #[arg(
+        long,
+        value_name = "BETA",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    pub incline: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the table as CSV to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Also draw a residual map with the sheets on top to FILE (needs --grid).
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+}
+
+#[derive(Args)]
+#[command(group(ArgGroup::new("heights").required(true).args(["height", "sweep"])))]
+pub struct UngerArgs {
+    /// Filling height H.
+    #[arg(long, value_name = "H", allow_hyphen_values = true)]
+    pub height: Option<f64>,
+    /// Slit radius Rs.
+    #[arg(
+        long,
+        value_name = "RS",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub rs: f64,
+    /// Sweep H from H0 to H1 in N steps; prints R_c/Rs against H/Rs next to Fenistein's law.
+    #[arg(long, value_name = "H0:H1:N", allow_hyphen_values = true)]
+    pub sweep: Option<String>,
+    /// Integrator tolerance (relative and absolute).
+    #[arg(
+        long,
+        value_name = "TOL",
+        default_value_t = 1e-11,
+        allow_hyphen_values = true
+    )]
+    pub tol: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct FamilyScanArgs {
+    /// Filling height H.
+    #[arg(
+        long,
+        value_name = "H",
+        default_value_t = 0.6,
+        allow_hyphen_values = true
+    )]
+    pub height: f64,
+    /// Slit radius Rs.
+    #[arg(
+        long,
+        value_name = "RS",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub rs: f64,
+    /// Comma-separated exponents alpha of the family r0(z) + A z^alpha.
+    #[arg(
+        long,
+        value_name = "LIST",
+        default_value = "0,0.2,0.3,0.4,0.5,1",
+        allow_hyphen_values = true
+    )]
+    pub alpha: String,
+    /// Constant effective friction mu.
+    #[arg(
+        long,
+        value_name = "MU",
+        default_value_t = 0.4,
+        allow_hyphen_values = true
+    )]
+    pub mu: f64,
+    /// Amplitude A of the first level curve (default: slope perturbation 1e-3 at the fit range's bottom).
+    #[arg(long, value_name = "A", allow_hyphen_values = true)]
+    pub amplitude: Option<f64>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args)]
+pub struct TensionArgs {
+    /// Comma-separated exponents alpha of the sheets x = A z^alpha.
+    #[arg(
+        long,
+        value_name = "LIST",
+        default_value = "0.3,0.5,0.8,1.5,2",
+        allow_hyphen_values = true
+    )]
+    pub alpha: String,
+    /// Filling height H.
+    #[arg(
+        long,
+        value_name = "H",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub height: f64,
+    /// rho g.
+    #[arg(
+        long = "rho-g",
+        value_name = "G",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub rho_g: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn parse_geometry(s: &str) -> Result<Geometry, String> {
+    s.parse()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    #[test]
+    fn tol_default_text_is_the_library_default() {
+        assert_eq!(
+            DEFAULT_TOL_TEXT.parse::<f64>().ok(),
+            Some(shearfree::kernel::check::DEFAULT_TOL)
+        );
+    }
+}

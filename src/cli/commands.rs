@@ -1,0 +1,369 @@
+//! One function per subcommand: read the arguments, call the library, print.
+
+use crate::cli::args::*;
+use crate::cli::input::{parse_list, scene};
+use crate::cli::{status, to_json};
+use crate::outln;
+use serde_json::json;
+use shearfree::error::Error;
+use shearfree::kernel::check::run_check;
+use shearfree::kernel::residual::run_residual;
+use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::stress::FormulaStress;
+use shearfree::render::csv::residual_csv;
+use shearfree::render::output::write_atomic;
+use shearfree::render::report;
+use shearfree::studies::demo::{run_demo, DemoScene};
+use shearfree::studies::family_scan::{family_scan, ScanOptions};
+use shearfree::studies::tension::tension_test;
+use shearfree::studies::unger::{self, UngerOptions};
+use std::process::ExitCode;
+
+pub fn demo(json: bool) -> Result<ExitCode, Error> {
+    let d = run_demo(&DemoScene::default())?;
+    if json {
+        outln!("{}", to_json(&d)?);
+    } else {
+        crate::cli::emit(&report::demo_text(&d));
+    }
+    Ok(status(d.check.agree))
+}
+
+pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
+    let g = a.scene.geometry;
+    let sc = scene(&a.scene)?;
+    let stress = FormulaStress::from_formulas(
+        g,
+        a.pp.as_deref(),
+        a.p.as_deref(),
+        a.tau.as_deref(),
+        &sc.params,
+    )?;
+    let report = run_check(g, &sc.foliation, &stress, &sc.points, a.tol)?;
+    if a.json {
+        outln!("{}", to_json(&report)?);
+    } else {
+        let header = format!(
+            "shearfree check: {g} scene, {} = {}, {} point(s)",
+            sc.kind,
+            sc.source,
+            sc.points.len()
+        );
+        crate::cli::emit(&report::check_text(&report, &header));
+    }
+    Ok(status(report.summary.agree))
+}
+
+pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
+    let g = a.scene.geometry;
+    let sc = scene(&a.scene)?;
+    let law = Constitutive::from_formulas(
+        g,
+        LawFormulas {
+            mu: &a.mu,
+            nu: &a.nu,
+            pressure: &a.pressure,
+        },
+        a.height,
+        BodyForce {
+            rho_g: a.rho_g,
+            incline: a.incline,
+        },
+        &sc.params,
+    )?;
+    if a.svg.is_some() && sc.grid.is_none() {
+        return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
+    }
+    let rep = run_residual(g, &sc.foliation, &law, &sc.points);
+    if let Some(path) = &a.csv {
+        write_atomic(path, residual_csv(&rep).as_bytes())?;
+    }
+    if let (Some(path), Some(grid)) = (&a.svg, &sc.grid) {
+        let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
+        let title = format!("residual |div sigma - F|, {} = {}", sc.kind, sc.source);
+        let svg = shearfree::render::plot::residual_map_svg(&rep, grid, &sheets, &title)?;
+        write_atomic(path, svg.as_bytes())?;
+    }
+    if a.json {
+        outln!("{}", to_json(&rep)?);
+    } else {
+        let header = format!(
+            "shearfree residual: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
+            sc.kind, sc.source, a.mu, a.nu, a.pressure, a.height, a.rho_g
+        );
+        crate::cli::emit(&report::residual_text(&rep, &header));
+    }
+    Ok(status(rep.summary.undefined == 0))
+}
+
+pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
+    let opt = UngerOptions {
+        tol: a.tol,
+        ..UngerOptions::default()
+    };
+    if let Some(sweep) = &a.sweep {
+        let parts: Vec<&str> = sweep.split(':').collect();
+        let bad = || {
+            Error::Invalid(format!(
+                "--sweep `{sweep}`: expected H0:H1:N, e.g. 0.05:0.7:14"
+            ))
+        };
+        if parts.len() != 3 {
+            return Err(bad());
+        }
+        let h0: f64 = parts[0].trim().parse().map_err(|_| bad())?;
+        let h1: f64 = parts[1].trim().parse().map_err(|_| bad())?;
+        let n: usize = parts[2].trim().parse().map_err(|_| bad())?;
+        if !((1..=10_000).contains(&n) && h0.is_finite() && h1.is_finite()) {
+            return Err(bad());
+        }
+        let heights: Vec<f64> = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    h0
+                } else {
+                    h0 + (h1 - h0) * i as f64 / (n - 1) as f64
+                }
+            })
+            .collect();
+        let results: Vec<_> = heights
+            .iter()
+            .map(|&h| (h, unger::solve(h, a.rs, &opt)))
+            .collect();
+        let mut results = results;
+        if let Some(i) = results
+            .iter()
+            .position(|(_, r)| matches!(r, Err(unger::UngerError::Input(_))))
+        {
+            if let (_, Err(unger::UngerError::Input(e))) = results.swap_remove(i) {
+                return Err(e);
+            }
+        }
+        let all_ok = results.iter().all(|(_, r)| r.is_ok());
+        if a.json {
+            let arr: Vec<serde_json::Value> = results
+                .iter()
+                .map(|(h, r)| match r {
+                    Ok(s) => json!({"height": s.height, "rs": s.rs, "rc": s.rc,
+                        "slope_at_bottom": s.slope_at_bottom, "torque": s.torque,
+                        "fenistein_rc": unger::fenistein_rc(s.height, s.rs)}),
+                    Err(e) => json!({"height": h, "rs": a.rs, "error": e.to_string()}),
+                })
+                .collect();
+            outln!("{}", to_json(&arr)?);
+        } else {
+            outln!(
+                "Unger's centre curve against Fenistein's law 1 - R_c/Rs = (H/Rs)^(5/2), Rs = {}",
+                a.rs
+            );
+            outln!(
+                "{:>8} {:>12} {:>14} {:>12} {:>12}",
+                "H/Rs",
+                "R_c/Rs",
+                "Fenistein",
+                "1-R_c/Rs",
+                "(H/Rs)^2.5"
+            );
+            for (h, r) in &results {
+                match r {
+                    Ok(s) => outln!(
+                        "{:>8.4} {:>12.6} {:>14.6} {:>12.4e} {:>12.4e}",
+                        h / a.rs,
+                        s.rc / a.rs,
+                        unger::fenistein_rc(*h, a.rs) / a.rs,
+                        1.0 - s.rc / a.rs,
+                        (h / a.rs).powf(2.5)
+                    ),
+                    Err(_) => outln!("{:>8.4}   no band reaches the free surface", h / a.rs),
+                }
+            }
+        }
+        return Ok(status(all_ok));
+    }
+    let h = a.height.unwrap_or(f64::NAN);
+    match unger::solve(h, a.rs, &opt) {
+        Ok(s) => {
+            if a.json {
+                outln!("{}", to_json(&s)?);
+            } else {
+                crate::cli::emit(&report::unger_text(&s));
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Err(unger::UngerError::Input(e)) => Err(e),
+        Err(e) => {
+            if a.json {
+                outln!(
+                    "{}",
+                    to_json(&json!({"height": h, "rs": a.rs, "error": e.to_string()}))?
+                );
+            } else {
+                outln!("{e}");
+            }
+            Ok(ExitCode::from(1))
+        }
+    }
+}
+
+pub fn family_scan_cmd(a: FamilyScanArgs) -> Result<ExitCode, Error> {
+    let alphas = parse_list(&a.alpha, "alpha")?;
+    let opt = ScanOptions {
+        height: a.height,
+        rs: a.rs,
+        amplitude: a.amplitude,
+        ..ScanOptions::default()
+    };
+    let results = match family_scan(&alphas, &opt, a.mu) {
+        Ok(r) => r,
+        Err(unger::UngerError::Input(e)) => return Err(e),
+        Err(e) => {
+            outln!("{e}");
+            return Ok(ExitCode::from(1));
+        }
+    };
+    if a.json {
+        outln!("{}", to_json(&results)?);
+    } else {
+        crate::cli::emit(&report::family_scan_text(&results, &opt));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn tension_cmd(a: TensionArgs) -> Result<ExitCode, Error> {
+    let alphas = parse_list(&a.alpha, "alpha")?;
+    let results: Vec<_> = alphas
+        .iter()
+        .map(|&al| {
+            tension_test(
+                al,
+                a.height,
+                a.rho_g,
+                &shearfree::studies::tension::DEFAULT_AMPLITUDES,
+                19,
+            )
+        })
+        .collect::<Result<_, _>>()?;
+    if a.json {
+        outln!("{}", to_json(&results)?);
+    } else {
+        crate::cli::emit(&report::tension_text(&results));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+pub fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
+    use shearfree::studies::small_theta::{
+        compare_full, figure_curves, quadratic_mu, small_theta_analysis, SmallThetaOptions,
+    };
+    let mu =
+        match &a.mu {
+            Some(src) => shearfree::expr::Expr::parse(src, &["theta"], &Default::default())
+                .map_err(|e| Error::Formula {
+                    quantity: "mu",
+                    source: e,
+                })?,
+            None => quadratic_mu(a.q)?,
+        };
+    let opt = SmallThetaOptions {
+        height: a.height,
+        ..SmallThetaOptions::new(a.q)
+    };
+    let rep = small_theta_analysis(&opt)?;
+    let offsets = shearfree::studies::small_theta::FIGURE_OFFSETS;
+    let full = compare_full(&opt, &mu, &offsets[1..5]);
+    if let Some(path) = &a.svg {
+        let curves = figure_curves(a.q, a.height, &offsets);
+        let full_pts: Vec<Vec<[f64; 2]>> = full.curves.iter().map(|c| c.full.clone()).collect();
+        let svg =
+            shearfree::render::plot::small_theta_figure_svg(a.q, a.height, &curves, &full_pts)?;
+        write_atomic(path, svg.as_bytes())?;
+    }
+    if a.json {
+        let mut v = serde_json::to_value(&rep).map_err(|e| Error::Invalid(e.to_string()))?;
+        let mut f = serde_json::to_value(&full).map_err(|e| Error::Invalid(e.to_string()))?;
+        thin_points(&mut v, 100);
+        thin_points(&mut f, 100);
+        v["full"] = f;
+        outln!("{}", to_json(&v)?);
+    } else {
+        crate::cli::emit(&report::small_theta_text(&rep, &full));
+    }
+    Ok(status(rep.fitted_exponent.is_some()))
+}
+
+pub fn derive_cmd(a: DeriveArgs) -> Result<ExitCode, Error> {
+    let scene = shearfree::derivation::scene::Scene::load(&a.file)?;
+    let rep = shearfree::derivation::run(&scene)?;
+    if a.json {
+        outln!("{}", to_json(&rep)?);
+    } else {
+        crate::cli::emit(&shearfree::derivation::render(&rep, a.latex));
+    }
+    Ok(status(rep.pass))
+}
+
+pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
+    use shearfree::bench::suite::{run_bench, table, BenchConfig};
+    if let Some(spec) = &a.worker {
+        let job =
+            serde_json::from_str(spec).map_err(|e| Error::Invalid(format!("--worker: {e}")))?;
+        let out = shearfree::bench::run_job(job, a.reps, a.worker_out.as_deref(), a.sample)?;
+        outln!(
+            "{}",
+            serde_json::to_string(&out).map_err(|e| Error::Invalid(e.to_string()))?
+        );
+        return Ok(ExitCode::SUCCESS);
+    }
+    let mut cfg = if a.quick {
+        BenchConfig::quick()
+    } else {
+        BenchConfig::full()
+    };
+    cfg.peers = !a.no_peers;
+    let exe = std::env::current_exe()
+        .map_err(|e| Error::Invalid(format!("cannot find this binary: {e}")))?;
+    let dir = std::env::temp_dir().join(format!("shearfree-bench-{}", std::process::id()));
+    let mut log = |m: &str| eprintln!("bench: {m}");
+    let result = run_bench(&cfg, &exe, &dir, &mut log);
+    let _ = std::fs::remove_dir_all(&dir);
+    let mut v = result?;
+    let chart = v
+        .as_object_mut()
+        .and_then(|o| o.remove("chart_svg"))
+        .and_then(|c| c.as_str().map(String::from));
+    if let (Some(path), Some(svg)) = (&a.svg, chart) {
+        write_atomic(path, svg.as_bytes())?;
+    }
+    if a.json {
+        outln!("{}", to_json(&v)?);
+    } else {
+        crate::cli::emit(&table(&v));
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Keep at most `max` evenly spread entries of every `points` or `full`
+/// array of [x, z] pairs in a JSON value (for compact output).
+pub fn thin_points(v: &mut serde_json::Value, max: usize) {
+    match v {
+        serde_json::Value::Object(o) => {
+            for (k, x) in o.iter_mut() {
+                if (k == "points" || k == "full") && x.is_array() {
+                    if let Some(a) = x.as_array_mut() {
+                        let n = a.len();
+                        if n > max && max >= 2 {
+                            let keep: Vec<serde_json::Value> = (0..max)
+                                .map(|i| a[i * (n - 1) / (max - 1)].clone())
+                                .collect();
+                            *a = keep;
+                        }
+                    }
+                } else {
+                    thin_points(x, max);
+                }
+            }
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(|x| thin_points(x, max)),
+        _ => {}
+    }
+}

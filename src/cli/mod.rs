@@ -1,0 +1,75 @@
+//! The command line: clap definitions ([`args`]), reading flag values into
+//! library inputs and naming the flag in errors ([`input`]), one function per
+//! subcommand ([`commands`]), and printing ([`emit`]).
+//!
+//! No physics here: every number printed comes from the library.
+
+pub mod args;
+pub mod commands;
+pub mod input;
+
+use args::{Cli, Command};
+use clap::Parser;
+use shearfree::error::Error;
+use std::io::Write;
+use std::process::ExitCode;
+
+/// Print to stdout. A closed pipe (`shearfree ... | head`) ends the program
+/// quietly with status 0, as Unix tools do; any other write error is reported.
+pub fn emit(text: &str) {
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|_| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to stdout: {e}");
+        std::process::exit(2);
+    }
+}
+
+/// `println!` through [`emit`].
+#[macro_export]
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        let mut s = format!($($t)*);
+        s.push('\n');
+        $crate::cli::emit(&s);
+    }};
+}
+
+/// Parse the arguments, run the subcommand, map errors to exit status 2.
+pub fn run() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Demo { json } => commands::demo(json),
+        Command::Check(a) => commands::check(*a),
+        Command::Residual(a) => commands::residual(*a),
+        Command::Unger(a) => commands::unger_cmd(a),
+        Command::FamilyScan(a) => commands::family_scan_cmd(a),
+        Command::Tension(a) => commands::tension_cmd(a),
+        Command::SmallTheta(a) => commands::small_theta_cmd(a),
+        Command::Derive(a) => commands::derive_cmd(a),
+        Command::Bench(a) => commands::bench_cmd(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {}", input::explain(e));
+            ExitCode::from(2)
+        }
+    }
+}
+
+/// Exit status 0 or 1.
+pub fn status(ok: bool) -> ExitCode {
+    if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    }
+}
+
+/// Pretty JSON of a serialisable value.
+pub fn to_json<T: serde::Serialize>(v: &T) -> Result<String, Error> {
+    serde_json::to_string_pretty(v).map_err(|e| Error::Invalid(format!("JSON output: {e}")))
+}

@@ -1,0 +1,872 @@
+//! A small expression language for formulas given as strings.
+//!
+//! Grammar (usual precedence, `^` right-associative and binding tighter than
+//! unary minus, so `-z^2 = -(z^2)` and `2^-1 = 0.5`):
+//!
+//! ```text
+//! expr    := term (('+' | '-') term)*
+//! term    := unary (('*' | '/') unary)*
+//! unary   := ('-' | '+') unary | power
+//! power   := atom (('^' | '**') unary)?
+//! atom    := number | name | name '(' expr (',' expr)* ')' | '(' expr ')'
+//! ```
+//!
+//! Names are the scene's variables (bound when the expression is parsed),
+//! named parameters (replaced by their values), and the constant `pi`.
+//! Functions: sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log
+//! log10 sqrt abs pow erf erfc (`ln` and `log` are both the natural log).
+//!
+//! A parsed [`Expr`] is compiled to a flat tape with constants folded and is
+//! evaluated generically over any `num-dual` number, so forward-mode AD gives
+//! its derivatives of every order. Errors point at the offending position.
+
+use crate::ad::special;
+use crate::ad::DualF64;
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// Longest formula accepted, in bytes.
+pub const MAX_LEN: usize = 10_000;
+/// Deepest nesting of parentheses, calls and unary operators accepted.
+pub const MAX_DEPTH: usize = 100;
+
+/// A parse error with the position (0-based character index) it refers to.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExprError {
+    /// The formula as given.
+    pub source: String,
+    /// Character index of the offending token.
+    pub position: usize,
+    /// Length of the offending token in characters (at least 1).
+    pub width: usize,
+    /// What is wrong.
+    pub message: String,
+    /// The name that is not known here, when that is the error (so that a
+    /// front end can say how to give it a value).
+    pub unknown: Option<String>,
+}
+
+impl fmt::Display for ExprError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let shown: String = self.source.chars().take(200).collect();
+        write!(
+            f,
+            "{} at column {} of the formula\n  {}\n  {}{}",
+            self.message,
+            self.position + 1,
+            shown,
+            " ".repeat(self.position.min(200)),
+            "^".repeat(self.width.clamp(1, 40))
+        )
+    }
+}
+
+impl std::error::Error for ExprError {}
+
+/// Functions of one argument.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Func {
+    /// sine
+    Sin,
+    /// cosine
+    Cos,
+    /// tangent
+    Tan,
+    /// arcsine
+    Asin,
+    /// arccosine
+    Acos,
+    /// arctangent
+    Atan,
+    /// hyperbolic sine
+    Sinh,
+    /// hyperbolic cosine
+    Cosh,
+    /// hyperbolic tangent
+    Tanh,
+    /// exponential
+    Exp,
+    /// natural logarithm (`ln` and `log`)
+    Ln,
+    /// base-10 logarithm
+    Log10,
+    /// square root
+    Sqrt,
+    /// absolute value
+    Abs,
+    /// error function
+    Erf,
+    /// complementary error function
+    Erfc,
+}
+
+impl Func {
+    fn from_name(name: &str) -> Option<Func> {
+        Some(match name {
+            "sin" => Func::Sin,
+            "cos" => Func::Cos,
+            "tan" => Func::Tan,
+            "asin" => Func::Asin,
+            "acos" => Func::Acos,
+            "atan" => Func::Atan,
+            "sinh" => Func::Sinh,
+            "cosh" => Func::Cosh,
+            "tanh" => Func::Tanh,
+            "exp" => Func::Exp,
+            "ln" | "log" => Func::Ln,
+            "log10" => Func::Log10,
+            "sqrt" => Func::Sqrt,
+            "abs" => Func::Abs,
+            "erf" => Func::Erf,
+            "erfc" => Func::Erfc,
+            _ => return None,
+        })
+    }
+
+    /// The name used when printing.
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Asin => "asin",
+            Func::Acos => "acos",
+            Func::Atan => "atan",
+            Func::Sinh => "sinh",
+            Func::Cosh => "cosh",
+            Func::Tanh => "tanh",
+            Func::Exp => "exp",
+            Func::Ln => "ln",
+            Func::Log10 => "log10",
+            Func::Sqrt => "sqrt",
+            Func::Abs => "abs",
+            Func::Erf => "erf",
+            Func::Erfc => "erfc",
+        }
+    }
+
+    #[inline]
+    fn apply<D: DualF64>(self, x: D) -> D {
+        match self {
+            Func::Sin => x.sin(),
+            Func::Cos => x.cos(),
+            Func::Tan => x.tan(),
+            Func::Asin => x.asin(),
+            Func::Acos => x.acos(),
+            Func::Atan => x.atan(),
+            Func::Sinh => x.sinh(),
+            Func::Cosh => x.cosh(),
+            Func::Tanh => x.tanh(),
+            Func::Exp => x.exp(),
+            Func::Ln => x.ln(),
+            Func::Log10 => x.log10(),
+            Func::Sqrt => x.sqrt(),
+            Func::Abs => x.abs(),
+            Func::Erf => special::erf(x),
+            Func::Erfc => special::erfc(x),
+        }
+    }
+}
+
+const FUNCTION_NAMES: &str =
+    "sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc";
+
+/// Binary operators of the syntax tree.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinOp {
+    /// `+`
+    Add,
+    /// `-`
+    Sub,
+    /// `*`
+    Mul,
+    /// `/`
+    Div,
+    /// `^`, `**` or `pow(a, b)`
+    Pow,
+    /// `atan2(y, x)`
+    Atan2,
+}
+
+/// The syntax tree of a formula, with parameters already replaced by numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Node {
+    /// A number (literal, parameter or folded constant).
+    Num(f64),
+    /// The variable with this index in the binding list.
+    Var(usize),
+    /// Unary minus.
+    Neg(Box<Node>),
+    /// A binary operation.
+    Bin(BinOp, Box<Node>, Box<Node>),
+    /// A function of one argument.
+    Call(Func, Box<Node>),
+}
+
+impl Node {
+    fn is_const(&self) -> Option<f64> {
+        match self {
+            Node::Num(v) => Some(*v),
+            _ => None,
+        }
+    }
+
+    /// Fold constant subtrees into numbers.
+    fn fold(self) -> Node {
+        match self {
+            Node::Neg(a) => {
+                let a = a.fold();
+                match a.is_const() {
+                    Some(v) => Node::Num(-v),
+                    None => Node::Neg(Box::new(a)),
+                }
+            }
+            Node::Bin(op, a, b) => {
+                let (a, b) = (a.fold(), b.fold());
+                match (a.is_const(), b.is_const()) {
+                    (Some(x), Some(y)) => Node::Num(eval_bin(op, x, y)),
+                    _ => Node::Bin(op, Box::new(a), Box::new(b)),
+                }
+            }
+            Node::Call(f, a) => {
+                let a = a.fold();
+                match a.is_const() {
+                    Some(x) => Node::Num(f.apply(x)),
+                    None => Node::Call(f, Box::new(a)),
+                }
+            }
+            n => n,
+        }
+    }
+
+    /// Whether the tree refers to the variable with this index.
+    pub fn uses_var(&self, idx: usize) -> bool {
+        match self {
+            Node::Num(_) => false,
+            Node::Var(i) => *i == idx,
+            Node::Neg(a) | Node::Call(_, a) => a.uses_var(idx),
+            Node::Bin(_, a, b) => a.uses_var(idx) || b.uses_var(idx),
+        }
+    }
+}
+
+fn eval_bin(op: BinOp, x: f64, y: f64) -> f64 {
+    match op {
+        BinOp::Add => x + y,
+        BinOp::Sub => x - y,
+        BinOp::Mul => x * y,
+        BinOp::Div => x / y,
+        BinOp::Pow => x.powf(y),
+        BinOp::Atan2 => x.atan2(y),
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Op {
+    Const(f64),
+    Var(usize),
+    Neg,
+    Add,
+    Sub,
+    Mul,
+    Div,
+    /// x^n, integer n
+    PowI(i32),
+    /// x^c, constant real c
+    PowF(f64),
+    /// x^y, both variable
+    Pow,
+    Atan2,
+    Call(Func),
+}
+
+/// A compiled formula in a fixed list of variables.
+#[derive(Clone, Debug)]
+pub struct Expr {
+    source: String,
+    vars: Vec<String>,
+    tree: Node,
+    tape: Vec<Op>,
+    max_stack: usize,
+}
+
+/// Named parameter values (`--param NAME=VALUE`).
+pub type Params = BTreeMap<String, f64>;
+
+impl Expr {
+    /// Parse `source` with the variables `vars` (in the order they are passed
+    /// to [`Expr::eval`]) and the named parameters `params`.
+    ///
+    /// A variable name shadows a parameter of the same name; `pi` is reserved.
+    pub fn parse(source: &str, vars: &[&str], params: &Params) -> Result<Expr, ExprError> {
+        if source.len() > MAX_LEN {
+            return Err(ExprError {
+                source: source.chars().take(60).collect(),
+                position: 0,
+                width: 1,
+                message: format!(
+                    "formula is {} bytes long; the limit is {MAX_LEN}",
+                    source.len()
+                ),
+                unknown: None,
+            });
+        }
+        let tokens = tokenize(source)?;
+        let mut p = Parser {
+            source,
+            tokens,
+            pos: 0,
+            vars,
+            params,
+            depth: 0,
+        };
+        let tree = p.expr()?;
+        if let Some(t) = p.tokens.get(p.pos) {
+            return Err(p.error_at(t, "unexpected token after the end of the formula"));
+        }
+        let tree = tree.fold();
+        let mut tape = Vec::new();
+        compile(&tree, &mut tape);
+        let max_stack = stack_depth(&tape);
+        Ok(Expr {
+            source: source.to_string(),
+            vars: vars.iter().map(|s| s.to_string()).collect(),
+            tree,
+            tape,
+            max_stack,
+        })
+    }
+
+    /// A constant formula in the variables `vars`.
+    pub fn constant(value: f64, vars: &[&str]) -> Expr {
+        Expr {
+            source: format!("{value}"),
+            vars: vars.iter().map(|s| s.to_string()).collect(),
+            tree: Node::Num(value),
+            tape: vec![Op::Const(value)],
+            max_stack: 1,
+        }
+    }
+
+    /// The formula as it was given.
+    pub fn source(&self) -> &str {
+        &self.source
+    }
+
+    /// The variable names, in evaluation order.
+    pub fn vars(&self) -> &[String] {
+        &self.vars
+    }
+
+    /// The constant-folded syntax tree.
+    pub fn tree(&self) -> &Node {
+        &self.tree
+    }
+
+    /// The value if the formula does not depend on any variable.
+    pub fn as_constant(&self) -> Option<f64> {
+        self.tree.is_const()
+    }
+
+    /// Evaluate at `vars` (one value per variable, in the bound order).
+    ///
+    /// Domain errors (sqrt of a negative number, ...) give NaN, as in IEEE
+    /// arithmetic; callers check results for finiteness.
+    #[inline]
+    pub fn eval<D: DualF64>(&self, vars: &[D]) -> D {
+        const INLINE: usize = 24;
+        if self.max_stack <= INLINE {
+            let mut stack = [D::from(0.0); INLINE];
+            run(&self.tape, vars, &mut stack)
+        } else {
+            let mut stack = vec![D::from(0.0); self.max_stack];
+            run(&self.tape, vars, &mut stack)
+        }
+    }
+}
+
+#[inline]
+fn run<D: DualF64>(tape: &[Op], vars: &[D], stack: &mut [D]) -> D {
+    let mut sp = 0usize;
+    for op in tape {
+        match *op {
+            Op::Const(c) => {
+                stack[sp] = D::from(c);
+                sp += 1;
+            }
+            Op::Var(i) => {
+                stack[sp] = vars[i];
+                sp += 1;
+            }
+            Op::Neg => stack[sp - 1] = -stack[sp - 1],
+            Op::PowI(n) => stack[sp - 1] = stack[sp - 1].powi(n),
+            Op::PowF(c) => stack[sp - 1] = stack[sp - 1].powf(c),
+            Op::Call(f) => stack[sp - 1] = f.apply(stack[sp - 1]),
+            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 => {
+                let b = stack[sp - 1];
+                let a = stack[sp - 2];
+                sp -= 1;
+                stack[sp - 1] = match *op {
+                    Op::Add => a + b,
+                    Op::Sub => a - b,
+                    Op::Mul => a * b,
+                    Op::Div => a / b,
+                    Op::Pow => a.powd(b),
+                    _ => special::atan2(a, b),
+                };
+            }
+        }
+    }
+    stack[0]
+}
+
+fn compile(node: &Node, tape: &mut Vec<Op>) {
+    match node {
+        Node::Num(v) => tape.push(Op::Const(*v)),
+        Node::Var(i) => tape.push(Op::Var(*i)),
+        Node::Neg(a) => {
+            compile(a, tape);
+            tape.push(Op::Neg);
+        }
+        Node::Call(f, a) => {
+            compile(a, tape);
+            tape.push(Op::Call(*f));
+        }
+        Node::Bin(BinOp::Pow, a, b) if b.is_const().is_some() => {
+            compile(a, tape);
+            let c = b.is_const().unwrap_or(0.0);
+            if c.fract() == 0.0 && c.abs() <= i32::MAX as f64 {
+                tape.push(Op::PowI(c as i32));
+            } else {
+                tape.push(Op::PowF(c));
+            }
+        }
+        Node::Bin(op, a, b) => {
+            compile(a, tape);
+            compile(b, tape);
+            tape.push(match op {
+                BinOp::Add => Op::Add,
+                BinOp::Sub => Op::Sub,
+                BinOp::Mul => Op::Mul,
+                BinOp::Div => Op::Div,
+                BinOp::Pow => Op::Pow,
+                BinOp::Atan2 => Op::Atan2,
+            });
+        }
+    }
+}
+
+fn stack_depth(tape: &[Op]) -> usize {
+    let (mut sp, mut max) = (0usize, 0usize);
+    for op in tape {
+        match op {
+            Op::Const(_) | Op::Var(_) => sp += 1,
+            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 => sp -= 1,
+            _ => {}
+        }
+        max = max.max(sp);
+    }
+    max.max(1)
+}
+
+#[derive(Clone, Debug, PartialEq)]
+enum Tok {
+    Num(f64),
+    Name(String),
+    Sym(&'static str),
+}
+
+#[derive(Clone, Debug)]
+struct Token {
+    tok: Tok,
+    pos: usize,
+    width: usize,
+}
+
+fn tokenize(source: &str) -> Result<Vec<Token>, ExprError> {
+    let chars: Vec<char> = source.chars().collect();
+    let err = |pos: usize, width: usize, message: String| ExprError {
+        source: source.to_string(),
+        position: pos,
+        width,
+        message,
+        unknown: None,
+    };
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < chars.len() {
+        let c = chars[i];
+        if c.is_whitespace() {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        if c.is_ascii_digit() || (c == '.' && chars.get(i + 1).is_some_and(|d| d.is_ascii_digit()))
+        {
+            while i < chars.len() && (chars[i].is_ascii_digit() || chars[i] == '.') {
+                i += 1;
+            }
+            if i < chars.len() && (chars[i] == 'e' || chars[i] == 'E') {
+                let mut j = i + 1;
+                if j < chars.len() && (chars[j] == '+' || chars[j] == '-') {
+                    j += 1;
+                }
+                if j < chars.len() && chars[j].is_ascii_digit() {
+                    while j < chars.len() && chars[j].is_ascii_digit() {
+                        j += 1;
+                    }
+                    i = j;
+                }
+            }
+            let text: String = chars[start..i].iter().collect();
+            let v: f64 = text
+                .parse()
+                .map_err(|_| err(start, i - start, format!("malformed number `{text}`")))?;
+            if !v.is_finite() {
+                return Err(err(start, i - start, format!("number `{text}` overflows")));
+            }
+            out.push(Token {
+                tok: Tok::Num(v),
+                pos: start,
+                width: i - start,
+            });
+            continue;
+        }
+        if c.is_ascii_alphabetic() || c == '_' {
+            while i < chars.len() && (chars[i].is_ascii_alphanumeric() || chars[i] == '_') {
+                i += 1;
+            }
+            out.push(Token {
+                tok: Tok::Name(chars[start..i].iter().collect()),
+                pos: start,
+                width: i - start,
+            });
+            continue;
+        }
+        let sym = match c {
+            '*' if chars.get(i + 1) == Some(&'*') => {
+                i += 1;
+                "^"
+            }
+            '+' => "+",
+            '-' => "-",
+            '*' => "*",
+            '/' => "/",
+            '^' => "^",
+            '(' => "(",
+            ')' => ")",
+            ',' => ",",
+            _ => {
+                return Err(err(
+                    start,
+                    1,
+                    format!(
+                        "unexpected character `{c}` (allowed: numbers, names, + - * / ^ ( ) ,)"
+                    ),
+                ))
+            }
+        };
+        i += 1;
+        out.push(Token {
+            tok: Tok::Sym(sym),
+            pos: start,
+            width: i - start,
+        });
+    }
+    Ok(out)
+}
+
+struct Parser<'a> {
+    source: &'a str,
+    tokens: Vec<Token>,
+    pos: usize,
+    vars: &'a [&'a str],
+    params: &'a Params,
+    depth: usize,
+}
+
+impl Parser<'_> {
+    fn error_at(&self, t: &Token, message: &str) -> ExprError {
+        ExprError {
+            source: self.source.to_string(),
+            position: t.pos,
+            width: t.width,
+            message: message.to_string(),
+            unknown: None,
+        }
+    }
+
+    fn error_end(&self, message: &str) -> ExprError {
+        ExprError {
+            source: self.source.to_string(),
+            position: self.source.chars().count(),
+            width: 1,
+            message: message.to_string(),
+            unknown: None,
+        }
+    }
+
+    fn peek_sym(&self) -> Option<&'static str> {
+        match self.tokens.get(self.pos) {
+            Some(Token {
+                tok: Tok::Sym(s), ..
+            }) => Some(s),
+            _ => None,
+        }
+    }
+
+    fn enter(&mut self) -> Result<(), ExprError> {
+        self.depth += 1;
+        if self.depth > MAX_DEPTH {
+            let t = self.tokens[self.pos.min(self.tokens.len() - 1)].clone();
+            return Err(self.error_at(
+                &t,
+                &format!("formula is nested more than {MAX_DEPTH} levels deep"),
+            ));
+        }
+        Ok(())
+    }
+
+    fn expect(&mut self, sym: &str, what: &str) -> Result<(), ExprError> {
+        match self.tokens.get(self.pos) {
+            Some(Token {
+                tok: Tok::Sym(s), ..
+            }) if *s == sym => {
+                self.pos += 1;
+                Ok(())
+            }
+            Some(t) => {
+                let t = t.clone();
+                Err(self.error_at(&t, &format!("expected {what}")))
+            }
+            None => Err(self.error_end(&format!("expected {what}, found the end of the formula"))),
+        }
+    }
+
+    fn expr(&mut self) -> Result<Node, ExprError> {
+        let mut lhs = self.term()?;
+        while let Some(s @ ("+" | "-")) = self.peek_sym() {
+            self.pos += 1;
+            let rhs = self.term()?;
+            let op = if s == "+" { BinOp::Add } else { BinOp::Sub };
+            lhs = Node::Bin(op, Box::new(lhs), Box::new(rhs));
+        }
+        Ok(lhs)
+    }
+
+    fn term(&mut self) -> Result<Node, ExprError> {
+        let mut lhs = self.unary()?;
+        while let Some(s @ ("*" | "/")) = self.peek_sym() {
+            self.pos += 1;
+            let rhs = self.unary()?;
+            let op = if s == "*" { BinOp::Mul } else { BinOp::Div };
+            lhs = Node::Bin(op, Box::new(lhs), Box::new(rhs));
+        }
+        Ok(lhs)
+    }
+
+    fn unary(&mut self) -> Result<Node, ExprError> {
+        self.enter()?;
+        let node = match self.peek_sym() {
+            Some("-") => {
+                self.pos += 1;
+                Node::Neg(Box::new(self.unary()?))
+            }
+            Some("+") => {
+                self.pos += 1;
+                self.unary()?
+            }
+            _ => self.power()?,
+        };
+        self.depth -= 1;
+        Ok(node)
+    }
+
+    fn power(&mut self) -> Result<Node, ExprError> {
+        let base = self.atom()?;
+        if self.peek_sym() == Some("^") {
+            self.pos += 1;
+            let exp = self.unary()?;
+            return Ok(Node::Bin(BinOp::Pow, Box::new(base), Box::new(exp)));
+        }
+        Ok(base)
+    }
+
+    fn atom(&mut self) -> Result<Node, ExprError> {
+        let Some(t) = self.tokens.get(self.pos).cloned() else {
+            return Err(
+                self.error_end("expected a number, a name or `(`, found the end of the formula")
+            );
+        };
+        self.pos += 1;
+        match &t.tok {
+            Tok::Num(v) => Ok(Node::Num(*v)),
+            Tok::Sym("(") => {
+                self.enter()?;
+                let e = self.expr()?;
+                self.expect(")", "`)` to close the `(`")?;
+                self.depth -= 1;
+                Ok(e)
+            }
+            Tok::Sym(_) => Err(self.error_at(&t, "expected a number, a name or `(`")),
+            Tok::Name(name) => {
+                if self.peek_sym() == Some("(") {
+                    return self.call(name, &t);
+                }
+                if let Some(i) = self.vars.iter().position(|v| v == name) {
+                    return Ok(Node::Var(i));
+                }
+                if name == "pi" {
+                    return Ok(Node::Num(std::f64::consts::PI));
+                }
+                if let Some(v) = self.params.get(name.as_str()) {
+                    return Ok(Node::Num(*v));
+                }
+                if Func::from_name(name).is_some() || name == "atan2" || name == "pow" {
+                    return Err(self.error_at(
+                        &t,
+                        &format!("function `{name}` needs arguments in parentheses"),
+                    ));
+                }
+                let mut known: Vec<String> = self.vars.iter().map(|s| s.to_string()).collect();
+                known.extend(self.params.keys().cloned());
+                known.push("pi".into());
+                let mut e = self.error_at(
+                    &t,
+                    &format!(
+                        "unknown name `{name}` (known here: {}; any other name needs a value as a parameter)",
+                        known.join(", ")
+                    ),
+                );
+                e.unknown = Some(name.clone());
+                Err(e)
+            }
+        }
+    }
+
+    fn call(&mut self, name: &str, t: &Token) -> Result<Node, ExprError> {
+        self.enter()?;
+        self.pos += 1; // '('
+        let mut args = vec![self.expr()?];
+        while self.peek_sym() == Some(",") {
+            self.pos += 1;
+            args.push(self.expr()?);
+        }
+        self.expect(")", "`)` or `,` in the argument list")?;
+        self.depth -= 1;
+        let arity = |n: usize| -> Result<(), ExprError> {
+            if args.len() == n {
+                Ok(())
+            } else {
+                Err(self.error_at(
+                    t,
+                    &format!("`{name}` takes {n} argument(s), got {}", args.len()),
+                ))
+            }
+        };
+        match name {
+            "atan2" | "pow" => {
+                arity(2)?;
+                let b = args.pop().unwrap_or(Node::Num(0.0));
+                let a = args.pop().unwrap_or(Node::Num(0.0));
+                let op = if name == "pow" {
+                    BinOp::Pow
+                } else {
+                    BinOp::Atan2
+                };
+                Ok(Node::Bin(op, Box::new(a), Box::new(b)))
+            }
+            _ => match Func::from_name(name) {
+                Some(f) => {
+                    arity(1)?;
+                    Ok(Node::Call(
+                        f,
+                        Box::new(args.pop().unwrap_or(Node::Num(0.0))),
+                    ))
+                }
+                None => Err(self.error_at(
+                    t,
+                    &format!("unknown function `{name}` (known: {FUNCTION_NAMES})"),
+                )),
+            },
+        }
+    }
+}
+
+impl fmt::Display for Expr {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.source)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use num_dual::Dual64;
+
+    fn ev(src: &str, x: f64) -> f64 {
+        Expr::parse(src, &["x"], &Params::new()).unwrap().eval(&[x])
+    }
+
+    #[test]
+    fn precedence_and_associativity() {
+        assert_eq!(ev("-x^2", 3.0), -9.0);
+        assert_eq!(ev("2^3^2", 0.0), 512.0);
+        assert_eq!(ev("2^-1", 0.0), 0.5);
+        assert_eq!(ev("1 - 2 - 3", 0.0), -4.0);
+        assert_eq!(ev("8 / 4 / 2", 0.0), 1.0);
+        assert_eq!(ev("2 * x + 1", 3.0), 7.0);
+        assert_eq!(ev("(x + 1) * 2", 3.0), 8.0);
+        assert_eq!(ev("x**2", 3.0), 9.0);
+        assert_eq!(ev("-(-x)", 3.0), 3.0);
+        assert!((ev("pi", 0.0) - std::f64::consts::PI).abs() < 1e-16);
+        assert!((ev("1.5e-3 * 2E+2", 0.0) - 0.3).abs() < 1e-15);
+        assert_eq!(ev(".5", 0.0), 0.5);
+    }
+
+    #[test]
+    fn functions_and_derivatives() {
+        let e = Expr::parse(
+            "atan2(x, 1) + pow(x, 3) + log(x) + erfc(x)",
+            &["x"],
+            &Params::new(),
+        )
+        .unwrap();
+        let d = e.eval(&[Dual64::from_re(0.5).derivative()]);
+        let x: f64 = 0.5;
+        let expected = 1.0 / (1.0 + x * x) + 3.0 * x * x + 1.0 / x
+            - std::f64::consts::FRAC_2_SQRT_PI * (-x * x).exp();
+        assert!((d.eps - expected).abs() < 1e-14);
+    }
+
+    #[test]
+    fn params_and_folding() {
+        let mut p = Params::new();
+        p.insert("a".into(), 2.0);
+        let e = Expr::parse("a * 3 + sin(0)", &["x"], &p).unwrap();
+        assert_eq!(e.as_constant(), Some(6.0));
+    }
+
+    #[test]
+    fn errors_point_at_the_problem() {
+        let err = Expr::parse("0.5*erfc(rr-1)", &["r", "z"], &Params::new()).unwrap_err();
+        assert_eq!(err.position, 9);
+        assert!(err.message.contains("unknown name `rr`"), "{}", err.message);
+        let err = Expr::parse("sin(r", &["r"], &Params::new()).unwrap_err();
+        assert!(err.message.contains("`)`"));
+        let err = Expr::parse("r +* 2", &["r"], &Params::new()).unwrap_err();
+        assert_eq!(err.position, 3);
+        let err = Expr::parse("foo(r)", &["r"], &Params::new()).unwrap_err();
+        assert!(err.message.contains("unknown function"));
+        let err = Expr::parse("atan2(r)", &["r"], &Params::new()).unwrap_err();
+        assert!(err.message.contains("2 argument"));
+        let deep = "(".repeat(500) + "r" + &")".repeat(500);
+        assert!(Expr::parse(&deep, &["r"], &Params::new())
+            .unwrap_err()
+            .message
+            .contains("nested"));
+        assert!(Expr::parse("", &["r"], &Params::new()).is_err());
+        assert!(Expr::parse("r $ 2", &["r"], &Params::new()).is_err());
+        assert!(Expr::parse("1e999", &["r"], &Params::new()).is_err());
+    }
+}

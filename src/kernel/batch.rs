@@ -1,0 +1,1 @@
+//! Batch entry points (placeholder while the tree moves).

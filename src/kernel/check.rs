@@ -1,0 +1,188 @@
+//! The eq. (18) check: at each point, the frame, its connection table and the
+//! three divergences of the SFS stress, with how far they disagree.
+
+use crate::error::Undefined;
+use crate::kernel::divergence::{
+    div_cartesian, div_closed_form, div_frame_with_scale, frame_and_stress,
+};
+use crate::kernel::frame::Connection;
+use crate::kernel::outcome::{AtPoint, Outcome};
+use crate::model::foliation::Foliation;
+use crate::model::geometry::Geometry;
+use crate::model::stress::StressModel;
+use rayon::prelude::*;
+
+/// Azimuth (rad) at which the 3D Cartesian cross-check is evaluated; a
+/// generic angle, so that no Cartesian axis lines up with the frame.
+pub const CARTESIAN_AZIMUTH: f64 = 0.7;
+
+/// Default relative tolerance of the check.
+pub const DEFAULT_TOL: f64 = 1e-10;
+
+/// Everything computed at a point where the frame is defined.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct PointValues {
+    /// Angle of e1 with the z axis.
+    pub theta: f64,
+    /// d theta / dx^1.
+    pub kappa1: f64,
+    /// d theta / dx^3.
+    pub kappa3: f64,
+    /// e1 in Cartesian components at azimuth 0, (e_h, e_2, e_z).
+    pub e1: [f64; 3],
+    /// e2 likewise.
+    pub e2: [f64; 3],
+    /// e3 likewise.
+    pub e3: [f64; 3],
+    /// connection[a][b][c] = e_c . (grad_{e_a} e_b), indices 0..2 for e1..e3.
+    pub connection: Connection,
+    /// eq. (18) (or its planar form), components along (e1, e2, e3).
+    pub div_closed_form: [f64; 3],
+    /// The moving-frame formula.
+    pub div_frame: [f64; 3],
+    /// d_j sigma_ij of the embedded Cartesian field, projected.
+    pub div_cartesian: [f64; 3],
+    /// Largest |difference| between any two of the three, over components.
+    pub abs_disagreement: f64,
+    /// `abs_disagreement` over the scale of the divergence: the largest of
+    /// |div| over methods and components and the sum of |terms| of the frame
+    /// formula.
+    pub rel_disagreement: f64,
+}
+
+/// The result at one point.
+pub type PointCheck = AtPoint<Box<PointValues>>;
+
+/// Summary over all points.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct CheckSummary {
+    /// Points evaluated.
+    pub points: usize,
+    /// Points where the frame is undefined.
+    pub undefined: usize,
+    /// Largest absolute disagreement.
+    pub max_abs_disagreement: f64,
+    /// Largest relative disagreement.
+    pub max_rel_disagreement: f64,
+    /// Where the relative disagreement is largest.
+    pub worst_point: Option<[f64; 2]>,
+    /// The tolerance the verdict uses.
+    pub tol: f64,
+    /// True when every point is defined and agrees within `tol`.
+    pub agree: bool,
+}
+
+/// The whole check.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct CheckReport {
+    /// The scene.
+    pub geometry: Geometry,
+    /// Per point.
+    pub points: Vec<PointCheck>,
+    /// Summary.
+    pub summary: CheckSummary,
+}
+
+/// Check eq. (18) at one point.
+pub fn check_point<F: Foliation, S: StressModel>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    h: f64,
+    z: f64,
+) -> PointCheck {
+    PointCheck {
+        coords: [h, z],
+        outcome: Outcome::from_result(evaluate(geometry, foliation, stress, h, z).map(Box::new)),
+    }
+}
+
+fn evaluate<F: Foliation, S: StressModel>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    h: f64,
+    z: f64,
+) -> Result<PointValues, Undefined> {
+    let (frame, jet) = frame_and_stress(geometry, foliation, stress, h, z)?;
+    let closed = div_closed_form(&frame, &jet);
+    let (framed, term_scale) = div_frame_with_scale(&frame, &jet);
+    let cart = div_cartesian(geometry, foliation, stress, h, z, CARTESIAN_AZIMUTH)?;
+    let mut abs = 0.0f64;
+    let mut scale = 0.0f64;
+    for c in 0..3 {
+        abs = abs
+            .max((closed[c] - framed[c]).abs())
+            .max((closed[c] - cart[c]).abs())
+            .max((framed[c] - cart[c]).abs());
+        scale = scale
+            .max(closed[c].abs())
+            .max(framed[c].abs())
+            .max(cart[c].abs())
+            .max(term_scale[c]);
+    }
+    let rel = if abs == 0.0 { 0.0 } else { abs / scale };
+    Ok(PointValues {
+        theta: frame.theta,
+        kappa1: frame.kappa1,
+        kappa3: frame.kappa3,
+        e1: frame.e[0],
+        e2: frame.e[1],
+        e3: frame.e[2],
+        connection: frame.connection,
+        div_closed_form: closed,
+        div_frame: framed,
+        div_cartesian: cart,
+        abs_disagreement: abs,
+        rel_disagreement: rel,
+    })
+}
+
+/// Check eq. (18) at every point and summarise against `tol`.
+pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    points: &[[f64; 2]],
+    tol: f64,
+) -> crate::error::Result<CheckReport> {
+    crate::error::ensure("tol", tol, tol > 0.0, "the tolerance must be positive")?;
+    // Points are independent: evaluated on all cores, collected in order, and
+    // summarised sequentially, so the report does not depend on the thread count.
+    let points: Vec<PointCheck> = points
+        .par_iter()
+        .map(|p| check_point(geometry, foliation, stress, p[0], p[1]))
+        .collect();
+    let mut summary = CheckSummary {
+        points: points.len(),
+        undefined: 0,
+        max_abs_disagreement: 0.0,
+        max_rel_disagreement: 0.0,
+        worst_point: None,
+        tol,
+        agree: true,
+    };
+    for p in &points {
+        match &p.outcome {
+            Outcome::Ok(v) => {
+                summary.max_abs_disagreement = summary.max_abs_disagreement.max(v.abs_disagreement);
+                if summary.worst_point.is_none()
+                    || v.rel_disagreement > summary.max_rel_disagreement
+                {
+                    summary.max_rel_disagreement = v.rel_disagreement;
+                    summary.worst_point = Some(p.coords);
+                }
+            }
+            Outcome::Undefined { .. } => summary.undefined += 1,
+        }
+    }
+    summary.agree = summary.undefined == 0 && summary.max_rel_disagreement <= tol;
+    Ok(CheckReport {
+        geometry,
+        points,
+        summary,
+    })
+}

@@ -1,0 +1,187 @@
+//! Force-balance residuals: R = div(sigma) - F along (e1, e2, e3), with the
+//! divergence from eq. (18) and the stress from a constitutive law; the
+//! derivatives of mu(theta(x)) and nu(theta(x)) come from AD.
+
+use crate::error::Undefined;
+use crate::kernel::divergence::eq18;
+use crate::kernel::frame::{grad2, seed2, ShearFreeFrame};
+use crate::kernel::outcome::{AtPoint, Outcome};
+use crate::model::constitutive::{BodyForce, Constitutive};
+use crate::model::foliation::Foliation;
+use crate::model::geometry::Geometry;
+use crate::model::stress::StressModel;
+use rayon::prelude::*;
+
+/// Values at a point where the frame is defined.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct ResidualValues {
+    /// Sheet angle.
+    pub theta: f64,
+    /// d theta / dx^1.
+    pub kappa1: f64,
+    /// d theta / dx^3.
+    pub kappa3: f64,
+    /// [P', P, tau] at the point.
+    pub stress: [f64; 3],
+    /// [R1, R2, R3] = div(sigma) - F along (e1, e2, e3).
+    pub residual: [f64; 3],
+    /// |R| (Euclidean norm).
+    pub norm: f64,
+    /// |R| / (rho g); absent when rho g = 0.
+    pub relative: Option<f64>,
+}
+
+/// The residual at one point, or why it is undefined.
+pub type ResidualPoint = AtPoint<ResidualValues>;
+
+/// Summary over the points.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct ResidualSummary {
+    /// Points evaluated.
+    pub points: usize,
+    /// Points where the frame is undefined.
+    pub undefined: usize,
+    /// Largest |R|.
+    pub max: f64,
+    /// Largest |R| / (rho g), when rho g != 0.
+    pub max_relative: Option<f64>,
+    /// Root mean square of |R| over defined points.
+    pub rms: f64,
+    /// Largest |R_i| per component.
+    pub max_component: [f64; 3],
+    /// Where |R| is largest.
+    pub worst_point: Option<[f64; 2]>,
+}
+
+/// A residual evaluation over points.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct ResidualReport {
+    /// The scene.
+    pub geometry: Geometry,
+    /// Per point.
+    pub points: Vec<ResidualPoint>,
+    /// Summary.
+    pub summary: ResidualSummary,
+}
+
+/// R = div(sigma) - F at (h, z) for a constitutive law.
+pub fn residual_at<F: Foliation>(
+    geometry: Geometry,
+    foliation: &F,
+    law: &Constitutive,
+    h: f64,
+    z: f64,
+) -> Result<ResidualValues, Undefined> {
+    residual_with(geometry, foliation, law, law.body, h, z)
+}
+
+/// R = div(sigma) - F at (h, z) for any stress model and body force, with
+/// only what eq. (18) needs: theta and its gradient, kappa1, kappa3 and the
+/// stress jet (no connection table, no frame vectors).
+pub fn residual_with<F: Foliation, S: StressModel>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    h: f64,
+    z: f64,
+) -> Result<ResidualValues, Undefined> {
+    ShearFreeFrame::check_point(geometry, h, z)?;
+    let (hd, zd) = seed2(h, z);
+    let theta = foliation.theta_jet(h, z)?;
+    let gt = grad2(theta);
+    if !(theta.re.is_finite() && gt[0].is_finite() && gt[1].is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "theta or its gradient",
+        });
+    }
+    let (s, c) = theta.re.sin_cos();
+    let d1 = |g: [f64; 2]| s * g[0] + c * g[1];
+    let d3 = |g: [f64; 2]| -c * g[0] + s * g[1];
+    let (kappa1, kappa3) = (d1(gt), d3(gt));
+    let st = stress.components(hd, zd, theta);
+    let value = [st[0].re, st[1].re, st[2].re];
+    let (gpp, gp, gtau) = (grad2(st[0]), grad2(st[1]), grad2(st[2]));
+    let div = eq18(
+        geometry,
+        h,
+        (s, c),
+        [kappa1, kappa3],
+        value,
+        [d1(gpp), d3(gtau), d3(gp)],
+    );
+    let f = body.along_frame_sc(s, c);
+    let residual = [div[0] - f[0], div[1] - f[1], div[2] - f[2]];
+    if !residual.iter().all(|v| v.is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "the stress or its gradient",
+        });
+    }
+    let norm = residual.iter().map(|v| v * v).sum::<f64>().sqrt();
+    let rho_g = body.rho_g.abs();
+    Ok(ResidualValues {
+        theta: theta.re,
+        kappa1,
+        kappa3,
+        stress: value,
+        residual,
+        norm,
+        relative: (rho_g > 0.0).then(|| norm / rho_g),
+    })
+}
+
+/// Residuals at every point, with a summary.
+pub fn run_residual<F: Foliation + Sync>(
+    geometry: Geometry,
+    foliation: &F,
+    law: &Constitutive,
+    points: &[[f64; 2]],
+) -> ResidualReport {
+    // In parallel, collected in order; the summary below is sequential.
+    let points: Vec<ResidualPoint> = points
+        .par_iter()
+        .map(|p| ResidualPoint {
+            coords: *p,
+            outcome: Outcome::from_result(residual_at(geometry, foliation, law, p[0], p[1])),
+        })
+        .collect();
+    let mut s = ResidualSummary {
+        points: points.len(),
+        undefined: 0,
+        max: 0.0,
+        max_relative: None,
+        rms: 0.0,
+        max_component: [0.0; 3],
+        worst_point: None,
+    };
+    let mut sum2 = 0.0;
+    let mut defined = 0usize;
+    for p in &points {
+        match &p.outcome {
+            Outcome::Ok(v) => {
+                defined += 1;
+                sum2 += v.norm * v.norm;
+                for (m, r) in s.max_component.iter_mut().zip(v.residual) {
+                    *m = m.max(r.abs());
+                }
+                if s.worst_point.is_none() || v.norm > s.max {
+                    s.max = v.norm;
+                    s.worst_point = Some(p.coords);
+                    s.max_relative = v.relative;
+                }
+            }
+            Outcome::Undefined { .. } => s.undefined += 1,
+        }
+    }
+    if defined > 0 {
+        s.rms = (sum2 / defined as f64).sqrt();
+    }
+    ResidualReport {
+        geometry,
+        points,
+        summary: s,
+    }
+}

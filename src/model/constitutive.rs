@@ -1,0 +1,161 @@
+//! Constitutive laws and body force: `eq:23`, tau = mu(theta) P, P' = nu(theta) P,
+//! with a pressure model and F = -rho g e_z.
+//!
+//! For the inclined plane the planar scene is read with z normal to the
+//! incline and the flow e2 = e_y down the slope; gravity is then tilted by the
+//! incline angle beta, F = -rho g (cos(beta) e_z + sin(beta) e_2), and the
+//! hydrostatic overburden is P = rho g cos(beta) (H - z). beta = 0 (the
+//! default) is the upright scene of every other section of the reference.
+
+use crate::ad::DualF64;
+use crate::error::{ensure, Error, Result};
+use crate::expr::{Expr, Params};
+use crate::model::geometry::Geometry;
+use crate::model::stress::StressModel;
+
+/// How P is given.
+#[derive(Clone, Debug)]
+pub enum Pressure {
+    /// P = rho g cos(beta) (H - z).
+    Hydrostatic,
+    /// P as a formula of the scene coordinates.
+    Field(Expr),
+}
+
+/// Body force F = -rho g (cos(beta) e_z + sin(beta) e_2).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyForce {
+    /// rho g.
+    pub rho_g: f64,
+    /// Incline angle beta (0: gravity along -e_z).
+    pub incline: f64,
+}
+
+impl BodyForce {
+    /// F along (e1, e2, e3) of a sheet with angle theta
+    /// (e1 . e_z = cos(theta), e3 . e_z = sin(theta)).
+    pub fn along_frame(&self, theta: f64) -> [f64; 3] {
+        let (s, c) = theta.sin_cos();
+        self.along_frame_sc(s, c)
+    }
+
+    /// F along (e1, e2, e3) from (sin(theta), cos(theta)).
+    #[inline]
+    pub fn along_frame_sc(&self, s: f64, c: f64) -> [f64; 3] {
+        let (sb, cb) = if self.incline == 0.0 {
+            (0.0, 1.0)
+        } else {
+            self.incline.sin_cos()
+        };
+        [-self.rho_g * cb * c, -self.rho_g * sb, -self.rho_g * cb * s]
+    }
+}
+
+/// A constitutive law mu(theta), nu(theta) with a pressure model.
+#[derive(Clone, Debug)]
+pub struct Constitutive {
+    /// mu(theta) = tau / P.
+    pub mu: Expr,
+    /// nu(theta) = P' / P.
+    pub nu: Expr,
+    /// The pressure model.
+    pub pressure: Pressure,
+    /// Filling height H (free surface at z = H).
+    pub height: f64,
+    /// The body force.
+    pub body: BodyForce,
+}
+
+/// Defaults of the reference's simplest model: mu = 0.4, nu = 1, hydrostatic, rho g = 1.
+pub const DEFAULT_MU: &str = "0.4";
+/// Default nu(theta).
+pub const DEFAULT_NU: &str = "1";
+
+/// A constitutive law as formulas, the way the command line and scene files give it.
+#[derive(Clone, Copy, Debug)]
+pub struct LawFormulas<'a> {
+    /// mu(theta).
+    pub mu: &'a str,
+    /// nu(theta).
+    pub nu: &'a str,
+    /// `hydrostatic` or a formula of the scene coordinates.
+    pub pressure: &'a str,
+}
+
+impl Constitutive {
+    /// Build from formulas: `mu` and `nu` in `theta`; the pressure is
+    /// `hydrostatic` or a formula of the scene coordinates.
+    pub fn from_formulas(
+        geometry: Geometry,
+        law: LawFormulas<'_>,
+        height: f64,
+        body: BodyForce,
+        params: &Params,
+    ) -> Result<Self> {
+        let BodyForce { rho_g, incline } = body;
+        let LawFormulas { mu, nu, pressure } = law;
+        for (quantity, v) in [("height", height), ("rho_g", rho_g), ("incline", incline)] {
+            ensure(quantity, v, true, "must be a finite number")?;
+        }
+        if incline != 0.0 && geometry != Geometry::Planar {
+            return Err(Error::OutOfRange {
+                quantity: "incline",
+                value: incline,
+                expected: "an incline tilts gravity along e2 and only fits the planar scene",
+            });
+        }
+        let parse = |src: &str, vars: &[&str], quantity: &'static str| {
+            Expr::parse(src, vars, params).map_err(|e| Error::Formula {
+                quantity,
+                source: e,
+            })
+        };
+        let pressure = if pressure.trim() == "hydrostatic" {
+            Pressure::Hydrostatic
+        } else {
+            Pressure::Field(parse(pressure, &geometry.coordinate_names(), "pressure")?)
+        };
+        Ok(Constitutive {
+            mu: parse(mu, &["theta"], "mu")?,
+            nu: parse(nu, &["theta"], "nu")?,
+            pressure,
+            height,
+            body: BodyForce { rho_g, incline },
+        })
+    }
+
+    /// Constant mu, nu = 1, hydrostatic pressure: the model of `eq:24`.
+    pub fn constant_mu(mu: f64, height: f64, rho_g: f64) -> Self {
+        Constitutive {
+            mu: Expr::constant(mu, &["theta"]),
+            nu: Expr::constant(1.0, &["theta"]),
+            pressure: Pressure::Hydrostatic,
+            height,
+            body: BodyForce {
+                rho_g,
+                incline: 0.0,
+            },
+        }
+    }
+
+    /// P at (h, z).
+    #[inline]
+    pub fn pressure<D: DualF64>(&self, h: D, z: D) -> D {
+        match &self.pressure {
+            Pressure::Hydrostatic => {
+                (-z + self.height) * (self.body.rho_g * self.body.incline.cos())
+            }
+            Pressure::Field(e) => e.eval(&[h, z]),
+        }
+    }
+}
+
+impl StressModel for Constitutive {
+    #[inline]
+    fn components<D: DualF64>(&self, h: D, z: D, theta: D) -> [D; 3] {
+        let p = self.pressure(h, z);
+        let mu = self.mu.eval(&[theta]);
+        let nu = self.nu.eval(&[theta]);
+        [nu * p, p, mu * p]
+    }
+}

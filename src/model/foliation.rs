@@ -1,0 +1,349 @@
+//! Foliations: the family of shear-free sheets, given three ways.
+//!
+//! Every foliation reduces to the angle field theta(h, z), the angle that e1
+//! makes with the z axis (conventions.md): e1 = sin(theta) e_h + cos(theta) e_z,
+//! e3 = -cos(theta) e_h + sin(theta) e_z. [`Foliation::theta`] is generic over
+//! the dual type, so the caller chooses how many derivatives it pays for:
+//! `f64` for the angle alone, a first-order dual for grad(theta) (kappa1,
+//! kappa3, connection), a 3D dual for the Cartesian cross-check.
+//!
+//! * [`LevelSet`]: a level function omega(h, z); e3 = grad(omega)/|grad(omega)|,
+//!   theta = atan2(d_z omega, -d_h omega). Costs one derivative order more than
+//!   the caller asks for (theta needs grad omega).
+//! * [`AngleField`]: theta(h, z) directly; the cheapest input.
+//! * [`CurveFamily`]: curves h = f(z; A) labelled by A; tan(theta) = d_z f at
+//!   fixed A. The label through a point is found by a safeguarded Newton
+//!   solve, and its derivatives by the implicit-function theorem.
+
+use crate::ad::jet::{seed2, Jet2};
+use crate::ad::special;
+use crate::ad::DualF64;
+use crate::error::Undefined;
+use crate::expr::Expr;
+use crate::model::field::ScalarField;
+use nalgebra::{Const, U1};
+use num_dual::{Derivative, Dual, Dual2SVec64, Dual64, DualSVec};
+
+/// A foliation of the scene by shear-free sheets.
+pub trait Foliation {
+    /// The sheet angle theta at (h, z), with as many derivatives as `D` carries.
+    fn theta<D: DualF64>(&self, h: D, z: D) -> Result<D, Undefined>;
+
+    /// theta with its gradient in (h, z): what the frame, the curvatures and
+    /// eq. (18) need. The default evaluates [`Foliation::theta`] with a
+    /// first-order dual; level sets override it with one evaluation of omega
+    /// as a flat second-order dual (value, gradient, Hessian).
+    fn theta_jet(&self, h: f64, z: f64) -> Result<Jet2, Undefined> {
+        let (hd, zd) = seed2(h, z);
+        self.theta(hd, zd)
+    }
+}
+
+/// grad omega = (g_h, g_z): checked and rescaled by a power of two (exact),
+/// so that the angle's derivatives, which involve |grad omega|^2, neither
+/// underflow nor overflow. Returns the scale factor k.
+fn gradient_scale(gh: f64, gz: f64) -> Result<f64, Undefined> {
+    let scale = gh.abs().max(gz.abs());
+    if !scale.is_finite() || gh.is_nan() || gz.is_nan() {
+        return Err(Undefined::NonFinite { what: "grad omega" });
+    }
+    if scale == 0.0 {
+        return Err(Undefined::DegenerateGradient);
+    }
+    if scale < GRADIENT_UNDERFLOW {
+        return Err(Undefined::GradientUnderflow { magnitude: scale });
+    }
+    // 2^-e with e the binary exponent of `scale` (a normal number here), built
+    // from its bits: exact, and much cheaper than powi(log2).
+    let e = ((scale.to_bits() >> 52) & 0x7ff) as i64 - 1023;
+    let biased = (1023 - e).clamp(1, 2046) as u64;
+    Ok(f64::from_bits(biased << 52))
+}
+
+/// Sheets as the level sets of omega(h, z) (in the Couette cell, omega is the
+/// angular velocity).
+#[derive(Clone, Debug)]
+pub struct LevelSet<F>(pub F);
+
+/// Sheets given by their angle field theta(h, z).
+#[derive(Clone, Debug)]
+pub struct AngleField<F>(pub F);
+
+/// Sheets as the curves h = f(z; A) of a family labelled by A; the field is
+/// evaluated as `f.value(z, A)`.
+#[derive(Clone, Debug)]
+pub struct CurveFamily<F> {
+    /// The family h = f(z; A).
+    pub f: F,
+    /// Where the label search starts.
+    pub guess: f64,
+}
+
+/// Smallest gradient component magnitude below which f64 can no longer
+/// carry omega's derivatives with full relative precision (2^-968, about
+/// 4e-292: a Hessian entry ~ |grad| times 1e-16 is then subnormal).
+pub const GRADIENT_UNDERFLOW: f64 = 4.0e-292;
+
+impl<F: ScalarField> Foliation for LevelSet<F> {
+    fn theta<D: DualF64>(&self, h: D, z: D) -> Result<D, Undefined> {
+        let hh = DualSVec::<D, 2>::from_re(h).derivative(0);
+        let zz = DualSVec::<D, 2>::from_re(z).derivative(1);
+        let w = self.0.value(hh, zz);
+        let g = w.eps.unwrap_generic(Const::<2>, U1);
+        let (gh, gz) = (g[0], g[1]);
+        let k = gradient_scale(gh.re(), gz.re())?;
+        Ok(special::atan2(gz * k, -gh * k))
+    }
+
+    fn theta_jet(&self, h: f64, z: f64) -> Result<Jet2, Undefined> {
+        // One evaluation of omega with value, gradient and Hessian by AD; then
+        // the chain rule of theta = atan2(y, x), y = d_z omega, x = -d_h omega:
+        // d theta = (x dy - y dx)/(x^2 + y^2).
+        let hh = Dual2SVec64::<2>::from_re(h).derivative(0);
+        let zz = Dual2SVec64::<2>::from_re(z).derivative(1);
+        let w = self.0.value(hh, zz);
+        let g = w.v1.unwrap_generic(U1, Const::<2>);
+        let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
+        let k = gradient_scale(g[0], g[1])?;
+        let (gh, gz) = (g[0] * k, g[1] * k);
+        let (hhh, hhz, hzz) = (hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k);
+        let n2 = gh * gh + gz * gz;
+        let theta = gz.atan2(-gh);
+        let t_h = (-gh * hhz + gz * hhh) / n2;
+        let t_z = (-gh * hzz + gz * hhz) / n2;
+        Ok(Jet2::new(
+            theta,
+            Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
+        ))
+    }
+}
+
+impl<F: ScalarField> Foliation for AngleField<F> {
+    #[inline]
+    fn theta<D: DualF64>(&self, h: D, z: D) -> Result<D, Undefined> {
+        Ok(self.0.value(h, z))
+    }
+}
+
+impl<F: ScalarField> CurveFamily<F> {
+    /// A family with the label search starting at A = 0.
+    pub fn new(f: F) -> Self {
+        CurveFamily { f, guess: 0.0 }
+    }
+
+    /// g(A) = f(z; A) - h and dg/dA in f64.
+    fn residual(&self, h: f64, z: f64, a: f64) -> (f64, f64) {
+        let v = self
+            .f
+            .value(Dual64::from_re(z), Dual64::from_re(a).derivative());
+        (v.re - h, v.eps)
+    }
+
+    /// The label A of the curve through (h, z): Newton from the guess, with a
+    /// bracketing search and safeguarded Newton/bisection as the fallback.
+    pub fn label(&self, h: f64, z: f64) -> Result<f64, Undefined> {
+        let tol = |a: f64| 1e-14 * (1.0 + a.abs());
+        let accept = |a: f64| {
+            let (g, dg) = self.residual(h, z, a);
+            g.is_finite() && dg.is_finite() && g.abs() <= 1e-11 * (1.0 + h.abs())
+        };
+        // 1. Plain Newton.
+        let mut a = self.guess;
+        for _ in 0..40 {
+            let (g, dg) = self.residual(h, z, a);
+            if !(g.is_finite() && dg.is_finite()) || dg == 0.0 {
+                break;
+            }
+            let step = g / dg;
+            a -= step;
+            if step.abs() <= tol(a) {
+                if accept(a) {
+                    return Ok(a);
+                }
+                break;
+            }
+        }
+        // 2. Bracket a sign change by expanding steps around the guess.
+        let g0 = self.residual(h, z, self.guess).0;
+        let mut bracket = None;
+        if g0 == 0.0 {
+            return Ok(self.guess);
+        }
+        let mut prev = [(self.guess, g0), (self.guess, g0)];
+        for k in 0..64 {
+            let d = 0.01 * 2f64.powi(k);
+            for (side, sgn) in [(0usize, 1.0), (1usize, -1.0)] {
+                let x = self.guess + sgn * d;
+                let g = self.residual(h, z, x).0;
+                if !g.is_finite() {
+                    continue;
+                }
+                let (xp, gp) = prev[side];
+                if gp.is_finite() && g.signum() != gp.signum() {
+                    bracket = Some(if xp < x { (xp, x, gp) } else { (x, xp, g) });
+                    break;
+                }
+                prev[side] = (x, g);
+            }
+            if bracket.is_some() {
+                break;
+            }
+        }
+        let Some((mut lo, mut hi, glo)) = bracket else {
+            return Err(Undefined::LabelNotFound {
+                why: "f(z; A) - h has no sign change for A within 1.8e17 of the start",
+                near: self.guess,
+            });
+        };
+        // 3. Safeguarded Newton inside the bracket.
+        let mut a = 0.5 * (lo + hi);
+        for _ in 0..200 {
+            let (g, dg) = self.residual(h, z, a);
+            if g == 0.0 {
+                break;
+            }
+            if g.signum() == glo.signum() {
+                lo = a;
+            } else {
+                hi = a;
+            }
+            let newton = a - g / dg;
+            let next = if dg != 0.0 && newton > lo && newton < hi {
+                newton
+            } else {
+                0.5 * (lo + hi)
+            };
+            let done = (next - a).abs() <= tol(a) || (hi - lo) <= tol(a);
+            a = next;
+            if done {
+                break;
+            }
+        }
+        if accept(a) {
+            Ok(a)
+        } else {
+            Err(Undefined::LabelNotFound {
+                why: "the solve stopped without reaching f(z; A) = h",
+                near: a,
+            })
+        }
+    }
+}
+
+impl<F: ScalarField> Foliation for CurveFamily<F> {
+    fn theta<D: DualF64>(&self, h: D, z: D) -> Result<D, Undefined> {
+        let a0 = self.label(h.re(), z.re())?;
+        // Implicit-function theorem by Newton steps in dual arithmetic: each
+        // step doubles the number of correct derivative orders of A(h, z).
+        let mut a = D::from(a0);
+        for _ in 0..D::NDERIV {
+            let v = self
+                .f
+                .value(Dual::from_re(z), Dual::from_re(a).derivative());
+            if v.eps.re() == 0.0 {
+                return Err(Undefined::LabelNotFound {
+                    why: "d f/dA = 0: the curves of the family touch here",
+                    near: a.re(),
+                });
+            }
+            a -= (v.re - h) / v.eps;
+        }
+        let slope = self
+            .f
+            .value(Dual::from_re(z).derivative(), Dual::from_re(a))
+            .eps;
+        Ok(slope.atan())
+    }
+}
+
+/// A foliation given by formulas, as the command line and scene files build it.
+#[derive(Clone, Debug)]
+pub enum FoliationSpec {
+    /// `--omega EXPR`: a level function of the scene coordinates.
+    Level(LevelSet<Expr>),
+    /// `--theta EXPR`: the angle field.
+    Angle(AngleField<Expr>),
+    /// `--family EXPR`: a curve family in z and the label.
+    Family(CurveFamily<Expr>),
+}
+
+impl FoliationSpec {
+    /// The kind of input, for reports: `omega`, `theta` or `family`.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            FoliationSpec::Level(_) => "omega",
+            FoliationSpec::Angle(_) => "theta",
+            FoliationSpec::Family(_) => "family",
+        }
+    }
+
+    /// The formula as given.
+    pub fn source(&self) -> &str {
+        match self {
+            FoliationSpec::Level(l) => l.0.source(),
+            FoliationSpec::Angle(a) => a.0.source(),
+            FoliationSpec::Family(f) => f.f.source(),
+        }
+    }
+}
+
+impl Foliation for FoliationSpec {
+    fn theta<D: DualF64>(&self, h: D, z: D) -> Result<D, Undefined> {
+        match self {
+            FoliationSpec::Level(l) => l.theta(h, z),
+            FoliationSpec::Angle(a) => a.theta(h, z),
+            FoliationSpec::Family(f) => f.theta(h, z),
+        }
+    }
+
+    fn theta_jet(&self, h: f64, z: f64) -> Result<Jet2, Undefined> {
+        match self {
+            FoliationSpec::Level(l) => l.theta_jet(h, z),
+            FoliationSpec::Angle(a) => a.theta_jet(h, z),
+            FoliationSpec::Family(f) => f.theta_jet(h, z),
+        }
+    }
+}
+
+impl FoliationSpec {
+    /// Build a foliation from a formula. `kind` is `omega`, `theta` or
+    /// `family`; `omega` and `theta` are formulas in the scene coordinates,
+    /// `family` a formula for h in `z` and the label `label`.
+    pub fn from_formula(
+        kind: &str,
+        source: &str,
+        geometry: crate::model::geometry::Geometry,
+        label: &str,
+        params: &crate::expr::Params,
+    ) -> crate::error::Result<Self> {
+        use crate::error::Error;
+        let quantity: &'static str = match kind {
+            "omega" => "omega",
+            "theta" => "theta",
+            "family" => "family",
+            other => return Err(Error::Invalid(format!("unknown foliation kind `{other}`"))),
+        };
+        let formula = |vars: &[&str]| {
+            Expr::parse(source, vars, params).map_err(|e| Error::Formula {
+                quantity,
+                source: e,
+            })
+        };
+        let coords = geometry.coordinate_names();
+        Ok(match kind {
+            "omega" => FoliationSpec::Level(LevelSet(formula(&coords)?)),
+            "theta" => FoliationSpec::Angle(AngleField(formula(&coords)?)),
+            "family" => {
+                if label == "z" || label == geometry.horizontal() || label == "pi" {
+                    return Err(Error::Malformed {
+                        quantity: "label",
+                        text: label.to_string(),
+                        reason: "clashes with a coordinate or constant".into(),
+                    });
+                }
+                FoliationSpec::Family(CurveFamily::new(formula(&["z", label])?))
+            }
+            other => return Err(Error::Invalid(format!("unknown foliation kind `{other}`"))),
+        })
+    }
+}

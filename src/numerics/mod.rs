@@ -1,0 +1,7 @@
+//! General numerical methods with no physics in them: the adaptive ODE
+//! integrator and the seeded random numbers of the checks and the benchmark.
+//!
+//! Imports nothing above `ad` and `error`.
+
+pub mod ode;
+pub mod rng;

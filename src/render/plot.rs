@@ -1,0 +1,292 @@
+//! SVG figures (drawn with `plotters`).
+
+use crate::error::{Error, Result};
+use crate::kernel::outcome::Outcome;
+use crate::kernel::residual::ResidualReport;
+use crate::model::points::Grid;
+use plotters::prelude::*;
+use plotters::style::colors::colormaps::ViridisRGB;
+
+fn plot_err<E: std::fmt::Display>(e: E) -> Error {
+    Error::Invalid(format!("drawing the SVG failed: {e}"))
+}
+
+/// A residual map over a grid: log10 |R| (relative to rho g when rho g != 0)
+/// as coloured cells, the traced sheets on top, and a colour bar.
+pub fn residual_map_svg(
+    report: &ResidualReport,
+    grid: &Grid,
+    sheets: &[Vec<[f64; 2]>],
+    title: &str,
+) -> Result<String> {
+    let [hname, zname] = report.geometry.coordinate_names();
+    let relative = report
+        .points
+        .iter()
+        .any(|p| matches!(&p.outcome, Outcome::Ok(v) if v.relative.is_some()));
+    let value = |o: &Outcome<crate::kernel::residual::ResidualValues>| match o {
+        Outcome::Ok(v) => Some(v.relative.unwrap_or(v.norm)),
+        Outcome::Undefined { .. } => None,
+    };
+    let logs: Vec<Option<f64>> = report.points.iter().map(|p| value(&p.outcome)).collect();
+    let vmax = logs.iter().flatten().cloned().fold(0.0f64, f64::max);
+    let top = if vmax > 0.0 { vmax.log10().ceil() } else { 0.0 };
+    let floor_pos = logs
+        .iter()
+        .flatten()
+        .cloned()
+        .filter(|v| *v > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let bottom = if floor_pos.is_finite() {
+        floor_pos.log10().floor().max(top - 12.0)
+    } else {
+        top - 1.0
+    };
+    let bottom = if bottom >= top { top - 1.0 } else { bottom };
+    let colour = |v: f64| {
+        let l = if v > 0.0 { v.log10() } else { bottom };
+        let t = ((l - bottom) / (top - bottom)).clamp(0.0, 1.0);
+        ViridisRGB::get_color(t)
+    };
+
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 640)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let (main, bar) = root.split_horizontally(790);
+        let (h0, h1) = (grid.a.start.min(grid.a.end), grid.a.start.max(grid.a.end));
+        let (z0, z1) = (grid.b.start.min(grid.b.end), grid.b.start.max(grid.b.end));
+        let pad = |a: f64, b: f64| if a == b { (a - 0.5, b + 0.5) } else { (a, b) };
+        let ((h0, h1), (z0, z1)) = (pad(h0, h1), pad(z0, z1));
+        let mut chart = ChartBuilder::on(&main)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(h0..h1, z0..z1)
+            .map_err(plot_err)?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(hname)
+            .y_desc(zname)
+            .label_style(("sans-serif", 15))
+            .draw()
+            .map_err(plot_err)?;
+        let dh = if grid.a.n > 1 {
+            (grid.a.end - grid.a.start).abs() / (grid.a.n - 1) as f64
+        } else {
+            h1 - h0
+        };
+        let dz = if grid.b.n > 1 {
+            (grid.b.end - grid.b.start).abs() / (grid.b.n - 1) as f64
+        } else {
+            z1 - z0
+        };
+        chart
+            .draw_series(report.points.iter().zip(&logs).map(|(p, v)| {
+                let [h, z] = p.coords;
+                let style = match v {
+                    Some(v) => colour(*v).filled(),
+                    None => RGBColor(255, 255, 255).filled(),
+                };
+                Rectangle::new(
+                    [(h - dh / 2.0, z - dz / 2.0), (h + dh / 2.0, z + dz / 2.0)],
+                    style,
+                )
+            }))
+            .map_err(plot_err)?;
+        // Undefined cells get a grey cross so they cannot be mistaken for small residuals.
+        chart
+            .draw_series(
+                report
+                    .points
+                    .iter()
+                    .zip(&logs)
+                    .filter(|(_, v)| v.is_none())
+                    .map(|(p, _)| {
+                        Cross::new((p.coords[0], p.coords[1]), 4, RGBColor(120, 120, 120))
+                    }),
+            )
+            .map_err(plot_err)?;
+        for s in sheets {
+            chart
+                .draw_series(LineSeries::new(
+                    s.iter().map(|p| (p[0], p[1])),
+                    WHITE.mix(0.9).stroke_width(2),
+                ))
+                .map_err(plot_err)?;
+            chart
+                .draw_series(LineSeries::new(
+                    s.iter().map(|p| (p[0], p[1])),
+                    BLACK.stroke_width(1),
+                ))
+                .map_err(plot_err)?;
+        }
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(40)
+            .margin_bottom(57)
+            .margin_right(10)
+            .y_label_area_size(55)
+            .caption(
+                if relative {
+                    "log10 |R|/(rho g)"
+                } else {
+                    "log10 |R|"
+                },
+                ("sans-serif", 12),
+            )
+            .build_cartesian_2d(0.0..1.0, bottom..top)
+            .map_err(plot_err)?;
+        cb.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(plot_err)?;
+        let steps = 100;
+        cb.draw_series((0..steps).map(|i| {
+            let a = bottom + (top - bottom) * i as f64 / steps as f64;
+            let b = bottom + (top - bottom) * (i + 1) as f64 / steps as f64;
+            let t = i as f64 / (steps - 1) as f64;
+            Rectangle::new([(0.0, a), (1.0, b)], ViridisRGB::get_color(t).filled())
+        }))
+        .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}
+
+/// The reference's figure of the small-theta solution: the constant-omega
+/// lines x(z) (left) and the same curves on log-log axes with the power
+/// 1/(1+q) as a dashed line (right). `full` adds the level curves of the full
+/// `eq:full` solution, dotted, where given.
+pub fn small_theta_figure_svg(
+    q: f64,
+    height: f64,
+    curves: &[crate::studies::small_theta::LevelCurve],
+    full: &[Vec<[f64; 2]>],
+) -> Result<String> {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1100, 560)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let root = root
+            .titled(
+                &format!("constant-omega lines of the small-theta solution eq:res, q = {q} (mu = mu0 (1 - q theta^2/2))"),
+                ("sans-serif", 19),
+            )
+            .map_err(plot_err)?;
+        let (left, right) = root.split_horizontally(560);
+        let xmax = curves
+            .iter()
+            .flat_map(|c| c.points.iter().map(|p| p[0].abs()))
+            .fold(0.0f64, f64::max)
+            .max(1e-9)
+            * 1.05;
+        let mut ch = ChartBuilder::on(&left)
+            .margin(14)
+            .x_label_area_size(45)
+            .y_label_area_size(55)
+            .caption(
+                "x(z): sheets (lines), full eq:full (dotted)",
+                ("sans-serif", 15),
+            )
+            .build_cartesian_2d(-xmax..xmax, 0.0..height)
+            .map_err(plot_err)?;
+        ch.configure_mesh()
+            .x_desc("x (distance from the centre plane)")
+            .y_desc("z")
+            .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(plot_err)?;
+        for c in curves {
+            ch.draw_series(LineSeries::new(
+                c.points.iter().map(|p| (p[0], p[1])),
+                BLUE.stroke_width(2),
+            ))
+            .map_err(plot_err)?;
+        }
+        for f in full {
+            ch.draw_series(
+                f.iter()
+                    .step_by(12)
+                    .map(|p| Circle::new((p[0], p[1]), 3, RED.filled())),
+            )
+            .map_err(plot_err)?;
+        }
+        // Right: log-log of |x| against z for the x > 0 curves, and the power 1/(1+q).
+        let pos: Vec<&crate::studies::small_theta::LevelCurve> =
+            curves.iter().filter(|c| c.start[0] > 0.0).collect();
+        let pts: Vec<(f64, f64)> = pos
+            .iter()
+            .flat_map(|c| {
+                c.points
+                    .iter()
+                    .filter(|p| p[0] > 0.0 && p[1] > 0.0)
+                    .map(|p| (p[1], p[0]))
+            })
+            .collect();
+        let (zmin, zmax) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+        let (xmin, xmx) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+            (a.min(p.1), b.max(p.1))
+        });
+        if pts.is_empty() {
+            return Err(Error::Invalid("no level curve to draw".into()));
+        }
+        let mut lg = ChartBuilder::on(&right)
+            .margin(14)
+            .x_label_area_size(45)
+            .y_label_area_size(65)
+            .caption(
+                format!("log-log, dashed: z^{:.3} = z^(1/(1+q))", 1.0 / (1.0 + q)),
+                ("sans-serif", 15),
+            )
+            .build_cartesian_2d(
+                (zmin..zmax).log_scale(),
+                (xmin * 0.8..xmx * 1.25).log_scale(),
+            )
+            .map_err(plot_err)?;
+        lg.configure_mesh()
+            .x_desc("z")
+            .y_desc("x")
+            .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(plot_err)?;
+        for c in &pos {
+            lg.draw_series(LineSeries::new(
+                c.points
+                    .iter()
+                    .filter(|p| p[0] > 0.0 && p[1] > 0.0)
+                    .map(|p| (p[1], p[0])),
+                BLUE.stroke_width(2),
+            ))
+            .map_err(plot_err)?;
+        }
+        // The reference power through the middle curve's lowest point, dashed.
+        if let Some(mid) = pos.get(pos.len() / 2) {
+            if let Some(p0) = mid.points.iter().find(|p| p[0] > 0.0 && p[1] > 0.0) {
+                let a = 1.0 / (1.0 + q);
+                let n = 60;
+                let line: Vec<(f64, f64)> = (0..=n)
+                    .map(|i| {
+                        let z = zmin * (zmax / zmin).powf(i as f64 / n as f64);
+                        (z, p0[0] * (z / p0[1]).powf(a) * 0.7)
+                    })
+                    .collect();
+                for seg in line.chunks(2) {
+                    if seg.len() == 2 {
+                        lg.draw_series(LineSeries::new(seg.to_vec(), BLACK.stroke_width(2)))
+                            .map_err(plot_err)?;
+                    }
+                }
+            }
+        }
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}

@@ -1,0 +1,594 @@
+//! Human-readable reports. The library renders; the binary only prints.
+
+use crate::kernel::check::CheckReport;
+use crate::kernel::outcome::Outcome;
+use crate::studies::demo::DemoReport;
+use std::fmt::Write;
+
+/// A number in a fixed-width scientific format.
+pub fn sci(v: f64) -> String {
+    format!("{v:>+.6e}")
+}
+
+fn vec3(v: &[f64; 3]) -> String {
+    format!("[{}, {}, {}]", sci(v[0]), sci(v[1]), sci(v[2]))
+}
+
+/// Paper index names of the frame vectors.
+const E: [&str; 3] = ["e1", "e2", "e3"];
+
+/// The verdict line of a check.
+pub fn verdict(report: &CheckReport) -> String {
+    let s = &report.summary;
+    let defined = s.points - s.undefined;
+    if s.agree {
+        format!(
+            "verdict: AGREE - eq. (18), the moving-frame formula and the Cartesian divergence agree to {:.1e} relative (tol {:.0e}) at all {} point(s)",
+            s.max_rel_disagreement, s.tol, s.points
+        )
+    } else if defined > 0 && s.max_rel_disagreement > s.tol {
+        format!(
+            "verdict: DISAGREE - largest relative disagreement {:.2e} > tol {:.0e} at {:?}; {} of {} point(s) undefined",
+            s.max_rel_disagreement, s.tol, s.worst_point.unwrap_or([f64::NAN; 2]), s.undefined, s.points
+        )
+    } else if defined == 0 {
+        format!(
+            "verdict: INCOMPLETE - the frame is undefined at all {} point(s); nothing was compared",
+            s.points
+        )
+    } else {
+        format!(
+            "verdict: INCOMPLETE - {} of {} point(s) undefined; the defined ones agree to {:.1e} relative (tol {:.0e})",
+            s.undefined, s.points, s.max_rel_disagreement, s.tol
+        )
+    }
+}
+
+/// Render a check. With few points each is shown in full (frame, non-zero
+/// connection coefficients, the three divergences); with many, one table row
+/// per point.
+pub fn check_text(report: &CheckReport, header: &str) -> String {
+    let mut out = String::new();
+    let [h, z] = report.geometry.coordinate_names();
+    let _ = writeln!(out, "{header}");
+    let detailed = report.points.len() <= 4;
+    if !detailed {
+        let _ = writeln!(
+            out,
+            "{:>10} {:>10} {:>14} {:>14} {:>14} {:>14} {:>10}",
+            h, z, "theta", "kappa1", "kappa3", "|div|", "rel.diff"
+        );
+    }
+    for p in &report.points {
+        match (&p.outcome, detailed) {
+            (Outcome::Ok(v), true) => {
+                let _ = writeln!(out, "\npoint {h} = {}, {z} = {}", p.coords[0], p.coords[1]);
+                let _ = writeln!(out, "  theta  = {}", sci(v.theta));
+                let _ = writeln!(
+                    out,
+                    "  kappa1 = {}   kappa3 = {}",
+                    sci(v.kappa1),
+                    sci(v.kappa3)
+                );
+                for (name, e) in E.iter().zip([&v.e1, &v.e2, &v.e3]) {
+                    let _ = writeln!(out, "  {name} = {}  (e_{h}, e_2, e_z)", vec3(e));
+                }
+                let _ = writeln!(
+                    out,
+                    "  connection e_c.(grad_(e_a) e_b), non-zero entries [a][b][c]:"
+                );
+                for a in 0..3 {
+                    for b in 0..3 {
+                        for c in 0..3 {
+                            let g = v.connection[a][b][c];
+                            if g.abs() > 1e-14 {
+                                let _ = writeln!(
+                                    out,
+                                    "    [{}][{}][{}] = {}",
+                                    a + 1,
+                                    b + 1,
+                                    c + 1,
+                                    sci(g)
+                                );
+                            }
+                        }
+                    }
+                }
+                let _ = writeln!(out, "  div sigma along (e1, e2, e3):");
+                let _ = writeln!(out, "    eq. (18)      {}", vec3(&v.div_closed_form));
+                let _ = writeln!(out, "    moving frame  {}", vec3(&v.div_frame));
+                let _ = writeln!(out, "    Cartesian     {}", vec3(&v.div_cartesian));
+                let _ = writeln!(
+                    out,
+                    "  disagreement: {:.2e} absolute, {:.2e} relative",
+                    v.abs_disagreement, v.rel_disagreement
+                );
+            }
+            (Outcome::Ok(v), false) => {
+                let d = v.div_frame;
+                let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let _ = writeln!(
+                    out,
+                    "{:>10.4} {:>10.4} {:>14} {:>14} {:>14} {:>14} {:>10.2e}",
+                    p.coords[0],
+                    p.coords[1],
+                    sci(v.theta),
+                    sci(v.kappa1),
+                    sci(v.kappa3),
+                    sci(norm),
+                    v.rel_disagreement
+                );
+            }
+            (Outcome::Undefined { reason, .. }, true) => {
+                let _ = writeln!(
+                    out,
+                    "\npoint {h} = {}, {z} = {}: UNDEFINED: {reason}",
+                    p.coords[0], p.coords[1]
+                );
+            }
+            (Outcome::Undefined { reason, .. }, false) => {
+                let _ = writeln!(
+                    out,
+                    "{:>10.4} {:>10.4}   UNDEFINED: {reason}",
+                    p.coords[0], p.coords[1]
+                );
+            }
+        }
+    }
+    let _ = writeln!(out, "\n{}", verdict(report));
+    out
+}
+
+/// Render the demo report.
+pub fn demo_text(d: &DemoReport) -> String {
+    let mut out = String::new();
+    let s = &d.check;
+    let _ = writeln!(
+        out,
+        "shearfree demo: split-bottom Couette cell, erfc foliation"
+    );
+    let _ = writeln!(out, "  omega(r, z) = {}", d.omega);
+    let _ = writeln!(
+        out,
+        "  stress: P = rho g (H - z), tau = mu P, P' = P  (rho g = {}, mu = {}, H = {})",
+        d.scene.rho_g, d.scene.mu, d.scene.height
+    );
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "eq. (18) check on a {} x {} grid, r in [{}, {}], z in [{}, {}]:",
+        d.grid.a.n, d.grid.b.n, d.grid.a.start, d.grid.a.end, d.grid.b.start, d.grid.b.end
+    );
+    let _ = writeln!(
+        out,
+        "  points defined           {} of {}",
+        s.points - s.undefined,
+        s.points
+    );
+    let _ = writeln!(
+        out,
+        "  max |difference|         {:.2e}",
+        s.max_abs_disagreement
+    );
+    let _ = writeln!(
+        out,
+        "  max relative difference  {:.2e}  (tol {:.0e})",
+        s.max_rel_disagreement, s.tol
+    );
+    let _ = writeln!(
+        out,
+        "  (eq. (18) vs the moving-frame formula vs d_j sigma_ij of the 3D Cartesian field)"
+    );
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "the frame along the centre of the shear zone, r = Rc(z):"
+    );
+    let _ = writeln!(
+        out,
+        "{:>8} {:>10} {:>14} {:>14} {:>14}",
+        "z", "r", "theta", "kappa1", "kappa3"
+    );
+    for row in &d.center_line {
+        let _ = writeln!(
+            out,
+            "{:>8.3} {:>10.5} {:>14} {:>14} {:>14}",
+            row[0],
+            row[1],
+            sci(row[2]),
+            sci(row[3]),
+            sci(row[4])
+        );
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "constant mu cannot give wide shear zones (constant mu = {}, nu = 1, hydrostatic):",
+        d.scene.mu
+    );
+    match &d.unger {
+        Ok(u) => {
+            let _ = writeln!(out, "  Unger's centre curve (eq:alpha): R_c = {:.4} at H/Rs = {}; Fenistein's law gives {:.4}; torque f[r] = {:.4e}",
+                u.rc, u.height / u.rs, crate::studies::unger::fenistein_rc(u.height, u.rs), u.torque);
+        }
+        Err(e) => {
+            let _ = writeln!(out, "  Unger's centre curve: {e}");
+        }
+    }
+    for r in &d.family_scan {
+        let fit = r
+            .fitted_exponent
+            .map(|f| format!("{f:.3}"))
+            .unwrap_or_else(|| "-".into());
+        let verdict = match r.leading_order_vanishes {
+            Some(true) => "bounded: lowest order balances",
+            Some(false) => "diverges like z^(alpha-2): force balance fails",
+            None => "nonlinear regime",
+        };
+        let _ = writeln!(
+            out,
+            "  r0 + A z^{}: |residual| ~ z^{fit} near the bottom (alpha-2 = {:.1}): {verdict}",
+            r.alpha,
+            r.alpha - 2.0
+        );
+    }
+    for t in &d.tension {
+        let frac = t
+            .negative_fraction
+            .map(|x| format!("{:.0}%", 100.0 * x))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            out,
+            "  planar sheets x = A z^{}: P' required by eq:27 is negative on {frac} of the zone",
+            t.alpha
+        );
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(out, "orientation-dependent friction gives wide zones:");
+    {
+        let st = &d.small_theta;
+        match st.fitted_exponent {
+            Some(f) => {
+                let _ = writeln!(
+                    out,
+                    "  mu(theta) = mu0 (1 - q theta^2/2), q = {}: the level curves of eq:res grow as x ~ z^{f:.4} near the bottom; 1/(1+q) = {:.4} (eq:wide)",
+                    st.q, st.expected_exponent
+                );
+            }
+            None => {
+                let _ = writeln!(out, "  q = {}: no level curve reached the fit range", st.q);
+            }
+        }
+    }
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "{}",
+        if s.agree {
+            format!("verdict: AGREE - the three divergences agree to {:.1e} relative everywhere on the grid", s.max_rel_disagreement)
+        } else {
+            format!(
+                "verdict: FAIL - {} undefined point(s), max relative difference {:.2e}",
+                s.undefined, s.max_rel_disagreement
+            )
+        }
+    );
+    out
+}
+
+/// Render a residual evaluation.
+pub fn residual_text(r: &crate::kernel::residual::ResidualReport, header: &str) -> String {
+    let mut out = String::new();
+    let [h, z] = r.geometry.coordinate_names();
+    let _ = writeln!(out, "{header}");
+    let _ = writeln!(
+        out,
+        "{:>10} {:>10} {:>14} {:>14} {:>14} {:>14} {:>12}",
+        h, z, "theta", "R1", "R2", "R3", "|R|/rho g"
+    );
+    for p in &r.points {
+        match &p.outcome {
+            Outcome::Ok(v) => {
+                let rel = v
+                    .relative
+                    .map(|x| format!("{x:.3e}"))
+                    .unwrap_or_else(|| "-".into());
+                let _ = writeln!(
+                    out,
+                    "{:>10.4} {:>10.4} {:>14} {:>14} {:>14} {:>14} {:>12}",
+                    p.coords[0],
+                    p.coords[1],
+                    sci(v.theta),
+                    sci(v.residual[0]),
+                    sci(v.residual[1]),
+                    sci(v.residual[2]),
+                    rel
+                );
+            }
+            Outcome::Undefined { reason, .. } => {
+                let _ = writeln!(
+                    out,
+                    "{:>10.4} {:>10.4}   UNDEFINED: {reason}",
+                    p.coords[0], p.coords[1]
+                );
+            }
+        }
+    }
+    let s = &r.summary;
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "summary over {} point(s), {} undefined:",
+        s.points, s.undefined
+    );
+    let _ = writeln!(
+        out,
+        "  max |R|        {:.3e}{}",
+        s.max,
+        s.max_relative
+            .map(|x| format!("  ({x:.3e} rho g)"))
+            .unwrap_or_default()
+    );
+    let _ = writeln!(out, "  RMS |R|        {:.3e}", s.rms);
+    let _ = writeln!(
+        out,
+        "  max |R1|, |R2|, |R3|  {:.3e}, {:.3e}, {:.3e}",
+        s.max_component[0], s.max_component[1], s.max_component[2]
+    );
+    if let Some(w) = s.worst_point {
+        let _ = writeln!(out, "  largest at     {h} = {}, {z} = {}", w[0], w[1]);
+    }
+    out
+}
+
+/// Render one Unger solution.
+pub fn unger_text(s: &crate::studies::unger::UngerSolution) -> String {
+    let mut out = String::new();
+    let fen = crate::studies::unger::fenistein_rc(s.height, s.rs);
+    let _ = writeln!(
+        out,
+        "Unger's centre curve (eq:alpha, constant mu, nu = 1, hydrostatic), H = {}, Rs = {}",
+        s.height, s.rs
+    );
+    let _ = writeln!(
+        out,
+        "  R_c = r(H)             {:.8}   (1 - R_c/Rs = {:.6e})",
+        s.rc,
+        1.0 - s.rc / s.rs
+    );
+    let _ = writeln!(
+        out,
+        "  Fenistein's law        {:.8}   (1 - R_c/Rs = (H/Rs)^(5/2) = {:.6e})",
+        fen,
+        1.0 - fen / s.rs
+    );
+    let _ = writeln!(out, "  r'(0)                  {:.8}", s.slope_at_bottom);
+    let _ = writeln!(out, "  torque f[r] (eq:26)    {:.8e}", s.torque);
+    for [rc, t] in &s.other_roots {
+        let _ = writeln!(
+            out,
+            "  other solution         R_c = {rc:.8}, torque {t:.8e} (larger: not the minimiser)"
+        );
+    }
+    let _ = writeln!(out, "  curve:");
+    let _ = writeln!(out, "{:>12} {:>14}", "z", "r");
+    let step = (s.curve.len() / 10).max(1);
+    for (i, p) in s.curve.iter().enumerate() {
+        if i % step == 0 || i + 1 == s.curve.len() {
+            let _ = writeln!(out, "{:>12.6} {:>14.8}", p[0], p[1]);
+        }
+    }
+    out
+}
+
+/// Render the family scan, with the conclusion in words drawn from the numbers.
+pub fn family_scan_text(
+    results: &[crate::studies::family_scan::ScanResult],
+    opt: &crate::studies::family_scan::ScanOptions,
+) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "Power-law family r(z) = r0(z) + A z^alpha around Unger's centre curve r0 (constant mu), H = {}, Rs = {}", opt.height, opt.rs);
+    let _ = writeln!(
+        out,
+        "|force residual| ~ z^p near the bottom, fitted on a log-log range (4 level curves each):"
+    );
+    let _ = writeln!(
+        out,
+        "{:>7} {:>10} {:>10} {:>22} {:>12} {:>10}",
+        "alpha", "fitted p", "alpha-2", "fit range z", "slope pert.", "leading"
+    );
+    for r in results {
+        let fit = r
+            .fitted_exponent
+            .map(|f| format!("{f:.4}"))
+            .unwrap_or_else(|| "-".into());
+        let lead = match r.leading_order_vanishes {
+            Some(true) => "vanishes",
+            Some(false) => "z^(a-2)",
+            None => "nonlinear",
+        };
+        let _ = writeln!(
+            out,
+            "{:>7} {:>10} {:>10.4} {:>22} {:>12.1e} {:>10}",
+            r.alpha,
+            fit,
+            r.alpha - 2.0,
+            format!("[{:.1e}, {:.1e}]", r.fit_range[0], r.fit_range[1]),
+            r.max_slope_perturbation,
+            lead
+        );
+    }
+    let vanish: Vec<String> = results
+        .iter()
+        .filter(|r| r.leading_order_vanishes == Some(true))
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let divergent: Vec<String> = results
+        .iter()
+        .filter(|r| r.leading_order_vanishes == Some(false))
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let nonlinear: Vec<String> = results
+        .iter()
+        .filter(|r| r.regime == "nonlinear")
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let _ = writeln!(out);
+    if !vanish.is_empty() {
+        let _ = writeln!(
+            out,
+            "alpha = {}: the residual stays bounded as z -> 0; the lowest order balances.",
+            vanish.join(", ")
+        );
+    }
+    if !divergent.is_empty() {
+        let _ = writeln!(out, "alpha = {}: the residual grows like z^(alpha-2), the A alpha (alpha-1) z^(alpha-2) term of r''; force balance fails at lowest order.", divergent.join(", "));
+    }
+    if !nonlinear.is_empty() {
+        let _ = writeln!(out, "alpha = {}: the amplitude turns the sheets horizontal over the fit range (nonlinear regime): not fitted.", nonlinear.join(", "));
+    }
+    let _ = writeln!(out, "conclusion: with constant mu only alpha = 0 or 1 are consistent (reference, after eq:alpha); widening zones r ~ z^alpha with 0 < alpha < 1 are excluded.");
+    out
+}
+
+/// Render the tension test.
+pub fn tension_text(results: &[crate::studies::tension::TensionResult]) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "Planar split-bottom cell, constant mu: balance requires P' kappa1 = rho g sin(theta) (eq:27)");
+    if let Some(r) = results.first() {
+        let amps: Vec<String> = r.amplitudes.iter().map(|a| a.to_string()).collect();
+        let _ = writeln!(
+            out,
+            "sheets x = A z^alpha, A in ±{{{}}}, {} <= z <= {}:",
+            amps.join(", "),
+            r.z_range[0],
+            r.z_range[1]
+        );
+    }
+    let _ = writeln!(
+        out,
+        "{:>7} {:>10} {:>16} {:>16} {:>8}",
+        "alpha", "P' < 0", "min P'", "max P'", "points"
+    );
+    for r in results {
+        let f = |v: Option<f64>, p: usize| {
+            v.map(|x| format!("{x:.*e}", p))
+                .unwrap_or_else(|| "-".into())
+        };
+        let frac = r
+            .negative_fraction
+            .map(|x| format!("{:.1}%", 100.0 * x))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            out,
+            "{:>7} {:>10} {:>16} {:>16} {:>8}",
+            r.alpha,
+            frac,
+            f(r.min_required_pp, 4),
+            f(r.max_required_pp, 4),
+            r.points
+        );
+        if r.straight > 0 {
+            let _ = writeln!(
+                out,
+                "{:>7} {} point(s) with kappa1 = 0 (straight sheets): P' unbounded, skipped",
+                "", r.straight
+            );
+        }
+    }
+    let up: Vec<String> = results
+        .iter()
+        .filter(|r| r.negative_fraction == Some(1.0))
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let out_ok: Vec<String> = results
+        .iter()
+        .filter(|r| r.negative_fraction == Some(0.0))
+        .map(|r| r.alpha.to_string())
+        .collect();
+    let _ = writeln!(out);
+    if !up.is_empty() {
+        let _ = writeln!(out, "alpha = {}: upward-bending sheets need P' < 0 everywhere: tension, impossible without cohesion.", up.join(", "));
+    }
+    if !out_ok.is_empty() {
+        let _ = writeln!(
+            out,
+            "alpha = {}: outward-bending sheets keep P' > 0 everywhere.",
+            out_ok.join(", ")
+        );
+    }
+    out
+}
+
+/// Render the small-theta analysis and the full-equation comparison.
+pub fn small_theta_text(
+    r: &crate::studies::small_theta::SmallThetaReport,
+    full: &crate::studies::small_theta::FullComparison,
+) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Orientation-dependent friction mu(theta) = mu0 (1 - q theta^2/2), q = {}, H = {}",
+        r.q, r.height
+    );
+    let _ = writeln!(out, "small-theta theory (eq:30), solved by eq:res; level curves dx/dz = tan(theta) (Dormand-Prince, adaptive):");
+    match r.fitted_exponent {
+        Some(f) => {
+            let _ = writeln!(out, "  fitted exponent x ~ z^alpha     {f:.5}");
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "  fitted exponent                 - (no curve reached the fit range)"
+            );
+        }
+    }
+    let _ = writeln!(
+        out,
+        "  expected 1/(1+q) (eq:wide)      {:.5}",
+        r.expected_exponent
+    );
+    let _ = writeln!(out, "  fit range                       {:.1e} <= z <= {:.1e}  ({} curves, |theta| <= {:.3} there)",
+        r.fit_range[0], r.fit_range[1], r.curves.len(), r.max_theta_in_fit);
+    let _ = writeln!(out);
+    let _ = writeln!(
+        out,
+        "full equation eq:full by characteristics, mu(theta) = {}:",
+        full.mu
+    );
+    if let Some(f) = full.fitted_exponent {
+        let _ = writeln!(
+            out,
+            "  fitted exponent on the same range {f:.5} (data from eq:res at z = {:.1e})",
+            full.boundary_heights[0]
+        );
+    }
+    let _ = writeln!(
+        out,
+        "  level curves through mid-height offsets (data at z_b = {:.3}):",
+        full.boundary_heights[1]
+    );
+    let _ = writeln!(
+        out,
+        "{:>10} {:>22} {:>18} {:>22}",
+        "x/H at H/2", "max |x/x_small - 1|", "z reached", "theta at the ends"
+    );
+    for c in &full.curves {
+        let _ = writeln!(
+            out,
+            "{:>10.3} {:>22.3e} {:>18} {:>22}",
+            c.start[0] / r.height,
+            c.max_rel_deviation,
+            format!("[{:.3}, {:.3}]", c.z_reached[0], c.z_reached[1]),
+            format!("[{:.3}, {:.3}]", c.theta_at_ends[0], c.theta_at_ends[1])
+        );
+    }
+    let _ = writeln!(out, "  the deviation from the small-theta curves grows with theta, as the neglected O(theta^3) terms do.");
+    for b in &full.breakdowns {
+        let _ = writeln!(out, "  breakdown: {b}");
+    }
+    let _ = writeln!(out, "  below z_b the solution is not computed: near the slit theta grows like z^(alpha-1) along the curves and the");
+    let _ = writeln!(out, "  small-angle (and quasi-static) assumptions fail; towards the free surface eq:res diverges like");
+    let _ = writeln!(out, "  1/((1 - z/H) ln(1 - z/H)), and the curves end where theta leaves the friction law's range or the fan.");
+    out
+}

@@ -1,0 +1,15 @@
+//! The reference's arguments, one module each: Unger's torque-minimising
+//! curve (`eq:alpha`, `eq:26`), the alpha in {0, 1} family scan, the planar
+//! tension contradiction (`eq:27`), orientation-dependent friction
+//! (`eq:30`, `eq:res`, `eq:full`) with its characteristic solver, sheet
+//! tracing, and the demo that runs the headline results.
+//!
+//! Studies use the kernel and the model; they format nothing.
+
+pub mod characteristics;
+pub mod demo;
+pub mod family_scan;
+pub mod small_theta;
+pub mod tension;
+pub mod trace;
+pub mod unger;

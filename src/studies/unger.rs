@@ -1,0 +1,445 @@
+//! Unger's centre curve: the level curves of the Couette cell with constant
+//! mu, nu = 1 and hydrostatic pressure obey `eq:alpha`,
+//! r'' = (1 + r'^2)(2/r + r'/(H - z)), the Euler-Lagrange equation of Unger's
+//! torque functional `eq:26`, f[r] = int_0^H (H - z) r^2 sqrt(1 + r'^2) dz.
+//!
+//! The free surface z = H is a singular point of the ODE. Regular solutions
+//! have r'(H) = 0; in s = H - z they start as r = Rc + s^2/(2 Rc) + O(s^5)
+//! (the s^3 and s^4 coefficients vanish), so the solver starts on that series
+//! at a small s0, integrates down to the bottom with Dop853, and shoots on the
+//! surface radius Rc until r(0) = Rs. Every root is found; the one with the
+//! least torque is Unger's curve. Where r(0) > Rs for every Rc in (0, Rs) no
+//! band reaches the surface and the solver says so.
+
+use crate::ad::DualF64;
+use crate::error::ensure;
+use crate::numerics::ode::integrate;
+use num_dual::{Dual, Dual2_64, Dual64};
+
+/// Right-hand side of `eq:alpha`, r'' as a function of (z, r, r'), generic.
+#[inline]
+pub fn alpha_rhs<D: DualF64>(z: D, r: D, p: D, height: f64) -> D {
+    (p * p + 1.0) * (r.recip() * 2.0 + p / (-z + height))
+}
+
+/// Unger's Lagrangian L(z, r, r') = (H - z) r^2 sqrt(1 + r'^2) (`eq:26`).
+#[inline]
+pub fn lagrangian<D: DualF64>(z: D, r: D, p: D, height: f64) -> D {
+    (-z + height) * r * r * (p * p + 1.0).sqrt()
+}
+
+/// A trial curve r(z), generic so AD can differentiate it.
+pub trait Curve {
+    /// r at height z.
+    fn r<D: DualF64>(&self, z: D) -> D;
+}
+
+/// The Euler-Lagrange expression d/dz (dL/dr') - dL/dr of `eq:26` along a
+/// trial curve at height z, by AD on the Lagrangian: nothing is derived by hand.
+pub fn euler_lagrange<C: Curve>(curve: &C, z: f64, height: f64) -> f64 {
+    let c = curve.r(Dual2_64::from_re(z).derivative());
+    let (r, p, pp) = (c.re, c.v1, c.v2);
+    // Outer dual: total derivative along the curve in z.
+    let zo = Dual64::new(z, 1.0);
+    let ro = Dual64::new(r, p);
+    let po = Dual64::new(p, pp);
+    // Inner dual: partial derivative with respect to r'.
+    let l_p = lagrangian(
+        Dual::from_re(zo),
+        Dual::from_re(ro),
+        Dual::from_re(po).derivative(),
+        height,
+    )
+    .eps;
+    let l_r = lagrangian(
+        Dual64::from_re(z),
+        Dual64::new(r, 1.0),
+        Dual64::from_re(p),
+        height,
+    )
+    .eps;
+    l_p.eps - l_r
+}
+
+/// The residual r'' - (1 + r'^2)(2/r + r'/(H - z)) of `eq:alpha` along a trial curve.
+pub fn alpha_residual<C: Curve>(curve: &C, z: f64, height: f64) -> f64 {
+    let c = curve.r(Dual2_64::from_re(z).derivative());
+    c.v2 - alpha_rhs(z, c.re, c.v1, height)
+}
+
+/// The factor that turns the Euler-Lagrange expression into the `eq:alpha`
+/// residual: EL (1 + r'^2)^(3/2) / ((H - z) r^2) = r'' - (1 + r'^2)(2/r + r'/(H - z)).
+pub fn euler_lagrange_factor(z: f64, r: f64, p: f64, height: f64) -> f64 {
+    (1.0 + p * p).powf(1.5) / ((height - z) * r * r)
+}
+
+/// Solver settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UngerOptions {
+    /// Relative and absolute tolerance of the integrator.
+    pub tol: f64,
+    /// Series start s0 = `series_start` H below the surface.
+    pub series_start: f64,
+    /// Points of the returned curve.
+    pub samples: usize,
+}
+
+impl Default for UngerOptions {
+    fn default() -> Self {
+        UngerOptions {
+            tol: 1e-11,
+            series_start: 1e-4,
+            samples: 201,
+        }
+    }
+}
+
+/// Unger's centre curve for one filling height.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct UngerSolution {
+    /// Filling height H.
+    pub height: f64,
+    /// Slit radius Rs.
+    pub rs: f64,
+    /// Surface radius R_c = r(H).
+    pub rc: f64,
+    /// r'(0).
+    pub slope_at_bottom: f64,
+    /// Unger's torque functional f[r] (`eq:26`).
+    pub torque: f64,
+    /// Other roots of the shooting problem, (Rc, torque), if any.
+    pub other_roots: Vec<[f64; 2]>,
+    /// The curve, [[z, r], ...], z ascending.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Vec::is_empty"))]
+    pub curve: Vec<[f64; 2]>,
+    /// r'(z) at the curve's points.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub slope: Vec<f64>,
+}
+
+/// Why there is no centre curve.
+#[derive(Debug, thiserror::Error)]
+pub enum UngerError {
+    /// No band reaches the free surface for this H/Rs.
+    #[error("no shear band reaches the free surface for H/Rs = {ratio:.4}: every curve of eq:alpha that is regular at the surface ends outside the slit (r(0) - Rs >= {min_gap:.3e} > 0); the shear zone closes below the surface (a dome)")]
+    NoBand {
+        /// H/Rs.
+        ratio: f64,
+        /// The smallest r(0) - Rs found.
+        min_gap: f64,
+    },
+    /// Bad parameters (nothing was integrated).
+    #[error(transparent)]
+    Input(#[from] crate::error::Error),
+    /// The integration failed after the shooting roots were found.
+    #[error("{0}")]
+    Failed(&'static str),
+}
+
+#[cfg(feature = "serde")]
+impl serde::Serialize for UngerError {
+    /// As the derived form would be: `{"NoBand": {"ratio": .., "min_gap": ..}}`,
+    /// other errors as `{"Input": "message"}` / `{"Failed": "message"}`.
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStructVariant;
+        match self {
+            UngerError::NoBand { ratio, min_gap } => {
+                let mut v = s.serialize_struct_variant("UngerError", 0, "NoBand", 2)?;
+                v.serialize_field("ratio", ratio)?;
+                v.serialize_field("min_gap", min_gap)?;
+                v.end()
+            }
+            UngerError::Input(e) => {
+                s.serialize_newtype_variant("UngerError", 1, "Input", &e.to_string())
+            }
+            UngerError::Failed(m) => s.serialize_newtype_variant("UngerError", 2, "Failed", m),
+        }
+    }
+}
+
+struct Shot {
+    /// r(z = 0) - Rs.
+    gap: f64,
+    torque: f64,
+    /// (z, r, r') from the surface down.
+    path: Vec<(f64, [f64; 3])>,
+}
+
+/// Integrate from the surface with radius rc down to z = 0.
+fn shoot(rc: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) -> Option<Shot> {
+    let s0 = opt.series_start * height;
+    // Series: r = rc + s^2/(2 rc), q = dr/ds = s/rc; torque from 0 to s0 ~ rc^2 s0^2 / 2.
+    let y0 = [rc + s0 * s0 / (2.0 * rc), s0 / rc, rc * rc * s0 * s0 / 2.0];
+    let f = |s: f64, y: &[f64; 3]| {
+        let (r, q) = (y[0], y[1]);
+        [
+            q,
+            (1.0 + q * q) * (2.0 / r - q / s),
+            s * r * r * (1.0 + q * q).sqrt(),
+        ]
+    };
+    let out = integrate(f, s0, height, y0, opt.tol, samples).ok()?;
+    let last = out.last()?.1;
+    if out.iter().any(|(_, y)| y[0] <= 0.0) {
+        return None;
+    }
+    let mut path: Vec<(f64, [f64; 3])> = vec![(height, [rc, 0.0, 0.0])];
+    path.extend(out.iter().map(|(s, y)| (height - s, [y[0], -y[1], y[2]])));
+    Some(Shot {
+        gap: last[0] - rs,
+        torque: last[2],
+        path,
+    })
+}
+
+/// Solve for Unger's centre curve at filling height `height` and slit radius `rs`.
+pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, UngerError> {
+    ensure("height", height, height > 0.0, "must be positive")?;
+    ensure("rs", rs, rs > 0.0, "must be positive")?;
+    ensure(
+        "tol",
+        opt.tol,
+        opt.tol > 0.0 && opt.tol < 1e-2,
+        "the integrator tolerance must lie in (0, 1e-2)",
+    )?;
+    let gap = |rc: f64| shoot(rc, height, rs, opt, 2).map(|s| s.gap);
+    // Scan u = 1 - Rc/Rs logarithmically: roots sit near u ~ (H/Rs)^2/2.
+    let n = 120;
+    let us: Vec<f64> = (0..n)
+        .map(|i| 10f64.powf(-13.0 + 13.0 * i as f64 / (n - 1) as f64) * 0.999)
+        .collect();
+    let samples: Vec<(f64, Option<f64>)> = us
+        .iter()
+        .map(|u| (rs * (1.0 - u), gap(rs * (1.0 - u))))
+        .collect();
+    let mut roots = Vec::new();
+    for w in samples.windows(2) {
+        if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
+            if ga == 0.0 {
+                roots.push(a);
+            } else if ga.signum() != gb.signum() {
+                if let Some(r) = refine(&gap, a, b, ga) {
+                    roots.push(r);
+                }
+            }
+        }
+    }
+    if roots.is_empty() {
+        let min_gap = samples
+            .iter()
+            .filter_map(|(_, g)| *g)
+            .fold(f64::INFINITY, f64::min);
+        return Err(UngerError::NoBand {
+            ratio: height / rs,
+            min_gap,
+        });
+    }
+    let mut shots: Vec<(f64, Shot)> = roots
+        .iter()
+        .filter_map(|&rc| shoot(rc, height, rs, opt, opt.samples).map(|s| (rc, s)))
+        .collect();
+    shots.sort_by(|a, b| a.1.torque.total_cmp(&b.1.torque));
+    let Some((rc, best)) = shots.first() else {
+        return Err(UngerError::Failed(
+            "the shooting roots could not be re-integrated",
+        ));
+    };
+    let other_roots = shots[1..].iter().map(|(rc, s)| [*rc, s.torque]).collect();
+    let mut pts: Vec<(f64, [f64; 3])> = best.path.clone();
+    pts.reverse();
+    Ok(UngerSolution {
+        height,
+        rs,
+        rc: *rc,
+        slope_at_bottom: pts[0].1[1],
+        torque: best.torque,
+        other_roots,
+        curve: pts.iter().map(|(z, y)| [*z, y[0]]).collect(),
+        slope: pts.iter().map(|(_, y)| y[1]).collect(),
+    })
+}
+
+/// Bracketed root refinement (Illinois variant of regula falsi).
+fn refine(g: &dyn Fn(f64) -> Option<f64>, mut a: f64, mut b: f64, mut ga: f64) -> Option<f64> {
+    let mut gb = g(b)?;
+    let mut side = 0i32;
+    for _ in 0..200 {
+        let c = (a * gb - b * ga) / (gb - ga);
+        let c = if c.is_finite() && c > a.min(b) && c < a.max(b) {
+            c
+        } else {
+            0.5 * (a + b)
+        };
+        let gc = g(c)?;
+        if gc == 0.0 || (b - a).abs() <= 4.0 * f64::EPSILON * c.abs() {
+            return Some(c);
+        }
+        if gc.signum() == gb.signum() {
+            b = c;
+            gb = gc;
+            if side == -1 {
+                ga *= 0.5;
+            }
+            side = -1;
+        } else {
+            a = c;
+            ga = gc;
+            if side == 1 {
+                gb *= 0.5;
+            }
+            side = 1;
+        }
+    }
+    Some(0.5 * (a + b))
+}
+
+/// Fenistein's empirical law for the surface position, 1 - Rc/Rs = (H/Rs)^(5/2).
+pub fn fenistein_rc(height: f64, rs: f64) -> f64 {
+    rs * (1.0 - (height / rs).powf(2.5))
+}
+
+/// Naive integration of `eq:alpha` upward from the bottom with classical RK4,
+/// straight into the singular surface. Returns r'(z) at the last step it
+/// reached; used to show why the solver starts on the series at the surface.
+pub fn naive_slope_at_surface(height: f64, rs: f64, slope0: f64, steps: usize) -> f64 {
+    alpha_rk4(height, 0.0, rs, slope0, height / steps as f64, steps).1
+}
+
+/// `steps` classical RK4 steps of size `dz` for `eq:alpha` from (z, r, r');
+/// returns (r, r') at the end.
+fn alpha_rk4(height: f64, mut z: f64, mut r: f64, mut p: f64, dz: f64, steps: usize) -> (f64, f64) {
+    let f = |z: f64, r: f64, p: f64| alpha_rhs(z, r, p, height);
+    for _ in 0..steps {
+        let k1 = (p, f(z, r, p));
+        let k2 = (
+            p + 0.5 * dz * k1.1,
+            f(z + 0.5 * dz, r + 0.5 * dz * k1.0, p + 0.5 * dz * k1.1),
+        );
+        let k3 = (
+            p + 0.5 * dz * k2.1,
+            f(z + 0.5 * dz, r + 0.5 * dz * k2.0, p + 0.5 * dz * k2.1),
+        );
+        let k4 = (p + dz * k3.1, f(z + dz, r + dz * k3.0, p + dz * k3.1));
+        r += dz / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+        p += dz / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+        z += dz;
+    }
+    (r, p)
+}
+
+/// Unger's centre curve as a smooth function r0(z) that AD can differentiate:
+/// r0 and r0' are integrated (RK4, tiny steps) from the nearest stored node,
+/// and the higher derivatives follow from the ODE itself (r0'' = `eq:alpha`,
+/// r0''' by AD of its right-hand side). Exact for dual types carrying up to
+/// third derivatives, which is all this crate uses; valid for 0 <= z < H.
+#[derive(Clone, Debug)]
+pub struct CenterCurve {
+    height: f64,
+    nodes: Vec<(f64, f64, f64)>,
+}
+
+impl CenterCurve {
+    /// Build from a solution (its stored curve and slopes are the nodes).
+    pub fn new(sol: &UngerSolution) -> Self {
+        let nodes = sol
+            .curve
+            .iter()
+            .zip(&sol.slope)
+            .map(|(c, p)| (c[0], c[1], *p))
+            .collect();
+        CenterCurve {
+            height: sol.height,
+            nodes,
+        }
+    }
+
+    /// (r0, r0') at z by RK4 from the nearest node below H.
+    pub fn state(&self, z: f64) -> (f64, f64) {
+        let idx = self
+            .nodes
+            .partition_point(|n| n.0 <= z)
+            .saturating_sub(1)
+            .min(self.nodes.len().saturating_sub(2));
+        let (z0, r, p) = self.nodes[idx];
+        let total = z - z0;
+        let n = ((total.abs() / (self.height * 1e-4)).ceil() as usize).max(1);
+        alpha_rk4(self.height, z0, r, p, total / n as f64, n)
+    }
+}
+
+impl Curve for CenterCurve {
+    fn r<D: DualF64>(&self, z: D) -> D {
+        let z0 = z.re();
+        let (r, p) = self.state(z0);
+        let r2 = alpha_rhs(z0, r, p, self.height);
+        let r3 = alpha_rhs(
+            Dual64::new(z0, 1.0),
+            Dual64::new(r, p),
+            Dual64::new(p, r2),
+            self.height,
+        )
+        .eps;
+        let dz = z - z0;
+        // Truncated Taylor series; dz is nilpotent of order D::NDERIV + 1.
+        let mut out = D::from(r);
+        let mut term = D::from(1.0);
+        for (k, c) in [p, r2 / 2.0, r3 / 6.0].iter().enumerate() {
+            if k >= D::NDERIV {
+                break;
+            }
+            term *= dz;
+            out += term * *c;
+        }
+        out
+    }
+}
+
+/// A Chebyshev interpolant of a curve r(z) on [z0, z1], built from values
+/// only. Used to judge how well a numerical solution satisfies `eq:alpha`
+/// without taking its second derivative from the equation itself.
+#[derive(Clone, Debug)]
+pub struct ChebyshevCurve {
+    z0: f64,
+    z1: f64,
+    coeffs: Vec<f64>,
+}
+
+impl ChebyshevCurve {
+    /// Interpolate `f` at `n` Chebyshev points of [z0, z1].
+    pub fn fit(f: impl Fn(f64) -> f64, z0: f64, z1: f64, n: usize) -> Self {
+        let n = n.max(2);
+        let pi = std::f64::consts::PI;
+        let vals: Vec<f64> = (0..n)
+            .map(|k| {
+                let t = (pi * (k as f64 + 0.5) / n as f64).cos();
+                f(0.5 * (z0 + z1) + 0.5 * (z1 - z0) * t)
+            })
+            .collect();
+        let coeffs = (0..n)
+            .map(|j| {
+                2.0 / n as f64
+                    * vals
+                        .iter()
+                        .enumerate()
+                        .map(|(k, v)| v * (pi * j as f64 * (k as f64 + 0.5) / n as f64).cos())
+                        .sum::<f64>()
+            })
+            .collect();
+        ChebyshevCurve { z0, z1, coeffs }
+    }
+}
+
+impl Curve for ChebyshevCurve {
+    fn r<D: DualF64>(&self, z: D) -> D {
+        // Clenshaw recurrence in t = (2z - z0 - z1)/(z1 - z0).
+        let t = (z * 2.0 - (self.z0 + self.z1)) / (self.z1 - self.z0);
+        let (mut b1, mut b2) = (D::from(0.0), D::from(0.0));
+        for &c in self.coeffs.iter().skip(1).rev() {
+            let b0 = t * b1 * 2.0 - b2 + c;
+            b2 = b1;
+            b1 = b0;
+        }
+        t * b1 - b2 + self.coeffs[0] * 0.5
+    }
+}
