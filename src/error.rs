@@ -5,7 +5,7 @@ use thiserror::Error;
 
 /// Why the shear-free frame is not defined at a point. Reported per point,
 /// never as a silent NaN.
-#[derive(Clone, Debug, PartialEq, Error)]
+#[derive(Clone, Copy, Debug, PartialEq, Error)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 #[cfg_attr(feature = "serde", serde(tag = "kind", rename_all = "snake_case"))]
 pub enum Undefined {

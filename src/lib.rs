@@ -80,6 +80,7 @@ pub use ad::DualF64;
 pub use error::{Error, Result, Undefined};
 pub use expr::{Expr, Params};
 
+pub use kernel::batch::{bulk_frame, bulk_residual, frame_into, residual_into};
 pub use kernel::check::{run_check, CheckReport};
 pub use kernel::divergence::{div_cartesian, div_closed_form, div_frame, frame_and_stress};
 pub use kernel::frame::ShearFreeFrame;
@@ -97,6 +98,7 @@ pub mod prelude {
     pub use crate::error::{Error, Undefined};
     pub use crate::expr::{Expr, Params};
 
+    pub use crate::kernel::batch::{bulk_frame, bulk_residual, frame_into, residual_into};
     pub use crate::kernel::check::{run_check, CheckReport};
     pub use crate::kernel::divergence::{
         div_cartesian, div_closed_form, div_frame, frame_and_stress,

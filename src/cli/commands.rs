@@ -146,7 +146,7 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
                 .map(|(h, r)| match r {
                     Ok(s) => json!({"height": s.height, "rs": s.rs, "rc": s.rc,
                         "slope_at_bottom": s.slope_at_bottom, "torque": s.torque,
-                        "fenistein_rc": unger::fenistein_rc(s.height, s.rs)}),
+                        "fenistein_rc": s.fenistein_rc}),
                     Err(e) => json!({"height": h, "rs": a.rs, "error": e.to_string()}),
                 })
                 .collect();
@@ -170,9 +170,9 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
                         "{:>8.4} {:>12.6} {:>14.6} {:>12.4e} {:>12.4e}",
                         h / a.rs,
                         s.rc / a.rs,
-                        unger::fenistein_rc(*h, a.rs) / a.rs,
-                        1.0 - s.rc / a.rs,
-                        (h / a.rs).powf(2.5)
+                        s.fenistein_rc / s.rs,
+                        1.0 - s.rc / s.rs,
+                        1.0 - s.fenistein_rc / s.rs
                     ),
                     Err(_) => outln!("{:>8.4}   no band reaches the free surface", h / a.rs),
                 }

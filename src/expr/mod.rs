@@ -123,28 +123,6 @@ impl Func {
         })
     }
 
-    /// The name used when printing.
-    pub fn name(self) -> &'static str {
-        match self {
-            Func::Sin => "sin",
-            Func::Cos => "cos",
-            Func::Tan => "tan",
-            Func::Asin => "asin",
-            Func::Acos => "acos",
-            Func::Atan => "atan",
-            Func::Sinh => "sinh",
-            Func::Cosh => "cosh",
-            Func::Tanh => "tanh",
-            Func::Exp => "exp",
-            Func::Ln => "ln",
-            Func::Log10 => "log10",
-            Func::Sqrt => "sqrt",
-            Func::Abs => "abs",
-            Func::Erf => "erf",
-            Func::Erfc => "erfc",
-        }
-    }
-
     #[inline]
     fn apply<D: DualF64>(self, x: D) -> D {
         match self {
@@ -236,16 +214,6 @@ impl Node {
                 }
             }
             n => n,
-        }
-    }
-
-    /// Whether the tree refers to the variable with this index.
-    pub fn uses_var(&self, idx: usize) -> bool {
-        match self {
-            Node::Num(_) => false,
-            Node::Var(i) => *i == idx,
-            Node::Neg(a) | Node::Call(_, a) => a.uses_var(idx),
-            Node::Bin(_, a, b) => a.uses_var(idx) || b.uses_var(idx),
         }
     }
 }
@@ -356,11 +324,6 @@ impl Expr {
     /// The variable names, in evaluation order.
     pub fn vars(&self) -> &[String] {
         &self.vars
-    }
-
-    /// The constant-folded syntax tree.
-    pub fn tree(&self) -> &Node {
-        &self.tree
     }
 
     /// The value if the formula does not depend on any variable.

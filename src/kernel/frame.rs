@@ -19,7 +19,18 @@ use crate::model::geometry::Geometry;
 pub type Connection = [[[f64; 3]; 3]; 3];
 
 /// The SFS frame and its derivatives at one point of a scene.
-#[derive(Clone, Debug, PartialEq)]
+///
+/// ```
+/// use shearfree::prelude::*;
+/// // Cones r = A + z: theta = pi/4 everywhere, kappa1 = kappa3 = 0, and the
+/// // hoop terms of the connection are sin(theta)/r and cos(theta)/r.
+/// let fol = CurveFamily::new(shearfree::scalar_field!(|z, a| a + z));
+/// let f = ShearFreeFrame::at(Geometry::Axisymmetric, &fol, 1.5, 0.5).unwrap();
+/// let s = std::f64::consts::FRAC_PI_4.sin();
+/// assert!((f.theta - std::f64::consts::FRAC_PI_4).abs() < 1e-14);
+/// assert!((f.connection[1][0][1] - s / 1.5).abs() < 1e-14); // [2][1][2] = sin(theta)/r
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ShearFreeFrame {
     /// The scene.
     pub geometry: Geometry,

@@ -13,7 +13,7 @@ use crate::model::stress::StressModel;
 use rayon::prelude::*;
 
 /// Values at a point where the frame is defined.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ResidualValues {
     /// Sheet angle.
@@ -81,6 +81,17 @@ pub fn residual_at<F: Foliation>(
 /// R = div(sigma) - F at (h, z) for any stress model and body force, with
 /// only what eq. (18) needs: theta and its gradient, kappa1, kappa3 and the
 /// stress jet (no connection table, no frame vectors).
+///
+/// ```
+/// use shearfree::prelude::*;
+/// // The inclined plane: horizontal sheets balance with mu = tan(beta).
+/// let beta = 0.3f64;
+/// let fol = LevelSet(shearfree::scalar_field!(|x, z| z + x * 0.0));
+/// let mut law = Constitutive::constant_mu(beta.tan(), 1.0, 1.0);
+/// law.body.incline = beta;
+/// let r = residual_with(Geometry::Planar, &fol, &law, law.body, 0.0, 0.4).unwrap();
+/// assert!(r.norm < 1e-15, "{:?}", r.residual);
+/// ```
 pub fn residual_with<F: Foliation, S: StressModel>(
     geometry: Geometry,
     foliation: &F,

@@ -62,15 +62,41 @@ fn gradient_scale(gh: f64, gz: f64) -> Result<f64, Undefined> {
 
 /// Sheets as the level sets of omega(h, z) (in the Couette cell, omega is the
 /// angular velocity).
+///
+/// ```
+/// use shearfree::prelude::*;
+/// // Tilted planes, the level sets of omega = z - x tan(0.3): straight sheets at
+/// // |theta| = pi/2 - 0.3, so kappa1 = kappa3 = 0.
+/// let fol = LevelSet(shearfree::scalar_field!(|x, z| z - x * 0.3f64.tan()));
+/// let f = ShearFreeFrame::at(Geometry::Planar, &fol, 0.2, 0.5).unwrap();
+/// assert!((f.theta.abs() - (std::f64::consts::FRAC_PI_2 - 0.3)).abs() < 1e-14);
+/// assert!(f.kappa1.abs() < 1e-14 && f.kappa3.abs() < 1e-14);
+/// ```
 #[derive(Clone, Debug)]
 pub struct LevelSet<F>(pub F);
 
 /// Sheets given by their angle field theta(h, z).
+///
+/// ```
+/// use shearfree::prelude::*;
+/// // theta = 0.3 x: kappa1 = d theta/dx^1 = sin(theta) * 0.3.
+/// let fol = AngleField(shearfree::scalar_field!(|x, z| x * 0.3 + z * 0.0));
+/// let f = ShearFreeFrame::at(Geometry::Planar, &fol, 1.0, 0.2).unwrap();
+/// assert!((f.kappa1 - 0.3f64.sin() * 0.3).abs() < 1e-15);
+/// ```
 #[derive(Clone, Debug)]
 pub struct AngleField<F>(pub F);
 
 /// Sheets as the curves h = f(z; A) of a family labelled by A; the field is
 /// evaluated as `f.value(z, A)`.
+///
+/// ```
+/// use shearfree::prelude::*;
+/// // Parabolas x = A + 0.5 z^2: tan(theta) = dx/dz = z at fixed A.
+/// let fol = CurveFamily::new(shearfree::scalar_field!(|z, a| a + z * z * 0.5));
+/// let f = ShearFreeFrame::at(Geometry::Planar, &fol, 1.1, 0.2).unwrap();
+/// assert!((f.theta - 0.2f64.atan()).abs() < 1e-14);
+/// ```
 #[derive(Clone, Debug)]
 pub struct CurveFamily<F> {
     /// The family h = f(z; A).

@@ -209,7 +209,7 @@ pub fn demo_text(d: &DemoReport) -> String {
     match &d.unger {
         Ok(u) => {
             let _ = writeln!(out, "  Unger's centre curve (eq:alpha): R_c = {:.4} at H/Rs = {}; Fenistein's law gives {:.4}; torque f[r] = {:.4e}",
-                u.rc, u.height / u.rs, crate::studies::unger::fenistein_rc(u.height, u.rs), u.torque);
+                u.rc, u.height / u.rs, u.fenistein_rc, u.torque);
         }
         Err(e) => {
             let _ = writeln!(out, "  Unger's centre curve: {e}");
@@ -344,7 +344,7 @@ pub fn residual_text(r: &crate::kernel::residual::ResidualReport, header: &str) 
 /// Render one Unger solution.
 pub fn unger_text(s: &crate::studies::unger::UngerSolution) -> String {
     let mut out = String::new();
-    let fen = crate::studies::unger::fenistein_rc(s.height, s.rs);
+    let fen = s.fenistein_rc;
     let _ = writeln!(
         out,
         "Unger's centre curve (eq:alpha, constant mu, nu = 1, hydrostatic), H = {}, Rs = {}",

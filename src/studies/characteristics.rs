@@ -144,7 +144,7 @@ impl<B: ScalarField> CharacteristicSolver<B> {
         }
     }
 
-    fn check(&self, z: f64, y: &CharState, x_x0_start: f64) -> Option<Breakdown> {
+    fn check(&self, z: f64, y: &CharState) -> Option<Breakdown> {
         let th = y[1];
         let mu = self.mu.eval(&[th]);
         if !th.is_finite() || !positive(mu) {
@@ -154,7 +154,8 @@ impl<B: ScalarField> CharacteristicSolver<B> {
         if th.cos() + m * th.sin() <= 1e-3 {
             return Some(Breakdown::Horizontal { z });
         }
-        if y[2] / x_x0_start <= 1e-3 {
+        // dx/dx0 starts at 1 on the data; its collapse means crossing.
+        if y[2] <= 1e-3 {
             return Some(Breakdown::Crossing { z });
         }
         None
@@ -175,7 +176,7 @@ impl<B: ScalarField> CharacteristicSolver<B> {
             .boundary
             .value(Dual64::from_re(x0).derivative(), Dual64::from_re(self.zb));
         let y0 = [x0, b.re, 1.0, b.eps];
-        if let Some(w) = self.check(self.zb, &y0, 1.0) {
+        if let Some(w) = self.check(self.zb, &y0) {
             return Err(w);
         }
         if z == self.zb {
@@ -190,7 +191,7 @@ impl<B: ScalarField> CharacteristicSolver<B> {
             self.tol,
             2,
             |zz: f64, y: &CharState| {
-                let w = self.check(zz, y, 1.0);
+                let w = self.check(zz, y);
                 let msg = w.as_ref().map(|w| w.to_string());
                 *breakdown.borrow_mut() = w;
                 msg
@@ -297,41 +298,6 @@ impl From<Breakdown> for Undefined {
     }
 }
 
-/// A level curve x(z) of the characteristic solution, dx/dz = tan(theta),
-/// integrated from (x, z_start) to `z_end` (up or down) with the
-/// characteristic label carried along as a warm start. Returns the points
-/// reached and the breakdown that stopped it, if any.
-pub fn full_level_curve<B: ScalarField>(
-    solver: &CharacteristicSolver<B>,
-    start: [f64; 2],
-    z_end: f64,
-    n_out: usize,
-) -> (Vec<[f64; 2]>, Option<Breakdown>) {
-    let guess = std::cell::Cell::new(start[0]);
-    let failure = std::cell::RefCell::new(None);
-    let theta = |x: f64, z: f64| match solver.jet(x, z, guess.get()) {
-        Ok((j, x0)) => {
-            guess.set(x0);
-            Some(j.re)
-        }
-        Err(b) => {
-            *failure.borrow_mut() = Some(b);
-            None
-        }
-    };
-    let (traj, _, _) = integrate_until(
-        |z: f64, y: &[f64; 1]| [theta(y[0], z).map(f64::tan).unwrap_or(f64::NAN)],
-        start[1],
-        z_end,
-        [start[0]],
-        solver.tol.max(1e-10),
-        n_out,
-        |z: f64, y: &[f64; 1]| theta(y[0], z).is_none().then(|| "breakdown".to_string()),
-    );
-    let pts = traj.iter().map(|(z, y)| [y[0], *z]).collect();
-    (pts, failure.into_inner())
-}
-
 /// A fan of characteristics integrated once onto a common grid of heights,
 /// so that theta(x, z) anywhere in the fan is an interpolation: at each
 /// level the characteristics are ordered by their label x0, and theta and x
@@ -368,7 +334,7 @@ impl<B: ScalarField> CharacteristicSolver<B> {
                 .value(Dual64::from_re(x0).derivative(), Dual64::from_re(self.zb));
             let y0 = [x0, b.re, 1.0, b.eps];
             let mut col = vec![None; levels];
-            if let Some(w) = self.check(self.zb, &y0, 1.0) {
+            if let Some(w) = self.check(self.zb, &y0) {
                 breakdowns.push((self.zb, w));
                 states.push(col);
                 continue;
@@ -386,7 +352,7 @@ impl<B: ScalarField> CharacteristicSolver<B> {
                 self.tol,
                 levels,
                 |s: f64, y: &CharState| {
-                    let w = self.check(s.exp(), y, 1.0);
+                    let w = self.check(s.exp(), y);
                     let msg = w.as_ref().map(|w| w.to_string());
                     if w.is_some() {
                         *stopped.borrow_mut() = w.map(|w| (s.exp(), w));

@@ -6,7 +6,7 @@
 //! The free surface z = H is a singular point of the ODE. Regular solutions
 //! have r'(H) = 0; in s = H - z they start as r = Rc + s^2/(2 Rc) + O(s^5)
 //! (the s^3 and s^4 coefficients vanish), so the solver starts on that series
-//! at a small s0, integrates down to the bottom with Dop853, and shoots on the
+//! at a small s0, integrates down to the bottom with the adaptive Dormand-Prince 5(4) integrator of `numerics::ode`, and shoots on the
 //! surface radius Rc until r(0) = Rs. Every root is found; the one with the
 //! least torque is Unger's curve. Where r(0) > Rs for every Rc in (0, Rs) no
 //! band reaches the surface and the solver says so.
@@ -108,6 +108,8 @@ pub struct UngerSolution {
     pub slope_at_bottom: f64,
     /// Unger's torque functional f[r] (`eq:26`).
     pub torque: f64,
+    /// Fenistein's empirical law at this H and Rs, Rs (1 - (H/Rs)^(5/2)), for comparison.
+    pub fenistein_rc: f64,
     /// Other roots of the shooting problem, (Rc, torque), if any.
     pub other_roots: Vec<[f64; 2]>,
     /// The curve, [[z, r], ...], z ascending.
@@ -254,6 +256,7 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, 
         rc: *rc,
         slope_at_bottom: pts[0].1[1],
         torque: best.torque,
+        fenistein_rc: fenistein_rc(height, rs),
         other_roots,
         curve: pts.iter().map(|(z, y)| [*z, y[0]]).collect(),
         slope: pts.iter().map(|(_, y)| y[1]).collect(),
