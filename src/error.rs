@@ -19,6 +19,14 @@ pub enum Undefined {
     /// grad(omega) vanishes, so e3 = grad(omega)/|grad(omega)| is undefined.
     #[error("grad omega = 0 here: the level set has no normal")]
     DegenerateGradient,
+    /// grad(omega) and its Hessian are exactly 0: omega is flat here, or a
+    /// saturating function (erfc, erf, tanh deep in their tails) whose
+    /// derivatives underflowed to 0 in f64.
+    #[error("grad omega and its second derivatives are exactly 0 here (omega = {value:e}): omega is flat, or it saturates (erfc/erf/tanh tails) and its derivatives underflowed to 0 in f64; a level function with the same level sets but better scaled (e.g. the erfc argument itself) defines the frame")]
+    FlatOrUnderflow {
+        /// omega at the point.
+        value: f64,
+    },
     /// grad(omega) is non-zero mathematically but below the range where f64
     /// keeps its relative precision (e.g. deep in the tails of erfc).
     #[error("grad omega underflows here (|grad omega| = {magnitude:e}); use a better-scaled level function with the same level sets")]

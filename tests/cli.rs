@@ -197,7 +197,8 @@ fn undefined_points_exit_1_with_reasons() {
 
 #[test]
 fn tolerance_decides_the_verdict() {
-    // A tolerance below rounding makes an agreeing point a disagreement: exit 1.
+    // A tolerance below rounding cannot be resolved: the verdict says so
+    // (ill-conditioned), it neither agrees nor claims a disagreement: exit 1.
     let o = run(&[
         "check",
         "--omega",
@@ -208,7 +209,18 @@ fn tolerance_decides_the_verdict() {
         "1e-30",
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stdout(&o).contains("DISAGREE"));
+    assert!(stdout(&o).contains("ILL-CONDITIONED"), "{}", stdout(&o));
+    // With a tolerance the comparison can resolve, the same points agree.
+    let o = run(&[
+        "check",
+        "--omega",
+        "sin(3*r)*cosh(2*z)",
+        "--grid",
+        "0.5:1.5:4,0:1:4",
+        "--tol",
+        "1e-10",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
 }
 
 #[test]
@@ -237,7 +249,15 @@ fn demo_runs_and_agrees() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert_eq!(v["check"]["undefined"], 0);
-    assert!(v["check"]["max_rel_disagreement"].as_f64().unwrap() < 1e-12);
+    // Every component agrees on its own scale within what its cancellation
+    // allows (NOISE_ULPS eps 10^digits lost), and within the tolerance.
+    let rel = v["check"]["max_rel_disagreement"].as_f64().unwrap();
+    let lost = v["check"]["max_digits_lost"].as_f64().unwrap();
+    assert!(
+        rel <= shearfree::kernel::check::NOISE_ULPS * f64::EPSILON * 10f64.powf(lost),
+        "{rel} {lost}"
+    );
+    assert!(rel < 1e-10 && v["check"]["ill_conditioned"] == 0);
     assert_eq!(v["check"]["points"], 936);
 }
 

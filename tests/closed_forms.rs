@@ -176,7 +176,14 @@ fn theta_near_vertical_e1_is_smooth() {
     let g = Planar;
     let fol = foliation("omega", "z - 0.3*x^2", g);
     let stress = default_stress(g);
-    let p = shearfree::kernel::check::check_point(g, &fol, &stress, 0.0, 0.4);
+    let p = shearfree::kernel::check::check_point(
+        g,
+        &fol,
+        &stress,
+        0.0,
+        0.4,
+        shearfree::kernel::check::DEFAULT_TOL,
+    );
     let shearfree::Outcome::Ok(v) = p.outcome else {
         panic!("{:?}", p.outcome)
     };

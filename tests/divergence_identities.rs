@@ -95,28 +95,43 @@ const CASES: &[Case] = &[
 ];
 
 #[test]
-fn three_divergences_agree_to_1e_12() {
+fn three_divergences_agree_within_their_conditioning() {
+    // On each component's own scale the three agree to within the rounding
+    // that the cancellation of that component's terms allows
+    // (NOISE_ULPS eps 10^digits lost), and to 1e-12 where nothing cancels.
     let mut rng = Rng(42);
     let mut checked = 0;
     for (g, kind, src, hr, zr) in CASES {
         let fol = foliation(kind, src, *g);
         let stress = default_stress(*g);
         let mut worst = 0.0f64;
+        let mut worst_excess = 0.0f64;
         for _ in 0..60 {
             let (h, z) = (rng.uniform(hr[0], hr[1]), rng.uniform(zr[0], zr[1]));
-            let p = check_point(*g, &fol, &stress, h, z);
+            let p = check_point(
+                *g,
+                &fol,
+                &stress,
+                h,
+                z,
+                shearfree::kernel::check::DEFAULT_TOL,
+            );
             let Outcome::Ok(v) = p.outcome else {
                 panic!(
                     "{kind} {src}: frame undefined at ({h}, {z}): {:?}",
                     p.outcome
                 );
             };
+            let lost = v.digits_lost.iter().fold(0.0f64, |m, d| m.max(*d));
+            let allowed =
+                (shearfree::kernel::check::NOISE_ULPS * f64::EPSILON * 10f64.powf(lost)).max(1e-12);
             worst = worst.max(v.rel_disagreement);
+            worst_excess = worst_excess.max(v.rel_disagreement / allowed);
             checked += 1;
         }
         assert!(
-            worst <= 1e-12,
-            "{g} {kind} {src}: relative disagreement {worst:e}"
+            worst_excess <= 1.0,
+            "{g} {kind} {src}: relative disagreement {worst:e} beyond its conditioning ({worst_excess})"
         );
     }
     assert_eq!(checked, 60 * CASES.len());

@@ -95,8 +95,13 @@ fn gradient_underflow_in_the_erfc_tails_is_detected_and_the_argument_fixes_it() 
         "{under:?}"
     );
     assert!(under.to_string().contains("better-scaled level function"));
+    // Value, gradient and Hessian all underflowed: said so, not "no normal".
     let zero = ShearFreeFrame::at(g, &erfc, 1.6, 0.3).unwrap_err();
-    assert_eq!(zero, Undefined::DegenerateGradient);
+    assert!(
+        matches!(zero, Undefined::FlatOrUnderflow { .. }),
+        "{zero:?}"
+    );
+    assert!(zero.to_string().contains("underflowed"));
     // The argument of erfc has the same level sets (and orientation, as -u): defined everywhere.
     let arg = foliation("omega", "-(r - 1)/0.02", g);
     for r in [1.05, 1.53, 1.6, 3.0] {
@@ -114,21 +119,45 @@ fn near_the_axis_hoop_terms_blow_up_and_are_reported() {
     let g = Axisymmetric;
     let fol = foliation("omega", "-r - 0.3*z^2", g);
     let stress = default_stress(g);
-    // Close to the axis the hoop terms grow like 1/r but stay finite and the three
-    // divergences still agree; at r = 1e-310 (subnormal) 1/r overflows: reported.
+    // Close to the axis the hoop terms grow like 1/r and cancel: the three
+    // divergences agree within what that cancellation allows, and where it
+    // cannot resolve the tolerance the point says so (ill-conditioned); at
+    // r = 1e-310 (subnormal) 1/r overflows: reported.
     for r in [1e-3, 1e-8] {
-        let p = shearfree::kernel::check::check_point(g, &fol, &stress, r, 0.4);
+        let p = shearfree::kernel::check::check_point(
+            g,
+            &fol,
+            &stress,
+            r,
+            0.4,
+            shearfree::kernel::check::DEFAULT_TOL,
+        );
         let shearfree::Outcome::Ok(v) = p.outcome else {
             panic!("r = {r}: {:?}", p.outcome)
         };
+        let lost = v.digits_lost.iter().fold(0.0f64, |m, d| m.max(*d));
+        let allowed = shearfree::kernel::check::NOISE_ULPS * f64::EPSILON * 10f64.powf(lost);
         assert!(
-            v.rel_disagreement < 1e-12,
-            "r = {r}: {}",
+            v.rel_disagreement <= allowed.max(1e-12),
+            "r = {r}: {} (allowed {allowed:e})",
             v.rel_disagreement
+        );
+        // The default stress is not regular at the axis: its hoop terms cost
+        // about 5 digits at r = 1e-3 and 10 at 1e-8, more than tol 1e-10 allows.
+        assert!(
+            v.ill_conditioned && lost > -r.log10() + 1.0,
+            "r = {r}: {lost} digits lost"
         );
         assert!(v.connection[1][1][2].abs() > 0.9 / r);
     }
-    let p = shearfree::kernel::check::check_point(g, &fol, &stress, 1e-310, 0.4);
+    let p = shearfree::kernel::check::check_point(
+        g,
+        &fol,
+        &stress,
+        1e-310,
+        0.4,
+        shearfree::kernel::check::DEFAULT_TOL,
+    );
     assert!(
         matches!(p.outcome, shearfree::Outcome::Undefined { .. }),
         "{:?}",

@@ -89,7 +89,7 @@ proptest! {
     fn three_divergences_agree((g, (kind, src), st, (h, z)) in case()) {
         let fol = foliation(kind, &src, g);
         let stress = shearfree::model::stress::FormulaStress::from_formulas(g, Some(&st[0]), Some(&st[1]), Some(&st[2]), &Params::new()).unwrap();
-        let p = check_point(g, &fol, &stress, h, z);
+        let p = check_point(g, &fol, &stress, h, z, shearfree::kernel::check::DEFAULT_TOL);
         // Undefined points are rejected (counted by proptest, which fails when too many are).
         prop_assume!(matches!(p.outcome, Outcome::Ok(_)));
         if let Outcome::Ok(v) = p.outcome {

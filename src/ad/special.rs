@@ -66,6 +66,28 @@ pub fn erfc<D: DualF64>(x: D) -> D {
     taylor(&c[..n], x - x0)
 }
 
+/// x^n for a constant exponent, with the derivatives that exist at x = 0.
+///
+/// num-dual's `powf` computes x^(n-3) first and multiplies back, which is
+/// 0 * inf = NaN at x = 0 for 0 < n < 3 although x^n is `D::NDERIV` times
+/// differentiable there when n > `D::NDERIV` (all derivatives carried are
+/// then 0) or n is a non-negative integer (a polynomial). Only the
+/// derivatives that really diverge (n < the order asked for, n not an
+/// integer) come out non-finite, so the point is reported undefined.
+#[inline]
+pub fn powf<D: DualF64>(x: D, n: f64) -> D {
+    if x.re() != 0.0 {
+        return x.powf(n);
+    }
+    if n >= 0.0 && n.fract() == 0.0 && n <= i32::MAX as f64 {
+        return x.powi(n as i32);
+    }
+    if n > D::NDERIV as f64 {
+        return D::from(0.0);
+    }
+    x.powf(n)
+}
+
 /// The angle of the vector (x, y), atan2(y, x), with derivatives that stay
 /// finite wherever (x, y) != 0, including x = 0.
 ///
@@ -84,7 +106,23 @@ pub fn atan2<D: DualF64>(y: D, x: D) -> D {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_dual::{Dual2_64, Dual3_64, DualSVec64};
+    use num_dual::{Dual2_64, Dual3_64, DualNum, DualSVec64};
+
+    #[test]
+    fn powf_at_zero_keeps_the_derivatives_that_exist() {
+        // z^2.5 at 0 with two derivatives: 0, 0, 0 (C2); with three: the
+        // third diverges.
+        let z = Dual2_64::from_re(0.0).derivative();
+        let p = powf(z, 2.5);
+        assert_eq!((p.re, p.v1, p.v2), (0.0, 0.0, 0.0));
+        let z3 = Dual3_64::from_re(0.0).derivative();
+        assert!(!powf(z3, 2.5).v3.is_finite());
+        // Integers are polynomials: z^2 at 0 has second derivative 2.
+        assert_eq!(powf(z, 2.0).v2, 2.0);
+        // Away from 0 it is num-dual's powf.
+        let y = Dual2_64::from_re(0.7).derivative();
+        assert_eq!(powf(y, 2.5), y.powf(2.5));
+    }
 
     #[test]
     fn erf_derivatives_match_closed_form() {

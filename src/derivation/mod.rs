@@ -315,10 +315,24 @@ impl AtomValues {
 /// Print a small figure as a bound when it is at rounding level, so that
 /// reports are stable across machines.
 pub fn figure(v: f64, floor: f64) -> String {
-    if v < floor {
+    if v == 0.0 {
+        "0 (exactly)".to_string()
+    } else if v.is_nan() {
+        "NaN (a value was not a number)".to_string()
+    } else if v < floor {
         format!("< {floor:.0e}")
     } else {
         format!("{v:.2e}")
+    }
+}
+
+/// The larger of two figures, with NaN latching: once a NaN is seen the
+/// figure stays NaN, so that `worst <= tol` fails (`f64::max` drops NaN).
+fn worse(worst: f64, x: f64) -> f64 {
+    if worst.is_nan() || x.is_nan() {
+        f64::NAN
+    } else {
+        worst.max(x)
     }
 }
 
@@ -405,7 +419,7 @@ fn check_steps(scene: &Scene, derived: &Derived, points: usize, tol: f64) -> Che
                 }
                 compared += 1;
                 if scale > 0.0 {
-                    worst = worst.max((sym - expect).abs() / scale);
+                    worst = worse(worst, (sym - expect).abs() / scale);
                 }
             }
         }
@@ -423,7 +437,12 @@ fn check_steps(scene: &Scene, derived: &Derived, points: usize, tol: f64) -> Che
 // The index loops mirror connection[a][b][c] as the paper writes it.
 #[allow(clippy::needless_range_loop)]
 fn check_connection(g: Geometry, points: usize) -> CheckReport {
-    let sym = derive::connection(g);
+    check_connection_table(g, &derive::connection(g), points)
+}
+
+// The index loops mirror connection[a][b][c] as the paper writes it.
+#[allow(clippy::needless_range_loop)]
+fn check_connection_table(g: Geometry, sym: &[[[Poly; 3]; 3]; 3], points: usize) -> CheckReport {
     let mut rng = Rng(18);
     let mut worst = 0.0f64;
     let mut n = 0usize;
@@ -457,7 +476,7 @@ fn check_connection(g: Geometry, points: usize) -> CheckReport {
                 for cc in 0..3 {
                     let d = (sym[a][b][cc].eval(&value) - f.connection[a][b][cc]).abs();
                     let scale = 1.0 + f.connection[a][b][cc].abs();
-                    worst = worst.max(d / scale);
+                    worst = worse(worst, d / scale);
                 }
             }
         }
@@ -468,7 +487,7 @@ fn check_connection(g: Geometry, points: usize) -> CheckReport {
             "derived connection coefficients vs AD at {n} random points of random level-set foliations: max difference {}",
             figure(worst, 1e-12)
         ),
-        pass: worst <= 1e-12,
+        pass: n > 0 && worst <= 1e-12,
     }
 }
 
@@ -499,8 +518,8 @@ fn run_check_spec(scene: &Scene, derived: &Derived, spec: &CheckSpec) -> CheckRe
             CheckReport {
                 kind: "divergence".into(),
                 figure: format!(
-                    "eq. (18), moving frame and Cartesian divergence at {} grid points ({} undefined): max relative difference {} (tol {tol:.0e})",
-                    s.points, s.undefined, figure(s.max_rel_disagreement, 1e-12)
+                    "eq. (18), moving frame and Cartesian divergence at {} grid points ({} undefined, {} ill-conditioned; up to {:.1} digits lost to cancellation): max relative difference per component {} (tol {tol:.0e})",
+                    s.points, s.undefined, s.ill_conditioned, s.max_digits_lost, figure(s.max_rel_disagreement, 1e-12)
                 ),
                 pass: s.agree,
             }
@@ -553,7 +572,7 @@ fn run_check_spec(scene: &Scene, derived: &Derived, spec: &CheckSpec) -> CheckRe
                         let w = (1.0 + c.v1 * c.v1).sqrt();
                         let kappa1 = c.v2 / (w * w * w);
                         let rhs = 2.0 / (c.re * w) + (c.v1 / w) / (height - z);
-                        worst = worst.max((kappa1 - rhs).abs());
+                        worst = worse(worst, (kappa1 - rhs).abs());
                     }
                     let fen = crate::studies::unger::fenistein_rc(*height, *rs);
                     CheckReport {
@@ -591,7 +610,7 @@ fn run_check_spec(scene: &Scene, derived: &Derived, spec: &CheckSpec) -> CheckRe
                 let c = t.r(Dual64::from_re(z).derivative());
                 let el = euler_lagrange(&t, z, 0.6) * euler_lagrange_factor(z, c.re, c.eps, 0.6);
                 let ode = alpha_residual(&t, z, 0.6);
-                worst = worst.max((el - ode).abs() / (1.0 + ode.abs()));
+                worst = worse(worst, (el - ode).abs() / (1.0 + ode.abs()));
             }
             CheckReport {
                 kind: "euler-lagrange".into(),
@@ -695,7 +714,7 @@ fn run_check_spec(scene: &Scene, derived: &Derived, spec: &CheckSpec) -> CheckRe
                     let (x, z) = (rng.uniform(-0.5, 0.5), rng.uniform(0.01, 0.95));
                     let (xd, zd) = crate::kernel::frame::seed2(x, z);
                     let (r, scale) = eq30_residual(field.value(xd, zd), z, qq, 1.0);
-                    worst = worst.max(r.abs() / scale);
+                    worst = worse(worst, r.abs() / scale);
                 }
                 let rep = match small_theta_analysis(&SmallThetaOptions::new(qq)) {
                     Ok(r) => r,
@@ -761,7 +780,8 @@ pub fn run(scene: &Scene) -> Result<DerivationReport> {
         .iter()
         .map(|c| run_check_spec(scene, &derived, c))
         .collect();
-    let pass = checks.iter().all(|c| c.pass);
+    // A file with no numerical check proves nothing: it does not pass.
+    let pass = !checks.is_empty() && checks.iter().all(|c| c.pass);
     let fol = &scene.foliation;
     let law = match &scene.law {
         Some(l) => format!(
@@ -870,4 +890,38 @@ pub fn render(r: &DerivationReport, latex: bool) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_planted_wrong_coefficient_fails_the_connection_check() {
+        for g in [Geometry::Axisymmetric, Geometry::Planar] {
+            let good = derive::connection(g);
+            assert!(check_connection_table(g, &good, 50).pass);
+            // [1][1][3] = -kappa1 in the paper's indices; plant q - kappa1 (an
+            // atom with no value here: NaN) and kappa3 instead (a wrong value).
+            let mut nan = good.clone();
+            nan[0][0][2] = Poly::atom(Atom::Q).sub(&Poly::atom(Atom::Kappa1));
+            let r = check_connection_table(g, &nan, 50);
+            assert!(!r.pass && r.figure.contains("NaN"), "{}", r.figure);
+            let mut wrong = good.clone();
+            wrong[0][0][2] = Poly::atom(Atom::Kappa3);
+            assert!(!check_connection_table(g, &wrong, 50).pass);
+            assert!(
+                !check_connection_table(g, &good, 0).pass,
+                "zero points is not agreement"
+            );
+        }
+    }
+
+    #[test]
+    fn nan_latches_in_the_worst_figure() {
+        assert!(worse(worse(0.0, f64::NAN), 1.0).is_nan());
+        let passes = worse(0.0, f64::NAN) <= 1e-12;
+        assert!(!passes);
+        assert_eq!(figure(0.0, 1e-12), "0 (exactly)");
+    }
 }

@@ -363,7 +363,7 @@ fn run<D: DualF64>(tape: &[Op], vars: &[D], stack: &mut [D]) -> D {
             }
             Op::Neg => stack[sp - 1] = -stack[sp - 1],
             Op::PowI(n) => stack[sp - 1] = stack[sp - 1].powi(n),
-            Op::PowF(c) => stack[sp - 1] = stack[sp - 1].powf(c),
+            Op::PowF(c) => stack[sp - 1] = crate::ad::special::powf(stack[sp - 1], c),
             Op::Call(f) => stack[sp - 1] = f.apply(stack[sp - 1]),
             Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 => {
                 let b = stack[sp - 1];

@@ -45,10 +45,56 @@ pub struct PointValues {
     pub div_cartesian: [f64; 3],
     /// Largest |difference| between any two of the three, over components.
     pub abs_disagreement: f64,
-    /// `abs_disagreement` over the scale of the divergence: the largest of
-    /// |div| over methods and components and the sum of |terms| of the frame
-    /// formula.
+    /// The largest of `rel_by_component`.
     pub rel_disagreement: f64,
+    /// Per component c: the largest |difference| between two methods over
+    /// the scale of that component, max |div_c| over the methods (or, for a
+    /// component that vanishes to rounding, the largest |div| of the vector).
+    pub rel_by_component: [f64; 3],
+    /// Per component: decimal digits that the cancellation of the summed
+    /// terms costs, log10(sum |terms_c| / scale_c) (0 when nothing cancels).
+    /// Near the axis the 1/r hoop terms cancel for stresses regular there.
+    pub digits_lost: [f64; 3],
+    /// True when in some component the rounding of the summed terms
+    /// (NOISE_ULPS eps sum |terms_c|) exceeds tol times that component's scale: the
+    /// comparison cannot resolve tol there, and the point is not counted as
+    /// agreeing, whatever the differences are.
+    pub ill_conditioned: bool,
+}
+
+/// Rounding noise of a sum of terms of total magnitude `terms`, in units of
+/// that magnitude: a few roundings per term, with room to spare (the demo grid needs 10 of the 16).
+pub const NOISE_ULPS: f64 = 16.0;
+
+/// The per-component comparison of three divergences: relative
+/// disagreements, digits lost, and whether tol can be resolved.
+fn compare(values: [[f64; 3]; 3], term_scale: [f64; 3], tol: f64) -> ([f64; 3], [f64; 3], bool) {
+    let mag = |c: usize| values.iter().fold(0.0f64, |m, v| m.max(v[c].abs()));
+    let vector = (0..3).map(mag).fold(0.0f64, f64::max);
+    let mut rel = [0.0; 3];
+    let mut lost = [0.0; 3];
+    let mut ill = false;
+    for c in 0..3 {
+        let diff = (0..3)
+            .flat_map(|i| (0..3).map(move |j| (i, j)))
+            .fold(0.0f64, |m, (i, j)| {
+                m.max((values[i][c] - values[j][c]).abs())
+            });
+        let noise = NOISE_ULPS * f64::EPSILON * term_scale[c];
+        let own = mag(c);
+        let scale = if own > noise { own } else { vector };
+        if scale > 0.0 && term_scale[c] > scale {
+            lost[c] = (term_scale[c] / scale).log10();
+        }
+        if diff == 0.0 && noise == 0.0 {
+            continue;
+        }
+        // NaN noise counts as unresolvable.
+        let resolvable = noise <= tol * scale;
+        ill |= !resolvable;
+        rel[c] = if diff == 0.0 { 0.0 } else { diff / scale };
+    }
+    (rel, lost, ill)
 }
 
 /// The result at one point.
@@ -68,9 +114,19 @@ pub struct CheckSummary {
     pub max_rel_disagreement: f64,
     /// Where the relative disagreement is largest.
     pub worst_point: Option<[f64; 2]>,
+    /// Points where the comparison cannot resolve `tol` (see
+    /// [`PointValues::ill_conditioned`]).
+    pub ill_conditioned: usize,
+    /// Well-conditioned points where two divergences differ by more than
+    /// `tol` (or a NaN appeared).
+    pub disagreeing: usize,
+    /// Most digits lost to cancellation at any point and component.
+    pub max_digits_lost: f64,
     /// The tolerance the verdict uses.
     pub tol: f64,
-    /// True when every point is defined and agrees within `tol`.
+    /// True when there is at least one point, every point is defined and
+    /// well conditioned, and all three divergences agree within `tol` in
+    /// every component on that component's scale. A NaN anywhere fails.
     pub agree: bool,
 }
 
@@ -93,10 +149,13 @@ pub fn check_point<F: Foliation, S: StressModel>(
     stress: &S,
     h: f64,
     z: f64,
+    tol: f64,
 ) -> PointCheck {
     PointCheck {
         coords: [h, z],
-        outcome: Outcome::from_result(evaluate(geometry, foliation, stress, h, z).map(Box::new)),
+        outcome: Outcome::from_result(
+            evaluate(geometry, foliation, stress, h, z, tol).map(Box::new),
+        ),
     }
 }
 
@@ -106,25 +165,22 @@ fn evaluate<F: Foliation, S: StressModel>(
     stress: &S,
     h: f64,
     z: f64,
+    tol: f64,
 ) -> Result<PointValues, Undefined> {
     let (frame, jet) = frame_and_stress(geometry, foliation, stress, h, z)?;
     let closed = div_closed_form(&frame, &jet);
     let (framed, term_scale) = div_frame_with_scale(&frame, &jet);
     let cart = div_cartesian(geometry, foliation, stress, h, z, CARTESIAN_AZIMUTH)?;
     let mut abs = 0.0f64;
-    let mut scale = 0.0f64;
     for c in 0..3 {
         abs = abs
             .max((closed[c] - framed[c]).abs())
             .max((closed[c] - cart[c]).abs())
             .max((framed[c] - cart[c]).abs());
-        scale = scale
-            .max(closed[c].abs())
-            .max(framed[c].abs())
-            .max(cart[c].abs())
-            .max(term_scale[c]);
     }
-    let rel = if abs == 0.0 { 0.0 } else { abs / scale };
+    let (rel_by_component, digits_lost, ill_conditioned) =
+        compare([closed, framed, cart], term_scale, tol);
+    let rel = rel_by_component.iter().fold(0.0f64, |m, r| m.max(*r));
     Ok(PointValues {
         theta: frame.theta,
         kappa1: frame.kappa1,
@@ -138,6 +194,9 @@ fn evaluate<F: Foliation, S: StressModel>(
         div_cartesian: cart,
         abs_disagreement: abs,
         rel_disagreement: rel,
+        rel_by_component,
+        digits_lost,
+        ill_conditioned,
     })
 }
 
@@ -154,7 +213,7 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
     // summarised sequentially, so the report does not depend on the thread count.
     let points: Vec<PointCheck> = points
         .par_iter()
-        .map(|p| check_point(geometry, foliation, stress, p[0], p[1]))
+        .map(|p| check_point(geometry, foliation, stress, p[0], p[1], tol))
         .collect();
     let mut summary = CheckSummary {
         points: points.len(),
@@ -162,12 +221,24 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
         max_abs_disagreement: 0.0,
         max_rel_disagreement: 0.0,
         worst_point: None,
+        ill_conditioned: 0,
+        disagreeing: 0,
+        max_digits_lost: 0.0,
         tol,
-        agree: true,
+        agree: false,
     };
+    let mut all_within = true;
     for p in &points {
         match &p.outcome {
             Outcome::Ok(v) => {
+                // `!(x <= tol)` latches NaN as a failure.
+                let within = v.rel_disagreement <= tol;
+                all_within &= within;
+                summary.disagreeing += usize::from(!within && !v.ill_conditioned);
+                summary.ill_conditioned += usize::from(v.ill_conditioned);
+                for d in v.digits_lost {
+                    summary.max_digits_lost = summary.max_digits_lost.max(d);
+                }
                 summary.max_abs_disagreement = summary.max_abs_disagreement.max(v.abs_disagreement);
                 if summary.worst_point.is_none()
                     || v.rel_disagreement > summary.max_rel_disagreement
@@ -179,7 +250,11 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
             Outcome::Undefined { .. } => summary.undefined += 1,
         }
     }
-    summary.agree = summary.undefined == 0 && summary.max_rel_disagreement <= tol;
+    summary.agree = !points.is_empty()
+        && summary.undefined == 0
+        && summary.ill_conditioned == 0
+        && all_within
+        && summary.max_rel_disagreement <= tol;
     Ok(CheckReport {
         geometry,
         points,

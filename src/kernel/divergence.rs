@@ -120,16 +120,16 @@ pub fn div_frame_with_scale(frame: &ShearFreeFrame, stress: &StressJet) -> ([f64
         frame.d(a, g)
     };
     let gam = &frame.connection;
-    let div_e: Vec<f64> = (0..3).map(|a| (0..3).map(|i| gam[i][a][i]).sum()).collect();
+    let div_e: [f64; 3] = std::array::from_fn(|a| (0..3).map(|i| gam[i][a][i]).sum());
     let mut out = [0.0; 3];
     let mut scale = [0.0; 3];
     for c in 0..3 {
-        let mut terms = Vec::with_capacity(15);
+        let mut terms = [0.0; 15];
         for a in 0..3 {
-            terms.push(ds(a, c));
-            terms.push(s[a][c] * div_e[a]);
+            terms[5 * a] = ds(a, c);
+            terms[5 * a + 1] = s[a][c] * div_e[a];
             for b in 0..3 {
-                terms.push(s[a][b] * gam[a][b][c]);
+                terms[5 * a + 2 + b] = s[a][b] * gam[a][b][c];
             }
         }
         out[c] = terms.iter().sum();

@@ -115,6 +115,9 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         let hh = DualSVec::<D, 2>::from_re(h).derivative(0);
         let zz = DualSVec::<D, 2>::from_re(z).derivative(1);
         let w = self.0.value(hh, zz);
+        if !w.re.re().is_finite() {
+            return Err(Undefined::NonFinite { what: "omega" });
+        }
         let g = w.eps.unwrap_generic(Const::<2>, U1);
         let (gh, gz) = (g[0], g[1]);
         let k = gradient_scale(gh.re(), gz.re())?;
@@ -128,8 +131,16 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         let hh = Dual2SVec64::<2>::from_re(h).derivative(0);
         let zz = Dual2SVec64::<2>::from_re(z).derivative(1);
         let w = self.0.value(hh, zz);
+        if !w.re.is_finite() {
+            return Err(Undefined::NonFinite { what: "omega" });
+        }
         let g = w.v1.unwrap_generic(U1, Const::<2>);
         let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
+        if g[0] == 0.0 && g[1] == 0.0 && hess.iter().all(|x| *x == 0.0) {
+            // Value-only: a flat omega, or a saturating one (erfc, erf, tanh
+            // in their tails) whose derivatives underflowed to exactly 0.
+            return Err(Undefined::FlatOrUnderflow { value: w.re });
+        }
         let k = gradient_scale(g[0], g[1])?;
         let (gh, gz) = (g[0] * k, g[1] * k);
         let (hhh, hhz, hzz) = (hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k);

@@ -26,10 +26,17 @@ pub fn verdict(report: &CheckReport) -> String {
             "verdict: AGREE - eq. (18), the moving-frame formula and the Cartesian divergence agree to {:.1e} relative (tol {:.0e}) at all {} point(s)",
             s.max_rel_disagreement, s.tol, s.points
         )
-    } else if defined > 0 && s.max_rel_disagreement > s.tol {
+    } else if s.points == 0 {
+        "verdict: INCOMPLETE - no points were given; nothing was compared".to_string()
+    } else if s.disagreeing > 0 {
         format!(
             "verdict: DISAGREE - largest relative disagreement {:.2e} > tol {:.0e} at {:?}; {} of {} point(s) undefined",
             s.max_rel_disagreement, s.tol, s.worst_point.unwrap_or([f64::NAN; 2]), s.undefined, s.points
+        )
+    } else if s.ill_conditioned > 0 {
+        format!(
+            "verdict: ILL-CONDITIONED - at {} of {} point(s) the summed terms cancel so much ({:.1} digits lost, e.g. the 1/r terms near the axis) that the comparison cannot resolve tol {:.0e}; the well-conditioned components agree to {:.1e}",
+            s.ill_conditioned, s.points, s.max_digits_lost, s.tol, s.max_rel_disagreement
         )
     } else if defined == 0 {
         format!(
@@ -100,9 +107,20 @@ pub fn check_text(report: &CheckReport, header: &str) -> String {
                 let _ = writeln!(out, "    Cartesian     {}", vec3(&v.div_cartesian));
                 let _ = writeln!(
                     out,
-                    "  disagreement: {:.2e} absolute, {:.2e} relative",
-                    v.abs_disagreement, v.rel_disagreement
+                    "  disagreement: {:.2e} absolute, {:.2e} relative (per component on its own scale: {:.1e}, {:.1e}, {:.1e})",
+                    v.abs_disagreement,
+                    v.rel_disagreement,
+                    v.rel_by_component[0],
+                    v.rel_by_component[1],
+                    v.rel_by_component[2]
                 );
+                if v.ill_conditioned {
+                    let worst = v.digits_lost.iter().fold(0.0f64, |m, d| m.max(*d));
+                    let _ = writeln!(
+                        out,
+                        "  ILL-CONDITIONED: cancellation of the summed terms (1/r terms near the axis) costs {worst:.1} digits; the comparison cannot resolve the tolerance here"
+                    );
+                }
             }
             (Outcome::Ok(v), false) => {
                 let d = v.div_frame;

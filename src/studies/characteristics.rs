@@ -317,7 +317,11 @@ pub struct CharacteristicFan {
 impl<B: ScalarField> CharacteristicSolver<B> {
     /// Integrate `n` characteristics with labels evenly spaced in
     /// [-x0_max, x0_max] onto `levels` heights log-spaced from z_b to `z_end`.
+    ///
+    /// `n` and `levels` are at least 2 (smaller values are raised to 2: a fan
+    /// needs two characteristics and two levels to interpolate between).
     pub fn fan(&self, x0_max: f64, n: usize, z_end: f64, levels: usize) -> CharacteristicFan {
+        let (n, levels) = (n.max(2), levels.max(2));
         let z_end = z_end.min(self.height * (1.0 - 1e-9));
         let (s0, s1) = (self.zb.ln(), z_end.ln());
         let zs: Vec<f64> = (0..levels)

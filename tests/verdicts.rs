@@ -1,0 +1,213 @@
+//! Verdicts that cannot lie: the reproductions of the trust issue, run as the
+//! CLI runs them.
+
+use std::io::Read;
+use std::process::{Command, Output, Stdio};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_shearfree"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+/// Largest per-component disagreement between the three divergences, on the
+/// scale of that component (max |div_c| over the methods).
+fn own_scale_disagreement(p: &serde_json::Value) -> f64 {
+    let get = |k: &str| -> Vec<f64> {
+        p[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (a, b, c) = (
+        get("div_closed_form"),
+        get("div_frame"),
+        get("div_cartesian"),
+    );
+    (0..3)
+        .map(|i| {
+            let d = (a[i] - b[i])
+                .abs()
+                .max((a[i] - c[i]).abs())
+                .max((b[i] - c[i]).abs());
+            let s = a[i].abs().max(b[i].abs()).max(c[i].abs());
+            if d == 0.0 {
+                0.0
+            } else {
+                d / s
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn near_the_axis_the_verdict_is_agreement_or_ill_conditioned_never_a_wrong_agree() {
+    let mut seen_ill = false;
+    let mut seen_agree = false;
+    for k in 2..=15 {
+        let at = format!("1e-{k},0.5");
+        let o = run(&[
+            "check",
+            "--omega",
+            "exp(-r^2/(0.1 + z))",
+            "--at",
+            &at,
+            "--pp",
+            "1.3 - 0.4*z",
+            "--p",
+            "1 + 0.2*r",
+            "--tau",
+            "0.4*r",
+            "--json",
+        ]);
+        let v = json(&o);
+        let s = &v["summary"];
+        let p = &v["points"][0];
+        if s["agree"].as_bool().unwrap() {
+            assert_eq!(o.status.code(), Some(0));
+            let d = own_scale_disagreement(p);
+            assert!(d <= 1e-10, "r = 1e-{k}: AGREE with disagreement {d}");
+            seen_agree = true;
+        } else {
+            assert_eq!(o.status.code(), Some(1), "r = 1e-{k}");
+            assert!(p["ill_conditioned"].as_bool().unwrap(), "r = 1e-{k}: {p}");
+            seen_ill = true;
+        }
+    }
+    assert!(seen_agree && seen_ill);
+    // The exact case from the issue: e3 is -0.2, the methods give -0.2, -0.25, -0.12.
+    let o = run(&[
+        "check",
+        "--omega",
+        "exp(-r^2/(0.1 + z))",
+        "--at",
+        "1e-15,0.5",
+        "--pp",
+        "1.3 - 0.4*z",
+        "--p",
+        "1 + 0.2*r",
+        "--tau",
+        "0.4*r",
+    ]);
+    let t = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        t.contains("ILL-CONDITIONED") && !t.contains("AGREE -"),
+        "{t}"
+    );
+}
+
+#[test]
+fn masking_between_components_is_not_agreement() {
+    let o = run(&["check", "--theta", "0.3*z", "--at", "1e-10,0.5", "--json"]);
+    let v = json(&o);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(!v["summary"]["agree"].as_bool().unwrap());
+}
+
+#[test]
+fn an_undefined_omega_is_an_undefined_point() {
+    let o = run(&["check", "--omega", "ln(r - 1)", "--at", "0.5,0.3", "--json"]);
+    assert_eq!(o.status.code(), Some(1));
+    let v = json(&o);
+    assert_eq!(v["points"][0]["status"], "undefined");
+    assert!(v["points"][0]["reason"]
+        .as_str()
+        .unwrap()
+        .contains("omega is not finite"));
+}
+
+#[test]
+fn powers_at_zero_keep_the_derivatives_that_exist() {
+    for omega in [
+        "0.5*erfc((r-1+z^2.5)/0.1)",
+        "0.5*erfc((r-1+pow(z,2.5))/0.1)",
+    ] {
+        let o = run(&["check", "--omega", omega, "--at", "0.9,0", "--json"]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{omega}: {}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+        assert!(json(&o)["summary"]["agree"].as_bool().unwrap());
+    }
+}
+
+#[test]
+fn saturated_erfc_says_underflow_not_just_zero_gradient() {
+    let o = run(&[
+        "check",
+        "--omega",
+        "0.5*erfc((r-1+z^2.5)/0.01)",
+        "--at",
+        "0.5,0.3",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("underflowed"));
+}
+
+#[test]
+fn a_closed_pipe_ends_quietly() {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shearfree"))
+        .args([
+            "residual",
+            "--omega",
+            "0.5*erfc((r-1+z^2.5)/0.08)",
+            "--grid",
+            "0.5:1.2:300,0.05:0.55:300",
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut head = [0u8; 200];
+    child.stdout.take().unwrap().read_exact(&mut head).unwrap();
+    // stdout is dropped here: the pipe is closed while the table is written.
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "{err}"
+    );
+    assert_eq!(out.status.code(), Some(0), "{err}");
+}
+
+#[test]
+fn library_errors_get_the_flag_from_the_cli() {
+    let o = run(&[
+        "residual", "--omega", "r", "--at", "1,0.2", "--height", "inf",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(e.contains("--height: height = inf"), "{e}");
+    let o = run(&["check", "--omega", "r + W", "--at", "1,0.2"]);
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("--omega") && e.contains("--param W=VALUE"),
+        "{e}"
+    );
+}
+
+#[test]
+fn zero_points_are_not_agreement() {
+    use shearfree::prelude::*;
+    let fol = LevelSet(shearfree::scalar_field!(|r, z| -r + z * 0.0));
+    let st = shearfree::model::stress::FormulaStress::from_formulas(
+        Geometry::Axisymmetric,
+        None,
+        None,
+        None,
+        &Params::new(),
+    )
+    .unwrap();
+    let rep = run_check(Geometry::Axisymmetric, &fol, &st, &[], 1e-10).unwrap();
+    assert!(!rep.summary.agree);
+    assert!(run_check(Geometry::Axisymmetric, &fol, &st, &[[1.0, 0.2]], 0.0).is_err());
+}
