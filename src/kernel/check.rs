@@ -69,6 +69,11 @@ pub const NOISE_ULPS: f64 = 16.0;
 /// The per-component comparison of three divergences: relative
 /// disagreements, digits lost, and whether tol can be resolved.
 fn compare(values: [[f64; 3]; 3], term_scale: [f64; 3], tol: f64) -> ([f64; 3], [f64; 3], bool) {
+    // f64::max drops NaN: a non-finite value anywhere is a disagreement
+    // (NaN relative figures), never a silent 0.
+    if values.iter().flatten().any(|v| !v.is_finite()) {
+        return ([f64::NAN; 3], [0.0; 3], false);
+    }
     let mag = |c: usize| values.iter().fold(0.0f64, |m, v| m.max(v[c].abs()));
     let vector = (0..3).map(mag).fold(0.0f64, f64::max);
     let mut rel = [0.0; 3];
@@ -260,4 +265,21 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
         points,
         summary,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_nan_divergence_is_a_disagreement_not_agreement() {
+        let good = [0.5, -1.2, 0.3];
+        let (rel, _, ill) = compare([good, good, [0.5, f64::NAN, 0.3]], [1.0; 3], 1e-10);
+        assert!(rel.iter().all(|r| r.is_nan()) && !ill);
+        let within = rel[1] <= 1e-10;
+        assert!(!within);
+        let (rel, _, ill) = compare([good, good, good], [1.0; 3], 1e-10);
+        assert_eq!(rel, [0.0; 3]);
+        assert!(!ill);
+    }
 }
