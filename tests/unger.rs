@@ -145,3 +145,33 @@ fn sweep_snapshot() {
     round_json(&mut v, 6);
     snapshot_settings().bind(|| insta::assert_json_snapshot!("unger_sweep", v));
 }
+
+/// Just below the fold both roots lie between two scan samples (issue 11,
+/// item 5): the sampled minimum of r(0) - Rs is bracketed and minimised, and
+/// the two roots found on either side (oracle: R_c = 0.39014 and 0.39504,
+/// min gap -5.636e-6).
+#[test]
+fn roots_between_two_samples_near_the_fold_are_found() {
+    let s = solve(0.742675, 1e-11);
+    let mut rcs: Vec<f64> = s.other_roots.iter().map(|r| r[0]).collect();
+    rcs.push(s.rc);
+    rcs.sort_by(f64::total_cmp);
+    assert_eq!(rcs.len(), 2, "{rcs:?}");
+    assert!((rcs[0] - 0.39014).abs() < 5e-5, "{rcs:?}");
+    assert!((rcs[1] - 0.39504).abs() < 5e-5, "{rcs:?}");
+    let (_, gap) = unger::min_gap(0.742675, 1.0, &UngerOptions::default()).unwrap();
+    assert!((gap + 5.636e-6).abs() < 0.01e-6, "min gap {gap:e}");
+}
+
+/// The largest H/Rs with an open band, by the oracle 0.7426792.
+#[test]
+fn open_band_limit_matches_the_oracle() {
+    let h = unger::open_band_limit(1.0, &UngerOptions::default()).unwrap();
+    assert!((h - 0.7426792).abs() < 1e-6, "limit {h}");
+    // On either side of it, the solver agrees with the limit.
+    assert!(unger::solve(h - 2e-7, 1.0, &UngerOptions::default()).is_ok());
+    assert!(matches!(
+        unger::solve(h + 2e-7, 1.0, &UngerOptions::default()),
+        Err(UngerError::NoBand { .. })
+    ));
+}

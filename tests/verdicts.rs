@@ -211,3 +211,27 @@ fn zero_points_are_not_agreement() {
     assert!(!rep.summary.agree);
     assert!(run_check(Geometry::Axisymmetric, &fol, &st, &[[1.0, 0.2]], 0.0).is_err());
 }
+
+/// Issue 11, item 5: just below the fold the two roots lie between two scan
+/// samples; the CLI must find them, not report "no band".
+#[test]
+fn unger_finds_both_roots_just_below_the_fold() {
+    let o = run(&["unger", "--height", "0.742675", "--json"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&o);
+    let mut rcs = vec![v["rc"].as_f64().unwrap()];
+    for r in v["other_roots"].as_array().unwrap() {
+        rcs.push(r[0].as_f64().unwrap());
+    }
+    rcs.sort_by(f64::total_cmp);
+    assert_eq!(rcs.len(), 2, "{rcs:?}");
+    assert!(
+        (rcs[0] - 0.39014).abs() < 5e-5 && (rcs[1] - 0.39504).abs() < 5e-5,
+        "{rcs:?}"
+    );
+}

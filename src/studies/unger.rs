@@ -197,24 +197,9 @@ fn shoot(rc: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) -> O
 
 /// Solve for Unger's centre curve at filling height `height` and slit radius `rs`.
 pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, UngerError> {
-    ensure("height", height, height > 0.0, "must be positive")?;
-    ensure("rs", rs, rs > 0.0, "must be positive")?;
-    ensure(
-        "tol",
-        opt.tol,
-        opt.tol > 0.0 && opt.tol < 1e-2,
-        "the integrator tolerance must lie in (0, 1e-2)",
-    )?;
+    check_inputs(height, rs, opt)?;
     let gap = |rc: f64| shoot(rc, height, rs, opt, 2).map(|s| s.gap);
-    // Scan u = 1 - Rc/Rs logarithmically: roots sit near u ~ (H/Rs)^2/2.
-    let n = 120;
-    let us: Vec<f64> = (0..n)
-        .map(|i| 10f64.powf(-13.0 + 13.0 * i as f64 / (n - 1) as f64) * 0.999)
-        .collect();
-    let samples: Vec<(f64, Option<f64>)> = us
-        .iter()
-        .map(|u| (rs * (1.0 - u), gap(rs * (1.0 - u))))
-        .collect();
+    let samples = scan_gap(&gap, rs);
     let mut roots = Vec::new();
     for w in samples.windows(2) {
         if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
@@ -227,14 +212,33 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, 
             }
         }
     }
+    // Near the fold both roots can fall between two samples: every sampled
+    // local minimum of a positive gap is bracketed and minimised before
+    // concluding, and a negative minimum splits its bracket into two roots.
+    let mut min_gap = f64::INFINITY;
+    for (lo, mid, hi) in local_minima(&samples) {
+        let Some((m, gm)) = golden_min(&gap, lo, mid, hi) else {
+            continue;
+        };
+        min_gap = min_gap.min(gm);
+        if gm < 0.0 {
+            for (a, b) in [(lo, m), (m, hi)] {
+                if let Some(ga) = gap(a) {
+                    if let Some(r) = refine(&gap, a, b, ga) {
+                        roots.push(r);
+                    }
+                }
+            }
+        }
+    }
     if roots.is_empty() {
-        let min_gap = samples
+        let sampled = samples
             .iter()
             .filter_map(|(_, g)| *g)
             .fold(f64::INFINITY, f64::min);
         return Err(UngerError::NoBand {
             ratio: height / rs,
-            min_gap,
+            min_gap: min_gap.min(sampled),
         });
     }
     let mut shots: Vec<(f64, Shot)> = roots
@@ -261,6 +265,119 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, 
         curve: pts.iter().map(|(z, y)| [*z, y[0]]).collect(),
         slope: pts.iter().map(|(_, y)| y[1]).collect(),
     })
+}
+
+fn check_inputs(height: f64, rs: f64, opt: &UngerOptions) -> Result<(), UngerError> {
+    ensure("height", height, height > 0.0, "must be positive")?;
+    ensure("rs", rs, rs > 0.0, "must be positive")?;
+    ensure(
+        "tol",
+        opt.tol,
+        opt.tol > 0.0 && opt.tol < 1e-2,
+        "the integrator tolerance must lie in (0, 1e-2)",
+    )?;
+    Ok(())
+}
+
+/// r(0) - Rs sampled over surface radii Rc: u = 1 - Rc/Rs log-spaced over
+/// [1e-13, 1) (the roots sit near u ~ (H/Rs)^2/2), Rc descending.
+fn scan_gap(gap: &dyn Fn(f64) -> Option<f64>, rs: f64) -> Vec<(f64, Option<f64>)> {
+    let n = 120;
+    (0..n)
+        .map(|i| {
+            let u = 10f64.powf(-13.0 + 13.0 * i as f64 / (n - 1) as f64) * 0.999;
+            (rs * (1.0 - u), gap(rs * (1.0 - u)))
+        })
+        .collect()
+}
+
+/// The smallest r(0) - Rs over all surface radii at this filling height, and
+/// the Rc where it is taken: negative where open bands exist (two roots on
+/// either side), positive above the fold. Every sampled local minimum is
+/// refined by golden-section search.
+pub fn min_gap(height: f64, rs: f64, opt: &UngerOptions) -> Result<(f64, f64), UngerError> {
+    check_inputs(height, rs, opt)?;
+    let gap = |rc: f64| shoot(rc, height, rs, opt, 2).map(|s| s.gap);
+    let samples = scan_gap(&gap, rs);
+    let mut best = samples
+        .iter()
+        .filter_map(|&(rc, g)| g.map(|g| (rc, g)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .ok_or(UngerError::Failed("no curve of eq:alpha reached z = 0"))?;
+    for w in samples.windows(3) {
+        if let ((a, Some(ga)), (m, Some(gm)), (b, Some(gb))) = (w[0], w[1], w[2]) {
+            if gm <= ga && gm <= gb {
+                if let Some(found) = golden_min(&gap, a, m, b) {
+                    if found.1 < best.1 {
+                        best = found;
+                    }
+                }
+            }
+        }
+    }
+    Ok(best)
+}
+
+/// The largest H/Rs at which an open band (a curve of eq:alpha from the
+/// surface to the slit) exists: the root in H of [`min_gap`], at the fold
+/// where the band's two roots merge. Refined until successive brackets agree
+/// to 1e-9 Rs.
+pub fn open_band_limit(rs: f64, opt: &UngerOptions) -> Result<f64, UngerError> {
+    let g = |h: f64| min_gap(h * rs, rs, opt).ok().map(|(_, gap)| gap);
+    let (lo, hi) = (0.70, 0.78);
+    let glo = g(lo).ok_or(UngerError::Failed("eq:alpha failed at H/Rs = 0.70"))?;
+    if g(hi).is_none_or(|ghi| glo.signum() == ghi.signum()) {
+        return Err(UngerError::Failed(
+            "the open band's existence limit is not bracketed by H/Rs in [0.70, 0.78]",
+        ));
+    }
+    refine(&g, lo, hi, glo).ok_or(UngerError::Failed("eq:alpha failed near the fold"))
+}
+
+/// Sampled local minima of a positive gap, as (left, middle, right) radii:
+/// the places where two roots could hide between neighbouring samples.
+fn local_minima(samples: &[(f64, Option<f64>)]) -> Vec<(f64, f64, f64)> {
+    samples
+        .windows(3)
+        .filter_map(|w| match (w[0], w[1], w[2]) {
+            ((a, Some(ga)), (m, Some(gm)), (b, Some(gb))) if gm > 0.0 && gm <= ga && gm <= gb => {
+                Some((a, m, b))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+/// Golden-section minimisation of `g` on the bracket (a, b) with interior
+/// point m where g(m) <= g(a), g(b); returns (argmin, min), or None where
+/// the integration fails inside the bracket.
+fn golden_min(g: &dyn Fn(f64) -> Option<f64>, a: f64, m: f64, b: f64) -> Option<(f64, f64)> {
+    const W: f64 = 0.381_966_011_250_105_1; // 2 - golden ratio
+    let (mut a, mut b) = (a.min(b), a.max(b));
+    let (mut x, mut gx) = (m, g(m)?);
+    while b - a > 1e-13 * x.abs() {
+        // Probe the larger of the two sub-intervals.
+        let left = x - a > b - x;
+        let y = if left {
+            x - W * (x - a)
+        } else {
+            x + W * (b - x)
+        };
+        let gy = g(y)?;
+        if gy < gx {
+            if left {
+                b = x;
+            } else {
+                a = x;
+            }
+            (x, gx) = (y, gy);
+        } else if left {
+            a = y;
+        } else {
+            b = y;
+        }
+    }
+    Some((x, gx))
 }
 
 /// Bracketed root refinement (Illinois variant of regula falsi).
