@@ -682,9 +682,18 @@ fn run_check_spec(scene: &Scene, derived: &Derived, spec: &CheckSpec) -> CheckRe
                     Ok(t) => t,
                     Err(e) => return not_run("tension", e),
                 };
-                let frac = t.negative_fraction.unwrap_or(f64::NAN);
+                // Straight sheets (alpha = 1: kappa1 = 0 everywhere) leave P'
+                // undetermined; no point compared is a failure, not a pass.
+                let Some(frac) = t.negative_fraction else {
+                    pass = false;
+                    parts.push(format!(
+                        "alpha {a}: kappa1 = 0 at all {} points (straight sheets), nothing compared",
+                        t.straight
+                    ));
+                    continue;
+                };
                 let expect = if a < 1.0 { 1.0 } else { 0.0 };
-                pass &= frac == expect && a != 1.0;
+                pass &= frac == expect;
                 parts.push(format!(
                     "alpha {a}: P' < 0 on {:.0}% of the zone",
                     100.0 * frac

@@ -2,8 +2,9 @@
 //! with a pressure model and F = -rho g e_z.
 //!
 //! For the inclined plane the planar scene is read with z normal to the
-//! incline and the flow e2 = e_y down the slope; gravity is then tilted by the
-//! incline angle beta, F = -rho g (cos(beta) e_z + sin(beta) e_2), and the
+//! incline and e2 = e_y pointing up the slope; gravity is then tilted by the
+//! incline angle beta (radians), F = -rho g (cos(beta) e_z + sin(beta) e_2),
+//! whose component -rho g sin(beta) along e2 pulls down the slope, and the
 //! hydrostatic overburden is P = rho g cos(beta) (H - z). beta = 0 (the
 //! default) is the upright scene of every other section of the reference.
 

@@ -240,7 +240,11 @@ pub fn demo_text(d: &DemoReport) -> String {
             .unwrap_or_else(|| "-".into());
         let verdict = match r.leading_order_vanishes {
             Some(true) => "bounded: lowest order balances",
-            Some(false) => "diverges like z^(alpha-2): force balance fails",
+            Some(false) if r.alpha < 2.0 => "diverges like z^(alpha-2): force balance fails",
+            Some(false) if r.alpha == 2.0 => {
+                "tends to a nonzero constant (z^0): force balance fails"
+            }
+            Some(false) => "decays like z^(alpha-2) but is not zero: force balance fails",
             None => "nonlinear regime",
         };
         let _ = writeln!(
@@ -460,7 +464,7 @@ pub fn family_scan_text(
         );
     }
     if !divergent.is_empty() {
-        let _ = writeln!(out, "alpha = {}: the residual grows like z^(alpha-2), the A alpha (alpha-1) z^(alpha-2) term of r''; force balance fails at lowest order.", divergent.join(", "));
+        let _ = writeln!(out, "alpha = {}: the residual scales like z^(alpha-2), the unbalanced A alpha (alpha-1) z^(alpha-2) term of r'' (divergent at the bottom for alpha < 2, nonzero for every alpha other than 0 and 1); force balance fails at lowest order.", divergent.join(", "));
     }
     if !nonlinear.is_empty() {
         let _ = writeln!(out, "alpha = {}: the amplitude turns the sheets horizontal over the fit range (nonlinear regime): not fitted.", nonlinear.join(", "));
