@@ -51,6 +51,48 @@ pub enum Undefined {
         /// Its value.
         value: f64,
     },
+    /// The point lies outside the region the sampled data cover.
+    #[error("({h}, {z}) is outside the data (h in [{h0}, {h1}], z in [{z0}, {z1}]); a fitted field is not extrapolated")]
+    OutsideData {
+        /// The point's h.
+        h: f64,
+        /// The point's z.
+        z: f64,
+        /// Data range in h.
+        h0: f64,
+        /// Data range in h.
+        h1: f64,
+        /// Data range in z.
+        z0: f64,
+        /// Data range in z.
+        z1: f64,
+    },
+    /// The point is inside the data but within two spline segments of their
+    /// edge, where the fit is constrained from one side only and its
+    /// derivatives are biased.
+    #[error("({h}, {z}) is within two spline segments ({margin_h:.3e} in h, {margin_z:.3e} in z) of the data's edge, where the smoothed field's derivatives are not reliable")]
+    NearDataEdge {
+        /// The point's h.
+        h: f64,
+        /// The point's z.
+        z: f64,
+        /// Margin in h.
+        margin_h: f64,
+        /// Margin in z.
+        margin_z: f64,
+    },
+    /// |grad omega| of a fitted field is within the noise: the data do not
+    /// define a normal here (the tails of the shear zone, omega flat within
+    /// noise).
+    #[error("|grad omega| = {gradient:.3e} is within {gate} standard deviations ({std:.3e}) of its noise: the data do not define the sheets' normal here")]
+    BelowNoise {
+        /// The fitted |grad omega|.
+        gradient: f64,
+        /// Its posterior standard deviation.
+        std: f64,
+        /// How many standard deviations are required.
+        gate: f64,
+    },
     /// A value or a derivative came out NaN or infinite.
     #[error("{what} is not finite here (domain error in a formula?)")]
     NonFinite {

@@ -46,6 +46,49 @@ pub enum Command {
     Derive(DeriveArgs),
     /// Speed against accuracy: AD, hand-written derivatives, finite differences, JAX, SymPy.
     Bench(BenchArgs),
+    /// Fit sampled omega (--data): smoothing chosen, noise, residuals, masked regions.
+    Fit(FitArgs),
+}
+
+#[derive(Args)]
+#[command(after_help = "Examples:\n  \
+shearfree fit --data examples/data/demo_omega.csv\n  \
+shearfree fit --data run.csv --column v_phi --svg fit.svg --csv nodes.csv\n\n\
+The file: delimited text (comma, tab or whitespace) with a header row; `#` comment lines. Columns \
+r,z,omega (axisymmetric) or x,z,omega (planar), or a velocity v_phi / v instead of omega \
+(axisymmetric: omega = v_phi/r). The points must form a full rectangular grid (any spacing). \
+The fit is a quintic tensor-product P-spline with third-order difference penalties; its two \
+smoothing parameters are chosen by GCV (or REML) unless given. The frame is masked within two \
+spline segments of the data's edge and where |grad omega| is within 3 standard deviations of its \
+noise; error bars are the estimated noise propagated through the spline (delta method).")]
+pub struct FitArgs {
+    /// Scene: axisymmetric (columns r, z) or planar (x, z).
+    #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
+    pub geometry: Geometry,
+    /// The data file.
+    #[arg(long, value_name = "FILE")]
+    pub data: PathBuf,
+    /// The column that holds the level function (default: omega, else v_phi or v).
+    #[arg(long, value_name = "NAME")]
+    pub column: Option<String>,
+    /// Smoothing parameters LH,LZ (or one value for both) instead of choosing them.
+    #[arg(long, value_name = "LH,LZ", allow_hyphen_values = true)]
+    pub smoothing: Option<String>,
+    /// Spline segments NH,NZ (default: one per two grid lines, at most 40).
+    #[arg(long, value_name = "NH,NZ")]
+    pub segments: Option<String>,
+    /// How the smoothing is chosen: gcv or reml.
+    #[arg(long, value_name = "NAME", default_value = "gcv")]
+    pub criterion: String,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write every node (data, fit, status, theta, kappa1, kappa3 with std) to FILE as CSV.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Write a map of the standardised fit residual with the fitted sheets and masked nodes to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -131,7 +174,7 @@ sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow er
 
 /// Options shared by `check` and `residual`: the scene, the foliation, the points.
 #[derive(Args)]
-#[command(group(ArgGroup::new("foliation").required(true).args(["omega", "theta", "family"])))]
+#[command(group(ArgGroup::new("foliation").required(true).args(["omega", "theta", "family", "data"])))]
 #[command(group(ArgGroup::new("where").required(true).args(["at", "grid"])))]
 pub struct SceneArgs {
     /// Scene: axisymmetric (coordinates r, z; e2 = e_phi) or planar (x, z; e2 = e_y).
@@ -149,6 +192,25 @@ pub struct SceneArgs {
     /// Name of the family's label parameter.
     #[arg(long, value_name = "NAME", default_value = "A")]
     pub label: String,
+    /// Samples of omega (or a velocity) on a grid, as delimited text with a header row:
+    /// columns r,z,omega (axisymmetric) or x,z,omega (planar); v_phi or v instead of omega
+    /// (axisymmetric: omega = v_phi/r). Smoothed by a P-spline; see `shearfree fit`.
+    #[arg(long, value_name = "FILE")]
+    pub data: Option<PathBuf>,
+    /// With --data: the column that holds the level function.
+    #[arg(long, value_name = "NAME", requires = "data")]
+    pub column: Option<String>,
+    /// With --data: smoothing parameters LH,LZ (or one value for both) instead of choosing them by GCV.
+    #[arg(
+        long,
+        value_name = "LH,LZ",
+        requires = "data",
+        allow_hyphen_values = true
+    )]
+    pub smoothing: Option<String>,
+    /// With --data: spline segments NH,NZ (default: one per two grid lines, at most 40).
+    #[arg(long, value_name = "NH,NZ", requires = "data")]
+    pub segments: Option<String>,
     /// A named parameter for the formulas (repeatable).
     #[arg(long = "param", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     pub params: Vec<String>,

@@ -8,7 +8,9 @@ use serde_json::json;
 use shearfree::error::Error;
 use shearfree::kernel::check::run_check;
 use shearfree::kernel::residual::run_residual;
+use shearfree::kernel::uncertainty::{frame_std, residual_std, ErrorBars, PointBars};
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::foliation::FoliationSpec;
 use shearfree::model::stress::FormulaStress;
 use shearfree::render::csv::residual_csv;
 use shearfree::render::output::write_atomic;
@@ -40,8 +42,11 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         &sc.params,
     )?;
     let report = run_check(g, &sc.foliation, &stress, &sc.points, a.tol)?;
+    let bars = error_bars(&sc, None);
     if a.json {
-        outln!("{}", to_json(&report)?);
+        let mut v = serde_json::to_value(&report).map_err(|e| Error::Invalid(e.to_string()))?;
+        attach_error_bars(&mut v, &bars);
+        outln!("{}", to_json(&v)?);
     } else {
         let header = format!(
             "shearfree check: {g} scene, {} = {}, {} point(s)",
@@ -50,6 +55,9 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
             sc.points.len()
         );
         crate::cli::emit(&report::check_text(&report, &header));
+        if let Some(b) = &bars {
+            crate::cli::emit(&report::error_bar_text(g, &sc.points, b));
+        }
     }
     Ok(status(report.summary.agree))
 }
@@ -75,8 +83,9 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
     }
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
+    let bars = error_bars(&sc, Some(&law));
     if let Some(path) = &a.csv {
-        write_atomic(path, residual_csv(&rep).as_bytes())?;
+        write_atomic(path, residual_csv(&rep, bars.as_deref()).as_bytes())?;
     }
     if let (Some(path), Some(grid)) = (&a.svg, &sc.grid) {
         let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
@@ -85,15 +94,62 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         write_atomic(path, svg.as_bytes())?;
     }
     if a.json {
-        outln!("{}", to_json(&rep)?);
+        let mut v = serde_json::to_value(&rep).map_err(|e| Error::Invalid(e.to_string()))?;
+        attach_error_bars(&mut v, &bars);
+        outln!("{}", to_json(&v)?);
     } else {
         let header = format!(
             "shearfree residual: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
             sc.kind, sc.source, a.mu, a.nu, a.pressure, a.height, a.rho_g
         );
         crate::cli::emit(&report::residual_text(&rep, &header));
+        if let Some(b) = &bars {
+            crate::cli::emit(&report::error_bar_text(g, &sc.points, b));
+        }
     }
     Ok(status(rep.summary.undefined == 0))
+}
+
+/// One standard deviation of the frame (and the residual, given a law) at
+/// every point, when the foliation comes from data.
+fn error_bars(sc: &crate::cli::input::Scene, law: Option<&Constitutive>) -> Option<Vec<ErrorBars>> {
+    let FoliationSpec::Data(d) = &sc.foliation else {
+        return None;
+    };
+    let g = d.field.geometry;
+    Some(
+        sc.points
+            .iter()
+            .map(|p| {
+                let frame = frame_std(d, p[0], p[1]).ok()?;
+                let residual = law.and_then(|l| residual_std(d, l, l.body, g, p[0], p[1]).ok());
+                Some(PointBars { frame, residual })
+            })
+            .collect(),
+    )
+}
+
+/// Add `"uncertainty": {"theta": s, "kappa1": s, "kappa3": s, "residual": [..]}`
+/// to each defined point of a report's JSON.
+fn attach_error_bars(v: &mut serde_json::Value, bars: &Option<Vec<ErrorBars>>) {
+    let (Some(bars), Some(points)) = (bars, v.get_mut("points").and_then(|p| p.as_array_mut()))
+    else {
+        return;
+    };
+    for (p, b) in points.iter_mut().zip(bars) {
+        if let (Some(b), Some(o)) = (b, p.as_object_mut()) {
+            let mut u = json!({
+                "theta": b.frame.theta,
+                "kappa1": b.frame.kappa1,
+                "kappa3": b.frame.kappa3,
+                "grad_omega": b.frame.grad_omega,
+            });
+            if let Some(r) = b.residual {
+                u["residual"] = json!(r);
+            }
+            o.insert("uncertainty".into(), u);
+        }
+    }
 }
 
 pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
@@ -366,4 +422,43 @@ pub fn thin_points(v: &mut serde_json::Value, max: usize) {
         serde_json::Value::Array(a) => a.iter_mut().for_each(|x| thin_points(x, max)),
         _ => {}
     }
+}
+
+pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
+    let text = crate::cli::input::read_text(&a.data)?;
+    let opt = crate::cli::input::spline_options(
+        a.smoothing.as_deref(),
+        a.segments.as_deref(),
+        Some(&a.criterion),
+    )?;
+    let name = a.data.display().to_string();
+    let (fol, rep) =
+        shearfree::studies::fit::fit_data(&text, &name, a.geometry, a.column.as_deref(), &opt)?;
+    if let Some(path) = &a.csv {
+        write_atomic(path, shearfree::render::csv::fit_csv(&rep).as_bytes())?;
+    }
+    if let Some(path) = &a.svg {
+        let s = &rep.summary;
+        let grid = shearfree::model::points::Grid {
+            a: shearfree::model::points::Axis {
+                start: s.range[0][0],
+                end: s.range[0][1],
+                n: s.grid[0],
+            },
+            b: shearfree::model::points::Axis {
+                start: s.range[1][0],
+                end: s.range[1][1],
+                n: s.grid[1],
+            },
+        };
+        let sheets = shearfree::studies::trace::sheets_across(a.geometry, &fol, &grid, 9);
+        let svg = shearfree::render::plot::fit_map_svg(&rep, &grid, &sheets)?;
+        write_atomic(path, svg.as_bytes())?;
+    }
+    if a.json {
+        outln!("{}", to_json(&rep)?);
+    } else {
+        crate::cli::emit(&report::fit_text(&rep));
+    }
+    Ok(ExitCode::SUCCESS)
 }

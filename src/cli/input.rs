@@ -8,6 +8,8 @@ use crate::cli::args::SceneArgs;
 use shearfree::error::Error;
 use shearfree::model::foliation::FoliationSpec;
 use shearfree::model::points::{check_explicit_point, parse_grid, parse_params, parse_point, Grid};
+use shearfree::model::sampled::load_sampled;
+use shearfree::numerics::pspline::{Criterion, PSplineOptions};
 
 /// The flag that gives a quantity on the command line.
 pub fn flag_for(quantity: &str) -> Option<&'static str> {
@@ -33,6 +35,10 @@ pub fn flag_for(quantity: &str) -> Option<&'static str> {
         "grid" | "grid axis" => "--grid",
         "parameter" => "--param",
         "sweep" => "--sweep",
+        "data" => "--data",
+        "criterion" => "--criterion",
+        "smoothing" => "--smoothing",
+        "spline segments along h" | "spline segments along z" => "--segments",
         _ => return None,
     })
 }
@@ -69,17 +75,21 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
         reserved.push(a.label.as_str());
     }
     let params = parse_params(&a.params, &reserved)?;
-    let (kind, source) = match (&a.omega, &a.theta, &a.family) {
-        (Some(s), _, _) => ("omega", s),
-        (_, Some(s), _) => ("theta", s),
-        (_, _, Some(s)) => ("family", s),
+    let (foliation, kind, source) = match (&a.omega, &a.theta, &a.family, &a.data) {
+        (_, _, _, Some(path)) => {
+            let fol = sampled_foliation(a, path)?;
+            let source = fol.source().to_string();
+            (fol, "data", source)
+        }
+        (Some(s), _, _, _) => formula("omega", s, a, &params)?,
+        (_, Some(s), _, _) => formula("theta", s, a, &params)?,
+        (_, _, Some(s), _) => formula("family", s, a, &params)?,
         _ => {
             return Err(Error::Invalid(
-                "give one of --omega, --theta, --family".into(),
+                "give one of --omega, --theta, --family, --data".into(),
             ))
         }
     };
-    let foliation = FoliationSpec::from_formula(kind, source, a.geometry, &a.label, &params)?;
     let mut points = Vec::new();
     for s in &a.at {
         let p = parse_point(s)?;
@@ -96,8 +106,85 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
         points,
         grid,
         kind,
-        source: source.clone(),
+        source,
     })
+}
+
+fn formula(
+    kind: &'static str,
+    source: &str,
+    a: &SceneArgs,
+    params: &shearfree::expr::Params,
+) -> Result<(FoliationSpec, &'static str, String), Error> {
+    let fol = FoliationSpec::from_formula(kind, source, a.geometry, &a.label, params)?;
+    Ok((fol, kind, source.to_string()))
+}
+
+/// Read and fit `--data FILE` with the smoothing options.
+pub fn sampled_foliation(a: &SceneArgs, path: &std::path::Path) -> Result<FoliationSpec, Error> {
+    let text = read_text(path)?;
+    let opt = spline_options(a.smoothing.as_deref(), a.segments.as_deref(), None)?;
+    let name = path.display().to_string();
+    let fol = load_sampled(&text, &name, a.geometry, a.column.as_deref(), &opt)?;
+    Ok(FoliationSpec::Data(Box::new(fol)))
+}
+
+/// A file's text, or an I/O error naming it.
+pub fn read_text(path: &std::path::Path) -> Result<String, Error> {
+    std::fs::read_to_string(path).map_err(|source| Error::Io {
+        action: "read",
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// P-spline options from `--smoothing`, `--segments` and `--criterion`.
+pub fn spline_options(
+    smoothing: Option<&str>,
+    segments: Option<&str>,
+    criterion: Option<&str>,
+) -> Result<PSplineOptions, Error> {
+    let mut opt = PSplineOptions::default();
+    if let Some(s) = smoothing {
+        let v = parse_list(s, "smoothing")?;
+        opt.smoothing = Some(match v[..] {
+            [l] => [l, l],
+            [lh, lz] => [lh, lz],
+            _ => {
+                return Err(Error::Malformed {
+                    quantity: "smoothing",
+                    text: s.to_string(),
+                    reason: "expected LH,LZ or one value for both".into(),
+                })
+            }
+        });
+    }
+    if let Some(s) = segments {
+        let v = parse_list(s, "spline segments along h")?;
+        let ok = |x: f64| x >= 1.0 && x.fract() == 0.0 && x <= 120.0;
+        match v[..] {
+            [nh, nz] if ok(nh) && ok(nz) => opt.segments = Some([nh as usize, nz as usize]),
+            _ => {
+                return Err(Error::Malformed {
+                    quantity: "spline segments along h",
+                    text: s.to_string(),
+                    reason: "expected two whole numbers NH,NZ in 1..=120".into(),
+                })
+            }
+        }
+    }
+    match criterion {
+        None | Some("gcv") => {}
+        Some("reml") => opt.criterion = Criterion::Reml,
+        Some(other) => {
+            return Err(Error::Malformed {
+                quantity: "criterion",
+                text: other.to_string(),
+                reason: "expected gcv or reml".into(),
+            })
+        }
+    }
+    Ok(opt)
 }
 
 /// A comma-separated list of finite numbers for `quantity`.

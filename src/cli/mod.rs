@@ -50,6 +50,7 @@ pub fn run() -> ExitCode {
         Command::SmallTheta(a) => commands::small_theta_cmd(a),
         Command::Derive(a) => commands::derive_cmd(a),
         Command::Bench(a) => commands::bench_cmd(a),
+        Command::Fit(a) => commands::fit_cmd(a),
     };
     match result {
         Ok(code) => code,

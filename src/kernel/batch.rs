@@ -33,7 +33,7 @@ use rayon::prelude::*;
 /// enough to balance two to a few dozen cores on 1e4..1e7 points.
 pub const BLOCK: usize = 4096;
 
-fn same_length(points: usize, out: usize) -> Result<()> {
+pub(crate) fn same_length(points: usize, out: usize) -> Result<()> {
     if points == out {
         Ok(())
     } else {

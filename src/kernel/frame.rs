@@ -59,6 +59,17 @@ pub fn sfs_frame_field<D: DualF64>(theta: D) -> [[D; 3]; 3] {
     [[s, zero, c], [zero, one, zero], [-c, zero, s]]
 }
 
+/// The curvatures [kappa1, kappa3] = [d theta/dx^1, d theta/dx^3] from theta
+/// and its gradient (d_h theta, d_z theta), with e1 = (sin theta, cos theta)
+/// and e3 = (-cos theta, sin theta) in (e_h, e_z). Generic, so that AD gives
+/// their sensitivities too.
+#[inline]
+pub fn curvatures<D: DualF64>(theta: D, grad_theta: [D; 2]) -> [D; 2] {
+    let (s, c) = theta.sin_cos();
+    let [th, tz] = grad_theta;
+    [s * th + c * tz, -c * th + s * tz]
+}
+
 /// Connection coefficients of any orthonormal frame field given in local
 /// components (e_h, e_2, e_z) as first-order duals in (h, z):
 /// grad_{e_a} e_b = e_a^h d_h e_b + e_a^z d_z e_b + (hoop term of the scene),
@@ -124,14 +135,14 @@ impl ShearFreeFrame {
         let connection = connection_table(geometry, coords[0], &field);
         let re = |v: &[Jet2; 3]| [v[0].re, v[1].re, v[2].re];
         let e = [re(&field[0]), re(&field[1]), re(&field[2])];
-        let d = |v: [f64; 3]| v[0] * grad_theta[0] + v[2] * grad_theta[1];
+        let [kappa1, kappa3] = curvatures(theta.re, grad_theta);
         Ok(ShearFreeFrame {
             geometry,
             coords,
             theta: theta.re,
             grad_theta,
-            kappa1: d(e[0]),
-            kappa3: d(e[2]),
+            kappa1,
+            kappa3,
             e,
             connection,
         })

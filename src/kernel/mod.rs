@@ -10,3 +10,4 @@ pub mod divergence;
 pub mod frame;
 pub mod outcome;
 pub mod residual;
+pub mod uncertainty;

@@ -142,17 +142,32 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
             return Err(Undefined::FlatOrUnderflow { value: w.re });
         }
         let k = gradient_scale(g[0], g[1])?;
-        let (gh, gz) = (g[0] * k, g[1] * k);
-        let (hhh, hhz, hzz) = (hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k);
-        let n2 = gh * gh + gz * gz;
-        let theta = gz.atan2(-gh);
-        let t_h = (-gh * hhz + gz * hhh) / n2;
-        let t_z = (-gh * hzz + gz * hhz) / n2;
+        let (theta, [t_h, t_z]) = level_set_angle(
+            [g[0] * k, g[1] * k],
+            [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
+        );
         Ok(Jet2::new(
             theta,
             Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
         ))
     }
+}
+
+/// theta = atan2(d_z omega, -d_h omega) and its gradient (d_h theta,
+/// d_z theta) from omega's gradient g = (g_h, g_z) and Hessian
+/// (h_hh, h_hz, h_zz): the chain rule d theta = (x dy - y dx)/(x^2 + y^2)
+/// with y = g_z, x = -g_h. Invariant under rescaling omega. Generic, so that
+/// AD also gives the sensitivities of theta and the curvatures to omega's
+/// jet (the error bars of sampled fields).
+#[inline]
+pub fn level_set_angle<D: DualF64>(g: [D; 2], hess: [D; 3]) -> (D, [D; 2]) {
+    let [gh, gz] = g;
+    let [hhh, hhz, hzz] = hess;
+    let n2 = gh * gh + gz * gz;
+    let theta = special::atan2(gz, -gh);
+    let t_h = (-gh * hhz + gz * hhh) / n2;
+    let t_z = (-gh * hzz + gz * hhz) / n2;
+    (theta, [t_h, t_z])
 }
 
 impl<F: ScalarField> Foliation for AngleField<F> {
@@ -302,15 +317,18 @@ pub enum FoliationSpec {
     Angle(AngleField<Expr>),
     /// `--family EXPR`: a curve family in z and the label.
     Family(CurveFamily<Expr>),
+    /// `--data FILE`: the level sets of omega fitted to samples.
+    Data(Box<crate::model::sampled::SampledFoliation>),
 }
 
 impl FoliationSpec {
-    /// The kind of input, for reports: `omega`, `theta` or `family`.
+    /// The kind of input, for reports: `omega`, `theta`, `family` or `data`.
     pub fn kind(&self) -> &'static str {
         match self {
             FoliationSpec::Level(_) => "omega",
             FoliationSpec::Angle(_) => "theta",
             FoliationSpec::Family(_) => "family",
+            FoliationSpec::Data(_) => "data",
         }
     }
 
@@ -320,6 +338,7 @@ impl FoliationSpec {
             FoliationSpec::Level(l) => l.0.source(),
             FoliationSpec::Angle(a) => a.0.source(),
             FoliationSpec::Family(f) => f.f.source(),
+            FoliationSpec::Data(d) => &d.field.source,
         }
     }
 }
@@ -330,6 +349,7 @@ impl Foliation for FoliationSpec {
             FoliationSpec::Level(l) => l.theta(h, z),
             FoliationSpec::Angle(a) => a.theta(h, z),
             FoliationSpec::Family(f) => f.theta(h, z),
+            FoliationSpec::Data(d) => d.theta(h, z),
         }
     }
 
@@ -338,6 +358,7 @@ impl Foliation for FoliationSpec {
             FoliationSpec::Level(l) => l.theta_jet(h, z),
             FoliationSpec::Angle(a) => a.theta_jet(h, z),
             FoliationSpec::Family(f) => f.theta_jet(h, z),
+            FoliationSpec::Data(d) => d.theta_jet(h, z),
         }
     }
 }

@@ -11,4 +11,6 @@ pub mod field;
 pub mod foliation;
 pub mod geometry;
 pub mod points;
+pub mod sampled;
 pub mod stress;
+pub mod table;

@@ -3,5 +3,7 @@
 //!
 //! Imports nothing above `ad` and `error`.
 
+pub mod bspline;
 pub mod ode;
+pub mod pspline;
 pub mod rng;

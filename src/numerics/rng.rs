@@ -24,4 +24,12 @@ impl SplitMix64 {
     pub fn uniform(&mut self, a: f64, b: f64) -> f64 {
         a + (b - a) * self.unit()
     }
+
+    /// Standard normal (Box-Muller; two uniforms per value, the second
+    /// normal is discarded so that the sequence depends only on the count).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.unit(); // in (0, 1]
+        let u2 = self.unit();
+        (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+    }
 }

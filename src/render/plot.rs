@@ -11,40 +11,125 @@ fn plot_err<E: std::fmt::Display>(e: E) -> Error {
     Error::Invalid(format!("drawing the SVG failed: {e}"))
 }
 
-/// A residual map over a grid: log10 |R| (relative to rho g when rho g != 0)
-/// as coloured cells, the traced sheets on top, and a colour bar.
+/// The residual map: log10 |R| (relative to rho g where known) per grid
+/// cell on a viridis scale with a colour bar, undefined cells crossed, the
+/// traced sheets drawn over it.
 pub fn residual_map_svg(
     report: &ResidualReport,
     grid: &Grid,
     sheets: &[Vec<[f64; 2]>],
     title: &str,
 ) -> Result<String> {
-    let [hname, zname] = report.geometry.coordinate_names();
     let relative = report
         .points
         .iter()
         .any(|p| matches!(&p.outcome, Outcome::Ok(v) if v.relative.is_some()));
-    let value = |o: &Outcome<crate::kernel::residual::ResidualValues>| match o {
-        Outcome::Ok(v) => Some(v.relative.unwrap_or(v.norm)),
-        Outcome::Undefined { .. } => None,
-    };
-    let logs: Vec<Option<f64>> = report.points.iter().map(|p| value(&p.outcome)).collect();
-    let vmax = logs.iter().flatten().cloned().fold(0.0f64, f64::max);
-    let top = if vmax > 0.0 { vmax.log10().ceil() } else { 0.0 };
-    let floor_pos = logs
+    let cells: Vec<([f64; 2], Option<f64>)> = report
+        .points
         .iter()
-        .flatten()
-        .cloned()
-        .filter(|v| *v > 0.0)
-        .fold(f64::INFINITY, f64::min);
-    let bottom = if floor_pos.is_finite() {
-        floor_pos.log10().floor().max(top - 12.0)
+        .map(|p| {
+            let v = match &p.outcome {
+                Outcome::Ok(v) => Some(v.relative.unwrap_or(v.norm)),
+                Outcome::Undefined { .. } => None,
+            };
+            (p.coords, v)
+        })
+        .collect();
+    let caption = if relative {
+        "log10 |R|/(rho g)"
     } else {
-        top - 1.0
+        "log10 |R|"
     };
-    let bottom = if bottom >= top { top - 1.0 } else { bottom };
+    cell_map_svg(
+        report.geometry.coordinate_names(),
+        grid,
+        &cells,
+        sheets,
+        title,
+        caption,
+        Scale::Log,
+    )
+}
+
+/// The fit map of `shearfree fit`: |data - fit| / noise per node (linear,
+/// 0 to 4), the fitted sheets, and the nodes where the frame is masked
+/// (near the edge, within the noise) crossed.
+pub fn fit_map_svg(
+    report: &crate::studies::fit::FitReport,
+    grid: &Grid,
+    sheets: &[Vec<[f64; 2]>],
+) -> Result<String> {
+    let noise = report.summary.noise;
+    let cells: Vec<([f64; 2], Option<f64>)> = report
+        .nodes
+        .iter()
+        .map(|n| {
+            let v = (n.status == "ok" && noise > 0.0).then(|| (n.data - n.fitted).abs() / noise);
+            (n.coords, v)
+        })
+        .collect();
+    let title = format!(
+        "P-spline fit of {}: |data - fit|/noise, masked nodes crossed",
+        report.summary.source
+    );
+    cell_map_svg(
+        report.summary.geometry.coordinate_names(),
+        grid,
+        &cells,
+        sheets,
+        &title,
+        "|data - fit| / noise",
+        Scale::Linear(4.0),
+    )
+}
+
+/// How a cell map's values are coloured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Scale {
+    /// log10 of the value, over at most 12 decades below the largest.
+    Log,
+    /// The value itself, from 0 to the given top (values above are clipped).
+    Linear(f64),
+}
+
+/// A map of one value per grid cell (None: undefined, drawn white with a
+/// grey cross so it cannot be mistaken for a small value), a colour bar, and
+/// curves (sheets) drawn over it.
+pub fn cell_map_svg(
+    [hname, zname]: [&str; 2],
+    grid: &Grid,
+    cells: &[([f64; 2], Option<f64>)],
+    sheets: &[Vec<[f64; 2]>],
+    title: &str,
+    caption: &str,
+    scale: Scale,
+) -> Result<String> {
+    let vals: Vec<Option<f64>> = cells.iter().map(|c| c.1).collect();
+    let vmax = vals.iter().flatten().cloned().fold(0.0f64, f64::max);
+    let (bottom, top) = match scale {
+        Scale::Log => {
+            let top = if vmax > 0.0 { vmax.log10().ceil() } else { 0.0 };
+            let floor_pos = vals
+                .iter()
+                .flatten()
+                .cloned()
+                .filter(|v| *v > 0.0)
+                .fold(f64::INFINITY, f64::min);
+            let bottom = if floor_pos.is_finite() {
+                floor_pos.log10().floor().max(top - 12.0)
+            } else {
+                top - 1.0
+            };
+            (if bottom >= top { top - 1.0 } else { bottom }, top)
+        }
+        Scale::Linear(t) => (0.0, t),
+    };
     let colour = |v: f64| {
-        let l = if v > 0.0 { v.log10() } else { bottom };
+        let l = match scale {
+            Scale::Log if v > 0.0 => v.log10(),
+            Scale::Log => bottom,
+            Scale::Linear(_) => v,
+        };
         let t = ((l - bottom) / (top - bottom)).clamp(0.0, 1.0);
         ViridisRGB::get_color(t)
     };
@@ -84,8 +169,8 @@ pub fn residual_map_svg(
             z1 - z0
         };
         chart
-            .draw_series(report.points.iter().zip(&logs).map(|(p, v)| {
-                let [h, z] = p.coords;
+            .draw_series(cells.iter().map(|(p, v)| {
+                let [h, z] = *p;
                 let style = match v {
                     Some(v) => colour(*v).filled(),
                     None => RGBColor(255, 255, 255).filled(),
@@ -96,17 +181,12 @@ pub fn residual_map_svg(
                 )
             }))
             .map_err(plot_err)?;
-        // Undefined cells get a grey cross so they cannot be mistaken for small residuals.
         chart
             .draw_series(
-                report
-                    .points
+                cells
                     .iter()
-                    .zip(&logs)
                     .filter(|(_, v)| v.is_none())
-                    .map(|(p, _)| {
-                        Cross::new((p.coords[0], p.coords[1]), 4, RGBColor(120, 120, 120))
-                    }),
+                    .map(|(p, _)| Cross::new((p[0], p[1]), 4, RGBColor(120, 120, 120))),
             )
             .map_err(plot_err)?;
         for s in sheets {
@@ -128,14 +208,7 @@ pub fn residual_map_svg(
             .margin_bottom(57)
             .margin_right(10)
             .y_label_area_size(55)
-            .caption(
-                if relative {
-                    "log10 |R|/(rho g)"
-                } else {
-                    "log10 |R|"
-                },
-                ("sans-serif", 12),
-            )
+            .caption(caption, ("sans-serif", 12))
             .build_cartesian_2d(0.0..1.0, bottom..top)
             .map_err(plot_err)?;
         cb.configure_mesh()

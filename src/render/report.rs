@@ -614,3 +614,116 @@ pub fn small_theta_text(
     let _ = writeln!(out, "  1/((1 - z/H) ln(1 - z/H)), and the curves end where theta leaves the friction law's range or the fan.");
     out
 }
+
+/// The error bars of a data foliation as a table: value +/- one standard
+/// deviation of theta, kappa1, kappa3 (and the residual when computed).
+pub fn error_bar_text(
+    geometry: crate::model::geometry::Geometry,
+    points: &[[f64; 2]],
+    bars: &[crate::kernel::uncertainty::ErrorBars],
+) -> String {
+    let mut out = String::new();
+    let [h, z] = geometry.coordinate_names();
+    let _ = writeln!(
+        out,
+        "\nerror bars (one standard deviation: the data noise propagated through the P-spline, delta method):"
+    );
+    let with_r = bars.iter().flatten().any(|b| b.residual.is_some());
+    let _ = writeln!(
+        out,
+        "{:>10} {:>10} {:>11} {:>11} {:>11}{}",
+        h,
+        z,
+        "std theta",
+        "std kappa1",
+        "std kappa3",
+        if with_r {
+            format!(" {:>11} {:>11} {:>11}", "std R1", "std R2", "std R3")
+        } else {
+            String::new()
+        }
+    );
+    for (p, b) in points.iter().zip(bars) {
+        match b {
+            Some(b) => {
+                let r = match b.residual {
+                    Some(r) => format!(" {:>11.3e} {:>11.3e} {:>11.3e}", r[0], r[1], r[2]),
+                    None => String::new(),
+                };
+                let _ = writeln!(
+                    out,
+                    "{:>10.4} {:>10.4} {:>11.3e} {:>11.3e} {:>11.3e}{r}",
+                    p[0], p[1], b.frame.theta, b.frame.kappa1, b.frame.kappa3
+                );
+            }
+            None => {
+                let _ = writeln!(out, "{:>10.4} {:>10.4}   (undefined)", p[0], p[1]);
+            }
+        }
+    }
+    out
+}
+
+/// The fit diagnostics as text.
+pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
+    let s = &r.summary;
+    let [h, z] = s.geometry.coordinate_names();
+    let mut out = String::new();
+    let _ = writeln!(out, "shearfree fit: {} ({} scene)", s.source, s.geometry);
+    let _ = writeln!(
+        out,
+        "  data          {} x {} grid, {h} in [{}, {}], {z} in [{}, {}]",
+        s.grid[0], s.grid[1], s.range[0][0], s.range[0][1], s.range[1][0], s.range[1][1]
+    );
+    let _ = writeln!(
+        out,
+        "  model         {} of degree {}, difference penalty of order {}, {} x {} segments",
+        s.model, s.degree, s.penalty_order, s.segments[0], s.segments[1]
+    );
+    let _ = writeln!(
+        out,
+        "  smoothing     lambda_{h} = {:.3e}, lambda_{z} = {:.3e} ({}){}",
+        s.smoothing[0],
+        s.smoothing[1],
+        s.smoothing_chosen_by,
+        if s.smoothing_at_search_edge {
+            "  WARNING: at the edge of the searched range 1e-12..1e12"
+        } else {
+            ""
+        }
+    );
+    let _ = writeln!(
+        out,
+        "  edf           {:.1} effective parameters for {} values",
+        s.edf,
+        s.grid[0] * s.grid[1]
+    );
+    let _ = writeln!(
+        out,
+        "  noise         {:.3e} (std estimated from the residuals)",
+        s.noise
+    );
+    let _ = writeln!(
+        out,
+        "  residual      RMS {:.3e}, largest {:.2} noise std",
+        s.residual_rms, s.max_standardised_residual
+    );
+    let _ = writeln!(
+        out,
+        "  frame         defined at {} nodes; masked: {} within two segments of the edge ({:.3e} in {h}, {:.3e} in {z}), {} with |grad omega| within 3 std of its noise, {} otherwise undefined",
+        s.nodes_defined,
+        s.nodes_near_edge,
+        s.edge_margin[0],
+        s.edge_margin[1],
+        s.nodes_below_noise,
+        s.nodes_undefined_otherwise
+    );
+    let n = (s.grid[0] * s.grid[1]) as f64;
+    if s.max_standardised_residual > 3.0 + 2.0 * n.ln().sqrt() {
+        let _ = writeln!(
+            out,
+            "  note          some residuals exceed what Gaussian noise of this size gives: outliers, or structure the spline does not follow (try more --segments)"
+        );
+    }
+    out
+}

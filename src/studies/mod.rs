@@ -9,6 +9,7 @@
 pub mod characteristics;
 pub mod demo;
 pub mod family_scan;
+pub mod fit;
 pub mod small_theta;
 pub mod tension;
 pub mod trace;

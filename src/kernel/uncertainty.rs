@@ -1,0 +1,175 @@
+//! Error bars of the frame of a sampled field: the P-spline's noise
+//! covariance ([`crate::numerics::pspline`]) propagated to theta, kappa1 and
+//! kappa3 by the delta method. The sensitivities of those quantities to
+//! omega's local jet (gradient and Hessian) come from AD through the same
+//! formulas the frame uses ([`level_set_angle`], [`curvatures`]); the jet is
+//! linear in the spline coefficients, so no step size enters anywhere.
+//!
+//! The residual's error bar goes through theta and its gradient: R at a
+//! point depends on the foliation only through (theta, d_h theta, d_z theta)
+//! (eq. (18) with the stress law evaluated at theta), so dR/d(theta jet) is
+//! taken by central differences of the residual kernel in those three
+//! numbers (relative step 1e-5, truncation error ~1e-10 relative: far below
+//! what an error bar needs), then chained with the AD sensitivities of the
+//! theta jet to omega's jet. (The kernel is not generic over a parameter
+//! dual yet; when it is, this step becomes AD too.)
+//!
+//! Linearisation is the approximation: it holds while the standard
+//! deviations are small against the quantities' own scales (theta's std
+//! well below 1 rad). The bands are calibrated on synthetic data with known
+//! truth in `tests/data.rs`.
+
+use crate::ad::DualF64;
+use crate::error::Undefined;
+use crate::kernel::frame::curvatures;
+use crate::kernel::residual::residual_with;
+use crate::model::constitutive::BodyForce;
+use crate::model::field::ScalarField;
+use crate::model::foliation::{level_set_angle, AngleField};
+use crate::model::geometry::Geometry;
+use crate::model::sampled::SampledFoliation;
+use crate::model::stress::StressModel;
+use nalgebra::{Const, U1};
+use num_dual::DualSVec64;
+
+/// One standard deviation of each frame quantity at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FrameStd {
+    /// Of theta (rad).
+    pub theta: f64,
+    /// Of kappa1.
+    pub kappa1: f64,
+    /// Of kappa3.
+    pub kappa3: f64,
+    /// Of |grad omega|.
+    pub grad_omega: f64,
+}
+
+type S = DualSVec64<5>;
+
+/// The error bars at one point: the frame's, and the residual's when a law
+/// was given.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PointBars {
+    /// Frame quantities.
+    pub frame: FrameStd,
+    /// Residual components (R1, R2, R3).
+    pub residual: Option<[f64; 3]>,
+}
+
+/// Per point: `None` where the point is undefined.
+pub type ErrorBars = Option<PointBars>;
+
+/// theta and its gradient as duals over omega's jet (g_h, g_z, h_hh, h_hz, h_zz).
+fn theta_sensitivity(fol: &SampledFoliation, h: f64, z: f64) -> ([f64; 2], S, [S; 2]) {
+    let (_, g, hs) = fol.field.jet(h, z);
+    let seed = |v: f64, i: usize| S::from_re(v).derivative(i);
+    let (theta, grad) = level_set_angle(
+        [seed(g[0], 0), seed(g[1], 1)],
+        [seed(hs[0], 2), seed(hs[1], 3), seed(hs[2], 4)],
+    );
+    (g, theta, grad)
+}
+
+/// Weights over the jet (value, d_h, d_z, d_hh, d_hz, d_zz) of a dual over
+/// the five derivative entries.
+fn weights(d: S) -> [f64; 6] {
+    let e = d.eps.unwrap_generic(Const::<5>, U1);
+    [0.0, e[0], e[1], e[2], e[3], e[4]]
+}
+
+/// The standard deviations of theta, kappa1, kappa3 and |grad omega| of a
+/// sampled foliation at (h, z); undefined where the foliation is.
+pub fn frame_std(fol: &SampledFoliation, h: f64, z: f64) -> Result<FrameStd, Undefined> {
+    fol.admit(h, z)?;
+    let (g, theta, grad) = theta_sensitivity(fol, h, z);
+    let [k1, k3] = curvatures(theta, grad);
+    let norm = g[0].hypot(g[1]);
+    let [theta, kappa1, kappa3, grad_omega] = fol.field.spline().noise_std(
+        h,
+        z,
+        &[
+            weights(theta),
+            weights(k1),
+            weights(k3),
+            [0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0],
+        ],
+    );
+    Ok(FrameStd {
+        theta,
+        kappa1,
+        kappa3,
+        grad_omega,
+    })
+}
+
+/// [`frame_std`] at each point, on the calling thread; `out` must have the
+/// points' length.
+pub fn bulk_frame_std(
+    fol: &SampledFoliation,
+    points: &[[f64; 2]],
+    out: &mut [Result<FrameStd, Undefined>],
+) -> crate::error::Result<()> {
+    crate::kernel::batch::same_length(points.len(), out.len())?;
+    for (o, p) in out.iter_mut().zip(points) {
+        *o = frame_std(fol, p[0], p[1]);
+    }
+    Ok(())
+}
+
+/// theta(h, z) = t0 + th (h - h0) + tz (z - z0): an angle field with a given
+/// jet at (h0, z0).
+struct LinearAngle {
+    jet: [f64; 3],
+    at: [f64; 2],
+}
+
+impl ScalarField for LinearAngle {
+    fn value<D: DualF64>(&self, h: D, z: D) -> D {
+        (h - self.at[0]) * self.jet[1] + (z - self.at[1]) * self.jet[2] + self.jet[0]
+    }
+}
+
+/// The standard deviations of the residual components (R1, R2, R3) of a
+/// sampled foliation with the stress law `stress` at (h, z).
+pub fn residual_std<S2: StressModel>(
+    fol: &SampledFoliation,
+    stress: &S2,
+    body: BodyForce,
+    geometry: Geometry,
+    h: f64,
+    z: f64,
+) -> Result<[f64; 3], Undefined> {
+    fol.admit(h, z)?;
+    let (_, theta, grad) = theta_sensitivity(fol, h, z);
+    let p0 = [theta.re, grad[0].re, grad[1].re];
+    let scale = [1.0, p0[1].abs().max(1.0), p0[2].abs().max(1.0)];
+    let r = |p: [f64; 3]| {
+        let f = AngleField(LinearAngle { jet: p, at: [h, z] });
+        residual_with(geometry, &f, stress, body, h, z).map(|v| v.residual)
+    };
+    // dR_k/dp_m by central differences in the theta jet p = (theta, th, tz).
+    let mut d = [[0.0; 3]; 3];
+    for m in 0..3 {
+        let step = 1e-5 * scale[m];
+        let (mut a, mut b) = (p0, p0);
+        a[m] += step;
+        b[m] -= step;
+        let (ra, rb) = (r(a)?, r(b)?);
+        for k in 0..3 {
+            d[k][m] = (ra[k] - rb[k]) / (2.0 * step);
+        }
+    }
+    let p = [theta, grad[0], grad[1]];
+    let w = |k: usize| {
+        let mut acc = [0.0; 6];
+        for (m, pm) in p.iter().enumerate() {
+            for (a, wa) in acc.iter_mut().zip(weights(*pm)) {
+                *a += d[k][m] * wa;
+            }
+        }
+        acc
+    };
+    Ok(fol.field.spline().noise_std(h, z, &[w(0), w(1), w(2)]))
+}

@@ -1,0 +1,195 @@
+//! Foliations from data: omega sampled on a grid (PIV, MRI, coarse-grained
+//! DEM), smoothed by a P-spline whose derivatives AD takes exactly, so every
+//! path that takes a formula (frame, connection, divergences, residuals,
+//! traces) takes data unchanged.
+//!
+//! A fitted field is only trusted where the data define it: inside the
+//! rectangle the samples cover (no extrapolation), farther than two spline
+//! segments from its edges (where the fit is held from one side only and its
+//! derivatives are biased), and where |grad omega|
+//! stands out of its own noise by [`SampledFoliation::noise_gate`] standard
+//! deviations (the tails, where omega is 0 or 1 within noise, have no normal).
+
+use crate::ad::jet::Jet2;
+use crate::ad::DualF64;
+use crate::error::{Result, Undefined};
+use crate::model::field::ScalarField;
+use crate::model::foliation::{Foliation, LevelSet};
+use crate::model::geometry::Geometry;
+use crate::model::table::GridSamples;
+use crate::numerics::pspline::{fit_grid, GridSpline, PSplineOptions};
+use nalgebra::{Const, DMatrix, U1};
+use num_dual::Dual2SVec64;
+
+/// Spline segments masked along each edge of the data. With one, the
+/// synthetic zones of tests/data.rs with 0.5 % noise still showed edge bias
+/// of 4 standard deviations in theta just inside the band; two remove it.
+pub const EDGE_SEGMENTS: f64 = 2.0;
+
+/// omega(h, z) as a P-spline fitted to grid samples.
+#[derive(Clone, Debug)]
+pub struct SampledField {
+    spline: GridSpline,
+    /// Data range [[h0, h1], [z0, z1]].
+    pub range: [[f64; 2]; 2],
+    /// The scene the data belong to.
+    pub geometry: Geometry,
+    /// Grid lines (h, z).
+    pub grid: [usize; 2],
+    /// Where omega came from (`omega`, `v_phi / r`, ...).
+    pub source: String,
+}
+
+impl SampledField {
+    /// Fit the samples.
+    pub fn fit(samples: &GridSamples, opt: &PSplineOptions) -> Result<Self> {
+        let (nh, nz) = (samples.h.len(), samples.z.len());
+        let y = DMatrix::from_fn(nh, nz, |i, j| samples.at(i, j));
+        let spline = fit_grid(&samples.h, &samples.z, &y, opt)?;
+        Ok(SampledField {
+            spline,
+            range: [
+                [samples.h[0], samples.h[nh - 1]],
+                [samples.z[0], samples.z[nz - 1]],
+            ],
+            geometry: samples.geometry,
+            grid: [nh, nz],
+            source: samples.source.clone(),
+        })
+    }
+
+    /// The fitted spline (smoothing, degrees of freedom, noise estimate,
+    /// posterior covariance).
+    pub fn spline(&self) -> &GridSpline {
+        &self.spline
+    }
+
+    /// Width of the band along each edge of the data that is masked:
+    /// [`EDGE_SEGMENTS`] spline segments in h and in z.
+    pub fn edge_margin(&self) -> [f64; 2] {
+        let [mh, mz] = self.spline.segments();
+        let [[h0, h1], [z0, z1]] = self.range;
+        [
+            EDGE_SEGMENTS * (h1 - h0) / mh as f64,
+            EDGE_SEGMENTS * (z1 - z0) / mz as f64,
+        ]
+    }
+
+    /// Whether (h, z) lies in the data's rectangle.
+    pub fn contains(&self, h: f64, z: f64) -> bool {
+        let [[h0, h1], [z0, z1]] = self.range;
+        (h0..=h1).contains(&h) && (z0..=z1).contains(&z)
+    }
+
+    /// omega with its gradient (g_h, g_z) and Hessian (h_hh, h_hz, h_zz).
+    pub fn jet(&self, h: f64, z: f64) -> (f64, [f64; 2], [f64; 3]) {
+        let w = self.value(
+            Dual2SVec64::<2>::from_re(h).derivative(0),
+            Dual2SVec64::<2>::from_re(z).derivative(1),
+        );
+        let g = w.v1.unwrap_generic(U1, Const::<2>);
+        let hs = w.v2.unwrap_generic(Const::<2>, Const::<2>);
+        (w.re, [g[0], g[1]], [hs[(0, 0)], hs[(0, 1)], hs[(1, 1)]])
+    }
+}
+
+/// Read a delimited-text table (see [`crate::model::table`]), take omega
+/// from it (`column`, or the default columns) and fit it: the `--data` path.
+/// `name` names the file in the field's source and in errors.
+pub fn load_sampled(
+    text: &str,
+    name: &str,
+    geometry: Geometry,
+    column: Option<&str>,
+    opt: &PSplineOptions,
+) -> Result<SampledFoliation> {
+    let table = crate::model::table::parse_table(text, name)?;
+    let mut samples = table.grid_samples(geometry, column)?;
+    samples.source = format!("{} from {name}", samples.source);
+    Ok(SampledFoliation::new(SampledField::fit(&samples, opt)?))
+}
+
+impl ScalarField for SampledField {
+    #[inline]
+    fn value<D: DualF64>(&self, h: D, z: D) -> D {
+        self.spline.value(h, z)
+    }
+}
+
+/// The sheets of a sampled field: its level sets, where the data define them.
+#[derive(Clone, Debug)]
+pub struct SampledFoliation {
+    /// The fitted field.
+    pub field: SampledField,
+    /// |grad omega| must exceed this many of its posterior standard
+    /// deviations (default 3).
+    pub noise_gate: f64,
+}
+
+impl SampledFoliation {
+    /// The foliation of a fitted field, with the default noise gate 3.
+    pub fn new(field: SampledField) -> Self {
+        SampledFoliation {
+            field,
+            noise_gate: 3.0,
+        }
+    }
+
+    /// Ok where the data define a normal: inside the data and with
+    /// |grad omega| above the noise gate.
+    pub fn admit(&self, h: f64, z: f64) -> std::result::Result<(), Undefined> {
+        if !self.field.contains(h, z) {
+            let [[h0, h1], [z0, z1]] = self.field.range;
+            return Err(Undefined::OutsideData {
+                h,
+                z,
+                h0,
+                h1,
+                z0,
+                z1,
+            });
+        }
+        let [mh, mz] = self.field.edge_margin();
+        let [[h0, h1], [z0, z1]] = self.field.range;
+        if h < h0 + mh || h > h1 - mh || z < z0 + mz || z > z1 - mz {
+            return Err(Undefined::NearDataEdge {
+                h,
+                z,
+                margin_h: mh,
+                margin_z: mz,
+            });
+        }
+        let (_, g, _) = self.field.jet(h, z);
+        let norm = g[0].hypot(g[1]);
+        if !norm.is_finite() {
+            return Err(Undefined::NonFinite { what: "grad omega" });
+        }
+        if norm == 0.0 {
+            return Err(Undefined::DegenerateGradient);
+        }
+        let [std] =
+            self.field
+                .spline
+                .noise_std(h, z, &[[0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0]]);
+        if norm <= self.noise_gate * std {
+            return Err(Undefined::BelowNoise {
+                gradient: norm,
+                std,
+                gate: self.noise_gate,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Foliation for SampledFoliation {
+    fn theta<D: DualF64>(&self, h: D, z: D) -> std::result::Result<D, Undefined> {
+        self.admit(h.re(), z.re())?;
+        LevelSet(&self.field).theta(h, z)
+    }
+
+    fn theta_jet(&self, h: f64, z: f64) -> std::result::Result<Jet2, Undefined> {
+        self.admit(h, z)?;
+        LevelSet(&self.field).theta_jet(h, z)
+    }
+}

@@ -1,0 +1,379 @@
+//! Sampled fields as users have them: delimited text tables (numpy.savetxt,
+//! pandas.to_csv, lab software) with a header row naming the columns, read
+//! into samples of omega on the scene's coordinates.
+//!
+//! Format: comma-, tab- or whitespace-separated values; `#` starts a
+//! comment line; the header is the first non-comment line, or, when that
+//! line is already numbers, the last comment line before it (numpy.savetxt
+//! writes `# r z omega`). Empty fields and `nan` are NaN. Axisymmetric
+//! tables have columns `r`, `z` and `omega`, or a velocity `v_phi` (or `v`)
+//! from which omega = v_phi / r; planar tables `x`, `z` and `omega` or `v`
+//! (the velocity along e2, used as it is). Another column can be named as
+//! the level function.
+
+use crate::error::{Error, Result};
+use crate::model::geometry::Geometry;
+
+/// A parsed table: column names and numeric rows with their line numbers.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Table {
+    /// Column names from the header.
+    pub names: Vec<String>,
+    /// (1-based line number, values) per data row.
+    pub rows: Vec<(usize, Vec<f64>)>,
+}
+
+fn split(line: &str, delim: Option<char>) -> Vec<&str> {
+    match delim {
+        Some(d) => line.split(d).map(str::trim).collect(),
+        None => line.split_whitespace().collect(),
+    }
+}
+
+fn number(field: &str) -> Option<f64> {
+    let f = field.trim().trim_matches('"');
+    if f.is_empty() || f.eq_ignore_ascii_case("nan") {
+        return Some(f64::NAN);
+    }
+    f.parse().ok()
+}
+
+/// Parse delimited text. `name` names the source in errors.
+pub fn parse_table(text: &str, name: &str) -> Result<Table> {
+    let malformed = |line: usize, reason: String| Error::Malformed {
+        quantity: "data",
+        text: format!("{name}:{line}"),
+        reason,
+    };
+    let lines: Vec<(usize, &str)> = text
+        .lines()
+        .enumerate()
+        .map(|(i, l)| (i + 1, l.trim_end_matches('\r')))
+        .filter(|(_, l)| !l.trim().is_empty())
+        .collect();
+    let first = lines
+        .iter()
+        .position(|(_, l)| !l.trim_start().starts_with('#'))
+        .ok_or_else(|| malformed(0, "no data rows".into()))?;
+    let delim_of = |l: &str| {
+        if l.contains(',') {
+            Some(',')
+        } else if l.contains('\t') {
+            Some('\t')
+        } else {
+            None
+        }
+    };
+    let (header_line, header, data_start) = {
+        let (n, l) = lines[first];
+        let delim = delim_of(l);
+        if split(l, delim).iter().all(|f| number(f).is_some()) {
+            // numpy.savetxt: the header is the last comment line.
+            match first.checked_sub(1).map(|i| lines[i]) {
+                Some((hn, h)) => (hn, h.trim_start().trim_start_matches('#').trim(), first),
+                None => {
+                    return Err(malformed(
+                        n,
+                        "no header row naming the columns (e.g. `r,z,omega`)".into(),
+                    ))
+                }
+            }
+        } else {
+            (n, l, first + 1)
+        }
+    };
+    let delim = delim_of(header);
+    let names: Vec<String> = split(header, delim)
+        .iter()
+        .map(|s| s.trim_matches('"').to_string())
+        .collect();
+    for (i, a) in names.iter().enumerate() {
+        if !a.is_empty() && names[..i].contains(a) {
+            return Err(malformed(
+                header_line,
+                format!("column `{a}` appears twice in the header"),
+            ));
+        }
+    }
+    let mut rows = Vec::new();
+    for &(n, l) in &lines[data_start..] {
+        if l.trim_start().starts_with('#') {
+            continue;
+        }
+        let fields = split(l, delim);
+        if fields.len() != names.len() {
+            return Err(malformed(
+                n,
+                format!(
+                    "{} fields where the header has {} columns",
+                    fields.len(),
+                    names.len()
+                ),
+            ));
+        }
+        let mut v = Vec::with_capacity(fields.len());
+        for f in fields {
+            v.push(number(f).ok_or_else(|| malformed(n, format!("`{f}` is not a number")))?);
+        }
+        rows.push((n, v));
+    }
+    if rows.is_empty() {
+        return Err(malformed(
+            header_line,
+            "no data rows after the header".into(),
+        ));
+    }
+    Ok(Table { names, rows })
+}
+
+/// Samples of the level function omega on a full rectangular grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GridSamples {
+    /// The scene.
+    pub geometry: Geometry,
+    /// Distinct h coordinates (r or x), ascending.
+    pub h: Vec<f64>,
+    /// Distinct z coordinates, ascending.
+    pub z: Vec<f64>,
+    /// omega[i][j] at (h[i], z[j]), row-major in h.
+    pub omega: Vec<f64>,
+    /// Which column gave omega, and how (`omega`, `v_phi / r`, ...).
+    pub source: String,
+}
+
+impl GridSamples {
+    /// omega at grid node (i, j).
+    pub fn at(&self, i: usize, j: usize) -> f64 {
+        self.omega[i * self.z.len() + j]
+    }
+}
+
+fn list(lines: &[usize]) -> String {
+    let shown: Vec<String> = lines.iter().take(8).map(|l| l.to_string()).collect();
+    let more = if lines.len() > 8 {
+        format!(" and {} more", lines.len() - 8)
+    } else {
+        String::new()
+    };
+    format!("{}{more}", shown.join(", "))
+}
+
+/// Distinct values of sorted `v`, merging values closer than `tol`.
+fn distinct(mut v: Vec<f64>, tol: f64) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    let mut out: Vec<f64> = Vec::new();
+    for x in v {
+        if out.last().is_none_or(|&l| x - l > tol) {
+            out.push(x);
+        }
+    }
+    out
+}
+
+/// The grid index of `x` among the distinct values `axis` (within `tol`).
+fn index(axis: &[f64], x: f64, tol: f64) -> Option<usize> {
+    let i = axis.partition_point(|&a| a < x - tol);
+    (i < axis.len() && (axis[i] - x).abs() <= tol).then_some(i)
+}
+
+impl Table {
+    fn column(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+
+    fn columns_present(&self) -> String {
+        let named: Vec<&str> = self
+            .names
+            .iter()
+            .filter(|n| !n.is_empty())
+            .map(String::as_str)
+            .collect();
+        named.join(", ")
+    }
+
+    /// The samples of omega in `geometry`: coordinates from `r`/`x` and `z`,
+    /// omega from `column` if given, else `omega`, else a velocity (`v_phi`
+    /// or `v`, divided by r in the axisymmetric scene). Rows with NaN in a
+    /// used column, duplicated points, scattered points, a single row and a
+    /// constant omega are errors that name the lines.
+    pub fn grid_samples(&self, geometry: Geometry, column: Option<&str>) -> Result<GridSamples> {
+        let hname = geometry.coordinate_names()[0];
+        let need = |name: &str| {
+            self.column(name).ok_or_else(|| Error::Malformed {
+                quantity: "data",
+                text: name.to_string(),
+                reason: format!(
+                    "no column `{name}`; the table has: {}",
+                    self.columns_present()
+                ),
+            })
+        };
+        let ih = need(hname)?;
+        let iz = need("z")?;
+        let (iv, per_r, source) = match column {
+            Some(c) => (need(c)?, false, c.to_string()),
+            None => match (self.column("omega"), self.column("v_phi"), self.column("v")) {
+                (Some(i), _, _) => (i, false, "omega".to_string()),
+                (None, Some(i), _) | (None, None, Some(i)) => {
+                    let name = &self.names[i];
+                    if geometry == Geometry::Axisymmetric {
+                        (i, true, format!("{name} / r"))
+                    } else {
+                        (i, false, name.clone())
+                    }
+                }
+                _ => {
+                    return Err(Error::Malformed {
+                        quantity: "data",
+                        text: "omega".into(),
+                        reason: format!(
+                            "no column `omega`, `v_phi` or `v` (name another with --column); the table has: {}",
+                            self.columns_present()
+                        ),
+                    })
+                }
+            },
+        };
+        let nan: Vec<usize> = self
+            .rows
+            .iter()
+            .filter(|(_, v)| [ih, iz, iv].iter().any(|&i| !v[i].is_finite()))
+            .map(|(n, _)| *n)
+            .collect();
+        if !nan.is_empty() {
+            return Err(Error::Malformed {
+                quantity: "data",
+                text: format!("{} row(s)", nan.len()),
+                reason: format!(
+                    "NaN, empty or infinite values in the columns used, on line(s) {}; remove or fill them",
+                    list(&nan)
+                ),
+            });
+        }
+        if per_r {
+            let axis: Vec<usize> = self
+                .rows
+                .iter()
+                .filter(|(_, v)| v[ih] <= 0.0)
+                .map(|(n, _)| *n)
+                .collect();
+            if !axis.is_empty() {
+                return Err(Error::Malformed {
+                    quantity: "data",
+                    text: format!("{} row(s)", axis.len()),
+                    reason: format!(
+                        "omega = v_phi / r needs r > 0, but r <= 0 on line(s) {}",
+                        list(&axis)
+                    ),
+                });
+            }
+        }
+        if self.rows.len() < 2 {
+            return Err(Error::Malformed {
+                quantity: "data",
+                text: "1 row".into(),
+                reason: "a foliation needs samples on a grid, not a single point".into(),
+            });
+        }
+        let span = |i: usize| {
+            let (lo, hi) = self
+                .rows
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, v)| {
+                    (a.min(v[i]), b.max(v[i]))
+                });
+            (hi - lo).max(lo.abs().max(hi.abs())) * 1e-9
+        };
+        let (th, tz) = (span(ih), span(iz));
+        let h = distinct(self.rows.iter().map(|(_, v)| v[ih]).collect(), th);
+        let z = distinct(self.rows.iter().map(|(_, v)| v[iz]).collect(), tz);
+        let mut slot: Vec<Option<usize>> = vec![None; h.len() * z.len()];
+        let mut omega = vec![0.0; h.len() * z.len()];
+        for (n, v) in &self.rows {
+            let (Some(i), Some(j)) = (index(&h, v[ih], th), index(&z, v[iz], tz)) else {
+                return Err(Error::Invalid(format!(
+                    "data: line {n}: point not on the grid"
+                )));
+            };
+            let k = i * z.len() + j;
+            if let Some(first) = slot[k] {
+                return Err(Error::Malformed {
+                    quantity: "data",
+                    text: format!("lines {first} and {n}"),
+                    reason: format!(
+                        "the point ({hname}, z) = ({}, {}) appears twice",
+                        v[ih], v[iz]
+                    ),
+                });
+            }
+            slot[k] = Some(*n);
+            omega[k] = if per_r { v[iv] / v[ih] } else { v[iv] };
+        }
+        if slot.iter().any(Option::is_none) {
+            let filled = slot.iter().filter(|s| s.is_some()).count();
+            return Err(Error::Malformed {
+                quantity: "data",
+                text: format!("{} rows", self.rows.len()),
+                reason: format!(
+                    "the points do not form a full grid ({} distinct {hname} x {} distinct z = {} nodes, {filled} filled); scattered data are not supported yet: resample onto a rectangular grid",
+                    h.len(),
+                    z.len(),
+                    h.len() * z.len()
+                ),
+            });
+        }
+        let (lo, hi) = omega
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &w| {
+                (a.min(w), b.max(w))
+            });
+        if lo == hi {
+            return Err(Error::Malformed {
+                quantity: "data",
+                text: source,
+                reason: format!("omega = {lo} at every point: a constant has no level sets"),
+            });
+        }
+        Ok(GridSamples {
+            geometry,
+            h,
+            z,
+            omega,
+            source,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reads_the_common_writers() {
+        // pandas.to_csv with its index column.
+        let t = parse_table(",r,z,omega\n0,0.5,0.1,1.0\n1,0.6,0.1,0.5\n", "a.csv").unwrap();
+        assert_eq!(t.names, ["", "r", "z", "omega"]);
+        // numpy.savetxt with header= and comments='# '.
+        let t = parse_table("# r z omega\n5.0e-01 1.0e-01 1.0e+00\n", "a.txt").unwrap();
+        assert_eq!(t.names, ["r", "z", "omega"]);
+        assert_eq!(t.rows[0], (2, vec![0.5, 0.1, 1.0]));
+        // Tabs, comments and blank lines.
+        let t = parse_table("# made by hand\nx\tz\tv\n\n1\t2\t3\n# end\n", "b.tsv").unwrap();
+        assert_eq!(t.names, ["x", "z", "v"]);
+        assert_eq!(t.rows, vec![(4, vec![1.0, 2.0, 3.0])]);
+    }
+
+    #[test]
+    fn malformed_rows_name_their_line() {
+        let e = parse_table("r,z,omega\n1,2\n", "c.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("c.csv:2") && e.contains("2 fields"), "{e}");
+        let e = parse_table("r,z,omega\n1,2,x\n", "c.csv")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`x` is not a number"), "{e}");
+        let e = parse_table("1,2,3\n", "c.csv").unwrap_err().to_string();
+        assert!(e.contains("no header"), "{e}");
+    }
+}

@@ -1,0 +1,183 @@
+//! Fit diagnostics for a sampled foliation (`shearfree fit`): how smooth the
+//! P-spline was made and why, how large the noise is, how well the surface
+//! follows the data, and where the frame is masked, so that a user can judge
+//! the fit before trusting kappa.
+
+use crate::error::Result;
+use crate::kernel::frame::ShearFreeFrame;
+use crate::kernel::uncertainty::frame_std;
+use crate::model::field::ScalarField;
+use crate::model::geometry::Geometry;
+use crate::model::sampled::{SampledField, SampledFoliation};
+use crate::model::table::{parse_table, GridSamples};
+use crate::numerics::pspline::{Criterion, PSplineOptions};
+
+/// The fit as a whole.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FitSummary {
+    /// The model, `p-spline`.
+    pub model: &'static str,
+    /// Where omega came from.
+    pub source: String,
+    /// The scene.
+    pub geometry: Geometry,
+    /// Grid lines (h, z).
+    pub grid: [usize; 2],
+    /// Data range [[h0, h1], [z0, z1]].
+    pub range: [[f64; 2]; 2],
+    /// B-spline degree.
+    pub degree: usize,
+    /// Order of the penalised differences.
+    pub penalty_order: usize,
+    /// Spline segments (h, z).
+    pub segments: [usize; 2],
+    /// Smoothing parameters (lambda_h, lambda_z).
+    pub smoothing: [f64; 2],
+    /// `given`, or the criterion that chose the smoothing.
+    pub smoothing_chosen_by: &'static str,
+    /// Whether the chosen smoothing is at the edge of the searched range.
+    pub smoothing_at_search_edge: bool,
+    /// Effective degrees of freedom.
+    pub edf: f64,
+    /// Noise standard deviation estimated from the residuals.
+    pub noise: f64,
+    /// RMS of data minus fit.
+    pub residual_rms: f64,
+    /// Largest |data - fit| / noise.
+    pub max_standardised_residual: f64,
+    /// Width of the masked band along the data's edges (h, z).
+    pub edge_margin: [f64; 2],
+    /// Grid nodes where the frame is defined / masked near the edge / masked
+    /// because |grad omega| is within the noise / undefined otherwise.
+    pub nodes_defined: usize,
+    /// See `nodes_defined`.
+    pub nodes_near_edge: usize,
+    /// See `nodes_defined`.
+    pub nodes_below_noise: usize,
+    /// See `nodes_defined`.
+    pub nodes_undefined_otherwise: usize,
+}
+
+/// One grid node.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FitNode {
+    /// (h, z).
+    pub coords: [f64; 2],
+    /// The data value.
+    pub data: f64,
+    /// The fitted value.
+    pub fitted: f64,
+    /// `ok`, `edge`, `noise` or `undefined`.
+    pub status: &'static str,
+    /// theta, kappa1, kappa3 and their standard deviations where defined:
+    /// [theta, theta_std, kappa1, kappa1_std, kappa3, kappa3_std].
+    pub frame: Option<[f64; 6]>,
+}
+
+/// Diagnostics and the per-node table.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FitReport {
+    /// The fit as a whole.
+    pub summary: FitSummary,
+    /// Every data node.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub nodes: Vec<FitNode>,
+}
+
+/// Read, fit and diagnose a data file (the `--data` path with its report).
+pub fn fit_data(
+    text: &str,
+    name: &str,
+    geometry: Geometry,
+    column: Option<&str>,
+    opt: &PSplineOptions,
+) -> Result<(SampledFoliation, FitReport)> {
+    let table = parse_table(text, name)?;
+    let mut samples = table.grid_samples(geometry, column)?;
+    samples.source = format!("{} from {name}", samples.source);
+    let fol = SampledFoliation::new(SampledField::fit(&samples, opt)?);
+    let report = diagnose(&fol, &samples, opt);
+    Ok((fol, report))
+}
+
+/// The diagnostics of a fitted foliation against its samples.
+pub fn diagnose(fol: &SampledFoliation, s: &GridSamples, opt: &PSplineOptions) -> FitReport {
+    let f = &fol.field;
+    let sp = f.spline();
+    let mut nodes = Vec::with_capacity(s.omega.len());
+    let (mut ok, mut edge, mut noise, mut other) = (0, 0, 0, 0);
+    let (mut sum2, mut worst) = (0.0, 0.0f64);
+    for (i, &h) in s.h.iter().enumerate() {
+        for (j, &z) in s.z.iter().enumerate() {
+            let data = s.at(i, j);
+            let fitted = f.value(h, z);
+            sum2 += (data - fitted) * (data - fitted);
+            if sp.noise > 0.0 {
+                worst = worst.max((data - fitted).abs() / sp.noise);
+            }
+            let frame = ShearFreeFrame::at(s.geometry, fol, h, z)
+                .and_then(|fr| frame_std(fol, h, z).map(|sd| (fr, sd)));
+            let (status, frame) = match frame {
+                Ok((fr, sd)) => {
+                    ok += 1;
+                    (
+                        "ok",
+                        Some([
+                            fr.theta, sd.theta, fr.kappa1, sd.kappa1, fr.kappa3, sd.kappa3,
+                        ]),
+                    )
+                }
+                Err(crate::error::Undefined::NearDataEdge { .. }) => {
+                    edge += 1;
+                    ("edge", None)
+                }
+                Err(crate::error::Undefined::BelowNoise { .. }) => {
+                    noise += 1;
+                    ("noise", None)
+                }
+                Err(_) => {
+                    other += 1;
+                    ("undefined", None)
+                }
+            };
+            nodes.push(FitNode {
+                coords: [h, z],
+                data,
+                fitted,
+                status,
+                frame,
+            });
+        }
+    }
+    let n = s.omega.len();
+    let summary = FitSummary {
+        model: "p-spline",
+        source: s.source.clone(),
+        geometry: s.geometry,
+        grid: [s.h.len(), s.z.len()],
+        range: f.range,
+        degree: sp.degree(),
+        penalty_order: opt.penalty_order,
+        segments: sp.segments(),
+        smoothing: sp.lambda,
+        smoothing_chosen_by: match (opt.smoothing, opt.criterion) {
+            (Some(_), _) => "given",
+            (None, Criterion::Gcv) => "gcv",
+            (None, Criterion::Reml) => "reml",
+        },
+        smoothing_at_search_edge: sp.smoothing_at_search_edge,
+        edf: sp.edf,
+        noise: sp.noise,
+        residual_rms: (sum2 / n as f64).sqrt(),
+        max_standardised_residual: worst,
+        edge_margin: f.edge_margin(),
+        nodes_defined: ok,
+        nodes_near_edge: edge,
+        nodes_below_noise: noise,
+        nodes_undefined_otherwise: other,
+    };
+    FitReport { summary, nodes }
+}

@@ -1,0 +1,262 @@
+//! Foliations from sampled data: formats, bad input, accuracy against the
+//! exact foliation and calibration of the error bars (issue 12).
+
+mod common;
+use common::*;
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::kernel::uncertainty::frame_std;
+use shearfree::model::field::ScalarField;
+use shearfree::model::foliation::LevelSet;
+use shearfree::model::geometry::Geometry;
+use shearfree::model::sampled::{SampledField, SampledFoliation};
+use shearfree::model::table::GridSamples;
+use shearfree::numerics::pspline::PSplineOptions;
+
+/// Samples of `f` on the grid h0:dh:h1 x z0:dz:z1 with relative noise `noise`
+/// (Gaussian, std noise times the field's range 1).
+fn sample<F: ScalarField>(
+    f: &F,
+    g: Geometry,
+    h: [f64; 2],
+    z: [f64; 2],
+    step: f64,
+    noise: f64,
+    seed: u64,
+) -> GridSamples {
+    let nh = ((h[1] - h[0]) / step).round() as usize + 1;
+    let nz = ((z[1] - z[0]) / step).round() as usize + 1;
+    let hs: Vec<f64> = (0..nh).map(|i| h[0] + step * i as f64).collect();
+    let zs: Vec<f64> = (0..nz).map(|j| z[0] + step * j as f64).collect();
+    let mut rng = Rng(seed);
+    let mut omega = Vec::with_capacity(nh * nz);
+    for &a in &hs {
+        for &b in &zs {
+            omega.push(f.value(a, b) + noise * rng.normal());
+        }
+    }
+    GridSamples {
+        geometry: g,
+        h: hs,
+        z: zs,
+        omega,
+        source: "omega".into(),
+    }
+}
+
+/// A planar tanh zone bending and widening upwards.
+#[derive(Clone, Copy)]
+struct Tanh;
+impl ScalarField for Tanh {
+    fn value<D: shearfree::ad::DualF64>(&self, x: D, z: D) -> D {
+        let centre = z * z * 0.5;
+        let w = z * 0.1 + 0.06;
+        (((x - centre) / w).tanh() + 1.0) * 0.5
+    }
+}
+
+struct Stats {
+    theta: Vec<f64>,
+    k1: Vec<f64>,
+    k3: Vec<f64>,
+    covered: usize,
+    values: usize,
+}
+
+fn compare<F: ScalarField>(
+    exact: &F,
+    s: &GridSamples,
+    pts: &[[f64; 2]],
+    opt: &PSplineOptions,
+) -> Stats {
+    let field = SampledField::fit(s, opt).unwrap();
+    let fol = SampledFoliation::new(field);
+    let ex = LevelSet(exact);
+    let mut st = Stats {
+        theta: vec![],
+        k1: vec![],
+        k3: vec![],
+        covered: 0,
+        values: 0,
+    };
+    for p in pts {
+        let w = exact.value(p[0], p[1]);
+        if !(0.1..=0.9).contains(&w) {
+            continue;
+        }
+        let (Ok(a), Ok(b), Ok(sd)) = (
+            ShearFreeFrame::at(s.geometry, &fol, p[0], p[1]),
+            ShearFreeFrame::at(s.geometry, &ex, p[0], p[1]),
+            frame_std(&fol, p[0], p[1]),
+        ) else {
+            continue;
+        };
+        let dt = wrap(a.theta - b.theta).abs();
+        let d1 = (a.kappa1 - b.kappa1).abs() / b.kappa1.abs().max(1.0);
+        let d3 = (a.kappa3 - b.kappa3).abs() / b.kappa3.abs().max(1.0);
+        st.theta.push(dt);
+        st.k1.push(d1);
+        st.k3.push(d3);
+        for (d, s) in [
+            (dt, sd.theta),
+            ((a.kappa1 - b.kappa1).abs(), sd.kappa1),
+            ((a.kappa3 - b.kappa3).abs(), sd.kappa3),
+        ] {
+            st.values += 1;
+            if d <= 2.0 * s {
+                st.covered += 1;
+            }
+        }
+    }
+    st
+}
+
+fn wrap(d: f64) -> f64 {
+    (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+fn max(v: &[f64]) -> f64 {
+    v.iter().copied().fold(0.0, f64::max)
+}
+fn median(v: &[f64]) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn interior(h: [f64; 2], z: [f64; 2], n: usize) -> Vec<[f64; 2]> {
+    let mut pts = vec![];
+    for i in 0..n {
+        for j in 0..n {
+            pts.push([
+                h[0] + (h[1] - h[0]) * (i as f64 + 0.5) / n as f64,
+                z[0] + (z[1] - z[0]) * (j as f64 + 0.5) / n as f64,
+            ]);
+        }
+    }
+    pts
+}
+
+/// An erfc zone resolved by the grid (W from 0.05 to 0.08 over 5-8 grid
+/// spacings of 0.01), bending like Fenistein's Rc(z).
+#[derive(Clone, Copy)]
+struct Erfc;
+impl ScalarField for Erfc {
+    fn value<D: shearfree::ad::DualF64>(&self, r: D, z: D) -> D {
+        let rc = -shearfree::ad::special::powf(z, 2.5) + 1.0;
+        let w = z * 0.05 + 0.05;
+        shearfree::ad::special::erfc((r - rc) / w) * 0.5
+    }
+}
+
+const ERFC_BOX: ([f64; 2], [f64; 2]) = ([0.6, 1.2], [0.0, 0.6]);
+const TANH_BOX: ([f64; 2], [f64; 2]) = ([-0.4, 0.6], [0.0, 0.6]);
+
+fn erfc_stats(noise: f64, seed: u64) -> Stats {
+    let (h, z) = ERFC_BOX;
+    let s = sample(&Erfc, Geometry::Axisymmetric, h, z, 0.01, noise, seed);
+    compare(&Erfc, &s, &interior(h, z, 40), &PSplineOptions::default())
+}
+
+fn tanh_stats(noise: f64, seed: u64) -> Stats {
+    let (h, z) = TANH_BOX;
+    let s = sample(&Tanh, Geometry::Planar, h, z, 0.01, noise, seed);
+    compare(&Tanh, &s, &interior(h, z, 40), &PSplineOptions::default())
+}
+
+/// Issue 12's accuracy targets, noise-free, grid spacing 0.01: theta within
+/// 2e-3 rad, kappa1 and kappa3 within 2 % of max(1, |kappa|) in the zone
+/// (0.1 <= omega <= 0.9, away from the masked edge band).
+#[test]
+fn noise_free_samples_give_the_exact_frame() {
+    for (name, st) in [("erfc", erfc_stats(0.0, 1)), ("tanh", tanh_stats(0.0, 1))] {
+        assert!(
+            st.theta.len() > 200,
+            "{name}: only {} zone points",
+            st.theta.len()
+        );
+        assert!(max(&st.theta) < 2e-3, "{name}: theta {:e}", max(&st.theta));
+        assert!(max(&st.k1) < 0.02, "{name}: kappa1 {:e}", max(&st.k1));
+        assert!(max(&st.k3) < 0.02, "{name}: kappa3 {:e}", max(&st.k3));
+    }
+}
+
+/// With 0.5 % noise: theta within 0.03 rad, median kappa1 error below 0.25,
+/// and the 2-sigma bands covering the truth at >= 75 % of the zone's
+/// (theta, kappa1, kappa3) values, on three noise seeds each.
+#[test]
+fn noisy_samples_within_targets_and_bands_cover_the_truth() {
+    let mut covers = vec![];
+    for seed in [11, 12, 13] {
+        for (name, st) in [
+            ("erfc", erfc_stats(0.005, seed)),
+            ("tanh", tanh_stats(0.005, seed)),
+        ] {
+            assert!(
+                st.theta.len() > 200,
+                "{name}/{seed}: {} points",
+                st.theta.len()
+            );
+            assert!(
+                max(&st.theta) < 0.03,
+                "{name}/{seed}: theta {:e}",
+                max(&st.theta)
+            );
+            assert!(
+                median(&st.k1) < 0.25,
+                "{name}/{seed}: kappa1 median {:e}",
+                median(&st.k1)
+            );
+            let cover = st.covered as f64 / st.values as f64;
+            assert!(cover >= 0.75, "{name}/{seed}: coverage {cover}");
+            // Calibrated, not vacuous: bands that covered everything would
+            // say nothing. (Nominal 2-sigma coverage is 95 %.)
+            assert!(
+                cover < 0.99,
+                "{name}/{seed}: coverage {cover}: bands too wide"
+            );
+            covers.push(cover);
+        }
+    }
+    let mean = covers.iter().sum::<f64>() / covers.len() as f64;
+    assert!(
+        (0.85..=0.98).contains(&mean),
+        "mean coverage {mean} (nominal 0.95)"
+    );
+}
+
+/// The noise estimate recovers the noise that was added.
+#[test]
+fn the_noise_estimate_is_the_noise_added() {
+    for sigma in [0.002, 0.005, 0.02] {
+        let (h, z) = ERFC_BOX;
+        let s = sample(&Erfc, Geometry::Axisymmetric, h, z, 0.01, sigma, 5);
+        let f = SampledField::fit(&s, &PSplineOptions::default()).unwrap();
+        let est = f.spline().noise;
+        assert!(
+            (est / sigma - 1.0).abs() < 0.05,
+            "sigma {sigma}: estimated {est}"
+        );
+    }
+}
+
+/// Outside the data, near its edge and in the tails the frame is undefined
+/// with the reason; inside the zone it is defined.
+#[test]
+fn masked_regions_say_why() {
+    let (h, z) = ERFC_BOX;
+    let s = sample(&Erfc, Geometry::Axisymmetric, h, z, 0.01, 0.005, 3);
+    let fol = SampledFoliation::new(SampledField::fit(&s, &PSplineOptions::default()).unwrap());
+    use shearfree::error::Undefined;
+    let at = |r, z| ShearFreeFrame::at(Geometry::Axisymmetric, &fol, r, z);
+    assert!(at(0.95, 0.3).is_ok());
+    assert!(matches!(at(1.5, 0.3), Err(Undefined::OutsideData { .. })));
+    assert!(matches!(
+        at(0.95, 0.595),
+        Err(Undefined::NearDataEdge { .. })
+    ));
+    // Far outside the zone omega is 0 within noise.
+    assert!(
+        matches!(at(1.15, 0.1), Err(Undefined::BelowNoise { .. })),
+        "{:?}",
+        at(1.15, 0.1)
+    );
+}

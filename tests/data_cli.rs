@@ -1,0 +1,219 @@
+//! `--data` and `shearfree fit` as the command line runs them: the formats
+//! the common writers produce, every bad-input case with its exit status,
+//! and `check --data` against `check --omega` of the generating formula.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_shearfree"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+/// A file in a fresh per-test directory.
+fn write(test: &str, name: &str, text: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("shearfree-{}-{test}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const OMEGA: &str = "0.5*erfc((r - (1 - z^2.5))/(0.05 + 0.05*z))";
+
+fn omega(r: f64, z: f64) -> f64 {
+    0.5 * libm::erfc((r - (1.0 - z.powf(2.5))) / (0.05 + 0.05 * z))
+}
+
+/// The noise-free erfc zone on r = 0.6..1.2, z = 0..0.6, spacing 0.01, in
+/// the given layout: `csv` (r,z,omega), `numpy` (savetxt with `# r z omega`),
+/// `pandas` (index column), `tsv`, `vphi` (r,z,v_phi = omega r).
+fn table(layout: &str) -> String {
+    let mut s = match layout {
+        "csv" => "# the zone\nr,z,omega\n".to_string(),
+        "numpy" => "# r z omega\n".to_string(),
+        "pandas" => ",r,z,omega\n".to_string(),
+        "tsv" => "r\tz\tomega\n".to_string(),
+        "vphi" => "r,z,v_phi\n".to_string(),
+        _ => unreachable!(),
+    };
+    let mut k = 0;
+    for i in 0..=60 {
+        for j in 0..=60 {
+            let (r, z) = (0.6 + 0.01 * i as f64, 0.01 * j as f64);
+            let w = omega(r, z);
+            let line = match layout {
+                "csv" => format!("{r},{z},{w}\n"),
+                "numpy" => format!("{r:.18e} {z:.18e} {w:.18e}\n"),
+                "pandas" => format!("{k},{r},{z},{w}\n"),
+                "tsv" => format!("{r}\t{z}\t{w}\n"),
+                "vphi" => format!("{r},{z},{}\n", w * r),
+                _ => unreachable!(),
+            };
+            s.push_str(&line);
+            k += 1;
+        }
+    }
+    s
+}
+
+const POINTS: [&str; 4] = ["0.95,0.3", "0.9,0.45", "0.99,0.15", "0.85,0.5"];
+
+fn check(args: &[&str]) -> serde_json::Value {
+    let mut a = vec!["check", "--json"];
+    for p in &POINTS {
+        a.extend(["--at", p]);
+    }
+    a.extend(args);
+    let o = run(&a);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    json(&o)
+}
+
+/// Every layout gives the same frame as the formula, to issue 12's accuracy
+/// (theta 2e-3, kappa 2 % of max(1, |kappa|)), and the verdict AGREE.
+#[test]
+fn check_data_agrees_with_check_omega_in_every_layout() {
+    let exact = check(&["--omega", OMEGA]);
+    for layout in ["csv", "numpy", "pandas", "tsv", "vphi"] {
+        let f = write("layouts", &format!("{layout}.txt"), &table(layout));
+        let d = check(&["--data", f.to_str().unwrap()]);
+        assert_eq!(d["summary"]["agree"], true, "{layout}");
+        for (a, b) in d["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(exact["points"].as_array().unwrap())
+        {
+            let t = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+            assert!(
+                (t(a, "theta") - t(b, "theta")).abs() < 2e-3,
+                "{layout}: {a} {b}"
+            );
+            for k in ["kappa1", "kappa3"] {
+                let tol = 0.02 * t(b, k).abs().max(1.0);
+                assert!(
+                    (t(a, k) - t(b, k)).abs() < tol,
+                    "{layout} {k}: {} {}",
+                    t(a, k),
+                    t(b, k)
+                );
+            }
+            assert!(a["uncertainty"]["theta"].as_f64().unwrap() >= 0.0, "{a}");
+        }
+    }
+}
+
+fn fails(test: &str, text: &str, extra: &[&str], needle: &str) {
+    let f = write(test, "bad.csv", text);
+    let mut a = vec!["check", "--data", f.to_str().unwrap(), "--at", "0.9,0.3"];
+    a.extend(extra);
+    let o = run(&a);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{test}: {err}");
+    assert!(o.stdout.is_empty(), "{test}");
+    assert!(err.contains(needle), "{test}: `{needle}` not in: {err}");
+}
+
+#[test]
+fn bad_data_is_an_error_that_says_where() {
+    let good = table("csv");
+    fails(
+        "column",
+        "r,z,w\n1,2,3\n",
+        &[],
+        "no column `omega`, `v_phi` or `v`",
+    );
+    fails("named", &good, &["--column", "speed"], "no column `speed`");
+    fails("coords", "x,z,omega\n1,2,3\n", &[], "no column `r`");
+    let dup = format!("{good}0.6,0.0,0.5\n");
+    fails("duplicate", &dup, &[], "appears twice");
+    let mut lines: Vec<String> = good.lines().map(String::from).collect();
+    lines[5] = "0.6,0.03,nan".into();
+    fails("nan", &(lines.join("\n") + "\n"), &[], "line(s) 6");
+    fails("one row", "r,z,omega\n0.9,0.3,0.5\n", &[], "single point");
+    let flat: String = good
+        .lines()
+        .map(|l| match l.rsplit_once(',') {
+            Some((a, _)) if !l.starts_with('#') && !l.starts_with('r') => format!("{a},0.5\n"),
+            _ => format!("{l}\n"),
+        })
+        .collect();
+    fails("constant", &flat, &[], "constant has no level sets");
+    let mut scattered: Vec<String> = good.lines().map(String::from).collect();
+    scattered.remove(100);
+    fails(
+        "scattered",
+        &(scattered.join("\n") + "\n"),
+        &[],
+        "do not form a full grid",
+    );
+    fails(
+        "garbage",
+        "r,z,omega\n1,2,three\n",
+        &[],
+        "`three` is not a number",
+    );
+    fails(
+        "small",
+        "r,z,omega\n0.1,0.1,1\n0.2,0.1,2\n0.1,0.2,3\n0.2,0.2,4\n",
+        &[],
+        "grid lines along h",
+    );
+    fails("segments", &good, &["--segments", "0,10"], "--segments");
+    fails("smoothing", &good, &["--smoothing=-1"], "--smoothing");
+    let o = run(&["check", "--data", "/nonexistent/x.csv", "--at", "0.9,0.3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cannot read"));
+}
+
+#[test]
+fn fit_reports_the_noise_and_writes_its_files() {
+    // 1 % noise from a fixed sequence.
+    let mut rng = shearfree::numerics::rng::SplitMix64(9);
+    let mut s = "r,z,omega\n".to_string();
+    for i in 0..=60 {
+        for j in 0..=60 {
+            let (r, z) = (0.6 + 0.01 * i as f64, 0.01 * j as f64);
+            s.push_str(&format!("{r},{z},{}\n", omega(r, z) + 0.01 * rng.normal()));
+        }
+    }
+    let f = write("fit", "noisy.csv", &s);
+    let csv = f.with_file_name("nodes.csv");
+    let svg = f.with_file_name("fit.svg");
+    let o = run(&[
+        "fit",
+        "--data",
+        f.to_str().unwrap(),
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&o);
+    let noise = v["summary"]["noise"].as_f64().unwrap();
+    assert!((noise / 0.01 - 1.0).abs() < 0.05, "noise {noise}");
+    assert_eq!(v["summary"]["grid"], serde_json::json!([61, 61]));
+    let nodes = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(nodes.lines().count(), 1 + 61 * 61);
+    assert!(nodes.starts_with("r,z,data,fitted,status,theta,theta_std"));
+    assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+}
