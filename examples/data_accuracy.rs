@@ -1,0 +1,129 @@
+//! Accuracy of frames from sampled data against the exact foliation, over
+//! grid spacing and noise, for two synthetic zones (docs/data.md):
+//! erfc: omega = 1/2 erfc((r - (1 - z^2.5)) / (0.05 + 0.05 z)), axisymmetric,
+//!       r in [0.6, 1.2], z in [0, 0.6];
+//! tanh: omega = (1 + tanh((x - z^2/2) / (0.06 + 0.1 z))) / 2, planar,
+//!       x in [-0.4, 0.6], z in [0, 0.6].
+//! Errors are taken over a 40 x 40 interior lattice where 0.1 <= omega <= 0.9
+//! and the frame is defined; kappa errors relative to max(1, |kappa|);
+//! "2-sigma" is the fraction of (theta, kappa1, kappa3) values whose error is
+//! within twice the reported standard deviation. Noise: Gaussian, seed 7.
+//!
+//! Run: `cargo run --release --example data_accuracy`.
+
+use shearfree::ad::special::{erfc, powf};
+use shearfree::ad::DualF64;
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::kernel::uncertainty::frame_std;
+use shearfree::model::field::ScalarField;
+use shearfree::model::foliation::LevelSet;
+use shearfree::model::geometry::Geometry;
+use shearfree::model::sampled::{SampledField, SampledFoliation};
+use shearfree::model::table::GridSamples;
+use shearfree::numerics::pspline::PSplineOptions;
+use shearfree::numerics::rng::SplitMix64;
+use std::time::Instant;
+
+struct Erfc;
+impl ScalarField for Erfc {
+    fn value<D: DualF64>(&self, r: D, z: D) -> D {
+        erfc((r - (-powf(z, 2.5) + 1.0)) / (z * 0.05 + 0.05)) * 0.5
+    }
+}
+struct Tanh;
+impl ScalarField for Tanh {
+    fn value<D: DualF64>(&self, x: D, z: D) -> D {
+        (((x - z * z * 0.5) / (z * 0.1 + 0.06)).tanh() + 1.0) * 0.5
+    }
+}
+
+fn wrap(d: f64) -> f64 {
+    (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2]) {
+    for step in [0.005, 0.01, 0.02, 0.05] {
+        for noise in [0.0, 0.005, 0.02] {
+            let nh = ((h[1] - h[0]) / step).round() as usize + 1;
+            let nz = ((z[1] - z[0]) / step).round() as usize + 1;
+            let hs: Vec<f64> = (0..nh).map(|i| h[0] + step * i as f64).collect();
+            let zs: Vec<f64> = (0..nz).map(|j| z[0] + step * j as f64).collect();
+            let mut rng = SplitMix64(7);
+            let mut omega = Vec::new();
+            for &a in &hs {
+                for &b in &zs {
+                    omega.push(f.value(a, b) + noise * rng.normal());
+                }
+            }
+            let s = GridSamples { geometry: g, h: hs, z: zs, omega, source: name.into() };
+            let t0 = Instant::now();
+            let field = match SampledField::fit(&s, &PSplineOptions::default()) {
+                Ok(f) => f,
+                Err(e) => {
+                    println!("{name:5} {step:6} {noise:6}  fit failed: {e}");
+                    continue;
+                }
+            };
+            let fit_ms = t0.elapsed().as_secs_f64() * 1e3;
+            let fol = SampledFoliation::new(field);
+            let ex = LevelSet(f);
+            let (mut et, mut e1, mut e3, mut n, mut cov, mut vals) = (vec![], vec![], vec![], 0, 0, 0);
+            let mut masked = 0;
+            let t1 = Instant::now();
+            for i in 0..40 {
+                for j in 0..40 {
+                    let p = [
+                        h[0] + (h[1] - h[0]) * (i as f64 + 0.5) / 40.0,
+                        z[0] + (z[1] - z[0]) * (j as f64 + 0.5) / 40.0,
+                    ];
+                    let w = f.value(p[0], p[1]);
+                    if !(0.1..=0.9).contains(&w) {
+                        continue;
+                    }
+                    n += 1;
+                    let (Ok(a), Ok(b), Ok(sd)) = (
+                        ShearFreeFrame::at(g, &fol, p[0], p[1]),
+                        ShearFreeFrame::at(g, &ex, p[0], p[1]),
+                        frame_std(&fol, p[0], p[1]),
+                    ) else {
+                        masked += 1;
+                        continue;
+                    };
+                    let d = [
+                        wrap(a.theta - b.theta).abs(),
+                        (a.kappa1 - b.kappa1).abs(),
+                        (a.kappa3 - b.kappa3).abs(),
+                    ];
+                    et.push(d[0]);
+                    e1.push(d[1] / b.kappa1.abs().max(1.0));
+                    e3.push(d[2] / b.kappa3.abs().max(1.0));
+                    for (d, s) in d.iter().zip([sd.theta, sd.kappa1, sd.kappa3]) {
+                        vals += 1;
+                        cov += usize::from(*d <= 2.0 * s);
+                    }
+                }
+            }
+            let eval_us = t1.elapsed().as_secs_f64() * 1e6 / (n.max(1) as f64);
+            let stat = |v: &mut Vec<f64>| {
+                v.sort_by(f64::total_cmp);
+                if v.is_empty() {
+                    (f64::NAN, f64::NAN)
+                } else {
+                    (v[v.len() / 2], v[v.len() - 1])
+                }
+            };
+            let ((mt, xt), (m1, x1), (m3, x3)) = (stat(&mut et), stat(&mut e1), stat(&mut e3));
+            println!(
+                "{name:5} {step:6} {noise:6} {:5}/{n:<4} {mt:9.1e} {xt:9.1e} {m1:9.1e} {x1:9.1e} {m3:9.1e} {x3:9.1e} {:6.1}% {fit_ms:8.1} {eval_us:8.1}",
+                n - masked,
+                100.0 * cov as f64 / vals.max(1) as f64
+            );
+        }
+    }
+}
+
+fn main() {
+    println!("zone  step   noise  defined    theta med   max     kappa1 med  max     kappa3 med  max     2-sigma  fit ms  us/point");
+    study("erfc", &Erfc, Geometry::Axisymmetric, [0.6, 1.2], [0.0, 0.6]);
+    study("tanh", &Tanh, Geometry::Planar, [-0.4, 0.6], [0.0, 0.6]);
+}
