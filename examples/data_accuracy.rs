@@ -55,7 +55,13 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
                     omega.push(f.value(a, b) + noise * rng.normal());
                 }
             }
-            let s = GridSamples { geometry: g, h: hs, z: zs, omega, source: name.into() };
+            let s = GridSamples {
+                geometry: g,
+                h: hs,
+                z: zs,
+                omega,
+                source: name.into(),
+            };
             let t0 = Instant::now();
             let field = match SampledField::fit(&s, &PSplineOptions::default()) {
                 Ok(f) => f,
@@ -67,7 +73,8 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
             let fit_ms = t0.elapsed().as_secs_f64() * 1e3;
             let fol = SampledFoliation::new(field);
             let ex = LevelSet(f);
-            let (mut et, mut e1, mut e3, mut n, mut cov, mut vals) = (vec![], vec![], vec![], 0, 0, 0);
+            let (mut et, mut e1, mut e3, mut n, mut cov, mut vals) =
+                (vec![], vec![], vec![], 0, 0, 0);
             let mut masked = 0;
             let t1 = Instant::now();
             for i in 0..40 {
@@ -124,6 +131,12 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
 
 fn main() {
     println!("zone  step   noise  defined    theta med   max     kappa1 med  max     kappa3 med  max     2-sigma  fit ms  us/point");
-    study("erfc", &Erfc, Geometry::Axisymmetric, [0.6, 1.2], [0.0, 0.6]);
+    study(
+        "erfc",
+        &Erfc,
+        Geometry::Axisymmetric,
+        [0.6, 1.2],
+        [0.0, 0.6],
+    );
     study("tanh", &Tanh, Geometry::Planar, [-0.4, 0.6], [0.0, 0.6]);
 }

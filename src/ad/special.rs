@@ -117,8 +117,16 @@ mod tests {
         assert_eq!((p.re, p.v1, p.v2), (0.0, 0.0, 0.0));
         let z3 = Dual3_64::from_re(0.0).derivative();
         assert!(!powf(z3, 2.5).v3.is_finite());
-        // Integers are polynomials: z^2 at 0 has second derivative 2.
+        // Integers are polynomials: z^2 at 0 has second derivative 2, z^3
+        // third derivative 6, z^1 first derivative 1, z^0 is 1.
         assert_eq!(powf(z, 2.0).v2, 2.0);
+        let p3 = powf(z3, 3.0);
+        assert_eq!((p3.re, p3.v1, p3.v2, p3.v3), (0.0, 0.0, 0.0, 6.0));
+        let p1 = powf(z3, 1.0);
+        assert_eq!((p1.re, p1.v1, p1.v2, p1.v3), (0.0, 1.0, 0.0, 0.0));
+        assert_eq!(powf(z3, 0.0).re, 1.0);
+        // A negative integer power diverges at 0.
+        assert!(!powf(z, -2.0).re.is_finite());
         // Away from 0 it is num-dual's powf.
         let y = Dual2_64::from_re(0.7).derivative();
         assert_eq!(powf(y, 2.5), y.powf(2.5));

@@ -220,6 +220,18 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
         .par_iter()
         .map(|p| check_point(geometry, foliation, stress, p[0], p[1], tol))
         .collect();
+    let summary = summarise(&points, tol);
+    Ok(CheckReport {
+        geometry,
+        points,
+        summary,
+    })
+}
+
+/// The summary and verdict of checked points against `tol`: AGREE needs at
+/// least one point, none undefined, none ill-conditioned, and every
+/// point's disagreement within tol (a NaN fails).
+pub fn summarise(points: &[PointCheck], tol: f64) -> CheckSummary {
     let mut summary = CheckSummary {
         points: points.len(),
         undefined: 0,
@@ -233,7 +245,7 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
         agree: false,
     };
     let mut all_within = true;
-    for p in &points {
+    for p in points {
         match &p.outcome {
             Outcome::Ok(v) => {
                 // `!(x <= tol)` latches NaN as a failure.
@@ -260,11 +272,7 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
         && summary.ill_conditioned == 0
         && all_within
         && summary.max_rel_disagreement <= tol;
-    Ok(CheckReport {
-        geometry,
-        points,
-        summary,
-    })
+    summary
 }
 
 #[cfg(test)]
@@ -281,5 +289,84 @@ mod tests {
         let (rel, _, ill) = compare([good, good, good], [1.0; 3], 1e-10);
         assert_eq!(rel, [0.0; 3]);
         assert!(!ill);
+    }
+
+    fn sample(h: f64, rel: f64, ill: bool) -> PointCheck {
+        use crate::model::foliation::LevelSet;
+        use crate::model::stress::FormulaStress;
+        let g = Geometry::Planar;
+        let fol = LevelSet(crate::scalar_field!(|x, z| z - x * x * 0.3));
+        let stress =
+            FormulaStress::from_formulas(g, None, None, None, &crate::expr::Params::new()).unwrap();
+        let mut p = check_point(g, &fol, &stress, h, 0.4, 1e-10);
+        if let Outcome::Ok(v) = &mut p.outcome {
+            v.rel_disagreement = rel;
+            v.ill_conditioned = ill;
+            v.digits_lost = [h, 0.0, 0.0];
+        }
+        p
+    }
+
+    #[test]
+    fn the_summary_counts_each_kind_of_point() {
+        let tol = 1e-10;
+        let good = [sample(0.1, 1e-12, false), sample(0.2, 3e-11, false)];
+        let s = summarise(&good, tol);
+        assert!(s.agree);
+        assert_eq!(
+            (s.points, s.undefined, s.ill_conditioned, s.disagreeing),
+            (2, 0, 0, 0)
+        );
+        assert_eq!(s.worst_point, Some([0.2, 0.4]));
+        assert_eq!(s.max_rel_disagreement, 3e-11);
+        assert_eq!(s.max_digits_lost, 0.2);
+        // The worst point is the largest, whatever the order.
+        let s = summarise(&[sample(0.2, 3e-11, false), sample(0.1, 1e-12, false)], tol);
+        assert_eq!(s.worst_point, Some([0.2, 0.4]));
+
+        let mixed = [
+            sample(0.1, 1e-12, false),
+            sample(0.2, 1e-3, false),
+            sample(0.3, 1e-5, true),
+            sample(0.4, f64::NAN, false),
+        ];
+        let s = summarise(&mixed, tol);
+        assert!(!s.agree);
+        assert_eq!((s.ill_conditioned, s.disagreeing), (1, 2));
+        assert_eq!(s.worst_point, Some([0.2, 0.4]));
+        assert_eq!(s.max_digits_lost, 0.4);
+        // One disagreeing point alone is enough to fail, even if the largest
+        // relative figure is within tol (a NaN).
+        let s = summarise(
+            &[sample(0.1, 1e-12, false), sample(0.4, f64::NAN, false)],
+            tol,
+        );
+        assert!(!s.agree);
+        assert_eq!(s.disagreeing, 1);
+        assert!(!summarise(&[], tol).agree);
+    }
+
+    #[test]
+    fn the_comparison_is_scale_free_and_reports_no_digits_lost_without_cancellation() {
+        let a = [0.5, 0.0, -0.25];
+        let b = [0.5 + 2f64.powi(-45), 0.0, -0.25];
+        let (rel1, lost1, ill1) = compare([a, a, b], [0.5, 0.0, 0.25], 1e-10);
+        let k = 2f64.powi(20); // exact scaling
+        let sc = |v: [f64; 3]| v.map(|x| x * k);
+        let (rel2, lost2, ill2) = compare([sc(a), sc(a), sc(b)], [0.5 * k, 0.0, 0.25 * k], 1e-10);
+        assert!(!ill1 && !ill2);
+        for c in 0..3 {
+            assert!(
+                (rel1[c] - rel2[c]).abs() <= 1e-12 * rel1[c].abs().max(1e-30),
+                "{rel1:?} {rel2:?}"
+            );
+            assert!(lost1[c] == 0.0 && lost2[c] == 0.0, "{lost1:?} {lost2:?}");
+        }
+        // A component whose terms cancel from 1e4 to 1: four digits lost.
+        let (_, lost, ill) = compare([[1.0, 0.0, 0.0]; 3], [1e4, 0.0, 0.0], 1e-10);
+        assert!((lost[0] - 4.0).abs() < 1e-12 && !ill, "{lost:?}");
+        // Cancellation beyond what tol can resolve is ill-conditioned.
+        let (_, _, ill) = compare([[1.0, 0.0, 0.0]; 3], [1e9, 0.0, 0.0], 1e-10);
+        assert!(ill);
     }
 }

@@ -1,0 +1,155 @@
+//! The kernel's guards and summaries, pinned down value by value: each test
+//! here was written for a mutant that cargo-mutants showed the rest of the
+//! suite would not notice (docs/reliability.md, "Mutation testing").
+
+mod common;
+use common::*;
+use shearfree::error::Undefined;
+use shearfree::kernel::divergence::{
+    div_closed_form, div_frame, div_frame_with_scale, frame_and_stress,
+};
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::kernel::outcome::Outcome;
+use shearfree::kernel::residual::{residual_with, run_residual};
+use shearfree::model::constitutive::Constitutive;
+use shearfree::model::foliation::{AngleField, LevelSet};
+use shearfree::model::geometry::Geometry;
+use shearfree::scalar_field;
+
+#[test]
+fn a_point_with_one_non_finite_coordinate_is_rejected() {
+    for g in [Geometry::Planar, Geometry::Axisymmetric] {
+        for p in [
+            [f64::NAN, 0.5],
+            [0.5, f64::NAN],
+            [0.5, f64::INFINITY],
+            [f64::INFINITY, 0.5],
+        ] {
+            let e = ShearFreeFrame::check_point(g, p[0], p[1]).unwrap_err();
+            assert!(
+                matches!(e, Undefined::NonFinite { what: "the point" }),
+                "{p:?}: {e:?}"
+            );
+        }
+    }
+}
+
+/// theta = sqrt(z) + 0.1 x at z = 0: d_z theta is infinite, d_x theta is
+/// fine. One infinite gradient component must make the frame and the
+/// residual undefined.
+#[test]
+fn one_infinite_component_of_grad_theta_is_undefined() {
+    let fol = AngleField(scalar_field!(|x, z| z.sqrt() + x * 0.1));
+    let e = ShearFreeFrame::at(Geometry::Planar, &fol, 0.3, 0.0).unwrap_err();
+    assert!(
+        matches!(e, Undefined::NonFinite { what: "grad theta" }),
+        "{e:?}"
+    );
+    let law = Constitutive::constant_mu(0.4, 1.0, 1.0);
+    let e = residual_with(Geometry::Planar, &fol, &law, law.body, 0.3, 0.0).unwrap_err();
+    assert!(matches!(e, Undefined::NonFinite { .. }), "{e:?}");
+    // The same field in x: d_x theta infinite, d_z theta fine.
+    let fol = AngleField(scalar_field!(|x, z| x.sqrt() + z * 0.1));
+    let e = ShearFreeFrame::at(Geometry::Planar, &fol, 0.0, 0.3).unwrap_err();
+    assert!(
+        matches!(e, Undefined::NonFinite { what: "grad theta" }),
+        "{e:?}"
+    );
+    let e = residual_with(Geometry::Planar, &fol, &law, law.body, 0.0, 0.3).unwrap_err();
+    assert!(matches!(e, Undefined::NonFinite { .. }), "{e:?}");
+}
+
+/// omega = z + sqrt(x) sqrt(x) at x = 0: the value is 0, d_x omega is
+/// 0 * inf = NaN, d_z omega = 1. The NaN component must be reported as such,
+/// not hidden by f64::max in the scale.
+#[test]
+fn a_nan_gradient_component_is_named() {
+    let a = LevelSet(scalar_field!(|x, z| z + x.sqrt() * x.sqrt()));
+    let b = LevelSet(scalar_field!(|x, z| x + z.sqrt() * z.sqrt()));
+    for e in [
+        ShearFreeFrame::at(Geometry::Planar, &a, 0.0, 0.3).unwrap_err(),
+        ShearFreeFrame::at(Geometry::Planar, &b, 0.3, 0.0).unwrap_err(),
+    ] {
+        assert!(
+            matches!(e, Undefined::NonFinite { what: "grad omega" }),
+            "{e:?}"
+        );
+    }
+}
+
+#[test]
+fn the_moving_frame_divergence_is_eq18_for_the_sfs_stress() {
+    let g = Geometry::Axisymmetric;
+    let fol = foliation("omega", "exp(-r^2/(0.1 + z))", g);
+    let stress = default_stress(g);
+    let (frame, jet) = frame_and_stress(g, &fol, &stress, 0.7, 0.3).unwrap();
+    let a = div_frame(&frame, &jet);
+    let (b, scale) = div_frame_with_scale(&frame, &jet);
+    let c = div_closed_form(&frame, &jet);
+    for k in 0..3 {
+        assert_eq!(a[k], b[k]);
+        assert!(scale[k] >= a[k].abs());
+        assert!(
+            (a[k] - c[k]).abs() <= 1e-13 * scale[k].max(1.0),
+            "{a:?} {c:?}"
+        );
+    }
+    assert!(a.iter().any(|v| v.abs() > 0.1), "{a:?}");
+}
+
+/// The residual's relative figure is |R| / (rho g) for any rho g, and the
+/// summary is computed from the points it summarises.
+#[test]
+fn residual_summary_and_relative_figure_follow_from_the_points() {
+    let g = Geometry::Axisymmetric;
+    let fol = foliation("omega", "0.5*erfc((r - 1 + z^2.5)/0.08)", g);
+    let law = Constitutive::constant_mu(0.4, 0.6, 2.5);
+    let pts = [
+        [0.9, 0.3],
+        [0.95, 0.2],
+        [0.99, 0.1],
+        [-1.0, 0.2],
+        [1.0, 0.4],
+    ];
+    let rep = run_residual(g, &fol, &law, &pts);
+    let vals: Vec<_> = rep
+        .points
+        .iter()
+        .filter_map(|p| p.outcome.values())
+        .collect();
+    assert_eq!(vals.len(), 4);
+    assert!(rep.points[3].outcome.values().is_none());
+    assert!(matches!(rep.points[0].outcome, Outcome::Ok(_)));
+    for v in &vals {
+        assert_eq!(v.relative, Some(v.norm / 2.5));
+    }
+    let s = &rep.summary;
+    assert_eq!((s.points, s.undefined), (5, 1));
+    let rms = (vals.iter().map(|v| v.norm * v.norm).sum::<f64>() / 4.0).sqrt();
+    assert!((s.rms - rms).abs() <= 1e-15 * rms, "{} {rms}", s.rms);
+    let (iw, worst) = vals
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.norm.total_cmp(&b.1.norm))
+        .unwrap();
+    assert_eq!(s.max, worst.norm);
+    assert_eq!(s.max_relative, worst.relative);
+    let defined: Vec<[f64; 2]> = rep
+        .points
+        .iter()
+        .filter(|p| p.outcome.values().is_some())
+        .map(|p| p.coords)
+        .collect();
+    assert_eq!(s.worst_point, Some(defined[iw]));
+    for k in 0..3 {
+        let m = vals.iter().map(|v| v.residual[k].abs()).fold(0.0, f64::max);
+        assert_eq!(s.max_component[k], m);
+    }
+    // The worst point is the largest whatever the order of the points.
+    let mut rev = pts;
+    rev.reverse();
+    assert_eq!(
+        run_residual(g, &fol, &law, &rev).summary.worst_point,
+        s.worst_point
+    );
+}
