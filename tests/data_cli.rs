@@ -217,3 +217,48 @@ fn fit_reports_the_noise_and_writes_its_files() {
     assert!(nodes.starts_with("r,z,data,fitted,status,theta,theta_std"));
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 }
+
+/// A scene file can take its foliation from data (`[foliation] data = ...`,
+/// relative to the scene file); the derivation's checks then run on the
+/// fitted field.
+#[test]
+fn scene_files_take_data() {
+    let f = write("scene", "zone.csv", &table("csv"));
+    let scene = f.with_file_name("eq18-data.toml");
+    std::fs::write(
+        &scene,
+        r#"title = "eq. (18) on a fitted field"
+reference = ["eq:euler"]
+geometry = "axisymmetric"
+grid = "0.88:0.98:4,0.25:0.4:4"
+conclusion = "eq. (18) holds for the fitted sheets."
+
+[foliation]
+data = "zone.csv"
+
+[stress]
+pp = "1.3 + 0.2*r - 0.4*z^2"
+p = "1 + 0.5*z - 0.3*r*z + 0.2*r^2"
+tau = "0.4 - 0.1*r + 0.25*z*r"
+
+[[check]]
+kind = "divergence"
+tol = 1e-10
+"#,
+    )
+    .unwrap();
+    let o = run(&["derive", scene.to_str().unwrap()]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("PASS"), "{out}");
+    // A missing data file is an error naming the key.
+    let bad = f.with_file_name("missing.toml");
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string(&scene).unwrap().replace("zone.csv", "nope.csv"),
+    )
+    .unwrap();
+    let o = run(&["derive", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("key `foliation.data`"));
+}

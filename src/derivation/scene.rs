@@ -16,10 +16,15 @@ use toml::Spanned;
 /// Largest scene file read, in bytes.
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 
-/// The foliation section: exactly one of `omega`, `theta`, `family`.
+/// The foliation section: exactly one of `omega`, `theta`, `family`, `data`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FoliationSection {
+    /// A data file of omega samples (docs/data.md), relative to the scene
+    /// file's directory; fitted with the default P-spline options.
+    pub data: Option<Spanned<String>>,
+    /// With `data`: the column holding the level function.
+    pub column: Option<String>,
     /// Level function of the scene coordinates.
     pub omega: Option<Spanned<String>>,
     /// Angle field.
@@ -288,11 +293,29 @@ impl Scene {
             ("omega", &fol.omega),
             ("theta", &fol.theta),
             ("family", &fol.family),
+            ("data", &fol.data),
         ]
         .into_iter()
         .filter_map(|(k, v)| v.as_ref().map(|v| (k, v)))
         .collect();
         let foliation = match given.as_slice() {
+            [(kind, sp)] if *kind == "data" => {
+                let base = Path::new(name).parent().unwrap_or(Path::new("."));
+                let path = base.join(sp.get_ref());
+                let where_ = format!("{name}:{}: key `foliation.data`", at(sp.span()));
+                let text = std::fs::read_to_string(&path).map_err(|e| {
+                    Error::Invalid(format!("{where_}: cannot read {}: {e}", path.display()))
+                })?;
+                let fol = crate::model::sampled::load_sampled(
+                    &text,
+                    &path.display().to_string(),
+                    geometry,
+                    fol.column.as_deref(),
+                    &crate::numerics::pspline::PSplineOptions::default(),
+                )
+                .map_err(|e| Error::Invalid(format!("{where_}: {e}")))?;
+                FoliationSpec::Data(Box::new(fol))
+            }
             [(kind, sp)] => {
                 let key = format!("foliation.{kind}");
                 let vars: Vec<&str> = if *kind == "family" {
@@ -307,13 +330,13 @@ impl Scene {
             }
             [] => {
                 return Err(Error::Invalid(format!(
-                    "{name}:{}: key `foliation`: give one of `omega`, `theta` or `family`",
+                    "{name}:{}: key `foliation`: give one of `omega`, `theta`, `family` or `data`",
                     at(file.foliation.span())
                 )))
             }
             _ => {
                 return Err(Error::Invalid(format!(
-                    "{name}:{}: key `foliation`: give only one of `omega`, `theta` or `family`",
+                    "{name}:{}: key `foliation`: give only one of `omega`, `theta`, `family` or `data`",
                     at(file.foliation.span())
                 )))
             }
