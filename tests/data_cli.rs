@@ -249,16 +249,127 @@ tol = 1e-10
     .unwrap();
     let o = run(&["derive", scene.to_str().unwrap()]);
     let out = String::from_utf8_lossy(&o.stdout);
-    assert_eq!(o.status.code(), Some(0), "{out}{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{out}{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     assert!(out.contains("PASS"), "{out}");
     // A missing data file is an error naming the key.
     let bad = f.with_file_name("missing.toml");
     std::fs::write(
         &bad,
-        std::fs::read_to_string(&scene).unwrap().replace("zone.csv", "nope.csv"),
+        std::fs::read_to_string(&scene)
+            .unwrap()
+            .replace("zone.csv", "nope.csv"),
     )
     .unwrap();
     let o = run(&["derive", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("key `foliation.data`"));
+}
+
+fn npy_bytes(shape: &[u64], data: &[f64]) -> Vec<u8> {
+    use npyz::WriterBuilder;
+    let mut buf = std::io::Cursor::new(Vec::new());
+    {
+        let mut w = npyz::WriteOptions::<f64>::new()
+            .default_dtype()
+            .shape(shape)
+            .writer(&mut buf)
+            .begin_nd()
+            .unwrap();
+        w.extend(data.iter().copied()).unwrap();
+        w.finish().unwrap();
+    }
+    buf.into_inner()
+}
+
+fn npz_bytes(members: &[(&str, Vec<u8>)], deflate: bool) -> Vec<u8> {
+    use std::io::Write;
+    let mut z = zip::ZipWriter::new(std::io::Cursor::new(Vec::new()));
+    let method = if deflate {
+        zip::CompressionMethod::Deflated
+    } else {
+        zip::CompressionMethod::Stored
+    };
+    let opt = zip::write::SimpleFileOptions::default().compression_method(method);
+    for (name, bytes) in members {
+        z.start_file(format!("{name}.npy"), opt).unwrap();
+        z.write_all(bytes).unwrap();
+    }
+    z.finish().unwrap().into_inner()
+}
+
+/// NumPy files as numpy.save / savez / savez_compressed write them: the same
+/// frame as the text table.
+#[test]
+fn numpy_files_give_the_same_frame_as_text() {
+    let rs: Vec<f64> = (0..=60).map(|i| 0.6 + 0.01 * i as f64).collect();
+    let zs: Vec<f64> = (0..=60).map(|j| 0.01 * j as f64).collect();
+    let mut grid = Vec::new();
+    let mut cols = [vec![], vec![], vec![]];
+    let mut rows = Vec::new();
+    for &r in &rs {
+        for &z in &zs {
+            grid.push(omega(r, z));
+            cols[0].push(r);
+            cols[1].push(z);
+            cols[2].push(omega(r, z));
+            rows.extend([r, z, omega(r, z)]);
+        }
+    }
+    let files = [
+        ("a.npy", npy_bytes(&[61 * 61, 3], &rows)),
+        (
+            "grid.npz",
+            npz_bytes(
+                &[
+                    ("r", npy_bytes(&[61], &rs)),
+                    ("z", npy_bytes(&[61], &zs)),
+                    ("omega", npy_bytes(&[61, 61], &grid)),
+                ],
+                true,
+            ),
+        ),
+        (
+            "cols.npz",
+            npz_bytes(
+                &[
+                    ("r", npy_bytes(&[61 * 61], &cols[0])),
+                    ("z", npy_bytes(&[61 * 61], &cols[1])),
+                    ("omega", npy_bytes(&[61 * 61], &cols[2])),
+                ],
+                false,
+            ),
+        ),
+    ];
+    let text = write("numpy", "zone.csv", &table("csv"));
+    let want = check(&["--data", text.to_str().unwrap()]);
+    for (name, bytes) in files {
+        let p = text.with_file_name(name);
+        std::fs::write(&p, bytes).unwrap();
+        let got = check(&["--data", p.to_str().unwrap()]);
+        for (a, b) in got["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(want["points"].as_array().unwrap())
+        {
+            for k in ["theta", "kappa1", "kappa3"] {
+                let (x, y) = (a[k].as_f64().unwrap(), b[k].as_f64().unwrap());
+                assert!(
+                    (x - y).abs() <= 1e-9 * y.abs().max(1.0),
+                    "{name} {k}: {x} {y}"
+                );
+            }
+        }
+    }
+    // A .npy without the (n, 3) shape is an error that says what to give.
+    let p = text.with_file_name("bad.npy");
+    std::fs::write(&p, npy_bytes(&[61, 61], &grid)).unwrap();
+    let o = run(&["check", "--data", p.to_str().unwrap(), "--at", "0.9,0.3"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("shape (n, 3)"));
 }

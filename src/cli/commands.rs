@@ -425,7 +425,7 @@ pub fn thin_points(v: &mut serde_json::Value, max: usize) {
 }
 
 pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
-    let text = crate::cli::input::read_text(&a.data)?;
+    let table = shearfree::model::table::read_data_file(&a.data, a.geometry)?;
     let opt = crate::cli::input::spline_options(
         a.smoothing.as_deref(),
         a.segments.as_deref(),
@@ -433,7 +433,7 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     )?;
     let name = a.data.display().to_string();
     let (fol, rep) =
-        shearfree::studies::fit::fit_data(&text, &name, a.geometry, a.column.as_deref(), &opt)?;
+        shearfree::studies::fit::fit_table(&table, &name, a.geometry, a.column.as_deref(), &opt)?;
     if let Some(path) = &a.csv {
         write_atomic(path, shearfree::render::csv::fit_csv(&rep).as_bytes())?;
     }

@@ -8,7 +8,8 @@ use crate::cli::args::SceneArgs;
 use shearfree::error::Error;
 use shearfree::model::foliation::FoliationSpec;
 use shearfree::model::points::{check_explicit_point, parse_grid, parse_params, parse_point, Grid};
-use shearfree::model::sampled::load_sampled;
+use shearfree::model::sampled::sampled_from_table;
+use shearfree::model::table::read_data_file;
 use shearfree::numerics::pspline::{Criterion, PSplineOptions};
 
 /// The flag that gives a quantity on the command line.
@@ -122,20 +123,11 @@ fn formula(
 
 /// Read and fit `--data FILE` with the smoothing options.
 pub fn sampled_foliation(a: &SceneArgs, path: &std::path::Path) -> Result<FoliationSpec, Error> {
-    let text = read_text(path)?;
+    let table = read_data_file(path, a.geometry)?;
     let opt = spline_options(a.smoothing.as_deref(), a.segments.as_deref(), None)?;
     let name = path.display().to_string();
-    let fol = load_sampled(&text, &name, a.geometry, a.column.as_deref(), &opt)?;
+    let fol = sampled_from_table(&table, &name, a.geometry, a.column.as_deref(), &opt)?;
     Ok(FoliationSpec::Data(Box::new(fol)))
-}
-
-/// A file's text, or an I/O error naming it.
-pub fn read_text(path: &std::path::Path) -> Result<String, Error> {
-    std::fs::read_to_string(path).map_err(|source| Error::Io {
-        action: "read",
-        path: path.to_path_buf(),
-        source,
-    })
 }
 
 /// P-spline options from `--smoothing`, `--segments` and `--criterion`.

@@ -10,6 +10,8 @@ pub mod constitutive;
 pub mod field;
 pub mod foliation;
 pub mod geometry;
+#[cfg(feature = "npy")]
+pub mod npy;
 pub mod points;
 pub mod sampled;
 pub mod stress;

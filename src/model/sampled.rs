@@ -104,6 +104,17 @@ pub fn load_sampled(
     opt: &PSplineOptions,
 ) -> Result<SampledFoliation> {
     let table = crate::model::table::parse_table(text, name)?;
+    sampled_from_table(&table, name, geometry, column, opt)
+}
+
+/// Take omega from a parsed table (text or NumPy) and fit it.
+pub fn sampled_from_table(
+    table: &crate::model::table::Table,
+    name: &str,
+    geometry: Geometry,
+    column: Option<&str>,
+    opt: &PSplineOptions,
+) -> Result<SampledFoliation> {
     let mut samples = table.grid_samples(geometry, column)?;
     samples.source = format!("{} from {name}", samples.source);
     Ok(SampledFoliation::new(SampledField::fit(&samples, opt)?))

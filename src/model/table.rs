@@ -126,6 +126,33 @@ pub fn parse_table(text: &str, name: &str) -> Result<Table> {
     Ok(Table { names, rows })
 }
 
+/// Read a data file: `.npy`/`.npz` as NumPy arrays (feature `npy`), anything
+/// else as delimited text. Errors name the file.
+pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Table> {
+    let name = path.display().to_string();
+    let io = |source| Error::Io {
+        action: "read",
+        path: path.to_path_buf(),
+        source,
+    };
+    if name.ends_with(".npy") || name.ends_with(".npz") {
+        #[cfg(feature = "npy")]
+        {
+            let bytes = std::fs::read(path).map_err(io)?;
+            return crate::model::npy::read_numpy(&bytes, &name, geometry);
+        }
+        #[cfg(not(feature = "npy"))]
+        {
+            let _ = geometry;
+            return Err(Error::Invalid(format!(
+                "{name}: NumPy files need the `npy` feature of shearfree"
+            )));
+        }
+    }
+    let text = std::fs::read_to_string(path).map_err(io)?;
+    parse_table(&text, &name)
+}
+
 /// Samples of the level function omega on a full rectangular grid.
 #[derive(Clone, Debug, PartialEq)]
 pub struct GridSamples {

@@ -9,7 +9,7 @@ use crate::kernel::uncertainty::frame_std;
 use crate::model::field::ScalarField;
 use crate::model::geometry::Geometry;
 use crate::model::sampled::{SampledField, SampledFoliation};
-use crate::model::table::{parse_table, GridSamples};
+use crate::model::table::{parse_table, GridSamples, Table};
 use crate::numerics::pspline::{Criterion, PSplineOptions};
 
 /// The fit as a whole.
@@ -87,7 +87,7 @@ pub struct FitReport {
     pub nodes: Vec<FitNode>,
 }
 
-/// Read, fit and diagnose a data file (the `--data` path with its report).
+/// Read, fit and diagnose delimited text (the `--data` path with its report).
 pub fn fit_data(
     text: &str,
     name: &str,
@@ -95,7 +95,17 @@ pub fn fit_data(
     column: Option<&str>,
     opt: &PSplineOptions,
 ) -> Result<(SampledFoliation, FitReport)> {
-    let table = parse_table(text, name)?;
+    fit_table(&parse_table(text, name)?, name, geometry, column, opt)
+}
+
+/// Fit and diagnose a parsed table (text or NumPy).
+pub fn fit_table(
+    table: &Table,
+    name: &str,
+    geometry: Geometry,
+    column: Option<&str>,
+    opt: &PSplineOptions,
+) -> Result<(SampledFoliation, FitReport)> {
     let mut samples = table.grid_samples(geometry, column)?;
     samples.source = format!("{} from {name}", samples.source);
     let fol = SampledFoliation::new(SampledField::fit(&samples, opt)?);
