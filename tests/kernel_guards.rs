@@ -153,3 +153,38 @@ fn residual_summary_and_relative_figure_follow_from_the_points() {
         s.worst_point
     );
 }
+
+/// A family h = f(z; A) that counts its evaluations.
+struct Counting<'a> {
+    calls: &'a std::cell::Cell<usize>,
+}
+
+impl shearfree::model::field::ScalarField for Counting<'_> {
+    fn value<D: shearfree::ad::DualF64>(&self, z: D, a: D) -> D {
+        self.calls.set(self.calls.get() + 1);
+        // x = A + 0.3 A^3 + 0.5 z^2: monotone in A, mildly nonlinear.
+        a + a * a * a * 0.3 + z * z * 0.5
+    }
+}
+
+/// The label solve's fast path is Newton: from a fair guess it converges in
+/// a handful of evaluations (the bracketing fallback would also find the
+/// label, but with dozens). Pins the Newton step itself.
+#[test]
+fn the_label_is_found_by_newton_in_few_evaluations() {
+    use shearfree::model::foliation::CurveFamily;
+    let calls = std::cell::Cell::new(0);
+    let mut fam = CurveFamily::new(Counting { calls: &calls });
+    for (h, z, guess) in [(1.2, 0.3, 1.0), (0.4, 0.5, 0.1), (-0.7, 0.2, -0.5)] {
+        fam.guess = guess;
+        calls.set(0);
+        let a = fam.label(h, z).unwrap();
+        let want = h - 0.5 * z * z;
+        assert!((a + 0.3 * a * a * a - want).abs() < 1e-12, "{a}");
+        assert!(
+            calls.get() <= 10,
+            "{} evaluations for ({h}, {z})",
+            calls.get()
+        );
+    }
+}

@@ -334,10 +334,12 @@ impl Scene {
                     at(file.foliation.span())
                 )))
             }
-            _ => return Err(Error::Invalid(format!(
+            _ => {
+                return Err(Error::Invalid(format!(
                 "{name}:{}: key `foliation`: give only one of `omega`, `theta`, `family` or `data`",
                 at(file.foliation.span())
-            ))),
+            )))
+            }
         };
         let stress = file.stress.clone().unwrap_or_default();
         let law = match &stress.mu {
