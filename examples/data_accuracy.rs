@@ -8,6 +8,10 @@
 //! and the frame is defined; kappa errors relative to max(1, |kappa|);
 //! "2-sigma" is the fraction of (theta, kappa1, kappa3) values whose error is
 //! within twice the reported standard deviation. Noise: Gaussian, seed 7.
+//! The peer is what a user without a smoother would write: bicubic
+//! Catmull-Rom interpolation of the samples (C1; its second derivatives,
+//! which the curvatures need, jump between cells), differentiated by the
+//! same AD.
 //!
 //! Run: `cargo run --release --example data_accuracy`.
 
@@ -34,6 +38,42 @@ struct Tanh;
 impl ScalarField for Tanh {
     fn value<D: DualF64>(&self, x: D, z: D) -> D {
         (((x - z * z * 0.5) / (z * 0.1 + 0.06)).tanh() + 1.0) * 0.5
+    }
+}
+
+/// Bicubic Catmull-Rom interpolation on a uniform grid, generic over the
+/// dual types (the naive peer).
+struct CatmullRom<'a> {
+    s: &'a GridSamples,
+    step: f64,
+}
+
+impl ScalarField for CatmullRom<'_> {
+    fn value<D: DualF64>(&self, h: D, z: D) -> D {
+        let (nh, nz) = (self.s.h.len(), self.s.z.len());
+        let th = (h - self.s.h[0]) / self.step;
+        let tz = (z - self.s.z[0]) / self.step;
+        let i = (th.re().floor() as isize).clamp(1, nh as isize - 3) as usize;
+        let j = (tz.re().floor() as isize).clamp(1, nz as isize - 3) as usize;
+        let (u, v) = (th - i as f64, tz - j as f64);
+        // Catmull-Rom weights for p[-1], p[0], p[1], p[2] at local t.
+        let w = |t: D| {
+            let (t2, t3) = (t * t, t * t * t);
+            [
+                (-t3 + t2 * 2.0 - t) * 0.5,
+                (t3 * 3.0 - t2 * 5.0 + 2.0) * 0.5,
+                (-t3 * 3.0 + t2 * 4.0 + t) * 0.5,
+                (t3 - t2) * 0.5,
+            ]
+        };
+        let (wu, wv) = (w(u), w(v));
+        let mut acc = D::zero();
+        for (a, wa) in wu.iter().enumerate() {
+            for (b, wb) in wv.iter().enumerate() {
+                acc += *wa * *wb * self.s.at(i + a - 1, j + b - 1);
+            }
+        }
+        acc
     }
 }
 
@@ -73,6 +113,8 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
             let fit_ms = t0.elapsed().as_secs_f64() * 1e3;
             let fol = SampledFoliation::new(field);
             let ex = LevelSet(f);
+            let peer = LevelSet(CatmullRom { s: &s, step });
+            let (mut pt, mut p1) = (vec![], vec![]);
             let (mut et, mut e1, mut e3, mut n, mut cov, mut vals) =
                 (vec![], vec![], vec![], 0, 0, 0);
             let mut masked = 0;
@@ -101,6 +143,10 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
                         (a.kappa1 - b.kappa1).abs(),
                         (a.kappa3 - b.kappa3).abs(),
                     ];
+                    if let Ok(c) = ShearFreeFrame::at(g, &peer, p[0], p[1]) {
+                        pt.push(wrap(c.theta - b.theta).abs());
+                        p1.push((c.kappa1 - b.kappa1).abs() / b.kappa1.abs().max(1.0));
+                    }
                     et.push(d[0]);
                     e1.push(d[1] / b.kappa1.abs().max(1.0));
                     e3.push(d[2] / b.kappa3.abs().max(1.0));
@@ -120,8 +166,9 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
                 }
             };
             let ((mt, xt), (m1, x1), (m3, x3)) = (stat(&mut et), stat(&mut e1), stat(&mut e3));
+            let ((_, pxt), (pm1, px1)) = (stat(&mut pt), stat(&mut p1));
             println!(
-                "{name:5} {step:6} {noise:6} {:5}/{n:<4} {mt:9.1e} {xt:9.1e} {m1:9.1e} {x1:9.1e} {m3:9.1e} {x3:9.1e} {:6.1}% {fit_ms:8.1} {eval_us:8.1}",
+                "{name:5} {step:6} {noise:6} {:5}/{n:<4} {mt:9.1e} {xt:9.1e} {m1:9.1e} {x1:9.1e} {m3:9.1e} {x3:9.1e} {:6.1}% {fit_ms:8.1} {eval_us:8.1} | {pxt:9.1e} {pm1:9.1e} {px1:9.1e}",
                 n - masked,
                 100.0 * cov as f64 / vals.max(1) as f64
             );
@@ -130,7 +177,7 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
 }
 
 fn main() {
-    println!("zone  step   noise  defined    theta med   max     kappa1 med  max     kappa3 med  max     2-sigma  fit ms  us/point");
+    println!("zone  step   noise  defined    theta med   max     kappa1 med  max     kappa3 med  max     2-sigma  fit ms  us/point | Catmull-Rom: theta max  kappa1 med  max");
     study(
         "erfc",
         &Erfc,
