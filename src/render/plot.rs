@@ -24,7 +24,7 @@ pub fn residual_map_svg(
         .points
         .iter()
         .any(|p| matches!(&p.outcome, Outcome::Ok(v) if v.relative.is_some()));
-    let cells: Vec<([f64; 2], Option<f64>)> = report
+    let cells: Vec<([f64; 2], Option<f64>, bool)> = report
         .points
         .iter()
         .map(|p| {
@@ -32,7 +32,7 @@ pub fn residual_map_svg(
                 Outcome::Ok(v) => Some(v.relative.unwrap_or(v.norm)),
                 Outcome::Undefined { .. } => None,
             };
-            (p.coords, v)
+            (p.coords, v, v.is_none())
         })
         .collect();
     let caption = if relative {
@@ -60,24 +60,21 @@ pub fn fit_map_svg(
     sheets: &[Vec<[f64; 2]>],
 ) -> Result<String> {
     let noise = report.summary.noise;
-    let cells: Vec<([f64; 2], Option<f64>)> = report
+    let cells: Vec<([f64; 2], Option<f64>, bool)> = report
         .nodes
         .iter()
         .map(|n| {
-            let v = (n.status == "ok" && noise > 0.0).then(|| (n.data - n.fitted).abs() / noise);
-            (n.coords, v)
+            let v = (noise > 0.0).then(|| (n.data - n.fitted).abs() / noise);
+            (n.coords, v, n.status != "ok")
         })
         .collect();
-    let title = format!(
-        "P-spline fit of {}: |data - fit|/noise, masked nodes crossed",
-        report.summary.source
-    );
+    let title = "P-spline fit: |data - fit| / noise; x = frame masked (edge, noise)";
     cell_map_svg(
         report.summary.geometry.coordinate_names(),
         grid,
         &cells,
         sheets,
-        &title,
+        title,
         "|data - fit| / noise",
         Scale::Linear(4.0),
     )
@@ -92,13 +89,13 @@ pub enum Scale {
     Linear(f64),
 }
 
-/// A map of one value per grid cell (None: undefined, drawn white with a
-/// grey cross so it cannot be mistaken for a small value), a colour bar, and
-/// curves (sheets) drawn over it.
+/// A map of one value per grid cell (None: drawn white), a grey cross on
+/// the cells flagged (undefined or masked, so that they cannot be mistaken
+/// for small values), a colour bar, and curves (sheets) drawn over it.
 pub fn cell_map_svg(
     [hname, zname]: [&str; 2],
     grid: &Grid,
-    cells: &[([f64; 2], Option<f64>)],
+    cells: &[([f64; 2], Option<f64>, bool)],
     sheets: &[Vec<[f64; 2]>],
     title: &str,
     caption: &str,
@@ -169,7 +166,7 @@ pub fn cell_map_svg(
             z1 - z0
         };
         chart
-            .draw_series(cells.iter().map(|(p, v)| {
+            .draw_series(cells.iter().map(|(p, v, _)| {
                 let [h, z] = *p;
                 let style = match v {
                     Some(v) => colour(*v).filled(),
@@ -185,8 +182,8 @@ pub fn cell_map_svg(
             .draw_series(
                 cells
                     .iter()
-                    .filter(|(_, v)| v.is_none())
-                    .map(|(p, _)| Cross::new((p[0], p[1]), 4, RGBColor(120, 120, 120))),
+                    .filter(|(_, _, crossed)| *crossed)
+                    .map(|(p, _, _)| Cross::new((p[0], p[1]), 4, RGBColor(120, 120, 120))),
             )
             .map_err(plot_err)?;
         for s in sheets {
