@@ -373,3 +373,41 @@ fn numpy_files_give_the_same_frame_as_text() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("shape (n, 3)"));
 }
+
+/// Issue 12: `check --data` on noise-free samples of the demo foliation
+/// (spacing 0.01) agrees with `check --omega` of its formula to theta 2e-3
+/// and kappa 2 % of max(1, |kappa|), at points of the zone where its width
+/// W(z) is resolved (z >= 0.15: W >= 0.055, five grid spacings). Lower down
+/// the zone narrows to W(0) = 0.021 and the targets are missed (docs/data.md).
+#[test]
+fn check_data_on_the_demo_foliation_agrees_with_its_formula() {
+    let demo = |r: f64, z: f64| {
+        0.5 * libm::erfc((r - (1.0 - z.powf(2.5))) / (0.08 * ((z + 0.02) / 0.6).powf(0.4)))
+    };
+    let mut s = "r,z,omega\n".to_string();
+    for i in 0..=60 {
+        for j in 0..=60 {
+            let (r, z) = (0.6 + 0.01 * i as f64, 0.01 * j as f64);
+            s.push_str(&format!("{r},{z},{}\n", demo(r, z)));
+        }
+    }
+    let f = write("demo", "demo.csv", &s);
+    let exact = check(&[
+        "--omega",
+        "0.5*erfc((r - (1 - z^2.5))/(0.08*((z + 0.02)/0.6)^0.4))",
+    ]);
+    let d = check(&["--data", f.to_str().unwrap()]);
+    for (a, b) in d["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(exact["points"].as_array().unwrap())
+    {
+        let t = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+        assert!((t(a, "theta") - t(b, "theta")).abs() < 2e-3, "{a} {b}");
+        for k in ["kappa1", "kappa3"] {
+            let tol = 0.02 * t(b, k).abs().max(1.0);
+            assert!((t(a, k) - t(b, k)).abs() < tol, "{k}: {} {}", t(a, k), t(b, k));
+        }
+    }
+}
