@@ -3,18 +3,9 @@
 //! and `check --data` against `check --omega` of the generating formula.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
+use common::{json, run};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shearfree"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
-}
 
 /// A file in a fresh per-test directory.
 fn write(test: &str, name: &str, text: &str) -> PathBuf {
@@ -81,6 +72,32 @@ fn check(args: &[&str]) -> serde_json::Value {
     json(&o)
 }
 
+/// Issue 12's accuracy between two `check --json` outputs at the same points:
+/// theta within 2e-3, kappa1 and kappa3 within 2 % of max(1, |kappa|).
+fn assert_frames_agree(got: &serde_json::Value, want: &serde_json::Value, what: &str) {
+    let t = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    for (a, b) in got["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(want["points"].as_array().unwrap())
+    {
+        assert!(
+            (t(a, "theta") - t(b, "theta")).abs() < 2e-3,
+            "{what}: {a} {b}"
+        );
+        for k in ["kappa1", "kappa3"] {
+            let tol = 0.02 * t(b, k).abs().max(1.0);
+            assert!(
+                (t(a, k) - t(b, k)).abs() < tol,
+                "{what} {k}: {} {}",
+                t(a, k),
+                t(b, k)
+            );
+        }
+    }
+}
+
 /// Every layout gives the same frame as the formula, to issue 12's accuracy
 /// (theta 2e-3, kappa 2 % of max(1, |kappa|)), and the verdict AGREE.
 #[test]
@@ -90,27 +107,9 @@ fn check_data_agrees_with_check_omega_in_every_layout() {
         let f = write("layouts", &format!("{layout}.txt"), &table(layout));
         let d = check(&["--data", f.to_str().unwrap()]);
         assert_eq!(d["summary"]["agree"], true, "{layout}");
-        for (a, b) in d["points"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .zip(exact["points"].as_array().unwrap())
-        {
-            let t = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
-            assert!(
-                (t(a, "theta") - t(b, "theta")).abs() < 2e-3,
-                "{layout}: {a} {b}"
-            );
-            for k in ["kappa1", "kappa3"] {
-                let tol = 0.02 * t(b, k).abs().max(1.0);
-                assert!(
-                    (t(a, k) - t(b, k)).abs() < tol,
-                    "{layout} {k}: {} {}",
-                    t(a, k),
-                    t(b, k)
-                );
-            }
-            assert!(a["uncertainty"]["theta"].as_f64().unwrap() >= 0.0, "{a}");
+        assert_frames_agree(&d, &exact, layout);
+        for p in d["points"].as_array().unwrap() {
+            assert!(p["uncertainty"]["theta"].as_f64().unwrap() >= 0.0, "{p}");
         }
     }
 }
@@ -397,17 +396,5 @@ fn check_data_on_the_demo_foliation_agrees_with_its_formula() {
         "0.5*erfc((r - (1 - z^2.5))/(0.08*((z + 0.02)/0.6)^0.4))",
     ]);
     let d = check(&["--data", f.to_str().unwrap()]);
-    for (a, b) in d["points"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .zip(exact["points"].as_array().unwrap())
-    {
-        let t = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
-        assert!((t(a, "theta") - t(b, "theta")).abs() < 2e-3, "{a} {b}");
-        for k in ["kappa1", "kappa3"] {
-            let tol = 0.02 * t(b, k).abs().max(1.0);
-            assert!((t(a, k) - t(b, k)).abs() < tol, "{k}: {} {}", t(a, k), t(b, k));
-        }
-    }
+    assert_frames_agree(&d, &exact, "demo");
 }

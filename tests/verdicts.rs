@@ -2,18 +2,11 @@
 //! CLI runs them.
 
 use std::io::Read;
-use std::process::{Command, Output, Stdio};
+use std::process::{Command, Stdio};
 
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shearfree"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
+mod common;
+use common::{json, run};
 
-fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
-}
 
 /// Largest per-component disagreement between the three divergences, on the
 /// scale of that component (max |div_c| over the methods).

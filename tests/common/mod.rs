@@ -10,6 +10,19 @@ use shearfree::model::stress::FormulaStress;
 #[allow(unused_imports)]
 pub use shearfree::numerics::rng::SplitMix64 as Rng;
 
+/// Run the command-line tool with `args`.
+pub fn run(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_shearfree"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// Its stdout as JSON.
+pub fn json(o: &std::process::Output) -> serde_json::Value {
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
 pub fn foliation(kind: &str, src: &str, g: Geometry) -> FoliationSpec {
     FoliationSpec::from_formula(kind, src, g, "A", &Params::new()).unwrap()
 }
