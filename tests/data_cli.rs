@@ -6,7 +6,6 @@ use std::path::PathBuf;
 mod common;
 use common::{json, run};
 
-
 /// A file in a fresh per-test directory.
 fn write(test: &str, name: &str, text: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("shearfree-{}-{test}", std::process::id()));

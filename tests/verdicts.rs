@@ -7,7 +7,6 @@ use std::process::{Command, Stdio};
 mod common;
 use common::{json, run};
 
-
 /// Largest per-component disagreement between the three divergences, on the
 /// scale of that component (max |div_c| over the methods).
 fn own_scale_disagreement(p: &serde_json::Value) -> f64 {
@@ -227,4 +226,63 @@ fn unger_finds_both_roots_just_below_the_fold() {
         (rcs[0] - 0.39014).abs() < 5e-5 && (rcs[1] - 0.39504).abs() < 5e-5,
         "{rcs:?}"
     );
+}
+
+/// Issue 14, item 1: omega increasing outward is oriented by the reference's
+/// convention (e3 reversed, theta + pi), said on stderr; `--orientation
+/// as-given` keeps it, and says that mu(theta) is evaluated at |theta| > pi/2.
+#[test]
+fn omega_increasing_outward_is_oriented_and_said() {
+    let args = [
+        "residual",
+        "--omega",
+        "0.5*erf((r - 1 + z^2.5)/0.08) + 0.5",
+        "--mu",
+        "0.4*(1 - 0.75*theta^2)",
+        "--at",
+        "0.95,0.3",
+        "--json",
+    ];
+    let decreasing = run(&[
+        "residual",
+        "--omega",
+        "0.5*erfc((r - 1 + z^2.5)/0.08)",
+        "--mu",
+        "0.4*(1 - 0.75*theta^2)",
+        "--at",
+        "0.95,0.3",
+        "--json",
+    ]);
+    let want = &json(&decreasing)["points"][0];
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(0));
+    let v = json(&o);
+    let p = &v["points"][0];
+    for k in ["theta", "kappa1", "kappa3"] {
+        let (a, b) = (p[k].as_f64().unwrap(), want[k].as_f64().unwrap());
+        assert!((a - b).abs() < 1e-12, "{k}: {a} {b}");
+    }
+    let (r2, w2) = (
+        p["residual"][1].as_f64().unwrap(),
+        want["residual"][1].as_f64().unwrap(),
+    );
+    assert!(
+        (r2 - w2).abs() < 1e-12 && (r2 + 0.198).abs() < 1e-3,
+        "{r2} {w2}"
+    );
+    assert_eq!(v["orientation"]["flipped"], true);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("e1 and e3 are reversed"));
+    // As given: theta = 2.75, mu evaluated out of its range, and a note.
+    let mut given = args.to_vec();
+    given.extend(["--orientation", "as-given"]);
+    let o = run(&given);
+    let v = json(&o);
+    let t = v["points"][0]["theta"].as_f64().unwrap();
+    assert!((t - 2.7518).abs() < 1e-3, "{t}");
+    assert_eq!(v["orientation"]["flipped"], false);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("|theta| > pi/2"));
+    // `--omega r` (theta = pi as given) becomes theta = 0.
+    let o = run(&["check", "--omega", "r", "--at", "1,0.2", "--json"]);
+    let t = json(&o)["points"][0]["theta"].as_f64().unwrap();
+    assert_eq!(t, 0.0);
 }

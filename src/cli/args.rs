@@ -197,6 +197,12 @@ pub struct SceneArgs {
     /// (axisymmetric: omega = v_phi/r). Smoothed by a P-spline; see `shearfree fit`.
     #[arg(long, value_name = "FILE")]
     pub data: Option<PathBuf>,
+    /// Orientation of e3: `auto` reverses e1 and e3 (theta + pi, i.e. -omega) when
+    /// cos(theta) < 0 at most of the points, so that theta follows the reference's convention
+    /// (omega decreasing outward, |theta| <= pi/2) and mu(theta) is evaluated where it is meant;
+    /// a note on stderr says so. `as-given` keeps e3 along grad omega.
+    #[arg(long, value_name = "auto|as-given", default_value = "auto", value_parser = ["auto", "as-given"])]
+    pub orientation: String,
     /// With --data: the column that holds the level function.
     #[arg(long, value_name = "NAME", requires = "data")]
     pub column: Option<String>,

@@ -46,6 +46,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     if a.json {
         let mut v = serde_json::to_value(&report).map_err(|e| Error::Invalid(e.to_string()))?;
         attach_error_bars(&mut v, &bars);
+        attach_orientation(&mut v, &sc);
         outln!("{}", to_json(&v)?);
     } else {
         let header = format!(
@@ -59,6 +60,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
             crate::cli::emit(&report::error_bar_text(g, &sc.points, b));
         }
     }
+    sc.notes.iter().for_each(|n| crate::cli::note(n));
     Ok(status(report.summary.agree))
 }
 
@@ -96,6 +98,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     if a.json {
         let mut v = serde_json::to_value(&rep).map_err(|e| Error::Invalid(e.to_string()))?;
         attach_error_bars(&mut v, &bars);
+        attach_orientation(&mut v, &sc);
         outln!("{}", to_json(&v)?);
     } else {
         let header = format!(
@@ -107,13 +110,14 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
             crate::cli::emit(&report::error_bar_text(g, &sc.points, b));
         }
     }
+    sc.notes.iter().for_each(|n| crate::cli::note(n));
     Ok(status(rep.summary.undefined == 0))
 }
 
 /// One standard deviation of the frame (and the residual, given a law) at
 /// every point, when the foliation comes from data.
 fn error_bars(sc: &crate::cli::input::Scene, law: Option<&Constitutive>) -> Option<Vec<ErrorBars>> {
-    let FoliationSpec::Data(d) = &sc.foliation else {
+    let FoliationSpec::Data(d) = &sc.foliation.inner else {
         return None;
     };
     let g = d.field.geometry;
@@ -122,11 +126,28 @@ fn error_bars(sc: &crate::cli::input::Scene, law: Option<&Constitutive>) -> Opti
             .iter()
             .map(|p| {
                 let frame = frame_std(d, p[0], p[1]).ok()?;
-                let residual = law.and_then(|l| residual_std(d, l, l.body, g, p[0], p[1]).ok());
+                let residual = law.and_then(|l| {
+                    residual_std(d, sc.foliation.flip, l, l.body, g, p[0], p[1]).ok()
+                });
                 Some(PointBars { frame, residual })
             })
             .collect(),
     )
+}
+
+/// Add `"orientation": {"flipped": .., "cos_theta_negative": ..}` to a report's JSON.
+fn attach_orientation(v: &mut serde_json::Value, sc: &crate::cli::input::Scene) {
+    if let Some(o) = v.as_object_mut() {
+        o.insert(
+            "orientation".into(),
+            json!({
+                "flipped": sc.orientation.flip,
+                "e3": if sc.orientation.flip { "-grad omega (theta + pi)" } else { "as given" },
+                "defined_points": sc.orientation.defined,
+                "cos_theta_negative": sc.orientation.backwards_after,
+            }),
+        );
+    }
 }
 
 /// Add `"uncertainty": {"theta": s, "kappa1": s, "kappa3": s, "residual": [..]}`

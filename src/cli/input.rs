@@ -6,7 +6,7 @@
 
 use crate::cli::args::SceneArgs;
 use shearfree::error::Error;
-use shearfree::model::foliation::FoliationSpec;
+use shearfree::model::foliation::{Foliation, FoliationSpec, Orientation, Oriented};
 use shearfree::model::points::{check_explicit_point, parse_grid, parse_params, parse_point, Grid};
 use shearfree::model::sampled::sampled_from_table;
 use shearfree::model::table::read_data_file;
@@ -62,7 +62,11 @@ pub fn explain(e: Error) -> String {
 
 /// The parsed scene options.
 pub struct Scene {
-    pub foliation: FoliationSpec,
+    pub foliation: Oriented<FoliationSpec>,
+    pub orientation: Orientation,
+    /// Notes for stderr, said once the command has run (bad input stays a
+    /// clean one-line error).
+    pub notes: Vec<String>,
     pub params: shearfree::expr::Params,
     pub points: Vec<[f64; 2]>,
     pub grid: Option<Grid>,
@@ -101,8 +105,54 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
     if let Some(g) = &grid {
         points.extend(g.points());
     }
+    let (foliation, orientation) = if a.orientation == "auto" {
+        Oriented::auto(foliation, &points)
+    } else {
+        let defined = points
+            .iter()
+            .filter(|p| foliation.theta(p[0], p[1]).is_ok())
+            .count();
+        let backwards = points
+            .iter()
+            .filter(|p| {
+                foliation
+                    .theta(p[0], p[1])
+                    .is_ok_and(|t: f64| t.cos() < 0.0)
+            })
+            .count();
+        (
+            Oriented {
+                inner: foliation,
+                flip: false,
+            },
+            Orientation {
+                flip: false,
+                defined,
+                backwards_after: backwards,
+            },
+        )
+    };
+    let mut notes = Vec::new();
+    if orientation.flip {
+        notes.push(
+            "note: cos(theta) < 0 at most points as given (omega increasing outward): e1 and e3 are reversed (theta + pi, the frame of -omega) so that theta follows the reference's convention; --orientation as-given keeps them".to_string(),
+        );
+    }
+    if orientation.backwards_after > 0 {
+        let why = if a.orientation == "auto" {
+            "omega is not monotone across the points"
+        } else {
+            "--orientation as-given"
+        };
+        notes.push(format!(
+            "note: {} of {} points have |theta| > pi/2 ({why}); a law mu(theta) is evaluated there at those angles",
+            orientation.backwards_after, orientation.defined
+        ));
+    }
     Ok(Scene {
         foliation,
+        orientation,
+        notes,
         params,
         points,
         grid,

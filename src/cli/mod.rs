@@ -16,6 +16,11 @@ use std::process::ExitCode;
 
 /// Print to stdout. A closed pipe (`shearfree ... | head`) ends the program
 /// quietly with status 0, as Unix tools do; any other write error is reported.
+/// A note for the user on stderr (stdout stays machine-readable).
+pub fn note(text: &str) {
+    eprintln!("{text}");
+}
+
 pub fn emit(text: &str) {
     let mut out = std::io::stdout().lock();
     if let Err(e) = out.write_all(text.as_bytes()).and_then(|_| out.flush()) {

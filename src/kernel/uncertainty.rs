@@ -132,9 +132,11 @@ impl ScalarField for LinearAngle {
 }
 
 /// The standard deviations of the residual components (R1, R2, R3) of a
-/// sampled foliation with the stress law `stress` at (h, z).
+/// sampled foliation with the stress law `stress` at (h, z); `flip` as in
+/// [`crate::model::foliation::Oriented`] (e1, e3 reversed: theta + pi).
 pub fn residual_std<S2: StressModel>(
     fol: &SampledFoliation,
+    flip: bool,
     stress: &S2,
     body: BodyForce,
     geometry: Geometry,
@@ -143,7 +145,13 @@ pub fn residual_std<S2: StressModel>(
 ) -> Result<[f64; 3], Undefined> {
     fol.admit(h, z)?;
     let (_, theta, grad) = theta_sensitivity(fol, h, z);
-    let p0 = [theta.re, grad[0].re, grad[1].re];
+    let pi = std::f64::consts::PI;
+    let t0 = match (flip, theta.re > 0.0) {
+        (false, _) => theta.re,
+        (true, true) => theta.re - pi,
+        (true, false) => theta.re + pi,
+    };
+    let p0 = [t0, grad[0].re, grad[1].re];
     let scale = [1.0, p0[1].abs().max(1.0), p0[2].abs().max(1.0)];
     let r = |p: [f64; 3]| {
         let f = AngleField(LinearAngle { jet: p, at: [h, z] });

@@ -321,6 +321,74 @@ pub enum FoliationSpec {
     Data(Box<crate::model::sampled::SampledFoliation>),
 }
 
+/// A foliation with e1 and e3 reversed when `flip` (the frame of -omega):
+/// theta -> theta + pi, wrapped to (-pi, pi]; kappa1 and kappa3 change sign
+/// with it, e2 stays. Used to orient a foliation by the reference's
+/// convention (conventions.md: omega decreasing outward, cos(theta) > 0)
+/// whatever the sign of the user's omega.
+#[derive(Clone, Debug)]
+pub struct Oriented<F> {
+    /// The foliation as given.
+    pub inner: F,
+    /// Whether e3 is reversed.
+    pub flip: bool,
+}
+
+impl<F: Foliation> Oriented<F> {
+    /// The foliation oriented so that cos(theta) >= 0 at most of `points`
+    /// (majority of the points where theta is defined), with the count.
+    pub fn auto(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
+        let (mut defined, mut backwards) = (0, 0);
+        for p in points {
+            if let Ok(t) = inner.theta(p[0], p[1]) {
+                defined += 1;
+                backwards += usize::from(t.cos() < 0.0);
+            }
+        }
+        let flip = 2 * backwards > defined;
+        let o = Orientation {
+            flip,
+            defined,
+            backwards_after: if flip { defined - backwards } else { backwards },
+        };
+        (Oriented { inner, flip }, o)
+    }
+}
+
+/// What [`Oriented::auto`] found.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Orientation {
+    /// Whether e3 was reversed.
+    pub flip: bool,
+    /// Points where theta is defined.
+    pub defined: usize,
+    /// Points that still have cos(theta) < 0 after orienting (a foliation
+    /// whose omega is not monotone across the point set).
+    pub backwards_after: usize,
+}
+
+#[inline]
+fn turn<D: DualF64>(t: D) -> D {
+    let pi = std::f64::consts::PI;
+    if t.re() > 0.0 {
+        t - pi
+    } else {
+        t + pi
+    }
+}
+
+impl<F: Foliation> Foliation for Oriented<F> {
+    fn theta<D: DualF64>(&self, h: D, z: D) -> Result<D, Undefined> {
+        let t = self.inner.theta(h, z)?;
+        Ok(if self.flip { turn(t) } else { t })
+    }
+
+    fn theta_jet(&self, h: f64, z: f64) -> Result<Jet2, Undefined> {
+        let t = self.inner.theta_jet(h, z)?;
+        Ok(if self.flip { turn(t) } else { t })
+    }
+}
+
 impl FoliationSpec {
     /// The kind of input, for reports: `omega`, `theta`, `family` or `data`.
     pub fn kind(&self) -> &'static str {
@@ -403,5 +471,31 @@ impl FoliationSpec {
             }
             other => return Err(Error::Invalid(format!("unknown foliation kind `{other}`"))),
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn reversing_the_orientation_turns_theta_by_pi_and_flips_the_curvatures() {
+        let f = LevelSet(crate::scalar_field!(|x, z| x + z * z * 0.3));
+        let (o, found) = Oriented::auto(f.clone(), &[[0.1, 0.2], [0.3, 0.4], [0.5, 0.1]]);
+        assert!(found.flip && found.defined == 3 && found.backwards_after == 0);
+        for p in [[0.1, 0.2], [0.3, -0.4]] {
+            let a = f.theta_jet(p[0], p[1]).unwrap();
+            let b = o.theta_jet(p[0], p[1]).unwrap();
+            let d = (b.re - a.re).abs();
+            assert!((d - std::f64::consts::PI).abs() < 1e-15, "{d}");
+            assert!(b.re.abs() <= std::f64::consts::FRAC_PI_2 + 1e-15);
+            assert_eq!(crate::ad::jet::grad2(a), crate::ad::jet::grad2(b));
+            let t: f64 = o.theta(p[0], p[1]).unwrap();
+            assert_eq!(t, b.re);
+        }
+        // Already oriented: nothing changes.
+        let g = LevelSet(crate::scalar_field!(|x, z| -x + z * z * 0.3));
+        let (o, found) = Oriented::auto(g, &[[0.1, 0.2]]);
+        assert!(!found.flip && !o.flip);
     }
 }
