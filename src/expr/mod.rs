@@ -832,4 +832,38 @@ mod tests {
         assert!(Expr::parse("r $ 2", &["r"], &Params::new()).is_err());
         assert!(Expr::parse("1e999", &["r"], &Params::new()).is_err());
     }
+
+    /// Tests written for mutants the suite missed (docs/reliability.md).
+    #[test]
+    fn small_corners_of_the_language() {
+        // abs, unary plus, the variable list.
+        assert_eq!(ev("abs(x)", -2.5), 2.5);
+        assert_eq!(ev("+x", 3.0), 3.0);
+        assert_eq!(ev("-+-x", 3.0), 3.0);
+        let e = Expr::parse("x + z", &["x", "z"], &Params::new()).unwrap();
+        assert_eq!(e.vars(), ["x", "z"]);
+        // A number cut off after its exponent sign is an error, not a panic;
+        // the caret covers the whole malformed number.
+        for src in ["2e", "2e+", "x*1e-"] {
+            assert!(Expr::parse(src, &["x"], &Params::new()).is_err(), "{src}");
+        }
+        assert_eq!(ev("2.5e-1*x", 2.0), 0.5);
+        let err = Expr::parse("x + 1.2.3", &["x"], &Params::new()).unwrap_err();
+        assert_eq!((err.position, err.width), (4, 5), "{err:?}");
+        // A function name without its parentheses says so.
+        let err = Expr::parse("sin + 1", &["x"], &Params::new()).unwrap_err();
+        assert!(
+            err.message.contains("needs arguments in parentheses"),
+            "{err:?}"
+        );
+        let err = Expr::parse("pow + 1", &["x"], &Params::new()).unwrap_err();
+        assert!(
+            err.message.contains("needs arguments in parentheses"),
+            "{err:?}"
+        );
+        // A formula deeper than the inline evaluation stack (24) still
+        // evaluates, on the heap.
+        let deep = (0..40).fold("x".to_string(), |acc, _| format!("x+({acc})"));
+        assert_eq!(ev(&deep, 1.0), 41.0);
+    }
 }
