@@ -214,3 +214,31 @@ fn small_theta_json_snapshot() {
     round_json(&mut v, 4);
     snapshot_settings().bind(|| insta::assert_json_snapshot!("small_theta_q1.5", v));
 }
+
+/// The level curves start where |theta| = fit_theta at the bottom of the
+/// fit range (the start is placed by eq:wide), and bad fit ranges are
+/// rejected: pinned because mutants of the start point and of the range
+/// check went unnoticed (docs/reliability.md).
+#[test]
+fn level_curves_start_at_the_requested_angle_and_bad_ranges_are_refused() {
+    use shearfree::studies::small_theta::{small_theta_analysis, SmallThetaOptions};
+    let opt = SmallThetaOptions::new(1.5);
+    let rep = small_theta_analysis(&opt).unwrap();
+    assert_eq!(rep.curves.len(), opt.fit_theta.len());
+    for (c, &t) in rep.curves.iter().zip(&opt.fit_theta) {
+        // Largest |theta| over the fit range is at its bottom, on eq:wide.
+        assert!(
+            (c.max_theta_in_fit / t - 1.0).abs() < 0.05,
+            "{} vs {t}",
+            c.max_theta_in_fit
+        );
+        let z0 = opt.fit_range[0] * opt.height;
+        assert!((c.curve.start[1] - z0).abs() < 1e-15);
+        assert!((c.curve.start[0] - 2.5 * t * z0).abs() < 1e-15);
+    }
+    for range in [[0.5, 0.1], [0.0, 0.01], [-1e-3, 1e-2]] {
+        let mut bad = SmallThetaOptions::new(1.5);
+        bad.fit_range = range;
+        assert!(small_theta_analysis(&bad).is_err(), "{range:?}");
+    }
+}
