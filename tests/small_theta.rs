@@ -242,3 +242,22 @@ fn level_curves_start_at_the_requested_angle_and_bad_ranges_are_refused() {
         assert!(small_theta_analysis(&bad).is_err(), "{range:?}");
     }
 }
+
+/// A level curve that reaches z = 0 is integrated in z there (ln z would
+/// diverge), and ends exactly on the straight sheet of a constant angle.
+#[test]
+fn level_curves_reach_the_bottom_in_z() {
+    use shearfree::model::foliation::AngleField;
+    use shearfree::studies::small_theta::level_curve;
+    let fol = AngleField(shearfree::scalar_field!(|x, z| x * 0.0 + z * 0.0 + 0.1));
+    let c = level_curve(&fol, [0.0, 0.3], [0.0, 0.5], 1.2, 1e-12, 20);
+    assert!(c.stopped.is_empty(), "{:?}", c.stopped);
+    let (first, last) = (c.points[0], c.points[c.points.len() - 1]);
+    assert!(
+        first[1].abs() < 1e-15 && (last[1] - 0.5).abs() < 1e-15,
+        "{first:?} {last:?}"
+    );
+    let t = 0.1f64.tan();
+    assert!((first[0] + 0.3 * t).abs() < 1e-12, "{first:?}");
+    assert!((last[0] - 0.2 * t).abs() < 1e-12, "{last:?}");
+}
