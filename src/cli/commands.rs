@@ -111,6 +111,9 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         }
     }
     sc.notes.iter().for_each(|n| crate::cli::note(n));
+    if let Some(n) = &sc.law_note {
+        crate::cli::note(n);
+    }
     Ok(status(rep.summary.undefined == 0))
 }
 

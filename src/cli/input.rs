@@ -67,6 +67,9 @@ pub struct Scene {
     /// Notes for stderr, said once the command has run (bad input stays a
     /// clean one-line error).
     pub notes: Vec<String>,
+    /// The note for commands that evaluate a law of theta: points at
+    /// |theta| > pi/2.
+    pub law_note: Option<String>,
     pub params: shearfree::expr::Params,
     pub points: Vec<[f64; 2]>,
     pub grid: Option<Grid>,
@@ -133,18 +136,19 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
         )
     };
     let mut notes = Vec::new();
+    let mut law_note = None;
     if orientation.flip {
         notes.push(
-            "note: cos(theta) < 0 at most points as given (omega increasing outward): e1 and e3 are reversed (theta + pi, the frame of -omega) so that theta follows the reference's convention; --orientation as-given keeps them".to_string(),
+            "note: cos(theta) < -1/2 at most points as given (omega increasing outward): e1 and e3 are reversed (theta + pi, the frame of -omega) so that theta follows the reference's convention; --orientation as-given keeps them".to_string(),
         );
     }
     if orientation.backwards_after > 0 {
         let why = if a.orientation == "auto" {
-            "omega is not monotone across the points"
+            "omega not monotone across the points, or sheets tilted past the horizontal"
         } else {
             "--orientation as-given"
         };
-        notes.push(format!(
+        law_note = Some(format!(
             "note: {} of {} points have |theta| > pi/2 ({why}); a law mu(theta) is evaluated there at those angles",
             orientation.backwards_after, orientation.defined
         ));
@@ -153,6 +157,7 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
         foliation,
         orientation,
         notes,
+        law_note,
         params,
         points,
         grid,

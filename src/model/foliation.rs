@@ -335,17 +335,21 @@ pub struct Oriented<F> {
 }
 
 impl<F: Foliation> Oriented<F> {
-    /// The foliation oriented so that cos(theta) >= 0 at most of `points`
-    /// (majority of the points where theta is defined), with the count.
+    /// The foliation oriented by the reference's convention: reversed when
+    /// most of the `points` where theta is defined are clearly backwards,
+    /// cos(theta) < -1/2 (|theta| > 2 pi/3). Nearly horizontal sheets
+    /// (|theta| near pi/2, where the sign of cos(theta) is a matter of a
+    /// slight tilt) never decide a flip.
     pub fn auto(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
-        let (mut defined, mut backwards) = (0, 0);
+        let (mut defined, mut backwards, mut clearly) = (0, 0, 0);
         for p in points {
             if let Ok(t) = inner.theta(p[0], p[1]) {
                 defined += 1;
                 backwards += usize::from(t.cos() < 0.0);
+                clearly += usize::from(t.cos() < -0.5);
             }
         }
-        let flip = 2 * backwards > defined;
+        let flip = 2 * clearly > defined;
         let o = Orientation {
             flip,
             defined,
@@ -362,8 +366,9 @@ pub struct Orientation {
     pub flip: bool,
     /// Points where theta is defined.
     pub defined: usize,
-    /// Points that still have cos(theta) < 0 after orienting (a foliation
-    /// whose omega is not monotone across the point set).
+    /// Points that have cos(theta) < 0 after orienting, |theta| > pi/2
+    /// (omega not monotone across the point set, or nearly horizontal
+    /// sheets tilted past the horizontal).
     pub backwards_after: usize,
 }
 
