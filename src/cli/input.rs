@@ -6,7 +6,7 @@
 
 use crate::cli::args::SceneArgs;
 use shearfree::error::Error;
-use shearfree::model::foliation::{Foliation, FoliationSpec, Orientation, Oriented};
+use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
 use shearfree::model::points::{check_explicit_point, parse_grid, parse_params, parse_point, Grid};
 use shearfree::model::sampled::sampled_from_table;
 use shearfree::model::table::read_data_file;
@@ -111,29 +111,7 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
     let (foliation, orientation) = if a.orientation == "auto" {
         Oriented::auto(foliation, &points)
     } else {
-        let defined = points
-            .iter()
-            .filter(|p| foliation.theta(p[0], p[1]).is_ok())
-            .count();
-        let backwards = points
-            .iter()
-            .filter(|p| {
-                foliation
-                    .theta(p[0], p[1])
-                    .is_ok_and(|t: f64| t.cos() < 0.0)
-            })
-            .count();
-        (
-            Oriented {
-                inner: foliation,
-                flip: false,
-            },
-            Orientation {
-                flip: false,
-                defined,
-                backwards_after: backwards,
-            },
-        )
+        Oriented::as_given(foliation, &points)
     };
     let mut notes = Vec::new();
     let mut law_note = None;

@@ -303,11 +303,10 @@ impl Scene {
                 let base = Path::new(name).parent().unwrap_or(Path::new("."));
                 let path = base.join(sp.get_ref());
                 let where_ = format!("{name}:{}: key `foliation.data`", at(sp.span()));
-                let text = std::fs::read_to_string(&path).map_err(|e| {
-                    Error::Invalid(format!("{where_}: cannot read {}: {e}", path.display()))
-                })?;
-                let fol = crate::model::sampled::load_sampled(
-                    &text,
+                let table = crate::model::table::read_data_file(&path, geometry)
+                    .map_err(|e| Error::Invalid(format!("{where_}: {e}")))?;
+                let fol = crate::model::sampled::sampled_from_table(
+                    &table,
                     &path.display().to_string(),
                     geometry,
                     fol.column.as_deref(),

@@ -25,7 +25,7 @@ use crate::kernel::frame::curvatures;
 use crate::kernel::residual::residual_with;
 use crate::model::constitutive::BodyForce;
 use crate::model::field::ScalarField;
-use crate::model::foliation::{level_set_angle, AngleField};
+use crate::model::foliation::{level_set_angle, turn, AngleField};
 use crate::model::geometry::Geometry;
 use crate::model::sampled::SampledFoliation;
 use crate::model::stress::StressModel;
@@ -145,12 +145,7 @@ pub fn residual_std<S2: StressModel>(
 ) -> Result<[f64; 3], Undefined> {
     fol.admit(h, z)?;
     let (_, theta, grad) = theta_sensitivity(fol, h, z);
-    let pi = std::f64::consts::PI;
-    let t0 = match (flip, theta.re > 0.0) {
-        (false, _) => theta.re,
-        (true, true) => theta.re - pi,
-        (true, false) => theta.re + pi,
-    };
+    let t0 = if flip { turn(theta.re) } else { theta.re };
     let p0 = [t0, grad[0].re, grad[1].re];
     let scale = [1.0, p0[1].abs().max(1.0), p0[2].abs().max(1.0)];
     let r = |p: [f64; 3]| {

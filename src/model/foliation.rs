@@ -341,14 +341,7 @@ impl<F: Foliation> Oriented<F> {
     /// (|theta| near pi/2, where the sign of cos(theta) is a matter of a
     /// slight tilt) never decide a flip.
     pub fn auto(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
-        let (mut defined, mut backwards, mut clearly) = (0, 0, 0);
-        for p in points {
-            if let Ok(t) = inner.theta(p[0], p[1]) {
-                defined += 1;
-                backwards += usize::from(t.cos() < 0.0);
-                clearly += usize::from(t.cos() < -0.5);
-            }
-        }
+        let (defined, backwards, clearly) = survey(&inner, points);
         let flip = 2 * clearly > defined;
         let o = Orientation {
             flip,
@@ -357,6 +350,32 @@ impl<F: Foliation> Oriented<F> {
         };
         (Oriented { inner, flip }, o)
     }
+
+    /// The foliation as given (never reversed), with the same count of
+    /// points at |theta| > pi/2.
+    pub fn as_given(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
+        let (defined, backwards, _) = survey(&inner, points);
+        let o = Orientation {
+            flip: false,
+            defined,
+            backwards_after: backwards,
+        };
+        (Oriented { inner, flip: false }, o)
+    }
+}
+
+/// Over `points`: (where theta is defined, where cos(theta) < 0, where
+/// cos(theta) < -1/2).
+fn survey<F: Foliation>(inner: &F, points: &[[f64; 2]]) -> (usize, usize, usize) {
+    let (mut defined, mut backwards, mut clearly) = (0, 0, 0);
+    for p in points {
+        if let Ok(t) = inner.theta::<f64>(p[0], p[1]) {
+            defined += 1;
+            backwards += usize::from(t.cos() < 0.0);
+            clearly += usize::from(t.cos() < -0.5);
+        }
+    }
+    (defined, backwards, clearly)
 }
 
 /// What [`Oriented::auto`] found.
@@ -372,8 +391,9 @@ pub struct Orientation {
     pub backwards_after: usize,
 }
 
+/// theta + pi wrapped to (-pi, pi]: the angle of the reversed frame.
 #[inline]
-fn turn<D: DualF64>(t: D) -> D {
+pub(crate) fn turn<D: DualF64>(t: D) -> D {
     let pi = std::f64::consts::PI;
     if t.re() > 0.0 {
         t - pi

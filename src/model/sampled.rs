@@ -93,18 +93,18 @@ impl SampledField {
     }
 }
 
-/// Read a delimited-text table (see [`crate::model::table`]), take omega
-/// from it (`column`, or the default columns) and fit it: the `--data` path.
-/// `name` names the file in the field's source and in errors.
-pub fn load_sampled(
-    text: &str,
+/// The grid samples of omega in a parsed table (text or NumPy), with
+/// `name` (the file) in their source: the one path from a data file to
+/// samples, for `--data`, scene files and `shearfree fit`.
+pub fn samples_from_table(
+    table: &crate::model::table::Table,
     name: &str,
     geometry: Geometry,
     column: Option<&str>,
-    opt: &PSplineOptions,
-) -> Result<SampledFoliation> {
-    let table = crate::model::table::parse_table(text, name)?;
-    sampled_from_table(&table, name, geometry, column, opt)
+) -> Result<GridSamples> {
+    let mut samples = table.grid_samples(geometry, column)?;
+    samples.source = format!("{} from {name}", samples.source);
+    Ok(samples)
 }
 
 /// Take omega from a parsed table (text or NumPy) and fit it.
@@ -115,8 +115,7 @@ pub fn sampled_from_table(
     column: Option<&str>,
     opt: &PSplineOptions,
 ) -> Result<SampledFoliation> {
-    let mut samples = table.grid_samples(geometry, column)?;
-    samples.source = format!("{} from {name}", samples.source);
+    let samples = samples_from_table(table, name, geometry, column)?;
     Ok(SampledFoliation::new(SampledField::fit(&samples, opt)?))
 }
 

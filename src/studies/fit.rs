@@ -8,8 +8,8 @@ use crate::kernel::frame::ShearFreeFrame;
 use crate::kernel::uncertainty::frame_std;
 use crate::model::field::ScalarField;
 use crate::model::geometry::Geometry;
-use crate::model::sampled::{SampledField, SampledFoliation};
-use crate::model::table::{parse_table, GridSamples, Table};
+use crate::model::sampled::{samples_from_table, SampledField, SampledFoliation};
+use crate::model::table::{GridSamples, Table};
 use crate::numerics::pspline::{Criterion, PSplineOptions};
 
 /// The fit as a whole.
@@ -87,17 +87,6 @@ pub struct FitReport {
     pub nodes: Vec<FitNode>,
 }
 
-/// Read, fit and diagnose delimited text (the `--data` path with its report).
-pub fn fit_data(
-    text: &str,
-    name: &str,
-    geometry: Geometry,
-    column: Option<&str>,
-    opt: &PSplineOptions,
-) -> Result<(SampledFoliation, FitReport)> {
-    fit_table(&parse_table(text, name)?, name, geometry, column, opt)
-}
-
 /// Fit and diagnose a parsed table (text or NumPy).
 pub fn fit_table(
     table: &Table,
@@ -106,8 +95,7 @@ pub fn fit_table(
     column: Option<&str>,
     opt: &PSplineOptions,
 ) -> Result<(SampledFoliation, FitReport)> {
-    let mut samples = table.grid_samples(geometry, column)?;
-    samples.source = format!("{} from {name}", samples.source);
+    let samples = samples_from_table(table, name, geometry, column)?;
     let fol = SampledFoliation::new(SampledField::fit(&samples, opt)?);
     let report = diagnose(&fol, &samples, opt);
     Ok((fol, report))
