@@ -326,6 +326,14 @@ impl Expr {
         &self.vars
     }
 
+    /// Whether the compiled formula reads variable `index` (after constant
+    /// folding), e.g. whether a free parameter bound as a variable enters.
+    pub fn uses_var(&self, index: usize) -> bool {
+        self.tape
+            .iter()
+            .any(|op| matches!(op, Op::Var(i) if *i == index))
+    }
+
     /// The value if the formula does not depend on any variable.
     pub fn as_constant(&self) -> Option<f64> {
         self.tree.is_const()

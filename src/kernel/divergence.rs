@@ -12,6 +12,7 @@
 //!
 //! All three return the components along (e1, e2, e3).
 
+use crate::ad::DualF64;
 use crate::error::Undefined;
 use crate::kernel::frame::{grad2, seed2, Jet2, ShearFreeFrame};
 use crate::model::foliation::Foliation;
@@ -85,21 +86,21 @@ pub fn div_closed_form(frame: &ShearFreeFrame, stress: &StressJet) -> [f64; 3] {
 /// curvatures, the stress values and the three frame derivatives it needs,
 /// [dP'/dx^1, dtau/dx^3, dP/dx^3]; `h` is r in the axisymmetric scene.
 #[inline]
-pub fn eq18(
+pub fn eq18<D: DualF64>(
     geometry: Geometry,
     h: f64,
-    (s, c): (f64, f64),
-    kappa: [f64; 2],
-    [pp, p, tau]: [f64; 3],
-    d: [f64; 3],
-) -> [f64; 3] {
+    (s, c): (D, D),
+    kappa: [D; 2],
+    [pp, p, tau]: [D; 3],
+    d: [D; 3],
+) -> [D; 3] {
     let inv_r = match geometry {
         Geometry::Axisymmetric => 1.0 / h,
         Geometry::Planar => 0.0,
     };
     [
         d[0] + (p - pp) * (kappa[1] - s * inv_r),
-        d[1] + (kappa[0] - 2.0 * c * inv_r) * tau,
+        d[1] + (kappa[0] - c * (2.0 * inv_r)) * tau,
         d[2] + (p - pp) * kappa[0],
     ]
 }

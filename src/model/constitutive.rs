@@ -42,13 +42,17 @@ impl BodyForce {
 
     /// F along (e1, e2, e3) from (sin(theta), cos(theta)).
     #[inline]
-    pub fn along_frame_sc(&self, s: f64, c: f64) -> [f64; 3] {
+    pub fn along_frame_sc<D: DualF64>(&self, s: D, c: D) -> [D; 3] {
         let (sb, cb) = if self.incline == 0.0 {
             (0.0, 1.0)
         } else {
             self.incline.sin_cos()
         };
-        [-self.rho_g * cb * c, -self.rho_g * sb, -self.rho_g * cb * s]
+        [
+            c * (-self.rho_g * cb),
+            D::from(-self.rho_g * sb),
+            s * (-self.rho_g * cb),
+        ]
     }
 }
 

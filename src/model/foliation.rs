@@ -42,7 +42,7 @@ pub trait Foliation {
 /// grad omega = (g_h, g_z): checked and rescaled by a power of two (exact),
 /// so that the angle's derivatives, which involve |grad omega|^2, neither
 /// underflow nor overflow. Returns the scale factor k.
-fn gradient_scale(gh: f64, gz: f64) -> Result<f64, Undefined> {
+pub(crate) fn gradient_scale(gh: f64, gz: f64) -> Result<f64, Undefined> {
     let scale = gh.abs().max(gz.abs());
     if !scale.is_finite() || gh.is_nan() || gz.is_nan() {
         return Err(Undefined::NonFinite { what: "grad omega" });
@@ -341,8 +341,35 @@ impl<F: Foliation> Oriented<F> {
     /// (|theta| near pi/2, where the sign of cos(theta) is a matter of a
     /// slight tilt) never decide a flip.
     pub fn auto(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
-        let (defined, backwards, clearly) = survey(&inner, points);
-        let flip = 2 * clearly > defined;
+        Oriented::surveyed(inner, points, true, |f, h, z| f.theta::<f64>(h, z).ok())
+    }
+
+    /// The foliation as given (never reversed), with the same count of
+    /// points at |theta| > pi/2.
+    pub fn as_given(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
+        Oriented::surveyed(inner, points, false, |f, h, z| f.theta::<f64>(h, z).ok())
+    }
+}
+
+impl<F> Oriented<F> {
+    /// [`Oriented::auto`] (`auto`) or [`Oriented::as_given`] for any
+    /// foliation whose angle `theta(inner, h, z)` gives (None where it is
+    /// undefined), e.g. a parametric one at its starting values.
+    pub fn surveyed(
+        inner: F,
+        points: &[[f64; 2]],
+        auto: bool,
+        theta: impl Fn(&F, f64, f64) -> Option<f64>,
+    ) -> (Self, Orientation) {
+        let (mut defined, mut backwards, mut clearly) = (0, 0, 0);
+        for p in points {
+            if let Some(t) = theta(&inner, p[0], p[1]) {
+                defined += 1;
+                backwards += usize::from(t.cos() < 0.0);
+                clearly += usize::from(t.cos() < -0.5);
+            }
+        }
+        let flip = auto && 2 * clearly > defined;
         let o = Orientation {
             flip,
             defined,
@@ -350,32 +377,6 @@ impl<F: Foliation> Oriented<F> {
         };
         (Oriented { inner, flip }, o)
     }
-
-    /// The foliation as given (never reversed), with the same count of
-    /// points at |theta| > pi/2.
-    pub fn as_given(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
-        let (defined, backwards, _) = survey(&inner, points);
-        let o = Orientation {
-            flip: false,
-            defined,
-            backwards_after: backwards,
-        };
-        (Oriented { inner, flip: false }, o)
-    }
-}
-
-/// Over `points`: (where theta is defined, where cos(theta) < 0, where
-/// cos(theta) < -1/2).
-fn survey<F: Foliation>(inner: &F, points: &[[f64; 2]]) -> (usize, usize, usize) {
-    let (mut defined, mut backwards, mut clearly) = (0, 0, 0);
-    for p in points {
-        if let Ok(t) = inner.theta::<f64>(p[0], p[1]) {
-            defined += 1;
-            backwards += usize::from(t.cos() < 0.0);
-            clearly += usize::from(t.cos() < -0.5);
-        }
-    }
-    (defined, backwards, clearly)
 }
 
 /// What [`Oriented::auto`] found.

@@ -12,6 +12,7 @@ pub mod foliation;
 pub mod geometry;
 #[cfg(feature = "npy")]
 pub mod npy;
+pub mod parametric;
 pub mod points;
 pub mod sampled;
 pub mod stress;

@@ -6,6 +6,8 @@
 //!
 //! Studies use the kernel and the model; they format nothing.
 
+#[cfg(feature = "balance")]
+pub mod balance;
 pub mod characteristics;
 pub mod demo;
 pub mod family_scan;

@@ -1,0 +1,283 @@
+//! The residual R = div(sigma) - F together with its Jacobian dR/dp with
+//! respect to free parameters p of the foliation and the stress model, from
+//! one AD evaluation: a parameter dual (`DualSVec64<K>`, K >= the number of
+//! free parameters) nested under the space jets. No finite differences.
+//!
+//! [`residual_parametric`] is the one generic implementation (eq. (18),
+//! `eq:euler`, with the stress of [`ParametricStress`]); instantiated with
+//! `f64` it is the plain residual, with a parameter dual it carries dR/dp.
+//! [`residual_jacobian`] is the per-point call, [`bulk_residual_jacobian`]
+//! and [`residual_jacobian_into`] the allocation-free batch calls (the
+//! `bulk_*` pattern of [`crate::kernel::batch`]).
+//!
+//! A Gauss-Newton loop of a downstream solver, fitting q in
+//! mu(theta) = mu0 (1 - q theta^2 / 2) to the small-angle sheets of `eq:res`
+//! (planar scene, H = 1, q = 1.5):
+//!
+//! ```
+//! use shearfree::prelude::*;
+//! use shearfree::kernel::jacobian::{residual_jacobian_into, ResidualJacobian};
+//! use shearfree::model::parametric::{ParamAngleField, ParametricLaw, ParamPressure};
+//! use shearfree::expr::{Expr, Params};
+//! let fixed = Params::from([("Q".to_string(), 1.5)]);
+//! let sheets = ParamAngleField(
+//!     Expr::parse("-x/((1 + Q)*(1 - z)*ln(1 - z))", &["x", "z"], &fixed).unwrap(),
+//! );
+//! let free = ["theta", "q"]; // mu and nu read [theta, q]
+//! let law = ParametricLaw {
+//!     mu: Expr::parse("0.4*(1 - q*theta^2/2)", &free, &Params::new()).unwrap(),
+//!     nu: Expr::parse("1", &free, &Params::new()).unwrap(),
+//!     pressure: ParamPressure::Hydrostatic,
+//!     height: 1.0,
+//!     body: BodyForce { rho_g: 1.0, incline: 0.0 },
+//! };
+//! let points: Vec<[f64; 2]> = (0..50)
+//!     .map(|i| [-0.01 + 0.02 * (i % 10) as f64 / 9.0, 0.2 + 0.1 * (i / 10) as f64])
+//!     .collect();
+//! let mut out = vec![Err(Undefined::DegenerateGradient); points.len()];
+//! let mut q = 0.0;
+//! for _ in 0..3 {
+//!     residual_jacobian_into(Geometry::Planar, &sheets, &law, law.body, &[q], &points, &mut out)
+//!         .unwrap();
+//!     // Normal equations for one parameter: dq = -sum(J R) / sum(J J).
+//!     let (mut jr, mut jj) = (0.0, 0.0);
+//!     for rj in out.iter().flatten() {
+//!         for c in 0..3 {
+//!             jr += rj.jacobian[c][0] * rj.residual[c];
+//!             jj += rj.jacobian[c][0] * rj.jacobian[c][0];
+//!         }
+//!     }
+//!     q -= jr / jj;
+//! }
+//! // eq:res solves the balance to lowest order in theta (here |theta| < 0.02).
+//! assert!((q - 1.5).abs() < 1e-3 * 1.5, "{q}");
+//! ```
+
+use crate::ad::DualF64;
+use crate::error::{Error, Result, Undefined};
+use crate::kernel::batch::{same_length, BLOCK};
+use crate::kernel::divergence::eq18;
+use crate::kernel::frame::ShearFreeFrame;
+use crate::model::constitutive::BodyForce;
+use crate::model::geometry::Geometry;
+use crate::model::parametric::{ParametricFoliation, ParametricStress, MAX_FREE};
+use nalgebra::{Const, U1};
+use num_dual::{DualSVec, DualSVec64};
+use rayon::prelude::*;
+
+/// What [`residual_parametric`] returns, in its number type.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParametricResidual<T> {
+    /// Sheet angle.
+    pub theta: T,
+    /// [P', P, tau].
+    pub stress: [T; 3],
+    /// [R1, R2, R3] = div(sigma) - F along (e1, e2, e3).
+    pub residual: [T; 3],
+}
+
+/// R = div(sigma) - F at (h, z) for parameters `params`, in the number type
+/// `T` of the parameters: `f64` for the residual, `DualSVec64<K>` for the
+/// residual and dR/dp. eq. (18) with the stress and its gradient from AD
+/// (theta's gradient included, for laws of theta).
+pub fn residual_parametric<T, F, S>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[T],
+    h: f64,
+    z: f64,
+) -> std::result::Result<ParametricResidual<T>, Undefined>
+where
+    T: DualF64,
+    F: ParametricFoliation,
+    S: ParametricStress,
+{
+    ShearFreeFrame::check_point(geometry, h, z)?;
+    let (theta, gt) = foliation.theta_jet(h, z, params)?;
+    if !(theta.re().is_finite() && gt[0].re().is_finite() && gt[1].re().is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "theta or its gradient",
+        });
+    }
+    let (s, c) = theta.sin_cos();
+    let d1 = |g: [T; 2]| s * g[0] + c * g[1];
+    let d3 = |g: [T; 2]| -c * g[0] + s * g[1];
+    let kappa = [d1(gt), d3(gt)];
+    // The stress as a first-order dual in (h, z) over T.
+    type J<T> = DualSVec<T, 2>;
+    let hd = J::<T>::from_re(T::from(h)).derivative(0);
+    let zd = J::<T>::from_re(T::from(z)).derivative(1);
+    let td = J::<T>::new(
+        theta,
+        num_dual::Derivative::some(nalgebra::SVector::from(gt)),
+    );
+    let mut p = [J::<T>::from(0.0); MAX_FREE];
+    for (o, v) in p.iter_mut().zip(params) {
+        *o = J::<T>::from_re(*v);
+    }
+    let st = stress.components(hd, zd, td, &p[..params.len()]);
+    let grad = |x: J<T>| {
+        let g = x.eps.unwrap_generic(Const::<2>, U1);
+        [g[0], g[1]]
+    };
+    let value = [st[0].re, st[1].re, st[2].re];
+    let div = eq18(
+        geometry,
+        h,
+        (s, c),
+        kappa,
+        value,
+        [d1(grad(st[0])), d3(grad(st[2])), d3(grad(st[1]))],
+    );
+    let f = body.along_frame_sc(s, c);
+    let residual = [div[0] - f[0], div[1] - f[1], div[2] - f[2]];
+    if !residual.iter().all(|v| v.re().is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "the stress or its gradient",
+        });
+    }
+    Ok(ParametricResidual {
+        theta,
+        stress: value,
+        residual,
+    })
+}
+
+/// The residual and its Jacobian at one point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ResidualJacobian {
+    /// Sheet angle.
+    pub theta: f64,
+    /// [R1, R2, R3] = div(sigma) - F along (e1, e2, e3).
+    pub residual: [f64; 3],
+    /// `jacobian[c][j]` = dR_c / dp_j for j < the number of free
+    /// parameters; the rest is 0.
+    pub jacobian: [[f64; MAX_FREE]; 3],
+}
+
+fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[f64],
+    h: f64,
+    z: f64,
+) -> std::result::Result<ResidualJacobian, Undefined> {
+    let mut p = [DualSVec64::<K>::from(0.0); MAX_FREE];
+    for (j, (o, v)) in p.iter_mut().zip(params).enumerate() {
+        *o = DualSVec64::<K>::from_re(*v).derivative(j);
+    }
+    let r = residual_parametric(geometry, foliation, stress, body, &p[..params.len()], h, z)?;
+    let mut jacobian = [[0.0; MAX_FREE]; 3];
+    for (row, rc) in jacobian.iter_mut().zip(&r.residual) {
+        let g = rc.eps.unwrap_generic(Const::<K>, U1);
+        for j in 0..params.len() {
+            row[j] = g[j];
+        }
+    }
+    if !jacobian.iter().flatten().all(|v| v.is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "the derivative of the residual with respect to a parameter",
+        });
+    }
+    Ok(ResidualJacobian {
+        theta: r.theta.re,
+        residual: [r.residual[0].re, r.residual[1].re, r.residual[2].re],
+        jacobian,
+    })
+}
+
+fn check_count(k: usize) -> Result<()> {
+    if k <= MAX_FREE {
+        Ok(())
+    } else {
+        Err(Error::Malformed {
+            quantity: "free parameters",
+            text: format!("{k}"),
+            reason: format!("at most {MAX_FREE} parameters can be free at once"),
+        })
+    }
+}
+
+/// R and dR/dp at (h, z) for the parameter values `params` (at most
+/// [`MAX_FREE`]). The dual width is the smallest of 1, 2, 4, 8 that holds
+/// them, so k free parameters pay for about k derivative directions.
+pub fn residual_jacobian<F: ParametricFoliation, S: ParametricStress>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[f64],
+    h: f64,
+    z: f64,
+) -> Result<std::result::Result<ResidualJacobian, Undefined>> {
+    check_count(params.len())?;
+    Ok(jacobian_dispatch(
+        geometry, foliation, stress, body, params, h, z,
+    ))
+}
+
+#[inline]
+fn jacobian_dispatch<F: ParametricFoliation, S: ParametricStress>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[f64],
+    h: f64,
+    z: f64,
+) -> std::result::Result<ResidualJacobian, Undefined> {
+    let run = match params.len() {
+        0 | 1 => jacobian_k::<1, F, S>,
+        2 => jacobian_k::<2, F, S>,
+        3 | 4 => jacobian_k::<4, F, S>,
+        _ => jacobian_k::<8, F, S>,
+    };
+    run(geometry, foliation, stress, body, params, h, z)
+}
+
+/// R and dR/dp at each point, on the calling thread: `out[i]` is
+/// [`residual_jacobian`] at `points[i]`. Allocation-free.
+pub fn bulk_residual_jacobian<F: ParametricFoliation, S: ParametricStress>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[f64],
+    points: &[[f64; 2]],
+    out: &mut [std::result::Result<ResidualJacobian, Undefined>],
+) -> Result<()> {
+    check_count(params.len())?;
+    same_length(points.len(), out.len())?;
+    for (o, p) in out.iter_mut().zip(points) {
+        *o = jacobian_dispatch(geometry, foliation, stress, body, params, p[0], p[1]);
+    }
+    Ok(())
+}
+
+/// R and dR/dp at each point, in parallel blocks (the same values as
+/// [`bulk_residual_jacobian`] on any number of threads).
+pub fn residual_jacobian_into<F, S>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[f64],
+    points: &[[f64; 2]],
+    out: &mut [std::result::Result<ResidualJacobian, Undefined>],
+) -> Result<()>
+where
+    F: ParametricFoliation + Sync,
+    S: ParametricStress + Sync,
+{
+    check_count(params.len())?;
+    same_length(points.len(), out.len())?;
+    out.par_chunks_mut(BLOCK)
+        .zip(points.par_chunks(BLOCK))
+        .try_for_each(|(o, p)| {
+            bulk_residual_jacobian(geometry, foliation, stress, body, params, p, o)
+        })
+}

@@ -1,0 +1,656 @@
+//! Scenes with free parameters: the foliation and the stress model as
+//! functions of the scene coordinates *and* of named parameters p, so that
+//! AD gives the residual's Jacobian dR/dp (`kernel::jacobian`).
+//!
+//! A parameter enters as one more argument of the user's function, of the
+//! same dual type as the coordinates: the caller nests a parameter dual
+//! (value and dR/dp) under the space jets, and every derivative comes from
+//! one evaluation. A formula ([`Expr`]) is parametric when its free names are
+//! bound as variables after the scene's own ([`ParametricField`] for `Expr`
+//! reads `[a, b, p_0, ..., p_k-1]`); Rust code implements the trait directly.
+//!
+//! * [`ParamLevelSet`], [`ParamAngleField`], [`ParamCurveFamily`]: the three
+//!   foliation kinds of [`crate::model::foliation`] with parameters;
+//!   [`Fixed`] lifts any [`Foliation`] (a data foliation, say) whose sheets
+//!   do not depend on the parameters.
+//! * [`ParametricStress`]: (P', P, tau) with parameters;
+//!   [`ParametricLaw`] is `eq:23` with mu(theta; p), nu(theta; p) and a
+//!   pressure formula, [`StressFields`] takes three parametric fields.
+
+use crate::ad::DualF64;
+use crate::error::Undefined;
+use crate::expr::Expr;
+use crate::model::constitutive::BodyForce;
+use crate::model::field::ScalarField;
+use crate::model::foliation::{level_set_angle, turn, CurveFamily, Foliation, Oriented};
+use crate::model::stress::StressFields;
+use nalgebra::{Const, U1};
+use num_dual::{Dual, Dual2Vec, DualNum, DualSVec};
+
+/// Most free parameters one Jacobian evaluation carries.
+pub const MAX_FREE: usize = 8;
+
+/// A scalar function of two variables and of parameters, generic over dual
+/// numbers (the parametric [`ScalarField`]). `params.len()` is the number of
+/// free parameters, at most [`MAX_FREE`].
+pub trait ParametricField {
+    /// The value at (a, b) with parameters `params`.
+    fn value<D: DualF64>(&self, a: D, b: D, params: &[D]) -> D;
+}
+
+/// A formula parsed with the variables `[a, b, p_0, ..., p_k-1]`.
+impl ParametricField for Expr {
+    #[inline]
+    fn value<D: DualF64>(&self, a: D, b: D, params: &[D]) -> D {
+        let mut v = [D::from(0.0); 2 + MAX_FREE];
+        v[0] = a;
+        v[1] = b;
+        v[2..2 + params.len()].copy_from_slice(params);
+        self.eval(&v[..2 + params.len()])
+    }
+}
+
+impl<F: ParametricField> ParametricField for &F {
+    #[inline]
+    fn value<D: DualF64>(&self, a: D, b: D, params: &[D]) -> D {
+        (**self).value(a, b, params)
+    }
+}
+
+/// A parametric field with its parameters fixed at values: an ordinary
+/// [`ScalarField`] (for the label search and the orientation survey).
+#[derive(Clone, Copy, Debug)]
+pub struct AtValues<'a, F> {
+    /// The field.
+    pub field: &'a F,
+    /// The parameter values.
+    pub params: &'a [f64],
+}
+
+impl<F: ParametricField> ScalarField for AtValues<'_, F> {
+    #[inline]
+    fn value<D: DualF64>(&self, a: D, b: D) -> D {
+        self.field
+            .value(a, b, &lift(self.params, D::from)[..self.params.len()])
+    }
+}
+
+/// `params` mapped into another number type, on the stack.
+#[inline]
+fn lift<T: Copy, D: DualF64>(params: &[T], f: impl Fn(T) -> D) -> [D; MAX_FREE] {
+    let mut out = [D::from(0.0); MAX_FREE];
+    for (o, p) in out.iter_mut().zip(params) {
+        *o = f(*p);
+    }
+    out
+}
+
+/// theta and its gradient (d_h theta, d_z theta) in a number type `T` that
+/// carries the parameter derivatives: a foliation whose sheets may depend on
+/// free parameters.
+pub trait ParametricFoliation {
+    /// theta at (h, z) with its gradient, for parameters `params`.
+    fn theta_jet<T: DualF64>(&self, h: f64, z: f64, params: &[T])
+        -> Result<(T, [T; 2]), Undefined>;
+}
+
+/// Sheets as the level sets of omega(h, z; p).
+#[derive(Clone, Debug)]
+pub struct ParamLevelSet<F>(pub F);
+
+/// Sheets given by their angle field theta(h, z; p).
+#[derive(Clone, Debug)]
+pub struct ParamAngleField<F>(pub F);
+
+/// Sheets as the curves h = f(z; A, p), evaluated as `f.value(z, A, p)`.
+#[derive(Clone, Debug)]
+pub struct ParamCurveFamily<F> {
+    /// The family.
+    pub f: F,
+    /// Where the label search starts.
+    pub guess: f64,
+}
+
+/// A foliation that does not depend on the parameters (a data foliation, a
+/// fixed formula): its theta jet, with zero parameter derivatives.
+#[derive(Clone, Debug)]
+pub struct Fixed<F>(pub F);
+
+impl<F: ParametricField> ParametricFoliation for ParamLevelSet<F> {
+    fn theta_jet<T: DualF64>(
+        &self,
+        h: f64,
+        z: f64,
+        params: &[T],
+    ) -> Result<(T, [T; 2]), Undefined> {
+        // omega as a flat second-order dual in (h, z) over T: value, gradient
+        // and Hessian carry dR/dp; then the chain rule of theta = atan2.
+        type J<T> = Dual2Vec<T, Const<2>>;
+        let hh = J::<T>::from_re(T::from(h)).derivative(0);
+        let zz = J::<T>::from_re(T::from(z)).derivative(1);
+        let p = lift(params, J::<T>::from_re);
+        let w = self.0.value(hh, zz, &p[..params.len()]);
+        if !w.re.re().is_finite() {
+            return Err(Undefined::NonFinite { what: "omega" });
+        }
+        let g = w.v1.unwrap_generic(U1, Const::<2>);
+        let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
+        if g.iter().chain(hess.iter()).all(|x| x.re() == 0.0) {
+            return Err(Undefined::FlatOrUnderflow { value: w.re.re() });
+        }
+        let k = crate::model::foliation::gradient_scale(g[0].re(), g[1].re())?;
+        let (theta, grad) = level_set_angle(
+            [g[0] * k, g[1] * k],
+            [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
+        );
+        Ok((theta, grad))
+    }
+}
+
+/// theta as a first-order dual in (h, z) over T, split into value and gradient.
+#[inline]
+fn split<T: DualF64>(t: DualSVec<T, 2>) -> (T, [T; 2]) {
+    let g = t.eps.unwrap_generic(Const::<2>, U1);
+    (t.re, [g[0], g[1]])
+}
+
+impl<F: ParametricField> ParametricFoliation for ParamAngleField<F> {
+    fn theta_jet<T: DualF64>(
+        &self,
+        h: f64,
+        z: f64,
+        params: &[T],
+    ) -> Result<(T, [T; 2]), Undefined> {
+        let hh = DualSVec::<T, 2>::from_re(T::from(h)).derivative(0);
+        let zz = DualSVec::<T, 2>::from_re(T::from(z)).derivative(1);
+        let p = lift(params, DualSVec::<T, 2>::from_re);
+        Ok(split(self.0.value(hh, zz, &p[..params.len()])))
+    }
+}
+
+impl<F: ParametricField> ParametricFoliation for ParamCurveFamily<F> {
+    fn theta_jet<T: DualF64>(
+        &self,
+        h: f64,
+        z: f64,
+        params: &[T],
+    ) -> Result<(T, [T; 2]), Undefined> {
+        // The label in f64 at the parameters' values, then the implicit-function
+        // theorem by Newton steps in dual arithmetic (as CurveFamily::theta).
+        let values = lift(params, |p: T| p.re());
+        let at = AtValues {
+            field: &self.f,
+            params: &values[..params.len()],
+        };
+        let a0 = CurveFamily {
+            f: at,
+            guess: self.guess,
+        }
+        .label(h, z)?;
+        type D<T> = DualSVec<T, 2>;
+        let hd = D::<T>::from_re(T::from(h)).derivative(0);
+        let zd = D::<T>::from_re(T::from(z)).derivative(1);
+        let p = lift(params, D::<T>::from_re);
+        let p = &p[..params.len()];
+        let pd = lift(p, Dual::from_re);
+        let pd = &pd[..params.len()];
+        let mut a = D::<T>::from(a0);
+        for _ in 0..D::<T>::NDERIV {
+            let v = self
+                .f
+                .value(Dual::from_re(zd), Dual::from_re(a).derivative(), pd);
+            if v.eps.re.re() == 0.0 {
+                return Err(Undefined::LabelNotFound {
+                    why: "d f/dA = 0: the curves of the family touch here",
+                    near: a.re.re(),
+                });
+            }
+            a -= (v.re - hd) / v.eps;
+        }
+        let slope = self
+            .f
+            .value(Dual::from_re(zd).derivative(), Dual::from_re(a), pd)
+            .eps;
+        Ok(split(slope.atan()))
+    }
+}
+
+impl<F: Foliation> ParametricFoliation for Fixed<F> {
+    fn theta_jet<T: DualF64>(
+        &self,
+        h: f64,
+        z: f64,
+        _params: &[T],
+    ) -> Result<(T, [T; 2]), Undefined> {
+        let t = self.0.theta_jet(h, z)?;
+        let g = crate::ad::jet::grad2(t);
+        Ok((T::from(t.re), [T::from(g[0]), T::from(g[1])]))
+    }
+}
+
+impl<F: ParametricFoliation> ParametricFoliation for Oriented<F> {
+    fn theta_jet<T: DualF64>(
+        &self,
+        h: f64,
+        z: f64,
+        params: &[T],
+    ) -> Result<(T, [T; 2]), Undefined> {
+        let (t, g) = self.inner.theta_jet(h, z, params)?;
+        Ok((if self.flip { turn(t) } else { t }, g))
+    }
+}
+
+/// A stress model with parameters: (P', P, tau) at (h, z) on a sheet of angle
+/// theta, for parameters `params` (all of one dual type).
+pub trait ParametricStress {
+    /// [P', P, tau].
+    fn components<D: DualF64>(&self, h: D, z: D, theta: D, params: &[D]) -> [D; 3];
+}
+
+impl<A: ParametricField, B: ParametricField, C: ParametricField> ParametricStress
+    for StressFields<A, B, C>
+{
+    #[inline]
+    fn components<D: DualF64>(&self, h: D, z: D, _theta: D, params: &[D]) -> [D; 3] {
+        [
+            self.pp.value(h, z, params),
+            self.p.value(h, z, params),
+            self.tau.value(h, z, params),
+        ]
+    }
+}
+
+/// How P is given in a parametric law.
+#[derive(Clone, Debug)]
+pub enum ParamPressure {
+    /// P = rho g cos(beta) (H - z).
+    Hydrostatic,
+    /// P(h, z; p), a formula parsed with `[h, z, p...]`.
+    Field(Expr),
+}
+
+/// `eq:23` with parameters: tau = mu(theta; p) P, P' = nu(theta; p) P. The
+/// formulas mu and nu are parsed with the variables `[theta, p...]`.
+#[derive(Clone, Debug)]
+pub struct ParametricLaw {
+    /// mu(theta; p).
+    pub mu: Expr,
+    /// nu(theta; p).
+    pub nu: Expr,
+    /// The pressure model.
+    pub pressure: ParamPressure,
+    /// Filling height H.
+    pub height: f64,
+    /// The body force.
+    pub body: BodyForce,
+}
+
+impl ParametricStress for ParametricLaw {
+    #[inline]
+    fn components<D: DualF64>(&self, h: D, z: D, theta: D, params: &[D]) -> [D; 3] {
+        let p = match &self.pressure {
+            ParamPressure::Hydrostatic => {
+                (-z + self.height) * (self.body.rho_g * self.body.incline.cos())
+            }
+            ParamPressure::Field(e) => ParametricField::value(e, h, z, params),
+        };
+        let mut v = [D::from(0.0); 1 + MAX_FREE];
+        v[0] = theta;
+        v[1..1 + params.len()].copy_from_slice(params);
+        let v = &v[..1 + params.len()];
+        let mu = self.mu.eval(v);
+        let nu = self.nu.eval(v);
+        [nu * p, p, mu * p]
+    }
+}
+
+/// A free parameter: its name in the formulas, where the fit starts, and
+/// the closed range it must stay in (infinite ends for none).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FreeParameter {
+    /// The name as the formulas use it.
+    pub name: String,
+    /// Starting value.
+    pub start: f64,
+    /// Lower bound (`-inf` for none).
+    pub lower: f64,
+    /// Upper bound (`inf` for none).
+    pub upper: f64,
+}
+
+impl FreeParameter {
+    /// An unbounded parameter.
+    pub fn new(name: &str, start: f64) -> Self {
+        FreeParameter {
+            name: name.to_string(),
+            start,
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+        }
+    }
+}
+
+/// The foliation of a [`ParametricScene`]: a formula whose free names are
+/// variables, or a foliation that does not depend on them.
+#[derive(Clone, Debug)]
+pub enum FormulaFoliation {
+    /// omega(h, z; p).
+    Level(ParamLevelSet<Expr>),
+    /// theta(h, z; p).
+    Angle(ParamAngleField<Expr>),
+    /// h = f(z; A, p).
+    Family(ParamCurveFamily<Expr>),
+    /// Sheets that no free parameter moves (a data foliation, say).
+    Fixed(Fixed<crate::model::foliation::FoliationSpec>),
+}
+
+impl ParametricFoliation for FormulaFoliation {
+    fn theta_jet<T: DualF64>(
+        &self,
+        h: f64,
+        z: f64,
+        params: &[T],
+    ) -> Result<(T, [T; 2]), Undefined> {
+        match self {
+            FormulaFoliation::Level(f) => f.theta_jet(h, z, params),
+            FormulaFoliation::Angle(f) => f.theta_jet(h, z, params),
+            FormulaFoliation::Family(f) => f.theta_jet(h, z, params),
+            FormulaFoliation::Fixed(f) => f.theta_jet(h, z, params),
+        }
+    }
+}
+
+/// The stress of a [`ParametricScene`].
+#[derive(Clone, Debug)]
+pub enum FormulaStress {
+    /// `eq:23` with mu(theta; p), nu(theta; p) and a pressure model.
+    Law(ParametricLaw),
+    /// P'(h, z; p), P(h, z; p), tau(h, z; p).
+    Fields(StressFields<Expr, Expr, Expr>),
+}
+
+impl ParametricStress for FormulaStress {
+    #[inline]
+    fn components<D: DualF64>(&self, h: D, z: D, theta: D, params: &[D]) -> [D; 3] {
+        match self {
+            FormulaStress::Law(l) => l.components(h, z, theta, params),
+            FormulaStress::Fields(f) => f.components(h, z, theta, params),
+        }
+    }
+}
+
+/// How the foliation of a [`ParametricScene`] is given.
+#[derive(Clone, Debug)]
+pub enum FoliationInput<'a> {
+    /// A formula: `kind` is `omega`, `theta` or `family` (with the label's name).
+    Formula {
+        /// `omega`, `theta` or `family`.
+        kind: &'a str,
+        /// The formula.
+        source: &'a str,
+        /// The family's label name.
+        label: &'a str,
+    },
+    /// A foliation without free parameters (e.g. `--data`).
+    Given(crate::model::foliation::FoliationSpec),
+}
+
+/// How the stress of a [`ParametricScene`] is given.
+#[derive(Clone, Copy, Debug)]
+pub enum StressInput<'a> {
+    /// A constitutive law (`eq:23`) and the filling height.
+    Law {
+        /// mu, nu and the pressure.
+        law: crate::model::constitutive::LawFormulas<'a>,
+        /// Filling height H.
+        height: f64,
+    },
+    /// Three fields of the coordinates.
+    Fields {
+        /// P'.
+        pp: &'a str,
+        /// P.
+        p: &'a str,
+        /// tau.
+        tau: &'a str,
+    },
+}
+
+/// A scene whose formulas have free parameters: what `shearfree balance`
+/// fits. The foliation is oriented at the starting values.
+#[derive(Clone, Debug)]
+pub struct ParametricScene {
+    /// The scene.
+    pub geometry: crate::model::geometry::Geometry,
+    /// The sheets.
+    pub foliation: Oriented<FormulaFoliation>,
+    /// What the orientation survey at the starting values found.
+    pub orientation: crate::model::foliation::Orientation,
+    /// The stress.
+    pub stress: FormulaStress,
+    /// The body force.
+    pub body: BodyForce,
+    /// The free parameters, in the order of the Jacobian's columns.
+    pub free: Vec<FreeParameter>,
+}
+
+impl ParametricScene {
+    /// Parse the formulas with the free names bound as variables after each
+    /// formula's own (`params` holds the fixed ones) and check the free
+    /// parameters: a name that clashes with a coordinate, `theta`, `pi`, the
+    /// label or a fixed parameter, that no formula uses, or whose start lies
+    /// outside its bounds is an error. `points` and `auto_orient` orient the
+    /// foliation as [`Oriented::auto`] does, at the starting values.
+    #[allow(clippy::too_many_arguments)]
+    pub fn from_formulas(
+        geometry: crate::model::geometry::Geometry,
+        foliation: FoliationInput<'_>,
+        stress: StressInput<'_>,
+        body: BodyForce,
+        params: &crate::expr::Params,
+        free: Vec<FreeParameter>,
+        points: &[[f64; 2]],
+        auto_orient: bool,
+    ) -> crate::error::Result<Self> {
+        use crate::error::{ensure, Error};
+        let bad = |name: &str, reason: String| Error::Malformed {
+            quantity: "free parameter",
+            text: name.to_string(),
+            reason,
+        };
+        if free.is_empty() {
+            return Err(Error::Invalid(
+                "no free parameter: name at least one".into(),
+            ));
+        }
+        if free.len() > MAX_FREE {
+            return Err(bad(
+                &free[MAX_FREE].name,
+                format!("at most {MAX_FREE} parameters can be free at once"),
+            ));
+        }
+        let coords = geometry.coordinate_names();
+        let label = match &foliation {
+            FoliationInput::Formula {
+                kind: "family",
+                label,
+                ..
+            } => Some(*label),
+            _ => None,
+        };
+        for (i, f) in free.iter().enumerate() {
+            let n = f.name.as_str();
+            let valid = n
+                .chars()
+                .next()
+                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+                && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+            if !valid {
+                return Err(bad(n, "is not a name (letters, digits, _)".into()));
+            }
+            if coords.contains(&n) || n == "theta" || n == "pi" || label == Some(n) {
+                return Err(bad(
+                    n,
+                    "clashes with a coordinate, theta, pi or the label".into(),
+                ));
+            }
+            if params.contains_key(n) {
+                return Err(bad(
+                    n,
+                    "is also given a fixed value (--param); give it one role".into(),
+                ));
+            }
+            if free[..i].iter().any(|g| g.name == f.name) {
+                return Err(bad(n, "is named twice".into()));
+            }
+            if f.lower.is_nan() || f.upper.is_nan() || f.lower > f.upper {
+                return Err(bad(n, format!("bounds {}..{} are empty", f.lower, f.upper)));
+            }
+            if !f.start.is_finite() || f.start < f.lower || f.start > f.upper {
+                return Err(bad(
+                    n,
+                    format!(
+                        "start {} lies outside its bounds {}..{}",
+                        f.start, f.lower, f.upper
+                    ),
+                ));
+            }
+        }
+        let names: Vec<&str> = free.iter().map(|f| f.name.as_str()).collect();
+        let parse = |src: &str, own: &[&str], quantity: &'static str| {
+            let mut vars = own.to_vec();
+            vars.extend(&names);
+            Expr::parse(src, &vars, params).map_err(|e| Error::Formula {
+                quantity,
+                source: e,
+            })
+        };
+        // used[j]: some formula reads free parameter j.
+        let mut used = vec![false; free.len()];
+        let mut mark = |e: &Expr, own: usize| {
+            for (j, u) in used.iter_mut().enumerate() {
+                *u |= e.uses_var(own + j);
+            }
+        };
+        let fol = match foliation {
+            FoliationInput::Formula {
+                kind,
+                source,
+                label,
+            } => match kind {
+                "omega" => {
+                    let e = parse(source, &coords, "omega")?;
+                    mark(&e, 2);
+                    FormulaFoliation::Level(ParamLevelSet(e))
+                }
+                "theta" => {
+                    let e = parse(source, &coords, "theta")?;
+                    mark(&e, 2);
+                    FormulaFoliation::Angle(ParamAngleField(e))
+                }
+                "family" => {
+                    if label == "z" || label == geometry.horizontal() || label == "pi" {
+                        return Err(Error::Malformed {
+                            quantity: "label",
+                            text: label.to_string(),
+                            reason: "clashes with a coordinate or constant".into(),
+                        });
+                    }
+                    let e = parse(source, &["z", label], "family")?;
+                    mark(&e, 2);
+                    FormulaFoliation::Family(ParamCurveFamily { f: e, guess: 0.0 })
+                }
+                other => return Err(Error::Invalid(format!("unknown foliation kind `{other}`"))),
+            },
+            FoliationInput::Given(spec) => FormulaFoliation::Fixed(Fixed(spec)),
+        };
+        for (quantity, v) in [("rho_g", body.rho_g), ("incline", body.incline)] {
+            ensure(quantity, v, true, "must be a finite number")?;
+        }
+        if body.incline != 0.0 && geometry != crate::model::geometry::Geometry::Planar {
+            return Err(Error::OutOfRange {
+                quantity: "incline",
+                value: body.incline,
+                expected: "an incline tilts gravity along e2 and only fits the planar scene",
+            });
+        }
+        let stress = match stress {
+            StressInput::Law { law, height } => {
+                ensure("height", height, true, "must be a finite number")?;
+                let pressure = if law.pressure.trim() == "hydrostatic" {
+                    ParamPressure::Hydrostatic
+                } else {
+                    let e = parse(law.pressure, &coords, "pressure")?;
+                    mark(&e, 2);
+                    ParamPressure::Field(e)
+                };
+                let mu = parse(law.mu, &["theta"], "mu")?;
+                let nu = parse(law.nu, &["theta"], "nu")?;
+                mark(&mu, 1);
+                mark(&nu, 1);
+                FormulaStress::Law(ParametricLaw {
+                    mu,
+                    nu,
+                    pressure,
+                    height,
+                    body,
+                })
+            }
+            StressInput::Fields { pp, p, tau } => {
+                let f = StressFields {
+                    pp: parse(pp, &coords, "P'")?,
+                    p: parse(p, &coords, "P")?,
+                    tau: parse(tau, &coords, "tau")?,
+                };
+                for e in [&f.pp, &f.p, &f.tau] {
+                    mark(e, 2);
+                }
+                FormulaStress::Fields(f)
+            }
+        };
+        if let Some(j) = used.iter().position(|u| !u) {
+            return Err(bad(
+                &free[j].name,
+                "is not used by any formula (the foliation, mu, nu, the pressure or the stress fields)"
+                    .into(),
+            ));
+        }
+        let start: Vec<f64> = free.iter().map(|f| f.start).collect();
+        let (foliation, orientation) = Oriented::surveyed(fol, points, auto_orient, |f, h, z| {
+            f.theta_jet::<f64>(h, z, &start).ok().map(|t| t.0)
+        });
+        Ok(ParametricScene {
+            geometry,
+            foliation,
+            orientation,
+            stress,
+            body,
+            free,
+        })
+    }
+
+    /// The starting values, in the order of [`ParametricScene::free`].
+    pub fn start(&self) -> Vec<f64> {
+        self.free.iter().map(|f| f.start).collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::expr::Params;
+
+    #[test]
+    fn a_formula_reads_its_parameters_after_the_coordinates() {
+        let e = Expr::parse("a*x + b*z^2", &["x", "z", "a", "b"], &Params::new()).unwrap();
+        let v: f64 = ParametricField::value(&e, 2.0, 3.0, &[0.5, 0.25]);
+        assert_eq!(v, 0.5 * 2.0 + 0.25 * 9.0);
+        assert!(e.uses_var(2) && e.uses_var(3));
+        let fixed = AtValues {
+            field: &e,
+            params: &[0.5, 0.25],
+        };
+        assert_eq!(ScalarField::value(&fixed, 2.0, 3.0), v);
+    }
+}

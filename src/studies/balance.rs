@@ -1,0 +1,592 @@
+//! Which parameters balance a foliation: minimise the weighted sum of
+//! squared residual components, sum over points and c of w_c R_c(p)^2, with
+//! R = div(sigma) - F from eq. (18) (`eq:euler`) and dR/dp from one AD
+//! evaluation ([`crate::kernel::jacobian`]), by Levenberg-Marquardt (the
+//! MINPACK port of the `levenberg-marquardt` crate).
+//!
+//! * Bounds by the MINUIT transformations: an internal unbounded u with
+//!   p = lo + (hi - lo)(sin u + 1)/2 (both bounds), p = lo - 1 + sqrt(u^2 + 1)
+//!   (lower only), p = hi + 1 - sqrt(u^2 + 1) (upper only). The optimiser
+//!   sees dR/du = dR/dp dp/du; errors are reported in p.
+//! * Standard errors from the Gauss-Newton covariance at the end,
+//!   cov = s^2 (J^T W J)^-1, s^2 = SSR_used / (m_used - k), where the sums run
+//!   over the residual components that depend on the parameters (a component
+//!   that no parameter moves, such as R1 and R3 of a hydrostatic law with
+//!   nu = 1, carries no information about them and would only dilute s^2).
+//!   The residual of a formula foliation is not random: s^2 then measures the
+//!   model error, and the standard error is a scale, not a calibrated
+//!   interval (docs/theory.md).
+//! * Identifiability: the singular values of J with unit-norm columns; a
+//!   direction with s_min / s_max below [`BalanceOptions::rank_tol`] is a
+//!   combination of parameters that the residual does not determine. It is
+//!   reported, the parameters in it get no value or error, and the fit does
+//!   not count as converged.
+//! * A point where the residual is undefined at the start is left out (and
+//!   counted); one that becomes undefined at a trial step rejects the step.
+
+use crate::error::{Error, Result, Undefined};
+use crate::kernel::jacobian::{residual_jacobian_into, ResidualJacobian};
+use crate::model::constitutive::BodyForce;
+use crate::model::geometry::Geometry;
+use crate::model::parametric::{FreeParameter, ParametricFoliation, ParametricStress};
+use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
+use nalgebra_lm::{storage::Owned, DMatrix as LmMatrix, DVector as LmVector, Dyn};
+
+/// Settings of a balance fit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BalanceOptions {
+    /// Weights w_c of the components (R1, R2, R3); non-negative, not all 0.
+    pub weights: [f64; 3],
+    /// Relative tolerance of the objective and of the parameters (MINPACK's
+    /// ftol and xtol).
+    pub tolerance: f64,
+    /// Most residual evaluations.
+    pub max_evaluations: usize,
+    /// Relative singular value below which a parameter combination counts as
+    /// undetermined.
+    pub rank_tol: f64,
+}
+
+impl Default for BalanceOptions {
+    fn default() -> Self {
+        BalanceOptions {
+            weights: [1.0; 3],
+            tolerance: 1e-12,
+            max_evaluations: 400,
+            rank_tol: 1e-8,
+        }
+    }
+}
+
+/// One fitted parameter.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct FittedParameter {
+    /// Its name.
+    pub name: String,
+    /// The value found; `None` when it lies in an undetermined combination.
+    pub value: Option<f64>,
+    /// Where the optimiser stopped (also for undetermined parameters).
+    pub value_at_stop: f64,
+    /// Standard error; `None` when undetermined or when no degree of freedom
+    /// is left (m_used <= k).
+    pub std: Option<f64>,
+    /// The starting value.
+    pub start: f64,
+    /// Within 1e-9 (relative) of a bound at the end.
+    pub at_bound: bool,
+}
+
+/// A combination sum_j c_j dp_j that the residual does not see.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Undetermined {
+    /// (parameter, coefficient): the residual does not change (to the rank
+    /// tolerance) along dp proportional to these coefficients, in the
+    /// parameters' own units, unit norm; coefficients below 1e-3 left out.
+    pub combination: Vec<(String, f64)>,
+    /// s / s_max of this direction.
+    pub relative_singular_value: f64,
+}
+
+/// The result of [`balance`].
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct BalanceReport {
+    /// The free parameters in the order given.
+    pub parameters: Vec<FittedParameter>,
+    /// Correlation matrix of the determined parameters (`None` entries for
+    /// undetermined ones).
+    pub correlation: Vec<Vec<Option<f64>>>,
+    /// sqrt(sum_points sum_c w_c R_c^2 / points) at the start.
+    pub residual_rms_start: f64,
+    /// The same at the end.
+    pub residual_rms: f64,
+    /// Largest sqrt(sum_c w_c R_c^2) over the points at the end.
+    pub residual_max: f64,
+    /// Residual evaluations (each also gives the Jacobian).
+    pub iterations: usize,
+    /// The optimiser stopped on a convergence test, every value is finite
+    /// and every parameter is determined.
+    pub converged: bool,
+    /// Why it stopped, in words.
+    pub reason: String,
+    /// Points given.
+    pub points: usize,
+    /// Points left out because the residual is undefined there at the start.
+    pub undefined_points: usize,
+    /// Residual components that depend on the parameters (m_used).
+    pub residuals_used: usize,
+    /// s^2 = SSR_used / (m_used - k), when m_used > k.
+    pub residual_variance: Option<f64>,
+    /// Akaike's criterion, m ln(SSR/m) + 2k over the used components
+    /// (`None` when SSR = 0).
+    pub aic: Option<f64>,
+    /// Schwarz's criterion, m ln(SSR/m) + k ln(m).
+    pub bic: Option<f64>,
+    /// Combinations the residual does not determine.
+    pub undetermined: Vec<Undetermined>,
+}
+
+/// The map from the optimiser's unbounded u to a parameter p in [lo, hi].
+#[derive(Clone, Copy, Debug)]
+enum Transform {
+    Free,
+    Both(f64, f64),
+    Lower(f64),
+    Upper(f64),
+}
+
+impl Transform {
+    fn of(f: &FreeParameter) -> Self {
+        match (f.lower.is_finite(), f.upper.is_finite()) {
+            (true, true) => Transform::Both(f.lower, f.upper),
+            (true, false) => Transform::Lower(f.lower),
+            (false, true) => Transform::Upper(f.upper),
+            (false, false) => Transform::Free,
+        }
+    }
+
+    /// p(u) and dp/du.
+    fn forward(self, u: f64) -> (f64, f64) {
+        match self {
+            Transform::Free => (u, 1.0),
+            Transform::Both(lo, hi) => {
+                let (s, c) = u.sin_cos();
+                (lo + 0.5 * (hi - lo) * (s + 1.0), 0.5 * (hi - lo) * c)
+            }
+            Transform::Lower(lo) => {
+                let q = (u * u + 1.0).sqrt();
+                (lo - 1.0 + q, u / q)
+            }
+            Transform::Upper(hi) => {
+                let q = (u * u + 1.0).sqrt();
+                (hi + 1.0 - q, -u / q)
+            }
+        }
+    }
+
+    fn inverse(self, p: f64) -> f64 {
+        match self {
+            Transform::Free => p,
+            Transform::Both(lo, hi) => (2.0 * (p - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0).asin(),
+            Transform::Lower(lo) => ((p - lo + 1.0).powi(2) - 1.0).max(0.0).sqrt(),
+            Transform::Upper(hi) => ((hi - p + 1.0).powi(2) - 1.0).max(0.0).sqrt(),
+        }
+    }
+}
+
+struct Problem<'a, F, S> {
+    geometry: Geometry,
+    foliation: &'a F,
+    stress: &'a S,
+    body: BodyForce,
+    points: Vec<[f64; 2]>,
+    sqrt_w: [f64; 3],
+    transforms: Vec<Transform>,
+    u: Vec<f64>,
+    p: Vec<f64>,
+    dp_du: Vec<f64>,
+    out: Vec<std::result::Result<ResidualJacobian, Undefined>>,
+    /// The value given to a component at a point that became undefined: large
+    /// enough that the step is rejected.
+    penalty: f64,
+}
+
+impl<F: ParametricFoliation + Sync, S: ParametricStress + Sync> Problem<'_, F, S> {
+    fn evaluate(&mut self) {
+        for (j, t) in self.transforms.iter().enumerate() {
+            let (p, d) = t.forward(self.u[j]);
+            self.p[j] = p;
+            self.dp_du[j] = d;
+        }
+        // The lengths match by construction and k <= MAX_FREE was checked.
+        let _ = residual_jacobian_into(
+            self.geometry,
+            self.foliation,
+            self.stress,
+            self.body,
+            &self.p,
+            &self.points,
+            &mut self.out,
+        );
+    }
+}
+
+impl<F: ParametricFoliation + Sync, S: ParametricStress + Sync> LeastSquaresProblem<f64, Dyn, Dyn>
+    for Problem<'_, F, S>
+{
+    type ResidualStorage = Owned<f64, Dyn>;
+    type JacobianStorage = Owned<f64, Dyn, Dyn>;
+    type ParameterStorage = Owned<f64, Dyn>;
+
+    fn set_params(&mut self, x: &LmVector<f64>) {
+        self.u.copy_from_slice(x.as_slice());
+        self.evaluate();
+    }
+
+    fn params(&self) -> LmVector<f64> {
+        LmVector::from_column_slice(&self.u)
+    }
+
+    fn residuals(&self) -> Option<LmVector<f64>> {
+        let mut r = LmVector::zeros(3 * self.points.len());
+        for (i, o) in self.out.iter().enumerate() {
+            for c in 0..3 {
+                r[3 * i + c] = match o {
+                    Ok(v) => self.sqrt_w[c] * v.residual[c],
+                    Err(_) => self.penalty,
+                };
+            }
+        }
+        Some(r)
+    }
+
+    fn jacobian(&self) -> Option<LmMatrix<f64>> {
+        let k = self.u.len();
+        let mut jac = LmMatrix::zeros(3 * self.points.len(), k);
+        for (i, o) in self.out.iter().enumerate() {
+            // Only accepted steps ask for the Jacobian, and an accepted step
+            // has every point defined.
+            let v = o.as_ref().ok()?;
+            for c in 0..3 {
+                for j in 0..k {
+                    jac[(3 * i + c, j)] = self.sqrt_w[c] * v.jacobian[c][j] * self.dp_du[j];
+                }
+            }
+        }
+        Some(jac)
+    }
+}
+
+fn reason_text(t: &TerminationReason) -> String {
+    match t {
+        TerminationReason::User(what) => format!("the {what} could not be evaluated"),
+        TerminationReason::Numerical(what) => format!("a non-finite {what} appeared"),
+        TerminationReason::ResidualsZero => "the residual is exactly zero".into(),
+        TerminationReason::Orthogonal => {
+            "the residual is orthogonal to the Jacobian's columns (gradient test)".into()
+        }
+        TerminationReason::Converged { ftol, xtol } => match (ftol, xtol) {
+            (true, true) => {
+                "converged: relative change of the objective and of the parameters below tolerance"
+                    .into()
+            }
+            (true, false) => "converged: relative change of the objective below tolerance".into(),
+            _ => "converged: relative change of the parameters below tolerance".into(),
+        },
+        TerminationReason::NoImprovementPossible(what) => {
+            format!("no further improvement possible at machine precision ({what})")
+        }
+        TerminationReason::LostPatience => "stopped at the limit of residual evaluations".into(),
+        TerminationReason::NoParameters => "no parameters".into(),
+        TerminationReason::NoResiduals => "no residuals".into(),
+        TerminationReason::WrongDimensions(what) => format!("wrong dimensions of the {what}"),
+    }
+}
+
+/// Weighted sum of squares and the largest point norm over `out`.
+fn sums(out: &[std::result::Result<ResidualJacobian, Undefined>], w: [f64; 3]) -> (f64, f64) {
+    let (mut ssr, mut max) = (0.0, 0.0f64);
+    for v in out.iter().flatten() {
+        let s: f64 = (0..3).map(|c| w[c] * v.residual[c] * v.residual[c]).sum();
+        ssr += s;
+        max = max.max(s.sqrt());
+    }
+    (ssr, max)
+}
+
+/// Fit the free parameters so that the residual of eq. (18) vanishes at
+/// `points` as nearly as it can, in the sense of least squares.
+///
+/// Errors (bad input): no free parameter, more than
+/// [`crate::model::parametric::MAX_FREE`], bad weights or options, no point
+/// where the residual is defined at the start.
+#[allow(clippy::too_many_arguments)]
+pub fn balance<F, S>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    free: &[FreeParameter],
+    points: &[[f64; 2]],
+    options: &BalanceOptions,
+) -> Result<BalanceReport>
+where
+    F: ParametricFoliation + Sync,
+    S: ParametricStress + Sync,
+{
+    let w = options.weights;
+    if w.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || w.iter().all(|v| *v == 0.0) {
+        return Err(Error::Malformed {
+            quantity: "weights",
+            text: format!("{},{},{}", w[0], w[1], w[2]),
+            reason: "must be three finite non-negative numbers, not all 0".into(),
+        });
+    }
+    crate::error::ensure(
+        "tolerance",
+        options.tolerance,
+        options.tolerance > 0.0 && options.tolerance < 1.0,
+        "must lie in (0, 1)",
+    )?;
+    let k = free.len();
+    let start: Vec<f64> = free.iter().map(|f| f.start).collect();
+    let mut out0 = vec![Err(Undefined::DegenerateGradient); points.len()];
+    residual_jacobian_into(geometry, foliation, stress, body, &start, points, &mut out0)?;
+    let defined: Vec<[f64; 2]> = points
+        .iter()
+        .zip(&out0)
+        .filter(|(_, o)| o.is_ok())
+        .map(|(p, _)| *p)
+        .collect();
+    if defined.is_empty() {
+        return Err(Error::Invalid(format!(
+            "the residual is undefined at all {} points at the starting values: nothing to fit",
+            points.len()
+        )));
+    }
+    let out0: Vec<_> = out0.into_iter().filter(|o| o.is_ok()).collect();
+    let n = defined.len();
+    let (ssr0, _) = sums(&out0, w);
+    let transforms: Vec<Transform> = free.iter().map(Transform::of).collect();
+    let u0: Vec<f64> = transforms
+        .iter()
+        .zip(&start)
+        .map(|(t, p)| t.inverse(*p))
+        .collect();
+    let mut problem = Problem {
+        geometry,
+        foliation,
+        stress,
+        body,
+        points: defined,
+        sqrt_w: w.map(f64::sqrt),
+        transforms,
+        u: u0.clone(),
+        p: start.clone(),
+        dp_du: vec![1.0; k],
+        out: out0,
+        penalty: 1e3 * (ssr0.sqrt() + 1.0),
+    };
+    let (iterations, termination) = if k == 0 {
+        (1, None)
+    } else {
+        problem.set_params(&LmVector::from_column_slice(&u0));
+        let lm = LevenbergMarquardt::new()
+            .with_ftol(options.tolerance)
+            .with_xtol(options.tolerance)
+            .with_gtol(0.0)
+            .with_patience(options.max_evaluations.div_ceil(k + 1).max(1));
+        let (solved, report) = lm.minimize(problem);
+        problem = solved;
+        (report.number_of_evaluations, Some(report.termination))
+    };
+    // Evaluate once more at the final parameters: the optimiser may stop
+    // after a rejected trial step.
+    let u_end = problem.u.clone();
+    problem.set_params(&LmVector::from_column_slice(&u_end));
+    let p_end = problem.p.clone();
+    let all_defined = problem.out.iter().all(|o| o.is_ok());
+    let (ssr, max) = sums(&problem.out, w);
+    // Rows that depend on the parameters, weighted, in p.
+    let mut rows: Vec<[f64; crate::model::parametric::MAX_FREE]> = Vec::new();
+    let mut ssr_used = 0.0;
+    for v in problem.out.iter().flatten() {
+        for ((jc, rc), (wc, sw)) in v
+            .jacobian
+            .iter()
+            .zip(v.residual)
+            .zip(w.iter().zip(problem.sqrt_w))
+        {
+            let row = jc.map(|x| x * sw);
+            if *wc > 0.0 && row[..k].iter().any(|x| *x != 0.0) {
+                rows.push(row);
+                ssr_used += wc * rc * rc;
+            }
+        }
+    }
+    let m = rows.len();
+    let jac = nalgebra::DMatrix::from_fn(m, k, |i, j| rows[i][j]);
+    let stats = covariance(&jac, ssr_used, options.rank_tol);
+    let undetermined: Vec<Undetermined> = stats
+        .null
+        .iter()
+        .map(|(v, s)| Undetermined {
+            combination: free
+                .iter()
+                .zip(v)
+                .filter(|(_, c)| c.abs() >= 1e-3)
+                .map(|(f, c)| (f.name.clone(), *c))
+                .collect(),
+            relative_singular_value: *s,
+        })
+        .collect();
+    let parameters: Vec<FittedParameter> = free
+        .iter()
+        .enumerate()
+        .map(|(j, f)| {
+            let scale = 1e-9 * (1.0 + p_end[j].abs());
+            FittedParameter {
+                name: f.name.clone(),
+                value: (!stats.in_null[j]).then_some(p_end[j]),
+                value_at_stop: p_end[j],
+                std: stats.std[j],
+                start: f.start,
+                at_bound: (p_end[j] - f.lower).abs() <= scale
+                    || (f.upper - p_end[j]).abs() <= scale,
+            }
+        })
+        .collect();
+    let finite = p_end.iter().all(|v| v.is_finite()) && ssr.is_finite();
+    let (mut converged, mut reason) = match &termination {
+        None => (
+            true,
+            "no free parameter: the residual at the given values".to_string(),
+        ),
+        Some(t) => (t.was_successful(), reason_text(t)),
+    };
+    if !finite {
+        converged = false;
+        reason = format!("{reason}; a non-finite value appeared");
+    }
+    if !all_defined {
+        converged = false;
+        reason = format!("{reason}; the residual is undefined at some points at the end");
+    }
+    if !undetermined.is_empty() {
+        converged = false;
+        reason = format!(
+            "{reason}; but {} parameter combination(s) are not determined by the residual",
+            undetermined.len()
+        );
+    }
+    let mf = m as f64;
+    let (aic, bic) = if ssr_used > 0.0 && m > 0 {
+        let l = mf * (ssr_used / mf).ln();
+        (Some(l + 2.0 * k as f64), Some(l + k as f64 * mf.ln()))
+    } else {
+        (None, None)
+    };
+    Ok(BalanceReport {
+        parameters,
+        correlation: stats.correlation,
+        residual_rms_start: (ssr0 / n as f64).sqrt(),
+        residual_rms: (ssr / n as f64).sqrt(),
+        residual_max: max,
+        iterations,
+        converged,
+        reason,
+        points: points.len(),
+        undefined_points: points.len() - n,
+        residuals_used: m,
+        residual_variance: (m > k).then(|| ssr_used / (m - k) as f64),
+        aic,
+        bic,
+        undetermined,
+    })
+}
+
+struct Covariance {
+    std: Vec<Option<f64>>,
+    correlation: Vec<Vec<Option<f64>>>,
+    null: Vec<(Vec<f64>, f64)>,
+    in_null: Vec<bool>,
+}
+
+impl Covariance {
+    /// Nothing known (the SVD did not give its vectors).
+    fn none(k: usize) -> Self {
+        Covariance {
+            std: vec![None; k],
+            correlation: vec![vec![None; k]; k],
+            null: vec![(vec![1.0 / (k as f64).sqrt(); k], f64::NAN)],
+            in_null: vec![true; k],
+        }
+    }
+}
+
+/// Standard errors, correlations and undetermined directions from the
+/// weighted Jacobian `jac` (m x k) and the used sum of squares.
+fn covariance(jac: &nalgebra::DMatrix<f64>, ssr_used: f64, rank_tol: f64) -> Covariance {
+    let (m, k) = jac.shape();
+    let norms: Vec<f64> = (0..k).map(|j| jac.column(j).norm()).collect();
+    let mut scaled = jac.clone();
+    for (j, nj) in norms.iter().enumerate() {
+        if *nj > 0.0 {
+            scaled.column_mut(j).scale_mut(1.0 / nj);
+        }
+    }
+    // Zero rows up to k, so that the SVD has k singular values (a zero
+    // column, a parameter the residual does not see, gives s = 0 with v = e_j).
+    let scaled = scaled.resize_vertically(m.max(k), 0.0);
+    let mut null = Vec::new();
+    let mut in_null = vec![false; k];
+    let mut inv_scaled = nalgebra::DMatrix::<f64>::zeros(k, k);
+    if k > 0 {
+        let svd = scaled.svd(false, true);
+        let Some(vt) = svd.v_t else {
+            return Covariance::none(k);
+        };
+        let smax = svd.singular_values.max();
+        for (i, s) in svd.singular_values.iter().enumerate() {
+            let row: Vec<f64> = vt.row(i).iter().copied().collect();
+            if smax > 0.0 && *s > rank_tol * smax {
+                // Pseudo-inverse of S^T S on the determined subspace.
+                for a in 0..k {
+                    for b in 0..k {
+                        inv_scaled[(a, b)] += row[a] * row[b] / (s * s);
+                    }
+                }
+            } else {
+                for (j, c) in row.iter().enumerate() {
+                    in_null[j] |= c.abs() >= 1e-3;
+                }
+                // In parameter units: dp_j = v_j / |column j| (a column of
+                // zeros makes the direction that parameter alone).
+                let zero: Vec<usize> = (0..k)
+                    .filter(|j| norms[*j] == 0.0 && row[*j].abs() >= 1e-3)
+                    .collect();
+                let mut dir: Vec<f64> = if zero.is_empty() {
+                    (0..k).map(|j| row[j] / norms[j]).collect()
+                } else {
+                    (0..k)
+                        .map(|j| if zero.contains(&j) { row[j] } else { 0.0 })
+                        .collect()
+                };
+                let len = dir.iter().map(|c| c * c).sum::<f64>().sqrt();
+                dir.iter_mut().for_each(|c| *c /= len);
+                null.push((dir, if smax > 0.0 { s / smax } else { 0.0 }));
+            }
+        }
+    }
+    let s2 = (m > k).then(|| ssr_used / (m - k) as f64);
+    let std: Vec<Option<f64>> = (0..k)
+        .map(|j| {
+            let c = inv_scaled[(j, j)];
+            match s2 {
+                Some(s2) if !in_null[j] && norms[j] > 0.0 => Some((s2 * c).sqrt() / norms[j]),
+                _ => None,
+            }
+        })
+        .collect();
+    let correlation = (0..k)
+        .map(|a| {
+            (0..k)
+                .map(|b| {
+                    if in_null[a] || in_null[b] {
+                        return None;
+                    }
+                    let d = (inv_scaled[(a, a)] * inv_scaled[(b, b)]).sqrt();
+                    (d > 0.0).then(|| inv_scaled[(a, b)] / d)
+                })
+                .collect()
+        })
+        .collect();
+    Covariance {
+        std,
+        correlation,
+        null,
+        in_null,
+    }
+}
