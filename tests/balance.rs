@@ -8,7 +8,7 @@ use shearfree::kernel::jacobian::{residual_jacobian, residual_parametric};
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::model::foliation::{Foliation, FoliationSpec};
 use shearfree::model::parametric::{
-    FoliationInput, FreeParameter, ParametricScene, StressInput, MAX_FREE,
+    BuildOptions, FoliationInput, FreeParameter, ParametricScene, StressInput, MAX_FREE,
 };
 use shearfree::prelude::*;
 use shearfree::studies::balance::{balance, BalanceOptions, BalanceReport};
@@ -83,7 +83,7 @@ fn scene(
         fixed,
         free,
         points,
-        true,
+        BuildOptions::default(),
     )
     .unwrap()
 }
@@ -503,7 +503,7 @@ fn bad_free_parameters_are_errors_naming_them() {
             fixed,
             free,
             &pts,
-            true,
+            BuildOptions::default(),
         )
         .map(|_| ())
         .unwrap_err()

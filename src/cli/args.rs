@@ -48,6 +48,8 @@ pub enum Command {
     Bench(BenchArgs),
     /// Fit sampled omega (--data): smoothing chosen, noise, residuals, masked regions.
     Fit(FitArgs),
+    /// Which parameters balance the sheets: least-squares fit of the residual over points.
+    Balance(Box<BalanceArgs>),
 }
 
 #[derive(Args)]
@@ -312,6 +314,113 @@ pub struct ResidualArgs {
     /// Also draw a residual map with the sheets on top to FILE (needs --grid).
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+}
+
+#[derive(Args)]
+#[command(after_help = format!("Examples:\n  \
+shearfree balance --geometry planar --theta '-x/(2.5*(1 - z)*ln(1 - z))' --mu '0.4*(1 - q*theta^2/2)' \
+--height 1 --free q=0 --grid -0.01:0.01:9,0.2:0.62:7\n  \
+shearfree balance --geometry planar --omega z --incline 0.3 --mu m --free m=0.1 --at 0,0.2 --at 0.3,0.4\n  \
+shearfree balance --omega '0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))' --mu m --free m=0.4 \
+--bound m=0.1:1 --grid 0.8:1.1:11,0.05:0.45:9\n  \
+shearfree balance --geometry planar --theta '-x/(2.5*(1 - z)*ln(1 - z))' --height 1 \
+--grid -0.01:0.01:9,0.2:0.62:7 --compare --law constant:m --law 'quadratic:m*(1 - q*theta^2/2)' \
+--free m=0.4 --free q=1 --bound m=0.1:1\n\n\
+Minimises sum over points and components c of w_c R_c^2, R = div(sigma) - F from eq. (18), by \
+Levenberg-Marquardt with the Jacobian dR/dp from automatic differentiation. A free name is a \
+variable of every formula (foliation, mu, nu, pressure or P', P, tau); --param fixes the others. \
+Standard errors: Gauss-Newton covariance scaled by the residual variance of the components that \
+depend on the parameters. Exit status: 0 converged, 1 not converged or a parameter combination \
+undetermined (the reason is printed), 2 bad input.\n{FORMULA_HELP}"))]
+#[command(group(ArgGroup::new("stressfields").multiple(true).args(["pp", "p", "tau"])))]
+pub struct BalanceArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// A free parameter and where the fit starts (repeatable; at most 8).
+    #[arg(long = "free", value_name = "NAME=START", allow_hyphen_values = true)]
+    pub free: Vec<String>,
+    /// Bounds of a free parameter (repeatable); `inf` or an empty side for none: q=0:, m=0.1:1.
+    #[arg(long = "bound", value_name = "NAME=LO:HI", allow_hyphen_values = true)]
+    pub bounds: Vec<String>,
+    /// Effective friction mu(theta) = tau/P, a formula in theta and the parameters.
+    #[arg(long, value_name = "EXPR", default_value = DEFAULT_MU, allow_hyphen_values = true)]
+    pub mu: String,
+    /// Normal-stress ratio nu(theta) = P'/P.
+    #[arg(long, value_name = "EXPR", default_value = DEFAULT_NU, allow_hyphen_values = true)]
+    pub nu: String,
+    /// Pressure: `hydrostatic` (P = rho g cos(beta) (H - z)) or a formula of the coordinates.
+    #[arg(
+        long,
+        value_name = "hydrostatic|EXPR",
+        default_value = "hydrostatic",
+        allow_hyphen_values = true
+    )]
+    pub pressure: String,
+    /// Instead of a law: the stress fields P', P, tau as formulas (all three).
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true, requires_all = ["p", "tau"], conflicts_with_all = ["compare"])]
+    pub pp: Option<String>,
+    /// Stress P (with --pp and --tau).
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true, requires_all = ["pp", "tau"])]
+    pub p: Option<String>,
+    /// Shear stress tau (with --pp and --p).
+    #[arg(long, value_name = "EXPR", allow_hyphen_values = true, requires_all = ["pp", "p"])]
+    pub tau: Option<String>,
+    /// Filling height H (free surface at z = H).
+    #[arg(
+        long,
+        value_name = "H",
+        default_value_t = 0.6,
+        allow_hyphen_values = true
+    )]
+    pub height: f64,
+    /// rho g (the body force is F = -rho g e_z).
+    #[arg(
+        long = "rho-g",
+        value_name = "G",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub rho_g: f64,
+    /// Planar scene only: incline angle beta (gravity tilted along e2).
+    #[arg(
+        long,
+        value_name = "BETA",
+        default_value_t = 0.0,
+        allow_hyphen_values = true
+    )]
+    pub incline: f64,
+    /// Weights of the components R1, R2, R3.
+    #[arg(long, value_name = "W1,W2,W3", default_value = "1,1,1")]
+    pub weights: String,
+    /// What is minimised: `absolute` (R = div sigma - F, a force density) or `stress` (R1/P',
+    /// R2/tau, R3/P: the balance relative to the stress each component balances; an overall
+    /// factor of mu then drops out and is reported undetermined).
+    #[arg(long, value_name = "absolute|stress", default_value = "absolute", value_parser = ["absolute", "stress"])]
+    pub scale: String,
+    /// Relative tolerance of the objective and of the parameters.
+    #[arg(long, value_name = "REL", default_value_t = 1e-12)]
+    pub tol: f64,
+    /// Most residual evaluations.
+    #[arg(long = "max-evaluations", value_name = "N", default_value_t = 400)]
+    pub max_evaluations: usize,
+    /// Fit every --law on the same sheets and points and rank them (AIC, BIC, residual RMS).
+    #[arg(long, requires = "law")]
+    pub compare: bool,
+    /// With --compare: a law template NAME:FORMULA for mu(theta) (repeatable); each uses the
+    /// --free names it contains.
+    #[arg(
+        long = "law",
+        value_name = "NAME:FORMULA",
+        allow_hyphen_values = true,
+        requires = "compare"
+    )]
+    pub law: Vec<String>,
+    /// Print one JSON object instead of the report.
+    #[arg(long)]
+    pub json: bool,
+    /// Also write the residual at the fitted values, per point, as CSV to FILE.
+    #[arg(long, value_name = "FILE", conflicts_with = "compare")]
+    pub csv: Option<PathBuf>,
 }
 
 #[derive(Args)]

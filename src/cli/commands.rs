@@ -486,3 +486,184 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     }
     Ok(ExitCode::SUCCESS)
 }
+
+/// The JSON of one balance fit: the report with the parameters keyed by name.
+fn balance_json(
+    r: &shearfree::studies::balance::BalanceReport,
+    sc: &shearfree::model::parametric::ParametricScene,
+) -> Result<serde_json::Value, Error> {
+    let mut v = serde_json::to_value(r).map_err(|e| Error::Invalid(e.to_string()))?;
+    let mut params = serde_json::Map::new();
+    for (p, f) in r.parameters.iter().zip(&sc.free) {
+        params.insert(
+            p.name.clone(),
+            json!({
+                "value": p.value,
+                "std": p.std,
+                "start": p.start,
+                "lower": f.lower.is_finite().then_some(f.lower),
+                "upper": f.upper.is_finite().then_some(f.upper),
+                "at_bound": p.at_bound,
+                "value_at_stop": p.value_at_stop,
+            }),
+        );
+    }
+    v["parameter_order"] = json!(r.parameters.iter().map(|p| &p.name).collect::<Vec<_>>());
+    v["parameters"] = serde_json::Value::Object(params);
+    v["undetermined"] = json!(r
+        .undetermined
+        .iter()
+        .map(|u| json!({
+            "combination": u.combination.iter().map(|(n, c)| json!({"parameter": n, "coefficient": c})).collect::<Vec<_>>(),
+            "relative_singular_value": u.relative_singular_value,
+        }))
+        .collect::<Vec<_>>());
+    v["geometry"] = json!(sc.geometry.to_string());
+    v["orientation"] = json!({
+        "reversed": sc.orientation.flip,
+        "defined_at_start": sc.orientation.defined,
+        "backwards_after": sc.orientation.backwards_after,
+    });
+    Ok(v)
+}
+
+pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
+    use shearfree::studies::balance::{
+        balance, comparable, point_residuals, rank, BalanceOptions, ResidualScale,
+    };
+    let scale = if a.scale == "stress" {
+        ResidualScale::Stress
+    } else {
+        ResidualScale::Absolute
+    };
+    let w = parse_list(&a.weights, "weights")?;
+    let weights: [f64; 3] = w.as_slice().try_into().map_err(|_| Error::Malformed {
+        quantity: "weights",
+        text: a.weights.clone(),
+        reason: "expected three numbers W1,W2,W3".into(),
+    })?;
+    let options = BalanceOptions {
+        weights,
+        tolerance: a.tol,
+        max_evaluations: a.max_evaluations,
+        scale,
+        ..BalanceOptions::default()
+    };
+    let foliation_text = |sc: &shearfree::model::parametric::ParametricScene| {
+        let s = &a.scene;
+        let (kind, src) = match (&s.omega, &s.theta, &s.family, &s.data) {
+            (_, _, _, Some(p)) => ("data", p.display().to_string()),
+            (Some(x), _, _, _) => ("omega", x.clone()),
+            (_, Some(x), _, _) => ("theta", x.clone()),
+            (_, _, Some(x), _) => ("family", x.clone()),
+            _ => ("?", String::new()),
+        };
+        format!("{} scene, {kind} = {src}", sc.geometry)
+    };
+    if !a.compare {
+        if a.free.is_empty() {
+            return Err(Error::Malformed {
+                quantity: "free parameter",
+                text: String::new(),
+                reason: "name at least one parameter to fit, NAME=START".into(),
+            });
+        }
+        let (sc, points, notes) = crate::cli::input::balance_scene(&a, &a.mu, false)?;
+        let r = balance(
+            sc.geometry,
+            &sc.foliation,
+            &sc.stress,
+            sc.body,
+            &sc.free,
+            &points,
+            &options,
+        )?;
+        if let Some(path) = &a.csv {
+            let at: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
+            let rows = point_residuals(
+                sc.geometry,
+                &sc.foliation,
+                &sc.stress,
+                sc.body,
+                &at,
+                &points,
+                scale,
+            )?;
+            let names: Vec<&str> = sc.free.iter().map(|f| f.name.as_str()).collect();
+            let relative = scale == ResidualScale::Stress;
+            let csv =
+                shearfree::render::csv::balance_csv(sc.geometry, &points, &rows, &names, relative);
+            write_atomic(path, csv.as_bytes())?;
+        }
+        if a.json {
+            outln!("{}", to_json(&balance_json(&r, &sc)?)?);
+        } else {
+            let stress = match (&a.pp, &a.p, &a.tau) {
+                (Some(pp), Some(p), Some(tau)) => format!("P' = {pp}, P = {p}, tau = {tau}"),
+                _ => format!(
+                    "mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
+                    a.mu, a.nu, a.pressure, a.height, a.rho_g
+                ),
+            };
+            let header = format!("shearfree balance: {}, {stress}", foliation_text(&sc));
+            crate::cli::emit(&report::balance_text(&r, &header));
+        }
+        notes.iter().for_each(|n| crate::cli::note(n));
+        return Ok(status(r.converged));
+    }
+    // --compare: one fit per law template, each with the free names it uses.
+    let mut fits = Vec::new();
+    let mut jsons = Vec::new();
+    let mut all_notes = Vec::new();
+    for item in &a.law {
+        let Some((name, formula)) = item.split_once(':') else {
+            return Err(Error::Malformed {
+                quantity: "law",
+                text: item.clone(),
+                reason: "expected NAME:FORMULA, e.g. quadratic:m*(1 - q*theta^2/2)".into(),
+            });
+        };
+        let (sc, points, notes) = crate::cli::input::balance_scene(&a, formula, true)
+            .map_err(|e| e.context(format!("--law {name}")))?;
+        let r = balance(
+            sc.geometry,
+            &sc.foliation,
+            &sc.stress,
+            sc.body,
+            &sc.free,
+            &points,
+            &options,
+        )?;
+        let mut j = balance_json(&r, &sc)?;
+        j["name"] = json!(name);
+        j["mu"] = json!(formula);
+        jsons.push(j);
+        all_notes.extend(notes);
+        fits.push((name.to_string(), formula.to_string(), r));
+    }
+    let reports: Vec<_> = fits.iter().map(|f| &f.2).collect();
+    let order = rank(&reports);
+    let same = comparable(&reports);
+    let ok = same && reports.iter().all(|r| r.converged);
+    if a.json {
+        let v = json!({
+            "laws": jsons,
+            "ranking": order.iter().map(|i| &fits[*i].0).collect::<Vec<_>>(),
+            "criterion": "aic",
+            "comparable": same,
+        });
+        outln!("{}", to_json(&v)?);
+    } else {
+        crate::cli::emit(&format!(
+            "shearfree balance --compare: {} law(s), nu = {}, pressure {}, H = {}\n",
+            fits.len(),
+            a.nu,
+            a.pressure,
+            a.height
+        ));
+        crate::cli::emit(&report::compare_text(&fits, &order, same));
+    }
+    all_notes.dedup();
+    all_notes.iter().for_each(|n| crate::cli::note(n));
+    Ok(status(ok))
+}

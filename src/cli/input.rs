@@ -4,9 +4,13 @@
 //! The library names the quantity that is wrong; this module adds the flag
 //! it came from (ripgrep's rule: the parser adds the flag name).
 
-use crate::cli::args::SceneArgs;
+use crate::cli::args::{BalanceArgs, SceneArgs};
 use shearfree::error::Error;
+use shearfree::model::constitutive::{BodyForce, LawFormulas};
 use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
+use shearfree::model::parametric::{
+    parse_free, BuildOptions, FoliationInput, ParametricScene, StressInput,
+};
 use shearfree::model::points::{check_explicit_point, parse_grid, parse_params, parse_point, Grid};
 use shearfree::model::sampled::sampled_from_table;
 use shearfree::model::table::read_data_file;
@@ -35,6 +39,10 @@ pub fn flag_for(quantity: &str) -> Option<&'static str> {
         "point" => "--at",
         "grid" | "grid axis" => "--grid",
         "parameter" => "--param",
+        "free parameter" | "free parameters" => "--free",
+        "bound" => "--bound",
+        "weights" => "--weights",
+        "tolerance" => "--tol",
         "sweep" => "--sweep",
         "data" => "--data",
         "criterion" => "--criterion",
@@ -98,6 +106,28 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
             ))
         }
     };
+    let (points, grid) = scene_points(a)?;
+    let (foliation, orientation) = if a.orientation == "auto" {
+        Oriented::auto(foliation, &points)
+    } else {
+        Oriented::as_given(foliation, &points)
+    };
+    let (notes, law_note) = orientation_notes(a, &orientation);
+    Ok(Scene {
+        foliation,
+        orientation,
+        notes,
+        law_note,
+        params,
+        points,
+        grid,
+        kind,
+        source,
+    })
+}
+
+/// The points of `--at` and `--grid`, in that order.
+pub fn scene_points(a: &SceneArgs) -> Result<(Vec<[f64; 2]>, Option<Grid>), Error> {
     let mut points = Vec::new();
     for s in &a.at {
         let p = parse_point(s)?;
@@ -108,11 +138,15 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
     if let Some(g) = &grid {
         points.extend(g.points());
     }
-    let (foliation, orientation) = if a.orientation == "auto" {
-        Oriented::auto(foliation, &points)
-    } else {
-        Oriented::as_given(foliation, &points)
-    };
+    Ok((points, grid))
+}
+
+/// The notes on the orientation: reversed (for every command), and points
+/// left at |theta| > pi/2 (for commands that evaluate a law of theta).
+pub fn orientation_notes(
+    a: &SceneArgs,
+    orientation: &Orientation,
+) -> (Vec<String>, Option<String>) {
     let mut notes = Vec::new();
     let mut law_note = None;
     if orientation.flip {
@@ -131,17 +165,72 @@ pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
             orientation.backwards_after, orientation.defined
         ));
     }
-    Ok(Scene {
-        foliation,
-        orientation,
-        notes,
-        law_note,
-        params,
-        points,
-        grid,
-        kind,
-        source,
-    })
+    (notes, law_note)
+}
+
+/// The parametric scene of `balance`: the scene options with the free names
+/// as variables of every formula; `mu` overrides `--mu` (for --compare).
+pub fn balance_scene(
+    a: &BalanceArgs,
+    mu: &str,
+    drop_unused: bool,
+) -> Result<(ParametricScene, Vec<[f64; 2]>, Vec<String>), Error> {
+    let s = &a.scene;
+    let mut reserved = s.geometry.coordinate_names().to_vec();
+    if s.family.is_some() {
+        reserved.push(s.label.as_str());
+    }
+    let params = parse_params(&s.params, &reserved)?;
+    let free = parse_free(&a.free, &a.bounds)?;
+    let (points, _) = scene_points(s)?;
+    let foliation = match (&s.omega, &s.theta, &s.family, &s.data) {
+        (_, _, _, Some(path)) => FoliationInput::Given(sampled_foliation(s, path)?),
+        (Some(src), _, _, _) => FoliationInput::Formula {
+            kind: "omega",
+            source: src,
+            label: &s.label,
+        },
+        (_, Some(src), _, _) => FoliationInput::Formula {
+            kind: "theta",
+            source: src,
+            label: &s.label,
+        },
+        (_, _, Some(src), _) => FoliationInput::Formula {
+            kind: "family",
+            source: src,
+            label: &s.label,
+        },
+        _ => {
+            return Err(Error::Invalid(
+                "give one of --omega, --theta, --family, --data".into(),
+            ))
+        }
+    };
+    let stress = match (&a.pp, &a.p, &a.tau) {
+        (Some(pp), Some(p), Some(tau)) => StressInput::Fields { pp, p, tau },
+        _ => StressInput::Law {
+            law: LawFormulas {
+                mu,
+                nu: &a.nu,
+                pressure: &a.pressure,
+            },
+            height: a.height,
+        },
+    };
+    let body = BodyForce {
+        rho_g: a.rho_g,
+        incline: a.incline,
+    };
+    let options = BuildOptions {
+        orient: s.orientation == "auto",
+        drop_unused,
+    };
+    let scene = ParametricScene::from_formulas(
+        s.geometry, foliation, stress, body, &params, free, &points, options,
+    )?;
+    let (mut notes, law_note) = orientation_notes(s, &scene.orientation);
+    notes.extend(law_note);
+    Ok((scene, points, notes))
 }
 
 fn formula(

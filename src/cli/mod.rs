@@ -56,6 +56,7 @@ pub fn run() -> ExitCode {
         Command::Derive(a) => commands::derive_cmd(a),
         Command::Bench(a) => commands::bench_cmd(a),
         Command::Fit(a) => commands::fit_cmd(a),
+        Command::Balance(a) => commands::balance_cmd(*a),
     };
     match result {
         Ok(code) => code,

@@ -155,6 +155,11 @@ pub struct ResidualJacobian {
     /// `jacobian[c][j]` = dR_c / dp_j for j < the number of free
     /// parameters; the rest is 0.
     pub jacobian: [[f64; MAX_FREE]; 3],
+    /// [P', P, tau] at the point.
+    pub stress: [f64; 3],
+    /// `stress_jacobian[c][j]` = d(P', P, tau)_c / dp_j (for residuals
+    /// relative to the stress, by the quotient rule).
+    pub stress_jacobian: [[f64; MAX_FREE]; 3],
 }
 
 fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
@@ -171,14 +176,23 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
         *o = DualSVec64::<K>::from_re(*v).derivative(j);
     }
     let r = residual_parametric(geometry, foliation, stress, body, &p[..params.len()], h, z)?;
-    let mut jacobian = [[0.0; MAX_FREE]; 3];
-    for (row, rc) in jacobian.iter_mut().zip(&r.residual) {
-        let g = rc.eps.unwrap_generic(Const::<K>, U1);
-        for j in 0..params.len() {
-            row[j] = g[j];
+    let k = params.len();
+    let derivatives = |x: &[DualSVec64<K>; 3]| {
+        let mut out = [[0.0; MAX_FREE]; 3];
+        for (row, xc) in out.iter_mut().zip(x) {
+            let g = xc.eps.unwrap_generic(Const::<K>, U1);
+            row[..k].copy_from_slice(&g.as_slice()[..k]);
         }
-    }
-    if !jacobian.iter().flatten().all(|v| v.is_finite()) {
+        out
+    };
+    let jacobian = derivatives(&r.residual);
+    let stress_jacobian = derivatives(&r.stress);
+    if !jacobian
+        .iter()
+        .chain(&stress_jacobian)
+        .flatten()
+        .all(|v| v.is_finite())
+    {
         return Err(Undefined::NonFinite {
             what: "the derivative of the residual with respect to a parameter",
         });
@@ -187,6 +201,8 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
         theta: r.theta.re,
         residual: [r.residual[0].re, r.residual[1].re, r.residual[2].re],
         jacobian,
+        stress: [r.stress[0].re, r.stress[1].re, r.stress[2].re],
+        stress_jacobian,
     })
 }
 

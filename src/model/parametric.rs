@@ -331,6 +331,64 @@ impl FreeParameter {
     }
 }
 
+/// Free parameters from `NAME=START` items and bounds from `NAME=LO:HI`
+/// items (an empty side or `inf` for none), as the command line and scene
+/// files give them. A bound for a name that is not free is an error.
+pub fn parse_free(items: &[String], bounds: &[String]) -> crate::error::Result<Vec<FreeParameter>> {
+    use crate::error::Error;
+    let malformed = |quantity: &'static str, text: &str, reason: &str| Error::Malformed {
+        quantity,
+        text: text.to_string(),
+        reason: reason.to_string(),
+    };
+    let mut free = Vec::new();
+    for item in items {
+        let Some((name, start)) = item.split_once('=') else {
+            return Err(malformed(
+                "free parameter",
+                item,
+                "expected NAME=START, e.g. q=1.5",
+            ));
+        };
+        let start: f64 = start
+            .trim()
+            .parse()
+            .map_err(|_| malformed("free parameter", item, "the start is not a number"))?;
+        free.push(FreeParameter::new(name.trim(), start));
+    }
+    for item in bounds {
+        let parsed = item.split_once('=').and_then(|(name, range)| {
+            let (lo, hi) = range.split_once(':')?;
+            let side = |t: &str, inf: f64| -> Option<f64> {
+                match t.trim() {
+                    "" => Some(inf),
+                    "inf" | "+inf" if inf > 0.0 => Some(inf),
+                    "-inf" if inf < 0.0 => Some(inf),
+                    v => v.parse::<f64>().ok().filter(|x| x.is_finite()),
+                }
+            };
+            Some((
+                name.trim(),
+                side(lo, f64::NEG_INFINITY)?,
+                side(hi, f64::INFINITY)?,
+            ))
+        });
+        let Some((name, lo, hi)) = parsed else {
+            return Err(malformed(
+                "bound",
+                item,
+                "expected NAME=LO:HI, e.g. q=0:5 or m=0.1:",
+            ));
+        };
+        let Some(f) = free.iter_mut().find(|f| f.name == name) else {
+            return Err(malformed("bound", item, "names no free parameter"));
+        };
+        f.lower = lo;
+        f.upper = hi;
+    }
+    Ok(free)
+}
+
 /// The foliation of a [`ParametricScene`]: a formula whose free names are
 /// variables, or a foliation that does not depend on them.
 #[derive(Clone, Debug)]
@@ -435,13 +493,34 @@ pub struct ParametricScene {
     pub free: Vec<FreeParameter>,
 }
 
+/// How [`ParametricScene::from_formulas`] treats orientation and unused names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BuildOptions {
+    /// Orient the foliation by the reference's convention at the starting
+    /// values ([`Oriented::auto`]); `false` keeps it as given.
+    pub orient: bool,
+    /// Leave out free parameters that no formula uses instead of rejecting
+    /// them (for comparing laws that use different subsets).
+    pub drop_unused: bool,
+}
+
+impl Default for BuildOptions {
+    fn default() -> Self {
+        BuildOptions {
+            orient: true,
+            drop_unused: false,
+        }
+    }
+}
+
 impl ParametricScene {
     /// Parse the formulas with the free names bound as variables after each
     /// formula's own (`params` holds the fixed ones) and check the free
     /// parameters: a name that clashes with a coordinate, `theta`, `pi`, the
     /// label or a fixed parameter, that no formula uses, or whose start lies
-    /// outside its bounds is an error. `points` and `auto_orient` orient the
-    /// foliation as [`Oriented::auto`] does, at the starting values.
+    /// outside its bounds is an error (unused names are left out instead with
+    /// [`BuildOptions::drop_unused`]). `points` orient the foliation as
+    /// [`Oriented::auto`] does, at the starting values.
     #[allow(clippy::too_many_arguments)]
     pub fn from_formulas(
         geometry: crate::model::geometry::Geometry,
@@ -451,7 +530,7 @@ impl ParametricScene {
         params: &crate::expr::Params,
         free: Vec<FreeParameter>,
         points: &[[f64; 2]],
-        auto_orient: bool,
+        options: BuildOptions,
     ) -> crate::error::Result<Self> {
         use crate::error::{ensure, Error};
         let bad = |name: &str, reason: String| Error::Malformed {
@@ -459,7 +538,7 @@ impl ParametricScene {
             text: name.to_string(),
             reason,
         };
-        if free.is_empty() {
+        if free.is_empty() && !options.drop_unused {
             return Err(Error::Invalid(
                 "no free parameter: name at least one".into(),
             ));
@@ -517,6 +596,13 @@ impl ParametricScene {
                 ));
             }
         }
+        // For a second pass without the unused names (a given foliation is
+        // moved back out of the parsed one instead of cloned).
+        let formula_again = match &foliation {
+            FoliationInput::Formula { .. } => Some(foliation.clone()),
+            FoliationInput::Given(_) => None,
+        };
+        let stress_again = stress;
         let names: Vec<&str> = free.iter().map(|f| f.name.as_str()).collect();
         let parse = |src: &str, own: &[&str], quantity: &'static str| {
             let mut vars = own.to_vec();
@@ -609,6 +695,29 @@ impl ParametricScene {
                 FormulaStress::Fields(f)
             }
         };
+        if options.drop_unused && used.iter().any(|u| !u) {
+            let kept = free
+                .into_iter()
+                .zip(&used)
+                .filter(|(_, u)| **u)
+                .map(|(f, _)| f)
+                .collect();
+            let foliation = match (fol, formula_again) {
+                (FormulaFoliation::Fixed(Fixed(spec)), _) => FoliationInput::Given(spec),
+                (_, Some(again)) => again,
+                (_, None) => return Err(Error::Invalid("internal: foliation input lost".into())),
+            };
+            return ParametricScene::from_formulas(
+                geometry,
+                foliation,
+                stress_again,
+                body,
+                params,
+                kept,
+                points,
+                options,
+            );
+        }
         if let Some(j) = used.iter().position(|u| !u) {
             return Err(bad(
                 &free[j].name,
@@ -617,9 +726,10 @@ impl ParametricScene {
             ));
         }
         let start: Vec<f64> = free.iter().map(|f| f.start).collect();
-        let (foliation, orientation) = Oriented::surveyed(fol, points, auto_orient, |f, h, z| {
-            f.theta_jet::<f64>(h, z, &start).ok().map(|t| t.0)
-        });
+        let (foliation, orientation) =
+            Oriented::surveyed(fol, points, options.orient, |f, h, z| {
+                f.theta_jet::<f64>(h, z, &start).ok().map(|t| t.0)
+            });
         Ok(ParametricScene {
             geometry,
             foliation,

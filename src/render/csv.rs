@@ -83,3 +83,55 @@ pub fn fit_csv(report: &crate::studies::fit::FitReport) -> String {
     }
     out
 }
+
+/// The residual of a balance fit per point at the fitted values: R, |R| and
+/// dR/dp for each free parameter (columns `dR1_dq`, ...); undefined points
+/// have empty cells and their reason in the last column. `relative`: the
+/// residual relative to the stress (R1/P', R2/tau, R3/P), columns `rR1`, ...
+#[cfg(feature = "balance")]
+pub fn balance_csv(
+    geometry: crate::model::geometry::Geometry,
+    points: &[[f64; 2]],
+    rows: &[Result<crate::kernel::jacobian::ResidualJacobian, crate::error::Undefined>],
+    names: &[&str],
+    relative: bool,
+) -> String {
+    let [h, z] = geometry.coordinate_names();
+    let r = if relative { "rR" } else { "R" };
+    let mut head = format!("{h},{z},status,theta,{r}1,{r}2,{r}3,norm");
+    for c in 1..=3 {
+        for n in names {
+            let _ = write!(head, ",d{r}{c}_d{n}");
+        }
+    }
+    let mut out = format!("{head},reason\n");
+    for (p, r) in points.iter().zip(rows) {
+        match r {
+            Ok(v) => {
+                let norm = v.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let _ = write!(
+                    out,
+                    "{:e},{:e},ok,{:e},{:e},{:e},{:e},{:e}",
+                    p[0], p[1], v.theta, v.residual[0], v.residual[1], v.residual[2], norm
+                );
+                for row in &v.jacobian {
+                    for x in &row[..names.len()] {
+                        let _ = write!(out, ",{x:e}");
+                    }
+                }
+                out.push_str(",\n");
+            }
+            Err(e) => {
+                let empty = ",".repeat(5 + 3 * names.len());
+                let _ = writeln!(
+                    out,
+                    "{:e},{:e},undefined{empty},\"{}\"",
+                    p[0],
+                    p[1],
+                    e.to_string().replace('"', "'")
+                );
+            }
+        }
+    }
+    out
+}

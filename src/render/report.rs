@@ -727,3 +727,135 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
     }
     out
 }
+
+/// Render a balance fit: the parameters with standard errors, the residual
+/// before and after, the correlations, and what is undetermined.
+#[cfg(feature = "balance")]
+pub fn balance_text(r: &crate::studies::balance::BalanceReport, header: &str) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "{header}");
+    let what = match r.scale {
+        crate::studies::balance::ResidualScale::Absolute => "R = div(sigma) - F",
+        crate::studies::balance::ResidualScale::Stress => {
+            "R relative to the stress (R1/P', R2/tau, R3/P)"
+        }
+    };
+    let _ = writeln!(out, "minimised: the weighted sum of squares of {what}");
+    let _ = writeln!(
+        out,
+        "{} point(s), {} left out (residual undefined at the start); {} residual components depend on the parameters",
+        r.points, r.undefined_points, r.residuals_used
+    );
+    let width = r.parameters.iter().map(|p| p.name.len()).max().unwrap_or(1);
+    for p in &r.parameters {
+        let value = match (p.value, p.std) {
+            (Some(v), Some(s)) => format!("{v:.10} ± {s:.2e}"),
+            (Some(v), None) => format!("{v:.10} (no standard error: no degree of freedom left)"),
+            (None, _) => format!(
+                "undetermined (the optimiser stopped at {:.6e})",
+                p.value_at_stop
+            ),
+        };
+        let bound = if p.at_bound { "  AT A BOUND" } else { "" };
+        let _ = writeln!(
+            out,
+            "  {:<width$} = {value}   (start {}){bound}",
+            p.name, p.start
+        );
+    }
+    let _ = writeln!(
+        out,
+        "residual RMS {:.3e} at the start -> {:.3e} (max |R| {:.3e}); {} evaluations",
+        r.residual_rms_start, r.residual_rms, r.residual_max, r.iterations
+    );
+    for u in &r.undetermined {
+        let combo: Vec<String> = u
+            .combination
+            .iter()
+            .map(|(n, c)| format!("{c:+.4} d{n}"))
+            .collect();
+        let _ = writeln!(
+            out,
+            "UNDETERMINED: the residual does not change along {} (relative singular value {:.1e})",
+            combo.join(" "),
+            u.relative_singular_value
+        );
+    }
+    if r.parameters.len() > 1 {
+        let _ = writeln!(out, "correlation:");
+        for (p, row) in r.parameters.iter().zip(&r.correlation) {
+            let cells: Vec<String> = row
+                .iter()
+                .map(|c| {
+                    c.map(|c| format!("{c:>+7.4}"))
+                        .unwrap_or_else(|| "      -".into())
+                })
+                .collect();
+            let _ = writeln!(out, "  {:<width$} {}", p.name, cells.join(" "));
+        }
+    }
+    let verdict = if r.converged {
+        "CONVERGED"
+    } else {
+        "NOT CONVERGED"
+    };
+    let _ = writeln!(out, "{verdict}: {}", r.reason);
+    out
+}
+
+/// Render a comparison of laws fitted on the same sheets, best first.
+#[cfg(feature = "balance")]
+pub fn compare_text(
+    fits: &[(String, String, crate::studies::balance::BalanceReport)],
+    order: &[usize],
+    comparable: bool,
+) -> String {
+    let mut out = String::new();
+    let best = order
+        .first()
+        .map(|i| fits[*i].2.residual_rms)
+        .unwrap_or(f64::NAN);
+    let _ = writeln!(
+        out,
+        "{:<4} {:<14} {:>2} {:>12} {:>10} {:>12} {:>12}  converged  parameters",
+        "rank", "law", "k", "RMS |R|", "RMS/best", "AIC", "BIC"
+    );
+    for (rank, i) in order.iter().enumerate() {
+        let (name, _, r) = &fits[*i];
+        let crit = |c: Option<f64>| {
+            c.map(|c| format!("{c:.2}"))
+                .unwrap_or_else(|| "-inf".into())
+        };
+        let values: Vec<String> = r
+            .parameters
+            .iter()
+            .map(|p| match p.value {
+                Some(v) => format!("{} = {v:.6}", p.name),
+                None => format!("{} undetermined", p.name),
+            })
+            .collect();
+        let _ = writeln!(
+            out,
+            "{:<4} {:<14} {:>2} {:>12.3e} {:>10.3e} {:>12} {:>12}  {:<9}  {}",
+            rank + 1,
+            name,
+            r.parameters.len(),
+            r.residual_rms,
+            r.residual_rms / best,
+            crit(r.aic),
+            crit(r.bic),
+            if r.converged { "yes" } else { "NO" },
+            values.join(", ")
+        );
+    }
+    for (name, formula, r) in fits {
+        let _ = writeln!(out, "  {name}: mu = {formula}; {}", r.reason);
+    }
+    if !comparable {
+        let _ = writeln!(
+            out,
+            "WARNING: the fits did not use the same points (some are undefined for one law and not another); the criteria are not comparable"
+        );
+    }
+    out
+}

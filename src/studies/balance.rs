@@ -23,20 +23,106 @@
 //!   not count as converged.
 //! * A point where the residual is undefined at the start is left out (and
 //!   counted); one that becomes undefined at a trial step rejects the step.
+//! * [`ResidualScale`]: the residual as a force density (default) or each
+//!   component relative to the stress it balances (R1/P', R2/tau, R3/P).
+//!   On the absolute scale tau -> 0 always balances e2, so an overall factor
+//!   of mu runs to its lower bound when the sheets cannot be balanced; on the
+//!   relative scale such a factor drops out and is reported undetermined.
+
+// Index loops over (component, parameter) read like the formulas.
+#![allow(clippy::needless_range_loop)]
 
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::jacobian::{residual_jacobian_into, ResidualJacobian};
 use crate::model::constitutive::BodyForce;
 use crate::model::geometry::Geometry;
-use crate::model::parametric::{FreeParameter, ParametricFoliation, ParametricStress};
+use crate::model::parametric::{FreeParameter, ParametricFoliation, ParametricStress, MAX_FREE};
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
 use nalgebra_lm::{storage::Owned, DMatrix as LmMatrix, DVector as LmVector, Dyn};
+
+/// What is minimised: the residual as a force density, or relative to the
+/// stress each component balances.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum ResidualScale {
+    /// R = div(sigma) - F (units of rho g). A law's overall factor then
+    /// scales R2, and the least-squares optimum of a law that cannot balance
+    /// the sheets runs to tau -> 0.
+    Absolute,
+    /// (R1/P', R2/tau, R3/P) (units 1/length): the e2 balance of `eq:euler`
+    /// divided by tau is d ln(tau)/dx^3 + kappa1 - 2 cos(theta)/r, which no
+    /// overall factor of mu changes (such a factor is then undetermined).
+    Stress,
+}
+
+/// Per point, component and parameter: the magnitude of the terms that make
+/// up dR/dp (to detect a derivative that is zero but for rounding).
+type Terms = [[f64; MAX_FREE]; 3];
+
+/// `v` with its residual and Jacobian divided by the stress each component
+/// balances (quotient rule), with the magnitudes of the quotient rule's two
+/// terms, or `None` where that stress is 0.
+fn relative(v: &ResidualJacobian, k: usize) -> Option<(ResidualJacobian, Terms)> {
+    let mut out = *v;
+    let mut terms = [[0.0; MAX_FREE]; 3];
+    // e1 balances P', e2 tau, e3 P.
+    for (c, s) in [(0, 0), (1, 2), (2, 1)] {
+        let sv = v.stress[s];
+        if sv == 0.0 || !sv.is_finite() {
+            return None;
+        }
+        out.residual[c] = v.residual[c] / sv;
+        for j in 0..k {
+            let (a, b) = (
+                v.jacobian[c][j] / sv,
+                v.residual[c] * v.stress_jacobian[s][j] / (sv * sv),
+            );
+            out.jacobian[c][j] = a - b;
+            terms[c][j] = a.abs() + b.abs();
+        }
+    }
+    Some((out, terms))
+}
+
+/// Apply `scale` to every evaluated point in place; `terms` receives the
+/// magnitudes of the terms of each derivative (|dR/dp| itself on the
+/// absolute scale).
+fn apply_scale(
+    out: &mut [std::result::Result<ResidualJacobian, Undefined>],
+    terms: &mut Vec<Terms>,
+    scale: ResidualScale,
+    k: usize,
+) {
+    terms.clear();
+    for o in out.iter_mut() {
+        let t = match (scale, &*o) {
+            (_, Err(_)) => [[0.0; MAX_FREE]; 3],
+            (ResidualScale::Absolute, Ok(v)) => v.jacobian.map(|row| row.map(f64::abs)),
+            (ResidualScale::Stress, Ok(v)) => match relative(v, k) {
+                Some((r, t)) => {
+                    *o = Ok(r);
+                    t
+                }
+                None => {
+                    *o = Err(Undefined::NonFinite {
+                        what: "the residual relative to the stress (a stress component is 0 here)",
+                    });
+                    [[0.0; MAX_FREE]; 3]
+                }
+            },
+        };
+        terms.push(t);
+    }
+}
 
 /// Settings of a balance fit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BalanceOptions {
     /// Weights w_c of the components (R1, R2, R3); non-negative, not all 0.
     pub weights: [f64; 3],
+    /// The residual as a force density or relative to the stress.
+    pub scale: ResidualScale,
     /// Relative tolerance of the objective and of the parameters (MINPACK's
     /// ftol and xtol).
     pub tolerance: f64,
@@ -51,6 +137,7 @@ impl Default for BalanceOptions {
     fn default() -> Self {
         BalanceOptions {
             weights: [1.0; 3],
+            scale: ResidualScale::Absolute,
             tolerance: 1e-12,
             max_evaluations: 400,
             rank_tol: 1e-8,
@@ -93,6 +180,8 @@ pub struct Undetermined {
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct BalanceReport {
+    /// What was minimised.
+    pub scale: ResidualScale,
     /// The free parameters in the order given.
     pub parameters: Vec<FittedParameter>,
     /// Correlation matrix of the determined parameters (`None` entries for
@@ -115,11 +204,15 @@ pub struct BalanceReport {
     pub points: usize,
     /// Points left out because the residual is undefined there at the start.
     pub undefined_points: usize,
-    /// Residual components that depend on the parameters (m_used).
+    /// Residual components that depend on the parameters (m_used), the
+    /// ones the standard errors use.
     pub residuals_used: usize,
+    /// Weighted residual components at the defined points (m), the ones the
+    /// information criteria count.
+    pub residuals: usize,
     /// s^2 = SSR_used / (m_used - k), when m_used > k.
     pub residual_variance: Option<f64>,
-    /// Akaike's criterion, m ln(SSR/m) + 2k over the used components
+    /// Akaike's criterion, m ln(SSR/m) + 2k over all weighted components
     /// (`None` when SSR = 0).
     pub aic: Option<f64>,
     /// Schwarz's criterion, m ln(SSR/m) + k ln(m).
@@ -188,9 +281,11 @@ struct Problem<'a, F, S> {
     p: Vec<f64>,
     dp_du: Vec<f64>,
     out: Vec<std::result::Result<ResidualJacobian, Undefined>>,
+    terms: Vec<Terms>,
     /// The value given to a component at a point that became undefined: large
     /// enough that the step is rejected.
     penalty: f64,
+    scale: ResidualScale,
 }
 
 impl<F: ParametricFoliation + Sync, S: ParametricStress + Sync> Problem<'_, F, S> {
@@ -210,6 +305,7 @@ impl<F: ParametricFoliation + Sync, S: ParametricStress + Sync> Problem<'_, F, S
             &self.points,
             &mut self.out,
         );
+        apply_scale(&mut self.out, &mut self.terms, self.scale, self.u.len());
     }
 }
 
@@ -334,6 +430,7 @@ where
     let start: Vec<f64> = free.iter().map(|f| f.start).collect();
     let mut out0 = vec![Err(Undefined::DegenerateGradient); points.len()];
     residual_jacobian_into(geometry, foliation, stress, body, &start, points, &mut out0)?;
+    apply_scale(&mut out0, &mut Vec::new(), options.scale, k);
     let defined: Vec<[f64; 2]> = points
         .iter()
         .zip(&out0)
@@ -367,7 +464,9 @@ where
         p: start.clone(),
         dp_du: vec![1.0; k],
         out: out0,
+        terms: Vec::new(),
         penalty: 1e3 * (ssr0.sqrt() + 1.0),
+        scale: options.scale,
     };
     let (iterations, termination) = if k == 0 {
         (1, None)
@@ -390,8 +489,35 @@ where
     let all_defined = problem.out.iter().all(|o| o.is_ok());
     let (ssr, max) = sums(&problem.out, w);
     // Rows that depend on the parameters, weighted, in p.
-    let mut rows: Vec<[f64; crate::model::parametric::MAX_FREE]> = Vec::new();
+    // A derivative that is zero but for rounding (|dR/dp| far below the
+    // magnitude of the terms it is made of, as for an overall factor of mu on
+    // the relative scale) counts as zero.
+    let mut signal = [0.0f64; MAX_FREE];
+    let mut size = [0.0f64; MAX_FREE];
+    for (v, t) in problem.out.iter().zip(&problem.terms) {
+        if let Ok(v) = v {
+            for c in 0..3 {
+                for j in 0..k {
+                    signal[j] += w[c] * v.jacobian[c][j].powi(2);
+                    size[j] += w[c] * t[c][j].powi(2);
+                }
+            }
+        }
+    }
+    let rounding: Vec<bool> = (0..k)
+        .map(|j| signal[j].sqrt() <= 1e-10 * size[j].sqrt())
+        .collect();
+    let mut rows: Vec<[f64; MAX_FREE]> = Vec::new();
     let mut ssr_used = 0.0;
+    for v in problem.out.iter_mut().flatten() {
+        for row in v.jacobian.iter_mut() {
+            for j in 0..k {
+                if rounding[j] {
+                    row[j] = 0.0;
+                }
+            }
+        }
+    }
     for v in problem.out.iter().flatten() {
         for ((jc, rc), (wc, sw)) in v
             .jacobian
@@ -461,14 +587,18 @@ where
             undetermined.len()
         );
     }
-    let mf = m as f64;
-    let (aic, bic) = if ssr_used > 0.0 && m > 0 {
-        let l = mf * (ssr_used / mf).ln();
+    // The criteria count every weighted component at the defined points, so
+    // that laws with different parameters compare on the same data.
+    let m_all = n * w.iter().filter(|x| **x > 0.0).count();
+    let mf = m_all as f64;
+    let (aic, bic) = if ssr > 0.0 && m_all > 0 {
+        let l = mf * (ssr / mf).ln();
         (Some(l + 2.0 * k as f64), Some(l + k as f64 * mf.ln()))
     } else {
         (None, None)
     };
     Ok(BalanceReport {
+        scale: options.scale,
         parameters,
         correlation: stats.correlation,
         residual_rms_start: (ssr0 / n as f64).sqrt(),
@@ -480,6 +610,7 @@ where
         points: points.len(),
         undefined_points: points.len() - n,
         residuals_used: m,
+        residuals: m_all,
         residual_variance: (m > k).then(|| ssr_used / (m - k) as f64),
         aic,
         bic,
@@ -589,4 +720,52 @@ fn covariance(jac: &nalgebra::DMatrix<f64>, ssr_used: f64, rank_tol: f64) -> Cov
         null,
         in_null,
     }
+}
+
+/// The residual at each point for parameter values `params` (e.g. the
+/// fitted ones), on `scale`: R, theta and dR/dp per point, or why it is
+/// undefined.
+#[allow(clippy::too_many_arguments)]
+pub fn point_residuals<F, S>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[f64],
+    points: &[[f64; 2]],
+    scale: ResidualScale,
+) -> Result<Vec<std::result::Result<ResidualJacobian, Undefined>>>
+where
+    F: ParametricFoliation + Sync,
+    S: ParametricStress + Sync,
+{
+    let mut out = vec![Err(Undefined::DegenerateGradient); points.len()];
+    residual_jacobian_into(geometry, foliation, stress, body, params, points, &mut out)?;
+    apply_scale(&mut out, &mut Vec::new(), scale, params.len());
+    Ok(out)
+}
+
+/// Laws fitted on the same sheets and points, ranked: the order of
+/// `reports` by Akaike's criterion over the used residual components (an
+/// exactly zero residual, AIC = None, ranks first), ties by residual RMS.
+/// Only meaningful when [`comparable`] holds.
+pub fn rank(reports: &[&BalanceReport]) -> Vec<usize> {
+    let key = |r: &BalanceReport| r.aic.unwrap_or(f64::NEG_INFINITY);
+    let mut order: Vec<usize> = (0..reports.len()).collect();
+    order.sort_by(|&a, &b| {
+        key(reports[a])
+            .total_cmp(&key(reports[b]))
+            .then(reports[a].residual_rms.total_cmp(&reports[b].residual_rms))
+    });
+    order
+}
+
+/// Whether information criteria of these fits can be compared: the same
+/// points and the same number of weighted residual components.
+pub fn comparable(reports: &[&BalanceReport]) -> bool {
+    reports.windows(2).all(|w| {
+        w[0].points == w[1].points
+            && w[0].undefined_points == w[1].undefined_points
+            && w[0].residuals == w[1].residuals
+    })
 }
