@@ -168,13 +168,12 @@ pub fn orientation_notes(
     (notes, law_note)
 }
 
+/// A parametric scene, its points and the notes for stderr.
+pub type BalanceScene = (ParametricScene, Vec<[f64; 2]>, Vec<String>);
+
 /// The parametric scene of `balance`: the scene options with the free names
 /// as variables of every formula; `mu` overrides `--mu` (for --compare).
-pub fn balance_scene(
-    a: &BalanceArgs,
-    mu: &str,
-    drop_unused: bool,
-) -> Result<(ParametricScene, Vec<[f64; 2]>, Vec<String>), Error> {
+pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<BalanceScene, Error> {
     let s = &a.scene;
     let mut reserved = s.geometry.coordinate_names().to_vec();
     if s.family.is_some() {
