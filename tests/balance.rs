@@ -11,7 +11,7 @@ use shearfree::model::parametric::{
     BuildOptions, FoliationInput, FreeParameter, ParametricScene, StressInput, MAX_FREE,
 };
 use shearfree::prelude::*;
-use shearfree::studies::balance::{balance, BalanceOptions, BalanceReport};
+use shearfree::studies::balance::{balance, BalanceOptions, BalanceReport, ResidualScale};
 
 const EQ_RES: &str = "-x/((1 + Q)*(1 - z/H)*ln(1 - z/H))/H";
 
@@ -37,12 +37,13 @@ fn params(pairs: &[(&str, f64)]) -> Params {
     pairs.iter().map(|(k, v)| (k.to_string(), *v)).collect()
 }
 
-/// A small-angle grid of the planar scene: |theta| < 0.02 for q = 1.5, H = 1.
+/// A small-angle grid of the planar scene (the CLI's
+/// `--grid -0.005:0.005:9,0.2:0.62:7`): |theta| < 0.01 for q = 1.5, H = 1.
 fn small_angle_grid() -> Vec<[f64; 2]> {
     let mut pts = Vec::new();
     for i in 0..9 {
         for j in 0..7 {
-            pts.push([-0.01 + 0.0025 * i as f64, 0.2 + 0.07 * j as f64]);
+            pts.push([-0.005 + 0.00125 * i as f64, 0.2 + 0.07 * j as f64]);
         }
     }
     pts
@@ -306,8 +307,8 @@ fn worked_case_1_the_exponent_q_of_eq_res_is_recovered() {
     let q = r.parameters[0].value.unwrap();
     assert!(r.converged, "{}", r.reason);
     assert!((q - 1.5).abs() <= 1e-3 * 1.5, "q = {q}");
-    // The start (q = 0) leaves a residual of order 1e-4..1e-3; the fit removes
-    // all but the higher orders in theta (|theta| < 0.02 here).
+    // The start (q = 0) leaves a residual of order 1e-3; the fit removes all
+    // but the higher orders in theta (|theta| < 0.01 here).
     assert!(
         r.residual_rms_start > 1e-4 && r.residual_rms_start < 1e-2,
         "{}",
@@ -325,6 +326,47 @@ fn worked_case_1_the_exponent_q_of_eq_res_is_recovered() {
     let off_centre = pts.iter().filter(|p| p[0] != 0.0).count();
     assert_eq!(r.residuals_used, off_centre);
     assert!(r.parameters[0].std.unwrap() > 0.0);
+    // On the relative scale (R2/tau) mu0 drops out: the same q, and mu0
+    // free is reported undetermined instead of valued.
+    let mut opt = BalanceOptions::default();
+    opt.scale = ResidualScale::Stress;
+    let rel = balance(
+        sc.geometry,
+        &sc.foliation,
+        &sc.stress,
+        sc.body,
+        &sc.free,
+        &pts,
+        &opt,
+    )
+    .unwrap();
+    assert!((rel.parameters[0].value.unwrap() - 1.5).abs() <= 1e-3 * 1.5);
+    let both = scene(
+        Geometry::Planar,
+        "theta",
+        EQ_RES,
+        law("m*(1 - q*theta^2/2)"),
+        upright(),
+        &fixed,
+        vec![FreeParameter::new("q", 1.0), FreeParameter::new("m", 0.3)],
+        &pts,
+    );
+    let r = balance(
+        both.geometry,
+        &both.foliation,
+        &both.stress,
+        both.body,
+        &both.free,
+        &pts,
+        &opt,
+    )
+    .unwrap();
+    assert!(!r.converged);
+    assert_eq!(r.undetermined.len(), 1);
+    assert_eq!(r.undetermined[0].combination.len(), 1);
+    assert_eq!(r.undetermined[0].combination[0].0, "m");
+    assert!(r.parameters[1].value.is_none() && r.parameters[1].std.is_none());
+    assert!((r.parameters[0].value.unwrap() - 1.5).abs() <= 1e-3 * 1.5);
 }
 
 #[test]
@@ -524,4 +566,166 @@ fn bad_free_parameters_are_errors_naming_them() {
     let out = try_free(vec![outside], &fixed);
     assert!(out.contains("outside its bounds"), "{out}");
     assert!(try_free(vec![], &fixed).contains("no free parameter"));
+}
+
+/// tau = m (H - z) cos(beta) + sigma eps_i (z - z_i): at each point the
+/// value is the law's, and d tau/dz carries an independent normal error
+/// sigma eps_i (eps_i drawn from the point and the seed), so that
+/// R2_i = sin(beta) - m cos(beta) + sigma eps_i exactly: a linear model with
+/// known noise, to calibrate the standard errors.
+struct NoisyShear {
+    beta: f64,
+    sigma: f64,
+    seed: u64,
+}
+
+impl shearfree::model::parametric::ParametricField for NoisyShear {
+    fn value<D: shearfree::ad::DualF64>(&self, x: D, z: D, p: &[D]) -> D {
+        let (xr, zr) = (x.re(), z.re());
+        let mut rng = common::Rng(self.seed ^ xr.to_bits().rotate_left(17) ^ zr.to_bits());
+        let eps = rng.normal();
+        (-z + 1.0) * p[0] * self.beta.cos() + (z - zr) * (self.sigma * eps)
+    }
+}
+
+struct Const(f64);
+impl shearfree::model::parametric::ParametricField for Const {
+    fn value<D: shearfree::ad::DualF64>(&self, _x: D, _z: D, _p: &[D]) -> D {
+        D::from(self.0)
+    }
+}
+
+struct Overburden(f64);
+impl shearfree::model::parametric::ParametricField for Overburden {
+    fn value<D: shearfree::ad::DualF64>(&self, _x: D, z: D, _p: &[D]) -> D {
+        (-z + 1.0) * self.0.cos()
+    }
+}
+
+mod common;
+
+#[test]
+fn standard_errors_are_calibrated_on_a_residual_with_known_noise() {
+    use shearfree::model::parametric::Fixed;
+    use shearfree::model::stress::StressFields;
+    let beta = 0.3f64;
+    let body = BodyForce {
+        rho_g: 1.0,
+        incline: beta,
+    };
+    let sheets = Fixed(common::foliation("omega", "z", Geometry::Planar));
+    let pts: Vec<[f64; 2]> = (0..40)
+        .map(|i| [0.01 * i as f64, 0.1 + 0.015 * i as f64])
+        .collect();
+    let (mut inside, mut z2) = (0usize, 0.0);
+    let trials = 300;
+    for seed in 0..trials {
+        let stress = StressFields {
+            pp: Const(0.7),
+            p: Overburden(beta),
+            tau: NoisyShear {
+                beta,
+                sigma: 0.01,
+                seed: seed as u64 * 7919 + 1,
+            },
+        };
+        let r = balance(
+            Geometry::Planar,
+            &sheets,
+            &stress,
+            body,
+            &[FreeParameter::new("m", 0.1)],
+            &pts,
+            &BalanceOptions::default(),
+        )
+        .unwrap();
+        assert!(r.converged, "{}", r.reason);
+        assert_eq!(r.residuals_used, pts.len(), "only R2 depends on m");
+        let p = &r.parameters[0];
+        let z = (p.value.unwrap() - beta.tan()) / p.std.unwrap();
+        inside += usize::from(z.abs() <= 1.0);
+        z2 += z * z;
+    }
+    // z = (m - tan beta)/std follows Student's t with 39 degrees of freedom:
+    // P(|z| <= 1) = 0.677, E z^2 = 39/37. With 300 trials the binomial
+    // standard error of the fraction is 0.027 and that of mean z^2 about 0.09.
+    let frac = inside as f64 / trials as f64;
+    let mean_z2 = z2 / trials as f64;
+    assert!(
+        (frac - 0.677).abs() < 4.0 * 0.027,
+        "fraction within 1 std: {frac}"
+    );
+    assert!(
+        (mean_z2 - 39.0 / 37.0).abs() < 4.0 * 0.09,
+        "mean z^2: {mean_z2}"
+    );
+}
+
+#[test]
+fn the_relative_jacobian_agrees_with_central_differences() {
+    use shearfree::studies::balance::point_residuals;
+    let stress = StressInput::Law {
+        law: LawFormulas {
+            mu: "m*(1 - q*theta^2/2)",
+            nu: "1 + n*theta^2",
+            pressure: "c*(1.3 - z) + 0.1*r",
+        },
+        height: 1.2,
+    };
+    let free = vec![
+        FreeParameter::new("a", 2.5),
+        FreeParameter::new("m", 0.4),
+        FreeParameter::new("q", 1.5),
+        FreeParameter::new("n", 0.2),
+        FreeParameter::new("c", 0.9),
+    ];
+    let at = [[0.93, 0.3], [0.88, 0.2]];
+    let sc = scene(
+        Geometry::Axisymmetric,
+        "omega",
+        "0.5*erfc((r - 1 + z^a)/(0.08*(z + 0.02)^0.4))",
+        stress,
+        upright(),
+        &Params::new(),
+        free,
+        &at,
+    );
+    let p0 = sc.start();
+    let eval = |p: &[f64]| {
+        point_residuals(
+            sc.geometry,
+            &sc.foliation,
+            &sc.stress,
+            sc.body,
+            p,
+            &at,
+            ResidualScale::Stress,
+        )
+        .unwrap()
+    };
+    let base = eval(&p0);
+    for j in 0..p0.len() {
+        let h = 1e-5 * (1.0 + p0[j].abs());
+        let (mut up, mut dn) = (p0.clone(), p0.clone());
+        up[j] += h;
+        dn[j] -= h;
+        let (u, d) = (eval(&up), eval(&dn));
+        for i in 0..at.len() {
+            let b = base[i].as_ref().unwrap();
+            for c in 0..3 {
+                let fd = (u[i].as_ref().unwrap().residual[c] - d[i].as_ref().unwrap().residual[c])
+                    / (2.0 * h);
+                let ad = b.jacobian[c][j];
+                let scale = ad
+                    .abs()
+                    .max(1e-3 * b.residual.iter().map(|v| v.abs()).fold(0.0, f64::max));
+                assert!(
+                    (fd - ad).abs() <= 1e-7 * scale,
+                    "d(R{}/s)/d{}: {ad:e} vs {fd:e}",
+                    c + 1,
+                    sc.free[j].name
+                );
+            }
+        }
+    }
 }

@@ -1,0 +1,198 @@
+//! `shearfree balance` from the command line: the JSON contract, exit
+//! statuses, --compare and bad input (issue 13).
+
+mod common;
+use common::{json, run};
+
+const EQ_RES: &str = "-x/(2.5*(1 - z)*ln(1 - z))";
+const GRID: &str = "-0.005:0.005:9,0.2:0.62:7";
+
+fn small_angle(extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "balance",
+        "--geometry",
+        "planar",
+        "--theta",
+        EQ_RES,
+        "--height",
+        "1",
+        "--grid",
+        GRID,
+    ];
+    args.extend_from_slice(extra);
+    run(&args)
+}
+
+#[test]
+fn the_json_carries_values_errors_correlations_and_the_verdict() {
+    let o = small_angle(&["--mu", "0.4*(1 - q*theta^2/2)", "--free", "q=0", "--json"]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&o);
+    let q = &v["parameters"]["q"];
+    let value = q["value"].as_f64().unwrap();
+    assert!((value - 1.5).abs() <= 1e-3 * 1.5, "{value}");
+    assert!(q["std"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["correlation"][0][0].as_f64(), Some(1.0));
+    let (start, end) = (
+        v["residual_rms_start"].as_f64().unwrap(),
+        v["residual_rms"].as_f64().unwrap(),
+    );
+    assert!(start > 1e-4 && end < 1e-3 * start, "{start} -> {end}");
+    assert!(v["iterations"].as_u64().unwrap() >= 1);
+    assert_eq!(v["converged"], true);
+    assert!(v["reason"].as_str().unwrap().contains("converged"));
+    assert_eq!(v["parameter_order"][0], "q");
+    assert_eq!(v["scale"], "absolute");
+}
+
+#[test]
+fn the_inclined_plane_recovers_tan_beta_and_writes_the_residual_table() {
+    let dir = std::env::temp_dir().join(format!("shearfree-balance-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("r.csv");
+    let o = run(&[
+        "balance",
+        "--geometry",
+        "planar",
+        "--omega",
+        "z",
+        "--incline",
+        "0.3",
+        "--mu",
+        "m",
+        "--free",
+        "m=0.1",
+        "--grid",
+        "-0.5:0.5:5,0.05:0.5:4",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let m = json(&o)["parameters"]["m"]["value"].as_f64().unwrap();
+    assert!((m - 0.3f64.tan()).abs() < 1e-12, "{m}");
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert_eq!(
+        head[..8],
+        ["x", "z", "status", "theta", "R1", "R2", "R3", "norm"]
+    );
+    assert!(head.contains(&"dR2_dm"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 20);
+    for r in &rows {
+        assert_eq!(r.len(), head.len());
+        let r2: f64 = r[5].parse().unwrap();
+        assert!(r2.abs() < 1e-14);
+    }
+}
+
+#[test]
+fn compare_ranks_the_laws_and_constant_mu_leaves_a_residual_10_000_times_larger() {
+    let o = small_angle(&[
+        "--compare",
+        "--law",
+        "constant:0.4",
+        "--law",
+        "quadratic:0.4*(1 - q*theta^2/2)",
+        "--free",
+        "q=1",
+        "--scale",
+        "stress",
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&o);
+    assert_eq!(v["ranking"][0], "quadratic");
+    assert_eq!(v["ranking"][1], "constant");
+    assert_eq!(v["comparable"], true);
+    let rms = |i: usize| v["laws"][i]["residual_rms"].as_f64().unwrap();
+    assert!(rms(0) > 1e3 * rms(1), "{} vs {}", rms(0), rms(1));
+    assert!(v["laws"][1]["aic"].as_f64().unwrap() < v["laws"][0]["aic"].as_f64().unwrap());
+    // The constant law has no free parameter: evaluated, not fitted.
+    assert_eq!(v["laws"][0]["parameter_order"].as_array().unwrap().len(), 0);
+}
+
+#[test]
+fn an_undetermined_factor_is_named_and_the_exit_status_is_1() {
+    let o = small_angle(&[
+        "--mu",
+        "m*(1 - q*theta^2/2)",
+        "--free",
+        "q=1",
+        "--free",
+        "m=0.3",
+        "--scale",
+        "stress",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let v = json(&o);
+    assert_eq!(v["converged"], false);
+    assert_eq!(v["undetermined"][0]["combination"][0]["parameter"], "m");
+    assert!(v["parameters"]["m"]["value"].is_null());
+    assert!(v["parameters"]["q"]["value"].as_f64().is_some());
+    assert!(v["reason"].as_str().unwrap().contains("not determined"));
+}
+
+#[test]
+fn bad_input_is_exit_2_with_the_flag_named() {
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &[
+                "--mu",
+                "0.4*(1 - q*theta^2/2)",
+                "--param",
+                "q=1",
+                "--free",
+                "k=1",
+            ],
+            "not used by any formula",
+        ),
+        (&["--mu", "0.4", "--free", "x=1"], "clashes"),
+        (
+            &["--mu", "m", "--free", "m=2", "--bound", "m=0:1"],
+            "outside its bounds",
+        ),
+        (
+            &["--mu", "m", "--free", "m=0.5", "--bound", "k=0:1"],
+            "names no free parameter",
+        ),
+        (&["--mu", "m", "--free", "m"], "NAME=START"),
+        (&["--mu", "m"], "--free"),
+        (
+            &[
+                "--mu",
+                "0.4*(1 - q*theta^2/2)",
+                "--free",
+                "q=1",
+                "--weights",
+                "1,1",
+            ],
+            "--weights",
+        ),
+    ];
+    for (extra, needle) in cases {
+        let o = small_angle(extra);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+        assert!(!err.contains("panicked"));
+    }
+}
