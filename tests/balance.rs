@@ -328,8 +328,10 @@ fn worked_case_1_the_exponent_q_of_eq_res_is_recovered() {
     assert!(r.parameters[0].std.unwrap() > 0.0);
     // On the relative scale (R2/tau) mu0 drops out: the same q, and mu0
     // free is reported undetermined instead of valued.
-    let mut opt = BalanceOptions::default();
-    opt.scale = ResidualScale::Stress;
+    let opt = BalanceOptions {
+        scale: ResidualScale::Stress,
+        ..BalanceOptions::default()
+    };
     let rel = balance(
         sc.geometry,
         &sc.foliation,
