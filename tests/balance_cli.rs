@@ -99,7 +99,7 @@ fn the_inclined_plane_recovers_tan_beta_and_writes_the_residual_table() {
 }
 
 #[test]
-fn compare_ranks_the_laws_and_constant_mu_leaves_a_residual_10_000_times_larger() {
+fn compare_ranks_the_laws_and_constant_mu_leaves_a_residual_thousands_of_times_larger() {
     let o = small_angle(&[
         "--compare",
         "--law",

@@ -15,6 +15,7 @@
 pub mod chart;
 pub mod closed_form;
 pub mod fd;
+pub mod jacobian;
 pub mod peers;
 pub mod suite;
 

@@ -351,6 +351,11 @@ pub fn run_bench(
             }
         }
     }
+    let nj = (cfg.n_w1 / 10).max(1000);
+    log(&format!(
+        "Jacobian cost ({nj} points, one thread, in process)"
+    ));
+    let jac = super::jacobian::jacobian_cost(nj, cfg.reps)?;
     let chart = chart_svg(
         "W1/W2 speed against accuracy (demo scene)",
         &markers,
@@ -359,11 +364,49 @@ pub fn run_bench(
     )?;
     Ok(json!({
         "workloads": {"W1": w1, "W2": w2, "W3": w3},
+        "jacobian": jac,
         "machine": machine(),
         "config": {"n_w1": cfg.n_w1, "n_w2": m, "w3_sides": cfg.w3_sides, "accuracy_sample": k, "reps": cfg.reps,
                    "reference": "closed form of the demo foliation in double-double arithmetic (twofloat)"},
         "chart_svg": chart,
     }))
+}
+
+/// The Jacobian-cost section as a table.
+pub fn jacobian_table(j: &Value) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "parameter Jacobian of the residual ({} points, {} thread, formula path): residual alone {:.1} ns/point; \
+the parametric code with f64 (no derivatives) {:.1} ns/point",
+        j["points"], j["threads"], j["residual_ns_per_point"].as_f64().unwrap_or(f64::NAN),
+        j["parametric_f64_ns_per_point"].as_f64().unwrap_or(f64::NAN)
+    );
+    let _ = writeln!(
+        out,
+        "  {:>2} {:<14} {:>10} {:>8} {:>8} {:>12}",
+        "k", "free", "ns/point", "ratio", "target", "max |dR|"
+    );
+    for r in j["jacobian"].as_array().into_iter().flatten() {
+        let free: Vec<&str> = r["free"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .filter_map(|x| x.as_str())
+            .collect();
+        let _ = writeln!(
+            out,
+            "  {:>2} {:<14} {:>10.1} {:>8.2} {:>8.2} {:>12.1e}",
+            r["k"],
+            free.join(","),
+            r["ns_per_point"].as_f64().unwrap_or(f64::NAN),
+            r["ratio_to_residual"].as_f64().unwrap_or(f64::NAN),
+            r["target_ratio"].as_f64().unwrap_or(f64::NAN),
+            r["max_residual_difference"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    out
 }
 
 /// The report as a table.
@@ -457,6 +500,9 @@ pub fn table(v: &Value) -> String {
                 mb(&e["peak_rss_bytes"])
             );
         }
+    }
+    if v["jacobian"].is_object() {
+        let _ = write!(out, "\n{}", jacobian_table(&v["jacobian"]));
     }
     out
 }

@@ -112,6 +112,10 @@ pub struct BenchArgs {
     /// Skip the Python peers.
     #[arg(long)]
     pub no_peers: bool,
+    /// Only the cost of the residual's parameter Jacobian against the residual (one thread,
+    /// in process, 1e5 points; --quick 1e4).
+    #[arg(long)]
+    pub jacobian: bool,
     /// (internal) run one measurement and print its JSON line.
     #[arg(long, hide = true)]
     pub worker: Option<String>,

@@ -394,6 +394,21 @@ pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
         );
         return Ok(ExitCode::SUCCESS);
     }
+    if a.jacobian {
+        let n = if a.quick { 10_000 } else { 100_000 };
+        let mut v = shearfree::bench::jacobian::jacobian_cost(n, a.reps)?;
+        v["machine"] = json!(shearfree::bench::suite::machine());
+        if a.json {
+            outln!("{}", to_json(&v)?);
+        } else {
+            crate::cli::emit(&format!(
+                "machine: {}\n{}",
+                v["machine"].as_str().unwrap_or(""),
+                shearfree::bench::suite::jacobian_table(&v)
+            ));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let mut cfg = if a.quick {
         BenchConfig::quick()
     } else {

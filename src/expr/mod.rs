@@ -345,13 +345,14 @@ impl Expr {
     /// arithmetic; callers check results for finiteness.
     #[inline]
     pub fn eval<D: DualF64>(&self, vars: &[D]) -> D {
-        const INLINE: usize = 24;
-        if self.max_stack <= INLINE {
-            let mut stack = [D::from(0.0); INLINE];
-            run(&self.tape, vars, &mut stack)
-        } else {
-            let mut stack = vec![D::from(0.0); self.max_stack];
-            run(&self.tape, vars, &mut stack)
+        // The stack lives on the machine stack, sized in tiers so that a
+        // wide dual type (a nested parameter dual is hundreds of bytes) is not
+        // initialised far beyond the depth the tape needs.
+        match self.max_stack {
+            0..=4 => run(&self.tape, vars, &mut [D::from(0.0); 4]),
+            5..=8 => run(&self.tape, vars, &mut [D::from(0.0); 8]),
+            9..=24 => run(&self.tape, vars, &mut [D::from(0.0); 24]),
+            n => run(&self.tape, vars, &mut vec![D::from(0.0); n]),
         }
     }
 }

@@ -619,6 +619,14 @@ impl ParametricScene {
                 *u |= e.uses_var(own + j);
             }
         };
+        let foliation_formula = match &foliation {
+            FoliationInput::Formula {
+                kind,
+                source,
+                label,
+            } => Some((*kind, *source, *label)),
+            FoliationInput::Given(_) => None,
+        };
         let fol = match foliation {
             FoliationInput::Formula {
                 kind,
@@ -650,6 +658,23 @@ impl ParametricScene {
                 other => return Err(Error::Invalid(format!("unknown foliation kind `{other}`"))),
             },
             FoliationInput::Given(spec) => FormulaFoliation::Fixed(Fixed(spec)),
+        };
+        // Sheets that no free parameter moves take the plain fast path (theta
+        // in f64, lifted), so that a law's parameters do not pay for a
+        // parameter dual inside omega's second-order jet.
+        let fol = match (&fol, &foliation_formula) {
+            (FormulaFoliation::Level(ParamLevelSet(e)), Some((kind, src, label)))
+            | (FormulaFoliation::Angle(ParamAngleField(e)), Some((kind, src, label)))
+            | (FormulaFoliation::Family(ParamCurveFamily { f: e, .. }), Some((kind, src, label)))
+                if (0..free.len()).all(|j| !e.uses_var(2 + j)) =>
+            {
+                FormulaFoliation::Fixed(Fixed(
+                    crate::model::foliation::FoliationSpec::from_formula(
+                        kind, src, geometry, label, params,
+                    )?,
+                ))
+            }
+            _ => fol,
         };
         for (quantity, v) in [("rho_g", body.rho_g), ("incline", body.incline)] {
             ensure(quantity, v, true, "must be a finite number")?;
