@@ -181,7 +181,7 @@ sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow er
 /// Options shared by `check` and `residual`: the scene, the foliation, the points.
 #[derive(Args)]
 #[command(group(ArgGroup::new("foliation").required(true).args(["omega", "theta", "family", "data"])))]
-#[command(group(ArgGroup::new("where").required(true).args(["at", "grid"])))]
+#[command(group(ArgGroup::new("where").required(true).multiple(true).args(["at", "grid", "points"])))]
 pub struct SceneArgs {
     /// Scene: axisymmetric (coordinates r, z; e2 = e_phi) or planar (x, z; e2 = e_y).
     #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
@@ -229,9 +229,14 @@ pub struct SceneArgs {
     /// A point in scene coordinates (repeatable); negative values work: --at -0.2,0.15.
     #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
     pub at: Vec<String>,
-    /// A grid A0:A1:N,B0:B1:M (N values of the first coordinate, M of z).
+    /// A grid A0:A1:N,B0:B1:M (N values of the first coordinate, M of z; z runs fastest).
+    /// `Nlog` spaces an axis evenly in the logarithm: 0.8:1.1:31,1e-4:0.5:25log.
     #[arg(long, value_name = "A0:A1:N,B0:B1:M", allow_hyphen_values = true)]
     pub grid: Option<String>,
+    /// Points from a file: delimited text with a header row (or .npy/.npz), the columns r,z
+    /// (axisymmetric) or x,z (planar); other columns are ignored. Evaluated after --at, before --grid.
+    #[arg(long, value_name = "FILE")]
+    pub points: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -300,12 +305,13 @@ pub struct ResidualArgs {
         allow_hyphen_values = true
     )]
     pub rho_g: f64,
-    /// Planar scene only: incline angle beta; gravity tilts along e2,
-    /// F = -rho g (cos(beta) e_z + sin(beta) e2), P = rho g cos(beta) (H - z).
+    /// Planar scene only: incline angle beta in radians, or in degrees as `30deg`; |beta| < pi/2.
+    /// Gravity tilts along e2, F = -rho g (cos(beta) e_z + sin(beta) e2), P = rho g cos(beta) (H - z).
     #[arg(
         long,
         value_name = "BETA",
-        default_value_t = 0.0,
+        default_value = "0",
+        value_parser = parse_angle,
         allow_hyphen_values = true
     )]
     pub incline: f64,
@@ -385,11 +391,13 @@ pub struct BalanceArgs {
         allow_hyphen_values = true
     )]
     pub rho_g: f64,
-    /// Planar scene only: incline angle beta (gravity tilted along e2).
+    /// Planar scene only: incline angle beta in radians, or in degrees as `30deg`; |beta| < pi/2
+    /// (gravity tilted along e2).
     #[arg(
         long,
         value_name = "BETA",
-        default_value_t = 0.0,
+        default_value = "0",
+        value_parser = parse_angle,
         allow_hyphen_values = true
     )]
     pub incline: f64,
@@ -528,6 +536,24 @@ pub struct TensionArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// An angle: radians (`0.3`, `0.3rad`) or degrees (`30deg`).
+pub fn parse_angle(s: &str) -> Result<f64, String> {
+    let t = s.trim();
+    let (num, scale) = if let Some(d) = t.strip_suffix("deg") {
+        (d, std::f64::consts::PI / 180.0)
+    } else if let Some(r) = t.strip_suffix("rad") {
+        (r, 1.0)
+    } else {
+        (t, 1.0)
+    };
+    match num.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v * scale),
+        _ => Err(format!(
+            "`{s}` is not an angle: radians (0.3) or degrees (30deg)"
+        )),
+    }
 }
 
 pub fn parse_geometry(s: &str) -> Result<Geometry, String> {

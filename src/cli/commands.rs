@@ -33,7 +33,18 @@ pub fn demo(json: bool) -> Result<ExitCode, Error> {
 
 pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     let g = a.scene.geometry;
-    let sc = scene(&a.scene)?;
+    let mut sc = scene(&a.scene)?;
+    let sources: Vec<&str> = [
+        Some(sc.source.as_str()),
+        a.pp.as_deref(),
+        a.p.as_deref(),
+        a.tau.as_deref(),
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let unused = crate::cli::input::unused_params(&sc.params, &sources, &[]);
+    sc.notes.extend(unused);
     let stress = FormulaStress::from_formulas(
         g,
         a.pp.as_deref(),
@@ -66,7 +77,11 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
 
 pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     let g = a.scene.geometry;
-    let sc = scene(&a.scene)?;
+    let implied = [("H", a.height, "--height"), ("rho_g", a.rho_g, "--rho-g")];
+    let mut sc = crate::cli::input::scene_with(&a.scene, &implied)?;
+    let sources = [sc.source.as_str(), &a.mu, &a.nu, &a.pressure];
+    let unused = crate::cli::input::unused_params(&sc.params, &sources, &implied);
+    sc.notes.extend(unused);
     let law = Constitutive::from_formulas(
         g,
         LawFormulas {
@@ -83,6 +98,16 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     )?;
     if a.svg.is_some() && sc.grid.is_none() {
         return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
+    }
+    if a.svg.is_some() && sc.grid.is_some_and(|g| g.a.n * g.b.n != sc.points.len()) {
+        return Err(Error::Invalid(
+            "--svg maps the --grid alone; leave out --at and --points for it".into(),
+        ));
+    }
+    if a.svg.is_some() && sc.grid.is_some_and(|g| g.a.log || g.b.log) {
+        return Err(Error::Invalid(
+            "--svg draws a map of evenly spaced cells; use a linear --grid for it".into(),
+        ));
     }
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
     let bars = error_bars(&sc, Some(&law));
@@ -113,6 +138,26 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     sc.notes.iter().for_each(|n| crate::cli::note(n));
     if let Some(n) = &sc.law_note {
         crate::cli::note(n);
+    }
+    let signs = shearfree::kernel::residual::stress_signs(&rep);
+    let defined = rep.summary.points - rep.summary.undefined;
+    if signs.negative_pressure > 0 {
+        crate::cli::note(&format!(
+            "note: P < 0 at {} of {defined} points (above the free surface z = H = {}, or a pressure that goes negative): a cohesionless material carries no tension there",
+            signs.negative_pressure, a.height
+        ));
+    }
+    if signs.negative_friction > 0 {
+        crate::cli::note(&format!(
+            "note: mu = tau/P < 0 at {} of {defined} points: the law gives a friction against the shear there",
+            signs.negative_friction
+        ));
+    }
+    if signs.negative_pp > 0 {
+        crate::cli::note(&format!(
+            "note: P' < 0 at {} of {defined} points: a tension along e1",
+            signs.negative_pp
+        ));
     }
     Ok(status(rep.summary.undefined == 0))
 }
@@ -483,11 +528,13 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
                 start: s.range[0][0],
                 end: s.range[0][1],
                 n: s.grid[0],
+                log: false,
             },
             b: shearfree::model::points::Axis {
                 start: s.range[1][0],
                 end: s.range[1][1],
                 n: s.grid[1],
+                log: false,
             },
         };
         let sheets = shearfree::studies::trace::sheets_across(a.geometry, &fol, &grid, 9);

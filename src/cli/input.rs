@@ -38,6 +38,7 @@ pub fn flag_for(quantity: &str) -> Option<&'static str> {
         "alpha" => "--alpha",
         "point" => "--at",
         "grid" | "grid axis" => "--grid",
+        "points" => "--points",
         "parameter" => "--param",
         "free parameter" | "free parameters" => "--free",
         "bound" => "--bound",
@@ -55,9 +56,15 @@ pub fn flag_for(quantity: &str) -> Option<&'static str> {
 /// The error as the command line shows it: with the flag that gave the
 /// wrong value in front, and how to give an unknown name a value.
 pub fn explain(e: Error) -> String {
-    let hint = e
-        .unknown_name()
-        .map(|n| format!("\n  (give `{n}` a value with --param {n}=VALUE)"));
+    let hint = e.unknown_name().map(|n| match e.quantity() {
+        Some("pressure") if n.starts_with("hyd") => {
+            "\n  (did you mean `--pressure hydrostatic`?)".to_string()
+        }
+        Some("family") => format!(
+            "\n  (if `{n}` labels the curves, name it with --label {n}; otherwise give it a value with --param {n}=VALUE)"
+        ),
+        _ => format!("\n  (give `{n}` a value with --param {n}=VALUE)"),
+    });
     let e = match &e {
         Error::Context { .. } => e,
         _ => match e.quantity().and_then(flag_for) {
@@ -86,11 +93,59 @@ pub struct Scene {
 }
 
 pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
+    scene_with(a, &[])
+}
+
+/// Values that flags give and formulas may use by name, e.g. H from
+/// --height: (name, value, flag).
+pub type Implied<'a> = [(&'a str, f64, &'a str)];
+
+/// `params` with the implied names added; a name given both ways with
+/// different values is an error.
+pub fn add_implied(
+    params: &mut shearfree::expr::Params,
+    implied: &Implied<'_>,
+) -> Result<(), Error> {
+    for (name, value, flag) in implied {
+        match params.get(*name) {
+            Some(v) if v != value => {
+                return Err(Error::Invalid(format!(
+                    "`{name}` is given twice, --param {name}={v} and {flag} {value}; give it once"
+                )))
+            }
+            _ => {
+                params.insert(name.to_string(), *value);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The notes for --param names that no formula mentions.
+pub fn unused_params(
+    params: &shearfree::expr::Params,
+    sources: &[&str],
+    implied: &Implied<'_>,
+) -> Vec<String> {
+    let used: Vec<String> = sources
+        .iter()
+        .flat_map(|s| shearfree::expr::names_in(s))
+        .collect();
+    params
+        .iter()
+        .filter(|(k, _)| !used.contains(k) && !implied.iter().any(|(n, ..)| n == k))
+        .map(|(k, v)| format!("note: --param {k}={v} is not used by any formula"))
+        .collect()
+}
+
+/// The scene with implied names (H, rho_g) visible in the formulas.
+pub fn scene_with(a: &SceneArgs, implied: &Implied<'_>) -> Result<Scene, Error> {
     let mut reserved = a.geometry.coordinate_names().to_vec();
     if a.family.is_some() {
         reserved.push(a.label.as_str());
     }
-    let params = parse_params(&a.params, &reserved)?;
+    let mut params = parse_params(&a.params, &reserved)?;
+    add_implied(&mut params, implied)?;
     let (foliation, kind, source) = match (&a.omega, &a.theta, &a.family, &a.data) {
         (_, _, _, Some(path)) => {
             let fol = sampled_foliation(a, path)?;
@@ -133,6 +188,14 @@ pub fn scene_points(a: &SceneArgs) -> Result<(Vec<[f64; 2]>, Option<Grid>), Erro
         let p = parse_point(s)?;
         check_explicit_point(a.geometry, p)?;
         points.push(p);
+    }
+    if let Some(path) = &a.points {
+        let table = read_data_file(path, a.geometry)?;
+        for p in table.points(a.geometry, &path.display().to_string())? {
+            check_explicit_point(a.geometry, p)
+                .map_err(|e| e.context(format!("--points {}", path.display())))?;
+            points.push(p);
+        }
     }
     let grid = a.grid.as_deref().map(parse_grid).transpose()?;
     if let Some(g) = &grid {
@@ -179,8 +242,14 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     if s.family.is_some() {
         reserved.push(s.label.as_str());
     }
-    let params = parse_params(&s.params, &reserved)?;
+    let mut params = parse_params(&s.params, &reserved)?;
     let free = parse_free(&a.free, &a.bounds)?;
+    let implied: Vec<(&str, f64, &str)> =
+        [("H", a.height, "--height"), ("rho_g", a.rho_g, "--rho-g")]
+            .into_iter()
+            .filter(|(n, ..)| !free.iter().any(|f| f.name == *n))
+            .collect();
+    add_implied(&mut params, &implied)?;
     let (points, _) = scene_points(s)?;
     let foliation = match (&s.omega, &s.theta, &s.family, &s.data) {
         (_, _, _, Some(path)) => FoliationInput::Given(sampled_foliation(s, path)?),
@@ -229,6 +298,20 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     )?;
     let (mut notes, law_note) = orientation_notes(s, &scene.orientation);
     notes.extend(law_note);
+    let fol_src = s
+        .omega
+        .as_deref()
+        .or(s.theta.as_deref())
+        .or(s.family.as_deref())
+        .unwrap_or("");
+    let mut sources = vec![fol_src, mu, a.nu.as_str(), a.pressure.as_str()];
+    sources.extend(
+        [&a.pp, &a.p, &a.tau]
+            .into_iter()
+            .flatten()
+            .map(|x| x.as_str()),
+    );
+    notes.extend(unused_params(&params, &sources, &implied));
     Ok((scene, points, notes))
 }
 

@@ -258,6 +258,20 @@ pub struct Expr {
     max_stack: usize,
 }
 
+/// The names a formula mentions (variables, parameters, functions, `pi`), in
+/// order of first appearance; empty if it does not tokenize.
+pub fn names_in(source: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    for t in tokenize(source).unwrap_or_default() {
+        if let Tok::Name(n) = t.tok {
+            if !out.contains(&n) {
+                out.push(n);
+            }
+        }
+    }
+    out
+}
+
 /// Named parameter values (`--param NAME=VALUE`).
 pub type Params = BTreeMap<String, f64>;
 

@@ -196,3 +196,29 @@ pub fn run_residual<F: Foliation + Sync>(
         summary: s,
     }
 }
+
+/// How many defined points of a residual report have a stress that no
+/// cohesionless granular material supports.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct StressSigns {
+    /// Points with P < 0 (tension).
+    pub negative_pressure: usize,
+    /// Points with tau/P < 0 (friction against the shear).
+    pub negative_friction: usize,
+    /// Points with P' < 0.
+    pub negative_pp: usize,
+}
+
+/// Count the points of `report` whose stress has an unphysical sign.
+pub fn stress_signs(report: &ResidualReport) -> StressSigns {
+    let mut s = StressSigns::default();
+    for p in &report.points {
+        if let Outcome::Ok(v) = &p.outcome {
+            let [pp, pr, tau] = v.stress;
+            s.negative_pressure += usize::from(pr < 0.0);
+            s.negative_friction += usize::from(pr != 0.0 && tau / pr < 0.0);
+            s.negative_pp += usize::from(pp < 0.0);
+        }
+    }
+    s
+}

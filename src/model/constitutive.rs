@@ -56,6 +56,63 @@ impl BodyForce {
     }
 }
 
+/// Check the numbers of a scene that physics constrains: H > 0 (the free
+/// surface above the bottom), rho g >= 0, |beta| < pi/2 (beta in radians;
+/// a larger tilt turns gravity past the plane), and an incline only in the
+/// planar scene.
+pub fn validate_scene_numbers(geometry: Geometry, height: f64, body: BodyForce) -> Result<()> {
+    ensure(
+        "height",
+        height,
+        height > 0.0,
+        "must be a finite positive number: the free surface z = H lies above the bottom z = 0",
+    )?;
+    ensure(
+        "rho_g",
+        body.rho_g,
+        body.rho_g >= 0.0,
+        "must be a finite number >= 0 (gravity points down, along -e_z)",
+    )?;
+    ensure(
+        "incline",
+        body.incline,
+        body.incline.abs() < std::f64::consts::FRAC_PI_2,
+        "must be a finite angle in (-pi/2, pi/2) radians (write degrees as 30deg); a larger tilt turns gravity past the plane",
+    )?;
+    if body.incline != 0.0 && geometry != Geometry::Planar {
+        return Err(Error::OutOfRange {
+            quantity: "incline",
+            value: body.incline,
+            expected: "an incline tilts gravity along e2 and only fits the planar scene",
+        });
+    }
+    Ok(())
+}
+
+/// Constant laws that no cohesionless granular material has: mu < 0 (shear
+/// stress against the shear), nu < 0 (tension along e1), P < 0 (tension).
+pub fn validate_constants(mu: Option<f64>, nu: Option<f64>, pressure: Option<f64>) -> Result<()> {
+    let check = |quantity: &'static str, v: Option<f64>, expected: &'static str| match v {
+        Some(v) => ensure(quantity, v, v >= 0.0, expected).map(|_| ()),
+        None => Ok(()),
+    };
+    check(
+        "mu",
+        mu,
+        "must be a finite number >= 0: friction opposes the shear",
+    )?;
+    check(
+        "nu",
+        nu,
+        "must be a finite number >= 0: P' = nu P would be a tension",
+    )?;
+    check(
+        "pressure",
+        pressure,
+        "must be >= 0: a cohesionless material carries no tension",
+    )
+}
+
 /// A constitutive law mu(theta), nu(theta) with a pressure model.
 #[derive(Clone, Debug)]
 pub struct Constitutive {
@@ -97,18 +154,8 @@ impl Constitutive {
         body: BodyForce,
         params: &Params,
     ) -> Result<Self> {
-        let BodyForce { rho_g, incline } = body;
         let LawFormulas { mu, nu, pressure } = law;
-        for (quantity, v) in [("height", height), ("rho_g", rho_g), ("incline", incline)] {
-            ensure(quantity, v, true, "must be a finite number")?;
-        }
-        if incline != 0.0 && geometry != Geometry::Planar {
-            return Err(Error::OutOfRange {
-                quantity: "incline",
-                value: incline,
-                expected: "an incline tilts gravity along e2 and only fits the planar scene",
-            });
-        }
+        validate_scene_numbers(geometry, height, body)?;
         let parse = |src: &str, vars: &[&str], quantity: &'static str| {
             Expr::parse(src, vars, params).map_err(|e| Error::Formula {
                 quantity,
@@ -120,13 +167,23 @@ impl Constitutive {
         } else {
             Pressure::Field(parse(pressure, &geometry.coordinate_names(), "pressure")?)
         };
-        Ok(Constitutive {
+        let law = Constitutive {
             mu: parse(mu, &["theta"], "mu")?,
             nu: parse(nu, &["theta"], "nu")?,
             pressure,
             height,
-            body: BodyForce { rho_g, incline },
-        })
+            body,
+        };
+        let pressure_constant = match &law.pressure {
+            Pressure::Field(e) => e.as_constant(),
+            Pressure::Hydrostatic => None,
+        };
+        validate_constants(
+            law.mu.as_constant(),
+            law.nu.as_constant(),
+            pressure_constant,
+        )?;
+        Ok(law)
     }
 
     /// Constant mu, nu = 1, hydrostatic pressure: the model of `eq:24`.

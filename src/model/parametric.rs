@@ -532,7 +532,7 @@ impl ParametricScene {
         points: &[[f64; 2]],
         options: BuildOptions,
     ) -> crate::error::Result<Self> {
-        use crate::error::{ensure, Error};
+        use crate::error::Error;
         let bad = |name: &str, reason: String| Error::Malformed {
             quantity: "free parameter",
             text: name.to_string(),
@@ -676,19 +676,13 @@ impl ParametricScene {
             }
             _ => fol,
         };
-        for (quantity, v) in [("rho_g", body.rho_g), ("incline", body.incline)] {
-            ensure(quantity, v, true, "must be a finite number")?;
-        }
-        if body.incline != 0.0 && geometry != crate::model::geometry::Geometry::Planar {
-            return Err(Error::OutOfRange {
-                quantity: "incline",
-                value: body.incline,
-                expected: "an incline tilts gravity along e2 and only fits the planar scene",
-            });
-        }
+        let height_given = match stress {
+            StressInput::Law { height, .. } => height,
+            StressInput::Fields { .. } => 1.0,
+        };
+        crate::model::constitutive::validate_scene_numbers(geometry, height_given, body)?;
         let stress = match stress {
             StressInput::Law { law, height } => {
-                ensure("height", height, true, "must be a finite number")?;
                 let pressure = if law.pressure.trim() == "hydrostatic" {
                     ParamPressure::Hydrostatic
                 } else {
@@ -698,6 +692,15 @@ impl ParametricScene {
                 };
                 let mu = parse(law.mu, &["theta"], "mu")?;
                 let nu = parse(law.nu, &["theta"], "nu")?;
+                let pressure_constant = match &pressure {
+                    ParamPressure::Field(e) => e.as_constant(),
+                    ParamPressure::Hydrostatic => None,
+                };
+                crate::model::constitutive::validate_constants(
+                    mu.as_constant(),
+                    nu.as_constant(),
+                    pressure_constant,
+                )?;
                 mark(&mu, 1);
                 mark(&nu, 1);
                 FormulaStress::Law(ParametricLaw {

@@ -40,7 +40,9 @@ pub fn parse_point(s: &str) -> Result<[f64; 2], Error> {
     Ok([number(parts[0], "point", s)?, number(parts[1], "point", s)?])
 }
 
-/// One axis of a grid: `n` evenly spaced values from `start` to `end` inclusive.
+/// One axis of a grid: `n` values from `start` to `end` inclusive, evenly
+/// spaced, or evenly spaced in the logarithm (`log`; start and end of one
+/// sign, not 0).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Axis {
     /// First value.
@@ -49,6 +51,8 @@ pub struct Axis {
     pub end: f64,
     /// Number of values (1 gives `start` alone).
     pub n: usize,
+    /// Geometric spacing (`START:END:Nlog`).
+    pub log: bool,
 }
 
 impl Axis {
@@ -56,13 +60,18 @@ impl Axis {
     pub fn value(&self, i: usize) -> f64 {
         if self.n <= 1 {
             self.start
-        } else {
+        } else if !self.log {
             self.start + (self.end - self.start) * i as f64 / (self.n - 1) as f64
+        } else if i + 1 == self.n {
+            self.end
+        } else {
+            self.start * (self.end / self.start).powf(i as f64 / (self.n - 1) as f64)
         }
     }
 }
 
-/// A tensor-product grid; points run with the second coordinate fastest.
+/// A tensor-product grid; points run with the second coordinate (z)
+/// fastest: (a0, b0), (a0, b1), ..., (a1, b0), ...
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Grid {
     /// The horizontal axis (r or x).
@@ -90,24 +99,39 @@ fn parse_axis(s: &str) -> Result<Axis, Error> {
         return Err(malformed(
             "grid axis",
             s,
-            "expected START:END:N, e.g. 0.5:1.2:8",
+            "expected START:END:N (or START:END:Nlog), e.g. 0.5:1.2:8",
         ));
     }
-    let n: usize = parts[2].trim().parse().map_err(|_| {
+    let count = parts[2].trim();
+    let (count, log) = match count.strip_suffix("log") {
+        Some(c) => (c.trim(), true),
+        None => (count, false),
+    };
+    let n: usize = count.parse().map_err(|_| {
         malformed(
             "grid axis",
             s,
-            format!("N = `{}` is not a whole number", parts[2]),
+            format!(
+                "N = `{}` is not a whole number (or Nlog for log spacing)",
+                parts[2]
+            ),
         )
     })?;
     if n == 0 {
         return Err(malformed("grid axis", s, "N must be at least 1"));
     }
-    Ok(Axis {
-        start: number(parts[0], "grid axis", s)?,
-        end: number(parts[1], "grid axis", s)?,
-        n,
-    })
+    let (start, end) = (
+        number(parts[0], "grid axis", s)?,
+        number(parts[1], "grid axis", s)?,
+    );
+    if log && (start * end <= 0.0 || (start * end).is_nan()) {
+        return Err(malformed(
+            "grid axis",
+            s,
+            "a log-spaced axis needs START and END of one sign, not 0, e.g. 1e-4:0.5:20log",
+        ));
+    }
+    Ok(Axis { start, end, n, log })
 }
 
 /// Parse `A0:A1:N,B0:B1:M`.

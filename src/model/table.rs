@@ -218,6 +218,41 @@ impl Table {
         named.join(", ")
     }
 
+    /// The table's rows as points of the scene: the columns named by the
+    /// scene's coordinates (r or x, and z), other columns ignored; a
+    /// non-finite coordinate is an error that names its line.
+    pub fn points(&self, geometry: Geometry, name: &str) -> Result<Vec<[f64; 2]>> {
+        let [hname, zname] = geometry.coordinate_names();
+        let col = |c: &str| {
+            self.column(c).ok_or_else(|| Error::Malformed {
+                quantity: "points",
+                text: name.to_string(),
+                reason: format!("no column `{c}`; the table has: {}", self.columns_present()),
+            })
+        };
+        let (ih, iz) = (col(hname)?, col(zname)?);
+        let mut out = Vec::with_capacity(self.rows.len());
+        for (line, row) in &self.rows {
+            let p = [row[ih], row[iz]];
+            if !(p[0].is_finite() && p[1].is_finite()) {
+                return Err(Error::Malformed {
+                    quantity: "points",
+                    text: format!("{name}:{line}"),
+                    reason: "a coordinate is missing or not finite".into(),
+                });
+            }
+            out.push(p);
+        }
+        if out.is_empty() {
+            return Err(Error::Malformed {
+                quantity: "points",
+                text: name.to_string(),
+                reason: "no data rows".into(),
+            });
+        }
+        Ok(out)
+    }
+
     /// The samples of omega in `geometry`: coordinates from `r`/`x` and `z`,
     /// omega from `column` if given, else `omega`, else a velocity (`v_phi`
     /// or `v`, divided by r in the axisymmetric scene). Rows with NaN in a

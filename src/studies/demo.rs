@@ -154,11 +154,13 @@ pub fn run_demo(scene: &DemoScene) -> crate::error::Result<DemoReport> {
             start: 0.5,
             end: 1.2,
             n: 36,
+            log: false,
         },
         b: Axis {
             start: 0.05,
             end: 0.55,
             n: 26,
+            log: false,
         },
     };
     let foliation = LevelSet(scene.omega());

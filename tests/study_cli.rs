@@ -1,0 +1,217 @@
+//! A command line for real studies (issue 14, items 2-4): physically
+//! meaningless input is refused or noted, H and rho_g are names in
+//! formulas, unused parameters are noted, log-spaced grids and point files.
+
+mod common;
+use common::run;
+
+const OMEGA: &str = "0.5*erfc((r-1+z^2.5)/0.08)";
+
+fn residual(extra: &[&str]) -> (Option<i32>, String, String) {
+    let mut args = vec!["residual", "--omega", OMEGA, "--at", "0.95,0.3"];
+    args.extend_from_slice(extra);
+    let o = run(&args);
+    (
+        o.status.code(),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn physically_meaningless_numbers_are_bad_input() {
+    for (extra, needle) in [
+        (&["--height", "-0.6"][..], "--height"),
+        (&["--mu", "-0.4"][..], "--mu"),
+        (&["--nu", "-1"][..], "--nu"),
+        (&["--rho-g", "-1"][..], "--rho-g"),
+        (&["--pressure", "-4"][..], "--pressure"),
+        (&["--geometry", "planar", "--incline", "30"][..], "30deg"),
+        (&["--geometry", "planar", "--incline", "2"][..], "--incline"),
+        (
+            &["--geometry", "planar", "--incline", "30degrees"][..],
+            "not an angle",
+        ),
+    ] {
+        let mut args = extra.to_vec();
+        if extra.contains(&"planar") {
+            // The planar scene needs an x formula.
+            let o = run(&[
+                &["residual", "--omega", "z", "--at", "0,0.3"][..],
+                &args[..],
+            ]
+            .concat());
+            let err = String::from_utf8_lossy(&o.stderr);
+            assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+            assert!(err.contains(needle), "{extra:?}: {err}");
+            continue;
+        }
+        args.insert(0, "--json");
+        let (code, _, err) = residual(&args);
+        assert_eq!(code, Some(2), "{extra:?}: {err}");
+        assert!(err.contains(needle), "{extra:?}: {err}");
+    }
+}
+
+#[test]
+fn an_incline_in_degrees_is_the_same_as_in_radians() {
+    let get = |beta: &str, mu: &str| {
+        let o = run(&[
+            "residual",
+            "--geometry",
+            "planar",
+            "--omega",
+            "z",
+            "--incline",
+            beta,
+            "--mu",
+            mu,
+            "--at",
+            "0,0.3",
+            "--json",
+        ]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        common::json(&o)["summary"]["max"].as_f64().unwrap()
+    };
+    // Balanced at mu = tan(beta) whichever unit beta is typed in...
+    assert!(get("30deg", "tan(pi/6)") < 1e-15);
+    assert!(get("0.5235987755982988rad", "tan(pi/6)") < 1e-15);
+    // ... and not at the radian reading of the number 30 (refused anyway) or 0.3.
+    assert!(get("0.3", "tan(pi/6)") > 1e-2);
+}
+
+#[test]
+fn points_above_the_free_surface_and_negative_friction_are_noted() {
+    let (code, _, err) = residual(&["--at", "0.95,0.7"]);
+    assert_eq!(code, Some(0));
+    assert!(err.contains("P < 0 at 1 of 2 points"), "{err}");
+    let (_, _, err) = residual(&["--mu", "0.1 - theta^2"]);
+    assert!(err.contains("mu = tau/P < 0 at 1 of 1 points"), "{err}");
+    let (_, _, quiet) = residual(&[]);
+    assert!(!quiet.contains("note:"), "{quiet}");
+}
+
+#[test]
+fn h_and_rho_g_are_names_in_formulas_and_given_once() {
+    let json = |extra: &[&str]| {
+        let (code, out, err) = residual(&[&["--json"][..], extra].concat());
+        assert_eq!(code, Some(0), "{err}");
+        serde_json::from_str::<serde_json::Value>(&out).unwrap()
+    };
+    // The pressure written out with H and rho_g is the hydrostatic one.
+    let a = json(&["--height", "0.7", "--rho-g", "2"]);
+    let b = json(&[
+        "--height",
+        "0.7",
+        "--rho-g",
+        "2",
+        "--pressure",
+        "rho_g*(H - z)",
+    ]);
+    assert_eq!(a["points"][0]["residual"], b["points"][0]["residual"]);
+    let (code, _, err) = residual(&["--param", "H=0.5"]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("`H` is given twice"), "{err}");
+    // The same value twice is not a contradiction.
+    assert_eq!(residual(&["--param", "H=0.6"]).0, Some(0));
+}
+
+#[test]
+fn unused_parameters_and_near_misses_are_named() {
+    let (code, _, err) = residual(&["--param", "W=3"]);
+    assert_eq!(code, Some(0));
+    assert!(
+        err.contains("--param W=3 is not used by any formula"),
+        "{err}"
+    );
+    let (_, _, used) = residual(&["--param", "W=0.08", "--mu", "W*5"]);
+    assert!(!used.contains("not used"), "{used}");
+    let (code, _, err) = residual(&["--pressure", "hydrostatik"]);
+    assert_eq!(code, Some(2));
+    assert!(
+        err.contains("did you mean `--pressure hydrostatic`"),
+        "{err}"
+    );
+    let o = run(&[
+        "residual",
+        "--family",
+        "A + 0.5*z^2",
+        "--label",
+        "B",
+        "--at",
+        "1,0.2",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err.contains("--label A"), "{err}");
+}
+
+#[test]
+fn log_spaced_grids_and_point_files() {
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--grid",
+        "0.9:0.9:1,1e-4:0.1:4log",
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = common::json(&o);
+    let z: Vec<f64> = v["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["coords"][1].as_f64().unwrap())
+        .collect();
+    let want = [1e-4, 1e-3, 1e-2, 0.1];
+    for (a, b) in z.iter().zip(want) {
+        assert!((a - b).abs() <= 1e-15 * b, "{z:?}");
+    }
+    let bad = run(&["residual", "--omega", OMEGA, "--grid", "0.9:1:2,0:0.1:4log"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("one sign"));
+    // A point file: the coordinate columns by name, other columns ignored.
+    let dir = std::env::temp_dir().join(format!("shearfree-study-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("pts.csv");
+    std::fs::write(&f, "id,z,r\n1,0.3,0.95\n2,0.2,0.9\n").unwrap();
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--points",
+        f.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = common::json(&o);
+    assert_eq!(v["points"][0]["coords"][0].as_f64(), Some(0.95));
+    assert_eq!(v["points"][1]["coords"][1].as_f64(), Some(0.2));
+    std::fs::write(&f, "r,z\n0.9,0.3\n0.9,nan\n").unwrap();
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--points",
+        f.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err.contains("--points") && err.contains(":3"), "{err}");
+}
