@@ -378,17 +378,42 @@ fn unger_json_and_no_band() {
     assert_eq!(curve[0][0], 0.0);
     // r(0) = Rs to the shooting accuracy (integrator tolerance 1e-11).
     assert!((curve[0][1].as_f64().unwrap() - 1.0).abs() < 1e-9);
+    assert_eq!(v["branch"], "open");
+    // Above the open band's limit only the dome exists.
     let o = run(&["unger", "--height", "0.9", "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["branch"], "dome");
+    assert!(v["rc"].is_null() && v["apex_height"].as_f64().unwrap() < 0.9);
+    // The open band alone, as before the dome existed.
+    let o = run(&["unger", "--height", "0.9", "--branch", "open", "--json"]);
     assert_eq!(o.status.code(), Some(1));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     assert!(v["error"].as_str().unwrap().contains("no shear band"));
-    let o = run(&["unger", "--sweep", "0.1:0.9:3", "--json"]);
+    let o = run(&[
+        "unger",
+        "--sweep",
+        "0.1:0.9:3",
+        "--branch",
+        "open",
+        "--json",
+    ]);
     assert_eq!(o.status.code(), Some(1));
     let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
     let arr = v.as_array().unwrap();
     assert_eq!(arr.len(), 3);
     assert!(arr[0]["curve"].is_null() && arr[0]["rc"].is_number());
     assert!(arr[2]["error"].is_string());
+    let o = run(&["unger", "--sweep", "0.1:0.9:3", "--json"]);
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let branches: Vec<&str> = v
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x["branch"].as_str().unwrap())
+        .collect();
+    assert_eq!(branches, ["open", "open", "dome"]);
     let o = run(&["unger", "--sweep", "0.1:0.5"]);
     assert_eq!(o.status.code(), Some(2));
     let o = run(&["unger", "--height", "-1"]);

@@ -436,7 +436,7 @@ pub struct BalanceArgs {
 }
 
 #[derive(Args)]
-#[command(group(ArgGroup::new("heights").required(true).args(["height", "sweep"])))]
+#[command(group(ArgGroup::new("heights").required(true).args(["height", "sweep", "transition"])))]
 pub struct UngerArgs {
     /// Filling height H.
     #[arg(long, value_name = "H", allow_hyphen_values = true)]
@@ -460,6 +460,18 @@ pub struct UngerArgs {
         allow_hyphen_values = true
     )]
     pub tol: f64,
+    /// Which branch: `auto` solves the open band and the dome and selects the one of least
+    /// torque (eq:26); `open` and `dome` solve that branch alone.
+    #[arg(long, value_name = "auto|open|dome", default_value = "auto", value_parser = ["auto", "open", "dome"])]
+    pub branch: String,
+    /// With --sweep: draw R_c/Rs and the dome's apex against H/Rs, with Fenistein's law and
+    /// the transition, to FILE (SVG).
+    #[arg(long, value_name = "FILE", requires = "sweep")]
+    pub svg: Option<PathBuf>,
+    /// Find the height where the open band and the dome have equal torque, and the open
+    /// band's existence limit.
+    #[arg(long, conflicts_with_all = ["height", "sweep"])]
+    pub transition: bool,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,

@@ -251,6 +251,9 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
                 }
             })
             .collect();
+        if a.branch != "open" {
+            return unger_sweep_branches(&a, &heights, &opt);
+        }
         let results: Vec<_> = heights
             .iter()
             .map(|&h| (h, unger::solve(h, a.rs, &opt)))
@@ -305,13 +308,29 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
         }
         return Ok(status(all_ok));
     }
+    if a.transition {
+        let t = shearfree::studies::dome::transition(a.rs, &opt).map_err(unger_input)?;
+        if a.json {
+            outln!("{}", to_json(&t)?);
+        } else {
+            crate::cli::emit(&report::transition_text(&t));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let h = a.height.unwrap_or(f64::NAN);
-    match unger::solve(h, a.rs, &opt) {
-        Ok(s) => {
+    let result = match a.branch.as_str() {
+        "open" => unger::solve(h, a.rs, &opt).map(|s| (json!(s), report::unger_text(&s))),
+        "dome" => shearfree::studies::dome::solve(h, a.rs, &opt)
+            .map(|d| (json!(d), report::dome_text(&d))),
+        _ => shearfree::studies::dome::select(h, a.rs, &opt)
+            .map(|s| (selection_json(&s), report::selection_text(&s))),
+    };
+    match result {
+        Ok((v, text)) => {
             if a.json {
-                outln!("{}", to_json(&s)?);
+                outln!("{}", to_json(&v)?);
             } else {
-                crate::cli::emit(&report::unger_text(&s));
+                crate::cli::emit(&text);
             }
             Ok(ExitCode::SUCCESS)
         }
@@ -328,6 +347,157 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
             Ok(ExitCode::from(1))
         }
     }
+}
+
+/// `unger --sweep` with both branches: the selected one per height, both torques.
+fn unger_sweep_branches(
+    a: &UngerArgs,
+    heights: &[f64],
+    opt: &UngerOptions,
+) -> Result<ExitCode, Error> {
+    use shearfree::studies::dome::{select, Branch};
+    let mut rows = Vec::new();
+    for &h in heights {
+        match select(h, a.rs, opt) {
+            Ok(s) => rows.push((h, Some(s))),
+            Err(unger::UngerError::Input(e)) => return Err(e),
+            Err(_) => rows.push((h, None)),
+        }
+    }
+    let all_ok = rows.iter().all(|(_, s)| s.is_some());
+    if let Some(path) = &a.svg {
+        let t = shearfree::studies::dome::transition(a.rs, opt).ok();
+        let pts: Vec<shearfree::render::plot::SweepRow> = rows
+            .iter()
+            .filter_map(|(h, s)| s.as_ref().map(|s| (h, s)))
+            .map(|(h, s)| {
+                (
+                    h / a.rs,
+                    s.open.as_ref().map(|o| o.rc / a.rs),
+                    s.dome.as_ref().map(|d| d.apex_height / a.rs),
+                    s.branch == Branch::Dome,
+                )
+            })
+            .collect();
+        let svg = shearfree::render::plot::unger_branches_svg(
+            &pts,
+            t.map(|t| t.transition_height / a.rs),
+            t.map(|t| t.open_limit / a.rs),
+        )?;
+        write_atomic(path, svg.as_bytes())?;
+    }
+    if a.json {
+        let arr: Vec<serde_json::Value> = rows
+            .iter()
+            .map(|(h, s)| match s {
+                Some(s) => {
+                    let mut v = selection_json(s);
+                    v.as_object_mut().map(|o| o.remove("curve"));
+                    v["open_torque"] = json!(s.open.as_ref().map(|o| o.torque));
+                    v["dome_torque"] = json!(s.dome.as_ref().map(|d| d.torque));
+                    v
+                }
+                None => {
+                    json!({"height": h, "rs": a.rs, "error": "neither an open band nor a dome"})
+                }
+            })
+            .collect();
+        outln!("{}", to_json(&arr)?);
+    } else {
+        outln!(
+            "Unger's open band and dome (least torque selected), against Fenistein's law 1 - R_c/Rs = (H/Rs)^(5/2), Rs = {}",
+            a.rs
+        );
+        outln!(
+            "{:>8} {:>6} {:>12} {:>12} {:>12} {:>14} {:>14}",
+            "H/Rs",
+            "branch",
+            "R_c/Rs",
+            "Fenistein",
+            "z_a/Rs",
+            "open torque",
+            "dome torque"
+        );
+        let f = |v: Option<f64>, w: usize| {
+            v.map(|x| format!("{x:>w$.6}"))
+                .unwrap_or_else(|| format!("{:>w$}", "-"))
+        };
+        let e = |v: Option<f64>| {
+            v.map(|x| format!("{x:>14.6e}"))
+                .unwrap_or_else(|| format!("{:>14}", "-"))
+        };
+        for (h, s) in &rows {
+            match s {
+                Some(s) => outln!(
+                    "{:>8.4} {:>6} {} {} {} {} {}",
+                    h / a.rs,
+                    if s.branch == Branch::Open {
+                        "open"
+                    } else {
+                        "dome"
+                    },
+                    f(s.open.as_ref().map(|o| o.rc / a.rs), 12),
+                    f(Some(unger::fenistein_rc(*h, a.rs) / a.rs), 12),
+                    f(s.dome.as_ref().map(|d| d.apex_height / a.rs), 12),
+                    e(s.open.as_ref().map(|o| o.torque)),
+                    e(s.dome.as_ref().map(|d| d.torque)),
+                ),
+                None => outln!("{:>8.4}   neither an open band nor a dome", h / a.rs),
+            }
+        }
+    }
+    Ok(status(all_ok))
+}
+
+/// An input error of the Unger solvers is bad input; the others are results.
+fn unger_input(e: unger::UngerError) -> Error {
+    match e {
+        unger::UngerError::Input(e) => e,
+        other => Error::Study {
+            what: "unger",
+            source: Box::new(other),
+        },
+    }
+}
+
+/// The JSON of a branch selection: the selected branch's torque and curve,
+/// the open band's fields where it exists, the dome's apex, the alternatives.
+fn selection_json(s: &shearfree::studies::dome::Selection) -> serde_json::Value {
+    use shearfree::studies::dome::Branch;
+    let mut v = json!({
+        "height": s.height,
+        "rs": s.rs,
+        "branch": s.branch,
+        "torque": s.torque(),
+    });
+    if let Some(o) = &s.open {
+        v["rc"] = json!(o.rc);
+        v["slope_at_bottom"] = json!(o.slope_at_bottom);
+        v["fenistein_rc"] = json!(o.fenistein_rc);
+        v["other_roots"] = json!(o.other_roots);
+    }
+    if let Some(d) = &s.dome {
+        v["apex_height"] = json!(d.apex_height);
+    }
+    let mut alternatives = Vec::new();
+    match s.branch {
+        Branch::Open => {
+            v["curve"] = json!(s.open.as_ref().map(|o| &o.curve));
+            if let Some(d) = &s.dome {
+                alternatives.push(
+                    json!({"branch": "dome", "torque": d.torque, "apex_height": d.apex_height}),
+                );
+            }
+        }
+        Branch::Dome => {
+            v["curve"] = json!(s.dome.as_ref().map(|d| &d.curve));
+            if let Some(o) = &s.open {
+                alternatives.push(json!({"branch": "open", "torque": o.torque, "rc": o.rc}));
+            }
+        }
+    }
+    v["alternatives"] = json!(alternatives);
+    v
 }
 
 pub fn family_scan_cmd(a: FamilyScanArgs) -> Result<ExitCode, Error> {

@@ -360,3 +360,126 @@ pub fn small_theta_figure_svg(
     }
     Ok(svg)
 }
+
+/// One height of an Unger sweep for [`unger_branches_svg`]: H/Rs, the open
+/// band's R_c/Rs, the dome's apex z_a/Rs (where they exist), and whether the
+/// dome is selected.
+pub type SweepRow = (f64, Option<f64>, Option<f64>, bool);
+
+/// Unger's two branches against the filling height: R_c/Rs of the open band
+/// (filled where the torque selects it, open circles where it is
+/// metastable), the dome's apex z_a/Rs, Fenistein's law 1 - (H/Rs)^(5/2),
+/// and the transition height as a vertical line.
+pub fn unger_branches_svg(
+    rows: &[SweepRow],
+    transition: Option<f64>,
+    open_limit: Option<f64>,
+) -> Result<String> {
+    if rows.is_empty() {
+        return Err(Error::Invalid("no heights to draw".into()));
+    }
+    let hmin = rows.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
+    let hmax = rows
+        .iter()
+        .map(|r| r.0)
+        .fold(0.0f64, f64::max)
+        .max(hmin + 1e-6);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 600)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let mut ch = ChartBuilder::on(&root)
+            .caption(
+                "Unger's minimum-torque shear surface (eq:26): open band and dome",
+                ("sans-serif", 20),
+            )
+            .margin(14)
+            .x_label_area_size(50)
+            .y_label_area_size(60)
+            .build_cartesian_2d(hmin..hmax, 0.0..1.05)
+            .map_err(plot_err)?;
+        ch.configure_mesh()
+            .x_desc("H/Rs")
+            .y_desc("R_c/Rs (open band), z_a/Rs (dome apex)")
+            .label_style(("sans-serif", 16))
+            .light_line_style(RGBColor(235, 235, 235))
+            .draw()
+            .map_err(plot_err)?;
+        let n = 200;
+        ch.draw_series(LineSeries::new(
+            (0..=n).map(|i| {
+                let h = hmin + (hmax - hmin) * i as f64 / n as f64;
+                (h, 1.0 - h.powf(2.5))
+            }),
+            BLACK.stroke_width(2),
+        ))
+        .map_err(plot_err)?
+        .label("Fenistein's law 1 - (H/Rs)^(5/2)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
+        ch.draw_series(rows.iter().filter_map(|r| {
+            r.1.filter(|_| !r.3)
+                .map(|rc| Circle::new((r.0, rc), 5, BLUE.filled()))
+        }))
+        .map_err(plot_err)?
+        .label("open band R_c/Rs (selected)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.filled()));
+        ch.draw_series(rows.iter().filter_map(|r| {
+            r.1.filter(|_| r.3)
+                .map(|rc| Circle::new((r.0, rc), 5, BLUE.stroke_width(2)))
+        }))
+        .map_err(plot_err)?
+        .label("open band R_c/Rs (metastable)")
+        .legend(|(x, y)| Circle::new((x + 10, y), 5, BLUE.stroke_width(2)));
+        ch.draw_series(rows.iter().filter_map(|r| {
+            r.2.filter(|_| r.3)
+                .map(|za| TriangleMarker::new((r.0, za), 7, RED.filled()))
+        }))
+        .map_err(plot_err)?
+        .label("dome apex z_a/Rs (selected)")
+        .legend(|(x, y)| TriangleMarker::new((x + 10, y), 7, RED.filled()));
+        ch.draw_series(rows.iter().filter_map(|r| {
+            r.2.filter(|_| !r.3)
+                .map(|za| Cross::new((r.0, za), 6, RED.stroke_width(2)))
+        }))
+        .map_err(plot_err)?
+        .label("dome apex z_a/Rs (not selected)")
+        .legend(|(x, y)| Cross::new((x + 10, y), 6, RED.stroke_width(2)));
+        if let Some(t) = transition.filter(|t| *t >= hmin && *t <= hmax) {
+            ch.draw_series(LineSeries::new(
+                vec![(t, 0.0), (t, 1.05)],
+                RGBColor(120, 120, 120).stroke_width(2),
+            ))
+            .map_err(plot_err)?
+            .label(format!("transition H/Rs = {t:.6}"))
+            .legend(|(x, y)| {
+                PathElement::new(
+                    vec![(x, y), (x + 20, y)],
+                    RGBColor(120, 120, 120).stroke_width(2),
+                )
+            });
+        }
+        if let Some(l) = open_limit.filter(|l| *l >= hmin && *l <= hmax) {
+            ch.draw_series(LineSeries::new(
+                vec![(l, 0.0), (l, 1.05)],
+                RGBColor(200, 160, 60).stroke_width(1),
+            ))
+            .map_err(plot_err)?
+            .label(format!("open band's limit H/Rs = {l:.6}"))
+            .legend(|(x, y)| {
+                PathElement::new(
+                    vec![(x, y), (x + 20, y)],
+                    RGBColor(200, 160, 60).stroke_width(1),
+                )
+            });
+        }
+        ch.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 15))
+            .position(SeriesLabelPosition::LowerLeft)
+            .draw()
+            .map_err(plot_err)?;
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}

@@ -859,3 +859,101 @@ pub fn compare_text(
     }
     out
 }
+
+/// Render a dome.
+pub fn dome_text(d: &crate::studies::dome::DomeSolution) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "Unger's dome (eq:26 minimised over surfaces closing on the axis), H = {}, Rs = {}",
+        d.height, d.rs
+    );
+    let _ = writeln!(
+        out,
+        "  apex height z_a        {:.8}   (z_a/H = {:.6})",
+        d.apex_height,
+        d.apex_height / d.height
+    );
+    let _ = writeln!(out, "  torque f (eq:26)       {:.8e}", d.torque);
+    for [a, t] in &d.other_roots {
+        let _ = writeln!(
+            out,
+            "  other dome             z_a = {a:.8}, torque {t:.8e} (larger: not the minimiser)"
+        );
+    }
+    let _ = writeln!(out, "  curve (apex to slit):");
+    let _ = writeln!(out, "{:>12} {:>14}", "z", "r");
+    let step = (d.curve.len() / 10).max(1);
+    for (i, p) in d.curve.iter().enumerate() {
+        if i % step == 0 || i + 1 == d.curve.len() {
+            let _ = writeln!(out, "{:>12.6} {:>14.8}", p[0], p[1]);
+        }
+    }
+    out
+}
+
+/// Render the selection between the open band and the dome.
+pub fn selection_text(s: &crate::studies::dome::Selection) -> String {
+    use crate::studies::dome::Branch;
+    let mut out = String::new();
+    let (open_t, dome_t) = (
+        s.open.as_ref().map(|o| o.torque),
+        s.dome.as_ref().map(|d| d.torque),
+    );
+    let word = |t: Option<f64>| {
+        t.map(|t| format!("{t:.8e}"))
+            .unwrap_or_else(|| "none".into())
+    };
+    let _ = writeln!(
+        out,
+        "H/Rs = {:.6}: torque of the open band {}, of the dome {}; selected: {} (least torque)",
+        s.height / s.rs,
+        word(open_t),
+        word(dome_t),
+        match s.branch {
+            Branch::Open => "OPEN BAND",
+            Branch::Dome => "DOME",
+        }
+    );
+    match (s.branch, &s.open, &s.dome) {
+        (Branch::Open, Some(o), _) => out.push_str(&unger_text(o)),
+        (Branch::Dome, _, Some(d)) => {
+            out.push_str(&dome_text(d));
+            if let Some(o) = &s.open {
+                let _ = writeln!(
+                    out,
+                    "  (the open band, R_c = {:.8}, exists but is metastable: its torque is larger)",
+                    o.rc
+                );
+            }
+        }
+        _ => {}
+    }
+    out
+}
+
+/// Render the transition.
+pub fn transition_text(t: &crate::studies::dome::Transition) -> String {
+    let mut out = String::new();
+    let _ = writeln!(out, "Unger's open band against the dome, Rs = {}:", t.rs);
+    let _ = writeln!(
+        out,
+        "  transition height      H = {:.9}   (H/Rs = {:.9}): equal torque {:.8e}",
+        t.transition_height,
+        t.transition_height / t.rs,
+        t.torque_at_transition
+    );
+    let _ = writeln!(
+        out,
+        "  dome apex there        z_a = {:.9}   (z_a/Rs = {:.9})",
+        t.apex_height_at_transition,
+        t.apex_height_at_transition / t.rs
+    );
+    let _ = writeln!(
+        out,
+        "  open band's limit      H = {:.9}   (H/Rs = {:.9}): metastable between the two",
+        t.open_limit,
+        t.open_limit / t.rs
+    );
+    out
+}

@@ -10,6 +10,7 @@
 pub mod balance;
 pub mod characteristics;
 pub mod demo;
+pub mod dome;
 pub mod family_scan;
 pub mod fit;
 pub mod small_theta;

@@ -131,6 +131,13 @@ pub enum UngerError {
         /// The smallest r(0) - Rs found.
         min_gap: f64,
     },
+    /// No dome (a shear surface from the slit that closes on the axis below
+    /// the surface) exists for this H/Rs.
+    #[error("no dome for H/Rs = {ratio:.4}: no surface from the axis below the free surface reaches the bottom at the slit")]
+    NoDome {
+        /// H/Rs.
+        ratio: f64,
+    },
     /// Bad parameters (nothing was integrated).
     #[error(transparent)]
     Input(#[from] crate::error::Error),
@@ -156,6 +163,11 @@ impl serde::Serialize for UngerError {
                 s.serialize_newtype_variant("UngerError", 1, "Input", &e.to_string())
             }
             UngerError::Failed(m) => s.serialize_newtype_variant("UngerError", 2, "Failed", m),
+            UngerError::NoDome { ratio } => {
+                let mut v = s.serialize_struct_variant("UngerError", 3, "NoDome", 1)?;
+                v.serialize_field("ratio", ratio)?;
+                v.end()
+            }
         }
     }
 }
@@ -267,7 +279,7 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, 
     })
 }
 
-fn check_inputs(height: f64, rs: f64, opt: &UngerOptions) -> Result<(), UngerError> {
+pub(crate) fn check_inputs(height: f64, rs: f64, opt: &UngerOptions) -> Result<(), UngerError> {
     ensure("height", height, height > 0.0, "must be positive")?;
     ensure("rs", rs, rs > 0.0, "must be positive")?;
     ensure(
@@ -381,7 +393,12 @@ fn golden_min(g: &dyn Fn(f64) -> Option<f64>, a: f64, m: f64, b: f64) -> Option<
 }
 
 /// Bracketed root refinement (Illinois variant of regula falsi).
-fn refine(g: &dyn Fn(f64) -> Option<f64>, mut a: f64, mut b: f64, mut ga: f64) -> Option<f64> {
+pub(crate) fn refine(
+    g: &dyn Fn(f64) -> Option<f64>,
+    mut a: f64,
+    mut b: f64,
+    mut ga: f64,
+) -> Option<f64> {
     let mut gb = g(b)?;
     let mut side = 0i32;
     for _ in 0..200 {

@@ -1,0 +1,309 @@
+//! Unger's closed branch: the dome. Minimising the torque functional `eq:26`,
+//! f[curve] = integral of (H - z) r^2 ds, over shear surfaces that leave the
+//! bottom at the slit (Rs, 0) and close on the axis at an apex height
+//! z_a < H (the material above co-rotating), and the selection between the
+//! open band of [`crate::studies::unger`] and the dome by the smaller torque.
+//!
+//! The Euler-Lagrange equation of f in arclength s is the geometric form of
+//! `eq:24`: with (dr/ds, dz/ds) = (sin(theta), cos(theta)),
+//! dtheta/ds = 2 cos(theta)/r + sin(theta)/(H - z). At the apex the curve is
+//! horizontal (theta = pi/2, leaving the axis outwards), and regularity
+//! there fixes the start: theta = pi/2 + s/(3 (H - z_a)) + O(s^3), so the
+//! dome family has one parameter, z_a. The integration runs in arclength
+//! until the curve has turned down by [`SWITCH`], then in z (decreasing) to
+//! the bottom, so that it meets neither dz/ds = 0 near the apex nor a
+//! vertical tangent in z. The apex height is the root of r(z = 0) - Rs.
+
+use crate::numerics::ode::{integrate, integrate_until};
+use crate::studies::unger::{self, UngerError, UngerOptions, UngerSolution};
+
+/// theta - pi/2 at which the integration switches from arclength to z.
+pub const SWITCH: f64 = 0.3;
+
+/// A dome for one filling height.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct DomeSolution {
+    /// Filling height H.
+    pub height: f64,
+    /// Slit radius Rs.
+    pub rs: f64,
+    /// Apex height z_a (where the surface meets the axis).
+    pub apex_height: f64,
+    /// The torque functional f (`eq:26`) along the dome, the same
+    /// normalisation as the open band's.
+    pub torque: f64,
+    /// Other domes (apex height, torque), if any.
+    pub other_roots: Vec<[f64; 2]>,
+    /// The curve, [[z, r], ...], from the apex (r = 0) to the slit.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Vec::is_empty"))]
+    pub curve: Vec<[f64; 2]>,
+}
+
+struct DomeShot {
+    /// r(z = 0) - Rs.
+    gap: f64,
+    torque: f64,
+    /// [z, r] from the apex down.
+    path: Vec<[f64; 2]>,
+}
+
+/// Integrate the dome with apex height `apex` down to z = 0.
+fn shoot(apex: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) -> Option<DomeShot> {
+    let depth = height - apex;
+    if depth <= 0.0 || apex <= 0.0 {
+        return None;
+    }
+    // Regular start at arclength s0 from the apex: r = s, z = z_a - c s^2/2,
+    // theta = pi/2 + c s with c = 1/(3 (H - z_a)); torque ~ (H - z_a) s^3/3.
+    let s0 = opt.series_start * depth;
+    let c = 1.0 / (3.0 * depth);
+    let y0 = [
+        s0,
+        apex - 0.5 * c * s0 * s0,
+        0.5 * std::f64::consts::PI + c * s0,
+        depth * s0.powi(3) / 3.0,
+    ];
+    let f_s = |_s: f64, y: &[f64; 4]| {
+        let [r, z, t, _] = *y;
+        let (st, ct) = t.sin_cos();
+        [
+            st,
+            ct,
+            2.0 * ct / r + st / (height - z),
+            (height - z) * r * r,
+        ]
+    };
+    let s_max = 4.0 * (height + rs);
+    let n_out = 4000;
+    let turned = |_: f64, y: &[f64; 4]| {
+        if y[2] - 0.5 * std::f64::consts::PI >= SWITCH {
+            Some("turned".to_string())
+        } else if y[0] <= 0.0 || y[1] <= 0.0 || y[2] <= 0.0 {
+            Some("lost".to_string())
+        } else {
+            None
+        }
+    };
+    let (leg1, why, _) = integrate_until(f_s, s0, s_max, y0, opt.tol, n_out, turned);
+    if why.as_deref() != Some("turned") {
+        return None;
+    }
+    let mut path: Vec<[f64; 2]> = vec![[apex, 0.0]];
+    path.extend(leg1.iter().map(|(_, y)| [y[1], y[0]]));
+    let start = leg1.last()?.1;
+    // Second leg in z, downwards: dr/dz = tan(theta), dtheta/dz = (dtheta/ds)/cos(theta),
+    // df/dz = (H - z) r^2 / cos(theta) (ds = dz / cos(theta), cos(theta) < 0, dz < 0).
+    let f_z = |z: f64, y: &[f64; 3]| {
+        let [r, t, _] = *y;
+        let (st, ct) = t.sin_cos();
+        [
+            st / ct,
+            (2.0 * ct / r + st / (height - z)) / ct,
+            (height - z) * r * r / ct,
+        ]
+    };
+    let z1 = start[1];
+    let leg2 = integrate(
+        f_z,
+        z1,
+        0.0,
+        [start[0], start[2], start[3]],
+        opt.tol,
+        samples.max(2),
+    )
+    .ok()?;
+    // The curve must keep going down (theta in (pi/2, 3 pi/2)) and stay off the axis.
+    let pi = std::f64::consts::PI;
+    if leg2
+        .iter()
+        .any(|(_, y)| y[0] <= 0.0 || y[1] <= 0.5 * pi || y[1] >= 1.5 * pi)
+    {
+        return None;
+    }
+    path.extend(leg2.iter().skip(1).map(|(z, y)| [*z, y[0]]));
+    // f grows along the whole curve: dz < 0 and cos(theta) < 0 on the z leg.
+    let last = leg2.last()?.1;
+    let shot = DomeShot {
+        gap: last[0] - rs,
+        torque: last[2],
+        path,
+    };
+    (shot.torque.is_finite() && shot.gap.is_finite()).then_some(shot)
+}
+
+/// The dome at filling height `height` and slit radius `rs`, the one of
+/// least torque when several apex heights close on the slit.
+pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<DomeSolution, UngerError> {
+    unger::check_inputs(height, rs, opt)?;
+    let gap = |a: f64| shoot(a * height, height, rs, opt, 2).map(|s| s.gap);
+    let n = 160;
+    let samples: Vec<(f64, Option<f64>)> = (1..n)
+        .map(|i| {
+            let a = i as f64 / n as f64;
+            (a, gap(a))
+        })
+        .collect();
+    let mut roots = Vec::new();
+    for w in samples.windows(2) {
+        if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
+            if ga == 0.0 {
+                roots.push(a);
+            } else if ga.signum() != gb.signum() {
+                if let Some(r) = unger::refine(&gap, a, b, ga) {
+                    roots.push(r);
+                }
+            }
+        }
+    }
+    let mut shots: Vec<(f64, DomeShot)> = roots
+        .iter()
+        .filter_map(|&a| shoot(a * height, height, rs, opt, opt.samples).map(|s| (a * height, s)))
+        .collect();
+    shots.sort_by(|a, b| a.1.torque.total_cmp(&b.1.torque));
+    let Some((apex, best)) = shots.first() else {
+        return Err(UngerError::NoDome { ratio: height / rs });
+    };
+    Ok(DomeSolution {
+        height,
+        rs,
+        apex_height: *apex,
+        torque: best.torque,
+        other_roots: shots[1..].iter().map(|(a, s)| [*a, s.torque]).collect(),
+        curve: best.path.clone(),
+    })
+}
+
+/// Which branch has the smaller torque.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+pub enum Branch {
+    /// The band reaches the free surface.
+    Open,
+    /// The shear surface closes on the axis below the surface.
+    Dome,
+}
+
+/// Both branches at one filling height and the one the torque selects.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Selection {
+    /// Filling height H.
+    pub height: f64,
+    /// Slit radius Rs.
+    pub rs: f64,
+    /// The branch of least torque.
+    pub branch: Branch,
+    /// The open band, where one exists.
+    pub open: Option<UngerSolution>,
+    /// The dome, where one exists.
+    pub dome: Option<DomeSolution>,
+}
+
+impl Selection {
+    /// The selected branch's torque.
+    pub fn torque(&self) -> f64 {
+        match self.branch {
+            Branch::Open => self.open.as_ref().map_or(f64::NAN, |o| o.torque),
+            Branch::Dome => self.dome.as_ref().map_or(f64::NAN, |d| d.torque),
+        }
+    }
+}
+
+/// Solve both branches at `height` and select the one of least torque
+/// (`eq:26`); an error only when neither exists or the input is bad.
+pub fn select(height: f64, rs: f64, opt: &UngerOptions) -> Result<Selection, UngerError> {
+    let (open, no_band) = match unger::solve(height, rs, opt) {
+        Ok(s) => (Some(s), None),
+        Err(e @ UngerError::NoBand { .. }) => (None, Some(e)),
+        Err(e) => return Err(e),
+    };
+    let (dome, no_dome) = match solve(height, rs, opt) {
+        Ok(d) => (Some(d), None),
+        Err(e @ UngerError::NoDome { .. }) => (None, Some(e)),
+        Err(e) => return Err(e),
+    };
+    let branch = match (&open, &dome) {
+        (Some(o), Some(d)) if d.torque < o.torque => Branch::Dome,
+        (Some(_), _) => Branch::Open,
+        (None, Some(_)) => Branch::Dome,
+        (None, None) => {
+            return Err(no_band
+                .or(no_dome)
+                .unwrap_or(UngerError::Failed("no branch")));
+        }
+    };
+    Ok(Selection {
+        height,
+        rs,
+        branch,
+        open,
+        dome,
+    })
+}
+
+/// The first-order switch between the branches.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Transition {
+    /// Slit radius Rs.
+    pub rs: f64,
+    /// The filling height where the open band and the dome have equal torque.
+    pub transition_height: f64,
+    /// The open band's existence limit (its fold).
+    pub open_limit: f64,
+    /// The dome's apex height at the transition.
+    pub apex_height_at_transition: f64,
+    /// The torque of both branches there.
+    pub torque_at_transition: f64,
+}
+
+/// The transition height (root of the torque difference, by the secant and
+/// bisection steps of the open band's shooting) and the open limit.
+pub fn transition(rs: f64, opt: &UngerOptions) -> Result<Transition, UngerError> {
+    unger::check_inputs(rs, rs, opt)?;
+    let limit = unger::open_band_limit(rs, opt)? * rs;
+    let diff = |h: f64| -> Option<f64> {
+        let o = unger::solve(h * rs, rs, opt).ok()?;
+        let d = solve(h * rs, rs, opt).ok()?;
+        Some(o.torque - d.torque)
+    };
+    // Scan down from just below the limit for a sign change.
+    let hi = limit / rs * (1.0 - 1e-7);
+    let mut b = hi;
+    let mut gb = diff(b).ok_or(UngerError::Failed("no dome just below the open limit"))?;
+    let mut bracket = None;
+    for k in 1..=40 {
+        let a = hi - 0.005 * k as f64;
+        if a <= 0.05 {
+            break;
+        }
+        match diff(a) {
+            Some(ga) if ga.signum() != gb.signum() => {
+                bracket = Some((a, ga, b));
+                break;
+            }
+            Some(ga) => {
+                b = a;
+                gb = ga;
+            }
+            None => break,
+        }
+    }
+    let Some((a, ga, b)) = bracket else {
+        return Err(UngerError::Failed(
+            "the torques of the open band and the dome do not cross below the open limit",
+        ));
+    };
+    let h = unger::refine(&diff, a, b, ga)
+        .ok_or(UngerError::Failed("the transition could not be refined"))?;
+    let d = solve(h * rs, rs, opt)?;
+    Ok(Transition {
+        rs,
+        transition_height: h * rs,
+        open_limit: limit,
+        apex_height_at_transition: d.apex_height,
+        torque_at_transition: d.torque,
+    })
+}
