@@ -575,3 +575,50 @@ fn demo_text_has_every_headline() {
         assert!(t.contains(needle), "demo lacks `{needle}`:\n{t}");
     }
 }
+
+#[test]
+fn unger_in_fenisteins_cell_and_the_transition() {
+    let o = run(&[
+        "unger",
+        "--sweep",
+        "10:50:5",
+        "--rs",
+        "85",
+        "--inner-radius",
+        "65",
+        "--outer-radius",
+        "105",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    for row in v.as_array().unwrap() {
+        assert_eq!(row["branch"], "open");
+        assert_eq!(row["ends_on"], "the free surface");
+        let rc = row["rc"].as_f64().unwrap();
+        assert!(rc > 65.0 && rc < 85.0, "{row}");
+    }
+    let o = run(&[
+        "unger",
+        "--height",
+        "0.7",
+        "--inner-radius",
+        "0.62",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["branch"], "inner_wall");
+    assert_eq!(v["ends_on"], "the inner wall");
+    assert!(v["contact_height"].as_f64().unwrap() < 0.7);
+    let o = run(&["unger", "--height", "0.5", "--inner-radius", "1.2"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--inner-radius"), "{}", stderr(&o));
+    let o = run(&["unger", "--transition", "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let t = v["transition_height"].as_f64().unwrap();
+    let l = v["open_limit"].as_f64().unwrap();
+    assert!(t > 0.72 && t < l && (l - 0.7426792).abs() < 1e-6, "{v}");
+    assert!(v["apex_height_at_transition"].as_f64().unwrap() > 0.3);
+}

@@ -113,3 +113,80 @@ fn the_open_branch_is_unchanged() {
         assert_eq!(got, unger::solve(h, 1.0, &opt).unwrap().rc);
     }
 }
+
+#[test]
+fn the_inner_wall_branch_touches_the_wall_tangentially_and_its_torque_is_the_functional() {
+    let opt = UngerOptions {
+        samples: 4001,
+        ..UngerOptions::default()
+    };
+    for (h, ri) in [(0.7, 0.62), (0.7, 0.7), (0.8, 0.5)] {
+        let w = dome::solve_wall(h, 1.0, ri, &opt).unwrap();
+        let top = w.curve[0];
+        let bottom = *w.curve.last().unwrap();
+        assert_eq!(top, [w.contact_height, ri]);
+        assert!(
+            (bottom[1] - 1.0).abs() < 1e-9 && bottom[0].abs() < 1e-12,
+            "{bottom:?}"
+        );
+        // Tangential contact: r stays on the material's side and leaves the wall to second order.
+        assert!(w.curve.iter().all(|p| p[1] >= ri));
+        let next = w.curve[1];
+        assert!(
+            (next[1] - ri) <= 4.0 * (next[0] - top[0]).powi(2) / ri,
+            "{next:?}"
+        );
+        let wall = 0.5 * ri * ri * (h - w.contact_height).powi(2);
+        assert!((w.wall_torque - wall).abs() < 1e-15);
+        let f = functional(&w.curve, h) + wall;
+        assert!(
+            (f - w.torque).abs() <= 2e-5 * w.torque,
+            "{f} vs {}",
+            w.torque
+        );
+    }
+    // The wall constrains the open band: where the band would pass inside R_i the
+    // wall branch takes over, with a torque no smaller than the free band's.
+    let free = unger::solve(0.7, 1.0, &UngerOptions::default()).unwrap();
+    assert!(free.rc < 0.62);
+    let cell = dome::Cell {
+        rs: 1.0,
+        inner: Some(0.62),
+        outer: None,
+    };
+    let s = dome::select_in(0.7, cell, &UngerOptions::default()).unwrap();
+    assert_eq!(s.branch, Branch::InnerWall);
+    assert!(s.open.is_none() && s.dome.is_none());
+    assert!(
+        s.torque() >= free.torque * (1.0 - 1e-9),
+        "{} < {}",
+        s.torque(),
+        free.torque
+    );
+}
+
+#[test]
+fn fenisteins_cell_keeps_the_open_band_from_10_to_50_mm() {
+    // Material between R_i = 65 and R_o = 105 mm, split at Rs = 85 mm.
+    let cell = dome::Cell {
+        rs: 85.0,
+        inner: Some(65.0),
+        outer: Some(105.0),
+    };
+    let opt = UngerOptions::default();
+    for h in [10.0, 30.0, 50.0] {
+        let s = dome::select_in(h, cell, &opt).unwrap();
+        assert_eq!(s.branch, Branch::Open, "H = {h}");
+        let o = s.open.unwrap();
+        assert!(o.rc > 65.0 && o.rc < 85.0);
+        // Scale invariance: the same R_c/Rs as in the unit cell.
+        let unit = unger::solve(h / 85.0, 1.0, &opt).unwrap();
+        assert!((o.rc / 85.0 - unit.rc).abs() < 1e-8);
+    }
+    let bad = dome::Cell {
+        rs: 85.0,
+        inner: Some(90.0),
+        outer: None,
+    };
+    assert!(dome::select_in(30.0, bad, &opt).is_err());
+}

@@ -460,6 +460,23 @@ pub struct UngerArgs {
         allow_hyphen_values = true
     )]
     pub tol: f64,
+    /// Annular cell: the inner wall's radius R_i (0 < R_i < Rs). The dome is then impossible;
+    /// a surface may instead touch the inner wall and run up along it (wall friction = mu).
+    #[arg(
+        long = "inner-radius",
+        value_name = "RI",
+        allow_hyphen_values = true,
+        conflicts_with = "transition"
+    )]
+    pub inner_radius: Option<f64>,
+    /// Annular cell: the outer wall's radius R_o (> Rs); surfaces must stay inside it.
+    #[arg(
+        long = "outer-radius",
+        value_name = "RO",
+        allow_hyphen_values = true,
+        conflicts_with = "transition"
+    )]
+    pub outer_radius: Option<f64>,
     /// Which branch: `auto` solves the open band and the dome and selects the one of least
     /// torque (eq:26); `open` and `dome` solve that branch alone.
     #[arg(long, value_name = "auto|open|dome", default_value = "auto", value_parser = ["auto", "open", "dome"])]

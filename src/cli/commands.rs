@@ -322,7 +322,7 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
         "open" => unger::solve(h, a.rs, &opt).map(|s| (json!(s), report::unger_text(&s))),
         "dome" => shearfree::studies::dome::solve(h, a.rs, &opt)
             .map(|d| (json!(d), report::dome_text(&d))),
-        _ => shearfree::studies::dome::select(h, a.rs, &opt)
+        _ => shearfree::studies::dome::select_in(h, unger_cell(&a), &opt)
             .map(|s| (selection_json(&s), report::selection_text(&s))),
     };
     match result {
@@ -355,10 +355,10 @@ fn unger_sweep_branches(
     heights: &[f64],
     opt: &UngerOptions,
 ) -> Result<ExitCode, Error> {
-    use shearfree::studies::dome::{select, Branch};
+    use shearfree::studies::dome::{select_in, Branch};
     let mut rows = Vec::new();
     for &h in heights {
-        match select(h, a.rs, opt) {
+        match select_in(h, unger_cell(a), opt) {
             Ok(s) => rows.push((h, Some(s))),
             Err(unger::UngerError::Input(e)) => return Err(e),
             Err(_) => rows.push((h, None)),
@@ -395,6 +395,7 @@ fn unger_sweep_branches(
                     v.as_object_mut().map(|o| o.remove("curve"));
                     v["open_torque"] = json!(s.open.as_ref().map(|o| o.torque));
                     v["dome_torque"] = json!(s.dome.as_ref().map(|d| d.torque));
+                    v["wall_torque_total"] = json!(s.wall.as_ref().map(|w| w.torque));
                     v
                 }
                 None => {
@@ -409,14 +410,16 @@ fn unger_sweep_branches(
             a.rs
         );
         outln!(
-            "{:>8} {:>6} {:>12} {:>12} {:>12} {:>14} {:>14}",
+            "{:>8} {:>10} {:>12} {:>12} {:>12} {:>12} {:>14} {:>14} {:>14}",
             "H/Rs",
             "branch",
             "R_c/Rs",
             "Fenistein",
             "z_a/Rs",
+            "z_w/Rs",
             "open torque",
-            "dome torque"
+            "dome torque",
+            "wall torque"
         );
         let f = |v: Option<f64>, w: usize| {
             v.map(|x| format!("{x:>w$.6}"))
@@ -429,24 +432,38 @@ fn unger_sweep_branches(
         for (h, s) in &rows {
             match s {
                 Some(s) => outln!(
-                    "{:>8.4} {:>6} {} {} {} {} {}",
+                    "{:>8.4} {:>10} {} {} {} {} {} {} {}",
                     h / a.rs,
-                    if s.branch == Branch::Open {
-                        "open"
-                    } else {
-                        "dome"
+                    match s.branch {
+                        Branch::Open => "open",
+                        Branch::Dome => "dome",
+                        Branch::InnerWall => "inner wall",
                     },
                     f(s.open.as_ref().map(|o| o.rc / a.rs), 12),
                     f(Some(unger::fenistein_rc(*h, a.rs) / a.rs), 12),
                     f(s.dome.as_ref().map(|d| d.apex_height / a.rs), 12),
+                    f(s.wall.as_ref().map(|w| w.contact_height / a.rs), 12),
                     e(s.open.as_ref().map(|o| o.torque)),
                     e(s.dome.as_ref().map(|d| d.torque)),
+                    e(s.wall.as_ref().map(|w| w.torque)),
                 ),
-                None => outln!("{:>8.4}   neither an open band nor a dome", h / a.rs),
+                None => outln!(
+                    "{:>8.4}   no shear surface (open band, dome or inner wall)",
+                    h / a.rs
+                ),
             }
         }
     }
     Ok(status(all_ok))
+}
+
+/// The cell of `unger`: the slit and the walls given.
+fn unger_cell(a: &UngerArgs) -> shearfree::studies::dome::Cell {
+    shearfree::studies::dome::Cell {
+        rs: a.rs,
+        inner: a.inner_radius,
+        outer: a.outer_radius,
+    }
 }
 
 /// An input error of the Unger solvers is bad input; the others are results.
@@ -491,11 +508,29 @@ fn selection_json(s: &shearfree::studies::dome::Selection) -> serde_json::Value 
         }
         Branch::Dome => {
             v["curve"] = json!(s.dome.as_ref().map(|d| &d.curve));
-            if let Some(o) = &s.open {
-                alternatives.push(json!({"branch": "open", "torque": o.torque, "rc": o.rc}));
-            }
+        }
+        Branch::InnerWall => {
+            v["curve"] = json!(s.wall.as_ref().map(|w| &w.curve));
         }
     }
+    if let (Some(d), true) = (&s.dome, s.branch != Branch::Dome) {
+        alternatives
+            .push(json!({"branch": "dome", "torque": d.torque, "apex_height": d.apex_height}));
+    }
+    if s.branch != Branch::Open {
+        if let Some(o) = &s.open {
+            alternatives.push(json!({"branch": "open", "torque": o.torque, "rc": o.rc}));
+        }
+    }
+    if let Some(w) = &s.wall {
+        v["contact_height"] = json!(w.contact_height);
+        v["wall_torque"] = json!(w.wall_torque);
+        if s.branch != Branch::InnerWall {
+            alternatives.push(json!({"branch": "inner_wall", "torque": w.torque, "contact_height": w.contact_height}));
+        }
+    }
+    v["ends_on"] = json!(s.branch.ends_on());
+    v["cell"] = json!(s.cell);
     v["alternatives"] = json!(alternatives);
     v
 }

@@ -33,6 +33,8 @@ pub fn flag_for(quantity: &str) -> Option<&'static str> {
         "rho_g" => "--rho-g",
         "incline" => "--incline",
         "rs" => "--rs",
+        "inner radius" => "--inner-radius",
+        "outer radius" => "--outer-radius",
         "tol" => "--tol",
         "q" => "--q",
         "alpha" => "--alpha",

@@ -913,7 +913,20 @@ pub fn selection_text(s: &crate::studies::dome::Selection) -> String {
         match s.branch {
             Branch::Open => "OPEN BAND",
             Branch::Dome => "DOME",
+            Branch::InnerWall => "INNER WALL",
         }
+    );
+    if let Some(w) = &s.wall {
+        let _ = writeln!(
+            out,
+            "  inner-wall branch: touches the wall R_i = {} at z_w = {:.8}, torque {:.8e} (wall part {:.6e})",
+            w.inner_radius, w.contact_height, w.torque, w.wall_torque
+        );
+    }
+    let _ = writeln!(
+        out,
+        "  the selected shear surface ends on {}",
+        s.branch.ends_on()
     );
     match (s.branch, &s.open, &s.dome) {
         (Branch::Open, Some(o), _) => out.push_str(&unger_text(o)),

@@ -13,6 +13,11 @@
 //! until the curve has turned down by [`SWITCH`], then in z (decreasing) to
 //! the bottom, so that it meets neither dz/ds = 0 near the apex nor a
 //! vertical tangent in z. The apex height is the root of r(z = 0) - Rs.
+//!
+//! In an annular cell ([`Cell`] with an inner wall R_i) the dome is
+//! impossible; a surface may instead touch the inner wall tangentially at a
+//! height z_w and run up along it ([`solve_wall`]), the wall adding
+//! R_i^2 (H - z_w)^2 / 2 to f (wall friction equal to the internal one).
 
 use crate::numerics::ode::{integrate, integrate_until};
 use crate::studies::unger::{self, UngerError, UngerOptions, UngerSolution};
@@ -177,12 +182,188 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<DomeSolution, U
 /// Which branch has the smaller torque.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
 pub enum Branch {
     /// The band reaches the free surface.
     Open,
     /// The shear surface closes on the axis below the surface.
     Dome,
+    /// The shear surface meets the inner wall of an annular cell and runs up
+    /// along it to the surface.
+    InnerWall,
+}
+
+impl Branch {
+    /// Where the shear surface ends, in words.
+    pub fn ends_on(self) -> &'static str {
+        match self {
+            Branch::Open => "the free surface",
+            Branch::Dome => "the axis",
+            Branch::InnerWall => "the inner wall",
+        }
+    }
+}
+
+/// The cell: the slit radius and, for an annular cell, its walls.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Cell {
+    /// Slit radius Rs.
+    pub rs: f64,
+    /// Inner wall radius R_i (none: material down to the axis).
+    pub inner: Option<f64>,
+    /// Outer wall radius R_o (none: unbounded).
+    pub outer: Option<f64>,
+}
+
+impl Cell {
+    /// The split-bottom cell without walls.
+    pub fn open(rs: f64) -> Self {
+        Cell {
+            rs,
+            inner: None,
+            outer: None,
+        }
+    }
+
+    /// Check 0 < R_i < Rs < R_o.
+    pub fn validate(&self) -> crate::error::Result<()> {
+        use crate::error::ensure;
+        ensure("rs", self.rs, self.rs > 0.0, "must be positive")?;
+        if let Some(ri) = self.inner {
+            ensure(
+                "inner radius",
+                ri,
+                ri > 0.0 && ri < self.rs,
+                "must lie between 0 and the slit radius Rs",
+            )?;
+        }
+        if let Some(ro) = self.outer {
+            ensure(
+                "outer radius",
+                ro,
+                ro > self.rs,
+                "must be larger than the slit radius Rs",
+            )?;
+        }
+        Ok(())
+    }
+
+    /// Whether a curve [[z, r], ...] stays inside the material.
+    fn holds(&self, curve: &[[f64; 2]]) -> bool {
+        let lo = self.inner.unwrap_or(0.0);
+        let hi = self.outer.unwrap_or(f64::INFINITY);
+        curve
+            .iter()
+            .all(|p| p[1] >= lo * (1.0 - 1e-12) && p[1] <= hi * (1.0 + 1e-12))
+    }
+}
+
+/// The inner-wall branch for one filling height.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct WallSolution {
+    /// Filling height H.
+    pub height: f64,
+    /// Slit radius Rs.
+    pub rs: f64,
+    /// Inner wall radius R_i.
+    pub inner_radius: f64,
+    /// Height z_w where the surface touches the wall (tangentially).
+    pub contact_height: f64,
+    /// f along the curve from the slit to the wall plus the wall's part,
+    /// R_i^2 (H - z_w)^2 / 2.
+    pub torque: f64,
+    /// The wall's part of the torque.
+    pub wall_torque: f64,
+    /// The curve from the contact point down to the slit, [[z, r], ...],
+    /// z descending.
+    #[cfg_attr(feature = "serde", serde(skip_serializing_if = "Vec::is_empty"))]
+    pub curve: Vec<[f64; 2]>,
+}
+
+/// Integrate eq:alpha from the tangential contact with the wall, r(z_w) =
+/// R_i, r'(z_w) = 0, down to z = 0: (r(0) - Rs, curve torque, path).
+fn wall_shot(
+    zw: f64,
+    height: f64,
+    ri: f64,
+    rs: f64,
+    opt: &UngerOptions,
+    samples: usize,
+) -> Option<(f64, f64, Vec<[f64; 2]>)> {
+    let sw = height - zw;
+    if sw <= 0.0 || zw <= 0.0 {
+        return None;
+    }
+    // In s = H - z: q = dr/ds, q' = (1 + q^2)(2/r - q/s), torque' = s r^2 sqrt(1 + q^2).
+    let f = |s: f64, y: &[f64; 3]| {
+        let (r, q) = (y[0], y[1]);
+        [
+            q,
+            (1.0 + q * q) * (2.0 / r - q / s),
+            s * r * r * (1.0 + q * q).sqrt(),
+        ]
+    };
+    let out = integrate(f, sw, height, [ri, 0.0, 0.0], opt.tol, samples.max(2)).ok()?;
+    let last = out.last()?.1;
+    let path: Vec<[f64; 2]> = out.iter().map(|(s, y)| [height - s, y[0]]).collect();
+    (last[0].is_finite() && last[2].is_finite()).then(|| (last[0] - rs, last[2], path))
+}
+
+/// The inner-wall branch at `height` in a cell with inner wall `ri`: the
+/// contact height is the root of r(0) - Rs, the one of least torque.
+pub fn solve_wall(
+    height: f64,
+    rs: f64,
+    ri: f64,
+    opt: &UngerOptions,
+) -> Result<WallSolution, UngerError> {
+    unger::check_inputs(height, rs, opt)?;
+    Cell {
+        rs,
+        inner: Some(ri),
+        outer: None,
+    }
+    .validate()?;
+    let gap = |a: f64| wall_shot(a * height, height, ri, rs, opt, 2).map(|s| s.0);
+    let n = 160;
+    let samples: Vec<(f64, Option<f64>)> = (1..n)
+        .map(|i| (i as f64 / n as f64, gap(i as f64 / n as f64)))
+        .collect();
+    let mut roots = Vec::new();
+    for w in samples.windows(2) {
+        if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
+            if ga == 0.0 {
+                roots.push(a);
+            } else if ga.signum() != gb.signum() {
+                if let Some(r) = unger::refine(&gap, a, b, ga) {
+                    roots.push(r);
+                }
+            }
+        }
+    }
+    let mut best: Option<WallSolution> = None;
+    for a in roots {
+        let zw = a * height;
+        let Some((_, t, path)) = wall_shot(zw, height, ri, rs, opt, opt.samples) else {
+            continue;
+        };
+        let wall = 0.5 * ri * ri * (height - zw).powi(2);
+        let cand = WallSolution {
+            height,
+            rs,
+            inner_radius: ri,
+            contact_height: zw,
+            torque: t + wall,
+            wall_torque: wall,
+            curve: path,
+        };
+        if best.as_ref().is_none_or(|b| cand.torque < b.torque) {
+            best = Some(cand);
+        }
+    }
+    best.ok_or(UngerError::NoWallContact { ratio: height / rs })
 }
 
 /// Both branches at one filling height and the one the torque selects.
@@ -199,6 +380,10 @@ pub struct Selection {
     pub open: Option<UngerSolution>,
     /// The dome, where one exists.
     pub dome: Option<DomeSolution>,
+    /// The inner-wall branch, in an annular cell where one exists.
+    pub wall: Option<WallSolution>,
+    /// The cell.
+    pub cell: Cell,
 }
 
 impl Selection {
@@ -207,6 +392,7 @@ impl Selection {
         match self.branch {
             Branch::Open => self.open.as_ref().map_or(f64::NAN, |o| o.torque),
             Branch::Dome => self.dome.as_ref().map_or(f64::NAN, |d| d.torque),
+            Branch::InnerWall => self.wall.as_ref().map_or(f64::NAN, |w| w.torque),
         }
     }
 }
@@ -214,25 +400,57 @@ impl Selection {
 /// Solve both branches at `height` and select the one of least torque
 /// (`eq:26`); an error only when neither exists or the input is bad.
 pub fn select(height: f64, rs: f64, opt: &UngerOptions) -> Result<Selection, UngerError> {
+    select_in(height, Cell::open(rs), opt)
+}
+
+/// [`select`] in a cell with walls: the open band only where it stays
+/// between the walls, the dome only without an inner wall, and the
+/// inner-wall branch where there is one.
+pub fn select_in(height: f64, cell: Cell, opt: &UngerOptions) -> Result<Selection, UngerError> {
+    cell.validate()?;
+    let rs = cell.rs;
     let (open, no_band) = match unger::solve(height, rs, opt) {
-        Ok(s) => (Some(s), None),
+        Ok(s) if cell.holds(&s.curve) => (Some(s), None),
+        Ok(_) => (None, None),
         Err(e @ UngerError::NoBand { .. }) => (None, Some(e)),
         Err(e) => return Err(e),
     };
-    let (dome, no_dome) = match solve(height, rs, opt) {
-        Ok(d) => (Some(d), None),
-        Err(e @ UngerError::NoDome { .. }) => (None, Some(e)),
-        Err(e) => return Err(e),
-    };
-    let branch = match (&open, &dome) {
-        (Some(o), Some(d)) if d.torque < o.torque => Branch::Dome,
-        (Some(_), _) => Branch::Open,
-        (None, Some(_)) => Branch::Dome,
-        (None, None) => {
-            return Err(no_band
-                .or(no_dome)
-                .unwrap_or(UngerError::Failed("no branch")));
+    let dome = if cell.inner.is_some() {
+        None
+    } else {
+        match solve(height, rs, opt) {
+            Ok(d) if cell.holds(&d.curve) => Some(d),
+            Ok(_) | Err(UngerError::NoDome { .. }) => None,
+            Err(e) => return Err(e),
         }
+    };
+    let wall = match cell.inner {
+        Some(ri) => match solve_wall(height, rs, ri, opt) {
+            Ok(w) if cell.holds(&w.curve) => Some(w),
+            Ok(_) | Err(UngerError::NoWallContact { .. }) => None,
+            Err(e) => return Err(e),
+        },
+        None => None,
+    };
+    let candidates = [
+        (Branch::Open, open.as_ref().map(|o| o.torque)),
+        (Branch::Dome, dome.as_ref().map(|d| d.torque)),
+        (Branch::InnerWall, wall.as_ref().map(|w| w.torque)),
+    ];
+    let Some((branch, _)) = candidates
+        .iter()
+        .filter_map(|(b, t)| t.map(|t| (*b, t)))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+    else {
+        return Err(
+            match (no_band, cell.inner.is_some() || cell.outer.is_some()) {
+                (Some(e), false) => e,
+                (_, true) => {
+                    UngerError::Failed("no shear surface from the slit fits between the walls")
+                }
+                (None, false) => UngerError::NoDome { ratio: height / rs },
+            },
+        );
     };
     Ok(Selection {
         height,
@@ -240,6 +458,8 @@ pub fn select(height: f64, rs: f64, opt: &UngerOptions) -> Result<Selection, Ung
         branch,
         open,
         dome,
+        wall,
+        cell,
     })
 }
 

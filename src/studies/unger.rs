@@ -138,6 +138,12 @@ pub enum UngerError {
         /// H/Rs.
         ratio: f64,
     },
+    /// No shear surface from the slit touches the inner wall below the surface.
+    #[error("no shear surface from the slit touches the inner wall for H/Rs = {ratio:.4}")]
+    NoWallContact {
+        /// H/Rs.
+        ratio: f64,
+    },
     /// Bad parameters (nothing was integrated).
     #[error(transparent)]
     Input(#[from] crate::error::Error),
@@ -165,6 +171,11 @@ impl serde::Serialize for UngerError {
             UngerError::Failed(m) => s.serialize_newtype_variant("UngerError", 2, "Failed", m),
             UngerError::NoDome { ratio } => {
                 let mut v = s.serialize_struct_variant("UngerError", 3, "NoDome", 1)?;
+                v.serialize_field("ratio", ratio)?;
+                v.end()
+            }
+            UngerError::NoWallContact { ratio } => {
+                let mut v = s.serialize_struct_variant("UngerError", 4, "NoWallContact", 1)?;
                 v.serialize_field("ratio", ratio)?;
                 v.end()
             }
