@@ -82,7 +82,7 @@ fn the_inclined_plane_recovers_tan_beta_and_writes_the_residual_table() {
     let m = json(&o)["parameters"]["m"]["value"].as_f64().unwrap();
     assert!((m - 0.3f64.tan()).abs() < 1e-12, "{m}");
     let text = std::fs::read_to_string(&csv).unwrap();
-    let mut lines = text.lines();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(
         head[..8],

@@ -286,7 +286,8 @@ fn residual_json_csv_and_svg() {
         assert!(!v["summary"][key].is_null(), "summary lacks {key}");
     }
     let table = std::fs::read_to_string(&csv).unwrap();
-    let lines: Vec<&str> = table.lines().collect();
+    // The provenance lines (`#`) follow the header; numpy and pandas skip them.
+    let lines: Vec<&str> = table.lines().filter(|l| !l.starts_with('#')).collect();
     assert_eq!(lines.len(), 36);
     assert!(lines[0].starts_with("r,z,status,theta,kappa1,kappa3,R1,R2,R3"));
     assert_eq!(lines[1].split(',').count(), lines[0].split(',').count());

@@ -211,7 +211,10 @@ fn fit_reports_the_noise_and_writes_its_files() {
     assert!((noise / 0.01 - 1.0).abs() < 0.05, "noise {noise}");
     assert_eq!(v["summary"]["grid"], serde_json::json!([61, 61]));
     let nodes = std::fs::read_to_string(&csv).unwrap();
-    assert_eq!(nodes.lines().count(), 1 + 61 * 61);
+    assert_eq!(
+        nodes.lines().filter(|l| !l.starts_with('#')).count(),
+        1 + 61 * 61
+    );
     assert!(nodes.starts_with("r,z,data,fitted,status,theta,theta_std"));
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 }

@@ -215,3 +215,143 @@ fn log_spaced_grids_and_point_files() {
     assert_eq!(o.status.code(), Some(2));
     assert!(err.contains("--points") && err.contains(":3"), "{err}");
 }
+
+/// Run the binary and poll its peak resident memory (VmHWM, kB) until it ends.
+fn peak_rss_kb(args: &[&str]) -> (std::process::Output, u64) {
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_shearfree"))
+        .args(args)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let status = format!("/proc/{}/status", child.id());
+    let mut peak = 0u64;
+    loop {
+        if let Ok(text) = std::fs::read_to_string(&status) {
+            if let Some(line) = text.lines().find(|l| l.starts_with("VmHWM:")) {
+                let kb: u64 = line
+                    .split_whitespace()
+                    .nth(1)
+                    .and_then(|v| v.parse().ok())
+                    .unwrap_or(0);
+                peak = peak.max(kb);
+            }
+        }
+        if child.try_wait().unwrap().is_some() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    (child.wait_with_output().unwrap(), peak)
+}
+
+#[test]
+fn a_streamed_summary_runs_in_memory_independent_of_the_grid() {
+    let run_grid = |grid: &str| {
+        peak_rss_kb(&[
+            "residual",
+            "--omega",
+            OMEGA,
+            "--grid",
+            grid,
+            "--summary",
+            "--json",
+        ])
+    };
+    let (small, small_kb) = run_grid("0.8:1.1:20,0.05:0.55:300");
+    let (large, large_kb) = run_grid("0.8:1.1:2000,0.05:0.55:300");
+    assert_eq!(
+        small.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&small.stderr)
+    );
+    assert_eq!(large.status.code(), Some(0));
+    // 100 times the points, the same memory (to the allocator's slack), and far below
+    // what 6e5 held points would take (~150 MB as JSON values).
+    assert!(
+        large_kb < small_kb + 4096 && large_kb < 50 * 1024,
+        "{small_kb} kB -> {large_kb} kB"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&large.stdout).unwrap();
+    assert_eq!(v["summary"]["points"].as_u64(), Some(600_000));
+    assert_eq!(v["grid"]["points"].as_u64(), Some(600_000));
+    assert!(v["produced_by"]["command"].as_array().unwrap().len() > 3);
+    // The streamed summary is the held one's.
+    let held = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--grid",
+        "0.8:1.1:20,0.05:0.55:300",
+        "--json",
+    ]);
+    let h: serde_json::Value = serde_json::from_slice(&held.stdout).unwrap();
+    let s: serde_json::Value = serde_json::from_slice(&small.stdout).unwrap();
+    assert_eq!(h["summary"], s["summary"]);
+    // A grid too large to hold is still refused without --summary.
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--grid",
+        "0.8:1.1:4001,0.05:0.55:1001",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("a streamed summary takes more"));
+}
+
+#[test]
+fn outputs_say_what_produced_them_and_bad_paths_fail_before_computing() {
+    let dir = std::env::temp_dir().join(format!("shearfree-prov-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("r.csv");
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--grid",
+        "0.9:1:3,1e-3:0.3:4log",
+        "--csv",
+        f.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(&f).unwrap();
+    let mut lines = text.lines();
+    // The header first (numpy's genfromtxt takes its names from the first line), then the
+    // provenance as # lines, which numpy and pandas skip.
+    assert!(lines.next().unwrap().starts_with("r,z,status"));
+    assert!(lines
+        .next()
+        .unwrap()
+        .starts_with("# produced by shearfree "));
+    let cmd = lines.next().unwrap();
+    assert!(
+        cmd.starts_with("# command: ")
+            && cmd.contains("--grid")
+            && cmd.contains("'0.5*erfc((r-1+z^2.5)/0.08)'"),
+        "{cmd}"
+    );
+    assert_eq!(lines.count(), 12);
+    let o = run(&["residual", "--omega", OMEGA, "--at", "0.9,0.3", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["produced_by"]["program"], "shearfree");
+    // An unwritable output path is an error before anything is computed.
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--at",
+        "0.9,0.3",
+        "--csv",
+        "/nonexistent/dir/x.csv",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(o.stdout.is_empty(), "nothing computed or printed");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("directory does not exist"));
+}

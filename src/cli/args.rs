@@ -318,12 +318,19 @@ pub struct ResidualArgs {
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
-    /// Also write the table as CSV to FILE.
+    /// Also write the table as CSV to FILE (with `#` lines saying what produced it).
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
     /// Also draw a residual map with the sheets on top to FILE (needs --grid).
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// Only the summary (max, RMS, worst point) of a --grid, streamed line by line in constant
+    /// memory, with no per-point output; takes grids of up to 1e10 points.
+    #[arg(long, requires = "grid", conflicts_with_all = ["csv", "svg", "at", "points"])]
+    pub summary: bool,
+    /// No progress bar on stderr (it is shown only on a terminal, for --summary).
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 #[derive(Args)]

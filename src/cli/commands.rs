@@ -58,6 +58,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         let mut v = serde_json::to_value(&report).map_err(|e| Error::Invalid(e.to_string()))?;
         attach_error_bars(&mut v, &bars);
         attach_orientation(&mut v, &sc);
+        crate::cli::stamp(&mut v);
         outln!("{}", to_json(&v)?);
     } else {
         let header = format!(
@@ -78,7 +79,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
 pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     let g = a.scene.geometry;
     let implied = [("H", a.height, "--height"), ("rho_g", a.rho_g, "--rho-g")];
-    let mut sc = crate::cli::input::scene_with(&a.scene, &implied)?;
+    let mut sc = crate::cli::input::scene_core(&a.scene, &implied, a.summary)?;
     let sources = [sc.source.as_str(), &a.mu, &a.nu, &a.pressure];
     let unused = crate::cli::input::unused_params(&sc.params, &sources, &implied);
     sc.notes.extend(unused);
@@ -96,6 +97,12 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         },
         &sc.params,
     )?;
+    if a.summary {
+        return residual_summary(&a, &sc, &law);
+    }
+    for path in [&a.csv, &a.svg].into_iter().flatten() {
+        shearfree::render::output::check_writable(path)?;
+    }
     if a.svg.is_some() && sc.grid.is_none() {
         return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
     }
@@ -112,7 +119,8 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
     let bars = error_bars(&sc, Some(&law));
     if let Some(path) = &a.csv {
-        write_atomic(path, residual_csv(&rep, bars.as_deref()).as_bytes())?;
+        let csv = crate::cli::with_provenance(residual_csv(&rep, bars.as_deref()));
+        write_atomic(path, csv.as_bytes())?;
     }
     if let (Some(path), Some(grid)) = (&a.svg, &sc.grid) {
         let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
@@ -124,6 +132,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         let mut v = serde_json::to_value(&rep).map_err(|e| Error::Invalid(e.to_string()))?;
         attach_error_bars(&mut v, &bars);
         attach_orientation(&mut v, &sc);
+        crate::cli::stamp(&mut v);
         outln!("{}", to_json(&v)?);
     } else {
         let header = format!(
@@ -160,6 +169,84 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         ));
     }
     Ok(status(rep.summary.undefined == 0))
+}
+
+/// `residual --summary`: the grid streamed in constant memory, a progress bar
+/// on a terminal, the summary alone.
+fn residual_summary(
+    a: &ResidualArgs,
+    sc: &crate::cli::input::Scene,
+    law: &Constitutive,
+) -> Result<ExitCode, Error> {
+    use std::io::IsTerminal;
+    let Some(grid) = sc.grid else {
+        return Err(Error::Invalid(
+            "--summary streams a --grid; give one".into(),
+        ));
+    };
+    let total = grid.a.n * grid.b.n;
+    let show = !a.quiet && std::io::stderr().is_terminal() && total >= 100_000;
+    let bar = indicatif::ProgressBar::new(total as u64);
+    if show {
+        bar.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points, {eta} left")
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        );
+    } else {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let g = a.scene.geometry;
+    let t0 = std::time::Instant::now();
+    let s = shearfree::kernel::residual::summarise_grid(
+        g,
+        &sc.foliation,
+        law,
+        law.body,
+        &grid,
+        &mut |done, _| bar.set_position(done as u64),
+    );
+    bar.finish_and_clear();
+    let seconds = t0.elapsed().as_secs_f64();
+    if a.json {
+        let v = json!({
+            "summary": s,
+            "geometry": g.to_string(),
+            "grid": {"points": total, "h": [grid.a.start, grid.a.end, grid.a.n], "z": [grid.b.start, grid.b.end, grid.b.n],
+                     "h_log": grid.a.log, "z_log": grid.b.log},
+            "seconds": seconds,
+            "produced_by": crate::cli::provenance(),
+        });
+        outln!("{}", to_json(&v)?);
+    } else {
+        let [hn, zn] = g.coordinate_names();
+        outln!(
+            "shearfree residual --summary: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
+            sc.kind, sc.source, a.mu, a.nu, a.pressure, a.height, a.rho_g
+        );
+        outln!(
+            "{total} points ({} undefined) in {seconds:.2} s, streamed",
+            s.undefined
+        );
+        outln!(
+            "  max |R|        {:.3e}{}",
+            s.max,
+            s.max_relative
+                .map(|x| format!("  ({x:.3e} rho g)"))
+                .unwrap_or_default()
+        );
+        outln!("  RMS |R|        {:.3e}", s.rms);
+        outln!(
+            "  max |R1|, |R2|, |R3|  {:.3e}, {:.3e}, {:.3e}",
+            s.max_component[0],
+            s.max_component[1],
+            s.max_component[2]
+        );
+        if let Some(w) = s.worst_point {
+            outln!("  largest at     {hn} = {}, {zn} = {}", w[0], w[1]);
+        }
+    }
+    sc.notes.iter().for_each(|n| crate::cli::note(n));
+    Ok(status(s.undefined == 0))
 }
 
 /// One standard deviation of the frame (and the residual, given a law) at
@@ -326,8 +413,9 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
             .map(|s| (selection_json(&s), report::selection_text(&s))),
     };
     match result {
-        Ok((v, text)) => {
+        Ok((mut v, text)) => {
             if a.json {
+                crate::cli::stamp(&mut v);
                 outln!("{}", to_json(&v)?);
             } else {
                 crate::cli::emit(&text);
@@ -724,7 +812,8 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     let (fol, rep) =
         shearfree::studies::fit::fit_table(&table, &name, a.geometry, a.column.as_deref(), &opt)?;
     if let Some(path) = &a.csv {
-        write_atomic(path, shearfree::render::csv::fit_csv(&rep).as_bytes())?;
+        let csv = crate::cli::with_provenance(shearfree::render::csv::fit_csv(&rep));
+        write_atomic(path, csv.as_bytes())?;
     }
     if let Some(path) = &a.svg {
         let s = &rep.summary;
@@ -858,12 +947,19 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
             )?;
             let names: Vec<&str> = sc.free.iter().map(|f| f.name.as_str()).collect();
             let relative = scale == ResidualScale::Stress;
-            let csv =
-                shearfree::render::csv::balance_csv(sc.geometry, &points, &rows, &names, relative);
+            let csv = crate::cli::with_provenance(shearfree::render::csv::balance_csv(
+                sc.geometry,
+                &points,
+                &rows,
+                &names,
+                relative,
+            ));
             write_atomic(path, csv.as_bytes())?;
         }
         if a.json {
-            outln!("{}", to_json(&balance_json(&r, &sc)?)?);
+            let mut v = balance_json(&r, &sc)?;
+            crate::cli::stamp(&mut v);
+            outln!("{}", to_json(&v)?);
         } else {
             let stress = match (&a.pp, &a.p, &a.tau) {
                 (Some(pp), Some(p), Some(tau)) => format!("P' = {pp}, P = {p}, tau = {tau}"),
@@ -913,12 +1009,13 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
     let same = comparable(&reports);
     let ok = same && reports.iter().all(|r| r.converged);
     if a.json {
-        let v = json!({
+        let mut v = json!({
             "laws": jsons,
             "ranking": order.iter().map(|i| &fits[*i].0).collect::<Vec<_>>(),
             "criterion": "aic",
             "comparable": same,
         });
+        crate::cli::stamp(&mut v);
         outln!("{}", to_json(&v)?);
     } else {
         crate::cli::emit(&format!(

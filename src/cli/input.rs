@@ -11,7 +11,10 @@ use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
 use shearfree::model::parametric::{
     parse_free, BuildOptions, FoliationInput, ParametricScene, StressInput,
 };
-use shearfree::model::points::{check_explicit_point, parse_grid, parse_params, parse_point, Grid};
+use shearfree::model::points::{
+    check_explicit_point, parse_grid, parse_grid_up_to, parse_params, parse_point, Grid,
+    MAX_STREAMED_POINTS,
+};
 use shearfree::model::sampled::sampled_from_table;
 use shearfree::model::table::read_data_file;
 use shearfree::numerics::pspline::{Criterion, PSplineOptions};
@@ -142,6 +145,16 @@ pub fn unused_params(
 
 /// The scene with implied names (H, rho_g) visible in the formulas.
 pub fn scene_with(a: &SceneArgs, implied: &Implied<'_>) -> Result<Scene, Error> {
+    scene_core(a, implied, false)
+}
+
+/// The scene; with `summary_only` the grid is parsed up to
+/// [`MAX_STREAMED_POINTS`] and not materialised (`points` holds a sample).
+pub fn scene_core(
+    a: &SceneArgs,
+    implied: &Implied<'_>,
+    summary_only: bool,
+) -> Result<Scene, Error> {
     let mut reserved = a.geometry.coordinate_names().to_vec();
     if a.family.is_some() {
         reserved.push(a.label.as_str());
@@ -163,7 +176,19 @@ pub fn scene_with(a: &SceneArgs, implied: &Implied<'_>) -> Result<Scene, Error> 
             ))
         }
     };
-    let (points, grid) = scene_points(a)?;
+    let (points, grid) = if summary_only {
+        // A streamed summary: the grid is never held; the orientation is
+        // surveyed on a sample of it.
+        let g = a
+            .grid
+            .as_deref()
+            .map(|g| parse_grid_up_to(g, MAX_STREAMED_POINTS))
+            .transpose()?
+            .ok_or_else(|| Error::Invalid("--summary streams a --grid; give one".into()))?;
+        (g.sample(41), Some(g))
+    } else {
+        scene_points(a)?
+    };
     let (foliation, orientation) = if a.orientation == "auto" {
         Oriented::auto(foliation, &points)
     } else {

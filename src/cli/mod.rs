@@ -67,6 +67,56 @@ pub fn run() -> ExitCode {
     }
 }
 
+/// What produced an output: the command line as typed and the version, for
+/// the `produced_by` field of JSON and the `#` lines of CSV.
+pub fn provenance() -> serde_json::Value {
+    let args: Vec<String> = std::env::args().collect();
+    serde_json::json!({
+        "program": "shearfree",
+        "version": env!("CARGO_PKG_VERSION"),
+        "command": args,
+    })
+}
+
+/// A CSV table with the provenance as `#` lines after its header row:
+/// `numpy.genfromtxt(f, delimiter=",", names=True)` takes the header as the
+/// names and skips the `#` lines, as do `numpy.loadtxt` and
+/// `pandas.read_csv(f, comment="#")` (a `#` line before the header would
+/// become numpy's names).
+pub fn with_provenance(csv: String) -> String {
+    match csv.split_once('\n') {
+        Some((head, rest)) => format!("{head}\n{}{rest}", provenance_comment()),
+        None => csv,
+    }
+}
+
+/// The provenance as `#` comment lines.
+pub fn provenance_comment() -> String {
+    let args: Vec<String> = std::env::args()
+        .map(|a| {
+            if a.chars()
+                .any(|c| c.is_whitespace() || "'\"$*()|&;<>".contains(c))
+            {
+                format!("'{}'", a.replace('\'', "'\\''"))
+            } else {
+                a
+            }
+        })
+        .collect();
+    format!(
+        "# produced by shearfree {}\n# command: {}\n",
+        env!("CARGO_PKG_VERSION"),
+        args.join(" ")
+    )
+}
+
+/// Add `produced_by` to a JSON object.
+pub fn stamp(v: &mut serde_json::Value) {
+    if let Some(o) = v.as_object_mut() {
+        o.insert("produced_by".into(), provenance());
+    }
+}
+
 /// Exit status 0 or 1.
 pub fn status(ok: bool) -> ExitCode {
     if ok {

@@ -144,6 +144,91 @@ pub fn residual_with<F: Foliation, S: StressModel>(
     })
 }
 
+/// A [`ResidualSummary`] built point by point, in order (so that it does not
+/// depend on how the points were evaluated).
+#[derive(Clone, Debug, Default)]
+pub struct SummaryAccumulator {
+    s: Option<ResidualSummary>,
+    sum2: f64,
+    defined: usize,
+}
+
+impl SummaryAccumulator {
+    /// Add a point: its values, or `None` where the residual is undefined.
+    pub fn add(&mut self, coords: [f64; 2], values: Option<&ResidualValues>) {
+        let s = self.s.get_or_insert(ResidualSummary {
+            points: 0,
+            undefined: 0,
+            max: 0.0,
+            max_relative: None,
+            rms: 0.0,
+            max_component: [0.0; 3],
+            worst_point: None,
+        });
+        s.points += 1;
+        match values {
+            Some(v) => {
+                self.defined += 1;
+                self.sum2 += v.norm * v.norm;
+                for (m, r) in s.max_component.iter_mut().zip(v.residual) {
+                    *m = m.max(r.abs());
+                }
+                if s.worst_point.is_none() || v.norm > s.max {
+                    s.max = v.norm;
+                    s.worst_point = Some(coords);
+                    s.max_relative = v.relative;
+                }
+            }
+            None => s.undefined += 1,
+        }
+    }
+
+    /// The summary of the points added.
+    pub fn finish(self) -> ResidualSummary {
+        let mut s = self.s.unwrap_or(ResidualSummary {
+            points: 0,
+            undefined: 0,
+            max: 0.0,
+            max_relative: None,
+            rms: 0.0,
+            max_component: [0.0; 3],
+            worst_point: None,
+        });
+        if self.defined > 0 {
+            s.rms = (self.sum2 / self.defined as f64).sqrt();
+        }
+        s
+    }
+}
+
+/// The summary of the residual over a grid, streamed: one grid line at a
+/// time (evaluated in parallel, folded in order), in memory independent of
+/// the grid's size. `progress(done, total)` is called after each line.
+pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    grid: &crate::model::points::Grid,
+    progress: &mut dyn FnMut(usize, usize),
+) -> ResidualSummary {
+    let total = grid.a.n * grid.b.n;
+    let mut acc = SummaryAccumulator::default();
+    let mut line: Vec<Result<ResidualValues, Undefined>> = Vec::with_capacity(grid.b.n);
+    for i in 0..grid.a.n {
+        let h = grid.a.value(i);
+        (0..grid.b.n)
+            .into_par_iter()
+            .map(|j| residual_with(geometry, foliation, stress, body, h, grid.b.value(j)))
+            .collect_into_vec(&mut line);
+        for (j, r) in line.iter().enumerate() {
+            acc.add([h, grid.b.value(j)], r.as_ref().ok());
+        }
+        progress((i + 1) * grid.b.n, total);
+    }
+    acc.finish()
+}
+
 /// Residuals at every point, with a summary.
 pub fn run_residual<F: Foliation + Sync>(
     geometry: Geometry,
@@ -159,37 +244,14 @@ pub fn run_residual<F: Foliation + Sync>(
             outcome: Outcome::from_result(residual_at(geometry, foliation, law, p[0], p[1])),
         })
         .collect();
-    let mut s = ResidualSummary {
-        points: points.len(),
-        undefined: 0,
-        max: 0.0,
-        max_relative: None,
-        rms: 0.0,
-        max_component: [0.0; 3],
-        worst_point: None,
-    };
-    let mut sum2 = 0.0;
-    let mut defined = 0usize;
+    let mut acc = SummaryAccumulator::default();
     for p in &points {
         match &p.outcome {
-            Outcome::Ok(v) => {
-                defined += 1;
-                sum2 += v.norm * v.norm;
-                for (m, r) in s.max_component.iter_mut().zip(v.residual) {
-                    *m = m.max(r.abs());
-                }
-                if s.worst_point.is_none() || v.norm > s.max {
-                    s.max = v.norm;
-                    s.worst_point = Some(p.coords);
-                    s.max_relative = v.relative;
-                }
-            }
-            Outcome::Undefined { .. } => s.undefined += 1,
+            Outcome::Ok(v) => acc.add(p.coords, Some(v)),
+            Outcome::Undefined { .. } => acc.add(p.coords, None),
         }
     }
-    if defined > 0 {
-        s.rms = (sum2 / defined as f64).sqrt();
-    }
+    let s = acc.finish();
     ResidualReport {
         geometry,
         points,

@@ -81,6 +81,22 @@ pub struct Grid {
 }
 
 impl Grid {
+    /// At most `n` x `n` of the grid's points, evenly spread over it (for
+    /// surveys of a grid too large to hold).
+    pub fn sample(&self, n: usize) -> Vec<[f64; 2]> {
+        let pick = |axis: &Axis| -> Vec<usize> {
+            let m = axis.n.min(n.max(1));
+            if m <= 1 {
+                return vec![0];
+            }
+            (0..m).map(|k| k * (axis.n - 1) / (m - 1)).collect()
+        };
+        let (ia, ib) = (pick(&self.a), pick(&self.b));
+        ia.iter()
+            .flat_map(|&i| ib.iter().map(move |&j| [self.a.value(i), self.b.value(j)]))
+            .collect()
+    }
+
     /// All points, second coordinate fastest.
     pub fn points(&self) -> Vec<[f64; 2]> {
         let mut v = Vec::with_capacity(self.a.n * self.b.n);
@@ -134,8 +150,16 @@ fn parse_axis(s: &str) -> Result<Axis, Error> {
     Ok(Axis { start, end, n, log })
 }
 
-/// Parse `A0:A1:N,B0:B1:M`.
+/// Parse `A0:A1:N,B0:B1:M` (at most [`MAX_GRID_POINTS`] points).
 pub fn parse_grid(s: &str) -> Result<Grid, Error> {
+    parse_grid_up_to(s, MAX_GRID_POINTS)
+}
+
+/// Most points of a streamed grid (a summary that holds no per-point output).
+pub const MAX_STREAMED_POINTS: usize = 10_000_000_000;
+
+/// Parse `A0:A1:N,B0:B1:M` with at most `limit` points.
+pub fn parse_grid_up_to(s: &str, limit: usize) -> Result<Grid, Error> {
     let parts: Vec<&str> = s.split(',').collect();
     if parts.len() != 2 {
         return Err(malformed(
@@ -149,13 +173,19 @@ pub fn parse_grid(s: &str) -> Result<Grid, Error> {
         b: parse_axis(parts[1])?,
     };
     match grid.a.n.checked_mul(grid.b.n) {
-        Some(n) if n <= MAX_GRID_POINTS => Ok(grid),
+        Some(n) if n <= limit => Ok(grid),
         _ => Err(malformed(
             "grid",
             s,
             format!(
-                "{} x {} points; the limit is {MAX_GRID_POINTS}",
-                grid.a.n, grid.b.n
+                "{} x {} points; the limit is {limit}{}",
+                grid.a.n,
+                grid.b.n,
+                if limit == MAX_GRID_POINTS {
+                    " (a streamed summary takes more)"
+                } else {
+                    ""
+                }
             ),
         )),
     }

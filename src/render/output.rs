@@ -37,3 +37,24 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     }
     result
 }
+
+/// Check before computing that `path` can be written: its folder exists and
+/// is a folder, and the path is not a folder itself.
+pub fn check_writable(path: &Path) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    let bad = |reason: &str| Error::Io {
+        action: "write",
+        path: path.to_path_buf(),
+        source: std::io::Error::new(std::io::ErrorKind::NotFound, reason.to_string()),
+    };
+    if !dir.is_dir() {
+        return Err(bad("its directory does not exist"));
+    }
+    if path.is_dir() {
+        return Err(bad("it is a directory"));
+    }
+    Ok(())
+}
