@@ -359,6 +359,13 @@ impl Expr {
     /// arithmetic; callers check results for finiteness.
     #[inline]
     pub fn eval<D: DualF64>(&self, vars: &[D]) -> D {
+        // A constant or a bare variable (mu = 0.4, nu = 1, P' = P) costs
+        // nothing per point.
+        match self.tape.as_slice() {
+            [Op::Const(c)] => return D::from(*c),
+            [Op::Var(i)] => return vars[*i],
+            _ => {}
+        }
         // The stack lives on the machine stack, sized in tiers so that a
         // wide dual type (a nested parameter dual is hundreds of bytes) is not
         // initialised far beyond the depth the tape needs.

@@ -205,7 +205,12 @@ impl Constitutive {
     pub fn pressure<D: DualF64>(&self, h: D, z: D) -> D {
         match &self.pressure {
             Pressure::Hydrostatic => {
-                (-z + self.height) * (self.body.rho_g * self.body.incline.cos())
+                let cb = if self.body.incline == 0.0 {
+                    1.0
+                } else {
+                    self.body.incline.cos()
+                };
+                (-z + self.height) * (self.body.rho_g * cb)
             }
             Pressure::Field(e) => e.eval(&[h, z]),
         }
