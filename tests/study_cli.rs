@@ -355,3 +355,18 @@ fn outputs_say_what_produced_them_and_bad_paths_fail_before_computing() {
     assert!(o.stdout.is_empty(), "nothing computed or printed");
     assert!(String::from_utf8_lossy(&o.stderr).contains("directory does not exist"));
 }
+
+#[test]
+fn laws_may_depend_on_the_position_and_use_min_and_max() {
+    let get = |mu: &str| {
+        let (code, out, err) = residual(&["--mu", mu, "--json"]);
+        assert_eq!(code, Some(0), "{mu}: {err}");
+        let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+        v["points"][0]["stress"][2].as_f64().unwrap() / v["points"][0]["stress"][1].as_f64().unwrap()
+    };
+    // tau/P is the law at the point (0.95, 0.3).
+    assert!((get("0.4 + 0.1*r") - 0.495).abs() < 1e-12);
+    assert!((get("0.4 - 0.2*z") - 0.34).abs() < 1e-12);
+    assert!((get("min(0.5, 0.3 + r)") - 0.5).abs() < 1e-15);
+    assert!((get("max(0.1, 0.4*cos(theta))") - 0.4 * (-0.3897750f64).cos()).abs() < 1e-6);
+}

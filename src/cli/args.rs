@@ -175,8 +175,10 @@ pub struct SmallThetaArgs {
 }
 
 pub const FORMULA_HELP: &str =
-    "Formulas: + - * / ^ (right-assoc., binds tighter than unary minus), pi, \
-sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc.";
+    "Formulas: + - * / ^ (also written **; right-assoc., binds tighter than unary minus), pi, \
+sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc, min(a, b), \
+max(a, b). mu and nu are formulas of theta and the coordinates; H and rho_g (from --height, --rho-g) \
+are names in every formula of residual and balance. Angles in radians.";
 
 /// Options shared by `check` and `residual`: the scene, the foliation, the points.
 #[derive(Args)]

@@ -343,10 +343,11 @@ impl Scene {
         let stress = file.stress.clone().unwrap_or_default();
         let law = match &stress.mu {
             Some(mu) => {
-                formula(mu, "stress.mu", &["theta"])?;
+                let law_vars = ["theta", coords[0], "z"];
+                formula(mu, "stress.mu", &law_vars)?;
                 let nu = stress.nu.clone();
                 if let Some(nu) = &nu {
-                    formula(nu, "stress.nu", &["theta"])?;
+                    formula(nu, "stress.nu", &law_vars)?;
                 }
                 let pressure = stress.pressure.clone();
                 if let Some(p) = &pressure {

@@ -14,7 +14,9 @@
 //! Names are the scene's variables (bound when the expression is parsed),
 //! named parameters (replaced by their values), and the constant `pi`.
 //! Functions: sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log
-//! log10 sqrt abs pow erf erfc (`ln` and `log` are both the natural log).
+//! log10 sqrt abs pow erf erfc min max (`ln` and `log` are both the natural
+//! log; `min` and `max` take two arguments and the derivatives of the one
+//! they pick).
 //!
 //! A parsed [`Expr`] is compiled to a flat tape with constants folded and is
 //! evaluated generically over any `num-dual` number, so forward-mode AD gives
@@ -147,7 +149,7 @@ impl Func {
 }
 
 const FUNCTION_NAMES: &str =
-    "sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc";
+    "sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc min max";
 
 /// Binary operators of the syntax tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -164,6 +166,10 @@ pub enum BinOp {
     Pow,
     /// `atan2(y, x)`
     Atan2,
+    /// `min(a, b)`: the smaller, with its derivatives (one-sided where a = b)
+    Min,
+    /// `max(a, b)`
+    Max,
 }
 
 /// The syntax tree of a formula, with parameters already replaced by numbers.
@@ -226,6 +232,22 @@ fn eval_bin(op: BinOp, x: f64, y: f64) -> f64 {
         BinOp::Div => x / y,
         BinOp::Pow => x.powf(y),
         BinOp::Atan2 => x.atan2(y),
+        BinOp::Min => pick(x, y, true),
+        BinOp::Max => pick(x, y, false),
+    }
+}
+
+/// min (`smaller`) or max of two numbers of any dual type, by their values;
+/// a NaN in either gives NaN (never the other argument).
+#[inline]
+fn pick<D: DualF64>(a: D, b: D, smaller: bool) -> D {
+    let (x, y) = (a.re(), b.re());
+    if x.is_nan() || y.is_nan() {
+        a + b
+    } else if (x <= y) == smaller {
+        a
+    } else {
+        b
     }
 }
 
@@ -245,6 +267,8 @@ enum Op {
     /// x^y, both variable
     Pow,
     Atan2,
+    Min,
+    Max,
     Call(Func),
 }
 
@@ -395,7 +419,7 @@ fn run<D: DualF64>(tape: &[Op], vars: &[D], stack: &mut [D]) -> D {
             Op::PowI(n) => stack[sp - 1] = stack[sp - 1].powi(n),
             Op::PowF(c) => stack[sp - 1] = crate::ad::special::powf(stack[sp - 1], c),
             Op::Call(f) => stack[sp - 1] = f.apply(stack[sp - 1]),
-            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 => {
+            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 | Op::Min | Op::Max => {
                 let b = stack[sp - 1];
                 let a = stack[sp - 2];
                 sp -= 1;
@@ -405,6 +429,8 @@ fn run<D: DualF64>(tape: &[Op], vars: &[D], stack: &mut [D]) -> D {
                     Op::Mul => a * b,
                     Op::Div => a / b,
                     Op::Pow => a.powd(b),
+                    Op::Min => pick(a, b, true),
+                    Op::Max => pick(a, b, false),
                     _ => special::atan2(a, b),
                 };
             }
@@ -444,6 +470,8 @@ fn compile(node: &Node, tape: &mut Vec<Op>) {
                 BinOp::Div => Op::Div,
                 BinOp::Pow => Op::Pow,
                 BinOp::Atan2 => Op::Atan2,
+                BinOp::Min => Op::Min,
+                BinOp::Max => Op::Max,
             });
         }
     }
@@ -454,7 +482,9 @@ fn stack_depth(tape: &[Op]) -> usize {
     for op in tape {
         match op {
             Op::Const(_) | Op::Var(_) => sp += 1,
-            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 => sp -= 1,
+            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 | Op::Min | Op::Max => {
+                sp -= 1
+            }
             _ => {}
         }
         max = max.max(sp);
@@ -715,7 +745,9 @@ impl Parser<'_> {
                 if let Some(v) = self.params.get(name.as_str()) {
                     return Ok(Node::Num(*v));
                 }
-                if Func::from_name(name).is_some() || name == "atan2" || name == "pow" {
+                if Func::from_name(name).is_some()
+                    || ["atan2", "pow", "min", "max"].contains(&name.as_str())
+                {
                     return Err(self.error_at(
                         &t,
                         &format!("function `{name}` needs arguments in parentheses"),
@@ -758,14 +790,15 @@ impl Parser<'_> {
             }
         };
         match name {
-            "atan2" | "pow" => {
+            "atan2" | "pow" | "min" | "max" => {
                 arity(2)?;
                 let b = args.pop().unwrap_or(Node::Num(0.0));
                 let a = args.pop().unwrap_or(Node::Num(0.0));
-                let op = if name == "pow" {
-                    BinOp::Pow
-                } else {
-                    BinOp::Atan2
+                let op = match name {
+                    "pow" => BinOp::Pow,
+                    "min" => BinOp::Min,
+                    "max" => BinOp::Max,
+                    _ => BinOp::Atan2,
                 };
                 Ok(Node::Bin(op, Box::new(a), Box::new(b)))
             }
@@ -799,6 +832,25 @@ mod tests {
 
     fn ev(src: &str, x: f64) -> f64 {
         Expr::parse(src, &["x"], &Params::new()).unwrap().eval(&[x])
+    }
+
+    #[test]
+    fn min_and_max_pick_by_value_carry_derivatives_and_keep_nan() {
+        assert_eq!(ev("min(x, 0.5)", 0.3), 0.3);
+        assert_eq!(ev("max(x, 0.5)", 0.3), 0.5);
+        assert_eq!(ev("max(min(x, 1), 0)", 2.0), 1.0);
+        let e = Expr::parse("min(x^2, 0.5)", &["x"], &Params::new()).unwrap();
+        assert_eq!(e.eval(&[Dual64::from_re(0.5).derivative()]).eps, 1.0);
+        assert_eq!(e.eval(&[Dual64::from_re(0.9).derivative()]).eps, 0.0);
+        assert!(ev("min(sqrt(x), 1)", -1.0).is_nan());
+        assert!(ev("max(1, sqrt(x))", -1.0).is_nan());
+        assert_eq!(
+            Expr::parse("min(2, 3)", &["x"], &Params::new())
+                .unwrap()
+                .as_constant(),
+            Some(2.0)
+        );
+        assert!(Expr::parse("min(x)", &["x"], &Params::new()).is_err());
     }
 
     #[test]

@@ -23,7 +23,7 @@
 //! let sheets = ParamAngleField(
 //!     Expr::parse("-x/((1 + Q)*(1 - z)*ln(1 - z))", &["x", "z"], &fixed).unwrap(),
 //! );
-//! let free = ["theta", "q"]; // mu and nu read [theta, q]
+//! let free = ["theta", "x", "z", "q"]; // mu and nu read [theta, x, z, q...]
 //! let law = ParametricLaw {
 //!     mu: Expr::parse("0.4*(1 - q*theta^2/2)", &free, &Params::new()).unwrap(),
 //!     nu: Expr::parse("1", &free, &Params::new()).unwrap(),

@@ -145,8 +145,9 @@ pub struct LawFormulas<'a> {
 }
 
 impl Constitutive {
-    /// Build from formulas: `mu` and `nu` in `theta`; the pressure is
-    /// `hydrostatic` or a formula of the scene coordinates.
+    /// Build from formulas: `mu` and `nu` in `theta` (and, to test laws
+    /// beyond `eq:23`, the scene coordinates); the pressure is `hydrostatic`
+    /// or a formula of the scene coordinates.
     pub fn from_formulas(
         geometry: Geometry,
         law: LawFormulas<'_>,
@@ -156,6 +157,8 @@ impl Constitutive {
     ) -> Result<Self> {
         let LawFormulas { mu, nu, pressure } = law;
         validate_scene_numbers(geometry, height, body)?;
+        // mu and nu of the sheet angle and, beyond eq:23, of the position.
+        let law_vars = ["theta", geometry.horizontal(), "z"];
         let parse = |src: &str, vars: &[&str], quantity: &'static str| {
             Expr::parse(src, vars, params).map_err(|e| Error::Formula {
                 quantity,
@@ -168,8 +171,8 @@ impl Constitutive {
             Pressure::Field(parse(pressure, &geometry.coordinate_names(), "pressure")?)
         };
         let law = Constitutive {
-            mu: parse(mu, &["theta"], "mu")?,
-            nu: parse(nu, &["theta"], "nu")?,
+            mu: parse(mu, &law_vars, "mu")?,
+            nu: parse(nu, &law_vars, "nu")?,
             pressure,
             height,
             body,
@@ -189,8 +192,8 @@ impl Constitutive {
     /// Constant mu, nu = 1, hydrostatic pressure: the model of `eq:24`.
     pub fn constant_mu(mu: f64, height: f64, rho_g: f64) -> Self {
         Constitutive {
-            mu: Expr::constant(mu, &["theta"]),
-            nu: Expr::constant(1.0, &["theta"]),
+            mu: Expr::constant(mu, &["theta", "h", "z"]),
+            nu: Expr::constant(1.0, &["theta", "h", "z"]),
             pressure: Pressure::Hydrostatic,
             height,
             body: BodyForce {
@@ -221,8 +224,8 @@ impl StressModel for Constitutive {
     #[inline]
     fn components<D: DualF64>(&self, h: D, z: D, theta: D) -> [D; 3] {
         let p = self.pressure(h, z);
-        let mu = self.mu.eval(&[theta]);
-        let nu = self.nu.eval(&[theta]);
+        let mu = self.mu.eval(&[theta, h, z]);
+        let nu = self.nu.eval(&[theta, h, z]);
         [nu * p, p, mu * p]
     }
 }

@@ -270,7 +270,8 @@ pub enum ParamPressure {
 }
 
 /// `eq:23` with parameters: tau = mu(theta; p) P, P' = nu(theta; p) P. The
-/// formulas mu and nu are parsed with the variables `[theta, p...]`.
+/// formulas mu and nu are parsed with the variables `[theta, h, z, p...]`
+/// (h = r or x: a law may also depend on the position).
 #[derive(Clone, Debug)]
 pub struct ParametricLaw {
     /// mu(theta; p).
@@ -294,10 +295,12 @@ impl ParametricStress for ParametricLaw {
             }
             ParamPressure::Field(e) => ParametricField::value(e, h, z, params),
         };
-        let mut v = [D::from(0.0); 1 + MAX_FREE];
+        let mut v = [D::from(0.0); 3 + MAX_FREE];
         v[0] = theta;
-        v[1..1 + params.len()].copy_from_slice(params);
-        let v = &v[..1 + params.len()];
+        v[1] = h;
+        v[2] = z;
+        v[3..3 + params.len()].copy_from_slice(params);
+        let v = &v[..3 + params.len()];
         let mu = self.mu.eval(v);
         let nu = self.nu.eval(v);
         [nu * p, p, mu * p]
@@ -690,8 +693,9 @@ impl ParametricScene {
                     mark(&e, 2);
                     ParamPressure::Field(e)
                 };
-                let mu = parse(law.mu, &["theta"], "mu")?;
-                let nu = parse(law.nu, &["theta"], "nu")?;
+                let law_vars = ["theta", geometry.horizontal(), "z"];
+                let mu = parse(law.mu, &law_vars, "mu")?;
+                let nu = parse(law.nu, &law_vars, "nu")?;
                 let pressure_constant = match &pressure {
                     ParamPressure::Field(e) => e.as_constant(),
                     ParamPressure::Hydrostatic => None,
@@ -701,8 +705,8 @@ impl ParametricScene {
                     nu.as_constant(),
                     pressure_constant,
                 )?;
-                mark(&mu, 1);
-                mark(&nu, 1);
+                mark(&mu, 3);
+                mark(&nu, 3);
                 FormulaStress::Law(ParametricLaw {
                     mu,
                     nu,
