@@ -362,11 +362,51 @@ fn laws_may_depend_on_the_position_and_use_min_and_max() {
         let (code, out, err) = residual(&["--mu", mu, "--json"]);
         assert_eq!(code, Some(0), "{mu}: {err}");
         let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-        v["points"][0]["stress"][2].as_f64().unwrap() / v["points"][0]["stress"][1].as_f64().unwrap()
+        v["points"][0]["stress"][2].as_f64().unwrap()
+            / v["points"][0]["stress"][1].as_f64().unwrap()
     };
     // tau/P is the law at the point (0.95, 0.3).
     assert!((get("0.4 + 0.1*r") - 0.495).abs() < 1e-12);
     assert!((get("0.4 - 0.2*z") - 0.34).abs() < 1e-12);
     assert!((get("min(0.5, 0.3 + r)") - 0.5).abs() < 1e-15);
     assert!((get("max(0.1, 0.4*cos(theta))") - 0.4 * (-0.3897750f64).cos()).abs() < 1e-6);
+}
+
+#[test]
+fn table_commands_write_csv_that_numpy_reads() {
+    let dir = std::env::temp_dir().join(format!("shearfree-tables-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (args, cols, rows) in [
+        (vec!["unger", "--sweep", "0.6:0.8:5"], 9usize, 5usize),
+        (vec!["tension", "--alpha", "0.3,0.5"], 8, 2),
+        (vec!["family-scan", "--alpha", "0,0.4"], 8, 2),
+    ] {
+        let f = dir.join(format!("{}.csv", args[0]));
+        let mut a = args.clone();
+        a.extend(["--csv", f.to_str().unwrap()]);
+        let o = run(&a);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let text = std::fs::read_to_string(&f).unwrap();
+        let data: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+        assert_eq!(data.len(), rows + 1, "{args:?}");
+        for l in &data {
+            // Quoted regime texts have no commas inside in these runs.
+            assert_eq!(l.split(',').count(), cols, "{args:?}: {l}");
+        }
+    }
+    let o = run(&[
+        "unger",
+        "--sweep",
+        "0.6:0.8:5",
+        "--branch",
+        "open",
+        "--csv",
+        "/tmp/x.csv",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
 }

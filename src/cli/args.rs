@@ -490,6 +490,9 @@ pub struct UngerArgs {
     /// torque (eq:26); `open` and `dome` solve that branch alone.
     #[arg(long, value_name = "auto|open|dome", default_value = "auto", value_parser = ["auto", "open", "dome"])]
     pub branch: String,
+    /// With --sweep: also write the table as CSV to FILE.
+    #[arg(long, value_name = "FILE", requires = "sweep")]
+    pub csv: Option<PathBuf>,
     /// With --sweep: draw R_c/Rs and the dome's apex against H/Rs, with Fenistein's law and
     /// the transition, to FILE (SVG).
     #[arg(long, value_name = "FILE", requires = "sweep")]
@@ -540,6 +543,9 @@ pub struct FamilyScanArgs {
     /// Amplitude A of the first level curve (default: slope perturbation 1e-3 at the fit range's bottom).
     #[arg(long, value_name = "A", allow_hyphen_values = true)]
     pub amplitude: Option<f64>,
+    /// Also write the table as CSV to FILE (with `#` lines saying what produced it).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -571,6 +577,9 @@ pub struct TensionArgs {
         allow_hyphen_values = true
     )]
     pub rho_g: f64,
+    /// Also write the table as CSV to FILE (with `#` lines saying what produced it).
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,

@@ -341,6 +341,11 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
         if a.branch != "open" {
             return unger_sweep_branches(&a, &heights, &opt);
         }
+        if a.csv.is_some() || a.svg.is_some() {
+            return Err(Error::Invalid(
+                "--csv and --svg of a sweep draw every branch; leave out --branch open".into(),
+            ));
+        }
         let results: Vec<_> = heights
             .iter()
             .map(|&h| (h, unger::solve(h, a.rs, &opt)))
@@ -453,6 +458,10 @@ fn unger_sweep_branches(
         }
     }
     let all_ok = rows.iter().all(|(_, s)| s.is_some());
+    if let Some(path) = &a.csv {
+        let csv = crate::cli::with_provenance(shearfree::render::csv::unger_sweep_csv(&rows));
+        write_atomic(path, csv.as_bytes())?;
+    }
     if let Some(path) = &a.svg {
         let t = shearfree::studies::dome::transition(a.rs, opt).ok();
         let pts: Vec<shearfree::render::plot::SweepRow> = rows
@@ -639,6 +648,10 @@ pub fn family_scan_cmd(a: FamilyScanArgs) -> Result<ExitCode, Error> {
             return Ok(ExitCode::from(1));
         }
     };
+    if let Some(path) = &a.csv {
+        let csv = crate::cli::with_provenance(shearfree::render::csv::family_scan_csv(&results));
+        write_atomic(path, csv.as_bytes())?;
+    }
     if a.json {
         outln!("{}", to_json(&results)?);
     } else {
@@ -661,6 +674,10 @@ pub fn tension_cmd(a: TensionArgs) -> Result<ExitCode, Error> {
             )
         })
         .collect::<Result<_, _>>()?;
+    if let Some(path) = &a.csv {
+        let csv = crate::cli::with_provenance(shearfree::render::csv::tension_csv(&results));
+        write_atomic(path, csv.as_bytes())?;
+    }
     if a.json {
         outln!("{}", to_json(&results)?);
     } else {

@@ -135,3 +135,88 @@ pub fn balance_csv(
     }
     out
 }
+
+fn cell(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:e}")).unwrap_or_default()
+}
+
+/// The family scan, one row per alpha.
+pub fn family_scan_csv(results: &[crate::studies::family_scan::ScanResult]) -> String {
+    let mut out = String::from(
+        "alpha,fitted_exponent,expected_if_nonvanishing,fit_z0,fit_z1,leading_order_vanishes,max_slope_perturbation,regime\n",
+    );
+    for r in results {
+        let _ = writeln!(
+            out,
+            "{:e},{},{:e},{:e},{:e},{},{:e},\"{}\"",
+            r.alpha,
+            cell(r.fitted_exponent),
+            r.expected_if_nonvanishing,
+            r.fit_range[0],
+            r.fit_range[1],
+            r.leading_order_vanishes
+                .map(|b| b.to_string())
+                .unwrap_or_default(),
+            r.max_slope_perturbation,
+            r.regime.replace('"', "'")
+        );
+    }
+    out
+}
+
+/// The tension test, one row per alpha.
+pub fn tension_csv(results: &[crate::studies::tension::TensionResult]) -> String {
+    let mut out = String::from(
+        "alpha,negative_fraction,min_required_pp,max_required_pp,points,straight,z0,z1\n",
+    );
+    for r in results {
+        let _ = writeln!(
+            out,
+            "{:e},{},{},{},{},{},{:e},{:e}",
+            r.alpha,
+            cell(r.negative_fraction),
+            cell(r.min_required_pp),
+            cell(r.max_required_pp),
+            r.points,
+            r.straight,
+            r.z_range[0],
+            r.z_range[1]
+        );
+    }
+    out
+}
+
+/// An Unger sweep, one row per filling height: the selected branch and
+/// every branch that exists (empty cells where it does not).
+pub fn unger_sweep_csv(rows: &[(f64, Option<crate::studies::dome::Selection>)]) -> String {
+    use crate::studies::dome::Branch;
+    let mut out = String::from(
+        "height,branch,rc,fenistein_rc,apex_height,contact_height,open_torque,dome_torque,wall_torque\n",
+    );
+    for (h, s) in rows {
+        match s {
+            Some(s) => {
+                let branch = match s.branch {
+                    Branch::Open => "open",
+                    Branch::Dome => "dome",
+                    Branch::InnerWall => "inner_wall",
+                };
+                let _ = writeln!(
+                    out,
+                    "{h:e},{branch},{},{:e},{},{},{},{},{}",
+                    cell(s.open.as_ref().map(|o| o.rc)),
+                    crate::studies::unger::fenistein_rc(*h, s.rs),
+                    cell(s.dome.as_ref().map(|d| d.apex_height)),
+                    cell(s.wall.as_ref().map(|w| w.contact_height)),
+                    cell(s.open.as_ref().map(|o| o.torque)),
+                    cell(s.dome.as_ref().map(|d| d.torque)),
+                    cell(s.wall.as_ref().map(|w| w.torque)),
+                );
+            }
+            None => {
+                let _ = writeln!(out, "{h:e},none,,,,,,,");
+            }
+        }
+    }
+    out
+}

@@ -7,6 +7,8 @@ use std::fmt::Write;
 
 /// A number in a fixed-width scientific format.
 pub fn sci(v: f64) -> String {
+    // -0 prints as 0.
+    let v = if v == 0.0 { 0.0 } else { v };
     format!("{v:>+.6e}")
 }
 
