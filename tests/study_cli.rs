@@ -410,3 +410,31 @@ fn table_commands_write_csv_that_numpy_reads() {
     ]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn large_maps_are_an_embedded_raster_and_stay_small() {
+    let dir = std::env::temp_dir().join(format!("shearfree-map-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("map.svg");
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--grid",
+        "0.8:1.1:400,0.05:0.55:400",
+        "--svg",
+        f.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let svg = std::fs::read_to_string(&f).unwrap();
+    assert!(svg.len() < 2_000_000, "{} bytes", svg.len());
+    assert!(svg.contains("data:image/png;base64,"));
+    // The sheets are drawn after (above) the image.
+    assert!(svg.find("<image").unwrap() < svg.rfind("<polyline").unwrap());
+    assert!(svg.matches("<rect").count() < 1000);
+}

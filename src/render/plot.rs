@@ -132,6 +132,8 @@ pub fn cell_map_svg(
     };
 
     let mut svg = String::new();
+    let mut raster: Option<(usize, usize, Vec<u8>)> = None;
+    let mut pixel_box: Option<((i32, i32), (i32, i32))> = None;
     {
         let root = SVGBackend::with_string(&mut svg, (900, 640)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
@@ -165,19 +167,51 @@ pub fn cell_map_svg(
         } else {
             z1 - z0
         };
-        chart
-            .draw_series(cells.iter().map(|(p, v, _)| {
-                let [h, z] = *p;
-                let style = match v {
-                    Some(v) => colour(*v).filled(),
-                    None => RGBColor(255, 255, 255).filled(),
+        if cells.len() <= MAX_VECTOR_CELLS {
+            chart
+                .draw_series(cells.iter().map(|(p, v, _)| {
+                    let [h, z] = *p;
+                    let style = match v {
+                        Some(v) => colour(*v).filled(),
+                        None => RGBColor(255, 255, 255).filled(),
+                    };
+                    Rectangle::new(
+                        [(h - dh / 2.0, z - dz / 2.0), (h + dh / 2.0, z + dz / 2.0)],
+                        style,
+                    )
+                }))
+                .map_err(plot_err)?;
+        } else {
+            // One pixel per cell in a PNG, put in place of a marker rectangle
+            // after the SVG is written (so that sheets and crosses stay on top).
+            let (na, nb) = (grid.a.n.max(1), grid.b.n.max(1));
+            let mut rgb = vec![255u8; 3 * na * nb];
+            let index = |x: f64, lo: f64, d: f64, n: usize| -> Option<usize> {
+                let k = if n > 1 { ((x - lo) / d).round() } else { 0.0 };
+                (k >= 0.0 && (k as usize) < n).then_some(k as usize)
+            };
+            let (a_lo, b_lo) = (grid.a.start.min(grid.a.end), grid.b.start.min(grid.b.end));
+            for (p, v, _) in cells {
+                let (Some(i), Some(j), Some(v)) =
+                    (index(p[0], a_lo, dh, na), index(p[1], b_lo, dz, nb), v)
+                else {
+                    continue;
                 };
-                Rectangle::new(
-                    [(h - dh / 2.0, z - dz / 2.0), (h + dh / 2.0, z + dz / 2.0)],
-                    style,
-                )
-            }))
-            .map_err(plot_err)?;
+                let c = colour(*v);
+                let row = nb - 1 - j; // z upwards
+                let at = 3 * (row * na + i);
+                rgb[at..at + 3].copy_from_slice(&[c.0, c.1, c.2]);
+            }
+            raster = Some((na, nb, rgb));
+            let corner = [
+                (a_lo - dh / 2.0, b_lo + (nb as f64 - 0.5) * dz),
+                (a_lo + (na as f64 - 0.5) * dh, b_lo - dz / 2.0),
+            ];
+            pixel_box = Some((
+                chart.backend_coord(&corner[0]),
+                chart.backend_coord(&corner[1]),
+            ));
+        }
         chart
             .draw_series(
                 cells
@@ -224,7 +258,53 @@ pub fn cell_map_svg(
         .map_err(plot_err)?;
         root.present().map_err(plot_err)?;
     }
+    if let (Some((na, nb, rgb)), Some(((x0, y0), (x1, y1)))) = (raster, pixel_box) {
+        svg = embed_raster(svg, na, nb, &rgb, (x0, y0, x1 - x0, y1 - y0))?;
+    }
     Ok(svg)
+}
+
+/// Maps with more cells than this are drawn as an embedded raster image (one
+/// pixel per cell) instead of one SVG rectangle per cell, so that a
+/// 1000 x 1000 map stays a few MB.
+pub const MAX_VECTOR_CELLS: usize = 10_000;
+
+/// Put a PNG of `na` x `nb` RGB pixels into `svg` at the pixel box (x, y,
+/// width, height), just after the plot's background and axes (before the
+/// first polyline, so that the sheets stay on top).
+fn embed_raster(
+    svg: String,
+    na: usize,
+    nb: usize,
+    rgb: &[u8],
+    (x, y, w, h): (i32, i32, i32, i32),
+) -> Result<String> {
+    use base64::Engine as _;
+    let mut png_bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut png_bytes, na as u32, nb as u32);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc
+            .write_header()
+            .map_err(|e| Error::Invalid(format!("PNG: {e}")))?;
+        writer
+            .write_image_data(rgb)
+            .map_err(|e| Error::Invalid(format!("PNG: {e}")))?;
+    }
+    let data = base64::engine::general_purpose::STANDARD.encode(&png_bytes);
+    let image = format!(
+        "<image x=\"{x}\" y=\"{y}\" width=\"{w}\" height=\"{h}\" preserveAspectRatio=\"none\" style=\"image-rendering:pixelated\" href=\"data:image/png;base64,{data}\"/>\n"
+    );
+    let at = svg
+        .find("<polyline")
+        .or_else(|| svg.rfind("</svg>"))
+        .unwrap_or(svg.len());
+    let mut out = String::with_capacity(svg.len() + image.len());
+    out.push_str(&svg[..at]);
+    out.push_str(&image);
+    out.push_str(&svg[at..]);
+    Ok(out)
 }
 
 /// The reference's figure of the small-theta solution: the constant-omega
