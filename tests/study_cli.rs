@@ -438,3 +438,45 @@ fn large_maps_are_an_embedded_raster_and_stay_small() {
     assert!(svg.find("<image").unwrap() < svg.rfind("<polyline").unwrap());
     assert!(svg.matches("<rect").count() < 1000);
 }
+
+#[test]
+fn the_signed_component_map_has_a_legend_and_no_negative_zero() {
+    let dir = std::env::temp_dir().join(format!("shearfree-signed-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("r2.svg");
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--mu",
+        "0.4*(1 - 0.75*theta^2)",
+        "--grid",
+        "0.8:1.1:31,0.05:0.55:26",
+        "--svg",
+        f.to_str().unwrap(),
+        "--map",
+        "r2",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let svg = std::fs::read_to_string(&f).unwrap();
+    assert!(svg.contains("R2/(rho g)"));
+    assert!(svg.contains("sheets (traced level sets)"));
+    assert!(svg.contains("mu = 0.4*(1 - 0.75*theta^2)") && svg.contains("H = 0.6"));
+    assert!(!svg.contains(">-0.0<") && !svg.contains(">-0<"));
+    // Both signs of R2 occur on this grid: blue and red cells (cool-warm end colours).
+    let o = run(&[
+        "residual",
+        "--omega",
+        OMEGA,
+        "--grid",
+        "0.8:1.1:3,0.05:0.55:3",
+        "--map",
+        "r2",
+    ]);
+    assert_eq!(o.status.code(), Some(2), "--map needs --svg");
+}

@@ -326,6 +326,10 @@ pub struct ResidualArgs {
     /// Also draw a residual map with the sheets on top to FILE (needs --grid).
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// What the --svg map shows: `norm` (log10 |R|) or the signed component `r1`, `r2`, `r3`
+    /// on a diverging scale (with nu = 1 and hydrostatic P only R2 is non-zero).
+    #[arg(long, value_name = "norm|r1|r2|r3", default_value = "norm", value_parser = ["norm", "r1", "r2", "r3"], requires = "svg")]
+    pub map: String,
     /// Only the summary (max, RMS, worst point) of a --grid, streamed line by line in constant
     /// memory, with no per-point output; takes grids of up to 1e10 points.
     #[arg(long, requires = "grid", conflicts_with_all = ["csv", "svg", "at", "points"])]

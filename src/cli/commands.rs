@@ -124,8 +124,24 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     }
     if let (Some(path), Some(grid)) = (&a.svg, &sc.grid) {
         let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
-        let title = format!("residual |div sigma - F|, {} = {}", sc.kind, sc.source);
-        let svg = shearfree::render::plot::residual_map_svg(&rep, grid, &sheets, &title)?;
+        let what = match a.map.as_str() {
+            "r1" => "R1",
+            "r2" => "R2",
+            "r3" => "R3",
+            _ => "|R|",
+        };
+        let title = format!(
+            "residual {what} = div sigma - F: {} = {}; mu = {}, nu = {}, H = {}",
+            sc.kind, sc.source, a.mu, a.nu, a.height
+        );
+        let component = match a.map.as_str() {
+            "r1" => Some(0),
+            "r2" => Some(1),
+            "r3" => Some(2),
+            _ => None,
+        };
+        let svg =
+            shearfree::render::plot::residual_map_svg(&rep, grid, &sheets, &title, component)?;
         write_atomic(path, svg.as_bytes())?;
     }
     if a.json {

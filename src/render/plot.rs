@@ -12,33 +12,48 @@ fn plot_err<E: std::fmt::Display>(e: E) -> Error {
 }
 
 /// The residual map: log10 |R| (relative to rho g where known) per grid
-/// cell on a viridis scale with a colour bar, undefined cells crossed, the
-/// traced sheets drawn over it.
+/// cell on a viridis scale, or with `component` the signed R1, R2 or R3
+/// (0-based) on a diverging scale; a colour bar, undefined cells crossed, the
+/// traced sheets drawn over it, and a legend.
 pub fn residual_map_svg(
     report: &ResidualReport,
     grid: &Grid,
     sheets: &[Vec<[f64; 2]>],
     title: &str,
+    component: Option<usize>,
 ) -> Result<String> {
     let relative = report
         .points
         .iter()
         .any(|p| matches!(&p.outcome, Outcome::Ok(v) if v.relative.is_some()));
+    let rho_g = |v: &crate::kernel::residual::ResidualValues| match v.relative {
+        Some(r) if v.norm > 0.0 => v.norm / r,
+        _ => 1.0,
+    };
     let cells: Vec<([f64; 2], Option<f64>, bool)> = report
         .points
         .iter()
         .map(|p| {
             let v = match &p.outcome {
-                Outcome::Ok(v) => Some(v.relative.unwrap_or(v.norm)),
+                Outcome::Ok(v) => Some(match component {
+                    None => v.relative.unwrap_or(v.norm),
+                    Some(c) => v.residual[c.min(2)] / rho_g(v),
+                }),
                 Outcome::Undefined { .. } => None,
             };
             (p.coords, v, v.is_none())
         })
         .collect();
-    let caption = if relative {
-        "log10 |R|/(rho g)"
+    let caption = match (component, relative) {
+        (None, true) => "log10 |R|/(rho g)".to_string(),
+        (None, false) => "log10 |R|".to_string(),
+        (Some(c), true) => format!("R{}/(rho g)", c.min(2) + 1),
+        (Some(c), false) => format!("R{}", c.min(2) + 1),
+    };
+    let scale = if component.is_some() {
+        Scale::Signed
     } else {
-        "log10 |R|"
+        Scale::Log
     };
     cell_map_svg(
         report.geometry.coordinate_names(),
@@ -46,8 +61,8 @@ pub fn residual_map_svg(
         &cells,
         sheets,
         title,
-        caption,
-        Scale::Log,
+        &caption,
+        scale,
     )
 }
 
@@ -87,6 +102,27 @@ pub enum Scale {
     Log,
     /// The value itself, from 0 to the given top (values above are clipped).
     Linear(f64),
+    /// A signed value on a diverging scale (blue < 0 < red), symmetric about
+    /// 0 up to the largest |value|.
+    Signed,
+}
+
+/// The diverging colour of t in [0, 1] (0 blue, 1/2 white, 1 red), the end
+/// colours of Moreland's cool-warm map.
+fn diverging(t: f64) -> RGBColor {
+    let (lo, mid, hi) = (
+        [59.0, 76.0, 192.0],
+        [242.0, 242.0, 242.0],
+        [180.0, 4.0, 38.0],
+    );
+    let t = t.clamp(0.0, 1.0);
+    let (a, b, u) = if t < 0.5 {
+        (lo, mid, 2.0 * t)
+    } else {
+        (mid, hi, 2.0 * t - 1.0)
+    };
+    let c = |k: usize| (a[k] + (b[k] - a[k]) * u).round() as u8;
+    RGBColor(c(0), c(1), c(2))
 }
 
 /// A map of one value per grid cell (None: drawn white), a grey cross on
@@ -120,15 +156,23 @@ pub fn cell_map_svg(
             (if bottom >= top { top - 1.0 } else { bottom }, top)
         }
         Scale::Linear(t) => (0.0, t),
+        Scale::Signed => {
+            let m = vals.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+            let m = if m > 0.0 { m } else { 1.0 };
+            (-m, m)
+        }
     };
     let colour = |v: f64| {
         let l = match scale {
             Scale::Log if v > 0.0 => v.log10(),
             Scale::Log => bottom,
-            Scale::Linear(_) => v,
+            Scale::Linear(_) | Scale::Signed => v,
         };
         let t = ((l - bottom) / (top - bottom)).clamp(0.0, 1.0);
-        ViridisRGB::get_color(t)
+        match scale {
+            Scale::Signed => diverging(t),
+            _ => ViridisRGB::get_color(t),
+        }
     };
 
     let mut svg = String::new();
@@ -143,7 +187,7 @@ pub fn cell_map_svg(
         let pad = |a: f64, b: f64| if a == b { (a - 0.5, b + 0.5) } else { (a, b) };
         let ((h0, h1), (z0, z1)) = (pad(h0, h1), pad(z0, z1));
         let mut chart = ChartBuilder::on(&main)
-            .caption(title, ("sans-serif", 20))
+            .caption(title, ("sans-serif", 17))
             .margin(12)
             .x_label_area_size(45)
             .y_label_area_size(60)
@@ -212,7 +256,8 @@ pub fn cell_map_svg(
                 chart.backend_coord(&corner[1]),
             ));
         }
-        chart
+        let crossed = cells.iter().filter(|(_, _, c)| *c).count();
+        let marks = chart
             .draw_series(
                 cells
                     .iter()
@@ -220,18 +265,38 @@ pub fn cell_map_svg(
                     .map(|(p, _, _)| Cross::new((p[0], p[1]), 4, RGBColor(120, 120, 120))),
             )
             .map_err(plot_err)?;
-        for s in sheets {
+        if crossed > 0 {
+            marks
+                .label(format!("x: {crossed} cells undefined or masked"))
+                .legend(|(x, y)| Cross::new((x + 10, y), 4, RGBColor(120, 120, 120)));
+        }
+        for (k, s) in sheets.iter().enumerate() {
             chart
                 .draw_series(LineSeries::new(
                     s.iter().map(|p| (p[0], p[1])),
                     WHITE.mix(0.9).stroke_width(2),
                 ))
                 .map_err(plot_err)?;
-            chart
+            let line = chart
                 .draw_series(LineSeries::new(
                     s.iter().map(|p| (p[0], p[1])),
                     BLACK.stroke_width(1),
                 ))
+                .map_err(plot_err)?;
+            if k == 0 {
+                line.label("sheets (traced level sets)").legend(|(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(1))
+                });
+            }
+        }
+        if crossed > 0 || !sheets.is_empty() {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .position(SeriesLabelPosition::UpperRight)
+                .draw()
                 .map_err(plot_err)?;
         }
         let mut cb = ChartBuilder::on(&bar)
@@ -239,13 +304,26 @@ pub fn cell_map_svg(
             .margin_bottom(57)
             .margin_right(10)
             .y_label_area_size(55)
-            .caption(caption, ("sans-serif", 12))
+            .caption(caption, ("sans-serif", 15))
             .build_cartesian_2d(0.0..1.0, bottom..top)
             .map_err(plot_err)?;
+        let span = top - bottom;
+        let tick = move |v: &f64| {
+            // No "-0.0": values within rounding of 0 print as 0.
+            let v = if v.abs() < 1e-9 * span { 0.0 } else { *v };
+            if span >= 5.0 {
+                format!("{v:.0}")
+            } else if span >= 0.5 {
+                format!("{v:.1}")
+            } else {
+                format!("{v:.2e}")
+            }
+        };
         cb.configure_mesh()
             .disable_mesh()
             .disable_x_axis()
-            .label_style(("sans-serif", 13))
+            .y_label_formatter(&tick)
+            .label_style(("sans-serif", 15))
             .draw()
             .map_err(plot_err)?;
         let steps = 100;
@@ -253,7 +331,11 @@ pub fn cell_map_svg(
             let a = bottom + (top - bottom) * i as f64 / steps as f64;
             let b = bottom + (top - bottom) * (i + 1) as f64 / steps as f64;
             let t = i as f64 / (steps - 1) as f64;
-            Rectangle::new([(0.0, a), (1.0, b)], ViridisRGB::get_color(t).filled())
+            let c = match scale {
+                Scale::Signed => diverging(t),
+                _ => ViridisRGB::get_color(t),
+            };
+            Rectangle::new([(0.0, a), (1.0, b)], c.filled())
         }))
         .map_err(plot_err)?;
         root.present().map_err(plot_err)?;
