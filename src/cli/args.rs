@@ -277,46 +277,8 @@ R = div(sigma) - F along (e1, e2, e3), div(sigma) from eq. (18) with tau = mu(th
 pub struct ResidualArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
-    /// Effective friction mu(theta) = tau/P, a formula in theta.
-    #[arg(long, value_name = "EXPR", default_value = DEFAULT_MU, allow_hyphen_values = true)]
-    pub mu: String,
-    /// Normal-stress ratio nu(theta) = P'/P, a formula in theta.
-    #[arg(long, value_name = "EXPR", default_value = DEFAULT_NU, allow_hyphen_values = true)]
-    pub nu: String,
-    /// Pressure: `hydrostatic` (P = rho g (H - z)) or a formula of the coordinates.
-    #[arg(
-        long,
-        value_name = "hydrostatic|EXPR",
-        default_value = "hydrostatic",
-        allow_hyphen_values = true
-    )]
-    pub pressure: String,
-    /// Filling height H (free surface at z = H).
-    #[arg(
-        long,
-        value_name = "H",
-        default_value_t = 0.6,
-        allow_hyphen_values = true
-    )]
-    pub height: f64,
-    /// rho g (the body force is F = -rho g e_z).
-    #[arg(
-        long = "rho-g",
-        value_name = "G",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    pub rho_g: f64,
-    /// Planar scene only: incline angle beta in radians, or in degrees as `30deg`; |beta| < pi/2.
-    /// Gravity tilts along e2, F = -rho g (cos(beta) e_z + sin(beta) e2), P = rho g cos(beta) (H - z).
-    #[arg(
-        long,
-        value_name = "BETA",
-        default_value = "0",
-        value_parser = parse_angle,
-        allow_hyphen_values = true
-    )]
-    pub incline: f64,
+    #[command(flatten)]
+    pub constitutive: LawArgs,
     /// Print one JSON object instead of the table.
     #[arg(long)]
     pub json: bool,
@@ -365,20 +327,8 @@ pub struct BalanceArgs {
     /// Bounds of a free parameter (repeatable); `inf` or an empty side for none: q=0:, m=0.1:1.
     #[arg(long = "bound", value_name = "NAME=LO:HI", allow_hyphen_values = true)]
     pub bounds: Vec<String>,
-    /// Effective friction mu(theta) = tau/P, a formula in theta and the parameters.
-    #[arg(long, value_name = "EXPR", default_value = DEFAULT_MU, allow_hyphen_values = true)]
-    pub mu: String,
-    /// Normal-stress ratio nu(theta) = P'/P.
-    #[arg(long, value_name = "EXPR", default_value = DEFAULT_NU, allow_hyphen_values = true)]
-    pub nu: String,
-    /// Pressure: `hydrostatic` (P = rho g cos(beta) (H - z)) or a formula of the coordinates.
-    #[arg(
-        long,
-        value_name = "hydrostatic|EXPR",
-        default_value = "hydrostatic",
-        allow_hyphen_values = true
-    )]
-    pub pressure: String,
+    #[command(flatten)]
+    pub constitutive: LawArgs,
     /// Instead of a law: the stress fields P', P, tau as formulas (all three).
     #[arg(long, value_name = "EXPR", allow_hyphen_values = true, requires_all = ["p", "tau"], conflicts_with_all = ["compare"])]
     pub pp: Option<String>,
@@ -388,32 +338,6 @@ pub struct BalanceArgs {
     /// Shear stress tau (with --pp and --p).
     #[arg(long, value_name = "EXPR", allow_hyphen_values = true, requires_all = ["pp", "p"])]
     pub tau: Option<String>,
-    /// Filling height H (free surface at z = H).
-    #[arg(
-        long,
-        value_name = "H",
-        default_value_t = 0.6,
-        allow_hyphen_values = true
-    )]
-    pub height: f64,
-    /// rho g (the body force is F = -rho g e_z).
-    #[arg(
-        long = "rho-g",
-        value_name = "G",
-        default_value_t = 1.0,
-        allow_hyphen_values = true
-    )]
-    pub rho_g: f64,
-    /// Planar scene only: incline angle beta in radians, or in degrees as `30deg`; |beta| < pi/2
-    /// (gravity tilted along e2).
-    #[arg(
-        long,
-        value_name = "BETA",
-        default_value = "0",
-        value_parser = parse_angle,
-        allow_hyphen_values = true
-    )]
-    pub incline: f64,
     /// Weights of the components R1, R2, R3.
     #[arg(long, value_name = "W1,W2,W3", default_value = "1,1,1")]
     pub weights: String,
@@ -446,6 +370,51 @@ pub struct BalanceArgs {
     /// Also write the residual at the fitted values, per point, as CSV to FILE.
     #[arg(long, value_name = "FILE", conflicts_with = "compare")]
     pub csv: Option<PathBuf>,
+}
+
+/// The constitutive law and the body force, shared by `residual` and `balance`.
+#[derive(Args)]
+pub struct LawArgs {
+    /// Effective friction mu(theta) = tau/P, a formula in theta (and the coordinates).
+    #[arg(long, value_name = "EXPR", default_value = DEFAULT_MU, allow_hyphen_values = true)]
+    pub mu: String,
+    /// Normal-stress ratio nu(theta) = P'/P, a formula in theta (and the coordinates).
+    #[arg(long, value_name = "EXPR", default_value = DEFAULT_NU, allow_hyphen_values = true)]
+    pub nu: String,
+    /// Pressure: `hydrostatic` (P = rho g (H - z)) or a formula of the coordinates.
+    #[arg(
+        long,
+        value_name = "hydrostatic|EXPR",
+        default_value = "hydrostatic",
+        allow_hyphen_values = true
+    )]
+    pub pressure: String,
+    /// Filling height H (free surface at z = H).
+    #[arg(
+        long,
+        value_name = "H",
+        default_value_t = 0.6,
+        allow_hyphen_values = true
+    )]
+    pub height: f64,
+    /// rho g (the body force is F = -rho g e_z).
+    #[arg(
+        long = "rho-g",
+        value_name = "G",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub rho_g: f64,
+    /// Planar scene only: incline angle beta in radians, or in degrees as `30deg`; |beta| < pi/2.
+    /// Gravity tilts along e2, F = -rho g (cos(beta) e_z + sin(beta) e2), P = rho g cos(beta) (H - z).
+    #[arg(
+        long,
+        value_name = "BETA",
+        default_value = "0",
+        value_parser = parse_angle,
+        allow_hyphen_values = true
+    )]
+    pub incline: f64,
 }
 
 #[derive(Args)]

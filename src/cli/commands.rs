@@ -78,22 +78,30 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
 
 pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     let g = a.scene.geometry;
-    let implied = [("H", a.height, "--height"), ("rho_g", a.rho_g, "--rho-g")];
+    let implied = [
+        ("H", a.constitutive.height, "--height"),
+        ("rho_g", a.constitutive.rho_g, "--rho-g"),
+    ];
     let mut sc = crate::cli::input::scene_core(&a.scene, &implied, a.summary)?;
-    let sources = [sc.source.as_str(), &a.mu, &a.nu, &a.pressure];
+    let sources = [
+        sc.source.as_str(),
+        &a.constitutive.mu,
+        &a.constitutive.nu,
+        &a.constitutive.pressure,
+    ];
     let unused = crate::cli::input::unused_params(&sc.params, &sources, &implied);
     sc.notes.extend(unused);
     let law = Constitutive::from_formulas(
         g,
         LawFormulas {
-            mu: &a.mu,
-            nu: &a.nu,
-            pressure: &a.pressure,
+            mu: &a.constitutive.mu,
+            nu: &a.constitutive.nu,
+            pressure: &a.constitutive.pressure,
         },
-        a.height,
+        a.constitutive.height,
         BodyForce {
-            rho_g: a.rho_g,
-            incline: a.incline,
+            rho_g: a.constitutive.rho_g,
+            incline: a.constitutive.incline,
         },
         &sc.params,
     )?;
@@ -132,7 +140,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         };
         let title = format!(
             "residual {what} = div sigma - F: {} = {}; mu = {}, nu = {}, H = {}",
-            sc.kind, sc.source, a.mu, a.nu, a.height
+            sc.kind, sc.source, a.constitutive.mu, a.constitutive.nu, a.constitutive.height
         );
         let component = match a.map.as_str() {
             "r1" => Some(0),
@@ -153,7 +161,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     } else {
         let header = format!(
             "shearfree residual: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
-            sc.kind, sc.source, a.mu, a.nu, a.pressure, a.height, a.rho_g
+            sc.kind, sc.source, a.constitutive.mu, a.constitutive.nu, a.constitutive.pressure, a.constitutive.height, a.constitutive.rho_g
         );
         crate::cli::emit(&report::residual_text(&rep, &header));
         if let Some(b) = &bars {
@@ -169,7 +177,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     if signs.negative_pressure > 0 {
         crate::cli::note(&format!(
             "note: P < 0 at {} of {defined} points (above the free surface z = H = {}, or a pressure that goes negative): a cohesionless material carries no tension there",
-            signs.negative_pressure, a.height
+            signs.negative_pressure, a.constitutive.height
         ));
     }
     if signs.negative_friction > 0 {
@@ -237,7 +245,7 @@ fn residual_summary(
         let [hn, zn] = g.coordinate_names();
         outln!(
             "shearfree residual --summary: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
-            sc.kind, sc.source, a.mu, a.nu, a.pressure, a.height, a.rho_g
+            sc.kind, sc.source, a.constitutive.mu, a.constitutive.nu, a.constitutive.pressure, a.constitutive.height, a.constitutive.rho_g
         );
         outln!(
             "{total} points ({} undefined) in {seconds:.2} s, streamed",
@@ -957,7 +965,7 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
                 reason: "name at least one parameter to fit, NAME=START".into(),
             });
         }
-        let (sc, points, notes) = crate::cli::input::balance_scene(&a, &a.mu, false)?;
+        let (sc, points, notes) = crate::cli::input::balance_scene(&a, &a.constitutive.mu, false)?;
         let r = balance(
             sc.geometry,
             &sc.foliation,
@@ -998,7 +1006,11 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
                 (Some(pp), Some(p), Some(tau)) => format!("P' = {pp}, P = {p}, tau = {tau}"),
                 _ => format!(
                     "mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
-                    a.mu, a.nu, a.pressure, a.height, a.rho_g
+                    a.constitutive.mu,
+                    a.constitutive.nu,
+                    a.constitutive.pressure,
+                    a.constitutive.height,
+                    a.constitutive.rho_g
                 ),
             };
             let header = format!("shearfree balance: {}, {stress}", foliation_text(&sc));
@@ -1054,9 +1066,9 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
         crate::cli::emit(&format!(
             "shearfree balance --compare: {} law(s), nu = {}, pressure {}, H = {}\n",
             fits.len(),
-            a.nu,
-            a.pressure,
-            a.height
+            a.constitutive.nu,
+            a.constitutive.pressure,
+            a.constitutive.height
         ));
         crate::cli::emit(&report::compare_text(&fits, &order, same));
     }

@@ -271,11 +271,13 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     }
     let mut params = parse_params(&s.params, &reserved)?;
     let free = parse_free(&a.free, &a.bounds)?;
-    let implied: Vec<(&str, f64, &str)> =
-        [("H", a.height, "--height"), ("rho_g", a.rho_g, "--rho-g")]
-            .into_iter()
-            .filter(|(n, ..)| !free.iter().any(|f| f.name == *n))
-            .collect();
+    let implied: Vec<(&str, f64, &str)> = [
+        ("H", a.constitutive.height, "--height"),
+        ("rho_g", a.constitutive.rho_g, "--rho-g"),
+    ]
+    .into_iter()
+    .filter(|(n, ..)| !free.iter().any(|f| f.name == *n))
+    .collect();
     add_implied(&mut params, &implied)?;
     let (points, _) = scene_points(s)?;
     let foliation = match (&s.omega, &s.theta, &s.family, &s.data) {
@@ -306,15 +308,15 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
         _ => StressInput::Law {
             law: LawFormulas {
                 mu,
-                nu: &a.nu,
-                pressure: &a.pressure,
+                nu: &a.constitutive.nu,
+                pressure: &a.constitutive.pressure,
             },
-            height: a.height,
+            height: a.constitutive.height,
         },
     };
     let body = BodyForce {
-        rho_g: a.rho_g,
-        incline: a.incline,
+        rho_g: a.constitutive.rho_g,
+        incline: a.constitutive.incline,
     };
     let options = BuildOptions {
         orient: s.orientation == "auto",
@@ -331,7 +333,12 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
         .or(s.theta.as_deref())
         .or(s.family.as_deref())
         .unwrap_or("");
-    let mut sources = vec![fol_src, mu, a.nu.as_str(), a.pressure.as_str()];
+    let mut sources = vec![
+        fol_src,
+        mu,
+        a.constitutive.nu.as_str(),
+        a.constitutive.pressure.as_str(),
+    ];
     sources.extend(
         [&a.pp, &a.p, &a.tau]
             .into_iter()

@@ -55,6 +55,21 @@ pub struct ResidualSummary {
     pub worst_point: Option<[f64; 2]>,
 }
 
+impl ResidualSummary {
+    /// The summary of no points.
+    pub fn empty() -> Self {
+        ResidualSummary {
+            points: 0,
+            undefined: 0,
+            max: 0.0,
+            max_relative: None,
+            rms: 0.0,
+            max_component: [0.0; 3],
+            worst_point: None,
+        }
+    }
+}
+
 /// A residual evaluation over points.
 #[derive(Clone, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
@@ -156,15 +171,7 @@ pub struct SummaryAccumulator {
 impl SummaryAccumulator {
     /// Add a point: its values, or `None` where the residual is undefined.
     pub fn add(&mut self, coords: [f64; 2], values: Option<&ResidualValues>) {
-        let s = self.s.get_or_insert(ResidualSummary {
-            points: 0,
-            undefined: 0,
-            max: 0.0,
-            max_relative: None,
-            rms: 0.0,
-            max_component: [0.0; 3],
-            worst_point: None,
-        });
+        let s = self.s.get_or_insert_with(ResidualSummary::empty);
         s.points += 1;
         match values {
             Some(v) => {
@@ -185,15 +192,7 @@ impl SummaryAccumulator {
 
     /// The summary of the points added.
     pub fn finish(self) -> ResidualSummary {
-        let mut s = self.s.unwrap_or(ResidualSummary {
-            points: 0,
-            undefined: 0,
-            max: 0.0,
-            max_relative: None,
-            rms: 0.0,
-            max_component: [0.0; 3],
-            worst_point: None,
-        });
+        let mut s = self.s.unwrap_or_else(ResidualSummary::empty);
         if self.defined > 0 {
             s.rms = (self.sum2 / self.defined as f64).sqrt();
         }

@@ -395,14 +395,19 @@ pub fn unger_text(s: &crate::studies::unger::UngerSolution) -> String {
         );
     }
     let _ = writeln!(out, "  curve:");
+    curve_rows(&mut out, &s.curve);
+    out
+}
+
+/// About ten rows of a curve [[z, r], ...], the last included.
+fn curve_rows(out: &mut String, curve: &[[f64; 2]]) {
     let _ = writeln!(out, "{:>12} {:>14}", "z", "r");
-    let step = (s.curve.len() / 10).max(1);
-    for (i, p) in s.curve.iter().enumerate() {
-        if i % step == 0 || i + 1 == s.curve.len() {
+    let step = (curve.len() / 10).max(1);
+    for (i, p) in curve.iter().enumerate() {
+        if i % step == 0 || i + 1 == curve.len() {
             let _ = writeln!(out, "{:>12.6} {:>14.8}", p[0], p[1]);
         }
     }
-    out
 }
 
 /// Render the family scan, with the conclusion in words drawn from the numbers.
@@ -884,13 +889,7 @@ pub fn dome_text(d: &crate::studies::dome::DomeSolution) -> String {
         );
     }
     let _ = writeln!(out, "  curve (apex to slit):");
-    let _ = writeln!(out, "{:>12} {:>14}", "z", "r");
-    let step = (d.curve.len() / 10).max(1);
-    for (i, p) in d.curve.iter().enumerate() {
-        if i % step == 0 || i + 1 == d.curve.len() {
-            let _ = writeln!(out, "{:>12.6} {:>14.8}", p[0], p[1]);
-        }
-    }
+    curve_rows(&mut out, &d.curve);
     out
 }
 

@@ -137,17 +137,12 @@ fn shoot(apex: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) ->
     (shot.torque.is_finite() && shot.gap.is_finite()).then_some(shot)
 }
 
-/// The dome at filling height `height` and slit radius `rs`, the one of
-/// least torque when several apex heights close on the slit.
-pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<DomeSolution, UngerError> {
-    unger::check_inputs(height, rs, opt)?;
-    let gap = |a: f64| shoot(a * height, height, rs, opt, 2).map(|s| s.gap);
+/// The roots of `gap` on (0, 1): 159 samples, every sign change refined by
+/// regula falsi.
+fn roots_on_unit_interval(gap: &dyn Fn(f64) -> Option<f64>) -> Vec<f64> {
     let n = 160;
     let samples: Vec<(f64, Option<f64>)> = (1..n)
-        .map(|i| {
-            let a = i as f64 / n as f64;
-            (a, gap(a))
-        })
+        .map(|i| (i as f64 / n as f64, gap(i as f64 / n as f64)))
         .collect();
     let mut roots = Vec::new();
     for w in samples.windows(2) {
@@ -155,12 +150,21 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<DomeSolution, U
             if ga == 0.0 {
                 roots.push(a);
             } else if ga.signum() != gb.signum() {
-                if let Some(r) = unger::refine(&gap, a, b, ga) {
+                if let Some(r) = unger::refine(gap, a, b, ga) {
                     roots.push(r);
                 }
             }
         }
     }
+    roots
+}
+
+/// The dome at filling height `height` and slit radius `rs`, the one of
+/// least torque when several apex heights close on the slit.
+pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<DomeSolution, UngerError> {
+    unger::check_inputs(height, rs, opt)?;
+    let gap = |a: f64| shoot(a * height, height, rs, opt, 2).map(|s| s.gap);
+    let roots = roots_on_unit_interval(&gap);
     let mut shots: Vec<(f64, DomeShot)> = roots
         .iter()
         .filter_map(|&a| shoot(a * height, height, rs, opt, opt.samples).map(|s| (a * height, s)))
@@ -327,22 +331,7 @@ pub fn solve_wall(
     }
     .validate()?;
     let gap = |a: f64| wall_shot(a * height, height, ri, rs, opt, 2).map(|s| s.0);
-    let n = 160;
-    let samples: Vec<(f64, Option<f64>)> = (1..n)
-        .map(|i| (i as f64 / n as f64, gap(i as f64 / n as f64)))
-        .collect();
-    let mut roots = Vec::new();
-    for w in samples.windows(2) {
-        if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
-            if ga == 0.0 {
-                roots.push(a);
-            } else if ga.signum() != gb.signum() {
-                if let Some(r) = unger::refine(&gap, a, b, ga) {
-                    roots.push(r);
-                }
-            }
-        }
-    }
+    let roots = roots_on_unit_interval(&gap);
     let mut best: Option<WallSolution> = None;
     for a in roots {
         let zw = a * height;
