@@ -480,3 +480,29 @@ fn the_signed_component_map_has_a_legend_and_no_negative_zero() {
     ]);
     assert_eq!(o.status.code(), Some(2), "--map needs --svg");
 }
+
+#[test]
+fn small_theta_refuses_a_mu_that_contradicts_q() {
+    let o = run(&["small-theta", "--q", "1.5", "--mu", "0.4"]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("q = -mu''(0)/mu(0) = 0 ") && err.contains("--q is 1.5"),
+        "{err}"
+    );
+    // The same law written differently is accepted: mu0 cos(theta)^q has q at theta = 0.
+    let o = run(&[
+        "small-theta",
+        "--q",
+        "1.5",
+        "--mu",
+        "0.4*cos(theta)^1.5",
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

@@ -723,6 +723,24 @@ pub fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
                 })?,
             None => quadratic_mu(a.q)?,
         };
+    if a.mu.is_some() {
+        // eq:res is built from q; eq:full from mu: they must describe one law.
+        match shearfree::studies::small_theta::law_q(&mu) {
+            Some(q) if (q - a.q).abs() <= 1e-6 * (1.0 + a.q.abs()) => {}
+            Some(q) => {
+                return Err(Error::Invalid(format!(
+                    "--mu has q = -mu''(0)/mu(0) = {} at theta = 0 but --q is {}: eq:res (from --q) and eq:full (from --mu) would describe two different laws; give a mu whose expansion has this q, or leave out --mu",
+                    q + 0.0,
+                    a.q
+                )))
+            }
+            None => {
+                return Err(Error::Invalid(
+                    "--mu: mu(0) must be positive (and mu twice differentiable at theta = 0)".into(),
+                ))
+            }
+        }
+    }
     let opt = SmallThetaOptions {
         height: a.height,
         ..SmallThetaOptions::new(a.q)

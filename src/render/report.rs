@@ -612,7 +612,26 @@ pub fn small_theta_text(
             format!("[{:.3}, {:.3}]", c.theta_at_ends[0], c.theta_at_ends[1])
         );
     }
-    let _ = writeln!(out, "  the deviation from the small-theta curves grows with theta, as the neglected O(theta^3) terms do.");
+    let devs: Vec<f64> = full.curves.iter().map(|c| c.max_rel_deviation).collect();
+    let monotone = devs.windows(2).all(|w| w[1] >= w[0]);
+    let worst = devs.iter().cloned().fold(0.0f64, f64::max);
+    let _ = writeln!(
+        out,
+        "  {}{}",
+        if monotone {
+            "the deviation from the small-theta curves grows with the distance from the centre (larger theta), as higher orders in theta would"
+        } else {
+            "the deviation from the small-theta curves does NOT grow steadily with theta: not the pattern of neglected higher orders"
+        },
+        if worst > 0.5 {
+            format!(
+                "; it reaches {:.0} %: the small-theta picture does not hold on the outer curves",
+                100.0 * worst
+            )
+        } else {
+            String::new()
+        }
+    );
     for b in &full.breakdowns {
         let _ = writeln!(out, "  breakdown: {b}");
     }

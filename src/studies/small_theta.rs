@@ -498,3 +498,11 @@ pub fn compare_full(opt: &SmallThetaOptions, mu: &Expr, offsets: &[f64]) -> Full
 
 /// Mid-height offsets x/H of the figure's curves.
 pub const FIGURE_OFFSETS: [f64; 7] = [0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3];
+
+/// The q of a law mu(theta) by its expansion at theta = 0 (`eq:28`):
+/// q = -mu''(0) / mu(0), from AD; `None` where mu(0) <= 0 or is not finite.
+pub fn law_q(mu: &crate::expr::Expr) -> Option<f64> {
+    let t = num_dual::Dual2_64::from_re(0.0).derivative();
+    let m = mu.eval(&[t]);
+    (m.re > 0.0 && m.re.is_finite() && m.v2.is_finite()).then(|| -m.v2 / m.re)
+}
