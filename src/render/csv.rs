@@ -16,8 +16,9 @@ pub fn residual_csv(report: &ResidualReport, bars: Option<&[ErrorBars]>) -> Stri
     } else {
         ""
     };
-    let mut out =
-        format!("{h},{z},status,theta,kappa1,kappa3,R1,R2,R3,norm,relative,{std_head}reason\n");
+    let mut out = format!(
+        "{h},{z},status,theta,kappa1,kappa3,R1,R2,R3,norm,relative,P_prime,P,tau,{std_head}reason\n"
+    );
     for (i, p) in report.points.iter().enumerate() {
         let std_cells = match bars {
             None => String::new(),
@@ -38,7 +39,7 @@ pub fn residual_csv(report: &ResidualReport, bars: Option<&[ErrorBars]>) -> Stri
                 let rel = v.relative.map(|r| format!("{r:e}")).unwrap_or_default();
                 let _ = writeln!(
                     out,
-                    "{:e},{:e},ok,{:e},{:e},{:e},{:e},{:e},{:e},{:e},{rel},{std_cells}",
+                    "{:e},{:e},ok,{:e},{:e},{:e},{:e},{:e},{:e},{:e},{rel},{:e},{:e},{:e},{std_cells}",
                     p.coords[0],
                     p.coords[1],
                     v.theta,
@@ -47,13 +48,16 @@ pub fn residual_csv(report: &ResidualReport, bars: Option<&[ErrorBars]>) -> Stri
                     v.residual[0],
                     v.residual[1],
                     v.residual[2],
-                    v.norm
+                    v.norm,
+                    v.stress[0],
+                    v.stress[1],
+                    v.stress[2]
                 );
             }
             Outcome::Undefined { reason, .. } => {
                 let _ = writeln!(
                     out,
-                    "{:e},{:e},undefined,,,,,,,,,{std_cells}\"{}\"",
+                    "{:e},{:e},undefined,,,,,,,,,,,,{std_cells}\"{}\"",
                     p.coords[0],
                     p.coords[1],
                     reason.replace('"', "'")
