@@ -506,3 +506,24 @@ fn small_theta_refuses_a_mu_that_contradicts_q() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+#[test]
+fn check_summary_streams_and_gives_the_verdict_of_the_full_check() {
+    let grid = "0.8:1.1:40,0.05:0.55:30";
+    let full = run(&["check", "--omega", OMEGA, "--grid", grid, "--json"]);
+    let streamed = run(&[
+        "check",
+        "--omega",
+        OMEGA,
+        "--grid",
+        grid,
+        "--summary",
+        "--json",
+    ]);
+    assert_eq!(full.status.code(), streamed.status.code());
+    let f: serde_json::Value = serde_json::from_slice(&full.stdout).unwrap();
+    let s: serde_json::Value = serde_json::from_slice(&streamed.stdout).unwrap();
+    assert_eq!(f["summary"], s["summary"]);
+    let text = run(&["check", "--omega", OMEGA, "--grid", grid, "--summary"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("verdict: "));
+}

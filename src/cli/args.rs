@@ -263,6 +263,13 @@ pub struct CheckArgs {
     /// Relative tolerance of the agreement.
     #[arg(long, value_name = "REL", default_value = DEFAULT_TOL_TEXT, allow_hyphen_values = true)]
     pub tol: f64,
+    /// Only the summary and verdict over a --grid, streamed line by line in constant memory
+    /// (no per-point output; up to 1e10 points).
+    #[arg(long, requires = "grid", conflicts_with_all = ["at", "points"])]
+    pub summary: bool,
+    /// No progress bar on stderr (shown only on a terminal, for --summary).
+    #[arg(long)]
+    pub quiet: bool,
     /// Print one JSON object instead of the report.
     #[arg(long)]
     pub json: bool,

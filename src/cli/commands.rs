@@ -1,7 +1,7 @@
 //! One function per subcommand: read the arguments, call the library, print.
 
 use crate::cli::args::*;
-use crate::cli::input::{parse_list, scene};
+use crate::cli::input::parse_list;
 use crate::cli::{status, to_json};
 use crate::outln;
 use serde_json::json;
@@ -33,7 +33,7 @@ pub fn demo(json: bool) -> Result<ExitCode, Error> {
 
 pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     let g = a.scene.geometry;
-    let mut sc = scene(&a.scene)?;
+    let mut sc = crate::cli::input::scene_core(&a.scene, &[], a.summary)?;
     let sources: Vec<&str> = [
         Some(sc.source.as_str()),
         a.pp.as_deref(),
@@ -52,6 +52,44 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         a.tau.as_deref(),
         &sc.params,
     )?;
+    if a.summary {
+        let Some(grid) = sc.grid else {
+            return Err(Error::Invalid(
+                "--summary streams a --grid; give one".into(),
+            ));
+        };
+        let bar = progress_bar(grid.a.n * grid.b.n, a.quiet);
+        let t0 = std::time::Instant::now();
+        let s = shearfree::kernel::check::summarise_grid(
+            g,
+            &sc.foliation,
+            &stress,
+            &grid,
+            a.tol,
+            &mut |d, _| bar.set_position(d as u64),
+        )?;
+        bar.finish_and_clear();
+        if a.json {
+            let mut v = json!({"summary": s, "geometry": g.to_string(), "seconds": t0.elapsed().as_secs_f64()});
+            crate::cli::stamp(&mut v);
+            outln!("{}", to_json(&v)?);
+        } else {
+            outln!(
+                "shearfree check --summary: {g} scene, {} = {}, {} points streamed in {:.2} s",
+                sc.kind,
+                sc.source,
+                s.points,
+                t0.elapsed().as_secs_f64()
+            );
+            outln!(
+                "  undefined {}, ill-conditioned {}, disagreeing {}; largest disagreement {:.3e} relative ({:.3e} absolute), up to {:.1} digits lost",
+                s.undefined, s.ill_conditioned, s.disagreeing, s.max_rel_disagreement, s.max_abs_disagreement, s.max_digits_lost
+            );
+            outln!("{}", report::summary_verdict(&s));
+        }
+        sc.notes.iter().for_each(|n| crate::cli::note(n));
+        return Ok(status(s.agree));
+    }
     let report = run_check(g, &sc.foliation, &stress, &sc.points, a.tol)?;
     let bars = error_bars(&sc, None);
     if a.json {
@@ -195,23 +233,12 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     Ok(status(rep.summary.undefined == 0))
 }
 
-/// `residual --summary`: the grid streamed in constant memory, a progress bar
-/// on a terminal, the summary alone.
-fn residual_summary(
-    a: &ResidualArgs,
-    sc: &crate::cli::input::Scene,
-    law: &Constitutive,
-) -> Result<ExitCode, Error> {
+/// A progress bar on stderr for `total` points: drawn only on a terminal, for
+/// at least 1e5 points, and not with --quiet.
+fn progress_bar(total: usize, quiet: bool) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
-    let Some(grid) = sc.grid else {
-        return Err(Error::Invalid(
-            "--summary streams a --grid; give one".into(),
-        ));
-    };
-    let total = grid.a.n * grid.b.n;
-    let show = !a.quiet && std::io::stderr().is_terminal() && total >= 100_000;
     let bar = indicatif::ProgressBar::new(total as u64);
-    if show {
+    if !quiet && std::io::stderr().is_terminal() && total >= 100_000 {
         bar.set_style(
             indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points, {eta} left")
                 .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
@@ -219,6 +246,23 @@ fn residual_summary(
     } else {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
+    bar
+}
+
+/// `residual --summary`: the grid streamed in constant memory, a progress bar
+/// on a terminal, the summary alone.
+fn residual_summary(
+    a: &ResidualArgs,
+    sc: &crate::cli::input::Scene,
+    law: &Constitutive,
+) -> Result<ExitCode, Error> {
+    let Some(grid) = sc.grid else {
+        return Err(Error::Invalid(
+            "--summary streams a --grid; give one".into(),
+        ));
+    };
+    let total = grid.a.n * grid.b.n;
+    let bar = progress_bar(total, a.quiet);
     let g = a.scene.geometry;
     let t0 = std::time::Instant::now();
     let s = shearfree::kernel::residual::summarise_grid(

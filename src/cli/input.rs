@@ -97,10 +97,6 @@ pub struct Scene {
     pub source: String,
 }
 
-pub fn scene(a: &SceneArgs) -> Result<Scene, Error> {
-    scene_with(a, &[])
-}
-
 /// Values that flags give and formulas may use by name, e.g. H from
 /// --height: (name, value, flag).
 pub type Implied<'a> = [(&'a str, f64, &'a str)];
@@ -143,12 +139,8 @@ pub fn unused_params(
         .collect()
 }
 
-/// The scene with implied names (H, rho_g) visible in the formulas.
-pub fn scene_with(a: &SceneArgs, implied: &Implied<'_>) -> Result<Scene, Error> {
-    scene_core(a, implied, false)
-}
-
-/// The scene; with `summary_only` the grid is parsed up to
+/// The scene, with implied names (H, rho_g) visible in the formulas; with
+/// `summary_only` the grid is parsed up to
 /// [`MAX_STREAMED_POINTS`] and not materialised (`points` holds a sample).
 pub fn scene_core(
     a: &SceneArgs,

@@ -275,9 +275,107 @@ pub fn summarise(points: &[PointCheck], tol: f64) -> CheckSummary {
     summary
 }
 
+impl CheckSummary {
+    /// The summary of two consecutive point sets checked against the same
+    /// tol: counts add, maxima combine (a NaN disagreement stays), the worst
+    /// point is the first of the largest, and the verdict is AGREE only when
+    /// every non-empty part agrees and there is at least one point.
+    pub fn merge(self, next: &CheckSummary) -> CheckSummary {
+        let agree = self.points + next.points > 0
+            && (self.points == 0 || self.agree)
+            && (next.points == 0 || next.agree);
+        let take = |a: f64, b: f64| if b.is_nan() || b > a { b } else { a };
+        let later_worse = self.worst_point.is_none()
+            || (next.worst_point.is_some()
+                && next.max_rel_disagreement > self.max_rel_disagreement);
+        CheckSummary {
+            points: self.points + next.points,
+            undefined: self.undefined + next.undefined,
+            max_abs_disagreement: take(self.max_abs_disagreement, next.max_abs_disagreement),
+            max_rel_disagreement: if later_worse {
+                next.max_rel_disagreement
+            } else {
+                self.max_rel_disagreement
+            },
+            worst_point: if later_worse {
+                next.worst_point
+            } else {
+                self.worst_point
+            },
+            ill_conditioned: self.ill_conditioned + next.ill_conditioned,
+            disagreeing: self.disagreeing + next.disagreeing,
+            max_digits_lost: take(self.max_digits_lost, next.max_digits_lost),
+            tol: self.tol,
+            agree,
+        }
+    }
+}
+
+/// The check's summary over a grid, streamed one grid line at a time (in
+/// parallel within a line, merged in order), in memory independent of the
+/// grid's size; `progress(done, total)` after each line.
+pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    grid: &crate::model::points::Grid,
+    tol: f64,
+    progress: &mut dyn FnMut(usize, usize),
+) -> crate::error::Result<CheckSummary> {
+    crate::error::ensure("tol", tol, tol > 0.0, "the tolerance must be positive")?;
+    let total = grid.a.n * grid.b.n;
+    let mut acc = summarise(&[], tol);
+    let mut line: Vec<PointCheck> = Vec::with_capacity(grid.b.n);
+    for i in 0..grid.a.n {
+        let h = grid.a.value(i);
+        (0..grid.b.n)
+            .into_par_iter()
+            .map(|j| check_point(geometry, foliation, stress, h, grid.b.value(j), tol))
+            .collect_into_vec(&mut line);
+        acc = acc.merge(&summarise(&line, tol));
+        progress((i + 1) * grid.b.n, total);
+    }
+    Ok(acc)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn merged_summaries_are_the_summary_of_all_points() {
+        use crate::model::foliation::LevelSet;
+        use crate::model::stress::StressFields;
+        let fol = LevelSet(crate::scalar_field!(|r, z| -(r - (z * z + 1.0).sqrt())));
+        let st = StressFields {
+            pp: crate::scalar_field!(|r, z| r * 0.2 + 1.3 - z * z * 0.4),
+            p: crate::scalar_field!(|r, z| z * 0.5 + 1.0 - r * z * 0.3),
+            tau: crate::scalar_field!(|r, z| -r * 0.1 + 0.4 + z * r * 0.25),
+        };
+        let mut agreed = 0;
+        for g in ["0.0:1.2:7,0.05:0.5:5", "0.5:1.2:7,0.05:0.5:5"] {
+            let grid = crate::model::points::parse_grid(g).unwrap();
+            for tol in [1e-10, 1e-20] {
+                let all =
+                    run_check(Geometry::Axisymmetric, &fol, &st, &grid.points(), tol).unwrap();
+                let streamed = summarise_grid(
+                    Geometry::Axisymmetric,
+                    &fol,
+                    &st,
+                    &grid,
+                    tol,
+                    &mut |_, _| {},
+                )
+                .unwrap();
+                assert_eq!(all.summary, streamed, "{g}, tol {tol}");
+                agreed += usize::from(streamed.agree);
+            }
+        }
+        // Off the axis at tol 1e-10 the check agrees; on it, or at 1e-20, it does not.
+        assert_eq!(agreed, 1);
+        let empty = summarise(&[], 1e-10);
+        assert!(!empty.agree && !empty.merge(&summarise(&[], 1e-10)).agree);
+    }
 
     #[test]
     fn a_nan_divergence_is_a_disagreement_not_agreement() {

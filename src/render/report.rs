@@ -21,7 +21,11 @@ const E: [&str; 3] = ["e1", "e2", "e3"];
 
 /// The verdict line of a check.
 pub fn verdict(report: &CheckReport) -> String {
-    let s = &report.summary;
+    summary_verdict(&report.summary)
+}
+
+/// The verdict line of a check's summary (also of a streamed one).
+pub fn summary_verdict(s: &crate::kernel::check::CheckSummary) -> String {
     let defined = s.points - s.undefined;
     if s.agree {
         format!(
@@ -37,7 +41,7 @@ pub fn verdict(report: &CheckReport) -> String {
         )
     } else if s.ill_conditioned > 0 {
         format!(
-            "verdict: ILL-CONDITIONED - at {} of {} point(s) the summed terms cancel so much ({:.1} digits lost, e.g. the 1/r terms near the axis) that the comparison cannot resolve tol {:.0e}; the well-conditioned components agree to {:.1e}",
+            "verdict: ILL-CONDITIONED - at {} of {} point(s) the summed terms cancel so much ({:.1} digits lost, e.g. the 1/r terms near the axis) that the comparison cannot resolve tol {:.0e}; every well-conditioned point agrees within tol (largest disagreement anywhere {:.1e})",
             s.ill_conditioned, s.points, s.max_digits_lost, s.tol, s.max_rel_disagreement
         )
     } else if defined == 0 {
