@@ -380,6 +380,11 @@ fn table_commands_write_csv_that_numpy_reads() {
         (vec!["unger", "--sweep", "0.6:0.8:5"], 9usize, 5usize),
         (vec!["tension", "--alpha", "0.3,0.5"], 8, 2),
         (vec!["family-scan", "--alpha", "0,0.4"], 8, 2),
+        (
+            vec!["check", "--omega", OMEGA, "--grid", "0.5:1:3,0.1:0.3:2"],
+            20,
+            6,
+        ),
     ] {
         let f = dir.join(format!("{}.csv", args[0]));
         let mut a = args.clone();

@@ -263,6 +263,9 @@ pub struct CheckArgs {
     /// Relative tolerance of the agreement.
     #[arg(long, value_name = "REL", default_value = DEFAULT_TOL_TEXT, allow_hyphen_values = true)]
     pub tol: f64,
+    /// Also write the per-point table as CSV to FILE (with `#` lines saying what produced it).
+    #[arg(long, value_name = "FILE", conflicts_with = "summary")]
+    pub csv: Option<PathBuf>,
     /// Only the summary and verdict over a --grid, streamed line by line in constant memory
     /// (no per-point output; up to 1e10 points).
     #[arg(long, requires = "grid", conflicts_with_all = ["at", "points"])]

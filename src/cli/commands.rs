@@ -90,7 +90,14 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         sc.notes.iter().for_each(|n| crate::cli::note(n));
         return Ok(status(s.agree));
     }
+    if let Some(path) = &a.csv {
+        shearfree::render::output::check_writable(path)?;
+    }
     let report = run_check(g, &sc.foliation, &stress, &sc.points, a.tol)?;
+    if let Some(path) = &a.csv {
+        let csv = crate::cli::with_provenance(shearfree::render::csv::check_csv(&report));
+        write_atomic(path, csv.as_bytes())?;
+    }
     let bars = error_bars(&sc, None);
     if a.json {
         let mut v = serde_json::to_value(&report).map_err(|e| Error::Invalid(e.to_string()))?;

@@ -224,3 +224,47 @@ pub fn unger_sweep_csv(rows: &[(f64, Option<crate::studies::dome::Selection>)]) 
     }
     out
 }
+
+/// The check per point: the frame's angle and curvatures, the three
+/// divergences (eq. (18), moving frame, Cartesian; components along e1, e2,
+/// e3), the disagreement and the digits lost; undefined points have empty
+/// cells and their reason in the last column.
+pub fn check_csv(report: &crate::kernel::check::CheckReport) -> String {
+    let [h, z] = report.geometry.coordinate_names();
+    let mut out = format!(
+        "{h},{z},status,theta,kappa1,kappa3,eq18_1,eq18_2,eq18_3,frame_1,frame_2,frame_3,cartesian_1,cartesian_2,cartesian_3,abs_disagreement,rel_disagreement,max_digits_lost,ill_conditioned,reason\n"
+    );
+    for p in &report.points {
+        match &p.outcome {
+            Outcome::Ok(v) => {
+                let _ = write!(
+                    out,
+                    "{:e},{:e},ok,{:e},{:e},{:e}",
+                    p.coords[0], p.coords[1], v.theta, v.kappa1, v.kappa3
+                );
+                for d in [v.div_closed_form, v.div_frame, v.div_cartesian] {
+                    for x in d {
+                        let _ = write!(out, ",{x:e}");
+                    }
+                }
+                let lost = v.digits_lost.iter().cloned().fold(0.0f64, f64::max);
+                let _ = writeln!(
+                    out,
+                    ",{:e},{:e},{lost:e},{},",
+                    v.abs_disagreement, v.rel_disagreement, v.ill_conditioned
+                );
+            }
+            Outcome::Undefined { reason, .. } => {
+                let _ = writeln!(
+                    out,
+                    "{:e},{:e},undefined{}\"{}\"",
+                    p.coords[0],
+                    p.coords[1],
+                    ",".repeat(17),
+                    reason.replace('"', "'")
+                );
+            }
+        }
+    }
+    out
+}
