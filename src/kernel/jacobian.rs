@@ -56,8 +56,8 @@
 use crate::ad::DualF64;
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::batch::{same_length, BLOCK};
-use crate::kernel::divergence::eq18;
 use crate::kernel::frame::ShearFreeFrame;
+use crate::kernel::residual::balance_from_jets;
 use crate::model::constitutive::BodyForce;
 use crate::model::geometry::Geometry;
 use crate::model::parametric::{ParametricFoliation, ParametricStress, MAX_FREE};
@@ -101,10 +101,6 @@ where
             what: "theta or its gradient",
         });
     }
-    let (s, c) = theta.sin_cos();
-    let d1 = |g: [T; 2]| s * g[0] + c * g[1];
-    let d3 = |g: [T; 2]| -c * g[0] + s * g[1];
-    let kappa = [d1(gt), d3(gt)];
     // The stress as a first-order dual in (h, z) over T.
     type J<T> = DualSVec<T, 2>;
     let hd = J::<T>::from_re(T::from(h)).derivative(0);
@@ -123,16 +119,15 @@ where
         [g[0], g[1]]
     };
     let value = [st[0].re, st[1].re, st[2].re];
-    let div = eq18(
+    let (_, residual) = balance_from_jets(
         geometry,
         h,
-        (s, c),
-        kappa,
+        theta,
+        gt,
         value,
-        [d1(grad(st[0])), d3(grad(st[2])), d3(grad(st[1]))],
+        [grad(st[0]), grad(st[1]), grad(st[2])],
+        body,
     );
-    let f = body.along_frame_sc(s, c);
-    let residual = [div[0] - f[0], div[1] - f[1], div[2] - f[2]];
     if !residual.iter().all(|v| v.re().is_finite()) {
         return Err(Undefined::NonFinite {
             what: "the stress or its gradient",

@@ -124,23 +124,17 @@ pub fn residual_with<F: Foliation, S: StressModel>(
             what: "theta or its gradient",
         });
     }
-    let (s, c) = theta.re.sin_cos();
-    let d1 = |g: [f64; 2]| s * g[0] + c * g[1];
-    let d3 = |g: [f64; 2]| -c * g[0] + s * g[1];
-    let (kappa1, kappa3) = (d1(gt), d3(gt));
     let st = stress.components(hd, zd, theta);
     let value = [st[0].re, st[1].re, st[2].re];
-    let (gpp, gp, gtau) = (grad2(st[0]), grad2(st[1]), grad2(st[2]));
-    let div = eq18(
+    let ([kappa1, kappa3], residual) = balance_from_jets(
         geometry,
         h,
-        (s, c),
-        [kappa1, kappa3],
+        theta.re,
+        gt,
         value,
-        [d1(gpp), d3(gtau), d3(gp)],
+        [grad2(st[0]), grad2(st[1]), grad2(st[2])],
+        body,
     );
-    let f = body.along_frame_sc(s, c);
-    let residual = [div[0] - f[0], div[1] - f[1], div[2] - f[2]];
     if !residual.iter().all(|v| v.is_finite()) {
         return Err(Undefined::NonFinite {
             what: "the stress or its gradient",
@@ -226,6 +220,36 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
         progress((i + 1) * grid.b.n, total);
     }
     acc.finish()
+}
+
+/// [kappa1, kappa3] and R = div(sigma) - F by eq. (18) from theta, its
+/// gradient (d_h, d_z) and the SFS stress [P', P, tau] with its gradients,
+/// in any number type (f64, or a dual over parameters): the one assembly of
+/// the balance that [`residual_with`] and the parameter Jacobian share.
+#[inline]
+pub(crate) fn balance_from_jets<T: crate::ad::DualF64>(
+    geometry: Geometry,
+    h: f64,
+    theta: T,
+    gt: [T; 2],
+    value: [T; 3],
+    grad: [[T; 2]; 3],
+    body: BodyForce,
+) -> ([T; 2], [T; 3]) {
+    let (s, c) = theta.sin_cos();
+    let d1 = |g: [T; 2]| s * g[0] + c * g[1];
+    let d3 = |g: [T; 2]| -c * g[0] + s * g[1];
+    let kappa = [d1(gt), d3(gt)];
+    let div = eq18(
+        geometry,
+        h,
+        (s, c),
+        kappa,
+        value,
+        [d1(grad[0]), d3(grad[2]), d3(grad[1])],
+    );
+    let f = body.along_frame_sc(s, c);
+    (kappa, [div[0] - f[0], div[1] - f[1], div[2] - f[2]])
 }
 
 /// Residuals at every point, with a summary.

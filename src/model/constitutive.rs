@@ -67,6 +67,12 @@ pub fn validate_scene_numbers(geometry: Geometry, height: f64, body: BodyForce) 
         height > 0.0,
         "must be a finite positive number: the free surface z = H lies above the bottom z = 0",
     )?;
+    validate_body(geometry, body)
+}
+
+/// The body-force part of [`validate_scene_numbers`] (for stress models
+/// without a filling height).
+pub fn validate_body(geometry: Geometry, body: BodyForce) -> Result<()> {
     ensure(
         "rho_g",
         body.rho_g,

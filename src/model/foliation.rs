@@ -42,7 +42,7 @@ pub trait Foliation {
 /// grad omega = (g_h, g_z): checked and rescaled by a power of two (exact),
 /// so that the angle's derivatives, which involve |grad omega|^2, neither
 /// underflow nor overflow. Returns the scale factor k.
-pub(crate) fn gradient_scale(gh: f64, gz: f64) -> Result<f64, Undefined> {
+fn gradient_scale(gh: f64, gz: f64) -> Result<f64, Undefined> {
     let scale = gh.abs().max(gz.abs());
     if !scale.is_finite() || gh.is_nan() || gz.is_nan() {
         return Err(Undefined::NonFinite { what: "grad omega" });
@@ -130,27 +130,37 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         // d theta = (x dy - y dx)/(x^2 + y^2).
         let hh = Dual2SVec64::<2>::from_re(h).derivative(0);
         let zz = Dual2SVec64::<2>::from_re(z).derivative(1);
-        let w = self.0.value(hh, zz);
-        if !w.re.is_finite() {
-            return Err(Undefined::NonFinite { what: "omega" });
-        }
-        let g = w.v1.unwrap_generic(U1, Const::<2>);
-        let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
-        if g[0] == 0.0 && g[1] == 0.0 && hess.iter().all(|x| *x == 0.0) {
-            // Value-only: a flat omega, or a saturating one (erfc, erf, tanh
-            // in their tails) whose derivatives underflowed to exactly 0.
-            return Err(Undefined::FlatOrUnderflow { value: w.re });
-        }
-        let k = gradient_scale(g[0], g[1])?;
-        let (theta, [t_h, t_z]) = level_set_angle(
-            [g[0] * k, g[1] * k],
-            [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
-        );
+        let (theta, [t_h, t_z]) = angle_of_omega_jet(&self.0.value(hh, zz))?;
         Ok(Jet2::new(
             theta,
             Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
         ))
     }
+}
+
+/// theta and its gradient from omega as a second-order dual in (h, z) over
+/// any number type T (f64, or a parameter dual): the checks of a level set
+/// (omega finite; not flat or underflowed; grad omega usable, rescaled by a
+/// power of two) and then [`level_set_angle`].
+#[inline]
+pub(crate) fn angle_of_omega_jet<T: DualF64>(
+    w: &num_dual::Dual2Vec<T, Const<2>>,
+) -> Result<(T, [T; 2]), Undefined> {
+    if !w.re.re().is_finite() {
+        return Err(Undefined::NonFinite { what: "omega" });
+    }
+    let g = w.v1.unwrap_generic(U1, Const::<2>);
+    let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
+    if g[0].re() == 0.0 && g[1].re() == 0.0 && hess.iter().all(|x| x.re() == 0.0) {
+        // Value-only: a flat omega, or a saturating one (erfc, erf, tanh
+        // in their tails) whose derivatives underflowed to exactly 0.
+        return Err(Undefined::FlatOrUnderflow { value: w.re.re() });
+    }
+    let k = gradient_scale(g[0].re(), g[1].re())?;
+    Ok(level_set_angle(
+        [g[0] * k, g[1] * k],
+        [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
+    ))
 }
 
 /// theta = atan2(d_z omega, -d_h omega) and its gradient (d_h theta,

@@ -22,7 +22,7 @@ use crate::error::Undefined;
 use crate::expr::Expr;
 use crate::model::constitutive::BodyForce;
 use crate::model::field::ScalarField;
-use crate::model::foliation::{level_set_angle, turn, CurveFamily, Foliation, Oriented};
+use crate::model::foliation::{turn, CurveFamily, Foliation, Oriented};
 use crate::model::stress::StressFields;
 use nalgebra::{Const, U1};
 use num_dual::{Dual, Dual2Vec, DualNum, DualSVec};
@@ -129,21 +129,7 @@ impl<F: ParametricField> ParametricFoliation for ParamLevelSet<F> {
         let hh = J::<T>::from_re(T::from(h)).derivative(0);
         let zz = J::<T>::from_re(T::from(z)).derivative(1);
         let p = lift(params, J::<T>::from_re);
-        let w = self.0.value(hh, zz, &p[..params.len()]);
-        if !w.re.re().is_finite() {
-            return Err(Undefined::NonFinite { what: "omega" });
-        }
-        let g = w.v1.unwrap_generic(U1, Const::<2>);
-        let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
-        if g.iter().chain(hess.iter()).all(|x| x.re() == 0.0) {
-            return Err(Undefined::FlatOrUnderflow { value: w.re.re() });
-        }
-        let k = crate::model::foliation::gradient_scale(g[0].re(), g[1].re())?;
-        let (theta, grad) = level_set_angle(
-            [g[0] * k, g[1] * k],
-            [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
-        );
-        Ok((theta, grad))
+        crate::model::foliation::angle_of_omega_jet(&self.0.value(hh, zz, &p[..params.len()]))
     }
 }
 
@@ -679,11 +665,14 @@ impl ParametricScene {
             }
             _ => fol,
         };
-        let height_given = match stress {
-            StressInput::Law { height, .. } => height,
-            StressInput::Fields { .. } => 1.0,
-        };
-        crate::model::constitutive::validate_scene_numbers(geometry, height_given, body)?;
+        match stress {
+            StressInput::Law { height, .. } => {
+                crate::model::constitutive::validate_scene_numbers(geometry, height, body)?
+            }
+            StressInput::Fields { .. } => {
+                crate::model::constitutive::validate_body(geometry, body)?
+            }
+        }
         let stress = match stress {
             StressInput::Law { law, height } => {
                 let pressure = if law.pressure.trim() == "hydrostatic" {

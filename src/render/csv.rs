@@ -193,18 +193,13 @@ pub fn tension_csv(results: &[crate::studies::tension::TensionResult]) -> String
 /// An Unger sweep, one row per filling height: the selected branch and
 /// every branch that exists (empty cells where it does not).
 pub fn unger_sweep_csv(rows: &[(f64, Option<crate::studies::dome::Selection>)]) -> String {
-    use crate::studies::dome::Branch;
     let mut out = String::from(
         "height,branch,rc,fenistein_rc,apex_height,contact_height,open_torque,dome_torque,wall_torque\n",
     );
     for (h, s) in rows {
         match s {
             Some(s) => {
-                let branch = match s.branch {
-                    Branch::Open => "open",
-                    Branch::Dome => "dome",
-                    Branch::InnerWall => "inner_wall",
-                };
+                let branch = s.branch.name();
                 let _ = writeln!(
                     out,
                     "{h:e},{branch},{},{:e},{},{},{},{},{}",

@@ -198,6 +198,15 @@ pub enum Branch {
 }
 
 impl Branch {
+    /// The branch's name as JSON and CSV write it: `open`, `dome`, `inner_wall`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Branch::Open => "open",
+            Branch::Dome => "dome",
+            Branch::InnerWall => "inner_wall",
+        }
+    }
+
     /// Where the shear surface ends, in words.
     pub fn ends_on(self) -> &'static str {
         match self {
