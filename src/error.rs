@@ -101,6 +101,41 @@ pub enum Undefined {
     },
 }
 
+impl Undefined {
+    /// Every kind of reason with its [`Undefined::code`], in code order:
+    /// the names are those of the JSON reports (`"kind"`).
+    pub const KINDS: [(u8, &'static str); 10] = [
+        (1, "on_axis"),
+        (2, "degenerate_gradient"),
+        (3, "flat_or_underflow"),
+        (4, "gradient_underflow"),
+        (5, "label_not_found"),
+        (6, "not_positive"),
+        (7, "outside_data"),
+        (8, "near_data_edge"),
+        (9, "below_noise"),
+        (10, "non_finite"),
+    ];
+
+    /// A small, stable integer for the kind of reason, for outputs that
+    /// are arrays of numbers (the Python bindings' `status`): 0 is left
+    /// for a defined point; [`Undefined::KINDS`] names each code.
+    pub fn code(&self) -> u8 {
+        match self {
+            Undefined::OnAxis { .. } => 1,
+            Undefined::DegenerateGradient => 2,
+            Undefined::FlatOrUnderflow { .. } => 3,
+            Undefined::GradientUnderflow { .. } => 4,
+            Undefined::LabelNotFound { .. } => 5,
+            Undefined::NotPositive { .. } => 6,
+            Undefined::OutsideData { .. } => 7,
+            Undefined::NearDataEdge { .. } => 8,
+            Undefined::BelowNoise { .. } => 9,
+            Undefined::NonFinite { .. } => 10,
+        }
+    }
+}
+
 /// Errors the library reports for bad input (nothing evaluated).
 ///
 /// A library error names the *quantity* that is wrong (`mu`, `height`,
@@ -225,6 +260,50 @@ pub type Result<T, E = Error> = std::result::Result<T, E>;
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[cfg(feature = "serde")]
+    #[test]
+    fn codes_name_the_kinds_of_the_json_reports() {
+        let all = [
+            Undefined::OnAxis { r: 0.0 },
+            Undefined::DegenerateGradient,
+            Undefined::FlatOrUnderflow { value: 0.0 },
+            Undefined::GradientUnderflow { magnitude: 0.0 },
+            Undefined::LabelNotFound {
+                why: "x",
+                near: 0.0,
+            },
+            Undefined::NotPositive {
+                what: "mu",
+                value: -1.0,
+            },
+            Undefined::OutsideData {
+                h: 0.0,
+                z: 0.0,
+                h0: 0.0,
+                h1: 0.0,
+                z0: 0.0,
+                z1: 0.0,
+            },
+            Undefined::NearDataEdge {
+                h: 0.0,
+                z: 0.0,
+                margin_h: 0.0,
+                margin_z: 0.0,
+            },
+            Undefined::BelowNoise {
+                gradient: 0.0,
+                std: 0.0,
+                gate: 3.0,
+            },
+            Undefined::NonFinite { what: "x" },
+        ];
+        for (u, (code, name)) in all.iter().zip(Undefined::KINDS) {
+            assert_eq!(u.code(), code);
+            let v = serde_json::to_value(u).unwrap();
+            assert_eq!(v["kind"], name, "{u:?}");
+        }
+    }
 
     #[test]
     fn context_keeps_the_quantity_and_prefixes_the_message() {

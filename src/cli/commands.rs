@@ -489,8 +489,12 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
         "open" => unger::solve(h, a.rs, &opt).map(|s| (json!(s), report::unger_text(&s))),
         "dome" => shearfree::studies::dome::solve(h, a.rs, &opt)
             .map(|d| (json!(d), report::dome_text(&d))),
-        _ => shearfree::studies::dome::select_in(h, unger_cell(&a), &opt)
-            .map(|s| (selection_json(&s), report::selection_text(&s))),
+        _ => shearfree::studies::dome::select_in(h, unger_cell(&a), &opt).map(|s| {
+            (
+                shearfree::render::json::selection_json(&s),
+                report::selection_text(&s),
+            )
+        }),
     };
     match result {
         Ok((mut v, text)) => {
@@ -563,7 +567,7 @@ fn unger_sweep_branches(
             .iter()
             .map(|(h, s)| match s {
                 Some(s) => {
-                    let mut v = selection_json(s);
+                    let mut v = shearfree::render::json::selection_json(s);
                     v.as_object_mut().map(|o| o.remove("curve"));
                     v["open_torque"] = json!(s.open.as_ref().map(|o| o.torque));
                     v["dome_torque"] = json!(s.dome.as_ref().map(|d| d.torque));
@@ -647,64 +651,6 @@ fn unger_input(e: unger::UngerError) -> Error {
             source: Box::new(other),
         },
     }
-}
-
-/// The JSON of a branch selection: the selected branch's torque and curve,
-/// the open band's fields where it exists, the dome's apex, the alternatives.
-fn selection_json(s: &shearfree::studies::dome::Selection) -> serde_json::Value {
-    use shearfree::studies::dome::Branch;
-    let mut v = json!({
-        "height": s.height,
-        "rs": s.rs,
-        "branch": s.branch,
-        "torque": s.torque(),
-    });
-    if let Some(o) = &s.open {
-        v["rc"] = json!(o.rc);
-        v["slope_at_bottom"] = json!(o.slope_at_bottom);
-        v["fenistein_rc"] = json!(o.fenistein_rc);
-        v["other_roots"] = json!(o.other_roots);
-    }
-    if let Some(d) = &s.dome {
-        v["apex_height"] = json!(d.apex_height);
-    }
-    let mut alternatives = Vec::new();
-    match s.branch {
-        Branch::Open => {
-            v["curve"] = json!(s.open.as_ref().map(|o| &o.curve));
-            if let Some(d) = &s.dome {
-                alternatives.push(
-                    json!({"branch": "dome", "torque": d.torque, "apex_height": d.apex_height}),
-                );
-            }
-        }
-        Branch::Dome => {
-            v["curve"] = json!(s.dome.as_ref().map(|d| &d.curve));
-        }
-        Branch::InnerWall => {
-            v["curve"] = json!(s.wall.as_ref().map(|w| &w.curve));
-        }
-    }
-    if let (Some(d), true) = (&s.dome, s.branch != Branch::Dome) {
-        alternatives
-            .push(json!({"branch": "dome", "torque": d.torque, "apex_height": d.apex_height}));
-    }
-    if s.branch != Branch::Open {
-        if let Some(o) = &s.open {
-            alternatives.push(json!({"branch": "open", "torque": o.torque, "rc": o.rc}));
-        }
-    }
-    if let Some(w) = &s.wall {
-        v["contact_height"] = json!(w.contact_height);
-        v["wall_torque"] = json!(w.wall_torque);
-        if s.branch != Branch::InnerWall {
-            alternatives.push(json!({"branch": "inner_wall", "torque": w.torque, "contact_height": w.contact_height}));
-        }
-    }
-    v["ends_on"] = json!(s.branch.ends_on());
-    v["cell"] = json!(s.cell);
-    v["alternatives"] = json!(alternatives);
-    v
 }
 
 pub fn family_scan_cmd(a: FamilyScanArgs) -> Result<ExitCode, Error> {
@@ -953,46 +899,6 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The JSON of one balance fit: the report with the parameters keyed by name.
-fn balance_json(
-    r: &shearfree::studies::balance::BalanceReport,
-    sc: &shearfree::model::parametric::ParametricScene,
-) -> Result<serde_json::Value, Error> {
-    let mut v = serde_json::to_value(r).map_err(|e| Error::Invalid(e.to_string()))?;
-    let mut params = serde_json::Map::new();
-    for (p, f) in r.parameters.iter().zip(&sc.free) {
-        params.insert(
-            p.name.clone(),
-            json!({
-                "value": p.value,
-                "std": p.std,
-                "start": p.start,
-                "lower": f.lower.is_finite().then_some(f.lower),
-                "upper": f.upper.is_finite().then_some(f.upper),
-                "at_bound": p.at_bound,
-                "value_at_stop": p.value_at_stop,
-            }),
-        );
-    }
-    v["parameter_order"] = json!(r.parameters.iter().map(|p| &p.name).collect::<Vec<_>>());
-    v["parameters"] = serde_json::Value::Object(params);
-    v["undetermined"] = json!(r
-        .undetermined
-        .iter()
-        .map(|u| json!({
-            "combination": u.combination.iter().map(|(n, c)| json!({"parameter": n, "coefficient": c})).collect::<Vec<_>>(),
-            "relative_singular_value": u.relative_singular_value,
-        }))
-        .collect::<Vec<_>>());
-    v["geometry"] = json!(sc.geometry.to_string());
-    v["orientation"] = json!({
-        "reversed": sc.orientation.flip,
-        "defined_at_start": sc.orientation.defined,
-        "backwards_after": sc.orientation.backwards_after,
-    });
-    Ok(v)
-}
-
 pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
     use shearfree::studies::balance::{
         balance, comparable, point_residuals, rank, BalanceOptions, ResidualScale,
@@ -1067,7 +973,7 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
             write_atomic(path, csv.as_bytes())?;
         }
         if a.json {
-            let mut v = balance_json(&r, &sc)?;
+            let mut v = shearfree::render::json::balance_json(&r, &sc)?;
             crate::cli::stamp(&mut v);
             outln!("{}", to_json(&v)?);
         } else {
@@ -1111,7 +1017,7 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
             &points,
             &options,
         )?;
-        let mut j = balance_json(&r, &sc)?;
+        let mut j = shearfree::render::json::balance_json(&r, &sc)?;
         j["name"] = json!(name);
         j["mu"] = json!(formula);
         jsons.push(j);

@@ -4,6 +4,8 @@
 //! never computes physics itself.
 
 pub mod csv;
+#[cfg(feature = "serde")]
+pub mod json;
 pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;

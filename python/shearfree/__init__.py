@@ -1,0 +1,534 @@
+"""shearfree: shear-free sheets of slow, dense granular flow, from numpy.
+
+Python bindings of the Rust library shearfree (Depken, van Hecke and van
+Saarloos, "Continuum approach to wide shear zones in quasi-static granular
+matter", Phys. Rev. E 73, 031302 (2006)). Equations are named by their
+labels in the reference (``eq:euler`` is eq. (18)).
+
+Every function takes the scene coordinates as numpy arrays (or anything
+``numpy.asarray`` takes) that broadcast against each other: ``r`` and ``z``
+in the axisymmetric scene (``geometry="axisymmetric"``, the default), ``x``
+and ``z`` in the planar one, both passed as ``r, z``. The results are
+C-ordered float64 arrays of the broadcast shape, with the vector and tensor
+axes last (``e1`` has shape ``(..., 3)``, ``connection`` ``(..., 3, 3, 3)``).
+
+The sheets (the foliation) are given by exactly one of
+
+* ``omega=``: a level function of the coordinates (a formula, e.g.
+  ``"0.5*erfc((r - 1 + z^2)/0.1)"``),
+* ``theta=``: the sheet angle field (angle of e1 with the z axis),
+* ``family=``: a curve family h(z; A) in ``z`` and the label ``label``,
+* ``data=``: a :class:`SampledFoliation` returned by :func:`fit`.
+
+Formulas are the command line's expression language (``+ - * / ^``,
+``sqrt exp ln log sin cos tan atan atan2 erf erfc tanh abs min max pi``);
+names other than the coordinates get values from ``params``.
+
+Conventions (docs/theory.md, conventions.md of the repository): e3 is
+grad(omega)/|grad(omega)| oriented so that cos(theta) > 0 at most points
+(``orientation="auto"``, the reference's convention: omega decreasing
+outward); ``orientation="as-given"`` keeps e3 along grad(omega).
+``connection[..., a, b, c] = e_c . (grad_{e_a} e_b)`` with 0-based indices
+for e1, e2, e3. Angles are in radians.
+
+A point where the frame is undefined (on the axis, grad omega = 0, outside
+the data, ...) is not an error: its ``status`` is non-zero (see
+:data:`STATUS`), its values are NaN, and ``reason`` maps its index to the
+reason in words. Bad input (a formula that does not parse, an unknown
+name, arrays that do not broadcast, a bad keyword value) raises
+``ValueError`` with the command line's message.
+"""
+
+from __future__ import annotations
+
+import json as _json
+import math as _math
+import warnings as _warnings
+from typing import Any, Dict, Mapping, Optional, Tuple
+
+import numpy as _np
+
+from . import _native
+from ._native import SampledFoliation
+
+__all__ = [
+    "SampledFoliation",
+    "STATUS",
+    "StudyFailed",
+    "balance",
+    "check",
+    "fit",
+    "frame",
+    "residual",
+    "to_xarray",
+    "unger",
+]
+
+__version__ = _native.library_version()
+
+#: The codes of ``status``: 0 for a defined point, the others name why the
+#: frame is undefined there (the ``kind`` of the command line's JSON).
+STATUS: Dict[int, str] = dict(_native.status_codes())
+
+
+class StudyFailed(RuntimeError):
+    """A study found no solution for valid input (e.g. no Unger band reaches
+    the free surface); the message says why. The command line exits 1 for
+    these."""
+
+
+_KINDS = ("omega", "theta", "family")
+
+
+def _coordinates(r: Any, z: Any) -> Tuple[Tuple[int, ...], _np.ndarray, _np.ndarray]:
+    try:
+        a = _np.asarray(r, dtype=_np.float64)
+        b = _np.asarray(z, dtype=_np.float64)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"the coordinates must be arrays of numbers: {e}") from None
+    try:
+        a, b = _np.broadcast_arrays(a, b)
+    except ValueError:
+        raise ValueError(
+            f"the coordinate arrays do not broadcast: shapes {a.shape} and {b.shape}"
+        ) from None
+    shape = a.shape
+    return shape, _np.ascontiguousarray(a).reshape(-1), _np.ascontiguousarray(b).reshape(-1)
+
+
+def _foliation(omega, theta, family, data) -> Tuple[str, str, Optional[SampledFoliation]]:
+    given = [(k, v) for k, v in zip(_KINDS, (omega, theta, family)) if v is not None]
+    n = len(given) + (data is not None)
+    if n != 1:
+        raise ValueError(
+            "give exactly one of omega=, theta=, family=, data= "
+            f"({n} given)"
+        )
+    if data is not None:
+        if not isinstance(data, SampledFoliation):
+            raise ValueError(
+                "argument `data`: expected a SampledFoliation from shearfree.fit, "
+                f"got {type(data).__name__}"
+            )
+        return "omega", "", data
+    kind, source = given[0]
+    if not isinstance(source, str):
+        raise ValueError(f"argument `{kind}`: expected a formula (str), got {type(source).__name__}")
+    return kind, source, None
+
+
+def _params(params: Optional[Mapping[str, float]], implied: Mapping[str, float] = {}) -> Dict[str, float]:
+    out: Dict[str, float] = {}
+    for k, v in (params or {}).items():
+        if not isinstance(k, str):
+            raise ValueError(f"argument `params`: names must be str, got {k!r}")
+        try:
+            x = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"argument `params`: `{k}` = {v!r} is not a number") from None
+        if not _math.isfinite(x):
+            raise ValueError(f"argument `params`: `{k}` = {x} is not finite")
+        out[k] = x
+    for k, v in implied.items():
+        if k in out and out[k] != v:
+            raise ValueError(
+                f"`{k}` is given twice, params={{'{k}': {out[k]}}} and the keyword value {v}; give it once"
+            )
+        out[k] = v
+    return out
+
+
+def _angle(incline: Any) -> float:
+    if isinstance(incline, str):
+        t = incline.strip()
+        scale = 1.0
+        if t.endswith("deg"):
+            t, scale = t[:-3], _math.pi / 180.0
+        elif t.endswith("rad"):
+            t = t[:-3]
+        try:
+            v = float(t) * scale
+        except ValueError:
+            raise ValueError(
+                f"argument `incline`: `{incline}` is not an angle: radians (0.3) or degrees ('30deg')"
+            ) from None
+    else:
+        v = float(incline)
+    if not _math.isfinite(v):
+        raise ValueError(f"argument `incline`: {v} is not finite")
+    return v
+
+
+_VECTORS = {
+    "e1", "e2", "e3", "R", "R_std", "div_closed_form", "div_frame", "div_cartesian",
+    "rel_by_component", "digits_lost",
+}
+
+
+def _shape_result(d: Dict[str, Any], shape: Tuple[int, ...]) -> Dict[str, Any]:
+    """Reshape the flat arrays of the native call to the broadcast shape."""
+    out: Dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, _np.ndarray):
+            if k == "connection":
+                tail: Tuple[int, ...] = (3, 3, 3)
+            elif k in _VECTORS:
+                tail = (3,)
+            else:
+                tail = ()
+            out[k] = v.reshape(shape + tail)
+        elif k == "reasons":
+            if len(shape) == 1:
+                out["reason"] = {int(i): why for i, why in v}
+            else:
+                out["reason"] = {
+                    tuple(int(j) for j in _np.unravel_index(i, shape)): why for i, why in v
+                }
+        else:
+            out[k] = v
+    if "status" in out:
+        out["status"] = out["status"].astype(_np.int8, copy=False)
+    return out
+
+
+def _note_orientation(d: Dict[str, Any]) -> None:
+    o = d.get("orientation", {})
+    if o.get("flipped"):
+        _warnings.warn(
+            "cos(theta) < -1/2 at most points as given (omega increasing outward): e1 and e3 "
+            "are reversed (theta + pi, the frame of -omega) so that theta follows the "
+            "reference's convention; orientation='as-given' keeps them",
+            stacklevel=3,
+        )
+
+
+def frame(
+    r: Any,
+    z: Any,
+    *,
+    omega: Optional[str] = None,
+    theta: Optional[str] = None,
+    family: Optional[str] = None,
+    label: str = "A",
+    data: Optional[SampledFoliation] = None,
+    geometry: str = "axisymmetric",
+    params: Optional[Mapping[str, float]] = None,
+    orientation: str = "auto",
+) -> Dict[str, Any]:
+    """The shear-free-sheet frame at the points (r, z).
+
+    Returns a dict of arrays of the broadcast shape S of ``r`` and ``z``:
+    ``theta``, ``kappa1`` (d theta/dx^1, the curvature of the sheets'
+    traces), ``kappa3`` (d theta/dx^3); ``e1``, ``e2``, ``e3`` of shape
+    S + (3,) in the local basis (e_r, e_phi, e_z) (planar: e_x, e_y, e_z);
+    ``connection`` of shape S + (3, 3, 3), ``connection[..., a, b, c] =
+    e_c . (grad_{e_a} e_b)``; ``status`` (int8, 0 = defined, see
+    :data:`STATUS`); ``reason`` (index -> reason, for undefined points
+    only); ``orientation`` (whether e1, e3 were reversed). With ``data=``,
+    also ``theta_std``, ``kappa1_std``, ``kappa3_std`` (delta method through
+    the fit's posterior covariance).
+    """
+    shape, h, zz = _coordinates(r, z)
+    kind, source, fol = _foliation(omega, theta, family, data)
+    d = _native.frame(h, zz, geometry, kind, source, label, fol, _params(params), orientation)
+    _note_orientation(d)
+    return _shape_result(d, shape)
+
+
+def residual(
+    r: Any,
+    z: Any,
+    *,
+    omega: Optional[str] = None,
+    theta: Optional[str] = None,
+    family: Optional[str] = None,
+    label: str = "A",
+    data: Optional[SampledFoliation] = None,
+    geometry: str = "axisymmetric",
+    params: Optional[Mapping[str, float]] = None,
+    orientation: str = "auto",
+    mu: str = "0.4",
+    nu: str = "1",
+    pressure: str = "hydrostatic",
+    height: float = 0.6,
+    rho_g: float = 1.0,
+    incline: Any = 0.0,
+) -> Dict[str, Any]:
+    """The force residual R = div(sigma) - F along (e1, e2, e3) (eq. (18))
+    for the constitutive law tau = mu(theta) P, P' = nu(theta) P.
+
+    ``mu`` and ``nu`` are formulas in ``theta`` (and the coordinates);
+    ``pressure`` is ``"hydrostatic"`` (P = rho_g cos(incline) (H - z)) or a
+    formula of the coordinates; ``height`` is the filling height H (free
+    surface at z = H); ``incline`` in radians, or a string such as
+    ``"30deg"``. Formulas may use ``H`` and ``rho_g`` by name.
+
+    Returns ``R`` (S + (3,)), ``norm`` (|R|), ``theta``, ``kappa1``,
+    ``kappa3``, the stress ``P_prime``, ``P``, ``tau``, ``status``,
+    ``reason``, ``orientation``; with ``data=`` also ``R_std`` (S + (3,)),
+    ``theta_std``, ``kappa1_std``, ``kappa3_std``.
+    """
+    shape, h, zz = _coordinates(r, z)
+    kind, source, fol = _foliation(omega, theta, family, data)
+    p = _params(params, {"H": float(height), "rho_g": float(rho_g)})
+    d = _native.residual(
+        h, zz, geometry, kind, source, label, fol, p, orientation,
+        str(mu), str(nu), str(pressure), float(height), float(rho_g), _angle(incline),
+    )
+    _note_orientation(d)
+    out = _shape_result(d, shape)
+    ok = out["status"] == 0
+    if _np.any(out["P"][ok] < 0):
+        _warnings.warn(
+            f"P < 0 at {int(_np.sum(out['P'][ok] < 0))} of {int(_np.sum(ok))} points (above the "
+            f"free surface z = H = {height}, or a pressure that goes negative): a cohesionless "
+            "material carries no tension there",
+            stacklevel=2,
+        )
+    return out
+
+
+def check(
+    r: Any,
+    z: Any,
+    *,
+    omega: Optional[str] = None,
+    theta: Optional[str] = None,
+    family: Optional[str] = None,
+    label: str = "A",
+    data: Optional[SampledFoliation] = None,
+    geometry: str = "axisymmetric",
+    params: Optional[Mapping[str, float]] = None,
+    orientation: str = "auto",
+    pp: Optional[str] = None,
+    p: Optional[str] = None,
+    tau: Optional[str] = None,
+    tol: float = 1e-10,
+) -> Dict[str, Any]:
+    """div(sigma) of the SFS stress three independent ways: eq. (18)
+    (``div_closed_form``), the moving-frame formula (``div_frame``) and the
+    3D Cartesian divergence of the embedded field (``div_cartesian``), each
+    S + (3,), with the stress sigma = P' e1e1 + P (e2e2 + e3e3) + tau (e2e3 +
+    e3e2) given by the formulas ``pp``, ``p``, ``tau`` of the coordinates
+    (defaults as the command line's).
+
+    The verdict has the command line's meaning: ``agree`` is True only when
+    at least one point was compared, no point is undefined or
+    ill-conditioned (cancellation leaves fewer digits than ``tol`` needs),
+    and at every point the three agree to ``tol`` in every component on the
+    scale of that component. ``verdict`` is the sentence, ``summary`` the
+    counts and maxima, ``digits_lost`` (S + (3,)) and ``ill_conditioned``
+    the per-point conditioning.
+    """
+    shape, h, zz = _coordinates(r, z)
+    kind, source, fol = _foliation(omega, theta, family, data)
+    d = _native.check(
+        h, zz, geometry, kind, source, label, fol, _params(params), orientation,
+        pp, p, tau, float(tol),
+    )
+    _note_orientation(d)
+    out = _shape_result(d, shape)
+    out["summary"] = _json.loads(out.pop("summary_json"))
+    return out
+
+
+def fit(
+    r: Any,
+    z: Any,
+    omega: Any,
+    *,
+    model: str = "spline",
+    smoothing: Optional[Tuple[float, float]] = None,
+    criterion: str = "gcv",
+    segments: Optional[Tuple[int, int]] = None,
+    noise_gate: float = 3.0,
+    geometry: str = "axisymmetric",
+    velocity: bool = False,
+) -> SampledFoliation:
+    """Fit a smooth level function to samples of omega on a full grid.
+
+    ``r``, ``z`` and ``omega`` broadcast against each other (e.g. ``r`` of
+    shape (n, 1), ``z`` of shape (1, m) and ``omega`` (n, m), or three flat
+    columns); every grid node must appear once. ``velocity=True`` takes
+    ``omega`` as the azimuthal velocity v_phi and divides it by r in the
+    axisymmetric scene (in the planar scene the velocity is used as it is).
+
+    ``model="spline"`` is a tensor-product P-spline (degree 5, third-order
+    difference penalty) whose derivatives AD takes exactly; the smoothing
+    (lambda_r, lambda_z) is chosen by ``criterion`` ("gcv" or "reml") unless
+    ``smoothing`` gives it. The fit is trusted only inside the data, two
+    spline segments from the edges, and where |grad omega| exceeds
+    ``noise_gate`` standard deviations of its noise; elsewhere the status
+    says why. Pass the result as ``data=`` to the other functions; they
+    return ``*_std`` arrays (the error bars of the noise).
+    """
+    if model != "spline":
+        raise ValueError(
+            f"argument `model`: `{model}`; the smoothing model that exists is \"spline\""
+        )
+    try:
+        a, b, w = _np.broadcast_arrays(
+            _np.asarray(r, dtype=_np.float64),
+            _np.asarray(z, dtype=_np.float64),
+            _np.asarray(omega, dtype=_np.float64),
+        )
+    except ValueError as e:
+        raise ValueError(f"r, z and omega do not broadcast: {e}") from None
+    w = _np.array(w, dtype=_np.float64)
+    if velocity and geometry == "axisymmetric":
+        with _np.errstate(divide="ignore", invalid="ignore"):
+            w = w / a
+    flat = [_np.ascontiguousarray(x).reshape(-1) for x in (a, b, w)]
+    return _native.fit(
+        flat[0], flat[1], flat[2], geometry,
+        None if smoothing is None else (float(smoothing[0]), float(smoothing[1])),
+        None if segments is None else (int(segments[0]), int(segments[1])),
+        criterion, float(noise_gate),
+    )
+
+
+def unger(
+    height: float,
+    rs: float = 1.0,
+    *,
+    branch: str = "auto",
+    inner_radius: Optional[float] = None,
+    outer_radius: Optional[float] = None,
+    tol: float = 1e-11,
+) -> Dict[str, Any]:
+    """Unger's torque-minimising centre curve of the split-bottom cell
+    (``eq:alpha``) at filling height ``height`` and slit radius ``rs``: the
+    dict of ``shearfree unger --json`` (``branch="auto"`` selects the branch
+    of least torque among the open band, the dome and, with
+    ``inner_radius``, the inner-wall branch; ``"open"`` and ``"dome"`` solve
+    one). Raises :class:`StudyFailed` when no such curve exists and
+    ``ValueError`` for bad input.
+    """
+    ok, text = _native.unger(
+        float(height), float(rs), branch,
+        None if inner_radius is None else float(inner_radius),
+        None if outer_radius is None else float(outer_radius),
+        float(tol),
+    )
+    if not ok:
+        raise StudyFailed(text)
+    return _json.loads(text)
+
+
+def balance(
+    r: Any,
+    z: Any,
+    *,
+    free: Mapping[str, float],
+    bounds: Optional[Mapping[str, Tuple[Optional[float], Optional[float]]]] = None,
+    omega: Optional[str] = None,
+    theta: Optional[str] = None,
+    family: Optional[str] = None,
+    label: str = "A",
+    data: Optional[SampledFoliation] = None,
+    geometry: str = "axisymmetric",
+    params: Optional[Mapping[str, float]] = None,
+    orientation: str = "auto",
+    mu: str = "0.4",
+    nu: str = "1",
+    pressure: str = "hydrostatic",
+    height: float = 0.6,
+    rho_g: float = 1.0,
+    incline: Any = 0.0,
+    pp: Optional[str] = None,
+    p: Optional[str] = None,
+    tau: Optional[str] = None,
+    weights: Tuple[float, float, float] = (1.0, 1.0, 1.0),
+    scale: str = "absolute",
+    tol: float = 1e-12,
+    max_evaluations: int = 400,
+) -> Dict[str, Any]:
+    """Fit the free parameters of the formulas so that the force residual
+    vanishes at the points, by Levenberg-Marquardt with AD Jacobians: the
+    dict of ``shearfree balance --json``.
+
+    ``free`` maps each free name (used by any formula) to its start;
+    ``bounds`` maps names to (lower, upper), None for no bound. The stress
+    is the law (``mu``, ``nu``, ``pressure``, ``height``) or, when all three
+    are given, the fields ``pp``, ``p``, ``tau``. ``scale="stress"``
+    minimises R1/P', R2/tau, R3/P. The result has ``parameters`` (name ->
+    value, std, ...), ``correlation``, ``residual_rms_start``,
+    ``residual_rms``, ``iterations``, ``converged`` and ``reason``; check
+    ``converged`` (the command line exits 1 when it is False).
+    """
+    shape, h, zz = _coordinates(r, z)
+    kind, source, fol = _foliation(omega, theta, family, data)
+    if not isinstance(free, Mapping) or not free:
+        raise ValueError("argument `free`: name at least one parameter to fit, {NAME: START}")
+    bounds = dict(bounds or {})
+    unknown = [k for k in bounds if k not in free]
+    if unknown:
+        raise ValueError(f"argument `bounds`: {', '.join(unknown)} not among the free parameters")
+    items = []
+    for name, start in free.items():
+        lo, hi = bounds.get(name, (None, None))
+        items.append((
+            str(name), float(start),
+            -_math.inf if lo is None else float(lo),
+            _math.inf if hi is None else float(hi),
+        ))
+    implied = {k: v for k, v in (("H", float(height)), ("rho_g", float(rho_g))) if k not in free}
+    fields = None
+    given = [x is not None for x in (pp, p, tau)]
+    if all(given):
+        fields = (str(pp), str(p), str(tau))
+    elif any(given):
+        raise ValueError("give all three of pp=, p=, tau= for stress fields, or none for the law")
+    w = tuple(float(x) for x in weights)
+    if len(w) != 3:
+        raise ValueError("argument `weights`: expected three numbers (W1, W2, W3)")
+    _, text = _native.balance(
+        h, zz, geometry, kind, source, label, fol, _params(params, implied), orientation,
+        str(mu), str(nu), str(pressure), float(height), float(rho_g), _angle(incline),
+        fields, items, w, scale, float(tol), int(max_evaluations),
+    )
+    return _json.loads(text)
+
+
+def to_xarray(result: Mapping[str, Any], r: Any, z: Any, *, geometry: str = "axisymmetric"):
+    """A result of :func:`frame`, :func:`residual` or :func:`check` on a grid
+    as an ``xarray.Dataset`` with coordinates ``r`` (or ``x``) and ``z``.
+
+    ``r`` and ``z`` are the 1D axes of the grid the result was computed on
+    (``frame(r[:, None], z[None, :], ...)``); vector axes become a dimension
+    ``component`` (1..3, the paper's indices for e1, e2, e3) and the
+    connection's three axes ``a``, ``b``, ``c``. Needs xarray (not a
+    dependency of shearfree).
+    """
+    try:
+        import xarray as xr
+    except ImportError:
+        raise ImportError("to_xarray needs xarray: pip install xarray") from None
+    hname = "r" if geometry == "axisymmetric" else "x"
+    r = _np.asarray(r, dtype=_np.float64).reshape(-1)
+    z = _np.asarray(z, dtype=_np.float64).reshape(-1)
+    grid = (r.size, z.size)
+    data_vars = {}
+    for k, v in result.items():
+        if not isinstance(v, _np.ndarray) or v.shape[:2] != grid:
+            continue
+        tail = v.shape[2:]
+        if tail == ():
+            dims = (hname, "z")
+        elif tail == (3,):
+            dims = (hname, "z", "component")
+        elif tail == (3, 3, 3):
+            dims = (hname, "z", "a", "b", "c")
+        else:
+            continue
+        data_vars[k] = (dims, v)
+    if not data_vars:
+        raise ValueError(
+            f"no array of the result has the grid's shape {grid}; compute it on r[:, None], z[None, :]"
+        )
+    coords = {hname: r, "z": z}
+    for extra in ("component", "a", "b", "c"):
+        coords[extra] = _np.arange(1, 4)
+    used = {d for dims, _ in data_vars.values() for d in dims}
+    coords = {k: v for k, v in coords.items() if k in used}
+    return xr.Dataset(data_vars, coords=coords)

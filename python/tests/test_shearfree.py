@@ -1,0 +1,354 @@
+"""Tests of the Python bindings against the command line's JSON (the Rust
+library through another front end), of shapes and broadcasting, of every
+error path, of the GIL release and of memory use over repeated calls."""
+
+import json
+import os
+import pathlib
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import shearfree as sf
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def cli_binary():
+    env = os.environ.get("SHEARFREE_BIN")
+    if env:
+        return env
+    for profile in ("release", "debug"):
+        p = ROOT / "target" / profile / "shearfree"
+        if p.exists():
+            return str(p)
+    pytest.skip("no shearfree binary: build it with `cargo build --release` or set SHEARFREE_BIN")
+
+
+def cli_json(*args):
+    out = subprocess.run([cli_binary(), *args, "--json"], capture_output=True, text=True)
+    assert out.returncode in (0, 1), out.stderr
+    return json.loads(out.stdout)
+
+
+def close(a, b, tol=1e-14):
+    """Equal to tol relative to the larger magnitude (absolute below 1)."""
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    scale = np.maximum(1.0, np.maximum(np.abs(a), np.abs(b)))
+    return np.all(np.abs(a - b) <= tol * scale)
+
+
+# (CLI flags, Python keywords, points) for several kinds of foliation.
+SCENES = [
+    (["--omega", "0.5*erfc((r - 1 + 0.4*z^2)/0.15)"],
+     dict(omega="0.5*erfc((r - 1 + 0.4*z^2)/0.15)"),
+     [(0.9, 0.3), (1.05, 0.5), (0.8, 0.1)]),
+    (["--theta", "0.3*z - 0.1*r"], dict(theta="0.3*z - 0.1*r"),
+     [(0.7, 0.2), (1.3, 0.45)]),
+    (["--family", "A + c*z^2", "--param", "c=0.5"], dict(family="A + c*z^2", params={"c": 0.5}),
+     [(0.9, 0.3), (1.2, 0.1)]),
+    (["--omega", "x + 0.3*z^2", "--geometry", "planar"],
+     dict(omega="x + 0.3*z^2", geometry="planar"), [(0.2, 0.3), (-0.4, 0.5)]),
+]
+
+
+def at_flags(points):
+    out = []
+    for h, z in points:
+        out += ["--at", f"{h!r},{z!r}"]
+    return out
+
+
+@pytest.mark.parametrize("flags,kw,points", SCENES)
+def test_frame_and_check_equal_the_cli(flags, kw, points):
+    doc = cli_json("check", *flags, *at_flags(points))
+    h = np.array([p[0] for p in points])
+    z = np.array([p[1] for p in points])
+    f = sf.frame(h, z, **kw)
+    c = sf.check(h, z, **kw)
+    assert c["agree"] == doc["summary"]["agree"]
+    assert c["summary"]["points"] == doc["summary"]["points"] == len(points)
+    for i, pt in enumerate(doc["points"]):
+        assert pt["status"] == "ok"
+        assert f["status"][i] == 0
+        for k in ("theta", "kappa1", "kappa3"):
+            assert close(f[k][i], pt[k]), (k, f[k][i], pt[k])
+            assert close(c[k][i], pt[k])
+        for k in ("e1", "e2", "e3"):
+            assert close(f[k][i], pt[k]), k
+        assert close(f["connection"][i], pt["connection"])
+        for k in ("div_closed_form", "div_frame", "div_cartesian", "digits_lost"):
+            assert close(c[k][i], pt[k]), k
+
+
+@pytest.mark.parametrize("flags,kw,points", SCENES)
+def test_residual_equals_the_cli(flags, kw, points):
+    law = ["--mu", "0.4*(1 - 0.75*theta^2)", "--nu", "1.1", "--height", "0.7"]
+    doc = cli_json("residual", *flags, *law, *at_flags(points))
+    h = np.array([p[0] for p in points])
+    z = np.array([p[1] for p in points])
+    res = sf.residual(h, z, mu="0.4*(1 - 0.75*theta^2)", nu="1.1", height=0.7, **kw)
+    for i, pt in enumerate(doc["points"]):
+        assert pt["status"] == "ok"
+        assert close(res["R"][i], pt["residual"])
+        assert close(res["norm"][i], pt["norm"])
+        assert close([res["P_prime"][i], res["P"][i], res["tau"][i]], pt["stress"])
+        assert close(res["theta"][i], pt["theta"])
+
+
+def test_data_foliation_equals_the_cli_on_the_same_samples(tmp_path):
+    r = np.linspace(0.5, 1.5, 41)
+    z = np.linspace(0.0, 0.6, 25)
+    R, Z = np.meshgrid(r, z, indexing="ij")
+    rng = np.random.default_rng(7)
+    omega = 0.5 * np.vectorize(__import__("math").erfc)((R - 1 + 0.5 * Z**2) / 0.2)
+    omega = omega + 0.002 * rng.standard_normal(omega.shape)
+    path = tmp_path / "zone.csv"
+    np.savetxt(path, np.column_stack([R.ravel(), Z.ravel(), omega.ravel()]),
+               delimiter=",", header="r,z,omega", comments="")
+    points = [(0.95, 0.3), (1.0, 0.25)]
+    doc = cli_json("residual", "--data", str(path), *at_flags(points))
+    fol = sf.fit(R, Z, omega)
+    assert fol.model == "spline" and fol.geometry == "axisymmetric"
+    assert "noise_std" in repr(fol) and 0.001 < fol.noise_std < 0.004
+    h = np.array([p[0] for p in points])
+    zz = np.array([p[1] for p in points])
+    res = sf.residual(h, zz, data=fol)
+    for i, pt in enumerate(doc["points"]):
+        assert close(res["R"][i], pt["residual"], 1e-12), (res["R"][i], pt["residual"])
+        assert close(res["theta"][i], pt["theta"], 1e-12)
+        bars = pt["uncertainty"]
+        assert close(res["R_std"][i], bars["residual"], 1e-10)
+        assert close(res["theta_std"][i], bars["theta"], 1e-10)
+    # The fitted values and their noise come back too.
+    ev = fol.evaluate(np.array([1.0]), np.array([0.3]))
+    assert abs(ev["omega"][0] - 0.5 * __import__("math").erfc((1.0 - 1 + 0.5 * 0.09) / 0.2)) < 0.01
+    assert 0 < ev["omega_std"][0] < fol.noise_std
+
+
+def test_unger_and_balance_equal_the_cli():
+    doc = cli_json("unger", "--height", "0.4")
+    u = sf.unger(0.4)
+    assert u["branch"] == doc["branch"]
+    assert close(u["torque"], doc["torque"]) and close(u["rc"], doc["rc"])
+    assert len(u["curve"]) == len(doc["curve"])
+    open_doc = cli_json("unger", "--height", "0.4", "--branch", "open")
+    assert close(sf.unger(0.4, branch="open")["rc"], open_doc["rc"])
+    with pytest.raises(sf.StudyFailed):
+        sf.unger(0.9, branch="open")
+
+    omega = "0.5*erfc((r - 1 + z^2)/0.2)"
+    flags = ["--omega", omega, "--mu", "m*(1 - q*theta^2/2)", "--free", "m=0.3",
+             "--free", "q=0.5", "--grid", "0.8:1.2:5,0.1:0.4:4"]
+    doc = cli_json("balance", *flags)
+    r = np.linspace(0.8, 1.2, 5)[:, None]
+    z = np.linspace(0.1, 0.4, 4)[None, :]
+    b = sf.balance(r, z, omega=omega, mu="m*(1 - q*theta^2/2)", free={"m": 0.3, "q": 0.5})
+    assert b["converged"] == doc["converged"]
+    assert b["parameter_order"] == doc["parameter_order"] == ["m", "q"]
+    for name in ("m", "q"):
+        assert close(b["parameters"][name]["value"], doc["parameters"][name]["value"], 1e-12)
+        assert close(b["parameters"][name]["std"], doc["parameters"][name]["std"], 1e-9)
+    assert close(b["residual_rms"], doc["residual_rms"], 1e-10)
+
+
+def test_shapes_broadcasting_and_layout():
+    omega = "-r + 0.3*z^2"
+    r = np.linspace(0.5, 1.0, 4)[:, None]
+    z = np.linspace(0.1, 0.4, 3)[None, :]
+    f = sf.frame(r, z, omega=omega)
+    assert f["theta"].shape == (4, 3) and f["e1"].shape == (4, 3, 3)
+    assert f["connection"].shape == (4, 3, 3, 3, 3) and f["status"].shape == (4, 3)
+    for v in f.values():
+        if isinstance(v, np.ndarray):
+            assert v.flags["C_CONTIGUOUS"] and v.dtype in (np.float64, np.int8)
+    # Point for point the same as one call per point.
+    one = sf.frame(float(r[2, 0]), float(z[0, 1]), omega=omega)
+    assert one["theta"].shape == () and one["e1"].shape == (3,)
+    assert one["theta"] == f["theta"][2, 1]
+    assert np.array_equal(one["connection"], f["connection"][2, 1])
+    # Non-contiguous and Fortran-ordered input give the same values.
+    R, Z = np.meshgrid(np.linspace(0.5, 1.0, 8), np.linspace(0.1, 0.4, 6), indexing="ij")
+    base = sf.residual(R, Z, omega=omega)
+    strided = sf.residual(R[::2, ::3], Z[::2, ::3], omega=omega)
+    assert np.array_equal(strided["R"], base["R"][::2, ::3])
+    fortran = sf.residual(np.asfortranarray(R), np.asfortranarray(Z), omega=omega)
+    assert np.array_equal(fortran["R"], base["R"])
+    # Lists and ints are arrays too; an empty input is an empty result.
+    assert sf.frame([0.6, 0.7], 0.2, omega=omega)["theta"].shape == (2,)
+    empty = sf.frame(np.zeros((0, 3)), 0.2, omega=omega)
+    assert empty["theta"].shape == (0, 3) and empty["e1"].shape == (0, 3, 3)
+
+
+def test_undefined_points_have_a_status_and_a_reason_and_nan_values():
+    f = sf.frame(np.array([[0.0, 0.5], [0.6, -1.0]]), 0.3, omega="-r + z^2")
+    assert f["status"].tolist() == [[1, 0], [0, 1]]
+    assert sf.STATUS[1] == "on_axis" and sf.STATUS[0] == "ok"
+    assert set(f["reason"]) == {(0, 0), (1, 1)}
+    assert "axis" in f["reason"][(0, 0)]
+    assert np.isnan(f["theta"][0, 0]) and np.all(np.isnan(f["e1"][1, 1]))
+    assert np.isfinite(f["theta"][0, 1])
+    flat = sf.frame(0.5, 0.3, omega="z - z + 1")
+    assert flat["status"] != 0 and sf.STATUS[int(flat["status"])] == "flat_or_underflow"
+    assert list(flat["reason"]) == [()]
+    # Outside fitted data.
+    r = np.linspace(0.5, 1.5, 21)[:, None]
+    z = np.linspace(0.0, 0.6, 13)[None, :]
+    fol = sf.fit(r, z, -r + 0.4 * z**2 + 0.0 * r * z)
+    out = sf.frame([2.0, 1.5, 1.0], [0.3, 0.3, 0.3], data=fol)
+    assert [sf.STATUS[int(s)] for s in out["status"]] == ["outside_data", "near_data_edge", "ok"]
+    assert np.isfinite(out["theta_std"][2]) and np.isnan(out["theta_std"][0])
+
+
+def test_orientation_follows_the_reference_and_warns_when_it_reverses():
+    with pytest.warns(UserWarning, match="reversed"):
+        f = sf.frame(0.8, 0.3, omega="r")
+    assert abs(f["theta"]) < 1e-15 and f["orientation"]["flipped"]
+    g = sf.frame(0.8, 0.3, omega="r", orientation="as-given")
+    assert abs(abs(g["theta"]) - np.pi) < 1e-15
+
+
+ERRORS = [
+    (lambda: sf.frame(1, 1, omega="r+*z"), "column 3"),
+    (lambda: sf.frame(1, 1, omega="r + k*z"), "params="),
+    (lambda: sf.frame(1, 1), "exactly one"),
+    (lambda: sf.frame(1, 1, omega="r", theta="z"), "exactly one"),
+    (lambda: sf.frame(np.ones(3), np.ones(2), omega="r"), "broadcast"),
+    (lambda: sf.frame(["a"], 1, omega="r"), "numbers"),
+    (lambda: sf.frame(1, 1, omega="r", geometry="spherical"), "geometry"),
+    (lambda: sf.frame(1, 1, omega="r", orientation="up"), "orientation"),
+    (lambda: sf.frame(1, 1, data="zone.csv"), "SampledFoliation"),
+    (lambda: sf.frame(1, 1, family="A + z", label="z"), "label"),
+    (lambda: sf.frame(1, 1, omega="r", params={"c": "x"}), "params"),
+    (lambda: sf.residual(1, 0.3, omega="-r", mu="-0.4"), "mu"),
+    (lambda: sf.residual(1, 0.3, omega="-r", height=-0.6), "height"),
+    (lambda: sf.residual(1, 0.3, omega="-r", rho_g=-1), "rho_g"),
+    (lambda: sf.residual(1, 0.3, omega="-r", incline="30 degrees"), "incline"),
+    (lambda: sf.residual(1, 0.3, omega="-r", pressure="hydrostatik"), "pressure"),
+    (lambda: sf.residual(1, 0.3, omega="-r", mu="0.4*H", params={"H": 2}, height=0.6), "twice"),
+    (lambda: sf.check(1, 0.3, omega="-r", tol=0), "tol"),
+    (lambda: sf.check(1, 0.3, omega="-r", tau="0.4*"), "tau"),
+    (lambda: sf.fit([1, 2], [1, 2], [0, np.nan]), "samples"),
+    (lambda: sf.fit(np.linspace(0, 1, 5)[:, None], np.linspace(0, 1, 5)[None, :], np.ones((5, 5))),
+     "samples"),
+    (lambda: sf.fit([1, 2, 3], [1, 2, 3], [1, 2]), "broadcast"),
+    (lambda: sf.fit([1, 2], [1, 2], [1, 2], model="erfc"), "model"),
+    (lambda: sf.fit([1, 2], [1, 2], [1, 2], smoothing=(-1, 1)), "smoothing"),
+    (lambda: sf.fit([1, 2], [1, 2], [1, 2], criterion="aic"), "criterion"),
+    (lambda: sf.unger(-0.3), "height"),
+    (lambda: sf.unger(0.3, branch="closed"), "branch"),
+    (lambda: sf.balance(1, 0.3, omega="-r", free={}), "free"),
+    (lambda: sf.balance(1, 0.3, omega="-r", free={"q": 0.1}), "q"),
+    (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 0.1}, bounds={"q": (0, 1)}), "bounds"),
+    (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 2.0}, bounds={"m": (0, 1)}), "bound"),
+    (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 0.1}, pp="1"), "all three"),
+    (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 0.1}, scale="log"), "scale"),
+]
+
+
+@pytest.mark.parametrize("call,needle", ERRORS)
+def test_bad_input_raises_value_error_with_a_message(call, needle):
+    with pytest.raises(ValueError) as e:
+        call()
+    assert needle in str(e.value), str(e.value)
+
+
+def test_fit_data_in_the_wrong_scene_is_refused():
+    r = np.linspace(0.5, 1.5, 21)[:, None]
+    z = np.linspace(0.0, 0.6, 13)[None, :]
+    fol = sf.fit(r, z, -r + 0.4 * z**2 + 0.0 * r * z)
+    with pytest.raises(ValueError, match="scene"):
+        sf.frame(1.0, 0.3, data=fol, geometry="planar")
+
+
+def test_the_gil_is_released_while_computing():
+    """While one thread is inside a long native call, Python code in another
+    thread keeps running: the longest pause the main thread sees is a small
+    part of the call's duration (with the GIL held it would be all of it)."""
+    n = 400_000
+    r = np.linspace(0.5, 1.5, n)
+    z = np.full(n, 0.3)
+    omega = "0.5*erfc((r - 1 + 0.4*z^2)/0.15)"
+    sf.residual(r[:1000], z[:1000], omega=omega)  # warm up
+    span = {}
+
+    def work():
+        span["start"] = time.perf_counter()
+        for _ in range(3):
+            sf.residual(r, z, omega=omega)
+        span["end"] = time.perf_counter()
+
+    t = threading.Thread(target=work)
+    ticks = []
+    t.start()
+    while t.is_alive():
+        ticks.append(time.perf_counter())
+        time.sleep(0.001)
+    t.join()
+    duration = span["end"] - span["start"]
+    inside = [x for x in ticks if span["start"] <= x <= span["end"]]
+    assert duration > 0.1, duration
+    assert len(inside) > 10, (len(inside), duration)
+    gaps = np.diff([span["start"], *inside, span["end"]])
+    assert gaps.max() < 0.25 * duration, (gaps.max(), duration)
+
+
+def rss_bytes():
+    with open("/proc/self/statm") as f:
+        return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+
+@pytest.mark.skipif(not os.path.exists("/proc/self/statm"), reason="needs /proc")
+def test_repeated_calls_do_not_grow_memory():
+    n = 100_000
+    r = np.linspace(0.5, 1.5, n)
+    z = np.full(n, 0.3)
+    omega = "0.5*erfc((r - 1 + 0.4*z^2)/0.15)"
+    for _ in range(5):
+        sf.residual(r, z, omega=omega)
+        sf.frame(r, z, omega=omega)
+    before = rss_bytes()
+    for _ in range(40):
+        sf.residual(r, z, omega=omega)
+        sf.frame(r, z, omega=omega)
+    grown = rss_bytes() - before
+    # One call's results are ~40 MB (frame: 42 doubles per point); keeping
+    # any of 40 calls' results would show as hundreds of MB.
+    assert grown < 30e6, grown
+
+
+def test_to_xarray_has_the_grid_coordinates():
+    xr = pytest.importorskip("xarray")
+    r = np.linspace(0.5, 1.0, 4)
+    z = np.linspace(0.1, 0.4, 3)
+    f = sf.frame(r[:, None], z[None, :], omega="-r + z^2")
+    ds = sf.to_xarray(f, r, z)
+    assert isinstance(ds, xr.Dataset)
+    assert ds["theta"].dims == ("r", "z") and ds["e1"].dims == ("r", "z", "component")
+    assert float(ds["theta"].sel(r=r[1], z=z[2])) == f["theta"][1, 2]
+
+
+def test_the_worked_example_in_docs_python_md_runs(tmp_path, monkeypatch):
+    """Every ```python block of docs/python.md, in order, in one namespace."""
+    text = (ROOT / "docs" / "python.md").read_text()
+    blocks = []
+    inside = False
+    for line in text.splitlines():
+        if line.strip() == "```python":
+            inside, block = True, []
+        elif inside and line.strip() == "```":
+            inside = False
+            blocks.append("\n".join(block))
+        elif inside:
+            block.append(line)
+    assert len(blocks) >= 3
+    pytest.importorskip("matplotlib")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    namespace = {}
+    for b in blocks:
+        exec(compile(b, "docs/python.md", "exec"), namespace)
+    assert (tmp_path / "kappa1.png").stat().st_size > 10_000
