@@ -20,10 +20,9 @@ use pyo3::types::PyDict;
 use rayon::prelude::*;
 use shearfree::error::{Error, Undefined};
 use shearfree::expr::Params;
-use shearfree::kernel::batch::{frame_into, residual_into};
 use shearfree::kernel::check::run_check;
 use shearfree::kernel::frame::ShearFreeFrame;
-use shearfree::kernel::residual::ResidualValues;
+use shearfree::kernel::residual::{residual_with, ResidualValues};
 use shearfree::kernel::uncertainty::{frame_std, residual_std};
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
@@ -106,6 +105,22 @@ fn points(h: &PyReadonlyArray1<'_, f64>, z: &PyReadonlyArray1<'_, f64>) -> PyRes
         )));
     }
     Ok(h.iter().zip(z).map(|(&a, &b)| [a, b]).collect())
+}
+
+/// The coordinate slices of two flat arrays of equal length.
+fn coordinate_slices<'a>(
+    h: &'a PyReadonlyArray1<'_, f64>,
+    z: &'a PyReadonlyArray1<'_, f64>,
+) -> PyResult<(&'a [f64], &'a [f64])> {
+    let (a, b) = (h.as_slice()?, z.as_slice()?);
+    if a.len() != b.len() {
+        return Err(PyValueError::new_err(format!(
+            "the coordinate arrays have {} and {} points; they must have the same number",
+            a.len(),
+            b.len()
+        )));
+    }
+    Ok((a, b))
 }
 
 /// A fitted field as Python sees it: `shearfree.fit` returns one, and every
@@ -440,6 +455,160 @@ fn flatten27(c: &[[[f64; 3]; 3]; 3]) -> [f64; 27] {
     out
 }
 
+/// The body force: gravity rho g, tilted by the incline.
+fn body(rho_g: f64, incline: f64) -> BodyForce {
+    BodyForce { rho_g, incline }
+}
+
+/// Points per parallel block of the columnar evaluation.
+const BLOCK: usize = shearfree::kernel::batch::BLOCK;
+
+/// Per-point results written straight into columns: `widths[c]` numbers
+/// per point in column `c` (NaN where the point is undefined), the status
+/// code of each point and the undefined points' reasons. Blocks of points
+/// are evaluated in parallel, each writing its own slices, so nothing of
+/// size N but the outputs is allocated.
+struct Columns {
+    data: Vec<Vec<f64>>,
+    status: Vec<u8>,
+    undefined: Vec<(usize, Undefined)>,
+}
+
+/// A block's index, its slices of the columns and of the status.
+type Job<'a> = (usize, Vec<&'a mut [f64]>, &'a mut [u8]);
+
+fn evaluate_columns<T>(
+    (hs, zs): (&[f64], &[f64]),
+    widths: &[usize],
+    eval: impl Fn([f64; 2]) -> Result<T, Undefined> + Sync,
+    write: impl Fn(&T, &mut [&mut [f64]], usize) + Sync,
+) -> Columns {
+    let n = hs.len();
+    // Zeroed allocations come from the system as untouched pages, so the
+    // first writes (page faults included) happen inside the parallel jobs.
+    let mut data: Vec<Vec<f64>> = widths.iter().map(|w| vec![0.0; n * w]).collect();
+    let mut status = vec![0u8; n];
+    // One job per block: its index, and its slice of every column.
+    let mut jobs: Vec<Job<'_>> = status
+        .chunks_mut(BLOCK)
+        .enumerate()
+        .map(|(b, st)| (b, Vec::with_capacity(widths.len()), st))
+        .collect();
+    for (col, w) in data.iter_mut().zip(widths) {
+        for (job, chunk) in jobs.iter_mut().zip(col.chunks_mut(BLOCK * w)) {
+            job.1.push(chunk);
+        }
+    }
+    let undefined: Vec<(usize, Undefined)> = jobs
+        .into_par_iter()
+        .flat_map_iter(|(b, mut cols, st)| {
+            let base = b * BLOCK;
+            let mut bad = Vec::new();
+            for i in 0..st.len() {
+                match eval([hs[base + i], zs[base + i]]) {
+                    Ok(v) => write(&v, &mut cols, i),
+                    Err(u) => {
+                        st[i] = u.code();
+                        for (col, w) in cols.iter_mut().zip(widths) {
+                            col[i * w..(i + 1) * w].fill(f64::NAN);
+                        }
+                        bad.push((base + i, u));
+                    }
+                }
+            }
+            bad
+        })
+        .collect();
+    Columns {
+        data,
+        status,
+        undefined,
+    }
+}
+
+/// Store `values` as point `i`'s entries of a column of width `N`.
+#[inline]
+fn put<const N: usize>(col: &mut [f64], i: usize, values: [f64; N]) {
+    col[i * N..(i + 1) * N].copy_from_slice(&values);
+}
+
+/// Evaluate as given, then, if the reference's convention reverses e1 and
+/// e3 (`Orientation::survey` of the angles just computed, as
+/// `Oriented::auto` decides), once more reversed: the orientation costs a
+/// second pass only when it flips.
+fn oriented_columns<T>(
+    fol: FoliationSpec,
+    auto: bool,
+    coords: (&[f64], &[f64]),
+    widths: &[usize],
+    theta_column: usize,
+    eval: impl Fn(&Oriented<FoliationSpec>, [f64; 2]) -> Result<T, Undefined> + Sync,
+    write: impl Fn(&T, &mut [&mut [f64]], usize) + Sync,
+) -> (Columns, Orientation, Oriented<FoliationSpec>) {
+    let mut oriented = Oriented {
+        inner: fol,
+        flip: false,
+    };
+    let mut cols = evaluate_columns(coords, widths, |p| eval(&oriented, p), &write);
+    let thetas = cols.data[theta_column]
+        .iter()
+        .map(|t| t.is_finite().then_some(*t));
+    let found = Orientation::survey(thetas, auto);
+    if found.flip {
+        oriented.flip = true;
+        cols = evaluate_columns(coords, widths, |p| eval(&oriented, p), &write);
+    }
+    (cols, found, oriented)
+}
+
+fn orientation_mode(orientation: &str) -> PyResult<bool> {
+    match orientation {
+        "auto" => Ok(true),
+        "as-given" | "as_given" => Ok(false),
+        other => Err(PyValueError::new_err(format!(
+            "argument `orientation`: `{other}`; expected \"auto\" or \"as-given\""
+        ))),
+    }
+}
+
+/// The formula's foliation, or the fitted one.
+fn foliation_spec(g: Geometry, f: &FoliationArgs<'_>, params: &Params) -> PyResult<FoliationSpec> {
+    match f.data {
+        Some(d) => {
+            if d.foliation.field.geometry != g {
+                return Err(PyValueError::new_err(format!(
+                    "argument `data`: the samples were fitted in the {} scene, not the {g} one",
+                    d.foliation.field.geometry
+                )));
+            }
+            Ok(FoliationSpec::Data(Box::new(d.foliation.clone())))
+        }
+        None => {
+            FoliationSpec::from_formula(f.kind, f.source, g, f.label, params).map_err(value_error)
+        }
+    }
+}
+
+/// Put the columns into the dict under `names`, with status and reasons.
+fn into_dict<'py>(
+    py: Python<'py>,
+    d: &Bound<'py, PyDict>,
+    cols: Columns,
+    names: &[&str],
+) -> PyResult<()> {
+    for (name, col) in names.iter().zip(cols.data) {
+        d.set_item(*name, col.into_pyarray(py))?;
+    }
+    d.set_item("status", cols.status.into_pyarray(py))?;
+    let reasons: Vec<(usize, String)> = cols
+        .undefined
+        .iter()
+        .map(|(i, u)| (*i, u.to_string()))
+        .collect();
+    d.set_item("reasons", reasons)?;
+    Ok(())
+}
+
 /// The SFS frame at flat points.
 #[pyfunction]
 #[pyo3(signature = (h, z, geometry_name, kind, source, label, data, params, orientation))]
@@ -457,55 +626,63 @@ fn frame<'py>(
     orientation: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = geometry(geometry_name)?;
-    let pts = points(&h, &z)?;
+    let coords = coordinate_slices(&h, &z)?;
     let params = params_of(params);
+    let auto = orientation_mode(orientation)?;
     let args = FoliationArgs {
         kind,
         source,
         label,
         data: data.as_deref(),
     };
-    let (fol, found) = foliation(g, &args, &params, &pts, orientation)?;
-    let mut out: Vec<Result<ShearFreeFrame, Undefined>> =
-        vec![Err(Undefined::DegenerateGradient); pts.len()];
-    let stds = py.detach(|| -> Result<_, Error> {
-        frame_into(g, &fol, &pts, &mut out)?;
-        Ok(match &fol.inner {
-            FoliationSpec::Data(d) => Some(
-                pts.par_iter()
-                    .map(|p| frame_std(d, p[0], p[1]))
-                    .collect::<Vec<_>>(),
-            ),
-            _ => None,
-        })
+    let spec = foliation_spec(g, &args, &params)?;
+    let sampled = matches!(spec, FoliationSpec::Data(_));
+    let mut names = vec!["theta", "kappa1", "kappa3", "e1", "e2", "e3", "connection"];
+    let mut widths = vec![1, 1, 1, 3, 3, 3, 27];
+    if sampled {
+        names.extend(["theta_std", "kappa1_std", "kappa3_std"]);
+        widths.extend([1, 1, 1]);
+    }
+    type Bars = Option<Result<shearfree::kernel::uncertainty::FrameStd, Undefined>>;
+    let (cols, found, _) = py.detach(|| {
+        oriented_columns(
+            spec,
+            auto,
+            coords,
+            &widths,
+            0,
+            |fol, p| -> Result<(ShearFreeFrame, Bars), Undefined> {
+                let f = ShearFreeFrame::at(g, fol, p[0], p[1])?;
+                let bars = match &fol.inner {
+                    FoliationSpec::Data(d) => Some(frame_std(d, p[0], p[1])),
+                    _ => None,
+                };
+                Ok((f, bars))
+            },
+            |(f, bars), c, i| {
+                put(c[0], i, [f.theta]);
+                put(c[1], i, [f.kappa1]);
+                put(c[2], i, [f.kappa3]);
+                put(c[3], i, f.e[0]);
+                put(c[4], i, f.e[1]);
+                put(c[5], i, f.e[2]);
+                put(c[6], i, flatten27(&f.connection));
+                match bars {
+                    Some(Ok(b)) => {
+                        put(c[7], i, [b.theta]);
+                        put(c[8], i, [b.kappa1]);
+                        put(c[9], i, [b.kappa3]);
+                    }
+                    Some(Err(_)) => (7..10).for_each(|k| put(c[k], i, [f64::NAN])),
+                    None => {}
+                }
+            },
+        )
     });
-    let stds = stds.map_err(value_error)?;
     let d = PyDict::new(py);
-    d.set_item("theta", column(&out, |f| f.theta).into_pyarray(py))?;
-    d.set_item("kappa1", column(&out, |f| f.kappa1).into_pyarray(py))?;
-    d.set_item("kappa3", column(&out, |f| f.kappa3).into_pyarray(py))?;
-    for (k, name) in ["e1", "e2", "e3"].iter().enumerate() {
-        d.set_item(*name, columns(&out, |f| f.e[k]).into_pyarray(py))?;
-    }
-    d.set_item(
-        "connection",
-        columns(&out, |f| flatten27(&f.connection)).into_pyarray(py),
-    )?;
-    if let Some(s) = &stds {
-        d.set_item("theta_std", column(s, |b| b.theta).into_pyarray(py))?;
-        d.set_item("kappa1_std", column(s, |b| b.kappa1).into_pyarray(py))?;
-        d.set_item("kappa3_std", column(s, |b| b.kappa3).into_pyarray(py))?;
-    }
-    let (status, reasons) = statuses(&out);
-    d.set_item("status", status.into_pyarray(py))?;
-    d.set_item("reasons", reasons)?;
+    into_dict(py, &d, cols, &names)?;
     d.set_item("orientation", orientation_dict(py, &found)?)?;
     Ok(d)
-}
-
-/// Checks of the scene numbers with the keyword named.
-fn body(rho_g: f64, incline: f64) -> BodyForce {
-    BodyForce { rho_g, incline }
 }
 
 /// R = div(sigma) - F at flat points for a constitutive law.
@@ -531,15 +708,16 @@ fn residual<'py>(
     incline: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = geometry(geometry_name)?;
-    let pts = points(&h, &z)?;
+    let coords = coordinate_slices(&h, &z)?;
     let params = params_of(params);
+    let auto = orientation_mode(orientation)?;
     let args = FoliationArgs {
         kind,
         source,
         label,
         data: data.as_deref(),
     };
-    let (fol, found) = foliation(g, &args, &params, &pts, orientation)?;
+    let spec = foliation_spec(g, &args, &params)?;
     let law = Constitutive::from_formulas(
         g,
         LawFormulas { mu, nu, pressure },
@@ -548,41 +726,61 @@ fn residual<'py>(
         &params,
     )
     .map_err(value_error)?;
-    let mut out: Vec<Result<ResidualValues, Undefined>> =
-        vec![Err(Undefined::DegenerateGradient); pts.len()];
-    let bars = py.detach(|| -> Result<_, Error> {
-        residual_into(g, &fol, &law, law.body, &pts, &mut out)?;
-        Ok(match &fol.inner {
-            FoliationSpec::Data(d) => Some(
-                pts.par_iter()
-                    .map(|p| {
+    let sampled = matches!(spec, FoliationSpec::Data(_));
+    let mut names = vec![
+        "theta", "kappa1", "kappa3", "R", "norm", "P_prime", "P", "tau",
+    ];
+    let mut widths = vec![1, 1, 1, 3, 1, 1, 1, 1];
+    if sampled {
+        names.extend(["R_std", "theta_std", "kappa1_std", "kappa3_std"]);
+        widths.extend([3, 1, 1, 1]);
+    }
+    type Bars = Option<Result<([f64; 3], shearfree::kernel::uncertainty::FrameStd), Undefined>>;
+    let (cols, found, _) = py.detach(|| {
+        oriented_columns(
+            spec,
+            auto,
+            coords,
+            &widths,
+            0,
+            |fol, p| -> Result<(ResidualValues, Bars), Undefined> {
+                let v = residual_with(g, fol, &law, law.body, p[0], p[1])?;
+                let bars = match &fol.inner {
+                    FoliationSpec::Data(d) => Some((|| {
                         let r = residual_std(d, fol.flip, &law, law.body, g, p[0], p[1])?;
                         Ok((r, frame_std(d, p[0], p[1])?))
-                    })
-                    .collect::<Vec<_>>(),
-            ),
-            _ => None,
-        })
+                    })()),
+                    _ => None,
+                };
+                Ok((v, bars))
+            },
+            |(v, bars), c, i| {
+                put(c[0], i, [v.theta]);
+                put(c[1], i, [v.kappa1]);
+                put(c[2], i, [v.kappa3]);
+                put(c[3], i, v.residual);
+                put(c[4], i, [v.norm]);
+                put(c[5], i, [v.stress[0]]);
+                put(c[6], i, [v.stress[1]]);
+                put(c[7], i, [v.stress[2]]);
+                match bars {
+                    Some(Ok((r, f))) => {
+                        put(c[8], i, *r);
+                        put(c[9], i, [f.theta]);
+                        put(c[10], i, [f.kappa1]);
+                        put(c[11], i, [f.kappa3]);
+                    }
+                    Some(Err(_)) => {
+                        put(c[8], i, [f64::NAN; 3]);
+                        (9..12).for_each(|k| put(c[k], i, [f64::NAN]));
+                    }
+                    None => {}
+                }
+            },
+        )
     });
-    let bars = bars.map_err(value_error)?;
     let d = PyDict::new(py);
-    d.set_item("R", columns(&out, |v| v.residual).into_pyarray(py))?;
-    d.set_item("norm", column(&out, |v| v.norm).into_pyarray(py))?;
-    d.set_item("theta", column(&out, |v| v.theta).into_pyarray(py))?;
-    d.set_item("kappa1", column(&out, |v| v.kappa1).into_pyarray(py))?;
-    d.set_item("kappa3", column(&out, |v| v.kappa3).into_pyarray(py))?;
-    d.set_item("P_prime", column(&out, |v| v.stress[0]).into_pyarray(py))?;
-    d.set_item("P", column(&out, |v| v.stress[1]).into_pyarray(py))?;
-    d.set_item("tau", column(&out, |v| v.stress[2]).into_pyarray(py))?;
-    if let Some(b) = &bars {
-        d.set_item("R_std", columns(b, |s| s.0).into_pyarray(py))?;
-        d.set_item("theta_std", column(b, |s| s.1.theta).into_pyarray(py))?;
-        d.set_item("kappa1_std", column(b, |s| s.1.kappa1).into_pyarray(py))?;
-        d.set_item("kappa3_std", column(b, |s| s.1.kappa3).into_pyarray(py))?;
-    }
-    let (status, reasons) = statuses(&out);
-    d.set_item("status", status.into_pyarray(py))?;
-    d.set_item("reasons", reasons)?;
+    into_dict(py, &d, cols, &names)?;
     d.set_item("orientation", orientation_dict(py, &found)?)?;
     Ok(d)
 }

@@ -371,21 +371,30 @@ impl<F> Oriented<F> {
         auto: bool,
         theta: impl Fn(&F, f64, f64) -> Option<f64>,
     ) -> (Self, Orientation) {
+        let o = Orientation::survey(points.iter().map(|p| theta(&inner, p[0], p[1])), auto);
+        let flip = o.flip;
+        (Oriented { inner, flip }, o)
+    }
+}
+
+impl Orientation {
+    /// The decision of [`Oriented::auto`] (`auto`) or [`Oriented::as_given`]
+    /// from the angles of the foliation as given at the points (None where
+    /// it is undefined): for a caller that has computed theta anyway (a
+    /// frame or residual as given) and re-evaluates only when `flip`.
+    pub fn survey(thetas: impl IntoIterator<Item = Option<f64>>, auto: bool) -> Orientation {
         let (mut defined, mut backwards, mut clearly) = (0, 0, 0);
-        for p in points {
-            if let Some(t) = theta(&inner, p[0], p[1]) {
-                defined += 1;
-                backwards += usize::from(t.cos() < 0.0);
-                clearly += usize::from(t.cos() < -0.5);
-            }
+        for t in thetas.into_iter().flatten() {
+            defined += 1;
+            backwards += usize::from(t.cos() < 0.0);
+            clearly += usize::from(t.cos() < -0.5);
         }
         let flip = auto && 2 * clearly > defined;
-        let o = Orientation {
+        Orientation {
             flip,
             defined,
             backwards_after: if flip { defined - backwards } else { backwards },
-        };
-        (Oriented { inner, flip }, o)
+        }
     }
 }
 
