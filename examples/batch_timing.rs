@@ -37,11 +37,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|i| [0.5 + i as f64 / (n - 1).max(1) as f64, 0.3])
         .collect();
     let mut out = vec![Err(Undefined::DegenerateGradient); n];
-    let spec = shearfree::model::foliation::Oriented {
-        inner: FoliationSpec::Level(fol.clone()),
-        flip: false,
-    };
-    let use_spec = std::env::var("SPEC").is_ok();
     let fresh = args.get(3).is_some_and(|a| a == "fresh");
     for _ in 0..repeats {
         let t = std::time::Instant::now();
@@ -49,11 +44,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             // A new output buffer per call, as a caller without one to reuse has.
             out = vec![Err(Undefined::DegenerateGradient); n];
         }
-        if use_spec {
-            residual_into(g, &spec, &law, law.body, &points, &mut out)?;
-        } else {
-            residual_into(g, &fol, &law, law.body, &points, &mut out)?;
-        }
+        residual_into(g, &fol, &law, law.body, &points, &mut out)?;
         let s = t.elapsed().as_secs_f64();
         let defined = out.iter().filter(|o| o.is_ok()).count();
         println!("{s:.6} {defined}");
