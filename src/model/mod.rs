@@ -15,5 +15,6 @@ pub mod npy;
 pub mod parametric;
 pub mod points;
 pub mod sampled;
+pub mod stat;
 pub mod stress;
 pub mod table;

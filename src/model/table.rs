@@ -126,8 +126,8 @@ pub fn parse_table(text: &str, name: &str) -> Result<Table> {
     Ok(Table { names, rows })
 }
 
-/// Read a data file: `.npy`/`.npz` as NumPy arrays (feature `npy`), anything
-/// else as delimited text. Errors name the file.
+/// Read a data file: `.npy`/`.npz` as NumPy arrays (feature `npy`), `.stat`
+/// as MercuryCG statistics (`model::stat`), anything else as delimited text. Errors name the file.
 pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Table> {
     let name = path.display().to_string();
     let io = |source| Error::Io {
@@ -150,6 +150,10 @@ pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Tabl
         }
     }
     let text = std::fs::read_to_string(path).map_err(io)?;
+    if name.ends_with(".stat") {
+        let (names, rows) = crate::model::stat::parse_stat(&text, &name, geometry)?;
+        return Ok(Table { names, rows });
+    }
     parse_table(&text, &name)
 }
 
@@ -296,6 +300,52 @@ impl Table {
                 }
             },
         };
+        let samples = self.grid_of(geometry, [ih, iz], iv, per_r, source)?;
+        let (lo, hi) = samples
+            .omega
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &w| {
+                (a.min(w), b.max(w))
+            });
+        if lo == hi {
+            return Err(Error::Malformed {
+                quantity: "data",
+                text: samples.source,
+                reason: format!("omega = {lo} at every point: a constant has no level sets"),
+            });
+        }
+        Ok(samples)
+    }
+
+    /// Another column of the table on the grid of the coordinates (e.g. a
+    /// stress component), with the checks of [`Table::grid_samples`] (NaN
+    /// rows, duplicates, a full grid) but no requirement that it vary; the
+    /// values are in `omega` of the result.
+    pub fn grid_column(&self, geometry: Geometry, column: &str) -> Result<GridSamples> {
+        let [hname, zname] = geometry.coordinate_names();
+        let need = |name: &str| {
+            self.column(name).ok_or_else(|| Error::Malformed {
+                quantity: "data",
+                text: name.to_string(),
+                reason: format!(
+                    "no column `{name}`; the table has: {}",
+                    self.columns_present()
+                ),
+            })
+        };
+        let (ih, iz, iv) = (need(hname)?, need(zname)?, need(column)?);
+        self.grid_of(geometry, [ih, iz], iv, false, column.to_string())
+    }
+
+    fn grid_of(
+        &self,
+        geometry: Geometry,
+        [ih, iz]: [usize; 2],
+        iv: usize,
+        per_r: bool,
+        source: String,
+    ) -> Result<GridSamples> {
+        let hname = geometry.coordinate_names()[0];
         let nan: Vec<usize> = self
             .rows
             .iter()
@@ -382,18 +432,6 @@ impl Table {
                     z.len(),
                     h.len() * z.len()
                 ),
-            });
-        }
-        let (lo, hi) = omega
-            .iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &w| {
-                (a.min(w), b.max(w))
-            });
-        if lo == hi {
-            return Err(Error::Malformed {
-                quantity: "data",
-                text: source,
-                reason: format!("omega = {lo} at every point: a constant has no level sets"),
             });
         }
         Ok(GridSamples {

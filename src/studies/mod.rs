@@ -13,6 +13,7 @@ pub mod demo;
 pub mod dome;
 pub mod family_scan;
 pub mod fit;
+pub mod measure;
 pub mod small_theta;
 pub mod tension;
 pub mod trace;

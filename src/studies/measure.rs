@@ -1,0 +1,795 @@
+//! Testing the reference's two assumptions on measured stresses (DEM
+//! coarse-grained fields, experiments): that in the SFS basis the stress has
+//! the form of `eq:stressr`, sigma = P' e1e1 + P (e2e2 + e3e3) + tau (e2e3 +
+//! e3e2), and that mu = tau/P and nu = P'/P depend on the sheet angle theta
+//! alone (`eq:23`).
+//!
+//! The sheets come from the velocity samples (the P-spline of
+//! `model::sampled`, with its error bars); the stress is read at the same
+//! grid nodes, in the scene's coordinates, compression-positive. At every
+//! node where the frame is defined the stress is rotated into (e1, e2, e3);
+//! the departures from `eq:stressr` are s12/P, s13/P and (s22 - s33)/P with
+//! P = s33, and mu = s23/s33, nu = s11/s33. Their standard deviations
+//! propagate the noise of each stress component (estimated by a P-spline
+//! fit of that component, as for omega) and the standard deviation of theta
+//! (delta method, the derivatives by AD: one dual variable for theta and one
+//! per stress component).
+//!
+//! The force balance of the measured stress itself, div(sigma) - F, comes
+//! from the P-splines of the six components (their derivatives by AD), in
+//! the scene's coordinates: axisymmetric, with fields independent of phi,
+//! (div sigma)_r = d_r s_rr + d_z s_rz + (s_rr - s_pp)/r,
+//! (div sigma)_phi = d_r s_rp + d_z s_zp + 2 s_rp/r,
+//! (div sigma)_z = d_r s_rz + d_z s_zz + s_rz/r; planar, the same without
+//! the hoop terms. F = (0, -rho g sin(beta), -rho g cos(beta)), the
+//! library's body force.
+
+use crate::ad::DualF64;
+use crate::error::{Error, Result, Undefined};
+use crate::kernel::outcome::{AtPoint, Outcome};
+use crate::kernel::uncertainty::frame_std;
+use crate::model::constitutive::BodyForce;
+use crate::model::foliation::{Foliation, Oriented};
+use crate::model::geometry::Geometry;
+use crate::model::sampled::{SampledField, SampledFoliation};
+use crate::model::table::{GridSamples, Table};
+use crate::numerics::pspline::PSplineOptions;
+use num_dual::DualSVec64;
+
+pub use crate::model::stat::stress_columns;
+
+/// How the file's stress is signed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "snake_case"))]
+pub enum StressSign {
+    /// Compression positive (the reference's convention, MercuryCG's).
+    Compression,
+    /// Tension positive (most DEM codes' contact sums, continuum mechanics).
+    Tension,
+}
+
+/// How theta is divided into bins.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
+pub enum Binning {
+    /// The same number of points in every bin (quantiles of theta).
+    EqualCount,
+    /// Bins of the same width between the smallest and largest theta.
+    EqualWidth,
+}
+
+/// Options of [`measure`].
+#[derive(Clone, Debug)]
+pub struct MeasureOptions {
+    /// Number of theta bins.
+    pub bins: usize,
+    /// How the bins are chosen.
+    pub binning: Binning,
+    /// The body force of the balance check.
+    pub body: BodyForce,
+    /// Smoothing of the velocity and stress fields.
+    pub spline: PSplineOptions,
+}
+
+impl Default for MeasureOptions {
+    fn default() -> Self {
+        MeasureOptions {
+            bins: 10,
+            binning: Binning::EqualCount,
+            body: BodyForce {
+                rho_g: 1.0,
+                incline: 0.0,
+            },
+            spline: PSplineOptions::default(),
+        }
+    }
+}
+
+/// The measured fields on one grid: omega (or the velocity it came from)
+/// and the six stress components, compression-positive, in the order of
+/// [`stress_columns`].
+#[derive(Clone, Debug)]
+pub struct MeasuredFields {
+    /// The samples of omega.
+    pub omega: GridSamples,
+    /// The stress components on the same grid, `stress[c].omega[k]` is
+    /// component c at node k.
+    pub stress: [GridSamples; 6],
+}
+
+/// Read the fields from a table: omega as `--data` reads it (`column`
+/// picks another column), and the stress columns `names` (by default
+/// [`stress_columns`]). `sign` says how the file signs its stress; when the
+/// mean normal stress comes out negative at most nodes the sign is taken
+/// to be wrong (an error that says so, with lines).
+pub fn read_fields(
+    table: &Table,
+    name: &str,
+    geometry: Geometry,
+    column: Option<&str>,
+    names: [&str; 6],
+    sign: StressSign,
+) -> Result<MeasuredFields> {
+    let omega = crate::model::sampled::samples_from_table(table, name, geometry, column)?;
+    let mut stress: Vec<GridSamples> = Vec::with_capacity(6);
+    for c in names {
+        let mut g = table.grid_column(geometry, c).map_err(|e| match e {
+            Error::Malformed {
+                quantity, reason, ..
+            } if reason.starts_with("no column") => Error::Malformed {
+                quantity,
+                text: format!("{name}: {c}"),
+                reason: format!(
+                    "{reason}; measure needs the stress columns {} (or rename them)",
+                    names.join(", ")
+                ),
+            },
+            other => other,
+        })?;
+        if sign == StressSign::Tension {
+            g.omega.iter_mut().for_each(|v| *v = -*v);
+        }
+        stress.push(g);
+    }
+    let stress: [GridSamples; 6] = stress
+        .try_into()
+        .map_err(|_| Error::Invalid("six stress columns".into()))?;
+    let n = omega.omega.len();
+    let negative = (0..n)
+        .filter(|&k| stress[0].omega[k] + stress[1].omega[k] + stress[2].omega[k] < 0.0)
+        .count();
+    if 2 * negative > n {
+        let example = table
+            .rows
+            .iter()
+            .take(3)
+            .map(|(l, _)| l.to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+        return Err(Error::Malformed {
+            quantity: "stress sign",
+            text: name.to_string(),
+            reason: format!(
+                "the mean normal stress (s11 + s22 + s33)/3 is negative at {negative} of {n} nodes (e.g. lines {example}) as read {}: a granular material is compressed, so the file's stress has the other sign; give it as {}",
+                match sign {
+                    StressSign::Compression => "compression-positive",
+                    StressSign::Tension => "tension-positive",
+                },
+                match sign {
+                    StressSign::Compression => "tension",
+                    StressSign::Tension => "compression",
+                }
+            ),
+        });
+    }
+    Ok(MeasuredFields { omega, stress })
+}
+
+/// The stress at a node of the sheets' frame, with its error bars.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct MeasuredPoint {
+    /// Sheet angle and its standard deviation.
+    pub theta: f64,
+    /// Standard deviation of theta (from the velocity's noise).
+    pub theta_std: f64,
+    /// z (copied for binning by height).
+    pub z: f64,
+    /// The fitted omega here (which sheet).
+    pub omega: f64,
+    /// The stress in the SFS basis, s_ab = e_a . sigma . e_b.
+    pub sfs: [[f64; 3]; 3],
+    /// P = s33.
+    pub p: f64,
+    /// [s12/P, s13/P, (s22 - s33)/P]: the departures from `eq:stressr`.
+    pub departures: [f64; 3],
+    /// Their standard deviations.
+    pub departures_std: [f64; 3],
+    /// mu = s23/s33.
+    pub mu: f64,
+    /// Standard deviation of mu.
+    pub mu_std: f64,
+    /// The part of mu_std that comes from theta (correlated between
+    /// neighbouring points; the rest is independent noise).
+    pub mu_std_theta: f64,
+    /// nu = s11/s33.
+    pub nu: f64,
+    /// Standard deviation of nu.
+    pub nu_std: f64,
+    /// The part of nu_std that comes from theta.
+    pub nu_std_theta: f64,
+}
+
+/// One theta bin of mu and nu.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Bin {
+    /// Mean theta of the bin's points.
+    pub theta: f64,
+    /// The bin's edges.
+    pub theta_range: [f64; 2],
+    /// Points in the bin.
+    pub count: usize,
+    /// Mean mu.
+    pub mu: f64,
+    /// Its standard error: the independent noise averaged down, the theta
+    /// part taken as fully correlated within the bin.
+    pub mu_std: f64,
+    /// Mean nu.
+    pub nu: f64,
+    /// Its standard error.
+    pub nu_std: f64,
+    /// chi-square per degree of freedom of mu about a straight line in
+    /// theta within the bin (1 when the scatter is the measurement noise).
+    pub mu_chi2_per_dof: f64,
+    /// The same for nu.
+    pub nu_chi2_per_dof: f64,
+    /// Mean of mu minus the line, upper half of the bin's z minus lower,
+    /// over its standard error: a dependence on height at fixed theta.
+    pub mu_split_z: f64,
+    /// The same split by omega (inner sheets against outer ones).
+    pub mu_split_sheet: f64,
+}
+
+/// Statistics of one departure from `eq:stressr` over the defined points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Departure {
+    /// Inverse-variance weighted mean.
+    pub mean: f64,
+    /// Its standard error.
+    pub mean_std: f64,
+    /// Root mean square over the points.
+    pub rms: f64,
+    /// Root mean square of the points' standard deviations: the noise
+    /// level that `rms` is to be compared with.
+    pub rms_noise: f64,
+    /// Largest |value|.
+    pub max: f64,
+    /// chi-square per degree of freedom against 0 (about 1: at the noise).
+    pub chi2_per_dof: f64,
+}
+
+/// The test of "mu and nu depend on theta alone" over all bins.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct ThetaAlone {
+    /// Total chi-square per degree of freedom of mu about the in-bin lines.
+    pub mu_chi2_per_dof: f64,
+    /// Degrees of freedom.
+    pub dof: usize,
+    /// Its z-score (Wilson-Hilferty): above 3, more scatter than noise.
+    pub mu_chi2_z: f64,
+    /// The bins' height splits combined (Stouffer): a trend with z at
+    /// fixed theta.
+    pub mu_split_z: f64,
+    /// The bins' sheet splits combined.
+    pub mu_split_sheet: f64,
+    /// The same chi-square for nu.
+    pub nu_chi2_per_dof: f64,
+    /// Its z-score.
+    pub nu_chi2_z: f64,
+    /// True when none of the z-scores exceeds 3: the data do not show a
+    /// dependence on anything but theta.
+    pub consistent: bool,
+}
+
+/// The force balance of the measured stress.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct MeasuredBalance {
+    /// Points where it was evaluated.
+    pub points: usize,
+    /// RMS of |div sigma - F|.
+    pub rms: f64,
+    /// Largest |div sigma - F|.
+    pub max: f64,
+    /// RMS of |div sigma - F| / (rho g).
+    pub rms_relative: Option<f64>,
+}
+
+/// Everything [`measure`] finds.
+#[derive(Clone, Debug)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct MeasureReport {
+    /// The scene.
+    pub geometry: Geometry,
+    /// Per node: the values, or why the frame is undefined there.
+    pub points: Vec<AtPoint<MeasuredPoint>>,
+    /// div(sigma) - F per node in the scene's coordinates (h, 2, z), where
+    /// the stress fit is trusted.
+    pub balance_points: Vec<Option<[f64; 3]>>,
+    /// How the bins were chosen.
+    pub binning: Binning,
+    /// mu and nu per theta bin.
+    pub bins: Vec<Bin>,
+    /// s12/P, s13/P, (s22 - s33)/P.
+    pub sfs_form: [Departure; 3],
+    /// The theta-alone test.
+    pub theta_alone: ThetaAlone,
+    /// The balance of the measured stress.
+    pub balance: MeasuredBalance,
+    /// Noise of each stress component (P-spline estimate).
+    pub stress_noise: [f64; 6],
+    /// Noise of omega.
+    pub omega_noise: f64,
+    /// Points where the frame and the stress are defined.
+    pub defined: usize,
+    /// Whether e1, e3 were reversed (the reference's orientation).
+    pub reversed: bool,
+}
+
+/// s_ab = e_a . S . e_b for the SFS frame of angle theta, with S in the
+/// local basis (e_h, e_2, e_z) given by [hh, 22, zz, hz, h2, z2]; generic so
+/// that AD gives the sensitivities to theta and to every component.
+pub fn rotate<D: DualF64>(theta: D, s: [D; 6]) -> [[D; 3]; 3] {
+    let m = [[s[0], s[4], s[3]], [s[4], s[1], s[5]], [s[3], s[5], s[2]]];
+    let e = crate::kernel::frame::sfs_frame_field(theta);
+    let mut out = [[D::from(0.0); 3]; 3];
+    for a in 0..3 {
+        for b in 0..3 {
+            let mut acc = D::from(0.0);
+            for i in 0..3 {
+                for j in 0..3 {
+                    acc += e[a][i] * m[i][j] * e[b][j];
+                }
+            }
+            out[a][b] = acc;
+        }
+    }
+    out
+}
+
+type D7 = DualSVec64<7>;
+
+fn seeded(theta: f64, s: [f64; 6]) -> (D7, [D7; 6]) {
+    let t = D7::from_re(theta).derivative(0);
+    let c = std::array::from_fn(|k| D7::from_re(s[k]).derivative(k + 1));
+    (t, c)
+}
+
+/// Standard deviation of a dual quantity from the std of theta and of each
+/// component; (total, theta part).
+fn spread(q: D7, theta_std: f64, noise: &[f64; 6]) -> (f64, f64) {
+    let g = q.eps.unwrap_generic(nalgebra::Const::<7>, nalgebra::U1);
+    let theta_part = (g[0] * theta_std).abs();
+    let rest: f64 = (0..6).map(|k| (g[k + 1] * noise[k]).powi(2)).sum();
+    ((theta_part * theta_part + rest).sqrt(), theta_part)
+}
+
+fn point(
+    fol: &Oriented<SampledFoliation>,
+    h: f64,
+    z: f64,
+    s: [f64; 6],
+    noise: &[f64; 6],
+) -> std::result::Result<MeasuredPoint, Undefined> {
+    let theta: f64 = fol.theta(h, z)?;
+    let bars = frame_std(&fol.inner, h, z)?;
+    let (t, c) = seeded(theta, s);
+    let r = rotate(t, c);
+    let p = r[2][2];
+    if p.re.is_nan() || p.re <= 0.0 {
+        return Err(Undefined::NotPositive {
+            what: "P = s33",
+            value: p.re,
+        });
+    }
+    let dep = [r[0][1] / p, r[0][2] / p, (r[1][1] - p) / p];
+    let mu = r[1][2] / p;
+    let nu = r[0][0] / p;
+    let (mu_std, mu_std_theta) = spread(mu, bars.theta, noise);
+    let (nu_std, nu_std_theta) = spread(nu, bars.theta, noise);
+    let sfs = std::array::from_fn(|a| std::array::from_fn(|b| r[a][b].re));
+    Ok(MeasuredPoint {
+        theta,
+        theta_std: bars.theta,
+        z,
+        omega: fol.inner.field.jet(h, z).0,
+        sfs,
+        p: p.re,
+        departures: [dep[0].re, dep[1].re, dep[2].re],
+        departures_std: std::array::from_fn(|k| spread(dep[k], bars.theta, noise).0),
+        mu: mu.re,
+        mu_std,
+        mu_std_theta,
+        nu: nu.re,
+        nu_std,
+        nu_std_theta,
+    })
+}
+
+/// Fit a stress component; a component that is the same at every node
+/// (e.g. exactly 0) has no noise and no gradient.
+fn fit_component(g: &GridSamples, opt: &PSplineOptions) -> Result<Option<SampledField>> {
+    let first = g.omega[0];
+    if g.omega.iter().all(|v| *v == first) {
+        return Ok(None);
+    }
+    SampledField::fit(g, opt).map(Some)
+}
+
+/// The measured balance at (h, z): div(sigma) - F in (h, 2, z).
+fn measured_balance(
+    geometry: Geometry,
+    fits: &[Option<SampledField>; 6],
+    values: [f64; 6],
+    body: BodyForce,
+    h: f64,
+    z: f64,
+) -> [f64; 3] {
+    let mut v = values;
+    let mut d = [[0.0; 2]; 6];
+    for k in 0..6 {
+        if let Some(f) = &fits[k] {
+            let (val, g, _) = f.jet(h, z);
+            v[k] = val;
+            d[k] = g;
+        }
+    }
+    // [hh, 22, zz, hz, h2, z2]
+    let hoop = geometry == Geometry::Axisymmetric;
+    let inv = if hoop { 1.0 / h } else { 0.0 };
+    let b = [
+        d[0][0] + d[3][1] + (v[0] - v[1]) * inv,
+        d[4][0] + d[5][1] + 2.0 * v[4] * inv,
+        d[3][0] + d[2][1] + v[3] * inv,
+    ];
+    let (sb, cb) = body.incline.sin_cos();
+    let f = [0.0, -body.rho_g * sb, -body.rho_g * cb];
+    [b[0] - f[0], b[1] - f[1], b[2] - f[2]]
+}
+
+/// Quantiles or equal widths of the sorted thetas: the bins' edges.
+fn edges(sorted: &[f64], bins: usize, binning: Binning) -> Vec<f64> {
+    let n = sorted.len();
+    let (lo, hi) = (sorted[0], sorted[n - 1]);
+    (0..=bins)
+        .map(|i| match binning {
+            Binning::EqualWidth => lo + (hi - lo) * i as f64 / bins as f64,
+            Binning::EqualCount => {
+                if i == bins {
+                    hi
+                } else {
+                    sorted[i * n / bins]
+                }
+            }
+        })
+        .collect()
+}
+
+/// Weighted straight line y = a + b (x - x0) through (x, y, sigma): the
+/// residuals.
+fn line_residuals(x: &[f64], y: &[f64], s: &[f64]) -> Vec<f64> {
+    let w: Vec<f64> = s.iter().map(|s| 1.0 / (s * s)).collect();
+    let sw: f64 = w.iter().sum();
+    let x0 = x.iter().zip(&w).map(|(x, w)| x * w).sum::<f64>() / sw;
+    let y0 = y.iter().zip(&w).map(|(y, w)| y * w).sum::<f64>() / sw;
+    let sxx: f64 = x.iter().zip(&w).map(|(x, w)| w * (x - x0).powi(2)).sum();
+    let sxy: f64 = (0..x.len()).map(|i| w[i] * (x[i] - x0) * (y[i] - y0)).sum();
+    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    (0..x.len()).map(|i| y[i] - y0 - b * (x[i] - x0)).collect()
+}
+
+/// Mean residual of the upper half (by `key`) minus the lower, over its
+/// standard error.
+fn split(res: &[f64], s: &[f64], key: &[f64]) -> f64 {
+    let mut order: Vec<usize> = (0..res.len()).collect();
+    order.sort_by(|&a, &b| key[a].total_cmp(&key[b]));
+    let half = order.len() / 2;
+    let mean = |idx: &[usize]| {
+        let w: f64 = idx.iter().map(|&i| 1.0 / (s[i] * s[i])).sum();
+        let m = idx.iter().map(|&i| res[i] / (s[i] * s[i])).sum::<f64>() / w;
+        (m, 1.0 / w)
+    };
+    let (a, va) = mean(&order[..half]);
+    let (b, vb) = mean(&order[half..]);
+    (b - a) / (va + vb).sqrt()
+}
+
+/// Wilson-Hilferty: the z-score of a chi-square with `dof` degrees of
+/// freedom.
+fn chi2_z(chi2: f64, dof: usize) -> f64 {
+    if dof == 0 {
+        return 0.0;
+    }
+    let k = dof as f64;
+    ((chi2 / k).cbrt() - (1.0 - 2.0 / (9.0 * k))) / (2.0 / (9.0 * k)).sqrt()
+}
+
+fn departure(values: &[f64], stds: &[f64]) -> Departure {
+    let n = values.len().max(1) as f64;
+    let w: f64 = stds.iter().map(|s| 1.0 / (s * s)).sum();
+    let mean = values
+        .iter()
+        .zip(stds)
+        .map(|(v, s)| v / (s * s))
+        .sum::<f64>()
+        / w;
+    Departure {
+        mean,
+        mean_std: (1.0 / w).sqrt(),
+        rms: (values.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
+        rms_noise: (stds.iter().map(|s| s * s).sum::<f64>() / n).sqrt(),
+        max: values.iter().fold(0.0f64, |m, v| m.max(v.abs())),
+        chi2_per_dof: values
+            .iter()
+            .zip(stds)
+            .map(|(v, s)| (v / s).powi(2))
+            .sum::<f64>()
+            / n,
+    }
+}
+
+/// Test `eq:stressr` and `eq:23` on measured fields: fit the sheets and
+/// the stress, rotate the stress into the SFS basis at every grid node,
+/// bin mu and nu in theta, and check the balance of the measured stress.
+pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureReport> {
+    crate::error::ensure(
+        "bins",
+        opt.bins as f64,
+        (1..=1000).contains(&opt.bins),
+        "must be a whole number in 1..=1000",
+    )?;
+    crate::model::constitutive::validate_body(fields.omega.geometry, opt.body)?;
+    let g = fields.omega.geometry;
+    let sampled = SampledFoliation::new(SampledField::fit(&fields.omega, &opt.spline)?);
+    let omega_noise = sampled.field.spline().noise;
+    let nodes: Vec<[f64; 2]> = fields
+        .omega
+        .h
+        .iter()
+        .flat_map(|&h| fields.omega.z.iter().map(move |&z| [h, z]))
+        .collect();
+    let (fol, orientation) = Oriented::auto(sampled, &nodes);
+    let fits: Vec<Option<SampledField>> = fields
+        .stress
+        .iter()
+        .map(|s| fit_component(s, &opt.spline))
+        .collect::<Result<_>>()?;
+    let fits: [Option<SampledField>; 6] = fits
+        .try_into()
+        .map_err(|_| Error::Invalid("six stress fits".into()))?;
+    let noise: [f64; 6] =
+        std::array::from_fn(|k| fits[k].as_ref().map_or(0.0, |f| f.spline().noise));
+    let values = |k: usize| -> [f64; 6] { std::array::from_fn(|c| fields.stress[c].omega[k]) };
+    let points: Vec<AtPoint<MeasuredPoint>> = nodes
+        .iter()
+        .enumerate()
+        .map(|(k, p)| AtPoint {
+            coords: *p,
+            outcome: Outcome::from_result(point(&fol, p[0], p[1], values(k), &noise)),
+        })
+        .collect();
+    let balance_points: Vec<Option<[f64; 3]>> = nodes
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            // Trusted where the velocity's fit is (same grid, same margins).
+            let inside = fol.inner.admit(p[0], p[1]);
+            let edge_ok = !matches!(
+                inside,
+                Err(Undefined::NearDataEdge { .. } | Undefined::OutsideData { .. })
+            );
+            let on_axis = g == Geometry::Axisymmetric && p[0] <= 0.0;
+            (edge_ok && !on_axis)
+                .then(|| measured_balance(g, &fits, values(k), opt.body, p[0], p[1]))
+        })
+        .collect();
+    let defined: Vec<&MeasuredPoint> = points.iter().filter_map(|p| p.outcome.values()).collect();
+    if defined.len() < 2 * opt.bins.max(2) {
+        return Err(Error::Invalid(format!(
+            "the frame and the stress are defined at {} nodes only; {} bins need at least {} (more data, fewer bins, or a lower noise gate)",
+            defined.len(),
+            opt.bins,
+            2 * opt.bins.max(2)
+        )));
+    }
+    // Bins.
+    let mut sorted: Vec<f64> = defined.iter().map(|p| p.theta).collect();
+    sorted.sort_by(f64::total_cmp);
+    let e = edges(&sorted, opt.bins, opt.binning);
+    let mut bins = Vec::new();
+    let (mut chi_mu, mut chi_nu, mut dof) = (0.0, 0.0, 0usize);
+    let (mut sz, mut ss, mut nsplit) = (0.0, 0.0, 0usize);
+    for b in 0..opt.bins {
+        let (lo, hi) = (e[b], e[b + 1]);
+        let members: Vec<&&MeasuredPoint> = defined
+            .iter()
+            .filter(|p| p.theta >= lo && (p.theta < hi || (b + 1 == opt.bins && p.theta <= hi)))
+            .collect();
+        let k = members.len();
+        if k < 3 {
+            continue;
+        }
+        let kf = k as f64;
+        let theta: Vec<f64> = members.iter().map(|p| p.theta).collect();
+        let mean =
+            |f: &dyn Fn(&MeasuredPoint) -> f64| members.iter().map(|p| f(p)).sum::<f64>() / kf;
+        let se = |tot: &dyn Fn(&MeasuredPoint) -> f64, th: &dyn Fn(&MeasuredPoint) -> f64| {
+            let indep: f64 = members
+                .iter()
+                .map(|p| tot(p).powi(2) - th(p).powi(2))
+                .sum::<f64>()
+                / (kf * kf);
+            let corr = members.iter().map(|p| th(p)).sum::<f64>() / kf;
+            (indep.max(0.0) + corr * corr).sqrt()
+        };
+        let mu: Vec<f64> = members.iter().map(|p| p.mu).collect();
+        let mu_s: Vec<f64> = members.iter().map(|p| p.mu_std).collect();
+        let nu: Vec<f64> = members.iter().map(|p| p.nu).collect();
+        let nu_s: Vec<f64> = members.iter().map(|p| p.nu_std).collect();
+        let rm = line_residuals(&theta, &mu, &mu_s);
+        let rn = line_residuals(&theta, &nu, &nu_s);
+        let cm: f64 = rm.iter().zip(&mu_s).map(|(r, s)| (r / s).powi(2)).sum();
+        let cn: f64 = rn.iter().zip(&nu_s).map(|(r, s)| (r / s).powi(2)).sum();
+        let zs: Vec<f64> = members.iter().map(|p| p.z).collect();
+        let ws: Vec<f64> = members.iter().map(|p| p.omega).collect();
+        let split_z = split(&rm, &mu_s, &zs);
+        let split_sheet = split(&rm, &mu_s, &ws);
+        chi_mu += cm;
+        chi_nu += cn;
+        dof += k - 2;
+        sz += split_z;
+        ss += split_sheet;
+        nsplit += 1;
+        bins.push(Bin {
+            theta: mean(&|p| p.theta),
+            theta_range: [lo, hi],
+            count: k,
+            mu: mean(&|p| p.mu),
+            mu_std: se(&|p| p.mu_std, &|p| p.mu_std_theta),
+            nu: mean(&|p| p.nu),
+            nu_std: se(&|p| p.nu_std, &|p| p.nu_std_theta),
+            mu_chi2_per_dof: cm / (k - 2) as f64,
+            nu_chi2_per_dof: cn / (k - 2) as f64,
+            mu_split_z: split_z,
+            mu_split_sheet: split_sheet,
+        });
+    }
+    let stouffer = |s: f64| {
+        if nsplit > 0 {
+            s / (nsplit as f64).sqrt()
+        } else {
+            0.0
+        }
+    };
+    let theta_alone = {
+        let mu_z = chi2_z(chi_mu, dof);
+        let nu_z = chi2_z(chi_nu, dof);
+        let (a, b) = (stouffer(sz), stouffer(ss));
+        ThetaAlone {
+            mu_chi2_per_dof: chi_mu / dof.max(1) as f64,
+            dof,
+            mu_chi2_z: mu_z,
+            mu_split_z: a,
+            mu_split_sheet: b,
+            nu_chi2_per_dof: chi_nu / dof.max(1) as f64,
+            nu_chi2_z: nu_z,
+            consistent: [mu_z, nu_z, a.abs(), b.abs()].iter().all(|v| *v <= 3.0),
+        }
+    };
+    let sfs_form = std::array::from_fn(|c| {
+        let v: Vec<f64> = defined.iter().map(|p| p.departures[c]).collect();
+        let s: Vec<f64> = defined.iter().map(|p| p.departures_std[c]).collect();
+        departure(&v, &s)
+    });
+    let norms: Vec<f64> = balance_points
+        .iter()
+        .flatten()
+        .map(|r| (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]).sqrt())
+        .collect();
+    let rms = (norms.iter().map(|v| v * v).sum::<f64>() / norms.len().max(1) as f64).sqrt();
+    let rho_g = opt.body.rho_g.abs();
+    Ok(MeasureReport {
+        geometry: g,
+        defined: defined.len(),
+        points,
+        balance_points,
+        binning: opt.binning,
+        bins,
+        sfs_form,
+        theta_alone,
+        balance: MeasuredBalance {
+            points: norms.len(),
+            rms,
+            max: norms.iter().fold(0.0f64, |m, v| m.max(*v)),
+            rms_relative: (rho_g > 0.0).then(|| rms / rho_g),
+        },
+        stress_noise: noise,
+        omega_noise,
+        reversed: orientation.flip,
+    })
+}
+
+/// A synthetic DEM-like data set with known truth, for tests and the
+/// example: omega from `omega` (a formula of the scene coordinates), the
+/// stress of `eq:stressr` with P = rho g (H - z), P' = nu P, tau = mu P of
+/// the formulas `mu`, `nu` (of theta, h and z), plus `s13` P on e1e3 (a
+/// planted departure; 0 for none), and Gaussian noise: `omega_noise` on
+/// omega, `stress_noise` rho g H on each stress component. The sheets'
+/// frame is oriented by the reference's convention. Returns the table with
+/// the columns of [`stress_columns`].
+#[allow(clippy::too_many_arguments)]
+pub fn synthetic(
+    geometry: Geometry,
+    omega: &str,
+    mu: &str,
+    nu: &str,
+    s13: f64,
+    height: f64,
+    grid: ([f64; 2], usize, [f64; 2], usize),
+    omega_noise: f64,
+    stress_noise: f64,
+    seed: u64,
+) -> Result<Table> {
+    use crate::expr::{Expr, Params};
+    use crate::model::foliation::LevelSet;
+    let params = Params::new();
+    let coords = geometry.coordinate_names();
+    let parse = |src: &str, vars: &[&str], q: &'static str| {
+        Expr::parse(src, vars, &params).map_err(|e| Error::Formula {
+            quantity: q,
+            source: e,
+        })
+    };
+    let w = parse(omega, &coords, "omega")?;
+    let law_vars = ["theta", geometry.horizontal(), "z"];
+    let mu = parse(mu, &law_vars, "mu")?;
+    let nu = parse(nu, &law_vars, "nu")?;
+    let ([h0, h1], nh, [z0, z1], nz) = grid;
+    let nodes: Vec<[f64; 2]> = (0..nh)
+        .flat_map(|i| {
+            (0..nz).map(move |j| {
+                [
+                    h0 + (h1 - h0) * i as f64 / (nh - 1) as f64,
+                    z0 + (z1 - z0) * j as f64 / (nz - 1) as f64,
+                ]
+            })
+        })
+        .collect();
+    let (fol, _) = Oriented::auto(LevelSet(w.clone()), &nodes);
+    let mut rng = crate::numerics::rng::SplitMix64(seed);
+    let mut rows = Vec::new();
+    for (k, p) in nodes.iter().enumerate() {
+        let theta: f64 = fol.theta(p[0], p[1]).map_err(|u| {
+            Error::Invalid(format!("synthetic: the frame is undefined at {p:?}: {u}"))
+        })?;
+        let pr = height - p[1];
+        let m = mu.eval(&[theta, p[0], p[1]]);
+        let n = nu.eval(&[theta, p[0], p[1]]);
+        // sigma = P' e1e1 + P (e2e2 + e3e3) + tau (e2e3 + e3e2) + s13 P (e1e3 + e3e1)
+        let e = crate::kernel::frame::sfs_frame_field(theta);
+        let sfs = [
+            [n * pr, 0.0, s13 * pr],
+            [0.0, pr, m * pr],
+            [s13 * pr, m * pr, pr],
+        ];
+        let mut cart = [[0.0; 3]; 3];
+        for i in 0..3 {
+            for j in 0..3 {
+                for a in 0..3 {
+                    for b in 0..3 {
+                        cart[i][j] += e[a][i] * sfs[a][b] * e[b][j];
+                    }
+                }
+            }
+        }
+        let s = [
+            cart[0][0], cart[1][1], cart[2][2], cart[0][2], cart[0][1], cart[2][1],
+        ];
+        let wv: f64 = w.eval(&[p[0], p[1]]);
+        let mut row = vec![p[0], p[1], wv + omega_noise * rng.normal()];
+        row.extend(s.iter().map(|v| v + stress_noise * height * rng.normal()));
+        rows.push((k + 2, row));
+    }
+    let mut names = vec![
+        coords[0].to_string(),
+        coords[1].to_string(),
+        "omega".to_string(),
+    ];
+    names.extend(stress_columns(geometry).iter().map(|c| c.to_string()));
+    Ok(Table { names, rows })
+}

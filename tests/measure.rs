@@ -1,0 +1,268 @@
+//! `measure` on synthetic DEM-like fields with known truth (issue 15): the
+//! binned mu(theta), nu(theta) against the law that made them, the
+//! departures from eq:stressr at the noise, a planted s13 and a planted
+//! height dependence found, the measured balance against eq. (18), the
+//! MercuryCG reader and the bad files.
+
+use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::foliation::{LevelSet, Oriented};
+use shearfree::model::geometry::Geometry;
+use shearfree::model::table::Table;
+use shearfree::studies::measure::{
+    measure, read_fields, stress_columns, synthetic, MeasureOptions, MeasureReport, StressSign,
+};
+
+const OMEGA: &str = "0.5*erfc((r - 1 + 0.5*z^2)/(0.25 + 0.2*z))";
+const MU: &str = "0.4*(1 - 0.75*theta^2)";
+const NU: f64 = 1.1;
+const G: Geometry = Geometry::Axisymmetric;
+
+fn table(mu: &str, s13: f64, noise: f64, seed: u64) -> Table {
+    synthetic(
+        G,
+        OMEGA,
+        mu,
+        "1.1",
+        s13,
+        0.7,
+        ([0.5, 1.5], 81, [0.0, 0.6], 41),
+        noise,
+        noise,
+        seed,
+    )
+    .unwrap()
+}
+
+fn run(t: &Table) -> MeasureReport {
+    let f = read_fields(
+        t,
+        "synthetic",
+        G,
+        None,
+        stress_columns(G),
+        StressSign::Compression,
+    )
+    .unwrap();
+    measure(&f, &MeasureOptions::default()).unwrap()
+}
+
+fn law(theta: f64) -> f64 {
+    0.4 * (1.0 - 0.75 * theta * theta)
+}
+
+#[test]
+fn the_binned_law_is_the_law_that_made_the_data_within_its_errors() {
+    let r = run(&table(MU, 0.0, 0.01, 1));
+    assert_eq!(r.bins.len(), 10);
+    assert!(r.defined > 2000, "{}", r.defined);
+    // The noise estimates are the noise put in (1 % of rho g H = 0.007).
+    for s in r.stress_noise {
+        assert!((s / 0.007 - 1.0).abs() < 0.05, "{s}");
+    }
+    assert!((r.omega_noise / 0.01 - 1.0).abs() < 0.05);
+    let mut pulls = Vec::new();
+    for b in &r.bins {
+        // The law averaged over the bin's points is what the bin estimates;
+        // at the bin's mean theta it differs by O(width^2), far below the error.
+        let expected = law(b.theta);
+        assert!((b.mu - expected).abs() < 0.01, "{b:?}");
+        assert!((b.nu - NU).abs() < 0.01, "{b:?}");
+        pulls.push((b.mu - expected) / b.mu_std);
+        pulls.push((b.nu - NU) / b.nu_std);
+        assert!(b.mu_std < 0.005 && b.nu_std < 0.01, "{b:?}");
+    }
+    let rms = (pulls.iter().map(|p| p * p).sum::<f64>() / pulls.len() as f64).sqrt();
+    assert!(pulls.iter().all(|p| p.abs() < 3.5), "{pulls:?}");
+    assert!(
+        rms < 1.6,
+        "rms pull {rms}: the standard errors are too small ({pulls:?})"
+    );
+    assert!(
+        rms > 0.5,
+        "rms pull {rms}: the standard errors are too large"
+    );
+    // At the noise: departures scatter as their errors say, and average to 0.
+    for d in r.sfs_form {
+        assert!((d.chi2_per_dof - 1.0).abs() < 0.15, "{d:?}");
+        assert!((d.rms / d.rms_noise - 1.0).abs() < 0.1, "{d:?}");
+        assert!(d.mean.abs() < 0.003 && d.mean_std < 0.001, "{d:?}");
+    }
+    assert!(r.theta_alone.consistent, "{:?}", r.theta_alone);
+    assert!((r.theta_alone.mu_chi2_per_dof - 1.0).abs() < 0.1);
+}
+
+#[test]
+fn a_planted_s13_is_reported_with_its_error() {
+    let r = run(&table(MU, 0.05, 0.01, 2));
+    let d = r.sfs_form[1];
+    assert!(d.mean_std > 0.0 && d.mean_std < 0.002, "{d:?}");
+    assert!((d.mean - 0.05).abs() < 3.0 * d.mean_std, "{d:?}");
+    assert!(
+        d.chi2_per_dof > 2.0,
+        "a departure far above the noise: {d:?}"
+    );
+    // The others stay at the noise.
+    assert!(r.sfs_form[0].mean.abs() < 0.003 && r.sfs_form[2].mean.abs() < 0.003);
+}
+
+#[test]
+fn a_friction_that_depends_on_height_at_fixed_theta_is_flagged() {
+    let r = run(&table(
+        "0.4*(1 - 0.75*theta^2)*(1 + 0.3*(z - 0.3))",
+        0.0,
+        0.01,
+        3,
+    ));
+    let t = r.theta_alone;
+    assert!(!t.consistent, "{t:?}");
+    assert!(t.mu_split_z > 3.0, "mu grows with z at fixed theta: {t:?}");
+    // nu does depend on theta alone here, and the test says so.
+    assert!(t.nu_chi2_z < 3.0, "{t:?}");
+}
+
+#[test]
+fn the_balance_of_the_measured_stress_is_eq18_of_the_same_scene() {
+    // Noise-free fields: the measured div(sigma) - F (from P-splines of the
+    // six Cartesian-basis components, the cylindrical divergence) against
+    // the library's residual R of the same foliation and law (eq. (18) in the
+    // SFS frame), rotated into (e_r, e_phi, e_z).
+    let r = run(&table(MU, 0.0, 0.0, 4));
+    let fol =
+        LevelSet(shearfree::expr::Expr::parse(OMEGA, &["r", "z"], &Default::default()).unwrap());
+    let nodes: Vec<[f64; 2]> = r.points.iter().map(|p| p.coords).collect();
+    let (fol, _) = Oriented::auto(fol, &nodes);
+    let body = BodyForce {
+        rho_g: 1.0,
+        incline: 0.0,
+    };
+    let law = Constitutive::from_formulas(
+        G,
+        LawFormulas {
+            mu: MU,
+            nu: "1.1",
+            pressure: "hydrostatic",
+        },
+        0.7,
+        body,
+        &Default::default(),
+    )
+    .unwrap();
+    let mut worst = 0.0f64;
+    let mut compared = 0;
+    for (p, b) in r.points.iter().zip(&r.balance_points) {
+        let (Some(b), [h, z]) = (b, p.coords) else {
+            continue;
+        };
+        if !(0.7..=1.3).contains(&h) || !(0.1..=0.5).contains(&z) {
+            continue;
+        }
+        let v = shearfree::residual_with(G, &fol, &law, body, h, z).unwrap();
+        let e = shearfree::kernel::frame::sfs_frame_field(v.theta);
+        for i in 0..3 {
+            let cart: f64 = (0..3).map(|a| v.residual[a] * e[a][i]).sum();
+            worst = worst.max((cart - b[i]).abs());
+        }
+        compared += 1;
+    }
+    assert!(compared > 500, "{compared}");
+    // |R| is O(1) here (a drawn foliation is far from balanced).
+    assert!(worst < 2e-3, "largest difference {worst}");
+}
+
+#[test]
+fn mercurycg_stat_files_are_read_as_the_documented_layout() {
+    // Write the synthetic fields as MercuryCG would: contact stress split
+    // into normal and tangential parts, a kinetic stress from a density and
+    // momentum, the velocity as MomentumY / Density.
+    let t = table(MU, 0.0, 0.0, 5);
+    let rows: Vec<[f64; 24]> = t
+        .rows
+        .iter()
+        .map(|(_, v)| {
+            let (r, z, omega) = (v[0], v[1], v[2]);
+            let rho = 1.5 + 0.1 * z;
+            let vel = [0.01 * z, omega * r, -0.02 * r];
+            let m = vel.map(|u| rho * u);
+            // Kinetic stress T_ab = 1e-3 delta_ab; flux = T + rho v v.
+            let axes = [[0, 0], [0, 1], [0, 2], [1, 1], [1, 2], [2, 2]];
+            let flux = axes.map(|[a, b]| if a == b { 1e-3 } else { 0.0 } + rho * vel[a] * vel[b]);
+            // s_rr, s_pp, s_zz, s_rz, s_rp, s_zp -> XX XY XZ YY YZ ZZ.
+            let s = [v[3], v[7], v[6], v[4], v[8], v[5]];
+            let kinetic = axes.map(|[a, b]| if a == b { 1e-3 } else { 0.0 });
+            let contact: Vec<f64> = (0..6).map(|k| s[k] - kinetic[k]).collect();
+            let mut row = [0.0; 24];
+            row[0] = r;
+            row[1] = z;
+            row[2] = rho;
+            row[3..6].copy_from_slice(&m);
+            row[6..12].copy_from_slice(&flux);
+            for k in 0..6 {
+                row[12 + k] = 0.8 * contact[k];
+                row[18 + k] = 0.2 * contact[k];
+            }
+            row
+        })
+        .collect();
+    let text = shearfree::model::stat::write_stat(&rows, 0.05);
+    let (names, back) = shearfree::model::stat::parse_stat(&text, "cell.stat", G).unwrap();
+    assert_eq!(
+        names,
+        ["r", "z", "v_phi", "s_rr", "s_pp", "s_zz", "s_rz", "s_rp", "s_zp"]
+    );
+    assert_eq!(back.len(), t.rows.len());
+    for ((_, a), (line, b)) in t.rows.iter().zip(&back) {
+        assert!(*line >= 4);
+        assert!((b[2] - a[2] * a[0]).abs() < 1e-12, "v_phi = omega r");
+        for k in 0..6 {
+            assert!(
+                (a[3 + k] - b[3 + k]).abs() < 1e-12,
+                "{k}: {} {}",
+                a[3 + k],
+                b[3 + k]
+            );
+        }
+    }
+    // Several time intervals, and a row of the wrong width, are refused with the line.
+    let two = format!("{text}1 2\n");
+    let e = shearfree::model::stat::parse_stat(&two, "cell.stat", G)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("cell.stat:") && e.contains("time interval"),
+        "{e}"
+    );
+    let short: String = text.lines().take(4).collect::<Vec<_>>().join("\n") + "\n1 2 3\n";
+    let e = shearfree::model::stat::parse_stat(&short, "cell.stat", G)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("cell.stat:5") && e.contains("3 fields"), "{e}");
+    let e = shearfree::model::stat::parse_stat("Density\nw 1\n0 1\n1 0 1 2\n", "a.stat", G)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("MomentumX"), "{e}");
+}
+
+#[test]
+fn bad_files_are_errors_that_name_the_problem() {
+    let t = table(MU, 0.0, 0.01, 6);
+    let cols = stress_columns(G);
+    // A missing stress column.
+    let mut missing = t.clone();
+    missing.names[5] = "sigma_zz".into();
+    let e = read_fields(&missing, "f.csv", G, None, cols, StressSign::Compression)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("s_zz") && e.contains("stress columns"), "{e}");
+    // Tension-positive stress read as compression.
+    let e = read_fields(&t, "f.csv", G, None, cols, StressSign::Tension).unwrap_err();
+    assert_eq!(e.quantity(), Some("stress sign"));
+    assert!(e.to_string().contains("compression"), "{e}");
+    // A NaN row names its line.
+    let mut nan = t.clone();
+    nan.rows[17].1[4] = f64::NAN;
+    let line = nan.rows[17].0;
+    let e = read_fields(&nan, "f.csv", G, None, cols, StressSign::Compression)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains(&line.to_string()) && e.contains("NaN"), "{e}");
+}
