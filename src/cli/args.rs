@@ -50,6 +50,76 @@ pub enum Command {
     Fit(FitArgs),
     /// Which parameters balance the sheets: least-squares fit of the residual over points.
     Balance(Box<BalanceArgs>),
+    /// Test eq:stressr and mu(theta), nu(theta) on measured stresses (DEM, experiments).
+    Measure(Box<MeasureArgs>),
+}
+
+#[derive(Args)]
+#[command(after_help = "Examples:\n  \
+shearfree measure --data examples/data/synthetic_dem.csv\n  \
+shearfree measure --data cell.stat --bins 12 --json\n  \
+shearfree measure --data run.csv --stress-sign tension --column s_rz=sxz --csv points.csv\n\n\
+The file: as for --data (delimited text with a header, NumPy .npy/.npz, or a MercuryCG .stat \
+file) with the coordinates, omega or a velocity (v_phi / v), and the stress tensor in the scene's \
+coordinates: axisymmetric s_rr, s_pp, s_zz, s_rz, s_rp, s_zp (p = phi), planar s_xx, s_yy, s_zz, \
+s_xz, s_xy, s_yz, on a full grid. The stress is compression-positive unless --stress-sign tension \
+(a file whose mean normal stress comes out negative at most nodes is refused: the sign is wrong). \
+From a .stat file the stress is NormalStress + TangentialStress + the kinetic stress (MomentumFlux \
+- Momentum Momentum/Density), the velocity MomentumY/Density (docs/theory.md).\n\n\
+At every node where the sheets' frame is defined the stress is rotated into (e1, e2, e3); the \
+departures from eq:stressr are s12/P, s13/P, (s22 - s33)/P with P = s33, and mu = s23/s33, \
+nu = s11/s33, each with its standard deviation (the stress noise, estimated by a P-spline of each \
+component, and the error of theta, by the delta method). mu and nu are binned in theta; the \
+theta-alone test is the chi-square of mu and nu about a straight line in theta within each bin and \
+the difference between the upper and lower halves of each bin by height and by sheet (omega), as \
+z-scores (above 3: a dependence on more than theta). The balance of the measured stress, \
+div(sigma) - F, comes from the P-splines of the six components.\n\n\
+Exit status: 0 when measured (the findings are in the output, not the status), 2 for bad input.")]
+pub struct MeasureArgs {
+    /// Scene: axisymmetric (columns r, z) or planar (x, z).
+    #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
+    pub geometry: Geometry,
+    /// The data file (text, .npy/.npz or MercuryCG .stat).
+    #[arg(long, value_name = "FILE")]
+    pub data: PathBuf,
+    /// NAME: the column of the level function (default omega, else v_phi or v); KEY=NAME: read the stress column KEY (e.g. s_rz) from the file's column NAME. Repeatable.
+    #[arg(long, value_name = "NAME|KEY=NAME")]
+    pub column: Vec<String>,
+    /// How the file signs its stress: compression (positive in compression, the reference's and MercuryCG's) or tension.
+    #[arg(long, value_name = "SIGN", default_value = "compression", value_parser = ["compression", "tension"])]
+    pub stress_sign: String,
+    /// Number of theta bins.
+    #[arg(long, value_name = "N", default_value_t = 10)]
+    pub bins: usize,
+    /// How the bins divide theta: equal-count (quantiles) or equal-width.
+    #[arg(long, value_name = "HOW", default_value = "equal-count", value_parser = ["equal-count", "equal-width"])]
+    pub binning: String,
+    /// rho g of the body force in the balance check (uniform).
+    #[arg(
+        long,
+        value_name = "RHO_G",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    pub rho_g: f64,
+    /// Incline angle of the planar scene: radians (0.3) or degrees (30deg).
+    #[arg(long, value_name = "ANGLE", default_value = "0", value_parser = parse_angle, allow_hyphen_values = true)]
+    pub incline: f64,
+    /// Smoothing parameters LH,LZ (or one value for both) instead of choosing them.
+    #[arg(long, value_name = "LH,LZ", allow_hyphen_values = true)]
+    pub smoothing: Option<String>,
+    /// Spline segments NH,NZ (default: one per two grid lines, at most 40).
+    #[arg(long, value_name = "NH,NZ")]
+    pub segments: Option<String>,
+    /// How the smoothing is chosen: gcv or reml.
+    #[arg(long, value_name = "NAME", default_value = "gcv")]
+    pub criterion: String,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write every node (frame, SFS stress, departures, mu, nu with std, balance) to FILE as CSV.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
 }
 
 #[derive(Args)]

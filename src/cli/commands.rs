@@ -1051,3 +1051,87 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
     all_notes.iter().for_each(|n| crate::cli::note(n));
     Ok(status(ok))
 }
+
+pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
+    use shearfree::studies::measure::{
+        measure, read_fields, stress_columns, Binning, MeasureOptions, StressSign,
+    };
+    let g = a.geometry;
+    if let Some(path) = &a.csv {
+        shearfree::render::output::check_writable(path)?;
+    }
+    // --column NAME (omega) and --column KEY=NAME (stress renames).
+    let defaults = stress_columns(g);
+    let mut names: [String; 6] = defaults.map(str::to_string);
+    let mut omega_column = None;
+    for c in &a.column {
+        match c.split_once('=') {
+            Some((key, col)) => {
+                let Some(k) = defaults.iter().position(|d| *d == key.trim()) else {
+                    return Err(Error::Malformed {
+                        quantity: "column",
+                        text: c.clone(),
+                        reason: format!(
+                            "`{}` is not a stress component of the {g} scene; they are {}",
+                            key.trim(),
+                            defaults.join(", ")
+                        ),
+                    }
+                    .context("--column"));
+                };
+                names[k] = col.trim().to_string();
+            }
+            None => omega_column = Some(c.as_str()),
+        }
+    }
+    let table = shearfree::model::table::read_data_file(&a.data, g)?;
+    let file = a.data.display().to_string();
+    let sign = if a.stress_sign == "tension" {
+        StressSign::Tension
+    } else {
+        StressSign::Compression
+    };
+    let name_refs: [&str; 6] = std::array::from_fn(|k| names[k].as_str());
+    let fields = read_fields(&table, &file, g, omega_column, name_refs, sign)?;
+    let opt = MeasureOptions {
+        bins: a.bins,
+        binning: if a.binning == "equal-width" {
+            Binning::EqualWidth
+        } else {
+            Binning::EqualCount
+        },
+        body: BodyForce {
+            rho_g: a.rho_g,
+            incline: a.incline,
+        },
+        spline: crate::cli::input::spline_options(
+            a.smoothing.as_deref(),
+            a.segments.as_deref(),
+            Some(&a.criterion),
+        )?,
+    };
+    let rep = measure(&fields, &opt)?;
+    if let Some(path) = &a.csv {
+        let csv = crate::cli::with_provenance(shearfree::render::csv::measure_csv(&rep));
+        write_atomic(path, csv.as_bytes())?;
+    }
+    if a.json {
+        let mut v = shearfree::render::json::measure_json(&rep);
+        v["file"] = json!(file);
+        v["stress_sign"] = json!(sign);
+        v["stress_columns"] = json!(names);
+        crate::cli::stamp(&mut v);
+        outln!("{}", to_json(&v)?);
+    } else {
+        let header = format!(
+            "shearfree measure: {g} scene, {file} ({} nodes, stress {} positive)",
+            rep.points.len(),
+            a.stress_sign
+        );
+        crate::cli::emit(&report::measure_text(&rep, &header));
+    }
+    if rep.reversed {
+        crate::cli::note("note: omega increases outward in these data: e1 and e3 are reversed (theta + pi) so that theta follows the reference's convention; the sign of mu = s23/s33 is that of this frame");
+    }
+    Ok(ExitCode::SUCCESS)
+}

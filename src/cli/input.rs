@@ -52,6 +52,8 @@ pub fn flag_for(quantity: &str) -> Option<&'static str> {
         "sweep" => "--sweep",
         "data" => "--data",
         "criterion" => "--criterion",
+        "stress sign" => "--stress-sign",
+        "bins" => "--bins",
         "smoothing" => "--smoothing",
         "spline segments along h" | "spline segments along z" => "--segments",
         _ => return None,

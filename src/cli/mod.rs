@@ -57,6 +57,7 @@ pub fn run() -> ExitCode {
         Command::Bench(a) => commands::bench_cmd(a),
         Command::Fit(a) => commands::fit_cmd(a),
         Command::Balance(a) => commands::balance_cmd(*a),
+        Command::Measure(a) => commands::measure_cmd(*a),
     };
     match result {
         Ok(code) => code,

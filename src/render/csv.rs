@@ -263,3 +263,37 @@ pub fn check_csv(report: &crate::kernel::check::CheckReport) -> String {
     }
     out
 }
+
+/// Every node of a `measure` report: status, frame, P, the departures, mu
+/// and nu with their standard deviations, and the measured balance.
+pub fn measure_csv(r: &crate::studies::measure::MeasureReport) -> String {
+    let [hn, zn] = r.geometry.coordinate_names();
+    let mut s = format!(
+        "{hn},{zn},status,theta,theta_std,omega,P,s12_over_p,s12_over_p_std,s13_over_p,s13_over_p_std,s22_minus_s33_over_p,s22_minus_s33_over_p_std,mu,mu_std,nu,nu_std,balance_{hn},balance_2,balance_z\n"
+    );
+    for (p, b) in r.points.iter().zip(&r.balance_points) {
+        let [h, z] = p.coords;
+        let bal = b.map_or(",,".to_string(), |b| format!("{},{},{}", b[0], b[1], b[2]));
+        match p.outcome.values() {
+            Some(v) => s.push_str(&format!(
+                "{h},{z},ok,{},{},{},{},{},{},{},{},{},{},{},{},{},{},{bal}\n",
+                v.theta,
+                v.theta_std,
+                v.omega,
+                v.p,
+                v.departures[0],
+                v.departures_std[0],
+                v.departures[1],
+                v.departures_std[1],
+                v.departures[2],
+                v.departures_std[2],
+                v.mu,
+                v.mu_std,
+                v.nu,
+                v.nu_std
+            )),
+            None => s.push_str(&format!("{h},{z},undefined,,,,,,,,,,,,,,,{bal}\n")),
+        }
+    }
+    s
+}

@@ -102,3 +102,36 @@ pub fn balance_json(
     });
     Ok(v)
 }
+
+/// The JSON of a `measure` report: the bins, the `eq:stressr` departures
+/// under their names, the theta-alone test, the balance of the measured
+/// stress and the noise estimates (per-point values are in the CSV).
+pub fn measure_json(r: &crate::studies::measure::MeasureReport) -> serde_json::Value {
+    let [a, b, c] = &r.sfs_form;
+    let mut form = serde_json::Map::new();
+    for (name, d) in [
+        ("s12_over_p", a),
+        ("s13_over_p", b),
+        ("s22_minus_s33_over_p", c),
+    ] {
+        form.insert(format!("rms_{name}"), json!(d.rms));
+        form.insert(format!("max_{name}"), json!(d.max));
+        form.insert(format!("mean_{name}"), json!(d.mean));
+        form.insert(format!("mean_{name}_std"), json!(d.mean_std));
+        form.insert(format!("noise_rms_{name}"), json!(d.rms_noise));
+        form.insert(format!("chi2_per_dof_{name}"), json!(d.chi2_per_dof));
+    }
+    json!({
+        "geometry": r.geometry.to_string(),
+        "nodes": r.points.len(),
+        "defined": r.defined,
+        "binning": r.binning,
+        "bins": r.bins,
+        "sfs_form": form,
+        "theta_alone": r.theta_alone,
+        "balance": r.balance,
+        "stress_noise": r.stress_noise,
+        "omega_noise": r.omega_noise,
+        "orientation": {"reversed": r.reversed},
+    })
+}

@@ -994,3 +994,78 @@ pub fn transition_text(t: &crate::studies::dome::Transition) -> String {
     );
     out
 }
+
+/// The text of a `measure` report.
+pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) -> String {
+    let mut s = format!("{header}\n");
+    s.push_str(&format!(
+        "  frame and stress defined at {} of {} nodes; noise: omega {}, stress components {}\n\n",
+        r.defined,
+        r.points.len(),
+        sci(r.omega_noise),
+        r.stress_noise
+            .iter()
+            .map(|v| sci(*v))
+            .collect::<Vec<_>>()
+            .join(" ")
+    ));
+    s.push_str("The stress in the SFS basis against eq:stressr (P = s33; mean +/- standard error, rms against the noise's rms):\n");
+    for (name, d) in ["s12/P", "s13/P", "(s22 - s33)/P"].iter().zip(&r.sfs_form) {
+        s.push_str(&format!(
+            "  {name:<14} mean {} +/- {}   rms {} (noise {})   max |.| {}   chi2/dof against 0: {:.2}\n",
+            sci(d.mean),
+            sci(d.mean_std),
+            sci(d.rms),
+            sci(d.rms_noise),
+            sci(d.max),
+            d.chi2_per_dof
+        ));
+    }
+    let binning = match r.binning {
+        crate::studies::measure::Binning::EqualCount => "equal-count",
+        crate::studies::measure::Binning::EqualWidth => "equal-width",
+    };
+    s.push_str(&format!(
+        "\nmu = s23/s33 and nu = s11/s33 in {} {binning} bins of theta:\n",
+        r.bins.len()
+    ));
+    s.push_str(&format!(
+        "  {:>9} {:>6} {:>10} {:>9} {:>10} {:>9} {:>8} {:>8} {:>8}\n",
+        "theta", "count", "mu", "+/-", "nu", "+/-", "chi2/dof", "z split", "sheet"
+    ));
+    for b in &r.bins {
+        s.push_str(&format!(
+            "  {:>9.4} {:>6} {:>10.5} {:>9.5} {:>10.5} {:>9.5} {:>8.2} {:>8.2} {:>8.2}\n",
+            b.theta,
+            b.count,
+            b.mu,
+            b.mu_std,
+            b.nu,
+            b.nu_std,
+            b.mu_chi2_per_dof,
+            b.mu_split_z,
+            b.mu_split_sheet
+        ));
+    }
+    let t = &r.theta_alone;
+    s.push_str(&format!(
+        "\nDo mu and nu depend on theta alone? chi2/dof of mu about the in-bin lines {:.3} (z = {:.2}, {} dof), of nu {:.3} (z = {:.2}); mu's split by height z = {:.2}, by sheet z = {:.2}\n",
+        t.mu_chi2_per_dof, t.mu_chi2_z, t.dof, t.nu_chi2_per_dof, t.nu_chi2_z, t.mu_split_z, t.mu_split_sheet
+    ));
+    s.push_str(if t.consistent {
+        "  consistent: the scatter within the bins is the measurement noise, with no trend in height or sheet (every z-score <= 3)\n"
+    } else {
+        "  NOT consistent: more scatter than the noise, or a trend at fixed theta (a z-score > 3): mu or nu depends on more than theta, or the error bars are too small\n"
+    });
+    let b = &r.balance;
+    s.push_str(&format!(
+        "\nBalance of the measured stress, |div sigma - F| over {} nodes: rms {}, max {}{}\n",
+        b.points,
+        sci(b.rms),
+        sci(b.max),
+        b.rms_relative
+            .map(|v| format!(" (rms / rho g = {})", sci(v)))
+            .unwrap_or_default()
+    ));
+    s
+}
