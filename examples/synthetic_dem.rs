@@ -53,15 +53,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         0.01,
         seed,
     )?;
-    let mut text = format!(
-        "# synthetic DEM-like fields: omega = 0.5 erfc((r - 1 + z^2/2)/(0.25 + 0.2 z)), mu = {mu}, nu = 1.1, s13 = {s13} P, P = H - z with H = 0.7, 1 % noise, seed {seed}\n{}\n",
-        table.names.join(",")
-    );
+    // The header first (numpy.genfromtxt(names=True) reads the first line),
+    // what made the data as a comment at the end.
+    let mut text = format!("{}\n", table.names.join(","));
     for (_, row) in &table.rows {
         let fields: Vec<String> = row.iter().map(|v| format!("{v:.8e}")).collect();
         text.push_str(&fields.join(","));
         text.push('\n');
     }
+    text.push_str(&format!(
+        "# synthetic DEM-like fields: omega = 0.5 erfc((r - 1 + z^2/2)/(0.25 + 0.2 z)), mu = {mu}, nu = 1.1, s13 = {s13} P, P = H - z with H = 0.7, 1 % noise, seed {seed}\n"
+    ));
     std::fs::write(&path, text)?;
     eprintln!("wrote {} rows to {path}", table.rows.len());
     Ok(())

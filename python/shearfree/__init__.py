@@ -59,6 +59,7 @@ __all__ = [
     "check",
     "fit",
     "frame",
+    "measure",
     "residual",
     "to_xarray",
     "unger",
@@ -161,7 +162,7 @@ def _angle(incline: Any) -> float:
 
 _VECTORS = {
     "e1", "e2", "e3", "R", "R_std", "div_closed_form", "div_frame", "div_cartesian",
-    "rel_by_component", "digits_lost",
+    "rel_by_component", "digits_lost", "departures", "departures_std",
 }
 
 
@@ -488,6 +489,56 @@ def balance(
         fields, items, w, scale, float(tol), int(max_evaluations),
     )
     return _json.loads(text)
+
+
+def measure(
+    r: Any,
+    z: Any,
+    omega: Any,
+    stress: Any,
+    *,
+    geometry: str = "axisymmetric",
+    stress_sign: str = "compression",
+    bins: int = 10,
+    binning: str = "equal-count",
+    rho_g: float = 1.0,
+    incline: Any = 0.0,
+) -> Dict[str, Any]:
+    """Test eq:stressr and mu(theta), nu(theta) on measured fields: the dict
+    of ``shearfree measure --json`` (``bins``, ``sfs_form``,
+    ``theta_alone``, ``balance``, the noise estimates) with per-node arrays
+    under ``points``: ``r``/``x``, ``z``, ``theta``, ``theta_std``, ``P``,
+    ``mu``, ``mu_std``, ``nu``, ``nu_std``, ``departures`` and
+    ``departures_std`` (n, 3: s12/P, s13/P, (s22 - s33)/P), ``status``,
+    ``reason``, in the order of the grid (h major).
+
+    ``r``, ``z``, ``omega`` broadcast to the grid's shape S (every node
+    once); ``stress`` has shape S + (6,), the components in the scene's
+    coordinates in the order s_rr, s_pp, s_zz, s_rz, s_rp, s_zp
+    (axisymmetric, p = phi) or s_xx, s_yy, s_zz, s_xz, s_xy, s_yz (planar).
+    """
+    try:
+        a, b, w = _np.broadcast_arrays(
+            _np.asarray(r, dtype=_np.float64),
+            _np.asarray(z, dtype=_np.float64),
+            _np.asarray(omega, dtype=_np.float64),
+        )
+    except ValueError as e:
+        raise ValueError(f"r, z and omega do not broadcast: {e}") from None
+    st = _np.asarray(stress, dtype=_np.float64)
+    if st.shape != a.shape + (6,):
+        raise ValueError(
+            f"argument `stress`: shape {st.shape}; expected {a.shape + (6,)} (the six components last)"
+        )
+    flat = [_np.ascontiguousarray(x).reshape(-1) for x in (a, b, w, st)]
+    d = _native.measure(*flat, geometry, stress_sign, int(bins), binning, float(rho_g), _angle(incline))
+    out = _json.loads(d.pop("json"))
+    hname = "r" if geometry == "axisymmetric" else "x"
+    n = d["h"].size
+    pts = _shape_result({k: v for k, v in d.items()}, (n,))
+    pts[hname] = pts.pop("h")
+    out["points"] = pts
+    return out
 
 
 def to_xarray(result: Mapping[str, Any], r: Any, z: Any, *, geometry: str = "axisymmetric"):

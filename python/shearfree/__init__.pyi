@@ -144,6 +144,19 @@ def balance(
     tol: float = 1e-12,
     max_evaluations: int = 400,
 ) -> Result: ...
+def measure(
+    r: ArrayLike,
+    z: ArrayLike,
+    omega: ArrayLike,
+    stress: ArrayLike,
+    *,
+    geometry: str = "axisymmetric",
+    stress_sign: str = "compression",
+    bins: int = 10,
+    binning: str = "equal-count",
+    rho_g: float = 1.0,
+    incline: Angle = 0.0,
+) -> Result: ...
 def to_xarray(
     result: Mapping[str, Any], r: ArrayLike, z: ArrayLike, *, geometry: str = "axisymmetric"
 ) -> Any: ...

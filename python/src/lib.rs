@@ -1047,6 +1047,141 @@ fn balance<'py>(
     Ok((report.converged, v.to_string()))
 }
 
+/// `measure` on flat columns: coordinates, omega and the six stress
+/// components (in the order of `stress_columns`), as the CLI's JSON text
+/// and per-point columns.
+#[pyfunction]
+#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline))]
+#[allow(clippy::too_many_arguments)]
+fn measure<'py>(
+    py: Python<'py>,
+    h: PyReadonlyArray1<'py, f64>,
+    z: PyReadonlyArray1<'py, f64>,
+    omega: PyReadonlyArray1<'py, f64>,
+    stress: PyReadonlyArray1<'py, f64>,
+    geometry_name: &str,
+    stress_sign: &str,
+    bins: usize,
+    binning: &str,
+    rho_g: f64,
+    incline: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    use shearfree::studies::measure::{
+        measure as run, read_fields, stress_columns, Binning, MeasureOptions, StressSign,
+    };
+    let g = geometry(geometry_name)?;
+    let (hs, zs) = coordinate_slices(&h, &z)?;
+    let (w, s) = (omega.as_slice()?, stress.as_slice()?);
+    if w.len() != hs.len() || s.len() != 6 * hs.len() {
+        return Err(PyValueError::new_err(format!(
+            "omega has {} values and the stress {} for {} points; the stress needs 6 per point (last axis)",
+            w.len(),
+            s.len(),
+            hs.len()
+        )));
+    }
+    let sign = match stress_sign {
+        "compression" => StressSign::Compression,
+        "tension" => StressSign::Tension,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "argument `stress_sign`: `{other}`; expected \"compression\" or \"tension\""
+            )))
+        }
+    };
+    let binning = match binning {
+        "equal-count" => Binning::EqualCount,
+        "equal-width" => Binning::EqualWidth,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "argument `binning`: `{other}`; expected \"equal-count\" or \"equal-width\""
+            )))
+        }
+    };
+    let cols = stress_columns(g);
+    let [hn, zn] = g.coordinate_names();
+    let mut names = vec![hn.to_string(), zn.to_string(), "omega".to_string()];
+    names.extend(cols.iter().map(|c| c.to_string()));
+    let table = Table {
+        names,
+        rows: (0..hs.len())
+            .map(|i| {
+                let mut row = vec![hs[i], zs[i], w[i]];
+                row.extend_from_slice(&s[6 * i..6 * i + 6]);
+                (i, row)
+            })
+            .collect(),
+    };
+    let opt = MeasureOptions {
+        bins,
+        binning,
+        body: body(rho_g, incline),
+        ..MeasureOptions::default()
+    };
+    let rep = py
+        .detach(|| {
+            let fields = read_fields(
+                &table,
+                "arrays (flat index where a line is named)",
+                g,
+                None,
+                cols,
+                sign,
+            )?;
+            run(&fields, &opt)
+        })
+        .map_err(value_error)?;
+    let d = PyDict::new(py);
+    d.set_item(
+        "json",
+        shearfree::render::json::measure_json(&rep).to_string(),
+    )?;
+    let out: Vec<Result<shearfree::studies::measure::MeasuredPoint, Undefined>> = rep
+        .points
+        .iter()
+        .map(|p| match &p.outcome {
+            shearfree::kernel::outcome::Outcome::Ok(v) => Ok(*v),
+            shearfree::kernel::outcome::Outcome::Undefined { detail, .. } => Err(*detail),
+        })
+        .collect();
+    // The nodes in the order of the fit's grid (h major), with their coordinates.
+    d.set_item(
+        "h",
+        rep.points
+            .iter()
+            .map(|p| p.coords[0])
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "z",
+        rep.points
+            .iter()
+            .map(|p| p.coords[1])
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item("theta", column(&out, |v| v.theta).into_pyarray(py))?;
+    d.set_item("theta_std", column(&out, |v| v.theta_std).into_pyarray(py))?;
+    d.set_item("P", column(&out, |v| v.p).into_pyarray(py))?;
+    d.set_item("mu", column(&out, |v| v.mu).into_pyarray(py))?;
+    d.set_item("mu_std", column(&out, |v| v.mu_std).into_pyarray(py))?;
+    d.set_item("nu", column(&out, |v| v.nu).into_pyarray(py))?;
+    d.set_item("nu_std", column(&out, |v| v.nu_std).into_pyarray(py))?;
+    d.set_item(
+        "departures",
+        columns(&out, |v| v.departures).into_pyarray(py),
+    )?;
+    d.set_item(
+        "departures_std",
+        columns(&out, |v| v.departures_std).into_pyarray(py),
+    )?;
+    let (status, reasons) = statuses(&out);
+    d.set_item("status", status.into_pyarray(py))?;
+    d.set_item("reasons", reasons)?;
+    Ok(d)
+}
+
 /// The codes of `status` and the kinds of reason they stand for.
 #[pyfunction]
 fn status_codes() -> Vec<(u8, &'static str)> {
@@ -1070,6 +1205,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(check, m)?)?;
     m.add_function(wrap_pyfunction!(unger, m)?)?;
     m.add_function(wrap_pyfunction!(balance, m)?)?;
+    m.add_function(wrap_pyfunction!(measure, m)?)?;
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
     m.add_function(wrap_pyfunction!(library_version, m)?)?;
     Ok(())

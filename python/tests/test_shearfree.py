@@ -352,3 +352,29 @@ def test_the_worked_example_in_docs_python_md_runs(tmp_path, monkeypatch):
     for b in blocks:
         exec(compile(b, "docs/python.md", "exec"), namespace)
     assert (tmp_path / "kappa1.png").stat().st_size > 10_000
+
+
+def test_measure_equals_the_cli_on_the_same_file():
+    path = ROOT / "examples" / "data" / "synthetic_dem.csv"
+    doc = cli_json("measure", "--data", str(path), "--bins", "6")
+    d = np.genfromtxt(path, delimiter=",", names=True, comments="#")
+    cols = ["s_rr", "s_pp", "s_zz", "s_rz", "s_rp", "s_zp"]
+    stress = np.column_stack([d[c] for c in cols])
+    m = sf.measure(d["r"], d["z"], d["omega"], stress, bins=6)
+    assert len(m["bins"]) == len(doc["bins"]) == 6
+    for a, b in zip(m["bins"], doc["bins"]):
+        assert a["count"] == b["count"]
+        for k in ("theta", "mu", "mu_std", "nu", "nu_std"):
+            assert close(a[k], b[k], 1e-12), (k, a[k], b[k])
+    for k, v in doc["sfs_form"].items():
+        assert close(m["sfs_form"][k], v, 1e-12), k
+    assert m["theta_alone"]["consistent"] == doc["theta_alone"]["consistent"]
+    p = m["points"]
+    ok = p["status"] == 0
+    assert ok.sum() == doc["defined"]
+    assert p["departures"].shape == (p["mu"].size, 3)
+    assert np.all(np.isfinite(p["mu_std"][ok])) and np.all(np.isnan(p["mu"][~ok]))
+    with pytest.raises(ValueError, match="stress"):
+        sf.measure(d["r"], d["z"], d["omega"], stress[:, :5])
+    with pytest.raises(ValueError, match="sign"):
+        sf.measure(d["r"], d["z"], d["omega"], -stress)
