@@ -266,3 +266,56 @@ fn bad_files_are_errors_that_name_the_problem() {
         .to_string();
     assert!(e.contains(&line.to_string()) && e.contains("NaN"), "{e}");
 }
+
+#[test]
+fn the_law_template_fitted_to_the_bins_recovers_the_law() {
+    use shearfree::model::parametric::FreeParameter;
+    use shearfree::studies::law_fit::fit_law;
+    let r = run(&table(MU, 0.0, 0.01, 7));
+    let x: Vec<f64> = r.bins.iter().map(|b| b.theta).collect();
+    let y: Vec<f64> = r.bins.iter().map(|b| b.mu).collect();
+    let s: Vec<f64> = r.bins.iter().map(|b| b.mu_std).collect();
+    let free = [FreeParameter::new("mu0", 0.3), FreeParameter::new("q", 1.0)];
+    let f = fit_law(
+        "mu0*(1 - q*theta^2/2)",
+        &free,
+        &Default::default(),
+        &x,
+        &y,
+        &s,
+    )
+    .unwrap();
+    assert!(f.converged, "{f:?}");
+    // mu = 0.4 (1 - 0.75 theta^2): mu0 = 0.4, q = 1.5.
+    for (p, truth) in f.parameters.iter().zip([0.4, 1.5]) {
+        assert!(
+            p.std > 0.0 && (p.value - truth).abs() < 3.5 * p.std,
+            "{p:?}"
+        );
+    }
+    assert!(f.parameters[1].std < 0.1);
+    assert!(f.chi2_per_dof < 3.0, "{f:?}");
+    // A template that cannot bend misses the bins by far more than their errors.
+    let flat = fit_law(
+        "m + 0*theta",
+        &[FreeParameter::new("m", 0.3)],
+        &Default::default(),
+        &x,
+        &y,
+        &s,
+    )
+    .unwrap();
+    assert!(flat.chi2_per_dof > 20.0, "{flat:?}");
+    // Bad templates are errors.
+    assert!(fit_law(
+        "mu0*(1 - theta",
+        &free[..1],
+        &Default::default(),
+        &x,
+        &y,
+        &s
+    )
+    .is_err());
+    let e = fit_law("mu0 + 0*theta", &free, &Default::default(), &x, &y, &s).unwrap_err();
+    assert!(e.to_string().contains("does not use"), "{e}");
+}

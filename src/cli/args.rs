@@ -120,6 +120,20 @@ pub struct MeasureArgs {
     /// Write every node (frame, SFS stress, departures, mu, nu with std, balance) to FILE as CSV.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Fit a law template in theta to the binned mu (weighted least squares, AD Jacobian), e.g. 'mu0*(1 - q*theta^2/2)'; its free names come from --free.
+    #[arg(long, value_name = "FORMULA", requires = "free")]
+    pub law: Option<String>,
+    /// A free parameter of --law with its start, NAME=START (repeatable).
+    #[arg(
+        long = "free",
+        value_name = "NAME=START",
+        requires = "law",
+        allow_hyphen_values = true
+    )]
+    pub free: Vec<String>,
+    /// With --law: also the residual of eq. (18) on the measured sheets for the fitted mu, nu = the weighted mean of the measured nu, and the hydrostatic pressure with this filling height H.
+    #[arg(long, value_name = "H", requires = "law")]
+    pub height: Option<f64>,
 }
 
 #[derive(Args)]

@@ -1111,6 +1111,10 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         )?,
     };
     let rep = measure(&fields, &opt)?;
+    let law = match &a.law {
+        Some(f) => Some(measure_law(&a, f, &rep)?),
+        None => None,
+    };
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::measure_csv(&rep));
         write_atomic(path, csv.as_bytes())?;
@@ -1120,6 +1124,10 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         v["file"] = json!(file);
         v["stress_sign"] = json!(sign);
         v["stress_columns"] = json!(names);
+        if let Some((fit, res)) = &law {
+            v["law_fit"] = json!(fit);
+            v["law_fit"]["residual"] = json!(res.as_ref().map(|r| &r.summary));
+        }
         crate::cli::stamp(&mut v);
         outln!("{}", to_json(&v)?);
     } else {
@@ -1129,9 +1137,71 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
             a.stress_sign
         );
         crate::cli::emit(&report::measure_text(&rep, &header));
+        if let Some((fit, res)) = &law {
+            crate::cli::emit(&report::law_fit_text(fit, res.as_ref().map(|r| &r.summary)));
+        }
     }
     if rep.reversed {
         crate::cli::note("note: omega increases outward in these data: e1 and e3 are reversed (theta + pi) so that theta follows the reference's convention; the sign of mu = s23/s33 is that of this frame");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The law fit of `measure --law`: the binned mu against the template, and
+/// with --height the residual of the fitted law on the measured sheets.
+type MeasureLaw = (
+    shearfree::studies::law_fit::LawFit,
+    Option<shearfree::kernel::residual::ResidualReport>,
+);
+
+fn measure_law(
+    a: &MeasureArgs,
+    formula: &str,
+    rep: &shearfree::studies::measure::MeasureReport,
+) -> Result<MeasureLaw, Error> {
+    let free = shearfree::model::parametric::parse_free(&a.free, &[])?;
+    let x: Vec<f64> = rep.bins.iter().map(|b| b.theta).collect();
+    let y: Vec<f64> = rep.bins.iter().map(|b| b.mu).collect();
+    let s: Vec<f64> = rep.bins.iter().map(|b| b.mu_std).collect();
+    let params = shearfree::expr::Params::new();
+    let fit = shearfree::studies::law_fit::fit_law(formula, &free, &params, &x, &y, &s)
+        .map_err(|e| e.context("--law"))?;
+    let Some(height) = a.height else {
+        return Ok((fit, None));
+    };
+    let mut fixed = shearfree::expr::Params::new();
+    for p in &fit.parameters {
+        fixed.insert(p.name.clone(), p.value);
+    }
+    let w: f64 = rep.bins.iter().map(|b| b.nu_std.powi(-2)).sum();
+    let nu = rep
+        .bins
+        .iter()
+        .map(|b| b.nu * b.nu_std.powi(-2))
+        .sum::<f64>()
+        / w;
+    let law = Constitutive::from_formulas(
+        a.geometry,
+        LawFormulas {
+            mu: formula,
+            nu: &format!("{nu}"),
+            pressure: "hydrostatic",
+        },
+        height,
+        BodyForce {
+            rho_g: a.rho_g,
+            incline: a.incline,
+        },
+        &fixed,
+    )?;
+    let points: Vec<[f64; 2]> = rep
+        .points
+        .iter()
+        .filter(|p| p.outcome.values().is_some())
+        .map(|p| p.coords)
+        .collect();
+    Ok((
+        fit,
+        Some(run_residual(a.geometry, &rep.foliation, &law, &points)),
+    ))
 }

@@ -1069,3 +1069,48 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
     ));
     s
 }
+
+/// The text of a law fit to binned mu(theta), with the residual of the
+/// fitted law when it was computed.
+pub fn law_fit_text(
+    f: &crate::studies::law_fit::LawFit,
+    residual: Option<&crate::kernel::residual::ResidualSummary>,
+) -> String {
+    let mut s = format!(
+        "\nThe law mu(theta) = {} fitted to the bins ({}):\n",
+        f.formula,
+        if f.converged {
+            "converged".to_string()
+        } else {
+            format!("NOT converged: {}", f.reason)
+        }
+    );
+    for p in &f.parameters {
+        s.push_str(&format!(
+            "  {} = {} +/- {}\n",
+            p.name,
+            sci(p.value),
+            sci(p.std)
+        ));
+    }
+    s.push_str(&format!(
+        "  chi2/dof {:.3} with {} dof ({})\n",
+        f.chi2_per_dof,
+        f.dof,
+        if f.chi2_per_dof <= 1.0 + 3.0 * (2.0 / f.dof.max(1) as f64).sqrt() {
+            "the template describes the bins within their errors"
+        } else {
+            "more scatter about the template than the bins' errors"
+        }
+    ));
+    if let Some(r) = residual {
+        s.push_str(&format!(
+            "  residual of eq. (18) for this law on the measured sheets: rms |R| {}, max {} over {} points ({} undefined)\n",
+            sci(r.rms),
+            sci(r.max),
+            r.points,
+            r.undefined
+        ));
+    }
+    s
+}

@@ -319,6 +319,10 @@ pub struct MeasureReport {
     pub defined: usize,
     /// Whether e1, e3 were reversed (the reference's orientation).
     pub reversed: bool,
+    /// The sheets fitted to the velocity, oriented (for residuals of a law
+    /// on the same foliation).
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub foliation: Oriented<SampledFoliation>,
 }
 
 /// s_ab = e_a . S . e_b for the SFS frame of angle theta, with S in the
@@ -701,6 +705,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         stress_noise: noise,
         omega_noise,
         reversed: orientation.flip,
+        foliation: fol,
     })
 }
 

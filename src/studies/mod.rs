@@ -13,6 +13,8 @@ pub mod demo;
 pub mod dome;
 pub mod family_scan;
 pub mod fit;
+#[cfg(feature = "balance")]
+pub mod law_fit;
 pub mod measure;
 pub mod small_theta;
 pub mod tension;
