@@ -123,3 +123,53 @@ fn bad_files_exit_2_with_the_line_or_the_column() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("--column") && err.contains("s_rr"), "{err}");
 }
+
+#[test]
+fn the_law_fit_and_the_figures() {
+    let d = dir("figures");
+    let (svg, map) = (d.join("mu.svg"), d.join("map.svg"));
+    let out = bin()
+        .args([
+            "measure",
+            "--data",
+            DATA,
+            "--law",
+            "mu0*(1 - q*theta^2/2)",
+            "--free",
+            "mu0=0.3",
+        ])
+        .args(["--free", "q=1", "--height", "0.7", "--json", "--svg"])
+        .arg(&svg)
+        .arg("--map")
+        .arg(&map)
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f = &v["law_fit"];
+    assert_eq!(f["converged"], true);
+    let p = &f["parameters"];
+    let (mu0, q) = (&p[0], &p[1]);
+    assert!((mu0["value"].as_f64().unwrap() - 0.4).abs() < 3.5 * mu0["std"].as_f64().unwrap());
+    assert!((q["value"].as_f64().unwrap() - 1.5).abs() < 3.5 * q["std"].as_f64().unwrap());
+    assert!(f["residual"]["rms"].as_f64().unwrap() > 0.0);
+    for path in [&svg, &map] {
+        let s = std::fs::read_to_string(path).unwrap();
+        assert!(
+            s.starts_with("<svg") && s.len() > 10_000,
+            "{}",
+            path.display()
+        );
+    }
+    // --free without --law is refused by the parser.
+    let out = bin()
+        .args(["measure", "--data", DATA, "--free", "q=1"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -131,6 +131,15 @@ pub struct MeasureArgs {
         allow_hyphen_values = true
     )]
     pub free: Vec<String>,
+    /// Write the figure of mu(theta) and nu(theta) per bin with error bars (and the fitted --law) to FILE (SVG).
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+    /// Write a map of a departure from eq:stressr over its standard deviation, with the sheets, to FILE (SVG; needs evenly spaced data).
+    #[arg(long, value_name = "FILE")]
+    pub map: Option<PathBuf>,
+    /// Which departure --map shows: s12, s13 or s22-s33 (each over P = s33).
+    #[arg(long, value_name = "NAME", default_value = "s13", value_parser = ["s12", "s13", "s22-s33"])]
+    pub departure: String,
     /// With --law: also the residual of eq. (18) on the measured sheets for the fitted mu, nu = the weighted mean of the measured nu, and the hydrostatic pressure with this filling height H.
     #[arg(long, value_name = "H", requires = "law")]
     pub height: Option<f64>,

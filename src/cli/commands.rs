@@ -1057,7 +1057,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         measure, read_fields, stress_columns, Binning, MeasureOptions, StressSign,
     };
     let g = a.geometry;
-    if let Some(path) = &a.csv {
+    for path in [&a.csv, &a.svg, &a.map].into_iter().flatten() {
         shearfree::render::output::check_writable(path)?;
     }
     // --column NAME (omega) and --column KEY=NAME (stress renames).
@@ -1118,6 +1118,48 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::measure_csv(&rep));
         write_atomic(path, csv.as_bytes())?;
+    }
+    if let Some(path) = &a.svg {
+        let curve = match &law {
+            Some((fit, _)) => {
+                let mut fixed = shearfree::expr::Params::new();
+                for p in &fit.parameters {
+                    fixed.insert(p.name.clone(), p.value);
+                }
+                Some(
+                    shearfree::expr::Expr::parse(&fit.formula, &["theta"], &fixed).map_err(
+                        |source| Error::Formula {
+                            quantity: "law",
+                            source,
+                        },
+                    )?,
+                )
+            }
+            None => None,
+        };
+        let f = |t: f64| curve.as_ref().map_or(f64::NAN, |e| e.eval(&[t]));
+        let label = a.law.as_deref().unwrap_or("");
+        let svg = shearfree::render::plot::measure_svg(
+            &rep,
+            curve.as_ref().map(|_| (label, &f as &dyn Fn(f64) -> f64)),
+        )?;
+        write_atomic(path, svg.as_bytes())?;
+    }
+    if let Some(path) = &a.map {
+        let grid = uniform_grid(&fields.omega).ok_or_else(|| {
+            Error::Invalid(
+                "--map draws evenly spaced cells; these data are not on an evenly spaced grid"
+                    .into(),
+            )
+        })?;
+        let sheets = shearfree::studies::trace::sheets_across(g, &rep.foliation, &grid, 9);
+        let component = match a.departure.as_str() {
+            "s12" => 0,
+            "s13" => 1,
+            _ => 2,
+        };
+        let svg = shearfree::render::plot::departure_map_svg(&rep, &grid, &sheets, component)?;
+        write_atomic(path, svg.as_bytes())?;
     }
     if a.json {
         let mut v = shearfree::render::json::measure_json(&rep);
@@ -1204,4 +1246,30 @@ fn measure_law(
         fit,
         Some(run_residual(a.geometry, &rep.foliation, &law, &points)),
     ))
+}
+
+/// The grid of evenly spaced samples (None when the spacing varies).
+fn uniform_grid(
+    s: &shearfree::model::table::GridSamples,
+) -> Option<shearfree::model::points::Grid> {
+    use shearfree::model::points::{Axis, Grid};
+    let axis = |v: &[f64]| -> Option<Axis> {
+        let n = v.len();
+        let (a, b) = (v[0], v[n - 1]);
+        let step = (b - a) / (n - 1).max(1) as f64;
+        let even = v
+            .iter()
+            .enumerate()
+            .all(|(i, x)| (x - (a + step * i as f64)).abs() <= 1e-6 * step.abs().max(1e-300));
+        even.then_some(Axis {
+            start: a,
+            end: b,
+            n,
+            log: false,
+        })
+    };
+    Some(Grid {
+        a: axis(&s.h)?,
+        b: axis(&s.z)?,
+    })
 }

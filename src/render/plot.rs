@@ -645,3 +645,170 @@ pub fn unger_branches_svg(
     }
     Ok(svg)
 }
+
+/// The figure of `measure`: mu(theta) and nu(theta) per bin with their
+/// standard errors (one standard error up and down), the measured points
+/// faintly behind them, and a fitted law when there is one (`law`: theta
+/// to mu).
+pub fn measure_svg(
+    r: &crate::studies::measure::MeasureReport,
+    law: Option<(&str, &dyn Fn(f64) -> f64)>,
+) -> Result<String> {
+    if r.bins.is_empty() {
+        return Err(Error::Invalid("no bins to draw".into()));
+    }
+    let pts: Vec<&crate::studies::measure::MeasuredPoint> =
+        r.points.iter().filter_map(|p| p.outcome.values()).collect();
+    let tmin = r
+        .bins
+        .iter()
+        .map(|b| b.theta_range[0])
+        .fold(f64::INFINITY, f64::min);
+    let tmax = r
+        .bins
+        .iter()
+        .map(|b| b.theta_range[1])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let pad = 0.03 * (tmax - tmin).max(1e-9);
+    let (t0, t1) = (tmin - pad, tmax + pad);
+    let range = |f: &dyn Fn(&crate::studies::measure::Bin) -> (f64, f64)| {
+        let (lo, hi) = r
+            .bins
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+                let (v, s) = f(x);
+                (a.min(v - 4.0 * s), b.max(v + 4.0 * s))
+            });
+        let span = (hi - lo).max(1e-6);
+        (lo - 0.4 * span, hi + 0.4 * span)
+    };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (1100, 520)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let (left, right) = root.split_horizontally(550);
+        type Get = fn(&crate::studies::measure::Bin) -> (f64, f64);
+        type Point = fn(&crate::studies::measure::MeasuredPoint) -> f64;
+        let panels: [(&str, &str, Get, Point, _); 2] = [
+            (
+                "mu = s23/s33 (tau / P) per theta bin, +/- 1 standard error",
+                "mu",
+                |b| (b.mu, b.mu_std),
+                |p| p.mu,
+                &left,
+            ),
+            (
+                "nu = s11/s33 (P' / P) per theta bin, +/- 1 standard error",
+                "nu",
+                |b| (b.nu, b.nu_std),
+                |p| p.nu,
+                &right,
+            ),
+        ];
+        for (k, (title, name, get, point, area)) in panels.into_iter().enumerate() {
+            let (y0, y1) = range(&get);
+            let mut ch = ChartBuilder::on(area)
+                .caption(title, ("sans-serif", 15))
+                .margin(12)
+                .x_label_area_size(45)
+                .y_label_area_size(60)
+                .build_cartesian_2d(t0..t1, y0..y1)
+                .map_err(plot_err)?;
+            ch.configure_mesh()
+                .x_desc("theta (rad)")
+                .y_desc(name)
+                .label_style(("sans-serif", 14))
+                .light_line_style(RGBColor(235, 235, 235))
+                .draw()
+                .map_err(plot_err)?;
+            ch.draw_series(
+                pts.iter()
+                    .filter(|p| (y0..=y1).contains(&point(p)))
+                    .map(|p| Circle::new((p.theta, point(p)), 1, RGBColor(190, 190, 210).filled())),
+            )
+            .map_err(plot_err)?
+            .label("measured points")
+            .legend(|(x, y)| Circle::new((x + 10, y), 2, RGBColor(190, 190, 210).filled()));
+            ch.draw_series(r.bins.iter().map(|b| {
+                let (v, s) = get(b);
+                plotters::element::ErrorBar::new_vertical(
+                    b.theta,
+                    v - s,
+                    v,
+                    v + s,
+                    BLUE.filled(),
+                    8,
+                )
+            }))
+            .map_err(plot_err)?
+            .label(format!("bin mean ({} bins)", r.bins.len()))
+            .legend(|(x, y)| Circle::new((x + 10, y), 4, BLUE.filled()));
+            ch.draw_series(
+                r.bins
+                    .iter()
+                    .map(|b| Circle::new((b.theta, get(b).0), 3, BLUE.filled())),
+            )
+            .map_err(plot_err)?;
+            if let (0, Some((formula, f))) = (k, law.as_ref()) {
+                let n = 200;
+                ch.draw_series(LineSeries::new(
+                    (0..=n).map(|i| {
+                        let t = tmin + (tmax - tmin) * i as f64 / n as f64;
+                        (t, f(t))
+                    }),
+                    RED.stroke_width(2),
+                ))
+                .map_err(plot_err)?
+                .label(format!("fitted {formula}"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+            }
+            ch.configure_series_labels()
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 13))
+                .position(SeriesLabelPosition::LowerLeft)
+                .draw()
+                .map_err(plot_err)?;
+        }
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}
+
+/// The map of one departure from `eq:stressr` over the grid, in units of
+/// its standard deviation (`component`: 0 s12/P, 1 s13/P, 2 (s22 -
+/// s33)/P), with the measured sheets drawn over it and the nodes where the
+/// frame is undefined crossed.
+pub fn departure_map_svg(
+    r: &crate::studies::measure::MeasureReport,
+    grid: &Grid,
+    sheets: &[Vec<[f64; 2]>],
+    component: usize,
+) -> Result<String> {
+    let names = ["s12/P", "s13/P", "(s22 - s33)/P"];
+    let cells: Vec<([f64; 2], Option<f64>, bool)> = r
+        .points
+        .iter()
+        .map(|p| match p.outcome.values() {
+            Some(v) => (
+                p.coords,
+                Some(v.departures[component] / v.departures_std[component]),
+                false,
+            ),
+            None => (p.coords, None, true),
+        })
+        .collect();
+    let title = format!(
+        "departure from eq:stressr: {} over its standard deviation; x = frame undefined",
+        names[component]
+    );
+    cell_map_svg(
+        r.geometry.coordinate_names(),
+        grid,
+        &cells,
+        sheets,
+        &title,
+        &format!("{} / std", names[component]),
+        Scale::Signed,
+    )
+}
