@@ -97,6 +97,18 @@ def _coordinates(r: Any, z: Any) -> Tuple[Tuple[int, ...], _np.ndarray, _np.ndar
     return shape, _np.ascontiguousarray(a).reshape(-1), _np.ascontiguousarray(b).reshape(-1)
 
 
+def _samples(r: Any, z: Any, omega: Any) -> Tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
+    """r, z and omega as float64 arrays of one broadcast shape."""
+    try:
+        return _np.broadcast_arrays(
+            _np.asarray(r, dtype=_np.float64),
+            _np.asarray(z, dtype=_np.float64),
+            _np.asarray(omega, dtype=_np.float64),
+        )
+    except ValueError as e:
+        raise ValueError(f"r, z and omega do not broadcast: {e}") from None
+
+
 def _foliation(omega, theta, family, data) -> Tuple[str, str, Optional[SampledFoliation]]:
     given = [(k, v) for k, v in zip(_KINDS, (omega, theta, family)) if v is not None]
     n = len(given) + (data is not None)
@@ -367,14 +379,7 @@ def fit(
         raise ValueError(
             f"argument `model`: `{model}`; the smoothing model that exists is \"spline\""
         )
-    try:
-        a, b, w = _np.broadcast_arrays(
-            _np.asarray(r, dtype=_np.float64),
-            _np.asarray(z, dtype=_np.float64),
-            _np.asarray(omega, dtype=_np.float64),
-        )
-    except ValueError as e:
-        raise ValueError(f"r, z and omega do not broadcast: {e}") from None
+    a, b, w = _samples(r, z, omega)
     w = _np.array(w, dtype=_np.float64)
     if velocity and geometry == "axisymmetric":
         with _np.errstate(divide="ignore", invalid="ignore"):
@@ -517,14 +522,7 @@ def measure(
     coordinates in the order s_rr, s_pp, s_zz, s_rz, s_rp, s_zp
     (axisymmetric, p = phi) or s_xx, s_yy, s_zz, s_xz, s_xy, s_yz (planar).
     """
-    try:
-        a, b, w = _np.broadcast_arrays(
-            _np.asarray(r, dtype=_np.float64),
-            _np.asarray(z, dtype=_np.float64),
-            _np.asarray(omega, dtype=_np.float64),
-        )
-    except ValueError as e:
-        raise ValueError(f"r, z and omega do not broadcast: {e}") from None
+    a, b, w = _samples(r, z, omega)
     st = _np.asarray(stress, dtype=_np.float64)
     if st.shape != a.shape + (6,):
         raise ValueError(

@@ -212,6 +212,18 @@ impl Table {
         self.names.iter().position(|n| n == name)
     }
 
+    /// The index of the column `name`, or an error that lists the columns.
+    fn require(&self, name: &str) -> Result<usize> {
+        self.column(name).ok_or_else(|| Error::Malformed {
+            quantity: "data",
+            text: name.to_string(),
+            reason: format!(
+                "no column `{name}`; the table has: {}",
+                self.columns_present()
+            ),
+        })
+    }
+
     fn columns_present(&self) -> String {
         let named: Vec<&str> = self
             .names
@@ -264,16 +276,7 @@ impl Table {
     /// constant omega are errors that name the lines.
     pub fn grid_samples(&self, geometry: Geometry, column: Option<&str>) -> Result<GridSamples> {
         let hname = geometry.coordinate_names()[0];
-        let need = |name: &str| {
-            self.column(name).ok_or_else(|| Error::Malformed {
-                quantity: "data",
-                text: name.to_string(),
-                reason: format!(
-                    "no column `{name}`; the table has: {}",
-                    self.columns_present()
-                ),
-            })
-        };
+        let need = |name: &str| self.require(name);
         let ih = need(hname)?;
         let iz = need("z")?;
         let (iv, per_r, source) = match column {
@@ -323,17 +326,11 @@ impl Table {
     /// values are in `omega` of the result.
     pub fn grid_column(&self, geometry: Geometry, column: &str) -> Result<GridSamples> {
         let [hname, zname] = geometry.coordinate_names();
-        let need = |name: &str| {
-            self.column(name).ok_or_else(|| Error::Malformed {
-                quantity: "data",
-                text: name.to_string(),
-                reason: format!(
-                    "no column `{name}`; the table has: {}",
-                    self.columns_present()
-                ),
-            })
-        };
-        let (ih, iz, iv) = (need(hname)?, need(zname)?, need(column)?);
+        let (ih, iz, iv) = (
+            self.require(hname)?,
+            self.require(zname)?,
+            self.require(column)?,
+        );
         self.grid_of(geometry, [ih, iz], iv, false, column.to_string())
     }
 
