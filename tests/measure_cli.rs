@@ -127,7 +127,7 @@ fn bad_files_exit_2_with_the_line_or_the_column() {
 #[test]
 fn the_law_fit_and_the_figures() {
     let d = dir("figures");
-    let (svg, map) = (d.join("mu.svg"), d.join("map.svg"));
+    let (svg, map, bal) = (d.join("mu.svg"), d.join("map.svg"), d.join("balance.svg"));
     let out = bin()
         .args([
             "measure",
@@ -142,6 +142,8 @@ fn the_law_fit_and_the_figures() {
         .arg(&svg)
         .arg("--map")
         .arg(&map)
+        .arg("--balance-map")
+        .arg(&bal)
         .output()
         .unwrap();
     assert_eq!(
@@ -158,7 +160,7 @@ fn the_law_fit_and_the_figures() {
     assert!((mu0["value"].as_f64().unwrap() - 0.4).abs() < 3.5 * mu0["std"].as_f64().unwrap());
     assert!((q["value"].as_f64().unwrap() - 1.5).abs() < 3.5 * q["std"].as_f64().unwrap());
     assert!(f["residual"]["rms"].as_f64().unwrap() > 0.0);
-    for path in [&svg, &map] {
+    for path in [&svg, &map, &bal] {
         let s = std::fs::read_to_string(path).unwrap();
         assert!(
             s.starts_with("<svg") && s.len() > 10_000,

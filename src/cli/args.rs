@@ -137,6 +137,9 @@ pub struct MeasureArgs {
     /// Write a map of a departure from eq:stressr over its standard deviation, with the sheets, to FILE (SVG; needs evenly spaced data).
     #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
+    /// Write a map of |div sigma - F| of the measured stress (does the coarse-graining conserve momentum?), with the sheets, to FILE (SVG; needs evenly spaced data).
+    #[arg(long, value_name = "FILE")]
+    pub balance_map: Option<PathBuf>,
     /// Which departure --map shows: s12, s13 or s22-s33 (each over P = s33).
     #[arg(long, value_name = "NAME", default_value = "s13", value_parser = ["s12", "s13", "s22-s33"])]
     pub departure: String,

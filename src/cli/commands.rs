@@ -1057,7 +1057,10 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         measure, read_fields, stress_columns, Binning, MeasureOptions, StressSign,
     };
     let g = a.geometry;
-    for path in [&a.csv, &a.svg, &a.map].into_iter().flatten() {
+    for path in [&a.csv, &a.svg, &a.map, &a.balance_map]
+        .into_iter()
+        .flatten()
+    {
         shearfree::render::output::check_writable(path)?;
     }
     // --column NAME (omega) and --column KEY=NAME (stress renames).
@@ -1145,21 +1148,27 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         )?;
         write_atomic(path, svg.as_bytes())?;
     }
-    if let Some(path) = &a.map {
+    if a.map.is_some() || a.balance_map.is_some() {
         let grid = uniform_grid(&fields.omega).ok_or_else(|| {
             Error::Invalid(
-                "--map draws evenly spaced cells; these data are not on an evenly spaced grid"
+                "--map and --balance-map draw evenly spaced cells; these data are not on an evenly spaced grid"
                     .into(),
             )
         })?;
         let sheets = shearfree::studies::trace::sheets_across(g, &rep.foliation, &grid, 9);
-        let component = match a.departure.as_str() {
-            "s12" => 0,
-            "s13" => 1,
-            _ => 2,
-        };
-        let svg = shearfree::render::plot::departure_map_svg(&rep, &grid, &sheets, component)?;
-        write_atomic(path, svg.as_bytes())?;
+        if let Some(path) = &a.map {
+            let component = match a.departure.as_str() {
+                "s12" => 0,
+                "s13" => 1,
+                _ => 2,
+            };
+            let svg = shearfree::render::plot::departure_map_svg(&rep, &grid, &sheets, component)?;
+            write_atomic(path, svg.as_bytes())?;
+        }
+        if let Some(path) = &a.balance_map {
+            let svg = shearfree::render::plot::measured_balance_svg(&rep, &grid, &sheets)?;
+            write_atomic(path, svg.as_bytes())?;
+        }
     }
     if a.json {
         let mut v = shearfree::render::json::measure_json(&rep);

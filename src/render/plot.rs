@@ -812,3 +812,35 @@ pub fn departure_map_svg(
         Scale::Signed,
     )
 }
+
+/// The map of |div sigma - F| of the measured stress per node (log scale),
+/// with the measured sheets; nodes where the stress fit is not trusted
+/// (near the data's edge) crossed.
+pub fn measured_balance_svg(
+    r: &crate::studies::measure::MeasureReport,
+    grid: &Grid,
+    sheets: &[Vec<[f64; 2]>],
+) -> Result<String> {
+    let cells: Vec<([f64; 2], Option<f64>, bool)> = r
+        .points
+        .iter()
+        .zip(&r.balance_points)
+        .map(|(p, b)| match b {
+            Some(b) => (
+                p.coords,
+                Some((b[0] * b[0] + b[1] * b[1] + b[2] * b[2]).sqrt()),
+                false,
+            ),
+            None => (p.coords, None, true),
+        })
+        .collect();
+    cell_map_svg(
+        r.geometry.coordinate_names(),
+        grid,
+        &cells,
+        sheets,
+        "balance of the measured stress: |div sigma - F| from the smoothed components; x = near the data's edge",
+        "log10 |div sigma - F|",
+        Scale::Log,
+    )
+}
