@@ -1072,6 +1072,7 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
 
 /// The text of a law fit to binned mu(theta), with the residual of the
 /// fitted law when it was computed.
+#[cfg(feature = "balance")]
 pub fn law_fit_text(
     f: &crate::studies::law_fit::LawFit,
     residual: Option<&crate::kernel::residual::ResidualSummary>,
