@@ -532,3 +532,40 @@ fn check_summary_streams_and_gives_the_verdict_of_the_full_check() {
     let text = run(&["check", "--omega", OMEGA, "--grid", grid, "--summary"]);
     assert!(String::from_utf8_lossy(&text.stdout).contains("verdict: "));
 }
+
+#[test]
+fn steps_and_branches_in_formulas() {
+    // A friction that switches with the sheet angle, and a level function made
+    // of two pieces: the branch taken gives the value and the derivatives.
+    let o = run(&[
+        "residual",
+        "--omega",
+        "if(r - 1, -2*r + 1, -r) + 0*z",
+        "--mu",
+        "0.4 + 0.1*heaviside(theta - 0.1)",
+        "--at",
+        "0.5,0.3",
+        "--at",
+        "1.5,0.3",
+        "--json",
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for p in v["points"].as_array().unwrap() {
+        // Vertical sheets: theta = 0, so mu = 0.4 on both pieces.
+        assert_eq!(p["theta"], 0.0, "{p}");
+        assert!(
+            (p["stress"][2].as_f64().unwrap() - 0.4 * 0.3).abs() < 1e-15,
+            "{p}"
+        );
+    }
+    let o = run(&["residual", "--omega", "if(r, z)", "--at", "0.5,0.3"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(err.contains("`if` takes 3 argument(s), got 2"), "{err}");
+}

@@ -21,7 +21,8 @@ The sheets (the foliation) are given by exactly one of
 * ``data=``: a :class:`SampledFoliation` returned by :func:`fit`.
 
 Formulas are the command line's expression language (``+ - * / ^``,
-``sqrt exp ln log sin cos tan atan atan2 erf erfc tanh abs min max pi``);
+``sqrt exp ln log sin cos tan atan atan2 erf erfc tanh abs min max pi``,
+``heaviside(x)``, ``if(c, a, b)``: a where c > 0, else b);
 names other than the coordinates get values from ``params``.
 
 Conventions (docs/theory.md, conventions.md of the repository): e3 is

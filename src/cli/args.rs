@@ -273,7 +273,8 @@ pub struct SmallThetaArgs {
 pub const FORMULA_HELP: &str =
     "Formulas: + - * / ^ (also written **; right-assoc., binds tighter than unary minus), pi, \
 sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc, min(a, b), \
-max(a, b). mu and nu are formulas of theta and the coordinates; H and rho_g (from --height, --rho-g) \
+max(a, b), heaviside(x) (or step(x): 0, 1/2 at 0, 1), if(c, a, b) (a where c > 0, else b; e.g. \
+if(r - 1, z, -r)); a step's jump has no derivative (AD sees the branch taken). mu and nu are formulas of theta and the coordinates; H and rho_g (from --height, --rho-g) \
 are names in every formula of residual and balance. Angles in radians.";
 
 /// Options shared by `check` and `residual`: the scene, the foliation, the points.

@@ -100,6 +100,10 @@ pub enum Func {
     Erf,
     /// complementary error function
     Erfc,
+    /// the unit step: 0 for x < 0, 1/2 at 0, 1 for x > 0 (numpy's
+    /// `heaviside(x, 0.5)`); its derivatives are 0 (the delta at the jump
+    /// is not represented)
+    Heaviside,
 }
 
 impl Func {
@@ -121,6 +125,7 @@ impl Func {
             "abs" => Func::Abs,
             "erf" => Func::Erf,
             "erfc" => Func::Erfc,
+            "heaviside" | "step" => Func::Heaviside,
             _ => return None,
         })
     }
@@ -144,12 +149,41 @@ impl Func {
             Func::Abs => x.abs(),
             Func::Erf => special::erf(x),
             Func::Erfc => special::erfc(x),
+            Func::Heaviside => D::from(step(x.re())),
         }
     }
 }
 
 const FUNCTION_NAMES: &str =
-    "sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc min max";
+    "sin cos tan asin acos atan atan2 sinh cosh tanh exp ln log log10 sqrt abs pow erf erfc min max heaviside step if";
+
+/// The unit step of a number: 0 below 0, 1/2 at 0, 1 above; NaN stays NaN.
+fn step(x: f64) -> f64 {
+    if x > 0.0 {
+        1.0
+    } else if x < 0.0 {
+        0.0
+    } else if x == 0.0 {
+        0.5
+    } else {
+        f64::NAN
+    }
+}
+
+/// `if(c, a, b)` of any dual type: a where c > 0, b where c <= 0, NaN where
+/// c is NaN; the derivatives are those of the branch taken (c's do not
+/// enter: the jump at c = 0 is not represented).
+#[inline]
+fn choose<D: DualF64>(c: D, a: D, b: D) -> D {
+    let x = c.re();
+    if x.is_nan() {
+        c + a + b
+    } else if x > 0.0 {
+        a
+    } else {
+        b
+    }
+}
 
 /// Binary operators of the syntax tree.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -185,6 +219,8 @@ pub enum Node {
     Bin(BinOp, Box<Node>, Box<Node>),
     /// A function of one argument.
     Call(Func, Box<Node>),
+    /// `if(c, a, b)`: a where c > 0, else b.
+    If(Box<Node>, Box<Node>, Box<Node>),
 }
 
 impl Node {
@@ -217,6 +253,15 @@ impl Node {
                 match a.is_const() {
                     Some(x) => Node::Num(f.apply(x)),
                     None => Node::Call(f, Box::new(a)),
+                }
+            }
+            Node::If(c, a, b) => {
+                let (c, a, b) = (c.fold(), a.fold(), b.fold());
+                match (c.is_const(), a.is_const(), b.is_const()) {
+                    (Some(x), Some(y), Some(z)) => Node::Num(choose(x, y, z)),
+                    (Some(x), ..) if x > 0.0 => a,
+                    (Some(x), ..) if x <= 0.0 => b,
+                    _ => Node::If(Box::new(c), Box::new(a), Box::new(b)),
                 }
             }
             n => n,
@@ -269,6 +314,8 @@ enum Op {
     Atan2,
     Min,
     Max,
+    /// if(c, a, b), the three on the stack in that order
+    If,
     Call(Func),
 }
 
@@ -419,6 +466,11 @@ fn run<D: DualF64>(tape: &[Op], vars: &[D], stack: &mut [D]) -> D {
             Op::PowI(n) => stack[sp - 1] = stack[sp - 1].powi(n),
             Op::PowF(c) => stack[sp - 1] = crate::ad::special::powf(stack[sp - 1], c),
             Op::Call(f) => stack[sp - 1] = f.apply(stack[sp - 1]),
+            Op::If => {
+                let (c, a, b) = (stack[sp - 3], stack[sp - 2], stack[sp - 1]);
+                sp -= 2;
+                stack[sp - 1] = choose(c, a, b);
+            }
             Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 | Op::Min | Op::Max => {
                 let b = stack[sp - 1];
                 let a = stack[sp - 2];
@@ -450,6 +502,12 @@ fn compile(node: &Node, tape: &mut Vec<Op>) {
         Node::Call(f, a) => {
             compile(a, tape);
             tape.push(Op::Call(*f));
+        }
+        Node::If(c, a, b) => {
+            compile(c, tape);
+            compile(a, tape);
+            compile(b, tape);
+            tape.push(Op::If);
         }
         Node::Bin(BinOp::Pow, a, b) if b.is_const().is_some() => {
             compile(a, tape);
@@ -485,6 +543,7 @@ fn stack_depth(tape: &[Op]) -> usize {
             Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 | Op::Min | Op::Max => {
                 sp -= 1
             }
+            Op::If => sp -= 2,
             _ => {}
         }
         max = max.max(sp);
@@ -746,7 +805,7 @@ impl Parser<'_> {
                     return Ok(Node::Num(*v));
                 }
                 if Func::from_name(name).is_some()
-                    || ["atan2", "pow", "min", "max"].contains(&name.as_str())
+                    || ["atan2", "pow", "min", "max", "if"].contains(&name.as_str())
                 {
                     return Err(self.error_at(
                         &t,
@@ -790,6 +849,13 @@ impl Parser<'_> {
             }
         };
         match name {
+            "if" => {
+                arity(3)?;
+                let b = args.pop().unwrap_or(Node::Num(0.0));
+                let a = args.pop().unwrap_or(Node::Num(0.0));
+                let c = args.pop().unwrap_or(Node::Num(0.0));
+                Ok(Node::If(Box::new(c), Box::new(a), Box::new(b)))
+            }
             "atan2" | "pow" | "min" | "max" => {
                 arity(2)?;
                 let b = args.pop().unwrap_or(Node::Num(0.0));
@@ -828,6 +894,34 @@ impl fmt::Display for Expr {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn steps_and_branches_take_the_value_and_the_derivatives_of_the_branch() {
+        use num_dual::Dual64;
+        let p = Params::new();
+        let e = Expr::parse("if(r - 1, z^2, -r) + heaviside(z - 0.5)", &["r", "z"], &p).unwrap();
+        let at = |r: f64, z: f64| e.eval(&[r, z]);
+        assert_eq!(at(2.0, 0.3), 0.09);
+        assert_eq!(at(0.5, 0.7), 0.5);
+        assert_eq!(at(1.0, 0.5), -0.5); // c = 0 takes b; heaviside(0) = 1/2
+        assert!(at(f64::NAN, 0.3).is_nan());
+        // d/dz of z^2 on the branch taken; the step adds nothing.
+        let d = e.eval(&[Dual64::from_re(2.0), Dual64::from_re(0.6).derivative()]);
+        assert_eq!((d.re, d.eps), (0.6 * 0.6 + 1.0, 1.2));
+        let d = e.eval(&[Dual64::from_re(0.5).derivative(), Dual64::from_re(0.3)]);
+        assert_eq!((d.re, d.eps), (-0.5, -1.0));
+        // Constant conditions fold the branch away.
+        let f = Expr::parse("if(c, r, 1/0)", &["r"], &[("c".to_string(), 1.0)].into()).unwrap();
+        assert_eq!(f.eval(&[3.0]), 3.0);
+        assert_eq!(
+            Expr::parse("step(2)", &[], &p).unwrap().as_constant(),
+            Some(1.0)
+        );
+        // Arity is checked.
+        let err = Expr::parse("if(r, 1)", &["r"], &p).unwrap_err().to_string();
+        assert!(err.contains("`if` takes 3 argument(s), got 2"), "{err}");
+        assert!(Expr::parse("heaviside", &["r"], &p).is_err());
+    }
     use num_dual::Dual64;
 
     fn ev(src: &str, x: f64) -> f64 {
