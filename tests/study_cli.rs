@@ -569,3 +569,32 @@ fn steps_and_branches_in_formulas() {
     assert_eq!(o.status.code(), Some(2));
     assert!(err.contains("`if` takes 3 argument(s), got 2"), "{err}");
 }
+
+#[test]
+fn small_theta_writes_its_level_curves_as_csv() {
+    let path =
+        std::env::temp_dir().join(format!("shearfree-small-theta-{}.csv", std::process::id()));
+    let o = run(&["small-theta", "--q", "1.5", "--csv", path.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    assert_eq!(lines.next(), Some("curve,equation,x0,z0,x,z"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    for eq in ["eq:res", "eq:full"] {
+        assert!(rows.iter().filter(|r| r[1] == eq).count() > 100, "{eq}");
+    }
+    // Every row is numbers but the equation's name.
+    for r in &rows {
+        assert_eq!(r.len(), 6);
+        for (k, v) in r.iter().enumerate() {
+            assert!(k == 1 || v.parse::<f64>().is_ok(), "{r:?}");
+        }
+    }
+    assert!(text.contains("# command:"));
+    std::fs::remove_file(&path).ok();
+}

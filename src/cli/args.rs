@@ -265,6 +265,9 @@ pub struct SmallThetaArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// Write the level curves (eq:res and eq:full, one row per point) to FILE as CSV.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
     /// Draw the reference's figure (constant-omega lines, log-log inset) to FILE.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,

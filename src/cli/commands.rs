@@ -738,6 +738,9 @@ pub fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
             }
         }
     }
+    for path in [&a.csv, &a.svg].into_iter().flatten() {
+        shearfree::render::output::check_writable(path)?;
+    }
     let opt = SmallThetaOptions {
         height: a.height,
         ..SmallThetaOptions::new(a.q)
@@ -745,6 +748,10 @@ pub fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
     let rep = small_theta_analysis(&opt)?;
     let offsets = shearfree::studies::small_theta::FIGURE_OFFSETS;
     let full = compare_full(&opt, &mu, &offsets[1..5]);
+    if let Some(path) = &a.csv {
+        let csv = crate::cli::with_provenance(shearfree::render::csv::small_theta_csv(&rep, &full));
+        write_atomic(path, csv.as_bytes())?;
+    }
     if let Some(path) = &a.svg {
         let curves = figure_curves(a.q, a.height, &offsets);
         let full_pts: Vec<Vec<[f64; 2]>> = full.curves.iter().map(|c| c.full.clone()).collect();

@@ -297,3 +297,26 @@ pub fn measure_csv(r: &crate::studies::measure::MeasureReport) -> String {
     }
     s
 }
+
+/// The level curves of `small-theta`: one row per point, the curve's index
+/// and start, and which equation drew it (`eq:res`, the small-angle
+/// solution, or `eq:full`, the full equation solved by characteristics).
+pub fn small_theta_csv(
+    rep: &crate::studies::small_theta::SmallThetaReport,
+    full: &crate::studies::small_theta::FullComparison,
+) -> String {
+    let mut s = String::from("curve,equation,x0,z0,x,z\n");
+    for (i, c) in rep.curves.iter().enumerate() {
+        let [x0, z0] = c.curve.start;
+        for [x, z] in &c.curve.points {
+            s.push_str(&format!("{i},eq:res,{x0},{z0},{x},{z}\n"));
+        }
+    }
+    for (i, c) in full.curves.iter().enumerate() {
+        let [x0, z0] = c.start;
+        for [x, z] in &c.full {
+            s.push_str(&format!("{i},eq:full,{x0},{z0},{x},{z}\n"));
+        }
+    }
+    s
+}
