@@ -12,7 +12,6 @@ use shearfree::kernel::uncertainty::{frame_std, residual_std, ErrorBars, PointBa
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::model::foliation::FoliationSpec;
 use shearfree::model::stress::FormulaStress;
-use shearfree::render::csv::residual_csv;
 use shearfree::render::output::write_atomic;
 use shearfree::render::report;
 use shearfree::studies::demo::{run_demo, DemoScene};
@@ -172,8 +171,10 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
     let bars = error_bars(&sc, Some(&law));
     if let Some(path) = &a.csv {
-        let csv = crate::cli::with_provenance(residual_csv(&rep, bars.as_deref()));
-        write_atomic(path, csv.as_bytes())?;
+        let comment = crate::cli::provenance_comment();
+        shearfree::render::output::write_atomic_with(path, |w| {
+            shearfree::render::csv::write_residual_csv(w, &rep, bars.as_deref(), &comment)
+        })?;
     }
     if let (Some(path), Some(grid)) = (&a.svg, &sc.grid) {
         let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
@@ -208,9 +209,20 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
             "shearfree residual: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
             sc.kind, sc.source, a.constitutive.mu, a.constitutive.nu, a.constitutive.pressure, a.constitutive.height, a.constitutive.rho_g
         );
-        crate::cli::emit(&report::residual_text(&rep, &header));
-        if let Some(b) = &bars {
-            crate::cli::emit(&report::error_bar_text(g, &sc.points, b));
+        match &a.csv {
+            // The per-point values are in the file: the terminal gets the summary.
+            Some(path) => crate::cli::emit(&format!(
+                "{header}\nper-point values of {} point(s) in {}\n{}",
+                rep.points.len(),
+                path.display(),
+                report::residual_summary_text(&rep)
+            )),
+            None => {
+                crate::cli::emit(&report::residual_text(&rep, &header));
+                if let Some(b) = &bars {
+                    crate::cli::emit(&report::error_bar_text(g, &sc.points, b));
+                }
+            }
         }
     }
     sc.notes.iter().for_each(|n| crate::cli::note(n));

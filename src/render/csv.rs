@@ -10,62 +10,119 @@ use std::fmt::Write;
 /// have empty value cells and their reason in the last column. With error
 /// bars (data foliations), `*_std` columns follow the values.
 pub fn residual_csv(report: &ResidualReport, bars: Option<&[ErrorBars]>) -> String {
+    let mut out = Vec::new();
+    // Writing into memory cannot fail.
+    let _ = write_residual_csv(&mut out, report, bars, "");
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+/// [`residual_csv`] streamed into `w` row by row, with `comment` (`#`
+/// lines, e.g. what produced the file) after the header line.
+pub fn write_residual_csv(
+    w: &mut dyn std::io::Write,
+    report: &ResidualReport,
+    bars: Option<&[ErrorBars]>,
+    comment: &str,
+) -> std::io::Result<()> {
     let [h, z] = report.geometry.coordinate_names();
     let std_head = if bars.is_some() {
         "theta_std,kappa1_std,kappa3_std,R1_std,R2_std,R3_std,"
     } else {
         ""
     };
-    let mut out = format!(
-        "{h},{z},status,theta,kappa1,kappa3,R1,R2,R3,norm,relative,P_prime,P,tau,{std_head}reason\n"
-    );
-    for (i, p) in report.points.iter().enumerate() {
-        let std_cells = match bars {
-            None => String::new(),
-            Some(b) => match b.get(i).copied().flatten() {
-                Some(b) => {
-                    let r = b.residual.map(|r| r.map(|x| format!("{x:e}")));
-                    let [r1, r2, r3] = r.unwrap_or_default();
-                    format!(
-                        "{:e},{:e},{:e},{r1},{r2},{r3},",
-                        b.frame.theta, b.frame.kappa1, b.frame.kappa3
-                    )
+    writeln!(
+        w,
+        "{h},{z},status,theta,kappa1,kappa3,R1,R2,R3,norm,relative,P_prime,P,tau,{std_head}reason"
+    )?;
+    w.write_all(comment.as_bytes())?;
+    // Rows are formatted in parallel blocks and written in order, a window
+    // of blocks at a time (memory bounded by the window, not the report).
+    const BLOCK: usize = 4096;
+    const WINDOW: usize = 16 * BLOCK;
+    use rayon::prelude::*;
+    for (wi, window) in report.points.chunks(WINDOW).enumerate() {
+        let texts: Vec<String> = window
+            .par_chunks(BLOCK)
+            .enumerate()
+            .map(|(bi, block)| {
+                let mut out = String::with_capacity(block.len() * 256);
+                for (k, p) in block.iter().enumerate() {
+                    let i = wi * WINDOW + bi * BLOCK + k;
+                    let bar = bars.map(|b| b.get(i).copied().flatten());
+                    residual_row(&mut out, p, bar);
                 }
-                None => ",,,,,,".into(),
-            },
-        };
-        match &p.outcome {
-            Outcome::Ok(v) => {
-                let rel = v.relative.map(|r| format!("{r:e}")).unwrap_or_default();
-                let _ = writeln!(
-                    out,
-                    "{:e},{:e},ok,{:e},{:e},{:e},{:e},{:e},{:e},{:e},{rel},{:e},{:e},{:e},{std_cells}",
-                    p.coords[0],
-                    p.coords[1],
-                    v.theta,
-                    v.kappa1,
-                    v.kappa3,
-                    v.residual[0],
-                    v.residual[1],
-                    v.residual[2],
-                    v.norm,
-                    v.stress[0],
-                    v.stress[1],
-                    v.stress[2]
-                );
-            }
-            Outcome::Undefined { reason, .. } => {
-                let _ = writeln!(
-                    out,
-                    "{:e},{:e},undefined,,,,,,,,,,,,{std_cells}\"{}\"",
-                    p.coords[0],
-                    p.coords[1],
-                    reason.replace('"', "'")
-                );
-            }
+                out
+            })
+            .collect();
+        for t in texts {
+            w.write_all(t.as_bytes())?;
         }
     }
-    out
+    Ok(())
+}
+
+/// Append `v` in the shortest form that reads back to the same f64.
+#[inline]
+fn num(out: &mut String, buf: &mut zmij::Buffer, v: f64) {
+    out.push_str(buf.format(v));
+}
+
+/// Append `values`, each followed by a comma.
+#[inline]
+fn nums(out: &mut String, buf: &mut zmij::Buffer, values: &[f64]) {
+    for v in values {
+        num(out, buf, *v);
+        out.push(',');
+    }
+}
+
+/// One row of the residual CSV; `bar` is None without error bars, Some(None)
+/// for a point without them.
+fn residual_row(
+    out: &mut String,
+    p: &crate::kernel::residual::ResidualPoint,
+    bar: Option<Option<crate::kernel::uncertainty::PointBars>>,
+) {
+    let mut buf = zmij::Buffer::new();
+    let b = &mut buf;
+    nums(out, b, &p.coords);
+    let std_cells = |out: &mut String, b: &mut zmij::Buffer| match bar {
+        None => {}
+        Some(Some(bars)) => {
+            nums(
+                out,
+                b,
+                &[bars.frame.theta, bars.frame.kappa1, bars.frame.kappa3],
+            );
+            match bars.residual {
+                Some(r) => nums(out, b, &r),
+                None => out.push_str(",,,"),
+            }
+        }
+        Some(None) => out.push_str(",,,,,,"),
+    };
+    match &p.outcome {
+        Outcome::Ok(v) => {
+            out.push_str("ok,");
+            nums(out, b, &[v.theta, v.kappa1, v.kappa3]);
+            nums(out, b, &v.residual);
+            nums(out, b, &[v.norm]);
+            if let Some(r) = v.relative {
+                num(out, b, r);
+            }
+            out.push(',');
+            nums(out, b, &v.stress);
+            std_cells(out, b);
+            out.push('\n');
+        }
+        Outcome::Undefined { reason, .. } => {
+            out.push_str("undefined,,,,,,,,,,,,");
+            std_cells(out, b);
+            out.push('"');
+            out.push_str(&reason.replace('"', "'"));
+            out.push_str("\"\n");
+        }
+    }
 }
 
 /// Every node of a fit: coordinates, data, fit, status, and theta, kappa1,

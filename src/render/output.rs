@@ -8,6 +8,16 @@ use std::path::Path;
 /// directory, flushed, then renamed over the target, so an interrupted run
 /// never leaves a half-written file where a good one was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// [`write_atomic`] for output produced piece by piece: `produce` writes
+/// into a buffered writer on the temporary file (nothing of the whole is
+/// held in memory), which is then flushed, synced and renamed over `path`.
+pub fn write_atomic_with(
+    path: &Path,
+    produce: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<()> {
     let fail = |what: &str, e: std::io::Error| {
         Error::Invalid(format!("cannot write {}: {what}: {e}", path.display()))
     };
@@ -27,8 +37,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let result = (|| {
-        let mut f = std::fs::File::create(&tmp).map_err(|e| fail("create", e))?;
-        f.write_all(bytes).map_err(|e| fail("write", e))?;
+        let f = std::fs::File::create(&tmp).map_err(|e| fail("create", e))?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+        produce(&mut w).map_err(|e| fail("write", e))?;
+        let f = w.into_inner().map_err(|e| fail("write", e.into_error()))?;
         f.sync_all().map_err(|e| fail("sync", e))?;
         std::fs::rename(&tmp, path).map_err(|e| fail("rename", e))
     })();

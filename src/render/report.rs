@@ -342,8 +342,17 @@ pub fn residual_text(r: &crate::kernel::residual::ResidualReport, header: &str) 
             }
         }
     }
-    let s = &r.summary;
     let _ = writeln!(out);
+    out.push_str(&residual_summary_text(r));
+    out
+}
+
+/// The summary part of [`residual_text`] (for runs whose per-point values
+/// went to a file).
+pub fn residual_summary_text(r: &crate::kernel::residual::ResidualReport) -> String {
+    let mut out = String::new();
+    let [h, z] = r.geometry.coordinate_names();
+    let s = &r.summary;
     let _ = writeln!(
         out,
         "summary over {} point(s), {} undefined:",
