@@ -13,7 +13,10 @@
 //! which the curvatures need, jump between cells), differentiated by the
 //! same AD.
 //!
-//! Run: `cargo run --release --example data_accuracy`.
+//! Run: `cargo run --release --example data_accuracy [-- --svg chart.svg]`;
+//! with `--svg`, also the chart of docs/data.md: the median kappa1 error
+//! against the grid spacing for each zone and noise level, the P-spline
+//! against the Catmull-Rom peer.
 
 use shearfree::ad::special::{erfc, powf};
 use shearfree::ad::DualF64;
@@ -81,7 +84,18 @@ fn wrap(d: f64) -> f64 {
     (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
 }
 
-fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2]) {
+/// One cell of the study, for the chart: (zone, step, noise, median kappa1
+/// error of the P-spline, of the peer).
+type Row = (&'static str, f64, f64, f64, f64);
+
+fn study<F: ScalarField>(
+    name: &'static str,
+    f: &F,
+    g: Geometry,
+    h: [f64; 2],
+    z: [f64; 2],
+    rows: &mut Vec<Row>,
+) {
     for step in [0.005, 0.01, 0.02, 0.05] {
         for noise in [0.0, 0.005, 0.02] {
             let nh = ((h[1] - h[0]) / step).round() as usize + 1;
@@ -167,6 +181,7 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
             };
             let ((mt, xt), (m1, x1), (m3, x3)) = (stat(&mut et), stat(&mut e1), stat(&mut e3));
             let ((_, pxt), (pm1, px1)) = (stat(&mut pt), stat(&mut p1));
+            rows.push((name, step, noise, m1, pm1));
             println!(
                 "{name:5} {step:6} {noise:6} {:5}/{n:<4} {mt:9.1e} {xt:9.1e} {m1:9.1e} {x1:9.1e} {m3:9.1e} {x3:9.1e} {:6.1}% {fit_ms:8.1} {eval_us:8.1} | {pxt:9.1e} {pm1:9.1e} {px1:9.1e}",
                 n - masked,
@@ -176,7 +191,80 @@ fn study<F: ScalarField>(name: &str, f: &F, g: Geometry, h: [f64; 2], z: [f64; 2
     }
 }
 
-fn main() {
+fn chart(rows: &[Row], path: &str) -> Result<(), Box<dyn std::error::Error>> {
+    use plotters::prelude::*;
+    let root = SVGBackend::new(path, (1100, 480)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let (left, right) = root.split_horizontally(550);
+    for (zone, area) in [("erfc", &left), ("tanh", &right)] {
+        let mut ch = ChartBuilder::on(area)
+            .caption(
+                format!("{zone} zone: median |kappa1 error| / max(1, |kappa1|)"),
+                ("sans-serif", 16),
+            )
+            .margin(12)
+            .x_label_area_size(45)
+            .y_label_area_size(60)
+            .build_cartesian_2d(
+                (0.004f64..0.06f64).log_scale(),
+                (1e-5f64..10f64).log_scale(),
+            )?;
+        ch.configure_mesh()
+            .x_desc("grid spacing")
+            .y_desc("median relative kappa1 error")
+            .label_style(("sans-serif", 14))
+            .draw()?;
+        let colours = [BLUE, RGBColor(0, 140, 60), RED];
+        for (k, noise) in [0.0, 0.005, 0.02].into_iter().enumerate() {
+            let c = colours[k];
+            let pick = |peer: bool| -> Vec<(f64, f64)> {
+                rows.iter()
+                    .filter(|r| r.0 == zone && r.2 == noise)
+                    .map(|r| (r.1, if peer { r.4 } else { r.3 }))
+                    .filter(|p| p.1.is_finite() && p.1 > 0.0)
+                    .map(|(x, y)| (x, y.clamp(1e-5, 10.0)))
+                    .collect()
+            };
+            let label = format!("noise {}%", noise * 100.0);
+            ch.draw_series(LineSeries::new(pick(false), c.stroke_width(2)))?
+                .label(format!("P-spline, {label}"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+            ch.draw_series(
+                pick(false)
+                    .into_iter()
+                    .map(|p| Circle::new(p, 4, c.filled())),
+            )?;
+            ch.draw_series(DashedLineSeries::new(pick(true), 6, 4, c.stroke_width(1)))?
+                .label(format!("Catmull-Rom, {label}"))
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(1))
+                });
+            ch.draw_series(
+                pick(true)
+                    .into_iter()
+                    .map(|p| Cross::new(p, 4, c.stroke_width(1))),
+            )?;
+        }
+        ch.configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 12))
+            .position(SeriesLabelPosition::LowerRight)
+            .draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    let svg = args
+        .iter()
+        .position(|a| a == "--svg")
+        .and_then(|i| args.get(i + 1));
+    let mut rows = Vec::new();
     println!("zone  step   noise  defined    theta med   max     kappa1 med  max     kappa3 med  max     2-sigma  fit ms  us/point | Catmull-Rom: theta max  kappa1 med  max");
     study(
         "erfc",
@@ -184,6 +272,19 @@ fn main() {
         Geometry::Axisymmetric,
         [0.6, 1.2],
         [0.0, 0.6],
+        &mut rows,
     );
-    study("tanh", &Tanh, Geometry::Planar, [-0.4, 0.6], [0.0, 0.6]);
+    study(
+        "tanh",
+        &Tanh,
+        Geometry::Planar,
+        [-0.4, 0.6],
+        [0.0, 0.6],
+        &mut rows,
+    );
+    if let Some(path) = svg {
+        chart(&rows, path)?;
+        eprintln!("wrote {path}");
+    }
+    Ok(())
 }
