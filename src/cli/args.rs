@@ -175,6 +175,9 @@ pub struct FitArgs {
     /// Spline segments NH,NZ (default: one per two grid lines, at most 40).
     #[arg(long, value_name = "NH,NZ")]
     pub segments: Option<String>,
+    /// The model: spline (a P-spline of omega) or erfc (Fenistein's per-height fit: the tables Rc(z), W(z) with errors, their polynomials, and the foliation as an --omega formula).
+    #[arg(long, value_name = "MODEL", default_value = "spline", value_parser = ["spline", "erfc"])]
+    pub data_model: String,
     /// How the smoothing is chosen: gcv or reml.
     #[arg(long, value_name = "NAME", default_value = "gcv")]
     pub criterion: String,
@@ -325,6 +328,9 @@ pub struct SceneArgs {
     /// With --data: spline segments NH,NZ (default: one per two grid lines, at most 40).
     #[arg(long, value_name = "NH,NZ", requires = "data")]
     pub segments: Option<String>,
+    /// With --data: the model of the samples: spline (a P-spline of omega, with error bars) or erfc (Fenistein's per-height fit of 1/2 erfc((r - Rc(z))/W(z)), Rc and W smoothed by polynomials: an analytic foliation, without error bars).
+    #[arg(long, value_name = "MODEL", default_value = "spline", value_parser = ["spline", "erfc"], requires = "data")]
+    pub data_model: String,
     /// A named parameter for the formulas (repeatable).
     #[arg(long = "param", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     pub params: Vec<String>,

@@ -878,6 +878,35 @@ pub fn thin_points(v: &mut serde_json::Value, max: usize) {
 
 pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     let table = shearfree::model::table::read_data_file(&a.data, a.geometry)?;
+    if a.data_model == "erfc" {
+        if a.svg.is_some() {
+            return Err(Error::Invalid(
+                "--svg maps the spline fit; with --data-model erfc use --csv for the table of heights".into(),
+            ));
+        }
+        let name = a.data.display().to_string();
+        let samples = shearfree::model::sampled::samples_from_table(
+            &table,
+            &name,
+            a.geometry,
+            a.column.as_deref(),
+        )?;
+        let model = shearfree::studies::fenistein::erfc_model(&samples)?;
+        if let Some(path) = &a.csv {
+            let csv = crate::cli::with_provenance(shearfree::render::csv::erfc_model_csv(&model));
+            write_atomic(path, csv.as_bytes())?;
+        }
+        if a.json {
+            let mut v = serde_json::to_value(&model).map_err(|e| Error::Invalid(e.to_string()))?;
+            v["geometry"] = json!(a.geometry.to_string());
+            v["file"] = json!(name);
+            crate::cli::stamp(&mut v);
+            outln!("{}", to_json(&v)?);
+        } else {
+            crate::cli::emit(&report::erfc_model_text(&model, &name));
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
     let opt = crate::cli::input::spline_options(
         a.smoothing.as_deref(),
         a.segments.as_deref(),

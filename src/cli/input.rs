@@ -188,7 +188,13 @@ pub fn scene_core(
     } else {
         Oriented::as_given(foliation, &points)
     };
-    let (notes, law_note) = orientation_notes(a, &orientation);
+    let (mut notes, law_note) = orientation_notes(a, &orientation);
+    if a.data.is_some() && a.data_model == "erfc" {
+        notes.push(format!(
+            "note: --data-model erfc: the sheets are the analytic foliation of Fenistein's fit (`shearfree fit --data-model erfc` shows its tables); its frames carry no error bars (use the spline model for those): --omega '{}'",
+            foliation.inner.source()
+        ));
+    }
     Ok(Scene {
         foliation,
         orientation,
@@ -361,6 +367,23 @@ fn formula(
 /// Read and fit `--data FILE` with the smoothing options.
 pub fn sampled_foliation(a: &SceneArgs, path: &std::path::Path) -> Result<FoliationSpec, Error> {
     let table = read_data_file(path, a.geometry)?;
+    if a.data_model == "erfc" {
+        let name = path.display().to_string();
+        let samples = shearfree::model::sampled::samples_from_table(
+            &table,
+            &name,
+            a.geometry,
+            a.column.as_deref(),
+        )?;
+        let model = shearfree::studies::fenistein::erfc_model(&samples)?;
+        return FoliationSpec::from_formula(
+            "omega",
+            &model.omega,
+            a.geometry,
+            &a.label,
+            &Default::default(),
+        );
+    }
     let opt = spline_options(a.smoothing.as_deref(), a.segments.as_deref(), None)?;
     let name = path.display().to_string();
     let fol = sampled_from_table(&table, &name, a.geometry, a.column.as_deref(), &opt)?;

@@ -377,3 +377,28 @@ pub fn small_theta_csv(
     }
     s
 }
+
+/// The table of Fenistein's per-height fits: z, Rc, W with errors, the
+/// plateaus, the residual RMS, and the smooth polynomials at that height.
+#[cfg(feature = "balance")]
+pub fn erfc_model_csv(m: &crate::studies::fenistein::ErfcModel) -> String {
+    let mut s = String::from("z,rc,rc_std,w,w_std,a,b,rms,points,rc_smooth,w_smooth\n");
+    for f in &m.heights {
+        let _ = writeln!(
+            s,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            f.z,
+            f.rc,
+            f.rc_std,
+            f.w,
+            f.w_std,
+            f.a,
+            f.b,
+            f.rms,
+            f.points,
+            m.rc.at(f.z),
+            m.w.at(f.z)
+        );
+    }
+    s
+}

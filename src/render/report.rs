@@ -1124,3 +1124,50 @@ pub fn law_fit_text(
     }
     s
 }
+
+/// The text of Fenistein's erfc model of a data file.
+#[cfg(feature = "balance")]
+pub fn erfc_model_text(m: &crate::studies::fenistein::ErfcModel, file: &str) -> String {
+    let mut s = format!(
+        "shearfree fit --data-model erfc: {file}\n  omega = a + b erfc((h - Rc(z))/W(z))/2 at {} heights ({} skipped), residual RMS {}\n\n",
+        m.heights.len(),
+        m.skipped.len(),
+        sci(m.rms)
+    );
+    s.push_str(&format!(
+        "  {:>9} {:>12} {:>10} {:>12} {:>10} {:>10}\n",
+        "z", "Rc", "+/-", "W", "+/-", "rms"
+    ));
+    for f in &m.heights {
+        s.push_str(&format!(
+            "  {:>9.4} {:>12.6} {:>10.2e} {:>12.6} {:>10.2e} {:>10.2e}\n",
+            f.z, f.rc, f.rc_std, f.w, f.w_std, f.rms
+        ));
+    }
+    for (z, why) in &m.skipped {
+        s.push_str(&format!("  {z:>9.4}   skipped: {why}\n"));
+    }
+    let poly = |name: &str, p: &crate::studies::fenistein::Polynomial| {
+        let terms: Vec<String> = p
+            .coefficients
+            .iter()
+            .zip(&p.std)
+            .enumerate()
+            .map(|(k, (c, e))| format!("({} +/- {}) z^{k}", sci(*c), sci(*e)))
+            .collect();
+        format!(
+            "  {name}(z) = {}   (degree {} by BIC, chi2/dof {:.2})\n",
+            terms.join(" + "),
+            p.coefficients.len() - 1,
+            p.chi2_per_dof
+        )
+    };
+    s.push('\n');
+    s.push_str(&poly("Rc", &m.rc));
+    s.push_str(&poly("W", &m.w));
+    s.push_str(&format!(
+        "\nThe foliation, for check, residual and balance (or --data FILE --data-model erfc):\n  --omega '{}'\n",
+        m.omega
+    ));
+    s
+}

@@ -12,6 +12,8 @@ pub mod characteristics;
 pub mod demo;
 pub mod dome;
 pub mod family_scan;
+#[cfg(feature = "balance")]
+pub mod fenistein;
 pub mod fit;
 #[cfg(feature = "balance")]
 pub mod law_fit;

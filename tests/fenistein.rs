@@ -1,0 +1,182 @@
+//! Fenistein's per-height erfc model (issue 12): Rc(z) and W(z) with
+//! calibrated errors, and the analytic foliation it writes.
+
+use shearfree::expr::Expr;
+use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::model::foliation::LevelSet;
+use shearfree::model::geometry::Geometry;
+use shearfree::model::table::GridSamples;
+use shearfree::numerics::rng::SplitMix64;
+use shearfree::studies::fenistein::erfc_model;
+
+fn rc(z: f64) -> f64 {
+    1.0 - 0.5 * z * z
+}
+fn width(z: f64) -> f64 {
+    0.1 + 0.2 * z
+}
+
+fn samples(noise: f64, seed: u64, rising: bool) -> GridSamples {
+    let h: Vec<f64> = (0..101).map(|i| 0.5 + 0.01 * i as f64).collect();
+    let z: Vec<f64> = (0..31).map(|j| 0.02 * j as f64).collect();
+    let mut rng = SplitMix64(seed);
+    let mut omega = Vec::new();
+    for &r in &h {
+        for &zz in &z {
+            let u = (r - rc(zz)) / width(zz);
+            let u = if rising { -u } else { u };
+            omega.push(0.5 * libm::erfc(u) + noise * rng.normal());
+        }
+    }
+    GridSamples {
+        geometry: Geometry::Axisymmetric,
+        h,
+        z,
+        omega,
+        source: "synthetic".into(),
+    }
+}
+
+#[test]
+fn the_tables_recover_the_zone_within_their_errors() {
+    let m = erfc_model(&samples(0.01, 3, false)).unwrap();
+    assert_eq!(m.heights.len(), 31, "{:?}", m.skipped);
+    assert!((m.rms / 0.01 - 1.0).abs() < 0.1, "{}", m.rms);
+    let mut pulls = Vec::new();
+    for f in &m.heights {
+        pulls.push((f.rc - rc(f.z)) / f.rc_std);
+        pulls.push((f.w - width(f.z)) / f.w_std);
+        assert!((f.a).abs() < 0.01 && (f.b - 1.0).abs() < 0.02, "{f:?}");
+    }
+    let rms = (pulls.iter().map(|p| p * p).sum::<f64>() / pulls.len() as f64).sqrt();
+    assert!(pulls.iter().all(|p| p.abs() < 4.0), "{pulls:?}");
+    assert!((0.6..1.5).contains(&rms), "rms pull {rms}");
+    // The smooth profiles, and their errors against the truth.
+    for z in [0.05, 0.3, 0.55] {
+        assert!((m.rc.at(z) - rc(z)).abs() < 3e-3, "{z}");
+        assert!((m.w.at(z) - width(z)).abs() < 3e-3, "{z}");
+    }
+    assert!(m.rc.chi2_per_dof < 2.0 && m.w.chi2_per_dof < 2.0, "{m:?}");
+}
+
+#[test]
+fn the_formula_is_a_foliation_with_the_truths_frame() {
+    // Issue 12's accuracy target for data: theta within 0.03 rad at 0.5 % noise.
+    let m = erfc_model(&samples(0.005, 4, false)).unwrap();
+    let g = Geometry::Axisymmetric;
+    let fitted = LevelSet(Expr::parse(&m.omega, &["r", "z"], &Default::default()).unwrap());
+    let truth = LevelSet(
+        Expr::parse(
+            "0.5*erfc((r - (1 - 0.5*z^2))/(0.1 + 0.2*z))",
+            &["r", "z"],
+            &Default::default(),
+        )
+        .unwrap(),
+    );
+    let mut worst = 0.0f64;
+    for z in [0.1, 0.3, 0.5] {
+        for du in [-1.0, 0.0, 1.0] {
+            let r = rc(z) + du * width(z);
+            let a = ShearFreeFrame::at(g, &fitted, r, z).unwrap();
+            let b = ShearFreeFrame::at(g, &truth, r, z).unwrap();
+            worst = worst.max((a.theta - b.theta).abs());
+        }
+    }
+    assert!(worst < 0.03, "theta off by {worst}");
+    // Noise-free samples give the truth's sheets (theta within 2e-3, the target there).
+    let m = erfc_model(&samples(0.0, 4, false)).unwrap();
+    let exact = LevelSet(Expr::parse(&m.omega, &["r", "z"], &Default::default()).unwrap());
+    for z in [0.1, 0.3, 0.5] {
+        for du in [-1.0, 0.0, 1.0] {
+            let r = rc(z) + du * width(z);
+            let a = ShearFreeFrame::at(g, &exact, r, z).unwrap();
+            let b = ShearFreeFrame::at(g, &truth, r, z).unwrap();
+            assert!((a.theta - b.theta).abs() < 2e-3, "{z} {du}");
+            assert!(
+                (a.kappa1 - b.kappa1).abs() < 0.02 * b.kappa1.abs().max(1.0),
+                "{z} {du}"
+            );
+        }
+    }
+}
+
+#[test]
+fn a_rising_profile_has_a_negative_width_and_the_same_sheets() {
+    let m = erfc_model(&samples(0.0, 5, true)).unwrap();
+    for f in &m.heights {
+        assert!(f.w < 0.0 && (f.w + width(f.z)).abs() < 1e-6, "{f:?}");
+        assert!((f.rc - rc(f.z)).abs() < 1e-6);
+    }
+}
+
+#[test]
+fn data_without_a_zone_are_refused() {
+    let mut s = samples(0.0, 6, false);
+    s.omega.iter_mut().for_each(|v| *v = 0.3);
+    let e = erfc_model(&s).unwrap_err().to_string();
+    assert!(e.contains("three or more") && e.contains("constant"), "{e}");
+}
+
+#[test]
+fn the_command_line_gives_the_tables_and_uses_the_model_as_a_foliation() {
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/data/demo_omega.csv");
+    let bin = env!("CARGO_BIN_EXE_shearfree");
+    let out = std::process::Command::new(bin)
+        .args(["fit", "--data", data, "--data-model", "erfc", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let heights = v["heights"].as_array().unwrap();
+    assert_eq!(heights.len(), 61);
+    // The demo zone: Rc = 1 - z^2.5 (make_demo_data.rs).
+    for h in heights {
+        let z = h["z"].as_f64().unwrap();
+        let (rc, s) = (h["rc"].as_f64().unwrap(), h["rc_std"].as_f64().unwrap());
+        assert!((rc - (1.0 - z.powf(2.5))).abs() < 5.0 * s + 1e-4, "{h}");
+    }
+    let omega = v["omega"].as_str().unwrap();
+    // The same sheets through --data-model erfc and through --omega.
+    let theta = |args: &[&str]| -> f64 {
+        let out = std::process::Command::new(bin)
+            .args(["residual", "--at", "0.95,0.3", "--json"])
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["points"][0]["theta"].as_f64().unwrap()
+    };
+    let a = theta(&["--data", data, "--data-model", "erfc"]);
+    let b = theta(&["--omega", omega]);
+    let exact = theta(&[
+        "--omega",
+        "0.5*erfc((r - (1 - z^2.5))/(0.08*((z + 0.02)/0.6)^0.4))",
+    ]);
+    assert_eq!(a, b);
+    assert!((a - exact).abs() < 0.03, "{a} {exact}");
+    // --svg belongs to the spline model.
+    let out = std::process::Command::new(bin)
+        .args([
+            "fit",
+            "--data",
+            data,
+            "--data-model",
+            "erfc",
+            "--svg",
+            "/tmp/x.svg",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
