@@ -885,13 +885,12 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
             ));
         }
         let name = a.data.display().to_string();
-        let samples = shearfree::model::sampled::samples_from_table(
+        let model = shearfree::studies::fenistein::erfc_model_of_table(
             &table,
             &name,
             a.geometry,
             a.column.as_deref(),
         )?;
-        let model = shearfree::studies::fenistein::erfc_model(&samples)?;
         if let Some(path) = &a.csv {
             let csv = crate::cli::with_provenance(shearfree::render::csv::erfc_model_csv(&model));
             write_atomic(path, csv.as_bytes())?;

@@ -369,13 +369,12 @@ pub fn sampled_foliation(a: &SceneArgs, path: &std::path::Path) -> Result<Foliat
     let table = read_data_file(path, a.geometry)?;
     if a.data_model == "erfc" {
         let name = path.display().to_string();
-        let samples = shearfree::model::sampled::samples_from_table(
+        let model = shearfree::studies::fenistein::erfc_model_of_table(
             &table,
             &name,
             a.geometry,
             a.column.as_deref(),
         )?;
-        let model = shearfree::studies::fenistein::erfc_model(&samples)?;
         return FoliationSpec::from_formula(
             "omega",
             &model.omega,

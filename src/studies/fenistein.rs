@@ -321,3 +321,15 @@ pub fn erfc_model(samples: &GridSamples) -> Result<ErfcModel> {
         rms: (ssr / count.max(1) as f64).sqrt(),
     })
 }
+
+/// [`erfc_model`] of the omega samples of a parsed table (text, NumPy or
+/// `.stat`), as `--data` reads them; `name` names the file in errors.
+pub fn erfc_model_of_table(
+    table: &crate::model::table::Table,
+    name: &str,
+    geometry: crate::model::geometry::Geometry,
+    column: Option<&str>,
+) -> Result<ErfcModel> {
+    let samples = crate::model::sampled::samples_from_table(table, name, geometry, column)?;
+    erfc_model(&samples)
+}
