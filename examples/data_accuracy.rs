@@ -8,6 +8,8 @@
 //! and the frame is defined; kappa errors relative to max(1, |kappa|);
 //! "2-sigma" is the fraction of (theta, kappa1, kappa3) values whose error is
 //! within twice the reported standard deviation. Noise: Gaussian, seed 7.
+//! The erfc model (`studies::fenistein`, `--data-model erfc`) is the second
+//! model: exact in shape for the erfc zone, a shape mismatch for the tanh one.
 //! The peer is what a user without a smoother would write: bicubic
 //! Catmull-Rom interpolation of the samples (C1; its second derivatives,
 //! which the curvatures need, jump between cells), differentiated by the
@@ -85,8 +87,8 @@ fn wrap(d: f64) -> f64 {
 }
 
 /// One cell of the study, for the chart: (zone, step, noise, median kappa1
-/// error of the P-spline, of the peer).
-type Row = (&'static str, f64, f64, f64, f64);
+/// error of the P-spline, of the Catmull-Rom peer, of the erfc model).
+type Row = (&'static str, f64, f64, f64, f64, f64);
 
 fn study<F: ScalarField>(
     name: &'static str,
@@ -128,6 +130,19 @@ fn study<F: ScalarField>(
             let fol = SampledFoliation::new(field);
             let ex = LevelSet(f);
             let peer = LevelSet(CatmullRom { s: &s, step });
+            // The erfc model (Fenistein's procedure) as an analytic foliation.
+            let erfc_fol = shearfree::studies::fenistein::erfc_model(&s)
+                .ok()
+                .and_then(|m| {
+                    shearfree::expr::Expr::parse(
+                        &m.omega,
+                        &g.coordinate_names(),
+                        &Default::default(),
+                    )
+                    .ok()
+                    .map(LevelSet)
+                });
+            let (mut qt, mut q1) = (vec![], vec![]);
             let (mut pt, mut p1) = (vec![], vec![]);
             let (mut et, mut e1, mut e3, mut n, mut cov, mut vals) =
                 (vec![], vec![], vec![], 0, 0, 0);
@@ -157,6 +172,13 @@ fn study<F: ScalarField>(
                         (a.kappa1 - b.kappa1).abs(),
                         (a.kappa3 - b.kappa3).abs(),
                     ];
+                    if let Some(Ok(c)) = erfc_fol
+                        .as_ref()
+                        .map(|f| ShearFreeFrame::at(g, f, p[0], p[1]))
+                    {
+                        qt.push(wrap(c.theta - b.theta).abs());
+                        q1.push((c.kappa1 - b.kappa1).abs() / b.kappa1.abs().max(1.0));
+                    }
                     if let Ok(c) = ShearFreeFrame::at(g, &peer, p[0], p[1]) {
                         pt.push(wrap(c.theta - b.theta).abs());
                         p1.push((c.kappa1 - b.kappa1).abs() / b.kappa1.abs().max(1.0));
@@ -181,9 +203,10 @@ fn study<F: ScalarField>(
             };
             let ((mt, xt), (m1, x1), (m3, x3)) = (stat(&mut et), stat(&mut e1), stat(&mut e3));
             let ((_, pxt), (pm1, px1)) = (stat(&mut pt), stat(&mut p1));
-            rows.push((name, step, noise, m1, pm1));
+            let ((_, qxt), (qm1, qx1)) = (stat(&mut qt), stat(&mut q1));
+            rows.push((name, step, noise, m1, pm1, qm1));
             println!(
-                "{name:5} {step:6} {noise:6} {:5}/{n:<4} {mt:9.1e} {xt:9.1e} {m1:9.1e} {x1:9.1e} {m3:9.1e} {x3:9.1e} {:6.1}% {fit_ms:8.1} {eval_us:8.1} | {pxt:9.1e} {pm1:9.1e} {px1:9.1e}",
+                "{name:5} {step:6} {noise:6} {:5}/{n:<4} {mt:9.1e} {xt:9.1e} {m1:9.1e} {x1:9.1e} {m3:9.1e} {x3:9.1e} {:6.1}% {fit_ms:8.1} {eval_us:8.1} | {pxt:9.1e} {pm1:9.1e} {px1:9.1e} | {qxt:9.1e} {qm1:9.1e} {qx1:9.1e}",
                 n - masked,
                 100.0 * cov as f64 / vals.max(1) as f64
             );
@@ -217,34 +240,38 @@ fn chart(rows: &[Row], path: &str) -> Result<(), Box<dyn std::error::Error>> {
         let colours = [BLUE, RGBColor(0, 140, 60), RED];
         for (k, noise) in [0.0, 0.005, 0.02].into_iter().enumerate() {
             let c = colours[k];
-            let pick = |peer: bool| -> Vec<(f64, f64)> {
+            let pick = |which: usize| -> Vec<(f64, f64)> {
                 rows.iter()
                     .filter(|r| r.0 == zone && r.2 == noise)
-                    .map(|r| (r.1, if peer { r.4 } else { r.3 }))
+                    .map(|r| (r.1, [r.3, r.4, r.5][which]))
                     .filter(|p| p.1.is_finite() && p.1 > 0.0)
                     .map(|(x, y)| (x, y.clamp(1e-5, 10.0)))
                     .collect()
             };
             let label = format!("noise {}%", noise * 100.0);
-            ch.draw_series(LineSeries::new(pick(false), c.stroke_width(2)))?
+            ch.draw_series(LineSeries::new(pick(0), c.stroke_width(2)))?
                 .label(format!("P-spline, {label}"))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
                 });
-            ch.draw_series(
-                pick(false)
-                    .into_iter()
-                    .map(|p| Circle::new(p, 4, c.filled())),
-            )?;
-            ch.draw_series(DashedLineSeries::new(pick(true), 6, 4, c.stroke_width(1)))?
+            ch.draw_series(pick(0).into_iter().map(|p| Circle::new(p, 4, c.filled())))?;
+            ch.draw_series(DashedLineSeries::new(pick(1), 6, 4, c.stroke_width(1)))?
                 .label(format!("Catmull-Rom, {label}"))
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(1))
                 });
             ch.draw_series(
-                pick(true)
+                pick(1)
                     .into_iter()
                     .map(|p| Cross::new(p, 4, c.stroke_width(1))),
+            )?;
+            ch.draw_series(LineSeries::new(pick(2), c.mix(0.6).stroke_width(1)))?
+                .label(format!("erfc model, {label}"))
+                .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 5, c.filled()));
+            ch.draw_series(
+                pick(2)
+                    .into_iter()
+                    .map(|p| TriangleMarker::new(p, 5, c.filled())),
             )?;
         }
         ch.configure_series_labels()
@@ -265,7 +292,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .position(|a| a == "--svg")
         .and_then(|i| args.get(i + 1));
     let mut rows = Vec::new();
-    println!("zone  step   noise  defined    theta med   max     kappa1 med  max     kappa3 med  max     2-sigma  fit ms  us/point | Catmull-Rom: theta max  kappa1 med  max");
+    println!("zone  step   noise  defined    theta med   max     kappa1 med  max     kappa3 med  max     2-sigma  fit ms  us/point | Catmull-Rom: theta max  kappa1 med  max | erfc model: theta max  kappa1 med  max");
     study(
         "erfc",
         &Erfc,
