@@ -49,6 +49,7 @@ fn the_tables_recover_the_zone_within_their_errors() {
         assert!((f.a).abs() < 0.01 && (f.b - 1.0).abs() < 0.02, "{f:?}");
     }
     let rms = (pulls.iter().map(|p| p * p).sum::<f64>() / pulls.len() as f64).sqrt();
+    eprintln!("per-height pulls of Rc and W: rms {rms:.3}");
     assert!(pulls.iter().all(|p| p.abs() < 4.0), "{pulls:?}");
     assert!((0.6..1.5).contains(&rms), "rms pull {rms}");
     // The smooth profiles, and their errors against the truth.
@@ -158,6 +159,25 @@ fn the_command_line_gives_the_tables_and_uses_the_model_as_a_foliation() {
         v["points"][0]["theta"].as_f64().unwrap()
     };
     let a = theta(&["--data", data, "--data-model", "erfc"]);
+    // Its error bars: theta's, and none for the residual.
+    let out = std::process::Command::new(bin)
+        .args([
+            "residual",
+            "--at",
+            "0.95,0.3",
+            "--json",
+            "--data",
+            data,
+            "--data-model",
+            "erfc",
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let u = &v["points"][0]["uncertainty"];
+    let sd = u["theta"].as_f64().unwrap();
+    assert!(sd > 0.0 && sd < 0.01, "{u}");
+    assert!(u["residual"].is_null(), "{u}");
     let b = theta(&["--omega", omega]);
     let exact = theta(&[
         "--omega",
@@ -165,6 +185,7 @@ fn the_command_line_gives_the_tables_and_uses_the_model_as_a_foliation() {
     ]);
     assert_eq!(a, b);
     assert!((a - exact).abs() < 0.03, "{a} {exact}");
+    assert!((a - exact).abs() < 4.0 * sd, "{a} {exact} +/- {sd}");
     // --svg belongs to the spline model.
     let out = std::process::Command::new(bin)
         .args([
@@ -179,4 +200,49 @@ fn the_command_line_gives_the_tables_and_uses_the_model_as_a_foliation() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn the_error_bars_of_the_model_frame_are_calibrated() {
+    // Pulls of theta, kappa1, kappa3 against the truth over the zone, for
+    // several noise draws: their rms near 1 and the 2-sigma coverage near 95 %.
+    let g = Geometry::Axisymmetric;
+    let truth = LevelSet(
+        Expr::parse(
+            "0.5*erfc((r - (1 - 0.5*z^2))/(0.1 + 0.2*z))",
+            &["r", "z"],
+            &Default::default(),
+        )
+        .unwrap(),
+    );
+    let (mut pulls, mut inside) = (Vec::new(), 0usize);
+    for seed in 10..16 {
+        let m = erfc_model(&samples(0.01, seed, false)).unwrap();
+        let fitted = LevelSet(Expr::parse(&m.omega, &["r", "z"], &Default::default()).unwrap());
+        for z in [0.1, 0.2, 0.3, 0.4, 0.5] {
+            for du in [-1.0, -0.5, 0.0, 0.5, 1.0] {
+                let r = rc(z) + du * width(z);
+                let a = ShearFreeFrame::at(g, &fitted, r, z).unwrap();
+                let b = ShearFreeFrame::at(g, &truth, r, z).unwrap();
+                let s = m.frame_std(r, z).unwrap();
+                for (d, sd) in [
+                    (a.theta - b.theta, s.theta),
+                    (a.kappa1 - b.kappa1, s.kappa1),
+                    (a.kappa3 - b.kappa3, s.kappa3),
+                ] {
+                    assert!(sd > 0.0 && sd.is_finite());
+                    pulls.push(d / sd);
+                    inside += usize::from(d.abs() <= 2.0 * sd);
+                }
+            }
+        }
+    }
+    let n = pulls.len() as f64;
+    let rms = (pulls.iter().map(|p| p * p).sum::<f64>() / n).sqrt();
+    let coverage = inside as f64 / n;
+    eprintln!(
+        "erfc model frame: rms pull {rms:.3}, 2-sigma coverage {coverage:.3} over {n} values"
+    );
+    assert!((0.7..1.4).contains(&rms), "rms pull {rms}");
+    assert!(coverage > 0.85, "2-sigma coverage {coverage}");
 }

@@ -113,7 +113,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         );
         crate::cli::emit(&report::check_text(&report, &header));
         if let Some(b) = &bars {
-            crate::cli::emit(&report::error_bar_text(g, &sc.points, b));
+            crate::cli::emit(&report::error_bar_text(g, &sc.points, b, bars_through(&sc)));
         }
     }
     sc.notes.iter().for_each(|n| crate::cli::note(n));
@@ -220,7 +220,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
             None => {
                 crate::cli::emit(&report::residual_text(&rep, &header));
                 if let Some(b) = &bars {
-                    crate::cli::emit(&report::error_bar_text(g, &sc.points, b));
+                    crate::cli::emit(&report::error_bar_text(g, &sc.points, b, bars_through(&sc)));
                 }
             }
         }
@@ -336,9 +336,33 @@ fn residual_summary(
     Ok(status(s.undefined == 0))
 }
 
+/// What the error bars were propagated through, for their heading.
+fn bars_through(sc: &crate::cli::input::Scene) -> &'static str {
+    if sc.erfc.is_some() {
+        "the erfc model's tables of Rc(z) and W(z)"
+    } else {
+        "the P-spline"
+    }
+}
+
 /// One standard deviation of the frame (and the residual, given a law) at
 /// every point, when the foliation comes from data.
 fn error_bars(sc: &crate::cli::input::Scene, law: Option<&Constitutive>) -> Option<Vec<ErrorBars>> {
+    if let Some(m) = &sc.erfc {
+        // The erfc model: the frame's error bars; the residual's are not computed.
+        return Some(
+            sc.points
+                .iter()
+                .map(|p| {
+                    let frame = m.frame_std(p[0], p[1]).ok()?;
+                    Some(PointBars {
+                        frame,
+                        residual: None,
+                    })
+                })
+                .collect(),
+        );
+    }
     let FoliationSpec::Data(d) = &sc.foliation.inner else {
         return None;
     };

@@ -97,6 +97,9 @@ pub struct Scene {
     pub grid: Option<Grid>,
     pub kind: &'static str,
     pub source: String,
+    /// The erfc model when --data-model erfc built the foliation (for its
+    /// error bars).
+    pub erfc: Option<shearfree::studies::fenistein::ErfcModel>,
 }
 
 /// Values that flags give and formulas may use by name, e.g. H from
@@ -155,9 +158,11 @@ pub fn scene_core(
     }
     let mut params = parse_params(&a.params, &reserved)?;
     add_implied(&mut params, implied)?;
+    let mut erfc = None;
     let (foliation, kind, source) = match (&a.omega, &a.theta, &a.family, &a.data) {
         (_, _, _, Some(path)) => {
-            let fol = sampled_foliation(a, path)?;
+            let (fol, model) = data_foliation(a, path)?;
+            erfc = model;
             let source = fol.source().to_string();
             (fol, "data", source)
         }
@@ -191,7 +196,7 @@ pub fn scene_core(
     let (mut notes, law_note) = orientation_notes(a, &orientation);
     if a.data.is_some() && a.data_model == "erfc" {
         notes.push(format!(
-            "note: --data-model erfc: the sheets are the analytic foliation of Fenistein's fit (`shearfree fit --data-model erfc` shows its tables); its frames carry no error bars (use the spline model for those): --omega '{}'",
+            "note: --data-model erfc: the sheets are the analytic foliation of Fenistein's fit (`shearfree fit --data-model erfc` shows its tables); the error bars are the frame's (theta, kappa1, kappa3, from the tables' errors), not yet the residual's: --omega '{}'",
             foliation.inner.source()
         ));
     }
@@ -205,6 +210,7 @@ pub fn scene_core(
         grid,
         kind,
         source,
+        erfc,
     })
 }
 
@@ -281,7 +287,7 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     add_implied(&mut params, &implied)?;
     let (points, _) = scene_points(s)?;
     let foliation = match (&s.omega, &s.theta, &s.family, &s.data) {
-        (_, _, _, Some(path)) => FoliationInput::Given(sampled_foliation(s, path)?),
+        (_, _, _, Some(path)) => FoliationInput::Given(data_foliation(s, path)?.0),
         (Some(src), _, _, _) => FoliationInput::Formula {
             kind: "omega",
             source: src,
@@ -364,8 +370,18 @@ fn formula(
     Ok((fol, kind, source.to_string()))
 }
 
-/// Read and fit `--data FILE` with the smoothing options.
-pub fn sampled_foliation(a: &SceneArgs, path: &std::path::Path) -> Result<FoliationSpec, Error> {
+/// Read and fit `--data FILE` with the smoothing options and the model;
+/// the erfc model comes back too (for its error bars).
+pub fn data_foliation(
+    a: &SceneArgs,
+    path: &std::path::Path,
+) -> Result<
+    (
+        FoliationSpec,
+        Option<shearfree::studies::fenistein::ErfcModel>,
+    ),
+    Error,
+> {
     let table = read_data_file(path, a.geometry)?;
     if a.data_model == "erfc" {
         let name = path.display().to_string();
@@ -375,18 +391,19 @@ pub fn sampled_foliation(a: &SceneArgs, path: &std::path::Path) -> Result<Foliat
             a.geometry,
             a.column.as_deref(),
         )?;
-        return FoliationSpec::from_formula(
+        let fol = FoliationSpec::from_formula(
             "omega",
             &model.omega,
             a.geometry,
             &a.label,
             &Default::default(),
-        );
+        )?;
+        return Ok((fol, Some(model)));
     }
     let opt = spline_options(a.smoothing.as_deref(), a.segments.as_deref(), None)?;
     let name = path.display().to_string();
     let fol = sampled_from_table(&table, &name, a.geometry, a.column.as_deref(), &opt)?;
-    Ok(FoliationSpec::Data(Box::new(fol)))
+    Ok((FoliationSpec::Data(Box::new(fol)), None))
 }
 
 /// P-spline options from `--smoothing`, `--segments` and `--criterion`.

@@ -660,12 +660,13 @@ pub fn error_bar_text(
     geometry: crate::model::geometry::Geometry,
     points: &[[f64; 2]],
     bars: &[crate::kernel::uncertainty::ErrorBars],
+    through: &str,
 ) -> String {
     let mut out = String::new();
     let [h, z] = geometry.coordinate_names();
     let _ = writeln!(
         out,
-        "\nerror bars (one standard deviation: the data noise propagated through the P-spline, delta method):"
+        "\nerror bars (one standard deviation: the data noise propagated through {through}, delta method):"
     );
     let with_r = bars.iter().flatten().any(|b| b.residual.is_some());
     let _ = writeln!(
@@ -1156,7 +1157,7 @@ pub fn erfc_model_text(m: &crate::studies::fenistein::ErfcModel, file: &str) -> 
             .map(|(k, (c, e))| format!("({} +/- {}) z^{k}", sci(*c), sci(*e)))
             .collect();
         format!(
-            "  {name}(z) = {}   (degree {} by BIC, chi2/dof {:.2})\n",
+            "  {name}(z) = {}   (degree {} = min(5, heights/4), chi2/dof {:.2})\n",
             terms.join(" + "),
             p.coefficients.len() - 1,
             p.chi2_per_dof

@@ -2,7 +2,7 @@
 //! profile omega(h) = a + b erfc((h - Rc)/W)/2 (Fenistein and van Hecke,
 //! Nature 425, 256 (2003); the reference's `eq:fenistein` shape), giving the
 //! tables Rc(z) and W(z) with standard errors, then a smooth polynomial in z
-//! for each (degree chosen by BIC), which makes an analytic foliation: the
+//! for each (degree min(5, heights/4)), which makes an analytic foliation: the
 //! level sets of (h - Rc(z))/W(z), written as a formula that `check`,
 //! `residual` and `balance` take as `--omega`.
 //!
@@ -10,7 +10,9 @@
 //! the Jacobian by AD through `special::erfc`; standard errors from
 //! (J^T J)^-1 scaled by the height's residual variance. The polynomials are
 //! weighted by those errors; their chi2/dof says whether a polynomial of
-//! that degree describes the table within its errors. A downward profile
+//! that degree describes the table within its errors, and scales up their
+//! coefficients' covariance when it exceeds 1. [`ErfcModel::frame_std`]
+//! propagates that covariance into theta, kappa1 and kappa3. A downward profile
 //! (omega falling outward, the usual split-bottom orientation) has W > 0;
 //! an upward one W < 0, which the formula keeps.
 
@@ -55,6 +57,8 @@ pub struct Polynomial {
     pub std: Vec<f64>,
     /// chi-square per degree of freedom against the table's errors.
     pub chi2_per_dof: f64,
+    /// The coefficients' covariance matrix.
+    pub covariance: Vec<Vec<f64>>,
 }
 
 impl Polynomial {
@@ -64,6 +68,28 @@ impl Polynomial {
             .iter()
             .rev()
             .fold(0.0, |acc, c| acc * z + c)
+    }
+
+    /// The value and its first two derivatives at z, and the rows that map
+    /// the coefficients to them (for the delta method).
+    fn jet(&self, z: f64) -> ([f64; 3], [Vec<f64>; 3]) {
+        let m = self.coefficients.len();
+        // d^n/dz^n of z^k, for n = 0, 1, 2.
+        let row = |n: i32| -> Vec<f64> {
+            (0..m as i32)
+                .map(|k| {
+                    if k < n {
+                        0.0
+                    } else {
+                        let fall: f64 = (0..n).map(|j| (k - j) as f64).product();
+                        fall * z.powi(k - n)
+                    }
+                })
+                .collect()
+        };
+        let rows = [row(0), row(1), row(2)];
+        let dot = |r: &Vec<f64>| r.iter().zip(&self.coefficients).map(|(a, c)| a * c).sum();
+        ([dot(&rows[0]), dot(&rows[1]), dot(&rows[2])], rows)
     }
 
     /// As a formula in `z` (Horner form, full precision).
@@ -234,7 +260,7 @@ fn fit_height(h: &[f64], y: &[f64], z: f64) -> std::result::Result<HeightFit, St
 }
 
 /// A weighted least-squares polynomial of degree `d`; None if singular.
-fn polynomial(x: &[f64], y: &[f64], s: &[f64], d: usize) -> Option<(Polynomial, f64)> {
+fn polynomial(x: &[f64], y: &[f64], s: &[f64], d: usize) -> Option<Polynomial> {
     let n = x.len();
     let m = d + 1;
     let a = nalgebra::DMatrix::from_fn(n, m, |i, k| x[i].powi(k as i32) / s[i]);
@@ -245,28 +271,34 @@ fn polynomial(x: &[f64], y: &[f64], s: &[f64], d: usize) -> Option<(Polynomial, 
     let r = &a * &c - &b;
     let chi2 = r.norm_squared();
     let dof = (n - m).max(1) as f64;
+    // When the table scatters about the polynomial more than its errors say
+    // (chi2/dof > 1), the coefficients' covariance is scaled up by that
+    // ratio (Birge); never down.
+    let inflate = (chi2 / dof).max(1.0);
     let poly = Polynomial {
         coefficients: c.iter().copied().collect(),
-        std: (0..m).map(|k| cov[(k, k)].sqrt()).collect(),
+        std: (0..m).map(|k| (inflate * cov[(k, k)]).sqrt()).collect(),
         chi2_per_dof: chi2 / dof,
+        covariance: (0..m)
+            .map(|a| (0..m).map(|b| inflate * cov[(a, b)]).collect())
+            .collect(),
     };
-    let bic = chi2 + m as f64 * (n as f64).ln();
-    Some((poly, bic))
+    Some(poly)
 }
 
-/// The polynomial of least BIC, degree 0 ..= min(5, n - 2).
+/// The polynomial of degree min(5, n/4) through the table. The degree is
+/// fixed rather than chosen from the data: choosing it by BIC made the error
+/// bars of the frame too small (tests/fenistein.rs: pull rms 1.32 and 2-sigma
+/// coverage 0.92 with BIC, 1.07 and 0.95 with the fixed degree), the usual
+/// price of selecting a model on the same data.
 fn smooth(x: &[f64], y: &[f64], s: &[f64]) -> Result<Polynomial> {
-    let top = 5.min(x.len().saturating_sub(2));
+    let degree = 5.min(x.len() / 4);
     // Scale-free weights: a zero error would be an infinite weight.
     let floor = s.iter().copied().fold(0.0f64, f64::max) * 1e-6 + f64::MIN_POSITIVE;
     let s: Vec<f64> = s.iter().map(|v| v.max(floor)).collect();
-    (0..=top)
-        .filter_map(|d| polynomial(x, y, &s, d))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .map(|(p, _)| p)
-        .ok_or_else(|| {
-            Error::Invalid("the table of heights does not determine a polynomial".into())
-        })
+    polynomial(x, y, &s, degree).ok_or_else(|| {
+        Error::Invalid("the table of heights does not determine a polynomial".into())
+    })
 }
 
 /// Fenistein's procedure on grid samples of omega.
@@ -332,4 +364,86 @@ pub fn erfc_model_of_table(
 ) -> Result<ErfcModel> {
     let samples = crate::model::sampled::samples_from_table(table, name, geometry, column)?;
     erfc_model(&samples)
+}
+
+/// The level function of the model near a height z0, as a parametric
+/// field of the six jet values p = (Rc, Rc', Rc'', W, W', W'') at z0: it has
+/// the model's value and first two derivatives there, so its theta, grad
+/// theta, kappa1 and kappa3 at z0 are the model's, with their sensitivities
+/// to p by AD.
+struct LocalLevel {
+    z0: f64,
+}
+
+impl crate::model::parametric::ParametricField for LocalLevel {
+    fn value<D: crate::ad::DualF64>(&self, h: D, z: D, p: &[D]) -> D {
+        let dz = z - self.z0;
+        let rc = p[0] + p[1] * dz + p[2] * dz * dz * 0.5;
+        let w = p[3] + p[4] * dz + p[5] * dz * dz * 0.5;
+        (h - rc) / w
+    }
+}
+
+impl ErfcModel {
+    /// One standard deviation of theta, kappa1 and kappa3 of the model's
+    /// foliation at (h, z), from the covariances of the Rc(z) and W(z)
+    /// polynomials (taken as independent of each other) by the delta method:
+    /// the sensitivities to (Rc, Rc', Rc'', W, W', W'') at z by AD. The
+    /// `grad_omega` entry is that of |grad u|, u = (h - Rc)/W.
+    pub fn frame_std(
+        &self,
+        h: f64,
+        z: f64,
+    ) -> std::result::Result<crate::kernel::uncertainty::FrameStd, crate::error::Undefined> {
+        use crate::model::parametric::{ParamLevelSet, ParametricFoliation};
+        type P = DualSVec64<6>;
+        let (rc, rows_rc) = self.rc.jet(z);
+        let (w, rows_w) = self.w.jet(z);
+        let values = [rc[0], rc[1], rc[2], w[0], w[1], w[2]];
+        let params: Vec<P> = (0..6)
+            .map(|k| P::from_re(values[k]).derivative(k))
+            .collect();
+        let (theta, grad) = ParamLevelSet(LocalLevel { z0: z }).theta_jet(h, z, &params)?;
+        let [k1, k3] = crate::kernel::frame::curvatures(theta, grad);
+        // Covariance of the six jet values: one block per polynomial.
+        let block = |rows: &[Vec<f64>; 3], cov: &Vec<Vec<f64>>| -> [[f64; 3]; 3] {
+            let mut out = [[0.0; 3]; 3];
+            for a in 0..3 {
+                for b in 0..3 {
+                    let mut acc = 0.0;
+                    for (i, ri) in rows[a].iter().enumerate() {
+                        for (j, rj) in rows[b].iter().enumerate() {
+                            acc += ri * cov[i][j] * rj;
+                        }
+                    }
+                    out[a][b] = acc;
+                }
+            }
+            out
+        };
+        let (crc, cw) = (
+            block(&rows_rc, &self.rc.covariance),
+            block(&rows_w, &self.w.covariance),
+        );
+        let std = |q: P| {
+            let g = q.eps.unwrap_generic(nalgebra::Const::<6>, nalgebra::U1);
+            let mut var = 0.0;
+            for a in 0..3 {
+                for b in 0..3 {
+                    var += g[a] * crc[a][b] * g[b] + g[3 + a] * cw[a][b] * g[3 + b];
+                }
+            }
+            var.max(0.0).sqrt()
+        };
+        // |grad u| = |(1/W, -(Rc' W + (h - Rc) W')/W^2)|.
+        let (prc, pd, pw, pwd) = (params[0], params[1], params[3], params[4]);
+        let gz = -(pd * pw + (-prc + h) * pwd) / (pw * pw);
+        let grad_u = num_dual::DualNum::sqrt(&(P::from(1.0) / (pw * pw) + gz * gz));
+        Ok(crate::kernel::uncertainty::FrameStd {
+            theta: std(theta),
+            kappa1: std(k1),
+            kappa3: std(k3),
+            grad_omega: std(grad_u),
+        })
+    }
 }
