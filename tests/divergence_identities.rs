@@ -192,3 +192,29 @@ fn frame_is_orthonormal_right_handed_and_connection_antisymmetric() {
         }
     }
 }
+
+#[test]
+fn the_cartesian_divergence_returns_the_theta_of_the_frame() {
+    // div_cartesian_and_theta's theta (from the 3D evaluation) is the frame's
+    // theta to rounding, at any azimuth, and its divergence is div_cartesian's.
+    let mut rng = Rng(7);
+    for (g, kind, src, hr, zr) in CASES {
+        let fol = foliation(kind, src, *g);
+        let stress = default_stress(*g);
+        for _ in 0..20 {
+            let (h, z) = (rng.uniform(hr[0], hr[1]), rng.uniform(zr[0], zr[1]));
+            let phi = rng.uniform(0.0, 6.0);
+            let (d, theta) = shearfree::kernel::divergence::div_cartesian_and_theta(
+                *g, &fol, &stress, h, z, phi,
+            )
+            .unwrap();
+            let f = ShearFreeFrame::at(*g, &fol, h, z).unwrap();
+            assert!(
+                (theta - f.theta).abs() <= 1e-14 * (1.0 + f.theta.abs()),
+                "{kind} {src}"
+            );
+            let plain = shearfree::div_cartesian(*g, &fol, &stress, h, z, phi).unwrap();
+            assert_eq!(d, plain);
+        }
+    }
+}

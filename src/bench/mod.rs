@@ -21,7 +21,6 @@ pub mod suite;
 
 use crate::ad::DualF64;
 use crate::error::{Error, Result};
-use crate::kernel::divergence::div_cartesian;
 use crate::kernel::residual::residual_with;
 use crate::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use crate::model::field::ScalarField;
@@ -242,9 +241,16 @@ pub fn w2_eval(pts: &[[f64; 2]], phis: &[f64], out: &mut [[f64; 3]]) {
         .zip(pts.par_chunks(CHUNK).zip(phis.par_chunks(CHUNK)))
         .for_each(|(o, (p, ph))| {
             for ((oi, pi), phi) in o.iter_mut().zip(p).zip(ph) {
-                *oi = match div_cartesian(Geometry::Axisymmetric, &fol, &st, pi[0], pi[1], *phi) {
-                    Ok(d) => {
-                        let t = fol.theta(pi[0], pi[1]).unwrap_or(f64::NAN);
+                *oi = match crate::kernel::divergence::div_cartesian_and_theta(
+                    Geometry::Axisymmetric,
+                    &fol,
+                    &st,
+                    pi[0],
+                    pi[1],
+                    *phi,
+                ) {
+                    Ok((d, t)) => {
+                        // theta from the same evaluation (not the foliation again).
                         let f = body.along_frame(t);
                         [d[0] - f[0], d[1] - f[1], d[2] - f[2]]
                     }

@@ -158,6 +158,20 @@ pub fn div_cartesian<F: Foliation, S: StressModel>(
     z: f64,
     phi: f64,
 ) -> Result<[f64; 3], Undefined> {
+    div_cartesian_and_theta(geometry, foliation, stress, h, z, phi).map(|(d, _)| d)
+}
+
+/// [`div_cartesian`] together with theta at the point (its value from the
+/// same 3D evaluation), for callers that need it as well, e.g. for the body
+/// force along the frame, without evaluating the foliation again.
+pub fn div_cartesian_and_theta<F: Foliation, S: StressModel>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    h: f64,
+    z: f64,
+    phi: f64,
+) -> Result<([f64; 3], f64), Undefined> {
     ShearFreeFrame::check_point(geometry, h, z)?;
     let p = geometry.embed(h, z, phi);
     let x = [
@@ -195,5 +209,5 @@ pub fn div_cartesian<F: Foliation, S: StressModel>(
         });
     }
     let proj = |e: &[Jet3; 3]| e[0].re * div[0] + e[1].re * div[1] + e[2].re * div[2];
-    Ok([proj(&e1), proj(&e_2), proj(&e3)])
+    Ok(([proj(&e1), proj(&e_2), proj(&e3)], theta.re))
 }
