@@ -96,14 +96,7 @@ fn geometry(name: &str) -> PyResult<Geometry> {
 
 /// The points (h, z) of two flat arrays of equal length.
 fn points(h: &PyReadonlyArray1<'_, f64>, z: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<[f64; 2]>> {
-    let (h, z) = (h.as_slice()?, z.as_slice()?);
-    if h.len() != z.len() {
-        return Err(PyValueError::new_err(format!(
-            "the coordinate arrays have {} and {} points; they must have the same number",
-            h.len(),
-            z.len()
-        )));
-    }
+    let (h, z) = coordinate_slices(h, z)?;
     Ok(h.iter().zip(z).map(|(&a, &b)| [a, b]).collect())
 }
 
@@ -369,27 +362,12 @@ fn foliation(
     pts: &[[f64; 2]],
     orientation: &str,
 ) -> PyResult<(Oriented<FoliationSpec>, Orientation)> {
-    let spec = match f.data {
-        Some(d) => {
-            if d.foliation.field.geometry != g {
-                return Err(PyValueError::new_err(format!(
-                    "argument `data`: the samples were fitted in the {} scene, not the {g} one",
-                    d.foliation.field.geometry
-                )));
-            }
-            FoliationSpec::Data(Box::new(d.foliation.clone()))
-        }
-        None => FoliationSpec::from_formula(f.kind, f.source, g, f.label, params)
-            .map_err(value_error)?,
-    };
-    Ok(match orientation {
-        "auto" => Oriented::auto(spec, pts),
-        "as-given" | "as_given" => Oriented::as_given(spec, pts),
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "argument `orientation`: `{other}`; expected \"auto\" or \"as-given\""
-            )))
-        }
+    let auto = orientation_mode(orientation)?;
+    let spec = foliation_spec(g, f, params)?;
+    Ok(if auto {
+        Oriented::auto(spec, pts)
+    } else {
+        Oriented::as_given(spec, pts)
     })
 }
 
@@ -991,15 +969,7 @@ fn balance<'py>(
             height,
         },
     };
-    let orient = match orientation {
-        "auto" => true,
-        "as-given" | "as_given" => false,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "argument `orientation`: `{other}`; expected \"auto\" or \"as-given\""
-            )))
-        }
-    };
+    let orient = orientation_mode(orientation)?;
     let scale = match scale {
         "absolute" => ResidualScale::Absolute,
         "stress" => ResidualScale::Stress,
