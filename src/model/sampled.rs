@@ -81,6 +81,33 @@ impl SampledField {
         (h0..=h1).contains(&h) && (z0..=z1).contains(&z)
     }
 
+    /// Ok inside the data and farther than [`SampledField::edge_margin`]
+    /// from their edge: where the fit (and its derivatives) is trusted at
+    /// all, before any question of noise.
+    pub fn trusted_region(&self, h: f64, z: f64) -> std::result::Result<(), Undefined> {
+        let [[h0, h1], [z0, z1]] = self.range;
+        if !self.contains(h, z) {
+            return Err(Undefined::OutsideData {
+                h,
+                z,
+                h0,
+                h1,
+                z0,
+                z1,
+            });
+        }
+        let [mh, mz] = self.edge_margin();
+        if h < h0 + mh || h > h1 - mh || z < z0 + mz || z > z1 - mz {
+            return Err(Undefined::NearDataEdge {
+                h,
+                z,
+                margin_h: mh,
+                margin_z: mz,
+            });
+        }
+        Ok(())
+    }
+
     /// omega with its gradient (g_h, g_z) and Hessian (h_hh, h_hz, h_zz).
     pub fn jet(&self, h: f64, z: f64) -> (f64, [f64; 2], [f64; 3]) {
         let w = self.value(
@@ -148,27 +175,7 @@ impl SampledFoliation {
     /// Ok where the data define a normal: inside the data and with
     /// |grad omega| above the noise gate.
     pub fn admit(&self, h: f64, z: f64) -> std::result::Result<(), Undefined> {
-        if !self.field.contains(h, z) {
-            let [[h0, h1], [z0, z1]] = self.field.range;
-            return Err(Undefined::OutsideData {
-                h,
-                z,
-                h0,
-                h1,
-                z0,
-                z1,
-            });
-        }
-        let [mh, mz] = self.field.edge_margin();
-        let [[h0, h1], [z0, z1]] = self.field.range;
-        if h < h0 + mh || h > h1 - mh || z < z0 + mz || z > z1 - mz {
-            return Err(Undefined::NearDataEdge {
-                h,
-                z,
-                margin_h: mh,
-                margin_z: mz,
-            });
-        }
+        self.field.trusted_region(h, z)?;
         let (_, g, _) = self.field.jet(h, z);
         let norm = g[0].hypot(g[1]);
         if !norm.is_finite() {

@@ -571,12 +571,9 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         .iter()
         .enumerate()
         .map(|(k, p)| {
-            // Trusted where the velocity's fit is (same grid, same margins).
-            let inside = fol.inner.admit(p[0], p[1]);
-            let edge_ok = !matches!(
-                inside,
-                Err(Undefined::NearDataEdge { .. } | Undefined::OutsideData { .. })
-            );
+            // Trusted where the velocity's fit is (same grid, same margins);
+            // the noise gate of the sheets does not concern the stress.
+            let edge_ok = fol.inner.field.trusted_region(p[0], p[1]).is_ok();
             let on_axis = g == Geometry::Axisymmetric && p[0] <= 0.0;
             (edge_ok && !on_axis)
                 .then(|| measured_balance(g, &fits, values(k), opt.body, p[0], p[1]))
