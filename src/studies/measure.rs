@@ -271,7 +271,8 @@ pub struct ThetaAlone {
     pub nu_chi2_per_dof: f64,
     /// Its z-score.
     pub nu_chi2_z: f64,
-    /// True when none of the z-scores exceeds 3: the data do not show a
+    /// True when at least one bin was tested and none of the z-scores
+    /// exceeds 3 (a NaN counts as exceeding): the data do not show a
     /// dependence on anything but theta.
     pub consistent: bool,
 }
@@ -669,7 +670,11 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             mu_split_sheet: b,
             nu_chi2_per_dof: chi_nu / dof.max(1) as f64,
             nu_chi2_z: nu_z,
-            consistent: [mu_z, nu_z, a.abs(), b.abs()].iter().all(|v| *v <= 3.0),
+            // Nothing compared (every bin too small) is not consistency; a
+            // NaN z-score fails the comparison.
+            consistent: dof > 0
+                && nsplit > 0
+                && [mu_z, nu_z, a.abs(), b.abs()].iter().all(|v| *v <= 3.0),
         }
     };
     let sfs_form = std::array::from_fn(|c| {
