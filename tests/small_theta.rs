@@ -261,3 +261,75 @@ fn level_curves_reach_the_bottom_in_z() {
     assert!((first[0] + 0.3 * t).abs() < 1e-12, "{first:?}");
     assert!((last[0] - 0.2 * t).abs() < 1e-12, "{last:?}");
 }
+
+/// eq:res and eq:full have no length scale but H, so the figure's curves and
+/// the full-solution comparison at H = 2 are those at H = 1 scaled by 2,
+/// and their deviation figure is the deviation recomputed here from the
+/// returned curves (pinned: mutants of the figure's start points, of the
+/// fan's top height and of the deviation went unnoticed, docs/reliability.md).
+#[test]
+fn figure_and_full_comparison_scale_with_the_height() {
+    let q = 1.5;
+    for &h in &[1.0, 2.0] {
+        let curves = figure_curves(q, h, &[0.1]);
+        assert_eq!(curves.len(), 2);
+        for (c, sign) in curves.iter().zip([1.0, -1.0]) {
+            assert_eq!(c.start, [sign * 0.1 * h, 0.5 * h]);
+            let top = c.points.last().unwrap()[1];
+            assert!(
+                (top - 0.97 * h).abs() < 1e-12 * h || !c.stopped.is_empty(),
+                "top {top} at H = {h}"
+            );
+            assert!(c.points.iter().all(|p| p[1] <= 0.97 * h * (1.0 + 1e-12)));
+        }
+    }
+    let at = |h: f64| {
+        let mut opt = SmallThetaOptions::new(q);
+        opt.height = h;
+        compare_full(&opt, &quadratic_mu(q).unwrap(), &[0.05, 0.15])
+    };
+    let (one, two) = (at(1.0), at(2.0));
+    let small2 = AngleField(ResField { q, height: 2.0 });
+    for (c1, c2) in one.curves.iter().zip(&two.curves) {
+        assert!((c2.start[0] - 2.0 * c1.start[0]).abs() < 1e-12);
+        assert!((c2.start[1] - 2.0 * c1.start[1]).abs() < 1e-12);
+        for k in 0..2 {
+            assert!(
+                (c2.z_reached[k] - 2.0 * c1.z_reached[k]).abs() < 1e-6,
+                "{:?} {:?}",
+                c1.z_reached,
+                c2.z_reached
+            );
+        }
+        // The fan runs to 0.99 H and the comparison climbs well above mid-height.
+        assert!(c2.z_reached[1] <= 0.99 * 2.0 * (1.0 + 1e-12));
+        assert!(c2.z_reached[1] > 1.5, "{:?}", c2.z_reached);
+        assert!(
+            (c2.max_rel_deviation / c1.max_rel_deviation - 1.0).abs() < 1e-3,
+            "{} {}",
+            c1.max_rel_deviation,
+            c2.max_rel_deviation
+        );
+        // The deviation, recomputed from the returned full curve against the
+        // small-theta curve through the same start.
+        let sm = level_curve(&small2, c2.start, [0.02, 0.99 * 2.0], 1.2, 1e-11, 400);
+        let mut dev = 0.0f64;
+        for p in &c2.full {
+            let Some(w) = sm
+                .points
+                .windows(2)
+                .find(|w| w[0][1] <= p[1] && p[1] <= w[1][1])
+            else {
+                continue;
+            };
+            let xs = w[0][0] + (p[1] - w[0][1]) / (w[1][1] - w[0][1]) * (w[1][0] - w[0][0]);
+            dev = dev.max((p[0] / xs - 1.0).abs());
+        }
+        assert!(dev > 0.0);
+        assert!(
+            (dev / c2.max_rel_deviation - 1.0).abs() < 1e-6,
+            "{dev} vs {}",
+            c2.max_rel_deviation
+        );
+    }
+}

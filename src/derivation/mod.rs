@@ -336,6 +336,13 @@ fn worse(worst: f64, x: f64) -> f64 {
     }
 }
 
+/// The difference of `value` from `reference` on the mixed scale
+/// 1 + |reference|: absolute for references below 1, relative above. The
+/// connection table and the Euler-Lagrange check report this figure.
+fn mixed_difference(value: f64, reference: f64) -> f64 {
+    (value - reference).abs() / (1.0 + reference.abs())
+}
+
 fn atoms_at<F: Foliation, S: StressModel>(
     scene: &Scene,
     fol: &F,
@@ -474,9 +481,8 @@ fn check_connection_table(g: Geometry, sym: &[[[Poly; 3]; 3]; 3], points: usize)
         for a in 0..3 {
             for b in 0..3 {
                 for cc in 0..3 {
-                    let d = (sym[a][b][cc].eval(&value) - f.connection[a][b][cc]).abs();
-                    let scale = 1.0 + f.connection[a][b][cc].abs();
-                    worst = worse(worst, d / scale);
+                    let d = mixed_difference(sym[a][b][cc].eval(&value), f.connection[a][b][cc]);
+                    worst = worse(worst, d);
                 }
             }
         }
@@ -610,7 +616,7 @@ fn run_check_spec(scene: &Scene, derived: &Derived, spec: &CheckSpec) -> CheckRe
                 let c = t.r(Dual64::from_re(z).derivative());
                 let el = euler_lagrange(&t, z, 0.6) * euler_lagrange_factor(z, c.re, c.eps, 0.6);
                 let ode = alpha_residual(&t, z, 0.6);
-                worst = worse(worst, (el - ode).abs() / (1.0 + ode.abs()));
+                worst = worse(worst, mixed_difference(el, ode));
             }
             CheckReport {
                 kind: "euler-lagrange".into(),
@@ -932,5 +938,17 @@ mod tests {
         let passes = worse(0.0, f64::NAN) <= 1e-12;
         assert!(!passes);
         assert_eq!(figure(0.0, 1e-12), "0 (exactly)");
+    }
+
+    /// The figure's scale is 1 + |reference|: absolute below 1, relative
+    /// above, and never negative (pinned: mutants of the scale in the
+    /// connection and Euler-Lagrange checks went unnoticed, docs/reliability.md).
+    #[test]
+    fn mixed_difference_is_absolute_below_one_and_relative_above() {
+        assert_eq!(mixed_difference(0.25, 0.0), 0.25);
+        assert_eq!(mixed_difference(-3.0, -2.0), 1.0 / 3.0);
+        assert_eq!(mixed_difference(5.0, 3.0), 0.5);
+        assert_eq!(mixed_difference(1.0, -1.0), 1.0);
+        assert!(mixed_difference(f64::NAN, 1.0).is_nan());
     }
 }
