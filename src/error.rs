@@ -81,6 +81,21 @@ pub enum Undefined {
         /// Margin in z.
         margin_z: f64,
     },
+    /// The point lies in a gap of scattered data: too few samples near it
+    /// for the smoothed field to be the data's rather than the penalty's.
+    #[error("({h}, {z}) has {count} samples within 1.5 spline segments, {own} in its own cell (at least {needed}, and one in its own cell, are needed): a gap in the scattered data, where the smoothed field is filled in by the penalty, not by data")]
+    SparseData {
+        /// The point's h.
+        h: f64,
+        /// The point's z.
+        z: f64,
+        /// Samples in the 3 x 3 spline cells around the point.
+        count: u32,
+        /// Samples in the point's own cell.
+        own: u32,
+        /// Samples needed in the 3 x 3 cells.
+        needed: u32,
+    },
     /// |grad omega| of a fitted field is within the noise: the data do not
     /// define a normal here (the tails of the shear zone, omega flat within
     /// noise).
@@ -104,7 +119,7 @@ pub enum Undefined {
 impl Undefined {
     /// Every kind of reason with its [`Undefined::code`], in code order:
     /// the names are those of the JSON reports (`"kind"`).
-    pub const KINDS: [(u8, &'static str); 10] = [
+    pub const KINDS: [(u8, &'static str); 11] = [
         (1, "on_axis"),
         (2, "degenerate_gradient"),
         (3, "flat_or_underflow"),
@@ -115,6 +130,7 @@ impl Undefined {
         (8, "near_data_edge"),
         (9, "below_noise"),
         (10, "non_finite"),
+        (11, "sparse_data"),
     ];
 
     /// A small, stable integer for the kind of reason, for outputs that
@@ -132,6 +148,7 @@ impl Undefined {
             Undefined::NearDataEdge { .. } => 8,
             Undefined::BelowNoise { .. } => 9,
             Undefined::NonFinite { .. } => 10,
+            Undefined::SparseData { .. } => 11,
         }
     }
 }
@@ -297,7 +314,15 @@ mod tests {
                 gate: 3.0,
             },
             Undefined::NonFinite { what: "x" },
+            Undefined::SparseData {
+                h: 0.0,
+                z: 0.0,
+                count: 0,
+                own: 0,
+                needed: 9,
+            },
         ];
+        assert_eq!(all.len(), Undefined::KINDS.len());
         for (u, (code, name)) in all.iter().zip(Undefined::KINDS) {
             assert_eq!(u.code(), code);
             let v = serde_json::to_value(u).unwrap();

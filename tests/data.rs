@@ -9,7 +9,7 @@ use shearfree::model::field::ScalarField;
 use shearfree::model::foliation::LevelSet;
 use shearfree::model::geometry::Geometry;
 use shearfree::model::sampled::{SampledField, SampledFoliation};
-use shearfree::model::table::GridSamples;
+use shearfree::model::table::{GridSamples, Samples, ScatteredSamples};
 use shearfree::numerics::pspline::PSplineOptions;
 
 /// Samples of `f` on the grid h0:dh:h1 x z0:dz:z1 with relative noise `noise`
@@ -43,6 +43,17 @@ fn sample<F: ScalarField>(
     }
 }
 
+/// A wider planar tanh zone, for the scattered-data test's coarser spline.
+#[derive(Clone, Copy)]
+struct WideTanh;
+impl ScalarField for WideTanh {
+    fn value<D: shearfree::ad::DualF64>(&self, x: D, z: D) -> D {
+        let centre = z * z * 0.5;
+        let w = z * 0.1 + 0.15;
+        (((x - centre) / w).tanh() + 1.0) * 0.5
+    }
+}
+
 /// A planar tanh zone bending and widening upwards.
 #[derive(Clone, Copy)]
 struct Tanh;
@@ -69,7 +80,12 @@ fn compare<F: ScalarField>(
     opt: &PSplineOptions,
 ) -> Stats {
     let field = SampledField::fit(s, opt).unwrap();
-    let fol = SampledFoliation::new(field);
+    compare_fitted(exact, &SampledFoliation::new(field), pts)
+}
+
+/// The fitted frame against the exact one at `pts` in the zone.
+fn compare_fitted<F: ScalarField>(exact: &F, fol: &SampledFoliation, pts: &[[f64; 2]]) -> Stats {
+    let g = fol.field.geometry;
     let ex = LevelSet(exact);
     let mut st = Stats {
         theta: vec![],
@@ -84,9 +100,9 @@ fn compare<F: ScalarField>(
             continue;
         }
         let (Ok(a), Ok(b), Ok(sd)) = (
-            ShearFreeFrame::at(s.geometry, &fol, p[0], p[1]),
-            ShearFreeFrame::at(s.geometry, &ex, p[0], p[1]),
-            frame_std(&fol, p[0], p[1]),
+            ShearFreeFrame::at(g, fol, p[0], p[1]),
+            ShearFreeFrame::at(g, &ex, p[0], p[1]),
+            frame_std(fol, p[0], p[1]),
         ) else {
             continue;
         };
@@ -259,4 +275,107 @@ fn masked_regions_say_why() {
         "{:?}",
         at(1.15, 0.1)
     );
+}
+
+/// Samples of `f` at `n` points uniform in the box, none within `hole.1` of
+/// `hole.0`, with Gaussian noise.
+#[allow(clippy::too_many_arguments)]
+fn scattered<F: ScalarField>(
+    f: &F,
+    g: Geometry,
+    h: [f64; 2],
+    z: [f64; 2],
+    n: usize,
+    noise: f64,
+    seed: u64,
+    hole: ([f64; 2], f64),
+) -> Samples {
+    let mut rng = Rng(seed);
+    let (mut hs, mut zs, mut omega) = (vec![], vec![], vec![]);
+    while omega.len() < n {
+        let (a, b) = (rng.uniform(h[0], h[1]), rng.uniform(z[0], z[1]));
+        if (a - hole.0[0]).hypot(b - hole.0[1]) < hole.1 {
+            continue;
+        }
+        hs.push(a);
+        zs.push(b);
+        omega.push(f.value(a, b) + noise * rng.normal());
+    }
+    Samples::Scattered(ScatteredSamples {
+        geometry: g,
+        h: hs,
+        z: zs,
+        omega,
+        source: "omega".into(),
+        distinct: [n, n],
+    })
+}
+
+/// Scattered samples (issue 12: "points may be a full grid or scattered"):
+/// the noise estimate is the noise added, the frame is close to the exact
+/// one and its 2-sigma bands cover the truth at about 95 % of the zone's
+/// (theta, kappa1, kappa3) values; a hole in the data is masked with the
+/// reason. Few segments, because the scattered fit's eigenproblems are slow
+/// in unoptimised test builds.
+#[test]
+fn scattered_samples_give_calibrated_frames_and_mask_their_gaps() {
+    use shearfree::error::Undefined;
+    let (h, z) = TANH_BOX;
+    let opt = PSplineOptions {
+        segments: Some(SCATTERED_SEGMENTS),
+        ..Default::default()
+    };
+    let mut covers = vec![];
+    for seed in [21, 22, 23, 24] {
+        let hole = ([0.3, 0.3], 0.1);
+        let s = scattered(
+            &WideTanh,
+            Geometry::Planar,
+            h,
+            z,
+            SCATTERED_POINTS,
+            0.005,
+            seed,
+            hole,
+        );
+        let field = SampledField::fit_samples(&s, &opt).unwrap();
+        assert_eq!(field.grid, None);
+        let sigma = field.spline().noise;
+        assert!((sigma / 0.005 - 1.0).abs() < 0.1, "noise {sigma}");
+        let fol = SampledFoliation::new(field);
+        let st = compare_fitted(&WideTanh, &fol, &interior(h, z, 30));
+        assert!(st.theta.len() > 100, "{} points", st.theta.len());
+        assert!(max(&st.theta) < 0.05, "theta {:e}", max(&st.theta));
+        assert!(median(&st.k1) < 0.25, "kappa1 median {:e}", median(&st.k1));
+        let cover = st.covered as f64 / st.values as f64;
+        assert!(cover >= 0.75, "coverage {cover}");
+        covers.push(cover);
+        let at = |a, b| ShearFreeFrame::at(Geometry::Planar, &fol, a, b);
+        assert!(
+            matches!(at(0.3, 0.3), Err(Undefined::SparseData { own: 0, .. })),
+            "{:?}",
+            at(0.3, 0.3)
+        );
+        assert!(matches!(at(0.7, 0.3), Err(Undefined::OutsideData { .. })));
+    }
+    // Calibrated, not vacuous: bands that covered everything would say
+    // nothing (nominal 2-sigma coverage 95 %).
+    let mean = covers.iter().sum::<f64>() / covers.len() as f64;
+    assert!((0.88..=0.99).contains(&mean), "mean coverage {mean}");
+}
+
+/// Points of the scattered test and its segments.
+const SCATTERED_POINTS: usize = 1200;
+const SCATTERED_SEGMENTS: [usize; 2] = [12, 8];
+
+/// A grid read as samples takes the grid fit, to the bit.
+#[test]
+fn grid_samples_take_the_grid_fit() {
+    let (h, z) = TANH_BOX;
+    let g = sample(&Tanh, Geometry::Planar, h, z, 0.02, 0.005, 4);
+    let a = SampledField::fit(&g, &PSplineOptions::default()).unwrap();
+    let b = SampledField::fit_samples(&Samples::Grid(g), &PSplineOptions::default()).unwrap();
+    assert_eq!(a.grid, b.grid);
+    assert!(!b.spline().is_scattered());
+    assert_eq!(a.value(0.1, 0.3), b.value(0.1, 0.3));
 }

@@ -149,13 +149,15 @@ fn bad_data_is_an_error_that_says_where() {
         })
         .collect();
     fails("constant", &flat, &[], "constant has no level sets");
+    // A grid with a node missing is scattered data: the spline takes it,
+    // the erfc model (a profile per height) does not.
     let mut scattered: Vec<String> = good.lines().map(String::from).collect();
     scattered.remove(100);
     fails(
         "scattered",
         &(scattered.join("\n") + "\n"),
-        &[],
-        "do not form a full grid",
+        &["--data-model", "erfc"],
+        "the erfc model (a profile per height) needs a full grid",
     );
     fails(
         "garbage",
@@ -399,4 +401,89 @@ fn check_data_on_the_demo_foliation_agrees_with_its_formula() {
     ]);
     let d = check(&["--data", f.to_str().unwrap()]);
     assert_frames_agree(&d, &exact, "demo");
+}
+
+/// Scattered points (issue 12): `fit` says so and estimates the noise,
+/// `check --data` gives error bars that cover the formula's frame, a point
+/// in a hole of the data is undefined with the reason (exit 1), and the
+/// paths that need a grid refuse with exit 2. Few segments: the debug
+/// binary's eigenproblems are slow.
+#[test]
+fn scattered_points_are_fitted_and_their_gaps_masked() {
+    let mut rng = shearfree::numerics::rng::SplitMix64(31);
+    let mut s = "# scattered\nr,z,omega\n".to_string();
+    let mut n = 0;
+    while n < 900 {
+        let (r, z) = (rng.uniform(0.6, 1.2), rng.uniform(0.0, 0.6));
+        if (r - 0.75).hypot(z - 0.3) < 0.1 {
+            continue;
+        }
+        s.push_str(&format!("{r},{z},{}\n", omega(r, z) + 0.005 * rng.normal()));
+        n += 1;
+    }
+    let f = write("scattered", "points.csv", &s);
+    let file = f.to_str().unwrap();
+    let seg = ["--segments", "10,8"];
+    let mut a = vec!["fit", "--data", file, "--json"];
+    a.extend(seg);
+    let o = run(&a);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&o);
+    assert_eq!(v["summary"]["grid"], serde_json::Value::Null);
+    assert_eq!(v["summary"]["samples"], 900);
+    let noise = v["summary"]["noise"].as_f64().unwrap();
+    assert!((noise / 0.005 - 1.0).abs() < 0.15, "noise {noise}");
+    let mut a = vec!["fit", "--data", file];
+    a.extend(seg);
+    let text = String::from_utf8_lossy(&run(&a).stdout).to_string();
+    assert!(text.contains("900 scattered points"), "{text}");
+    // In the zone: within three standard deviations of the formula's frame.
+    let p = "0.9,0.4";
+    let mut a = vec!["check", "--json", "--data", file, "--at", p];
+    a.extend(seg);
+    let o = run(&a);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let d = json(&o)["points"][0].clone();
+    let e = json(&run(&["check", "--json", "--omega", OMEGA, "--at", p]))["points"][0].clone();
+    for k in ["theta", "kappa1", "kappa3"] {
+        let (a, b) = (d[k].as_f64().unwrap(), e[k].as_f64().unwrap());
+        let sd = d["uncertainty"][k].as_f64().unwrap();
+        assert!(
+            sd > 0.0 && (a - b).abs() < 3.0 * sd,
+            "{k}: {a} vs {b} +/- {sd}"
+        );
+    }
+    // In the hole.
+    let mut a = vec!["check", "--data", file, "--at", "0.75,0.3"];
+    a.extend(seg);
+    let o = run(&a);
+    assert_eq!(o.status.code(), Some(1));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("a gap in the scattered data"), "{out}");
+    // The grid-only paths.
+    for (cmd, needle) in [
+        (
+            vec!["fit", "--data", file, "--data-model", "erfc"],
+            "needs a full grid",
+        ),
+        (
+            vec!["fit", "--data", file, "--criterion", "reml"],
+            "REML is implemented for grid data only",
+        ),
+    ] {
+        let o = run(&cmd);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        assert!(err.contains(needle), "`{needle}` not in {err}");
+    }
 }

@@ -258,8 +258,15 @@ fn a_streamed_summary_runs_in_memory_independent_of_the_grid() {
             "--json",
         ])
     };
-    let (small, small_kb) = run_grid("0.8:1.1:20,0.05:0.55:300");
+    // Both runs last long enough for the polling to see their peak (a run of
+    // a few milliseconds can end before its first sample, which then reads
+    // the 4 kB of a process that has not yet been exec'd).
+    let (small, small_kb) = run_grid("0.8:1.1:500,0.05:0.55:300");
     let (large, large_kb) = run_grid("0.8:1.1:2000,0.05:0.55:300");
+    assert!(
+        small_kb > 1024,
+        "the small run was not sampled: {small_kb} kB"
+    );
     assert_eq!(
         small.status.code(),
         Some(0),
@@ -267,7 +274,7 @@ fn a_streamed_summary_runs_in_memory_independent_of_the_grid() {
         String::from_utf8_lossy(&small.stderr)
     );
     assert_eq!(large.status.code(), Some(0));
-    // 100 times the points, the same memory (to the allocator's slack), and far below
+    // 4 times the points, the same memory (to the allocator's slack), and far below
     // what 6e5 held points would take (~150 MB as JSON values).
     assert!(
         large_kb < small_kb + 4096 && large_kb < 50 * 1024,
@@ -283,7 +290,7 @@ fn a_streamed_summary_runs_in_memory_independent_of_the_grid() {
         "--omega",
         OMEGA,
         "--grid",
-        "0.8:1.1:20,0.05:0.55:300",
+        "0.8:1.1:500,0.05:0.55:300",
         "--json",
     ]);
     let h: serde_json::Value = serde_json::from_slice(&held.stdout).unwrap();

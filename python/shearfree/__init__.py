@@ -359,11 +359,14 @@ def fit(
     geometry: str = "axisymmetric",
     velocity: bool = False,
 ) -> SampledFoliation:
-    """Fit a smooth level function to samples of omega on a full grid.
+    """Fit a smooth level function to samples of omega, on a full grid or
+    scattered.
 
     ``r``, ``z`` and ``omega`` broadcast against each other (e.g. ``r`` of
     shape (n, 1), ``z`` of shape (1, m) and ``omega`` (n, m), or three flat
-    columns); every grid node must appear once. ``velocity=True`` takes
+    columns); no point may appear twice. Points that do not fill a grid are
+    fitted as scattered data (GCV only, at most 625 spline coefficients;
+    points in gaps of the data get status ``sparse_data``). ``velocity=True`` takes
     ``omega`` as the azimuthal velocity v_phi and divides it by r in the
     axisymmetric scene (in the planar scene the velocity is used as it is).
 

@@ -170,11 +170,17 @@ impl PySampled {
         (s[0], s[1])
     }
 
-    /// Grid lines of the samples (along h, along z).
+    /// Grid lines of the samples (along h, along z), or None for scattered
+    /// samples.
     #[getter]
-    fn grid(&self) -> (usize, usize) {
-        let g = self.foliation.field.grid;
-        (g[0], g[1])
+    fn grid(&self) -> Option<(usize, usize)> {
+        self.foliation.field.grid.map(|g| (g[0], g[1]))
+    }
+
+    /// Number of samples fitted.
+    #[getter]
+    fn samples(&self) -> usize {
+        self.foliation.field.samples
     }
 
     /// The rectangle the data cover, ((h0, h1), (z0, z1)).
@@ -238,10 +244,12 @@ impl PySampled {
         let f = &self.foliation.field;
         let s = f.spline();
         format!(
-            "SampledFoliation(model='spline', geometry='{}', grid={}x{}, segments={}x{}, smoothing=({:.3e}, {:.3e}) by {}, edf={:.1}, noise_std={:.3e}, source='{}')",
+            "SampledFoliation(model='spline', geometry='{}', {}, segments={}x{}, smoothing=({:.3e}, {:.3e}) by {}, edf={:.1}, noise_std={:.3e}, source='{}')",
             f.geometry,
-            f.grid[0],
-            f.grid[1],
+            match f.grid {
+                Some([a, b]) => format!("grid={a}x{b}"),
+                None => format!("scattered={}", f.samples),
+            },
             s.segments()[0],
             s.segments()[1],
             s.lambda[0],
@@ -329,9 +337,9 @@ fn fit(
             .collect(),
     };
     let fol = py.detach(|| {
-        let mut samples = table.grid_samples(g, None)?;
-        samples.source = "omega from arrays".to_string();
-        SampledField::fit(&samples, &opt).map(SampledFoliation::new)
+        let mut samples = table.samples(g, None)?;
+        *samples.source_mut() = "omega from arrays".to_string();
+        SampledField::fit_samples(&samples, &opt).map(SampledFoliation::new)
     });
     let mut foliation =
         fol.map_err(|e| value_error(e.context("the samples (flat index where a line is named)")))?;

@@ -108,7 +108,7 @@ pub struct MeasureArgs {
     /// Smoothing parameters LH,LZ (or one value for both) instead of choosing them.
     #[arg(long, value_name = "LH,LZ", allow_hyphen_values = true)]
     pub smoothing: Option<String>,
-    /// Spline segments NH,NZ (default: one per two grid lines, at most 40).
+    /// Spline segments NH,NZ (default: one per two grid lines, at most 40; scattered points: about one per two points of a square grid holding as many, at most 20 each, 625 coefficients in all).
     #[arg(long, value_name = "NH,NZ")]
     pub segments: Option<String>,
     /// How the smoothing is chosen: gcv or reml.
@@ -154,11 +154,15 @@ shearfree fit --data examples/data/demo_omega.csv\n  \
 shearfree fit --data run.csv --column v_phi --svg fit.svg --csv nodes.csv\n\n\
 The file: delimited text (comma, tab or whitespace) with a header row; `#` comment lines. Columns \
 r,z,omega (axisymmetric) or x,z,omega (planar), or a velocity v_phi / v instead of omega \
-(axisymmetric: omega = v_phi/r). The points must form a full rectangular grid (any spacing). \
+(axisymmetric: omega = v_phi/r). The points may form a full rectangular grid (any spacing) or \
+be scattered (a grid with holes, a mesh, particle positions; no point twice). \
 The fit is a quintic tensor-product P-spline with third-order difference penalties; its two \
-smoothing parameters are chosen by GCV (or REML) unless given. The frame is masked within two \
-spline segments of the data's edge and where |grad omega| is within 3 standard deviations of its \
-noise; error bars are the estimated noise propagated through the spline (delta method).")]
+smoothing parameters are chosen by GCV (or REML, grids only) unless given. The frame is masked \
+within two spline segments of the data's edge, in gaps of scattered points (fewer than 9 \
+samples in the 3 x 3 spline cells around a point, or none in its own), and where |grad omega| \
+is within 3 standard deviations of its noise; error bars are the estimated noise propagated \
+through the spline (grids: the sandwich variance; scattered points: the posterior variance, \
+see docs/data.md).")]
 pub struct FitArgs {
     /// Scene: axisymmetric (columns r, z) or planar (x, z).
     #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
@@ -172,7 +176,7 @@ pub struct FitArgs {
     /// Smoothing parameters LH,LZ (or one value for both) instead of choosing them.
     #[arg(long, value_name = "LH,LZ", allow_hyphen_values = true)]
     pub smoothing: Option<String>,
-    /// Spline segments NH,NZ (default: one per two grid lines, at most 40).
+    /// Spline segments NH,NZ (default: one per two grid lines, at most 40; scattered points: about one per two points of a square grid holding as many, at most 20 each, 625 coefficients in all).
     #[arg(long, value_name = "NH,NZ")]
     pub segments: Option<String>,
     /// The model: spline (a P-spline of omega) or erfc (Fenistein's per-height fit: the tables Rc(z), W(z) with errors, their polynomials, and the foliation as an --omega formula).
@@ -303,7 +307,7 @@ pub struct SceneArgs {
     /// Name of the family's label parameter.
     #[arg(long, value_name = "NAME", default_value = "A")]
     pub label: String,
-    /// Samples of omega (or a velocity) on a grid, as delimited text with a header row:
+    /// Samples of omega (or a velocity) on a grid or scattered, as delimited text with a header row:
     /// columns r,z,omega (axisymmetric) or x,z,omega (planar); v_phi or v instead of omega
     /// (axisymmetric: omega = v_phi/r). Smoothed by a P-spline; see `shearfree fit`.
     #[arg(long, value_name = "FILE")]
@@ -325,7 +329,7 @@ pub struct SceneArgs {
         allow_hyphen_values = true
     )]
     pub smoothing: Option<String>,
-    /// With --data: spline segments NH,NZ (default: one per two grid lines, at most 40).
+    /// With --data: spline segments NH,NZ (default: one per two grid lines, at most 40; scattered points: about one per two points of a square grid holding as many, at most 20 each, 625 coefficients in all).
     #[arg(long, value_name = "NH,NZ", requires = "data")]
     pub segments: Option<String>,
     /// With --data: the model of the samples: spline (a P-spline of omega, with error bars) or erfc (Fenistein's per-height fit of 1/2 erfc((r - Rc(z))/W(z)), Rc and W smoothed by polynomials: an analytic foliation, without error bars).

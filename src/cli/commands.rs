@@ -944,17 +944,20 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     }
     if let Some(path) = &a.svg {
         let s = &rep.summary;
+        // Scattered points are drawn as squares of about their mean spacing.
+        let side = (s.samples as f64).sqrt().ceil() as usize;
+        let [na, nb] = s.grid.unwrap_or([side, side]);
         let grid = shearfree::model::points::Grid {
             a: shearfree::model::points::Axis {
                 start: s.range[0][0],
                 end: s.range[0][1],
-                n: s.grid[0],
+                n: na,
                 log: false,
             },
             b: shearfree::model::points::Axis {
                 start: s.range[1][0],
                 end: s.range[1][1],
-                n: s.grid[1],
+                n: nb,
                 log: false,
             },
         };

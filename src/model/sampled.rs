@@ -16,8 +16,8 @@ use crate::error::{Result, Undefined};
 use crate::model::field::ScalarField;
 use crate::model::foliation::{Foliation, LevelSet};
 use crate::model::geometry::Geometry;
-use crate::model::table::GridSamples;
-use crate::numerics::pspline::{fit_grid, GridSpline, PSplineOptions};
+use crate::model::table::{GridSamples, Samples};
+use crate::numerics::pspline::{fit_grid, fit_scattered, PSpline, PSplineOptions};
 use nalgebra::{Const, DMatrix, U1};
 use num_dual::Dual2SVec64;
 
@@ -26,22 +26,33 @@ use num_dual::Dual2SVec64;
 /// of 4 standard deviations in theta just inside the band; two remove it.
 pub const EDGE_SEGMENTS: f64 = 2.0;
 
-/// omega(h, z) as a P-spline fitted to grid samples.
+/// Samples needed in the 3 x 3 spline cells around a point of a
+/// scattered-data fit (one per cell on average; the automatic segments put
+/// about four per cell), besides one in the point's own cell.
+pub const MIN_LOCAL_SAMPLES: u32 = 9;
+
+/// omega(h, z) as a P-spline fitted to samples on a grid or scattered.
 #[derive(Clone, Debug)]
 pub struct SampledField {
-    spline: GridSpline,
-    /// Data range [[h0, h1], [z0, z1]].
+    spline: PSpline,
+    /// Data range [[h0, h1], [z0, z1]] (for scattered data, the bounding
+    /// rectangle).
     pub range: [[f64; 2]; 2],
     /// The scene the data belong to.
     pub geometry: Geometry,
-    /// Grid lines (h, z).
-    pub grid: [usize; 2],
+    /// Grid lines (h, z) of grid samples; `None` for scattered samples.
+    pub grid: Option<[usize; 2]>,
+    /// Number of samples.
+    pub samples: usize,
     /// Where omega came from (`omega`, `v_phi / r`, ...).
     pub source: String,
+    /// Scattered samples: how many fall in each spline cell (h-major), for
+    /// the gap mask.
+    occupancy: Option<Vec<u32>>,
 }
 
 impl SampledField {
-    /// Fit the samples.
+    /// Fit grid samples.
     pub fn fit(samples: &GridSamples, opt: &PSplineOptions) -> Result<Self> {
         let (nh, nz) = (samples.h.len(), samples.z.len());
         let y = DMatrix::from_fn(nh, nz, |i, j| samples.at(i, j));
@@ -53,14 +64,61 @@ impl SampledField {
                 [samples.z[0], samples.z[nz - 1]],
             ],
             geometry: samples.geometry,
-            grid: [nh, nz],
+            grid: Some([nh, nz]),
+            samples: nh * nz,
             source: samples.source.clone(),
+            occupancy: None,
         })
+    }
+
+    /// Fit samples on a grid ([`SampledField::fit`]) or scattered
+    /// ([`fit_scattered`]: GCV only, at most 625 coefficients; points in
+    /// gaps of the data are masked, [`Undefined::SparseData`]).
+    pub fn fit_samples(samples: &Samples, opt: &PSplineOptions) -> Result<Self> {
+        let s = match samples {
+            Samples::Grid(g) => return Self::fit(g, opt),
+            Samples::Scattered(s) => s,
+        };
+        let spline = fit_scattered(&s.h, &s.z, &s.omega, opt)?;
+        let span = |v: &[f64]| {
+            v.iter()
+                .fold([f64::INFINITY, f64::NEG_INFINITY], |[a, b], &x| {
+                    [a.min(x), b.max(x)]
+                })
+        };
+        let mut field = SampledField {
+            spline,
+            range: [span(&s.h), span(&s.z)],
+            geometry: s.geometry,
+            grid: None,
+            samples: s.omega.len(),
+            source: s.source.clone(),
+            occupancy: None,
+        };
+        let [mh, mz] = field.spline.segments();
+        let mut counts = vec![0u32; mh * mz];
+        for (&h, &z) in s.h.iter().zip(&s.z) {
+            let [i, j] = field.cell(h, z);
+            counts[i * mz + j] += 1;
+        }
+        field.occupancy = Some(counts);
+        Ok(field)
+    }
+
+    /// The spline cell (segment indices along h and z) holding (h, z),
+    /// clamped to the data's rectangle.
+    fn cell(&self, h: f64, z: f64) -> [usize; 2] {
+        let [mh, mz] = self.spline.segments();
+        let [[h0, h1], [z0, z1]] = self.range;
+        let at = |x: f64, lo: f64, hi: f64, m: usize| {
+            (((x - lo) / (hi - lo) * m as f64).floor().max(0.0) as usize).min(m - 1)
+        };
+        [at(h, h0, h1, mh), at(z, z0, z1, mz)]
     }
 
     /// The fitted spline (smoothing, degrees of freedom, noise estimate,
     /// posterior covariance).
-    pub fn spline(&self) -> &GridSpline {
+    pub fn spline(&self) -> &PSpline {
         &self.spline
     }
 
@@ -105,6 +163,25 @@ impl SampledField {
                 margin_z: mz,
             });
         }
+        if let Some(counts) = &self.occupancy {
+            let [ci, cj] = self.cell(h, z);
+            let [nh, nz] = self.spline.segments();
+            let (mut count, own) = (0u32, counts[ci * nz + cj]);
+            for i in ci.saturating_sub(1)..(ci + 2).min(nh) {
+                for j in cj.saturating_sub(1)..(cj + 2).min(nz) {
+                    count += counts[i * nz + j];
+                }
+            }
+            if own == 0 || count < MIN_LOCAL_SAMPLES {
+                return Err(Undefined::SparseData {
+                    h,
+                    z,
+                    count,
+                    own,
+                    needed: MIN_LOCAL_SAMPLES,
+                });
+            }
+        }
         Ok(())
     }
 
@@ -120,17 +197,18 @@ impl SampledField {
     }
 }
 
-/// The grid samples of omega in a parsed table (text or NumPy), with
-/// `name` (the file) in their source: the one path from a data file to
-/// samples, for `--data`, scene files and `shearfree fit`.
+/// The samples of omega in a parsed table (text or NumPy), on a grid or
+/// scattered, with `name` (the file) in their source: the one path from a
+/// data file to samples, for `--data`, scene files and `shearfree fit`.
 pub fn samples_from_table(
     table: &crate::model::table::Table,
     name: &str,
     geometry: Geometry,
     column: Option<&str>,
-) -> Result<GridSamples> {
-    let mut samples = table.grid_samples(geometry, column)?;
-    samples.source = format!("{} from {name}", samples.source);
+) -> Result<Samples> {
+    let mut samples = table.samples(geometry, column)?;
+    let source = format!("{} from {name}", samples.source());
+    *samples.source_mut() = source;
     Ok(samples)
 }
 
@@ -143,7 +221,9 @@ pub fn sampled_from_table(
     opt: &PSplineOptions,
 ) -> Result<SampledFoliation> {
     let samples = samples_from_table(table, name, geometry, column)?;
-    Ok(SampledFoliation::new(SampledField::fit(&samples, opt)?))
+    Ok(SampledFoliation::new(SampledField::fit_samples(
+        &samples, opt,
+    )?))
 }
 
 impl ScalarField for SampledField {

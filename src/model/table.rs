@@ -179,6 +179,111 @@ impl GridSamples {
     }
 }
 
+/// Samples of omega at scattered points (a grid with holes, a mesh,
+/// particle positions): no two at the same point.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScatteredSamples {
+    /// The scene.
+    pub geometry: Geometry,
+    /// h (r or x) of each point.
+    pub h: Vec<f64>,
+    /// z of each point.
+    pub z: Vec<f64>,
+    /// omega at each point.
+    pub omega: Vec<f64>,
+    /// Which column gave omega, and how.
+    pub source: String,
+    /// Distinct h and z coordinates, which a full grid would have
+    /// multiplied out (for the report that says why this is not one).
+    pub distinct: [usize; 2],
+}
+
+/// Samples of omega as a data file gives them: on a full grid or scattered.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Samples {
+    /// A full rectangular grid.
+    Grid(GridSamples),
+    /// Any other layout.
+    Scattered(ScatteredSamples),
+}
+
+impl Samples {
+    /// The scene.
+    pub fn geometry(&self) -> Geometry {
+        match self {
+            Samples::Grid(g) => g.geometry,
+            Samples::Scattered(s) => s.geometry,
+        }
+    }
+
+    /// Where omega came from.
+    pub fn source(&self) -> &str {
+        match self {
+            Samples::Grid(g) => &g.source,
+            Samples::Scattered(s) => &s.source,
+        }
+    }
+
+    /// Mutable access to the source text.
+    pub fn source_mut(&mut self) -> &mut String {
+        match self {
+            Samples::Grid(g) => &mut g.source,
+            Samples::Scattered(s) => &mut s.source,
+        }
+    }
+
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        match self {
+            Samples::Grid(g) => g.omega.len(),
+            Samples::Scattered(s) => s.omega.len(),
+        }
+    }
+
+    /// Whether there are no samples (never, for samples read from a table).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Every sample as (h, z, omega), grid nodes row-major in h.
+    pub fn points(&self) -> Vec<[f64; 3]> {
+        match self {
+            Samples::Grid(g) => {
+                let mut out = Vec::with_capacity(g.omega.len());
+                for (i, &h) in g.h.iter().enumerate() {
+                    for (j, &z) in g.z.iter().enumerate() {
+                        out.push([h, z, g.at(i, j)]);
+                    }
+                }
+                out
+            }
+            Samples::Scattered(s) => (0..s.omega.len())
+                .map(|k| [s.h[k], s.z[k], s.omega[k]])
+                .collect(),
+        }
+    }
+
+    /// The grid, or an error saying that `what` needs one.
+    pub fn into_grid(self, what: &str) -> Result<GridSamples> {
+        match self {
+            Samples::Grid(g) => Ok(g),
+            Samples::Scattered(s) => Err(not_a_grid(s.geometry, s.omega.len(), s.distinct, what)),
+        }
+    }
+}
+
+fn not_a_grid(geometry: Geometry, filled: usize, [nh, nz]: [usize; 2], what: &str) -> Error {
+    let hname = geometry.coordinate_names()[0];
+    Error::Malformed {
+        quantity: "data",
+        text: format!("{filled} rows"),
+        reason: format!(
+            "the points do not form a full grid ({nh} distinct {hname} x {nz} distinct z = {} nodes, {filled} filled); {what} needs a full grid (the spline model of fit, check and residual takes scattered points): resample onto a rectangular grid",
+            nh * nz
+        ),
+    }
+}
+
 fn list(lines: &[usize]) -> String {
     let shown: Vec<String> = lines.iter().take(8).map(|l| l.to_string()).collect();
     let more = if lines.len() > 8 {
@@ -269,12 +374,19 @@ impl Table {
         Ok(out)
     }
 
+    /// The samples of omega in `geometry` on a full grid: as
+    /// [`Table::samples`], and scattered points are an error.
+    pub fn grid_samples(&self, geometry: Geometry, column: Option<&str>) -> Result<GridSamples> {
+        self.samples(geometry, column)?.into_grid("this path")
+    }
+
     /// The samples of omega in `geometry`: coordinates from `r`/`x` and `z`,
     /// omega from `column` if given, else `omega`, else a velocity (`v_phi`
-    /// or `v`, divided by r in the axisymmetric scene). Rows with NaN in a
-    /// used column, duplicated points, scattered points, a single row and a
-    /// constant omega are errors that name the lines.
-    pub fn grid_samples(&self, geometry: Geometry, column: Option<&str>) -> Result<GridSamples> {
+    /// or `v`, divided by r in the axisymmetric scene); a full grid when the
+    /// points form one, else scattered. Rows with NaN in a used column,
+    /// duplicated points, a single row and a constant omega are errors that
+    /// name the lines.
+    pub fn samples(&self, geometry: Geometry, column: Option<&str>) -> Result<Samples> {
         let hname = geometry.coordinate_names()[0];
         let need = |name: &str| self.require(name);
         let ih = need(hname)?;
@@ -303,9 +415,12 @@ impl Table {
                 }
             },
         };
-        let samples = self.grid_of(geometry, [ih, iz], iv, per_r, source)?;
-        let (lo, hi) = samples
-            .omega
+        let samples = self.layout_of(geometry, [ih, iz], iv, per_r, source)?;
+        let omega = match &samples {
+            Samples::Grid(g) => &g.omega,
+            Samples::Scattered(s) => &s.omega,
+        };
+        let (lo, hi) = omega
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &w| {
                 (a.min(w), b.max(w))
@@ -313,7 +428,7 @@ impl Table {
         if lo == hi {
             return Err(Error::Malformed {
                 quantity: "data",
-                text: samples.source,
+                text: samples.source().to_string(),
                 reason: format!("omega = {lo} at every point: a constant has no level sets"),
             });
         }
@@ -331,17 +446,18 @@ impl Table {
             self.require(zname)?,
             self.require(column)?,
         );
-        self.grid_of(geometry, [ih, iz], iv, false, column.to_string())
+        self.layout_of(geometry, [ih, iz], iv, false, column.to_string())?
+            .into_grid("a stress column")
     }
 
-    fn grid_of(
+    fn layout_of(
         &self,
         geometry: Geometry,
         [ih, iz]: [usize; 2],
         iv: usize,
         per_r: bool,
         source: String,
-    ) -> Result<GridSamples> {
+    ) -> Result<Samples> {
         let hname = geometry.coordinate_names()[0];
         let nan: Vec<usize> = self
             .rows
@@ -396,16 +512,15 @@ impl Table {
         let (th, tz) = (span(ih), span(iz));
         let h = distinct(self.rows.iter().map(|(_, v)| v[ih]).collect(), th);
         let z = distinct(self.rows.iter().map(|(_, v)| v[iz]).collect(), tz);
-        let mut slot: Vec<Option<usize>> = vec![None; h.len() * z.len()];
-        let mut omega = vec![0.0; h.len() * z.len()];
+        let mut slot: std::collections::HashMap<(usize, usize), usize> =
+            std::collections::HashMap::with_capacity(self.rows.len());
         for (n, v) in &self.rows {
             let (Some(i), Some(j)) = (index(&h, v[ih], th), index(&z, v[iz], tz)) else {
                 return Err(Error::Invalid(format!(
                     "data: line {n}: point not on the grid"
                 )));
             };
-            let k = i * z.len() + j;
-            if let Some(first) = slot[k] {
+            if let Some(first) = slot.insert((i, j), *n) {
                 return Err(Error::Malformed {
                     quantity: "data",
                     text: format!("lines {first} and {n}"),
@@ -415,29 +530,35 @@ impl Table {
                     ),
                 });
             }
-            slot[k] = Some(*n);
-            omega[k] = if per_r { v[iv] / v[ih] } else { v[iv] };
         }
-        if slot.iter().any(Option::is_none) {
-            let filled = slot.iter().filter(|s| s.is_some()).count();
-            return Err(Error::Malformed {
-                quantity: "data",
-                text: format!("{} rows", self.rows.len()),
-                reason: format!(
-                    "the points do not form a full grid ({} distinct {hname} x {} distinct z = {} nodes, {filled} filled); scattered data are not supported yet: resample onto a rectangular grid",
-                    h.len(),
-                    z.len(),
-                    h.len() * z.len()
-                ),
-            });
+        let value = |v: &[f64]| if per_r { v[iv] / v[ih] } else { v[iv] };
+        if slot.len() < h.len() * z.len() {
+            return Ok(Samples::Scattered(ScatteredSamples {
+                geometry,
+                h: self.rows.iter().map(|(_, v)| v[ih]).collect(),
+                z: self.rows.iter().map(|(_, v)| v[iz]).collect(),
+                omega: self.rows.iter().map(|(_, v)| value(v)).collect(),
+                source,
+                distinct: [h.len(), z.len()],
+            }));
         }
-        Ok(GridSamples {
+        let mut omega = vec![0.0; h.len() * z.len()];
+        for (n, v) in &self.rows {
+            if let (Some(i), Some(j)) = (index(&h, v[ih], th), index(&z, v[iz], tz)) {
+                omega[i * z.len() + j] = value(v);
+            } else {
+                return Err(Error::Invalid(format!(
+                    "data: line {n}: point not on the grid"
+                )));
+            }
+        }
+        Ok(Samples::Grid(GridSamples {
             geometry,
             h,
             z,
             omega,
             source,
-        })
+        }))
     }
 }
 

@@ -83,7 +83,11 @@ pub fn fit_map_svg(
             (n.coords, v, n.status != "ok")
         })
         .collect();
-    let title = "P-spline fit: |data - fit| / noise; x = frame masked (edge, noise)";
+    let title = if report.summary.grid.is_none() {
+        "P-spline fit of scattered points: |data - fit| / noise; x = frame masked (edge, gap, noise)"
+    } else {
+        "P-spline fit: |data - fit| / noise; x = frame masked (edge, noise)"
+    };
     cell_map_svg(
         report.summary.geometry.coordinate_names(),
         grid,

@@ -710,10 +710,14 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
     let [h, z] = s.geometry.coordinate_names();
     let mut out = String::new();
     let _ = writeln!(out, "shearfree fit: {} ({} scene)", s.source, s.geometry);
+    let layout = match s.grid {
+        Some([a, b]) => format!("{a} x {b} grid"),
+        None => format!("{} scattered points", s.samples),
+    };
     let _ = writeln!(
         out,
-        "  data          {} x {} grid, {h} in [{}, {}], {z} in [{}, {}]",
-        s.grid[0], s.grid[1], s.range[0][0], s.range[0][1], s.range[1][0], s.range[1][1]
+        "  data          {layout}, {h} in [{}, {}], {z} in [{}, {}]",
+        s.range[0][0], s.range[0][1], s.range[1][0], s.range[1][1]
     );
     let _ = writeln!(
         out,
@@ -735,8 +739,7 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
     let _ = writeln!(
         out,
         "  edf           {:.1} effective parameters for {} values",
-        s.edf,
-        s.grid[0] * s.grid[1]
+        s.edf, s.samples
     );
     let _ = writeln!(
         out,
@@ -750,15 +753,20 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
     );
     let _ = writeln!(
         out,
-        "  frame         defined at {} nodes; masked: {} within two segments of the edge ({:.3e} in {h}, {:.3e} in {z}), {} with |grad omega| within 3 std of its noise, {} otherwise undefined",
+        "  frame         defined at {} nodes; masked: {} within two segments of the edge ({:.3e} in {h}, {:.3e} in {z}){}, {} with |grad omega| within 3 std of its noise, {} otherwise undefined",
         s.nodes_defined,
         s.nodes_near_edge,
         s.edge_margin[0],
         s.edge_margin[1],
+        if s.grid.is_none() {
+            " or in a gap of the scattered points"
+        } else {
+            ""
+        },
         s.nodes_below_noise,
         s.nodes_undefined_otherwise
     );
-    let n = (s.grid[0] * s.grid[1]) as f64;
+    let n = s.samples as f64;
     if s.max_standardised_residual > 3.0 + 2.0 * n.ln().sqrt() {
         let _ = writeln!(
             out,

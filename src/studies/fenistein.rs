@@ -362,7 +362,8 @@ pub fn erfc_model_of_table(
     geometry: crate::model::geometry::Geometry,
     column: Option<&str>,
 ) -> Result<ErfcModel> {
-    let samples = crate::model::sampled::samples_from_table(table, name, geometry, column)?;
+    let samples = crate::model::sampled::samples_from_table(table, name, geometry, column)?
+        .into_grid("the erfc model (a profile per height)")?;
     erfc_model(&samples)
 }
 

@@ -9,7 +9,7 @@ use crate::kernel::uncertainty::frame_std;
 use crate::model::field::ScalarField;
 use crate::model::geometry::Geometry;
 use crate::model::sampled::{samples_from_table, SampledField, SampledFoliation};
-use crate::model::table::{GridSamples, Table};
+use crate::model::table::{Samples, Table};
 use crate::numerics::pspline::{Criterion, PSplineOptions};
 
 /// The fit as a whole.
@@ -22,8 +22,10 @@ pub struct FitSummary {
     pub source: String,
     /// The scene.
     pub geometry: Geometry,
-    /// Grid lines (h, z).
-    pub grid: [usize; 2],
+    /// Grid lines (h, z); `null` for scattered samples.
+    pub grid: Option<[usize; 2]>,
+    /// Number of samples.
+    pub samples: usize,
     /// Data range [[h0, h1], [z0, z1]].
     pub range: [[f64; 2]; 2],
     /// B-spline degree.
@@ -48,7 +50,8 @@ pub struct FitSummary {
     pub max_standardised_residual: f64,
     /// Width of the masked band along the data's edges (h, z).
     pub edge_margin: [f64; 2],
-    /// Grid nodes where the frame is defined / masked near the edge / masked
+    /// Samples where the frame is defined / masked near the edge (or, for
+    /// scattered samples, in a gap of the data) / masked
     /// because |grad omega| is within the noise / undefined otherwise.
     pub nodes_defined: usize,
     /// See `nodes_defined`.
@@ -96,27 +99,27 @@ pub fn fit_table(
     opt: &PSplineOptions,
 ) -> Result<(SampledFoliation, FitReport)> {
     let samples = samples_from_table(table, name, geometry, column)?;
-    let fol = SampledFoliation::new(SampledField::fit(&samples, opt)?);
+    let fol = SampledFoliation::new(SampledField::fit_samples(&samples, opt)?);
     let report = diagnose(&fol, &samples, opt);
     Ok((fol, report))
 }
 
 /// The diagnostics of a fitted foliation against its samples.
-pub fn diagnose(fol: &SampledFoliation, s: &GridSamples, opt: &PSplineOptions) -> FitReport {
+pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> FitReport {
     let f = &fol.field;
     let sp = f.spline();
-    let mut nodes = Vec::with_capacity(s.omega.len());
+    let geometry = s.geometry();
+    let mut nodes = Vec::with_capacity(s.len());
     let (mut ok, mut edge, mut noise, mut other) = (0, 0, 0, 0);
     let (mut sum2, mut worst) = (0.0, 0.0f64);
-    for (i, &h) in s.h.iter().enumerate() {
-        for (j, &z) in s.z.iter().enumerate() {
-            let data = s.at(i, j);
+    {
+        for [h, z, data] in s.points() {
             let fitted = f.value(h, z);
             sum2 += (data - fitted) * (data - fitted);
             if sp.noise > 0.0 {
                 worst = worst.max((data - fitted).abs() / sp.noise);
             }
-            let frame = ShearFreeFrame::at(s.geometry, fol, h, z)
+            let frame = ShearFreeFrame::at(geometry, fol, h, z)
                 .and_then(|fr| frame_std(fol, h, z).map(|sd| (fr, sd)));
             let (status, frame) = match frame {
                 Ok((fr, sd)) => {
@@ -128,7 +131,10 @@ pub fn diagnose(fol: &SampledFoliation, s: &GridSamples, opt: &PSplineOptions) -
                         ]),
                     )
                 }
-                Err(crate::error::Undefined::NearDataEdge { .. }) => {
+                Err(
+                    crate::error::Undefined::NearDataEdge { .. }
+                    | crate::error::Undefined::SparseData { .. },
+                ) => {
                     edge += 1;
                     ("edge", None)
                 }
@@ -150,12 +156,13 @@ pub fn diagnose(fol: &SampledFoliation, s: &GridSamples, opt: &PSplineOptions) -
             });
         }
     }
-    let n = s.omega.len();
+    let n = s.len();
     let summary = FitSummary {
         model: "p-spline",
-        source: s.source.clone(),
-        geometry: s.geometry,
-        grid: [s.h.len(), s.z.len()],
+        source: s.source().to_string(),
+        geometry,
+        grid: f.grid,
+        samples: n,
         range: f.range,
         degree: sp.degree(),
         penalty_order: opt.penalty_order,
