@@ -188,3 +188,145 @@ fn the_label_is_found_by_newton_in_few_evaluations() {
         );
     }
 }
+
+/// A foliation whose theta jet carries one non-finite gradient component
+/// (a hand-made jet: through formulas a NaN derivative spreads to both
+/// components, so the guards' `&&` were never tested one at a time).
+struct OneBadComponent([f64; 2]);
+
+impl shearfree::model::foliation::Foliation for OneBadComponent {
+    fn theta<D: shearfree::ad::DualF64>(&self, _h: D, _z: D) -> Result<D, Undefined> {
+        Ok(D::from(0.3))
+    }
+    fn theta_jet(&self, _h: f64, _z: f64) -> Result<shearfree::ad::jet::Jet2, Undefined> {
+        Ok(shearfree::ad::jet::Jet2::new(
+            0.3,
+            num_dual::Derivative::some(nalgebra::SVector::<f64, 2>::new(self.0[0], self.0[1])),
+        ))
+    }
+}
+
+#[test]
+fn one_non_finite_component_of_the_theta_jet_is_undefined() {
+    let law = Constitutive::constant_mu(0.4, 1.0, 1.0);
+    for bad in [
+        [f64::NAN, 0.5],
+        [0.5, f64::NAN],
+        [f64::INFINITY, 0.5],
+        [0.5, f64::NEG_INFINITY],
+    ] {
+        let fol = OneBadComponent(bad);
+        let e = ShearFreeFrame::at(Geometry::Planar, &fol, 0.3, 0.4).unwrap_err();
+        assert!(
+            matches!(e, Undefined::NonFinite { what: "grad theta" }),
+            "{bad:?}: {e:?}"
+        );
+        let e = residual_with(Geometry::Planar, &fol, &law, law.body, 0.3, 0.4).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                Undefined::NonFinite {
+                    what: "theta or its gradient"
+                }
+            ),
+            "{bad:?}: {e:?}"
+        );
+    }
+    assert!(ShearFreeFrame::at(Geometry::Planar, &OneBadComponent([0.1, 0.2]), 0.3, 0.4).is_ok());
+}
+
+/// Without a body force the relative residual |R| / (rho g) has no scale:
+/// it is absent, not infinite or NaN.
+#[test]
+fn no_relative_residual_without_a_body_force() {
+    let g = Geometry::Axisymmetric;
+    let fol = foliation("omega", "0.5*erfc((r - 1 + z^2.5)/0.08)", g);
+    let law = Constitutive::constant_mu(0.4, 0.6, 0.0);
+    let v = residual_with(g, &fol, &law, law.body, 0.95, 0.3).unwrap();
+    assert_eq!(v.relative, None);
+    assert!(v.norm.is_finite());
+}
+
+/// h = f(z; A) with an evaluation counter and a choice of shape.
+struct Shaped<'a> {
+    calls: &'a std::cell::Cell<usize>,
+    shape: u8,
+}
+
+impl shearfree::model::field::ScalarField for Shaped<'_> {
+    fn value<D: shearfree::ad::DualF64>(&self, z: D, a: D) -> D {
+        self.calls.set(self.calls.get() + 1);
+        match self.shape {
+            // A^3: dg = 0 at the guess 0, so Newton stops at once and the
+            // bracketing search must find the label.
+            0 => a * a * a + z * 0.0,
+            // A + 0.5 sign(A): a jump across A = 0 and no root for |h| < 0.5.
+            1 => a + (a * 1e30).tanh() * 0.5 + z * 0.0,
+            // Mildly nonlinear and monotone.
+            _ => a + a * a * a * 0.3 + z * z * 0.5,
+        }
+    }
+}
+
+/// The three phases of the label solve, each pinned (mutants of its
+/// tolerances, its acceptance test and its bracketing went unnoticed,
+/// docs/reliability.md): Newton converges in few evaluations also for large
+/// and zero labels; when Newton cannot start (dg = 0) the bracket is found
+/// on the side where the label is, left or right, far from the guess; a
+/// sign change without a root (a jump) is not a label; and a root of a large
+/// h is accepted on the scale of h.
+#[test]
+fn each_phase_of_the_label_solve_does_its_part() {
+    use shearfree::model::foliation::CurveFamily;
+    let calls = std::cell::Cell::new(0);
+    let fam = |shape: u8, guess: f64| {
+        let mut f = CurveFamily::new(Shaped {
+            calls: &calls,
+            shape,
+        });
+        f.guess = guess;
+        f
+    };
+    let g2 = |a: f64, z: f64| a + 0.3 * a * a * a + 0.5 * z * z;
+    // Newton: labels of size 50 and exactly 0, from a fair guess.
+    for (want, guess) in [(50.0, 49.0), (-50.0, -49.5), (0.0, 0.3)] {
+        let z = 0.4;
+        let h = g2(want, z);
+        calls.set(0);
+        let a = fam(2, guess).label(h, z).unwrap();
+        assert!(
+            (a - want).abs() <= 1e-12 * (1.0 + want.abs()),
+            "{a} vs {want}"
+        );
+        assert!(
+            calls.get() <= 10,
+            "{} evaluations for A = {want}",
+            calls.get()
+        );
+    }
+    // h = 0 itself: accepted on the absolute scale 1e-11 (1 + |h|).
+    let a = fam(2, 0.2).label(0.5 * 0.16, 0.4).unwrap();
+    assert!(a.abs() < 1e-12, "{a}");
+    // dg = 0 at the guess: the bracketing search, to the left and the right,
+    // 3 and 30 away from the guess.
+    for want in [-3.0f64, 3.0, -30.0, 30.0] {
+        calls.set(0);
+        let a = fam(0, 0.0).label(want.powi(3), 0.2).unwrap();
+        assert!((a - want).abs() <= 1e-12 * want.abs(), "{a} vs {want}");
+        assert!(
+            calls.get() <= 45,
+            "{} evaluations for A = {want}",
+            calls.get()
+        );
+    }
+    // A jump from -0.5 to 0.5 at A = 0: the sign of g changes, but there is
+    // no root for h = 0.2; the bracket closes on the jump, where |g| ~ 0.3.
+    let e = fam(1, 0.7).label(0.2, 0.1).unwrap_err();
+    assert!(matches!(e, Undefined::LabelNotFound { .. }), "{e:?}");
+    // A large h: the root is accepted though |g| is many ulps of 1 there.
+    let want = 149.0;
+    let h = g2(want, 0.0);
+    assert!(h > 9.0e5);
+    let a = fam(2, 1.0).label(h, 0.0).unwrap();
+    assert!((a - want).abs() < 1e-9, "{a}");
+}

@@ -79,9 +79,6 @@ pub fn powf<D: DualF64>(x: D, n: f64) -> D {
     if x.re() != 0.0 {
         return x.powf(n);
     }
-    if n >= 0.0 && n.fract() == 0.0 && n <= i32::MAX as f64 {
-        return x.powi(n as i32);
-    }
     if n > D::NDERIV as f64 {
         return D::from(0.0);
     }

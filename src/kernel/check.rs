@@ -88,8 +88,9 @@ fn compare(values: [[f64; 3]; 3], term_scale: [f64; 3], tol: f64) -> ([f64; 3], 
         let noise = NOISE_ULPS * f64::EPSILON * term_scale[c];
         let own = mag(c);
         let scale = if own > noise { own } else { vector };
-        if scale > 0.0 && term_scale[c] > scale {
-            lost[c] = (term_scale[c] / scale).log10();
+        if term_scale[c] > scale {
+            // All digits are lost when the terms cancel to exactly 0.
+            lost[c] = (term_scale[c] / scale).log10().min(-f64::EPSILON.log10());
         }
         if diff == 0.0 && noise == 0.0 {
             continue;
@@ -466,5 +467,25 @@ mod tests {
         // Cancellation beyond what tol can resolve is ill-conditioned.
         let (_, _, ill) = compare([[1.0, 0.0, 0.0]; 3], [1e9, 0.0, 0.0], 1e-10);
         assert!(ill);
+    }
+
+    /// The corners of the comparison (pinned: mutants of its zero tests went
+    /// unnoticed, docs/reliability.md): exact zeros agree with nothing lost;
+    /// terms that cancel to exactly 0 lose every digit and cannot resolve
+    /// tol; and a component whose terms are all zero still reports a
+    /// disagreement between the methods.
+    #[test]
+    fn zeros_total_cancellation_and_a_disagreement_without_terms() {
+        let (rel, lost, ill) = compare([[0.0; 3]; 3], [0.0; 3], 1e-10);
+        assert_eq!((rel, lost, ill), ([0.0; 3], [0.0; 3], false));
+        let (_, lost, ill) = compare([[0.0; 3]; 3], [1.0, 0.0, 0.0], 1e-10);
+        assert_eq!(lost[0], -f64::EPSILON.log10());
+        assert!(ill);
+        let (rel, _, _) = compare(
+            [[1.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.5]],
+            [1.0, 0.0, 0.0],
+            1e-10,
+        );
+        assert!(rel[2] > 0.4, "{rel:?}");
     }
 }

@@ -523,6 +523,37 @@ impl FoliationSpec {
 mod tests {
     use super::*;
 
+    /// One NaN component is not hidden by f64::max in the scale (pinned: the
+    /// NaN tests through formulas put NaN in both components, and a mutant
+    /// of the guard went unnoticed, docs/reliability.md).
+    #[test]
+    fn gradient_scale_rejects_one_nan_component_and_scales_exactly() {
+        for (gh, gz) in [(f64::NAN, 1.0), (1.0, f64::NAN), (f64::INFINITY, 1.0)] {
+            assert!(
+                matches!(
+                    gradient_scale(gh, gz),
+                    Err(Undefined::NonFinite { what: "grad omega" })
+                ),
+                "({gh}, {gz})"
+            );
+        }
+        assert!(matches!(
+            gradient_scale(0.0, 0.0),
+            Err(Undefined::DegenerateGradient)
+        ));
+        assert!(matches!(
+            gradient_scale(1e-300, 0.0),
+            Err(Undefined::GradientUnderflow { .. })
+        ));
+        // A power of two that brings the larger component into [1, 2).
+        for (gh, gz) in [(3.0e-7, -1.0e-9), (-5.0e8, 2.0), (1.0, 0.5)] {
+            let k = gradient_scale(gh, gz).unwrap();
+            let m = (gh * k).abs().max((gz * k).abs());
+            assert!((1.0..2.0).contains(&m), "{gh} {gz}: {k} gives {m}");
+            assert_eq!(k.log2().fract(), 0.0);
+        }
+    }
+
     #[test]
     fn reversing_the_orientation_turns_theta_by_pi_and_flips_the_curvatures() {
         let f = LevelSet(crate::scalar_field!(|x, z| x + z * z * 0.3));
