@@ -3,6 +3,7 @@ library through another front end), of shapes and broadcasting, of every
 error path, of the GIL release and of memory use over repeated calls."""
 
 import json
+import math
 import os
 import pathlib
 import subprocess
@@ -378,3 +379,24 @@ def test_measure_equals_the_cli_on_the_same_file():
         sf.measure(d["r"], d["z"], d["omega"], stress[:, :5])
     with pytest.raises(ValueError, match="sign"):
         sf.measure(d["r"], d["z"], d["omega"], -stress)
+
+
+def test_fit_takes_scattered_points_and_masks_their_gaps():
+    rng = np.random.default_rng(5)
+    r = rng.uniform(0.6, 1.2, 4000)
+    z = rng.uniform(0.0, 0.6, 4000)
+    keep = np.hypot(r - 0.75, z - 0.3) > 0.1
+    r, z = r[keep][:900], z[keep][:900]
+    omega_formula = "0.5*erfc((r - (1 - z^2.5))/(0.05 + 0.05*z))"
+    w0 = 0.5 * np.array([math.erfc((a - (1 - b**2.5)) / (0.05 + 0.05 * b)) for a, b in zip(r, z)])
+    w = w0 + 0.005 * rng.standard_normal(w0.shape)
+    fol = sf.fit(r, z, w, segments=(10, 8))
+    assert fol.grid is None and fol.samples == 900
+    assert "scattered=900" in repr(fol)
+    assert abs(fol.noise_std / 0.005 - 1) < 0.15
+    out = sf.frame([0.9, 0.75], [0.4, 0.3], data=fol)
+    assert [sf.STATUS[int(s)] for s in out["status"]] == ["ok", "sparse_data"]
+    exact = sf.frame(0.9, 0.4, omega=omega_formula)
+    for k in ("theta", "kappa1", "kappa3"):
+        sd = out[k + "_std"][0]
+        assert sd > 0 and abs(out[k][0] - exact[k]) < 3 * sd, (k, out[k][0], exact[k], sd)
