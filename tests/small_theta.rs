@@ -333,3 +333,34 @@ fn figure_and_full_comparison_scale_with_the_height() {
         );
     }
 }
+
+/// Corners pinned by mutants that went unnoticed (docs/reliability.md):
+/// q = -1 is refused (the exponent 1/(1+q) diverges); the power-law fit
+/// keeps the points on the ends of its range and needs three points; a
+/// level curve that starts on z = 0 is integrated in z.
+#[test]
+fn small_theta_corners() {
+    assert!(quadratic_mu(-1.0).is_err());
+    assert!(quadratic_mu(-0.999).is_ok());
+    assert!(small_theta_analysis(&SmallThetaOptions::new(-1.0)).is_err());
+    // x = 2 z^0.4 at z = 0.1, 0.2, ..., 0.5: the range [0.1, 0.5] holds all five.
+    let pts: Vec<[f64; 2]> = (1..=5)
+        .map(|k| {
+            let z = 0.1 * k as f64;
+            [2.0 * z.powf(0.4), z]
+        })
+        .collect();
+    let (alpha, used) = fit_power_law(&pts, [pts[0][1], pts[4][1]]).unwrap();
+    assert_eq!(used, 5);
+    assert!((alpha - 0.4).abs() < 1e-12, "{alpha}");
+    assert_eq!(fit_power_law(&pts[..3], [0.1, 0.3]).map(|f| f.1), Some(3));
+    assert_eq!(fit_power_law(&pts[..2], [0.1, 0.2]), None);
+    let fol = AngleField(shearfree::scalar_field!(|x, z| x * 0.0 + z * 0.0 + 0.1));
+    let c = level_curve(&fol, [0.0, 0.0], [0.0, 0.5], 1.2, 1e-12, 20);
+    assert!(c.stopped.is_empty(), "{:?}", c.stopped);
+    let last = c.points[c.points.len() - 1];
+    assert!(
+        (last[1] - 0.5).abs() < 1e-15 && (last[0] - 0.5 * 0.1f64.tan()).abs() < 1e-12,
+        "{last:?}"
+    );
+}
