@@ -3,6 +3,7 @@
 
 use shearfree::expr::Expr;
 use shearfree::kernel::frame::ShearFreeFrame;
+use shearfree::kernel::residual::residual_with;
 use shearfree::model::foliation::LevelSet;
 use shearfree::model::geometry::Geometry;
 use shearfree::model::table::GridSamples;
@@ -159,7 +160,8 @@ fn the_command_line_gives_the_tables_and_uses_the_model_as_a_foliation() {
         v["points"][0]["theta"].as_f64().unwrap()
     };
     let a = theta(&["--data", data, "--data-model", "erfc"]);
-    // Its error bars: theta's, and none for the residual.
+    // Its error bars: theta's and the residual's (e2 carries the friction
+    // law; the default stress has no sheet dependence in e1 and e3 here).
     let out = std::process::Command::new(bin)
         .args([
             "residual",
@@ -177,7 +179,8 @@ fn the_command_line_gives_the_tables_and_uses_the_model_as_a_foliation() {
     let u = &v["points"][0]["uncertainty"];
     let sd = u["theta"].as_f64().unwrap();
     assert!(sd > 0.0 && sd < 0.01, "{u}");
-    assert!(u["residual"].is_null(), "{u}");
+    let r = u["residual"].as_array().unwrap();
+    assert!(r[1].as_f64().unwrap() > 0.0, "{u}");
     let b = theta(&["--omega", omega]);
     let exact = theta(&[
         "--omega",
@@ -216,6 +219,22 @@ fn the_error_bars_of_the_model_frame_are_calibrated() {
         .unwrap(),
     );
     let (mut pulls, mut inside) = (Vec::new(), 0usize);
+    let (mut rpulls, mut rinside) = (Vec::new(), 0usize);
+    let law = shearfree::model::constitutive::Constitutive::from_formulas(
+        g,
+        shearfree::model::constitutive::LawFormulas {
+            mu: "0.4*(1 - 0.75*theta^2)",
+            nu: "1 + 0.1*theta",
+            pressure: "hydrostatic",
+        },
+        0.6,
+        shearfree::model::constitutive::BodyForce {
+            rho_g: 1.0,
+            incline: 0.0,
+        },
+        &Default::default(),
+    )
+    .unwrap();
     for seed in 10..16 {
         let m = erfc_model(&samples(0.01, seed, false)).unwrap();
         let fitted = LevelSet(Expr::parse(&m.omega, &["r", "z"], &Default::default()).unwrap());
@@ -234,6 +253,17 @@ fn the_error_bars_of_the_model_frame_are_calibrated() {
                     pulls.push(d / sd);
                     inside += usize::from(d.abs() <= 2.0 * sd);
                 }
+                // The residual of the law on the fitted sheets against that
+                // on the true sheets, component by component.
+                let ra = residual_with(g, &fitted, &law, law.body, r, z).unwrap();
+                let rb = residual_with(g, &truth, &law, law.body, r, z).unwrap();
+                let sr = m.residual_std(false, &law, law.body, g, r, z).unwrap();
+                for (k, &s) in sr.iter().enumerate() {
+                    let d = ra.residual[k] - rb.residual[k];
+                    assert!(s > 0.0 && s.is_finite(), "component {k}: std {s}");
+                    rpulls.push(d / s);
+                    rinside += usize::from(d.abs() <= 2.0 * s);
+                }
             }
         }
     }
@@ -245,4 +275,16 @@ fn the_error_bars_of_the_model_frame_are_calibrated() {
     );
     assert!((0.7..1.4).contains(&rms), "rms pull {rms}");
     assert!(coverage > 0.85, "2-sigma coverage {coverage}");
+    let n = rpulls.len() as f64;
+    let rms = (rpulls.iter().map(|p| p * p).sum::<f64>() / n).sqrt();
+    let coverage = rinside as f64 / n;
+    eprintln!(
+        "erfc model residual: rms pull {rms:.3}, 2-sigma coverage {coverage:.3} over {n} values"
+    );
+    assert!(n >= 100.0, "{n} residual values");
+    assert!((0.7..1.4).contains(&rms), "residual rms pull {rms}");
+    assert!(
+        (0.85..0.995).contains(&coverage),
+        "residual 2-sigma coverage {coverage}"
+    );
 }

@@ -97,7 +97,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         let csv = crate::cli::with_provenance(shearfree::render::csv::check_csv(&report));
         write_atomic(path, csv.as_bytes())?;
     }
-    let bars = error_bars(&sc, None);
+    let bars = error_bars(&sc, g, None);
     if a.json {
         let mut v = serde_json::to_value(&report).map_err(|e| Error::Invalid(e.to_string()))?;
         attach_error_bars(&mut v, &bars);
@@ -169,7 +169,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         ));
     }
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
-    let bars = error_bars(&sc, Some(&law));
+    let bars = error_bars(&sc, g, Some(&law));
     if let Some(path) = &a.csv {
         let comment = crate::cli::provenance_comment();
         shearfree::render::output::write_atomic_with(path, |w| {
@@ -347,18 +347,23 @@ fn bars_through(sc: &crate::cli::input::Scene) -> &'static str {
 
 /// One standard deviation of the frame (and the residual, given a law) at
 /// every point, when the foliation comes from data.
-fn error_bars(sc: &crate::cli::input::Scene, law: Option<&Constitutive>) -> Option<Vec<ErrorBars>> {
+fn error_bars(
+    sc: &crate::cli::input::Scene,
+    g: shearfree::model::geometry::Geometry,
+    law: Option<&Constitutive>,
+) -> Option<Vec<ErrorBars>> {
     if let Some(m) = &sc.erfc {
-        // The erfc model: the frame's error bars; the residual's are not computed.
+        // The erfc model: propagated from its tables of Rc(z) and W(z).
         return Some(
             sc.points
                 .iter()
                 .map(|p| {
                     let frame = m.frame_std(p[0], p[1]).ok()?;
-                    Some(PointBars {
-                        frame,
-                        residual: None,
-                    })
+                    let residual = law.and_then(|l| {
+                        m.residual_std(sc.foliation.flip, l, l.body, g, p[0], p[1])
+                            .ok()
+                    });
+                    Some(PointBars { frame, residual })
                 })
                 .collect(),
         );

@@ -196,7 +196,7 @@ pub fn scene_core(
     let (mut notes, law_note) = orientation_notes(a, &orientation);
     if a.data.is_some() && a.data_model == "erfc" {
         notes.push(format!(
-            "note: --data-model erfc: the sheets are the analytic foliation of Fenistein's fit (`shearfree fit --data-model erfc` shows its tables); the error bars are the frame's (theta, kappa1, kappa3, from the tables' errors), not yet the residual's: --omega '{}'",
+            "note: --data-model erfc: the sheets are the analytic foliation of Fenistein's fit (`shearfree fit --data-model erfc` shows its tables); the error bars (theta, kappa1, kappa3 and the residual) are propagated from the tables' errors: --omega '{}'",
             foliation.inner.source()
         ));
     }

@@ -131,6 +131,38 @@ impl ScalarField for LinearAngle {
     }
 }
 
+/// dR_k/dp_m, the sensitivity of the residual components to the theta jet
+/// p = (theta, d_h theta, d_z theta) at (h, z), by central differences of
+/// the residual kernel (relative step 1e-5; the residual depends on the
+/// foliation only through this jet). Shared by the error bars of every data
+/// model.
+pub fn residual_jet_sensitivity<S2: StressModel>(
+    p0: [f64; 3],
+    stress: &S2,
+    body: BodyForce,
+    geometry: Geometry,
+    h: f64,
+    z: f64,
+) -> Result<[[f64; 3]; 3], Undefined> {
+    let scale = [1.0, p0[1].abs().max(1.0), p0[2].abs().max(1.0)];
+    let r = |p: [f64; 3]| {
+        let f = AngleField(LinearAngle { jet: p, at: [h, z] });
+        residual_with(geometry, &f, stress, body, h, z).map(|v| v.residual)
+    };
+    let mut d = [[0.0; 3]; 3];
+    for m in 0..3 {
+        let step = 1e-5 * scale[m];
+        let (mut a, mut b) = (p0, p0);
+        a[m] += step;
+        b[m] -= step;
+        let (ra, rb) = (r(a)?, r(b)?);
+        for k in 0..3 {
+            d[k][m] = (ra[k] - rb[k]) / (2.0 * step);
+        }
+    }
+    Ok(d)
+}
+
 /// The standard deviations of the residual components (R1, R2, R3) of a
 /// sampled foliation with the stress law `stress` at (h, z); `flip` as in
 /// [`crate::model::foliation::Oriented`] (e1, e3 reversed: theta + pi).
@@ -146,24 +178,7 @@ pub fn residual_std<S2: StressModel>(
     fol.admit(h, z)?;
     let (_, theta, grad) = theta_sensitivity(fol, h, z);
     let t0 = if flip { turn(theta.re) } else { theta.re };
-    let p0 = [t0, grad[0].re, grad[1].re];
-    let scale = [1.0, p0[1].abs().max(1.0), p0[2].abs().max(1.0)];
-    let r = |p: [f64; 3]| {
-        let f = AngleField(LinearAngle { jet: p, at: [h, z] });
-        residual_with(geometry, &f, stress, body, h, z).map(|v| v.residual)
-    };
-    // dR_k/dp_m by central differences in the theta jet p = (theta, th, tz).
-    let mut d = [[0.0; 3]; 3];
-    for m in 0..3 {
-        let step = 1e-5 * scale[m];
-        let (mut a, mut b) = (p0, p0);
-        a[m] += step;
-        b[m] -= step;
-        let (ra, rb) = (r(a)?, r(b)?);
-        for k in 0..3 {
-            d[k][m] = (ra[k] - rb[k]) / (2.0 * step);
-        }
-    }
+    let d = residual_jet_sensitivity([t0, grad[0].re, grad[1].re], stress, body, geometry, h, z)?;
     let p = [theta, grad[0], grad[1]];
     let w = |k: usize| {
         let mut acc = [0.0; 6];

@@ -127,6 +127,31 @@ pub struct ErfcModel {
 
 type D4 = DualSVec64<4>;
 
+/// A dual in the six jet values (Rc, Rc', Rc'', W, W', W'') of the tables at
+/// one height.
+type ParamDual = DualSVec64<6>;
+
+/// The covariance of the six jet values: one 3 x 3 block per polynomial
+/// (Rc and W are fitted independently).
+struct JetCovariance {
+    rc: [[f64; 3]; 3],
+    w: [[f64; 3]; 3],
+}
+
+impl JetCovariance {
+    /// The standard deviation of a quantity from its sensitivities.
+    fn std(&self, q: ParamDual) -> f64 {
+        let g = q.eps.unwrap_generic(nalgebra::Const::<6>, nalgebra::U1);
+        let mut var = 0.0;
+        for a in 0..3 {
+            for b in 0..3 {
+                var += g[a] * self.rc[a][b] * g[b] + g[3 + a] * self.w[a][b] * g[3 + b];
+            }
+        }
+        var.max(0.0).sqrt()
+    }
+}
+
 /// The profile a + b erfc((h - rc)/w)/2 and its derivatives in (a, b, rc, w).
 fn profile(h: f64, p: &[f64; 4]) -> (f64, [f64; 4]) {
     let v: [D4; 4] = std::array::from_fn(|k| D4::from_re(p[k]).derivative(k));
@@ -386,26 +411,25 @@ impl crate::model::parametric::ParametricField for LocalLevel {
 }
 
 impl ErfcModel {
-    /// One standard deviation of theta, kappa1 and kappa3 of the model's
-    /// foliation at (h, z), from the covariances of the Rc(z) and W(z)
-    /// polynomials (taken as independent of each other) by the delta method:
-    /// the sensitivities to (Rc, Rc', Rc'', W, W', W'') at z by AD. The
-    /// `grad_omega` entry is that of |grad u|, u = (h - Rc)/W.
-    pub fn frame_std(
+    /// theta and its gradient at (h, z) as duals in the six jet values
+    /// (Rc, Rc', Rc'', W, W', W'') at z, those values as duals, and their
+    /// covariance.
+    fn jet_sensitivity(
         &self,
         h: f64,
         z: f64,
-    ) -> std::result::Result<crate::kernel::uncertainty::FrameStd, crate::error::Undefined> {
+    ) -> std::result::Result<
+        (ParamDual, [ParamDual; 2], Vec<ParamDual>, JetCovariance),
+        crate::error::Undefined,
+    > {
         use crate::model::parametric::{ParamLevelSet, ParametricFoliation};
-        type P = DualSVec64<6>;
         let (rc, rows_rc) = self.rc.jet(z);
         let (w, rows_w) = self.w.jet(z);
         let values = [rc[0], rc[1], rc[2], w[0], w[1], w[2]];
-        let params: Vec<P> = (0..6)
-            .map(|k| P::from_re(values[k]).derivative(k))
+        let params: Vec<ParamDual> = (0..6)
+            .map(|k| ParamDual::from_re(values[k]).derivative(k))
             .collect();
         let (theta, grad) = ParamLevelSet(LocalLevel { z0: z }).theta_jet(h, z, &params)?;
-        let [k1, k3] = crate::kernel::frame::curvatures(theta, grad);
         // Covariance of the six jet values: one block per polynomial.
         let block = |rows: &[Vec<f64>; 3], cov: &Vec<Vec<f64>>| -> [[f64; 3]; 3] {
             let mut out = [[0.0; 3]; 3];
@@ -422,24 +446,71 @@ impl ErfcModel {
             }
             out
         };
-        let (crc, cw) = (
-            block(&rows_rc, &self.rc.covariance),
-            block(&rows_w, &self.w.covariance),
-        );
-        let std = |q: P| {
-            let g = q.eps.unwrap_generic(nalgebra::Const::<6>, nalgebra::U1);
-            let mut var = 0.0;
-            for a in 0..3 {
-                for b in 0..3 {
-                    var += g[a] * crc[a][b] * g[b] + g[3 + a] * cw[a][b] * g[3 + b];
-                }
-            }
-            var.max(0.0).sqrt()
+        let cov = JetCovariance {
+            rc: block(&rows_rc, &self.rc.covariance),
+            w: block(&rows_w, &self.w.covariance),
         };
+        Ok((theta, grad, params, cov))
+    }
+
+    /// One standard deviation of the residual components (R1, R2, R3) of
+    /// the model's foliation under the stress law `stress` at (h, z), by the
+    /// same delta method as [`ErfcModel::frame_std`]: the residual's
+    /// sensitivity to the theta jet
+    /// ([`crate::kernel::uncertainty::residual_jet_sensitivity`]) chained
+    /// with the jet's sensitivity to the tables' polynomials by AD. `flip`
+    /// as in [`crate::model::foliation::Oriented`] (theta + pi).
+    #[allow(clippy::too_many_arguments)]
+    pub fn residual_std<S: crate::model::stress::StressModel>(
+        &self,
+        flip: bool,
+        stress: &S,
+        body: crate::model::constitutive::BodyForce,
+        geometry: crate::model::geometry::Geometry,
+        h: f64,
+        z: f64,
+    ) -> std::result::Result<[f64; 3], crate::error::Undefined> {
+        let (theta, grad, _, cov) = self.jet_sensitivity(h, z)?;
+        // The jet is that of u = (h - Rc)/W; omega = erfc(u)/2 decreases
+        // with u, so the model's sheets have e3 along -grad u: theta + pi
+        // (and another pi when the orientation is flipped), in (-pi, pi]
+        // where a law of theta is evaluated.
+        let t0 = if flip {
+            theta.re
+        } else {
+            crate::model::foliation::turn(theta.re)
+        };
+        let d = crate::kernel::uncertainty::residual_jet_sensitivity(
+            [t0, grad[0].re, grad[1].re],
+            stress,
+            body,
+            geometry,
+            h,
+            z,
+        )?;
+        let p = [theta, grad[0], grad[1]];
+        Ok(std::array::from_fn(|k| {
+            cov.std(p[0] * d[k][0] + p[1] * d[k][1] + p[2] * d[k][2])
+        }))
+    }
+
+    /// One standard deviation of theta, kappa1 and kappa3 of the model's
+    /// foliation at (h, z), from the covariances of the Rc(z) and W(z)
+    /// polynomials (taken as independent of each other) by the delta method:
+    /// the sensitivities to (Rc, Rc', Rc'', W, W', W'') at z by AD. The
+    /// `grad_omega` entry is that of |grad u|, u = (h - Rc)/W.
+    pub fn frame_std(
+        &self,
+        h: f64,
+        z: f64,
+    ) -> std::result::Result<crate::kernel::uncertainty::FrameStd, crate::error::Undefined> {
+        let (theta, grad, params, cov) = self.jet_sensitivity(h, z)?;
+        let std = |q: ParamDual| cov.std(q);
+        let [k1, k3] = crate::kernel::frame::curvatures(theta, grad);
         // |grad u| = |(1/W, -(Rc' W + (h - Rc) W')/W^2)|.
         let (prc, pd, pw, pwd) = (params[0], params[1], params[3], params[4]);
         let gz = -(pd * pw + (-prc + h) * pwd) / (pw * pw);
-        let grad_u = num_dual::DualNum::sqrt(&(P::from(1.0) / (pw * pw) + gz * gz));
+        let grad_u = num_dual::DualNum::sqrt(&(ParamDual::from(1.0) / (pw * pw) + gz * gz));
         Ok(crate::kernel::uncertainty::FrameStd {
             theta: std(theta),
             kappa1: std(k1),
