@@ -261,7 +261,7 @@ impl shearfree::model::field::ScalarField for Shaped<'_> {
             // bracketing search must find the label.
             0 => a * a * a + z * 0.0,
             // A + 0.5 sign(A): a jump across A = 0 and no root for |h| < 0.5.
-            1 => a + (a * 1e30).tanh() * 0.5 + z * 0.0,
+            1 => a + a * 0.5 / (a * a).sqrt() + z * 0.0,
             // Mildly nonlinear and monotone.
             _ => a + a * a * a * 0.3 + z * z * 0.5,
         }
@@ -304,9 +304,12 @@ fn each_phase_of_the_label_solve_does_its_part() {
             calls.get()
         );
     }
-    // h = 0 itself: accepted on the absolute scale 1e-11 (1 + |h|).
-    let a = fam(2, 0.2).label(0.5 * 0.16, 0.4).unwrap();
-    assert!(a.abs() < 1e-12, "{a}");
+    // h = 0 itself: accepted on the absolute scale 1e-11 (1 + |h|), so a
+    // label found to rounding, not exactly, is a label.
+    for (z, guess) in [(0.0, 0.2), (1.0, -0.4), (0.7, -0.2), (1.3, -0.6)] {
+        let a = fam(2, guess).label(0.0, z).unwrap();
+        assert!(g2(a, z).abs() < 1e-14, "{a}");
+    }
     // dg = 0 at the guess: the bracketing search, to the left and the right,
     // 3 and 30 away from the guess.
     for want in [-3.0f64, 3.0, -30.0, 30.0] {
@@ -322,7 +325,16 @@ fn each_phase_of_the_label_solve_does_its_part() {
     // A jump from -0.5 to 0.5 at A = 0: the sign of g changes, but there is
     // no root for h = 0.2; the bracket closes on the jump, where |g| ~ 0.3.
     let e = fam(1, 0.7).label(0.2, 0.1).unwrap_err();
-    assert!(matches!(e, Undefined::LabelNotFound { .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            Undefined::LabelNotFound {
+                why: "the solve stopped without reaching f(z; A) = h",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     // A large h: the root is accepted though |g| is many ulps of 1 there.
     let want = 149.0;
     let h = g2(want, 0.0);
