@@ -17,6 +17,19 @@ fn width(z: f64) -> f64 {
     0.1 + 0.2 * z
 }
 
+/// The zone of `samples` as an analytic foliation: Rc = 1 - z^2/2,
+/// W = 0.1 + 0.2 z.
+fn truth_foliation() -> LevelSet<Expr> {
+    LevelSet(
+        Expr::parse(
+            "0.5*erfc((r - (1 - 0.5*z^2))/(0.1 + 0.2*z))",
+            &["r", "z"],
+            &Default::default(),
+        )
+        .unwrap(),
+    )
+}
+
 fn samples(noise: f64, seed: u64, rising: bool) -> GridSamples {
     let h: Vec<f64> = (0..101).map(|i| 0.5 + 0.01 * i as f64).collect();
     let z: Vec<f64> = (0..31).map(|j| 0.02 * j as f64).collect();
@@ -67,14 +80,7 @@ fn the_formula_is_a_foliation_with_the_truths_frame() {
     let m = erfc_model(&samples(0.005, 4, false)).unwrap();
     let g = Geometry::Axisymmetric;
     let fitted = LevelSet(Expr::parse(&m.omega, &["r", "z"], &Default::default()).unwrap());
-    let truth = LevelSet(
-        Expr::parse(
-            "0.5*erfc((r - (1 - 0.5*z^2))/(0.1 + 0.2*z))",
-            &["r", "z"],
-            &Default::default(),
-        )
-        .unwrap(),
-    );
+    let truth = truth_foliation();
     let mut worst = 0.0f64;
     for z in [0.1, 0.3, 0.5] {
         for du in [-1.0, 0.0, 1.0] {
@@ -210,14 +216,7 @@ fn the_error_bars_of_the_model_frame_are_calibrated() {
     // Pulls of theta, kappa1, kappa3 against the truth over the zone, for
     // several noise draws: their rms near 1 and the 2-sigma coverage near 95 %.
     let g = Geometry::Axisymmetric;
-    let truth = LevelSet(
-        Expr::parse(
-            "0.5*erfc((r - (1 - 0.5*z^2))/(0.1 + 0.2*z))",
-            &["r", "z"],
-            &Default::default(),
-        )
-        .unwrap(),
-    );
+    let truth = truth_foliation();
     let (mut pulls, mut inside) = (Vec::new(), 0usize);
     let (mut rpulls, mut rinside) = (Vec::new(), 0usize);
     let law = shearfree::model::constitutive::Constitutive::from_formulas(

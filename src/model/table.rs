@@ -232,12 +232,17 @@ impl Samples {
         }
     }
 
+    /// The values of omega (grid nodes row-major in h).
+    pub fn omega(&self) -> &[f64] {
+        match self {
+            Samples::Grid(g) => &g.omega,
+            Samples::Scattered(s) => &s.omega,
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
-        match self {
-            Samples::Grid(g) => g.omega.len(),
-            Samples::Scattered(s) => s.omega.len(),
-        }
+        self.omega().len()
     }
 
     /// Whether there are no samples (never, for samples read from a table).
@@ -416,11 +421,8 @@ impl Table {
             },
         };
         let samples = self.layout_of(geometry, [ih, iz], iv, per_r, source)?;
-        let omega = match &samples {
-            Samples::Grid(g) => &g.omega,
-            Samples::Scattered(s) => &s.omega,
-        };
-        let (lo, hi) = omega
+        let (lo, hi) = samples
+            .omega()
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &w| {
                 (a.min(w), b.max(w))
@@ -512,27 +514,31 @@ impl Table {
         let (th, tz) = (span(ih), span(iz));
         let h = distinct(self.rows.iter().map(|(_, v)| v[ih]).collect(), th);
         let z = distinct(self.rows.iter().map(|(_, v)| v[iz]).collect(), tz);
-        let mut slot: std::collections::HashMap<(usize, usize), usize> =
+        // Each row's node on the lattice of distinct coordinates, and the
+        // first line that took each node.
+        let mut first: std::collections::HashMap<(usize, usize), usize> =
             std::collections::HashMap::with_capacity(self.rows.len());
+        let mut nodes = Vec::with_capacity(self.rows.len());
         for (n, v) in &self.rows {
             let (Some(i), Some(j)) = (index(&h, v[ih], th), index(&z, v[iz], tz)) else {
                 return Err(Error::Invalid(format!(
                     "data: line {n}: point not on the grid"
                 )));
             };
-            if let Some(first) = slot.insert((i, j), *n) {
+            if let Some(line) = first.insert((i, j), *n) {
                 return Err(Error::Malformed {
                     quantity: "data",
-                    text: format!("lines {first} and {n}"),
+                    text: format!("lines {line} and {n}"),
                     reason: format!(
                         "the point ({hname}, z) = ({}, {}) appears twice",
                         v[ih], v[iz]
                     ),
                 });
             }
+            nodes.push(i * z.len() + j);
         }
         let value = |v: &[f64]| if per_r { v[iv] / v[ih] } else { v[iv] };
-        if slot.len() < h.len() * z.len() {
+        if first.len() < h.len() * z.len() {
             return Ok(Samples::Scattered(ScatteredSamples {
                 geometry,
                 h: self.rows.iter().map(|(_, v)| v[ih]).collect(),
@@ -543,14 +549,8 @@ impl Table {
             }));
         }
         let mut omega = vec![0.0; h.len() * z.len()];
-        for (n, v) in &self.rows {
-            if let (Some(i), Some(j)) = (index(&h, v[ih], th), index(&z, v[iz], tz)) {
-                omega[i * z.len() + j] = value(v);
-            } else {
-                return Err(Error::Invalid(format!(
-                    "data: line {n}: point not on the grid"
-                )));
-            }
+        for (k, (_, v)) in nodes.iter().zip(&self.rows) {
+            omega[*k] = value(v);
         }
         Ok(Samples::Grid(GridSamples {
             geometry,

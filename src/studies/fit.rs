@@ -112,49 +112,47 @@ pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> Fi
     let mut nodes = Vec::with_capacity(s.len());
     let (mut ok, mut edge, mut noise, mut other) = (0, 0, 0, 0);
     let (mut sum2, mut worst) = (0.0, 0.0f64);
-    {
-        for [h, z, data] in s.points() {
-            let fitted = f.value(h, z);
-            sum2 += (data - fitted) * (data - fitted);
-            if sp.noise > 0.0 {
-                worst = worst.max((data - fitted).abs() / sp.noise);
-            }
-            let frame = ShearFreeFrame::at(geometry, fol, h, z)
-                .and_then(|fr| frame_std(fol, h, z).map(|sd| (fr, sd)));
-            let (status, frame) = match frame {
-                Ok((fr, sd)) => {
-                    ok += 1;
-                    (
-                        "ok",
-                        Some([
-                            fr.theta, sd.theta, fr.kappa1, sd.kappa1, fr.kappa3, sd.kappa3,
-                        ]),
-                    )
-                }
-                Err(
-                    crate::error::Undefined::NearDataEdge { .. }
-                    | crate::error::Undefined::SparseData { .. },
-                ) => {
-                    edge += 1;
-                    ("edge", None)
-                }
-                Err(crate::error::Undefined::BelowNoise { .. }) => {
-                    noise += 1;
-                    ("noise", None)
-                }
-                Err(_) => {
-                    other += 1;
-                    ("undefined", None)
-                }
-            };
-            nodes.push(FitNode {
-                coords: [h, z],
-                data,
-                fitted,
-                status,
-                frame,
-            });
+    for [h, z, data] in s.points() {
+        let fitted = f.value(h, z);
+        sum2 += (data - fitted) * (data - fitted);
+        if sp.noise > 0.0 {
+            worst = worst.max((data - fitted).abs() / sp.noise);
         }
+        let frame = ShearFreeFrame::at(geometry, fol, h, z)
+            .and_then(|fr| frame_std(fol, h, z).map(|sd| (fr, sd)));
+        let (status, frame) = match frame {
+            Ok((fr, sd)) => {
+                ok += 1;
+                (
+                    "ok",
+                    Some([
+                        fr.theta, sd.theta, fr.kappa1, sd.kappa1, fr.kappa3, sd.kappa3,
+                    ]),
+                )
+            }
+            Err(
+                crate::error::Undefined::NearDataEdge { .. }
+                | crate::error::Undefined::SparseData { .. },
+            ) => {
+                edge += 1;
+                ("edge", None)
+            }
+            Err(crate::error::Undefined::BelowNoise { .. }) => {
+                noise += 1;
+                ("noise", None)
+            }
+            Err(_) => {
+                other += 1;
+                ("undefined", None)
+            }
+        };
+        nodes.push(FitNode {
+            coords: [h, z],
+            data,
+            fitted,
+            status,
+            frame,
+        });
     }
     let n = s.len();
     let summary = FitSummary {
