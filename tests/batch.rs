@@ -1,5 +1,8 @@
-//! The batch API: the same values as the per-point calls, whatever the
-//! thread count, with undefined points reported in place.
+//! The batch API: the same values as the per-point calls to rounding (the
+//! batch runs a formula's tape block by block, with the chain rule in
+//! another order of operations), bitwise the same whatever the thread count
+//! or the blocking, with undefined points reported in place and for the same
+//! reasons.
 
 use shearfree::prelude::*;
 use shearfree::{bulk_frame, bulk_residual};
@@ -16,16 +19,18 @@ fn points() -> Vec<[f64; 2]> {
     v
 }
 
-fn scene() -> (FoliationSpec, Constitutive) {
+/// The zone's omega as given (erfc kept, the formula's tape run as it is)
+/// and the same level sets by their argument, whose frame is exact to
+/// rounding.
+fn scene() -> (FoliationSpec, FoliationSpec, Constitutive) {
     let params = Params::new();
-    let fol = FoliationSpec::from_formula(
-        "omega",
-        "0.5*erfc((r - 1 + z^2.5)/0.02)",
-        Geometry::Axisymmetric,
-        "A",
-        &params,
-    )
-    .unwrap();
+    let vars = ["r", "z"];
+    let fol = FoliationSpec::Level(LevelSet(
+        Expr::parse("0.5*erfc((r - 1 + z^2.5)/0.02)", &vars, &params).unwrap(),
+    ));
+    let exact = FoliationSpec::Level(LevelSet(
+        Expr::parse("-(r - 1 + z^2.5)", &vars, &params).unwrap(),
+    ));
     let law = Constitutive::from_formulas(
         Geometry::Axisymmetric,
         shearfree::model::constitutive::LawFormulas {
@@ -41,8 +46,94 @@ fn scene() -> (FoliationSpec, Constitutive) {
         &params,
     )
     .unwrap();
-    (fol, law)
+    (fol, exact, law)
 }
+
+/// Per point, the largest difference between two defined results relative
+/// to the point's largest magnitude (so the erfc tail, where everything is
+/// small, is compared relatively), or None where one is undefined; when
+/// `strict`, panics where only one of them is defined or the reasons differ.
+fn rel_diffs<T>(
+    a: &[Result<T, Undefined>],
+    b: &[Result<T, Undefined>],
+    strict: bool,
+    fields: impl Fn(&T) -> Vec<f64>,
+) -> Vec<Option<f64>> {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| match (x, y) {
+            (Ok(x), Ok(y)) => {
+                let (x, y) = (fields(x), fields(y));
+                let scale = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                Some(x.iter().zip(&y).fold(0.0f64, |m, (u, v)| {
+                    assert!(u.is_finite() && v.is_finite());
+                    m.max((u - v).abs() / scale)
+                }))
+            }
+            (Err(e), Err(f)) => {
+                assert!(!strict || e == f, "{e:?} against {f:?}");
+                None
+            }
+            _ => {
+                assert!(!strict, "one defined, the other not");
+                None
+            }
+        })
+        .collect()
+}
+
+/// The batch is as accurate as the per-point call: its largest error
+/// against the exact values (the level sets' argument, without erfc) over
+/// the scene is at most twice the per-point call's plus a few ulp. (Point
+/// by point the two round the chain rule differently; where omega's
+/// Hessian cancels, at u near 0 two and a half digits, either may be the
+/// luckier one, so the comparison is over the scene.) Returns the largest
+/// batch/per-point difference.
+fn as_accurate<T>(
+    batch: &[Result<T, Undefined>],
+    single: &[Result<T, Undefined>],
+    exact: &[Result<T, Undefined>],
+    fields: impl Fn(&T) -> Vec<f64> + Copy,
+) -> f64 {
+    let worst = |d: Vec<Option<f64>>| d.into_iter().flatten().fold(0.0f64, f64::max);
+    let b = worst(rel_diffs(batch, exact, false, fields));
+    let s = worst(rel_diffs(single, exact, false, fields));
+    assert!(
+        s > 0.0 && b <= 2.0 * s + ROUNDING,
+        "batch error {b:e}, per point {s:e}"
+    );
+    worst(rel_diffs(batch, single, true, fields))
+}
+
+fn residual_fields(v: &ResidualValues) -> Vec<f64> {
+    let mut f = vec![
+        v.theta,
+        v.kappa1,
+        v.kappa3,
+        v.norm,
+        v.relative.unwrap_or(0.0),
+    ];
+    f.extend(v.stress);
+    f.extend(v.residual);
+    f
+}
+
+fn frame_fields(f: &ShearFreeFrame) -> Vec<f64> {
+    let mut v = vec![
+        f.theta,
+        f.kappa1,
+        f.kappa3,
+        f.grad_theta[0],
+        f.grad_theta[1],
+    ];
+    v.extend(f.e.iter().flatten());
+    v.extend(f.connection.iter().flatten().flatten());
+    v
+}
+
+/// A few ulp of the point's largest magnitude.
+const ROUNDING: f64 = 8.0 * f64::EPSILON;
 
 fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new()
@@ -53,54 +144,80 @@ fn in_pool<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
 }
 
 #[test]
-fn batch_residual_equals_the_per_point_call_on_any_thread_count() {
-    let (fol, law) = scene();
+fn batch_residual_is_the_per_point_call_to_rounding_and_the_same_bits_on_any_split() {
+    let (fol, exact, law) = scene();
     let g = Geometry::Axisymmetric;
     let pts = points();
-    let single: Vec<_> = pts
-        .iter()
-        .map(|p| residual_with(g, &fol, &law, law.body, p[0], p[1]))
-        .collect();
+    let per_point = |f: &FoliationSpec| -> Vec<_> {
+        pts.iter()
+            .map(|p| residual_with(g, f, &law, law.body, p[0], p[1]))
+            .collect()
+    };
+    let (single, exact) = (per_point(&fol), per_point(&exact));
     let undefined = single.iter().filter(|r| r.is_err()).count();
     assert!(undefined > 0 && undefined < pts.len() / 2, "{undefined}");
+    let mut seq = vec![Err(Undefined::DegenerateGradient); pts.len()];
+    bulk_residual(g, &fol, &law, law.body, &pts, &mut seq).unwrap();
+    let d = as_accurate(&seq, &single, &exact, residual_fields);
+    assert!(d > 0.0 && d < 1e-11, "batch against per point: {d:e}");
     for threads in [1, 2, 3] {
         let mut out = vec![Err(Undefined::DegenerateGradient); pts.len()];
         in_pool(threads, || {
             residual_into(g, &fol, &law, law.body, &pts, &mut out)
         })
         .unwrap();
-        assert_eq!(out, single, "{threads} threads");
+        assert!(out == seq, "{threads} threads changed a result");
     }
-    let mut seq = vec![Err(Undefined::DegenerateGradient); pts.len()];
-    bulk_residual(g, &fol, &law, law.body, &pts, &mut seq).unwrap();
-    assert_eq!(seq, single);
+    // Any split into calls gives the same bits (odd sizes, across blocks).
+    let mut pieces = vec![Err(Undefined::DegenerateGradient); pts.len()];
+    let mut start = 0;
+    for n in [1, 63, 65, 1000, 1025].into_iter().cycle() {
+        let end = (start + n).min(pts.len());
+        bulk_residual(
+            g,
+            &fol,
+            &law,
+            law.body,
+            &pts[start..end],
+            &mut pieces[start..end],
+        )
+        .unwrap();
+        start = end;
+        if start == pts.len() {
+            break;
+        }
+    }
+    assert!(pieces == seq, "a split into calls changed a result");
 }
 
 #[test]
-fn batch_frame_equals_the_per_point_call_on_any_thread_count() {
-    let (fol, _) = scene();
+fn batch_frame_is_the_per_point_call_to_rounding_and_the_same_bits_on_any_thread_count() {
+    let (fol, exact, _) = scene();
     let g = Geometry::Axisymmetric;
     let pts = points();
-    let single: Vec<_> = pts
-        .iter()
-        .map(|p| ShearFreeFrame::at(g, &fol, p[0], p[1]))
-        .collect();
+    let per_point = |f: &FoliationSpec| -> Vec<_> {
+        pts.iter()
+            .map(|p| ShearFreeFrame::at(g, f, p[0], p[1]))
+            .collect()
+    };
+    let (single, exact) = (per_point(&fol), per_point(&exact));
     assert!(single
         .iter()
         .any(|f| matches!(f, Err(Undefined::OnAxis { .. }))));
+    let mut seq = vec![Err(Undefined::DegenerateGradient); pts.len()];
+    bulk_frame(g, &fol, &pts, &mut seq).unwrap();
+    let d = as_accurate(&seq, &single, &exact, frame_fields);
+    assert!(d > 0.0 && d < 1e-11, "batch against per point: {d:e}");
     for threads in [1, 2] {
         let mut out = vec![Err(Undefined::DegenerateGradient); pts.len()];
         in_pool(threads, || frame_into(g, &fol, &pts, &mut out)).unwrap();
-        assert_eq!(out, single, "{threads} threads");
+        assert!(out == seq, "{threads} threads changed a result");
     }
-    let mut seq = vec![Err(Undefined::DegenerateGradient); pts.len()];
-    bulk_frame(g, &fol, &pts, &mut seq).unwrap();
-    assert_eq!(seq, single);
 }
 
 #[test]
 fn a_wrong_output_length_is_an_error_not_a_panic() {
-    let (fol, law) = scene();
+    let (fol, _, law) = scene();
     let pts = points();
     let mut out = vec![Err(Undefined::DegenerateGradient); pts.len() - 1];
     let e =

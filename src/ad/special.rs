@@ -92,6 +92,10 @@ pub fn powf<D: DualF64>(x: D, n: f64) -> D {
 /// real part lies on the positive axis; the remaining angle is then
 /// `atan(y'/x')` with `x'` bounded away from zero.
 pub fn atan2<D: DualF64>(y: D, x: D) -> D {
+    if D::NDERIV == 0 {
+        // A plain number: nothing to rotate for.
+        return D::from(y.re().atan2(x.re()));
+    }
     let (y0, x0) = (y.re(), x.re());
     let theta0 = y0.atan2(x0);
     let (s, c) = theta0.sin_cos();

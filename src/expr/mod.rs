@@ -22,8 +22,11 @@
 //! evaluated generically over any `num-dual` number, so forward-mode AD gives
 //! its derivatives of every order. Errors point at the offending position.
 
+mod block;
+
 use crate::ad::special;
 use crate::ad::DualF64;
+use num_dual::{Dual2SVec64, DualSVec64};
 use std::collections::BTreeMap;
 use std::fmt;
 
@@ -424,6 +427,84 @@ impl Expr {
         self.tree.is_const()
     }
 
+    /// The same level sets with the strictly monotone outer layers removed:
+    /// for omega = c f(u) + d, with f one of erfc, erf, tanh, exp, atan,
+    /// sinh (strictly monotone on the whole real line) and c != 0, the level
+    /// sets of omega are those of u, and grad omega = c f'(u) grad u points
+    /// along s grad u with s = sign(c f'). Returns s u (as `-u` when s < 0:
+    /// the orientation is kept), with the source text of the formula as
+    /// given; `None` when no such function encloses the rest (affine maps
+    /// alone are left as they are, and so are functions that are monotone
+    /// only on part of the line: powers, ln, sqrt).
+    ///
+    /// A level function's frame from the core is the frame of the formula
+    /// wherever the formula's own gradient is representable, with fewer
+    /// operations and no loss where f saturates (erfc's tails, where omega
+    /// is 0 or 1 to every digit and its derivatives underflow).
+    pub fn level_core(&self) -> Option<Expr> {
+        let mut node = &self.tree;
+        let mut sign = 1.0;
+        let mut core = None;
+        loop {
+            let nonzero = |c: f64| c != 0.0 && c.is_finite();
+            match node {
+                Node::Neg(a) => {
+                    sign = -sign;
+                    node = a;
+                }
+                Node::Bin(BinOp::Add, a, b) | Node::Bin(BinOp::Sub, a, b)
+                    if b.is_const().is_some_and(f64::is_finite) =>
+                {
+                    node = a;
+                }
+                Node::Bin(BinOp::Add, b, a) if b.is_const().is_some_and(f64::is_finite) => {
+                    node = a;
+                }
+                Node::Bin(BinOp::Sub, b, a) if b.is_const().is_some_and(f64::is_finite) => {
+                    sign = -sign;
+                    node = a;
+                }
+                Node::Bin(BinOp::Mul, a, b) | Node::Bin(BinOp::Div, a, b)
+                    if b.is_const().is_some_and(nonzero) =>
+                {
+                    sign *= b.is_const().unwrap_or(1.0).signum();
+                    node = a;
+                }
+                Node::Bin(BinOp::Mul, b, a) if b.is_const().is_some_and(nonzero) => {
+                    sign *= b.is_const().unwrap_or(1.0).signum();
+                    node = a;
+                }
+                Node::Call(f, a) => {
+                    let slope = match f {
+                        Func::Erfc => -1.0,
+                        Func::Erf | Func::Tanh | Func::Exp | Func::Atan | Func::Sinh => 1.0,
+                        _ => break,
+                    };
+                    sign *= slope;
+                    node = a;
+                    core = Some((node, sign));
+                }
+                _ => break,
+            }
+        }
+        let (inner, sign) = core?;
+        let tree = if sign < 0.0 {
+            Node::Neg(Box::new(inner.clone())).fold()
+        } else {
+            inner.clone()
+        };
+        let mut tape = Vec::new();
+        compile(&tree, &mut tape);
+        let max_stack = stack_depth(&tape);
+        Some(Expr {
+            source: self.source.clone(),
+            vars: self.vars.clone(),
+            tree,
+            tape,
+            max_stack,
+        })
+    }
+
     /// Evaluate at `vars` (one value per variable, in the bound order).
     ///
     /// Domain errors (sqrt of a negative number, ...) give NaN, as in IEEE
@@ -445,6 +526,58 @@ impl Expr {
             5..=8 => run(&self.tape, vars, &mut [D::from(0.0); 8]),
             9..=24 => run(&self.tape, vars, &mut [D::from(0.0); 24]),
             n => run(&self.tape, vars, &mut vec![D::from(0.0); n]),
+        }
+    }
+}
+
+impl Expr {
+    /// Value, gradient and Hessian in the formula's two variables at each
+    /// point (`out[i]` at `points[i]`, as `eval` of the seeded second-order
+    /// dual), by the batched tape (`expr::block`): the same numbers to
+    /// rounding, at a fraction of the per-point dispatch, and the same bits
+    /// however the points are split into calls. A formula of another number
+    /// of variables, a constant or a bare variable is evaluated per point.
+    pub(crate) fn eval_hessians(&self, points: &[[f64; 2]], out: &mut [Dual2SVec64<2>]) {
+        self.eval_batched::<6, _>(points, out, |p| {
+            [
+                Dual2SVec64::from_re(p[0]).derivative(0),
+                Dual2SVec64::from_re(p[1]).derivative(1),
+            ]
+        })
+    }
+
+    /// Value and gradient in the formula's two variables at each point, by
+    /// the batched tape (first derivatives only).
+    pub(crate) fn eval_gradients(&self, points: &[[f64; 2]], out: &mut [DualSVec64<2>]) {
+        self.eval_batched::<3, _>(points, out, |p| {
+            [
+                DualSVec64::from_re(p[0]).derivative(0),
+                DualSVec64::from_re(p[1]).derivative(1),
+            ]
+        })
+    }
+
+    fn eval_batched<const N: usize, D: block::PointDual<N>>(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [D],
+        seed: impl Fn([f64; 2]) -> [D; 2],
+    ) {
+        let trivial = matches!(self.tape.as_slice(), [Op::Const(_)] | [Op::Var(_)]);
+        // (A call with one point still runs the block, so that the bits do
+        // not depend on how a caller splits its points.)
+        if self.vars.len() != 2 || trivial {
+            for (o, p) in out.iter_mut().zip(points) {
+                *o = self.eval(&seed(*p));
+            }
+            return;
+        }
+        let mut scratch = block::Block::<N>::new(self.max_stack);
+        for (p, o) in points
+            .chunks(block::LANES)
+            .zip(out.chunks_mut(block::LANES))
+        {
+            block::eval_points(self, &mut scratch, p, o);
         }
     }
 }
@@ -976,6 +1109,59 @@ mod tests {
         let expected = 1.0 / (1.0 + x * x) + 3.0 * x * x + 1.0 / x
             - std::f64::consts::FRAC_2_SQRT_PI * (-x * x).exp();
         assert!((d.eps - expected).abs() < 1e-14);
+    }
+
+    #[test]
+    fn level_core_strips_monotone_outer_functions_and_keeps_the_orientation() {
+        let vars = ["r", "z"];
+        let p = Params::new();
+        let core = |src: &str| Expr::parse(src, &vars, &p).unwrap().level_core();
+        let pts = [[0.3, 0.1], [0.9, 0.4], [1.2, 0.05], [0.7, 0.6]];
+        // (formula, its core written out): the core keeps the sign of c f'.
+        for (src, expect) in [
+            ("0.5*erfc((r - 1 + z^2.5)/0.1)", "-((r - 1 + z^2.5)/0.1)"),
+            ("2 - exp(-(r - z))", "r - z"),
+            ("-0.5*tanh(3*(r - z)) + 1", "-(3*(r - z))"),
+            ("erf(r*z)/(-4) - 7", "-(r*z)"),
+            ("atan(sinh(r + z^2))", "r + z^2"),
+            ("3 + 1*erfc(-(r - z))", "-(-(r - z))"),
+        ] {
+            let c = core(src).unwrap_or_else(|| panic!("{src} not stripped"));
+            let e = Expr::parse(expect, &vars, &p).unwrap();
+            assert_eq!(c.source(), src);
+            for q in pts {
+                let (a, b) = (c.eval(&[q[0], q[1]]), e.eval(&[q[0], q[1]]));
+                assert_eq!(a, b, "{src} at {q:?}");
+                // The gradients point the same way as the formula's own.
+                let full = Expr::parse(src, &vars, &p).unwrap();
+                let grad = |f: &Expr| {
+                    let (h, z) = crate::ad::jet::seed2(q[0], q[1]);
+                    crate::ad::jet::grad2(f.eval(&[h, z]))
+                };
+                let (g, k) = (grad(&full), grad(&c));
+                let dot = g[0] * k[0] + g[1] * k[1];
+                let cross = g[0] * k[1] - g[1] * k[0];
+                assert!(
+                    dot > 0.0 && cross.abs() <= 1e-12 * dot,
+                    "{src} at {q:?}: {g:?} {k:?}"
+                );
+            }
+        }
+        // Not monotone on the whole line, not the outermost operation, an
+        // affine map alone, or a zero factor: left as given.
+        for src in [
+            "sin(r - z)",
+            "(r - z)^2",
+            "ln(r)",
+            "sqrt(r + z)",
+            "erfc(r)*z",
+            "erfc(r) + z",
+            "2*(r - z) + 1",
+            "0*erfc(r)",
+            "r",
+        ] {
+            assert!(core(src).is_none(), "{src}");
+        }
     }
 
     #[test]

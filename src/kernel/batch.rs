@@ -22,7 +22,7 @@
 
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::frame::ShearFreeFrame;
-use crate::kernel::residual::{residual_with, ResidualValues};
+use crate::kernel::residual::{residual_from_theta, ResidualValues};
 use crate::model::constitutive::BodyForce;
 use crate::model::foliation::Foliation;
 use crate::model::geometry::Geometry;
@@ -45,6 +45,33 @@ pub(crate) fn same_length(points: usize, out: usize) -> Result<()> {
     }
 }
 
+/// Points per batch evaluation of the foliation inside the `bulk_*` calls
+/// (a multiple of the formula tape's block): its scratch stays in the L2
+/// cache, and its buffers are allocated once per call, not per point.
+const CHUNK: usize = 1024;
+
+/// theta's jet at the points of one chunk (the foliation's batch form),
+/// then `finish(point, theta)` per point, with the point checked first, so
+/// that each result is that of the per-point call.
+fn by_chunks<F: Foliation, T>(
+    geometry: Geometry,
+    foliation: &F,
+    points: &[[f64; 2]],
+    out: &mut [std::result::Result<T, Undefined>],
+    finish: impl Fn([f64; 2], crate::ad::jet::Jet2) -> std::result::Result<T, Undefined>,
+) {
+    let mut thetas = vec![Err(Undefined::DegenerateGradient); points.len().min(CHUNK)];
+    for (p, o) in points.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+        let t = &mut thetas[..p.len()];
+        foliation.theta_jets_into(p, t);
+        for ((o, p), t) in o.iter_mut().zip(p).zip(t.iter()) {
+            *o = ShearFreeFrame::check_point(geometry, p[0], p[1])
+                .and(*t)
+                .and_then(|t| finish(*p, t));
+        }
+    }
+}
+
 /// The SFS frame at each point, on the calling thread. `out[i]` is
 /// `ShearFreeFrame::at(geometry, foliation, points[i])`.
 pub fn bulk_frame<F: Foliation>(
@@ -54,9 +81,9 @@ pub fn bulk_frame<F: Foliation>(
     out: &mut [std::result::Result<ShearFreeFrame, Undefined>],
 ) -> Result<()> {
     same_length(points.len(), out.len())?;
-    for (o, p) in out.iter_mut().zip(points) {
-        *o = ShearFreeFrame::at(geometry, foliation, p[0], p[1]);
-    }
+    by_chunks(geometry, foliation, points, out, |p, t| {
+        ShearFreeFrame::from_theta(geometry, p, t)
+    });
     Ok(())
 }
 
@@ -73,7 +100,9 @@ pub fn frame_into<F: Foliation + Sync>(
         .try_for_each(|(o, p)| bulk_frame(geometry, foliation, p, o))
 }
 
-/// R = div(sigma) - F at each point ([`residual_with`]), on the calling thread.
+/// R = div(sigma) - F at each point
+/// ([`residual_with`](crate::kernel::residual::residual_with)), on the
+/// calling thread.
 pub fn bulk_residual<F: Foliation, S: StressModel>(
     geometry: Geometry,
     foliation: &F,
@@ -83,9 +112,9 @@ pub fn bulk_residual<F: Foliation, S: StressModel>(
     out: &mut [std::result::Result<ResidualValues, Undefined>],
 ) -> Result<()> {
     same_length(points.len(), out.len())?;
-    for (o, p) in out.iter_mut().zip(points) {
-        *o = residual_with(geometry, foliation, stress, body, p[0], p[1]);
-    }
+    by_chunks(geometry, foliation, points, out, |p, t| {
+        residual_from_theta(geometry, stress, body, p, t)
+    });
     Ok(())
 }
 

@@ -3,6 +3,7 @@
 //! derivatives of mu(theta(x)) and nu(theta(x)) come from AD.
 
 use crate::error::Undefined;
+use crate::kernel::batch::residual_into;
 use crate::kernel::divergence::eq18;
 use crate::kernel::frame::{grad2, seed2, ShearFreeFrame};
 use crate::kernel::outcome::{AtPoint, Outcome};
@@ -10,7 +11,6 @@ use crate::model::constitutive::{BodyForce, Constitutive};
 use crate::model::foliation::Foliation;
 use crate::model::geometry::Geometry;
 use crate::model::stress::StressModel;
-use rayon::prelude::*;
 
 /// Values at a point where the frame is defined.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -116,8 +116,21 @@ pub fn residual_with<F: Foliation, S: StressModel>(
     z: f64,
 ) -> Result<ResidualValues, Undefined> {
     ShearFreeFrame::check_point(geometry, h, z)?;
-    let (hd, zd) = seed2(h, z);
     let theta = foliation.theta_jet(h, z)?;
+    residual_from_theta(geometry, stress, body, [h, z], theta)
+}
+
+/// The rest of [`residual_with`] once theta's jet at the (checked) point is
+/// known: what the batch calls run after the foliation's batch evaluation.
+#[inline]
+pub(crate) fn residual_from_theta<S: StressModel>(
+    geometry: Geometry,
+    stress: &S,
+    body: BodyForce,
+    [h, z]: [f64; 2],
+    theta: crate::ad::jet::Jet2,
+) -> Result<ResidualValues, Undefined> {
+    let (hd, zd) = seed2(h, z);
     let gt = grad2(theta);
     if !(theta.re.is_finite() && gt[0].is_finite() && gt[1].is_finite()) {
         return Err(Undefined::NonFinite {
@@ -207,15 +220,18 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
 ) -> ResidualSummary {
     let total = grid.a.n * grid.b.n;
     let mut acc = SummaryAccumulator::default();
-    let mut line: Vec<Result<ResidualValues, Undefined>> = Vec::with_capacity(grid.b.n);
+    let mut line = vec![Err(Undefined::DegenerateGradient); grid.b.n];
+    let mut coords = vec![[0.0; 2]; grid.b.n];
     for i in 0..grid.a.n {
         let h = grid.a.value(i);
-        (0..grid.b.n)
-            .into_par_iter()
-            .map(|j| residual_with(geometry, foliation, stress, body, h, grid.b.value(j)))
-            .collect_into_vec(&mut line);
-        for (j, r) in line.iter().enumerate() {
-            acc.add([h, grid.b.value(j)], r.as_ref().ok());
+        for (j, c) in coords.iter_mut().enumerate() {
+            *c = [h, grid.b.value(j)];
+        }
+        // The batch call: the foliation evaluated block by block.
+        let lengths_match = residual_into(geometry, foliation, stress, body, &coords, &mut line);
+        debug_assert!(lengths_match.is_ok());
+        for (c, r) in coords.iter().zip(&line) {
+            acc.add(*c, r.as_ref().ok());
         }
         progress((i + 1) * grid.b.n, total);
     }
@@ -259,12 +275,17 @@ pub fn run_residual<F: Foliation + Sync>(
     law: &Constitutive,
     points: &[[f64; 2]],
 ) -> ResidualReport {
-    // In parallel, collected in order; the summary below is sequential.
+    // In parallel blocks through the batch call, in order; the summary
+    // below is sequential.
+    let mut values = vec![Err(Undefined::DegenerateGradient); points.len()];
+    let lengths_match = residual_into(geometry, foliation, law, law.body, points, &mut values);
+    debug_assert!(lengths_match.is_ok());
     let points: Vec<ResidualPoint> = points
-        .par_iter()
-        .map(|p| ResidualPoint {
+        .iter()
+        .zip(values)
+        .map(|(p, v)| ResidualPoint {
             coords: *p,
-            outcome: Outcome::from_result(residual_at(geometry, foliation, law, p[0], p[1])),
+            outcome: Outcome::from_result(v),
         })
         .collect();
     let mut acc = SummaryAccumulator::default();

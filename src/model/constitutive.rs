@@ -230,8 +230,12 @@ impl StressModel for Constitutive {
     #[inline]
     fn components<D: DualF64>(&self, h: D, z: D, theta: D) -> [D; 3] {
         let p = self.pressure(h, z);
-        let mu = self.mu.eval(&[theta, h, z]);
-        let nu = self.nu.eval(&[theta, h, z]);
-        [nu * p, p, mu * p]
+        // A constant mu or nu (the common case) scales P without a dual
+        // product; the same numbers as multiplying by the constant's dual.
+        let times_p = |law: &Expr| match law.as_constant() {
+            Some(c) => p * c,
+            None => law.eval(&[theta, h, z]) * p,
+        };
+        [times_p(&self.nu), p, times_p(&self.mu)]
     }
 }

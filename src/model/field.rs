@@ -8,14 +8,41 @@
 //! directly or through the [`scalar_field!`](crate::scalar_field) macro,
 //! which turns closure syntax into a field generic over the dual type.
 
+use crate::ad::jet::{seed2, Jet2};
 use crate::ad::DualF64;
 use crate::expr::Expr;
+use num_dual::Dual2SVec64;
 
 /// A scalar function of two variables, evaluated generically so that AD can
 /// differentiate it to any order.
 pub trait ScalarField {
     /// The value at (a, b).
     fn value<D: DualF64>(&self, a: D, b: D) -> D;
+
+    /// The value with its gradient and Hessian in (a, b) at each point, the
+    /// batch form of [`ScalarField::value`] with a second-order dual:
+    /// `out[i]` belongs to `points[i]` (the shorter of the two slices sets
+    /// the count). The default evaluates point by point, which is what
+    /// compiled Rust code wants; formulas ([`Expr`]) run their tape once per
+    /// block of points instead.
+    fn hessians_into(&self, points: &[[f64; 2]], out: &mut [Dual2SVec64<2>]) {
+        for (o, p) in out.iter_mut().zip(points) {
+            *o = self.value(
+                Dual2SVec64::from_re(p[0]).derivative(0),
+                Dual2SVec64::from_re(p[1]).derivative(1),
+            );
+        }
+    }
+
+    /// The value with its gradient in (a, b) at each point (first
+    /// derivatives only), the batch form of [`ScalarField::value`] with a
+    /// first-order dual; the default evaluates point by point.
+    fn gradients_into(&self, points: &[[f64; 2]], out: &mut [Jet2]) {
+        for (o, p) in out.iter_mut().zip(points) {
+            let (a, b) = seed2(p[0], p[1]);
+            *o = self.value(a, b);
+        }
+    }
 }
 
 impl ScalarField for Expr {
@@ -23,12 +50,28 @@ impl ScalarField for Expr {
     fn value<D: DualF64>(&self, a: D, b: D) -> D {
         self.eval(&[a, b])
     }
+
+    fn hessians_into(&self, points: &[[f64; 2]], out: &mut [Dual2SVec64<2>]) {
+        self.eval_hessians(points, out)
+    }
+
+    fn gradients_into(&self, points: &[[f64; 2]], out: &mut [Jet2]) {
+        self.eval_gradients(points, out)
+    }
 }
 
 impl<F: ScalarField> ScalarField for &F {
     #[inline]
     fn value<D: DualF64>(&self, a: D, b: D) -> D {
         (**self).value(a, b)
+    }
+
+    fn hessians_into(&self, points: &[[f64; 2]], out: &mut [Dual2SVec64<2>]) {
+        (**self).hessians_into(points, out)
+    }
+
+    fn gradients_into(&self, points: &[[f64; 2]], out: &mut [Jet2]) {
+        (**self).gradients_into(points, out)
     }
 }
 

@@ -37,6 +37,18 @@ pub trait Foliation {
         let (hd, zd) = seed2(h, z);
         self.theta(hd, zd)
     }
+
+    /// [`Foliation::theta_jet`] at each point, `out[i]` for `points[i]`
+    /// (the shorter slice sets the count): the batch form that the `bulk_*`
+    /// calls use. The default calls `theta_jet` point by point; level sets
+    /// and angle fields override it with the batch evaluation of their
+    /// field ([`ScalarField::hessians_into`], [`ScalarField::gradients_into`]),
+    /// which for a formula runs the tape once per block of points.
+    fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
+        for (o, p) in out.iter_mut().zip(points) {
+            *o = self.theta_jet(p[0], p[1]);
+        }
+    }
 }
 
 /// grad omega = (g_h, g_z): checked and rescaled by a power of two (exact),
@@ -130,12 +142,26 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         // d theta = (x dy - y dx)/(x^2 + y^2).
         let hh = Dual2SVec64::<2>::from_re(h).derivative(0);
         let zz = Dual2SVec64::<2>::from_re(z).derivative(1);
-        let (theta, [t_h, t_z]) = angle_of_omega_jet(&self.0.value(hh, zz))?;
-        Ok(Jet2::new(
-            theta,
-            Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
-        ))
+        angle_jet(&self.0.value(hh, zz))
     }
+
+    fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
+        let mut w = vec![Dual2SVec64::<2>::from_re(0.0); points.len().min(out.len())];
+        self.0.hessians_into(points, &mut w);
+        for (o, w) in out.iter_mut().zip(&w) {
+            *o = angle_jet(w);
+        }
+    }
+}
+
+/// theta as a first-order jet from omega's second-order one.
+#[inline]
+fn angle_jet(w: &Dual2SVec64<2>) -> Result<Jet2, Undefined> {
+    let (theta, [t_h, t_z]) = angle_of_omega_jet(w)?;
+    Ok(Jet2::new(
+        theta,
+        Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
+    ))
 }
 
 /// theta and its gradient from omega as a second-order dual in (h, z) over
@@ -184,6 +210,14 @@ impl<F: ScalarField> Foliation for AngleField<F> {
     #[inline]
     fn theta<D: DualF64>(&self, h: D, z: D) -> Result<D, Undefined> {
         Ok(self.0.value(h, z))
+    }
+
+    fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
+        let mut t = vec![Jet2::from_re(0.0); points.len().min(out.len())];
+        self.0.gradients_into(points, &mut t);
+        for (o, t) in out.iter_mut().zip(t) {
+            *o = Ok(t);
+        }
     }
 }
 
@@ -432,6 +466,15 @@ impl<F: Foliation> Foliation for Oriented<F> {
         let t = self.inner.theta_jet(h, z)?;
         Ok(if self.flip { turn(t) } else { t })
     }
+
+    fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
+        self.inner.theta_jets_into(points, out);
+        if self.flip {
+            for t in out.iter_mut().flatten() {
+                *t = turn(*t);
+            }
+        }
+    }
 }
 
 impl FoliationSpec {
@@ -472,6 +515,15 @@ impl Foliation for FoliationSpec {
             FoliationSpec::Angle(a) => a.theta_jet(h, z),
             FoliationSpec::Family(f) => f.theta_jet(h, z),
             FoliationSpec::Data(d) => d.theta_jet(h, z),
+        }
+    }
+
+    fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
+        match self {
+            FoliationSpec::Level(l) => l.theta_jets_into(points, out),
+            FoliationSpec::Angle(a) => a.theta_jets_into(points, out),
+            FoliationSpec::Family(f) => f.theta_jets_into(points, out),
+            FoliationSpec::Data(d) => d.theta_jets_into(points, out),
         }
     }
 }
