@@ -20,8 +20,10 @@ pub mod peers;
 pub mod suite;
 
 use crate::ad::DualF64;
+use crate::error::Undefined;
 use crate::error::{Error, Result};
-use crate::kernel::residual::residual_with;
+use crate::kernel::batch::bulk_residual;
+use crate::kernel::residual::{residual_with, ResidualValues};
 use crate::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use crate::model::field::ScalarField;
 use crate::model::foliation::{AngleField, Foliation, FoliationSpec, LevelSet};
@@ -152,8 +154,8 @@ fn pool(threads: usize) -> Result<rayon::ThreadPool> {
 
 const CHUNK: usize = 4096;
 
-fn row<F: Foliation, S: StressModel>(fol: &F, st: &S, body: BodyForce, p: [f64; 2]) -> [f64; 6] {
-    match residual_with(Geometry::Axisymmetric, fol, st, body, p[0], p[1]) {
+fn row(r: &std::result::Result<ResidualValues, Undefined>) -> [f64; 6] {
+    match r {
         Ok(v) => [
             v.theta,
             v.kappa1,
@@ -164,6 +166,27 @@ fn row<F: Foliation, S: StressModel>(fol: &F, st: &S, body: BodyForce, p: [f64; 
         ],
         Err(_) => [f64::NAN; 6],
     }
+}
+
+/// The library's AD paths through the batch call (`bulk_residual` on each
+/// block of CHUNK points, blocks in parallel), as a solver would call them.
+fn library_rows<F: Foliation + Sync, S: StressModel + Sync>(
+    fol: &F,
+    st: &S,
+    body: BodyForce,
+    pts: &[[f64; 2]],
+    out: &mut [[f64; 6]],
+) -> Result<()> {
+    out.par_chunks_mut(CHUNK)
+        .zip(pts.par_chunks(CHUNK))
+        .try_for_each(|(o, p)| {
+            let mut r = vec![Err(Undefined::DegenerateGradient); p.len()];
+            bulk_residual(Geometry::Axisymmetric, fol, st, body, p, &mut r)?;
+            for (oi, ri) in o.iter_mut().zip(&r) {
+                *oi = row(ri);
+            }
+            Ok(())
+        })
 }
 
 /// Evaluate W1 with a method on `pts` into `out`.
@@ -185,8 +208,7 @@ pub fn w1_eval(method: Method, pts: &[[f64; 2]], out: &mut [[f64; 6]]) -> Result
     match method {
         Method::Ad => {
             let fol = LevelSet(scene.omega());
-            let st = scene.stress();
-            go(&|p| row(&fol, &st, body, p), out);
+            library_rows(&fol, &scene.stress(), body, pts, out)?;
         }
         Method::AdExpr => {
             let params = Default::default();
@@ -209,12 +231,11 @@ pub fn w1_eval(method: Method, pts: &[[f64; 2]], out: &mut [[f64; 6]]) -> Result
                 body,
                 &params,
             )?;
-            go(&|p| row(&fol, &law, body, p), out);
+            library_rows(&fol, &law, body, pts, out)?;
         }
         Method::ThetaInput => {
             let fol = AngleField(DemoTheta(scene));
-            let st = scene.stress();
-            go(&|p| row(&fol, &st, body, p), out);
+            library_rows(&fol, &scene.stress(), body, pts, out)?;
         }
         Method::ClosedForm => go(
             &|p| closed_form::w1_point::<f64>(&scene, NU, p[0], p[1]),

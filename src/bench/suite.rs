@@ -156,6 +156,7 @@ pub fn run_bench(
         ("ad", Method::Ad, all),
         ("ad_1_thread", Method::Ad, 1),
         ("ad_expr", Method::AdExpr, all),
+        ("ad_expr_1_thread", Method::AdExpr, 1),
         ("theta_input", Method::ThetaInput, all),
         ("closed_form", Method::ClosedForm, all),
         ("closed_form_1_thread", Method::ClosedForm, 1),
@@ -350,6 +351,77 @@ pub fn run_bench(
                 w1.insert("sympy".into(), json!({"skipped": why}));
             }
         }
+        // Compiled peers, one thread each: SymPy's derivation emitted as C
+        // (`param`: the scene's constants as run-time inputs; `direct`:
+        // folded), and the hand-written limit kernel with its memory floor.
+        // They generate the same points (SplitMix64, the bench's seed).
+        log("peer: SymPy emitted as C (gcc -O3 -march=native)");
+        let c_peers = [
+            ("sympy_c_param", "param", peers::build_sympy_c(dir)),
+            ("limit", "kernel", peers::build_limit(dir)),
+        ];
+        for (name, variant, exe) in &c_peers {
+            let variants: Vec<(&str, &str)> = if *name == "sympy_c_param" {
+                vec![(name, variant), ("sympy_c_direct", "direct")]
+            } else {
+                vec![(name, variant), ("limit_memory_floor", "mem")]
+            };
+            for (key, v) in variants {
+                let result = exe.as_ref().map_err(|e| e.clone()).and_then(|exe| {
+                    let f = out_file(key);
+                    let line = peers::run_c(
+                        exe,
+                        &[
+                            v.to_string(),
+                            cfg.n_w1.to_string(),
+                            cfg.reps.max(1).to_string(),
+                            f.display().to_string(),
+                            k.to_string(),
+                        ],
+                    )?;
+                    if line.n != cfg.n_w1 || line.variant != v || line.seconds <= 0.0 {
+                        return Err(format!("unexpected result {line:?}"));
+                    }
+                    Ok((line, f))
+                });
+                match result {
+                    Ok((line, f)) => {
+                        let pps = cfg.n_w1 as f64 / line.seconds;
+                        let mut entry = json!({"points_per_s": pps, "ns_per_point": 1e9 / pps, "threads": 1,
+                            "compiler": "gcc -O3 -march=native"});
+                        if v != "mem" {
+                            let rows = read_rows(&f, 6)?;
+                            let a = accuracy(
+                                &pts[..k],
+                                &rows[..k.min(rows.len())],
+                                &refs,
+                                &[0, 1, 2, 3, 4, 5],
+                            );
+                            if rows.len() < k {
+                                entry["skipped_accuracy"] =
+                                    json!(format!("{} of {k} sample rows", rows.len()));
+                            } else {
+                                markers.push(Marker {
+                                    label: format!("W1 {key} (1 thread)"),
+                                    ns: 1e9 / pps,
+                                    err: a.max_rel_error_defined,
+                                });
+                                entry["max_rel_error"] = opt(a.max_rel_error);
+                                entry["max_rel_error_zone"] = opt(a.max_rel_error_zone);
+                                entry["failed_points"] = json!(a.failed);
+                            }
+                        } else {
+                            entry["note"] =
+                                json!("reads r, z and writes six doubles per point: no physics");
+                        }
+                        w1.insert(key.into(), entry);
+                    }
+                    Err(why) => {
+                        w1.insert(key.into(), json!({"skipped": why}));
+                    }
+                }
+            }
+        }
     }
     let nj = (cfg.n_w1 / 10).max(1000);
     log(&format!(
@@ -453,6 +525,43 @@ pub fn table(v: &Value) -> String {
                     mb(&m["peak_rss_bytes"])
                 );
             }
+        }
+    }
+    let w1 = &v["workloads"]["W1"];
+    let pps = |name: &str| w1[name]["points_per_s"].as_f64();
+    if let Some(limit) = pps("limit") {
+        let _ = writeln!(
+            out,
+            "\nW1 on one thread against the limit kernel ({:.1} ns/point): time / limit's time",
+            1e9 / limit
+        );
+        for name in [
+            "ad_1_thread",
+            "ad_expr_1_thread",
+            "closed_form_1_thread",
+            "sympy_c_param",
+            "sympy_c_direct",
+            "limit_memory_floor",
+        ] {
+            if let Some(p) = pps(name) {
+                let _ = writeln!(out, "    {name:<24} {:>8.2}x", limit / p);
+            }
+        }
+    }
+    for (what, a, b) in [
+        (
+            "formula path / SymPy-C param (1 thread)",
+            "ad_expr_1_thread",
+            "sympy_c_param",
+        ),
+        (
+            "compiled AD / closed form (1 thread)",
+            "ad_1_thread",
+            "closed_form_1_thread",
+        ),
+    ] {
+        if let (Some(x), Some(y)) = (pps(a), pps(b)) {
+            let _ = writeln!(out, "speed ratio, {what}: {:.2}", x / y);
         }
     }
     if let Some(fd) = v["workloads"]["W1"]["fd"].as_array() {
