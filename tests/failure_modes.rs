@@ -84,11 +84,13 @@ fn finite_differences_fail_in_the_erfc_tails_where_ad_does_not() {
 }
 
 #[test]
-fn gradient_underflow_in_the_erfc_tails_is_detected_and_the_argument_fixes_it() {
+fn gradient_underflow_in_the_erfc_tails_is_detected_and_stripping_the_erfc_avoids_it() {
+    use shearfree::{Expr, LevelSet, Params};
     let g = Axisymmetric;
-    // omega = 0.5 erfc((r - 1)/0.02): at r = 1.53, u = 26.5, |grad omega| ~ 1e-305 (subnormal range);
-    // at r = 1.6, u = 30, it underflows to 0.
-    let erfc = foliation("omega", "0.5*erfc((r - 1)/0.02)", g);
+    // omega = 0.5 erfc((r - 1)/0.02), evaluated as written: at r = 1.53, u = 26.5,
+    // |grad omega| ~ 1e-305 (subnormal range); at r = 1.6, u = 30, it underflows to 0.
+    let as_written = |src: &str| LevelSet(Expr::parse(src, &["r", "z"], &Params::new()).unwrap());
+    let erfc = as_written("0.5*erfc((r - 1)/0.02)");
     let under = ShearFreeFrame::at(g, &erfc, 1.53, 0.3).unwrap_err();
     assert!(
         matches!(under, Undefined::GradientUnderflow { .. }),
@@ -102,16 +104,30 @@ fn gradient_underflow_in_the_erfc_tails_is_detected_and_the_argument_fixes_it() 
         "{zero:?}"
     );
     assert!(zero.to_string().contains("underflowed"));
-    // The argument of erfc has the same level sets (and orientation, as -u): defined everywhere.
-    let arg = foliation("omega", "-(r - 1)/0.02", g);
+    // A formula from the command line or a scene file is differentiated through
+    // the argument of its monotone outer function: erfc is decreasing, so the
+    // sheets are those of -u, defined everywhere, and the frame is the argument's
+    // to the bit.
+    let stripped = foliation("omega", "0.5*erfc((r - 1)/0.02)", g);
+    let arg = foliation("omega", "-((r - 1)/0.02)", g);
     for r in [1.05, 1.53, 1.6, 3.0] {
-        let f = ShearFreeFrame::at(g, &arg, r, 0.3).unwrap();
+        let f = ShearFreeFrame::at(g, &stripped, r, 0.3).unwrap();
+        let a = ShearFreeFrame::at(g, &arg, r, 0.3).unwrap();
         assert_eq!(f.theta, 0.0);
+        assert_eq!(f, a);
     }
-    // Where both are defined they give the same frame.
+    // Where the formula as written is defined, the same frame.
     let a = ShearFreeFrame::at(g, &erfc, 1.05, 0.3).unwrap();
-    let b = ShearFreeFrame::at(g, &arg, 1.05, 0.3).unwrap();
+    let b = ShearFreeFrame::at(g, &stripped, 1.05, 0.3).unwrap();
     assert!((a.theta - b.theta).abs() < 1e-15 && (a.kappa1 - b.kappa1).abs() < 1e-12);
+    // An erfc that is not the outermost operation is not stripped, and its
+    // underflow is still reported.
+    let product = foliation("omega", "0.5*erfc((r - 1)/0.02)*(1 + z^2)", g);
+    let zero = ShearFreeFrame::at(g, &product, 1.6, 0.3).unwrap_err();
+    assert!(
+        matches!(zero, Undefined::FlatOrUnderflow { .. }),
+        "{zero:?}"
+    );
 }
 
 #[test]

@@ -134,6 +134,17 @@ fn powers_at_zero_keep_the_derivatives_that_exist() {
 
 #[test]
 fn saturated_erfc_says_underflow_not_just_zero_gradient() {
+    // The erfc inside a power is evaluated as written: saturated, said so.
+    let o = run(&[
+        "check",
+        "--omega",
+        "(0.5*erfc((r-1+z^2.5)/0.01))^3",
+        "--at",
+        "0.5,0.3",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("underflowed"));
+    // As the outermost function it is stripped (same sheets): defined there.
     let o = run(&[
         "check",
         "--omega",
@@ -141,8 +152,13 @@ fn saturated_erfc_says_underflow_not_just_zero_gradient() {
         "--at",
         "0.5,0.3",
     ]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&o.stdout).contains("underflowed"));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("underflowed"));
 }
 
 #[test]

@@ -330,6 +330,18 @@ pub struct Expr {
     tree: Node,
     tape: Vec<Op>,
     max_stack: usize,
+    /// The outer layers stripped by [`Expr::level_core`] when they can
+    /// overflow (an exp or sinh among them; empty otherwise), innermost
+    /// first, starting with the core's sign: the formula as given is
+    /// evaluated from the core's value to tell whether it is finite there.
+    unbounded_outer: Vec<Layer>,
+}
+
+/// One stripped outer layer: a function, or the affine map x -> a x + b.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Layer {
+    Func(Func),
+    Affine(f64, f64),
 }
 
 /// The names a formula mentions (variables, parameters, functions, `pi`), in
@@ -390,6 +402,7 @@ impl Expr {
             tree,
             tape,
             max_stack,
+            unbounded_outer: Vec::new(),
         })
     }
 
@@ -401,6 +414,7 @@ impl Expr {
             tree: Node::Num(value),
             tape: vec![Op::Const(value)],
             max_stack: 1,
+            unbounded_outer: Vec::new(),
         }
     }
 
@@ -444,65 +458,90 @@ impl Expr {
     pub fn level_core(&self) -> Option<Expr> {
         let mut node = &self.tree;
         let mut sign = 1.0;
+        // The layers from the outside in, and how many of them (with the
+        // sign) enclose the core: those down to the innermost function.
+        let mut layers = Vec::new();
         let mut core = None;
         loop {
             let nonzero = |c: f64| c != 0.0 && c.is_finite();
-            match node {
-                Node::Neg(a) => {
-                    sign = -sign;
-                    node = a;
-                }
-                Node::Bin(BinOp::Add, a, b) | Node::Bin(BinOp::Sub, a, b)
-                    if b.is_const().is_some_and(f64::is_finite) =>
-                {
-                    node = a;
-                }
-                Node::Bin(BinOp::Add, b, a) if b.is_const().is_some_and(f64::is_finite) => {
-                    node = a;
-                }
-                Node::Bin(BinOp::Sub, b, a) if b.is_const().is_some_and(f64::is_finite) => {
-                    sign = -sign;
-                    node = a;
-                }
-                Node::Bin(BinOp::Mul, a, b) | Node::Bin(BinOp::Div, a, b)
+            let finite = |b: &Node| b.is_const().is_some_and(f64::is_finite);
+            let number = |b: &Node| b.is_const().unwrap_or(0.0);
+            let (layer, next) = match node {
+                Node::Neg(a) => (Layer::Affine(-1.0, 0.0), a),
+                Node::Bin(BinOp::Add, a, b) if finite(b) => (Layer::Affine(1.0, number(b)), a),
+                Node::Bin(BinOp::Sub, a, b) if finite(b) => (Layer::Affine(1.0, -number(b)), a),
+                Node::Bin(BinOp::Add, b, a) if finite(b) => (Layer::Affine(1.0, number(b)), a),
+                Node::Bin(BinOp::Sub, b, a) if finite(b) => (Layer::Affine(-1.0, number(b)), a),
+                Node::Bin(BinOp::Mul, a, b) | Node::Bin(BinOp::Mul, b, a)
                     if b.is_const().is_some_and(nonzero) =>
                 {
-                    sign *= b.is_const().unwrap_or(1.0).signum();
-                    node = a;
+                    (Layer::Affine(number(b), 0.0), a)
                 }
-                Node::Bin(BinOp::Mul, b, a) if b.is_const().is_some_and(nonzero) => {
-                    sign *= b.is_const().unwrap_or(1.0).signum();
-                    node = a;
+                Node::Bin(BinOp::Div, a, b) if b.is_const().is_some_and(nonzero) => {
+                    (Layer::Affine(1.0 / number(b), 0.0), a)
                 }
-                Node::Call(f, a) => {
-                    let slope = match f {
-                        Func::Erfc => -1.0,
-                        Func::Erf | Func::Tanh | Func::Exp | Func::Atan | Func::Sinh => 1.0,
-                        _ => break,
-                    };
-                    sign *= slope;
-                    node = a;
-                    core = Some((node, sign));
-                }
+                Node::Call(
+                    f @ (Func::Erfc | Func::Erf | Func::Tanh | Func::Exp | Func::Atan | Func::Sinh),
+                    a,
+                ) => (Layer::Func(*f), a),
                 _ => break,
+            };
+            sign *= match layer {
+                Layer::Affine(a, _) => a.signum(),
+                Layer::Func(Func::Erfc) => -1.0,
+                Layer::Func(_) => 1.0,
+            };
+            layers.push(layer);
+            node = next;
+            if let Layer::Func(_) = layer {
+                core = Some((node, sign, layers.len()));
             }
         }
-        let (inner, sign) = core?;
+        let (inner, sign, depth) = core?;
         let tree = if sign < 0.0 {
-            Node::Neg(Box::new(inner.clone())).fold()
+            Node::Neg(Box::new(inner.clone()))
         } else {
             inner.clone()
         };
         let mut tape = Vec::new();
         compile(&tree, &mut tape);
         let max_stack = stack_depth(&tape);
+        // Innermost first, from the core's value: u = sign * core.
+        let mut outer = vec![Layer::Affine(sign, 0.0)];
+        outer.extend(layers[..depth].iter().rev());
+        let unbounded = outer
+            .iter()
+            .any(|l| matches!(l, Layer::Func(Func::Exp | Func::Sinh)));
         Some(Expr {
             source: self.source.clone(),
             vars: self.vars.clone(),
             tree,
             tape,
             max_stack,
+            unbounded_outer: if unbounded { outer } else { Vec::new() },
         })
+    }
+
+    /// Whether the formula as given is finite where the evaluated formula
+    /// (its [`Expr::level_core`], if stripped) has the value `value`. The
+    /// stripped layers of erfc, erf, tanh and atan are bounded, so only an
+    /// exp or sinh among them is evaluated (its overflow makes the point
+    /// undefined, as the formula as given would).
+    pub fn value_is_finite(&self, value: f64) -> bool {
+        if !value.is_finite() {
+            return false;
+        }
+        if self.unbounded_outer.is_empty() {
+            return true;
+        }
+        let mut x = value;
+        for l in &self.unbounded_outer {
+            x = match *l {
+                Layer::Func(f) => f.apply(x),
+                Layer::Affine(a, b) => a * x + b,
+            };
+        }
+        x.is_finite()
     }
 
     /// Evaluate at `vars` (one value per variable, in the bound order).
@@ -1147,6 +1186,18 @@ mod tests {
                 );
             }
         }
+        // The formula as given stays the judge of finiteness: exp overflows
+        // where its argument does not; bounded outer functions never do.
+        let big = core("exp(1000*r)").unwrap();
+        assert!(!big.value_is_finite(big.eval(&[1.0, 0.2])));
+        assert!(big.value_is_finite(big.eval(&[0.5, 0.2])));
+        let dec = core("2 - sinh(-(r - z))").unwrap();
+        assert!(!dec.value_is_finite(dec.eval(&[-800.0, 0.0])));
+        assert!(!dec.value_is_finite(dec.eval(&[800.0, 0.0])));
+        assert!(dec.value_is_finite(dec.eval(&[0.5, 0.0])));
+        let zone = core("0.5*erfc((r - 1)/0.02)").unwrap();
+        assert!(zone.value_is_finite(zone.eval(&[1e6, 0.0])));
+        assert!(!zone.value_is_finite(f64::NAN));
         // Not monotone on the whole line, not the outermost operation, an
         // affine map alone, or a zero factor: left as given.
         for src in [

@@ -34,6 +34,15 @@ pub trait ScalarField {
         }
     }
 
+    /// Whether the field as the user gave it is finite where
+    /// [`ScalarField::value`] returned `value`: the value itself for most
+    /// fields; a formula differentiated through the argument of its monotone
+    /// outer function ([`Expr::level_core`]) answers for the formula as
+    /// given (exp(1000 r) overflows although 1000 r does not).
+    fn value_is_finite(&self, value: f64) -> bool {
+        value.is_finite()
+    }
+
     /// The value with its gradient in (a, b) at each point (first
     /// derivatives only), the batch form of [`ScalarField::value`] with a
     /// first-order dual; the default evaluates point by point.
@@ -55,6 +64,10 @@ impl ScalarField for Expr {
         self.eval_hessians(points, out)
     }
 
+    fn value_is_finite(&self, value: f64) -> bool {
+        Expr::value_is_finite(self, value)
+    }
+
     fn gradients_into(&self, points: &[[f64; 2]], out: &mut [Jet2]) {
         self.eval_gradients(points, out)
     }
@@ -68,6 +81,10 @@ impl<F: ScalarField> ScalarField for &F {
 
     fn hessians_into(&self, points: &[[f64; 2]], out: &mut [Dual2SVec64<2>]) {
         (**self).hessians_into(points, out)
+    }
+
+    fn value_is_finite(&self, value: f64) -> bool {
+        (**self).value_is_finite(value)
     }
 
     fn gradients_into(&self, points: &[[f64; 2]], out: &mut [Jet2]) {

@@ -127,7 +127,7 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         let hh = DualSVec::<D, 2>::from_re(h).derivative(0);
         let zz = DualSVec::<D, 2>::from_re(z).derivative(1);
         let w = self.0.value(hh, zz);
-        if !w.re.re().is_finite() {
+        if !self.0.value_is_finite(w.re.re()) {
             return Err(Undefined::NonFinite { what: "omega" });
         }
         let g = w.eps.unwrap_generic(Const::<2>, U1);
@@ -142,26 +142,32 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         // d theta = (x dy - y dx)/(x^2 + y^2).
         let hh = Dual2SVec64::<2>::from_re(h).derivative(0);
         let zz = Dual2SVec64::<2>::from_re(z).derivative(1);
-        angle_jet(&self.0.value(hh, zz))
+        self.angle_jet(&self.0.value(hh, zz))
     }
 
     fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
         let mut w = vec![Dual2SVec64::<2>::from_re(0.0); points.len().min(out.len())];
         self.0.hessians_into(points, &mut w);
         for (o, w) in out.iter_mut().zip(&w) {
-            *o = angle_jet(w);
+            *o = self.angle_jet(w);
         }
     }
 }
 
-/// theta as a first-order jet from omega's second-order one.
-#[inline]
-fn angle_jet(w: &Dual2SVec64<2>) -> Result<Jet2, Undefined> {
-    let (theta, [t_h, t_z]) = angle_of_omega_jet(w)?;
-    Ok(Jet2::new(
-        theta,
-        Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
-    ))
+impl<F: ScalarField> LevelSet<F> {
+    /// theta as a first-order jet from omega's second-order one, where omega
+    /// as given is finite.
+    #[inline]
+    fn angle_jet(&self, w: &Dual2SVec64<2>) -> Result<Jet2, Undefined> {
+        if !self.0.value_is_finite(w.re) {
+            return Err(Undefined::NonFinite { what: "omega" });
+        }
+        let (theta, [t_h, t_z]) = angle_of_omega_jet(w)?;
+        Ok(Jet2::new(
+            theta,
+            Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
+        ))
+    }
 }
 
 /// theta and its gradient from omega as a second-order dual in (h, z) over
@@ -532,6 +538,13 @@ impl FoliationSpec {
     /// Build a foliation from a formula. `kind` is `omega`, `theta` or
     /// `family`; `omega` and `theta` are formulas in the scene coordinates,
     /// `family` a formula for h in `z` and the label `label`.
+    ///
+    /// A level function whose outermost operations are a strictly monotone
+    /// function and affine maps, omega = c f(u) + d (the erfc of a shear
+    /// zone), is differentiated through its argument u, with the
+    /// orientation of c f' kept ([`Expr::level_core`]): the same sheets and
+    /// frame, and a frame also where omega saturates to 0 or 1 in f64 and
+    /// its own gradient underflows. `source()` stays the formula as given.
     pub fn from_formula(
         kind: &str,
         source: &str,
@@ -554,7 +567,13 @@ impl FoliationSpec {
         };
         let coords = geometry.coordinate_names();
         Ok(match kind {
-            "omega" => FoliationSpec::Level(LevelSet(formula(&coords)?)),
+            "omega" => {
+                // The same sheets without a monotone outer function (the
+                // erfc of a shear zone): fewer operations, and no loss of
+                // the gradient where omega saturates (`Expr::level_core`).
+                let omega = formula(&coords)?;
+                FoliationSpec::Level(LevelSet(omega.level_core().unwrap_or(omega)))
+            }
             "theta" => FoliationSpec::Angle(AngleField(formula(&coords)?)),
             "family" => {
                 if label == "z" || label == geometry.horizontal() || label == "pi" {
