@@ -76,7 +76,20 @@ pub fn erfc<D: DualF64>(x: D) -> D {
 /// integer) come out non-finite, so the point is reported undefined.
 #[inline]
 pub fn powf<D: DualF64>(x: D, n: f64) -> D {
-    if x.re() != 0.0 {
+    let x0 = x.re();
+    if x0 > 0.0 && n.fract().abs() == 0.5 && n.abs() < 64.0 {
+        // x^(k + 1/2) = x^k sqrt(x), with the Taylor coefficients
+        // binom(n, j) x^(n - j) by recurrence: no pow call (the demo's
+        // z^2.5 and z^1.5), one correctly rounded sqrt.
+        let order = D::NDERIV.min(MAX_ORDER);
+        let mut c = [0.0; MAX_ORDER + 1];
+        c[0] = x0.powi((n - 0.5) as i32) * x0.sqrt();
+        for j in 1..=order {
+            c[j] = c[j - 1] * (n - (j - 1) as f64) / (j as f64 * x0);
+        }
+        return taylor(&c[..=order], x - x0);
+    }
+    if x0 != 0.0 {
         return x.powf(n);
     }
     if n > D::NDERIV as f64 {
@@ -128,9 +141,25 @@ mod tests {
         assert_eq!(powf(z3, 0.0).re, 1.0);
         // A negative integer power diverges at 0.
         assert!(!powf(z, -2.0).re.is_finite());
-        // Away from 0 it is num-dual's powf.
+        // Away from 0 it is num-dual's powf: exactly for exponents that are
+        // not half-integers, to an ulp or two for x^(k + 1/2) = x^k sqrt(x)
+        // (every order, negative exponents too).
         let y = Dual2_64::from_re(0.7).derivative();
-        assert_eq!(powf(y, 2.5), y.powf(2.5));
+        assert_eq!(powf(y, 2.4), y.powf(2.4));
+        for n in [2.5, 1.5, 0.5, -0.5, -2.5, 7.5] {
+            for x0 in [0.7, 1e-3, 3.0, 1e5] {
+                let (a, b) = (
+                    powf(Dual3_64::from_re(x0).derivative(), n),
+                    Dual3_64::from_re(x0).derivative().powf(n),
+                );
+                for (p, q) in [(a.re, b.re), (a.v1, b.v1), (a.v2, b.v2), (a.v3, b.v3)] {
+                    assert!(
+                        (p - q).abs() <= 4.0 * f64::EPSILON * q.abs(),
+                        "{x0}^{n}: {p} {q}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -246,8 +246,16 @@ impl Node {
             }
             Node::Bin(op, a, b) => {
                 let (a, b) = (a.fold(), b.fold());
-                match (a.is_const(), b.is_const()) {
-                    (Some(x), Some(y)) => Node::Num(eval_bin(op, x, y)),
+                match (op, a.is_const(), b.is_const()) {
+                    (_, Some(x), Some(y)) => Node::Num(eval_bin(op, x, y)),
+                    // Identities that are exact in IEEE arithmetic, values
+                    // and derivatives alike (x + 0 only turns -0 into +0):
+                    // `1*(...)`, `(z/1)` and `+ 0` cost nothing per point.
+                    (BinOp::Mul, _, Some(y)) if y == 1.0 => a,
+                    (BinOp::Mul, Some(x), _) if x == 1.0 => b,
+                    (BinOp::Div, _, Some(y)) if y == 1.0 => a,
+                    (BinOp::Add | BinOp::Sub, _, Some(y)) if y == 0.0 => a,
+                    (BinOp::Add, Some(x), _) if x == 0.0 => b,
                     _ => Node::Bin(op, Box::new(a), Box::new(b)),
                 }
             }
