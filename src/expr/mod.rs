@@ -251,11 +251,10 @@ impl Node {
                     // Identities that are exact in IEEE arithmetic, values
                     // and derivatives alike (x + 0 only turns -0 into +0):
                     // `1*(...)`, `(z/1)` and `+ 0` cost nothing per point.
-                    (BinOp::Mul, _, Some(y)) if y == 1.0 => a,
-                    (BinOp::Mul, Some(x), _) if x == 1.0 => b,
-                    (BinOp::Div, _, Some(y)) if y == 1.0 => a,
-                    (BinOp::Add | BinOp::Sub, _, Some(y)) if y == 0.0 => a,
-                    (BinOp::Add, Some(x), _) if x == 0.0 => b,
+                    (BinOp::Mul | BinOp::Div, _, Some(1.0)) => a,
+                    (BinOp::Mul, Some(1.0), _) => b,
+                    (BinOp::Add | BinOp::Sub, _, Some(0.0)) => a,
+                    (BinOp::Add, Some(0.0), _) => b,
                     _ => Node::Bin(op, Box::new(a), Box::new(b)),
                 }
             }
