@@ -1228,6 +1228,13 @@ mod tests {
         p.insert("a".into(), 2.0);
         let e = Expr::parse("a * 3 + sin(0)", &["x"], &p).unwrap();
         assert_eq!(e.as_constant(), Some(6.0));
+        // Exact identities leave the bare variable (one tape op); x*0 is not
+        // folded (0 * inf is NaN), nor 0 - x (its sign).
+        let e = Expr::parse("(1*x*1/1 + 0 - 0 + (a - 2))*(a/2)", &["x"], &p).unwrap();
+        assert_eq!(e.tape, vec![Op::Var(0)]);
+        assert_eq!(Expr::parse("x*0", &["x"], &p).unwrap().tape.len(), 3);
+        assert_eq!(Expr::parse("0 - x", &["x"], &p).unwrap().tape.len(), 3);
+        assert!(Expr::parse("x*0", &["x"], &p).unwrap().eval(&[f64::INFINITY]).is_nan());
     }
 
     #[test]
