@@ -295,7 +295,10 @@ pub struct SceneArgs {
     /// Scene: axisymmetric (coordinates r, z; e2 = e_phi) or planar (x, z; e2 = e_y).
     #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
     pub geometry: Geometry,
-    /// Level function omega of the scene coordinates; the sheets are its level sets.
+    /// Level function omega of the scene coordinates; the sheets are its level sets. An outermost
+    /// erfc, erf, tanh, exp, atan or sinh (with constant factors and offsets) does not change them,
+    /// so it is differentiated through its argument: the frame stays defined where omega itself
+    /// saturates (erfc tails), and where omega overflows the point is undefined as before.
     #[arg(long, value_name = "EXPR", allow_hyphen_values = true)]
     pub omega: Option<String>,
     /// Angle field theta (angle of e1 with the z axis) of the scene coordinates.

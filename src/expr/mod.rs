@@ -1234,7 +1234,10 @@ mod tests {
         assert_eq!(e.tape, vec![Op::Var(0)]);
         assert_eq!(Expr::parse("x*0", &["x"], &p).unwrap().tape.len(), 3);
         assert_eq!(Expr::parse("0 - x", &["x"], &p).unwrap().tape.len(), 3);
-        assert!(Expr::parse("x*0", &["x"], &p).unwrap().eval(&[f64::INFINITY]).is_nan());
+        assert!(Expr::parse("x*0", &["x"], &p)
+            .unwrap()
+            .eval(&[f64::INFINITY])
+            .is_nan());
     }
 
     #[test]

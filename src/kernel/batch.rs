@@ -21,17 +21,15 @@
 //! ```
 
 use crate::error::{Error, Result, Undefined};
-use crate::kernel::frame::ShearFreeFrame;
-use crate::kernel::residual::{residual_from_theta, ResidualValues};
+use crate::kernel::frame::{theta_jets_by_chunks, ShearFreeFrame};
+use crate::kernel::residual::{residuals_par, residuals_seq, ResidualValues};
 use crate::model::constitutive::BodyForce;
 use crate::model::foliation::Foliation;
 use crate::model::geometry::Geometry;
 use crate::model::stress::StressModel;
 use rayon::prelude::*;
 
-/// Points per parallel block: large enough to amortise scheduling, small
-/// enough to balance two to a few dozen cores on 1e4..1e7 points.
-pub const BLOCK: usize = 4096;
+pub use crate::kernel::frame::BLOCK;
 
 pub(crate) fn same_length(points: usize, out: usize) -> Result<()> {
     if points == out {
@@ -45,33 +43,6 @@ pub(crate) fn same_length(points: usize, out: usize) -> Result<()> {
     }
 }
 
-/// Points per batch evaluation of the foliation inside the `bulk_*` calls
-/// (a multiple of the formula tape's block): its scratch stays in the L2
-/// cache, and its buffers are allocated once per call, not per point.
-const CHUNK: usize = 1024;
-
-/// theta's jet at the points of one chunk (the foliation's batch form),
-/// then `finish(point, theta)` per point, with the point checked first, so
-/// that each result is that of the per-point call.
-fn by_chunks<F: Foliation, T>(
-    geometry: Geometry,
-    foliation: &F,
-    points: &[[f64; 2]],
-    out: &mut [std::result::Result<T, Undefined>],
-    finish: impl Fn([f64; 2], crate::ad::jet::Jet2) -> std::result::Result<T, Undefined>,
-) {
-    let mut thetas = vec![Err(Undefined::DegenerateGradient); points.len().min(CHUNK)];
-    for (p, o) in points.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-        let t = &mut thetas[..p.len()];
-        foliation.theta_jets_into(p, t);
-        for ((o, p), t) in o.iter_mut().zip(p).zip(t.iter()) {
-            *o = ShearFreeFrame::check_point(geometry, p[0], p[1])
-                .and(*t)
-                .and_then(|t| finish(*p, t));
-        }
-    }
-}
-
 /// The SFS frame at each point, on the calling thread. `out[i]` is
 /// `ShearFreeFrame::at(geometry, foliation, points[i])`.
 pub fn bulk_frame<F: Foliation>(
@@ -81,7 +52,7 @@ pub fn bulk_frame<F: Foliation>(
     out: &mut [std::result::Result<ShearFreeFrame, Undefined>],
 ) -> Result<()> {
     same_length(points.len(), out.len())?;
-    by_chunks(geometry, foliation, points, out, |p, t| {
+    theta_jets_by_chunks(geometry, foliation, points, out, |p, t| {
         ShearFreeFrame::from_theta(geometry, p, t)
     });
     Ok(())
@@ -112,9 +83,7 @@ pub fn bulk_residual<F: Foliation, S: StressModel>(
     out: &mut [std::result::Result<ResidualValues, Undefined>],
 ) -> Result<()> {
     same_length(points.len(), out.len())?;
-    by_chunks(geometry, foliation, points, out, |p, t| {
-        residual_from_theta(geometry, stress, body, p, t)
-    });
+    residuals_seq(geometry, foliation, stress, body, points, out);
     Ok(())
 }
 
@@ -128,7 +97,6 @@ pub fn residual_into<F: Foliation + Sync, S: StressModel + Sync>(
     out: &mut [std::result::Result<ResidualValues, Undefined>],
 ) -> Result<()> {
     same_length(points.len(), out.len())?;
-    out.par_chunks_mut(BLOCK)
-        .zip(points.par_chunks(BLOCK))
-        .try_for_each(|(o, p)| bulk_residual(geometry, foliation, stress, body, p, o))
+    residuals_par(geometry, foliation, stress, body, points, out);
+    Ok(())
 }

@@ -94,6 +94,39 @@ pub fn connection_table(geometry: Geometry, h: f64, frame: &[[Jet2; 3]; 3]) -> C
     table
 }
 
+/// Points per parallel block of the batch calls (`kernel::batch`): large
+/// enough to amortise scheduling, small enough to balance two to a few
+/// dozen cores on 1e4..1e7 points.
+pub const BLOCK: usize = 4096;
+
+/// Points per batch evaluation of the foliation inside the batch calls (a
+/// multiple of the formula tape's block): its scratch stays in the L2 cache,
+/// and its buffers are allocated once per call, not per point.
+const CHUNK: usize = 1024;
+
+/// theta's jet at the points, chunk by chunk through the foliation's batch
+/// form ([`Foliation::theta_jets_into`]), then `finish(point, theta)` per
+/// point, with the point checked first ([`ShearFreeFrame::check_point`]),
+/// so that each result is that of the per-point call; on the calling thread.
+pub(crate) fn theta_jets_by_chunks<F: Foliation, T>(
+    geometry: Geometry,
+    foliation: &F,
+    points: &[[f64; 2]],
+    out: &mut [Result<T, Undefined>],
+    finish: impl Fn([f64; 2], Jet2) -> Result<T, Undefined>,
+) {
+    let mut thetas = vec![Err(Undefined::DegenerateGradient); points.len().min(CHUNK)];
+    for (p, o) in points.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+        let t = &mut thetas[..p.len()];
+        foliation.theta_jets_into(p, t);
+        for ((o, p), t) in o.iter_mut().zip(p).zip(t.iter()) {
+            *o = ShearFreeFrame::check_point(geometry, p[0], p[1])
+                .and(*t)
+                .and_then(|t| finish(*p, t));
+        }
+    }
+}
+
 impl ShearFreeFrame {
     /// The frame of `foliation` at the scene point (h, z).
     pub fn at<F: Foliation>(

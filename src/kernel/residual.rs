@@ -3,14 +3,14 @@
 //! derivatives of mu(theta(x)) and nu(theta(x)) come from AD.
 
 use crate::error::Undefined;
-use crate::kernel::batch::residual_into;
 use crate::kernel::divergence::eq18;
-use crate::kernel::frame::{grad2, seed2, ShearFreeFrame};
+use crate::kernel::frame::{grad2, seed2, theta_jets_by_chunks, ShearFreeFrame, BLOCK};
 use crate::kernel::outcome::{AtPoint, Outcome};
 use crate::model::constitutive::{BodyForce, Constitutive};
 use crate::model::foliation::Foliation;
 use crate::model::geometry::Geometry;
 use crate::model::stress::StressModel;
+use rayon::prelude::*;
 
 /// Values at a point where the frame is defined.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -166,6 +166,37 @@ pub(crate) fn residual_from_theta<S: StressModel>(
     })
 }
 
+/// [`residual_with`] at each point (as many as the shorter slice holds), the
+/// foliation evaluated chunk by chunk through its batch form; on the calling
+/// thread (`kernel::batch::bulk_residual` checks the lengths).
+pub(crate) fn residuals_seq<F: Foliation, S: StressModel>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    points: &[[f64; 2]],
+    out: &mut [Result<ResidualValues, Undefined>],
+) {
+    theta_jets_by_chunks(geometry, foliation, points, out, |p, t| {
+        residual_from_theta(geometry, stress, body, p, t)
+    });
+}
+
+/// [`residuals_seq`] in parallel blocks of [`BLOCK`] points (rayon); each
+/// point's result is the same bits on any number of threads.
+pub(crate) fn residuals_par<F: Foliation + Sync, S: StressModel + Sync>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    points: &[[f64; 2]],
+    out: &mut [Result<ResidualValues, Undefined>],
+) {
+    out.par_chunks_mut(BLOCK)
+        .zip(points.par_chunks(BLOCK))
+        .for_each(|(o, p)| residuals_seq(geometry, foliation, stress, body, p, o));
+}
+
 /// A [`ResidualSummary`] built point by point, in order (so that it does not
 /// depend on how the points were evaluated).
 #[derive(Clone, Debug, Default)]
@@ -228,8 +259,7 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
             *c = [h, grid.b.value(j)];
         }
         // The batch call: the foliation evaluated block by block.
-        let lengths_match = residual_into(geometry, foliation, stress, body, &coords, &mut line);
-        debug_assert!(lengths_match.is_ok());
+        residuals_par(geometry, foliation, stress, body, &coords, &mut line);
         for (c, r) in coords.iter().zip(&line) {
             acc.add(*c, r.as_ref().ok());
         }
@@ -278,8 +308,7 @@ pub fn run_residual<F: Foliation + Sync>(
     // In parallel blocks through the batch call, in order; the summary
     // below is sequential.
     let mut values = vec![Err(Undefined::DegenerateGradient); points.len()];
-    let lengths_match = residual_into(geometry, foliation, law, law.body, points, &mut values);
-    debug_assert!(lengths_match.is_ok());
+    residuals_par(geometry, foliation, law, law.body, points, &mut values);
     let points: Vec<ResidualPoint> = points
         .iter()
         .zip(values)
