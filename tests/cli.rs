@@ -238,8 +238,11 @@ fn check_report_snapshot() {
     let mut settings = insta::Settings::clone_current();
     settings.set_snapshot_path("../snapshots");
     settings.set_prepend_module_to_snapshot(false);
-    // Disagreements are rounding noise; pin only that they are below 1e-13.
+    // Disagreements are rounding noise; pin only that they are below 1e-13
+    // (exactly 0 included: which components round to 0 is the last bit's
+    // choice).
     settings.add_filter(r"\d\.\d+e-(1[3-9]|[2-9]\d|\d{3})", "[<1e-13]");
+    settings.add_filter(r"(scale: [^)]*)\b0\.0e0\b", "$1[<1e-13]");
     settings.bind(|| insta::assert_snapshot!("check_report_erfc", stdout(&o)));
 }
 

@@ -77,15 +77,18 @@ pub fn erfc<D: DualF64>(x: D) -> D {
 #[inline]
 pub fn powf<D: DualF64>(x: D, n: f64) -> D {
     let x0 = x.re();
-    if x0 > 0.0 && n.fract().abs() == 0.5 && n.abs() < 64.0 {
+    // (n - 1/2 as an integer k, by a cast: no call to trunc)
+    let k = (n - 0.5) as i32;
+    if x0 > 0.0 && n.abs() < 64.0 && k as f64 == n - 0.5 {
         // x^(k + 1/2) = x^k sqrt(x), with the Taylor coefficients
         // binom(n, j) x^(n - j) by recurrence: no pow call (the demo's
         // z^2.5 and z^1.5), one correctly rounded sqrt.
         let order = D::NDERIV.min(MAX_ORDER);
+        let inv = x0.recip();
         let mut c = [0.0; MAX_ORDER + 1];
-        c[0] = x0.powi((n - 0.5) as i32) * x0.sqrt();
+        c[0] = x0.powi(k) * x0.sqrt();
         for j in 1..=order {
-            c[j] = c[j - 1] * (n - (j - 1) as f64) / (j as f64 * x0);
+            c[j] = c[j - 1] * (n - (j - 1) as f64) * inv / j as f64;
         }
         return taylor(&c[..=order], x - x0);
     }

@@ -307,14 +307,15 @@ pub fn run_residual<F: Foliation + Sync>(
 ) -> ResidualReport {
     // In parallel blocks through the batch call, in order; the summary
     // below is sequential.
-    let mut values = vec![Err(Undefined::DegenerateGradient); points.len()];
-    residuals_par(geometry, foliation, law, law.body, points, &mut values);
     let points: Vec<ResidualPoint> = points
-        .iter()
-        .zip(values)
-        .map(|(p, v)| ResidualPoint {
-            coords: *p,
-            outcome: Outcome::from_result(v),
+        .par_chunks(BLOCK)
+        .flat_map_iter(|p| {
+            let mut values = vec![Err(Undefined::DegenerateGradient); p.len()];
+            residuals_seq(geometry, foliation, law, law.body, p, &mut values);
+            p.iter().zip(values).map(|(p, v)| ResidualPoint {
+                coords: *p,
+                outcome: Outcome::from_result(v),
+            })
         })
         .collect();
     let mut acc = SummaryAccumulator::default();

@@ -391,14 +391,37 @@ impl<F: Foliation> Oriented<F> {
     /// (|theta| near pi/2, where the sign of cos(theta) is a matter of a
     /// slight tilt) never decide a flip.
     pub fn auto(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
-        Oriented::surveyed(inner, points, true, |f, h, z| f.theta::<f64>(h, z).ok())
+        let o = Orientation::survey(batch_thetas(&inner, points), true);
+        (
+            Oriented {
+                inner,
+                flip: o.flip,
+            },
+            o,
+        )
     }
 
     /// The foliation as given (never reversed), with the same count of
     /// points at |theta| > pi/2.
     pub fn as_given(inner: F, points: &[[f64; 2]]) -> (Self, Orientation) {
-        Oriented::surveyed(inner, points, false, |f, h, z| f.theta::<f64>(h, z).ok())
+        let o = Orientation::survey(batch_thetas(&inner, points), false);
+        (Oriented { inner, flip: false }, o)
     }
+}
+
+/// theta at the points (None where undefined) through the foliation's
+/// batch form, chunk by chunk: the survey of an orientation costs what the
+/// batch evaluation costs (a formula's tape once per block of points), not
+/// a per-point interpretation.
+fn batch_thetas<'a, F: Foliation>(
+    inner: &'a F,
+    points: &'a [[f64; 2]],
+) -> impl Iterator<Item = Option<f64>> + 'a {
+    points.chunks(1024).flat_map(move |c| {
+        let mut t = vec![Err(Undefined::DegenerateGradient); c.len()];
+        inner.theta_jets_into(c, &mut t);
+        t.into_iter().map(|r| r.ok().map(|j| j.re))
+    })
 }
 
 impl<F> Oriented<F> {
