@@ -240,3 +240,64 @@ fn closed_form_and_reference_agree_to_f64_rounding() {
         assert!((f.kappa1 - r[1]).abs() <= 1e-12 * r[1].abs().max(1.0));
     }
 }
+
+#[test]
+fn stripping_the_outer_erfc_keeps_frames_and_verdicts_where_the_formula_is_defined() {
+    use shearfree::kernel::check::run_check;
+    use shearfree::{Expr, FoliationSpec, LevelSet, Params};
+    let g = Axisymmetric;
+    let src = "0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))";
+    let stripped = foliation("omega", src, g);
+    let as_written = FoliationSpec::Level(LevelSet(
+        Expr::parse(src, &["r", "z"], &Params::new()).unwrap(),
+    ));
+    // The demo zone and beyond its tails.
+    let mut pts = Vec::new();
+    for i in 0..40 {
+        for j in 0..20 {
+            pts.push([0.5 + 2.5 * i as f64 / 39.0, 0.05 + 0.5 * j as f64 / 19.0]);
+        }
+    }
+    let stress = default_stress(g);
+    let (a, b) = (
+        run_check(g, &as_written, &stress, &pts, 1e-8).unwrap(),
+        run_check(g, &stripped, &stress, &pts, 1e-8).unwrap(),
+    );
+    let (mut both, mut only_stripped) = (0, 0);
+    for (p, q) in a.points.iter().zip(&b.points) {
+        match (&p.outcome, &q.outcome) {
+            (shearfree::Outcome::Ok(x), shearfree::Outcome::Ok(y)) => {
+                both += 1;
+                assert!((x.theta - y.theta).abs() < 1e-13, "{:?}", p.coords);
+                let k = x.kappa1.abs().max(x.kappa3.abs()).max(1.0);
+                assert!((x.kappa1 - y.kappa1).abs() < 1e-11 * k, "{:?}", p.coords);
+                assert!((x.kappa3 - y.kappa3).abs() < 1e-11 * k, "{:?}", p.coords);
+            }
+            (shearfree::Outcome::Undefined { .. }, shearfree::Outcome::Ok(_)) => only_stripped += 1,
+            (shearfree::Outcome::Ok(_), shearfree::Outcome::Undefined { .. }) => {
+                panic!("defined as written, not stripped, at {:?}", p.coords)
+            }
+            _ => {}
+        }
+    }
+    // Most of the grid is defined either way; the tails only when stripped.
+    assert!(both > 300 && only_stripped > 50, "{both} {only_stripped}");
+    // The stripped check agrees everywhere; as written, the tails are undefined.
+    assert!(
+        b.summary.agree && b.summary.undefined == 0,
+        "{:?}",
+        b.summary
+    );
+    assert!(!a.summary.agree && a.summary.undefined == only_stripped);
+    // A non-monotone outer function is left alone: sin(u) is evaluated as written.
+    let wave = foliation("omega", "sin(3*(r - 1 + z^2.5))", g);
+    let f = ShearFreeFrame::at(g, &wave, 1.0, 0.3).unwrap();
+    let direct = ShearFreeFrame::at(
+        g,
+        &LevelSet(Expr::parse("sin(3*(r - 1 + z^2.5))", &["r", "z"], &Params::new()).unwrap()),
+        1.0,
+        0.3,
+    )
+    .unwrap();
+    assert_eq!(f, direct);
+}
