@@ -36,6 +36,12 @@ pub const MAX_FREE: usize = 8;
 pub trait ParametricField {
     /// The value at (a, b) with parameters `params`.
     fn value<D: DualF64>(&self, a: D, b: D, params: &[D]) -> D;
+
+    /// Whether the field as given is finite where `value` returned `value`
+    /// (as [`ScalarField::value_is_finite`]).
+    fn value_is_finite(&self, value: f64) -> bool {
+        value.is_finite()
+    }
 }
 
 /// A formula parsed with the variables `[a, b, p_0, ..., p_k-1]`.
@@ -48,12 +54,20 @@ impl ParametricField for Expr {
         v[2..2 + params.len()].copy_from_slice(params);
         self.eval(&v[..2 + params.len()])
     }
+
+    fn value_is_finite(&self, value: f64) -> bool {
+        Expr::value_is_finite(self, value)
+    }
 }
 
 impl<F: ParametricField> ParametricField for &F {
     #[inline]
     fn value<D: DualF64>(&self, a: D, b: D, params: &[D]) -> D {
         (**self).value(a, b, params)
+    }
+
+    fn value_is_finite(&self, value: f64) -> bool {
+        (**self).value_is_finite(value)
     }
 }
 
@@ -72,6 +86,10 @@ impl<F: ParametricField> ScalarField for AtValues<'_, F> {
     fn value<D: DualF64>(&self, a: D, b: D) -> D {
         self.field
             .value(a, b, &lift(self.params, D::from)[..self.params.len()])
+    }
+
+    fn value_is_finite(&self, value: f64) -> bool {
+        self.field.value_is_finite(value)
     }
 }
 
@@ -129,7 +147,11 @@ impl<F: ParametricField> ParametricFoliation for ParamLevelSet<F> {
         let hh = J::<T>::from_re(T::from(h)).derivative(0);
         let zz = J::<T>::from_re(T::from(z)).derivative(1);
         let p = lift(params, J::<T>::from_re);
-        crate::model::foliation::angle_of_omega_jet(&self.0.value(hh, zz, &p[..params.len()]))
+        let w = self.0.value(hh, zz, &p[..params.len()]);
+        if !self.0.value_is_finite(w.re.re()) {
+            return Err(Undefined::NonFinite { what: "omega" });
+        }
+        crate::model::foliation::angle_of_omega_jet(&w)
     }
 }
 
@@ -625,7 +647,10 @@ impl ParametricScene {
                 "omega" => {
                     let e = parse(source, &coords, "omega")?;
                     mark(&e, 2);
-                    FormulaFoliation::Level(ParamLevelSet(e))
+                    // The same sheets through the argument of a monotone
+                    // outer function (FoliationSpec::from_formula does the
+                    // same): no erfc of nested parameter duals.
+                    FormulaFoliation::Level(ParamLevelSet(e.level_core().unwrap_or(e)))
                 }
                 "theta" => {
                     let e = parse(source, &coords, "theta")?;
