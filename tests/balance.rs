@@ -731,3 +731,78 @@ fn the_relative_jacobian_agrees_with_central_differences() {
         }
     }
 }
+
+/// The batch Jacobian is the per-point one: to rounding where no parameter
+/// moves the sheets (then they are evaluated in one batch through the
+/// formula's tape), to the bit where one does (then both go point by point).
+#[test]
+fn the_batch_jacobian_is_the_per_point_one() {
+    use shearfree::kernel::jacobian::residual_jacobian_into;
+    let g = Geometry::Axisymmetric;
+    let omega = "0.5*erfc((r - 1 + z^2.5)/(w*((z + 0.02)/0.6)^0.4))";
+    let mut pts = Vec::new();
+    for i in 0..50 {
+        for j in 0..30 {
+            // the zone, its tails, and a point on the axis
+            pts.push([-0.02 + 1.6 * i as f64 / 49.0, 0.05 + 0.5 * j as f64 / 29.0]);
+        }
+    }
+    for (free, exact) in [
+        (vec![("m", 0.4), ("q", 1.5)], false),
+        (vec![("m", 0.4), ("w", 0.08)], true),
+    ] {
+        let fixed = if exact {
+            Params::new()
+        } else {
+            params(&[("w", 0.08)])
+        };
+        let free: Vec<FreeParameter> = free
+            .iter()
+            .map(|(n, v)| FreeParameter::new(n, *v))
+            .collect();
+        let stress = StressInput::Law {
+            law: LawFormulas {
+                mu: if exact { "m" } else { "m*(1 - q*theta^2/2)" },
+                nu: "1",
+                pressure: "hydrostatic",
+            },
+            height: 0.6,
+        };
+        let sc = scene(g, "omega", omega, stress, upright(), &fixed, free, &pts);
+        let p0 = sc.start();
+        let mut batch = vec![Err(Undefined::DegenerateGradient); pts.len()];
+        residual_jacobian_into(g, &sc.foliation, &sc.stress, sc.body, &p0, &pts, &mut batch)
+            .unwrap();
+        let mut defined = 0;
+        for (p, b) in pts.iter().zip(&batch) {
+            let one =
+                residual_jacobian(g, &sc.foliation, &sc.stress, sc.body, &p0, p[0], p[1]).unwrap();
+            match (one, b) {
+                (Ok(a), Ok(b)) => {
+                    defined += 1;
+                    if exact {
+                        assert_eq!(a, *b, "{p:?}");
+                        continue;
+                    }
+                    let scale = a
+                        .residual
+                        .iter()
+                        .chain(a.jacobian.iter().flatten())
+                        .fold(0.0f64, |m, v| m.max(v.abs()));
+                    for (x, y) in a
+                        .residual
+                        .iter()
+                        .chain(a.jacobian.iter().flatten())
+                        .zip(b.residual.iter().chain(b.jacobian.iter().flatten()))
+                    {
+                        assert!((x - y).abs() <= 1e-13 * scale, "{p:?}: {x} against {y}");
+                    }
+                    assert!((a.theta - b.theta).abs() <= 1e-15 * a.theta.abs().max(1.0));
+                }
+                (Err(e), Err(f)) => assert_eq!(e, *f, "{p:?}"),
+                (a, b) => panic!("{p:?}: {a:?} against {b:?}"),
+            }
+        }
+        assert!(defined > pts.len() / 2, "{defined}");
+    }
+}

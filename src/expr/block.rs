@@ -515,6 +515,19 @@ mod tests {
         (a - b).abs() <= tol * scale
     }
 
+    /// The components of a second-order dual, read without `store` (the
+    /// code under test).
+    fn parts2(d: &Dual2SVec64<2>) -> [f64; 6] {
+        let g = d.v1.unwrap_generic(U1, Const::<2>);
+        let h = d.v2.unwrap_generic(Const::<2>, Const::<2>);
+        [d.re, g[0], g[1], h[(0, 0)], h[(0, 1)], h[(1, 1)]]
+    }
+
+    fn parts1(d: &DualSVec64<2>) -> [f64; 3] {
+        let g = d.eps.unwrap_generic(Const::<2>, U1);
+        [d.re, g[0], g[1]]
+    }
+
     fn compare(src: &str, points: &[[f64; 2]]) {
         let e = Expr::parse(src, &["r", "z"], &Params::new()).unwrap();
         let mut h = vec![Dual2SVec64::<2>::from_re(0.0); points.len()];
@@ -526,7 +539,7 @@ mod tests {
                 Dual2SVec64::<2>::from_re(p[0]).derivative(0),
                 Dual2SVec64::<2>::from_re(p[1]).derivative(1),
             ]);
-            let (a, b) = (one.store(), h[i].store());
+            let (a, b) = (parts2(&one), parts2(&h[i]));
             let scale = a
                 .iter()
                 .filter(|v| v.is_finite())
@@ -543,7 +556,7 @@ mod tests {
                 DualSVec64::<2>::from_re(p[0]).derivative(0),
                 DualSVec64::<2>::from_re(p[1]).derivative(1),
             ]);
-            let (a, b) = (one.store(), g[i].store());
+            let (a, b) = (parts1(&one), parts1(&g[i]));
             for k in 0..3 {
                 assert!(
                     close(a[k], b[k], scale, 4.0 * f64::EPSILON),

@@ -102,7 +102,7 @@ pub const BLOCK: usize = 4096;
 /// Points per batch evaluation of the foliation inside the batch calls (a
 /// multiple of the formula tape's block): its scratch stays in the L2 cache,
 /// and its buffers are allocated once per call, not per point.
-const CHUNK: usize = 1024;
+pub(crate) const CHUNK: usize = 1024;
 
 /// theta's jet at the points, chunk by chunk through the foliation's batch
 /// form ([`Foliation::theta_jets_into`]), then `finish(point, theta)` per

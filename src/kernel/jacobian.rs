@@ -53,10 +53,11 @@
 //! assert!((q - 1.5).abs() < 1e-3 * 1.5, "{q}");
 //! ```
 
+use crate::ad::jet::Jet2;
 use crate::ad::DualF64;
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::batch::{same_length, BLOCK};
-use crate::kernel::frame::ShearFreeFrame;
+use crate::kernel::frame::{ShearFreeFrame, CHUNK};
 use crate::kernel::residual::balance_from_jets;
 use crate::model::constitutive::BodyForce;
 use crate::model::geometry::Geometry;
@@ -94,8 +95,38 @@ where
     F: ParametricFoliation,
     S: ParametricStress,
 {
+    residual_parametric_with(geometry, foliation, stress, body, params, h, z, None)
+}
+
+/// [`residual_parametric`], with theta's jet at the point taken from
+/// `fixed` when the batch call has evaluated it already (a foliation that no
+/// parameter moves, [`ParametricFoliation::fixed_theta_jets_into`]).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn residual_parametric_with<T, F, S>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[T],
+    h: f64,
+    z: f64,
+    fixed: Option<std::result::Result<Jet2, Undefined>>,
+) -> std::result::Result<ParametricResidual<T>, Undefined>
+where
+    T: DualF64,
+    F: ParametricFoliation,
+    S: ParametricStress,
+{
     ShearFreeFrame::check_point(geometry, h, z)?;
-    let (theta, gt) = foliation.theta_jet(h, z, params)?;
+    let (theta, gt) = match fixed {
+        Some(t) => {
+            let t = t?;
+            let g = crate::ad::jet::grad2(t);
+            (T::from(t.re), [T::from(g[0]), T::from(g[1])])
+        }
+        None => foliation.theta_jet(h, z, params)?,
+    };
     if !(theta.re().is_finite() && gt[0].re().is_finite() && gt[1].re().is_finite()) {
         return Err(Undefined::NonFinite {
             what: "theta or its gradient",
@@ -157,6 +188,7 @@ pub struct ResidualJacobian {
     pub stress_jacobian: [[f64; MAX_FREE]; 3],
 }
 
+#[allow(clippy::too_many_arguments)]
 fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     geometry: Geometry,
     foliation: &F,
@@ -165,12 +197,22 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     params: &[f64],
     h: f64,
     z: f64,
+    fixed: Option<std::result::Result<Jet2, Undefined>>,
 ) -> std::result::Result<ResidualJacobian, Undefined> {
     let mut p = [DualSVec64::<K>::from(0.0); MAX_FREE];
     for (j, (o, v)) in p.iter_mut().zip(params).enumerate() {
         *o = DualSVec64::<K>::from_re(*v).derivative(j);
     }
-    let r = residual_parametric(geometry, foliation, stress, body, &p[..params.len()], h, z)?;
+    let r = residual_parametric_with(
+        geometry,
+        foliation,
+        stress,
+        body,
+        &p[..params.len()],
+        h,
+        z,
+        fixed,
+    )?;
     let k = params.len();
     let derivatives = |x: &[DualSVec64<K>; 3]| {
         let mut out = [[0.0; MAX_FREE]; 3];
@@ -227,11 +269,12 @@ pub fn residual_jacobian<F: ParametricFoliation, S: ParametricStress>(
 ) -> Result<std::result::Result<ResidualJacobian, Undefined>> {
     check_count(params.len())?;
     Ok(jacobian_dispatch(
-        geometry, foliation, stress, body, params, h, z,
+        geometry, foliation, stress, body, params, h, z, None,
     ))
 }
 
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn jacobian_dispatch<F: ParametricFoliation, S: ParametricStress>(
     geometry: Geometry,
     foliation: &F,
@@ -240,6 +283,7 @@ fn jacobian_dispatch<F: ParametricFoliation, S: ParametricStress>(
     params: &[f64],
     h: f64,
     z: f64,
+    fixed: Option<std::result::Result<Jet2, Undefined>>,
 ) -> std::result::Result<ResidualJacobian, Undefined> {
     let run = match params.len() {
         0 | 1 => jacobian_k::<1, F, S>,
@@ -247,11 +291,13 @@ fn jacobian_dispatch<F: ParametricFoliation, S: ParametricStress>(
         3 | 4 => jacobian_k::<4, F, S>,
         _ => jacobian_k::<8, F, S>,
     };
-    run(geometry, foliation, stress, body, params, h, z)
+    run(geometry, foliation, stress, body, params, h, z, fixed)
 }
 
 /// R and dR/dp at each point, on the calling thread: `out[i]` is
-/// [`residual_jacobian`] at `points[i]`. Allocation-free.
+/// [`residual_jacobian`] at `points[i]` (to rounding, where the sheets do
+/// not depend on the parameters and are evaluated in one batch). No
+/// allocation per point.
 pub fn bulk_residual_jacobian<F: ParametricFoliation, S: ParametricStress>(
     geometry: Geometry,
     foliation: &F,
@@ -263,8 +309,17 @@ pub fn bulk_residual_jacobian<F: ParametricFoliation, S: ParametricStress>(
 ) -> Result<()> {
     check_count(params.len())?;
     same_length(points.len(), out.len())?;
-    for (o, p) in out.iter_mut().zip(points) {
-        *o = jacobian_dispatch(geometry, foliation, stress, body, params, p[0], p[1]);
+    // Sheets that no parameter moves are evaluated chunk by chunk through
+    // the foliation's batch form; the rest point by point with the
+    // parameter derivatives.
+    let mut thetas = vec![Err(Undefined::DegenerateGradient); points.len().min(CHUNK)];
+    for (p, o) in points.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
+        let t = &mut thetas[..p.len()];
+        let fixed = foliation.fixed_theta_jets_into(p, t);
+        for ((o, p), t) in o.iter_mut().zip(p).zip(t.iter()) {
+            let theta = fixed.then_some(*t);
+            *o = jacobian_dispatch(geometry, foliation, stress, body, params, p[0], p[1], theta);
+        }
     }
     Ok(())
 }

@@ -17,6 +17,7 @@
 //!   [`ParametricLaw`] is `eq:23` with mu(theta; p), nu(theta; p) and a
 //!   pressure formula, [`StressFields`] takes three parametric fields.
 
+use crate::ad::jet::Jet2;
 use crate::ad::DualF64;
 use crate::error::Undefined;
 use crate::expr::Expr;
@@ -110,6 +111,19 @@ pub trait ParametricFoliation {
     /// theta at (h, z) with its gradient, for parameters `params`.
     fn theta_jet<T: DualF64>(&self, h: f64, z: f64, params: &[T])
         -> Result<(T, [T; 2]), Undefined>;
+
+    /// When no parameter moves the sheets ([`Fixed`], and [`Oriented`] of
+    /// it): theta's jet at each point through the foliation's batch form
+    /// ([`Foliation::theta_jets_into`]), and `true`. The default returns
+    /// `false` without touching `out`: the jet then depends on the
+    /// parameters and is taken point by point with their derivatives.
+    fn fixed_theta_jets_into(
+        &self,
+        _points: &[[f64; 2]],
+        _out: &mut [Result<Jet2, Undefined>],
+    ) -> bool {
+        false
+    }
 }
 
 /// Sheets as the level sets of omega(h, z; p).
@@ -234,6 +248,15 @@ impl<F: Foliation> ParametricFoliation for Fixed<F> {
         let g = crate::ad::jet::grad2(t);
         Ok((T::from(t.re), [T::from(g[0]), T::from(g[1])]))
     }
+
+    fn fixed_theta_jets_into(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [Result<Jet2, Undefined>],
+    ) -> bool {
+        self.0.theta_jets_into(points, out);
+        true
+    }
 }
 
 impl<F: ParametricFoliation> ParametricFoliation for Oriented<F> {
@@ -245,6 +268,22 @@ impl<F: ParametricFoliation> ParametricFoliation for Oriented<F> {
     ) -> Result<(T, [T; 2]), Undefined> {
         let (t, g) = self.inner.theta_jet(h, z, params)?;
         Ok((if self.flip { turn(t) } else { t }, g))
+    }
+
+    fn fixed_theta_jets_into(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [Result<Jet2, Undefined>],
+    ) -> bool {
+        if !self.inner.fixed_theta_jets_into(points, out) {
+            return false;
+        }
+        if self.flip {
+            for t in out.iter_mut().flatten() {
+                *t = turn(*t);
+            }
+        }
+        true
     }
 }
 
@@ -426,6 +465,17 @@ impl ParametricFoliation for FormulaFoliation {
             FormulaFoliation::Angle(f) => f.theta_jet(h, z, params),
             FormulaFoliation::Family(f) => f.theta_jet(h, z, params),
             FormulaFoliation::Fixed(f) => f.theta_jet(h, z, params),
+        }
+    }
+
+    fn fixed_theta_jets_into(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [Result<Jet2, Undefined>],
+    ) -> bool {
+        match self {
+            FormulaFoliation::Fixed(f) => f.fixed_theta_jets_into(points, out),
+            _ => false,
         }
     }
 }
