@@ -20,9 +20,10 @@ use pyo3::types::PyDict;
 use rayon::prelude::*;
 use shearfree::error::{Error, Undefined};
 use shearfree::expr::Params;
+use shearfree::kernel::batch::{bulk_frame, bulk_residual};
 use shearfree::kernel::check::run_check;
 use shearfree::kernel::frame::ShearFreeFrame;
-use shearfree::kernel::residual::{residual_with, ResidualValues};
+use shearfree::kernel::residual::ResidualValues;
 use shearfree::kernel::uncertainty::{frame_std, residual_std};
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
@@ -466,7 +467,7 @@ type Job<'a> = (usize, Vec<&'a mut [f64]>, &'a mut [u8]);
 fn evaluate_columns<T>(
     (hs, zs): (&[f64], &[f64]),
     widths: &[usize],
-    eval: impl Fn([f64; 2]) -> Result<T, Undefined> + Sync,
+    eval: impl Fn(&[[f64; 2]]) -> Vec<Result<T, Undefined>> + Sync,
     write: impl Fn(&T, &mut [&mut [f64]], usize) + Sync,
 ) -> Columns {
     let n = hs.len();
@@ -490,8 +491,12 @@ fn evaluate_columns<T>(
         .flat_map_iter(|(b, mut cols, st)| {
             let base = b * BLOCK;
             let mut bad = Vec::new();
-            for i in 0..st.len() {
-                match eval([hs[base + i], zs[base + i]]) {
+            // The block's points in one call: the library's batch form.
+            let points: Vec<[f64; 2]> = (0..st.len())
+                .map(|i| [hs[base + i], zs[base + i]])
+                .collect();
+            for (i, r) in eval(&points).into_iter().enumerate() {
+                match r {
                     Ok(v) => write(&v, &mut cols, i),
                     Err(u) => {
                         st[i] = u.code();
@@ -528,7 +533,7 @@ fn oriented_columns<T>(
     coords: (&[f64], &[f64]),
     widths: &[usize],
     theta_column: usize,
-    eval: impl Fn(&Oriented<FoliationSpec>, [f64; 2]) -> Result<T, Undefined> + Sync,
+    eval: impl Fn(&Oriented<FoliationSpec>, &[[f64; 2]]) -> Vec<Result<T, Undefined>> + Sync,
     write: impl Fn(&T, &mut [&mut [f64]], usize) + Sync,
 ) -> (Columns, Orientation, Oriented<FoliationSpec>) {
     let mut oriented = Oriented {
@@ -637,13 +642,21 @@ fn frame<'py>(
             coords,
             &widths,
             0,
-            |fol, p| -> Result<(ShearFreeFrame, Bars), Undefined> {
-                let f = ShearFreeFrame::at(g, fol, p[0], p[1])?;
-                let bars = match &fol.inner {
-                    FoliationSpec::Data(d) => Some(frame_std(d, p[0], p[1])),
-                    _ => None,
-                };
-                Ok((f, bars))
+            |fol, pts| -> Vec<Result<(ShearFreeFrame, Bars), Undefined>> {
+                let mut frames = vec![Err(Undefined::DegenerateGradient); pts.len()];
+                // The lengths match by construction.
+                let _ = bulk_frame(g, fol, pts, &mut frames);
+                frames
+                    .into_iter()
+                    .zip(pts)
+                    .map(|(f, p)| {
+                        let bars = match &fol.inner {
+                            FoliationSpec::Data(d) => Some(frame_std(d, p[0], p[1])),
+                            _ => None,
+                        };
+                        Ok((f?, bars))
+                    })
+                    .collect()
             },
             |(f, bars), c, i| {
                 put(c[0], i, [f.theta]);
@@ -729,16 +742,24 @@ fn residual<'py>(
             coords,
             &widths,
             0,
-            |fol, p| -> Result<(ResidualValues, Bars), Undefined> {
-                let v = residual_with(g, fol, &law, law.body, p[0], p[1])?;
-                let bars = match &fol.inner {
-                    FoliationSpec::Data(d) => Some((|| {
-                        let r = residual_std(d, fol.flip, &law, law.body, g, p[0], p[1])?;
-                        Ok((r, frame_std(d, p[0], p[1])?))
-                    })()),
-                    _ => None,
-                };
-                Ok((v, bars))
+            |fol, pts| -> Vec<Result<(ResidualValues, Bars), Undefined>> {
+                let mut values = vec![Err(Undefined::DegenerateGradient); pts.len()];
+                // The lengths match by construction.
+                let _ = bulk_residual(g, fol, &law, law.body, pts, &mut values);
+                values
+                    .into_iter()
+                    .zip(pts)
+                    .map(|(v, p)| {
+                        let bars = match &fol.inner {
+                            FoliationSpec::Data(d) => Some((|| {
+                                let r = residual_std(d, fol.flip, &law, law.body, g, p[0], p[1])?;
+                                Ok((r, frame_std(d, p[0], p[1])?))
+                            })()),
+                            _ => None,
+                        };
+                        Ok((v?, bars))
+                    })
+                    .collect()
             },
             |(v, bars), c, i| {
                 put(c[0], i, [v.theta]);

@@ -141,6 +141,24 @@ def test_unger_and_balance_equal_the_cli():
     with pytest.raises(sf.StudyFailed):
         sf.unger(0.9, branch="open")
 
+    # An inclined plane with curved sheets: both parameters are determined.
+    omega = "z + 0.3*x^2"
+    flags = ["--geometry", "planar", "--incline", "0.3", "--omega", omega,
+             "--mu", "m*(1 - q*theta^2/2)", "--free", "m=0.3", "--free", "q=0.5",
+             "--grid", "0.05:0.5:5,0.1:0.4:4"]
+    doc = cli_json("balance", *flags)
+    x = np.linspace(0.05, 0.5, 5)[:, None]
+    z = np.linspace(0.1, 0.4, 4)[None, :]
+    b = sf.balance(x, z, omega=omega, geometry="planar", incline=0.3,
+                   mu="m*(1 - q*theta^2/2)", free={"m": 0.3, "q": 0.5})
+    assert b["converged"] == doc["converged"] is True
+    assert b["parameter_order"] == doc["parameter_order"] == ["m", "q"]
+    for name in ("m", "q"):
+        assert close(b["parameters"][name]["value"], doc["parameters"][name]["value"], 1e-12)
+        assert close(b["parameters"][name]["std"], doc["parameters"][name]["std"], 1e-9)
+    assert close(b["residual_rms"], doc["residual_rms"], 1e-10)
+    # Upright erfc sheets balance with mu = 0 (the frictionless hydrostatic
+    # state), where q is undetermined: both say so in the same way.
     omega = "0.5*erfc((r - 1 + z^2)/0.2)"
     flags = ["--omega", omega, "--mu", "m*(1 - q*theta^2/2)", "--free", "m=0.3",
              "--free", "q=0.5", "--grid", "0.8:1.2:5,0.1:0.4:4"]
@@ -149,11 +167,9 @@ def test_unger_and_balance_equal_the_cli():
     z = np.linspace(0.1, 0.4, 4)[None, :]
     b = sf.balance(r, z, omega=omega, mu="m*(1 - q*theta^2/2)", free={"m": 0.3, "q": 0.5})
     assert b["converged"] == doc["converged"]
-    assert b["parameter_order"] == doc["parameter_order"] == ["m", "q"]
-    for name in ("m", "q"):
-        assert close(b["parameters"][name]["value"], doc["parameters"][name]["value"], 1e-12)
-        assert close(b["parameters"][name]["std"], doc["parameters"][name]["std"], 1e-9)
-    assert close(b["residual_rms"], doc["residual_rms"], 1e-10)
+    assert abs(b["parameters"]["m"]["value"]) < 1e-12 and abs(doc["parameters"]["m"]["value"]) < 1e-12
+    assert b["undetermined"] == doc["undetermined"]
+    assert (b["parameters"]["q"]["value"] is None) == (doc["parameters"]["q"]["value"] is None)
 
 
 def test_shapes_broadcasting_and_layout():
