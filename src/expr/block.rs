@@ -595,6 +595,73 @@ mod tests {
         }
     }
 
+    /// Tapes that the parser never emits (it folds constants) still run:
+    /// numbers through -, ^2, the arithmetic and the per-point operations,
+    /// against the per-point tape.
+    #[test]
+    fn unfolded_tapes_of_numbers_run_as_numbers() {
+        use crate::expr::{Node, Op};
+        let tape_of = |tape: Vec<Op>| Expr {
+            source: String::new(),
+            vars: vec!["r".into(), "z".into()],
+            tree: Node::Num(0.0),
+            max_stack: super::super::stack_depth(&tape),
+            tape,
+            unbounded_outer: Vec::new(),
+        };
+        let pts = [[0.5, 0.25], [0.75, 1.5]];
+        for (tape, value) in [
+            (vec![Op::Const(3.0), Op::Neg, Op::Var(0), Op::Add], -2.5),
+            (vec![Op::Const(3.0), Op::PowI(2), Op::Var(0), Op::Mul], 4.5),
+            (
+                vec![Op::Const(2.0), Op::Const(3.0), Op::Sub, Op::Var(0), Op::Add],
+                -0.5,
+            ),
+            (
+                vec![Op::Const(2.0), Op::Const(4.0), Op::Div, Op::Var(0), Op::Mul],
+                0.25,
+            ),
+            (
+                vec![Op::Const(2.0), Op::Const(3.0), Op::Pow, Op::Var(0), Op::Add],
+                8.5,
+            ),
+            (
+                vec![
+                    Op::Const(1.0),
+                    Op::Const(2.0),
+                    Op::Const(3.0),
+                    Op::If,
+                    Op::Var(0),
+                    Op::Add,
+                ],
+                2.5,
+            ),
+            (
+                vec![Op::Const(2.0), Op::Call(Func::Exp), Op::Var(0), Op::Mul],
+                0.5 * 2f64.exp(),
+            ),
+        ] {
+            let e = tape_of(tape);
+            let mut h = vec![Dual2SVec64::<2>::from_re(0.0); pts.len()];
+            e.eval_hessians(&pts, &mut h);
+            assert!(
+                (h[0].re - value).abs() < 1e-14 * value.abs(),
+                "{:?}: {}",
+                e.tape,
+                h[0].re
+            );
+            let mut g = vec![DualSVec64::<2>::from_re(0.0); pts.len()];
+            e.eval_gradients(&pts, &mut g);
+            for (i, p) in pts.iter().enumerate() {
+                let one = e.eval(&[
+                    DualSVec64::<2>::from_re(p[0]).derivative(0),
+                    DualSVec64::<2>::from_re(p[1]).derivative(1),
+                ]);
+                assert_eq!(parts1(&one), parts1(&g[i]), "{:?}", e.tape);
+            }
+        }
+    }
+
     #[test]
     fn constants_variables_and_single_points() {
         for src in ["0.4", "r", "z", "2*3"] {
