@@ -1092,6 +1092,12 @@ mod tests {
         // Constant conditions fold the branch away.
         let f = Expr::parse("if(c, r, 1/0)", &["r"], &[("c".to_string(), 1.0)].into()).unwrap();
         assert_eq!(f.eval(&[3.0]), 3.0);
+        assert_eq!(f.tape, vec![Op::Var(0)]);
+        // A condition of 0 or below takes the second branch, folded too.
+        for c in [0.0, -1.0] {
+            let f = Expr::parse("if(c, 1/0, r)", &["r"], &[("c".to_string(), c)].into()).unwrap();
+            assert_eq!((f.eval(&[3.0]), f.tape.clone()), (3.0, vec![Op::Var(0)]));
+        }
         assert_eq!(
             Expr::parse("step(2)", &[], &p).unwrap().as_constant(),
             Some(1.0)
