@@ -1177,6 +1177,10 @@ mod tests {
             ("erf(r*z)/(-4) - 7", "-(r*z)"),
             ("atan(sinh(r + z^2))", "r + z^2"),
             ("3 + 1*erfc(-(r - z))", "-(-(r - z))"),
+            ("-erfc(r - z)", "r - z"),
+            ("1 - erfc(r - z)", "r - z"),
+            ("2 + tanh(r*z)", "r*z"),
+            ("exp(r - z)/(-2)", "-(r - z)"),
         ] {
             let c = core(src).unwrap_or_else(|| panic!("{src} not stripped"));
             let e = Expr::parse(expect, &vars, &p).unwrap();
@@ -1208,6 +1212,18 @@ mod tests {
         assert!(!dec.value_is_finite(dec.eval(&[-800.0, 0.0])));
         assert!(!dec.value_is_finite(dec.eval(&[800.0, 0.0])));
         assert!(dec.value_is_finite(dec.eval(&[0.5, 0.0])));
+        // Each affine layer applied with its own sign and size: the shift of
+        // `- c` decides finiteness here (exp(709.7) = 1.65e308), and so does
+        // the scale of `/ c`.
+        let shifted = core("exp(709.7*r) - 1.7e308").unwrap();
+        assert!(shifted.value_is_finite(shifted.eval(&[1.0, 0.0])));
+        let shifted = core("exp(709.7*r) + 1.7e308").unwrap();
+        assert!(!shifted.value_is_finite(shifted.eval(&[1.0, 0.0])));
+        let shifted = core("-1.7e308 + exp(709.7*r)").unwrap();
+        assert!(shifted.value_is_finite(shifted.eval(&[1.0, 0.0])));
+        let scaled = core("exp(r)/1e-300").unwrap();
+        assert!(!scaled.value_is_finite(scaled.eval(&[20.0, 0.0])));
+        assert!(scaled.value_is_finite(scaled.eval(&[-20.0, 0.0])));
         let zone = core("0.5*erfc((r - 1)/0.02)").unwrap();
         assert!(zone.value_is_finite(zone.eval(&[1e6, 0.0])));
         assert!(!zone.value_is_finite(f64::NAN));
@@ -1220,6 +1236,10 @@ mod tests {
             "sqrt(r + z)",
             "erfc(r)*z",
             "erfc(r) + z",
+            "z + erfc(r)",
+            "z - erfc(r)",
+            "erfc(r)/z",
+            "z*erfc(r)",
             "2*(r - z) + 1",
             "0*erfc(r)",
             "r",
@@ -1238,6 +1258,13 @@ mod tests {
         // folded (0 * inf is NaN), nor 0 - x (its sign).
         let e = Expr::parse("(1*x*1/1 + 0 - 0 + (a - 2))*(a/2)", &["x"], &p).unwrap();
         assert_eq!(e.tape, vec![Op::Var(0)]);
+        assert_eq!(
+            Expr::parse("0 + x", &["x"], &p).unwrap().tape,
+            vec![Op::Var(0)]
+        );
+        // A constant condition folds too, NaN included (to NaN).
+        let nan = Expr::parse("if(0/0, 1, 2)", &["x"], &p).unwrap();
+        assert!(nan.as_constant().is_some_and(f64::is_nan));
         assert_eq!(Expr::parse("x*0", &["x"], &p).unwrap().tape.len(), 3);
         assert_eq!(Expr::parse("0 - x", &["x"], &p).unwrap().tape.len(), 3);
         assert!(Expr::parse("x*0", &["x"], &p)
