@@ -1265,6 +1265,9 @@ mod tests {
         // A constant condition folds too, NaN included (to NaN).
         let nan = Expr::parse("if(0/0, 1, 2)", &["x"], &p).unwrap();
         assert!(nan.as_constant().is_some_and(f64::is_nan));
+        // A NaN condition takes neither branch: the value is NaN.
+        let nan = Expr::parse("if(0/0, x, 2*x)", &["x"], &p).unwrap();
+        assert!(nan.eval(&[1.0_f64]).is_nan());
         assert_eq!(Expr::parse("x*0", &["x"], &p).unwrap().tape.len(), 3);
         assert_eq!(Expr::parse("0 - x", &["x"], &p).unwrap().tape.len(), 3);
         assert!(Expr::parse("x*0", &["x"], &p)
