@@ -5,8 +5,15 @@
 //!
 //! * [`bulk_frame`], [`bulk_residual`]: sequential, on the calling thread.
 //! * [`frame_into`], [`residual_into`]: the same, split into blocks of
-//!   [`BLOCK`] points evaluated on rayon's thread pool. Each point's value is
-//!   the same as the per-point call's, whatever the number of threads.
+//!   [`BLOCK`] points evaluated on rayon's thread pool.
+//!
+//! The foliation is evaluated chunk by chunk through its batch form
+//! ([`Foliation::theta_jets_into`]). For Rust code (`scalar_field!`) that is
+//! the per-point evaluation, so each point's value is the per-point call's
+//! exactly (the example below); a formula runs its tape once per block of
+//! points and agrees with the per-point call to rounding. Either way the
+//! bits do not depend on the number of threads or on how the points are
+//! split into calls.
 //!
 //! ```
 //! use shearfree::prelude::*;
