@@ -129,13 +129,7 @@ pub fn run(dir: &Path, name: &str, script: &str, args: &[String]) -> Result<Peer
         .output()
         .map_err(|e| format!("python3 not available: {e}"))?;
     if !out.status.success() {
-        let err = String::from_utf8_lossy(&out.stderr);
-        let last = err
-            .lines()
-            .rev()
-            .find(|l| !l.trim().is_empty())
-            .unwrap_or("")
-            .to_string();
+        let last = last_line(&out.stderr);
         return Err(if last.contains("ModuleNotFoundError") {
             format!("not installed ({last}); install with `python3 -m pip install jax sympy scipy numpy`")
         } else {

@@ -357,16 +357,17 @@ pub fn run_bench(
         // They generate the same points (SplitMix64, the bench's seed).
         log("peer: SymPy emitted as C (gcc -O3 -march=native)");
         let c_peers = [
-            ("sympy_c_param", "param", peers::build_sympy_c(dir)),
-            ("limit", "kernel", peers::build_limit(dir)),
+            (
+                peers::build_sympy_c(dir),
+                [("sympy_c_param", "param"), ("sympy_c_direct", "direct")],
+            ),
+            (
+                peers::build_limit(dir),
+                [("limit", "kernel"), ("limit_memory_floor", "mem")],
+            ),
         ];
-        for (name, variant, exe) in &c_peers {
-            let variants: Vec<(&str, &str)> = if *name == "sympy_c_param" {
-                vec![(name, variant), ("sympy_c_direct", "direct")]
-            } else {
-                vec![(name, variant), ("limit_memory_floor", "mem")]
-            };
-            for (key, v) in variants {
+        for (exe, variants) in &c_peers {
+            for &(key, v) in variants {
                 let result = exe.as_ref().map_err(|e| e.clone()).and_then(|exe| {
                     let f = out_file(key);
                     let line = peers::run_c(
