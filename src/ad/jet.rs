@@ -1,8 +1,8 @@
-//! First-order jets in the two scene coordinates (h, z): seeding and reading
-//! off the gradient.
+//! Jets in the two scene coordinates (h, z): seeding (first and second
+//! order) and reading off the gradient.
 
 use nalgebra::{Const, U1};
-use num_dual::DualSVec64;
+use num_dual::{Dual2SVec64, DualSVec64};
 
 /// Dual numbers in the two scene coordinates (first derivatives only).
 pub type Jet2 = DualSVec64<2>;
@@ -20,5 +20,15 @@ pub fn seed2(h: f64, z: f64) -> (Jet2, Jet2) {
     (
         Jet2::from_re(h).derivative(0),
         Jet2::from_re(z).derivative(1),
+    )
+}
+
+/// Seed the scene coordinates (h, z) as flat second-order duals (value,
+/// gradient and Hessian): what a level function's theta jet needs.
+#[inline]
+pub fn seed2_second(h: f64, z: f64) -> (Dual2SVec64<2>, Dual2SVec64<2>) {
+    (
+        Dual2SVec64::from_re(h).derivative(0),
+        Dual2SVec64::from_re(z).derivative(1),
     )
 }

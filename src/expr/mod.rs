@@ -399,18 +399,32 @@ impl Expr {
         if let Some(t) = p.tokens.get(p.pos) {
             return Err(p.error_at(t, "unexpected token after the end of the formula"));
         }
-        let tree = tree.fold();
+        Ok(Expr::from_tree(
+            source.to_string(),
+            vars.iter().map(|s| s.to_string()).collect(),
+            tree.fold(),
+            Vec::new(),
+        ))
+    }
+
+    /// The formula of a (folded) tree: its tape and stack depth.
+    fn from_tree(
+        source: String,
+        vars: Vec<String>,
+        tree: Node,
+        unbounded_outer: Vec<Layer>,
+    ) -> Expr {
         let mut tape = Vec::new();
         compile(&tree, &mut tape);
         let max_stack = stack_depth(&tape);
-        Ok(Expr {
-            source: source.to_string(),
-            vars: vars.iter().map(|s| s.to_string()).collect(),
+        Expr {
+            source,
+            vars,
             tree,
             tape,
             max_stack,
-            unbounded_outer: Vec::new(),
-        })
+            unbounded_outer,
+        }
     }
 
     /// A constant formula in the variables `vars`.
@@ -510,23 +524,18 @@ impl Expr {
         } else {
             inner.clone()
         };
-        let mut tape = Vec::new();
-        compile(&tree, &mut tape);
-        let max_stack = stack_depth(&tape);
         // Innermost first, from the core's value: u = sign * core.
         let mut outer = vec![Layer::Affine(sign, 0.0)];
         outer.extend(layers[..depth].iter().rev());
         let unbounded = outer
             .iter()
             .any(|l| matches!(l, Layer::Func(Func::Exp | Func::Sinh)));
-        Some(Expr {
-            source: self.source.clone(),
-            vars: self.vars.clone(),
+        Some(Expr::from_tree(
+            self.source.clone(),
+            self.vars.clone(),
             tree,
-            tape,
-            max_stack,
-            unbounded_outer: if unbounded { outer } else { Vec::new() },
-        })
+            if unbounded { outer } else { Vec::new() },
+        ))
     }
 
     /// Whether the formula as given is finite where the evaluated formula
@@ -585,10 +594,8 @@ impl Expr {
     /// of variables, a constant or a bare variable is evaluated per point.
     pub(crate) fn eval_hessians(&self, points: &[[f64; 2]], out: &mut [Dual2SVec64<2>]) {
         self.eval_batched::<6, _>(points, out, |p| {
-            [
-                Dual2SVec64::from_re(p[0]).derivative(0),
-                Dual2SVec64::from_re(p[1]).derivative(1),
-            ]
+            let (a, b) = crate::ad::jet::seed2_second(p[0], p[1]);
+            [a, b]
         })
     }
 
@@ -596,10 +603,8 @@ impl Expr {
     /// the batched tape (first derivatives only).
     pub(crate) fn eval_gradients(&self, points: &[[f64; 2]], out: &mut [DualSVec64<2>]) {
         self.eval_batched::<3, _>(points, out, |p| {
-            [
-                DualSVec64::from_re(p[0]).derivative(0),
-                DualSVec64::from_re(p[1]).derivative(1),
-            ]
+            let (a, b) = crate::ad::jet::seed2(p[0], p[1]);
+            [a, b]
         })
     }
 

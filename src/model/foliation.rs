@@ -140,8 +140,7 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         // One evaluation of omega with value, gradient and Hessian by AD; then
         // the chain rule of theta = atan2(y, x), y = d_z omega, x = -d_h omega:
         // d theta = (x dy - y dx)/(x^2 + y^2).
-        let hh = Dual2SVec64::<2>::from_re(h).derivative(0);
-        let zz = Dual2SVec64::<2>::from_re(z).derivative(1);
+        let (hh, zz) = crate::ad::jet::seed2_second(h, z);
         self.angle_jet(&self.0.value(hh, zz))
     }
 

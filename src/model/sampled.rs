@@ -19,7 +19,6 @@ use crate::model::geometry::Geometry;
 use crate::model::table::{GridSamples, Samples};
 use crate::numerics::pspline::{fit_grid, fit_scattered, PSpline, PSplineOptions};
 use nalgebra::{Const, DMatrix, U1};
-use num_dual::Dual2SVec64;
 
 /// Spline segments masked along each edge of the data. With one, the
 /// synthetic zones of tests/data.rs with 0.5 % noise still showed edge bias
@@ -187,10 +186,8 @@ impl SampledField {
 
     /// omega with its gradient (g_h, g_z) and Hessian (h_hh, h_hz, h_zz).
     pub fn jet(&self, h: f64, z: f64) -> (f64, [f64; 2], [f64; 3]) {
-        let w = self.value(
-            Dual2SVec64::<2>::from_re(h).derivative(0),
-            Dual2SVec64::<2>::from_re(z).derivative(1),
-        );
+        let (hh, zz) = crate::ad::jet::seed2_second(h, z);
+        let w = self.value(hh, zz);
         let g = w.v1.unwrap_generic(U1, Const::<2>);
         let hs = w.v2.unwrap_generic(Const::<2>, Const::<2>);
         (w.re, [g[0], g[1]], [hs[(0, 0)], hs[(0, 1)], hs[(1, 1)]])
