@@ -487,3 +487,62 @@ fn scattered_points_are_fitted_and_their_gaps_masked() {
         assert!(err.contains(needle), "`{needle}` not in {err}");
     }
 }
+
+/// `residual --csv` alone streams the points into the file; with `--json` the
+/// report is held and then written. Both files are the same, error bars of a
+/// data foliation and undefined points included.
+#[test]
+fn the_streamed_residual_csv_is_the_held_one() {
+    let f = write("stream", "zone.csv", &table("csv"));
+    let data = f.to_str().unwrap();
+    let formula_grid = "0:1.2:40,0.05:0.8:30";
+    for (source, value, grid) in [
+        ("--data", data, "0.62:1.18:40,0.02:0.58:30"),
+        ("--omega", OMEGA, formula_grid),
+    ] {
+        let file = |name: &str| f.with_file_name(name);
+        let (held, streamed) = (file("held.csv"), file("streamed.csv"));
+        let base = [
+            "residual",
+            source,
+            value,
+            "--grid",
+            grid,
+            "--mu",
+            "0.4 - 0.5*r",
+        ];
+        let mut a = base.to_vec();
+        a.extend(["--json", "--csv", held.to_str().unwrap()]);
+        let o = run(&a);
+        let held_code = o.status.code();
+        let mut a = base.to_vec();
+        a.extend(["--csv", streamed.to_str().unwrap()]);
+        let o = run(&a);
+        assert_eq!(o.status.code(), held_code, "{source}");
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert!(text.contains("per-point values of 1200 point(s)"), "{text}");
+        let rows = |p: &PathBuf| -> Vec<String> {
+            let t = std::fs::read_to_string(p).unwrap();
+            t.lines()
+                .filter(|l| !l.starts_with("# command"))
+                .map(String::from)
+                .collect()
+        };
+        let (h, s) = (rows(&held), rows(&streamed));
+        assert_eq!(h.len(), 1 + 1 + 1200, "{source}: header, provenance, rows");
+        assert_eq!(h, s, "{source}");
+        if source == "--data" {
+            assert!(h[0].contains("theta_std"), "{}", h[0]);
+        } else {
+            assert!(
+                h.iter().any(|l| l.contains("undefined")),
+                "r = 0 is undefined"
+            );
+            let notes = String::from_utf8_lossy(&o.stderr);
+            assert!(
+                notes.contains("mu = tau/P < 0") && notes.contains("P < 0 at"),
+                "{notes}"
+            );
+        }
+    }
+}

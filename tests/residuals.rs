@@ -184,3 +184,51 @@ fn friction_derivatives_enter_through_ad() {
         );
     }
 }
+
+/// The streamed residual hands on every point once, in order, window by
+/// window, with the held run's values, summary and stress signs.
+#[test]
+fn the_streamed_residual_is_the_held_one() {
+    use shearfree::kernel::residual::{stream_residual, stream_window, stress_signs};
+    let g = Axisymmetric;
+    let fol = foliation("omega", "0.5*erfc((r - 1 + z^2.5)/0.08)", g);
+    // P < 0 above H = 0.6, tau/P < 0 where mu < 0 (r > 1.25); r = 0 is undefined.
+    let l = law(g, "0.5 - 0.4*r", "hydrostatic", 0.6, 1.0, 0.0);
+    let n = 2 * stream_window() + 777;
+    let points: Vec<[f64; 2]> = (0..n)
+        .map(|i| {
+            let r = if i % 1000 == 0 {
+                0.0
+            } else {
+                0.5 + (i % 97) as f64 / 96.0
+            };
+            [r, 0.05 + 0.7 * (i % 89) as f64 / 88.0]
+        })
+        .collect();
+    let held = run_residual(g, &fol, &l, &points);
+    let mut next = 0;
+    let streamed = stream_residual(g, &fol, &l, l.body, &points, &mut |first, p, v| {
+        assert_eq!(first, next, "windows in order, none skipped");
+        assert_eq!(p, &points[first..first + p.len()]);
+        assert_eq!(p.len(), v.len());
+        for (k, r) in v.iter().enumerate() {
+            assert_eq!(r.as_ref().ok(), held.points[first + k].outcome.values());
+        }
+        next = first + p.len();
+        Ok::<(), ()>(())
+    })
+    .unwrap();
+    assert_eq!(next, n);
+    assert_eq!(streamed.summary, held.summary);
+    assert_eq!(streamed.signs, stress_signs(&held));
+    assert!(held.summary.undefined > 0);
+    let s = streamed.signs;
+    assert!(s.negative_pressure > 0 && s.negative_friction > 0, "{s:?}");
+    // A sink's error stops the run and is returned.
+    let mut calls = 0;
+    let r = stream_residual(g, &fol, &l, l.body, &points, &mut |_, _, _| {
+        calls += 1;
+        Err("full")
+    });
+    assert_eq!((r.unwrap_err(), calls), ("full", 1));
+}

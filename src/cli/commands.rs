@@ -168,6 +168,19 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
             "--svg draws a map of evenly spaced cells; use a linear --grid for it".into(),
         ));
     }
+    let header = format!(
+        "shearfree residual: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
+        sc.kind,
+        sc.source,
+        a.constitutive.mu,
+        a.constitutive.nu,
+        a.constitutive.pressure,
+        a.constitutive.height,
+        a.constitutive.rho_g
+    );
+    if let (Some(path), false, None) = (&a.csv, a.json, &a.svg) {
+        return residual_csv_streamed(&a, &sc, &law, path, &header);
+    }
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
     let bars = error_bars(&sc, g, Some(&law));
     if let Some(path) = &a.csv {
@@ -205,18 +218,9 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         crate::cli::stamp(&mut v);
         outln!("{}", to_json(&v)?);
     } else {
-        let header = format!(
-            "shearfree residual: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
-            sc.kind, sc.source, a.constitutive.mu, a.constitutive.nu, a.constitutive.pressure, a.constitutive.height, a.constitutive.rho_g
-        );
         match &a.csv {
             // The per-point values are in the file: the terminal gets the summary.
-            Some(path) => crate::cli::emit(&format!(
-                "{header}\nper-point values of {} point(s) in {}\n{}",
-                rep.points.len(),
-                path.display(),
-                report::residual_summary_text(&rep)
-            )),
+            Some(path) => crate::cli::emit(&csv_summary_text(&header, g, path, &rep.summary)),
             None => {
                 crate::cli::emit(&report::residual_text(&rep, &header));
                 if let Some(b) = &bars {
@@ -225,12 +229,77 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
             }
         }
     }
+    let signs = shearfree::kernel::residual::stress_signs(&rep);
+    residual_notes(&a, &sc, &rep.summary, &signs);
+    Ok(status(rep.summary.undefined == 0))
+}
+
+/// The terminal's part of a residual run whose per-point values went to `path`.
+fn csv_summary_text(
+    header: &str,
+    g: shearfree::prelude::Geometry,
+    path: &std::path::Path,
+    s: &shearfree::kernel::residual::ResidualSummary,
+) -> String {
+    format!(
+        "{header}\nper-point values of {} point(s) in {}\n{}",
+        s.points,
+        path.display(),
+        report::residual_summary_text(g, s)
+    )
+}
+
+/// `residual --csv` without --json or --svg: the points streamed window by
+/// window into the file (never all held), the summary on the terminal.
+fn residual_csv_streamed(
+    a: &ResidualArgs,
+    sc: &crate::cli::input::Scene,
+    law: &Constitutive,
+    path: &std::path::Path,
+    header: &str,
+) -> Result<ExitCode, Error> {
+    let g = a.scene.geometry;
+    let bars = error_bars(sc, g, Some(law));
+    let comment = crate::cli::provenance_comment();
+    let mut streamed = None;
+    shearfree::render::output::write_atomic_with(path, |w| {
+        let mut csv = shearfree::render::csv::ResidualCsv::new(g, bars.is_some());
+        csv.write_header(w, &comment)?;
+        let s = shearfree::kernel::residual::stream_residual(
+            g,
+            &sc.foliation,
+            law,
+            law.body,
+            &sc.points,
+            &mut |first, points, values| {
+                csv.write_rows(w, first, points.len(), bars.as_deref(), |k| {
+                    (points[k], values[k].as_ref())
+                })
+            },
+        )?;
+        csv.finish(w)?;
+        streamed = Some(s);
+        Ok(())
+    })?;
+    let s = streamed.ok_or_else(|| Error::Invalid("the residual CSV was not written".into()))?;
+    crate::cli::emit(&csv_summary_text(header, g, path, &s.summary));
+    residual_notes(a, sc, &s.summary, &s.signs);
+    Ok(status(s.summary.undefined == 0))
+}
+
+/// The notes after a residual run: the scene's, the law's, and where the
+/// stress has a sign no cohesionless material supports.
+fn residual_notes(
+    a: &ResidualArgs,
+    sc: &crate::cli::input::Scene,
+    summary: &shearfree::kernel::residual::ResidualSummary,
+    signs: &shearfree::kernel::residual::StressSigns,
+) {
     sc.notes.iter().for_each(|n| crate::cli::note(n));
     if let Some(n) = &sc.law_note {
         crate::cli::note(n);
     }
-    let signs = shearfree::kernel::residual::stress_signs(&rep);
-    let defined = rep.summary.points - rep.summary.undefined;
+    let defined = summary.points - summary.undefined;
     if signs.negative_pressure > 0 {
         crate::cli::note(&format!(
             "note: P < 0 at {} of {defined} points (above the free surface z = H = {}, or a pressure that goes negative): a cohesionless material carries no tension there",
@@ -249,7 +318,6 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
             signs.negative_pp
         ));
     }
-    Ok(status(rep.summary.undefined == 0))
 }
 
 /// A progress bar on stderr for `total` points: drawn only on a terminal, for

@@ -238,9 +238,10 @@ impl SummaryAccumulator {
     }
 }
 
-/// The summary of the residual over a grid, streamed: one grid line at a
-/// time (evaluated in parallel, folded in order), in memory independent of
-/// the grid's size. `progress(done, total)` is called after each line.
+/// The summary of the residual over a grid, streamed: a window of grid
+/// points at a time (evaluated in parallel, folded in order), in memory
+/// independent of the grid's size. `progress(done, total)` is called after
+/// each window.
 pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
     geometry: Geometry,
     foliation: &F,
@@ -250,22 +251,24 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
     progress: &mut dyn FnMut(usize, usize),
 ) -> ResidualSummary {
     let total = grid.a.n * grid.b.n;
-    let mut acc = SummaryAccumulator::default();
-    let mut line = vec![Err(Undefined::DegenerateGradient); grid.b.n];
-    let mut coords = vec![[0.0; 2]; grid.b.n];
-    for i in 0..grid.a.n {
-        let h = grid.a.value(i);
-        for (j, c) in coords.iter_mut().enumerate() {
-            *c = [h, grid.b.value(j)];
-        }
-        // The batch call: the foliation evaluated block by block.
-        residuals_par(geometry, foliation, stress, body, &coords, &mut line);
-        for (c, r) in coords.iter().zip(&line) {
-            acc.add(*c, r.as_ref().ok());
-        }
-        progress((i + 1) * grid.b.n, total);
+    // The grid's order: z (b) varies fastest, as in `Grid::points`.
+    let at = |i: usize| [grid.a.value(i / grid.b.n), grid.b.value(i % grid.b.n)];
+    let streamed = stream_by(
+        geometry,
+        foliation,
+        stress,
+        body,
+        total,
+        at,
+        &mut |first, p, _| {
+            progress(first + p.len(), total);
+            Ok::<(), std::convert::Infallible>(())
+        },
+    );
+    match streamed {
+        Ok(s) => s.summary,
+        Err(never) => match never {},
     }
-    acc.finish()
 }
 
 /// [kappa1, kappa3] and R = div(sigma) - F by eq. (18) from theta, its
@@ -345,16 +348,116 @@ pub struct StressSigns {
     pub negative_pp: usize,
 }
 
+impl StressSigns {
+    /// Count one defined point.
+    pub fn add(&mut self, v: &ResidualValues) {
+        let [pp, pr, tau] = v.stress;
+        self.negative_pressure += usize::from(pr < 0.0);
+        self.negative_friction += usize::from(pr != 0.0 && tau / pr < 0.0);
+        self.negative_pp += usize::from(pp < 0.0);
+    }
+}
+
 /// Count the points of `report` whose stress has an unphysical sign.
 pub fn stress_signs(report: &ResidualReport) -> StressSigns {
     let mut s = StressSigns::default();
     for p in &report.points {
         if let Outcome::Ok(v) = &p.outcome {
-            let [pp, pr, tau] = v.stress;
-            s.negative_pressure += usize::from(pr < 0.0);
-            s.negative_friction += usize::from(pr != 0.0 && tau / pr < 0.0);
-            s.negative_pp += usize::from(pp < 0.0);
+            s.add(v);
         }
     }
     s
+}
+
+/// What [`stream_residual`] keeps of the points it handed on.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StreamedResidual {
+    /// The summary, the same as [`run_residual`]'s for the same points.
+    pub summary: ResidualSummary,
+    /// The stress signs, the same as [`stress_signs`] of that report.
+    pub signs: StressSigns,
+}
+
+/// Points per window of [`stream_residual`] and of the residual CSV: two
+/// blocks per thread (at least four blocks), so every thread has work and a
+/// window's values (about 120 bytes a point) stay a few MB.
+pub fn stream_window() -> usize {
+    BLOCK * (2 * rayon::current_num_threads()).max(4)
+}
+
+/// Where [`stream_residual`] hands each window: `(first index, points,
+/// values)`, returning an error to stop.
+pub type ResidualSink<'a, E> =
+    dyn FnMut(usize, &[[f64; 2]], &[Result<ResidualValues, Undefined>]) -> Result<(), E> + 'a;
+
+/// The residual at `points` in bounded memory: window by window in order
+/// (each evaluated in parallel blocks through the batch call), handed to
+/// `sink(first, points, values)` with the window's first index, then
+/// dropped. Returns the summary and the stress signs, folded point by point
+/// in order (so they equal [`run_residual`]'s), or the first error of `sink`.
+/// The buffers are allocated once.
+pub fn stream_residual<F, S, E>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    points: &[[f64; 2]],
+    sink: &mut ResidualSink<'_, E>,
+) -> Result<StreamedResidual, E>
+where
+    F: Foliation + Sync,
+    S: StressModel + Sync,
+{
+    stream_by(
+        geometry,
+        foliation,
+        stress,
+        body,
+        points.len(),
+        |i| points[i],
+        sink,
+    )
+}
+
+/// [`stream_residual`] over `total` points given by index (`at(i)`), so
+/// that a grid's coordinates are made a window at a time.
+fn stream_by<F, S, E>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    total: usize,
+    at: impl Fn(usize) -> [f64; 2],
+    sink: &mut ResidualSink<'_, E>,
+) -> Result<StreamedResidual, E>
+where
+    F: Foliation + Sync,
+    S: StressModel + Sync,
+{
+    let mut acc = SummaryAccumulator::default();
+    let mut signs = StressSigns::default();
+    let window_len = stream_window();
+    let len = window_len.min(total);
+    let mut values = vec![Err(Undefined::DegenerateGradient); len];
+    let mut coords = vec![[0.0; 2]; len];
+    for first in (0..total).step_by(window_len) {
+        let n = window_len.min(total - first);
+        let (window, out) = (&mut coords[..n], &mut values[..n]);
+        for (k, c) in window.iter_mut().enumerate() {
+            *c = at(first + k);
+        }
+        residuals_par(geometry, foliation, stress, body, window, out);
+        for (c, r) in window.iter().zip(out.iter()) {
+            let v = r.as_ref().ok();
+            acc.add(*c, v);
+            if let Some(v) = v {
+                signs.add(v);
+            }
+        }
+        sink(first, window, out)?;
+    }
+    Ok(StreamedResidual {
+        summary: acc.finish(),
+        signs,
+    })
 }

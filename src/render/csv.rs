@@ -1,8 +1,9 @@
 //! CSV tables: a header line, then one row per point, as numpy.loadtxt and
 //! pandas.read_csv read them.
 
+use crate::error::Undefined;
 use crate::kernel::outcome::Outcome;
-use crate::kernel::residual::ResidualReport;
+use crate::kernel::residual::{ResidualReport, ResidualValues};
 use crate::kernel::uncertainty::ErrorBars;
 use std::fmt::Write;
 
@@ -19,74 +20,168 @@ pub fn residual_csv(report: &ResidualReport, bars: Option<&[ErrorBars]>) -> Stri
 /// [`residual_csv`] streamed into `w` row by row, with `comment` (`#`
 /// lines, e.g. what produced the file) after the header line.
 pub fn write_residual_csv(
-    w: &mut dyn std::io::Write,
+    w: &mut (dyn std::io::Write + Send),
     report: &ResidualReport,
     bars: Option<&[ErrorBars]>,
     comment: &str,
 ) -> std::io::Result<()> {
-    let [h, z] = report.geometry.coordinate_names();
-    let std_head = if bars.is_some() {
-        "theta_std,kappa1_std,kappa3_std,R1_std,R2_std,R3_std,"
-    } else {
-        ""
-    };
-    writeln!(
-        w,
-        "{h},{z},status,theta,kappa1,kappa3,R1,R2,R3,norm,relative,P_prime,P,tau,{std_head}reason"
-    )?;
-    w.write_all(comment.as_bytes())?;
-    // Rows are formatted in parallel blocks and written in order, a window
-    // of blocks at a time (memory bounded by the window, not the report).
-    const BLOCK: usize = 4096;
-    const WINDOW: usize = 16 * BLOCK;
-    use rayon::prelude::*;
-    for (wi, window) in report.points.chunks(WINDOW).enumerate() {
-        let texts: Vec<String> = window
-            .par_chunks(BLOCK)
-            .enumerate()
-            .map(|(bi, block)| {
-                let mut out = String::with_capacity(block.len() * 256);
-                for (k, p) in block.iter().enumerate() {
-                    let i = wi * WINDOW + bi * BLOCK + k;
-                    let bar = bars.map(|b| b.get(i).copied().flatten());
-                    residual_row(&mut out, p, bar);
-                }
-                out
-            })
-            .collect();
-        for t in texts {
-            w.write_all(t.as_bytes())?;
+    let mut csv = ResidualCsv::new(report.geometry, bars.is_some());
+    csv.write_header(w, comment)?;
+    // A window at a time: memory bounded by the window, not the report.
+    let len = crate::kernel::residual::stream_window();
+    for (wi, window) in report.points.chunks(len).enumerate() {
+        csv.write_rows(w, wi * len, window.len(), bars, |k| {
+            let p = &window[k];
+            let v = match &p.outcome {
+                Outcome::Ok(v) => Ok(v),
+                Outcome::Undefined { detail, .. } => Err(detail),
+            };
+            (p.coords, v)
+        })?;
+    }
+    csv.finish(w)
+}
+
+/// The residual CSV written window by window, for points that are never
+/// held all at once ([`crate::kernel::residual::stream_residual`]): the
+/// rows of a window are formatted in parallel blocks into buffers kept from
+/// one window to the next, while the previous window's rows are written
+/// (so the copy into the file overlaps the formatting). Call
+/// [`ResidualCsv::finish`] after the last window.
+pub struct ResidualCsv {
+    geometry: crate::model::geometry::Geometry,
+    with_bars: bool,
+    /// The blocks being formatted.
+    fill: Vec<Vec<u8>>,
+    /// The previous window's blocks, formatted and not yet written.
+    ready: Vec<Vec<u8>>,
+    /// How many of `ready` hold rows.
+    ready_n: usize,
+}
+
+/// Rows per formatting block.
+const ROW_BLOCK: usize = 4096;
+
+impl ResidualCsv {
+    /// A writer for `geometry`'s coordinates, with the `*_std` columns when
+    /// `with_bars`.
+    pub fn new(geometry: crate::model::geometry::Geometry, with_bars: bool) -> Self {
+        ResidualCsv {
+            geometry,
+            with_bars,
+            fill: Vec::new(),
+            ready: Vec::new(),
+            ready_n: 0,
         }
     }
-    Ok(())
+
+    /// The header line, then `comment`.
+    pub fn write_header(
+        &self,
+        w: &mut (dyn std::io::Write + Send),
+        comment: &str,
+    ) -> std::io::Result<()> {
+        let [h, z] = self.geometry.coordinate_names();
+        let std_head = if self.with_bars {
+            "theta_std,kappa1_std,kappa3_std,R1_std,R2_std,R3_std,"
+        } else {
+            ""
+        };
+        writeln!(
+            w,
+            "{h},{z},status,theta,kappa1,kappa3,R1,R2,R3,norm,relative,P_prime,P,tau,{std_head}reason"
+        )?;
+        w.write_all(comment.as_bytes())
+    }
+
+    /// `rows` rows, the first of which is point `first` (its index into
+    /// `bars`; the `*_std` cells are empty where `bars` has nothing);
+    /// `row(k)` gives the coordinates and values of the k-th row. They are
+    /// written by the next call or by [`ResidualCsv::finish`].
+    pub fn write_rows<'a>(
+        &mut self,
+        w: &mut (dyn std::io::Write + Send),
+        first: usize,
+        rows: usize,
+        bars: Option<&[ErrorBars]>,
+        row: impl Fn(usize) -> ([f64; 2], Result<&'a ResidualValues, &'a Undefined>) + Sync,
+    ) -> std::io::Result<()> {
+        use rayon::prelude::*;
+        let n = rows.div_ceil(ROW_BLOCK);
+        if self.fill.len() < n {
+            self.fill.resize_with(n, Vec::new);
+        }
+        let with_bars = self.with_bars;
+        let ready = &self.ready[..self.ready_n];
+        let fill = &mut self.fill[..n];
+        let (written, ()) = rayon::join(
+            || ready.iter().try_for_each(|b| w.write_all(b)),
+            || {
+                fill.par_iter_mut().enumerate().for_each(|(bi, out)| {
+                    out.clear();
+                    let mut buf = zmij::Buffer::new();
+                    for k in bi * ROW_BLOCK..rows.min((bi + 1) * ROW_BLOCK) {
+                        let i = first + k;
+                        let bar = with_bars.then(|| bars.and_then(|b| b.get(i).copied().flatten()));
+                        let (coords, values) = row(k);
+                        residual_row(out, &mut buf, coords, values, bar);
+                    }
+                })
+            },
+        );
+        written?;
+        std::mem::swap(&mut self.fill, &mut self.ready);
+        self.ready_n = n;
+        Ok(())
+    }
+
+    /// Write the rows of the last window.
+    pub fn finish(&mut self, w: &mut (dyn std::io::Write + Send)) -> std::io::Result<()> {
+        let ready = &self.ready[..self.ready_n];
+        ready.iter().try_for_each(|b| w.write_all(b))?;
+        self.ready_n = 0;
+        Ok(())
+    }
 }
 
 /// Append `v` in the shortest form that reads back to the same f64.
 #[inline]
-fn num(out: &mut String, buf: &mut zmij::Buffer, v: f64) {
-    out.push_str(buf.format(v));
+fn num(out: &mut Vec<u8>, buf: &mut zmij::Buffer, v: f64) {
+    out.extend_from_slice(buf.format(v).as_bytes());
 }
 
 /// Append `values`, each followed by a comma.
 #[inline]
-fn nums(out: &mut String, buf: &mut zmij::Buffer, values: &[f64]) {
+fn nums(out: &mut Vec<u8>, buf: &mut zmij::Buffer, values: &[f64]) {
     for v in values {
         num(out, buf, *v);
-        out.push(',');
+        out.push(b',');
+    }
+}
+
+/// Text written into a row with every `"` made `'` (so that a reason stays
+/// one quoted cell).
+struct Unquoted<'a>(&'a mut Vec<u8>);
+
+impl std::fmt::Write for Unquoted<'_> {
+    fn write_str(&mut self, s: &str) -> std::fmt::Result {
+        self.0
+            .extend(s.bytes().map(|b| if b == b'"' { b'\'' } else { b }));
+        Ok(())
     }
 }
 
 /// One row of the residual CSV; `bar` is None without error bars, Some(None)
 /// for a point without them.
 fn residual_row(
-    out: &mut String,
-    p: &crate::kernel::residual::ResidualPoint,
+    out: &mut Vec<u8>,
+    b: &mut zmij::Buffer,
+    coords: [f64; 2],
+    values: Result<&ResidualValues, &Undefined>,
     bar: Option<Option<crate::kernel::uncertainty::PointBars>>,
 ) {
-    let mut buf = zmij::Buffer::new();
-    let b = &mut buf;
-    nums(out, b, &p.coords);
-    let std_cells = |out: &mut String, b: &mut zmij::Buffer| match bar {
+    nums(out, b, &coords);
+    let std_cells = |out: &mut Vec<u8>, b: &mut zmij::Buffer| match bar {
         None => {}
         Some(Some(bars)) => {
             nums(
@@ -96,31 +191,31 @@ fn residual_row(
             );
             match bars.residual {
                 Some(r) => nums(out, b, &r),
-                None => out.push_str(",,,"),
+                None => out.extend_from_slice(b",,,"),
             }
         }
-        Some(None) => out.push_str(",,,,,,"),
+        Some(None) => out.extend_from_slice(b",,,,,,"),
     };
-    match &p.outcome {
-        Outcome::Ok(v) => {
-            out.push_str("ok,");
+    match values {
+        Ok(v) => {
+            out.extend_from_slice(b"ok,");
             nums(out, b, &[v.theta, v.kappa1, v.kappa3]);
             nums(out, b, &v.residual);
             nums(out, b, &[v.norm]);
             if let Some(r) = v.relative {
                 num(out, b, r);
             }
-            out.push(',');
+            out.push(b',');
             nums(out, b, &v.stress);
             std_cells(out, b);
-            out.push('\n');
+            out.push(b'\n');
         }
-        Outcome::Undefined { reason, .. } => {
-            out.push_str("undefined,,,,,,,,,,,,");
+        Err(reason) => {
+            out.extend_from_slice(b"undefined,,,,,,,,,,,,");
             std_cells(out, b);
-            out.push('"');
-            out.push_str(&reason.replace('"', "'"));
-            out.push_str("\"\n");
+            out.push(b'"');
+            let _ = write!(Unquoted(out), "{reason}");
+            out.extend_from_slice(b"\"\n");
         }
     }
 }

@@ -16,7 +16,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
 /// held in memory), which is then flushed, synced and renamed over `path`.
 pub fn write_atomic_with(
     path: &Path,
-    produce: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    produce: impl FnOnce(&mut (dyn Write + Send)) -> std::io::Result<()>,
 ) -> Result<()> {
     let fail = |what: &str, e: std::io::Error| {
         Error::Invalid(format!("cannot write {}: {what}: {e}", path.display()))

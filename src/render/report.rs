@@ -343,16 +343,18 @@ pub fn residual_text(r: &crate::kernel::residual::ResidualReport, header: &str) 
         }
     }
     let _ = writeln!(out);
-    out.push_str(&residual_summary_text(r));
+    out.push_str(&residual_summary_text(r.geometry, &r.summary));
     out
 }
 
 /// The summary part of [`residual_text`] (for runs whose per-point values
 /// went to a file).
-pub fn residual_summary_text(r: &crate::kernel::residual::ResidualReport) -> String {
+pub fn residual_summary_text(
+    geometry: crate::model::geometry::Geometry,
+    s: &crate::kernel::residual::ResidualSummary,
+) -> String {
     let mut out = String::new();
-    let [h, z] = r.geometry.coordinate_names();
-    let s = &r.summary;
+    let [h, z] = geometry.coordinate_names();
     let _ = writeln!(
         out,
         "summary over {} point(s), {} undefined:",
