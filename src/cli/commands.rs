@@ -212,11 +212,14 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         write_atomic(path, svg.as_bytes())?;
     }
     if a.json {
-        let mut v = serde_json::to_value(&rep).map_err(|e| Error::Invalid(e.to_string()))?;
-        attach_error_bars(&mut v, &bars);
-        attach_orientation(&mut v, &sc);
-        crate::cli::stamp(&mut v);
-        outln!("{}", to_json(&v)?);
+        // Streamed: a tree of the points would take several times the text.
+        let mut extra = serde_json::Map::new();
+        extra.insert("orientation".into(), orientation_json(&sc));
+        extra.insert("produced_by".into(), crate::cli::provenance());
+        crate::cli::emit_with(|w| {
+            shearfree::render::json::write_residual_json(&mut *w, &rep, bars.as_deref(), &extra)?;
+            w.write_all(b"\n")
+        });
     } else {
         match &a.csv {
             // The per-point values are in the file: the terminal gets the summary.
@@ -457,16 +460,18 @@ fn error_bars(
 /// Add `"orientation": {"flipped": .., "cos_theta_negative": ..}` to a report's JSON.
 fn attach_orientation(v: &mut serde_json::Value, sc: &crate::cli::input::Scene) {
     if let Some(o) = v.as_object_mut() {
-        o.insert(
-            "orientation".into(),
-            json!({
-                "flipped": sc.orientation.flip,
-                "e3": if sc.orientation.flip { "-grad omega (theta + pi)" } else { "as given" },
-                "defined_points": sc.orientation.defined,
-                "cos_theta_negative": sc.orientation.backwards_after,
-            }),
-        );
+        o.insert("orientation".into(), orientation_json(sc));
     }
+}
+
+/// `"orientation"` of a report: whether e3 was flipped, and on how many points.
+fn orientation_json(sc: &crate::cli::input::Scene) -> serde_json::Value {
+    json!({
+        "flipped": sc.orientation.flip,
+        "e3": if sc.orientation.flip { "-grad omega (theta + pi)" } else { "as given" },
+        "defined_points": sc.orientation.defined,
+        "cos_theta_negative": sc.orientation.backwards_after,
+    })
 }
 
 /// Add `"uncertainty": {"theta": s, "kappa1": s, "kappa3": s, "residual": [..]}`

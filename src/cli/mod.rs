@@ -32,6 +32,20 @@ pub fn emit(text: &str) {
     }
 }
 
+/// Output written piece by piece into buffered stdout by `write`, with the
+/// errors of [`emit`]: a closed pipe ends the program quietly.
+pub fn emit_with(write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) {
+    let out = std::io::stdout().lock();
+    let mut w = std::io::BufWriter::with_capacity(1 << 16, out);
+    if let Err(e) = write(&mut w).and_then(|_| w.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write to stdout: {e}");
+        std::process::exit(2);
+    }
+}
+
 /// `println!` through [`emit`].
 #[macro_export]
 macro_rules! outln {

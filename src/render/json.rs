@@ -135,3 +135,183 @@ pub fn measure_json(r: &crate::studies::measure::MeasureReport) -> serde_json::V
         "orientation": {"reversed": r.reversed},
     })
 }
+
+/// The JSON of a residual report, written into `w` as it is serialised
+/// (pretty-printed; no tree of values is built for the points, so a large
+/// report costs its text, not a tree several times its size). The document
+/// is `serde_json::to_value(report)` with `extra` merged in at the top and
+/// each defined point's error bars as `"uncertainty"` (`bars`, by point
+/// index); its keys are in alphabetical order, as that tree's are.
+pub fn write_residual_json(
+    w: impl std::io::Write,
+    report: &crate::kernel::residual::ResidualReport,
+    bars: Option<&[crate::kernel::uncertainty::ErrorBars]>,
+    extra: &serde_json::Map<String, serde_json::Value>,
+) -> serde_json::Result<()> {
+    use serde::ser::{SerializeMap, Serializer};
+    let mut top = extra.clone();
+    top.insert("geometry".into(), serde_json::to_value(report.geometry)?);
+    top.insert("summary".into(), serde_json::to_value(&report.summary)?);
+    let points = ResidualPointsJson { report, bars };
+    let mut ser = serde_json::Serializer::pretty(w);
+    let mut map = ser.serialize_map(Some(top.len() + 1))?;
+    let mut points_written = false;
+    for (k, v) in &top {
+        if !points_written && k.as_str() > "points" {
+            map.serialize_entry("points", &points)?;
+            points_written = true;
+        }
+        map.serialize_entry(k, v)?;
+    }
+    if !points_written {
+        map.serialize_entry("points", &points)?;
+    }
+    map.end()
+}
+
+/// The points of [`write_residual_json`], serialised one by one.
+struct ResidualPointsJson<'a> {
+    report: &'a crate::kernel::residual::ResidualReport,
+    bars: Option<&'a [crate::kernel::uncertainty::ErrorBars]>,
+}
+
+impl serde::Serialize for ResidualPointsJson<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = s.serialize_seq(Some(self.report.points.len()))?;
+        for (i, p) in self.report.points.iter().enumerate() {
+            let bar = self.bars.and_then(|b| b.get(i).copied().flatten());
+            seq.serialize_element(&ResidualPointJson { p, bar })?;
+        }
+        seq.end()
+    }
+}
+
+/// One point of [`write_residual_json`], keys in alphabetical order.
+struct ResidualPointJson<'a> {
+    p: &'a crate::kernel::residual::ResidualPoint,
+    bar: Option<crate::kernel::uncertainty::PointBars>,
+}
+
+impl serde::Serialize for ResidualPointJson<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use crate::kernel::outcome::Outcome;
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("coords", &self.p.coords)?;
+        match &self.p.outcome {
+            Outcome::Ok(v) => {
+                m.serialize_entry("kappa1", &v.kappa1)?;
+                m.serialize_entry("kappa3", &v.kappa3)?;
+                m.serialize_entry("norm", &v.norm)?;
+                m.serialize_entry("relative", &v.relative)?;
+                m.serialize_entry("residual", &v.residual)?;
+                m.serialize_entry("status", "ok")?;
+                m.serialize_entry("stress", &v.stress)?;
+                m.serialize_entry("theta", &v.theta)?;
+                if let Some(b) = &self.bar {
+                    m.serialize_entry("uncertainty", &UncertaintyJson(b))?;
+                }
+            }
+            Outcome::Undefined { reason, detail } => {
+                // The detail's fields sorted as well (a small tree, only
+                // where the point is undefined).
+                let detail = serde_json::to_value(detail).map_err(serde::ser::Error::custom)?;
+                m.serialize_entry("detail", &detail)?;
+                m.serialize_entry("reason", reason)?;
+                m.serialize_entry("status", "undefined")?;
+            }
+        }
+        m.end()
+    }
+}
+
+/// A point's error bars: `{"grad_omega", "kappa1", "kappa3", "residual"
+/// (with a law), "theta"}`.
+struct UncertaintyJson<'a>(&'a crate::kernel::uncertainty::PointBars);
+
+impl serde::Serialize for UncertaintyJson<'_> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let (f, r) = (&self.0.frame, &self.0.residual);
+        let mut m = s.serialize_map(None)?;
+        m.serialize_entry("grad_omega", &f.grad_omega)?;
+        m.serialize_entry("kappa1", &f.kappa1)?;
+        m.serialize_entry("kappa3", &f.kappa3)?;
+        if let Some(r) = r {
+            m.serialize_entry("residual", r)?;
+        }
+        m.serialize_entry("theta", &f.theta)?;
+        m.end()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::kernel::uncertainty::{FrameStd, PointBars};
+
+    /// The streamed document is the tree's, to the byte: defined and
+    /// undefined points, error bars with and without the residual's, a
+    /// missing `relative`, a NaN, and extra keys on both sides of "points".
+    #[test]
+    fn the_streamed_residual_json_is_the_tree_printed() {
+        use crate::model::foliation::LevelSet;
+        let fol = LevelSet(crate::scalar_field!(|r, z| -(r - (z * z + 1.0).sqrt())));
+        let g = crate::model::geometry::Geometry::Axisymmetric;
+        let law = crate::model::constitutive::Constitutive::constant_mu(0.4, 1.0, 1.0);
+        let pts = [[0.9, 0.2], [0.0, 0.3], [1.1, 0.4], [-1.0, 0.1], [1.3, 0.5]];
+        let mut rep = crate::kernel::residual::run_residual(g, &fol, &law, &pts);
+        if let crate::kernel::outcome::Outcome::Ok(v) = &mut rep.points[2].outcome {
+            v.relative = None;
+            v.kappa3 = f64::NAN;
+        }
+        let bar = |residual| {
+            Some(PointBars {
+                frame: FrameStd {
+                    theta: 1e-3,
+                    kappa1: 0.25,
+                    kappa3: 3.5e-7,
+                    grad_omega: 0.125,
+                },
+                residual,
+            })
+        };
+        let bars = [bar(Some([1.0, 2.0, 3.0])), None, bar(None), None];
+        let mut extra = serde_json::Map::new();
+        extra.insert(
+            "orientation".into(),
+            json!({"flipped": false, "e3": "as given"}),
+        );
+        extra.insert("produced_by".into(), json!({"program": "shearfree"}));
+        extra.insert("a_first".into(), json!(1.5));
+        for bars in [None, Some(&bars[..])] {
+            let mut tree = serde_json::to_value(&rep).unwrap();
+            for (k, v) in &extra {
+                tree[k] = v.clone();
+            }
+            for (p, b) in tree["points"]
+                .as_array_mut()
+                .unwrap()
+                .iter_mut()
+                .zip(bars.unwrap_or(&[]))
+            {
+                if let Some(b) = b {
+                    let mut u = json!({"theta": b.frame.theta, "kappa1": b.frame.kappa1,
+                        "kappa3": b.frame.kappa3, "grad_omega": b.frame.grad_omega});
+                    if let Some(r) = b.residual {
+                        u["residual"] = json!(r);
+                    }
+                    p["uncertainty"] = u;
+                }
+            }
+            let mut out = Vec::new();
+            write_residual_json(&mut out, &rep, bars, &extra).unwrap();
+            let want = serde_json::to_string_pretty(&tree).unwrap();
+            assert_eq!(String::from_utf8(out).unwrap(), want);
+            assert!(
+                want.contains("\"detail\"") && want.contains("\"uncertainty\"") == bars.is_some()
+            );
+        }
+    }
+}
