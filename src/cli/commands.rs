@@ -99,11 +99,38 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     }
     let bars = error_bars(&sc, g, None);
     if a.json {
-        let mut v = serde_json::to_value(&report).map_err(|e| Error::Invalid(e.to_string()))?;
-        attach_error_bars(&mut v, &bars);
-        attach_orientation(&mut v, &sc);
-        crate::cli::stamp(&mut v);
-        outln!("{}", to_json(&v)?);
+        // Streamed a point at a time: a tree of the whole report takes
+        // several times its text.
+        let mut top = serde_json::Map::new();
+        let tree = |v: serde_json::Result<serde_json::Value>| {
+            v.map_err(|e| Error::Invalid(format!("JSON output: {e}")))
+        };
+        top.insert(
+            "geometry".into(),
+            tree(serde_json::to_value(report.geometry))?,
+        );
+        top.insert(
+            "summary".into(),
+            tree(serde_json::to_value(&report.summary))?,
+        );
+        top.insert("orientation".into(), orientation_json(&sc));
+        top.insert("produced_by".into(), crate::cli::provenance());
+        let point = |i: usize| {
+            let mut v = serde_json::to_value(&report.points[i])?;
+            let bar = bars.as_ref().and_then(|b| b.get(i).copied().flatten());
+            if let (Some(b), Some(o)) = (bar, v.as_object_mut()) {
+                o.insert(
+                    "uncertainty".into(),
+                    shearfree::render::json::uncertainty_json(&b),
+                );
+            }
+            Ok(v)
+        };
+        crate::cli::emit_with(|w| {
+            let n = report.points.len();
+            shearfree::render::json::write_points_json(&mut *w, &top, n, point)?;
+            w.write_all(b"\n")
+        });
     } else {
         let header = format!(
             "shearfree check: {g} scene, {} = {}, {} point(s)",
@@ -458,12 +485,6 @@ fn error_bars(
 }
 
 /// Add `"orientation": {"flipped": .., "cos_theta_negative": ..}` to a report's JSON.
-fn attach_orientation(v: &mut serde_json::Value, sc: &crate::cli::input::Scene) {
-    if let Some(o) = v.as_object_mut() {
-        o.insert("orientation".into(), orientation_json(sc));
-    }
-}
-
 /// `"orientation"` of a report: whether e3 was flipped, and on how many points.
 fn orientation_json(sc: &crate::cli::input::Scene) -> serde_json::Value {
     json!({
@@ -472,29 +493,6 @@ fn orientation_json(sc: &crate::cli::input::Scene) -> serde_json::Value {
         "defined_points": sc.orientation.defined,
         "cos_theta_negative": sc.orientation.backwards_after,
     })
-}
-
-/// Add `"uncertainty": {"theta": s, "kappa1": s, "kappa3": s, "residual": [..]}`
-/// to each defined point of a report's JSON.
-fn attach_error_bars(v: &mut serde_json::Value, bars: &Option<Vec<ErrorBars>>) {
-    let (Some(bars), Some(points)) = (bars, v.get_mut("points").and_then(|p| p.as_array_mut()))
-    else {
-        return;
-    };
-    for (p, b) in points.iter_mut().zip(bars) {
-        if let (Some(b), Some(o)) = (b, p.as_object_mut()) {
-            let mut u = json!({
-                "theta": b.frame.theta,
-                "kappa1": b.frame.kappa1,
-                "kappa3": b.frame.kappa3,
-                "grad_omega": b.frame.grad_omega,
-            });
-            if let Some(r) = b.residual {
-                u["residual"] = json!(r);
-            }
-            o.insert("uncertainty".into(), u);
-        }
-    }
 }
 
 pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {

@@ -148,25 +148,80 @@ pub fn write_residual_json(
     bars: Option<&[crate::kernel::uncertainty::ErrorBars]>,
     extra: &serde_json::Map<String, serde_json::Value>,
 ) -> serde_json::Result<()> {
-    use serde::ser::{SerializeMap, Serializer};
     let mut top = extra.clone();
     top.insert("geometry".into(), serde_json::to_value(report.geometry)?);
     top.insert("summary".into(), serde_json::to_value(&report.summary)?);
-    let points = ResidualPointsJson { report, bars };
+    write_document(w, &top, &ResidualPointsJson { report, bars })
+}
+
+/// A report's JSON written into `w` as it is serialised: the keys of `top`
+/// and `"points"`, the `n` points given one at a time by `point(i)` as small
+/// trees, so that memory holds one point's tree, not the whole document's.
+/// Pretty-printed, keys in alphabetical order at every level (the bytes of
+/// the whole document built as one tree).
+pub fn write_points_json(
+    w: impl std::io::Write,
+    top: &serde_json::Map<String, serde_json::Value>,
+    n: usize,
+    point: impl Fn(usize) -> serde_json::Result<serde_json::Value>,
+) -> serde_json::Result<()> {
+    write_document(w, top, &PointsByIndex { n, point })
+}
+
+/// `top` with `"points"` at its place in alphabetical order.
+fn write_document<P: serde::Serialize>(
+    w: impl std::io::Write,
+    top: &serde_json::Map<String, serde_json::Value>,
+    points: &P,
+) -> serde_json::Result<()> {
+    use serde::ser::{SerializeMap, Serializer};
     let mut ser = serde_json::Serializer::pretty(w);
     let mut map = ser.serialize_map(Some(top.len() + 1))?;
     let mut points_written = false;
-    for (k, v) in &top {
+    for (k, v) in top.iter().filter(|(k, _)| k.as_str() != "points") {
         if !points_written && k.as_str() > "points" {
-            map.serialize_entry("points", &points)?;
+            map.serialize_entry("points", points)?;
             points_written = true;
         }
         map.serialize_entry(k, v)?;
     }
     if !points_written {
-        map.serialize_entry("points", &points)?;
+        map.serialize_entry("points", points)?;
     }
     map.end()
+}
+
+/// The points of [`write_points_json`].
+struct PointsByIndex<F> {
+    n: usize,
+    point: F,
+}
+
+impl<F: Fn(usize) -> serde_json::Result<serde_json::Value>> serde::Serialize for PointsByIndex<F> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeSeq;
+        let mut seq = s.serialize_seq(Some(self.n))?;
+        for i in 0..self.n {
+            let v = (self.point)(i).map_err(serde::ser::Error::custom)?;
+            seq.serialize_element(&v)?;
+        }
+        seq.end()
+    }
+}
+
+/// A point's error bars as JSON: `{"grad_omega", "kappa1", "kappa3",
+/// "residual" (with a law), "theta"}`.
+pub fn uncertainty_json(b: &crate::kernel::uncertainty::PointBars) -> serde_json::Value {
+    let mut u = json!({
+        "theta": b.frame.theta,
+        "kappa1": b.frame.kappa1,
+        "kappa3": b.frame.kappa3,
+        "grad_omega": b.frame.grad_omega,
+    });
+    if let Some(r) = b.residual {
+        u["residual"] = json!(r);
+    }
+    u
 }
 
 /// The points of [`write_residual_json`], serialised one by one.
@@ -313,5 +368,35 @@ mod tests {
                 want.contains("\"detail\"") && want.contains("\"uncertainty\"") == bars.is_some()
             );
         }
+    }
+
+    /// Points given one at a time print as the whole tree would, with the
+    /// other keys on both sides of "points" in alphabetical order.
+    #[test]
+    fn points_by_index_print_as_the_tree() {
+        let points: Vec<serde_json::Value> = (0..4)
+            .map(|i| json!({"z": i, "a": [i as f64 * 0.5, f64::NAN], "m": {"y": 1, "b": null}}))
+            .collect();
+        let mut top = serde_json::Map::new();
+        for k in ["zeta", "alpha", "points", "q"] {
+            top.insert(k.into(), json!({"k": k, "b": 2}));
+        }
+        let mut out = Vec::new();
+        write_points_json(&mut out, &top, points.len(), |i| Ok(points[i].clone())).unwrap();
+        let mut tree = serde_json::Value::Object(top);
+        tree["points"] = json!(points);
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            serde_json::to_string_pretty(&tree).unwrap()
+        );
+        // A point that cannot be made is an error, not a short document.
+        let r = write_points_json(Vec::new(), &serde_json::Map::new(), 2, |i| {
+            if i == 1 {
+                Err(serde::ser::Error::custom("no point"))
+            } else {
+                Ok(json!(1))
+            }
+        });
+        assert!(r.unwrap_err().to_string().contains("no point"));
     }
 }
