@@ -364,3 +364,117 @@ fn small_theta_corners() {
         "{last:?}"
     );
 }
+
+/// Every bound of the options is strict: the boundary values themselves are
+/// refused (mutants of `validate` that let them through went unnoticed).
+#[test]
+fn the_options_refuse_their_boundary_values() {
+    let ok = SmallThetaOptions::new(1.5);
+    assert!(ok.validate().is_ok());
+    let cases: [(&str, fn(&mut SmallThetaOptions)); 6] = [
+        ("H = 0", |o| o.height = 0.0),
+        ("start = end", |o| o.fit_range = [0.01, 0.01]),
+        ("end = 1", |o| o.fit_range = [0.5, 1.0]),
+        ("start = 0", |o| o.fit_range = [0.0, 0.01]),
+        ("angle = 0", |o| o.fit_theta = [0.005, 0.0, 0.02]),
+        ("tol = 0", |o| o.tol = 0.0),
+    ];
+    for (what, change) in cases {
+        let mut o = ok;
+        change(&mut o);
+        assert!(o.validate().is_err(), "{what} accepted");
+        assert!(small_theta_analysis(&o).is_err(), "{what} accepted");
+    }
+    // Just inside every bound is accepted.
+    let mut o = ok;
+    o.fit_range = [1e-4, 1.0 - 1e-9];
+    o.height = 1e-9;
+    o.tol = 1e-300;
+    assert!(o.validate().is_ok());
+}
+
+/// The small-theta analysis, the figure's curves and the full comparison
+/// have no length scale but H: at H = 2 every height is twice that at H = 1
+/// and every exponent the same (mutants that divided by H instead of
+/// multiplying went unnoticed at H = 1).
+#[test]
+fn the_analysis_and_the_figure_scale_with_the_height() {
+    let q = 1.5;
+    let run = |h: f64| {
+        let mut o = SmallThetaOptions::new(q);
+        o.height = h;
+        small_theta_analysis(&o).unwrap()
+    };
+    let (one, two) = (run(1.0), run(2.0));
+    assert_eq!(
+        two.fit_range,
+        [2.0 * one.fit_range[0], 2.0 * one.fit_range[1]]
+    );
+    let (e1, e2) = (one.fitted_exponent.unwrap(), two.fitted_exponent.unwrap());
+    assert!((e1 - e2).abs() < 1e-9, "{e1} {e2}");
+    for (c1, c2) in one.curves.iter().zip(&two.curves) {
+        let (t1, t2) = (
+            c1.curve.points.last().unwrap(),
+            c2.curve.points.last().unwrap(),
+        );
+        // The curves run from the bottom of the fit range to 0.95 H.
+        assert!((t2[1] - 2.0 * t1[1]).abs() < 1e-9 * 2.0, "{t1:?} {t2:?}");
+        assert!(
+            (t2[0] - 2.0 * t1[0]).abs() < 1e-7 * t2[0].abs().max(1e-12),
+            "{t1:?} {t2:?}"
+        );
+        assert!((c1.max_theta_in_fit / c2.max_theta_in_fit - 1.0).abs() < 1e-9);
+    }
+    // The figure's curves: every point twice as far from the origin, down
+    // to the same fraction of H.
+    let (f1, f2) = (figure_curves(q, 1.0, &[0.1]), figure_curves(q, 2.0, &[0.1]));
+    for (c1, c2) in f1.iter().zip(&f2) {
+        assert_eq!(c1.points.len(), c2.points.len());
+        assert_eq!(c1.stopped.len(), c2.stopped.len());
+        for (p1, p2) in c1.points.iter().zip(&c2.points) {
+            for k in 0..2 {
+                assert!((p2[k] - 2.0 * p1[k]).abs() < 1e-9, "{p1:?} {p2:?}");
+            }
+        }
+    }
+    // The full comparison: the bottom fan's exponent and the data heights.
+    let at = |h: f64| {
+        let mut o = SmallThetaOptions::new(q);
+        o.height = h;
+        compare_full(&o, &quadratic_mu(q).unwrap(), &[0.05])
+    };
+    let (c1, c2) = (at(1.0), at(2.0));
+    let (x1, x2) = (c1.fitted_exponent.unwrap(), c2.fitted_exponent.unwrap());
+    assert!((x1 - x2).abs() < 1e-6, "{x1} {x2}");
+    for k in 0..2 {
+        assert!((c2.boundary_heights[k] - 2.0 * c1.boundary_heights[k]).abs() < 1e-12);
+    }
+}
+
+/// The full solution's theta at the ends of each compared curve is the
+/// slope of the returned curve there (a sheet has dx/dz = tan theta): a
+/// mutant that looked theta up on the wrong level of the fan went unnoticed.
+#[test]
+fn the_full_curves_end_with_the_angle_of_their_slope() {
+    let q = 1.5;
+    let o = SmallThetaOptions::new(q);
+    let c = compare_full(&o, &quadratic_mu(q).unwrap(), &[0.05, 0.15]);
+    assert_eq!(c.curves.len(), 2);
+    for cc in &c.curves {
+        let f = &cc.full;
+        let n = f.len();
+        assert!(n > 100, "{n} points");
+        // One-sided differences over one step of the fan: within 0.01 of
+        // theta here (the angle changes by about 0.15 along a curve).
+        let slope = |a: [f64; 2], b: [f64; 2]| ((b[0] - a[0]) / (b[1] - a[1])).atan();
+        let ends = [slope(f[0], f[1]), slope(f[n - 2], f[n - 1])];
+        for k in 0..2 {
+            assert!(
+                (cc.theta_at_ends[k] - ends[k]).abs() < 0.02,
+                "end {k}: theta {:?}, slopes {ends:?}",
+                cc.theta_at_ends
+            );
+        }
+        assert!((cc.theta_at_ends[0] - cc.theta_at_ends[1]).abs() > 0.1);
+    }
+}
