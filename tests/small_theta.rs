@@ -371,7 +371,8 @@ fn small_theta_corners() {
 fn the_options_refuse_their_boundary_values() {
     let ok = SmallThetaOptions::new(1.5);
     assert!(ok.validate().is_ok());
-    let cases: [(&str, fn(&mut SmallThetaOptions)); 6] = [
+    type Change = fn(&mut SmallThetaOptions);
+    let cases: [(&str, Change); 6] = [
         ("H = 0", |o| o.height = 0.0),
         ("start = end", |o| o.fit_range = [0.01, 0.01]),
         ("end = 1", |o| o.fit_range = [0.5, 1.0]),
