@@ -479,3 +479,19 @@ fn the_full_curves_end_with_the_angle_of_their_slope() {
         assert!((cc.theta_at_ends[0] - cc.theta_at_ends[1]).abs() > 0.1);
     }
 }
+/// Near the bottom, on the small-theta fit range, the full solution's
+/// exponent is the small-theta analysis' to O(theta^2) (|theta| <= 0.02;
+/// measured 1.3e-5 apart at q = 1.5): a mutant that widened the full
+/// solution's fit range to the whole fan (7e-3 apart) went unnoticed.
+#[test]
+fn the_full_exponent_near_the_bottom_is_the_small_theta_one() {
+    let q = 1.5;
+    let o = SmallThetaOptions::new(q);
+    let full = compare_full(&o, &quadratic_mu(q).unwrap(), &[0.05]);
+    let small = small_theta_analysis(&o).unwrap();
+    let (f, s) = (
+        full.fitted_exponent.unwrap(),
+        small.fitted_exponent.unwrap(),
+    );
+    assert!((f - s).abs() < 1e-4, "full {f}, small-theta {s}");
+}
