@@ -210,18 +210,11 @@ impl<F: Fn(usize) -> serde_json::Result<serde_json::Value>> serde::Serialize for
 }
 
 /// A point's error bars as JSON: `{"grad_omega", "kappa1", "kappa3",
-/// "residual" (with a law), "theta"}`.
+/// "residual" (with a law), "theta"}` (the tree of what
+/// [`write_residual_json`] writes for them).
 pub fn uncertainty_json(b: &crate::kernel::uncertainty::PointBars) -> serde_json::Value {
-    let mut u = json!({
-        "theta": b.frame.theta,
-        "kappa1": b.frame.kappa1,
-        "kappa3": b.frame.kappa3,
-        "grad_omega": b.frame.grad_omega,
-    });
-    if let Some(r) = b.residual {
-        u["residual"] = json!(r);
-    }
-    u
+    // A map of numbers: serialising it into a tree cannot fail.
+    serde_json::to_value(UncertaintyJson(b)).unwrap_or_default()
 }
 
 /// The points of [`write_residual_json`], serialised one by one.
