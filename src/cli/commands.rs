@@ -117,7 +117,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         top.insert("produced_by".into(), crate::cli::provenance());
         let point = |i: usize| {
             let mut v = serde_json::to_value(&report.points[i])?;
-            let bar = bars.as_ref().and_then(|b| b.get(i).copied().flatten());
+            let bar = shearfree::kernel::uncertainty::bars_at(bars.as_deref(), i);
             if let (Some(b), Some(o)) = (bar, v.as_object_mut()) {
                 o.insert(
                     "uncertainty".into(),

@@ -61,6 +61,12 @@ pub struct PointBars {
 /// Per point: `None` where the point is undefined.
 pub type ErrorBars = Option<PointBars>;
 
+/// The error bars of point `i`: `None` without bars, past their end, or
+/// where the point has none.
+pub fn bars_at(bars: Option<&[ErrorBars]>, i: usize) -> Option<PointBars> {
+    bars.and_then(|b| b.get(i).copied().flatten())
+}
+
 /// theta and its gradient as duals over omega's jet (g_h, g_z, h_hh, h_hz, h_zz).
 fn theta_sensitivity(fol: &SampledFoliation, h: f64, z: f64) -> ([f64; 2], S, [S; 2]) {
     let (_, g, hs) = fol.field.jet(h, z);

@@ -122,7 +122,7 @@ impl ResidualCsv {
                     let mut buf = zmij::Buffer::new();
                     for k in bi * ROW_BLOCK..rows.min((bi + 1) * ROW_BLOCK) {
                         let i = first + k;
-                        let bar = with_bars.then(|| bars.and_then(|b| b.get(i).copied().flatten()));
+                        let bar = with_bars.then(|| crate::kernel::uncertainty::bars_at(bars, i));
                         let (coords, values) = row(k);
                         residual_row(out, &mut buf, coords, values, bar);
                     }

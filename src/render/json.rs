@@ -228,7 +228,7 @@ impl serde::Serialize for ResidualPointsJson<'_> {
         use serde::ser::SerializeSeq;
         let mut seq = s.serialize_seq(Some(self.report.points.len()))?;
         for (i, p) in self.report.points.iter().enumerate() {
-            let bar = self.bars.and_then(|b| b.get(i).copied().flatten());
+            let bar = crate::kernel::uncertainty::bars_at(self.bars, i);
             seq.serialize_element(&ResidualPointJson { p, bar })?;
         }
         seq.end()
