@@ -806,3 +806,110 @@ fn the_batch_jacobian_is_the_per_point_one() {
         assert!(defined > pts.len() / 2, "{defined}");
     }
 }
+
+/// On sheets that no parameter moves, the batch call takes the stress's
+/// parameter derivatives on flat jets and the columns from eq. (18)'s
+/// linearity: each column against a central difference of the f64 residual,
+/// for a law (mu, nu and a pressure field with parameters, an operation of
+/// two variable arguments among them) and for three stress fields.
+#[test]
+fn on_fixed_sheets_the_batch_jacobian_agrees_with_central_differences() {
+    use shearfree::kernel::jacobian::residual_jacobian_into;
+    let g = Geometry::Axisymmetric;
+    let omega = "0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))";
+    let pts = [[0.93, 0.3], [1.02, 0.12], [0.7, 0.45]];
+    let cases: Vec<(StressInput<'_>, Vec<(&str, f64)>)> = vec![
+        (
+            StressInput::Law {
+                law: LawFormulas {
+                    mu: "m*(1 - q*theta^2/2) + 0.01*atan2(z, r)*q",
+                    nu: "1 + n*sin(theta)^2",
+                    pressure: "c*(0.6 - z)^1.5 + 0.1*r^c",
+                },
+                height: 0.6,
+            },
+            vec![("m", 0.4), ("q", 1.5), ("n", 0.1), ("c", 1.2)],
+        ),
+        (
+            StressInput::Fields {
+                pp: "a*(0.6 - z) + 0.05*r*z",
+                p: "exp(-b*z)*(1 + 0.1*r^2)",
+                tau: "a*b*r/(1 + z)",
+            },
+            vec![("a", 0.9), ("b", 1.3)],
+        ),
+    ];
+    for (stress, free) in cases {
+        let free: Vec<FreeParameter> = free
+            .iter()
+            .map(|(n, v)| FreeParameter::new(n, *v))
+            .collect();
+        let sc = scene(
+            g,
+            "omega",
+            omega,
+            stress,
+            upright(),
+            &Params::new(),
+            free,
+            &pts,
+        );
+        let p0 = sc.start();
+        let mut out = vec![Err(Undefined::DegenerateGradient); pts.len()];
+        residual_jacobian_into(g, &sc.foliation, &sc.stress, sc.body, &p0, &pts, &mut out).unwrap();
+        for (at, rj) in pts.iter().zip(&out) {
+            let rj = rj.as_ref().unwrap();
+            let eval = |p: &[f64]| {
+                residual_parametric::<f64, _, _>(
+                    g,
+                    &sc.foliation,
+                    &sc.stress,
+                    sc.body,
+                    p,
+                    at[0],
+                    at[1],
+                )
+                .unwrap()
+            };
+            let plain = eval(&p0);
+            for c in 0..3 {
+                let scale = 1.0 + plain.residual[c].abs();
+                assert!((plain.residual[c] - rj.residual[c]).abs() <= 1e-13 * scale);
+                assert!((plain.stress[c] - rj.stress[c]).abs() <= 1e-14 * scale);
+            }
+            for j in 0..p0.len() {
+                let h = 1e-5 * (1.0 + p0[j].abs());
+                let (mut up, mut dn) = (p0.clone(), p0.clone());
+                up[j] += h;
+                dn[j] -= h;
+                let (ru, rd) = (eval(&up), eval(&dn));
+                for c in 0..3 {
+                    let fd = (ru.residual[c] - rd.residual[c]) / (2.0 * h);
+                    let fd_stress = (ru.stress[c] - rd.stress[c]) / (2.0 * h);
+                    let (ad, ad_stress) = (rj.jacobian[c][j], rj.stress_jacobian[c][j]);
+                    let scale = ad
+                        .abs()
+                        .max(1e-3 * rj.residual.iter().map(|v| v.abs()).fold(0.0, f64::max));
+                    assert!(
+                        (fd - ad).abs() <= 1e-7 * scale.max(1e-12),
+                        "{at:?}: dR{}/d{}: AD {ad:e}, central difference {fd:e}",
+                        c + 1,
+                        sc.free[j].name
+                    );
+                    assert!(
+                        (fd_stress - ad_stress).abs() <= 1e-7 * ad_stress.abs().max(1e-6),
+                        "{at:?}: dS{}/d{}: AD {ad_stress:e}, central difference {fd_stress:e}",
+                        c + 1,
+                        sc.free[j].name
+                    );
+                }
+            }
+            // The unused columns stay 0, and the derivatives are not all 0.
+            assert!(rj
+                .jacobian
+                .iter()
+                .all(|row| row[p0.len()..].iter().all(|v| *v == 0.0)));
+            assert!(rj.jacobian.iter().any(|row| row[0] != 0.0));
+        }
+    }
+}

@@ -5,6 +5,7 @@
 //! This is the bottom layer: it imports nothing from the rest of the crate.
 
 pub mod jet;
+pub mod mixed;
 pub mod special;
 
 use num_dual::DualNum;

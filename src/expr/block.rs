@@ -109,7 +109,7 @@ pub(super) enum Unary {
 
 impl Unary {
     #[inline]
-    fn apply<D: DualF64>(self, x: D) -> D {
+    pub(super) fn apply<D: DualF64>(self, x: D) -> D {
         match self {
             Unary::PowI(n) => x.powi(n),
             Unary::PowF(c) => special::powf(x, c),
@@ -487,7 +487,7 @@ fn per_point<const N: usize, D: PointDual<N>>(op: Op, s: &mut [[Lanes; N]], kind
 }
 
 #[inline]
-fn apply_per_point<D: DualF64>(op: Op, args: &[D; 3]) -> D {
+pub(super) fn apply_per_point<D: DualF64>(op: Op, args: &[D; 3]) -> D {
     let [a, b, c] = *args;
     match op {
         Op::Pow => a.powd(b),

@@ -23,6 +23,7 @@
 //! its derivatives of every order. Errors point at the offending position.
 
 mod block;
+mod mixed;
 
 use crate::ad::special;
 use crate::ad::DualF64;

@@ -1,14 +1,22 @@
 //! The residual R = div(sigma) - F together with its Jacobian dR/dp with
 //! respect to free parameters p of the foliation and the stress model, from
-//! one AD evaluation: a parameter dual (`DualSVec64<K>`, K >= the number of
-//! free parameters) nested under the space jets. No finite differences.
+//! one AD evaluation of forward-mode duals. No finite differences.
 //!
-//! [`residual_parametric`] is the one generic implementation (eq. (18),
-//! `eq:euler`, with the stress of [`ParametricStress`]); instantiated with
-//! `f64` it is the plain residual, with a parameter dual it carries dR/dp.
-//! [`residual_jacobian`] is the per-point call, [`bulk_residual_jacobian`]
-//! and [`residual_jacobian_into`] the allocation-free batch calls (the
-//! `bulk_*` pattern of [`crate::kernel::batch`]).
+//! * [`residual_parametric`] is the generic reference (eq. (18), `eq:euler`,
+//!   with the stress of [`ParametricStress`] through num-dual's nested space
+//!   dual over the number type `T` of the parameters): with `f64` it is the
+//!   plain residual, with a parameter dual (`DualSVec64<K>`) it carries dR/dp.
+//! * [`residual_jacobian`] (per point), [`bulk_residual_jacobian`] and
+//!   [`residual_jacobian_into`] (the allocation-free batch calls, the
+//!   `bulk_*` pattern of [`crate::kernel::batch`]) take theta's jet in the
+//!   parameter dual (`DualSVec64<K>`, K >= the number of free parameters)
+//!   and the stress on flat [`SpaceParamJet`]s (value, gradient, parameter
+//!   derivatives and mixed derivatives in fixed arrays), the same numbers as
+//!   the nested dual to rounding at a fraction of its cost. On sheets that no
+//!   parameter moves, the batch calls take theta's jets from the foliation's
+//!   batch form and every column dR/dp_j from eq. (18) of the stress's
+//!   parameter derivatives: eq. (18) is linear in the stress and its
+//!   gradient, and the body force does not depend on the parameters.
 //!
 //! A Gauss-Newton loop of a downstream solver, fitting q in
 //! mu(theta) = mu0 (1 - q theta^2 / 2) to the small-angle sheets of `eq:res`
@@ -54,16 +62,18 @@
 //! ```
 
 use crate::ad::jet::Jet2;
+use crate::ad::mixed::SpaceParamJet;
 use crate::ad::DualF64;
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::batch::{same_length, BLOCK};
+use crate::kernel::divergence::eq18;
 use crate::kernel::frame::{ShearFreeFrame, CHUNK};
 use crate::kernel::residual::balance_from_jets;
 use crate::model::constitutive::BodyForce;
 use crate::model::geometry::Geometry;
 use crate::model::parametric::{ParametricFoliation, ParametricStress, MAX_FREE};
 use nalgebra::{Const, U1};
-use num_dual::{DualSVec, DualSVec64};
+use num_dual::{Derivative, DualSVec, DualSVec64};
 use rayon::prelude::*;
 
 /// What [`residual_parametric`] returns, in its number type.
@@ -95,38 +105,8 @@ where
     F: ParametricFoliation,
     S: ParametricStress,
 {
-    residual_parametric_with(geometry, foliation, stress, body, params, h, z, None)
-}
-
-/// [`residual_parametric`], with theta's jet at the point taken from
-/// `fixed` when the batch call has evaluated it already (a foliation that no
-/// parameter moves, [`ParametricFoliation::fixed_theta_jets_into`]).
-#[allow(clippy::too_many_arguments)]
-#[inline]
-fn residual_parametric_with<T, F, S>(
-    geometry: Geometry,
-    foliation: &F,
-    stress: &S,
-    body: BodyForce,
-    params: &[T],
-    h: f64,
-    z: f64,
-    fixed: Option<std::result::Result<Jet2, Undefined>>,
-) -> std::result::Result<ParametricResidual<T>, Undefined>
-where
-    T: DualF64,
-    F: ParametricFoliation,
-    S: ParametricStress,
-{
     ShearFreeFrame::check_point(geometry, h, z)?;
-    let (theta, gt) = match fixed {
-        Some(t) => {
-            let t = t?;
-            let g = crate::ad::jet::grad2(t);
-            (T::from(t.re), [T::from(g[0]), T::from(g[1])])
-        }
-        None => foliation.theta_jet(h, z, params)?,
-    };
+    let (theta, gt) = foliation.theta_jet(h, z, params)?;
     if !(theta.re().is_finite() && gt[0].re().is_finite() && gt[1].re().is_finite()) {
         return Err(Undefined::NonFinite {
             what: "theta or its gradient",
@@ -199,20 +179,50 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     z: f64,
     fixed: Option<std::result::Result<Jet2, Undefined>>,
 ) -> std::result::Result<ResidualJacobian, Undefined> {
+    if let Some(t) = fixed {
+        return jacobian_on_fixed_sheets::<K, S>(geometry, stress, body, params, h, z, t?);
+    }
+    // Sheets that move with the parameters: theta's jet in the parameter
+    // dual, then the stress on flat jets and eq. (18) in the parameter dual
+    // (the frame now depends on the parameters, so the columns are not
+    // linear in the stress alone).
+    ShearFreeFrame::check_point(geometry, h, z)?;
     let mut p = [DualSVec64::<K>::from(0.0); MAX_FREE];
     for (j, (o, v)) in p.iter_mut().zip(params).enumerate() {
         *o = DualSVec64::<K>::from_re(*v).derivative(j);
     }
-    let r = residual_parametric_with(
-        geometry,
-        foliation,
-        stress,
-        body,
-        &p[..params.len()],
-        h,
-        z,
-        fixed,
-    )?;
+    let (theta, gt) = foliation.theta_jet(h, z, &p[..params.len()])?;
+    if !(theta.re.is_finite() && gt[0].re.is_finite() && gt[1].re.is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "theta or its gradient",
+        });
+    }
+    let eps = |x: &DualSVec64<K>| -> [f64; K] {
+        let mut out = [0.0; K];
+        out.copy_from_slice(x.eps.unwrap_generic(Const::<K>, U1).as_slice());
+        out
+    };
+    let theta_jet = SpaceParamJet {
+        re: theta.re,
+        grad: [gt[0].re, gt[1].re],
+        param: eps(&theta),
+        mixed: [eps(&gt[0]), eps(&gt[1])],
+    };
+    let st = stress.components_space_param::<K>(h, z, theta_jet, params);
+    let dual = |v: f64, d: [f64; K]| DualSVec64::<K>::new(v, Derivative::some(d.into()));
+    let value = st.map(|x| dual(x.re, x.param));
+    let grad = st.map(|x| [dual(x.grad[0], x.mixed[0]), dual(x.grad[1], x.mixed[1])]);
+    let (_, residual) = balance_from_jets(geometry, h, theta, gt, value, grad, body);
+    if !residual.iter().all(|v| v.re.is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "the stress or its gradient",
+        });
+    }
+    let r = ParametricResidual {
+        theta,
+        stress: value,
+        residual,
+    };
     let k = params.len();
     let derivatives = |x: &[DualSVec64<K>; 3]| {
         let mut out = [[0.0; MAX_FREE]; 3];
@@ -239,6 +249,81 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
         residual: [r.residual[0].re, r.residual[1].re, r.residual[2].re],
         jacobian,
         stress: [r.stress[0].re, r.stress[1].re, r.stress[2].re],
+        stress_jacobian,
+    })
+}
+
+/// R and dR/dp on sheets that no parameter moves (theta's jet `t` from the
+/// foliation's batch form): the stress as [`SpaceParamJet`]s, R by eq. (18)
+/// in f64, and each column dR/dp_j by eq. (18) of the stress's parameter
+/// derivatives. eq. (18) is linear in the stress and its gradient, and the
+/// body force does not depend on the parameters, so the columns are exact
+/// (no nested dual arithmetic in the balance).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn jacobian_on_fixed_sheets<const K: usize, S: ParametricStress>(
+    geometry: Geometry,
+    stress: &S,
+    body: BodyForce,
+    params: &[f64],
+    h: f64,
+    z: f64,
+    t: Jet2,
+) -> std::result::Result<ResidualJacobian, Undefined> {
+    ShearFreeFrame::check_point(geometry, h, z)?;
+    let gt = crate::ad::jet::grad2(t);
+    let theta = t.re;
+    if !(theta.is_finite() && gt[0].is_finite() && gt[1].is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "theta or its gradient",
+        });
+    }
+    let st =
+        stress.components_space_param::<K>(h, z, SpaceParamJet::with_gradient(theta, gt), params);
+    let value = st.map(|x| x.re);
+    let (kappa, residual) =
+        balance_from_jets(geometry, h, theta, gt, value, st.map(|x| x.grad), body);
+    if !residual.iter().all(|v| v.is_finite()) {
+        return Err(Undefined::NonFinite {
+            what: "the stress or its gradient",
+        });
+    }
+    let (s, c) = theta.sin_cos();
+    let d1 = |g: [f64; 2]| s * g[0] + c * g[1];
+    let d3 = |g: [f64; 2]| -c * g[0] + s * g[1];
+    let mut jacobian = [[0.0; MAX_FREE]; 3];
+    let mut stress_jacobian = [[0.0; MAX_FREE]; 3];
+    for j in 0..params.len() {
+        let dv = st.map(|x| x.param[j]);
+        let dg = st.map(|x| [x.mixed[0][j], x.mixed[1][j]]);
+        let col = eq18(
+            geometry,
+            h,
+            (s, c),
+            kappa,
+            dv,
+            [d1(dg[0]), d3(dg[2]), d3(dg[1])],
+        );
+        for (i, (r, sj)) in jacobian.iter_mut().zip(&mut stress_jacobian).enumerate() {
+            r[j] = col[i];
+            sj[j] = dv[i];
+        }
+    }
+    if !jacobian
+        .iter()
+        .chain(&stress_jacobian)
+        .flatten()
+        .all(|v| v.is_finite())
+    {
+        return Err(Undefined::NonFinite {
+            what: "the derivative of the residual with respect to a parameter",
+        });
+    }
+    Ok(ResidualJacobian {
+        theta,
+        residual,
+        jacobian,
+        stress: value,
         stress_jacobian,
     })
 }

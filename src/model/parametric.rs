@@ -18,6 +18,7 @@
 //!   pressure formula, [`StressFields`] takes three parametric fields.
 
 use crate::ad::jet::Jet2;
+use crate::ad::mixed::SpaceParamJet;
 use crate::ad::DualF64;
 use crate::error::Undefined;
 use crate::expr::Expr;
@@ -26,7 +27,7 @@ use crate::model::field::ScalarField;
 use crate::model::foliation::{turn, CurveFamily, Foliation, Oriented};
 use crate::model::stress::StressFields;
 use nalgebra::{Const, U1};
-use num_dual::{Dual, Dual2Vec, DualNum, DualSVec};
+use num_dual::{Dual, Dual2Vec, DualNum, DualSVec, DualSVec64};
 
 /// Most free parameters one Jacobian evaluation carries.
 pub const MAX_FREE: usize = 8;
@@ -292,6 +293,48 @@ impl<F: ParametricFoliation> ParametricFoliation for Oriented<F> {
 pub trait ParametricStress {
     /// [P', P, tau].
     fn components<D: DualF64>(&self, h: D, z: D, theta: D, params: &[D]) -> [D; 3];
+
+    /// [P', P, tau] as [`SpaceParamJet`]s at (h, z), on a sheet angle
+    /// `theta` (with its gradient) that no parameter moves, for the
+    /// parameter values `params` (seeded as directions 0, 1, ...): what the
+    /// residual's Jacobian needs. The default runs [`Self::components`] with
+    /// num-dual's nested type; the formula stresses evaluate their tapes on
+    /// the flat jets (the same numbers to rounding, at a fraction of the cost).
+    fn components_space_param<const K: usize>(
+        &self,
+        h: f64,
+        z: f64,
+        theta: SpaceParamJet<K>,
+        params: &[f64],
+    ) -> [SpaceParamJet<K>; 3] {
+        let hd = DualSVec::<DualSVec64<K>, 2>::from_re(h.into()).derivative(0);
+        let zd = DualSVec::<DualSVec64<K>, 2>::from_re(z.into()).derivative(1);
+        let mut p = [DualSVec::<DualSVec64<K>, 2>::from(0.0); MAX_FREE];
+        for (j, (o, v)) in p.iter_mut().zip(params).enumerate() {
+            *o = DualSVec::from_re(DualSVec64::from_re(*v).derivative(j));
+        }
+        self.components(hd, zd, theta.to_nested(), &p[..params.len()])
+            .map(SpaceParamJet::from_nested)
+    }
+}
+
+/// The seeded jets of h, z and the parameters, for formulas of
+/// `[h, z, p...]` (`first = 0`) or `[theta, h, z, p...]` (`first = 1`,
+/// with theta put in slot 0 by the caller).
+#[inline]
+fn space_param_vars<const K: usize>(
+    first: usize,
+    h: f64,
+    z: f64,
+    params: &[f64],
+) -> [SpaceParamJet<K>; 3 + MAX_FREE] {
+    let mut v = [SpaceParamJet::constant(0.0); 3 + MAX_FREE];
+    v[first] = SpaceParamJet::with_gradient(h, [1.0, 0.0]);
+    v[first + 1] = SpaceParamJet::with_gradient(z, [0.0, 1.0]);
+    for (j, p) in params.iter().enumerate() {
+        v[first + 2 + j] = SpaceParamJet::parameter(*p, j);
+    }
+    v
 }
 
 impl<A: ParametricField, B: ParametricField, C: ParametricField> ParametricStress
@@ -350,6 +393,31 @@ impl ParametricStress for ParametricLaw {
         let v = &v[..3 + params.len()];
         let mu = self.mu.eval(v);
         let nu = self.nu.eval(v);
+        [nu * p, p, mu * p]
+    }
+
+    #[inline]
+    fn components_space_param<const K: usize>(
+        &self,
+        h: f64,
+        z: f64,
+        theta: SpaceParamJet<K>,
+        params: &[f64],
+    ) -> [SpaceParamJet<K>; 3] {
+        let p = match &self.pressure {
+            ParamPressure::Hydrostatic => {
+                let zj = SpaceParamJet::<K>::with_gradient(z, [0.0, 1.0]);
+                (-zj + self.height).scale(self.body.rho_g * self.body.incline.cos())
+            }
+            ParamPressure::Field(e) => {
+                e.eval_space_param(&space_param_vars::<K>(0, h, z, params)[..2 + params.len()])
+            }
+        };
+        let mut v = space_param_vars::<K>(1, h, z, params);
+        v[0] = theta;
+        let v = &v[..3 + params.len()];
+        let mu = self.mu.eval_space_param(v);
+        let nu = self.nu.eval_space_param(v);
         [nu * p, p, mu * p]
     }
 }
@@ -495,6 +563,28 @@ impl ParametricStress for FormulaStress {
         match self {
             FormulaStress::Law(l) => l.components(h, z, theta, params),
             FormulaStress::Fields(f) => f.components(h, z, theta, params),
+        }
+    }
+
+    #[inline]
+    fn components_space_param<const K: usize>(
+        &self,
+        h: f64,
+        z: f64,
+        theta: SpaceParamJet<K>,
+        params: &[f64],
+    ) -> [SpaceParamJet<K>; 3] {
+        match self {
+            FormulaStress::Law(l) => l.components_space_param(h, z, theta, params),
+            FormulaStress::Fields(f) => {
+                let v = space_param_vars::<K>(0, h, z, params);
+                let v = &v[..2 + params.len()];
+                [
+                    f.pp.eval_space_param(v),
+                    f.p.eval_space_param(v),
+                    f.tau.eval_space_param(v),
+                ]
+            }
         }
     }
 }
