@@ -951,4 +951,131 @@ mod tests {
         assert_eq!(mixed_difference(1.0, -1.0), 1.0);
         assert!(mixed_difference(f64::NAN, 1.0).is_nan());
     }
+
+    use num_rational::Rational64;
+
+    const EQ18: &str = include_str!("../../derivations/couette-eq18.toml");
+    const SMALL_THETA: &str = include_str!("../../derivations/small-theta.toml");
+
+    fn eq18_scene() -> Scene {
+        Scene::parse("couette-eq18.toml", EQ18).unwrap()
+    }
+
+    /// The small-theta law scene with rho g = `k`: its stress and body force
+    /// are proportional to rho g.
+    fn small_theta_scene(k: f64) -> Scene {
+        let src = SMALL_THETA.replace("height = 1.0\n", &format!("height = 1.0\nrho_g = {k}\n"));
+        assert_ne!(src, SMALL_THETA);
+        Scene::parse("small-theta-scaled.toml", &src).unwrap()
+    }
+
+    /// The first exact step's first equation, with `f` applied to its lhs.
+    fn plant(derived: &mut Derived, f: impl Fn(&Poly) -> Poly) {
+        let (_, _, eqs, _) = derived
+            .steps
+            .iter_mut()
+            .find(|(_, _, eqs, exact)| *exact && !eqs.is_empty())
+            .unwrap();
+        eqs[0].lhs = f(&eqs[0].lhs);
+    }
+
+    fn steps_figure(r: &CheckReport) -> &str {
+        let tail = r.figure.split("max relative difference ").nth(1).unwrap();
+        tail.split(" (tol").next().unwrap()
+    }
+
+    /// A planted error of relative size 1e-3 in one step fails the check, and
+    /// the figure is relative to the magnitudes of the terms: the same when
+    /// rho g is 8 times larger (the stress and the body force are proportional
+    /// to it, so is every term). Pinned because mutants of the scale (`/ scale` -> `* scale`, one
+    /// `+` of the scale -> `*`) went unnoticed (docs/reliability.md).
+    #[test]
+    fn a_planted_step_fails_with_a_figure_relative_to_its_terms() {
+        let mut figures = Vec::new();
+        for k in [1.0, 8.0] {
+            let scene = small_theta_scene(k);
+            let mut derived = run_steps(&scene).unwrap();
+            let good = check_steps(&scene, &derived, 30, 1e-12);
+            assert!(good.pass, "{}", good.figure);
+            plant(&mut derived, |p| p.add(&p.scale(Rational64::new(1, 1000))));
+            let bad = check_steps(&scene, &derived, 30, 1e-12);
+            assert!(!bad.pass, "{}", bad.figure);
+            let v: f64 = steps_figure(&bad).parse().unwrap();
+            assert!(v > 1e-5 && v <= 1e-3, "{}", bad.figure);
+            figures.push(steps_figure(&bad).to_string());
+        }
+        assert_eq!(figures[0], figures[1]);
+    }
+
+    /// A pass needs defined points and compared numbers; a step that is not
+    /// a number at the points is reported as infinite, not compared.
+    #[test]
+    fn the_steps_check_needs_comparisons_and_refuses_non_numbers() {
+        let scene = eq18_scene();
+        let derived = run_steps(&scene).unwrap();
+        let none = check_steps(&scene, &derived, 0, 1e-12);
+        assert!(
+            !none.pass && none.figure.contains("at 0 random points"),
+            "{}",
+            none.figure
+        );
+        let mut inexact = run_steps(&scene).unwrap();
+        for step in &mut inexact.steps {
+            step.3 = false;
+        }
+        let r = check_steps(&scene, &inexact, 10, 1e-12);
+        assert!(
+            !r.pass && r.figure.contains("(0 comparisons)"),
+            "{}",
+            r.figure
+        );
+        let mut nan = run_steps(&scene).unwrap();
+        // q has no value in the checks of eq. (18): a NaN in one side.
+        plant(&mut nan, |p| p.add(&Poly::atom(Atom::Q)));
+        let all = check_steps(&scene, &derived, 10, 1e-12);
+        let r = check_steps(&scene, &nan, 10, 1e-12);
+        assert!(!r.pass && steps_figure(&r) == "inf", "{}", r.figure);
+        let count = |r: &CheckReport| -> usize {
+            let t = r.figure.split(" comparisons)").next().unwrap();
+            t.rsplit('(').next().unwrap().parse().unwrap()
+        };
+        assert_eq!(count(&r) + 10, count(&all), "{} / {}", r.figure, all.figure);
+    }
+
+    #[test]
+    fn a_figure_at_its_floor_is_printed() {
+        assert_eq!(figure(1e-12, 1e-12), "1.00e-12");
+        assert_eq!(figure(0.99e-12, 1e-12), "< 1e-12");
+        assert!(figure(f64::NAN, 1e-12).starts_with("NaN"));
+    }
+
+    /// Dividing e2 by tau drops the identities and keeps the other equations
+    /// that say something (here e1 and e3, when the hydrostatic step has not
+    /// made them identities first).
+    #[test]
+    fn dividing_by_tau_keeps_the_other_components() {
+        for (steps, expect) in [
+            ("[\"constitutive\", \"divide-by-tau\"]", vec![0, 2]),
+            (
+                "[\"constitutive\", \"hydrostatic\", \"divide-by-tau\"]",
+                vec![],
+            ),
+        ] {
+            let src = SMALL_THETA.replace(
+                "steps = [\"constitutive\", \"hydrostatic\", \"divide-by-tau\", \"small-angle\"]",
+                &format!("steps = {steps}"),
+            );
+            assert_ne!(src, SMALL_THETA);
+            let scene = Scene::parse("small-theta-steps.toml", &src).unwrap();
+            let derived = run_steps(&scene).unwrap();
+            let (_, _, eqs, _) = derived.steps.last().unwrap();
+            let others: Vec<usize> = eqs
+                .iter()
+                .filter(|e| e.component != 1)
+                .map(|e| e.component)
+                .collect();
+            assert_eq!(others, expect, "{steps}");
+            assert!(eqs.iter().any(|e| e.component == 1 && !e.is_identity()));
+        }
+    }
 }

@@ -120,7 +120,7 @@ mod tests {
         ];
         let at = [0.3, 0.9, 0.4, 1.5, 0.45];
         // Each variable with a distinct space gradient and parameter derivatives.
-        let flat: Vec<SpaceParamJet<2>> = at
+        let general: Vec<SpaceParamJet<2>> = at
             .iter()
             .enumerate()
             .map(|(i, &v)| {
@@ -133,10 +133,31 @@ mod tests {
                 }
             })
             .collect();
+        // As the Jacobian seeds them: theta and the coordinates without
+        // parameter derivatives, the parameters without space ones.
+        let seeded: Vec<SpaceParamJet<2>> = vec![
+            SpaceParamJet::with_gradient(at[0], [0.5, -0.2]),
+            SpaceParamJet::with_gradient(at[1], [1.0, 0.0]),
+            SpaceParamJet::with_gradient(at[2], [0.0, 1.0]),
+            SpaceParamJet::parameter(at[3], 0),
+            SpaceParamJet::parameter(at[4], 1),
+        ];
+        for flat in [&general, &seeded] {
+            check_all(&formulas, &names, flat);
+        }
+        // x^1.5 at 0: its second derivative diverges, so a second-order
+        // number is undefined there (special::powf), in both forms alike.
+        let e = Expr::parse("(0.4 - z)^1.5*m", &names, &Params::new()).unwrap();
+        let nested: Vec<_> = seeded.iter().map(|x| x.to_nested()).collect();
+        assert!(!e.eval_space_param(&seeded).re.is_finite());
+        assert!(!SpaceParamJet::from_nested(e.eval(&nested)).re.is_finite());
+    }
+
+    fn check_all(formulas: &[&str], names: &[&str], flat: &[SpaceParamJet<2>]) {
         let nested: Vec<DualSVec<DualSVec64<2>, 2>> = flat.iter().map(|x| x.to_nested()).collect();
         for src in formulas {
-            let e = Expr::parse(src, &names, &Params::new()).unwrap();
-            let a = e.eval_space_param(&flat);
+            let e = Expr::parse(src, names, &Params::new()).unwrap();
+            let a = e.eval_space_param(flat);
             let b = SpaceParamJet::from_nested(e.eval(&nested));
             let parts = |x: SpaceParamJet<2>| {
                 let mut v = vec![x.re, x.grad[0], x.grad[1]];
