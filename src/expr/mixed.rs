@@ -1,24 +1,81 @@
-//! A compiled formula evaluated over [`SpaceParamJet`]s: value, space
-//! gradient, parameter derivatives and their mixed derivatives, the numbers
-//! of num-dual's nested `DualSVec<DualSVec64<K>, 2>` (what [`Expr::eval`]
-//! gives with that type) at a fraction of its cost.
+//! A compiled formula evaluated over the flat jets of `ad::mixed`:
+//! [`SpaceParamJet`]s (value, space gradient, parameter derivatives and their
+//! mixed derivatives, the numbers of num-dual's nested
+//! `DualSVec<DualSVec64<K>, 2>`) and [`Space2ParamJet`]s (the same with the
+//! space Hessian: nested `Dual2Vec<DualSVec64<K>, Const<2>>`), what
+//! [`Expr::eval`] gives with the nested types, at a fraction of their cost.
 //!
-//! Functions of one argument take g, g', g'' at the argument's value from
-//! the per-point path's own functions through a scalar second-order dual
+//! Functions of one argument take their derivatives at the argument's value
+//! from the per-point path's own functions through a scalar dual of the
+//! order needed (second for the first jets, third for the second)
 //! (`Func::apply`, `special::powf`, as the batched tape does), so their
 //! corners are the same; the rare operations of two variable arguments (x^y,
 //! atan2, min, max, if) run through num-dual's nested type.
 
 use super::block::{apply_per_point, Unary};
 use super::{Expr, Op};
-use crate::ad::mixed::SpaceParamJet;
-use num_dual::Dual2_64;
+use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
+use crate::ad::DualF64;
+use nalgebra::Const;
+use num_dual::{Dual2Vec, Dual2_64, Dual3_64, DualSVec, DualSVec64};
 
-/// g, g', g'' of a function of one argument at x.
-#[inline]
-fn coefficients(u: Unary, x: f64) -> [f64; 3] {
-    let d = u.apply(Dual2_64::new(x, 1.0, 0.0));
-    [d.re, d.v1, d.v2]
+/// The flat jets a tape runs on: their arithmetic, the chain rule from a
+/// function's derivatives at the argument, and num-dual's nested form of
+/// the same numbers for the operations of two variable arguments.
+trait FlatJet:
+    Copy
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Neg<Output = Self>
+{
+    type Nested: DualF64;
+    fn constant(c: f64) -> Self;
+    /// u(self) by the chain rule.
+    fn apply(self, u: Unary) -> Self;
+    fn to_nested(self) -> Self::Nested;
+    fn from_nested(x: Self::Nested) -> Self;
+}
+
+impl<const K: usize> FlatJet for SpaceParamJet<K> {
+    type Nested = DualSVec<DualSVec64<K>, 2>;
+    #[inline]
+    fn constant(c: f64) -> Self {
+        SpaceParamJet::constant(c)
+    }
+    #[inline]
+    fn apply(self, u: Unary) -> Self {
+        // g, g', g'' at the argument.
+        let d = u.apply(Dual2_64::new(self.re, 1.0, 0.0));
+        self.chain([d.re, d.v1, d.v2])
+    }
+    fn to_nested(self) -> Self::Nested {
+        SpaceParamJet::to_nested(self)
+    }
+    fn from_nested(x: Self::Nested) -> Self {
+        SpaceParamJet::from_nested(x)
+    }
+}
+
+impl<const K: usize> FlatJet for Space2ParamJet<K> {
+    type Nested = Dual2Vec<DualSVec64<K>, Const<2>>;
+    #[inline]
+    fn constant(c: f64) -> Self {
+        Space2ParamJet::constant(c)
+    }
+    #[inline]
+    fn apply(self, u: Unary) -> Self {
+        // g and its first three derivatives at the argument.
+        let d = u.apply(Dual3_64::new(self.parts[0], 1.0, 0.0, 0.0));
+        self.chain([d.re, d.v1, d.v2, d.v3])
+    }
+    fn to_nested(self) -> Self::Nested {
+        Space2ParamJet::to_nested(self)
+    }
+    fn from_nested(x: Self::Nested) -> Self {
+        Space2ParamJet::from_nested(x)
+    }
 }
 
 impl Expr {
@@ -27,12 +84,29 @@ impl Expr {
     /// dual in space over a first-order dual in K parameters, to rounding.
     #[inline]
     pub fn eval_space_param<const K: usize>(&self, vars: &[SpaceParamJet<K>]) -> SpaceParamJet<K> {
+        self.eval_flat(vars)
+    }
+
+    /// Evaluate at `vars` on second-order space jets with parameter
+    /// derivatives: the same numbers as [`Expr::eval`] with num-dual's
+    /// nested `Dual2Vec<DualSVec64<K>, Const<2>>`, to rounding (what a level
+    /// function with free parameters needs for theta's jet).
+    #[inline]
+    pub fn eval_space2_param<const K: usize>(
+        &self,
+        vars: &[Space2ParamJet<K>],
+    ) -> Space2ParamJet<K> {
+        self.eval_flat(vars)
+    }
+
+    #[inline]
+    fn eval_flat<J: FlatJet>(&self, vars: &[J]) -> J {
         match self.tape.as_slice() {
-            [Op::Const(c)] => return SpaceParamJet::constant(*c),
+            [Op::Const(c)] => return J::constant(*c),
             [Op::Var(i)] => return vars[*i],
             _ => {}
         }
-        let zero = SpaceParamJet::constant(0.0);
+        let zero = J::constant(0.0);
         match self.max_stack {
             0..=4 => run(&self.tape, vars, &mut [zero; 4]),
             5..=8 => run(&self.tape, vars, &mut [zero; 8]),
@@ -42,16 +116,12 @@ impl Expr {
     }
 }
 
-fn run<const K: usize>(
-    tape: &[Op],
-    vars: &[SpaceParamJet<K>],
-    stack: &mut [SpaceParamJet<K>],
-) -> SpaceParamJet<K> {
+fn run<J: FlatJet>(tape: &[Op], vars: &[J], stack: &mut [J]) -> J {
     let mut sp = 0usize;
     for op in tape {
         match *op {
             Op::Const(c) => {
-                stack[sp] = SpaceParamJet::constant(c);
+                stack[sp] = J::constant(c);
                 sp += 1;
             }
             Op::Var(i) => {
@@ -59,18 +129,9 @@ fn run<const K: usize>(
                 sp += 1;
             }
             Op::Neg => stack[sp - 1] = -stack[sp - 1],
-            Op::PowI(n) => {
-                let x = stack[sp - 1];
-                stack[sp - 1] = x.chain(coefficients(Unary::PowI(n), x.re));
-            }
-            Op::PowF(c) => {
-                let x = stack[sp - 1];
-                stack[sp - 1] = x.chain(coefficients(Unary::PowF(c), x.re));
-            }
-            Op::Call(f) => {
-                let x = stack[sp - 1];
-                stack[sp - 1] = x.chain(coefficients(Unary::Call(f), x.re));
-            }
+            Op::PowI(n) => stack[sp - 1] = stack[sp - 1].apply(Unary::PowI(n)),
+            Op::PowF(c) => stack[sp - 1] = stack[sp - 1].apply(Unary::PowF(c)),
+            Op::Call(f) => stack[sp - 1] = stack[sp - 1].apply(Unary::Call(f)),
             Op::Add | Op::Sub | Op::Mul | Op::Div => {
                 let b = stack[sp - 1];
                 let a = stack[sp - 2];
@@ -91,7 +152,7 @@ fn run<const K: usize>(
                     args[1].to_nested(),
                     args[arity - 1].to_nested(),
                 ];
-                stack[sp - 1] = SpaceParamJet::from_nested(apply_per_point(*op, &nested));
+                stack[sp - 1] = J::from_nested(apply_per_point(*op, &nested));
             }
         }
     }
@@ -168,6 +229,65 @@ mod tests {
             let scale = parts(b).iter().fold(0.0f64, |m, v| m.max(v.abs()));
             for (u, v) in parts(a).iter().zip(parts(b)) {
                 assert!((u - v).abs() <= 1e-13 * scale, "{src}: {a:?} against {b:?}");
+            }
+        }
+    }
+
+    /// The second-order jets of level functions with parameters, as
+    /// `ParamLevelSet` seeds them and with derivatives in every part.
+    #[test]
+    fn the_flat_second_order_evaluation_is_the_nested_one() {
+        let names = ["r", "z", "a", "w"];
+        let formulas = [
+            "0.5*erfc((r - 1 + z^a)/(w*((z + 0.02)/0.6)^0.4))",
+            "tanh((r - 1 + (z/1.1)^2.5)/w) + exp(-a*r*z)/(1 + r^2)",
+            "atan2(z, r)*a + r^a - min(r, z) + max(w, z) + if(a - 1, r, z) + sqrt(r)*ln(z)",
+            "0.3",
+            "w",
+        ];
+        let at = [0.95, 0.3, 2.5, 0.08];
+        let seeded = [
+            Space2ParamJet::<2>::coordinate(at[0], 0),
+            Space2ParamJet::coordinate(at[1], 1),
+            Space2ParamJet::parameter(at[2], 0),
+            Space2ParamJet::parameter(at[3], 1),
+        ];
+        let general: Vec<Space2ParamJet<2>> = at
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                let i = i as f64;
+                let mut x = Space2ParamJet::constant(v);
+                for k in 1..6 {
+                    x.parts[k] = 0.1 * (k as f64) - 0.05 * i;
+                }
+                x.param = [
+                    [0.1 * i, -0.2],
+                    [0.03, 0.02 * i],
+                    [0.1, 0.0],
+                    [0.0, 0.05 * i],
+                    [0.01, 0.02],
+                    [-0.03 * i, 0.04],
+                ];
+                x
+            })
+            .collect();
+        for vars in [&seeded[..], &general[..]] {
+            let nested: Vec<_> = vars.iter().map(|x| x.to_nested()).collect();
+            for src in formulas {
+                let e = Expr::parse(src, &names, &Params::new()).unwrap();
+                let a = e.eval_space2_param(vars);
+                let b = Space2ParamJet::from_nested(e.eval(&nested));
+                let parts = |x: Space2ParamJet<2>| {
+                    let mut v = x.parts.to_vec();
+                    v.extend(x.param.iter().flatten());
+                    v
+                };
+                let scale = parts(b).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                assert!(scale.is_finite() && scale > 0.0, "{src}");
+                for (u, v) in parts(a).iter().zip(parts(b)) {
+                    assert!((u - v).abs() <= 1e-13 * scale, "{src}: {a:?} against {b:?}");
+                }
             }
         }
     }

@@ -187,27 +187,13 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     // (the frame now depends on the parameters, so the columns are not
     // linear in the stress alone).
     ShearFreeFrame::check_point(geometry, h, z)?;
-    let mut p = [DualSVec64::<K>::from(0.0); MAX_FREE];
-    for (j, (o, v)) in p.iter_mut().zip(params).enumerate() {
-        *o = DualSVec64::<K>::from_re(*v).derivative(j);
-    }
-    let (theta, gt) = foliation.theta_jet(h, z, &p[..params.len()])?;
-    if !(theta.re.is_finite() && gt[0].re.is_finite() && gt[1].re.is_finite()) {
+    let theta_jet = foliation.theta_space_param::<K>(h, z, params)?;
+    if !(theta_jet.re.is_finite() && theta_jet.grad.iter().all(|g| g.is_finite())) {
         return Err(Undefined::NonFinite {
             what: "theta or its gradient",
         });
     }
-    let eps = |x: &DualSVec64<K>| -> [f64; K] {
-        let mut out = [0.0; K];
-        out.copy_from_slice(x.eps.unwrap_generic(Const::<K>, U1).as_slice());
-        out
-    };
-    let theta_jet = SpaceParamJet {
-        re: theta.re,
-        grad: [gt[0].re, gt[1].re],
-        param: eps(&theta),
-        mixed: [eps(&gt[0]), eps(&gt[1])],
-    };
+    let (theta, gt) = theta_jet.to_parameter_duals();
     let st = stress.components_space_param::<K>(h, z, theta_jet, params);
     let dual = |v: f64, d: [f64; K]| DualSVec64::<K>::new(v, Derivative::some(d.into()));
     let value = st.map(|x| dual(x.re, x.param));

@@ -18,7 +18,7 @@
 //!   pressure formula, [`StressFields`] takes three parametric fields.
 
 use crate::ad::jet::Jet2;
-use crate::ad::mixed::SpaceParamJet;
+use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
 use crate::ad::DualF64;
 use crate::error::Undefined;
 use crate::expr::Expr;
@@ -105,6 +105,16 @@ fn lift<T: Copy, D: DualF64>(params: &[T], f: impl Fn(T) -> D) -> [D; MAX_FREE] 
     out
 }
 
+/// The parameter values as parameter duals, value j seeded in direction j.
+#[inline]
+fn lift_seeded<const K: usize>(params: &[f64]) -> [DualSVec64<K>; MAX_FREE] {
+    let mut p = [DualSVec64::<K>::from(0.0); MAX_FREE];
+    for (j, (o, v)) in p.iter_mut().zip(params).enumerate() {
+        *o = DualSVec64::<K>::from_re(*v).derivative(j);
+    }
+    p
+}
+
 /// theta and its gradient (d_h theta, d_z theta) in a number type `T` that
 /// carries the parameter derivatives: a foliation whose sheets may depend on
 /// free parameters.
@@ -112,6 +122,22 @@ pub trait ParametricFoliation {
     /// theta at (h, z) with its gradient, for parameters `params`.
     fn theta_jet<T: DualF64>(&self, h: f64, z: f64, params: &[T])
         -> Result<(T, [T; 2]), Undefined>;
+
+    /// theta's jet with its parameter derivatives as a [`SpaceParamJet`],
+    /// for the parameter values `params` (seeded as directions 0, 1, ...):
+    /// what the residual's Jacobian reads. The default is
+    /// [`Self::theta_jet`] in `DualSVec64<K>`; a level-set formula evaluates
+    /// omega on flat second-order jets instead (the same numbers to rounding).
+    fn theta_space_param<const K: usize>(
+        &self,
+        h: f64,
+        z: f64,
+        params: &[f64],
+    ) -> Result<SpaceParamJet<K>, Undefined> {
+        let p = lift_seeded::<K>(params);
+        let (t, g) = self.theta_jet(h, z, &p[..params.len()])?;
+        Ok(SpaceParamJet::from_parameter_duals(t, g))
+    }
 
     /// When no parameter moves the sheets ([`Fixed`], and [`Oriented`] of
     /// it): theta's jet at each point through the foliation's batch form
@@ -269,6 +295,19 @@ impl<F: ParametricFoliation> ParametricFoliation for Oriented<F> {
     ) -> Result<(T, [T; 2]), Undefined> {
         let (t, g) = self.inner.theta_jet(h, z, params)?;
         Ok((if self.flip { turn(t) } else { t }, g))
+    }
+
+    fn theta_space_param<const K: usize>(
+        &self,
+        h: f64,
+        z: f64,
+        params: &[f64],
+    ) -> Result<SpaceParamJet<K>, Undefined> {
+        let mut t = self.inner.theta_space_param::<K>(h, z, params)?;
+        if self.flip {
+            t.re = turn(t.re);
+        }
+        Ok(t)
     }
 
     fn fixed_theta_jets_into(
@@ -534,6 +573,33 @@ impl ParametricFoliation for FormulaFoliation {
             FormulaFoliation::Family(f) => f.theta_jet(h, z, params),
             FormulaFoliation::Fixed(f) => f.theta_jet(h, z, params),
         }
+    }
+
+    fn theta_space_param<const K: usize>(
+        &self,
+        h: f64,
+        z: f64,
+        params: &[f64],
+    ) -> Result<SpaceParamJet<K>, Undefined> {
+        let FormulaFoliation::Level(ParamLevelSet(e)) = self else {
+            let p = lift_seeded::<K>(params);
+            let (t, g) = self.theta_jet(h, z, &p[..params.len()])?;
+            return Ok(SpaceParamJet::from_parameter_duals(t, g));
+        };
+        // omega on flat second-order jets with the parameter derivatives,
+        // then the level set's angle as ParamLevelSet::theta_jet takes it.
+        let mut v = [Space2ParamJet::<K>::constant(0.0); 2 + MAX_FREE];
+        v[0] = Space2ParamJet::coordinate(h, 0);
+        v[1] = Space2ParamJet::coordinate(z, 1);
+        for (j, p) in params.iter().enumerate() {
+            v[2 + j] = Space2ParamJet::parameter(*p, j);
+        }
+        let w = e.eval_space2_param(&v[..2 + params.len()]);
+        if !e.value_is_finite(w.parts[0]) {
+            return Err(Undefined::NonFinite { what: "omega" });
+        }
+        let (t, g) = crate::model::foliation::angle_of_omega_jet(&w.to_nested())?;
+        Ok(SpaceParamJet::from_parameter_duals(t, g))
     }
 
     fn fixed_theta_jets_into(
