@@ -9,11 +9,12 @@
 //! from the per-point path's own functions through a scalar dual of the
 //! order needed (second for the first jets, third for the second)
 //! (`Func::apply`, `special::powf`, as the batched tape does), so their
-//! corners are the same; the rare operations of two variable arguments (x^y,
-//! atan2, min, max, if) run through num-dual's nested type.
+//! corners are the same; x^y of two variable arguments is exp(y ln x), as
+//! num-dual's `powd`; atan2, min, max and if run through num-dual's nested
+//! type.
 
 use super::block::{apply_per_point, Unary};
-use super::{Expr, Op};
+use super::{Expr, Func, Op};
 use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
 use crate::ad::DualF64;
 use nalgebra::Const;
@@ -132,7 +133,7 @@ fn run<J: FlatJet>(tape: &[Op], vars: &[J], stack: &mut [J]) -> J {
             Op::PowI(n) => stack[sp - 1] = stack[sp - 1].apply(Unary::PowI(n)),
             Op::PowF(c) => stack[sp - 1] = stack[sp - 1].apply(Unary::PowF(c)),
             Op::Call(f) => stack[sp - 1] = stack[sp - 1].apply(Unary::Call(f)),
-            Op::Add | Op::Sub | Op::Mul | Op::Div => {
+            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow => {
                 let b = stack[sp - 1];
                 let a = stack[sp - 2];
                 sp -= 1;
@@ -140,10 +141,13 @@ fn run<J: FlatJet>(tape: &[Op], vars: &[J], stack: &mut [J]) -> J {
                     Op::Add => a + b,
                     Op::Sub => a - b,
                     Op::Mul => a * b,
-                    _ => a / b,
+                    Op::Div => a / b,
+                    // x^y of two variable arguments as num-dual's powd:
+                    // exp(y ln x).
+                    _ => (a.apply(Unary::Call(Func::Ln)) * b).apply(Unary::Call(Func::Exp)),
                 };
             }
-            Op::Pow | Op::Atan2 | Op::Min | Op::Max | Op::If => {
+            Op::Atan2 | Op::Min | Op::Max | Op::If => {
                 let arity = if matches!(op, Op::If) { 3 } else { 2 };
                 sp -= arity - 1;
                 let args = &stack[sp - 1..sp - 1 + arity];
