@@ -1078,4 +1078,31 @@ mod tests {
             assert!(eqs.iter().any(|e| e.component == 1 && !e.is_identity()));
         }
     }
+
+    /// Each study check fails when one of its parts misses its tolerance
+    /// (the verdicts accumulate with `&=`; mutants with `|=` and `||` went
+    /// unnoticed, docs/reliability.md), and passes at the shipped ones.
+    #[test]
+    fn a_study_check_fails_when_one_part_misses() {
+        let scene = small_theta_scene(1.0);
+        let derived = run_steps(&scene).unwrap();
+        let run = |spec: CheckSpec| run_check_spec(&scene, &derived, &spec);
+        let scan = |tol: f64| CheckSpec::FamilyScan {
+            alpha: vec![0.0, 0.5],
+            tol,
+            height: 0.6,
+        };
+        assert!(run(scan(0.05)).pass, "{}", run(scan(0.05)).figure);
+        // alpha = 0 still passes (bounded); alpha = 0.5 misses 1e-9.
+        assert!(!run(scan(1e-9)).pass);
+        let small = |tol: f64| CheckSpec::SmallTheta { q: vec![1.5], tol };
+        assert!(run(small(0.02)).pass, "{}", run(small(0.02)).figure);
+        // The exponent misses 1e-9; eq:res still solves eq:30.
+        let r = run(small(1e-9));
+        assert!(
+            !r.pass && r.figure.contains("max relative residual <"),
+            "{}",
+            r.figure
+        );
+    }
 }
