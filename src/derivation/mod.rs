@@ -1105,4 +1105,21 @@ mod tests {
             r.figure
         );
     }
+
+    /// Where half of the grid is undefined (r < 0 is not in the cell), the
+    /// check draws up to four samples per point asked for, so it still
+    /// compares at every point asked for.
+    #[test]
+    fn the_steps_check_draws_past_undefined_samples() {
+        let src = EQ18.replace("grid = \"0.8:1.1:7", "grid = \"-1.0:1.1:7");
+        assert_ne!(src, EQ18);
+        let scene = Scene::parse("couette-eq18-wide.toml", &src).unwrap();
+        let derived = run_steps(&scene).unwrap();
+        let r = check_steps(&scene, &derived, 50, 1e-12);
+        assert!(
+            r.pass && r.figure.contains("at 50 random points"),
+            "{}",
+            r.figure
+        );
+    }
 }
