@@ -220,16 +220,7 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     };
     let jacobian = derivatives(&r.residual);
     let stress_jacobian = derivatives(&r.stress);
-    if !jacobian
-        .iter()
-        .chain(&stress_jacobian)
-        .flatten()
-        .all(|v| v.is_finite())
-    {
-        return Err(Undefined::NonFinite {
-            what: "the derivative of the residual with respect to a parameter",
-        });
-    }
+    finite_derivatives(&jacobian, &stress_jacobian)?;
     Ok(ResidualJacobian {
         theta: r.theta.re,
         residual: [r.residual[0].re, r.residual[1].re, r.residual[2].re],
@@ -295,16 +286,7 @@ fn jacobian_on_fixed_sheets<const K: usize, S: ParametricStress>(
             sj[j] = dv[i];
         }
     }
-    if !jacobian
-        .iter()
-        .chain(&stress_jacobian)
-        .flatten()
-        .all(|v| v.is_finite())
-    {
-        return Err(Undefined::NonFinite {
-            what: "the derivative of the residual with respect to a parameter",
-        });
-    }
+    finite_derivatives(&jacobian, &stress_jacobian)?;
     Ok(ResidualJacobian {
         theta,
         residual,
@@ -312,6 +294,25 @@ fn jacobian_on_fixed_sheets<const K: usize, S: ParametricStress>(
         stress: value,
         stress_jacobian,
     })
+}
+
+/// Every derivative finite, or the point is undefined.
+fn finite_derivatives(
+    jacobian: &[[f64; MAX_FREE]; 3],
+    stress_jacobian: &[[f64; MAX_FREE]; 3],
+) -> std::result::Result<(), Undefined> {
+    if jacobian
+        .iter()
+        .chain(stress_jacobian)
+        .flatten()
+        .all(|v| v.is_finite())
+    {
+        Ok(())
+    } else {
+        Err(Undefined::NonFinite {
+            what: "the derivative of the residual with respect to a parameter",
+        })
+    }
 }
 
 fn check_count(k: usize) -> Result<()> {
