@@ -961,12 +961,19 @@ mod tests {
         Scene::parse("couette-eq18.toml", EQ18).unwrap()
     }
 
-    /// The small-theta law scene with rho g = `k`: its stress and body force
-    /// are proportional to rho g.
+    const CONSTANT_MU: &str = include_str!("../../derivations/couette-constant-mu.toml");
+
+    /// A law scene with rho g = `k`: its stress and body force are
+    /// proportional to rho g.
+    fn with_rho_g(src: &str, height: &str, k: f64) -> Scene {
+        let line = format!("pressure = \"hydrostatic\"\nheight = {height}\n");
+        let scaled = src.replace(&line, &format!("{line}rho_g = {k}\n"));
+        assert_ne!(scaled, src);
+        Scene::parse("scaled.toml", &scaled).unwrap()
+    }
+
     fn small_theta_scene(k: f64) -> Scene {
-        let src = SMALL_THETA.replace("height = 1.0\n", &format!("height = 1.0\nrho_g = {k}\n"));
-        assert_ne!(src, SMALL_THETA);
-        Scene::parse("small-theta-scaled.toml", &src).unwrap()
+        with_rho_g(SMALL_THETA, "1.0", k)
     }
 
     /// The first exact step's first equation, with `f` applied to its lhs.
@@ -977,6 +984,17 @@ mod tests {
             .find(|(_, _, eqs, exact)| *exact && !eqs.is_empty())
             .unwrap();
         eqs[0].lhs = f(&eqs[0].lhs);
+    }
+
+    /// Every equation of every exact step, with `f` applied to its lhs.
+    fn plant_all(derived: &mut Derived, f: impl Fn(&Poly) -> Poly) {
+        for (_, _, eqs, exact) in derived.steps.iter_mut() {
+            if *exact {
+                for e in eqs.iter_mut() {
+                    e.lhs = f(&e.lhs);
+                }
+            }
+        }
     }
 
     fn steps_figure(r: &CheckReport) -> &str {
@@ -991,20 +1009,25 @@ mod tests {
     /// `+` of the scale -> `*`) went unnoticed (docs/reliability.md).
     #[test]
     fn a_planted_step_fails_with_a_figure_relative_to_its_terms() {
-        let mut figures = Vec::new();
-        for k in [1.0, 8.0] {
-            let scene = small_theta_scene(k);
-            let mut derived = run_steps(&scene).unwrap();
-            let good = check_steps(&scene, &derived, 30, 1e-12);
-            assert!(good.pass, "{}", good.figure);
-            plant(&mut derived, |p| p.add(&p.scale(Rational64::new(1, 1000))));
-            let bad = check_steps(&scene, &derived, 30, 1e-12);
-            assert!(!bad.pass, "{}", bad.figure);
-            let v: f64 = steps_figure(&bad).parse().unwrap();
-            assert!(v > 1e-5 && v <= 1e-3, "{}", bad.figure);
-            figures.push(steps_figure(&bad).to_string());
+        // Sheets that balance (small theta: a residual near 0) and sheets
+        // that do not (constant mu on the demo's: the residual is of the
+        // order of the terms).
+        for (src, height) in [(SMALL_THETA, "1.0"), (CONSTANT_MU, "0.6")] {
+            let mut figures = Vec::new();
+            for k in [1.0, 8.0] {
+                let scene = with_rho_g(src, height, k);
+                let mut derived = run_steps(&scene).unwrap();
+                let good = check_steps(&scene, &derived, 30, 1e-12);
+                assert!(good.pass, "{}", good.figure);
+                plant_all(&mut derived, |p| p.add(&p.scale(Rational64::new(1, 1000))));
+                let bad = check_steps(&scene, &derived, 30, 1e-12);
+                assert!(!bad.pass, "{}", bad.figure);
+                let v: f64 = steps_figure(&bad).parse().unwrap();
+                assert!(v > 1e-5 && v <= 1e-3, "{}", bad.figure);
+                figures.push(steps_figure(&bad).to_string());
+            }
+            assert_eq!(figures[0], figures[1]);
         }
-        assert_eq!(figures[0], figures[1]);
     }
 
     /// A pass needs defined points and compared numbers; a step that is not
