@@ -1145,4 +1145,29 @@ mod tests {
             r.figure
         );
     }
+
+    /// The family-scan check scans at the height it is given: its figure
+    /// is the scan's own at that height, which differs from the default's.
+    #[test]
+    fn the_family_scan_check_uses_its_height() {
+        use crate::studies::family_scan::{family_scan, ScanOptions};
+        let scene = small_theta_scene(1.0);
+        let derived = run_steps(&scene).unwrap();
+        let expected = |height: f64| {
+            let opt = ScanOptions {
+                height,
+                ..Default::default()
+            };
+            let r = &family_scan(&[0.5], &opt, 0.4).unwrap()[0];
+            format!("alpha 0.5: |R| ~ z^{:.3}", r.fitted_exponent.unwrap())
+        };
+        assert_ne!(expected(0.4), expected(ScanOptions::default().height));
+        let spec = CheckSpec::FamilyScan {
+            alpha: vec![0.5],
+            tol: 0.05,
+            height: 0.4,
+        };
+        let r = run_check_spec(&scene, &derived, &spec);
+        assert!(r.pass && r.figure.contains(&expected(0.4)), "{}", r.figure);
+    }
 }
