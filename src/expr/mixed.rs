@@ -85,7 +85,17 @@ impl Expr {
     /// dual in space over a first-order dual in K parameters, to rounding.
     #[inline]
     pub fn eval_space_param<const K: usize>(&self, vars: &[SpaceParamJet<K>]) -> SpaceParamJet<K> {
-        self.eval_flat(vars)
+        self.eval_flat(|i| vars[i])
+    }
+
+    /// [`Expr::eval_space_param`] with variable `i` given by `var(i)`, made
+    /// when the tape reads it (no array of every variable's jet per point).
+    #[inline]
+    pub(crate) fn eval_space_param_with<const K: usize>(
+        &self,
+        var: impl Fn(usize) -> SpaceParamJet<K>,
+    ) -> SpaceParamJet<K> {
+        self.eval_flat(var)
     }
 
     /// Evaluate at `vars` on second-order space jets with parameter
@@ -97,27 +107,36 @@ impl Expr {
         &self,
         vars: &[Space2ParamJet<K>],
     ) -> Space2ParamJet<K> {
-        self.eval_flat(vars)
+        self.eval_flat(|i| vars[i])
+    }
+
+    /// [`Expr::eval_space2_param`] with variable `i` given by `var(i)`.
+    #[inline]
+    pub(crate) fn eval_space2_param_with<const K: usize>(
+        &self,
+        var: impl Fn(usize) -> Space2ParamJet<K>,
+    ) -> Space2ParamJet<K> {
+        self.eval_flat(var)
     }
 
     #[inline]
-    fn eval_flat<J: FlatJet>(&self, vars: &[J]) -> J {
+    fn eval_flat<J: FlatJet>(&self, var: impl Fn(usize) -> J) -> J {
         match self.tape.as_slice() {
             [Op::Const(c)] => return J::constant(*c),
-            [Op::Var(i)] => return vars[*i],
+            [Op::Var(i)] => return var(*i),
             _ => {}
         }
         let zero = J::constant(0.0);
         match self.max_stack {
-            0..=4 => run(&self.tape, vars, &mut [zero; 4]),
-            5..=8 => run(&self.tape, vars, &mut [zero; 8]),
-            9..=24 => run(&self.tape, vars, &mut [zero; 24]),
-            n => run(&self.tape, vars, &mut vec![zero; n]),
+            0..=4 => run(&self.tape, var, &mut [zero; 4]),
+            5..=8 => run(&self.tape, var, &mut [zero; 8]),
+            9..=24 => run(&self.tape, var, &mut [zero; 24]),
+            n => run(&self.tape, var, &mut vec![zero; n]),
         }
     }
 }
 
-fn run<J: FlatJet>(tape: &[Op], vars: &[J], stack: &mut [J]) -> J {
+fn run<J: FlatJet>(tape: &[Op], var: impl Fn(usize) -> J, stack: &mut [J]) -> J {
     let mut sp = 0usize;
     for op in tape {
         match *op {
@@ -126,7 +145,7 @@ fn run<J: FlatJet>(tape: &[Op], vars: &[J], stack: &mut [J]) -> J {
                 sp += 1;
             }
             Op::Var(i) => {
-                stack[sp] = vars[i];
+                stack[sp] = var(i);
                 sp += 1;
             }
             Op::Neg => stack[sp - 1] = -stack[sp - 1],

@@ -357,23 +357,23 @@ pub trait ParametricStress {
     }
 }
 
-/// The seeded jets of h, z and the parameters, for formulas of
-/// `[h, z, p...]` (`first = 0`) or `[theta, h, z, p...]` (`first = 1`,
-/// with theta put in slot 0 by the caller).
+/// The seeded jet of variable `i` of a formula of `[h, z, p...]`
+/// (`first = 0`) or of `[theta, h, z, p...]` (`first = 1`, theta given).
 #[inline]
-fn space_param_vars<const K: usize>(
+fn space_param_var<const K: usize>(
+    i: usize,
     first: usize,
+    theta: SpaceParamJet<K>,
     h: f64,
     z: f64,
     params: &[f64],
-) -> [SpaceParamJet<K>; 3 + MAX_FREE] {
-    let mut v = [SpaceParamJet::constant(0.0); 3 + MAX_FREE];
-    v[first] = SpaceParamJet::with_gradient(h, [1.0, 0.0]);
-    v[first + 1] = SpaceParamJet::with_gradient(z, [0.0, 1.0]);
-    for (j, p) in params.iter().enumerate() {
-        v[first + 2 + j] = SpaceParamJet::parameter(*p, j);
+) -> SpaceParamJet<K> {
+    match i.checked_sub(first) {
+        None => theta,
+        Some(0) => SpaceParamJet::with_gradient(h, [1.0, 0.0]),
+        Some(1) => SpaceParamJet::with_gradient(z, [0.0, 1.0]),
+        Some(j) => SpaceParamJet::parameter(params[j - 2], j - 2),
     }
-    v
 }
 
 impl<A: ParametricField, B: ParametricField, C: ParametricField> ParametricStress
@@ -449,14 +449,12 @@ impl ParametricStress for ParametricLaw {
                 (-zj + self.height).scale(self.body.rho_g * self.body.incline.cos())
             }
             ParamPressure::Field(e) => {
-                e.eval_space_param(&space_param_vars::<K>(0, h, z, params)[..2 + params.len()])
+                e.eval_space_param_with(|i| space_param_var(i, 0, theta, h, z, params))
             }
         };
-        let mut v = space_param_vars::<K>(1, h, z, params);
-        v[0] = theta;
-        let v = &v[..3 + params.len()];
-        let mu = self.mu.eval_space_param(v);
-        let nu = self.nu.eval_space_param(v);
+        let var = |i| space_param_var(i, 1, theta, h, z, params);
+        let mu = self.mu.eval_space_param_with(var);
+        let nu = self.nu.eval_space_param_with(var);
         [nu * p, p, mu * p]
     }
 }
@@ -588,13 +586,11 @@ impl ParametricFoliation for FormulaFoliation {
         };
         // omega on flat second-order jets with the parameter derivatives,
         // then the level set's angle as ParamLevelSet::theta_jet takes it.
-        let mut v = [Space2ParamJet::<K>::constant(0.0); 2 + MAX_FREE];
-        v[0] = Space2ParamJet::coordinate(h, 0);
-        v[1] = Space2ParamJet::coordinate(z, 1);
-        for (j, p) in params.iter().enumerate() {
-            v[2 + j] = Space2ParamJet::parameter(*p, j);
-        }
-        let w = e.eval_space2_param(&v[..2 + params.len()]);
+        let w = e.eval_space2_param_with(|i| match i {
+            0 => Space2ParamJet::<K>::coordinate(h, 0),
+            1 => Space2ParamJet::coordinate(z, 1),
+            _ => Space2ParamJet::parameter(params[i - 2], i - 2),
+        });
         if !e.value_is_finite(w.parts[0]) {
             return Err(Undefined::NonFinite { what: "omega" });
         }
@@ -643,12 +639,11 @@ impl ParametricStress for FormulaStress {
         match self {
             FormulaStress::Law(l) => l.components_space_param(h, z, theta, params),
             FormulaStress::Fields(f) => {
-                let v = space_param_vars::<K>(0, h, z, params);
-                let v = &v[..2 + params.len()];
+                let var = |i| space_param_var(i, 0, theta, h, z, params);
                 [
-                    f.pp.eval_space_param(v),
-                    f.p.eval_space_param(v),
-                    f.tau.eval_space_param(v),
+                    f.pp.eval_space_param_with(var),
+                    f.p.eval_space_param_with(var),
+                    f.tau.eval_space_param_with(var),
                 ]
             }
         }
