@@ -149,6 +149,7 @@ fn run<J: FlatJet>(tape: &[Op], var: impl Fn(usize) -> J, stack: &mut [J]) -> J 
                 sp += 1;
             }
             Op::Neg => stack[sp - 1] = -stack[sp - 1],
+            Op::PowI(2) => stack[sp - 1] = stack[sp - 1] * stack[sp - 1],
             Op::PowI(n) => stack[sp - 1] = stack[sp - 1].apply(Unary::PowI(n)),
             Op::PowF(c) => stack[sp - 1] = stack[sp - 1].apply(Unary::PowF(c)),
             Op::Call(f) => stack[sp - 1] = stack[sp - 1].apply(Unary::Call(f)),
