@@ -913,3 +913,83 @@ fn on_fixed_sheets_the_batch_jacobian_agrees_with_central_differences() {
         }
     }
 }
+
+/// The fast paths (flat jets; omega carried only in the parameters it
+/// reads) against the generic reference instantiated with num-dual's
+/// parameter dual: the same Jacobian to rounding, for sheets that move
+/// with two of four parameters and for sheets that no parameter moves.
+#[test]
+fn the_fast_jacobian_is_the_nested_reference() {
+    use num_dual::DualSVec64;
+    let g = Geometry::Axisymmetric;
+    let omega = "0.5*erfc((r - 1 + z^a)/(w*((z + 0.02)/0.6)^0.4))";
+    let pts: Vec<[f64; 2]> = (0..24)
+        .map(|i| [0.85 + 0.02 * (i % 8) as f64, 0.1 + 0.15 * (i / 8) as f64])
+        .collect();
+    for (free, fixed) in [
+        (
+            vec![("m", 0.4), ("q", 1.5), ("a", 2.5), ("w", 0.08)],
+            vec![],
+        ),
+        (vec![("m", 0.4), ("q", 1.5)], vec![("a", 2.5), ("w", 0.08)]),
+    ] {
+        let free: Vec<FreeParameter> = free
+            .iter()
+            .map(|(n, v)| FreeParameter::new(n, *v))
+            .collect();
+        let sc = scene(
+            g,
+            "omega",
+            omega,
+            law("m*(1 - q*theta^2/2)"),
+            upright(),
+            &params(&fixed),
+            free,
+            &pts,
+        );
+        let p0 = sc.start();
+        let mut out = vec![Err(Undefined::DegenerateGradient); pts.len()];
+        shearfree::kernel::jacobian::residual_jacobian_into(
+            g,
+            &sc.foliation,
+            &sc.stress,
+            sc.body,
+            &p0,
+            &pts,
+            &mut out,
+        )
+        .unwrap();
+        let mut compared = 0;
+        for (at, fast) in pts.iter().zip(&out) {
+            let seeded: Vec<DualSVec64<4>> = p0
+                .iter()
+                .enumerate()
+                .map(|(j, v)| DualSVec64::from_re(*v).derivative(j))
+                .collect();
+            let reference =
+                residual_parametric(g, &sc.foliation, &sc.stress, sc.body, &seeded, at[0], at[1]);
+            let (Ok(fast), Ok(reference)) = (fast, reference) else {
+                assert!(fast.is_err(), "{at:?}: defined in one path only");
+                continue;
+            };
+            compared += 1;
+            for c in 0..3 {
+                let r = &reference.residual[c];
+                let d = r.eps.unwrap_generic(nalgebra::Const::<4>, nalgebra::U1);
+                let scale = d.iter().fold(r.re.abs(), |m, v| m.max(v.abs()));
+                assert!((fast.residual[c] - r.re).abs() <= 1e-13 * scale, "{at:?}");
+                for j in 0..p0.len() {
+                    assert!(
+                        (fast.jacobian[c][j] - d[j]).abs() <= 1e-12 * scale,
+                        "{at:?}: dR{}/d{}: {} against {}",
+                        c + 1,
+                        sc.free[j].name,
+                        fast.jacobian[c][j],
+                        d[j]
+                    );
+                }
+            }
+        }
+        assert!(compared >= 20, "{compared}");
+    }
+}

@@ -584,18 +584,23 @@ impl ParametricFoliation for FormulaFoliation {
             let (t, g) = self.theta_jet(h, z, &p[..params.len()])?;
             return Ok(SpaceParamJet::from_parameter_duals(t, g));
         };
-        // omega on flat second-order jets with the parameter derivatives,
-        // then the level set's angle as ParamLevelSet::theta_jet takes it.
-        let w = e.eval_space2_param_with(|i| match i {
-            0 => Space2ParamJet::<K>::coordinate(h, 0),
-            1 => Space2ParamJet::coordinate(z, 1),
-            _ => Space2ParamJet::parameter(params[i - 2], i - 2),
-        });
-        if !e.value_is_finite(w.parts[0]) {
-            return Err(Undefined::NonFinite { what: "omega" });
+        // Only the parameters omega reads get derivative directions (the
+        // others' derivatives are 0): a jet of width K2 <= K, scattered back.
+        let mut used = [0usize; MAX_FREE];
+        let mut n = 0;
+        for j in 0..params.len() {
+            if e.uses_var(2 + j) {
+                used[n] = j;
+                n += 1;
+            }
         }
-        let (t, g) = crate::model::foliation::angle_of_omega_jet(&w.to_nested())?;
-        Ok(SpaceParamJet::from_parameter_duals(t, g))
+        let used = &used[..n];
+        match n {
+            0 | 1 if K > 1 => level_theta::<1, K>(e, h, z, params, used),
+            2 if K > 2 => level_theta::<2, K>(e, h, z, params, used),
+            3 | 4 if K > 4 => level_theta::<4, K>(e, h, z, params, used),
+            _ => level_theta::<K, K>(e, h, z, params, used),
+        }
     }
 
     fn fixed_theta_jets_into(
@@ -608,6 +613,39 @@ impl ParametricFoliation for FormulaFoliation {
             _ => false,
         }
     }
+}
+
+/// theta's jet of the level sets of `omega` with the derivatives in the
+/// parameters `used` (indices into `params`), carried in a jet of width K2
+/// and returned in width K: omega on flat second-order jets, then the level
+/// set's angle as [`ParamLevelSet::theta_jet`] takes it.
+fn level_theta<const K2: usize, const K: usize>(
+    omega: &Expr,
+    h: f64,
+    z: f64,
+    params: &[f64],
+    used: &[usize],
+) -> Result<SpaceParamJet<K>, Undefined> {
+    let w = omega.eval_space2_param_with(|i| match i {
+        0 => Space2ParamJet::<K2>::coordinate(h, 0),
+        1 => Space2ParamJet::coordinate(z, 1),
+        _ => match used.iter().position(|u| *u == i - 2) {
+            Some(s) => Space2ParamJet::parameter(params[i - 2], s),
+            None => Space2ParamJet::constant(params[i - 2]),
+        },
+    });
+    if !omega.value_is_finite(w.parts[0]) {
+        return Err(Undefined::NonFinite { what: "omega" });
+    }
+    let (t, g) = crate::model::foliation::angle_of_omega_jet(&w.to_nested())?;
+    let sub = SpaceParamJet::<K2>::from_parameter_duals(t, g);
+    let mut out = SpaceParamJet::<K>::with_gradient(sub.re, sub.grad);
+    for (s, &j) in used.iter().enumerate() {
+        out.param[j] = sub.param[s];
+        out.mixed[0][j] = sub.mixed[0][s];
+        out.mixed[1][j] = sub.mixed[1][s];
+    }
+    Ok(out)
 }
 
 /// The stress of a [`ParametricScene`].
