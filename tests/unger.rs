@@ -175,3 +175,42 @@ fn open_band_limit_matches_the_oracle() {
         Err(UngerError::NoBand { .. })
     ));
 }
+
+/// The no-band report names H/Rs, also for Rs != 1 (a mutant that
+/// multiplied by Rs, or took the remainder, went unnoticed with Rs = 1).
+#[test]
+fn the_no_band_report_gives_h_over_rs() {
+    for (h, rs) in [(1.6, 2.0), (3.0, 1.5)] {
+        match unger::solve(h, rs, &UngerOptions::default()) {
+            Err(UngerError::NoBand { ratio, min_gap }) => {
+                assert_eq!(ratio, h / rs);
+                assert!(min_gap > 0.0, "{min_gap}");
+            }
+            other => panic!("H = {h}, Rs = {rs}: {other:?}"),
+        }
+    }
+}
+
+/// The inputs' boundary values are refused, each naming its quantity: H
+/// and Rs must be positive, the tolerance must lie in (0, 1e-2).
+#[test]
+fn the_inputs_refuse_their_boundary_values() {
+    let with_tol = |tol: f64| UngerOptions {
+        tol,
+        ..Default::default()
+    };
+    for (h, rs, tol, quantity) in [
+        (0.0, 1.0, 1e-10, "height"),
+        (0.5, 0.0, 1e-10, "rs"),
+        (0.5, 1.0, 0.0, "tol"),
+        (0.5, 1.0, 1e-2, "tol"),
+        (0.5, 1.0, 0.5, "tol"),
+    ] {
+        match unger::solve(h, rs, &with_tol(tol)) {
+            Err(UngerError::Input(e)) => assert_eq!(e.quantity(), Some(quantity), "{e}"),
+            other => panic!("H = {h}, Rs = {rs}, tol = {tol}: {other:?}"),
+        }
+    }
+    // Just inside: accepted.
+    assert!(unger::solve(0.5, 1.0, &with_tol(0.99e-2)).is_ok());
+}
