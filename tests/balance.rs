@@ -33,6 +33,14 @@ fn upright() -> BodyForce {
     }
 }
 
+/// Unbounded free parameters from (name, start) pairs.
+fn frees(pairs: &[(&str, f64)]) -> Vec<FreeParameter> {
+    pairs
+        .iter()
+        .map(|(n, v)| FreeParameter::new(n, *v))
+        .collect()
+}
+
 fn params(pairs: &[(&str, f64)]) -> Params {
     pairs.iter().map(|(k, v)| (k.to_string(), *v)).collect()
 }
@@ -134,10 +142,7 @@ fn the_jacobian_agrees_with_central_differences_of_the_residual() {
         ),
     ];
     for (geometry, kind, fol, mu, nu, pressure, free, at) in cases {
-        let free: Vec<FreeParameter> = free
-            .iter()
-            .map(|(n, v)| FreeParameter::new(n, *v))
-            .collect();
+        let free = frees(&free);
         let stress = StressInput::Law {
             law: LawFormulas { mu, nu, pressure },
             height: 1.2,
@@ -756,10 +761,7 @@ fn the_batch_jacobian_is_the_per_point_one() {
         } else {
             params(&[("w", 0.08)])
         };
-        let free: Vec<FreeParameter> = free
-            .iter()
-            .map(|(n, v)| FreeParameter::new(n, *v))
-            .collect();
+        let free = frees(&free);
         let stress = StressInput::Law {
             law: LawFormulas {
                 mu: if exact { "m" } else { "m*(1 - q*theta^2/2)" },
@@ -840,10 +842,7 @@ fn on_fixed_sheets_the_batch_jacobian_agrees_with_central_differences() {
         ),
     ];
     for (stress, free) in cases {
-        let free: Vec<FreeParameter> = free
-            .iter()
-            .map(|(n, v)| FreeParameter::new(n, *v))
-            .collect();
+        let free = frees(&free);
         let sc = scene(
             g,
             "omega",
@@ -933,10 +932,7 @@ fn the_fast_jacobian_is_the_nested_reference() {
         ),
         (vec![("m", 0.4), ("q", 1.5)], vec![("a", 2.5), ("w", 0.08)]),
     ] {
-        let free: Vec<FreeParameter> = free
-            .iter()
-            .map(|(n, v)| FreeParameter::new(n, *v))
-            .collect();
+        let free = frees(&free);
         let sc = scene(
             g,
             "omega",
