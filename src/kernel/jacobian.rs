@@ -66,9 +66,10 @@ use crate::ad::mixed::SpaceParamJet;
 use crate::ad::DualF64;
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::batch::{same_length, BLOCK};
-use crate::kernel::divergence::eq18;
 use crate::kernel::frame::{ShearFreeFrame, CHUNK};
-use crate::kernel::residual::balance_from_jets;
+use crate::kernel::residual::{
+    balance_from_jets, divergence_in_frame, finite_residual, finite_theta,
+};
 use crate::model::constitutive::BodyForce;
 use crate::model::geometry::Geometry;
 use crate::model::parametric::{ParametricFoliation, ParametricStress, MAX_FREE};
@@ -107,11 +108,7 @@ where
 {
     ShearFreeFrame::check_point(geometry, h, z)?;
     let (theta, gt) = foliation.theta_jet(h, z, params)?;
-    if !(theta.re().is_finite() && gt[0].re().is_finite() && gt[1].re().is_finite()) {
-        return Err(Undefined::NonFinite {
-            what: "theta or its gradient",
-        });
-    }
+    finite_theta(theta, gt)?;
     // The stress as a first-order dual in (h, z) over T.
     type J<T> = DualSVec<T, 2>;
     let hd = J::<T>::from_re(T::from(h)).derivative(0);
@@ -130,7 +127,7 @@ where
         [g[0], g[1]]
     };
     let value = [st[0].re, st[1].re, st[2].re];
-    let (_, residual) = balance_from_jets(
+    let residual = balance_from_jets(
         geometry,
         h,
         theta,
@@ -138,12 +135,9 @@ where
         value,
         [grad(st[0]), grad(st[1]), grad(st[2])],
         body,
-    );
-    if !residual.iter().all(|v| v.re().is_finite()) {
-        return Err(Undefined::NonFinite {
-            what: "the stress or its gradient",
-        });
-    }
+    )
+    .residual;
+    finite_residual(&residual)?;
     Ok(ParametricResidual {
         theta,
         stress: value,
@@ -188,22 +182,14 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     // linear in the stress alone).
     ShearFreeFrame::check_point(geometry, h, z)?;
     let theta_jet = foliation.theta_space_param::<K>(h, z, params)?;
-    if !(theta_jet.re.is_finite() && theta_jet.grad.iter().all(|g| g.is_finite())) {
-        return Err(Undefined::NonFinite {
-            what: "theta or its gradient",
-        });
-    }
+    finite_theta(theta_jet.re, theta_jet.grad)?;
     let (theta, gt) = theta_jet.to_parameter_duals();
     let st = stress.components_space_param::<K>(h, z, theta_jet, params);
     let dual = |v: f64, d: [f64; K]| DualSVec64::<K>::new(v, Derivative::some(d.into()));
     let value = st.map(|x| dual(x.re, x.param));
     let grad = st.map(|x| [dual(x.grad[0], x.mixed[0]), dual(x.grad[1], x.mixed[1])]);
-    let (_, residual) = balance_from_jets(geometry, h, theta, gt, value, grad, body);
-    if !residual.iter().all(|v| v.re.is_finite()) {
-        return Err(Undefined::NonFinite {
-            what: "the stress or its gradient",
-        });
-    }
+    let residual = balance_from_jets(geometry, h, theta, gt, value, grad, body).residual;
+    finite_residual(&residual)?;
     let r = ParametricResidual {
         theta,
         stress: value,
@@ -250,37 +236,18 @@ fn jacobian_on_fixed_sheets<const K: usize, S: ParametricStress>(
     ShearFreeFrame::check_point(geometry, h, z)?;
     let gt = crate::ad::jet::grad2(t);
     let theta = t.re;
-    if !(theta.is_finite() && gt[0].is_finite() && gt[1].is_finite()) {
-        return Err(Undefined::NonFinite {
-            what: "theta or its gradient",
-        });
-    }
+    finite_theta(theta, gt)?;
     let st =
         stress.components_space_param::<K>(h, z, SpaceParamJet::with_gradient(theta, gt), params);
     let value = st.map(|x| x.re);
-    let (kappa, residual) =
-        balance_from_jets(geometry, h, theta, gt, value, st.map(|x| x.grad), body);
-    if !residual.iter().all(|v| v.is_finite()) {
-        return Err(Undefined::NonFinite {
-            what: "the stress or its gradient",
-        });
-    }
-    let (s, c) = theta.sin_cos();
-    let d1 = |g: [f64; 2]| s * g[0] + c * g[1];
-    let d3 = |g: [f64; 2]| -c * g[0] + s * g[1];
+    let b = balance_from_jets(geometry, h, theta, gt, value, st.map(|x| x.grad), body);
+    finite_residual(&b.residual)?;
     let mut jacobian = [[0.0; MAX_FREE]; 3];
     let mut stress_jacobian = [[0.0; MAX_FREE]; 3];
     for j in 0..params.len() {
         let dv = st.map(|x| x.param[j]);
         let dg = st.map(|x| [x.mixed[0][j], x.mixed[1][j]]);
-        let col = eq18(
-            geometry,
-            h,
-            (s, c),
-            kappa,
-            dv,
-            [d1(dg[0]), d3(dg[2]), d3(dg[1])],
-        );
+        let col = divergence_in_frame(geometry, h, b.sc, b.kappa, dv, dg);
         for (i, (r, sj)) in jacobian.iter_mut().zip(&mut stress_jacobian).enumerate() {
             r[j] = col[i];
             sj[j] = dv[i];
@@ -289,7 +256,7 @@ fn jacobian_on_fixed_sheets<const K: usize, S: ParametricStress>(
     finite_derivatives(&jacobian, &stress_jacobian)?;
     Ok(ResidualJacobian {
         theta,
-        residual,
+        residual: b.residual,
         jacobian,
         stress: value,
         stress_jacobian,

@@ -132,14 +132,14 @@ pub(crate) fn residual_from_theta<S: StressModel>(
 ) -> Result<ResidualValues, Undefined> {
     let (hd, zd) = seed2(h, z);
     let gt = grad2(theta);
-    if !(theta.re.is_finite() && gt[0].is_finite() && gt[1].is_finite()) {
-        return Err(Undefined::NonFinite {
-            what: "theta or its gradient",
-        });
-    }
+    finite_theta(theta.re, gt)?;
     let st = stress.components(hd, zd, theta);
     let value = [st[0].re, st[1].re, st[2].re];
-    let ([kappa1, kappa3], residual) = balance_from_jets(
+    let Balance {
+        kappa: [kappa1, kappa3],
+        residual,
+        ..
+    } = balance_from_jets(
         geometry,
         h,
         theta.re,
@@ -148,11 +148,7 @@ pub(crate) fn residual_from_theta<S: StressModel>(
         [grad2(st[0]), grad2(st[1]), grad2(st[2])],
         body,
     );
-    if !residual.iter().all(|v| v.is_finite()) {
-        return Err(Undefined::NonFinite {
-            what: "the stress or its gradient",
-        });
-    }
+    finite_residual(&residual)?;
     let norm = residual.iter().map(|v| v * v).sum::<f64>().sqrt();
     let rho_g = body.rho_g.abs();
     Ok(ResidualValues {
@@ -271,10 +267,21 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
     }
 }
 
-/// [kappa1, kappa3] and R = div(sigma) - F by eq. (18) from theta, its
-/// gradient (d_h, d_z) and the SFS stress [P', P, tau] with its gradients,
-/// in any number type (f64, or a dual over parameters): the one assembly of
-/// the balance that [`residual_with`] and the parameter Jacobian share.
+/// The balance at a point: the frame's (sin theta, cos theta), [kappa1,
+/// kappa3] and R = div(sigma) - F along (e1, e2, e3).
+pub(crate) struct Balance<T> {
+    /// (sin theta, cos theta).
+    pub(crate) sc: (T, T),
+    /// [kappa1, kappa3].
+    pub(crate) kappa: [T; 2],
+    /// [R1, R2, R3].
+    pub(crate) residual: [T; 3],
+}
+
+/// The [`Balance`] by eq. (18) from theta, its gradient (d_h, d_z) and the
+/// SFS stress [P', P, tau] with its gradients, in any number type (f64, or
+/// a dual over parameters): the one assembly of the balance that
+/// [`residual_with`] and the parameter Jacobian share.
 #[inline]
 pub(crate) fn balance_from_jets<T: crate::ad::DualF64>(
     geometry: Geometry,
@@ -284,21 +291,79 @@ pub(crate) fn balance_from_jets<T: crate::ad::DualF64>(
     value: [T; 3],
     grad: [[T; 2]; 3],
     body: BodyForce,
-) -> ([T; 2], [T; 3]) {
-    let (s, c) = theta.sin_cos();
-    let d1 = |g: [T; 2]| s * g[0] + c * g[1];
-    let d3 = |g: [T; 2]| -c * g[0] + s * g[1];
-    let kappa = [d1(gt), d3(gt)];
-    let div = eq18(
+) -> Balance<T> {
+    let sc = theta.sin_cos();
+    let kappa = [along_e1(sc, gt), along_e3(sc, gt)];
+    let div = divergence_in_frame(geometry, h, sc, kappa, value, grad);
+    let f = body.along_frame_sc(sc.0, sc.1);
+    Balance {
+        sc,
+        kappa,
+        residual: [div[0] - f[0], div[1] - f[1], div[2] - f[2]],
+    }
+}
+
+/// div(sigma) by eq. (18) from the frame's (sin theta, cos theta), [kappa1,
+/// kappa3] and the stress [P', P, tau] with its gradients (d_h, d_z):
+/// linear in the stress and its gradients.
+#[inline]
+pub(crate) fn divergence_in_frame<T: crate::ad::DualF64>(
+    geometry: Geometry,
+    h: f64,
+    sc: (T, T),
+    kappa: [T; 2],
+    value: [T; 3],
+    grad: [[T; 2]; 3],
+) -> [T; 3] {
+    eq18(
         geometry,
         h,
-        (s, c),
+        sc,
         kappa,
         value,
-        [d1(grad[0]), d3(grad[2]), d3(grad[1])],
-    );
-    let f = body.along_frame_sc(s, c);
-    (kappa, [div[0] - f[0], div[1] - f[1], div[2] - f[2]])
+        [
+            along_e1(sc, grad[0]),
+            along_e3(sc, grad[2]),
+            along_e3(sc, grad[1]),
+        ],
+    )
+}
+
+/// The derivative along e1 = (sin theta, cos theta) from a gradient (d_h, d_z).
+#[inline]
+fn along_e1<T: crate::ad::DualF64>((s, c): (T, T), g: [T; 2]) -> T {
+    s * g[0] + c * g[1]
+}
+
+/// The derivative along e3 = (-cos theta, sin theta) from a gradient (d_h, d_z).
+#[inline]
+fn along_e3<T: crate::ad::DualF64>((s, c): (T, T), g: [T; 2]) -> T {
+    -c * g[0] + s * g[1]
+}
+
+/// theta and its gradient finite, or the point is undefined.
+#[inline]
+pub(crate) fn finite_theta<T: crate::ad::DualF64>(theta: T, gt: [T; 2]) -> Result<(), Undefined> {
+    if theta.re().is_finite() && gt[0].re().is_finite() && gt[1].re().is_finite() {
+        Ok(())
+    } else {
+        Err(Undefined::NonFinite {
+            what: "theta or its gradient",
+        })
+    }
+}
+
+/// The residual finite, or the point is undefined (by the stress or its
+/// gradient: theta's jet was checked before).
+#[inline]
+pub(crate) fn finite_residual<T: crate::ad::DualF64>(r: &[T; 3]) -> Result<(), Undefined> {
+    if r.iter().all(|v| v.re().is_finite()) {
+        Ok(())
+    } else {
+        Err(Undefined::NonFinite {
+            what: "the stress or its gradient",
+        })
+    }
 }
 
 /// Residuals at every point, with a summary.
