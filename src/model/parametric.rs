@@ -115,6 +115,20 @@ fn lift_seeded<const K: usize>(params: &[f64]) -> [DualSVec64<K>; MAX_FREE] {
     p
 }
 
+/// [`ParametricFoliation::theta_jet`] in `DualSVec64<K>`, as a
+/// [`SpaceParamJet`]: the default of [`ParametricFoliation::theta_space_param`].
+#[inline]
+fn theta_by_parameter_duals<const K: usize, F: ParametricFoliation + ?Sized>(
+    foliation: &F,
+    h: f64,
+    z: f64,
+    params: &[f64],
+) -> Result<SpaceParamJet<K>, Undefined> {
+    let p = lift_seeded::<K>(params);
+    let (t, g) = foliation.theta_jet(h, z, &p[..params.len()])?;
+    Ok(SpaceParamJet::from_parameter_duals(t, g))
+}
+
 /// theta and its gradient (d_h theta, d_z theta) in a number type `T` that
 /// carries the parameter derivatives: a foliation whose sheets may depend on
 /// free parameters.
@@ -134,9 +148,7 @@ pub trait ParametricFoliation {
         z: f64,
         params: &[f64],
     ) -> Result<SpaceParamJet<K>, Undefined> {
-        let p = lift_seeded::<K>(params);
-        let (t, g) = self.theta_jet(h, z, &p[..params.len()])?;
-        Ok(SpaceParamJet::from_parameter_duals(t, g))
+        theta_by_parameter_duals(self, h, z, params)
     }
 
     /// When no parameter moves the sheets ([`Fixed`], and [`Oriented`] of
@@ -346,13 +358,12 @@ pub trait ParametricStress {
         theta: SpaceParamJet<K>,
         params: &[f64],
     ) -> [SpaceParamJet<K>; 3] {
-        let hd = DualSVec::<DualSVec64<K>, 2>::from_re(h.into()).derivative(0);
-        let zd = DualSVec::<DualSVec64<K>, 2>::from_re(z.into()).derivative(1);
-        let mut p = [DualSVec::<DualSVec64<K>, 2>::from(0.0); MAX_FREE];
-        for (j, (o, v)) in p.iter_mut().zip(params).enumerate() {
-            *o = DualSVec::from_re(DualSVec64::from_re(*v).derivative(j));
-        }
-        self.components(hd, zd, theta.to_nested(), &p[..params.len()])
+        type J<const K: usize> = DualSVec<DualSVec64<K>, 2>;
+        let hd = J::<K>::from_re(h.into()).derivative(0);
+        let zd = J::<K>::from_re(z.into()).derivative(1);
+        let n = params.len();
+        let p = lift(&lift_seeded::<K>(params)[..n], J::<K>::from_re);
+        self.components(hd, zd, theta.to_nested(), &p[..n])
             .map(SpaceParamJet::from_nested)
     }
 }
@@ -580,9 +591,7 @@ impl ParametricFoliation for FormulaFoliation {
         params: &[f64],
     ) -> Result<SpaceParamJet<K>, Undefined> {
         let FormulaFoliation::Level(ParamLevelSet(e)) = self else {
-            let p = lift_seeded::<K>(params);
-            let (t, g) = self.theta_jet(h, z, &p[..params.len()])?;
-            return Ok(SpaceParamJet::from_parameter_duals(t, g));
+            return theta_by_parameter_duals(self, h, z, params);
         };
         // Only the parameters omega reads get derivative directions (the
         // others' derivatives are 0): a jet of width K2 <= K, scattered back.
