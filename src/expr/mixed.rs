@@ -14,7 +14,7 @@
 //! type.
 
 use super::block::{apply_per_point, Unary};
-use super::{Expr, Func, Op};
+use super::{on_stack, Expr, Func, Op};
 use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
 use crate::ad::DualF64;
 use nalgebra::Const;
@@ -126,13 +126,9 @@ impl Expr {
             [Op::Var(i)] => return var(*i),
             _ => {}
         }
-        let zero = J::constant(0.0);
-        match self.max_stack {
-            0..=4 => run(&self.tape, var, &mut [zero; 4]),
-            5..=8 => run(&self.tape, var, &mut [zero; 8]),
-            9..=24 => run(&self.tape, var, &mut [zero; 24]),
-            n => run(&self.tape, var, &mut vec![zero; n]),
-        }
+        on_stack(self.max_stack, J::constant(0.0), |stack| {
+            run(&self.tape, var, stack)
+        })
     }
 }
 

@@ -574,15 +574,24 @@ impl Expr {
             [Op::Var(i)] => return vars[*i],
             _ => {}
         }
-        // The stack lives on the machine stack, sized in tiers so that a
-        // wide dual type (a nested parameter dual is hundreds of bytes) is not
-        // initialised far beyond the depth the tape needs.
-        match self.max_stack {
-            0..=4 => run(&self.tape, vars, &mut [D::from(0.0); 4]),
-            5..=8 => run(&self.tape, vars, &mut [D::from(0.0); 8]),
-            9..=24 => run(&self.tape, vars, &mut [D::from(0.0); 24]),
-            n => run(&self.tape, vars, &mut vec![D::from(0.0); n]),
-        }
+        on_stack(self.max_stack, D::from(0.0), |stack| {
+            run(&self.tape, vars, stack)
+        })
+    }
+}
+
+/// `f` of an evaluation stack of at least `depth` entries, filled with
+/// `zero`. The stack lives on the machine stack, sized in tiers so that a
+/// wide number type (a nested parameter dual is hundreds of bytes) is not
+/// initialised far beyond the depth the tape needs; deeper tapes get a
+/// vector.
+#[inline]
+fn on_stack<D: Copy, R>(depth: usize, zero: D, f: impl FnOnce(&mut [D]) -> R) -> R {
+    match depth {
+        0..=4 => f(&mut [zero; 4]),
+        5..=8 => f(&mut [zero; 8]),
+        9..=24 => f(&mut [zero; 24]),
+        n => f(&mut vec![zero; n]),
     }
 }
 
