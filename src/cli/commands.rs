@@ -484,7 +484,6 @@ fn error_bars(
     )
 }
 
-/// Add `"orientation": {"flipped": .., "cos_theta_negative": ..}` to a report's JSON.
 /// `"orientation"` of a report: whether e3 was flipped, and on how many points.
 fn orientation_json(sc: &crate::cli::input::Scene) -> serde_json::Value {
     json!({
