@@ -33,6 +33,16 @@ fn upright() -> BodyForce {
     }
 }
 
+/// `p0` moved up and down by h in parameter `j`, and h = 1e-5 (1 + |p_j|):
+/// the steps of the central differences the Jacobians are checked against.
+fn central_steps(p0: &[f64], j: usize) -> (Vec<f64>, Vec<f64>, f64) {
+    let h = 1e-5 * (1.0 + p0[j].abs());
+    let (mut up, mut dn) = (p0.to_vec(), p0.to_vec());
+    up[j] += h;
+    dn[j] -= h;
+    (up, dn, h)
+}
+
 /// Unbounded free parameters from (name, start) pairs.
 fn frees(pairs: &[(&str, f64)]) -> Vec<FreeParameter> {
     pairs
@@ -191,10 +201,7 @@ fn the_jacobian_agrees_with_central_differences_of_the_residual() {
             );
         }
         for j in 0..p0.len() {
-            let h = 1e-5 * (1.0 + p0[j].abs());
-            let (mut up, mut dn) = (p0.clone(), p0.clone());
-            up[j] += h;
-            dn[j] -= h;
+            let (up, dn, h) = central_steps(&p0, j);
             let (ru, rd) = (eval(&up), eval(&dn));
             for c in 0..3 {
                 let fd = (ru[c] - rd[c]) / (2.0 * h);
@@ -712,10 +719,7 @@ fn the_relative_jacobian_agrees_with_central_differences() {
     };
     let base = eval(&p0);
     for j in 0..p0.len() {
-        let h = 1e-5 * (1.0 + p0[j].abs());
-        let (mut up, mut dn) = (p0.clone(), p0.clone());
-        up[j] += h;
-        dn[j] -= h;
+        let (up, dn, h) = central_steps(&p0, j);
         let (u, d) = (eval(&up), eval(&dn));
         for i in 0..at.len() {
             let b = base[i].as_ref().unwrap();
@@ -877,10 +881,7 @@ fn on_fixed_sheets_the_batch_jacobian_agrees_with_central_differences() {
                 assert!((plain.stress[c] - rj.stress[c]).abs() <= 1e-14 * scale);
             }
             for j in 0..p0.len() {
-                let h = 1e-5 * (1.0 + p0[j].abs());
-                let (mut up, mut dn) = (p0.clone(), p0.clone());
-                up[j] += h;
-                dn[j] -= h;
+                let (up, dn, h) = central_steps(&p0, j);
                 let (ru, rd) = (eval(&up), eval(&dn));
                 for c in 0..3 {
                     let fd = (ru.residual[c] - rd.residual[c]) / (2.0 * h);
