@@ -970,8 +970,25 @@ fn the_fast_jacobian_is_the_nested_reference() {
                 continue;
             };
             compared += 1;
+            // The per-point call: the same numbers as the batch one.
+            let single = shearfree::kernel::jacobian::residual_jacobian(
+                g,
+                &sc.foliation,
+                &sc.stress,
+                sc.body,
+                &p0,
+                at[0],
+                at[1],
+            )
+            .unwrap()
+            .unwrap();
             for c in 0..3 {
                 let r = &reference.residual[c];
+                let near = |a: f64, b: f64| (a - b).abs() <= 1e-13 * (1.0 + b.abs());
+                assert!(near(single.residual[c], fast.residual[c]), "{at:?}");
+                for j in 0..p0.len() {
+                    assert!(near(single.jacobian[c][j], fast.jacobian[c][j]), "{at:?}");
+                }
                 let d = r.eps.unwrap_generic(nalgebra::Const::<4>, nalgebra::U1);
                 let scale = d.iter().fold(r.re.abs(), |m, v| m.max(v.abs()));
                 assert!((fast.residual[c] - r.re).abs() <= 1e-13 * scale, "{at:?}");

@@ -255,30 +255,88 @@ pub struct Space2ParamJet<const K: usize> {
     pub param: [[f64; K]; 6],
 }
 
-/// A value with its K parameter derivatives (one part of the jet).
-#[derive(Clone, Copy)]
-struct Pd<const K: usize> {
-    v: f64,
-    d: [f64; K],
+/// A value with its K parameter derivatives: one part of a
+/// [`Space2ParamJet`], and the number type in which the angle of a level
+/// function with free parameters is taken (a first-order dual in the
+/// parameters, num-dual's `DualSVec64<K>` without its `Option`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ParamDual<const K: usize> {
+    /// The value.
+    pub re: f64,
+    /// The derivatives with respect to the parameters.
+    pub eps: [f64; K],
 }
 
-impl<const K: usize> Pd<K> {
+impl<const K: usize> ParamDual<K> {
+    /// c x.
+    #[inline]
+    pub fn scale(self, c: f64) -> Self {
+        ParamDual {
+            re: self.re * c,
+            eps: self.eps.map(|d| d * c),
+        }
+    }
+}
+
+impl<const K: usize> Add for ParamDual<K> {
+    type Output = Self;
     #[inline]
     fn add(self, y: Self) -> Self {
         let mut x = self;
-        x.v += y.v;
+        x.re += y.re;
         for j in 0..K {
-            x.d[j] += y.d[j];
+            x.eps[j] += y.eps[j];
         }
         x
     }
+}
 
+impl<const K: usize> Sub for ParamDual<K> {
+    type Output = Self;
+    #[inline]
+    fn sub(self, y: Self) -> Self {
+        let mut x = self;
+        x.re -= y.re;
+        for j in 0..K {
+            x.eps[j] -= y.eps[j];
+        }
+        x
+    }
+}
+
+impl<const K: usize> Neg for ParamDual<K> {
+    type Output = Self;
+    #[inline]
+    fn neg(self) -> Self {
+        self.scale(-1.0)
+    }
+}
+
+impl<const K: usize> Mul for ParamDual<K> {
+    type Output = Self;
+    /// The product rule, in the order of num-dual's (a' b + a b').
     #[inline]
     fn mul(self, y: Self) -> Self {
         let mut x = self;
-        x.v = self.v * y.v;
+        x.re = self.re * y.re;
         for j in 0..K {
-            x.d[j] = self.d[j] * y.v + self.v * y.d[j];
+            x.eps[j] = self.eps[j] * y.re + self.re * y.eps[j];
+        }
+        x
+    }
+}
+
+impl<const K: usize> Div for ParamDual<K> {
+    type Output = Self;
+    /// The quotient rule, as num-dual's: (a' b - a b') / b^2.
+    #[inline]
+    fn div(self, y: Self) -> Self {
+        let inv = 1.0 / y.re;
+        let inv2 = inv * inv;
+        let mut x = self;
+        x.re = self.re * inv;
+        for j in 0..K {
+            x.eps[j] = (self.eps[j] * y.re - self.re * y.eps[j]) * inv2;
         }
         x
     }
@@ -310,20 +368,43 @@ impl<const K: usize> Space2ParamJet<K> {
         x
     }
 
+    /// Part `i` (f, f_h, f_z, f_hh, f_hz, f_zz) with its parameter
+    /// derivatives.
     #[inline]
-    fn part(&self, i: usize) -> Pd<K> {
-        Pd {
-            v: self.parts[i],
-            d: self.param[i],
+    pub fn part(&self, i: usize) -> ParamDual<K> {
+        ParamDual {
+            re: self.parts[i],
+            eps: self.param[i],
         }
     }
 
     #[inline]
-    fn from_parts(p: [Pd<K>; 6]) -> Self {
+    fn from_parts(p: [ParamDual<K>; 6]) -> Self {
         Space2ParamJet {
-            parts: p.map(|x| x.v),
-            param: p.map(|x| x.d),
+            parts: p.map(|x| x.re),
+            param: p.map(|x| x.eps),
         }
+    }
+
+    /// c f.
+    #[inline]
+    pub fn scale(self, c: f64) -> Self {
+        let mut x = self;
+        for i in 0..6 {
+            x.parts[i] *= c;
+            for j in 0..K {
+                x.param[i][j] *= c;
+            }
+        }
+        x
+    }
+
+    /// f + c.
+    #[inline]
+    pub fn shift(self, c: f64) -> Self {
+        let mut x = self;
+        x.parts[0] += c;
+        x
     }
 
     /// g(f) by the chain rule, from g and its first three derivatives at
@@ -332,9 +413,9 @@ impl<const K: usize> Space2ParamJet<K> {
     #[inline]
     pub fn chain(self, g: [f64; 4]) -> Self {
         let x0 = self.part(0);
-        let gk = |k: usize| Pd {
-            v: g[k],
-            d: x0.d.map(|d| g[k + 1] * d),
+        let gk = |k: usize| ParamDual {
+            re: g[k],
+            eps: x0.eps.map(|d| g[k + 1] * d),
         };
         let (g1, g2) = (gk(1), gk(2));
         let x = |i: usize| self.part(i);

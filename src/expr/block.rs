@@ -606,6 +606,7 @@ mod tests {
             vars: vec!["r".into(), "z".into()],
             tree: Node::Num(0.0),
             max_stack: super::super::stack_depth(&tape),
+            flat: crate::expr::mixed::FlatTape::of(&tape),
             tape,
             unbounded_outer: Vec::new(),
         };

@@ -14,11 +14,102 @@
 //! type.
 
 use super::block::{apply_per_point, Unary};
-use super::{on_stack, Expr, Func, Op};
+use super::{on_stack, stack_delta, Expr, Func, Op};
 use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
 use crate::ad::DualF64;
 use nalgebra::Const;
 use num_dual::{Dual2Vec, Dual2_64, Dual3_64, DualSVec, DualSVec64};
+
+/// One operation of the tape that the flat jets run: the formula's tape
+/// with every number that is an operand of +, -, * or / folded into that
+/// operation, so that the number's jet is never built and the operation is
+/// a scale or a shift of one jet instead of a product of two (`x/RS`,
+/// `1 - x`, `RS*x` of a level function are most of its arithmetic).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum FlatOp {
+    /// An operation of the formula's tape.
+    Op(Op),
+    /// x (op) c, op one of `Add`, `Sub`, `Mul`, `Div`.
+    Right(Op, f64),
+    /// c (op) x.
+    Left(Op, f64),
+}
+
+/// A formula's tape for the flat jets ([`FlatOp`]), its stack depth, and
+/// which of the first 64 variables it reads.
+#[derive(Clone, Debug, PartialEq)]
+pub(super) struct FlatTape {
+    ops: Vec<FlatOp>,
+    depth: usize,
+    reads: u64,
+}
+
+impl FlatTape {
+    /// The flat tape of `tape`: a number pushed as an operand of +, -, *, /
+    /// whose other operand is not a number is folded into the operation.
+    pub(super) fn of(tape: &[Op]) -> FlatTape {
+        // For each entry of the evaluation stack: the position of the
+        // `Const` that pushed it, if it is a bare number.
+        let mut stack: Vec<Option<usize>> = Vec::with_capacity(tape.len());
+        let mut ops: Vec<Option<FlatOp>> = tape.iter().map(|o| Some(FlatOp::Op(*o))).collect();
+        let mut reads = 0u64;
+        for (i, op) in tape.iter().enumerate() {
+            match *op {
+                Op::Const(_) => stack.push(Some(i)),
+                Op::Add | Op::Sub | Op::Mul | Op::Div => {
+                    let b = stack.pop().flatten();
+                    let a = stack.pop().flatten();
+                    let number = |j: usize| match tape[j] {
+                        Op::Const(c) => c,
+                        _ => f64::NAN,
+                    };
+                    match (a, b) {
+                        (None, Some(j)) => {
+                            ops[j] = None;
+                            ops[i] = Some(FlatOp::Right(*op, number(j)));
+                        }
+                        (Some(j), None) => {
+                            ops[j] = None;
+                            ops[i] = Some(FlatOp::Left(*op, number(j)));
+                        }
+                        _ => {}
+                    }
+                    stack.push(None);
+                }
+                _ => {
+                    if let Op::Var(v) = *op {
+                        if v < 64 {
+                            reads |= 1 << v;
+                        }
+                    }
+                    let delta = stack_delta(op);
+                    for _ in 0..(1 - delta).max(0) {
+                        stack.pop();
+                    }
+                    stack.push(None);
+                }
+            }
+        }
+        let ops: Vec<FlatOp> = ops.into_iter().flatten().collect();
+        let (mut sp, mut depth) = (0isize, 1isize);
+        for op in &ops {
+            if let FlatOp::Op(o) = op {
+                sp += stack_delta(o);
+            }
+            depth = depth.max(sp);
+        }
+        FlatTape {
+            ops,
+            depth: depth as usize,
+            reads,
+        }
+    }
+
+    /// Whether the tape reads variable `index` (`None` past the first 64).
+    pub(super) fn reads(&self, index: usize) -> Option<bool> {
+        (index < 64).then(|| self.reads & (1 << index) != 0)
+    }
+}
 
 /// The flat jets a tape runs on: their arithmetic, the chain rule from a
 /// function's derivatives at the argument, and num-dual's nested form of
@@ -33,6 +124,15 @@ trait FlatJet:
 {
     type Nested: DualF64;
     fn constant(c: f64) -> Self;
+    /// c self.
+    fn scale(self, c: f64) -> Self;
+    /// self + c.
+    fn shift(self, c: f64) -> Self;
+    /// self / c: the value divided by c (as the per-point path's), the
+    /// derivatives scaled by 1/c.
+    fn over(self, c: f64) -> Self;
+    /// c / self by the chain rule.
+    fn under(self, c: f64) -> Self;
     /// u(self) by the chain rule.
     fn apply(self, u: Unary) -> Self;
     fn to_nested(self) -> Self::Nested;
@@ -44,6 +144,27 @@ impl<const K: usize> FlatJet for SpaceParamJet<K> {
     #[inline]
     fn constant(c: f64) -> Self {
         SpaceParamJet::constant(c)
+    }
+    #[inline]
+    fn scale(self, c: f64) -> Self {
+        SpaceParamJet::scale(self, c)
+    }
+    #[inline]
+    fn shift(self, c: f64) -> Self {
+        self + c
+    }
+    #[inline]
+    fn over(self, c: f64) -> Self {
+        let v = self.re / c;
+        let mut x = self.scale(1.0 / c);
+        x.re = v;
+        x
+    }
+    #[inline]
+    fn under(self, c: f64) -> Self {
+        let r = 1.0 / self.re;
+        let cr2 = c * r * r;
+        self.chain([c / self.re, -cr2, 2.0 * cr2 * r])
     }
     #[inline]
     fn apply(self, u: Unary) -> Self {
@@ -64,6 +185,27 @@ impl<const K: usize> FlatJet for Space2ParamJet<K> {
     #[inline]
     fn constant(c: f64) -> Self {
         Space2ParamJet::constant(c)
+    }
+    #[inline]
+    fn scale(self, c: f64) -> Self {
+        Space2ParamJet::scale(self, c)
+    }
+    #[inline]
+    fn shift(self, c: f64) -> Self {
+        Space2ParamJet::shift(self, c)
+    }
+    #[inline]
+    fn over(self, c: f64) -> Self {
+        let v = self.parts[0] / c;
+        let mut x = self.scale(1.0 / c);
+        x.parts[0] = v;
+        x
+    }
+    #[inline]
+    fn under(self, c: f64) -> Self {
+        let r = 1.0 / self.parts[0];
+        let cr2 = c * r * r;
+        self.chain([c / self.parts[0], -cr2, 2.0 * cr2 * r, -6.0 * cr2 * r * r])
     }
     #[inline]
     fn apply(self, u: Unary) -> Self {
@@ -119,6 +261,34 @@ impl Expr {
         self.eval_flat(var)
     }
 
+    /// [`Expr::eval_space2_param`] at `out.len()` <= [`FLAT_LANES`]
+    /// points at once: `var(i, lanes)` writes the jets of variable `i` at
+    /// the points into `lanes`, `out[l]` is the formula's at point `l`. Each operation runs as one loop over the
+    /// points (numexpr's design, as `expr::block`), the same numbers as the
+    /// per-point evaluation bit for bit.
+    /// `scratch` is the evaluation stack, grown to the tape's depth on the
+    /// first call and reused (no allocation per block).
+    pub(crate) fn eval_space2_param_block<const K: usize>(
+        &self,
+        var: impl Fn(usize, &mut [Space2ParamJet<K>]),
+        out: &mut [Space2ParamJet<K>],
+        scratch: &mut Vec<[Space2ParamJet<K>; FLAT_LANES]>,
+    ) {
+        let n = out.len().min(FLAT_LANES);
+        match self.tape.as_slice() {
+            [Op::Const(c)] => out.fill(Space2ParamJet::constant(*c)),
+            [Op::Var(i)] => var(*i, &mut out[..n]),
+            _ => {
+                let flat = &self.flat;
+                if scratch.len() < flat.depth {
+                    scratch.resize(flat.depth, [Space2ParamJet::constant(0.0); FLAT_LANES]);
+                }
+                run_block(&flat.ops, n, var, scratch);
+                out[..n].copy_from_slice(&scratch[0][..n]);
+            }
+        }
+    }
+
     #[inline]
     fn eval_flat<J: FlatJet>(&self, var: impl Fn(usize) -> J) -> J {
         match self.tape.as_slice() {
@@ -126,42 +296,189 @@ impl Expr {
             [Op::Var(i)] => return var(*i),
             _ => {}
         }
-        on_stack(self.max_stack, J::constant(0.0), |stack| {
-            run(&self.tape, var, stack)
+        let flat = &self.flat;
+        on_stack(flat.depth, J::constant(0.0), |stack| {
+            run(&flat.ops, var, stack)
         })
     }
 }
 
-fn run<J: FlatJet>(tape: &[Op], var: impl Fn(usize) -> J, stack: &mut [J]) -> J {
+/// Points per block of [`Expr::eval_space2_param_block`]: a stack of depth
+/// 8 of second-order jets with two parameters is 8 x 16 x 144 bytes (18
+/// KiB), inside the L1 cache.
+pub(crate) const FLAT_LANES: usize = 16;
+
+/// [`run`] over the first `n` lanes of a block: one dispatch per operation.
+fn run_block<J: FlatJet>(
+    tape: &[FlatOp],
+    n: usize,
+    var: impl Fn(usize, &mut [J]),
+    stack: &mut [[J; FLAT_LANES]],
+) {
     let mut sp = 0usize;
-    for op in tape {
+    for fop in tape {
+        let op = match fop {
+            FlatOp::Op(op) => op,
+            FlatOp::Right(op, c) => {
+                let (x, c) = (&mut stack[sp - 1][..n], *c);
+                match op {
+                    Op::Add => lanes(x, |x| x.shift(c)),
+                    Op::Sub => lanes(x, |x| x.shift(-c)),
+                    Op::Mul => lanes(x, |x| x.scale(c)),
+                    _ => lanes(x, |x| x.over(c)),
+                }
+                continue;
+            }
+            FlatOp::Left(op, c) => {
+                let (x, c) = (&mut stack[sp - 1][..n], *c);
+                match op {
+                    Op::Add => lanes(x, |x| x.shift(c)),
+                    Op::Sub => lanes(x, |x| (-x).shift(c)),
+                    Op::Mul => lanes(x, |x| x.scale(c)),
+                    _ => lanes(x, |x| x.under(c)),
+                }
+                continue;
+            }
+        };
+        match *op {
+            Op::Const(c) => {
+                stack[sp][..n].fill(J::constant(c));
+                sp += 1;
+            }
+            Op::Var(i) => {
+                var(i, &mut stack[sp][..n]);
+                sp += 1;
+            }
+            Op::Neg | Op::PowI(_) | Op::PowF(_) | Op::Call(_) => {
+                let x = &mut stack[sp - 1][..n];
+                match *op {
+                    Op::Neg => lanes(x, |x| -x),
+                    Op::PowI(2) => lanes(x, |x| x * x),
+                    Op::PowI(k) => lanes(x, |x| x.apply(Unary::PowI(k))),
+                    Op::PowF(c) => lanes(x, |x| x.apply(Unary::PowF(c))),
+                    Op::Call(f) => lanes(x, |x| x.apply(Unary::Call(f))),
+                    _ => {}
+                }
+            }
+            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow => {
+                let (lo, hi) = stack.split_at_mut(sp - 1);
+                let (a, b) = (&mut lo[sp - 2][..n], &hi[0][..n]);
+                match *op {
+                    Op::Add => lanes2(a, b, |a, b| a + b),
+                    Op::Sub => lanes2(a, b, |a, b| a - b),
+                    Op::Mul => lanes2(a, b, |a, b| a * b),
+                    Op::Div => lanes2(a, b, |a, b| a / b),
+                    _ => lanes2(a, b, pow),
+                }
+                sp -= 1;
+            }
+            Op::Atan2 | Op::Min | Op::Max | Op::If => {
+                let arity = if matches!(op, Op::If) { 3 } else { 2 };
+                sp -= arity - 1;
+                // Lane l of three slots: an index reads closer than zips.
+                #[allow(clippy::needless_range_loop)]
+                for l in 0..n {
+                    let arg = |k: usize| stack[sp - 1 + k.min(arity - 1)][l].to_nested();
+                    let nested = [arg(0), arg(1), arg(2)];
+                    stack[sp - 1][l] = J::from_nested(apply_per_point(*op, &nested));
+                }
+            }
+        }
+    }
+}
+
+/// x = f(x) in each lane.
+#[inline(always)]
+fn lanes<J: Copy>(x: &mut [J], f: impl Fn(J) -> J) {
+    for x in x.iter_mut() {
+        *x = f(*x);
+    }
+}
+
+/// a = f(a, b) in each lane.
+#[inline(always)]
+fn lanes2<J: Copy>(a: &mut [J], b: &[J], f: impl Fn(J, J) -> J) {
+    for (a, b) in a.iter_mut().zip(b) {
+        *a = f(*a, *b);
+    }
+}
+
+/// A function of one argument of the tape (`Neg`, `PowI`, `PowF`, `Call`).
+#[inline]
+fn unary<J: FlatJet>(op: Op, x: J) -> J {
+    match op {
+        Op::Neg => -x,
+        Op::PowI(2) => x * x,
+        Op::PowI(n) => x.apply(Unary::PowI(n)),
+        Op::PowF(c) => x.apply(Unary::PowF(c)),
+        Op::Call(f) => x.apply(Unary::Call(f)),
+        _ => x,
+    }
+}
+
+/// An arithmetic operation of two jets (`Add`, `Sub`, `Mul`, `Div`, `Pow`).
+#[inline]
+fn binary<J: FlatJet>(op: Op, a: J, b: J) -> J {
+    match op {
+        Op::Add => a + b,
+        Op::Sub => a - b,
+        Op::Mul => a * b,
+        Op::Div => a / b,
+        _ => pow(a, b),
+    }
+}
+
+/// x^y of two variable arguments as num-dual's powd: exp(y ln x).
+#[inline]
+fn pow<J: FlatJet>(x: J, y: J) -> J {
+    (x.apply(Unary::Call(Func::Ln)) * y).apply(Unary::Call(Func::Exp))
+}
+
+fn run<J: FlatJet>(tape: &[FlatOp], var: impl Fn(usize) -> J, stack: &mut [J]) -> J {
+    let mut sp = 0usize;
+    for fop in tape {
+        let op = match fop {
+            FlatOp::Op(op) => op,
+            FlatOp::Right(op, c) => {
+                let x = stack[sp - 1];
+                stack[sp - 1] = match op {
+                    Op::Add => x.shift(*c),
+                    Op::Sub => x.shift(-c),
+                    Op::Mul => x.scale(*c),
+                    _ => x.over(*c),
+                };
+                continue;
+            }
+            FlatOp::Left(op, c) => {
+                let x = stack[sp - 1];
+                stack[sp - 1] = match op {
+                    Op::Add => x.shift(*c),
+                    Op::Sub => (-x).shift(*c),
+                    Op::Mul => x.scale(*c),
+                    _ => x.under(*c),
+                };
+                continue;
+            }
+        };
         match *op {
             Op::Const(c) => {
                 stack[sp] = J::constant(c);
                 sp += 1;
             }
             Op::Var(i) => {
-                stack[sp] = var(i);
+                // Into the slot directly (no copy of a wide jet).
+                let slot = &mut stack[sp];
+                *slot = var(i);
                 sp += 1;
             }
-            Op::Neg => stack[sp - 1] = -stack[sp - 1],
-            Op::PowI(2) => stack[sp - 1] = stack[sp - 1] * stack[sp - 1],
-            Op::PowI(n) => stack[sp - 1] = stack[sp - 1].apply(Unary::PowI(n)),
-            Op::PowF(c) => stack[sp - 1] = stack[sp - 1].apply(Unary::PowF(c)),
-            Op::Call(f) => stack[sp - 1] = stack[sp - 1].apply(Unary::Call(f)),
+            Op::Neg | Op::PowI(_) | Op::PowF(_) | Op::Call(_) => {
+                stack[sp - 1] = unary(*op, stack[sp - 1]);
+            }
             Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow => {
                 let b = stack[sp - 1];
                 let a = stack[sp - 2];
                 sp -= 1;
-                stack[sp - 1] = match *op {
-                    Op::Add => a + b,
-                    Op::Sub => a - b,
-                    Op::Mul => a * b,
-                    Op::Div => a / b,
-                    // x^y of two variable arguments as num-dual's powd:
-                    // exp(y ln x).
-                    _ => (a.apply(Unary::Call(Func::Ln)) * b).apply(Unary::Call(Func::Exp)),
-                };
+                stack[sp - 1] = binary(*op, a, b);
             }
             Op::Atan2 | Op::Min | Op::Max | Op::If => {
                 let arity = if matches!(op, Op::If) { 3 } else { 2 };
@@ -196,6 +513,8 @@ mod tests {
             "exp(-h^2/(0.1 + z))*sin(theta)/cos(q*theta) - sqrt(h)*ln(z)",
             "atan2(z, h)*q + h^q + min(theta, z) - max(h, m) + if(q - 1, m, -m)",
             "tanh(q*h)/(1 + z^3) + abs(theta - 0.1) + z^(-2)",
+            // Numbers on either side of each of + - * / (the folded ones).
+            "2.5/(h*q) - 0.7*z/3 + (z - 0.3)*(0.7 - h) + (1.5 + theta) + (m + 2)*4",
             "0.4",
             "q",
         ];
@@ -253,6 +572,39 @@ mod tests {
         }
     }
 
+    /// Each number beside +, -, * or / is folded into its operation, on
+    /// either side; numbers elsewhere stay on the tape.
+    #[test]
+    fn numbers_fold_into_their_operations() {
+        let names = ["h", "z"];
+        let flat =
+            |src: &str| FlatTape::of(&Expr::parse(src, &names, &Params::new()).unwrap().tape);
+        let t = flat("0.5*(h - 1)/(2 - z) + 3/h + exp(2)*h^2 + atan2(0.5, z)");
+        let folded: Vec<FlatOp> = t
+            .ops
+            .iter()
+            .copied()
+            .filter(|o| !matches!(o, FlatOp::Op(_)))
+            .collect();
+        assert_eq!(
+            folded,
+            [
+                FlatOp::Right(Op::Sub, 1.0),
+                FlatOp::Left(Op::Mul, 0.5),
+                FlatOp::Left(Op::Sub, 2.0),
+                FlatOp::Left(Op::Div, 3.0),
+                FlatOp::Left(Op::Mul, 2f64.exp()),
+            ]
+        );
+        // atan2's number stays a number on the stack.
+        assert!(t.ops.contains(&FlatOp::Op(Op::Const(0.5))));
+        assert_eq!(
+            (t.reads(0), t.reads(1), t.reads(2)),
+            (Some(true), Some(true), Some(false))
+        );
+        assert_eq!(t.reads(64), None);
+    }
+
     /// The second-order jets of level functions with parameters, as
     /// `ParamLevelSet` seeds them and with derivatives in every part.
     #[test]
@@ -262,6 +614,7 @@ mod tests {
             "0.5*erfc((r - 1 + z^a)/(w*((z + 0.02)/0.6)^0.4))",
             "tanh((r - 1 + (z/1.1)^2.5)/w) + exp(-a*r*z)/(1 + r^2)",
             "atan2(z, r)*a + r^a - min(r, z) + max(w, z) + if(a - 1, r, z) + sqrt(r)*ln(z)",
+            "2.5/(r*a) - 0.7*z/3 + (z - 0.3)*(0.7 - r) + (1.5 + w) + (a + 2)*4",
             "0.3",
             "w",
         ];
@@ -308,6 +661,49 @@ mod tests {
                 for (u, v) in parts(a).iter().zip(parts(b)) {
                     assert!((u - v).abs() <= 1e-13 * scale, "{src}: {a:?} against {b:?}");
                 }
+            }
+        }
+    }
+
+    /// A block of points gives each point's per-point jet bit for bit, in
+    /// full blocks and in a short last one, the scratch reused between them.
+    #[test]
+    fn the_block_evaluation_is_the_per_point_one() {
+        let names = ["r", "z", "a", "w"];
+        let formulas = [
+            "(r - 1.2*(1 - (z/1.2)^a))/(w*((z + 0.02)/0.6)^0.4)",
+            "atan2(z, r)*a + r^a - min(r, z) + max(w, z) + if(a - 1, r, z) + sqrt(r)*ln(z)",
+            "2.5/(r*a) - 0.7*z/3 + (z - 0.3)*(0.7 - r) + (1.5 + w) - -r^2 + r^3",
+            "0.3",
+            "w",
+            "z",
+        ];
+        let pts: Vec<[f64; 2]> = (0..FLAT_LANES + 5)
+            .map(|i| [0.9 + 0.01 * i as f64, 0.1 + 0.02 * i as f64])
+            .collect();
+        let p = [
+            Space2ParamJet::<2>::parameter(2.5, 0),
+            Space2ParamJet::parameter(0.08, 1),
+        ];
+        let jet = |i: usize, at: [f64; 2]| match i {
+            0 | 1 => Space2ParamJet::coordinate(at[i], i),
+            _ => p[i - 2],
+        };
+        let mut scratch = Vec::new();
+        for src in formulas {
+            let e = Expr::parse(src, &names, &Params::new()).unwrap();
+            let mut out = vec![Space2ParamJet::constant(f64::NAN); pts.len()];
+            for (b, o) in pts.chunks(FLAT_LANES).zip(out.chunks_mut(FLAT_LANES)) {
+                let var = |i: usize, lanes: &mut [Space2ParamJet<2>]| {
+                    for (x, at) in lanes.iter_mut().zip(b) {
+                        *x = jet(i, *at);
+                    }
+                };
+                e.eval_space2_param_block(var, o, &mut scratch);
+            }
+            for (at, o) in pts.iter().zip(&out) {
+                let single = e.eval_space2_param_with(|i| jet(i, *at));
+                assert_eq!(*o, single, "{src} at {at:?}");
             }
         }
     }

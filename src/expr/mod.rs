@@ -24,6 +24,7 @@
 
 mod block;
 mod mixed;
+pub(crate) use mixed::FLAT_LANES;
 
 use crate::ad::special;
 use crate::ad::DualF64;
@@ -338,6 +339,9 @@ pub struct Expr {
     tree: Node,
     tape: Vec<Op>,
     max_stack: usize,
+    /// The tape that the flat jets of parameter Jacobians run
+    /// (`expr::mixed`), with numbers folded into their operations.
+    flat: mixed::FlatTape,
     /// The outer layers stripped by [`Expr::level_core`] when they can
     /// overflow (an exp or sinh among them; empty otherwise), innermost
     /// first, starting with the core's sign: the formula as given is
@@ -422,6 +426,7 @@ impl Expr {
             source,
             vars,
             tree,
+            flat: mixed::FlatTape::of(&tape),
             tape,
             max_stack,
             unbounded_outer,
@@ -434,6 +439,7 @@ impl Expr {
             source: format!("{value}"),
             vars: vars.iter().map(|s| s.to_string()).collect(),
             tree: Node::Num(value),
+            flat: mixed::FlatTape::of(&[Op::Const(value)]),
             tape: vec![Op::Const(value)],
             max_stack: 1,
             unbounded_outer: Vec::new(),
@@ -453,9 +459,11 @@ impl Expr {
     /// Whether the compiled formula reads variable `index` (after constant
     /// folding), e.g. whether a free parameter bound as a variable enters.
     pub fn uses_var(&self, index: usize) -> bool {
-        self.tape
-            .iter()
-            .any(|op| matches!(op, Op::Var(i) if *i == index))
+        self.flat.reads(index).unwrap_or_else(|| {
+            self.tape
+                .iter()
+                .any(|op| matches!(op, Op::Var(i) if *i == index))
+        })
     }
 
     /// The value if the formula does not depend on any variable.
@@ -729,20 +737,23 @@ fn compile(node: &Node, tape: &mut Vec<Op>) {
     }
 }
 
+/// How an operation changes the depth of the evaluation stack.
+fn stack_delta(op: &Op) -> isize {
+    match op {
+        Op::Const(_) | Op::Var(_) => 1,
+        Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 | Op::Min | Op::Max => -1,
+        Op::If => -2,
+        _ => 0,
+    }
+}
+
 fn stack_depth(tape: &[Op]) -> usize {
-    let (mut sp, mut max) = (0usize, 0usize);
+    let (mut sp, mut max) = (0isize, 1isize);
     for op in tape {
-        match op {
-            Op::Const(_) | Op::Var(_) => sp += 1,
-            Op::Add | Op::Sub | Op::Mul | Op::Div | Op::Pow | Op::Atan2 | Op::Min | Op::Max => {
-                sp -= 1
-            }
-            Op::If => sp -= 2,
-            _ => {}
-        }
+        sp += stack_delta(op);
         max = max.max(sp);
     }
-    max.max(1)
+    max as usize
 }
 
 #[derive(Clone, Debug, PartialEq)]

@@ -162,6 +162,18 @@ pub struct ResidualJacobian {
     pub stress_jacobian: [[f64; MAX_FREE]; 3],
 }
 
+/// theta's jet at a point, as the batch calls have taken it before the
+/// balance (or not).
+#[derive(Clone, Copy)]
+enum Sheets<const K: usize> {
+    /// Not taken: per point, with its parameter derivatives.
+    Untaken,
+    /// Sheets that no parameter moves, from the foliation's batch form.
+    Fixed(std::result::Result<Jet2, Undefined>),
+    /// With its parameter derivatives, from the foliation's batch form.
+    Moving(std::result::Result<SpaceParamJet<K>, Undefined>),
+}
+
 #[allow(clippy::too_many_arguments)]
 fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     geometry: Geometry,
@@ -171,9 +183,9 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     params: &[f64],
     h: f64,
     z: f64,
-    fixed: Option<std::result::Result<Jet2, Undefined>>,
+    sheets: Sheets<K>,
 ) -> std::result::Result<ResidualJacobian, Undefined> {
-    if let Some(t) = fixed {
+    if let Sheets::Fixed(t) = sheets {
         return jacobian_on_fixed_sheets::<K, S>(geometry, stress, body, params, h, z, t?);
     }
     // Sheets that move with the parameters: theta's jet in the parameter
@@ -181,7 +193,10 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     // (the frame now depends on the parameters, so the columns are not
     // linear in the stress alone).
     ShearFreeFrame::check_point(geometry, h, z)?;
-    let theta_jet = foliation.theta_space_param::<K>(h, z, params)?;
+    let theta_jet = match sheets {
+        Sheets::Moving(t) => t?,
+        _ => foliation.theta_space_param::<K>(h, z, params)?,
+    };
     finite_theta(theta_jet.re, theta_jet.grad)?;
     let (theta, gt) = theta_jet.to_parameter_duals();
     let st = stress.components_space_param::<K>(h, z, theta_jet, params);
@@ -268,12 +283,15 @@ fn finite_derivatives(
     jacobian: &[[f64; MAX_FREE]; 3],
     stress_jacobian: &[[f64; MAX_FREE]; 3],
 ) -> std::result::Result<(), Undefined> {
-    if jacobian
+    // 0 x v is NaN exactly when v is infinite or NaN: one sum, no branch
+    // per entry.
+    let zero: f64 = jacobian
         .iter()
         .chain(stress_jacobian)
         .flatten()
-        .all(|v| v.is_finite())
-    {
+        .map(|v| 0.0 * v)
+        .sum();
+    if zero == 0.0 {
         Ok(())
     } else {
         Err(Undefined::NonFinite {
@@ -307,14 +325,16 @@ pub fn residual_jacobian<F: ParametricFoliation, S: ParametricStress>(
     z: f64,
 ) -> Result<std::result::Result<ResidualJacobian, Undefined>> {
     check_count(params.len())?;
-    Ok(jacobian_dispatch(
-        geometry, foliation, stress, body, params, h, z, None,
-    ))
+    let run = match params.len() {
+        0 | 1 => per_point::<1, F, S>,
+        2 => per_point::<2, F, S>,
+        3 | 4 => per_point::<4, F, S>,
+        _ => per_point::<8, F, S>,
+    };
+    Ok(run(geometry, foliation, stress, body, params, h, z))
 }
 
-#[inline]
-#[allow(clippy::too_many_arguments)]
-fn jacobian_dispatch<F: ParametricFoliation, S: ParametricStress>(
+fn per_point<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     geometry: Geometry,
     foliation: &F,
     stress: &S,
@@ -322,20 +342,14 @@ fn jacobian_dispatch<F: ParametricFoliation, S: ParametricStress>(
     params: &[f64],
     h: f64,
     z: f64,
-    fixed: Option<std::result::Result<Jet2, Undefined>>,
 ) -> std::result::Result<ResidualJacobian, Undefined> {
-    let run = match params.len() {
-        0 | 1 => jacobian_k::<1, F, S>,
-        2 => jacobian_k::<2, F, S>,
-        3 | 4 => jacobian_k::<4, F, S>,
-        _ => jacobian_k::<8, F, S>,
-    };
-    run(geometry, foliation, stress, body, params, h, z, fixed)
+    let untaken = Sheets::<K>::Untaken;
+    jacobian_k(geometry, foliation, stress, body, params, h, z, untaken)
 }
 
 /// R and dR/dp at each point, on the calling thread: `out[i]` is
-/// [`residual_jacobian`] at `points[i]` (to rounding, where the sheets do
-/// not depend on the parameters and are evaluated in one batch). No
+/// [`residual_jacobian`] at `points[i]` (to rounding: theta's jets are
+/// taken chunk by chunk through the foliation's batch forms). No
 /// allocation per point.
 pub fn bulk_residual_jacobian<F: ParametricFoliation, S: ParametricStress>(
     geometry: Geometry,
@@ -348,19 +362,50 @@ pub fn bulk_residual_jacobian<F: ParametricFoliation, S: ParametricStress>(
 ) -> Result<()> {
     check_count(params.len())?;
     same_length(points.len(), out.len())?;
-    // Sheets that no parameter moves are evaluated chunk by chunk through
-    // the foliation's batch form; the rest point by point with the
-    // parameter derivatives.
-    let mut thetas = vec![Err(Undefined::DegenerateGradient); points.len().min(CHUNK)];
+    let run = match params.len() {
+        0 | 1 => bulk_k::<1, F, S>,
+        2 => bulk_k::<2, F, S>,
+        3 | 4 => bulk_k::<4, F, S>,
+        _ => bulk_k::<8, F, S>,
+    };
+    run(geometry, foliation, stress, body, params, points, out);
+    Ok(())
+}
+
+/// [`bulk_residual_jacobian`] with K parameter directions.
+fn bulk_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
+    geometry: Geometry,
+    foliation: &F,
+    stress: &S,
+    body: BodyForce,
+    params: &[f64],
+    points: &[[f64; 2]],
+    out: &mut [std::result::Result<ResidualJacobian, Undefined>],
+) {
+    // Sheets that no parameter moves come from the foliation's batch form
+    // without parameter derivatives; the others with them.
+    let n = points.len().min(CHUNK);
+    let mut fixed = vec![Err(Undefined::DegenerateGradient); n];
+    let mut moving = Vec::new();
     for (p, o) in points.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
-        let t = &mut thetas[..p.len()];
-        let fixed = foliation.fixed_theta_jets_into(p, t);
-        for ((o, p), t) in o.iter_mut().zip(p).zip(t.iter()) {
-            let theta = fixed.then_some(*t);
-            *o = jacobian_dispatch(geometry, foliation, stress, body, params, p[0], p[1], theta);
+        let t = &mut fixed[..p.len()];
+        let at = |p: &[f64; 2], sheets: Sheets<K>| {
+            jacobian_k(
+                geometry, foliation, stress, body, params, p[0], p[1], sheets,
+            )
+        };
+        if foliation.fixed_theta_jets_into(p, t) {
+            for ((o, p), t) in o.iter_mut().zip(p).zip(t.iter()) {
+                *o = at(p, Sheets::Fixed(*t));
+            }
+        } else {
+            moving.resize(p.len(), Err(Undefined::DegenerateGradient));
+            foliation.theta_space_params_into(p, params, &mut moving);
+            for ((o, p), t) in o.iter_mut().zip(p).zip(&moving) {
+                *o = at(p, Sheets::Moving(*t));
+            }
         }
     }
-    Ok(())
 }
 
 /// R and dR/dp at each point, in parallel blocks (the same values as

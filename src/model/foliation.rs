@@ -16,6 +16,7 @@
 //!   solve, and its derivatives by the implicit-function theorem.
 
 use crate::ad::jet::{seed2, Jet2};
+use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
 use crate::ad::special;
 use crate::ad::DualF64;
 use crate::error::Undefined;
@@ -177,21 +178,61 @@ impl<F: ScalarField> LevelSet<F> {
 pub(crate) fn angle_of_omega_jet<T: DualF64>(
     w: &num_dual::Dual2Vec<T, Const<2>>,
 ) -> Result<(T, [T; 2]), Undefined> {
-    if !w.re.re().is_finite() {
-        return Err(Undefined::NonFinite { what: "omega" });
-    }
     let g = w.v1.unwrap_generic(U1, Const::<2>);
     let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
-    if g[0].re() == 0.0 && g[1].re() == 0.0 && hess.iter().all(|x| x.re() == 0.0) {
-        // Value-only: a flat omega, or a saturating one (erfc, erf, tanh
-        // in their tails) whose derivatives underflowed to exactly 0.
-        return Err(Undefined::FlatOrUnderflow { value: w.re.re() });
-    }
-    let k = gradient_scale(g[0].re(), g[1].re())?;
+    let k = level_gradient_scale(
+        w.re.re(),
+        [g[0].re(), g[1].re()],
+        [hess[(0, 0)].re(), hess[(0, 1)].re(), hess[(1, 1)].re()],
+    )?;
     Ok(level_set_angle(
         [g[0] * k, g[1] * k],
         [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
     ))
+}
+
+/// The checks of a level set from omega's value, gradient and Hessian
+/// (omega finite; not flat or underflowed; grad omega usable) and the power
+/// of two that rescales grad omega ([`gradient_scale`]).
+#[inline]
+fn level_gradient_scale(value: f64, g: [f64; 2], hess: [f64; 3]) -> Result<f64, Undefined> {
+    if !value.is_finite() {
+        return Err(Undefined::NonFinite { what: "omega" });
+    }
+    if g == [0.0; 2] && hess == [0.0; 3] {
+        // Value-only: a flat omega, or a saturating one (erfc, erf, tanh
+        // in their tails) whose derivatives underflowed to exactly 0.
+        return Err(Undefined::FlatOrUnderflow { value });
+    }
+    gradient_scale(g[0], g[1])
+}
+
+/// [`angle_of_omega_jet`] on the flat jet of a level function with K free
+/// parameters: theta's value, gradient and their parameter derivatives,
+/// in [`crate::ad::mixed::ParamDual`] arithmetic (theta's parameter derivative is the first-
+/// order chain rule of atan2, (x dy - y dx)/(x^2 + y^2), its value libm's
+/// atan2 as [`special::atan2`] gives it).
+#[inline]
+pub(crate) fn angle_of_flat_omega_jet<const K: usize>(
+    w: &Space2ParamJet<K>,
+) -> Result<SpaceParamJet<K>, Undefined> {
+    let [_, gh, gz, hhh, hhz, hzz] = w.parts;
+    let k = level_gradient_scale(w.parts[0], [gh, gz], [hhh, hhz, hzz])?;
+    let [gh, gz, hhh, hhz, hzz] = [1, 2, 3, 4, 5].map(|i| w.part(i).scale(k));
+    let n2 = gh * gh + gz * gz;
+    let t_h = (gz * hhh - gh * hhz) / n2;
+    let t_z = (gz * hhz - gh * hzz) / n2;
+    // d theta = (x dy - y dx) / (x^2 + y^2) with y = g_z, x = -g_h.
+    let mut theta_eps = [0.0; K];
+    for (j, t) in theta_eps.iter_mut().enumerate() {
+        *t = (gz.re * gh.eps[j] - gh.re * gz.eps[j]) / n2.re;
+    }
+    Ok(SpaceParamJet {
+        re: gz.re.atan2(-gh.re),
+        grad: [t_h.re, t_z.re],
+        param: theta_eps,
+        mixed: [t_h.eps, t_z.eps],
+    })
 }
 
 /// theta = atan2(d_z omega, -d_h omega) and its gradient (d_h theta,

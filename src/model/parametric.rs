@@ -151,6 +151,21 @@ pub trait ParametricFoliation {
         theta_by_parameter_duals(self, h, z, params)
     }
 
+    /// [`Self::theta_space_param`] at each point (`out[i]` at `points[i]`,
+    /// for the first `min(points.len(), out.len())`). The default calls it
+    /// point by point; a level-set formula evaluates omega in blocks of
+    /// points (the same numbers).
+    fn theta_space_params_into<const K: usize>(
+        &self,
+        points: &[[f64; 2]],
+        params: &[f64],
+        out: &mut [Result<SpaceParamJet<K>, Undefined>],
+    ) {
+        for (o, p) in out.iter_mut().zip(points) {
+            *o = self.theta_space_param::<K>(p[0], p[1], params);
+        }
+    }
+
     /// When no parameter moves the sheets ([`Fixed`], and [`Oriented`] of
     /// it): theta's jet at each point through the foliation's batch form
     /// ([`Foliation::theta_jets_into`]), and `true`. The default returns
@@ -322,6 +337,20 @@ impl<F: ParametricFoliation> ParametricFoliation for Oriented<F> {
         Ok(t)
     }
 
+    fn theta_space_params_into<const K: usize>(
+        &self,
+        points: &[[f64; 2]],
+        params: &[f64],
+        out: &mut [Result<SpaceParamJet<K>, Undefined>],
+    ) {
+        self.inner.theta_space_params_into(points, params, out);
+        if self.flip {
+            for t in out.iter_mut().flatten() {
+                t.re = turn(t.re);
+            }
+        }
+    }
+
     fn fixed_theta_jets_into(
         &self,
         points: &[[f64; 2]],
@@ -464,9 +493,12 @@ impl ParametricStress for ParametricLaw {
             }
         };
         let var = |i| space_param_var(i, 1, theta, h, z, params);
-        let mu = self.mu.eval_space_param_with(var);
-        let nu = self.nu.eval_space_param_with(var);
-        [nu * p, p, mu * p]
+        // A constant factor (nu = 1, mu = 0.4) scales P.
+        let times_p = |e: &Expr| match e.as_constant() {
+            Some(c) => p.scale(c),
+            None => e.eval_space_param_with(var) * p,
+        };
+        [times_p(&self.nu), p, times_p(&self.mu)]
     }
 }
 
@@ -593,22 +625,24 @@ impl ParametricFoliation for FormulaFoliation {
         let FormulaFoliation::Level(ParamLevelSet(e)) = self else {
             return theta_by_parameter_duals(self, h, z, params);
         };
-        // Only the parameters omega reads get derivative directions (the
-        // others' derivatives are 0): a jet of width K2 <= K, scattered back.
-        let mut used = [0usize; MAX_FREE];
-        let mut n = 0;
-        for j in 0..params.len() {
-            if e.uses_var(2 + j) {
-                used[n] = j;
-                n += 1;
+        let mut out = [Err(Undefined::DegenerateGradient)];
+        level_thetas(e, &[[h, z]], params, &mut out);
+        out[0]
+    }
+
+    fn theta_space_params_into<const K: usize>(
+        &self,
+        points: &[[f64; 2]],
+        params: &[f64],
+        out: &mut [Result<SpaceParamJet<K>, Undefined>],
+    ) {
+        match self {
+            FormulaFoliation::Level(ParamLevelSet(e)) => level_thetas(e, points, params, out),
+            _ => {
+                for (o, p) in out.iter_mut().zip(points) {
+                    *o = self.theta_space_param::<K>(p[0], p[1], params);
+                }
             }
-        }
-        let used = &used[..n];
-        match n {
-            0 | 1 if K > 1 => level_theta::<1, K>(e, h, z, params, used),
-            2 if K > 2 => level_theta::<2, K>(e, h, z, params, used),
-            3 | 4 if K > 4 => level_theta::<4, K>(e, h, z, params, used),
-            _ => level_theta::<K, K>(e, h, z, params, used),
         }
     }
 
@@ -624,30 +658,95 @@ impl ParametricFoliation for FormulaFoliation {
     }
 }
 
-/// theta's jet of the level sets of `omega` with the derivatives in the
-/// parameters `used` (indices into `params`), carried in a jet of width K2
-/// and returned in width K: omega on flat second-order jets, then the level
-/// set's angle as [`ParamLevelSet::theta_jet`] takes it.
-fn level_theta<const K2: usize, const K: usize>(
+/// theta's jets with their parameter derivatives from the level function
+/// omega at each point, omega evaluated on flat second-order jets in
+/// blocks of points. Only the parameters omega reads get derivative
+/// directions (the others' derivatives are 0): jets of width K2 <= K,
+/// scattered back into the K columns.
+fn level_thetas<const K: usize>(
     omega: &Expr,
-    h: f64,
-    z: f64,
+    points: &[[f64; 2]],
+    params: &[f64],
+    out: &mut [Result<SpaceParamJet<K>, Undefined>],
+) {
+    let mut used = [0usize; MAX_FREE];
+    let mut n = 0;
+    for j in 0..params.len() {
+        if omega.uses_var(2 + j) {
+            used[n] = j;
+            n += 1;
+        }
+    }
+    let used = &used[..n];
+    let run = match n {
+        0 | 1 if K > 1 => level_thetas_k::<1, K>,
+        2 if K > 2 => level_thetas_k::<2, K>,
+        3 | 4 if K > 4 => level_thetas_k::<4, K>,
+        _ => level_thetas_k::<K, K>,
+    };
+    run(omega, points, params, used, out)
+}
+
+fn level_thetas_k<const K2: usize, const K: usize>(
+    omega: &Expr,
+    points: &[[f64; 2]],
     params: &[f64],
     used: &[usize],
+    out: &mut [Result<SpaceParamJet<K>, Undefined>],
+) {
+    use crate::expr::FLAT_LANES;
+    // The parameters' jets are the same at every point.
+    let mut pj = [Space2ParamJet::<K2>::constant(0.0); MAX_FREE];
+    for (j, (x, v)) in pj.iter_mut().zip(params).enumerate() {
+        *x = match used.iter().position(|u| *u == j) {
+            Some(s) => Space2ParamJet::parameter(*v, s),
+            None => Space2ParamJet::constant(*v),
+        };
+    }
+    if let ([[h, z]], [o]) = (points, &mut *out) {
+        // One point (the per-point call): on the machine stack, no block.
+        let w = omega.eval_space2_param_with(|i| match i {
+            0 => Space2ParamJet::coordinate(*h, 0),
+            1 => Space2ParamJet::coordinate(*z, 1),
+            _ => pj[i - 2],
+        });
+        *o = level_theta(omega, &w, used);
+        return;
+    }
+    let mut w = [Space2ParamJet::<K2>::constant(0.0); FLAT_LANES];
+    let mut scratch = Vec::new();
+    for (p, o) in points.chunks(FLAT_LANES).zip(out.chunks_mut(FLAT_LANES)) {
+        let w = &mut w[..p.len().min(o.len())];
+        omega.eval_space2_param_block(
+            |i, lanes: &mut [Space2ParamJet<K2>]| match i {
+                0 | 1 => {
+                    for (x, p) in lanes.iter_mut().zip(p) {
+                        *x = Space2ParamJet::constant(p[i]);
+                        x.parts[1 + i] = 1.0;
+                    }
+                }
+                _ => lanes.fill(pj[i - 2]),
+            },
+            w,
+            &mut scratch,
+        );
+        for (o, w) in o.iter_mut().zip(w.iter()) {
+            *o = level_theta(omega, w, used);
+        }
+    }
+}
+
+/// theta's jet from omega's flat jet at one point, scattered into K columns.
+#[inline]
+fn level_theta<const K2: usize, const K: usize>(
+    omega: &Expr,
+    w: &Space2ParamJet<K2>,
+    used: &[usize],
 ) -> Result<SpaceParamJet<K>, Undefined> {
-    let w = omega.eval_space2_param_with(|i| match i {
-        0 => Space2ParamJet::<K2>::coordinate(h, 0),
-        1 => Space2ParamJet::coordinate(z, 1),
-        _ => match used.iter().position(|u| *u == i - 2) {
-            Some(s) => Space2ParamJet::parameter(params[i - 2], s),
-            None => Space2ParamJet::constant(params[i - 2]),
-        },
-    });
     if !omega.value_is_finite(w.parts[0]) {
         return Err(Undefined::NonFinite { what: "omega" });
     }
-    let (t, g) = crate::model::foliation::angle_of_omega_jet(&w.to_nested())?;
-    let sub = SpaceParamJet::<K2>::from_parameter_duals(t, g);
+    let sub = crate::model::foliation::angle_of_flat_omega_jet(w)?;
     let mut out = SpaceParamJet::<K>::with_gradient(sub.re, sub.grad);
     for (s, &j) in used.iter().enumerate() {
         out.param[j] = sub.param[s];
