@@ -175,6 +175,7 @@ enum Sheets<const K: usize> {
 }
 
 #[allow(clippy::too_many_arguments)]
+#[inline(always)]
 fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     geometry: Geometry,
     foliation: &F,
@@ -221,7 +222,7 @@ fn jacobian_k<const K: usize, F: ParametricFoliation, S: ParametricStress>(
     };
     let jacobian = derivatives(&r.residual);
     let stress_jacobian = derivatives(&r.stress);
-    finite_derivatives(&jacobian, &stress_jacobian)?;
+    finite_derivatives(&jacobian, &stress_jacobian, params.len())?;
     Ok(ResidualJacobian {
         theta: r.theta.re,
         residual: [r.residual[0].re, r.residual[1].re, r.residual[2].re],
@@ -268,7 +269,7 @@ fn jacobian_on_fixed_sheets<const K: usize, S: ParametricStress>(
             sj[j] = dv[i];
         }
     }
-    finite_derivatives(&jacobian, &stress_jacobian)?;
+    finite_derivatives(&jacobian, &stress_jacobian, params.len())?;
     Ok(ResidualJacobian {
         theta,
         residual: b.residual,
@@ -278,17 +279,19 @@ fn jacobian_on_fixed_sheets<const K: usize, S: ParametricStress>(
     })
 }
 
-/// Every derivative finite, or the point is undefined.
+/// Every derivative finite in the first `k` columns (the rest are 0), or
+/// the point is undefined.
 fn finite_derivatives(
     jacobian: &[[f64; MAX_FREE]; 3],
     stress_jacobian: &[[f64; MAX_FREE]; 3],
+    k: usize,
 ) -> std::result::Result<(), Undefined> {
     // 0 x v is NaN exactly when v is infinite or NaN: one sum, no branch
     // per entry.
     let zero: f64 = jacobian
         .iter()
         .chain(stress_jacobian)
-        .flatten()
+        .flat_map(|row| &row[..k])
         .map(|v| 0.0 * v)
         .sum();
     if zero == 0.0 {
