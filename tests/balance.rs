@@ -1007,3 +1007,52 @@ fn the_fast_jacobian_is_the_nested_reference() {
         assert!(compared >= 20, "{compared}");
     }
 }
+
+/// A parameter derivative that is not finite where the residual is (mu =
+/// m + atan(q x inf)/100 at q = 1: the value pi/200, the derivative in q
+/// inf x 0), in the second column, leaves the point undefined with that
+/// reason: on sheets that no parameter moves and on moving ones, in the
+/// batch and the per-point call.
+#[test]
+fn a_parameter_derivative_that_is_not_finite_leaves_the_point_undefined() {
+    use shearfree::kernel::jacobian::bulk_residual_jacobian;
+    let g = Geometry::Axisymmetric;
+    let pts = [[0.9, 0.3], [0.95, 0.2]];
+    let omega = "0.5*erfc((r - 1 + z^a)/0.1)";
+    for mu in ["m + atan(q*1e308*1e308)/100", "m + atan(q)/100"] {
+        for (free, fixed) in [
+            (vec![("m", 0.4), ("q", 1.0)], vec![("a", 2.5)]),
+            (vec![("m", 0.4), ("q", 1.0), ("a", 2.5)], vec![]),
+        ] {
+            let sc = scene(
+                g,
+                "omega",
+                omega,
+                law(mu),
+                upright(),
+                &params(&fixed),
+                frees(&free),
+                &pts,
+            );
+            let p0 = sc.start();
+            let mut out = vec![Err(Undefined::DegenerateGradient); pts.len()];
+            bulk_residual_jacobian(g, &sc.foliation, &sc.stress, sc.body, &p0, &pts, &mut out)
+                .unwrap();
+            for (at, batch) in pts.iter().zip(&out) {
+                let single =
+                    residual_jacobian(g, &sc.foliation, &sc.stress, sc.body, &p0, at[0], at[1])
+                        .unwrap();
+                for r in [batch, &single] {
+                    if mu.contains("1e308") {
+                        assert!(
+                            matches!(r, Err(Undefined::NonFinite { what }) if what.contains("derivative")),
+                            "{mu} {free:?} at {at:?}: {r:?}"
+                        );
+                    } else {
+                        assert!(r.is_ok(), "{mu} {free:?} at {at:?}: {r:?}");
+                    }
+                }
+            }
+        }
+    }
+}
