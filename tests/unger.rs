@@ -176,6 +176,14 @@ fn open_band_limit_matches_the_oracle() {
     ));
 }
 
+/// The limit is a ratio: the same H/Rs for Rs = 2 (a mutant that divided
+/// the trial H/Rs by Rs instead of multiplying went unnoticed with Rs = 1).
+#[test]
+fn open_band_limit_is_a_ratio_to_rs() {
+    let h = unger::open_band_limit(2.0, &UngerOptions::default()).unwrap();
+    assert!((h - 0.7426792).abs() < 1e-6, "limit {h} for Rs = 2");
+}
+
 /// The no-band report names H/Rs, also for Rs != 1 (a mutant that
 /// multiplied by Rs, or took the remainder, went unnoticed with Rs = 1).
 #[test]
