@@ -591,3 +591,30 @@ impl Curve for ChebyshevCurve {
         t * b1 - b2 + self.coeffs[0] * 0.5
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::refine;
+    use std::cell::Cell;
+
+    /// The Illinois steps converge superlinearly: a broken step is rescued
+    /// by the bisection fallback and the iteration cap, so only the number
+    /// of evaluations shows it (mutation testing, docs/reliability.md).
+    #[test]
+    fn refine_converges_in_few_evaluations() {
+        for (f, root) in [
+            (&(|x: f64| x.exp() - 2.0) as &dyn Fn(f64) -> f64, 2f64.ln()),
+            (&|x: f64| 1.0 / (0.5 + x) - 0.9, 1.0 / 0.9 - 0.5),
+        ] {
+            let calls = Cell::new(0);
+            let g = |x: f64| {
+                calls.set(calls.get() + 1);
+                Some(f(x))
+            };
+            let r = refine(&g, 0.0, 1.5, f(0.0)).unwrap();
+            assert!((r - root).abs() <= 8.0 * f64::EPSILON, "{r} against {root}");
+            // 14 and 10 evaluations; bisection from 1.5 to 8 eps takes about 50.
+            assert!(calls.get() <= 20, "{} evaluations", calls.get());
+        }
+    }
+}
