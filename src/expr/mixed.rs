@@ -48,29 +48,25 @@ impl FlatTape {
     /// The flat tape of `tape`: a number pushed as an operand of +, -, *, /
     /// whose other operand is not a number is folded into the operation.
     pub(super) fn of(tape: &[Op]) -> FlatTape {
-        // For each entry of the evaluation stack: the position of the
-        // `Const` that pushed it, if it is a bare number.
-        let mut stack: Vec<Option<usize>> = Vec::with_capacity(tape.len());
+        // For each entry of the evaluation stack: the position and value of
+        // the `Const` that pushed it, if it is a bare number.
+        let mut stack: Vec<Option<(usize, f64)>> = Vec::with_capacity(tape.len());
         let mut ops: Vec<Option<FlatOp>> = tape.iter().map(|o| Some(FlatOp::Op(*o))).collect();
         let mut reads = 0u64;
         for (i, op) in tape.iter().enumerate() {
             match *op {
-                Op::Const(_) => stack.push(Some(i)),
+                Op::Const(c) => stack.push(Some((i, c))),
                 Op::Add | Op::Sub | Op::Mul | Op::Div => {
                     let b = stack.pop().flatten();
                     let a = stack.pop().flatten();
-                    let number = |j: usize| match tape[j] {
-                        Op::Const(c) => c,
-                        _ => f64::NAN,
-                    };
                     match (a, b) {
-                        (None, Some(j)) => {
+                        (None, Some((j, c))) => {
                             ops[j] = None;
-                            ops[i] = Some(FlatOp::Right(*op, number(j)));
+                            ops[i] = Some(FlatOp::Right(*op, c));
                         }
-                        (Some(j), None) => {
+                        (Some((j, c)), None) => {
                             ops[j] = None;
-                            ops[i] = Some(FlatOp::Left(*op, number(j)));
+                            ops[i] = Some(FlatOp::Left(*op, c));
                         }
                         _ => {}
                     }
@@ -263,10 +259,10 @@ impl Expr {
 
     /// [`Expr::eval_space2_param`] at `out.len()` <= [`FLAT_LANES`]
     /// points at once: `var(i, lanes)` writes the jets of variable `i` at
-    /// the points into `lanes`, `out[l]` is the formula's at point `l`. Each operation runs as one loop over the
-    /// points (numexpr's design, as `expr::block`), the same numbers as the
-    /// per-point evaluation bit for bit.
-    /// `scratch` is the evaluation stack, grown to the tape's depth on the
+    /// the points into `lanes`, `out[l]` is the formula's at point `l`. Each
+    /// operation runs as one loop over the points (numexpr's design, as
+    /// `expr::block`), the same numbers as the per-point evaluation bit for
+    /// bit. `scratch` is the evaluation stack, grown to the tape's depth on the
     /// first call and reused (no allocation per block).
     pub(crate) fn eval_space2_param_block<const K: usize>(
         &self,
@@ -276,7 +272,7 @@ impl Expr {
     ) {
         let n = out.len().min(FLAT_LANES);
         match self.tape.as_slice() {
-            [Op::Const(c)] => out.fill(Space2ParamJet::constant(*c)),
+            [Op::Const(c)] => out[..n].fill(Space2ParamJet::constant(*c)),
             [Op::Var(i)] => var(*i, &mut out[..n]),
             _ => {
                 let flat = &self.flat;
@@ -466,9 +462,7 @@ fn run<J: FlatJet>(tape: &[FlatOp], var: impl Fn(usize) -> J, stack: &mut [J]) -
                 sp += 1;
             }
             Op::Var(i) => {
-                // Into the slot directly (no copy of a wide jet).
-                let slot = &mut stack[sp];
-                *slot = var(i);
+                stack[sp] = var(i);
                 sp += 1;
             }
             Op::Neg | Op::PowI(_) | Op::PowF(_) | Op::Call(_) => {
