@@ -7,6 +7,7 @@
 pub mod jet;
 pub mod mixed;
 pub mod special;
+pub mod vmath;
 
 use num_dual::DualNum;
 

@@ -7,7 +7,7 @@
 //! around the real part, `f(x) = sum_k f^(k)(x0) (x - x0)^k / k!`, which is
 //! exact because `(x - x0)` is nilpotent of order `D::NDERIV + 1`.
 
-use super::DualF64;
+use super::{vmath, DualF64};
 
 const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
 
@@ -106,14 +106,16 @@ pub fn powf<D: DualF64>(x: D, n: f64) -> D {
 ///
 /// The vector is rotated by the real angle theta0 = atan2(y0, x0) so that its
 /// real part lies on the positive axis; the remaining angle is then
-/// `atan(y'/x')` with `x'` bounded away from zero.
+/// `atan(y'/x')` with `x'` bounded away from zero. The real angle is
+/// [`crate::ad::vmath::atan2`] (within 1 ulp of libm's, and the same bits as
+/// the four-lane batch form).
 pub fn atan2<D: DualF64>(y: D, x: D) -> D {
     if D::NDERIV == 0 {
         // A plain number: nothing to rotate for.
-        return D::from(y.re().atan2(x.re()));
+        return D::from(vmath::atan2(y.re(), x.re()));
     }
     let (y0, x0) = (y.re(), x.re());
-    let theta0 = y0.atan2(x0);
+    let theta0 = vmath::atan2(y0, x0);
     let (s, c) = theta0.sin_cos();
     let xr = x * c + y * s;
     let yr = y * c - x * s;

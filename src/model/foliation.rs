@@ -17,8 +17,8 @@
 
 use crate::ad::jet::{seed2, Jet2};
 use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
-use crate::ad::special;
 use crate::ad::DualF64;
+use crate::ad::{special, vmath};
 use crate::error::Undefined;
 use crate::expr::Expr;
 use crate::model::field::ScalarField;
@@ -146,10 +146,24 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
     }
 
     fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
-        let mut w = vec![Dual2SVec64::<2>::from_re(0.0); points.len().min(out.len())];
+        let n = points.len().min(out.len());
+        let mut w = vec![Dual2SVec64::<2>::from_re(0.0); n];
         self.0.hessians_into(points, &mut w);
-        for (o, w) in out.iter_mut().zip(&w) {
-            *o = self.angle_jet(w);
+        // theta's gradient per point, its value (atan2) four points at a
+        // time: the same bits as `angle_jet` (vmath's one-value form is lane
+        // 0 of the same kernel).
+        let (mut y, mut x, mut theta) = (vec![0.0; n], vec![1.0; n], vec![0.0; n]);
+        for (i, (o, w)) in out.iter_mut().zip(&w).enumerate() {
+            *o = self.angle_parts(w).map(|(yx, grad)| {
+                [y[i], x[i]] = yx;
+                theta_jet(0.0, grad)
+            });
+        }
+        vmath::atan2_into(&y, &x, &mut theta);
+        for (o, t) in out.iter_mut().zip(theta) {
+            if let Ok(j) = o {
+                j.re = t;
+            }
         }
     }
 }
@@ -159,14 +173,31 @@ impl<F: ScalarField> LevelSet<F> {
     /// as given is finite.
     #[inline]
     fn angle_jet(&self, w: &Dual2SVec64<2>) -> Result<Jet2, Undefined> {
+        let ([y, x], grad) = self.angle_parts(w)?;
+        Ok(theta_jet(vmath::atan2(y, x), grad))
+    }
+
+    /// [`angle_of_omega_jet`] in f64 with theta's value left as the vector
+    /// (y, x) whose angle it is, for the batch call to take four at a time,
+    /// and theta's gradient (d_h theta, d_z theta).
+    #[inline]
+    fn angle_parts(&self, w: &Dual2SVec64<2>) -> Result<([f64; 2], [f64; 2]), Undefined> {
         if !self.0.value_is_finite(w.re) {
             return Err(Undefined::NonFinite { what: "omega" });
         }
-        let (theta, [t_h, t_z]) = angle_of_omega_jet(w)?;
-        Ok(Jet2::new(
-            theta,
-            Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
-        ))
+        let g = w.v1.unwrap_generic(U1, Const::<2>);
+        let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
+        let k = level_gradient_scale(
+            w.re,
+            [g[0], g[1]],
+            [hess[(0, 0)], hess[(0, 1)], hess[(1, 1)]],
+        )?;
+        let (gh, gz) = (g[0] * k, g[1] * k);
+        let [t_h, t_z] = level_set_angle_gradient(
+            [gh, gz],
+            [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
+        );
+        Ok(([gz, -gh], [t_h, t_z]))
     }
 }
 
@@ -210,8 +241,8 @@ fn level_gradient_scale(value: f64, g: [f64; 2], hess: [f64; 3]) -> Result<f64, 
 /// [`angle_of_omega_jet`] on the flat jet of a level function with K free
 /// parameters: theta's value, gradient and their parameter derivatives,
 /// in [`crate::ad::mixed::ParamDual`] arithmetic (theta's parameter derivative is the first-
-/// order chain rule of atan2, (x dy - y dx)/(x^2 + y^2), its value libm's
-/// atan2 as [`special::atan2`] gives it).
+/// order chain rule of atan2, (x dy - y dx)/(x^2 + y^2), its value
+/// [`vmath::atan2`], as [`special::atan2`] gives it).
 #[inline]
 pub(crate) fn angle_of_flat_omega_jet<const K: usize>(
     w: &Space2ParamJet<K>,
@@ -228,11 +259,20 @@ pub(crate) fn angle_of_flat_omega_jet<const K: usize>(
         *t = (gz.re * gh.eps[j] - gh.re * gz.eps[j]) / n2.re;
     }
     Ok(SpaceParamJet {
-        re: gz.re.atan2(-gh.re),
+        re: vmath::atan2(gz.re, -gh.re),
         grad: [t_h.re, t_z.re],
         param: theta_eps,
         mixed: [t_h.eps, t_z.eps],
     })
+}
+
+/// theta's first-order jet from its value and gradient (d_h, d_z).
+#[inline]
+fn theta_jet(theta: f64, [t_h, t_z]: [f64; 2]) -> Jet2 {
+    Jet2::new(
+        theta,
+        Derivative::some(nalgebra::SVector::<f64, 2>::new(t_h, t_z)),
+    )
 }
 
 /// theta = atan2(d_z omega, -d_h omega) and its gradient (d_h theta,
@@ -244,12 +284,18 @@ pub(crate) fn angle_of_flat_omega_jet<const K: usize>(
 #[inline]
 pub fn level_set_angle<D: DualF64>(g: [D; 2], hess: [D; 3]) -> (D, [D; 2]) {
     let [gh, gz] = g;
+    (special::atan2(gz, -gh), level_set_angle_gradient(g, hess))
+}
+
+/// The gradient part of [`level_set_angle`].
+#[inline]
+fn level_set_angle_gradient<D: DualF64>(g: [D; 2], hess: [D; 3]) -> [D; 2] {
+    let [gh, gz] = g;
     let [hhh, hhz, hzz] = hess;
     let n2 = gh * gh + gz * gz;
-    let theta = special::atan2(gz, -gh);
     let t_h = (-gh * hhz + gz * hhh) / n2;
     let t_z = (-gh * hzz + gz * hhz) / n2;
-    (theta, [t_h, t_z])
+    [t_h, t_z]
 }
 
 impl<F: ScalarField> Foliation for AngleField<F> {
