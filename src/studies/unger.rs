@@ -617,4 +617,22 @@ mod tests {
             assert!(calls.get() <= 20, "{} evaluations", calls.get());
         }
     }
+
+    #[test]
+    fn refine_returns_the_bracket_when_the_tolerance_cannot_be_met() {
+        // A step at 0: every secant point is a midpoint that never hits 0,
+        // and a tolerance relative to |c| is never met, so all 200 steps run
+        // and the answer is the middle of a bracket about 2^-200 wide.
+        let step = |x: f64| {
+            Some(if x > 0.0 {
+                1.0
+            } else if x < 0.0 {
+                -1.0
+            } else {
+                0.0
+            })
+        };
+        let r = refine(&step, -1.0, 2.0, -1.0).unwrap();
+        assert!(r.abs() < 1e-55, "{r}");
+    }
 }
