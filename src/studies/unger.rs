@@ -594,7 +594,7 @@ impl Curve for ChebyshevCurve {
 
 #[cfg(test)]
 mod tests {
-    use super::refine;
+    use super::{fenistein_rc, refine};
     use std::cell::Cell;
 
     /// The Illinois steps converge superlinearly: a broken step is rescued
@@ -616,6 +616,14 @@ mod tests {
             // 14 and 10 evaluations; bisection from 1.5 to 8 eps takes about 50.
             assert!(calls.get() <= 20, "{} evaluations", calls.get());
         }
+    }
+
+    #[test]
+    fn fenistein_law_scales_with_rs() {
+        // 1 - Rc/Rs = (H/Rs)^(5/2): the same H/Rs gives the same Rc/Rs.
+        let (a, b) = (fenistein_rc(0.3, 1.0), fenistein_rc(0.6, 2.0));
+        assert!((a - (1.0 - 0.3f64.powf(2.5))).abs() < 1e-15, "{a}");
+        assert!((b - 2.0 * a).abs() < 1e-15, "{b} against {}", 2.0 * a);
     }
 
     #[test]
