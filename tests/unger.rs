@@ -222,3 +222,31 @@ fn the_inputs_refuse_their_boundary_values() {
     // Just inside: accepted.
     assert!(unger::solve(0.5, 1.0, &with_tol(0.99e-2)).is_ok());
 }
+
+#[test]
+fn the_centre_curve_integrates_from_node_to_node_to_the_solvers_accuracy() {
+    // CenterCurve::state runs RK4 (steps of H/1e4) from the node below z.
+    // Just below the next node it must land on that node, as the adaptive
+    // solver stored it: r(z1 - d) = r1 - r'(z1) d and r'(z1 - d) = r'(z1) -
+    // r''(z1) d, to O(d^2) with d = 1e-9.
+    let sol = solve(0.6, 1e-12);
+    let centre = unger::CenterCurve::new(&sol);
+    let d = 1e-9;
+    let mut worst = 0.0f64;
+    // The last node is the surface itself, where eq:alpha is 0/0.
+    for k in 0..sol.curve.len() - 2 {
+        let [z1, r1] = sol.curve[k + 1];
+        let p1 = sol.slope[k + 1];
+        if z1 - d <= sol.curve[k][0] {
+            continue;
+        }
+        let (r, p) = centre.state(z1 - d);
+        let r2 = unger::alpha_rhs(z1, r1, p1, sol.height);
+        worst = worst
+            .max((r - (r1 - p1 * d)).abs())
+            .max((p - (p1 - r2 * d)).abs());
+    }
+    assert!(sol.curve.len() > 10, "{} nodes", sol.curve.len());
+    assert!(worst < 1e-12, "worst {worst:e}");
+    eprintln!("centre curve node to node: worst {worst:e}");
+}
