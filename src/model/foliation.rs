@@ -185,19 +185,8 @@ impl<F: ScalarField> LevelSet<F> {
         if !self.0.value_is_finite(w.re) {
             return Err(Undefined::NonFinite { what: "omega" });
         }
-        let g = w.v1.unwrap_generic(U1, Const::<2>);
-        let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
-        let k = level_gradient_scale(
-            w.re,
-            [g[0], g[1]],
-            [hess[(0, 0)], hess[(0, 1)], hess[(1, 1)]],
-        )?;
-        let (gh, gz) = (g[0] * k, g[1] * k);
-        let [t_h, t_z] = level_set_angle_gradient(
-            [gh, gz],
-            [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
-        );
-        Ok(([gz, -gh], [t_h, t_z]))
+        let ([gh, gz], hess) = scaled_level_jet(w)?;
+        Ok(([gz, -gh], level_set_angle_gradient([gh, gz], hess)))
     }
 }
 
@@ -209,6 +198,17 @@ impl<F: ScalarField> LevelSet<F> {
 pub(crate) fn angle_of_omega_jet<T: DualF64>(
     w: &num_dual::Dual2Vec<T, Const<2>>,
 ) -> Result<(T, [T; 2]), Undefined> {
+    let (g, hess) = scaled_level_jet(w)?;
+    Ok(level_set_angle(g, hess))
+}
+
+/// omega's gradient (g_h, g_z) and Hessian (h_hh, h_hz, h_zz) from its
+/// second-order jet, after the checks of a level set, rescaled by the power
+/// of two of [`level_gradient_scale`].
+#[inline]
+fn scaled_level_jet<T: DualF64>(
+    w: &num_dual::Dual2Vec<T, Const<2>>,
+) -> Result<([T; 2], [T; 3]), Undefined> {
     let g = w.v1.unwrap_generic(U1, Const::<2>);
     let hess = w.v2.unwrap_generic(Const::<2>, Const::<2>);
     let k = level_gradient_scale(
@@ -216,7 +216,7 @@ pub(crate) fn angle_of_omega_jet<T: DualF64>(
         [g[0].re(), g[1].re()],
         [hess[(0, 0)].re(), hess[(0, 1)].re(), hess[(1, 1)].re()],
     )?;
-    Ok(level_set_angle(
+    Ok((
         [g[0] * k, g[1] * k],
         [hess[(0, 0)] * k, hess[(0, 1)] * k, hess[(1, 1)] * k],
     ))
