@@ -206,20 +206,39 @@ fn at_the_free_surface_the_small_theta_field_diverges_and_is_reported() {
 #[test]
 fn power_law_families_near_the_bottom() {
     // x = A z^alpha: near z = 0 the sheets turn horizontal (theta -> pi/2) and the
-    // derivatives grow like powers of 1/z; finite at z = 1e-6, then the frame is
-    // reported undefined instead of printing infinities.
+    // derivatives grow like powers of 1/z. theta = atan(u) with u = alpha x / z, so
+    // d theta/dx = (alpha/z)/(1 + u^2) and d theta/dz = -(alpha x/z^2)/(1 + u^2):
+    // the frame follows them while they are numbers (at z = 1e-100, d theta/dz is
+    // -2.5e41), and is reported undefined, not infinite, once A's derivatives
+    // overflow (z^-1.4 at z = 1e-300 is 1e420).
     let fol = foliation("family", "A*z^0.4", Planar);
+    let alpha = 0.4;
+    for z in [1e-6_f64, 1e-100] {
+        let x = 0.1 * z.powf(alpha);
+        let f = ShearFreeFrame::at(Planar, &fol, x, z).unwrap();
+        let u = alpha * x / z;
+        let want = [
+            (alpha / z) / (1.0 + u * u),
+            -(alpha * x / (z * z)) / (1.0 + u * u),
+        ];
+        assert!((f.theta - u.atan()).abs() <= 1e-15, "z = {z}: {f:?}");
+        for k in 0..2 {
+            assert!(
+                (f.grad_theta[k] - want[k]).abs() <= 1e-12 * want[k].abs(),
+                "z = {z}: grad theta {:?} against {want:?}",
+                f.grad_theta
+            );
+        }
+    }
     let f = ShearFreeFrame::at(Planar, &fol, 0.1 * 1e-6f64.powf(0.4), 1e-6).unwrap();
-    assert!((f.theta - std::f64::consts::FRAC_PI_2).abs() < 0.01);
     assert!(
         f.kappa3.is_finite() && f.kappa3.abs() > 1e3,
         "kappa3 = {}",
         f.kappa3
     );
-    for z in [1e-100_f64, 1e-300] {
-        let bad = ShearFreeFrame::at(Planar, &fol, 0.1 * z.powf(0.4), z);
-        assert!(bad.is_err(), "z = {z}: {bad:?}");
-    }
+    let z = 1e-300_f64;
+    let bad = ShearFreeFrame::at(Planar, &fol, 0.1 * z.powf(0.4), z);
+    assert!(bad.is_err(), "z = {z}: {bad:?}");
     let at_zero = ShearFreeFrame::at(Planar, &fol, 0.0, 0.0);
     assert!(at_zero.is_err());
 }

@@ -66,7 +66,20 @@ pub fn erfc<D: DualF64>(x: D) -> D {
     taylor(&c[..n], x - x0)
 }
 
+/// |n| below which x^n for n = k + 1/2 is x^k sqrt(x) (`powi` and one
+/// correctly rounded sqrt, no pow call). `powi` rounds at each
+/// multiplication: against 200-bit mpmath on 3000 x in [e^-5, e^5], the
+/// worst errors are 1.2, 1.6, 2.3, 3.8 and 27 ulp at k = 1, 2, 3, 7 and 40,
+/// where glibc's pow stays within 0.5; so only k <= 3 takes this path.
+const HALF_INTEGER_MAX: f64 = 4.0;
+
 /// x^n for a constant exponent, with the derivatives that exist at x = 0.
+///
+/// For x > 0 the Taylor coefficients binom(n, j) x^(n-j) come from x^n by
+/// the recurrence c_j = (n - j + 1) c_(j-1) / x / j, with x^n from one libm
+/// pow (or x^k sqrt(x) for n = k + 1/2, see [`powf_derivatives`]); the
+/// batched formula evaluator's [`powf_derivatives`] are the same numbers.
+/// Where x^n is not a normal number, num-dual's `powf`.
 ///
 /// num-dual's `powf` computes x^(n-3) first and multiplies back, which is
 /// 0 * inf = NaN at x = 0 for 0 < n < 3 although x^n is `D::NDERIV` times
@@ -77,18 +90,12 @@ pub fn erfc<D: DualF64>(x: D) -> D {
 #[inline]
 pub fn powf<D: DualF64>(x: D, n: f64) -> D {
     let x0 = x.re();
-    // (n - 1/2 as an integer k, by a cast: no call to trunc)
-    let k = (n - 0.5) as i32;
-    if x0 > 0.0 && n.abs() < 64.0 && k as f64 == n - 0.5 {
-        // x^(k + 1/2) = x^k sqrt(x), with the Taylor coefficients
-        // binom(n, j) x^(n - j) by recurrence: no pow call (the demo's
-        // z^2.5 and z^1.5), one correctly rounded sqrt.
+    if let Some(c0) = powf_value(x0, n) {
         let order = D::NDERIV.min(MAX_ORDER);
-        let inv = x0.recip();
         let mut c = [0.0; MAX_ORDER + 1];
-        c[0] = x0.powi(k) * x0.sqrt();
+        c[0] = c0;
         for j in 1..=order {
-            c[j] = c[j - 1] * (n - (j - 1) as f64) * inv / j as f64;
+            c[j] = (n - (j - 1) as f64) * c[j - 1] / x0 / j as f64;
         }
         return taylor(&c[..=order], x - x0);
     }
@@ -99,6 +106,40 @@ pub fn powf<D: DualF64>(x: D, n: f64) -> D {
         return D::from(0.0);
     }
     x.powf(n)
+}
+
+/// x^n at a finite x > 0 and finite n when it is a normal number, else
+/// `None`: one libm pow, or for n = k + 1/2 with |n| < [`HALF_INTEGER_MAX`]
+/// x^k sqrt(x) (no pow call: the demo's z^2.5).
+#[inline]
+fn powf_value(x0: f64, n: f64) -> Option<f64> {
+    if !(x0 > 0.0 && x0.is_finite() && n.is_finite()) {
+        return None;
+    }
+    // (n - 1/2 as an integer k, by a cast: no call to trunc)
+    let k = (n - 0.5) as i32;
+    let f0 = if n.abs() < HALF_INTEGER_MAX && k as f64 == n - 0.5 {
+        x0.powi(k) * x0.sqrt()
+    } else {
+        x0.powf(n)
+    };
+    f0.is_normal().then_some(f0)
+}
+
+/// x^n, n x^(n-1) and n (n-1) x^(n-2) at a real x > 0, for the chain rule of
+/// the batched formula evaluator (`expr::block`), which needs these three
+/// numbers per point and not a dual: x^n as in [`powf`] and two divisions,
+/// the same numbers as [`powf`]'s Taylor coefficients times j!.
+///
+/// `None` where the caller must use [`powf`] on its dual: x <= 0 (powers at
+/// 0 keep only the derivatives that exist; negative bases are undefined), a
+/// non-finite x or n, and x^n zero, subnormal or infinite (x^(n-1) = x^n / x
+/// would then lose the digits the dual form keeps).
+#[inline]
+pub fn powf_derivatives(x0: f64, n: f64) -> Option<[f64; 3]> {
+    let f0 = powf_value(x0, n)?;
+    let f1 = n * f0 / x0;
+    Some([f0, f1, (n - 1.0) * f1 / x0])
 }
 
 /// The angle of the vector (x, y), atan2(y, x), with derivatives that stay
@@ -128,6 +169,57 @@ mod tests {
     use num_dual::{Dual2_64, Dual3_64, DualNum, DualSVec64};
 
     #[test]
+    fn powf_derivatives_are_the_closed_form_to_rounding_and_defer_where_they_would_lose_digits() {
+        // Against n x^(n-1) and n (n-1) x^(n-2) by one libm pow each, over
+        // exponents and magnitudes (where x^(n-3) x^3, num-dual's form,
+        // overflows at x = 1e-200 for n = 0.375, these are still exact). The
+        // exponents are dyadic so that n - 1 and n - 2 are exact: a rounded
+        // exponent would put |ln x| ulp into the reference.
+        for n in [
+            0.375, -0.375, 2.5, 1.5, 0.5, -2.5, 3.75, 1.0, 2.0, 0.0, -1.0, 7.5, -7.5, 40.5,
+        ] {
+            for x0 in [1e-200, 1e-30, 1e-3, 0.7, 1.0, 3.0, 1e5, 1e30] {
+                let Some(f) = powf_derivatives(x0, n) else {
+                    // Only where x^n leaves the normal range.
+                    assert!(!x0.powf(n).is_normal(), "{x0}^{n}");
+                    continue;
+                };
+                let want = [
+                    x0.powf(n),
+                    n * x0.powf(n - 1.0),
+                    n * (n - 1.0) * x0.powf(n - 2.0),
+                ];
+                for (k, (p, q)) in f.into_iter().zip(want).enumerate() {
+                    if q.is_finite() && q.abs() > f64::MIN_POSITIVE {
+                        assert!(
+                            (p - q).abs() <= 4.0 * f64::EPSILON * q.abs(),
+                            "{x0}^{n}, derivative {k}: {p} against {q}"
+                        );
+                    } else {
+                        assert!(p.abs() <= f64::MIN_POSITIVE || p == q, "{x0}^{n}: {p} {q}");
+                    }
+                }
+            }
+        }
+        // The corners are left to the dual: 0, negative and non-finite bases,
+        // non-finite exponents, and x^n under- or overflowing.
+        for (x0, n) in [
+            (0.0, 2.5),
+            (-0.0, 0.4),
+            (-1.0, 2.5),
+            (f64::INFINITY, 0.4),
+            (f64::NAN, 0.4),
+            (2.0, f64::NAN),
+            (2.0, f64::INFINITY),
+            (1e-200, 2.0),
+            (1e200, 2.0),
+            (1e-300, 1.05),
+        ] {
+            assert!(powf_derivatives(x0, n).is_none(), "{x0}^{n}");
+        }
+    }
+
+    #[test]
     fn powf_at_zero_keeps_the_derivatives_that_exist() {
         // z^2.5 at 0 with two derivatives: 0, 0, 0 (C2); with three: the
         // third diverges.
@@ -146,12 +238,14 @@ mod tests {
         assert_eq!(powf(z3, 0.0).re, 1.0);
         // A negative integer power diverges at 0.
         assert!(!powf(z, -2.0).re.is_finite());
-        // Away from 0 it is num-dual's powf: exactly for exponents that are
-        // not half-integers, to an ulp or two for x^(k + 1/2) = x^k sqrt(x)
-        // (every order, negative exponents too).
-        let y = Dual2_64::from_re(0.7).derivative();
-        assert_eq!(powf(y, 2.4), y.powf(2.4));
-        for n in [2.5, 1.5, 0.5, -0.5, -2.5, 7.5] {
+        // Away from 0 it is num-dual's powf to an ulp or two (num-dual's
+        // x^(n-3) x^3 rounds three more times; x^(k + 1/2) = x^k sqrt(x)),
+        // at every order, negative exponents too.
+        // d^3/dx^3 x^0.4 at 0.001 is 24228762.02803941586... (mpmath, 30
+        // digits): from x^n here within 2 ulp, where num-dual's is 24228762.02803944.
+        let d3 = powf(Dual3_64::from_re(0.001).derivative(), 0.4).v3;
+        assert!((d3 - 24228762.028_039_416).abs() <= 2.0 * 3.8e-9, "{d3}");
+        for n in [2.4, 0.4, -0.4, 2.5, 1.5, 0.5, -0.5, -2.5, 7.5] {
             for x0 in [0.7, 1e-3, 3.0, 1e5] {
                 let (a, b) = (
                     powf(Dual3_64::from_re(x0).derivative(), n),
@@ -159,7 +253,7 @@ mod tests {
                 );
                 for (p, q) in [(a.re, b.re), (a.v1, b.v1), (a.v2, b.v2), (a.v3, b.v3)] {
                     assert!(
-                        (p - q).abs() <= 4.0 * f64::EPSILON * q.abs(),
+                        (p - q).abs() <= 8.0 * f64::EPSILON * q.abs(),
                         "{x0}^{n}: {p} {q}"
                     );
                 }

@@ -72,6 +72,11 @@ impl PointDual<3> for DualSVec64<2> {
     }
     #[inline]
     fn coefficients(u: Unary, x: f64) -> [f64; 3] {
+        if let Unary::PowF(n) = u {
+            if let Some([f0, f1, _]) = special::powf_derivatives(x, n) {
+                return [f0, f1, 0.0];
+            }
+        }
         let d = u.apply(Dual64::new(x, 1.0));
         [d.re, d.eps, 0.0]
     }
@@ -94,6 +99,11 @@ impl PointDual<6> for Dual2SVec64<2> {
     }
     #[inline]
     fn coefficients(u: Unary, x: f64) -> [f64; 3] {
+        if let Unary::PowF(n) = u {
+            if let Some(f) = special::powf_derivatives(x, n) {
+                return f;
+            }
+        }
         let d = u.apply(Dual2_64::new(x, 1.0, 0.0));
         [d.re, d.v1, d.v2]
     }
