@@ -12,12 +12,19 @@
 //! Accuracy, against libm over wide samples of arguments (the unit tests
 //! below, which state and check each bound): [`atan2`] within 1 ulp of
 //! libm's `atan2` (which is within 1 ulp of the true value), with libm's
-//! values at signed zeros and infinities.
+//! values at signed zeros and infinities; [`sin_cos`] within 2 ulp of
+//! libm's sin and cos (1 ulp for all but one of 4e5 arguments), libm's own
+//! values beyond |x| = 1024.
 //!
-//! `wide`'s sin_cos was tried for the frame's sin(theta), cos(theta) and
-//! measured slower than libm's sincos on the x86_64 baseline (about 100
-//! instructions a call against one merged sincos call per point), so it is
-//! not used.
+//! `wide`'s sin_cos costs about 340 instructions per four lanes on the
+//! x86_64 baseline (its rounding and float-to-integer steps are emulated
+//! without SSE4.1), about libm's merged sincos per point; [`sin_cos`] is the
+//! same polynomials with the reduction and quadrant done by bit operations,
+//! in plain f64 code (no FMA contraction: the same bits on every target).
+//! The batch residual takes (sin theta, cos theta) for a whole chunk from
+//! [`sin_cos_into`], and the per-point residual the one-value form, for the
+//! same bits. The frame's duals of sin and cos (`sfs_frame_field`) stay
+//! libm's.
 
 use wide::f64x4;
 
@@ -58,6 +65,99 @@ pub fn atan2_into(y: &[f64], x: &[f64], out: &mut [f64]) {
         xx[..xr.len()].copy_from_slice(xr);
         let t = f64x4::new(yy).atan2(f64x4::new(xx)).to_array();
         or.copy_from_slice(&t[..or.len()]);
+    }
+}
+
+/// Largest |x| for which [`sin_cos`] uses its polynomial kernel; beyond it
+/// (and for non-finite x) the values are libm's, because the kernel's
+/// three-part reduction by pi/2 loses digits as |x| grows.
+pub const SIN_COS_KERNEL_MAX: f64 = 1024.0;
+
+/// (sin x, cos x) for |x| <= [`SIN_COS_KERNEL_MAX`], branch-free so that a
+/// loop over a slice vectorises: x = y pi/2 + r with y = round(2|x|/pi) by
+/// the 1.5 * 2^52 rounding trick (y's last two bits are the quadrant), r by
+/// Cody and Waite's three-part pi/2, the Cephes polynomials on
+/// [-pi/4, pi/4] (the coefficients of Agner Fog's vector class library and
+/// `wide`, evaluated in the same order), and the quadrant and the sign of x
+/// applied as bit operations.
+// (The coefficients are written as Cephes publishes them; they round to the
+// same doubles as `wide`'s.)
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+fn sin_cos_kernel(x: f64) -> (f64, f64) {
+    const P_SIN: [f64; 6] = [
+        -1.666_666_666_666_663_072_95E-1,
+        8.333_333_333_322_118_588_78E-3,
+        -1.984_126_982_958_953_859_96E-4,
+        2.755_731_362_138_572_452_13E-6,
+        -2.505_074_776_285_780_728_66E-8,
+        1.589_623_015_765_465_680_60E-10,
+    ];
+    const P_COS: [f64; 6] = [
+        4.166_666_666_666_659_292_18E-2,
+        -1.388_888_888_887_305_641_16E-3,
+        2.480_158_728_885_170_453_48E-5,
+        -2.755_731_417_929_673_881_12E-7,
+        2.087_570_084_197_473_167_78E-9,
+        -1.135_853_652_138_768_173_00E-11,
+    ];
+    const DP1: f64 = 7.853_981_554_508_209_228_515_625E-1 * 2.0;
+    const DP2: f64 = 7.946_627_356_147_928_367_14E-9 * 2.0;
+    const DP3: f64 = 3.061_616_997_868_382_943_07E-17 * 2.0;
+    const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
+                                                // c0 + c1 u + ... + c5 u^5, in the order of wide's `polynomial_5`.
+    let poly = |u: f64, c: &[f64; 6]| {
+        let (u2, u4) = (u * u, u * u * (u * u));
+        (c[3] * u + c[2]) * u2 + ((c[5] * u + c[4]) * u4 + (c[1] * u + c[0]))
+    };
+    let xa = x.abs();
+    let t = xa * std::f64::consts::FRAC_2_PI + ROUND;
+    let q = t.to_bits();
+    let y = t - ROUND;
+    let r = ((xa - y * DP1) - y * DP2) - y * DP3;
+    let r2 = r * r;
+    let s = (r * r2) * poly(r2, &P_SIN) + r;
+    let c = (r2 * r2) * poly(r2, &P_COS) + (1.0 - r2 * 0.5);
+    // Odd quadrants swap sin and cos; quadrants 2, 3 negate sin, 1, 2 cos.
+    let swap = (q & 1).wrapping_neg();
+    let (sb, cb) = (s.to_bits(), c.to_bits());
+    let sin = ((sb & !swap) | (cb & swap)) ^ ((q & 2) << 62) ^ (x.to_bits() & (1 << 63));
+    let cos = ((cb & !swap) | (sb & swap)) ^ ((q.wrapping_add(1) & 2) << 62);
+    (f64::from_bits(sin), f64::from_bits(cos))
+}
+
+/// (sin x, cos x): a polynomial kernel for |x| <= [`SIN_COS_KERNEL_MAX`],
+/// libm's values beyond it and for non-finite x; within 2 ulp of libm's sin
+/// and cos, and within 1 ulp for all but one of 4e5 arguments tested.
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    if x.abs() <= SIN_COS_KERNEL_MAX {
+        sin_cos_kernel(x)
+    } else {
+        x.sin_cos()
+    }
+}
+
+/// [`sin_cos`] of each value: `(sin[i], cos[i]) = sin_cos(x[i])` (the kernel
+/// over the whole slice in one vectorisable loop, then libm's values where
+/// |x| is beyond the kernel's range); the same bits as the one-value form.
+/// The three slices must have one length.
+pub fn sin_cos_into(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
+    assert!(
+        x.len() == sin.len() && x.len() == cos.len(),
+        "sin_cos_into: slices of lengths {}, {}, {}",
+        x.len(),
+        sin.len(),
+        cos.len()
+    );
+    for ((x, s), c) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
+        (*s, *c) = sin_cos_kernel(*x);
+    }
+    for ((x, s), c) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
+        // (beyond the kernel's range, or NaN)
+        if x.abs() > SIN_COS_KERNEL_MAX || x.is_nan() {
+            (*s, *c) = x.sin_cos();
+        }
     }
 }
 
@@ -145,6 +245,43 @@ mod tests {
     }
 
     #[test]
+    fn sin_cos_is_within_two_ulp_of_libm() {
+        // Arguments of every magnitude up to the kernel's bound and past it,
+        // denser on [-pi, pi] (the angles of level sets).
+        let mut s = rng(5);
+        let (mut worst_s, mut worst_c, mut over_one) = (0, 0, 0);
+        for i in 0..400_000 {
+            let x = match i % 4 {
+                0 => (s.next() * 2.0 - 1.0) * std::f64::consts::PI,
+                1 => (s.next() * 2.0 - 1.0) * 2.0 * SIN_COS_KERNEL_MAX,
+                2 => (s.next() - 0.5) * 10f64.powf(s.next() * 330.0 - 320.0),
+                _ => (s.next() * 2.0 - 1.0) * 1e300,
+            };
+            let ((gs, gc), (ws, wc)) = (sin_cos(x), x.sin_cos());
+            if ulps(gs, ws) > 1 || ulps(gc, wc) > 1 {
+                over_one += 1;
+            }
+            worst_s = worst_s.max(ulps(gs, ws));
+            worst_c = worst_c.max(ulps(gc, wc));
+        }
+        eprintln!(
+            "sin_cos against libm: worst sin {worst_s}, cos {worst_c} ulp; {over_one} beyond 1 ulp"
+        );
+        // (One argument in the 4e5, -2.3145929106938476, is 2 ulp from
+        // libm's sin.)
+        assert!(worst_s <= 2 && worst_c <= 2, "{worst_s}, {worst_c} ulp");
+        assert!(over_one <= 10, "{over_one} of 4e5 beyond 1 ulp");
+        for x in [0.0, -0.0, 1e-310, -1e-310] {
+            let (gs, gc) = sin_cos(x);
+            assert_eq!((gs.to_bits(), gc), (x.to_bits(), 1.0), "sin_cos({x})");
+        }
+        for x in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            let (gs, gc) = sin_cos(x);
+            assert!(gs.is_nan() && gc.is_nan(), "sin_cos({x})");
+        }
+    }
+
+    #[test]
     fn the_slice_form_gives_the_one_value_bits_at_every_length() {
         let mut s = rng(11);
         for n in 0..11 {
@@ -154,6 +291,18 @@ mod tests {
             atan2_into(&y, &x, &mut out);
             for i in 0..n {
                 assert_eq!(out[i].to_bits(), atan2(y[i], x[i]).to_bits());
+            }
+            let t: Vec<f64> = (0..n)
+                .map(|i| (s.next() - 0.5) * 10f64.powi(i as i32 - 2))
+                .collect();
+            let (mut sin, mut cos) = (vec![f64::NAN; n], vec![f64::NAN; n]);
+            sin_cos_into(&t, &mut sin, &mut cos);
+            for i in 0..n {
+                let (a, b) = sin_cos(t[i]);
+                assert_eq!(
+                    (sin[i].to_bits(), cos[i].to_bits()),
+                    (a.to_bits(), b.to_bits())
+                );
             }
         }
     }

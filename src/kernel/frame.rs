@@ -115,14 +115,56 @@ pub(crate) fn theta_jets_by_chunks<F: Foliation, T>(
     out: &mut [Result<T, Undefined>],
     finish: impl Fn([f64; 2], Jet2) -> Result<T, Undefined>,
 ) {
-    let mut thetas = vec![Err(Undefined::DegenerateGradient); points.len().min(CHUNK)];
+    by_chunks(geometry, foliation, points, out, false, |p, t, _| {
+        finish(p, t)
+    });
+}
+
+/// [`theta_jets_by_chunks`] with (sin theta, cos theta) for each point as
+/// well, from one [`vmath::sin_cos_into`](crate::ad::vmath::sin_cos_into)
+/// call per chunk (the same bits as `vmath::sin_cos` of the point's theta),
+/// for callers that need the numbers and not the frame's duals.
+pub(crate) fn theta_sin_cos_by_chunks<F: Foliation, T>(
+    geometry: Geometry,
+    foliation: &F,
+    points: &[[f64; 2]],
+    out: &mut [Result<T, Undefined>],
+    finish: impl Fn([f64; 2], Jet2, (f64, f64)) -> Result<T, Undefined>,
+) {
+    by_chunks(geometry, foliation, points, out, true, finish);
+}
+
+fn by_chunks<F: Foliation, T>(
+    geometry: Geometry,
+    foliation: &F,
+    points: &[[f64; 2]],
+    out: &mut [Result<T, Undefined>],
+    sin_cos: bool,
+    finish: impl Fn([f64; 2], Jet2, (f64, f64)) -> Result<T, Undefined>,
+) {
+    let m = points.len().min(CHUNK);
+    let mut thetas = vec![Err(Undefined::DegenerateGradient); m];
+    let m = if sin_cos { m } else { 0 };
+    let (mut angle, mut sin, mut cos) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
     for (p, o) in points.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
         let t = &mut thetas[..p.len()];
         foliation.theta_jets_into(p, t);
-        for ((o, p), t) in o.iter_mut().zip(p).zip(t.iter()) {
+        if sin_cos {
+            let n = p.len();
+            for (a, t) in angle.iter_mut().zip(t.iter()) {
+                *a = t.map_or(0.0, |j| j.re);
+            }
+            crate::ad::vmath::sin_cos_into(&angle[..n], &mut sin[..n], &mut cos[..n]);
+        }
+        for (i, ((o, p), t)) in o.iter_mut().zip(p).zip(t.iter()).enumerate() {
+            let sc = if sin_cos {
+                (sin[i], cos[i])
+            } else {
+                (0.0, 0.0)
+            };
             *o = ShearFreeFrame::check_point(geometry, p[0], p[1])
                 .and(*t)
-                .and_then(|t| finish(*p, t));
+                .and_then(|t| finish(*p, t, sc));
         }
     }
 }

@@ -4,7 +4,7 @@
 
 use crate::error::Undefined;
 use crate::kernel::divergence::eq18;
-use crate::kernel::frame::{grad2, seed2, theta_jets_by_chunks, ShearFreeFrame, BLOCK};
+use crate::kernel::frame::{grad2, seed2, theta_sin_cos_by_chunks, ShearFreeFrame, BLOCK};
 use crate::kernel::outcome::{AtPoint, Outcome};
 use crate::model::constitutive::{BodyForce, Constitutive};
 use crate::model::foliation::Foliation;
@@ -117,11 +117,13 @@ pub fn residual_with<F: Foliation, S: StressModel>(
 ) -> Result<ResidualValues, Undefined> {
     ShearFreeFrame::check_point(geometry, h, z)?;
     let theta = foliation.theta_jet(h, z)?;
-    residual_from_theta(geometry, stress, body, [h, z], theta)
+    let sc = crate::ad::vmath::sin_cos(theta.re);
+    residual_from_theta(geometry, stress, body, [h, z], theta, sc)
 }
 
-/// The rest of [`residual_with`] once theta's jet at the (checked) point is
-/// known: what the batch calls run after the foliation's batch evaluation.
+/// The rest of [`residual_with`] once theta's jet at the (checked) point and
+/// (sin theta, cos theta) by [`crate::ad::vmath::sin_cos`] are known: what
+/// the batch calls run after the foliation's batch evaluation.
 #[inline]
 pub(crate) fn residual_from_theta<S: StressModel>(
     geometry: Geometry,
@@ -129,6 +131,7 @@ pub(crate) fn residual_from_theta<S: StressModel>(
     body: BodyForce,
     [h, z]: [f64; 2],
     theta: crate::ad::jet::Jet2,
+    sc: (f64, f64),
 ) -> Result<ResidualValues, Undefined> {
     let (hd, zd) = seed2(h, z);
     let gt = grad2(theta);
@@ -139,10 +142,10 @@ pub(crate) fn residual_from_theta<S: StressModel>(
         kappa: [kappa1, kappa3],
         residual,
         ..
-    } = balance_from_jets(
+    } = balance_with_sin_cos(
         geometry,
         h,
-        theta.re,
+        sc,
         gt,
         value,
         [grad2(st[0]), grad2(st[1]), grad2(st[2])],
@@ -173,8 +176,8 @@ pub(crate) fn residuals_seq<F: Foliation, S: StressModel>(
     points: &[[f64; 2]],
     out: &mut [Result<ResidualValues, Undefined>],
 ) {
-    theta_jets_by_chunks(geometry, foliation, points, out, |p, t| {
-        residual_from_theta(geometry, stress, body, p, t)
+    theta_sin_cos_by_chunks(geometry, foliation, points, out, |p, t, sc| {
+        residual_from_theta(geometry, stress, body, p, t, sc)
     });
 }
 
@@ -292,7 +295,20 @@ pub(crate) fn balance_from_jets<T: crate::ad::DualF64>(
     grad: [[T; 2]; 3],
     body: BodyForce,
 ) -> Balance<T> {
-    let sc = theta.sin_cos();
+    balance_with_sin_cos(geometry, h, theta.sin_cos(), gt, value, grad, body)
+}
+
+/// [`balance_from_jets`] from (sin theta, cos theta) instead of theta.
+#[inline]
+pub(crate) fn balance_with_sin_cos<T: crate::ad::DualF64>(
+    geometry: Geometry,
+    h: f64,
+    sc: (T, T),
+    gt: [T; 2],
+    value: [T; 3],
+    grad: [[T; 2]; 3],
+    body: BodyForce,
+) -> Balance<T> {
     let kappa = [along_e1(sc, gt), along_e3(sc, gt)];
     let div = divergence_in_frame(geometry, h, sc, kappa, value, grad);
     let f = body.along_frame_sc(sc.0, sc.1);
