@@ -227,7 +227,7 @@ impl Constitutive {
 }
 
 impl StressModel for Constitutive {
-    #[inline]
+    #[inline(always)]
     fn components<D: DualF64>(&self, h: D, z: D, theta: D) -> [D; 3] {
         let p = self.pressure(h, z);
         // A constant mu or nu (the common case) scales P without a dual
