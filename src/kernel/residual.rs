@@ -4,7 +4,7 @@
 
 use crate::error::Undefined;
 use crate::kernel::divergence::eq18;
-use crate::kernel::frame::{grad2, seed2, theta_sin_cos_by_chunks, ShearFreeFrame, BLOCK};
+use crate::kernel::frame::{grad2, theta_sin_cos_by_chunks, ShearFreeFrame, BLOCK};
 use crate::kernel::outcome::{AtPoint, Outcome};
 use crate::model::constitutive::{BodyForce, Constitutive};
 use crate::model::foliation::Foliation;
@@ -133,24 +133,14 @@ pub(crate) fn residual_from_theta<S: StressModel>(
     theta: crate::ad::jet::Jet2,
     sc: (f64, f64),
 ) -> Result<ResidualValues, Undefined> {
-    let (hd, zd) = seed2(h, z);
     let gt = grad2(theta);
     finite_theta(theta.re, gt)?;
-    let st = stress.components(hd, zd, theta);
-    let value = [st[0].re, st[1].re, st[2].re];
+    let (value, grad) = stress.components_jet(h, z, theta);
     let Balance {
         kappa: [kappa1, kappa3],
         residual,
         ..
-    } = balance_with_sin_cos(
-        geometry,
-        h,
-        sc,
-        gt,
-        value,
-        [grad2(st[0]), grad2(st[1]), grad2(st[2])],
-        body,
-    );
+    } = balance_with_sin_cos(geometry, h, sc, gt, value, grad, body);
     finite_residual(&residual)?;
     let norm = residual.iter().map(|v| v * v).sum::<f64>().sqrt();
     let rho_g = body.rho_g.abs();

@@ -8,11 +8,12 @@
 //! hydrostatic overburden is P = rho g cos(beta) (H - z). beta = 0 (the
 //! default) is the upright scene of every other section of the reference.
 
+use crate::ad::jet::Jet2;
 use crate::ad::DualF64;
 use crate::error::{ensure, Error, Result};
 use crate::expr::{Expr, Params};
 use crate::model::geometry::Geometry;
-use crate::model::stress::StressModel;
+use crate::model::stress::{components_jet_by_duals, StressModel};
 
 /// How P is given.
 #[derive(Clone, Debug)]
@@ -237,5 +238,83 @@ impl StressModel for Constitutive {
             None => law.eval(&[theta, h, z]) * p,
         };
         [times_p(&self.nu), p, times_p(&self.mu)]
+    }
+
+    /// For hydrostatic P with constant mu and nu (`eq:24`'s model), P =
+    /// k (H - z) with k = rho g cos(beta), grad P = (0 k, -k), and P' = nu P,
+    /// tau = mu P: the operations of [`components`](Self::components) on
+    /// first-order duals, in f64, so the same bits (tested). Otherwise the
+    /// default.
+    #[inline]
+    fn components_jet(&self, h: f64, z: f64, theta: Jet2) -> ([f64; 3], [[f64; 2]; 3]) {
+        if let (Pressure::Hydrostatic, Some(nu), Some(mu)) =
+            (&self.pressure, self.nu.as_constant(), self.mu.as_constant())
+        {
+            let cb = if self.body.incline == 0.0 {
+                1.0
+            } else {
+                self.body.incline.cos()
+            };
+            let k = self.body.rho_g * cb;
+            let p = (-z + self.height) * k;
+            // (-z)'s derivative is (-0, -1), times k.
+            let g = [-0.0 * k, -k];
+            return (
+                [p * nu, p, p * mu],
+                [[g[0] * nu, g[1] * nu], g, [g[0] * mu, g[1] * mu]],
+            );
+        }
+        components_jet_by_duals(self, h, z, theta)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ad::jet::seed2;
+    use num_dual::{Derivative, DualSVec64};
+
+    #[test]
+    fn the_constant_law_jet_is_the_dual_evaluation_bit_for_bit() {
+        let theta = DualSVec64::<2>::new(0.3, Derivative::some([0.7, -1.1].into()));
+        let mut inclined = Constitutive::constant_mu(0.4, 0.6, 2.5);
+        inclined.body.incline = 0.3;
+        let mut upside_down = Constitutive::constant_mu(-0.2, 1.0, -1.0);
+        upside_down.nu = Expr::constant(1.7, &["theta", "h", "z"]);
+        let law_of_theta = Constitutive::from_formulas(
+            Geometry::Axisymmetric,
+            LawFormulas {
+                mu: "0.3 + 0.1*theta^2",
+                nu: "1",
+                pressure: "hydrostatic",
+            },
+            1.0,
+            BodyForce {
+                rho_g: 1.0,
+                incline: 0.0,
+            },
+            &Params::new(),
+        )
+        .unwrap();
+        let bits = |(v, g): ([f64; 3], [[f64; 2]; 3])| {
+            let mut b = v.map(f64::to_bits).to_vec();
+            b.extend(g.iter().flatten().map(|x| x.to_bits()));
+            b
+        };
+        for law in [
+            Constitutive::constant_mu(0.4, 1.0, 1.0),
+            inclined,
+            upside_down,
+            law_of_theta,
+        ] {
+            for (h, z) in [(0.5, 0.2), (1e-3, 0.0), (2.0, 0.999), (0.1, -0.3)] {
+                let fast = law.components_jet(h, z, theta);
+                let (hd, zd) = seed2(h, z);
+                let st = law.components(hd, zd, theta);
+                let duals = components_jet_by_duals(&law, h, z, theta);
+                assert_eq!(bits(fast), bits(duals), "{law:?} at ({h}, {z})");
+                assert_eq!(fast.0, [st[0].re, st[1].re, st[2].re]);
+            }
+        }
     }
 }

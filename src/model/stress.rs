@@ -1,6 +1,7 @@
 //! Stress in the SFS basis (label `eq:stressr`):
 //! sigma = P' e1e1 + P (e2e2 + e3e3) + tau (e2e3 + e3e2).
 
+use crate::ad::jet::{grad2, seed2, Jet2};
 use crate::ad::DualF64;
 use crate::model::field::ScalarField;
 
@@ -10,6 +11,34 @@ use crate::model::field::ScalarField;
 pub trait StressModel {
     /// [P', P, tau] at (h, z) with sheet angle theta.
     fn components<D: DualF64>(&self, h: D, z: D, theta: D) -> [D; 3];
+
+    /// [P', P, tau] and their gradients (d_h, d_z) at (h, z) on a sheet
+    /// whose angle has the first-order jet `theta` in (h, z): what the
+    /// residual's eq. (18) takes. By default [`components`](Self::components)
+    /// on first-order duals. A model may compute the same numbers more
+    /// directly (`Constitutive` does for hydrostatic pressure with constant
+    /// mu and nu); an override must give what the default gives, to rounding.
+    #[inline]
+    fn components_jet(&self, h: f64, z: f64, theta: Jet2) -> ([f64; 3], [[f64; 2]; 3]) {
+        components_jet_by_duals(self, h, z, theta)
+    }
+}
+
+/// [`StressModel::components_jet`]'s default: `components` on first-order
+/// duals in (h, z), split into values and gradients.
+#[inline]
+pub(crate) fn components_jet_by_duals<S: StressModel + ?Sized>(
+    model: &S,
+    h: f64,
+    z: f64,
+    theta: Jet2,
+) -> ([f64; 3], [[f64; 2]; 3]) {
+    let (hd, zd) = seed2(h, z);
+    let st = model.components(hd, zd, theta);
+    (
+        [st[0].re, st[1].re, st[2].re],
+        [grad2(st[0]), grad2(st[1]), grad2(st[2])],
+    )
 }
 
 /// Three fields of the scene coordinates: P'(h, z), P(h, z), tau(h, z).
