@@ -262,6 +262,34 @@ mod tests {
     }
 
     #[test]
+    fn half_integer_powers_below_four_are_powi_times_sqrt_and_pow_above() {
+        // x^k sqrt(x) and libm's pow differ in the last bit at some of these
+        // x, so the bits show which way x^n was computed.
+        let xs: Vec<f64> = (0..2000).map(|i| 0.0137 + 0.0021 * i as f64).collect();
+        for n in [0.5, 1.5, 2.5, 3.5, -0.5, -1.5, -3.5] {
+            let k = (n - 0.5) as i32;
+            let mut differ = 0;
+            for &x in &xs {
+                let f0 = powf_derivatives(x, n).unwrap()[0];
+                assert_eq!(f0.to_bits(), (x.powi(k) * x.sqrt()).to_bits(), "{x}^{n}");
+                assert_eq!(powf(Dual2_64::from_re(x).derivative(), n).re, f0);
+                differ += usize::from(x.powf(n) != f0);
+            }
+            // (sqrt is correctly rounded, and so is glibc's pow(x, 0.5))
+            assert!(
+                n == 0.5 || differ > 0,
+                "n = {n}: the samples cannot tell the paths apart"
+            );
+        }
+        for n in [4.5, 7.5, -4.5] {
+            for &x in &xs {
+                let f0 = powf_derivatives(x, n).unwrap()[0];
+                assert_eq!(f0.to_bits(), x.powf(n).to_bits(), "{x}^{n}");
+            }
+        }
+    }
+
+    #[test]
     fn erf_derivatives_match_closed_form() {
         for &x0 in &[-2.5, -0.3, 0.0, 0.7, 3.1] {
             let d = erf(Dual3_64::from_re(x0).derivative());
