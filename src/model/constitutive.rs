@@ -41,6 +41,18 @@ impl BodyForce {
         self.along_frame_sc(s, c)
     }
 
+    /// rho g cos(beta), the weight per volume normal to the incline: the
+    /// slope of the hydrostatic overburden P = rho g cos(beta) (H - z).
+    #[inline]
+    fn normal_weight(&self) -> f64 {
+        let cb = if self.incline == 0.0 {
+            1.0
+        } else {
+            self.incline.cos()
+        };
+        self.rho_g * cb
+    }
+
     /// F along (e1, e2, e3) from (sin(theta), cos(theta)).
     #[inline]
     pub fn along_frame_sc<D: DualF64>(&self, s: D, c: D) -> [D; 3] {
@@ -214,14 +226,7 @@ impl Constitutive {
     #[inline]
     pub fn pressure<D: DualF64>(&self, h: D, z: D) -> D {
         match &self.pressure {
-            Pressure::Hydrostatic => {
-                let cb = if self.body.incline == 0.0 {
-                    1.0
-                } else {
-                    self.body.incline.cos()
-                };
-                (-z + self.height) * (self.body.rho_g * cb)
-            }
+            Pressure::Hydrostatic => (-z + self.height) * self.body.normal_weight(),
             Pressure::Field(e) => e.eval(&[h, z]),
         }
     }
@@ -250,12 +255,7 @@ impl StressModel for Constitutive {
         if let (Pressure::Hydrostatic, Some(nu), Some(mu)) =
             (&self.pressure, self.nu.as_constant(), self.mu.as_constant())
         {
-            let cb = if self.body.incline == 0.0 {
-                1.0
-            } else {
-                self.body.incline.cos()
-            };
-            let k = self.body.rho_g * cb;
+            let k = self.body.normal_weight();
             let p = (-z + self.height) * k;
             // (-z)'s derivative is (-0, -1), times k.
             let g = [-0.0 * k, -k];
