@@ -104,8 +104,9 @@ fn sin_cos_kernel(x: f64) -> (f64, f64) {
     const DP1: f64 = 7.853_981_554_508_209_228_515_625E-1 * 2.0;
     const DP2: f64 = 7.946_627_356_147_928_367_14E-9 * 2.0;
     const DP3: f64 = 3.061_616_997_868_382_943_07E-17 * 2.0;
-    const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 * 2^52
-                                                // c0 + c1 u + ... + c5 u^5, in the order of wide's `polynomial_5`.
+    // 1.5 * 2^52: adding it rounds a number below 2^51 to an integer.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    // c0 + c1 u + ... + c5 u^5, in the order of wide's `polynomial_5`.
     let poly = |u: f64, c: &[f64; 6]| {
         let (u2, u4) = (u * u, u * u * (u * u));
         (c[3] * u + c[2]) * u2 + ((c[5] * u + c[4]) * u4 + (c[1] * u + c[0]))
@@ -126,12 +127,19 @@ fn sin_cos_kernel(x: f64) -> (f64, f64) {
     (f64::from_bits(sin), f64::from_bits(cos))
 }
 
+/// |x| <= [`SIN_COS_KERNEL_MAX`] (false for NaN): where [`sin_cos`] uses its
+/// kernel.
+#[inline(always)]
+fn in_kernel_range(x: f64) -> bool {
+    x.abs() <= SIN_COS_KERNEL_MAX
+}
+
 /// (sin x, cos x): a polynomial kernel for |x| <= [`SIN_COS_KERNEL_MAX`],
 /// libm's values beyond it and for non-finite x; within 2 ulp of libm's sin
 /// and cos, and within 1 ulp for all but one of 4e5 arguments tested.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    if x.abs() <= SIN_COS_KERNEL_MAX {
+    if in_kernel_range(x) {
         sin_cos_kernel(x)
     } else {
         x.sin_cos()
@@ -154,8 +162,7 @@ pub fn sin_cos_into(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
         (*s, *c) = sin_cos_kernel(*x);
     }
     for ((x, s), c) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
-        // (beyond the kernel's range, or NaN)
-        if x.abs() > SIN_COS_KERNEL_MAX || x.is_nan() {
+        if !in_kernel_range(*x) {
             (*s, *c) = x.sin_cos();
         }
     }
