@@ -232,7 +232,7 @@ fn the_centre_curve_integrates_from_node_to_node_to_the_solvers_accuracy() {
     let sol = solve(0.6, 1e-12);
     let centre = unger::CenterCurve::new(&sol);
     let d = 1e-9;
-    let mut worst = 0.0f64;
+    let (mut worst, mut compared) = (0.0f64, 0);
     // The last node is the surface itself, where eq:alpha is 0/0.
     for k in 0..sol.curve.len() - 2 {
         let [z1, r1] = sol.curve[k + 1];
@@ -242,11 +242,18 @@ fn the_centre_curve_integrates_from_node_to_node_to_the_solvers_accuracy() {
         }
         let (r, p) = centre.state(z1 - d);
         let r2 = unger::alpha_rhs(z1, r1, p1, sol.height);
+        // (f64::max drops a NaN: check first)
+        assert!(
+            r.is_finite() && p.is_finite(),
+            "state at {}: ({r}, {p})",
+            z1 - d
+        );
         worst = worst
             .max((r - (r1 - p1 * d)).abs())
             .max((p - (p1 - r2 * d)).abs());
+        compared += 1;
     }
-    assert!(sol.curve.len() > 10, "{} nodes", sol.curve.len());
+    assert!(compared > 10, "{compared} nodes compared");
     assert!(worst < 1e-12, "worst {worst:e}");
     eprintln!("centre curve node to node: worst {worst:e}");
 }
