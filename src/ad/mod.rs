@@ -4,6 +4,7 @@
 //!
 //! This is the bottom layer: it imports nothing from the rest of the crate.
 
+pub mod flat;
 pub mod jet;
 pub mod mixed;
 pub mod special;

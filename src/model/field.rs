@@ -8,7 +8,8 @@
 //! directly or through the [`scalar_field!`](crate::scalar_field) macro,
 //! which turns closure syntax into a field generic over the dual type.
 
-use crate::ad::jet::{seed2, seed2_second, Jet2};
+use crate::ad::flat::FlatDual2;
+use crate::ad::jet::{seed2, Jet2};
 use crate::ad::DualF64;
 use crate::expr::Expr;
 use num_dual::Dual2SVec64;
@@ -27,8 +28,8 @@ pub trait ScalarField {
     /// block of points instead.
     fn hessians_into(&self, points: &[[f64; 2]], out: &mut [Dual2SVec64<2>]) {
         for (o, p) in out.iter_mut().zip(points) {
-            let (a, b) = seed2_second(p[0], p[1]);
-            *o = self.value(a, b);
+            let (a, b) = FlatDual2::seed(p[0], p[1]);
+            *o = self.value(a, b).to_dual2_svec();
         }
     }
 

@@ -15,6 +15,7 @@
 //!   fixed A. The label through a point is found by a safeguarded Newton
 //!   solve, and its derivatives by the implicit-function theorem.
 
+use crate::ad::flat::FlatDual2;
 use crate::ad::jet::{seed2, Jet2};
 use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
 use crate::ad::DualF64;
@@ -141,8 +142,8 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         // One evaluation of omega with value, gradient and Hessian by AD; then
         // the chain rule of theta = atan2(y, x), y = d_z omega, x = -d_h omega:
         // d theta = (x dy - y dx)/(x^2 + y^2).
-        let (hh, zz) = crate::ad::jet::seed2_second(h, z);
-        self.angle_jet(&self.0.value(hh, zz))
+        let (hh, zz) = FlatDual2::seed(h, z);
+        self.angle_jet(&self.0.value(hh, zz).to_dual2_svec())
     }
 
     fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {

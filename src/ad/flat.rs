@@ -1,0 +1,273 @@
+//! A second-order dual number in two variables stored flat: the value, the
+//! gradient (2) and the upper triangle of the Hessian (3) as six plain
+//! numbers.
+//!
+//! `num-dual`'s `Dual2SVec64<2>` holds the gradient and the Hessian as
+//! `Option`al nalgebra matrices (so that a constant costs nothing), and every
+//! operation matches on the options and works on the full symmetric 2 x 2
+//! Hessian. Compiled Rust level functions are evaluated at every point with
+//! all parts present, so [`FlatDual2`] keeps them as fields: no branches, and
+//! the Hessian's lower triangle is not computed twice. It implements
+//! `num-dual`'s [`DualNum`] through `num-dual`'s own exported macros (every
+//! elementary function is `num-dual`'s chain rule, only the storage differs),
+//! so any code generic over [`crate::ad::DualF64`] runs on it unchanged.
+
+use num_dual::{DualNum, DualNumFloat, DualStruct};
+// The helper macros num-dual's `impl_dual!` and `impl_second_derivatives!`
+// expand to, which must be in scope where they are invoked.
+use num_dual::{
+    chain_rule, first, forward_binop, impl_add_sub_rem, impl_assign_ops, impl_comparisons,
+    impl_derivatives, impl_dual, impl_dual_struct, impl_float_const, impl_from_f,
+    impl_from_primitive, impl_inv, impl_iterator, impl_neg, impl_num, impl_scalar_op,
+    impl_second_derivatives, impl_signed, impl_zero_one, second, third, zeroth,
+};
+use num_traits::{FloatConst, FromPrimitive, Inv, Num, One, Signed, Zero};
+use std::fmt;
+use std::iter::{Product, Sum};
+use std::ops::{
+    Add, AddAssign, Div, DivAssign, Mul, MulAssign, Neg, Rem, RemAssign, Sub, SubAssign,
+};
+
+/// A second-order dual number in two variables (a, b): value `re`, gradient
+/// (`d0`, `d1`) = (d/da, d/db) and Hessian (`d00`, `d01`, `d11`) =
+/// (d^2/da^2, d^2/da db, d^2/db^2).
+///
+/// ```
+/// use shearfree::ad::flat::FlatDual2;
+/// let (a, b) = FlatDual2::seed(5.0, 3.0);
+/// let w = a * a * b; // a^2 b
+/// assert_eq!((w.re, w.d0, w.d1), (75.0, 30.0, 25.0));
+/// assert_eq!((w.d00, w.d01, w.d11), (6.0, 10.0, 0.0));
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct FlatDual2<T> {
+    /// The value.
+    pub re: T,
+    /// d/da.
+    pub d0: T,
+    /// d/db.
+    pub d1: T,
+    /// d^2/da^2.
+    pub d00: T,
+    /// d^2/da db.
+    pub d01: T,
+    /// d^2/db^2.
+    pub d11: T,
+}
+
+impl<T: DualNum> FlatDual2<T> {
+    /// A dual number from its six parts.
+    #[inline]
+    pub fn new(re: T, d0: T, d1: T, d00: T, d01: T, d11: T) -> Self {
+        Self {
+            re,
+            d0,
+            d1,
+            d00,
+            d01,
+            d11,
+        }
+    }
+
+    /// A constant: the value, every derivative zero.
+    #[inline]
+    pub fn from_re(re: T) -> Self {
+        let z = T::zero();
+        Self::new(re, z.clone(), z.clone(), z.clone(), z.clone(), z)
+    }
+
+    /// f(self) from f and its first two derivatives at the value (the chain
+    /// rule to second order, `num-dual`'s `chain_rule` for `Dual2Vec`).
+    #[inline]
+    fn chain_rule(&self, f0: T, f1: T, f2: T) -> Self {
+        Self::new(
+            f0,
+            self.d0.clone() * &f1,
+            self.d1.clone() * &f1,
+            self.d00.clone() * &f1 + self.d0.clone() * &self.d0 * &f2,
+            self.d01.clone() * &f1 + self.d0.clone() * &self.d1 * &f2,
+            self.d11.clone() * f1 + self.d1.clone() * &self.d1 * f2,
+        )
+    }
+}
+
+impl FlatDual2<f64> {
+    /// The two variables seeded at (a, b): a = (a, 1, 0, 0, 0, 0) and
+    /// b = (b, 0, 1, 0, 0, 0).
+    #[inline]
+    pub fn seed(a: f64, b: f64) -> (Self, Self) {
+        (
+            Self::new(a, 1.0, 0.0, 0.0, 0.0, 0.0),
+            Self::new(b, 0.0, 1.0, 0.0, 0.0, 0.0),
+        )
+    }
+
+    /// The same number as `num-dual`'s `Dual2SVec64<2>` (gradient as a row,
+    /// Hessian as the full symmetric matrix).
+    #[inline]
+    pub fn to_dual2_svec(self) -> num_dual::Dual2SVec64<2> {
+        use nalgebra::{Matrix1x2, Matrix2};
+        num_dual::Dual2SVec64::new(
+            self.re,
+            num_dual::Derivative::some(Matrix1x2::new(self.d0, self.d1)),
+            num_dual::Derivative::some(Matrix2::new(self.d00, self.d01, self.d01, self.d11)),
+        )
+    }
+}
+
+/* product rule */
+impl<T: DualNum> Mul<&FlatDual2<T>> for &FlatDual2<T> {
+    type Output = FlatDual2<T>;
+    #[inline]
+    fn mul(self, o: &FlatDual2<T>) -> FlatDual2<T> {
+        let (a, b) = (&self.re, &o.re);
+        FlatDual2::new(
+            a.clone() * b,
+            o.d0.clone() * a + self.d0.clone() * b,
+            o.d1.clone() * a + self.d1.clone() * b,
+            o.d00.clone() * a
+                + self.d0.clone() * &o.d0
+                + o.d0.clone() * &self.d0
+                + self.d00.clone() * b,
+            o.d01.clone() * a
+                + self.d0.clone() * &o.d1
+                + o.d0.clone() * &self.d1
+                + self.d01.clone() * b,
+            o.d11.clone() * a
+                + self.d1.clone() * &o.d1
+                + o.d1.clone() * &self.d1
+                + self.d11.clone() * b,
+        )
+    }
+}
+
+/* quotient rule */
+impl<T: DualNum> Div<&FlatDual2<T>> for &FlatDual2<T> {
+    type Output = FlatDual2<T>;
+    #[inline]
+    fn div(self, o: &FlatDual2<T>) -> FlatDual2<T> {
+        // num-dual's Dual2Vec quotient, entry by entry.
+        let inv = o.re.recip();
+        let inv2 = inv.clone() * &inv;
+        let two_q3 = (T::one() + T::one()) * &self.re * &inv2 * &inv;
+        let (a, b) = (&self.re, &o.re);
+        let hess = |s2: &T, t2: &T, si: &T, sj: &T, ti: &T, tj: &T| {
+            s2.clone() * &inv - (t2.clone() * a + si.clone() * tj + ti.clone() * sj) * &inv2
+                + ti.clone() * tj * &two_q3
+        };
+        FlatDual2::new(
+            a.clone() * &inv,
+            (self.d0.clone() * b - o.d0.clone() * a) * &inv2,
+            (self.d1.clone() * b - o.d1.clone() * a) * &inv2,
+            hess(&self.d00, &o.d00, &self.d0, &self.d0, &o.d0, &o.d0),
+            hess(&self.d01, &o.d01, &self.d0, &self.d1, &o.d0, &o.d1),
+            hess(&self.d11, &o.d11, &self.d1, &self.d1, &o.d1, &o.d1),
+        )
+    }
+}
+
+impl<T: DualNum> fmt::Display for FlatDual2<T> {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(
+            f,
+            "{} + [{}, {}]ε + [{}, {}, {}]ε²",
+            self.re, self.d0, self.d1, self.d00, self.d01, self.d11
+        )
+    }
+}
+
+impl_second_derivatives!(FlatDual2, [d0, d1, d00, d01, d11]);
+impl_dual!(FlatDual2, [d0, d1, d00, d01, d11]);
+
+#[cfg(test)]
+mod tests {
+    use super::FlatDual2;
+    use crate::ad::{special, DualF64};
+    use num_dual::{Dual2SVec64, DualNum};
+
+    /// A composite with every kind of operation the scenes use: products,
+    /// quotients, powers, exp/ln, trigonometry and the crate's erfc.
+    fn composite<D: DualF64>(a: D, b: D) -> D {
+        let q = (a * b + 0.3).exp() / (a * a + 1.0);
+        let s = (a - b).sin() * b.sqrt() - (a + 2.0).ln();
+        let p = special::powf(a, 2.5) + special::erfc((a - b) / 0.1) * b.powi(3);
+        (q + s * p).tanh() + a.powf(-0.4) * b.cos()
+    }
+
+    fn assert_close(what: &str, flat: f64, reference: f64) {
+        let tol = 8.0 * f64::EPSILON * reference.abs().max(1e-300);
+        assert!(
+            (flat - reference).abs() <= tol,
+            "{what}: flat {flat:e} vs Dual2SVec {reference:e}"
+        );
+    }
+
+    #[test]
+    fn agrees_with_num_dual_dual2_vec_on_a_composite() {
+        let mut compared = 0;
+        for &(a0, b0) in &[(0.7, 0.4), (1.3, 0.9), (0.2, 1.7), (2.5, 0.05)] {
+            let (fa, fb) = FlatDual2::seed(a0, b0);
+            let f = composite(fa, fb);
+            let va = Dual2SVec64::<2>::from_re(a0);
+            let vb = Dual2SVec64::<2>::from_re(b0);
+            let (va, vb) = seed_pair(va, vb);
+            let g = composite(va, vb);
+            let grad =
+                g.v1.unwrap_generic(nalgebra::Const::<1>, nalgebra::Const::<2>);
+            let hess =
+                g.v2.unwrap_generic(nalgebra::Const::<2>, nalgebra::Const::<2>);
+            assert!(f.re.is_finite() && f.d00.is_finite() && f.d11.is_finite());
+            assert_close("value", f.re, g.re);
+            assert_close("d/da", f.d0, grad[(0, 0)]);
+            assert_close("d/db", f.d1, grad[(0, 1)]);
+            assert_close("d2/da2", f.d00, hess[(0, 0)]);
+            assert_close("d2/dadb", f.d01, hess[(0, 1)]);
+            assert_close("d2/dbda", f.d01, hess[(1, 0)]);
+            assert_close("d2/db2", f.d11, hess[(1, 1)]);
+            // The conversion carries every part over unchanged.
+            let back = f.to_dual2_svec();
+            assert_eq!(back.re, f.re);
+            let bh = back
+                .v2
+                .unwrap_generic(nalgebra::Const::<2>, nalgebra::Const::<2>);
+            assert_eq!((bh[(0, 1)], bh[(1, 0)]), (f.d01, f.d01));
+            compared += 1;
+        }
+        assert_eq!(compared, 4);
+    }
+
+    fn seed_pair(a: Dual2SVec64<2>, b: Dual2SVec64<2>) -> (Dual2SVec64<2>, Dual2SVec64<2>) {
+        use nalgebra::{Matrix1x2, Matrix2};
+        use num_dual::Derivative;
+        let zero = Derivative::some(Matrix2::zeros());
+        (
+            Dual2SVec64::new(a.re, Derivative::some(Matrix1x2::new(1.0, 0.0)), zero),
+            Dual2SVec64::new(b.re, Derivative::some(Matrix1x2::new(0.0, 1.0)), zero),
+        )
+    }
+
+    #[test]
+    fn mixed_derivative_is_the_same_in_either_order_and_matches_the_closed_form() {
+        // f(a, b) = a^3 b^2 / (1 + b): d2f/da db = 3 a^2 * d/db(b^2/(1+b)).
+        let f = |a: FlatDual2<f64>, b: FlatDual2<f64>| a.powi(3) * b * b / (b + 1.0);
+        let (a, b) = FlatDual2::seed(1.2, 0.7);
+        let w = f(a, b);
+        let (b2, a2) = FlatDual2::seed(0.7, 1.2);
+        let swapped = f(a2, b2);
+        assert_eq!(
+            w.d01, swapped.d01,
+            "the mixed part must not depend on the seed order"
+        );
+        assert_eq!((w.d00, w.d11), (swapped.d11, swapped.d00));
+        let exact = 3.0 * 1.2f64.powi(2) * (0.7 * (0.7 + 2.0) / (1.7f64 * 1.7));
+        assert!(
+            (w.d01 - exact).abs() < 1e-14 * exact.abs(),
+            "{} vs {exact}",
+            w.d01
+        );
+        // Constants carry no derivative.
+        let c = FlatDual2::from_re(2.0) * a;
+        assert_eq!((c.d0, c.d1, c.d00), (2.0, 0.0, 0.0));
+        assert_eq!(FlatDual2::<f64>::from_re(3.0).re, 3.0);
+    }
+}
