@@ -16,10 +16,16 @@ const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
 const MAX_ORDER: usize = 15;
 
 /// Horner evaluation of `sum_k c[k] dx^k` where `c[k]` already contains `1/k!`.
+/// The first step multiplies `dx` by a number, not by a constant dual (which
+/// would compute the derivative parts of a product with zeros).
 #[inline]
 fn taylor<D: DualF64>(coeffs: &[f64], dx: D) -> D {
-    let mut acc = D::from(coeffs[coeffs.len() - 1]);
-    for &c in coeffs[..coeffs.len() - 1].iter().rev() {
+    let n = coeffs.len();
+    if n == 1 {
+        return D::from(coeffs[0]);
+    }
+    let mut acc = dx * coeffs[n - 1] + coeffs[n - 2];
+    for &c in coeffs[..n - 2].iter().rev() {
         acc = acc * dx + c;
     }
     acc
