@@ -81,9 +81,11 @@ impl ScalarField for DemoOmega {
     #[inline]
     fn value<D: DualF64>(&self, r: D, z: D) -> D {
         let s = &self.0;
-        let rc = (-(z / s.rs).powf(2.5) + 1.0) * s.rs;
+        // The crate's powers (one libm pow or x^2 sqrt(x), and derivatives
+        // that exist at 0), not num-dual's.
+        let rc = (-special::powf(z / s.rs, 2.5) + 1.0) * s.rs;
         // 1/W = ((z + z0)/H)^(-0.4) / W0: a power instead of a division.
-        let w_inv = ((z + s.z0) / s.height).powf(-0.4) * (1.0 / s.w0);
+        let w_inv = special::powf((z + s.z0) / s.height, -0.4) * (1.0 / s.w0);
         special::erfc((r - rc) * w_inv) * 0.5
     }
 }
