@@ -11,6 +11,20 @@ use super::{vmath, DualF64};
 
 const TWO_OVER_SQRT_PI: f64 = std::f64::consts::FRAC_2_SQRT_PI;
 
+/// erf and erfc of the platform's C math library (C99, in every libm Rust's
+/// std links: glibc, musl, macOS, the Windows UCRT). glibc's are accurate to
+/// about an ulp and take half the time of the `libm` crate's port of musl,
+/// whose erfc tail computes two `exp`s in Rust (27 % of the demo scene's
+/// compiled-AD time under `perf`, before).
+mod cmath {
+    unsafe extern "C" {
+        /// The error function of C99 `<math.h>`: pure, defined for every f64.
+        pub safe fn erf(x: f64) -> f64;
+        /// The complementary error function of C99 `<math.h>`.
+        pub safe fn erfc(x: f64) -> f64;
+    }
+}
+
 /// Highest derivative order these functions carry (num-dual's types go to 3;
 /// nesting adds orders, so allow some headroom).
 const MAX_ORDER: usize = 15;
@@ -60,7 +74,7 @@ fn erf_coefficients(x0: f64, value: f64, sign: f64, n: usize) -> ([f64; MAX_ORDE
 /// The error function erf(x), exact to every order of the dual number `D`.
 pub fn erf<D: DualF64>(x: D) -> D {
     let x0 = x.re();
-    let (c, n) = erf_coefficients(x0, libm::erf(x0), 1.0, D::NDERIV);
+    let (c, n) = erf_coefficients(x0, cmath::erf(x0), 1.0, D::NDERIV);
     taylor(&c[..n], x - x0)
 }
 
@@ -68,7 +82,7 @@ pub fn erf<D: DualF64>(x: D) -> D {
 /// of `D`; its value is computed directly (no cancellation in the tail x >> 1).
 pub fn erfc<D: DualF64>(x: D) -> D {
     let x0 = x.re();
-    let (c, n) = erf_coefficients(x0, libm::erfc(x0), -1.0, D::NDERIV);
+    let (c, n) = erf_coefficients(x0, cmath::erfc(x0), -1.0, D::NDERIV);
     taylor(&c[..n], x - x0)
 }
 
@@ -308,6 +322,29 @@ mod tests {
             assert!((e.v1 + g).abs() <= 1e-15);
             assert!((e.v2 - 2.0 * x0 * g).abs() <= 1e-15);
         }
+    }
+
+    #[test]
+    fn the_c_library_erf_and_erfc_agree_with_the_libm_crate_to_a_few_ulps() {
+        // A wrong binding (a swapped symbol, erf for erfc) or a C library
+        // with a poor erfc tail would fail here: 4000 points over
+        // [-6, 27], where erfc falls to 5e-319.
+        let mut worst = [0.0f64; 2];
+        for i in 0..4000 {
+            let x = -6.0 + 32.0 * i as f64 / 3999.0;
+            for (w, (c, r)) in worst.iter_mut().zip([
+                (cmath::erf(x), libm::erf(x)),
+                (cmath::erfc(x), libm::erfc(x)),
+            ]) {
+                let ulps = (c - r).abs() / (r.abs() * f64::EPSILON);
+                assert!(ulps.is_finite(), "x = {x}: {c} vs {r}");
+                *w = w.max(ulps);
+            }
+        }
+        assert!(
+            worst[0] <= 2.0 && worst[1] <= 4.0,
+            "worst ulps (erf, erfc): {worst:?}"
+        );
     }
 
     #[test]
