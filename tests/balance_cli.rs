@@ -151,6 +151,51 @@ fn an_undetermined_factor_is_named_and_the_exit_status_is_1() {
     assert!(v["reason"].as_str().unwrap().contains("not determined"));
 }
 
+/// The demo's sheets on the absolute scale with mu = m (1 - q theta^2/2): no
+/// law balances them, so m runs to 0 (tau = 0, hydrostatic rest, R at
+/// rounding) and q, which then moves R by m q theta^2/2 ~ 1e-33, is not
+/// determined. The column-normalised SVD alone saw a healthy column and
+/// reported q = 1.0 +/- 0.15, converged.
+#[test]
+fn a_parameter_whose_factor_ran_to_zero_is_undetermined() {
+    let demo = "0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))";
+    let fit = |extra: &[&str]| {
+        let mut args = vec![
+            "balance",
+            "--omega",
+            demo,
+            "--grid",
+            "0.8:1.1:11,0.05:0.45:9",
+            "--mu",
+            "m*(1 - q*theta^2/2)",
+            "--free",
+            "m=0.4",
+            "--free",
+            "q=1",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        run(&args)
+    };
+    let o = fit(&[]);
+    assert_eq!(o.status.code(), Some(1));
+    let v = json(&o);
+    assert_eq!(v["converged"], false);
+    let m = v["parameters"]["m"]["value"].as_f64().unwrap();
+    assert!(m.abs() < 1e-20, "m = {m}");
+    assert!(v["parameters"]["q"]["value"].is_null());
+    assert!(v["parameters"]["q"]["std"].is_null());
+    assert_eq!(v["undetermined"].as_array().unwrap().len(), 1);
+    assert_eq!(v["undetermined"][0]["combination"][0]["parameter"], "q");
+    // Kept away from 0 by a bound, m leaves q an effect: q is determined.
+    let o = fit(&["--bound", "m=0.1:1"]);
+    let v = json(&o);
+    assert!(v["undetermined"].as_array().unwrap().is_empty());
+    let q = v["parameters"]["q"]["value"].as_f64().unwrap();
+    let sq = v["parameters"]["q"]["std"].as_f64().unwrap();
+    assert!(q.is_finite() && sq > 0.0 && sq < 1.0, "q = {q} +/- {sq}");
+}
+
 #[test]
 fn bad_input_is_exit_2_with_the_flag_named() {
     let cases: [(&[&str], &str); 7] = [

@@ -504,8 +504,18 @@ where
             }
         }
     }
+    // A parameter whose whole size moves the residual by less than 1e-10 of
+    // what the most effective parameter's does (q in m (1 - q theta^2/2) when
+    // m -> 0) is not determined either: the column-normalised SVD below is
+    // blind to a column's magnitude. The size is |p| (at the end or the
+    // start; the width of the bounds, or 1, when both are 0), so that the
+    // test does not depend on the parameters' units.
+    let effect: Vec<f64> = (0..k)
+        .map(|j| signal[j].sqrt() * parameter_size(&free[j], p_end[j]))
+        .collect();
+    let top = effect.iter().copied().fold(0.0, f64::max);
     let rounding: Vec<bool> = (0..k)
-        .map(|j| signal[j].sqrt() <= 1e-10 * size[j].sqrt())
+        .map(|j| signal[j].sqrt() <= 1e-10 * size[j].sqrt() || effect[j] <= 1e-10 * top)
         .collect();
     let mut rows: Vec<[f64; MAX_FREE]> = Vec::new();
     let mut ssr_used = 0.0;
@@ -634,6 +644,19 @@ impl Covariance {
             null: vec![(vec![1.0 / (k as f64).sqrt(); k], f64::NAN)],
             in_null: vec![true; k],
         }
+    }
+}
+
+/// The size of a parameter for [`balance`]'s test of a negligible effect:
+/// max(|p|, |start|), else the width of finite bounds, else 1.
+fn parameter_size(f: &FreeParameter, p: f64) -> f64 {
+    let size = p.abs().max(f.start.abs());
+    if size > 0.0 {
+        size
+    } else if (f.upper - f.lower).is_finite() {
+        f.upper - f.lower
+    } else {
+        1.0
     }
 }
 
