@@ -582,6 +582,51 @@ fn bad_free_parameters_are_errors_naming_them() {
     assert!(try_free(vec![], &fixed).contains("no free parameter"));
 }
 
+/// The kernel's own guard: more than MAX_FREE parameter values is an error
+/// naming the quantity, from the per-point and the batch entry points alike
+/// (the balance checks the count too, so only a direct caller reaches it).
+#[test]
+fn the_jacobian_kernel_refuses_more_parameters_than_it_carries() {
+    use shearfree::kernel::jacobian::bulk_residual_jacobian;
+    use shearfree::model::parametric::MAX_FREE;
+    let g = Geometry::Axisymmetric;
+    let pts = [[0.9, 0.3]];
+    let sc = scene(
+        g,
+        "omega",
+        "0.5*erfc((r - 1 + z^2.5)/0.1)",
+        law("m + q*theta"),
+        upright(),
+        &params(&[]),
+        frees(&[("m", 0.4), ("q", 0.1)]),
+        &pts,
+    );
+    let too_many = vec![0.1; MAX_FREE + 1];
+    let e = residual_jacobian(g, &sc.foliation, &sc.stress, sc.body, &too_many, 0.9, 0.3)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("free parameters") && e.contains(&format!("at most {MAX_FREE}")),
+        "{e}"
+    );
+    let mut out = vec![Err(Undefined::DegenerateGradient); 1];
+    let e = bulk_residual_jacobian(
+        g,
+        &sc.foliation,
+        &sc.stress,
+        sc.body,
+        &too_many,
+        &pts,
+        &mut out,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("free parameters"), "{e}");
+    // MAX_FREE itself is accepted.
+    let most = vec![0.1; MAX_FREE];
+    assert!(residual_jacobian(g, &sc.foliation, &sc.stress, sc.body, &most, 0.9, 0.3).is_ok());
+}
+
 /// tau = m (H - z) cos(beta) + sigma eps_i (z - z_i): at each point the
 /// value is the law's, and d tau/dz carries an independent normal error
 /// sigma eps_i (eps_i drawn from the point and the seed), so that

@@ -196,6 +196,47 @@ fn a_parameter_whose_factor_ran_to_zero_is_undetermined() {
     assert!(q.is_finite() && sq > 0.0 && sq < 1.0, "q = {q} +/- {sq}");
 }
 
+/// The negligible-effect rule compares each parameter's effect over its
+/// own size, so it does not depend on units: q in units of 1e-12 (Q = 1e12 q,
+/// a column 1e-12 the size) is as determined as q, next to a parameter c of
+/// nu = 1 + c that stays at exactly 0 from a start of 0 (its size is then
+/// the width of its bounds, or 1).
+#[test]
+fn the_negligible_effect_rule_does_not_depend_on_units_or_on_a_value_of_zero() {
+    let fit = |mu: &str, name: &str, extra: &[&str]| {
+        let free = format!("{name}=0");
+        let mut args = vec![
+            "--mu", mu, "--nu", "1 + c", "--free", &free, "--free", "c=0",
+        ];
+        args.extend_from_slice(extra);
+        args.push("--json");
+        let o = small_angle(&args);
+        assert_eq!(o.status.code(), Some(0), "{mu} {extra:?}");
+        let v = json(&o);
+        assert!(
+            v["undetermined"].as_array().unwrap().is_empty(),
+            "{mu} {extra:?}"
+        );
+        assert_eq!(v["parameters"]["c"]["value"].as_f64(), Some(0.0));
+        assert!(v["parameters"]["c"]["std"].as_f64().unwrap() > 0.0);
+        let p = &v["parameters"][name];
+        (p["value"].as_f64().unwrap(), p["std"].as_f64().unwrap())
+    };
+    let (q, sq) = fit("0.4*(1 - q*theta^2/2)", "q", &[]);
+    assert!((q - 1.4997).abs() < 1e-3, "q = {q}");
+    for extra in [&[][..], &["--bound", "c=-1:1"][..]] {
+        let (big_q, s_big_q) = fit("0.4*(1 - Q*1e-12*theta^2/2)", "Q", extra);
+        assert!(
+            (big_q * 1e-12 - q).abs() <= 1e-9 * q,
+            "Q = {big_q}, q = {q}"
+        );
+        assert!(
+            (s_big_q * 1e-12 - sq).abs() <= 1e-6 * sq,
+            "{s_big_q} vs {sq}"
+        );
+    }
+}
+
 #[test]
 fn bad_input_is_exit_2_with_the_flag_named() {
     let cases: [(&[&str], &str); 7] = [
