@@ -281,6 +281,12 @@ mod tests {
         inclined.body.incline = 0.3;
         let mut upside_down = Constitutive::constant_mu(-0.2, 1.0, -1.0);
         upside_down.nu = Expr::constant(1.7, &["theta", "h", "z"]);
+        // Zero constants and no weight: the zeros of the gradient's h part
+        // must come out as the duals give them (0 times, not over, a zero).
+        let mut frictionless = Constitutive::constant_mu(0.0, 1.0, 1.0);
+        frictionless.nu = Expr::constant(0.0, &["theta", "h", "z"]);
+        let mut weightless = Constitutive::constant_mu(0.4, 1.0, 0.0);
+        weightless.nu = Expr::constant(1.7, &["theta", "h", "z"]);
         let law_of_theta = Constitutive::from_formulas(
             Geometry::Axisymmetric,
             LawFormulas {
@@ -305,6 +311,8 @@ mod tests {
             Constitutive::constant_mu(0.4, 1.0, 1.0),
             inclined,
             upside_down,
+            frictionless,
+            weightless,
             law_of_theta,
         ] {
             for (h, z) in [(0.5, 0.2), (1e-3, 0.0), (2.0, 0.999), (0.1, -0.3)] {
