@@ -182,8 +182,9 @@ impl_dual!(FlatDual2, [d0, d1, d00, d01, d11]);
 #[cfg(test)]
 mod tests {
     use super::FlatDual2;
+    use crate::ad::jet::seed2_second;
     use crate::ad::{special, DualF64};
-    use num_dual::{Dual2SVec64, DualNum};
+    use num_dual::DualNum;
 
     /// A composite with every kind of operation the scenes use: products,
     /// quotients, powers, exp/ln, trigonometry and the crate's erfc.
@@ -208,9 +209,7 @@ mod tests {
         for &(a0, b0) in &[(0.7, 0.4), (1.3, 0.9), (0.2, 1.7), (2.5, 0.05)] {
             let (fa, fb) = FlatDual2::seed(a0, b0);
             let f = composite(fa, fb);
-            let va = Dual2SVec64::<2>::from_re(a0);
-            let vb = Dual2SVec64::<2>::from_re(b0);
-            let (va, vb) = seed_pair(va, vb);
+            let (va, vb) = seed2_second(a0, b0);
             let g = composite(va, vb);
             let grad =
                 g.v1.unwrap_generic(nalgebra::Const::<1>, nalgebra::Const::<2>);
@@ -234,16 +233,6 @@ mod tests {
             compared += 1;
         }
         assert_eq!(compared, 4);
-    }
-
-    fn seed_pair(a: Dual2SVec64<2>, b: Dual2SVec64<2>) -> (Dual2SVec64<2>, Dual2SVec64<2>) {
-        use nalgebra::{Matrix1x2, Matrix2};
-        use num_dual::Derivative;
-        let zero = Derivative::some(Matrix2::zeros());
-        (
-            Dual2SVec64::new(a.re, Derivative::some(Matrix1x2::new(1.0, 0.0)), zero),
-            Dual2SVec64::new(b.re, Derivative::some(Matrix1x2::new(0.0, 1.0)), zero),
-        )
     }
 
     #[test]

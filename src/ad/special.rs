@@ -328,7 +328,8 @@ mod tests {
     fn the_c_library_erf_and_erfc_agree_with_the_libm_crate_to_a_few_ulps() {
         // A wrong binding (a swapped symbol, erf for erfc) or a C library
         // with a poor erfc tail would fail here: 4000 points over
-        // [-6, 27], where erfc falls to 5e-319.
+        // [-6, 26], where erfc falls to 5.7e-296 (still a normal number, so
+        // that an ulp is relative).
         let mut worst = [0.0f64; 2];
         for i in 0..4000 {
             let x = -6.0 + 32.0 * i as f64 / 3999.0;
