@@ -1,6 +1,7 @@
-//! A second-order dual number in two variables stored flat: the value, the
-//! gradient (2) and the upper triangle of the Hessian (3) as six plain
-//! numbers.
+//! Second-order dual numbers stored flat: in two variables ([`FlatDual2`]:
+//! the value, the gradient (2) and the upper triangle of the Hessian (3) as
+//! six plain numbers) and in three ([`FlatDual3`]: 1 + 3 + 6 numbers, for
+//! the Cartesian cross-check of a level set).
 //!
 //! `num-dual`'s `Dual2SVec64<2>` holds the gradient and the Hessian as
 //! `Option`al nalgebra matrices (so that a constant costs nothing), and every
@@ -179,6 +180,194 @@ impl<T: DualNum> fmt::Display for FlatDual2<T> {
 impl_second_derivatives!(FlatDual2, [d0, d1, d00, d01, d11]);
 impl_dual!(FlatDual2, [d0, d1, d00, d01, d11]);
 
+/// A second-order dual number in three variables (a, b, c): value `re`,
+/// gradient (`d0`, `d1`, `d2`) and the Hessian's upper triangle (`d00`,
+/// `d01`, `d02`, `d11`, `d12`, `d22`), `dij` = d^2/dx_i dx_j. What a level
+/// function is evaluated on for the Cartesian cross-check
+/// ([`crate::model::foliation::Foliation::theta_cartesian`]): omega's
+/// Cartesian gradient and Hessian in one pass, with the embedding r =
+/// sqrt(X^2 + Y^2) differentiated by the same arithmetic.
+///
+/// ```
+/// use shearfree::ad::flat::FlatDual3;
+/// let [x, y, z] = FlatDual3::seed([1.0, 2.0, 3.0]);
+/// let w = x * y * z;
+/// assert_eq!((w.re, w.d0, w.d1, w.d2), (6.0, 6.0, 3.0, 2.0));
+/// assert_eq!((w.d00, w.d01, w.d02, w.d12), (0.0, 3.0, 2.0, 1.0));
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct FlatDual3<T> {
+    /// The value.
+    pub re: T,
+    /// d/da.
+    pub d0: T,
+    /// d/db.
+    pub d1: T,
+    /// d/dc.
+    pub d2: T,
+    /// d^2/da^2.
+    pub d00: T,
+    /// d^2/da db.
+    pub d01: T,
+    /// d^2/da dc.
+    pub d02: T,
+    /// d^2/db^2.
+    pub d11: T,
+    /// d^2/db dc.
+    pub d12: T,
+    /// d^2/dc^2.
+    pub d22: T,
+}
+
+impl<T: DualNum> FlatDual3<T> {
+    /// A dual number from its ten parts: value, gradient, Hessian (upper
+    /// triangle, row by row).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    pub fn new(re: T, d0: T, d1: T, d2: T, d00: T, d01: T, d02: T, d11: T, d12: T, d22: T) -> Self {
+        Self {
+            re,
+            d0,
+            d1,
+            d2,
+            d00,
+            d01,
+            d02,
+            d11,
+            d12,
+            d22,
+        }
+    }
+
+    /// A constant: the value, every derivative zero.
+    #[inline]
+    pub fn from_re(re: T) -> Self {
+        let z = T::zero();
+        let z9 = || z.clone();
+        Self::new(re, z9(), z9(), z9(), z9(), z9(), z9(), z9(), z9(), z)
+    }
+
+    /// The gradient (d0, d1, d2).
+    #[inline]
+    pub fn gradient(&self) -> [T; 3] {
+        [self.d0.clone(), self.d1.clone(), self.d2.clone()]
+    }
+
+    /// The full symmetric Hessian, row by row.
+    #[inline]
+    pub fn hessian(&self) -> [[T; 3]; 3] {
+        let (a, b, c) = (self.d01.clone(), self.d02.clone(), self.d12.clone());
+        [
+            [self.d00.clone(), a.clone(), b.clone()],
+            [a, self.d11.clone(), c.clone()],
+            [b, c, self.d22.clone()],
+        ]
+    }
+
+    /// f(self) from f and its first two derivatives at the value (the chain
+    /// rule to second order).
+    #[inline]
+    fn chain_rule(&self, f0: T, f1: T, f2: T) -> Self {
+        let h = |dij: &T, di: &T, dj: &T| dij.clone() * &f1 + di.clone() * dj * &f2;
+        Self::new(
+            f0,
+            self.d0.clone() * &f1,
+            self.d1.clone() * &f1,
+            self.d2.clone() * &f1,
+            h(&self.d00, &self.d0, &self.d0),
+            h(&self.d01, &self.d0, &self.d1),
+            h(&self.d02, &self.d0, &self.d2),
+            h(&self.d11, &self.d1, &self.d1),
+            h(&self.d12, &self.d1, &self.d2),
+            h(&self.d22, &self.d2, &self.d2),
+        )
+    }
+}
+
+impl FlatDual3<f64> {
+    /// The three variables seeded at `x`: (x0, 1, 0, 0, 0...), (x1, 0, 1,
+    /// 0, ...), (x2, 0, 0, 1, ...).
+    #[inline]
+    pub fn seed(x: [f64; 3]) -> [Self; 3] {
+        std::array::from_fn(|i| {
+            let mut v = Self::from_re(x[i]);
+            match i {
+                0 => v.d0 = 1.0,
+                1 => v.d1 = 1.0,
+                _ => v.d2 = 1.0,
+            }
+            v
+        })
+    }
+}
+
+/* product rule */
+impl<T: DualNum> Mul<&FlatDual3<T>> for &FlatDual3<T> {
+    type Output = FlatDual3<T>;
+    #[inline]
+    fn mul(self, o: &FlatDual3<T>) -> FlatDual3<T> {
+        let (a, b) = (&self.re, &o.re);
+        // (s o)_i = s_i o + s o_i; (s o)_ij = s_ij o + s_i o_j + s_j o_i + s o_ij.
+        let g = |si: &T, oi: &T| si.clone() * b + oi.clone() * a;
+        let h = |sij: &T, oij: &T, [si, sj]: [&T; 2], [oi, oj]: [&T; 2]| {
+            sij.clone() * b + si.clone() * oj + sj.clone() * oi + oij.clone() * a
+        };
+        let (s, t) = (self, o);
+        FlatDual3::new(
+            a.clone() * b,
+            g(&s.d0, &t.d0),
+            g(&s.d1, &t.d1),
+            g(&s.d2, &t.d2),
+            h(&s.d00, &t.d00, [&s.d0, &s.d0], [&t.d0, &t.d0]),
+            h(&s.d01, &t.d01, [&s.d0, &s.d1], [&t.d0, &t.d1]),
+            h(&s.d02, &t.d02, [&s.d0, &s.d2], [&t.d0, &t.d2]),
+            h(&s.d11, &t.d11, [&s.d1, &s.d1], [&t.d1, &t.d1]),
+            h(&s.d12, &t.d12, [&s.d1, &s.d2], [&t.d1, &t.d2]),
+            h(&s.d22, &t.d22, [&s.d2, &s.d2], [&t.d2, &t.d2]),
+        )
+    }
+}
+
+/* quotient rule: s (1/o), with 1/o by the chain rule. Written apart from
+ * FlatDual2's quotient, so that the Cartesian cross-check, which runs on
+ * this type, shares no derivative rule with the 2D fast path it checks. */
+impl<T: DualNum> Div<&FlatDual3<T>> for &FlatDual3<T> {
+    type Output = FlatDual3<T>;
+    #[inline]
+    fn div(self, o: &FlatDual3<T>) -> FlatDual3<T> {
+        let inv = o.re.recip();
+        let inv2 = inv.clone() * &inv;
+        let recip = o.chain_rule(
+            inv.clone(),
+            -inv2.clone(),
+            (T::one() + T::one()) * inv2 * inv,
+        );
+        self * &recip
+    }
+}
+
+impl<T: DualNum> fmt::Display for FlatDual3<T> {
+    fn fmt(&self, f: &mut fmt::Formatter) -> fmt::Result {
+        write!(
+            f,
+            "{} + [{}, {}, {}]ε + [{}, {}, {}, {}, {}, {}]ε²",
+            self.re,
+            self.d0,
+            self.d1,
+            self.d2,
+            self.d00,
+            self.d01,
+            self.d02,
+            self.d11,
+            self.d12,
+            self.d22
+        )
+    }
+}
+
+impl_second_derivatives!(FlatDual3, [d0, d1, d2, d00, d01, d02, d11, d12, d22]);
+impl_dual!(FlatDual3, [d0, d1, d2, d00, d01, d02, d11, d12, d22]);
+
 #[cfg(test)]
 mod tests {
     use super::FlatDual2;
@@ -233,6 +422,76 @@ mod tests {
             compared += 1;
         }
         assert_eq!(compared, 4);
+    }
+
+    #[test]
+    fn the_three_variable_dual_agrees_with_num_dual_dual2_vec_on_a_composite() {
+        use super::FlatDual3;
+        use nalgebra::Const;
+        use num_dual::Dual2SVec64;
+        // A function of all three variables, with the embedding's sqrt: each
+        // Hessian entry is a different non-zero number.
+        fn f3<D: DualF64>(x: [D; 3]) -> D {
+            let r = (x[0] * x[0] + x[1] * x[1]).sqrt();
+            let q = (x[0] * x[1] * 0.3 + x[2]).exp() / (x[0] * x[0] + x[2] + 1.0);
+            q * (x[0] * 0.3 - x[1]).cos()
+                + r.sqrt() * special::erfc(r - x[2])
+                + special::powf(r, 2.5) * (x[2] + 1.0).ln() / (x[1] * x[1] + 2.0)
+        }
+        let mut compared = 0;
+        for x0 in [
+            [0.7, 0.2, 0.4],
+            [-1.1, 0.6, 0.9],
+            [0.3, -1.5, 1.7],
+            [2.0, 0.1, 0.05],
+        ] {
+            let f = f3(FlatDual3::seed(x0));
+            let g = f3::<Dual2SVec64<3>>(std::array::from_fn(|i| {
+                Dual2SVec64::from_re(x0[i]).derivative(i)
+            }));
+            let grad = g.v1.unwrap_generic(Const::<1>, Const::<3>);
+            let hess = g.v2.unwrap_generic(Const::<3>, Const::<3>);
+            assert_close("value", f.re, g.re);
+            // The quotient is s (1/o) here, num-dual's is one formula: the
+            // two round differently, so the parts are compared on the scale
+            // of the largest gradient or Hessian entry, to 16 ulp of it (on
+            // the steep composite of the 2D test both are up to about 30 ulp
+            // of that scale off the 40-digit value, by mpmath, so it is not
+            // used here); a wrong rule is off by O(1) of a term.
+            let (fg, fh) = (f.gradient(), f.hessian());
+            let gs = grad.abs().max();
+            let hs = hess.abs().max();
+            for i in 0..3 {
+                let d = (fg[i] - grad[(0, i)]).abs();
+                assert!(
+                    d <= 16.0 * f64::EPSILON * gs,
+                    "d{i}: {} vs {}",
+                    fg[i],
+                    grad[(0, i)]
+                );
+                for j in 0..3 {
+                    assert!(hess[(i, j)].abs() > 1e-3, "a trivial entry ({i}, {j})");
+                    let d = (fh[i][j] - hess[(i, j)]).abs();
+                    assert!(
+                        d <= 16.0 * f64::EPSILON * hs,
+                        "d{i}{j}: {} vs {} ({:.1} ulp of the largest)",
+                        fh[i][j],
+                        hess[(i, j)],
+                        d / (f64::EPSILON * hs)
+                    );
+                }
+            }
+            compared += 1;
+        }
+        assert_eq!(compared, 4);
+        // Constants carry no derivative; the parts land where `new` puts them.
+        let [a, b, c] = FlatDual3::seed([1.5, -2.0, 0.25]);
+        let w = a * b * b * c / (c + 1.0);
+        let q = 0.25 / 1.25;
+        assert_close("d11", w.d11, 2.0 * 1.5 * q);
+        assert_close("d01", w.d01, 2.0 * -2.0 * q);
+        assert_close("d12", w.d12, 2.0 * 1.5 * -2.0 / (1.25f64 * 1.25));
+        assert_eq!((w.d00, FlatDual3::<f64>::from_re(3.0).d22), (0.0, 0.0));
     }
 
     #[test]

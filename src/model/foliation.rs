@@ -15,14 +15,15 @@
 //!   fixed A. The label through a point is found by a safeguarded Newton
 //!   solve, and its derivatives by the implicit-function theorem.
 
-use crate::ad::flat::FlatDual2;
-use crate::ad::jet::{seed2, Jet2};
+use crate::ad::flat::{FlatDual2, FlatDual3};
+use crate::ad::jet::{jet3, seed2, seed3, Jet2, Jet3};
 use crate::ad::mixed::{Space2ParamJet, SpaceParamJet};
 use crate::ad::DualF64;
 use crate::ad::{special, vmath};
 use crate::error::Undefined;
 use crate::expr::Expr;
 use crate::model::field::ScalarField;
+use crate::model::geometry::Geometry;
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, Dual, Dual2SVec64, Dual64, DualSVec};
 
@@ -50,6 +51,19 @@ pub trait Foliation {
         for (o, p) in out.iter_mut().zip(points) {
             *o = self.theta_jet(p[0], p[1]);
         }
+    }
+
+    /// theta at the point `x` = (X, Y, Z) of the scene's Cartesian
+    /// embedding, the scene point (h, Z) with h = sqrt(X^2 + Y^2) or X
+    /// ([`Geometry::horizontal_at`]), with its gradient in (X, Y, Z): what
+    /// the Cartesian cross-check ([`crate::kernel::divergence::div_cartesian`])
+    /// builds its frame from. The default evaluates [`Foliation::theta`] on
+    /// first-order duals in (X, Y, Z); level sets override it with one
+    /// evaluation of omega as a flat second-order dual in (X, Y, Z)
+    /// ([`FlatDual3`]), instead of nesting those duals in omega's gradient.
+    fn theta_cartesian(&self, geometry: Geometry, x: [f64; 3]) -> Result<Jet3, Undefined> {
+        let x = seed3(x);
+        self.theta(geometry.horizontal_at(x), x[2])
     }
 }
 
@@ -144,6 +158,33 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
         // d theta = (x dy - y dx)/(x^2 + y^2).
         let (hh, zz) = FlatDual2::seed(h, z);
         self.angle_jet(&self.0.value(hh, zz).to_dual2_svec())
+    }
+
+    fn theta_cartesian(&self, geometry: Geometry, x: [f64; 3]) -> Result<Jet3, Undefined> {
+        // omega(h(X, Y), Z) with its Cartesian gradient and Hessian from one
+        // evaluation. The embedding h is differentiated by the same
+        // arithmetic: grad h = e_h, and its Hessian is how e_h turns.
+        let x = FlatDual3::seed(x);
+        let h = geometry.horizontal_at(x);
+        let w = self.0.value(h, x[2]);
+        if !self.0.value_is_finite(w.re) {
+            return Err(Undefined::NonFinite { what: "omega" });
+        }
+        let (gw, hw) = (w.gradient(), w.hessian());
+        if gw == [0.0; 3] && hw == [[0.0; 3]; 3] {
+            return Err(Undefined::FlatOrUnderflow { value: w.re });
+        }
+        let (gh, hh) = (h.gradient(), h.hessian());
+        // d_h omega = grad h . grad omega and d_z omega = d_Z omega as
+        // first-order duals in (X, Y, Z); theta = atan2(d_z omega, -d_h omega).
+        let dot = |a: [f64; 3], b: [f64; 3]| a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+        let omega_h = jet3(
+            dot(gh, gw),
+            std::array::from_fn(|j| dot(hh[j], gw) + dot(gh, hw[j])),
+        );
+        let omega_z = jet3(gw[2], hw[2]);
+        let k = gradient_scale(omega_h.re, omega_z.re)?;
+        Ok(special::atan2(omega_z * k, -omega_h * k))
     }
 
     fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
@@ -591,6 +632,11 @@ impl<F: Foliation> Foliation for Oriented<F> {
             }
         }
     }
+
+    fn theta_cartesian(&self, geometry: Geometry, x: [f64; 3]) -> Result<Jet3, Undefined> {
+        let t = self.inner.theta_cartesian(geometry, x)?;
+        Ok(if self.flip { turn(t) } else { t })
+    }
 }
 
 impl FoliationSpec {
@@ -640,6 +686,15 @@ impl Foliation for FoliationSpec {
             FoliationSpec::Angle(a) => a.theta_jets_into(points, out),
             FoliationSpec::Family(f) => f.theta_jets_into(points, out),
             FoliationSpec::Data(d) => d.theta_jets_into(points, out),
+        }
+    }
+
+    fn theta_cartesian(&self, geometry: Geometry, x: [f64; 3]) -> Result<Jet3, Undefined> {
+        match self {
+            FoliationSpec::Level(l) => l.theta_cartesian(geometry, x),
+            FoliationSpec::Angle(a) => a.theta_cartesian(geometry, x),
+            FoliationSpec::Family(f) => f.theta_cartesian(geometry, x),
+            FoliationSpec::Data(d) => d.theta_cartesian(geometry, x),
         }
     }
 }
@@ -733,6 +788,78 @@ mod tests {
             assert!((1.0..2.0).contains(&m), "{gh} {gz}: {k} gives {m}");
             assert_eq!(k.log2().fract(), 0.0);
         }
+    }
+
+    /// The level set's Cartesian theta (one flat second-order evaluation in
+    /// (X, Y, Z)) is the trait's default (first-order duals in (X, Y, Z)
+    /// nested in omega's gradient) to rounding, in both scenes, at any
+    /// azimuth, for compiled fields and formulas; its reasons too.
+    #[test]
+    fn the_flat_cartesian_theta_of_a_level_set_is_the_nested_one() {
+        let nested = |f: &dyn Fn(Jet3, Jet3) -> Result<Jet3, Undefined>, g: Geometry, x| {
+            let x = seed3(x);
+            f(g.horizontal_at(x), x[2])
+        };
+        let parse = |s: &str| Expr::parse(s, &["r", "z"], &crate::expr::Params::default()).unwrap();
+        let demo = parse("0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))");
+        let compiled = LevelSet(crate::scalar_field!(|x, z| (x * z).sin() + z * z * x.exp()));
+        // The formula as the CLI differentiates it: through erfc's argument.
+        let formula = LevelSet(demo.level_core().unwrap());
+        let mut compared = 0;
+        for g in [Geometry::Axisymmetric, Geometry::Planar] {
+            for (h, z) in [(0.9, 0.3), (1.05, 0.1), (0.6, 0.45)] {
+                for phi in [0.0, 0.7, 2.9, -1.3] {
+                    let x = g.embed(h, z, phi);
+                    let pairs = [
+                        (
+                            compiled.theta_cartesian(g, x).unwrap(),
+                            nested(&|a, b| compiled.theta(a, b), g, x).unwrap(),
+                        ),
+                        (
+                            formula.theta_cartesian(g, x).unwrap(),
+                            nested(&|a, b| formula.theta(a, b), g, x).unwrap(),
+                        ),
+                    ];
+                    for (flat, reference) in pairs {
+                        let (fe, re) = (
+                            flat.eps.unwrap_generic(Const::<3>, U1),
+                            reference.eps.unwrap_generic(Const::<3>, U1),
+                        );
+                        assert!(
+                            (flat.re - reference.re).abs() <= 4e-16 * (1.0 + reference.re.abs())
+                        );
+                        let scale = re.abs().max();
+                        assert!(scale > 0.0);
+                        for j in 0..3 {
+                            assert!(
+                                (fe[j] - re[j]).abs() <= 1e-14 * scale,
+                                "{g:?} ({h}, {z}) phi {phi}: d{j} {} vs {}",
+                                fe[j],
+                                re[j]
+                            );
+                        }
+                        compared += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(compared, 2 * 3 * 4 * 2);
+        // Undefined where omega is, with the reason.
+        let bad = LevelSet(parse("ln(r - 1)"));
+        assert!(matches!(
+            bad.theta_cartesian(Geometry::Axisymmetric, [0.5, 0.0, 0.3]),
+            Err(Undefined::NonFinite { what: "omega" })
+        ));
+        let flat = LevelSet(crate::scalar_field!(|x, z| x * 0.0 + z * 0.0 + 1.0));
+        assert!(matches!(
+            flat.theta_cartesian(Geometry::Planar, [0.5, 0.0, 0.3]),
+            Err(Undefined::FlatOrUnderflow { .. })
+        ));
+        let saddle = LevelSet(crate::scalar_field!(|x, z| x * x - z * z));
+        assert!(matches!(
+            saddle.theta_cartesian(Geometry::Planar, [0.0, 0.4, 0.0]),
+            Err(Undefined::DegenerateGradient)
+        ));
     }
 
     #[test]

@@ -7,6 +7,7 @@
 //! local orthonormal basis (e_h, e_2, e_z); at azimuth phi = 0 this basis is
 //! the Cartesian one, (e_x, e_y, e_z).
 
+use crate::ad::DualF64;
 use std::fmt;
 use std::str::FromStr;
 
@@ -59,6 +60,17 @@ impl Geometry {
         match self {
             Geometry::Axisymmetric => [h * phi.cos(), h * phi.sin(), z],
             Geometry::Planar => [h, phi, z],
+        }
+    }
+
+    /// The horizontal scene coordinate h of the Cartesian point x = (X, Y,
+    /// Z): r = sqrt(X^2 + Y^2) (axisymmetric) or X (planar), over any dual
+    /// type, so that AD differentiates the embedding too.
+    #[inline]
+    pub fn horizontal_at<D: DualF64>(self, x: [D; 3]) -> D {
+        match self {
+            Geometry::Axisymmetric => (x[0] * x[0] + x[1] * x[1]).sqrt(),
+            Geometry::Planar => x[0],
         }
     }
 }

@@ -10,7 +10,7 @@
 //! stands out of its own noise by [`SampledFoliation::noise_gate`] standard
 //! deviations (the tails, where omega is 0 or 1 within noise, have no normal).
 
-use crate::ad::jet::Jet2;
+use crate::ad::jet::{Jet2, Jet3};
 use crate::ad::DualF64;
 use crate::error::{Result, Undefined};
 use crate::model::field::ScalarField;
@@ -285,5 +285,14 @@ impl Foliation for SampledFoliation {
     fn theta_jet(&self, h: f64, z: f64) -> std::result::Result<Jet2, Undefined> {
         self.admit(h, z)?;
         LevelSet(&self.field).theta_jet(h, z)
+    }
+
+    fn theta_cartesian(
+        &self,
+        geometry: Geometry,
+        x: [f64; 3],
+    ) -> std::result::Result<Jet3, Undefined> {
+        self.admit(geometry.horizontal_at(x), x[2])?;
+        LevelSet(&self.field).theta_cartesian(geometry, x)
     }
 }
