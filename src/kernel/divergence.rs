@@ -12,6 +12,8 @@
 //!
 //! All three return the components along (e1, e2, e3).
 
+use crate::ad::jet::{jet3, seed3};
+use crate::ad::vmath;
 use crate::ad::DualF64;
 use crate::error::Undefined;
 use crate::kernel::frame::{grad2, seed2, Jet2, ShearFreeFrame};
@@ -19,7 +21,6 @@ use crate::model::foliation::Foliation;
 use crate::model::geometry::Geometry;
 use crate::model::stress::{sfs_matrix, StressModel};
 use nalgebra::{Const, U1};
-use num_dual::{DualNum, DualSVec64};
 
 /// The SFS stress components (P', P, tau) at a point with their (h, z) gradients.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -144,8 +145,7 @@ pub fn div_frame(frame: &ShearFreeFrame, stress: &StressJet) -> [f64; 3] {
     div_frame_with_scale(frame, stress).0
 }
 
-/// First-order duals in the three Cartesian coordinates.
-pub type Jet3 = DualSVec64<3>;
+pub use crate::ad::jet::Jet3;
 
 /// d_j sigma_ij of the 3D Cartesian stress field at the scene point (h, z),
 /// embedded at azimuth `phi` (axisymmetric) or at y = `phi` (planar),
@@ -174,33 +174,37 @@ pub fn div_cartesian_and_theta<F: Foliation, S: StressModel>(
 ) -> Result<([f64; 3], f64), Undefined> {
     ShearFreeFrame::check_point(geometry, h, z)?;
     let p = geometry.embed(h, z, phi);
-    let x = [
-        Jet3::from_re(p[0]).derivative(0),
-        Jet3::from_re(p[1]).derivative(1),
-        Jet3::from_re(p[2]).derivative(2),
-    ];
+    let x = seed3(p);
     let (zero, one) = (Jet3::from(0.0), Jet3::from(1.0));
     // Horizontal coordinate, its unit vector e_h and the flow direction e2.
-    let (hc, e_h, e_2) = match geometry {
-        Geometry::Axisymmetric => {
-            let r = (x[0] * x[0] + x[1] * x[1]).sqrt();
-            (r, [x[0] / r, x[1] / r, zero], [-x[1] / r, x[0] / r, zero])
-        }
-        Geometry::Planar => (x[0], [one, zero, zero], [zero, one, zero]),
+    let hc = geometry.horizontal_at(x);
+    let (e_h, e_2) = match geometry {
+        Geometry::Axisymmetric => ([x[0] / hc, x[1] / hc, zero], [-x[1] / hc, x[0] / hc, zero]),
+        Geometry::Planar => ([one, zero, zero], [zero, one, zero]),
     };
-    let theta = foliation.theta(hc, x[2])?;
-    let (s, c) = theta.sin_cos();
-    let e_z = [zero, zero, one];
-    let e1: [Jet3; 3] = std::array::from_fn(|i| e_h[i] * s + e_z[i] * c);
-    let e3: [Jet3; 3] = std::array::from_fn(|i| e_z[i] * s - e_h[i] * c);
+    let theta = foliation.theta_cartesian(geometry, p)?;
+    // sin and cos of theta as first-order jets: the values by the
+    // branch-free kernel, the gradients by the chain rule.
+    let (sn, cn) = vmath::sin_cos(theta.re);
+    let gt = theta.eps.unwrap_generic(Const::<3>, U1);
+    let (s, c) = (jet3(sn, (gt * cn).into()), jet3(cn, (gt * -sn).into()));
+    // e1 = s e_h + c e_z and e3 = s e_z - c e_h, with e_h horizontal.
+    let e1: [Jet3; 3] = [e_h[0] * s, e_h[1] * s, c];
+    let e3: [Jet3; 3] = [-(e_h[0] * c), -(e_h[1] * c), s];
     let [pp, pr, tau] = stress.components(hc, x[2], theta);
+    // sigma is symmetric: each entry above the diagonal is built once and
+    // its gradient serves d_j sigma_ij and d_i sigma_ji.
     let mut div = [0.0; 3];
-    for (i, di) in div.iter_mut().enumerate() {
-        for j in 0..3 {
+    for i in 0..3 {
+        for j in i..3 {
             let sij = pp * e1[i] * e1[j]
                 + pr * (e_2[i] * e_2[j] + e3[i] * e3[j])
                 + tau * (e_2[i] * e3[j] + e3[i] * e_2[j]);
-            *di += sij.eps.unwrap_generic(Const::<3>, U1)[j];
+            let g = sij.eps.unwrap_generic(Const::<3>, U1);
+            div[i] += g[j];
+            if j != i {
+                div[j] += g[i];
+            }
         }
     }
     if !div.iter().all(|v| v.is_finite()) {
