@@ -304,6 +304,8 @@ impl FlatDual3<f64> {
 /* product rule */
 impl<T: DualNum> Mul<&FlatDual3<T>> for &FlatDual3<T> {
     type Output = FlatDual3<T>;
+    // The product rule is a sum of products.
+    #[allow(clippy::suspicious_arithmetic_impl)]
     #[inline]
     fn mul(self, o: &FlatDual3<T>) -> FlatDual3<T> {
         let (a, b) = (&self.re, &o.re);
