@@ -171,9 +171,6 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
             return Err(Undefined::NonFinite { what: "omega" });
         }
         let (gw, hw) = (w.gradient(), w.hessian());
-        if gw == [0.0; 3] && hw == [[0.0; 3]; 3] {
-            return Err(Undefined::FlatOrUnderflow { value: w.re });
-        }
         let (gh, hh) = (h.gradient(), h.hessian());
         // d_h omega = grad h . grad omega and d_z omega = d_Z omega as
         // first-order duals in (X, Y, Z); theta = atan2(d_z omega, -d_h omega).
@@ -183,7 +180,11 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
             std::array::from_fn(|j| dot(hh[j], gw) + dot(gh, hw[j])),
         );
         let omega_z = jet3(gw[2], hw[2]);
-        let k = gradient_scale(omega_h.re, omega_z.re)?;
+        let k = level_gradient_scale(
+            w.re,
+            [omega_h.re, omega_z.re],
+            [w.d0, w.d1, w.d2, w.d00, w.d01, w.d02, w.d11, w.d12, w.d22],
+        )?;
         Ok(special::atan2(omega_z * k, -omega_h * k))
     }
 
@@ -256,7 +257,13 @@ fn scaled_level_jet<T: DualF64>(
     let k = level_gradient_scale(
         w.re.re(),
         [g[0].re(), g[1].re()],
-        [hess[(0, 0)].re(), hess[(0, 1)].re(), hess[(1, 1)].re()],
+        [
+            g[0].re(),
+            g[1].re(),
+            hess[(0, 0)].re(),
+            hess[(0, 1)].re(),
+            hess[(1, 1)].re(),
+        ],
     )?;
     Ok((
         [g[0] * k, g[1] * k],
@@ -264,15 +271,22 @@ fn scaled_level_jet<T: DualF64>(
     ))
 }
 
-/// The checks of a level set from omega's value, gradient and Hessian
-/// (omega finite; not flat or underflowed; grad omega usable) and the power
-/// of two that rescales grad omega ([`gradient_scale`]).
+/// The checks of a level set from omega's value, its gradient g = (d_h
+/// omega, d_z omega) and every derivative part of its jet (omega finite;
+/// not flat or underflowed, i.e. not all of `derivatives` zero; grad omega
+/// usable) and the power of two that rescales grad omega
+/// ([`gradient_scale`]). The 2D jets pass their gradient and Hessian, the
+/// Cartesian one its gradient and Hessian in (X, Y, Z).
 #[inline]
-fn level_gradient_scale(value: f64, g: [f64; 2], hess: [f64; 3]) -> Result<f64, Undefined> {
+fn level_gradient_scale<const N: usize>(
+    value: f64,
+    g: [f64; 2],
+    derivatives: [f64; N],
+) -> Result<f64, Undefined> {
     if !value.is_finite() {
         return Err(Undefined::NonFinite { what: "omega" });
     }
-    if g == [0.0; 2] && hess == [0.0; 3] {
+    if derivatives == [0.0; N] {
         // Value-only: a flat omega, or a saturating one (erfc, erf, tanh
         // in their tails) whose derivatives underflowed to exactly 0.
         return Err(Undefined::FlatOrUnderflow { value });
@@ -289,8 +303,8 @@ fn level_gradient_scale(value: f64, g: [f64; 2], hess: [f64; 3]) -> Result<f64, 
 pub(crate) fn angle_of_flat_omega_jet<const K: usize>(
     w: &Space2ParamJet<K>,
 ) -> Result<SpaceParamJet<K>, Undefined> {
-    let [_, gh, gz, hhh, hhz, hzz] = w.parts;
-    let k = level_gradient_scale(w.parts[0], [gh, gz], [hhh, hhz, hzz])?;
+    let [value, gh, gz, hhh, hhz, hzz] = w.parts;
+    let k = level_gradient_scale(value, [gh, gz], [gh, gz, hhh, hhz, hzz])?;
     let [gh, gz, hhh, hhz, hzz] = [1, 2, 3, 4, 5].map(|i| w.part(i).scale(k));
     let n2 = gh * gh + gz * gz;
     let t_h = (gz * hhh - gh * hhz) / n2;
