@@ -103,6 +103,38 @@ fn masking_between_components_is_not_agreement() {
     assert!(!v["summary"]["agree"].as_bool().unwrap());
 }
 
+/// Where the frame is reversed (theta = 0 at z = 0 of sin(3 r) cosh(2 z)),
+/// eq. (18) and the moving frame give e1 = 0 exactly, from terms that are
+/// all 0; the Cartesian e1 is rounding of theta's azimuthal gradient
+/// (about 1e-31). That is agreement on the vector's scale, not a 100 %
+/// disagreement; a false DISAGREE found in the 2026-12-21 session.
+#[test]
+fn a_component_that_vanishes_exactly_agrees_with_its_rounding() {
+    let o = run(&[
+        "check",
+        "--omega",
+        "sin(3*r)*cosh(2*z)",
+        "--at",
+        "0.5,0",
+        "--tol",
+        "1e-10",
+        "--json",
+    ]);
+    let v = json(&o);
+    let p = &v["points"][0];
+    assert_eq!(o.status.code(), Some(0), "{p}");
+    assert!(v["summary"]["agree"].as_bool().unwrap(), "{p}");
+    assert_eq!(p["div_closed_form"][0].as_f64(), Some(0.0), "{p}");
+    let e1 = p["div_cartesian"][0].as_f64().unwrap();
+    let e2 = p["div_cartesian"][1].as_f64().unwrap();
+    assert!(e1.abs() < 1e-20 * e2.abs(), "{p}");
+    // The other two components agree on their own scales to rounding.
+    for c in 1..3 {
+        let r = p["rel_by_component"][c].as_f64().unwrap();
+        assert!(r < 1e-14, "component {c}: {r}");
+    }
+}
+
 #[test]
 fn an_undefined_omega_is_an_undefined_point() {
     let o = run(&["check", "--omega", "ln(r - 1)", "--at", "0.5,0.3", "--json"]);

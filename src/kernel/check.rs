@@ -55,10 +55,12 @@ pub struct PointValues {
     /// terms costs, log10(sum |terms_c| / scale_c) (0 when nothing cancels).
     /// Near the axis the 1/r hoop terms cancel for stresses regular there.
     pub digits_lost: [f64; 3],
-    /// True when in some component the rounding of the summed terms
-    /// (NOISE_ULPS eps sum |terms_c|) exceeds tol times that component's scale: the
-    /// comparison cannot resolve tol there, and the point is not counted as
-    /// agreeing, whatever the differences are.
+    /// True when in some component the rounding noise (NOISE_ULPS eps times
+    /// the larger of the summed |terms_c| and the size of the divergence, at
+    /// which the Cartesian projection rounds) exceeds tol times that component's scale:
+    /// the comparison cannot resolve tol there, and the point is not counted
+    /// as agreeing. False when some component nevertheless differs by more
+    /// than twice that noise: a disagreement that rounding cannot explain.
     pub ill_conditioned: bool,
 }
 
@@ -68,6 +70,21 @@ pub const NOISE_ULPS: f64 = 16.0;
 
 /// The per-component comparison of three divergences: relative
 /// disagreements, digits lost, and whether tol can be resolved.
+///
+/// The rounding noise of component c is `NOISE_ULPS` eps times the larger
+/// of its summed |terms| and the largest |component| of the moving-frame
+/// divergence. The second is the Cartesian projection's share: the Cartesian
+/// divergence is a vector of that size in (X, Y, Z), rounded there and
+/// projected on the frame, so its rounding reaches every component at that
+/// level even where a component's own terms are small or exactly 0 (where
+/// the frame is reversed, e1's terms all vanish, and the Cartesian e1 is
+/// rounding of theta's azimuthal gradient). It is taken from the moving-frame
+/// values, so that a wrong Cartesian value cannot raise its own floor. A
+/// component whose values all lie below its noise vanishes to rounding and
+/// is judged on the scale of the vector. A component that cannot resolve
+/// tol makes the point ill-conditioned, unless two methods differ there by
+/// more than twice the noise, more than rounding explains: that is a
+/// disagreement.
 fn compare(values: [[f64; 3]; 3], term_scale: [f64; 3], tol: f64) -> ([f64; 3], [f64; 3], bool) {
     // f64::max drops NaN: a non-finite value anywhere is a disagreement
     // (NaN relative figures), never a silent 0.
@@ -76,16 +93,20 @@ fn compare(values: [[f64; 3]; 3], term_scale: [f64; 3], tol: f64) -> ([f64; 3], 
     }
     let mag = |c: usize| values.iter().fold(0.0f64, |m, v| m.max(v[c].abs()));
     let vector = (0..3).map(mag).fold(0.0f64, f64::max);
+    // The size of the moving-frame divergence (values[1]): finite here.
+    let framed = values[1].iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let mut rel = [0.0; 3];
     let mut lost = [0.0; 3];
-    let mut ill = false;
+    let mut undecided = false;
+    let mut decided_disagreement = false;
     for c in 0..3 {
         let diff = (0..3)
             .flat_map(|i| (0..3).map(move |j| (i, j)))
             .fold(0.0f64, |m, (i, j)| {
                 m.max((values[i][c] - values[j][c]).abs())
             });
-        let noise = NOISE_ULPS * f64::EPSILON * term_scale[c];
+        // The terms are finite here: values[1] is their sum.
+        let noise = NOISE_ULPS * f64::EPSILON * term_scale[c].max(framed);
         let own = mag(c);
         let scale = if own > noise { own } else { vector };
         if term_scale[c] > scale {
@@ -95,12 +116,17 @@ fn compare(values: [[f64; 3]; 3], term_scale: [f64; 3], tol: f64) -> ([f64; 3], 
         if diff == 0.0 && noise == 0.0 {
             continue;
         }
-        // NaN noise counts as unresolvable.
-        let resolvable = noise <= tol * scale;
-        ill |= !resolvable;
         rel[c] = if diff == 0.0 { 0.0 } else { diff / scale };
+        let resolvable = noise <= tol * scale;
+        if !resolvable {
+            if diff > 2.0 * noise && rel[c] > tol {
+                decided_disagreement = true;
+            } else {
+                undecided = true;
+            }
+        }
     }
-    (rel, lost, ill)
+    (rel, lost, undecided && !decided_disagreement)
 }
 
 /// The result at one point.
@@ -487,5 +513,48 @@ mod tests {
             1e-10,
         );
         assert!(rel[2] > 0.4, "{rel:?}");
+    }
+
+    /// The Cartesian projection's rounding floor: where a component's own
+    /// terms are all exactly 0 (e1 where the frame is reversed) but the
+    /// divergence is not, a Cartesian value at the level of the vector's
+    /// rounding is no disagreement; the floor comes from the moving-frame
+    /// divergence, so a large wrong Cartesian value still disagrees.
+    #[test]
+    fn a_component_without_terms_is_judged_above_the_projection_rounding() {
+        let exact = [0.0, -7.88, 6.38];
+        let terms = [0.0, 8.0, 7.0];
+        let cart = [2.7e-31, -7.88, 6.38];
+        let (rel, _, ill) = compare([exact, exact, cart], terms, 1e-10);
+        assert!(!ill && rel[0] < 1e-30, "{rel:?}");
+        // Just below and just above the floor, 16 eps 7.88 = 2.8e-14.
+        let floor = NOISE_ULPS * f64::EPSILON * 7.88;
+        let (rel, _, ill) = compare([exact, exact, [0.9 * floor, -7.88, 6.38]], terms, 1e-10);
+        assert!(!ill && rel[0] < 1e-14, "{rel:?}");
+        let (rel, _, _) = compare([exact, exact, [1.1 * floor, -7.88, 6.38]], terms, 1e-10);
+        assert!(rel[0] > 0.9, "{rel:?}");
+        // A wrong Cartesian vector does not raise the floor of the others.
+        let (rel, _, ill) = compare([exact, exact, [1e20, -7.88, 6.38]], terms, 1e-10);
+        assert!(!ill && rel[0] >= 1.0, "{rel:?}");
+    }
+
+    /// A component that cannot resolve tol is ill-conditioned only while
+    /// its differences are within twice the noise; beyond that rounding
+    /// cannot explain them, and the point disagrees.
+    #[test]
+    fn a_difference_beyond_twice_the_noise_disagrees_even_where_tol_is_unresolvable() {
+        // e2 = 1e-6 with terms of 1: noise 16 eps > tol 1e-10 times 1e-6.
+        let noise = NOISE_ULPS * f64::EPSILON;
+        let base = [1.0, 1e-6, 0.0];
+        let with = |d: f64| [1.0, 1e-6 + d, 0.0];
+        let terms = [1.0, 1.0, 0.0];
+        for (d, ill_expected) in [(1.5 * noise, true), (2.5 * noise, false), (1e-6, false)] {
+            let (rel, _, ill) = compare([base, base, with(d)], terms, 1e-10);
+            assert_eq!(ill, ill_expected, "d = {d:e}: {rel:?}");
+            assert!(rel[1] > 1e-10, "d = {d:e}: {rel:?}");
+        }
+        // Resolvable differences below twice the noise are judged on tol.
+        let (rel, _, ill) = compare([base, base, with(1.5 * noise)], terms, 1e-6);
+        assert!(!ill && rel[1] < 1e-6, "{rel:?}");
     }
 }

@@ -41,8 +41,8 @@ pub fn summary_verdict(s: &crate::kernel::check::CheckSummary) -> String {
         )
     } else if s.ill_conditioned > 0 {
         format!(
-            "verdict: ILL-CONDITIONED - at {} of {} point(s) the summed terms cancel so much ({:.1} digits lost, e.g. the 1/r terms near the axis) that the comparison cannot resolve tol {:.0e}; every well-conditioned point agrees within tol (largest disagreement anywhere {:.1e})",
-            s.ill_conditioned, s.points, s.max_digits_lost, s.tol, s.max_rel_disagreement
+            "verdict: ILL-CONDITIONED - at {} of {} point(s) rounding keeps the comparison from resolving tol {:.0e} in some component: its summed terms cancel (up to {:.1} digits lost, e.g. the 1/r terms near the axis), or it is far smaller than the divergence, at whose size the Cartesian projection rounds; every well-conditioned point agrees within tol (largest disagreement anywhere {:.1e})",
+            s.ill_conditioned, s.points, s.tol, s.max_digits_lost, s.max_rel_disagreement
         )
     } else if defined == 0 {
         format!(
@@ -124,7 +124,7 @@ pub fn check_text(report: &CheckReport, header: &str) -> String {
                     let worst = v.digits_lost.iter().fold(0.0f64, |m, d| m.max(*d));
                     let _ = writeln!(
                         out,
-                        "  ILL-CONDITIONED: cancellation of the summed terms (1/r terms near the axis) costs {worst:.1} digits; the comparison cannot resolve the tolerance here"
+                        "  ILL-CONDITIONED: rounding keeps the comparison from resolving the tolerance here: a component's summed terms cancel ({worst:.1} digits lost at worst; 1/r terms near the axis), or it is far smaller than the divergence, at whose size the Cartesian projection rounds"
                     );
                 }
             }
