@@ -320,3 +320,112 @@ fn stripping_the_outer_erfc_keeps_frames_and_verdicts_where_the_formula_is_defin
     .unwrap();
     assert_eq!(f, direct);
 }
+
+/// Rust code with its monotone outer function declared (`MonotoneOuter`) has
+/// the frame of the code as written, orientation included, for every
+/// function and either sign of the factor; the demo's declared erfc has the
+/// demo's frames and verdicts where the code as written is defined, and
+/// frames in the tails where it is not; an overflowing exp still makes the
+/// point undefined; a zero factor is refused.
+#[test]
+fn declaring_the_monotone_outer_function_of_rust_code_keeps_frames_and_orientation() {
+    use shearfree::ad::special;
+    use shearfree::kernel::check::run_check;
+    use shearfree::model::field::{Monotone, MonotoneOuter, ScalarField};
+    use shearfree::{DualF64, LevelSet};
+
+    #[derive(Clone, Copy)]
+    struct Written(Monotone, f64);
+    impl ScalarField for Written {
+        fn value<D: DualF64>(&self, r: D, z: D) -> D {
+            let u = (r - z * 0.3 - 1.0) * 4.0;
+            let f = match self.0 {
+                Monotone::Erfc => special::erfc(u),
+                Monotone::Erf => special::erf(u),
+                Monotone::Tanh => u.tanh(),
+                Monotone::Exp => u.exp(),
+                Monotone::Atan => u.atan(),
+                Monotone::Sinh => u.sinh(),
+            };
+            f * self.1 + 0.25
+        }
+    }
+    let core = shearfree::scalar_field!(|r, z| (r - z * 0.3 - 1.0) * 4.0);
+    let g = Axisymmetric;
+    let all = [
+        Monotone::Erfc,
+        Monotone::Erf,
+        Monotone::Tanh,
+        Monotone::Exp,
+        Monotone::Atan,
+        Monotone::Sinh,
+    ];
+    for f in all {
+        for factor in [0.5, -2.0] {
+            let declared = LevelSet(MonotoneOuter::new(f, factor, core, 0.25).unwrap());
+            let written = LevelSet(Written(f, factor));
+            for (h, z) in [(1.1, 0.2), (0.95, 0.4), (1.3, 0.05)] {
+                let a = ShearFreeFrame::at(g, &declared, h, z).unwrap();
+                let b = ShearFreeFrame::at(g, &written, h, z).unwrap();
+                // The same angle, so e3 points the same way (not theta + pi).
+                assert!(
+                    (a.theta - b.theta).abs() < 1e-14,
+                    "{f:?} {factor}: {a:?} {b:?}"
+                );
+                assert!((a.kappa1 - b.kappa1).abs() < 1e-13 * a.kappa1.abs().max(1.0));
+                assert!((a.kappa3 - b.kappa3).abs() < 1e-13 * a.kappa3.abs().max(1.0));
+            }
+        }
+    }
+    // exp(u) overflows beyond u = 709.78 (r = 178.9 at z = 0.2): undefined
+    // as the code as written is; erfc there is bounded and the frame defined.
+    let exp = LevelSet(MonotoneOuter::new(Monotone::Exp, 1.0, core, 0.0).unwrap());
+    assert_eq!(
+        exp.theta_jet(179.0, 0.2).err(),
+        Some(Undefined::NonFinite { what: "omega" })
+    );
+    assert!(exp.theta_jet(178.0, 0.2).is_ok());
+    let erfc = LevelSet(MonotoneOuter::new(Monotone::Erfc, 1.0, core, 0.0).unwrap());
+    assert!(erfc.theta_jet(179.0, 0.2).is_ok());
+    for (factor, offset) in [(0.0, 0.0), (f64::NAN, 0.0), (1.0, f64::INFINITY)] {
+        assert!(MonotoneOuter::new(Monotone::Tanh, factor, core, offset).is_err());
+    }
+
+    // The demo: declared against as written, over the zone and its tails.
+    let s = DemoScene::default();
+    let (declared, written) = (LevelSet(s.omega_through_erfc()), LevelSet(s.omega()));
+    let mut pts = Vec::new();
+    for i in 0..40 {
+        for j in 0..20 {
+            pts.push([0.5 + 2.5 * i as f64 / 39.0, 0.05 + 0.5 * j as f64 / 19.0]);
+        }
+    }
+    let stress = s.stress();
+    let (a, b) = (
+        run_check(g, &written, &stress, &pts, 1e-8).unwrap(),
+        run_check(g, &declared, &stress, &pts, 1e-8).unwrap(),
+    );
+    let (mut both, mut only_declared) = (0, 0);
+    for (p, q) in a.points.iter().zip(&b.points) {
+        match (&p.outcome, &q.outcome) {
+            (shearfree::Outcome::Ok(x), shearfree::Outcome::Ok(y)) => {
+                both += 1;
+                assert!((x.theta - y.theta).abs() < 1e-13, "{:?}", p.coords);
+                let k = x.kappa1.abs().max(x.kappa3.abs()).max(1.0);
+                assert!((x.kappa1 - y.kappa1).abs() < 1e-11 * k, "{:?}", p.coords);
+                assert!((x.kappa3 - y.kappa3).abs() < 1e-11 * k, "{:?}", p.coords);
+            }
+            (shearfree::Outcome::Undefined { .. }, shearfree::Outcome::Ok(_)) => only_declared += 1,
+            (shearfree::Outcome::Ok(_), shearfree::Outcome::Undefined { .. }) => {
+                panic!("defined as written, not declared, at {:?}", p.coords)
+            }
+            _ => {}
+        }
+    }
+    assert!(both > 300 && only_declared > 50, "{both} {only_declared}");
+    assert!(
+        b.summary.agree && b.summary.undefined == 0,
+        "{:?}",
+        b.summary
+    );
+}

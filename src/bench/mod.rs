@@ -81,6 +81,9 @@ impl ScalarField for DemoTheta {
 pub enum Method {
     /// The library's AD path with the foliation as Rust code (monomorphised).
     Ad,
+    /// The library's AD path with the foliation as Rust code, its outer erfc
+    /// declared (`MonotoneOuter`): differentiated through erfc's argument.
+    AdMonotone,
     /// The AD path through the expression interpreter (what the command line runs).
     AdExpr,
     /// AD with the angle field as input (first derivatives only).
@@ -208,6 +211,10 @@ pub fn w1_eval(method: Method, pts: &[[f64; 2]], out: &mut [[f64; 6]]) -> Result
     match method {
         Method::Ad => {
             let fol = LevelSet(scene.omega());
+            library_rows(&fol, &scene.stress(), body, pts, out)?;
+        }
+        Method::AdMonotone => {
+            let fol = LevelSet(scene.omega_through_erfc());
             library_rows(&fol, &scene.stress(), body, pts, out)?;
         }
         Method::AdExpr => {

@@ -155,6 +155,8 @@ pub fn run_bench(
     let w1_methods: Vec<(&str, Method, usize)> = vec![
         ("ad", Method::Ad, all),
         ("ad_1_thread", Method::Ad, 1),
+        ("ad_monotone", Method::AdMonotone, all),
+        ("ad_monotone_1_thread", Method::AdMonotone, 1),
         ("ad_expr", Method::AdExpr, all),
         ("ad_expr_1_thread", Method::AdExpr, 1),
         ("theta_input", Method::ThetaInput, all),
@@ -538,6 +540,7 @@ pub fn table(v: &Value) -> String {
         );
         for name in [
             "ad_1_thread",
+            "ad_monotone_1_thread",
             "ad_expr_1_thread",
             "closed_form_1_thread",
             "sympy_c_param",
@@ -558,6 +561,11 @@ pub fn table(v: &Value) -> String {
         (
             "compiled AD / closed form (1 thread)",
             "ad_1_thread",
+            "closed_form_1_thread",
+        ),
+        (
+            "compiled AD, erfc declared (MonotoneOuter) / closed form (1 thread)",
+            "ad_monotone_1_thread",
             "closed_form_1_thread",
         ),
     ] {

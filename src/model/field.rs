@@ -91,6 +91,166 @@ impl<F: ScalarField> ScalarField for &F {
     }
 }
 
+/// A strictly increasing or decreasing function of the whole real line: the
+/// outer layer f of a level function omega = factor f(u) + offset whose level
+/// sets are those of u (see [`MonotoneOuter`]). The same functions that
+/// [`Expr::level_core`] strips from a formula.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Monotone {
+    /// The complementary error function (decreasing, bounded).
+    Erfc,
+    /// The error function (increasing, bounded).
+    Erf,
+    /// tanh (increasing, bounded).
+    Tanh,
+    /// exp (increasing, overflows above 709.78).
+    Exp,
+    /// atan (increasing, bounded).
+    Atan,
+    /// sinh (increasing, overflows beyond |x| = 710.48).
+    Sinh,
+}
+
+impl Monotone {
+    /// The sign of f': -1 for erfc, +1 for the others.
+    pub fn direction(self) -> f64 {
+        match self {
+            Monotone::Erfc => -1.0,
+            _ => 1.0,
+        }
+    }
+
+    /// f(x) in f64.
+    pub fn apply(self, x: f64) -> f64 {
+        match self {
+            Monotone::Erfc => crate::ad::special::erfc(x),
+            Monotone::Erf => crate::ad::special::erf(x),
+            Monotone::Tanh => x.tanh(),
+            Monotone::Exp => x.exp(),
+            Monotone::Atan => x.atan(),
+            Monotone::Sinh => x.sinh(),
+        }
+    }
+
+    /// Whether f is bounded, so that factor f(u) + offset is finite wherever
+    /// u is.
+    fn bounded(self) -> bool {
+        matches!(
+            self,
+            Monotone::Erfc | Monotone::Erf | Monotone::Tanh | Monotone::Atan
+        )
+    }
+}
+
+/// The level function omega = factor f(u) + offset of a core field u under a
+/// strictly monotone outer function f, differentiated through u: the Rust
+/// counterpart of what the formula path does with [`Expr::level_core`].
+///
+/// grad omega = factor f'(u) grad u, so omega has the level sets of u with
+/// e3 along s grad u, s = sign(factor f'). As a [`ScalarField`] this is s u:
+/// a [`LevelSet`](crate::model::foliation::LevelSet) of it has omega's
+/// frame, orientation included, without evaluating f or its derivatives at
+/// every point (the demo's 0.5 erfc((r - Rc)/W) costs an erfc and an exp a
+/// point otherwise), and stays defined in f's tails, where omega is constant
+/// to every digit and its gradient underflows. Whether omega itself is
+/// finite is still decided by omega as given ([`ScalarField::value_is_finite`]:
+/// exp(u) overflows for u > 709.78).
+///
+/// ```
+/// use shearfree::model::field::{Monotone, MonotoneOuter};
+/// use shearfree::prelude::*;
+/// let u = shearfree::scalar_field!(|r, z| (r - z * z - 0.8) * 12.5);
+/// // omega = 0.5 erfc(u): decreasing in u, so s = -1.
+/// let omega = MonotoneOuter::new(Monotone::Erfc, 0.5, u, 0.0).unwrap();
+/// let as_written = shearfree::scalar_field!(|r, z| {
+///     shearfree::ad::special::erfc((r - z * z - 0.8) * 12.5) * 0.5
+/// });
+/// let (a, b) = (LevelSet(omega), LevelSet(as_written));
+/// let (ta, tb) = (a.theta_jet(0.9, 0.2).unwrap(), b.theta_jet(0.9, 0.2).unwrap());
+/// assert!((ta.re - tb.re).abs() < 1e-15);
+/// // Far in the tail omega as written is 0 to every digit: no frame there.
+/// assert!(b.theta_jet(4.0, 0.2).is_err());
+/// assert!(a.theta_jet(4.0, 0.2).is_ok());
+/// ```
+#[derive(Clone, Copy, Debug)]
+pub struct MonotoneOuter<F> {
+    core: F,
+    outer: Monotone,
+    factor: f64,
+    offset: f64,
+    /// s = sign(factor f').
+    sign: f64,
+}
+
+impl<F> MonotoneOuter<F> {
+    /// omega = factor outer(core) + offset. The factor must be finite and
+    /// non-zero (omega would be constant or undefined), the offset finite.
+    pub fn new(outer: Monotone, factor: f64, core: F, offset: f64) -> crate::error::Result<Self> {
+        if !(factor.is_finite() && factor != 0.0) {
+            return Err(crate::error::Error::OutOfRange {
+                quantity: "factor of the monotone outer function",
+                value: factor,
+                expected: "must be finite and non-zero",
+            });
+        }
+        if !offset.is_finite() {
+            return Err(crate::error::Error::OutOfRange {
+                quantity: "offset of the monotone outer function",
+                value: offset,
+                expected: "must be finite",
+            });
+        }
+        Ok(MonotoneOuter {
+            core,
+            outer,
+            factor,
+            offset,
+            sign: factor.signum() * outer.direction(),
+        })
+    }
+
+    /// The orientation s = sign(factor f'): the field's value is s u.
+    pub fn sign(&self) -> f64 {
+        self.sign
+    }
+
+    /// omega as given, factor f(u) + offset, at a core value u.
+    pub fn omega_of_core(&self, u: f64) -> f64 {
+        self.factor * self.outer.apply(u) + self.offset
+    }
+}
+
+impl<F: ScalarField> ScalarField for MonotoneOuter<F> {
+    #[inline]
+    fn value<D: DualF64>(&self, a: D, b: D) -> D {
+        let u = self.core.value(a, b);
+        if self.sign < 0.0 {
+            -u
+        } else {
+            u
+        }
+    }
+
+    fn hessians_into(&self, points: &[[f64; 2]], out: &mut [Dual2SVec64<2>]) {
+        self.core.hessians_into(points, out);
+        if self.sign < 0.0 {
+            out.iter_mut().for_each(|w| *w = -*w);
+        }
+    }
+
+    fn value_is_finite(&self, value: f64) -> bool {
+        let u = self.sign * value;
+        self.core.value_is_finite(u) && (self.outer.bounded() || self.omega_of_core(u).is_finite())
+    }
+
+    fn gradients_into(&self, points: &[[f64; 2]], out: &mut [Jet2]) {
+        self.core.gradients_into(points, out);
+        if self.sign < 0.0 {
+            out.iter_mut().for_each(|w| *w = -*w);
+        }
+    }
+}
+
 /// Build a [`ScalarField`] from closure syntax. Rust closures cannot be
 /// generic, so the macro writes the generic struct for you; the body is
 /// ordinary Rust over the dual type `D` (the generic parameter of

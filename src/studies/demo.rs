@@ -8,7 +8,7 @@
 
 use crate::ad::special;
 use crate::ad::DualF64;
-use crate::model::field::ScalarField;
+use crate::model::field::{Monotone, MonotoneOuter, ScalarField};
 use crate::model::stress::StressModel;
 
 /// q of the orientation-dependent friction in the demo's headline (the reference's figure).
@@ -62,6 +62,15 @@ impl DemoScene {
         DemoOmega(*self)
     }
 
+    /// The same omega = 0.5 erfc(u) with its monotone outer layer declared
+    /// ([`MonotoneOuter`]): differentiated through u = (r - Rc)/W, as the
+    /// formula path differentiates the formula (`Expr::level_core`). The
+    /// same sheets and orientation as [`DemoScene::omega`].
+    pub fn omega_through_erfc(&self) -> MonotoneOuter<DemoArgument> {
+        MonotoneOuter::new(Monotone::Erfc, 0.5, DemoArgument(*self), 0.0)
+            .expect("0.5 is a finite non-zero factor")
+    }
+
     /// The demo's stress: hydrostatic P, tau = mu P, P' = P.
     pub fn stress(&self) -> DemoStress {
         DemoStress(*self)
@@ -80,13 +89,30 @@ pub struct DemoOmega(pub DemoScene);
 impl ScalarField for DemoOmega {
     #[inline]
     fn value<D: DualF64>(&self, r: D, z: D) -> D {
-        let s = &self.0;
-        // The crate's powers (one libm pow or x^2 sqrt(x), and derivatives
-        // that exist at 0), not num-dual's.
-        let rc = (-special::powf(z / s.rs, 2.5) + 1.0) * s.rs;
-        // 1/W = ((z + z0)/H)^(-0.4) / W0: a power instead of a division.
-        let w_inv = special::powf((z + s.z0) / s.height, -0.4) * (1.0 / s.w0);
-        special::erfc((r - rc) * w_inv) * 0.5
+        special::erfc(demo_argument(&self.0, r, z)) * 0.5
+    }
+}
+
+/// u = (r - Rc(z))/W(z), the argument of the demo's erfc.
+#[inline]
+fn demo_argument<D: DualF64>(s: &DemoScene, r: D, z: D) -> D {
+    // The crate's powers (one libm pow or x^2 sqrt(x), and derivatives
+    // that exist at 0), not num-dual's.
+    let rc = (-special::powf(z / s.rs, 2.5) + 1.0) * s.rs;
+    // 1/W = ((z + z0)/H)^(-0.4) / W0: a power instead of a division.
+    let w_inv = special::powf((z + s.z0) / s.height, -0.4) * (1.0 / s.w0);
+    (r - rc) * w_inv
+}
+
+/// u(r, z) = (r - Rc(z))/W(z) of the demo scene, the core of
+/// [`DemoScene::omega_through_erfc`].
+#[derive(Clone, Copy, Debug)]
+pub struct DemoArgument(pub DemoScene);
+
+impl ScalarField for DemoArgument {
+    #[inline]
+    fn value<D: DualF64>(&self, r: D, z: D) -> D {
+        demo_argument(&self.0, r, z)
     }
 }
 
