@@ -393,7 +393,10 @@ fn declaring_the_monotone_outer_function_of_rust_code_keeps_frames_and_orientati
 
     // The demo: declared against as written, over the zone and its tails.
     let s = DemoScene::default();
-    let (declared, written) = (LevelSet(s.omega_through_erfc()), LevelSet(s.omega()));
+    let (declared, written) = (
+        LevelSet(s.omega_through_erfc().unwrap()),
+        LevelSet(s.omega()),
+    );
     let mut pts = Vec::new();
     for i in 0..40 {
         for j in 0..20 {

@@ -214,7 +214,7 @@ pub fn w1_eval(method: Method, pts: &[[f64; 2]], out: &mut [[f64; 6]]) -> Result
             library_rows(&fol, &scene.stress(), body, pts, out)?;
         }
         Method::AdMonotone => {
-            let fol = LevelSet(scene.omega_through_erfc());
+            let fol = LevelSet(scene.omega_through_erfc()?);
             library_rows(&fol, &scene.stress(), body, pts, out)?;
         }
         Method::AdExpr => {

@@ -65,10 +65,10 @@ impl DemoScene {
     /// The same omega = 0.5 erfc(u) with its monotone outer layer declared
     /// ([`MonotoneOuter`]): differentiated through u = (r - Rc)/W, as the
     /// formula path differentiates the formula (`Expr::level_core`). The
-    /// same sheets and orientation as [`DemoScene::omega`].
-    pub fn omega_through_erfc(&self) -> MonotoneOuter<DemoArgument> {
+    /// same sheets and orientation as [`DemoScene::omega`]. (The factor 0.5
+    /// is valid, so this never fails; the `Result` is `MonotoneOuter::new`'s.)
+    pub fn omega_through_erfc(&self) -> crate::error::Result<MonotoneOuter<DemoArgument>> {
         MonotoneOuter::new(Monotone::Erfc, 0.5, DemoArgument(*self), 0.0)
-            .expect("0.5 is a finite non-zero factor")
     }
 
     /// The demo's stress: hydrostatic P, tau = mu P, P' = P.
