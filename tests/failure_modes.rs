@@ -377,16 +377,61 @@ fn declaring_the_monotone_outer_function_of_rust_code_keeps_frames_and_orientati
             }
         }
     }
-    // exp(u) overflows beyond u = 709.78 (r = 178.9 at z = 0.2): undefined
-    // as the code as written is; erfc there is bounded and the frame defined.
+    // exp(u) overflows beyond u = 709.78: undefined as the code as written
+    // is (u = 709.9 at r = 178.535, z = 0.2; 709.6 at r = 178.46); sinh
+    // overflows on both sides; erfc there is bounded and the frame defined.
+    let nonfinite = Some(Undefined::NonFinite { what: "omega" });
     let exp = LevelSet(MonotoneOuter::new(Monotone::Exp, 1.0, core, 0.0).unwrap());
-    assert_eq!(
-        exp.theta_jet(179.0, 0.2).err(),
-        Some(Undefined::NonFinite { what: "omega" })
-    );
-    assert!(exp.theta_jet(178.0, 0.2).is_ok());
+    assert_eq!(exp.theta_jet(178.535, 0.2).err(), nonfinite);
+    assert!(exp.theta_jet(178.46, 0.2).is_ok());
+    assert!(exp.theta_jet(-178.0, 0.2).is_ok());
+    let sinh = LevelSet(MonotoneOuter::new(Monotone::Sinh, -1.0, core, 0.0).unwrap());
+    assert_eq!(sinh.theta_jet(178.7, 0.2).err(), nonfinite);
+    assert_eq!(sinh.theta_jet(-178.0, 0.2).err(), nonfinite);
+    assert!(sinh.theta_jet(178.46, 0.2).is_ok());
     let erfc = LevelSet(MonotoneOuter::new(Monotone::Erfc, 1.0, core, 0.0).unwrap());
     assert!(erfc.theta_jet(179.0, 0.2).is_ok());
+    // omega as given, from the core's value.
+    for f in all {
+        let m = MonotoneOuter::new(f, -1.5, core, 0.25).unwrap();
+        for u in [-0.7f64, 0.1, 1.3] {
+            let direct = match f {
+                Monotone::Erfc => special::erfc(u),
+                Monotone::Erf => special::erf(u),
+                Monotone::Tanh => u.tanh(),
+                Monotone::Exp => u.exp(),
+                Monotone::Atan => u.atan(),
+                Monotone::Sinh => u.sinh(),
+            };
+            assert_eq!(m.omega_of_core(u), -1.5 * direct + 0.25, "{f:?}");
+            assert_eq!(m.sign(), if f == Monotone::Erfc { 1.0 } else { -1.0 });
+        }
+    }
+    // The batch forms are the per-point ones: second order through a level
+    // set, first order through an angle field.
+    let pts: Vec<[f64; 2]> = (0..50)
+        .map(|i| [0.9 + 0.01 * i as f64, 0.05 + 0.009 * i as f64])
+        .collect();
+    let declared = MonotoneOuter::new(Monotone::Erfc, 0.5, core, 0.0).unwrap();
+    let level = LevelSet(declared);
+    let angle = shearfree::AngleField(declared);
+    let mut batch = vec![Err(Undefined::DegenerateGradient); pts.len()];
+    level.theta_jets_into(&pts, &mut batch);
+    for (p, b) in pts.iter().zip(&batch) {
+        assert_eq!(
+            b.as_ref().ok(),
+            level.theta_jet(p[0], p[1]).ok().as_ref(),
+            "{p:?}"
+        );
+    }
+    angle.theta_jets_into(&pts, &mut batch);
+    for (p, b) in pts.iter().zip(&batch) {
+        assert_eq!(
+            b.as_ref().ok(),
+            angle.theta_jet(p[0], p[1]).ok().as_ref(),
+            "{p:?}"
+        );
+    }
     for (factor, offset) in [(0.0, 0.0), (f64::NAN, 0.0), (1.0, f64::INFINITY)] {
         assert!(MonotoneOuter::new(Monotone::Tanh, factor, core, offset).is_err());
     }
