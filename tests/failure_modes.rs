@@ -260,29 +260,37 @@ fn closed_form_and_reference_agree_to_f64_rounding() {
     }
 }
 
-#[test]
-fn stripping_the_outer_erfc_keeps_frames_and_verdicts_where_the_formula_is_defined() {
-    use shearfree::kernel::check::run_check;
-    use shearfree::{Expr, FoliationSpec, LevelSet, Params};
-    let g = Axisymmetric;
-    let src = "0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))";
-    let stripped = foliation("omega", src, g);
-    let as_written = FoliationSpec::Level(LevelSet(
-        Expr::parse(src, &["r", "z"], &Params::new()).unwrap(),
-    ));
-    // The demo zone and beyond its tails.
+/// The demo zone and beyond its tails: 40 x 20 points.
+fn zone_and_tails() -> Vec<[f64; 2]> {
     let mut pts = Vec::new();
     for i in 0..40 {
         for j in 0..20 {
             pts.push([0.5 + 2.5 * i as f64 / 39.0, 0.05 + 0.5 * j as f64 / 19.0]);
         }
     }
-    let stress = default_stress(g);
-    let (a, b) = (
-        run_check(g, &as_written, &stress, &pts, 1e-8).unwrap(),
-        run_check(g, &stripped, &stress, &pts, 1e-8).unwrap(),
-    );
-    let (mut both, mut only_stripped) = (0, 0);
+    pts
+}
+
+/// Check omega as written and its stripped or declared form on the demo
+/// zone and beyond its tails, and compare point by point: where both are
+/// defined the same theta, kappa1 and kappa3; never defined as written
+/// only; most points defined both ways, the tails only stripped; the
+/// stripped check agrees with no point undefined. Returns the check as
+/// written and the number of points defined only stripped.
+fn written_against_stripped<A, B, S>(
+    written: &A,
+    stripped: &B,
+    stress: &S,
+) -> (shearfree::CheckReport, usize)
+where
+    A: Foliation + Sync,
+    B: Foliation + Sync,
+    S: shearfree::StressModel + Sync,
+{
+    let (g, pts) = (Axisymmetric, zone_and_tails());
+    let a = shearfree::run_check(g, written, stress, &pts, 1e-8).unwrap();
+    let b = shearfree::run_check(g, stripped, stress, &pts, 1e-8).unwrap();
+    let (mut both, mut only_b) = (0, 0);
     for (p, q) in a.points.iter().zip(&b.points) {
         match (&p.outcome, &q.outcome) {
             (shearfree::Outcome::Ok(x), shearfree::Outcome::Ok(y)) => {
@@ -292,21 +300,34 @@ fn stripping_the_outer_erfc_keeps_frames_and_verdicts_where_the_formula_is_defin
                 assert!((x.kappa1 - y.kappa1).abs() < 1e-11 * k, "{:?}", p.coords);
                 assert!((x.kappa3 - y.kappa3).abs() < 1e-11 * k, "{:?}", p.coords);
             }
-            (shearfree::Outcome::Undefined { .. }, shearfree::Outcome::Ok(_)) => only_stripped += 1,
+            (shearfree::Outcome::Undefined { .. }, shearfree::Outcome::Ok(_)) => only_b += 1,
             (shearfree::Outcome::Ok(_), shearfree::Outcome::Undefined { .. }) => {
-                panic!("defined as written, not stripped, at {:?}", p.coords)
+                panic!("defined as written only, at {:?}", p.coords)
             }
             _ => {}
         }
     }
-    // Most of the grid is defined either way; the tails only when stripped.
-    assert!(both > 300 && only_stripped > 50, "{both} {only_stripped}");
-    // The stripped check agrees everywhere; as written, the tails are undefined.
+    assert!(both > 300 && only_b > 50, "{both} {only_b}");
     assert!(
         b.summary.agree && b.summary.undefined == 0,
         "{:?}",
         b.summary
     );
+    (a, only_b)
+}
+
+#[test]
+fn stripping_the_outer_erfc_keeps_frames_and_verdicts_where_the_formula_is_defined() {
+    use shearfree::{Expr, FoliationSpec, LevelSet, Params};
+    let g = Axisymmetric;
+    let src = "0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))";
+    let stripped = foliation("omega", src, g);
+    let as_written = FoliationSpec::Level(LevelSet(
+        Expr::parse(src, &["r", "z"], &Params::new()).unwrap(),
+    ));
+    // Most of the grid is defined either way; the tails only when stripped,
+    // where the check as written is undefined.
+    let (a, only_stripped) = written_against_stripped(&as_written, &stripped, &default_stress(g));
     assert!(!a.summary.agree && a.summary.undefined == only_stripped);
     // A non-monotone outer function is left alone: sin(u) is evaluated as written.
     let wave = foliation("omega", "sin(3*(r - 1 + z^2.5))", g);
@@ -330,24 +351,25 @@ fn stripping_the_outer_erfc_keeps_frames_and_verdicts_where_the_formula_is_defin
 #[test]
 fn declaring_the_monotone_outer_function_of_rust_code_keeps_frames_and_orientation() {
     use shearfree::ad::special;
-    use shearfree::kernel::check::run_check;
     use shearfree::model::field::{Monotone, MonotoneOuter, ScalarField};
     use shearfree::{DualF64, LevelSet};
 
+    /// f(u) as written, in any number type.
+    fn outer<D: DualF64>(f: Monotone, u: D) -> D {
+        match f {
+            Monotone::Erfc => special::erfc(u),
+            Monotone::Erf => special::erf(u),
+            Monotone::Tanh => u.tanh(),
+            Monotone::Exp => u.exp(),
+            Monotone::Atan => u.atan(),
+            Monotone::Sinh => u.sinh(),
+        }
+    }
     #[derive(Clone, Copy)]
     struct Written(Monotone, f64);
     impl ScalarField for Written {
         fn value<D: DualF64>(&self, r: D, z: D) -> D {
-            let u = (r - z * 0.3 - 1.0) * 4.0;
-            let f = match self.0 {
-                Monotone::Erfc => special::erfc(u),
-                Monotone::Erf => special::erf(u),
-                Monotone::Tanh => u.tanh(),
-                Monotone::Exp => u.exp(),
-                Monotone::Atan => u.atan(),
-                Monotone::Sinh => u.sinh(),
-            };
-            f * self.1 + 0.25
+            outer(self.0, (r - z * 0.3 - 1.0) * 4.0) * self.1 + 0.25
         }
     }
     let core = shearfree::scalar_field!(|r, z| (r - z * 0.3 - 1.0) * 4.0);
@@ -395,15 +417,7 @@ fn declaring_the_monotone_outer_function_of_rust_code_keeps_frames_and_orientati
     for f in all {
         let m = MonotoneOuter::new(f, -1.5, core, 0.25).unwrap();
         for u in [-0.7f64, 0.1, 1.3] {
-            let direct = match f {
-                Monotone::Erfc => special::erfc(u),
-                Monotone::Erf => special::erf(u),
-                Monotone::Tanh => u.tanh(),
-                Monotone::Exp => u.exp(),
-                Monotone::Atan => u.atan(),
-                Monotone::Sinh => u.sinh(),
-            };
-            assert_eq!(m.omega_of_core(u), -1.5 * direct + 0.25, "{f:?}");
+            assert_eq!(m.omega_of_core(u), -1.5 * outer(f, u) + 0.25, "{f:?}");
             assert_eq!(m.sign(), if f == Monotone::Erfc { 1.0 } else { -1.0 });
         }
     }
@@ -442,38 +456,5 @@ fn declaring_the_monotone_outer_function_of_rust_code_keeps_frames_and_orientati
         LevelSet(s.omega_through_erfc().unwrap()),
         LevelSet(s.omega()),
     );
-    let mut pts = Vec::new();
-    for i in 0..40 {
-        for j in 0..20 {
-            pts.push([0.5 + 2.5 * i as f64 / 39.0, 0.05 + 0.5 * j as f64 / 19.0]);
-        }
-    }
-    let stress = s.stress();
-    let (a, b) = (
-        run_check(g, &written, &stress, &pts, 1e-8).unwrap(),
-        run_check(g, &declared, &stress, &pts, 1e-8).unwrap(),
-    );
-    let (mut both, mut only_declared) = (0, 0);
-    for (p, q) in a.points.iter().zip(&b.points) {
-        match (&p.outcome, &q.outcome) {
-            (shearfree::Outcome::Ok(x), shearfree::Outcome::Ok(y)) => {
-                both += 1;
-                assert!((x.theta - y.theta).abs() < 1e-13, "{:?}", p.coords);
-                let k = x.kappa1.abs().max(x.kappa3.abs()).max(1.0);
-                assert!((x.kappa1 - y.kappa1).abs() < 1e-11 * k, "{:?}", p.coords);
-                assert!((x.kappa3 - y.kappa3).abs() < 1e-11 * k, "{:?}", p.coords);
-            }
-            (shearfree::Outcome::Undefined { .. }, shearfree::Outcome::Ok(_)) => only_declared += 1,
-            (shearfree::Outcome::Ok(_), shearfree::Outcome::Undefined { .. }) => {
-                panic!("defined as written, not declared, at {:?}", p.coords)
-            }
-            _ => {}
-        }
-    }
-    assert!(both > 300 && only_declared > 50, "{both} {only_declared}");
-    assert!(
-        b.summary.agree && b.summary.undefined == 0,
-        "{:?}",
-        b.summary
-    );
+    written_against_stripped(&written, &declared, &s.stress());
 }
