@@ -328,7 +328,8 @@ def check(
 
     The verdict has the command line's meaning: ``agree`` is True only when
     at least one point was compared, no point is undefined or
-    ill-conditioned (cancellation leaves fewer digits than ``tol`` needs),
+    ill-conditioned (rounding, from cancellation or in a component far
+    smaller than the divergence, leaves fewer digits than ``tol`` needs),
     and at every point the three agree to ``tol`` in every component on the
     scale of that component. ``verdict`` is the sentence, ``summary`` the
     counts and maxima, ``digits_lost`` (S + (3,)) and ``ill_conditioned``
