@@ -87,7 +87,7 @@ pub use kernel::frame::ShearFreeFrame;
 pub use kernel::outcome::Outcome;
 pub use kernel::residual::{residual_with, ResidualValues};
 pub use model::constitutive::{BodyForce, Constitutive, Pressure};
-pub use model::field::ScalarField;
+pub use model::field::{Monotone, MonotoneOuter, ScalarField};
 pub use model::foliation::{AngleField, CurveFamily, Foliation, FoliationSpec, LevelSet};
 pub use model::geometry::Geometry;
 pub use model::stress::{StressFields, StressModel};
@@ -107,7 +107,7 @@ pub mod prelude {
     pub use crate::kernel::outcome::Outcome;
     pub use crate::kernel::residual::{residual_with, ResidualValues};
     pub use crate::model::constitutive::{BodyForce, Constitutive};
-    pub use crate::model::field::ScalarField;
+    pub use crate::model::field::{Monotone, MonotoneOuter, ScalarField};
     pub use crate::model::foliation::{
         AngleField, CurveFamily, Foliation, FoliationSpec, LevelSet,
     };
