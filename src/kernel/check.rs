@@ -533,6 +533,12 @@ mod tests {
         assert!(!ill && rel[0] < 1e-14, "{rel:?}");
         let (rel, _, _) = compare([exact, exact, [1.1 * floor, -7.88, 6.38]], terms, 1e-10);
         assert!(rel[0] > 0.9, "{rel:?}");
+        // At the floor exactly (16 eps 1 = 2^-48) a component still vanishes
+        // to rounding: judged on the vector's scale.
+        let unit = [0.0, 1.0, 0.0];
+        let at_floor = [NOISE_ULPS * f64::EPSILON, 1.0, 0.0];
+        let (rel, _, ill) = compare([at_floor, unit, unit], [0.0, 1.0, 0.0], 1e-10);
+        assert!(!ill && rel[0] == NOISE_ULPS * f64::EPSILON, "{rel:?}");
         // A wrong Cartesian vector does not raise the floor of the others.
         let (rel, _, ill) = compare([exact, exact, [1e20, -7.88, 6.38]], terms, 1e-10);
         assert!(!ill && rel[0] >= 1.0, "{rel:?}");
