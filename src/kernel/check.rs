@@ -119,7 +119,8 @@ fn compare(values: [[f64; 3]; 3], term_scale: [f64; 3], tol: f64) -> ([f64; 3], 
         rel[c] = if diff == 0.0 { 0.0 } else { diff / scale };
         let resolvable = noise <= tol * scale;
         if !resolvable {
-            if diff > 2.0 * noise && rel[c] > tol {
+            // Beyond twice the noise, rel > 2 tol follows (noise > tol scale).
+            if diff > 2.0 * noise {
                 decided_disagreement = true;
             } else {
                 undecided = true;
@@ -513,6 +514,10 @@ mod tests {
             1e-10,
         );
         assert!(rel[2] > 0.4, "{rel:?}");
+        // Likewise with no noise at all: no terms and a zero moving-frame
+        // divergence, but another method is not zero.
+        let (rel, _, ill) = compare([[0.0, 0.0, 0.5], [0.0; 3], [0.0; 3]], [0.0; 3], 1e-10);
+        assert!(rel[2] == 1.0 && !ill, "{rel:?}");
     }
 
     /// The Cartesian projection's rounding floor: where a component's own
@@ -559,6 +564,15 @@ mod tests {
             assert_eq!(ill, ill_expected, "d = {d:e}: {rel:?}");
             assert!(rel[1] > 1e-10, "d = {d:e}: {rel:?}");
         }
+        // Exactly twice the noise is still within rounding (2^-20 + 2^-47
+        // against 2^-20: exact, with noise 16 eps = 2^-48).
+        let (b, d) = (
+            [1.0, 2f64.powi(-20), 0.0],
+            [1.0, 2f64.powi(-20) + 2f64.powi(-47), 0.0],
+        );
+        assert_eq!(2.0 * noise, 2f64.powi(-47));
+        let (_, _, ill) = compare([b, b, d], terms, 1e-10);
+        assert!(ill);
         // Resolvable differences below twice the noise are judged on tol.
         let (rel, _, ill) = compare([base, base, with(1.5 * noise)], terms, 1e-6);
         assert!(!ill && rel[1] < 1e-6, "{rel:?}");
