@@ -178,7 +178,8 @@ pub struct MonotoneOuter<F> {
     outer: Monotone,
     factor: f64,
     offset: f64,
-    /// s = sign(factor f').
+    /// s = sign(factor f'), kept rather than derived at each evaluation:
+    /// deriving it cost 4 instructions a point in the benchmark's W1.
     sign: f64,
 }
 

@@ -89,19 +89,8 @@ pub struct DemoOmega(pub DemoScene);
 impl ScalarField for DemoOmega {
     #[inline]
     fn value<D: DualF64>(&self, r: D, z: D) -> D {
-        special::erfc(demo_argument(&self.0, r, z)) * 0.5
+        special::erfc(DemoArgument(self.0).value(r, z)) * 0.5
     }
-}
-
-/// u = (r - Rc(z))/W(z), the argument of the demo's erfc.
-#[inline]
-fn demo_argument<D: DualF64>(s: &DemoScene, r: D, z: D) -> D {
-    // The crate's powers (one libm pow or x^2 sqrt(x), and derivatives
-    // that exist at 0), not num-dual's.
-    let rc = (-special::powf(z / s.rs, 2.5) + 1.0) * s.rs;
-    // 1/W = ((z + z0)/H)^(-0.4) / W0: a power instead of a division.
-    let w_inv = special::powf((z + s.z0) / s.height, -0.4) * (1.0 / s.w0);
-    (r - rc) * w_inv
 }
 
 /// u(r, z) = (r - Rc(z))/W(z) of the demo scene, the core of
@@ -112,7 +101,13 @@ pub struct DemoArgument(pub DemoScene);
 impl ScalarField for DemoArgument {
     #[inline]
     fn value<D: DualF64>(&self, r: D, z: D) -> D {
-        demo_argument(&self.0, r, z)
+        let s = &self.0;
+        // The crate's powers (one libm pow or x^2 sqrt(x), and derivatives
+        // that exist at 0), not num-dual's.
+        let rc = (-special::powf(z / s.rs, 2.5) + 1.0) * s.rs;
+        // 1/W = ((z + z0)/H)^(-0.4) / W0: a power instead of a division.
+        let w_inv = special::powf((z + s.z0) / s.height, -0.4) * (1.0 / s.w0);
+        (r - rc) * w_inv
     }
 }
 
