@@ -7,6 +7,7 @@
 pub mod flat;
 pub mod jet;
 pub mod mixed;
+pub mod monotone;
 pub mod special;
 pub mod vmath;
 

@@ -26,6 +26,7 @@ mod block;
 mod mixed;
 pub(crate) use mixed::FLAT_LANES;
 
+use crate::ad::monotone::Monotone;
 use crate::ad::special;
 use crate::ad::DualF64;
 use num_dual::{Dual2SVec64, DualSVec64};
@@ -131,6 +132,20 @@ impl Func {
             "erf" => Func::Erf,
             "erfc" => Func::Erfc,
             "heaviside" | "step" => Func::Heaviside,
+            _ => return None,
+        })
+    }
+
+    /// The function as a strictly monotone one of the whole real line, if it
+    /// is one ([`Monotone`]: what [`Expr::level_core`] may strip).
+    fn monotone(self) -> Option<Monotone> {
+        Some(match self {
+            Func::Erfc => Monotone::Erfc,
+            Func::Erf => Monotone::Erf,
+            Func::Tanh => Monotone::Tanh,
+            Func::Exp => Monotone::Exp,
+            Func::Atan => Monotone::Atan,
+            Func::Sinh => Monotone::Sinh,
             _ => return None,
         })
     }
@@ -352,7 +367,7 @@ pub struct Expr {
 /// One stripped outer layer: a function, or the affine map x -> a x + b.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Layer {
-    Func(Func),
+    Func(Monotone),
     Affine(f64, f64),
 }
 
@@ -473,7 +488,8 @@ impl Expr {
 
     /// The same level sets with the strictly monotone outer layers removed:
     /// for omega = c f(u) + d, with f one of erfc, erf, tanh, exp, atan,
-    /// sinh (strictly monotone on the whole real line) and c != 0, the level
+    /// sinh (strictly monotone on the whole real line, the table
+    /// [`Monotone`] that Rust code's `MonotoneOuter` uses too) and c != 0, the level
     /// sets of omega are those of u, and grad omega = c f'(u) grad u points
     /// along s grad u with s = sign(c f'). Returns s u (as `-u` when s < 0:
     /// the orientation is kept), with the source text of the formula as
@@ -510,16 +526,15 @@ impl Expr {
                 Node::Bin(BinOp::Div, a, b) if b.is_const().is_some_and(nonzero) => {
                     (Layer::Affine(1.0 / number(b), 0.0), a)
                 }
-                Node::Call(
-                    f @ (Func::Erfc | Func::Erf | Func::Tanh | Func::Exp | Func::Atan | Func::Sinh),
-                    a,
-                ) => (Layer::Func(*f), a),
+                Node::Call(f, a) => match f.monotone() {
+                    Some(m) => (Layer::Func(m), a),
+                    None => break,
+                },
                 _ => break,
             };
             sign *= match layer {
                 Layer::Affine(a, _) => a.signum(),
-                Layer::Func(Func::Erfc) => -1.0,
-                Layer::Func(_) => 1.0,
+                Layer::Func(m) => m.direction(),
             };
             layers.push(layer);
             node = next;
@@ -538,7 +553,7 @@ impl Expr {
         outer.extend(layers[..depth].iter().rev());
         let unbounded = outer
             .iter()
-            .any(|l| matches!(l, Layer::Func(Func::Exp | Func::Sinh)));
+            .any(|l| matches!(l, Layer::Func(m) if !m.bounded()));
         Some(Expr::from_tree(
             self.source.clone(),
             self.vars.clone(),

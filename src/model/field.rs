@@ -91,56 +91,7 @@ impl<F: ScalarField> ScalarField for &F {
     }
 }
 
-/// A strictly increasing or decreasing function of the whole real line: the
-/// outer layer f of a level function omega = factor f(u) + offset whose level
-/// sets are those of u (see [`MonotoneOuter`]). The same functions that
-/// [`Expr::level_core`] strips from a formula.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Monotone {
-    /// The complementary error function (decreasing, bounded).
-    Erfc,
-    /// The error function (increasing, bounded).
-    Erf,
-    /// tanh (increasing, bounded).
-    Tanh,
-    /// exp (increasing, overflows above 709.78).
-    Exp,
-    /// atan (increasing, bounded).
-    Atan,
-    /// sinh (increasing, overflows beyond |x| = 710.48).
-    Sinh,
-}
-
-impl Monotone {
-    /// The sign of f': -1 for erfc, +1 for the others.
-    pub fn direction(self) -> f64 {
-        match self {
-            Monotone::Erfc => -1.0,
-            _ => 1.0,
-        }
-    }
-
-    /// f(x) in f64.
-    pub fn apply(self, x: f64) -> f64 {
-        match self {
-            Monotone::Erfc => crate::ad::special::erfc(x),
-            Monotone::Erf => crate::ad::special::erf(x),
-            Monotone::Tanh => x.tanh(),
-            Monotone::Exp => x.exp(),
-            Monotone::Atan => x.atan(),
-            Monotone::Sinh => x.sinh(),
-        }
-    }
-
-    /// Whether f is bounded, so that factor f(u) + offset is finite wherever
-    /// u is.
-    fn bounded(self) -> bool {
-        matches!(
-            self,
-            Monotone::Erfc | Monotone::Erf | Monotone::Tanh | Monotone::Atan
-        )
-    }
-}
+pub use crate::ad::monotone::Monotone;
 
 /// The level function omega = factor f(u) + offset of a core field u under a
 /// strictly monotone outer function f, differentiated through u: the Rust
