@@ -226,3 +226,34 @@ fn a_wrong_output_length_is_an_error_not_a_panic() {
     let mut frames = vec![Err(Undefined::DegenerateGradient); 3];
     assert!(frame_into(Geometry::Axisymmetric, &fol, &pts, &mut frames).is_err());
 }
+
+/// A compiled level set's batch residual is the per-point one bit for bit
+/// (both take sin and cos of theta from the unit normal; the demo's omega
+/// as written, flipped and not), on and off the zone.
+#[test]
+fn compiled_level_set_residual_is_the_per_point_one_bit_for_bit() {
+    use shearfree::model::foliation::Oriented;
+    use shearfree::studies::demo::DemoScene;
+    let scene = DemoScene::default();
+    let body = BodyForce {
+        rho_g: scene.rho_g,
+        incline: 0.0,
+    };
+    let g = Geometry::Axisymmetric;
+    let pts = points();
+    for flip in [false, true] {
+        let fol = Oriented {
+            inner: LevelSet(scene.omega()),
+            flip,
+        };
+        let mut batch = vec![Err(Undefined::DegenerateGradient); pts.len()];
+        bulk_residual(g, &fol, &scene.stress(), body, &pts, &mut batch).unwrap();
+        let mut defined = 0;
+        for (p, b) in pts.iter().zip(&batch) {
+            let one = residual_with(g, &fol, &scene.stress(), body, p[0], p[1]);
+            defined += one.is_ok() as usize;
+            assert!(one == *b, "{p:?}: {one:?} against {b:?}");
+        }
+        assert!(defined > pts.len() / 2, "{defined}");
+    }
+}

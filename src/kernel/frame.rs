@@ -121,9 +121,9 @@ pub(crate) fn theta_jets_by_chunks<F: Foliation, T>(
 }
 
 /// [`theta_jets_by_chunks`] with (sin theta, cos theta) for each point as
-/// well, from one [`vmath::sin_cos_into`](crate::ad::vmath::sin_cos_into)
-/// call per chunk (the same bits as `vmath::sin_cos` of the point's theta),
-/// for callers that need the numbers and not the frame's duals.
+/// well, from one [`Foliation::theta_sin_cos_into`] call per chunk (the same
+/// bits as [`Foliation::theta_jet_sin_cos`] at the point), for callers that
+/// need the numbers and not the frame's duals.
 pub(crate) fn theta_sin_cos_by_chunks<F: Foliation, T>(
     geometry: Geometry,
     foliation: &F,
@@ -145,16 +145,14 @@ fn by_chunks<F: Foliation, T>(
     let m = points.len().min(CHUNK);
     let mut thetas = vec![Err(Undefined::DegenerateGradient); m];
     let m = if sin_cos { m } else { 0 };
-    let (mut angle, mut sin, mut cos) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+    let (mut sin, mut cos) = (vec![0.0; m], vec![0.0; m]);
     for (p, o) in points.chunks(CHUNK).zip(out.chunks_mut(CHUNK)) {
         let t = &mut thetas[..p.len()];
-        foliation.theta_jets_into(p, t);
         if sin_cos {
             let n = p.len();
-            for (a, t) in angle.iter_mut().zip(t.iter()) {
-                *a = t.map_or(0.0, |j| j.re);
-            }
-            crate::ad::vmath::sin_cos_into(&angle[..n], &mut sin[..n], &mut cos[..n]);
+            foliation.theta_sin_cos_into(p, t, &mut sin[..n], &mut cos[..n]);
+        } else {
+            foliation.theta_jets_into(p, t);
         }
         for (i, ((o, p), t)) in o.iter_mut().zip(p).zip(t.iter()).enumerate() {
             let sc = if sin_cos {

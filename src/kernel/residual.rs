@@ -116,13 +116,12 @@ pub fn residual_with<F: Foliation, S: StressModel>(
     z: f64,
 ) -> Result<ResidualValues, Undefined> {
     ShearFreeFrame::check_point(geometry, h, z)?;
-    let theta = foliation.theta_jet(h, z)?;
-    let sc = crate::ad::vmath::sin_cos(theta.re);
+    let (theta, sc) = foliation.theta_jet_sin_cos(h, z)?;
     residual_from_theta(geometry, stress, body, [h, z], theta, sc)
 }
 
 /// The rest of [`residual_with`] once theta's jet at the (checked) point and
-/// (sin theta, cos theta) by [`crate::ad::vmath::sin_cos`] are known: what
+/// (sin theta, cos theta) ([`Foliation::theta_jet_sin_cos`]) are known: what
 /// the batch calls run after the foliation's batch evaluation.
 #[inline]
 pub(crate) fn residual_from_theta<S: StressModel>(

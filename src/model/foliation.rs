@@ -53,6 +53,38 @@ pub trait Foliation {
         }
     }
 
+    /// [`Foliation::theta_jet`] with (sin theta, cos theta): what the force
+    /// residual needs. The default takes them from theta's value
+    /// ([`vmath::sin_cos`]); level sets take them from the unit normal,
+    /// sin theta = d_z omega/|grad omega|, cos theta = -d_h omega/|grad omega|
+    /// (a square root and two divisions instead of a sine and a cosine).
+    /// A foliation that overrides this must override
+    /// [`Foliation::theta_sin_cos_into`] with the same numbers, and the
+    /// other way round: the batch and the per-point residual agree bit for
+    /// bit.
+    fn theta_jet_sin_cos(&self, h: f64, z: f64) -> Result<(Jet2, (f64, f64)), Undefined> {
+        let t = self.theta_jet(h, z)?;
+        Ok((t, vmath::sin_cos(t.re)))
+    }
+
+    /// [`Foliation::theta_jet_sin_cos`] at each point: `out[i]` as
+    /// [`Foliation::theta_jets_into`] gives it, and `sin[i]`, `cos[i]`
+    /// (anything where `out[i]` is an error). The default is
+    /// [`Foliation::theta_jets_into`] and one [`vmath::sin_cos_into`] call
+    /// (the same bits as [`vmath::sin_cos`] of each value).
+    fn theta_sin_cos_into(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [Result<Jet2, Undefined>],
+        sin: &mut [f64],
+        cos: &mut [f64],
+    ) {
+        let n = points.len().min(out.len()).min(sin.len()).min(cos.len());
+        self.theta_jets_into(&points[..n], &mut out[..n]);
+        let angle: Vec<f64> = out[..n].iter().map(|t| t.map_or(0.0, |j| j.re)).collect();
+        vmath::sin_cos_into(&angle, &mut sin[..n], &mut cos[..n]);
+    }
+
     /// theta at the point `x` = (X, Y, Z) of the scene's Cartesian
     /// embedding, the scene point (h, Z) with h = sqrt(X^2 + Y^2) or X
     /// ([`Geometry::horizontal_at`]), with its gradient in (X, Y, Z): what
@@ -189,12 +221,55 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
     }
 
     fn theta_jets_into(&self, points: &[[f64; 2]], out: &mut [Result<Jet2, Undefined>]) {
+        self.jets_and_normals(points, out);
+    }
+
+    fn theta_jet_sin_cos(&self, h: f64, z: f64) -> Result<(Jet2, (f64, f64)), Undefined> {
+        let (hh, zz) = FlatDual2::seed(h, z);
+        let ([y, x], grad) = self.angle_parts(&self.0.value(hh, zz).to_dual2_svec())?;
+        Ok((theta_jet(vmath::atan2(y, x), grad), sin_cos_of_normal(y, x)))
+    }
+
+    fn theta_sin_cos_into(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [Result<Jet2, Undefined>],
+        sin: &mut [f64],
+        cos: &mut [f64],
+    ) {
+        let (y, x) = self.jets_and_normals(points, out);
+        for (((s, c), y), x) in sin.iter_mut().zip(cos.iter_mut()).zip(&y).zip(&x) {
+            (*s, *c) = sin_cos_of_normal(*y, *x);
+        }
+    }
+}
+
+/// (sin theta, cos theta) of theta = atan2(y, x) from the vector itself,
+/// (y, x)/|(y, x)|: for a level set (y, x) = (d_z omega, -d_h omega), the
+/// normal rescaled by a power of two (so neither square underflows to
+/// matter or overflows). Within about 1.5 ulp (one rounding in the sum of
+/// squares, the correctly rounded sqrt and division), and |sin|, |cos| <= 1
+/// (sqrt is monotone and sqrt(y*y) = |y| in binary floating point).
+#[inline]
+fn sin_cos_of_normal(y: f64, x: f64) -> (f64, f64) {
+    let n = (y * y + x * x).sqrt();
+    (y / n, x / n)
+}
+
+impl<F: ScalarField> LevelSet<F> {
+    /// [`Foliation::theta_jets_into`], returning the vectors (y, x) =
+    /// (d_z omega, -d_h omega) rescaled, whose angles the jets' values are
+    /// ((0, 1) where a jet is an error). theta's gradient per point, its
+    /// value (atan2) four points at a time: the same bits as `angle_jet`
+    /// (vmath's one-value form is lane 0 of the same kernel).
+    fn jets_and_normals(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [Result<Jet2, Undefined>],
+    ) -> (Vec<f64>, Vec<f64>) {
         let n = points.len().min(out.len());
         let mut w = vec![Dual2SVec64::<2>::from_re(0.0); n];
-        self.0.hessians_into(points, &mut w);
-        // theta's gradient per point, its value (atan2) four points at a
-        // time: the same bits as `angle_jet` (vmath's one-value form is lane
-        // 0 of the same kernel).
+        self.0.hessians_into(&points[..n], &mut w);
         let (mut y, mut x, mut theta) = (vec![0.0; n], vec![1.0; n], vec![0.0; n]);
         for (i, (o, w)) in out.iter_mut().zip(&w).enumerate() {
             *o = self.angle_parts(w).map(|(yx, grad)| {
@@ -208,10 +283,9 @@ impl<F: ScalarField> Foliation for LevelSet<F> {
                 j.re = t;
             }
         }
+        (y, x)
     }
-}
 
-impl<F: ScalarField> LevelSet<F> {
     /// theta as a first-order jet from omega's second-order one, where omega
     /// as given is finite.
     #[inline]
@@ -647,6 +721,33 @@ impl<F: Foliation> Foliation for Oriented<F> {
         }
     }
 
+    fn theta_jet_sin_cos(&self, h: f64, z: f64) -> Result<(Jet2, (f64, f64)), Undefined> {
+        let (t, (s, c)) = self.inner.theta_jet_sin_cos(h, z)?;
+        // sin and cos of theta + pi: exact negations.
+        Ok(if self.flip {
+            (turn(t), (-s, -c))
+        } else {
+            (t, (s, c))
+        })
+    }
+
+    fn theta_sin_cos_into(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [Result<Jet2, Undefined>],
+        sin: &mut [f64],
+        cos: &mut [f64],
+    ) {
+        self.inner.theta_sin_cos_into(points, out, sin, cos);
+        if self.flip {
+            for ((t, s), c) in out.iter_mut().zip(sin.iter_mut()).zip(cos.iter_mut()) {
+                if let Ok(t) = t {
+                    (*t, *s, *c) = (turn(*t), -*s, -*c);
+                }
+            }
+        }
+    }
+
     fn theta_cartesian(&self, geometry: Geometry, x: [f64; 3]) -> Result<Jet3, Undefined> {
         let t = self.inner.theta_cartesian(geometry, x)?;
         Ok(if self.flip { turn(t) } else { t })
@@ -700,6 +801,30 @@ impl Foliation for FoliationSpec {
             FoliationSpec::Angle(a) => a.theta_jets_into(points, out),
             FoliationSpec::Family(f) => f.theta_jets_into(points, out),
             FoliationSpec::Data(d) => d.theta_jets_into(points, out),
+        }
+    }
+
+    fn theta_jet_sin_cos(&self, h: f64, z: f64) -> Result<(Jet2, (f64, f64)), Undefined> {
+        match self {
+            FoliationSpec::Level(l) => l.theta_jet_sin_cos(h, z),
+            FoliationSpec::Angle(a) => a.theta_jet_sin_cos(h, z),
+            FoliationSpec::Family(f) => f.theta_jet_sin_cos(h, z),
+            FoliationSpec::Data(d) => d.theta_jet_sin_cos(h, z),
+        }
+    }
+
+    fn theta_sin_cos_into(
+        &self,
+        points: &[[f64; 2]],
+        out: &mut [Result<Jet2, Undefined>],
+        sin: &mut [f64],
+        cos: &mut [f64],
+    ) {
+        match self {
+            FoliationSpec::Level(l) => l.theta_sin_cos_into(points, out, sin, cos),
+            FoliationSpec::Angle(a) => a.theta_sin_cos_into(points, out, sin, cos),
+            FoliationSpec::Family(f) => f.theta_sin_cos_into(points, out, sin, cos),
+            FoliationSpec::Data(d) => d.theta_sin_cos_into(points, out, sin, cos),
         }
     }
 
@@ -895,5 +1020,71 @@ mod tests {
         let g = LevelSet(crate::scalar_field!(|x, z| -x + z * z * 0.3));
         let (o, found) = Oriented::auto(g, &[[0.1, 0.2]]);
         assert!(!found.flip && !o.flip);
+    }
+
+    /// A level set's (sin theta, cos theta) come from its unit normal, the
+    /// same bits per point and in the batch, flipped or not, within 4 eps of
+    /// the sine and cosine of theta in every direction (a ring of normals
+    /// around a centre, the four axis directions exactly among them); an
+    /// angle field keeps `vmath::sin_cos` of its theta in both forms.
+    #[test]
+    fn level_sets_take_sin_cos_from_the_normal_in_the_batch_and_per_point_alike() {
+        let ring = crate::scalar_field!(|x, z| {
+            let (dx, dz) = (x - 1.0, z - 0.5);
+            dx * dx + dz * dz * 1.7 + dx * dz * 0.2
+        });
+        let mut pts: Vec<[f64; 2]> = (0..400)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / 400.0;
+                [1.0 + 0.3 * a.cos(), 0.5 + 0.3 * a.sin()]
+            })
+            .collect();
+        pts.extend([[1.3, 0.5], [0.7, 0.5], [1.0, 0.8], [1.0, 0.2], [1.0, 0.5]]);
+        fn check<F: Foliation>(fol: &F, pts: &[[f64; 2]], normal: bool, undefined: usize) {
+            let n = pts.len();
+            let mut out = vec![Err(Undefined::DegenerateGradient); n];
+            let (mut sin, mut cos) = (vec![0.0; n], vec![0.0; n]);
+            fol.theta_sin_cos_into(pts, &mut out, &mut sin, &mut cos);
+            let mut defined = 0;
+            for (i, p) in pts.iter().enumerate() {
+                let Ok((t, (s, c))) = fol.theta_jet_sin_cos(p[0], p[1]) else {
+                    assert!(out[i].is_err(), "{p:?}");
+                    continue;
+                };
+                defined += 1;
+                // The jets are theta_jet's, in both forms.
+                assert!(out[i] == Ok(t), "{p:?}");
+                assert!(fol.theta_jet(p[0], p[1]) == Ok(t), "{p:?}");
+                let bits = (sin[i].to_bits(), cos[i].to_bits());
+                assert_eq!(bits, (s.to_bits(), c.to_bits()), "{p:?}");
+                let (es, ec) = t.re.sin_cos();
+                assert!((s - es).abs() <= 4.0 * f64::EPSILON, "{p:?}: {s} {es}");
+                assert!((c - ec).abs() <= 4.0 * f64::EPSILON, "{p:?}: {c} {ec}");
+                assert!(s.abs() <= 1.0 && c.abs() <= 1.0);
+                if !normal {
+                    assert_eq!((s, c), vmath::sin_cos(t.re), "{p:?}");
+                }
+            }
+            assert_eq!(defined, n - undefined);
+        }
+        for flip in [false, true] {
+            // The centre, where the normal vanishes, is the one undefined point.
+            let fol = Oriented {
+                inner: LevelSet(ring),
+                flip,
+            };
+            check(&fol, &pts, true, 1);
+        }
+        // Where the normal is along an axis, sin and cos are exactly 0 and +-1.
+        let fol = LevelSet(crate::scalar_field!(|x, z| {
+            let (dx, dz) = (x - 1.0, z - 0.5);
+            dx * dx + dz * dz * 1.7
+        }));
+        let (_, sc) = fol.theta_jet_sin_cos(1.3, 0.5).unwrap();
+        assert_eq!(sc, (0.0, -1.0));
+        let (_, sc) = fol.theta_jet_sin_cos(1.0, 0.8).unwrap();
+        assert_eq!(sc, (1.0, 0.0));
+        let angle = AngleField(crate::scalar_field!(|x, z| x * 2.0 - z * 3.0));
+        check(&angle, &pts, false, 0);
     }
 }
