@@ -70,8 +70,9 @@ pub trait Foliation {
     /// [`Foliation::theta_jet_sin_cos`] at each point: `out[i]` as
     /// [`Foliation::theta_jets_into`] gives it, and `sin[i]`, `cos[i]`
     /// (anything where `out[i]` is an error). The default is
-    /// [`Foliation::theta_jets_into`] and one [`vmath::sin_cos_into`] call
-    /// (the same bits as [`vmath::sin_cos`] of each value).
+    /// [`Foliation::theta_jets_into`] and [`vmath::sin_cos_into`] over blocks
+    /// of the values (the same bits as [`vmath::sin_cos`] of each value),
+    /// through a buffer on the stack: no allocation.
     fn theta_sin_cos_into(
         &self,
         points: &[[f64; 2]],
@@ -79,10 +80,18 @@ pub trait Foliation {
         sin: &mut [f64],
         cos: &mut [f64],
     ) {
+        const BLOCK: usize = 256;
         let n = points.len().min(out.len()).min(sin.len()).min(cos.len());
         self.theta_jets_into(&points[..n], &mut out[..n]);
-        let angle: Vec<f64> = out[..n].iter().map(|t| t.map_or(0.0, |j| j.re)).collect();
-        vmath::sin_cos_into(&angle, &mut sin[..n], &mut cos[..n]);
+        let mut angle = [0.0; BLOCK];
+        let blocks = out[..n].chunks(BLOCK).zip(sin[..n].chunks_mut(BLOCK));
+        for ((t, s), c) in blocks.zip(cos[..n].chunks_mut(BLOCK)) {
+            let angle = &mut angle[..t.len()];
+            for (a, t) in angle.iter_mut().zip(t) {
+                *a = t.as_ref().map_or(0.0, |j| j.re);
+            }
+            vmath::sin_cos_into(angle, s, c);
+        }
     }
 
     /// theta at the point `x` = (X, Y, Z) of the scene's Cartesian
