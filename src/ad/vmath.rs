@@ -168,6 +168,177 @@ pub fn sin_cos_into(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// Largest |n ln x| for which [`powf`] uses its kernel: x^n between
+/// e^-16 and e^16 (about 1.1e-7 to 8.9e6). Beyond it the values are
+/// libm's: the error of n ln x, which becomes the relative error of x^n,
+/// grows with its size, and from |n ln x| = 27 on the kernel was measured
+/// 2 and 3 ulp from libm (bases near sqrt(1/2) and sqrt(2), where the
+/// logarithm's series is longest).
+pub const POWF_KERNEL_MAX_EXPONENT: f64 = 16.0;
+
+/// (a + b rounded, its rounding error): Knuth's two-sum, exact for any
+/// order of magnitudes.
+#[inline(always)]
+fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// (a b rounded, its rounding error): Dekker's exact product, by splitting
+/// each factor into 26-bit halves (no fused multiply-add, so the same bits
+/// on every target); exact while |a b| is far from overflow and underflow.
+#[inline(always)]
+fn two_product(a: f64, b: f64) -> (f64, f64) {
+    const SPLIT: f64 = 134_217_729.0; // 2^27 + 1
+    let split = |v: f64| {
+        let c = SPLIT * v;
+        let hi = c - (c - v);
+        (hi, v - hi)
+    };
+    let p = a * b;
+    let ((ah, al), (bh, bl)) = (split(a), split(b));
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
+
+/// c[0] + c[1] u + c[2] u^2 + ... by Horner's rule.
+#[inline(always)]
+fn horner<const K: usize>(u: f64, c: &[f64; K]) -> f64 {
+    c.iter().rev().fold(0.0, |acc, &c| acc * u + c)
+}
+
+/// (x^n, n ln x) for x > 0 a normal number, branch-free so that a loop over
+/// a slice vectorises; the value is x^n where |n ln x| <=
+/// [`POWF_KERNEL_MAX_EXPONENT`] and any number elsewhere (the caller checks
+/// the second component and x).
+///
+/// x = 2^k m with m in [sqrt(1/2), sqrt(2)) by bit operations; ln m =
+/// 2 atanh(s), s = (m - 1)/(m + 1) with m - 1 exact, s in double-double and
+/// the series 2s + s^3 (2/3 + 2 s^2/5 + ... + 2 s^22/25) (truncated below
+/// 2^-65 of ln m); ln x = k ln 2 + ln m in double-double (Cody and Waite's
+/// two-part ln 2); n ln x in double-double (Dekker's product); then
+/// e^(n ln x) = 2^q e^r with q = round((n ln x)/ln 2) by the 1.5 * 2^52
+/// rounding trick, |r| <= ln(2)/2 and the Taylor polynomial of e^r to
+/// degree 13 (truncated below 2^-57).
+#[allow(clippy::excessive_precision)]
+#[inline(always)]
+fn powf_kernel(x: f64, n: f64) -> (f64, f64) {
+    // The bits of sqrt(1/2), the lower end of m's range.
+    const SQRT_HALF_BITS: u64 = 0x3FE6_A09E_667F_3BCD;
+    // 1.5 * 2^52: adding it rounds a number below 2^51 to an integer.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    // ln 2 = LN2_HI + LN2_LO, LN2_HI with 21 trailing zero bits (k LN2_HI is
+    // exact for |k| < 2^21), as fdlibm writes them.
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90E-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02E-10;
+    // 2/(2j + 1), j = 1, ..., 12.
+    const LOG_TAIL: [f64; 12] = [
+        2.0 / 3.0,
+        2.0 / 5.0,
+        2.0 / 7.0,
+        2.0 / 9.0,
+        2.0 / 11.0,
+        2.0 / 13.0,
+        2.0 / 15.0,
+        2.0 / 17.0,
+        2.0 / 19.0,
+        2.0 / 21.0,
+        2.0 / 23.0,
+        2.0 / 25.0,
+    ];
+    // 1/j!, j = 2, ..., 13.
+    const EXP_TAIL: [f64; 12] = [
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    // x = 2^k m.
+    let bits = x.to_bits();
+    let k = (bits.wrapping_sub(SQRT_HALF_BITS) as i64) >> 52;
+    let m = f64::from_bits(bits.wrapping_sub((k as u64) << 52));
+    let kf = f64::from_bits(ROUND.to_bits().wrapping_add(k as u64)) - ROUND;
+    // s = f/(2 + f) as s + s_lo, f = m - 1 exact (Sterbenz); 2 + f = d + d_lo.
+    let f = m - 1.0;
+    let d = 2.0 + f;
+    let d_lo = (2.0 - d) + f;
+    let s = f / d;
+    let (p, e) = two_product(s, d);
+    let s_lo = (((f - p) - e) - s * d_lo) / d;
+    let s2 = s * s;
+    let tail = s * s2 * horner(s2, &LOG_TAIL);
+    // ln x = k ln 2 + 2 s + (2 s_lo + tail) = l + l_lo.
+    let (hi, err) = two_sum(kf * LN2_HI, 2.0 * s);
+    let lo = err + (kf * LN2_LO + (2.0 * s_lo + tail));
+    let l = hi + lo;
+    let l_lo = lo - (l - hi);
+    // n ln x = z + z_lo.
+    let (z, z_err) = two_product(n, l);
+    let z_lo = z_err + n * l_lo;
+    // e^(z + z_lo) = 2^q e^r.
+    let t = z * std::f64::consts::LOG2_E + ROUND;
+    let q = t.to_bits().wrapping_sub(ROUND.to_bits());
+    let qf = t - ROUND;
+    let r = ((z - qf * LN2_HI) - qf * LN2_LO) + z_lo;
+    let er = 1.0 + (r + r * r * horner(r, &EXP_TAIL));
+    (f64::from_bits(er.to_bits().wrapping_add(q << 52)), z)
+}
+
+/// Where [`powf`] keeps its kernel's value: x a positive normal number and
+/// |n ln x| (the kernel's `z`) at most [`POWF_KERNEL_MAX_EXPONENT`] (false
+/// for NaN).
+#[inline(always)]
+fn powf_in_kernel_range(x: f64, z: f64) -> bool {
+    x >= f64::MIN_POSITIVE && x < f64::INFINITY && z.abs() <= POWF_KERNEL_MAX_EXPONENT
+}
+
+/// x^n: a double-double logarithm and a polynomial exponential for x > 0
+/// with |n ln x| <= [`POWF_KERNEL_MAX_EXPONENT`] (within 1 ulp of libm's
+/// pow, tested), libm's pow everywhere else (x <= 0, subnormal, infinite
+/// or NaN, n not finite, results beyond the kernel's range).
+#[inline]
+pub fn powf(x: f64, n: f64) -> f64 {
+    let (v, z) = powf_kernel(x, n);
+    if powf_in_kernel_range(x, z) {
+        v
+    } else {
+        x.powf(n)
+    }
+}
+
+/// [`powf`] of each value with one exponent: `out[i] = powf(x[i], n)` (the
+/// kernel over the whole slice in one vectorisable loop, then libm's values
+/// where the kernel does not apply); the same bits as the one-value form.
+/// The two slices must have one length.
+pub fn powf_into(x: &[f64], n: f64, out: &mut [f64]) {
+    assert!(
+        x.len() == out.len(),
+        "powf_into: slices of lengths {}, {}",
+        x.len(),
+        out.len()
+    );
+    let mut z = [0.0; 64];
+    for (x, out) in x.chunks(64).zip(out.chunks_mut(64)) {
+        let z = &mut z[..x.len()];
+        for ((x, o), z) in x.iter().zip(out.iter_mut()).zip(z.iter_mut()) {
+            (*o, *z) = powf_kernel(*x, n);
+        }
+        for ((x, o), z) in x.iter().zip(out.iter_mut()).zip(z.iter()) {
+            if !powf_in_kernel_range(*x, *z) {
+                *o = x.powf(n);
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -289,6 +460,77 @@ mod tests {
     }
 
     #[test]
+    fn powf_is_within_one_ulp_of_libm_and_libms_own_value_outside_its_kernel() {
+        // Bases of every magnitude and near 1, exponents from tiny to the
+        // largest the kernel takes, both signs.
+        let mut s = rng(13);
+        let (mut worst, mut over_half, mut kernel) = (0, 0, 0);
+        for i in 0..400_000 {
+            let x = match i % 4 {
+                0 => 10f64.powf(s.next() * 600.0 - 300.0),
+                1 => 0.5 + 1.5 * s.next(),
+                2 => 1.0 + (s.next() - 0.5) * 1e-6,
+                _ => 10f64.powf(s.next() * 4.0 - 2.0),
+            };
+            let size = 10f64.powf(s.next() * 6.0 - 4.0);
+            let n = (s.next() - 0.5) * 2.0 * size * (1.0 + 1.0 / x.ln().abs()).min(1e300);
+            let z = n * x.ln();
+            if !z.is_finite() || z.abs() > POWF_KERNEL_MAX_EXPONENT * 1.1 {
+                continue;
+            }
+            let (got, want) = (powf(x, n), x.powf(n));
+            let u = ulps(got, want);
+            if z.abs() <= POWF_KERNEL_MAX_EXPONENT {
+                kernel += 1;
+            }
+            if u > 0 {
+                over_half += 1;
+            }
+            worst = worst.max(u);
+        }
+        eprintln!(
+            "powf against libm: worst {worst} ulp, {over_half} of {kernel} in the kernel differ"
+        );
+        assert!(kernel > 200_000, "{kernel} arguments in the kernel's range");
+        assert!(worst <= 1, "worst {worst} ulp");
+        // Outside the kernel: libm's own bits.
+        let inf = f64::INFINITY;
+        for (x, n) in [
+            (0.0, 0.5),
+            (-0.0, 0.5),
+            (0.0, -0.5),
+            (-2.0, 0.5),
+            (-8.0, 3.0),
+            (1e-310, 0.5),
+            (inf, 0.5),
+            (inf, -0.5),
+            (1e300, 2.5),
+            (1e-300, 0.5),
+            (2.0, 100.0),
+            (2.0, -100.0),
+            (0.5, inf),
+            (2.0, f64::NAN),
+            (f64::NAN, 0.5),
+            (1.0, f64::NAN),
+        ] {
+            let (got, want) = (powf(x, n), x.powf(n));
+            assert!(
+                got.to_bits() == want.to_bits() || (got.is_nan() && want.is_nan()),
+                "powf({x}, {n}) = {got}, libm {want}"
+            );
+        }
+        // Exact where x^n is a power of two or 1.
+        for (x, n, want) in [
+            (1.0, 0.37, 1.0),
+            (4.0, 0.5, 2.0),
+            (0.25, 1.5, 0.125),
+            (2.0, 0.0, 1.0),
+        ] {
+            assert_eq!(powf(x, n), want, "powf({x}, {n})");
+        }
+    }
+
+    #[test]
     fn the_slice_form_gives_the_one_value_bits_at_every_length() {
         let mut s = rng(11);
         for n in 0..11 {
@@ -310,6 +552,14 @@ mod tests {
                     (sin[i].to_bits(), cos[i].to_bits()),
                     (a.to_bits(), b.to_bits())
                 );
+            }
+            let mut pw = vec![f64::NAN; n];
+            let x: Vec<f64> = (0..n)
+                .map(|i| [2.0, 0.0, -1.0, 1e-310][i % 4] * s.next() + 1e-3)
+                .collect();
+            powf_into(&x, -0.4, &mut pw);
+            for i in 0..n {
+                assert_eq!(pw[i].to_bits(), powf(x[i], -0.4).to_bits());
             }
         }
     }
