@@ -90,15 +90,14 @@ pub fn erfc<D: DualF64>(x: D) -> D {
 /// correctly rounded sqrt, no pow call). `powi` rounds at each
 /// multiplication: against 200-bit mpmath on 3000 x in [e^-5, e^5], the
 /// worst errors are 1.2, 1.6, 2.3, 3.8 and 27 ulp at k = 1, 2, 3, 7 and 40,
-/// where glibc's pow stays within 0.5 (and [`vmath::powf`] within 1 of
-/// glibc's); so only k <= 3 takes this path.
+/// where glibc's pow stays within 0.5; so only k <= 3 takes this path.
 const HALF_INTEGER_MAX: f64 = 4.0;
 
 /// x^n for a constant exponent, with the derivatives that exist at x = 0.
 ///
 /// For x > 0 the Taylor coefficients binom(n, j) x^(n-j) come from x^n by
-/// the recurrence c_j = (n - j + 1) c_(j-1) / x / j, with x^n from one
-/// [`vmath::powf`] (or x^k sqrt(x) for n = k + 1/2, see [`powf_derivatives`]); the
+/// the recurrence c_j = (n - j + 1) c_(j-1) / x / j, with x^n from one libm
+/// pow (or x^k sqrt(x) for n = k + 1/2, see [`powf_derivatives`]); the
 /// batched formula evaluator's [`powf_derivatives`] are the same numbers.
 /// Where x^n is not a normal number, num-dual's `powf`.
 ///
@@ -130,28 +129,21 @@ pub fn powf<D: DualF64>(x: D, n: f64) -> D {
 }
 
 /// x^n at a finite x > 0 and finite n when it is a normal number, else
-/// `None`: one [`vmath::powf`] (within 1 ulp of libm's pow), or for
-/// n = k + 1/2 with |n| < [`HALF_INTEGER_MAX`]
+/// `None`: one libm pow, or for n = k + 1/2 with |n| < [`HALF_INTEGER_MAX`]
 /// x^k sqrt(x) (no pow call: the demo's z^2.5).
 #[inline]
 fn powf_value(x0: f64, n: f64) -> Option<f64> {
     if !(x0 > 0.0 && x0.is_finite() && n.is_finite()) {
         return None;
     }
-    let f0 = match half_integer(n) {
-        Some(k) => x0.powi(k) * x0.sqrt(),
-        None => vmath::powf(x0, n),
-    };
-    f0.is_normal().then_some(f0)
-}
-
-/// k where n = k + 1/2 with |n| < [`HALF_INTEGER_MAX`] (x^n is then
-/// x^k sqrt(x)).
-#[inline]
-fn half_integer(n: f64) -> Option<i32> {
     // (n - 1/2 as an integer k, by a cast: no call to trunc)
     let k = (n - 0.5) as i32;
-    (n.abs() < HALF_INTEGER_MAX && k as f64 == n - 0.5).then_some(k)
+    let f0 = if n.abs() < HALF_INTEGER_MAX && k as f64 == n - 0.5 {
+        x0.powi(k) * x0.sqrt()
+    } else {
+        x0.powf(n)
+    };
+    f0.is_normal().then_some(f0)
 }
 
 /// x^n, n x^(n-1) and n (n-1) x^(n-2) at a real x > 0, for the chain rule of
@@ -165,37 +157,9 @@ fn half_integer(n: f64) -> Option<i32> {
 /// would then lose the digits the dual form keeps).
 #[inline]
 pub fn powf_derivatives(x0: f64, n: f64) -> Option<[f64; 3]> {
-    powf_value(x0, n).map(|f0| powf_derivatives_from(x0, n, f0))
-}
-
-/// [`powf_derivatives`] at each value with one exponent: `out[i]` is
-/// `powf_derivatives(x[i], n)`, the same numbers, with x^n for the whole
-/// slice from one [`vmath::powf_into`] call (vectorised) where the
-/// exponent is not a half-integer. The two slices must have one length.
-pub fn powf_derivatives_into(x: &[f64], n: f64, out: &mut [Option<[f64; 3]>]) {
-    assert_eq!(x.len(), out.len(), "powf_derivatives_into: slice lengths");
-    if !n.is_finite() || half_integer(n).is_some() {
-        for (o, x) in out.iter_mut().zip(x) {
-            *o = powf_derivatives(*x, n);
-        }
-        return;
-    }
-    let mut f0 = [0.0; 64];
-    for (x, out) in x.chunks(64).zip(out.chunks_mut(64)) {
-        let f0 = &mut f0[..x.len()];
-        vmath::powf_into(x, n, f0);
-        for ((o, x), f0) in out.iter_mut().zip(x).zip(f0.iter()) {
-            let defined = *x > 0.0 && x.is_finite() && f0.is_normal();
-            *o = defined.then(|| powf_derivatives_from(*x, n, *f0));
-        }
-    }
-}
-
-/// x^n's first two derivatives from x^n = `f0` (x > 0).
-#[inline]
-fn powf_derivatives_from(x0: f64, n: f64, f0: f64) -> [f64; 3] {
+    let f0 = powf_value(x0, n)?;
     let f1 = n * f0 / x0;
-    [f0, f1, (n - 1.0) * f1 / x0]
+    Some([f0, f1, (n - 1.0) * f1 / x0])
 }
 
 /// The angle of the vector (x, y), atan2(y, x), with derivatives that stay
@@ -226,39 +190,6 @@ pub fn atan2<D: DualF64>(y: D, x: D) -> D {
 mod tests {
     use super::*;
     use num_dual::{Dual2_64, Dual3_64, DualNum, DualSVec64};
-
-    #[test]
-    fn powf_derivatives_into_gives_the_per_point_numbers_bit_for_bit() {
-        // Bases on both sides of 0, at 0, subnormal, huge and infinite, and
-        // exponents inside and outside the vectorised kernel's range and
-        // half-integers (x^k sqrt(x)); 150 values, over two blocks of 64.
-        let bases: Vec<f64> = (0..150)
-            .map(|i| match i % 10 {
-                0 => 0.0,
-                1 => -0.5,
-                2 => 1e-310,
-                3 => f64::INFINITY,
-                4 => 1e250,
-                _ => 0.01 + 0.37 * i as f64,
-            })
-            .collect();
-        for n in [-0.4, 0.4, 2.5, -1.5, 1.0 / 3.0, 7.25, 40.0, f64::NAN] {
-            let mut out = vec![Some([f64::NAN; 3]); bases.len()];
-            powf_derivatives_into(&bases, n, &mut out);
-            for (x, got) in bases.iter().zip(&out) {
-                let want = powf_derivatives(*x, n);
-                let bits = |v: Option<[f64; 3]>| v.map(|f| f.map(f64::to_bits));
-                assert_eq!(bits(*got), bits(want), "{x}^{n}");
-            }
-        }
-        // The kernel's values are vmath's, not libm's: a base where the two
-        // differ by an ulp keeps vmath's in both forms.
-        let x = (1..2000)
-            .map(|i| 1.0 + i as f64 * 1e-3)
-            .find(|x| vmath::powf(*x, 0.4) != x.powf(0.4))
-            .expect("a base where vmath and libm differ");
-        assert_eq!(powf_derivatives(x, 0.4).unwrap()[0], vmath::powf(x, 0.4));
-    }
 
     #[test]
     fn powf_derivatives_are_the_closed_form_to_rounding_and_defer_where_they_would_lose_digits() {
@@ -356,8 +287,7 @@ mod tests {
     #[test]
     fn half_integer_powers_below_four_are_powi_times_sqrt_and_pow_above() {
         // x^k sqrt(x) and libm's pow differ in the last bit at some of these
-        // x, so the bits show which way x^n was computed; above the bound,
-        // x^n is `vmath::powf`'s.
+        // x, so the bits show which way x^n was computed.
         let xs: Vec<f64> = (0..2000).map(|i| 0.0137 + 0.0021 * i as f64).collect();
         for n in [0.5, 1.5, 2.5, 3.5, -0.5, -1.5, -3.5] {
             let k = (n - 0.5) as i32;
@@ -377,7 +307,7 @@ mod tests {
         for n in [4.5, 7.5, -4.5] {
             for &x in &xs {
                 let f0 = powf_derivatives(x, n).unwrap()[0];
-                assert_eq!(f0.to_bits(), vmath::powf(x, n).to_bits(), "{x}^{n}");
+                assert_eq!(f0.to_bits(), x.powf(n).to_bits(), "{x}^{n}");
             }
         }
     }

@@ -15,9 +15,6 @@
 //!   number, with the same code as the per-point path (`Func::apply`,
 //!   `special::powf`), so that its corners (powers at 0, the error
 //!   functions' tails) are the same; the chain rule then runs over the block.
-//!   x^c takes x^c for the whole block from one vectorised call
-//!   (`special::powf_derivatives_into`, the same bits as the per-point
-//!   `vmath::powf`).
 //! * +, -, *, / follow num-dual's own product and quotient rules, term by
 //!   term, and a number on either side (`2*x`, `x + 1`) costs no derivative
 //!   work.
@@ -267,27 +264,11 @@ fn unary<const N: usize, D: PointDual<N>>(u: Unary, s: &mut [Lanes; N], kind: &m
         return;
     }
     let mut f = [[0.0; LANES]; 3];
-    if let Unary::PowF(n) = u {
-        // x^n for the whole block at once (vectorised); the same numbers as
-        // `D::coefficients` per point, which answers where it is undefined.
-        let mut d = [None; LANES];
-        special::powf_derivatives_into(&s[0], n, &mut d);
-        for j in 0..LANES {
-            let c = match d[j] {
-                Some([f0, f1, f2]) => [f0, f1, if N == 6 { f2 } else { 0.0 }],
-                None => D::coefficients(u, s[0][j]),
-            };
-            f[0][j] = c[0];
-            f[1][j] = c[1];
-            f[2][j] = c[2];
-        }
-    } else {
-        for j in 0..LANES {
-            let c = D::coefficients(u, s[0][j]);
-            f[0][j] = c[0];
-            f[1][j] = c[1];
-            f[2][j] = c[2];
-        }
+    for j in 0..LANES {
+        let c = D::coefficients(u, s[0][j]);
+        f[0][j] = c[0];
+        f[1][j] = c[1];
+        f[2][j] = c[2];
     }
     chain(s, &f);
 }
