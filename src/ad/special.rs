@@ -86,6 +86,27 @@ pub fn erfc<D: DualF64>(x: D) -> D {
     taylor(&c[..n], x - x0)
 }
 
+/// e^x on any dual type, its value from [`vmath::exp`] (within 1 ulp of
+/// libm's, and the same bits as the batched formula evaluator's
+/// [`vmath::exp_into`]), every Taylor coefficient e^x0 / j!. Where e^x0 is
+/// not a normal number (overflow to infinity, underflow), num-dual's `exp`,
+/// whose derivative parts keep libm's zeros and infinities.
+#[inline]
+pub fn exp<D: DualF64>(x: D) -> D {
+    let x0 = x.re();
+    let e = vmath::exp(x0);
+    if !e.is_normal() {
+        return x.exp();
+    }
+    let order = D::NDERIV.min(MAX_ORDER);
+    let mut c = [0.0; MAX_ORDER + 1];
+    c[0] = e;
+    for j in 1..=order {
+        c[j] = c[j - 1] / j as f64;
+    }
+    taylor(&c[..=order], x - x0)
+}
+
 /// |n| below which x^n for n = k + 1/2 is x^k sqrt(x) (`powi` and one
 /// correctly rounded sqrt, no pow call). `powi` rounds at each
 /// multiplication: against 200-bit mpmath on 3000 x in [e^-5, e^5], the
@@ -189,7 +210,36 @@ pub fn atan2<D: DualF64>(y: D, x: D) -> D {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use num_dual::{Dual2_64, Dual3_64, DualNum, DualSVec64};
+    use num_dual::{Dual2_64, Dual3_64, Dual64, DualNum, DualSVec64};
+
+    #[test]
+    fn exp_has_every_derivative_e_to_the_x_from_the_kernels_value() {
+        for x0 in [-700.0, -3.7, -1e-9, 0.0, 0.3, 2.5, 40.0, 700.0] {
+            let e = vmath::exp(x0);
+            let d = exp(Dual3_64::from_re(x0).derivative());
+            assert_eq!([d.re, d.v1, d.v2], [e, e, e], "e^{x0}");
+            assert!(
+                (d.v3 - e).abs() <= 2.0 * f64::EPSILON * e,
+                "e^{x0}: {}",
+                d.v3
+            );
+            let g = exp(DualSVec64::<2>::new(
+                x0,
+                num_dual::Derivative::some(nalgebra::SVector::<f64, 2>::new(2.0, -0.5)),
+            ));
+            let grad = g.eps.unwrap_generic(nalgebra::Const::<2>, nalgebra::U1);
+            assert_eq!([g.re, grad[0], grad[1]], [e, 2.0 * e, -0.5 * e]);
+        }
+        // Beyond the normal range: num-dual's (libm's) numbers.
+        for x0 in [710.0, -746.0, f64::INFINITY, f64::NEG_INFINITY] {
+            let (d, want) = (
+                exp(Dual64::from_re(x0).derivative()),
+                Dual64::from_re(x0).derivative().exp(),
+            );
+            assert_eq!((d.re, d.eps), (want.re, want.eps), "e^{x0}");
+        }
+        assert!(exp(Dual64::from_re(f64::NAN)).re.is_nan());
+    }
 
     #[test]
     fn powf_derivatives_are_the_closed_form_to_rounding_and_defer_where_they_would_lose_digits() {

@@ -14,7 +14,10 @@
 //! libm's `atan2` (which is within 1 ulp of the true value), with libm's
 //! values at signed zeros and infinities; [`sin_cos`] within 2 ulp of
 //! libm's sin and cos (1 ulp for all but one of 4e5 arguments), libm's own
-//! values beyond |x| = 1024.
+//! values beyond |x| = 1024; [`exp`] within 1 ulp of libm's exp (6.7 % of
+//! 4e5 arguments 1 ulp off), libm's own values beyond |x| = 708. The batched
+//! formula evaluator takes e^x for a whole block from [`exp_into`], and the
+//! per-point formula path (`special::exp`) the one-value form.
 //!
 //! `wide`'s sin_cos costs about 340 instructions per four lanes on the
 //! x86_64 baseline (its rounding and float-to-integer steps are emulated
@@ -168,6 +171,89 @@ pub fn sin_cos_into(x: &[f64], sin: &mut [f64], cos: &mut [f64]) {
     }
 }
 
+/// Largest |x| for which [`exp`] uses its kernel (e^x a normal number
+/// beyond it on both sides: e^-708 is about 3.3e-308); beyond it, and for
+/// NaN, the values are libm's.
+pub const EXP_KERNEL_MAX: f64 = 708.0;
+
+/// e^x for |x| <= [`EXP_KERNEL_MAX`], branch-free so that a loop over a
+/// slice vectorises: e^x = 2^q e^r with q = round(x/ln 2) by the
+/// 1.5 * 2^52 rounding trick, r = x - q ln 2 by Cody and Waite's two-part
+/// ln 2 (q LN2_HI and the first subtraction exact), the Taylor polynomial
+/// of e^r to degree 13 on |r| <= ln(2)/2 (truncated below 2^-57), and 2^q
+/// added to the exponent bits.
+#[inline(always)]
+fn exp_kernel(x: f64) -> f64 {
+    // 1.5 * 2^52: adding it rounds a number below 2^51 to an integer.
+    const ROUND: f64 = 6_755_399_441_055_744.0;
+    // ln 2 = LN2_HI + LN2_LO, LN2_HI with 21 trailing zero bits (q LN2_HI is
+    // exact for |q| < 2^21), as fdlibm writes them.
+    #[allow(clippy::excessive_precision)]
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90E-1;
+    #[allow(clippy::excessive_precision)]
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02E-10;
+    // 1/j!, j = 2, ..., 13.
+    const EXP_TAIL: [f64; 12] = [
+        1.0 / 2.0,
+        1.0 / 6.0,
+        1.0 / 24.0,
+        1.0 / 120.0,
+        1.0 / 720.0,
+        1.0 / 5_040.0,
+        1.0 / 40_320.0,
+        1.0 / 362_880.0,
+        1.0 / 3_628_800.0,
+        1.0 / 39_916_800.0,
+        1.0 / 479_001_600.0,
+        1.0 / 6_227_020_800.0,
+    ];
+    let t = x * std::f64::consts::LOG2_E + ROUND;
+    let q = t.to_bits().wrapping_sub(ROUND.to_bits());
+    let qf = t - ROUND;
+    let r = (x - qf * LN2_HI) - qf * LN2_LO;
+    let tail = EXP_TAIL.iter().rev().fold(0.0, |acc, &c| acc * r + c);
+    let er = 1.0 + (r + r * r * tail);
+    f64::from_bits(er.to_bits().wrapping_add(q << 52))
+}
+
+/// |x| <= [`EXP_KERNEL_MAX`] (false for NaN): where [`exp`] uses its kernel.
+#[inline(always)]
+fn in_exp_kernel_range(x: f64) -> bool {
+    x.abs() <= EXP_KERNEL_MAX
+}
+
+/// e^x: a polynomial kernel for |x| <= [`EXP_KERNEL_MAX`] (within 1 ulp of
+/// libm's exp, tested), libm's value beyond it and for NaN.
+#[inline]
+pub fn exp(x: f64) -> f64 {
+    if in_exp_kernel_range(x) {
+        exp_kernel(x)
+    } else {
+        x.exp()
+    }
+}
+
+/// [`exp`] of each value: `out[i] = exp(x[i])` (the kernel over the whole
+/// slice in one vectorisable loop, then libm's values where |x| is beyond
+/// the kernel's range); the same bits as the one-value form. The two
+/// slices must have one length.
+pub fn exp_into(x: &[f64], out: &mut [f64]) {
+    assert!(
+        x.len() == out.len(),
+        "exp_into: slices of lengths {}, {}",
+        x.len(),
+        out.len()
+    );
+    for (x, o) in x.iter().zip(out.iter_mut()) {
+        *o = exp_kernel(*x);
+    }
+    for (x, o) in x.iter().zip(out.iter_mut()) {
+        if !in_exp_kernel_range(*x) {
+            *o = x.exp();
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -289,6 +375,41 @@ mod tests {
     }
 
     #[test]
+    fn exp_is_within_one_ulp_of_libm_and_libms_own_value_outside_its_kernel() {
+        let mut s = rng(17);
+        let (mut worst, mut differ) = (0, 0);
+        for i in 0..400_000 {
+            let x = match i % 3 {
+                0 => (s.next() * 2.0 - 1.0) * EXP_KERNEL_MAX,
+                1 => (s.next() * 2.0 - 1.0) * 2.0,
+                _ => (s.next() - 0.5) * 10f64.powf(s.next() * 30.0 - 30.0),
+            };
+            let u = ulps(exp(x), x.exp());
+            differ += usize::from(u > 0);
+            worst = worst.max(u);
+        }
+        eprintln!("exp against libm: worst {worst} ulp, {differ} of 4e5 differ");
+        assert!(worst <= 1, "worst {worst} ulp");
+        for x in [0.0, -0.0] {
+            assert_eq!(exp(x), 1.0);
+        }
+        for x in [
+            708.5,
+            -708.5,
+            709.7,
+            -745.0,
+            -746.0,
+            1e300,
+            -1e300,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        ] {
+            assert_eq!(exp(x).to_bits(), x.exp().to_bits(), "exp({x})");
+        }
+        assert!(exp(f64::NAN).is_nan());
+    }
+
+    #[test]
     fn the_slice_form_gives_the_one_value_bits_at_every_length() {
         let mut s = rng(11);
         for n in 0..11 {
@@ -310,6 +431,14 @@ mod tests {
                     (sin[i].to_bits(), cos[i].to_bits()),
                     (a.to_bits(), b.to_bits())
                 );
+            }
+            let x: Vec<f64> = (0..n)
+                .map(|i| (s.next() - 0.5) * [2.0, 1500.0, 20.0][i % 3])
+                .collect();
+            let mut e = vec![f64::NAN; n];
+            exp_into(&x, &mut e);
+            for i in 0..n {
+                assert_eq!(e[i].to_bits(), exp(x[i]).to_bits());
             }
         }
     }

@@ -29,8 +29,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{choose, pick, Expr, Func, Op};
-use crate::ad::special;
 use crate::ad::DualF64;
+use crate::ad::{special, vmath};
 use nalgebra::{Const, RowSVector, SMatrix, U1};
 use num_dual::{Derivative, Dual2SVec64, Dual2_64, Dual64, DualSVec64};
 
@@ -264,11 +264,30 @@ fn unary<const N: usize, D: PointDual<N>>(u: Unary, s: &mut [Lanes; N], kind: &m
         return;
     }
     let mut f = [[0.0; LANES]; 3];
-    for j in 0..LANES {
-        let c = D::coefficients(u, s[0][j]);
-        f[0][j] = c[0];
-        f[1][j] = c[1];
-        f[2][j] = c[2];
+    if let Unary::Call(Func::Exp) = u {
+        // e^x for the whole block at once (vectorised), the same bits as the
+        // per-point `special::exp`: every coefficient is e^x, and where e^x
+        // is not a normal number the per-point numbers.
+        vmath::exp_into(&s[0], &mut f[0]);
+        f[1] = f[0];
+        if N == 6 {
+            f[2] = f[0];
+        }
+        for j in 0..LANES {
+            if !f[0][j].is_normal() {
+                let c = D::coefficients(u, s[0][j]);
+                f[0][j] = c[0];
+                f[1][j] = c[1];
+                f[2][j] = c[2];
+            }
+        }
+    } else {
+        for j in 0..LANES {
+            let c = D::coefficients(u, s[0][j]);
+            f[0][j] = c[0];
+            f[1][j] = c[1];
+            f[2][j] = c[2];
+        }
     }
     chain(s, &f);
 }
@@ -602,6 +621,53 @@ mod tests {
             "(((((r + 1)*(z + 2) + 3)*(r + 4) + 5)*(z + 6) + 7)*(r + 8) + 9)/(1 + (r*(z*(r*(z*(r*(z*(r + 1) + 1) + 1) + 1) + 1) + 1) + 1))",
         ] {
             compare(src, &points);
+        }
+    }
+
+    /// e^x over a block is `vmath::exp_into`, the per-point path's
+    /// `special::exp` is `vmath::exp`: the same bits in the value of any
+    /// formula with e^x outermost, in every component of e^r, and the
+    /// per-point numbers where e^x overflows or underflows (lanes of the
+    /// kernel and of libm in one block).
+    #[test]
+    fn exp_in_the_batched_tape_is_the_per_point_exp_bit_for_bit() {
+        let points: Vec<[f64; 2]> = (0..150)
+            .map(|i| [i as f64 / 100.0, 0.3 + (i % 7) as f64 * 0.1])
+            .collect();
+        let per_point = |e: &Expr, p: &[f64; 2]| {
+            parts2(&e.eval(&[
+                Dual2SVec64::<2>::from_re(p[0]).derivative(0),
+                Dual2SVec64::<2>::from_re(p[1]).derivative(1),
+            ]))
+        };
+        for (src, all) in [
+            ("exp(r)", true),
+            ("exp(-r^2/(0.1 + z))", false),
+            ("exp(800*r - 400)", false),
+        ] {
+            let e = Expr::parse(src, &["r", "z"], &Params::new()).unwrap();
+            let mut h = vec![Dual2SVec64::<2>::from_re(0.0); points.len()];
+            e.eval_hessians(&points, &mut h);
+            let (mut over, mut under) = (0, 0);
+            for (p, h) in points.iter().zip(&h) {
+                let (a, b) = (per_point(&e, p), parts2(h));
+                assert_eq!(a[0].to_bits(), b[0].to_bits(), "{src} at {p:?}");
+                if all {
+                    assert_eq!(b[0].to_bits(), vmath::exp(p[0]).to_bits(), "{src} at {p:?}");
+                    let bits = |v: [f64; 6]| v.map(f64::to_bits);
+                    assert_eq!(bits(a), bits(b), "{src} at {p:?}");
+                }
+                over += usize::from(b[0] == f64::INFINITY);
+                under += usize::from(b[0] == 0.0);
+            }
+            if src == "exp(800*r - 400)" {
+                // Both ends leave the kernel: e^(-400..800) overflows above
+                // r = 1.385 and no lane underflows to 0 (e^-400 is normal).
+                assert!(
+                    over > 0 && under == 0,
+                    "{over} overflowed, {under} underflowed"
+                );
+            }
         }
     }
 

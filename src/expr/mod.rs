@@ -162,7 +162,7 @@ impl Func {
             Func::Sinh => x.sinh(),
             Func::Cosh => x.cosh(),
             Func::Tanh => x.tanh(),
-            Func::Exp => x.exp(),
+            Func::Exp => special::exp(x),
             Func::Ln => x.ln(),
             Func::Log10 => x.log10(),
             Func::Sqrt => x.sqrt(),
