@@ -71,6 +71,10 @@ pub fn atan2_into(y: &[f64], x: &[f64], out: &mut [f64]) {
     }
 }
 
+/// 1.5 * 2^52: adding it rounds a number below 2^51 to an integer (the
+/// kernels' branch-free rounding; the integer is in the sum's low bits).
+const ROUND: f64 = 6_755_399_441_055_744.0;
+
 /// Largest |x| for which [`sin_cos`] uses its polynomial kernel; beyond it
 /// (and for non-finite x) the values are libm's, because the kernel's
 /// three-part reduction by pi/2 loses digits as |x| grows.
@@ -107,8 +111,6 @@ fn sin_cos_kernel(x: f64) -> (f64, f64) {
     const DP1: f64 = 7.853_981_554_508_209_228_515_625E-1 * 2.0;
     const DP2: f64 = 7.946_627_356_147_928_367_14E-9 * 2.0;
     const DP3: f64 = 3.061_616_997_868_382_943_07E-17 * 2.0;
-    // 1.5 * 2^52: adding it rounds a number below 2^51 to an integer.
-    const ROUND: f64 = 6_755_399_441_055_744.0;
     // c0 + c1 u + ... + c5 u^5, in the order of wide's `polynomial_5`.
     let poly = |u: f64, c: &[f64; 6]| {
         let (u2, u4) = (u * u, u * u * (u * u));
@@ -184,8 +186,6 @@ pub const EXP_KERNEL_MAX: f64 = 708.0;
 /// added to the exponent bits.
 #[inline(always)]
 fn exp_kernel(x: f64) -> f64 {
-    // 1.5 * 2^52: adding it rounds a number below 2^51 to an integer.
-    const ROUND: f64 = 6_755_399_441_055_744.0;
     // ln 2 = LN2_HI + LN2_LO, LN2_HI with 21 trailing zero bits (q LN2_HI is
     // exact for |q| < 2^21), as fdlibm writes them.
     #[allow(clippy::excessive_precision)]

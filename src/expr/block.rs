@@ -264,25 +264,19 @@ fn unary<const N: usize, D: PointDual<N>>(u: Unary, s: &mut [Lanes; N], kind: &m
         return;
     }
     let mut f = [[0.0; LANES]; 3];
-    if let Unary::Call(Func::Exp) = u {
-        // e^x for the whole block at once (vectorised), the same bits as the
-        // per-point `special::exp`: every coefficient is e^x, and where e^x
-        // is not a normal number the per-point numbers.
+    // e^x for the whole block at once (vectorised), the same bits as the
+    // per-point `special::exp`: every coefficient is e^x, and where e^x is
+    // not a normal number the per-point numbers.
+    let exp = matches!(u, Unary::Call(Func::Exp));
+    if exp {
         vmath::exp_into(&s[0], &mut f[0]);
         f[1] = f[0];
         if N == 6 {
             f[2] = f[0];
         }
-        for j in 0..LANES {
-            if !f[0][j].is_normal() {
-                let c = D::coefficients(u, s[0][j]);
-                f[0][j] = c[0];
-                f[1][j] = c[1];
-                f[2][j] = c[2];
-            }
-        }
-    } else {
-        for j in 0..LANES {
+    }
+    for j in 0..LANES {
+        if !(exp && f[0][j].is_normal()) {
             let c = D::coefficients(u, s[0][j]);
             f[0][j] = c[0];
             f[1][j] = c[1];
@@ -661,8 +655,9 @@ mod tests {
                 under += usize::from(b[0] == 0.0);
             }
             if src == "exp(800*r - 400)" {
-                // Both ends leave the kernel: e^(-400..800) overflows above
-                // r = 1.385 and no lane underflows to 0 (e^-400 is normal).
+                // The top end leaves the kernel: e^(800 r - 400) overflows
+                // from r = 1.39 on (libm's infinity, through the fallback),
+                // and no lane underflows to 0 (e^-400 is normal).
                 assert!(
                     over > 0 && under == 0,
                     "{over} overflowed, {under} underflowed"
