@@ -264,26 +264,40 @@ fn unary<const N: usize, D: PointDual<N>>(u: Unary, s: &mut [Lanes; N], kind: &m
         return;
     }
     let mut f = [[0.0; LANES]; 3];
-    // e^x for the whole block at once (vectorised), the same bits as the
-    // per-point `special::exp`: every coefficient is e^x, and where e^x is
-    // not a normal number the per-point numbers.
-    let exp = matches!(u, Unary::Call(Func::Exp));
-    if exp {
-        vmath::exp_into(&s[0], &mut f[0]);
-        f[1] = f[0];
-        if N == 6 {
-            f[2] = f[0];
-        }
-    }
-    for j in 0..LANES {
-        if !(exp && f[0][j].is_normal()) {
-            let c = D::coefficients(u, s[0][j]);
-            f[0][j] = c[0];
-            f[1][j] = c[1];
-            f[2][j] = c[2];
+    if matches!(u, Unary::Call(Func::Exp)) {
+        exp_coefficients::<N, D>(&s[0], &mut f);
+    } else {
+        for j in 0..LANES {
+            put(&mut f, j, D::coefficients(u, s[0][j]));
         }
     }
     chain(s, &f);
+}
+
+/// e^x's coefficients for the whole block at once (vectorised), the same
+/// bits as the per-point `special::exp`: every coefficient is e^x, and where
+/// e^x is not a normal number the per-point numbers. Kept out of line so
+/// that the other functions' blocks in [`unary`] do not pay for it.
+#[inline(never)]
+fn exp_coefficients<const N: usize, D: PointDual<N>>(x: &Lanes, f: &mut [Lanes; 3]) {
+    vmath::exp_into(x, &mut f[0]);
+    f[1] = f[0];
+    if N == 6 {
+        f[2] = f[0];
+    }
+    for j in 0..LANES {
+        if !f[0][j].is_normal() {
+            put(f, j, D::coefficients(Unary::Call(Func::Exp), x[j]));
+        }
+    }
+}
+
+/// One point's coefficients [f, f', f''] into lane `j`.
+#[inline]
+fn put(f: &mut [Lanes; 3], j: usize, c: [f64; 3]) {
+    f[0][j] = c[0];
+    f[1][j] = c[1];
+    f[2][j] = c[2];
 }
 
 /// x -> f(x) with coefficients f = [f, f', f''] per point (num-dual's chain
