@@ -16,6 +16,7 @@ pub mod chart;
 pub mod closed_form;
 pub mod fd;
 pub mod jacobian;
+pub mod paired;
 pub mod peers;
 pub mod suite;
 

@@ -27,6 +27,9 @@ pub struct BenchConfig {
     pub fd_steps: Vec<f64>,
     /// Run the peers.
     pub peers: bool,
+    /// Interleaved rounds for the one-thread speed ratios of the targets
+    /// ([`super::paired`]); 0 leaves them out.
+    pub rounds: usize,
 }
 
 impl BenchConfig {
@@ -41,6 +44,7 @@ impl BenchConfig {
             scaling: vec![1_000, 10_000, 100_000, 1_000_000, 10_000_000],
             fd_steps: (1..=12).map(|k| 10f64.powi(-k)).collect(),
             peers: true,
+            rounds: 5,
         }
     }
 
@@ -55,6 +59,7 @@ impl BenchConfig {
             scaling: vec![1_000, 10_000, 100_000, 1_000_000],
             fd_steps: (1..=12).map(|k| 10f64.powi(-k)).collect(),
             peers: true,
+            rounds: 2,
         }
     }
 }
@@ -124,6 +129,124 @@ fn run_worker(
     let line = s.lines().last().unwrap_or("");
     serde_json::from_str(line)
         .map_err(|e| Error::Invalid(format!("bench worker {spec}: unreadable output ({e})")))
+}
+
+/// The target speed ratios on one thread: (what, a, b) for the speed of a
+/// against b, names as in `workloads.W1`.
+const TARGET_RATIOS: [(&str, &str, &str); 3] = [
+    (
+        "formula path / SymPy-C param (1 thread)",
+        "ad_expr_1_thread",
+        "sympy_c_param",
+    ),
+    (
+        "compiled AD / closed form (1 thread)",
+        "ad_1_thread",
+        "closed_form_1_thread",
+    ),
+    (
+        "compiled AD, erfc declared (MonotoneOuter) / closed form (1 thread)",
+        "ad_monotone_1_thread",
+        "closed_form_1_thread",
+    ),
+];
+
+/// The target ratios measured in interleaved rounds ([`super::paired`]): W1
+/// on one thread, `cfg.n_w1` points, each measurement the best of
+/// `cfg.reps`, no output sample; the SymPy-C peer where it was built.
+fn interleaved(
+    cfg: &BenchConfig,
+    exe: &Path,
+    sympy_c: Option<&Path>,
+    scratch: &Path,
+    log: &mut dyn FnMut(&str),
+) -> Value {
+    use super::paired::{run_rounds, Contestant};
+    if cfg.rounds == 0 {
+        return json!({"skipped": "0 rounds asked for"});
+    }
+    log(&format!(
+        "interleaved rounds: {} rounds of the one-thread target ratios",
+        cfg.rounds
+    ));
+    let worker = |name: &str, method: Method| Contestant {
+        name: name.to_string(),
+        time: Box::new(move || {
+            let job = Job::W1 {
+                method,
+                n: cfg.n_w1,
+                threads: 1,
+            };
+            run_worker(exe, job, cfg.reps, None, 0)
+                .map(|w| w.seconds)
+                .map_err(|e| e.to_string())
+        }),
+    };
+    let mut contestants = vec![
+        worker("ad_expr_1_thread", Method::AdExpr),
+        worker("closed_form_1_thread", Method::ClosedForm),
+        worker("ad_1_thread", Method::Ad),
+        worker("ad_monotone_1_thread", Method::AdMonotone),
+    ];
+    let mut absent = serde_json::Map::new();
+    match sympy_c {
+        Some(c) => contestants.push(Contestant {
+            name: "sympy_c_param".into(),
+            time: Box::new(move || {
+                let args = [
+                    "param".to_string(),
+                    cfg.n_w1.to_string(),
+                    cfg.reps.max(1).to_string(),
+                    scratch.display().to_string(),
+                    "0".to_string(),
+                ];
+                let line = peers::run_c(c, &args)?;
+                if line.n != cfg.n_w1 || line.variant != "param" {
+                    return Err(format!("unexpected result {line:?}"));
+                }
+                Ok(line.seconds)
+            }),
+        }),
+        None => {
+            absent.insert(
+                "sympy_c_param".into(),
+                json!("not built in this run (peers skipped or not available)"),
+            );
+        }
+    }
+    let rounds = run_rounds(cfg.rounds, &mut contestants);
+    let mut seconds = serde_json::Map::new();
+    for (name, (t, d)) in rounds
+        .names
+        .iter()
+        .zip(rounds.seconds.iter().zip(&rounds.dropped))
+    {
+        seconds.insert(
+            name.clone(),
+            json!(t
+                .iter()
+                .map(|x| opt(x.is_finite().then_some(*x)))
+                .collect::<Vec<_>>()),
+        );
+        if let Some(why) = d {
+            absent.insert(name.clone(), json!(why));
+        }
+    }
+    let ratios: Vec<Value> = TARGET_RATIOS
+        .iter()
+        .map(|&(what, a, b)| match rounds.speed_ratio(a, b) {
+            Some(s) => json!({"what": what, "a": a, "b": b, "median": s.median, "min": s.min,
+                              "max": s.max, "per_round": s.per_round}),
+            None => json!({"what": what, "a": a, "b": b,
+                           "skipped": "no round with a time for both"}),
+        })
+        .collect();
+    json!({
+        "rounds": cfg.rounds, "reps": cfg.reps, "points": cfg.n_w1, "threads": 1,
+        "order": "the contestants rotated by one place each round",
+        "ratio": "time of b / time of a within each round (above 1: a is faster); median and range over the rounds",
+        "seconds": seconds, "dropped": absent, "ratios": ratios,
+    })
 }
 
 fn opt(v: Option<f64>) -> Value {
@@ -278,6 +401,7 @@ pub fn run_bench(
     }
 
     // Peers, on the same points.
+    let mut sympy_c: Option<PathBuf> = None;
     if cfg.peers {
         let pfile = dir.join("points.f64");
         let phis = super::azimuths(m);
@@ -368,6 +492,7 @@ pub fn run_bench(
                 [("limit", "kernel"), ("limit_memory_floor", "mem")],
             ),
         ];
+        sympy_c = c_peers[0].0.clone().ok();
         for (exe, variants) in &c_peers {
             for &(key, v) in variants {
                 let result = exe.as_ref().map_err(|e| e.clone()).and_then(|exe| {
@@ -426,6 +551,7 @@ pub fn run_bench(
             }
         }
     }
+    let paired = interleaved(cfg, exe, sympy_c.as_deref(), &dir.join("paired.f64"), log);
     let nj = (cfg.n_w1 / 10).max(1000);
     log(&format!(
         "Jacobian cost ({nj} points, one thread, in process)"
@@ -440,6 +566,7 @@ pub fn run_bench(
     Ok(json!({
         "workloads": {"W1": w1, "W2": w2, "W3": w3},
         "jacobian": jac,
+        "paired": paired,
         "machine": machine(),
         "config": {"n_w1": cfg.n_w1, "n_w2": m, "w3_sides": cfg.w3_sides, "accuracy_sample": k, "reps": cfg.reps,
                    "reference": "closed form of the demo foliation in double-double arithmetic (twofloat)"},
@@ -552,25 +679,33 @@ pub fn table(v: &Value) -> String {
             }
         }
     }
-    for (what, a, b) in [
-        (
-            "formula path / SymPy-C param (1 thread)",
-            "ad_expr_1_thread",
-            "sympy_c_param",
-        ),
-        (
-            "compiled AD / closed form (1 thread)",
-            "ad_1_thread",
-            "closed_form_1_thread",
-        ),
-        (
-            "compiled AD, erfc declared (MonotoneOuter) / closed form (1 thread)",
-            "ad_monotone_1_thread",
-            "closed_form_1_thread",
-        ),
-    ] {
+    for (what, a, b) in TARGET_RATIOS {
         if let (Some(x), Some(y)) = (pps(a), pps(b)) {
-            let _ = writeln!(out, "speed ratio, {what}: {:.2}", x / y);
+            let _ = writeln!(out, "speed ratio, {what}, single run: {:.2}", x / y);
+        }
+    }
+    let paired = &v["paired"];
+    if let Some(ratios) = paired["ratios"].as_array() {
+        let _ = writeln!(
+            out,
+            "\nspeed ratios in {} interleaved rounds (W1, {} points, 1 thread, each time the best of {}; \
+the ratio within each round, its median and range):",
+            paired["rounds"], paired["points"], paired["reps"]
+        );
+        for r in ratios {
+            let what = r["what"].as_str().unwrap_or("");
+            match (r["median"].as_f64(), r["min"].as_f64(), r["max"].as_f64()) {
+                (Some(m), Some(lo), Some(hi)) => {
+                    let _ = writeln!(out, "    {what}: {m:.2} ({lo:.2} - {hi:.2})");
+                }
+                _ => {
+                    let why = r["skipped"].as_str().unwrap_or("no ratio");
+                    let _ = writeln!(out, "    {what}: skipped ({why})");
+                }
+            }
+        }
+        for (name, why) in paired["dropped"].as_object().into_iter().flatten() {
+            let _ = writeln!(out, "    {name}: {}", why.as_str().unwrap_or(""));
         }
     }
     if let Some(fd) = v["workloads"]["W1"]["fd"].as_array() {

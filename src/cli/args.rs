@@ -215,6 +215,12 @@ pub struct BenchArgs {
     /// Skip the Python peers.
     #[arg(long)]
     pub no_peers: bool,
+    /// Interleaved rounds for the one-thread target ratios: each round times the formula path,
+    /// compiled AD (as written and with erfc declared), the closed form and the SymPy-C peer
+    /// once, in a rotated order, and a ratio is the median of the ratios within the rounds
+    /// (default 5; --quick 2; 0 leaves them out).
+    #[arg(long, value_name = "N")]
+    pub rounds: Option<usize>,
     /// Only the cost of the residual's parameter Jacobian against the residual (one thread,
     /// in process, 1e5 points; --quick 1e4).
     #[arg(long)]

@@ -927,6 +927,9 @@ pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
         BenchConfig::full()
     };
     cfg.peers = !a.no_peers;
+    if let Some(r) = a.rounds {
+        cfg.rounds = r;
+    }
     let exe = std::env::current_exe()
         .map_err(|e| Error::Invalid(format!("cannot find this binary: {e}")))?;
     let dir = std::env::temp_dir().join(format!("shearfree-bench-{}", std::process::id()));
