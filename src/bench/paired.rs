@@ -38,6 +38,8 @@ pub struct Rounds {
 /// or right after the same neighbour. A measurement that fails, or is not a
 /// finite positive number of seconds, drops its contestant for the rest of
 /// the run, with the reason.
+// (r indexes the second axis of `seconds`, contestant by contestant.)
+#[allow(clippy::needless_range_loop)]
 pub fn run_rounds(rounds: usize, contestants: &mut [Contestant]) -> Rounds {
     let n = contestants.len();
     let mut seconds = vec![vec![f64::NAN; rounds]; n];
