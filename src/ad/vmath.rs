@@ -386,6 +386,10 @@ mod tests {
             };
             let u = ulps(exp(x), x.exp());
             differ += usize::from(u > 0);
+            // Inside its range the value is the kernel's (the vectorisable
+            // one), not libm's.
+            assert!(x.abs() <= EXP_KERNEL_MAX);
+            assert_eq!(exp(x).to_bits(), exp_kernel(x).to_bits(), "exp({x})");
             worst = worst.max(u);
         }
         eprintln!("exp against libm: worst {worst} ulp, {differ} of 4e5 differ");

@@ -265,39 +265,32 @@ fn unary<const N: usize, D: PointDual<N>>(u: Unary, s: &mut [Lanes; N], kind: &m
     }
     let mut f = [[0.0; LANES]; 3];
     if matches!(u, Unary::Call(Func::Exp)) {
-        exp_coefficients::<N, D>(&s[0], &mut f);
+        exp_coefficients::<N>(&s[0], &mut f);
     } else {
         for j in 0..LANES {
-            put(&mut f, j, D::coefficients(u, s[0][j]));
+            let c = D::coefficients(u, s[0][j]);
+            f[0][j] = c[0];
+            f[1][j] = c[1];
+            f[2][j] = c[2];
         }
     }
     chain(s, &f);
 }
 
-/// e^x's coefficients for the whole block at once (vectorised), the same
-/// bits as the per-point `special::exp`: every coefficient is e^x, and where
-/// e^x is not a normal number the per-point numbers. Kept out of line so
-/// that the other functions' blocks in [`unary`] do not pay for it.
+/// e^x's coefficients for the whole block at once (vectorised): every
+/// coefficient is e^x. These are the per-point `special::exp`'s numbers in
+/// every lane: where e^x is not a normal number `exp_into` gives libm's value
+/// and the per-point path num-dual's exp, whose coefficients are all that
+/// value too (tested with overflowing, subnormal and vanishing lanes). Kept
+/// out of line so that the other functions' blocks in [`unary`] do not pay
+/// for it.
 #[inline(never)]
-fn exp_coefficients<const N: usize, D: PointDual<N>>(x: &Lanes, f: &mut [Lanes; 3]) {
+fn exp_coefficients<const N: usize>(x: &Lanes, f: &mut [Lanes; 3]) {
     vmath::exp_into(x, &mut f[0]);
     f[1] = f[0];
     if N == 6 {
         f[2] = f[0];
     }
-    for j in 0..LANES {
-        if !f[0][j].is_normal() {
-            put(f, j, D::coefficients(Unary::Call(Func::Exp), x[j]));
-        }
-    }
-}
-
-/// One point's coefficients [f, f', f''] into lane `j`.
-#[inline]
-fn put(f: &mut [Lanes; 3], j: usize, c: [f64; 3]) {
-    f[0][j] = c[0];
-    f[1][j] = c[1];
-    f[2][j] = c[2];
 }
 
 /// x -> f(x) with coefficients f = [f, f', f''] per point (num-dual's chain
@@ -648,25 +641,41 @@ mod tests {
                 Dual2SVec64::<2>::from_re(p[1]).derivative(1),
             ]))
         };
-        for (src, all) in [
-            ("exp(r)", true),
-            ("exp(-r^2/(0.1 + z))", false),
-            ("exp(800*r - 400)", false),
+        // (formula, c where the formula is e^(r + c) and every component is
+        // compared; r - 730 and r - 746 put every lane where e^x is
+        // subnormal or 0, beyond the kernel's range.)
+        for (src, shift) in [
+            ("exp(r)", Some(0.0)),
+            ("exp(r - 730)", Some(-730.0)),
+            ("exp(r - 746)", Some(-746.0)),
+            ("exp(-r^2/(0.1 + z))", None),
+            ("exp(800*r - 400)", None),
         ] {
             let e = Expr::parse(src, &["r", "z"], &Params::new()).unwrap();
             let mut h = vec![Dual2SVec64::<2>::from_re(0.0); points.len()];
             e.eval_hessians(&points, &mut h);
-            let (mut over, mut under) = (0, 0);
+            let (mut over, mut under, mut subnormal) = (0, 0, 0);
             for (p, h) in points.iter().zip(&h) {
                 let (a, b) = (per_point(&e, p), parts2(h));
                 assert_eq!(a[0].to_bits(), b[0].to_bits(), "{src} at {p:?}");
-                if all {
-                    assert_eq!(b[0].to_bits(), vmath::exp(p[0]).to_bits(), "{src} at {p:?}");
+                if let Some(c) = shift {
+                    let x = p[0] + c;
+                    assert_eq!(b[0].to_bits(), vmath::exp(x).to_bits(), "{src} at {p:?}");
                     let bits = |v: [f64; 6]| v.map(f64::to_bits);
                     assert_eq!(bits(a), bits(b), "{src} at {p:?}");
                 }
                 over += usize::from(b[0] == f64::INFINITY);
                 under += usize::from(b[0] == 0.0);
+                subnormal += usize::from(b[0] != 0.0 && !b[0].is_normal() && b[0].is_finite());
+            }
+            if src == "exp(r - 730)" {
+                assert_eq!(subnormal, points.len(), "every lane subnormal");
+            }
+            if src == "exp(r - 746)" {
+                assert!(
+                    subnormal > 0 && under > 0,
+                    "{subnormal} subnormal, {under} zero"
+                );
             }
             if src == "exp(800*r - 400)" {
                 // The top end leaves the kernel: e^(800 r - 400) overflows
