@@ -679,7 +679,7 @@ mod tests {
             }
             if src == "exp(800*r - 400)" {
                 // The top end leaves the kernel: e^(800 r - 400) overflows
-                // from r = 1.39 on (libm's infinity, through the fallback),
+                // from r = 1.39 on (libm's infinity, from exp_into beyond its kernel),
                 // and no lane underflows to 0 (e^-400 is normal).
                 assert!(
                     over > 0 && under == 0,
