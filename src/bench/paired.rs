@@ -46,7 +46,7 @@ pub fn run_rounds(rounds: usize, contestants: &mut [Contestant]) -> Rounds {
     let mut dropped: Vec<Option<String>> = vec![None; n];
     let mut order = Vec::with_capacity(rounds);
     for r in 0..rounds {
-        let this: Vec<usize> = (0..n).map(|k| (k + r) % n.max(1)).collect();
+        let this: Vec<usize> = (0..n).map(|k| (k + r) % n).collect();
         for &c in &this {
             if dropped[c].is_some() {
                 continue;

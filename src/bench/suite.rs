@@ -153,10 +153,13 @@ const TARGET_RATIOS: [(&str, &str, &str); 3] = [
 
 /// The target ratios measured in interleaved rounds ([`super::paired`]): W1
 /// on one thread, `cfg.n_w1` points, each measurement the best of
-/// `cfg.reps`, no output sample; the SymPy-C peer where it was built.
+/// `cfg.reps`, no output sample. The contestants are the methods of
+/// `one_thread` (name, method) that a target ratio names, and the SymPy-C
+/// peer where it was built.
 fn interleaved(
     cfg: &BenchConfig,
     exe: &Path,
+    one_thread: &[(&str, Method)],
     sympy_c: Option<&Path>,
     scratch: &Path,
     log: &mut dyn FnMut(&str),
@@ -182,12 +185,16 @@ fn interleaved(
                 .map_err(|e| e.to_string())
         }),
     };
-    let mut contestants = vec![
-        worker("ad_expr_1_thread", Method::AdExpr),
-        worker("closed_form_1_thread", Method::ClosedForm),
-        worker("ad_1_thread", Method::Ad),
-        worker("ad_monotone_1_thread", Method::AdMonotone),
-    ];
+    let named = |name: &str| {
+        TARGET_RATIOS
+            .iter()
+            .any(|&(_, a, b)| a == name || b == name)
+    };
+    let mut contestants: Vec<Contestant> = one_thread
+        .iter()
+        .filter(|&&(name, _)| named(name))
+        .map(|&(name, m)| worker(name, m))
+        .collect();
     let mut absent = serde_json::Map::new();
     match sympy_c {
         Some(c) => contestants.push(Contestant {
@@ -286,7 +293,7 @@ pub fn run_bench(
         ("closed_form", Method::ClosedForm, all),
         ("closed_form_1_thread", Method::ClosedForm, 1),
     ];
-    for (name, m, threads) in w1_methods {
+    for &(name, m, threads) in &w1_methods {
         log(&format!(
             "W1 {name} ({threads} thread(s), {} points)",
             cfg.n_w1
@@ -551,7 +558,19 @@ pub fn run_bench(
             }
         }
     }
-    let paired = interleaved(cfg, exe, sympy_c.as_deref(), &dir.join("paired.f64"), log);
+    let one_thread: Vec<(&str, Method)> = w1_methods
+        .iter()
+        .filter(|&&(_, _, threads)| threads == 1)
+        .map(|&(name, m, _)| (name, m))
+        .collect();
+    let paired = interleaved(
+        cfg,
+        exe,
+        &one_thread,
+        sympy_c.as_deref(),
+        &dir.join("paired.f64"),
+        log,
+    );
     let nj = (cfg.n_w1 / 10).max(1000);
     log(&format!(
         "Jacobian cost ({nj} points, one thread, in process)"
