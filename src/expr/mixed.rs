@@ -599,6 +599,23 @@ mod tests {
         assert_eq!(t.reads(64), None);
     }
 
+    /// Variables from index 64 on are past the tape's bit set: the tape
+    /// still compiles, says nothing of them, and `uses_var` reads the
+    /// tape instead.
+    #[test]
+    fn variables_past_the_first_64_are_read_from_the_tape() {
+        let names: Vec<String> = (0..66).map(|i| format!("v{i}")).collect();
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        let e = Expr::parse("v63*v64 + v2", &names, &Params::new()).unwrap();
+        let t = FlatTape::of(&e.tape);
+        assert_eq!(
+            (t.reads(63), t.reads(62), t.reads(64)),
+            (Some(true), Some(false), None)
+        );
+        assert!(e.uses_var(64) && e.uses_var(63) && e.uses_var(2));
+        assert!(!e.uses_var(65) && !e.uses_var(0));
+    }
+
     /// The second-order jets of level functions with parameters, as
     /// `ParamLevelSet` seeds them and with derivatives in every part.
     #[test]
