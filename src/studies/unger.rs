@@ -594,8 +594,30 @@ impl Curve for ChebyshevCurve {
 
 #[cfg(test)]
 mod tests {
-    use super::{fenistein_rc, refine};
+    use super::{fenistein_rc, refine, solve, UngerOptions};
     use std::cell::Cell;
+
+    /// The series start of the torque, rc^2 s0^2 / 2 from the surface to s0,
+    /// is right to O(s0^4): the torque does not depend on where the series
+    /// hands over to the integrator. A start wrong by a factor of 2 moves
+    /// the torque by about 1e-6 of itself at s0 = 1e-3 H, and not by more
+    /// than 1e-9 when it is right (mutation testing, docs/reliability.md).
+    #[test]
+    fn the_torque_does_not_depend_on_the_series_start() {
+        let torque = |series_start: f64| {
+            let opt = UngerOptions {
+                series_start,
+                ..UngerOptions::default()
+            };
+            solve(0.5, 1.0, &opt).unwrap().torque
+        };
+        let (near, far) = (torque(1e-5), torque(1e-3));
+        let rel = (far - near).abs() / near.abs();
+        assert!(
+            rel < 1e-9,
+            "torque {near} at s0 = 1e-5 H, {far} at 1e-3 H: {rel:.2e}"
+        );
+    }
 
     /// The Illinois steps converge superlinearly: a broken step is rescued
     /// by the bisection fallback and the iteration cap, so only the number
