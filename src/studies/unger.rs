@@ -327,14 +327,10 @@ pub fn min_gap(height: f64, rs: f64, opt: &UngerOptions) -> Result<(f64, f64), U
         .filter_map(|&(rc, g)| g.map(|g| (rc, g)))
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .ok_or(UngerError::Failed("no curve of eq:alpha reached z = 0"))?;
-    for w in samples.windows(3) {
-        if let ((a, Some(ga)), (m, Some(gm)), (b, Some(gb))) = (w[0], w[1], w[2]) {
-            if gm <= ga && gm <= gb {
-                if let Some(found) = golden_min(&gap, a, m, b) {
-                    if found.1 < best.1 {
-                        best = found;
-                    }
-                }
+    for (a, m, b, _) in sampled_minima(&samples) {
+        if let Some(found) = golden_min(&gap, a, m, b) {
+            if found.1 < best.1 {
+                best = found;
             }
         }
     }
@@ -357,17 +353,26 @@ pub fn open_band_limit(rs: f64, opt: &UngerOptions) -> Result<f64, UngerError> {
     refine(&g, lo, hi, glo).ok_or(UngerError::Failed("eq:alpha failed near the fold"))
 }
 
+/// Sampled local minima of the gap, as (left, middle, right) radii and the
+/// middle's gap: three neighbouring samples, all defined, whose middle is
+/// no larger than either neighbour.
+fn sampled_minima(
+    samples: &[(f64, Option<f64>)],
+) -> impl Iterator<Item = (f64, f64, f64, f64)> + '_ {
+    samples.windows(3).filter_map(|w| match (w[0], w[1], w[2]) {
+        ((a, Some(ga)), (m, Some(gm)), (b, Some(gb))) if gm <= ga && gm <= gb => {
+            Some((a, m, b, gm))
+        }
+        _ => None,
+    })
+}
+
 /// Sampled local minima of a positive gap, as (left, middle, right) radii:
 /// the places where two roots could hide between neighbouring samples.
 fn local_minima(samples: &[(f64, Option<f64>)]) -> Vec<(f64, f64, f64)> {
-    samples
-        .windows(3)
-        .filter_map(|w| match (w[0], w[1], w[2]) {
-            ((a, Some(ga)), (m, Some(gm)), (b, Some(gb))) if gm > 0.0 && gm <= ga && gm <= gb => {
-                Some((a, m, b))
-            }
-            _ => None,
-        })
+    sampled_minima(samples)
+        .filter(|&(_, _, _, gm)| gm > 0.0)
+        .map(|(a, m, b, _)| (a, m, b))
         .collect()
 }
 
@@ -594,7 +599,10 @@ impl Curve for ChebyshevCurve {
 
 #[cfg(test)]
 mod tests {
-    use super::{fenistein_rc, refine, solve, UngerOptions};
+    use super::{
+        fenistein_rc, golden_min, local_minima, refine, sampled_minima, scan_gap, solve,
+        UngerOptions,
+    };
     use std::cell::Cell;
 
     /// The series start of the torque, rc^2 s0^2 / 2 from the surface to s0,
@@ -664,5 +672,82 @@ mod tests {
         };
         let r = refine(&step, -1.0, 2.0, -1.0).unwrap();
         assert!(r.abs() < 1e-55, "{r}");
+    }
+
+    /// The sampled minima: defined triples whose middle is no larger than
+    /// either neighbour (a tie counts), and of those the positive ones.
+    #[test]
+    fn sampled_minima_are_the_defined_valleys_and_local_minima_the_positive_ones() {
+        let samples = [
+            (9.0, Some(3.0)),
+            (8.0, Some(1.0)), // a valley
+            (7.0, Some(2.0)),
+            (6.0, None),
+            (5.0, Some(0.5)),
+            (4.0, Some(-1.0)), // a negative valley
+            (3.0, Some(0.0)),
+            (2.0, Some(4.0)),
+            (1.5, Some(0.0)), // a valley at exactly 0
+            (1.0, Some(3.0)),
+            (0.9, Some(3.0)), // a tie with its left neighbour
+            (0.8, Some(3.5)),
+            (0.7, Some(3.4)), // descending, not a valley
+            (0.6, Some(3.3)),
+        ];
+        let all: Vec<(f64, f64, f64, f64)> = sampled_minima(&samples).collect();
+        assert_eq!(
+            all,
+            [
+                (9.0, 8.0, 7.0, 1.0),
+                (5.0, 4.0, 3.0, -1.0),
+                (2.0, 1.5, 1.0, 0.0),
+                (1.0, 0.9, 0.8, 3.0),
+            ]
+        );
+        assert_eq!(local_minima(&samples), [(9.0, 8.0, 7.0), (1.0, 0.9, 0.8)]);
+    }
+
+    /// Golden-section search stops at a bracket 1e-13 of the argument wide,
+    /// wherever the minimum is: about 80 evaluations for a minimum at 100
+    /// from a bracket 10 wide (an absolute 1e-15 there is below the spacing
+    /// of doubles and would never be met).
+    #[test]
+    fn golden_min_stops_at_a_relative_bracket() {
+        for centre in [100.0, 0.01] {
+            let calls = Cell::new(0);
+            let g = |x: f64| {
+                calls.set(calls.get() + 1);
+                (calls.get() <= 1000).then(|| (x - centre).powi(2))
+            };
+            let (lo, hi) = (centre - 5.0 * centre / 100.0, centre + 5.0 * centre / 100.0);
+            let (x, gx) = golden_min(&g, lo, centre - 0.01 * centre, hi).unwrap();
+            assert!(
+                (x - centre).abs() < 1e-12 * centre,
+                "argmin {x} for {centre}"
+            );
+            assert!(gx == (x - centre).powi(2), "min {gx}");
+            assert!(calls.get() < 100, "{} evaluations at {centre}", calls.get());
+        }
+    }
+
+    /// The scan covers u = 1 - Rc/Rs from 1e-13 to just below 1, log-spaced,
+    /// with every surface radius inside (0, Rs), descending.
+    #[test]
+    fn the_gap_scan_spans_its_range_inside_the_slit() {
+        let rs = 2.0;
+        let samples = scan_gap(&|rc: f64| Some(rc), rs);
+        assert_eq!(samples.len(), 120);
+        let u: Vec<f64> = samples.iter().map(|(rc, _)| 1.0 - rc / rs).collect();
+        assert!(samples
+            .iter()
+            .all(|&(rc, g)| rc > 0.0 && rc < rs && g == Some(rc)));
+        assert!(
+            (u[0] - 1e-13).abs() < 1e-15 && u[119] > 0.99 && u[119] < 1.0,
+            "{u:?}"
+        );
+        let ratio = (u[119] / u[0]).powf(1.0 / 119.0);
+        for w in u.windows(2) {
+            assert!((w[1] / w[0] / ratio - 1.0).abs() < 1e-3, "{w:?}");
+        }
     }
 }
