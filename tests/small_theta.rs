@@ -452,6 +452,36 @@ fn the_analysis_and_the_figure_scale_with_the_height() {
     }
 }
 
+/// The full comparison's level curves through mid-height, in units of H:
+/// the same curves, deviations from the small-theta curves and end angles
+/// at H = 2 as at H = 1 (mutants that added H to the fan's top, or divided
+/// the small-theta curve's top by it, were invisible at H = 1 alone).
+#[test]
+fn the_full_comparison_scales_with_the_height() {
+    let q = 1.5;
+    let at = |h: f64| {
+        let mut o = SmallThetaOptions::new(q);
+        o.height = h;
+        compare_full(&o, &quadratic_mu(q).unwrap(), &[0.05, 0.2])
+    };
+    let (c1, c2) = (at(1.0), at(2.0));
+    assert_eq!(c1.breakdowns.len(), c2.breakdowns.len());
+    for (a, b) in c1.curves.iter().zip(&c2.curves) {
+        assert_eq!(a.full.len(), b.full.len());
+        for (p, r) in a.full.iter().zip(&b.full) {
+            for k in 0..2 {
+                assert!((r[k] - 2.0 * p[k]).abs() < 1e-9, "{p:?} {r:?}");
+            }
+        }
+        for k in 0..2 {
+            assert!((b.z_reached[k] - 2.0 * a.z_reached[k]).abs() < 1e-9);
+            assert!((b.theta_at_ends[k] - a.theta_at_ends[k]).abs() < 1e-9);
+        }
+        let (d1, d2) = (a.max_rel_deviation, b.max_rel_deviation);
+        assert!(d1 > 0.0 && (d2 / d1 - 1.0).abs() < 1e-9, "{d1:e} {d2:e}");
+    }
+}
+
 /// The full solution's theta at the ends of each compared curve is the
 /// slope of the returned curve there (a sheet has dx/dz = tan theta): a
 /// mutant that looked theta up on the wrong level of the fan went unnoticed.
