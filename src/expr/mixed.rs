@@ -685,6 +685,10 @@ mod tests {
             "(r - 1.2*(1 - (z/1.2)^a))/(w*((z + 0.02)/0.6)^0.4)",
             "atan2(z, r)*a + r^a - min(r, z) + max(w, z) + if(a - 1, r, z) + sqrt(r)*ln(z)",
             "2.5/(r*a) - 0.7*z/3 + (z - 0.3)*(0.7 - r) + (1.5 + w) - -r^2 + r^3",
+            // Every number folded on either side of each operation.
+            "(r + z)*3 - (z - r)/4 + 2/(r + z) + 3 - 5*(z*w) + (1 - r) + (2 + r*a) - (a - 0.5)",
+            // Numbers that stay on the stack, as arguments of two-argument functions.
+            "atan2(0.5, z) + min(r, 2) + max(1, z*a) + if(a - 1, 2, r)",
             "0.3",
             "w",
             "z",
@@ -700,6 +704,27 @@ mod tests {
             0 | 1 => Space2ParamJet::coordinate(at[i], i),
             _ => p[i - 2],
         };
+        // The formulas run every kind of operation of the flat tape.
+        let ops: Vec<FlatOp> = formulas
+            .iter()
+            .flat_map(|src| {
+                let e = Expr::parse(src, &names, &Params::new()).unwrap();
+                e.flat.ops.clone()
+            })
+            .collect();
+        for op in [Op::Add, Op::Sub, Op::Mul, Op::Div] {
+            assert!(
+                ops.iter()
+                    .any(|o| matches!(o, FlatOp::Right(p, _) if *p == op)),
+                "{op:?}"
+            );
+            assert!(
+                ops.iter()
+                    .any(|o| matches!(o, FlatOp::Left(p, _) if *p == op)),
+                "{op:?}"
+            );
+        }
+        assert!(ops.iter().any(|o| matches!(o, FlatOp::Op(Op::Const(_)))));
         let mut scratch = Vec::new();
         for src in formulas {
             let e = Expr::parse(src, &names, &Params::new()).unwrap();
