@@ -257,3 +257,30 @@ fn the_centre_curve_integrates_from_node_to_node_to_the_solvers_accuracy() {
     assert!(worst < 1e-12, "worst {worst:e}");
     eprintln!("centre curve node to node: worst {worst:e}");
 }
+
+#[test]
+fn the_centre_curves_derivatives_are_those_of_its_values() {
+    // r0 as a truncated Taylor series: r0' = state's slope, r0'' = eq:alpha,
+    // r0''' by AD of eq:alpha's right-hand side. Each must be the central
+    // difference of the one below it (h = 1e-4 H: O(h^2) ~ 1e-8 relative).
+    let sol = solve(0.6, 1e-12);
+    let centre = unger::CenterCurve::new(&sol);
+    let jet = |z: f64| centre.r(num_dual::Dual3_64::new(z, 1.0, 0.0, 0.0));
+    let h = 1e-4 * sol.height;
+    for z in [0.05, 0.2, 0.35, 0.5] {
+        let (m, c, p) = (jet(z - h), jet(z), jet(z + h));
+        assert_eq!(c.re, centre.state(z).0);
+        let diffs = [
+            (c.v1, (p.re - m.re) / (2.0 * h)),
+            (c.v2, (p.v1 - m.v1) / (2.0 * h)),
+            (c.v3, (p.v2 - m.v2) / (2.0 * h)),
+        ];
+        for (k, (ad, fd)) in diffs.iter().enumerate() {
+            assert!(
+                (ad - fd).abs() <= 1e-6 * (1.0 + ad.abs()),
+                "z = {z}, derivative {}: AD {ad:e}, difference {fd:e}",
+                k + 1
+            );
+        }
+    }
+}
