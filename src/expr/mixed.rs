@@ -689,6 +689,8 @@ mod tests {
             "(r + z)*3 - (z - r)/4 + 2/(r + z) + 3 - 5*(z*w) + (1 - r) + (2 + r*a) - (a - 0.5)",
             // Numbers that stay on the stack, as arguments of two-argument functions.
             "atan2(0.5, z) + min(r, 2) + max(1, z*a) + if(a - 1, 2, r)",
+            // Squares of jets with second and mixed parameter derivatives.
+            "(r*z - a)^2 + (w*r^a)^2",
             "0.3",
             "w",
             "z",
