@@ -284,3 +284,31 @@ fn the_centre_curves_derivatives_are_those_of_its_values() {
         }
     }
 }
+
+#[test]
+fn a_chebyshev_interpolant_reproduces_a_smooth_curve_on_any_interval() {
+    // On [0.2, 0.9] (not starting at 0): 20 points interpolate exp(z) to
+    // rounding; its first and second derivatives by AD lose digits towards
+    // the ends, as derivatives of interpolants do (worst 1.1e-12 and 2.2e-10
+    // at the ends, 1e-11 and 1e-8 allowed).
+    let cheb = unger::ChebyshevCurve::fit(f64::exp, 0.2, 0.9, 20);
+    for z in [0.2, 0.35, 0.5, 0.77, 0.9] {
+        let d = cheb.r(num_dual::Dual2_64::new(z, 1.0, 0.0));
+        let e = z.exp();
+        assert!(
+            (d.re - e).abs() < 1e-14 * e,
+            "r({z}) = {} against {e}",
+            d.re
+        );
+        assert!(
+            (d.v1 - e).abs() < 1e-11 * e,
+            "r'({z}) = {} against {e}",
+            d.v1
+        );
+        assert!(
+            (d.v2 - e).abs() < 1e-8 * e,
+            "r''({z}) = {} against {e}",
+            d.v2
+        );
+    }
+}

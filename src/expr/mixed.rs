@@ -677,7 +677,8 @@ mod tests {
     }
 
     /// A block of points gives each point's per-point jet bit for bit, in
-    /// full blocks and in a short last one, the scratch reused between them.
+    /// full blocks and in a short last one, the scratch (new for each
+    /// formula, so that it is exactly the tape's depth) reused between them.
     #[test]
     fn the_block_evaluation_is_the_per_point_one() {
         let names = ["r", "z", "a", "w"];
@@ -691,6 +692,8 @@ mod tests {
             "atan2(0.5, z) + min(r, 2) + max(1, z*a) + if(a - 1, 2, r)",
             // Squares of jets with second and mixed parameter derivatives.
             "(r*z - a)^2 + (w*r^a)^2",
+            // A two-argument function with the stack full: only its own slots are read.
+            "max(r, z)",
             "0.3",
             "w",
             "z",
@@ -727,9 +730,9 @@ mod tests {
             );
         }
         assert!(ops.iter().any(|o| matches!(o, FlatOp::Op(Op::Const(_)))));
-        let mut scratch = Vec::new();
         for src in formulas {
             let e = Expr::parse(src, &names, &Params::new()).unwrap();
+            let mut scratch = Vec::new();
             let mut out = vec![Space2ParamJet::constant(f64::NAN); pts.len()];
             for (b, o) in pts.chunks(FLAT_LANES).zip(out.chunks_mut(FLAT_LANES)) {
                 let var = |i: usize, lanes: &mut [Space2ParamJet<2>]| {
