@@ -439,12 +439,10 @@ fn the_analysis_and_the_figure_scale_with_the_height() {
         }
     }
     // The full comparison: the bottom fan's exponent and the data heights.
-    let at = |h: f64| {
-        let mut o = SmallThetaOptions::new(q);
-        o.height = h;
-        compare_full(&o, &quadratic_mu(q).unwrap(), &[0.05])
-    };
-    let (c1, c2) = (at(1.0), at(2.0));
+    let (c1, c2) = (
+        compare_at_height(q, 1.0, &[0.05]),
+        compare_at_height(q, 2.0, &[0.05]),
+    );
     let (x1, x2) = (c1.fitted_exponent.unwrap(), c2.fitted_exponent.unwrap());
     assert!((x1 - x2).abs() < 1e-6, "{x1} {x2}");
     for k in 0..2 {
@@ -452,19 +450,26 @@ fn the_analysis_and_the_figure_scale_with_the_height() {
     }
 }
 
+/// The eq:full comparison at filling height `h` with the quadratic law of `q`.
+fn compare_at_height(q: f64, h: f64, offsets: &[f64]) -> FullComparison {
+    let mut o = SmallThetaOptions::new(q);
+    o.height = h;
+    compare_full(&o, &quadratic_mu(q).unwrap(), offsets)
+}
+
 /// The full comparison's level curves through mid-height, in units of H:
 /// the same curves, deviations from the small-theta curves and end angles
-/// at H = 2 as at H = 1 (mutants that added H to the fan's top, or divided
-/// the small-theta curve's top by it, were invisible at H = 1 alone).
+/// at H = 2 as at H = 1. (Written for mutants that added H to the fans'
+/// tops or divided the small-theta curve's top by it; those change nothing
+/// that this test sees either, docs/reliability.md, seventeenth pass.)
 #[test]
 fn the_full_comparison_scales_with_the_height() {
     let q = 1.5;
-    let at = |h: f64| {
-        let mut o = SmallThetaOptions::new(q);
-        o.height = h;
-        compare_full(&o, &quadratic_mu(q).unwrap(), &[0.05, 0.2])
-    };
-    let (c1, c2) = (at(1.0), at(2.0));
+    let offsets = [0.05, 0.2];
+    let (c1, c2) = (
+        compare_at_height(q, 1.0, &offsets),
+        compare_at_height(q, 2.0, &offsets),
+    );
     assert_eq!(c1.breakdowns.len(), c2.breakdowns.len());
     for (a, b) in c1.curves.iter().zip(&c2.curves) {
         assert_eq!(a.full.len(), b.full.len());
