@@ -471,6 +471,12 @@ fn the_full_comparison_scales_with_the_height() {
         compare_at_height(q, 2.0, &offsets),
     );
     assert_eq!(c1.breakdowns.len(), c2.breakdowns.len());
+    // One compared curve per offset at each height, so that the zip below
+    // compares every one of them.
+    assert_eq!(
+        (c1.curves.len(), c2.curves.len()),
+        (offsets.len(), offsets.len())
+    );
     for (a, b) in c1.curves.iter().zip(&c2.curves) {
         assert_eq!(a.full.len(), b.full.len());
         for (p, r) in a.full.iter().zip(&b.full) {

@@ -708,9 +708,10 @@ mod tests {
     }
 
     /// Golden-section search stops at a bracket 1e-13 of the argument wide,
-    /// wherever the minimum is: about 80 evaluations for a minimum at 100
-    /// from a bracket 10 wide (an absolute 1e-15 there is below the spacing
-    /// of doubles and would never be met).
+    /// wherever the minimum is: 59 evaluations for a minimum at 100 from a
+    /// bracket 10 wide, and for one at 0.01 from a bracket 0.001 wide (an
+    /// absolute 1e-15 at 100 is below the spacing of doubles and would never
+    /// be met).
     #[test]
     fn golden_min_stops_at_a_relative_bracket() {
         for centre in [100.0, 0.01] {
