@@ -1127,6 +1127,19 @@ mod tests {
             "{}",
             r.figure
         );
+        // Tension: alpha = 1 compares nothing (a failure); an exponent after
+        // it whose fraction is the expected one must not turn that into a pass.
+        let tension = |alpha: Vec<f64>| run(CheckSpec::Tension { alpha });
+        let ok = tension(vec![0.5, 1.5]);
+        assert!(ok.pass, "{}", ok.figure);
+        for alpha in [vec![1.0, 0.5], vec![1.0, 1.5], vec![0.5, 1.0, 1.5]] {
+            let r = tension(alpha.clone());
+            assert!(
+                !r.pass && r.figure.contains("nothing compared"),
+                "{alpha:?}: {}",
+                r.figure
+            );
+        }
     }
 
     /// Where half of the grid is undefined (r < 0 is not in the cell), the
