@@ -1022,8 +1022,13 @@ mod tests {
                 plant_all(&mut derived, |p| p.add(&p.scale(Rational64::new(1, 1000))));
                 let bad = check_steps(&scene, &derived, 30, 1e-12);
                 assert!(!bad.pass, "{}", bad.figure);
+                // The planted difference is 1e-3 |lhs|, and the scale is at
+                // least 2 |lhs|: the lhs's terms give |lhs|, and the rhs's
+                // terms with the residual |lhs - rhs| give |lhs| again. So
+                // the figure is at most 5e-4 (it reaches it where the terms
+                // do not cancel).
                 let v: f64 = steps_figure(&bad).parse().unwrap();
-                assert!(v > 1e-5 && v <= 1e-3, "{}", bad.figure);
+                assert!(v > 1e-5 && v <= 5e-4, "{}", bad.figure);
                 figures.push(steps_figure(&bad).to_string());
             }
             assert_eq!(figures[0], figures[1]);
