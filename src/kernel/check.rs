@@ -433,6 +433,41 @@ mod tests {
         p
     }
 
+    /// The absolute disagreement is the largest difference between any two
+    /// of the three divergences in any component.
+    #[test]
+    fn the_absolute_disagreement_is_the_largest_pairwise_difference() {
+        use crate::model::foliation::LevelSet;
+        use crate::model::stress::StressFields;
+        let fol = LevelSet(crate::scalar_field!(|r, z| -(r - (z * z + 1.0).sqrt())));
+        let st = StressFields {
+            pp: crate::scalar_field!(|r, z| r * 0.2 + 1.3 - z * z * 0.4),
+            p: crate::scalar_field!(|r, z| z * 0.5 + 1.0 - r * z * 0.3),
+            tau: crate::scalar_field!(|r, z| -r * 0.1 + 0.4 + z * r * 0.25),
+        };
+        let mut nonzero = 0;
+        for (h, z) in [(0.7, 0.1), (1.1, 0.45), (1e-6, 0.3)] {
+            let p = check_point(Geometry::Axisymmetric, &fol, &st, h, z, 1e-10);
+            let Outcome::Ok(v) = &p.outcome else {
+                panic!("undefined at ({h}, {z})");
+            };
+            let d = [v.div_closed_form, v.div_frame, v.div_cartesian];
+            let mut expect = 0.0f64;
+            for c in 0..3 {
+                for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+                    expect = expect.max((d[i][c] - d[j][c]).abs());
+                }
+            }
+            assert_eq!(v.abs_disagreement, expect, "({h}, {z}): {d:?}");
+            // The divergences are of order 1: a sum or a ratio in place of
+            // a difference would be of order 1 too.
+            assert!(expect < 1e-3, "({h}, {z}): {expect}");
+            nonzero += usize::from(expect > 0.0);
+        }
+        // Near the axis the Cartesian divergence differs by rounding.
+        assert!(nonzero > 0);
+    }
+
     #[test]
     fn the_summary_counts_each_kind_of_point() {
         let tol = 1e-10;
@@ -449,6 +484,11 @@ mod tests {
         // The worst point is the largest, whatever the order.
         let s = summarise(&[sample(0.2, 3e-11, false), sample(0.1, 1e-12, false)], tol);
         assert_eq!(s.worst_point, Some([0.2, 0.4]));
+        // Of equal figures the first is the worst point, as in `merge`.
+        let tie = [sample(0.1, 3e-11, false), sample(0.2, 3e-11, false)];
+        assert_eq!(summarise(&tie, tol).worst_point, Some([0.1, 0.4]));
+        let halves = summarise(&tie[..1], tol).merge(&summarise(&tie[1..], tol));
+        assert_eq!(halves, summarise(&tie, tol));
 
         let mixed = [
             sample(0.1, 1e-12, false),
