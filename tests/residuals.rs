@@ -232,3 +232,56 @@ fn the_streamed_residual_is_the_held_one() {
     });
     assert_eq!((r.unwrap_err(), calls), ("full", 1));
 }
+
+/// Each unphysical sign is counted on its own, at exactly the points that
+/// have it: P < 0, tau/P < 0 (not where P = 0 or tau = 0), P' < 0.
+#[test]
+fn stress_signs_count_each_sign_at_its_points() {
+    use shearfree::kernel::residual::{ResidualValues, StressSigns};
+    let at = |stress: [f64; 3]| ResidualValues {
+        theta: 0.3,
+        kappa1: 0.1,
+        kappa3: -0.2,
+        stress,
+        residual: [0.0; 3],
+        norm: 0.0,
+        relative: None,
+    };
+    // [P', P, tau] and the expected (negative pressure, negative friction,
+    // negative P') of that point alone.
+    let cases: [([f64; 3], [usize; 3]); 10] = [
+        ([1.0, 1.0, 1.0], [0, 0, 0]),
+        ([-1.0, 1.0, 1.0], [0, 0, 1]),
+        ([1.0, -1.0, 1.0], [1, 1, 0]),
+        ([1.0, -1.0, -1.0], [1, 0, 0]),
+        ([1.0, 2.0, -0.5], [0, 1, 0]),
+        ([1.0, 0.0, 1.0], [0, 0, 0]),
+        ([1.0, 0.0, -1.0], [0, 0, 0]),
+        ([0.0, 1.0, 0.0], [0, 0, 0]),
+        ([1.0, -0.5, 0.0], [1, 0, 0]),
+        ([-2.0, -3.0, 0.25], [1, 1, 1]),
+    ];
+    let mut total = StressSigns::default();
+    let mut expect = [0usize; 3];
+    for (stress, e) in cases {
+        let mut one = StressSigns::default();
+        one.add(&at(stress));
+        let got = [
+            one.negative_pressure,
+            one.negative_friction,
+            one.negative_pp,
+        ];
+        assert_eq!(got, e, "{stress:?}");
+        total.add(&at(stress));
+        for (x, y) in expect.iter_mut().zip(e) {
+            *x += y;
+        }
+    }
+    let got = [
+        total.negative_pressure,
+        total.negative_friction,
+        total.negative_pp,
+    ];
+    assert_eq!(got, expect);
+    assert_eq!(expect, [4, 3, 2]);
+}
