@@ -285,3 +285,30 @@ fn stress_signs_count_each_sign_at_its_points() {
     assert_eq!(got, expect);
     assert_eq!(expect, [4, 3, 2]);
 }
+
+/// The summary's worst point is the first of the largest |R|, and its
+/// maxima and RMS are those of the defined points added.
+#[test]
+fn the_summary_keeps_the_first_of_equal_worst_points() {
+    use shearfree::kernel::residual::{ResidualValues, SummaryAccumulator};
+    let at = |residual: [f64; 3], relative: f64| ResidualValues {
+        theta: 0.3,
+        kappa1: 0.1,
+        kappa3: -0.2,
+        stress: [1.0; 3],
+        residual,
+        norm: residual.iter().map(|r| r * r).sum::<f64>().sqrt(),
+        relative: Some(relative),
+    };
+    let mut acc = SummaryAccumulator::default();
+    acc.add([0.1, 0.2], Some(&at([0.0, 3.0, 4.0], 5.0)));
+    acc.add([0.3, 0.4], None);
+    acc.add([0.5, 0.6], Some(&at([4.0, 0.0, -3.0], 2.5)));
+    acc.add([0.7, 0.8], Some(&at([1.0, 0.0, 0.0], 1.0)));
+    let s = acc.finish();
+    assert_eq!(s.worst_point, Some([0.1, 0.2]));
+    assert_eq!((s.max, s.max_relative), (5.0, Some(5.0)));
+    assert_eq!((s.points, s.undefined), (4, 1));
+    assert_eq!(s.max_component, [4.0, 3.0, 4.0]);
+    assert_eq!(s.rms, (51.0f64 / 3.0).sqrt());
+}

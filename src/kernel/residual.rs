@@ -51,7 +51,7 @@ pub struct ResidualSummary {
     pub rms: f64,
     /// Largest |R_i| per component.
     pub max_component: [f64; 3],
-    /// Where |R| is largest.
+    /// Where |R| is largest (the first such point in order).
     pub worst_point: Option<[f64; 2]>,
 }
 
