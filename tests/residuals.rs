@@ -312,3 +312,44 @@ fn the_summary_keeps_the_first_of_equal_worst_points() {
     assert_eq!(s.max_component, [4.0, 3.0, 4.0]);
     assert_eq!(s.rms, (51.0f64 / 3.0).sqrt());
 }
+
+/// The streamed grid summary is the summary of the grid's points in the
+/// grid's order (z fastest), with progress reported as points done out of
+/// the grid's total, ending at the total; a grid of undefined points only
+/// has an RMS of 0, not NaN.
+#[test]
+fn the_grid_summary_is_the_summary_of_the_grid_points() {
+    use shearfree::kernel::residual::{stream_window, summarise_grid};
+    use shearfree::model::points::parse_grid;
+    let g = Axisymmetric;
+    let fol = foliation("omega", "0.5*erfc((r - 1 + z^2.5)/0.08)", g);
+    let l = law(g, "0.5 - 0.4*r", "hydrostatic", 0.6, 1.0, 0.0);
+    // More points than one window, so that progress is reported twice; the
+    // two axes have different lengths, so that i / n and i % n matter.
+    let nz = 7;
+    let nr = stream_window() / nz + 3;
+    for spec in [
+        format!("0.5:1.4:{nr},0.05:0.7:{nz}"),
+        "0.2:1.3:5,0.1:0.5:3".to_string(),
+    ] {
+        let grid = parse_grid(&spec).unwrap();
+        let held = run_residual(g, &fol, &l, &grid.points());
+        let mut calls = Vec::new();
+        let s = summarise_grid(g, &fol, &l, l.body, &grid, &mut |done, total| {
+            calls.push((done, total))
+        });
+        assert_eq!(s, held.summary, "{spec}");
+        assert_eq!(s.points, grid.a.n * grid.b.n);
+        let total = grid.a.n * grid.b.n;
+        let windows = total.div_ceil(stream_window());
+        let expect: Vec<(usize, usize)> = (1..=windows)
+            .map(|w| ((w * stream_window()).min(total), total))
+            .collect();
+        assert_eq!(calls, expect, "{spec}");
+    }
+    // Every point on the axis: all undefined, and the RMS of none is 0.
+    let axis = parse_grid("0:0:3,0.1:0.5:4").unwrap();
+    let s = summarise_grid(g, &fol, &l, l.body, &axis, &mut |_, _| {});
+    assert_eq!((s.points, s.undefined, s.rms), (12, 12, 0.0));
+    assert_eq!(s.worst_point, None);
+}
