@@ -405,6 +405,70 @@ mod tests {
         assert!(!empty.agree && !empty.merge(&summarise(&[], 1e-10)).agree);
     }
 
+    /// Merging the summaries of the two parts of any split is the summary
+    /// of the whole: counts add (disagreeing, ill-conditioned, undefined in
+    /// both parts), maxima combine, and of equal figures the first point
+    /// is the worst.
+    #[test]
+    fn merging_at_any_split_is_the_summary_of_the_whole() {
+        let tol = 1e-10;
+        let undefined = |h: f64| PointCheck {
+            coords: [h, 0.4],
+            outcome: Outcome::from_result(Err(Undefined::OnAxis { r: 0.0 })),
+        };
+        let points = [
+            sample(0.1, 1e-12, false),
+            sample(0.2, 1e-3, false),
+            undefined(0.25),
+            sample(0.3, 1e-5, true),
+            sample(0.35, 1e-3, false),
+            sample(0.4, 2e-4, false),
+            undefined(0.45),
+            sample(0.5, 1e-6, true),
+            sample(0.6, 3e-11, false),
+        ];
+        let whole = summarise(&points, tol);
+        assert_eq!(
+            (whole.disagreeing, whole.ill_conditioned, whole.undefined),
+            (3, 2, 2)
+        );
+        assert_eq!(whole.worst_point, Some([0.2, 0.4]));
+        for k in 0..=points.len() {
+            let merged = summarise(&points[..k], tol).merge(&summarise(&points[k..], tol));
+            assert_eq!(merged, whole, "split at {k}");
+        }
+    }
+
+    /// The streamed grid check refuses a tolerance that is not positive, as
+    /// [`run_check`] does, and reports progress after each grid line as the
+    /// points done out of the grid's total.
+    #[test]
+    fn the_grid_check_reports_progress_by_lines_and_refuses_a_zero_tol() {
+        use crate::model::foliation::LevelSet;
+        use crate::model::stress::FormulaStress;
+        let g = Geometry::Planar;
+        let fol = LevelSet(crate::scalar_field!(|x, z| z - x * x * 0.3));
+        let stress =
+            FormulaStress::from_formulas(g, None, None, None, &crate::expr::Params::new()).unwrap();
+        let grid = crate::model::points::parse_grid("-0.5:0.5:4,0.1:0.6:3").unwrap();
+        let mut calls = Vec::new();
+        let s = summarise_grid(g, &fol, &stress, &grid, 1e-10, &mut |done, total| {
+            calls.push((done, total))
+        })
+        .unwrap();
+        assert_eq!(calls, [(3, 12), (6, 12), (9, 12), (12, 12)]);
+        assert_eq!(
+            s,
+            run_check(g, &fol, &stress, &grid.points(), 1e-10)
+                .unwrap()
+                .summary
+        );
+        for tol in [0.0, -1e-10, f64::NAN] {
+            assert!(summarise_grid(g, &fol, &stress, &grid, tol, &mut |_, _| {}).is_err());
+            assert!(run_check(g, &fol, &stress, &grid.points(), tol).is_err());
+        }
+    }
+
     #[test]
     fn a_nan_divergence_is_a_disagreement_not_agreement() {
         let good = [0.5, -1.2, 0.3];
