@@ -553,15 +553,8 @@ fn run_check_spec(scene: &Scene, derived: &Derived, spec: &CheckSpec) -> CheckRe
         },
         CheckSpec::Unger { height, rs } => {
             use crate::studies::unger::{solve, CenterCurve, ChebyshevCurve, Curve, UngerOptions};
-            match solve(
-                *height,
-                *rs,
-                &UngerOptions {
-                    samples: 41,
-                    tol: 1e-12,
-                    ..Default::default()
-                },
-            ) {
+            // The study's default options: the check is of what `shearfree unger` runs.
+            match solve(*height, *rs, &UngerOptions::default()) {
                 Err(e) => CheckReport {
                     kind: "unger".into(),
                     figure: e.to_string(),
