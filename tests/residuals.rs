@@ -353,3 +353,38 @@ fn the_grid_summary_is_the_summary_of_the_grid_points() {
     assert_eq!((s.points, s.undefined, s.rms), (12, 12, 0.0));
     assert_eq!(s.worst_point, None);
 }
+
+/// A stress with P' = P = sqrt(z - z0) and tau = 0.3 P: finite at z0 with an
+/// infinite gradient there, and not a number below it.
+struct RootPressure(f64);
+
+impl shearfree::StressModel for RootPressure {
+    fn components<D: shearfree::DualF64>(&self, _h: D, z: D, _theta: D) -> [D; 3] {
+        let p = (z - self.0).sqrt();
+        [p, p, p * 0.3]
+    }
+}
+
+#[test]
+fn a_stress_that_is_not_finite_or_has_no_finite_gradient_leaves_the_point_undefined() {
+    use shearfree::{residual_with, Undefined};
+    let fol = LevelSet(shearfree::scalar_field!(|x, z| z + x * 0.0));
+    let body = BodyForce {
+        rho_g: 1.0,
+        incline: 0.0,
+    };
+    let stress = RootPressure(0.4);
+    // Above z0 the residual is defined (and finite).
+    let ok = residual_with(Planar, &fol, &stress, body, 0.1, 0.6).unwrap();
+    assert!(ok.norm.is_finite() && ok.norm > 0.0, "{:?}", ok.residual);
+    // At z0 (infinite dP/dz) and below it (P is NaN) the point is undefined,
+    // by the stress: never a residual that is not a number.
+    for z in [0.4, 0.3] {
+        match residual_with(Planar, &fol, &stress, body, 0.1, z) {
+            Err(Undefined::NonFinite { what }) => {
+                assert_eq!(what, "the stress or its gradient", "z = {z}")
+            }
+            other => panic!("z = {z}: {other:?}"),
+        }
+    }
+}
