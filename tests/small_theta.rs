@@ -536,3 +536,26 @@ fn the_full_exponent_near_the_bottom_is_the_small_theta_one() {
     );
     assert!((f - s).abs() < 1e-4, "full {f}, small-theta {s}");
 }
+
+#[test]
+fn the_q_of_a_law_is_minus_its_curvature_over_its_value_at_zero() {
+    let q_of = |src: &str| {
+        let mu = shearfree::expr::Expr::parse(src, &["theta"], &Params::new()).unwrap();
+        law_q(&mu)
+    };
+    // eq:28, mu0 (1 - q theta^2 / 2): a linear term does not enter q.
+    for (src, q) in [
+        ("0.6*(1 - 0.5*1.5*theta^2) + 0.2*theta", 1.5),
+        ("0.4*cos(theta)", 1.0),
+        ("exp(-theta^2)", 2.0),
+        ("2 + theta^2", -1.0),
+    ] {
+        let got = q_of(src).unwrap_or_else(|| panic!("{src}: no q"));
+        assert!((got - q).abs() <= 1e-14, "{src}: q = {got}, expected {q}");
+    }
+    // No q where mu(0) is not positive, or not finite, or has no finite
+    // second derivative.
+    for src in ["-1 + theta^2", "theta^2", "1/theta", "1 + sqrt(theta)"] {
+        assert_eq!(q_of(src), None, "{src}");
+    }
+}
