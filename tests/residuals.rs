@@ -249,7 +249,9 @@ fn stress_signs_count_each_sign_at_its_points() {
     };
     // [P', P, tau] and the expected (negative pressure, negative friction,
     // negative P') of that point alone.
-    let cases: [([f64; 3], [usize; 3]); 10] = [
+    // The last two are tiny stresses whose product tau P underflows to -0:
+    // the sign is that of tau/P all the same.
+    let cases: [([f64; 3], [usize; 3]); 12] = [
         ([1.0, 1.0, 1.0], [0, 0, 0]),
         ([-1.0, 1.0, 1.0], [0, 0, 1]),
         ([1.0, -1.0, 1.0], [1, 1, 0]),
@@ -260,6 +262,8 @@ fn stress_signs_count_each_sign_at_its_points() {
         ([0.0, 1.0, 0.0], [0, 0, 0]),
         ([1.0, -0.5, 0.0], [1, 0, 0]),
         ([-2.0, -3.0, 0.25], [1, 1, 1]),
+        ([1.0, 1e-200, -1e-200], [0, 1, 0]),
+        ([1.0, -1e-200, 1e-200], [1, 1, 0]),
     ];
     let mut total = StressSigns::default();
     let mut expect = [0usize; 3];
@@ -283,7 +287,7 @@ fn stress_signs_count_each_sign_at_its_points() {
         total.negative_pp,
     ];
     assert_eq!(got, expect);
-    assert_eq!(expect, [4, 3, 2]);
+    assert_eq!(expect, [5, 5, 2]);
 }
 
 /// The summary's worst point is the first of the largest |R|, and its
