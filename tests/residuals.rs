@@ -392,3 +392,21 @@ fn a_stress_that_is_not_finite_or_has_no_finite_gradient_leaves_the_point_undefi
         }
     }
 }
+
+/// The streaming window is two blocks per thread of the pool it runs in, and
+/// at least four blocks (its documented size: whole blocks, work for every
+/// thread, a few MB a window).
+#[test]
+fn the_streaming_window_is_two_blocks_per_thread_and_at_least_four() {
+    use shearfree::kernel::frame::BLOCK;
+    use shearfree::kernel::residual::stream_window;
+    for threads in [1, 2, 3, 8] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let w = pool.install(stream_window);
+        assert_eq!(w % BLOCK, 0, "{threads} threads: {w}");
+        assert_eq!(w / BLOCK, (2 * threads).max(4), "{threads} threads: {w}");
+    }
+}
