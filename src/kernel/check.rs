@@ -517,9 +517,9 @@ mod tests {
             };
             let d = [v.div_closed_form, v.div_frame, v.div_cartesian];
             let mut expect = 0.0f64;
-            for c in 0..3 {
-                for (i, j) in [(0, 1), (0, 2), (1, 2)] {
-                    expect = expect.max((d[i][c] - d[j][c]).abs());
+            for (i, j) in [(0, 1), (0, 2), (1, 2)] {
+                for (a, b) in d[i].iter().zip(&d[j]) {
+                    expect = expect.max((a - b).abs());
                 }
             }
             assert_eq!(v.abs_disagreement, expect, "({h}, {z}): {d:?}");
