@@ -212,6 +212,32 @@ mod tests {
     use super::*;
     use num_dual::{Dual2_64, Dual3_64, Dual64, DualNum, DualSVec64};
 
+    /// The rotation's correction, theta0 - atan(yr/xr) at the real parts,
+    /// leaves the value of a dual's atan2 the plain angle itself: the same
+    /// bits as `vmath::atan2`, at any radius (the residual angle yr/xr of
+    /// the rotation is a few 1e-16, and must cancel, not double).
+    #[test]
+    fn the_value_of_atan2_is_the_plain_angle_bit_for_bit() {
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut uniform = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..20_000 {
+            let r = 10f64.powf(uniform() * 8.0 - 4.0);
+            let t = (uniform() * 2.0 - 1.0) * std::f64::consts::PI;
+            let (x, y) = (r * t.cos(), r * t.sin());
+            let plain = vmath::atan2(y, x);
+            let first = atan2(Dual64::from_re(y).derivative(), Dual64::from_re(x));
+            let second = atan2(Dual2_64::from_re(y), Dual2_64::from_re(x).derivative());
+            for (what, v) in [("Dual64", first.re), ("Dual2_64", second.re)] {
+                assert_eq!(v.to_bits(), plain.to_bits(), "{what} at ({x:e}, {y:e})");
+            }
+        }
+    }
+
     #[test]
     fn exp_has_every_derivative_e_to_the_x_from_the_kernels_value() {
         for x0 in [-700.0, -3.7, -1e-9, 0.0, 0.3, 2.5, 40.0, 700.0] {
