@@ -1317,6 +1317,32 @@ mod tests {
             .is_nan());
     }
 
+    /// Each operator and function folds to its own value (a sum that
+    /// folded as a difference would pass with a 0 on either side).
+    #[test]
+    fn constants_fold_to_the_value_of_each_operation() {
+        let p = Params::new();
+        let folded = |src: &str| Expr::parse(src, &["x"], &p).unwrap().as_constant();
+        for (src, value) in [
+            ("2 + 3", 5.0),
+            ("2 - 3", -1.0),
+            ("2 * 3", 6.0),
+            ("3 / 2", 1.5),
+            ("2 ^ 3", 8.0),
+            ("2 ^ 0.5", 2f64.sqrt()),
+            ("atan2(1, 2)", 1f64.atan2(2.0)),
+            ("min(2, 3)", 2.0),
+            ("max(2, 3)", 3.0),
+            ("-(2 + 3)", -5.0),
+            ("exp(0.5)", 0.5f64.exp()),
+            ("if(1, 2, 3)", 2.0),
+            ("if(-1, 2, 3)", 3.0),
+            ("(2 + 3) * (4 - 1)", 15.0),
+        ] {
+            assert_eq!(folded(src), Some(value), "{src}");
+        }
+    }
+
     #[test]
     fn errors_point_at_the_problem() {
         let err = Expr::parse("0.5*erfc(rr-1)", &["r", "z"], &Params::new()).unwrap_err();
