@@ -370,8 +370,9 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
 mod tests {
     use super::*;
 
-    #[test]
-    fn merged_summaries_are_the_summary_of_all_points() {
+    /// The summary tests' scene: sheets r = sqrt(z^2 + 1) and a stress of
+    /// low-order polynomials in (r, z).
+    fn hyperboloid_scene() -> (impl Foliation + Sync, impl StressModel + Sync) {
         use crate::model::foliation::LevelSet;
         use crate::model::stress::StressFields;
         let fol = LevelSet(crate::scalar_field!(|r, z| -(r - (z * z + 1.0).sqrt())));
@@ -380,6 +381,12 @@ mod tests {
             p: crate::scalar_field!(|r, z| z * 0.5 + 1.0 - r * z * 0.3),
             tau: crate::scalar_field!(|r, z| -r * 0.1 + 0.4 + z * r * 0.25),
         };
+        (fol, st)
+    }
+
+    #[test]
+    fn merged_summaries_are_the_summary_of_all_points() {
+        let (fol, st) = hyperboloid_scene();
         let mut agreed = 0;
         for g in ["0.0:1.2:7,0.05:0.5:5", "0.5:1.2:7,0.05:0.5:5"] {
             let grid = crate::model::points::parse_grid(g).unwrap();
@@ -501,14 +508,7 @@ mod tests {
     /// of the three divergences in any component.
     #[test]
     fn the_absolute_disagreement_is_the_largest_pairwise_difference() {
-        use crate::model::foliation::LevelSet;
-        use crate::model::stress::StressFields;
-        let fol = LevelSet(crate::scalar_field!(|r, z| -(r - (z * z + 1.0).sqrt())));
-        let st = StressFields {
-            pp: crate::scalar_field!(|r, z| r * 0.2 + 1.3 - z * z * 0.4),
-            p: crate::scalar_field!(|r, z| z * 0.5 + 1.0 - r * z * 0.3),
-            tau: crate::scalar_field!(|r, z| -r * 0.1 + 0.4 + z * r * 0.25),
-        };
+        let (fol, st) = hyperboloid_scene();
         let mut nonzero = 0;
         for (h, z) in [(0.7, 0.1), (1.1, 0.45), (1e-6, 0.3)] {
             let p = check_point(Geometry::Axisymmetric, &fol, &st, h, z, 1e-10);
