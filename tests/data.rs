@@ -71,6 +71,9 @@ struct Stats {
     k3: Vec<f64>,
     covered: usize,
     values: usize,
+    /// The same count for |grad omega| (`FrameStd::grad_omega`).
+    grad_covered: usize,
+    grad_values: usize,
 }
 
 fn compare<F: ScalarField>(
@@ -93,6 +96,8 @@ fn compare_fitted<F: ScalarField>(exact: &F, fol: &SampledFoliation, pts: &[[f64
         k3: vec![],
         covered: 0,
         values: 0,
+        grad_covered: 0,
+        grad_values: 0,
     };
     for p in pts {
         let w = exact.value(p[0], p[1]);
@@ -121,6 +126,17 @@ fn compare_fitted<F: ScalarField>(exact: &F, fol: &SampledFoliation, pts: &[[f64
             if d <= 2.0 * s {
                 st.covered += 1;
             }
+        }
+        // |grad omega| of the fit against the exact one (central
+        // differences of the exact field, error about 1e-9).
+        let (_, g, _) = fol.field.jet(p[0], p[1]);
+        let d = 1e-5;
+        let exact_grad = (exact.value(p[0] + d, p[1]) - exact.value(p[0] - d, p[1]))
+            .hypot(exact.value(p[0], p[1] + d) - exact.value(p[0], p[1] - d))
+            / (2.0 * d);
+        st.grad_values += 1;
+        if (g[0].hypot(g[1]) - exact_grad).abs() <= 2.0 * sd.grad_omega {
+            st.grad_covered += 1;
         }
     }
     st
@@ -197,10 +213,13 @@ fn noise_free_samples_give_the_exact_frame() {
 
 /// With 0.5 % noise: theta within 0.03 rad, median kappa1 error below 0.25,
 /// and the 2-sigma bands covering the truth at >= 75 % of the zone's
-/// (theta, kappa1, kappa3) values, on three noise seeds each.
+/// (theta, kappa1, kappa3) values, on three noise seeds each. The bands of
+/// |grad omega| (the fit's posterior std, which adds the smoothing bias)
+/// must cover it at 85-99 % per seed and 90-98 % on average (measured:
+/// 93-97 %); the sandwich std, which leaves the bias out, gave 75-88 %.
 #[test]
 fn noisy_samples_within_targets_and_bands_cover_the_truth() {
-    let mut covers = vec![];
+    let (mut covers, mut grad_covers) = (vec![], vec![]);
     for seed in [11, 12, 13] {
         for (name, st) in [
             ("erfc", erfc_stats(0.005, seed)),
@@ -230,12 +249,23 @@ fn noisy_samples_within_targets_and_bands_cover_the_truth() {
                 "{name}/{seed}: coverage {cover}: bands too wide"
             );
             covers.push(cover);
+            let grad_cover = st.grad_covered as f64 / st.grad_values as f64;
+            assert!(
+                (0.85..0.99).contains(&grad_cover),
+                "{name}/{seed}: |grad omega| coverage {grad_cover}"
+            );
+            grad_covers.push(grad_cover);
         }
     }
     let mean = covers.iter().sum::<f64>() / covers.len() as f64;
     assert!(
         (0.85..=0.98).contains(&mean),
         "mean coverage {mean} (nominal 0.95)"
+    );
+    let mean = grad_covers.iter().sum::<f64>() / grad_covers.len() as f64;
+    assert!(
+        (0.90..=0.98).contains(&mean),
+        "mean |grad omega| coverage {mean} (nominal 0.95)"
     );
 }
 
@@ -325,7 +355,7 @@ fn scattered_samples_give_calibrated_frames_and_mask_their_gaps() {
         segments: Some(SCATTERED_SEGMENTS),
         ..Default::default()
     };
-    let mut covers = vec![];
+    let (mut covers, mut grad_covers) = (vec![], vec![]);
     for seed in [21, 22, 23, 24] {
         let hole = ([0.3, 0.3], 0.1);
         let s = scattered(
@@ -350,6 +380,7 @@ fn scattered_samples_give_calibrated_frames_and_mask_their_gaps() {
         let cover = st.covered as f64 / st.values as f64;
         assert!(cover >= 0.75, "coverage {cover}");
         covers.push(cover);
+        grad_covers.push(st.grad_covered as f64 / st.grad_values as f64);
         let at = |a, b| ShearFreeFrame::at(Geometry::Planar, &fol, a, b);
         assert!(
             matches!(at(0.3, 0.3), Err(Undefined::SparseData { own: 0, .. })),
@@ -362,6 +393,13 @@ fn scattered_samples_give_calibrated_frames_and_mask_their_gaps() {
     // nothing (nominal 2-sigma coverage 95 %).
     let mean = covers.iter().sum::<f64>() / covers.len() as f64;
     assert!((0.88..=0.99).contains(&mean), "mean coverage {mean}");
+    // |grad omega| (measured: 73-100 % per seed, 88 % on average, below the
+    // nominal 95 %: the scattered fit's smoothing bias is larger).
+    let mean = grad_covers.iter().sum::<f64>() / grad_covers.len() as f64;
+    assert!(
+        (0.85..=0.99).contains(&mean),
+        "mean |grad omega| coverage {mean}"
+    );
 }
 
 /// Points of the scattered test and its segments.

@@ -29,6 +29,7 @@ use crate::model::foliation::{level_set_angle, turn, AngleField};
 use crate::model::geometry::Geometry;
 use crate::model::sampled::SampledFoliation;
 use crate::model::stress::StressModel;
+use crate::numerics::pspline::Variance::{Posterior, Sandwich};
 use nalgebra::{Const, U1};
 use num_dual::DualSVec64;
 
@@ -42,7 +43,9 @@ pub struct FrameStd {
     pub kappa1: f64,
     /// Of kappa3.
     pub kappa3: f64,
-    /// Of |grad omega|.
+    /// Of |grad omega|. On grid data this one is the fit's posterior
+    /// standard deviation, which includes the smoothing bias on average; the
+    /// other three are the spread over noise draws (see [`frame_std`]).
     pub grad_omega: f64,
 }
 
@@ -92,7 +95,14 @@ pub fn frame_std(fol: &SampledFoliation, h: f64, z: f64) -> Result<FrameStd, Und
     let (g, theta, grad) = theta_sensitivity(fol, h, z);
     let [k1, k3] = curvatures(theta, grad);
     let norm = g[0].hypot(g[1]);
-    let [theta, kappa1, kappa3, grad_omega] = fol.field.spline().noise_std(
+    // theta and the curvatures take the sandwich (the spread over noise
+    // draws): smoothing flattens a zone's profile by nearly the same factor
+    // in both components of grad omega, so their angle and its derivatives
+    // keep little of the bias. |grad omega| keeps all of it and takes the
+    // posterior, which adds it on average. Measured in tests/data.rs (two
+    // zones, three noise seeds): 2-sigma coverage of |grad omega| 75-88 %
+    // with the sandwich, 93-97 % with the posterior.
+    let [theta, kappa1, kappa3, grad_omega] = fol.field.spline().noise_std_as(
         h,
         z,
         &[
@@ -101,6 +111,7 @@ pub fn frame_std(fol: &SampledFoliation, h: f64, z: f64) -> Result<FrameStd, Und
             weights(k3),
             [0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0],
         ],
+        &[Sandwich, Sandwich, Sandwich, Posterior],
     );
     Ok(FrameStd {
         theta,

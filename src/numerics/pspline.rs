@@ -709,6 +709,18 @@ fn search(w: &Whitened, criterion: Criterion) -> ([f64; 2], bool) {
 /// (value, d_x, d_z, d_xx, d_xz, d_zz).
 pub type JetWeights = [f64; 6];
 
+/// Which variance of a grid fit a standard deviation propagates
+/// ([`PSpline::noise_std_as`]). Scattered fits always take the posterior.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Variance {
+    /// The frequentist delta method, noise^2 T diag(f^2) T^T: the spread of
+    /// the fit over noise draws, without the smoothing bias.
+    Sandwich,
+    /// The Bayesian posterior, noise^2 T diag(f) T^T: adds the smoothing bias
+    /// on average.
+    Posterior,
+}
+
 /// (x-derivative order, z-derivative order) of each jet entry.
 const JET_ORDERS: [(usize, usize); 6] = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)];
 
@@ -753,9 +765,24 @@ impl PSpline {
     /// 87 % of the zone's theta, kappa1, kappa3 values on average, the
     /// posterior's at 95.5 % and 96.4 %.
     pub fn noise_std<const Q: usize>(&self, x: f64, z: f64, w: &[JetWeights; Q]) -> [f64; Q] {
+        self.noise_std_as(x, z, w, &[Variance::Sandwich; Q])
+    }
+
+    /// [`PSpline::noise_std`] with the variance of a grid fit chosen per
+    /// functional (`kind[q]` for `w[q]`). The posterior suits a functional
+    /// whose smoothing bias is not small against its spread, such as
+    /// |grad omega| (see `kernel::uncertainty::frame_std`). Scattered fits
+    /// ignore `kind`: they always take the posterior.
+    pub fn noise_std_as<const Q: usize>(
+        &self,
+        x: f64,
+        z: f64,
+        w: &[JetWeights; Q],
+        kind: &[Variance; Q],
+    ) -> [f64; Q] {
         let var = match &self.whitening {
             Whitening::Separable { tx, tz, shrink } => {
-                separable_variance(&self.bx, &self.bz, tx, tz, shrink, x, z, w)
+                separable_variance(&self.bx, &self.bz, tx, tz, shrink, x, z, w, kind)
             }
             Whitening::Full { tt, weight } => {
                 full_variance(&self.bx, &self.bz, tt, weight, x, z, w)
@@ -805,6 +832,7 @@ fn separable_variance<const Q: usize>(
     x: f64,
     z: f64,
     w: &[JetWeights; Q],
+    kind: &[Variance; Q],
 ) -> [f64; Q] {
     let p = bx.degree();
     // Basis values and their first and second derivatives, whitened:
@@ -825,6 +853,10 @@ fn separable_variance<const Q: usize>(
     for j in 0..tz.ncols() {
         for i in 0..tx.ncols() {
             let f = shrink[(i, j)];
+            let weight = |k: Variance| match k {
+                Variance::Sandwich => f * f,
+                Variance::Posterior => f,
+            };
             for (q, wq) in w.iter().enumerate() {
                 let mut m = 0.0;
                 for (k, &(ox, oz)) in JET_ORDERS.iter().enumerate() {
@@ -832,7 +864,7 @@ fn separable_variance<const Q: usize>(
                         m += wq[k] * ux[ox][i] * uz[oz][j];
                     }
                 }
-                var[q] += f * f * m * m;
+                var[q] += weight(kind[q]) * m * m;
             }
         }
     }
