@@ -417,3 +417,186 @@ fn grid_samples_take_the_grid_fit() {
     assert!(!b.spline().is_scattered());
     assert_eq!(a.value(0.1, 0.3), b.value(0.1, 0.3));
 }
+
+/// The law of the residual error-bar tests: mu(theta) and nu(theta) with a
+/// hydrostatic pressure, rho g = 1.
+fn residual_law(g: Geometry) -> shearfree::model::constitutive::Constitutive {
+    use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+    Constitutive::from_formulas(
+        g,
+        LawFormulas {
+            mu: "0.4*(1 - 0.75*theta^2)",
+            nu: "1 + 0.1*theta",
+            pressure: "hydrostatic",
+        },
+        0.6,
+        BodyForce {
+            rho_g: 1.0,
+            incline: 0.0,
+        },
+        &Default::default(),
+    )
+    .unwrap()
+}
+
+/// The residual's error bars on grid data (the P-spline path of
+/// `residual_std`): the residual of the law on the fitted sheets against
+/// that on the exact sheets, component by component, over the zone of both
+/// synthetic fields and three noise seeds: rms pull near 1 and 2-sigma
+/// coverage near 95 %.
+#[test]
+fn the_residual_error_bars_of_a_sampled_field_are_calibrated() {
+    use shearfree::kernel::residual::residual_with;
+    use shearfree::kernel::uncertainty::residual_std;
+    let (mut pulls, mut inside) = (Vec::new(), 0usize);
+    for seed in [11, 12, 13] {
+        for (g, (h, z), fields) in [
+            (Geometry::Axisymmetric, ERFC_BOX, 0),
+            (Geometry::Planar, TANH_BOX, 1),
+        ] {
+            let law = residual_law(g);
+            let s = if fields == 0 {
+                sample(&Erfc, g, h, z, 0.01, 0.005, seed)
+            } else {
+                sample(&Tanh, g, h, z, 0.01, 0.005, seed)
+            };
+            let fol =
+                SampledFoliation::new(SampledField::fit(&s, &PSplineOptions::default()).unwrap());
+            for p in interior(h, z, 20) {
+                let (w, exact) = if fields == 0 {
+                    let r = residual_with(g, &LevelSet(Erfc), &law, law.body, p[0], p[1]);
+                    (Erfc.value(p[0], p[1]), r)
+                } else {
+                    let r = residual_with(g, &LevelSet(Tanh), &law, law.body, p[0], p[1]);
+                    (Tanh.value(p[0], p[1]), r)
+                };
+                if !(0.1..=0.9).contains(&w) {
+                    continue;
+                }
+                let (Ok(a), Ok(b), Ok(sd)) = (
+                    residual_with(g, &fol, &law, law.body, p[0], p[1]),
+                    exact,
+                    residual_std(&fol, false, &law, law.body, g, p[0], p[1]),
+                ) else {
+                    continue;
+                };
+                for k in 0..3 {
+                    let d = a.residual[k] - b.residual[k];
+                    assert!(
+                        sd[k] > 0.0 && sd[k].is_finite(),
+                        "R{}: std {}",
+                        k + 1,
+                        sd[k]
+                    );
+                    pulls.push(d / sd[k]);
+                    inside += usize::from(d.abs() <= 2.0 * sd[k]);
+                }
+            }
+        }
+    }
+    let n = pulls.len() as f64;
+    let rms = (pulls.iter().map(|p| p * p).sum::<f64>() / n).sqrt();
+    let coverage = inside as f64 / n;
+    eprintln!(
+        "P-spline residual: rms pull {rms:.3}, 2-sigma coverage {coverage:.3} over {n} values"
+    );
+    assert!(n >= 600.0, "{n} residual values");
+    assert!((0.7..1.4).contains(&rms), "rms pull {rms}");
+    assert!(
+        (0.85..0.99).contains(&coverage),
+        "2-sigma coverage {coverage}"
+    );
+}
+
+/// The batch form of the frame's error bars is the per-point one at each
+/// point, bit for bit (undefined points included), and refuses an output of
+/// the wrong length.
+#[test]
+fn bulk_frame_std_is_frame_std_at_each_point() {
+    use shearfree::kernel::uncertainty::bulk_frame_std;
+    let (h, z) = TANH_BOX;
+    let s = sample(&Tanh, Geometry::Planar, h, z, 0.01, 0.005, 5);
+    let fol = SampledFoliation::new(SampledField::fit(&s, &PSplineOptions::default()).unwrap());
+    // The interior lattice and points past the data's edge.
+    let mut pts = interior(h, z, 12);
+    pts.extend([[0.59, 0.3], [2.0, 0.3], [0.1, -1.0]]);
+    let mut out = vec![Err(shearfree::error::Undefined::DegenerateGradient); pts.len()];
+    bulk_frame_std(&fol, &pts, &mut out).unwrap();
+    let mut defined = 0;
+    for (p, o) in pts.iter().zip(&out) {
+        assert_eq!(*o, frame_std(&fol, p[0], p[1]), "at {p:?}");
+        defined += usize::from(o.is_ok());
+    }
+    assert!(
+        defined > 20 && defined < pts.len(),
+        "{defined} of {} defined",
+        pts.len()
+    );
+    let mut short = vec![Err(shearfree::error::Undefined::DegenerateGradient); 2];
+    assert!(bulk_frame_std(&fol, &pts, &mut short).is_err());
+}
+
+/// theta = 0.3 + 0.4 z sin(h) + 0.2 z^2 - 0.1 h z, plus `eps` times the
+/// `m`-th part of the theta jet at `at`: a constant, (h - h0) or (z - z0).
+#[derive(Clone, Copy)]
+struct PerturbedAngle {
+    m: usize,
+    eps: f64,
+    at: [f64; 2],
+}
+impl ScalarField for PerturbedAngle {
+    fn value<D: shearfree::ad::DualF64>(&self, h: D, z: D) -> D {
+        let base = z * h.sin() * 0.4 + z * z * 0.2 - h * z * 0.1 + 0.3;
+        let part = match self.m {
+            0 => h * 0.0 + 1.0,
+            1 => h - self.at[0],
+            _ => z - self.at[1],
+        };
+        base + part * self.eps
+    }
+}
+
+/// `residual_jet_sensitivity` is the derivative of the residual in the
+/// theta jet (theta, d_h theta, d_z theta): perturbing a curved angle field
+/// by a constant, by (h - h0) or by (z - z0) changes R by that column, in
+/// both geometries. (An independent route: the perturbation is added to a
+/// field that is not linear, and differenced with its own step.)
+#[test]
+fn the_residual_sensitivity_is_the_derivative_in_the_theta_jet() {
+    use shearfree::kernel::residual::residual_with;
+    use shearfree::kernel::uncertainty::residual_jet_sensitivity;
+    use shearfree::model::foliation::AngleField;
+    for g in [Geometry::Axisymmetric, Geometry::Planar] {
+        let law = residual_law(g);
+        for at in [[0.7, 0.2], [1.3, 0.45], [0.4, 0.05]] {
+            let field = |m: usize, eps: f64| AngleField(PerturbedAngle { m, eps, at });
+            let r = |m: usize, eps: f64| {
+                residual_with(g, &field(m, eps), &law, law.body, at[0], at[1])
+                    .unwrap()
+                    .residual
+            };
+            // The base field's jet at the point, by hand.
+            let (h, z) = (at[0], at[1]);
+            let p0 = [
+                0.3 + 0.4 * z * h.sin() + 0.2 * z * z - 0.1 * h * z,
+                0.4 * z * h.cos() - 0.1 * z,
+                0.4 * h.sin() + 0.4 * z - 0.1 * h,
+            ];
+            let d = residual_jet_sensitivity(p0, &law, law.body, g, h, z).unwrap();
+            let eps = 1e-4;
+            for m in 0..3 {
+                let (ra, rb) = (r(m, eps), r(m, -eps));
+                for k in 0..3 {
+                    let fd = (ra[k] - rb[k]) / (2.0 * eps);
+                    let scale = d[k].iter().map(|x| x.abs()).fold(1.0, f64::max);
+                    assert!(
+                        (d[k][m] - fd).abs() < 1e-6 * scale,
+                        "{g:?} at {at:?}: dR{}/dp{m} = {} against {fd}",
+                        k + 1,
+                        d[k][m]
+                    );
+                }
+            }
+        }
+    }
+}
