@@ -480,16 +480,11 @@ fn the_residual_error_bars_of_a_sampled_field_are_calibrated() {
                 ) else {
                     continue;
                 };
-                for k in 0..3 {
+                for (k, &s) in sd.iter().enumerate() {
                     let d = a.residual[k] - b.residual[k];
-                    assert!(
-                        sd[k] > 0.0 && sd[k].is_finite(),
-                        "R{}: std {}",
-                        k + 1,
-                        sd[k]
-                    );
-                    pulls.push(d / sd[k]);
-                    inside += usize::from(d.abs() <= 2.0 * sd[k]);
+                    assert!(s > 0.0 && s.is_finite(), "R{}: std {s}", k + 1);
+                    pulls.push(d / s);
+                    inside += usize::from(d.abs() <= 2.0 * s);
                 }
             }
         }
