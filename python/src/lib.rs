@@ -34,6 +34,7 @@ use shearfree::model::parametric::{
 use shearfree::model::sampled::{SampledField, SampledFoliation};
 use shearfree::model::stress::FormulaStress;
 use shearfree::model::table::Table;
+use shearfree::numerics::pspline::Variance;
 use shearfree::numerics::pspline::{Criterion, PSplineOptions};
 use std::collections::HashMap;
 
@@ -210,7 +211,11 @@ impl PySampled {
         self.foliation.field.spline().smoothing_at_search_edge
     }
 
-    /// The fitted omega and its standard deviation at flat points.
+    /// The fitted omega and its standard deviation at flat points. The
+    /// standard deviation is the fit's posterior one, which adds the
+    /// smoothing bias on average: on the synthetic zones of the crate's
+    /// tests/data.rs its 2-sigma bands covered the true omega at 88-97 % of
+    /// the zone's points (the spread over noise draws alone: 80-92 %).
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
@@ -224,10 +229,12 @@ impl PySampled {
                 .map(|p| {
                     if field.contains(p[0], p[1]) {
                         let (v, ..) = field.jet(p[0], p[1]);
-                        let [s] =
-                            field
-                                .spline()
-                                .noise_std(p[0], p[1], &[[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]]);
+                        let [s] = field.spline().noise_std_as(
+                            p[0],
+                            p[1],
+                            &[[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
+                            &[Variance::Posterior],
+                        );
                         (v, s)
                     } else {
                         (f64::NAN, f64::NAN)
