@@ -10,7 +10,7 @@ use shearfree::model::foliation::LevelSet;
 use shearfree::model::geometry::Geometry;
 use shearfree::model::sampled::{SampledField, SampledFoliation};
 use shearfree::model::table::{GridSamples, Samples, ScatteredSamples};
-use shearfree::numerics::pspline::PSplineOptions;
+use shearfree::numerics::pspline::{PSplineOptions, Variance};
 
 /// Samples of `f` on the grid h0:dh:h1 x z0:dz:z1 with relative noise `noise`
 /// (Gaussian, std noise times the field's range 1).
@@ -74,6 +74,9 @@ struct Stats {
     /// The same count for |grad omega| (`FrameStd::grad_omega`).
     grad_covered: usize,
     grad_values: usize,
+    /// The same for omega itself, with the fit's posterior std (what the
+    /// Python binding's `evaluate` returns as `omega_std`).
+    value_covered: usize,
 }
 
 fn compare<F: ScalarField>(
@@ -98,6 +101,7 @@ fn compare_fitted<F: ScalarField>(exact: &F, fol: &SampledFoliation, pts: &[[f64
         values: 0,
         grad_covered: 0,
         grad_values: 0,
+        value_covered: 0,
     };
     for p in pts {
         let w = exact.value(p[0], p[1]);
@@ -129,7 +133,14 @@ fn compare_fitted<F: ScalarField>(exact: &F, fol: &SampledFoliation, pts: &[[f64
         }
         // |grad omega| of the fit against the exact one (central
         // differences of the exact field, error about 1e-9).
-        let (_, g, _) = fol.field.jet(p[0], p[1]);
+        let (v, g, _) = fol.field.jet(p[0], p[1]);
+        let [sv] = fol.field.spline().noise_std_as(
+            p[0],
+            p[1],
+            &[[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
+            &[Variance::Posterior],
+        );
+        st.value_covered += usize::from((v - w).abs() <= 2.0 * sv);
         let d = 1e-5;
         let exact_grad = (exact.value(p[0] + d, p[1]) - exact.value(p[0] - d, p[1]))
             .hypot(exact.value(p[0], p[1] + d) - exact.value(p[0], p[1] - d))
@@ -217,9 +228,11 @@ fn noise_free_samples_give_the_exact_frame() {
 /// |grad omega| (the fit's posterior std, which adds the smoothing bias)
 /// must cover it at 85-99 % per seed and 90-98 % on average (measured:
 /// 93-97 %); the sandwich std, which leaves the bias out, gave 75-88 %.
+/// The same bounds hold for omega itself with the posterior std (measured:
+/// 88-97 %; the sandwich gave 80-92 %).
 #[test]
 fn noisy_samples_within_targets_and_bands_cover_the_truth() {
-    let (mut covers, mut grad_covers) = (vec![], vec![]);
+    let (mut covers, mut grad_covers, mut value_covers) = (vec![], vec![], vec![]);
     for seed in [11, 12, 13] {
         for (name, st) in [
             ("erfc", erfc_stats(0.005, seed)),
@@ -255,6 +268,12 @@ fn noisy_samples_within_targets_and_bands_cover_the_truth() {
                 "{name}/{seed}: |grad omega| coverage {grad_cover}"
             );
             grad_covers.push(grad_cover);
+            let value_cover = st.value_covered as f64 / st.grad_values as f64;
+            assert!(
+                (0.85..0.99).contains(&value_cover),
+                "{name}/{seed}: omega coverage {value_cover}"
+            );
+            value_covers.push(value_cover);
         }
     }
     let mean = covers.iter().sum::<f64>() / covers.len() as f64;
@@ -266,6 +285,11 @@ fn noisy_samples_within_targets_and_bands_cover_the_truth() {
     assert!(
         (0.90..=0.98).contains(&mean),
         "mean |grad omega| coverage {mean} (nominal 0.95)"
+    );
+    let mean = value_covers.iter().sum::<f64>() / value_covers.len() as f64;
+    assert!(
+        (0.90..=0.98).contains(&mean),
+        "mean omega coverage {mean} (nominal 0.95)"
     );
 }
 
