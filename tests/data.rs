@@ -555,21 +555,44 @@ fn bulk_frame_std_is_frame_std_at_each_point() {
     assert!(bulk_frame_std(&fol, &pts, &mut short).is_err());
 }
 
-/// theta = 0.3 + 0.4 z sin(h) + 0.2 z^2 - 0.1 h z, plus `eps` times the
-/// `m`-th part of the theta jet at `at`: a constant, (h - h0) or (z - z0).
+/// theta = 0.3 + 0.4 z sin(h) + 0.2 z^2 - 0.1 h z (`steep` false) or the
+/// steep plane 0.3 + 2e4 (h - h0) - 5e3 (z - z0) (`steep` true), plus `eps`
+/// times the `m`-th part of the theta jet at `at`: a constant, (h - h0) or
+/// (z - z0).
 #[derive(Clone, Copy)]
 struct PerturbedAngle {
     m: usize,
     eps: f64,
     at: [f64; 2],
+    steep: bool,
+}
+impl PerturbedAngle {
+    /// The jet (theta, d_h theta, d_z theta) of the unperturbed field at `at`.
+    fn jet(&self) -> [f64; 3] {
+        let [h, z] = self.at;
+        if self.steep {
+            [0.3, 2e4, -5e3]
+        } else {
+            [
+                0.3 + 0.4 * z * h.sin() + 0.2 * z * z - 0.1 * h * z,
+                0.4 * z * h.cos() - 0.1 * z,
+                0.4 * h.sin() + 0.4 * z - 0.1 * h,
+            ]
+        }
+    }
 }
 impl ScalarField for PerturbedAngle {
     fn value<D: shearfree::ad::DualF64>(&self, h: D, z: D) -> D {
-        let base = z * h.sin() * 0.4 + z * z * 0.2 - h * z * 0.1 + 0.3;
+        let (dh, dz) = (h - self.at[0], z - self.at[1]);
+        let base = if self.steep {
+            dh * 2e4 - dz * 5e3 + 0.3
+        } else {
+            z * h.sin() * 0.4 + z * z * 0.2 - h * z * 0.1 + 0.3
+        };
         let part = match self.m {
             0 => h * 0.0 + 1.0,
-            1 => h - self.at[0],
-            _ => z - self.at[1],
+            1 => dh,
+            _ => dz,
         };
         base + part * self.eps
     }
@@ -578,8 +601,9 @@ impl ScalarField for PerturbedAngle {
 /// `residual_jet_sensitivity` is the derivative of the residual in the
 /// theta jet (theta, d_h theta, d_z theta): perturbing a curved angle field
 /// by a constant, by (h - h0) or by (z - z0) changes R by that column, in
-/// both geometries. (An independent route: the perturbation is added to a
-/// field that is not linear, and differenced with its own step.)
+/// both geometries, and on steep sheets (|grad theta| ~ 1e4). (An
+/// independent route: the perturbation is added to a field that is not
+/// linear, and differenced with its own step.)
 #[test]
 fn the_residual_sensitivity_is_the_derivative_in_the_theta_jet() {
     use shearfree::kernel::residual::residual_with;
@@ -587,29 +611,39 @@ fn the_residual_sensitivity_is_the_derivative_in_the_theta_jet() {
     use shearfree::model::foliation::AngleField;
     for g in [Geometry::Axisymmetric, Geometry::Planar] {
         let law = residual_law(g);
-        for at in [[0.7, 0.2], [1.3, 0.45], [0.4, 0.05]] {
-            let field = |m: usize, eps: f64| AngleField(PerturbedAngle { m, eps, at });
+        let cases = [
+            ([0.7, 0.2], false),
+            ([1.3, 0.45], false),
+            ([0.4, 0.05], false),
+            ([0.8, 0.3], true),
+        ];
+        for (at, steep) in cases {
+            let field = |m: usize, eps: f64| AngleField(PerturbedAngle { m, eps, at, steep });
             let r = |m: usize, eps: f64| {
                 residual_with(g, &field(m, eps), &law, law.body, at[0], at[1])
                     .unwrap()
                     .residual
             };
-            // The base field's jet at the point, by hand.
             let (h, z) = (at[0], at[1]);
-            let p0 = [
-                0.3 + 0.4 * z * h.sin() + 0.2 * z * z - 0.1 * h * z,
-                0.4 * z * h.cos() - 0.1 * z,
-                0.4 * h.sin() + 0.4 * z - 0.1 * h,
-            ];
+            let p0 = field(0, 0.0).0.jet();
             let d = residual_jet_sensitivity(p0, &law, law.body, g, h, z).unwrap();
-            let eps = 1e-4;
             for m in 0..3 {
+                // R is affine in the gradient of theta (eq. (18) is linear
+                // in kappa1, kappa3 and the stress derivatives along the
+                // sheets), so on the steep plane a step of 1 is exact to
+                // rounding there; the sensitivity's own step must grow with
+                // the gradient to keep its digits.
+                let eps = if steep && m > 0 { 1.0 } else { 1e-4 };
                 let (ra, rb) = (r(m, eps), r(m, -eps));
                 for k in 0..3 {
                     let fd = (ra[k] - rb[k]) / (2.0 * eps);
+                    // Each entry to 1e-6 of itself (the row's scale only
+                    // for entries near 0: a row's largest entry can be 1e5
+                    // times its smallest).
                     let scale = d[k].iter().map(|x| x.abs()).fold(1.0, f64::max);
+                    let tol = 1e-6 * fd.abs() + 1e-9 * scale;
                     assert!(
-                        (d[k][m] - fd).abs() < 1e-6 * scale,
+                        (d[k][m] - fd).abs() < tol,
                         "{g:?} at {at:?}: dR{}/dp{m} = {} against {fd}",
                         k + 1,
                         d[k][m]
