@@ -1320,6 +1320,30 @@ mod tests {
     /// Each operator and function folds to its own value (a sum that
     /// folded as a difference would pass with a 0 on either side).
     #[test]
+    fn if_takes_its_arguments_from_any_depth_of_the_stack() {
+        // if() with 0 to 3 values below its arguments on the stack: the
+        // arguments are the top three, and the two below stay.
+        let p = Params::new();
+        let branches = |r: f64, z: f64| if r - 0.5 > 0.0 { 3.0 * z } else { 7.0 * z };
+        let cases: [(&str, fn(f64) -> f64); 4] = [
+            ("if(r - 0.5, 3*z, 7*z)", |b| b),
+            ("1 + if(r - 0.5, 3*z, 7*z)", |b| 1.0 + b),
+            ("1 + (2 + if(r - 0.5, 3*z, 7*z))", |b| 1.0 + (2.0 + b)),
+            ("1 + (2 + (4 + if(r - 0.5, 3*z, 7*z)))", |b| {
+                1.0 + (2.0 + (4.0 + b))
+            }),
+        ];
+        for (depth, (src, outer)) in cases.into_iter().enumerate() {
+            let e = Expr::parse(src, &["r", "z"], &p).unwrap();
+            assert_eq!(e.max_stack, depth + 4, "{src}");
+            for r in [0.3, 0.5, 0.8] {
+                let z = 0.7;
+                assert_eq!(e.eval(&[r, z]), outer(branches(r, z)), "{src} at r = {r}");
+            }
+        }
+    }
+
+    #[test]
     fn constants_fold_to_the_value_of_each_operation() {
         let p = Params::new();
         let folded = |src: &str| Expr::parse(src, &["x"], &p).unwrap().as_constant();
