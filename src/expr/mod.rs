@@ -1341,6 +1341,17 @@ mod tests {
                 assert_eq!(e.eval(&[r, z]), outer(branches(r, z)), "{src} at r = {r}");
             }
         }
+        // The stack is as deep as the deepest point of the tape, no deeper:
+        // if() and the binary operations pop what they take (3 values to 1,
+        // 2 to 1), so the values pushed after them reuse the slots.
+        for (src, depth) in [
+            ("if(r - 0.5, 1, 2) + (z + (z + z))", 4),
+            ("(r + z) * (r - z) + (r / z) * (r ^ z)", 4),
+            ("if(r, if(z, 1, 2), 3) + (z + z)", 4),
+        ] {
+            let e = Expr::parse(src, &["r", "z"], &p).unwrap();
+            assert_eq!(e.max_stack, depth, "{src}");
+        }
     }
 
     #[test]
