@@ -4,6 +4,8 @@
 //! or the blocking, with undefined points reported in place and for the same
 //! reasons.
 
+mod common;
+use common::theta_law;
 use shearfree::prelude::*;
 use shearfree::{bulk_frame, bulk_residual};
 
@@ -31,21 +33,7 @@ fn scene() -> (FoliationSpec, FoliationSpec, Constitutive) {
     let exact = FoliationSpec::Level(LevelSet(
         Expr::parse("-(r - 1 + z^2.5)", &vars, &params).unwrap(),
     ));
-    let law = Constitutive::from_formulas(
-        Geometry::Axisymmetric,
-        shearfree::model::constitutive::LawFormulas {
-            mu: "0.4*(1 - 0.75*theta^2)",
-            nu: "1 + 0.1*theta",
-            pressure: "hydrostatic",
-        },
-        0.6,
-        BodyForce {
-            rho_g: 1.0,
-            incline: 0.0,
-        },
-        &params,
-    )
-    .unwrap();
+    let law = theta_law(Geometry::Axisymmetric);
     (fol, exact, law)
 }
 

@@ -442,27 +442,6 @@ fn grid_samples_take_the_grid_fit() {
     assert_eq!(a.value(0.1, 0.3), b.value(0.1, 0.3));
 }
 
-/// The law of the residual error-bar tests: mu(theta) and nu(theta) with a
-/// hydrostatic pressure, rho g = 1.
-fn residual_law(g: Geometry) -> shearfree::model::constitutive::Constitutive {
-    use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
-    Constitutive::from_formulas(
-        g,
-        LawFormulas {
-            mu: "0.4*(1 - 0.75*theta^2)",
-            nu: "1 + 0.1*theta",
-            pressure: "hydrostatic",
-        },
-        0.6,
-        BodyForce {
-            rho_g: 1.0,
-            incline: 0.0,
-        },
-        &Default::default(),
-    )
-    .unwrap()
-}
-
 /// The residual's error bars on grid data (the P-spline path of
 /// `residual_std`): the residual of the law on the fitted sheets against
 /// that on the exact sheets, component by component, over the zone of both
@@ -478,7 +457,7 @@ fn the_residual_error_bars_of_a_sampled_field_are_calibrated() {
             (Geometry::Axisymmetric, ERFC_BOX, 0),
             (Geometry::Planar, TANH_BOX, 1),
         ] {
-            let law = residual_law(g);
+            let law = theta_law(g);
             let s = if fields == 0 {
                 sample(&Erfc, g, h, z, 0.01, 0.005, seed)
             } else {
@@ -610,7 +589,7 @@ fn the_residual_sensitivity_is_the_derivative_in_the_theta_jet() {
     use shearfree::kernel::uncertainty::residual_jet_sensitivity;
     use shearfree::model::foliation::AngleField;
     for g in [Geometry::Axisymmetric, Geometry::Planar] {
-        let law = residual_law(g);
+        let law = theta_law(g);
         let cases = [
             ([0.7, 0.2], false),
             ([1.3, 0.45], false),

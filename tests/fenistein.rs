@@ -1,6 +1,8 @@
 //! Fenistein's per-height erfc model (issue 12): Rc(z) and W(z) with
 //! calibrated errors, and the analytic foliation it writes.
 
+mod common;
+use common::theta_law;
 use shearfree::expr::Expr;
 use shearfree::kernel::frame::ShearFreeFrame;
 use shearfree::kernel::residual::residual_with;
@@ -219,21 +221,7 @@ fn the_error_bars_of_the_model_frame_are_calibrated() {
     let truth = truth_foliation();
     let (mut pulls, mut inside) = (Vec::new(), 0usize);
     let (mut rpulls, mut rinside) = (Vec::new(), 0usize);
-    let law = shearfree::model::constitutive::Constitutive::from_formulas(
-        g,
-        shearfree::model::constitutive::LawFormulas {
-            mu: "0.4*(1 - 0.75*theta^2)",
-            nu: "1 + 0.1*theta",
-            pressure: "hydrostatic",
-        },
-        0.6,
-        shearfree::model::constitutive::BodyForce {
-            rho_g: 1.0,
-            incline: 0.0,
-        },
-        &Default::default(),
-    )
-    .unwrap();
+    let law = theta_law(g);
     for seed in 10..16 {
         let m = erfc_model(&samples(0.01, seed, false)).unwrap();
         let fitted = LevelSet(Expr::parse(&m.omega, &["r", "z"], &Default::default()).unwrap());

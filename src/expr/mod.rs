@@ -1325,7 +1325,9 @@ mod tests {
         // arguments are the top three, and the two below stay.
         let p = Params::new();
         let branches = |r: f64, z: f64| if r - 0.5 > 0.0 { 3.0 * z } else { 7.0 * z };
-        let cases: [(&str, fn(f64) -> f64); 4] = [
+        // Each formula with what it adds around the if().
+        type Outer = fn(f64) -> f64;
+        let cases: [(&str, Outer); 4] = [
             ("if(r - 0.5, 3*z, 7*z)", |b| b),
             ("1 + if(r - 0.5, 3*z, 7*z)", |b| 1.0 + b),
             ("1 + (2 + if(r - 0.5, 3*z, 7*z))", |b| 1.0 + (2.0 + b)),

@@ -62,3 +62,24 @@ pub fn snapshot_settings() -> insta::Settings {
     s.set_prepend_module_to_snapshot(false);
     s
 }
+
+/// The tests' stress law: mu = 0.4 (1 - 0.75 theta^2), nu = 1 + 0.1 theta,
+/// hydrostatic pressure under a layer of height 0.6, rho g = 1, no incline.
+pub fn theta_law(g: Geometry) -> shearfree::model::constitutive::Constitutive {
+    use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+    Constitutive::from_formulas(
+        g,
+        LawFormulas {
+            mu: "0.4*(1 - 0.75*theta^2)",
+            nu: "1 + 0.1*theta",
+            pressure: "hydrostatic",
+        },
+        0.6,
+        BodyForce {
+            rho_g: 1.0,
+            incline: 0.0,
+        },
+        &Params::new(),
+    )
+    .expect("the tests' law parses")
+}
