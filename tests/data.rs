@@ -449,48 +449,24 @@ fn grid_samples_take_the_grid_fit() {
 /// coverage near 95 %.
 #[test]
 fn the_residual_error_bars_of_a_sampled_field_are_calibrated() {
-    use shearfree::kernel::residual::residual_with;
-    use shearfree::kernel::uncertainty::residual_std;
     let (mut pulls, mut inside) = (Vec::new(), 0usize);
     for seed in [11, 12, 13] {
-        for (g, (h, z), fields) in [
-            (Geometry::Axisymmetric, ERFC_BOX, 0),
-            (Geometry::Planar, TANH_BOX, 1),
-        ] {
-            let law = theta_law(g);
-            let s = if fields == 0 {
-                sample(&Erfc, g, h, z, 0.01, 0.005, seed)
-            } else {
-                sample(&Tanh, g, h, z, 0.01, 0.005, seed)
-            };
-            let fol =
-                SampledFoliation::new(SampledField::fit(&s, &PSplineOptions::default()).unwrap());
-            for p in interior(h, z, 20) {
-                let (w, exact) = if fields == 0 {
-                    let r = residual_with(g, &LevelSet(Erfc), &law, law.body, p[0], p[1]);
-                    (Erfc.value(p[0], p[1]), r)
-                } else {
-                    let r = residual_with(g, &LevelSet(Tanh), &law, law.body, p[0], p[1]);
-                    (Tanh.value(p[0], p[1]), r)
-                };
-                if !(0.1..=0.9).contains(&w) {
-                    continue;
-                }
-                let (Ok(a), Ok(b), Ok(sd)) = (
-                    residual_with(g, &fol, &law, law.body, p[0], p[1]),
-                    exact,
-                    residual_std(&fol, false, &law, law.body, g, p[0], p[1]),
-                ) else {
-                    continue;
-                };
-                for (k, &s) in sd.iter().enumerate() {
-                    let d = a.residual[k] - b.residual[k];
-                    assert!(s > 0.0 && s.is_finite(), "R{}: std {s}", k + 1);
-                    pulls.push(d / s);
-                    inside += usize::from(d.abs() <= 2.0 * s);
-                }
-            }
-        }
+        residual_pulls(
+            Erfc,
+            Geometry::Axisymmetric,
+            ERFC_BOX,
+            seed,
+            &mut pulls,
+            &mut inside,
+        );
+        residual_pulls(
+            Tanh,
+            Geometry::Planar,
+            TANH_BOX,
+            seed,
+            &mut pulls,
+            &mut inside,
+        );
     }
     let n = pulls.len() as f64;
     let rms = (pulls.iter().map(|p| p * p).sum::<f64>() / n).sqrt();
@@ -504,6 +480,42 @@ fn the_residual_error_bars_of_a_sampled_field_are_calibrated() {
         (0.85..0.99).contains(&coverage),
         "2-sigma coverage {coverage}"
     );
+}
+
+/// The residual's pulls (fitted minus exact, over its std) at the zone
+/// points of a 20 x 20 lattice of `exact` sampled with 0.5 % noise, and how
+/// many lie within 2 sigma.
+fn residual_pulls<F: ScalarField + Copy>(
+    exact: F,
+    g: Geometry,
+    (h, z): ([f64; 2], [f64; 2]),
+    seed: u64,
+    pulls: &mut Vec<f64>,
+    inside: &mut usize,
+) {
+    use shearfree::kernel::residual::residual_with;
+    use shearfree::kernel::uncertainty::residual_std;
+    let law = theta_law(g);
+    let s = sample(&exact, g, h, z, 0.01, 0.005, seed);
+    let fol = SampledFoliation::new(SampledField::fit(&s, &PSplineOptions::default()).unwrap());
+    for p in interior(h, z, 20) {
+        if !(0.1..=0.9).contains(&exact.value(p[0], p[1])) {
+            continue;
+        }
+        let (Ok(a), Ok(b), Ok(sd)) = (
+            residual_with(g, &fol, &law, law.body, p[0], p[1]),
+            residual_with(g, &LevelSet(exact), &law, law.body, p[0], p[1]),
+            residual_std(&fol, false, &law, law.body, g, p[0], p[1]),
+        ) else {
+            continue;
+        };
+        for (k, &s) in sd.iter().enumerate() {
+            let d = a.residual[k] - b.residual[k];
+            assert!(s > 0.0 && s.is_finite(), "R{}: std {s}", k + 1);
+            pulls.push(d / s);
+            *inside += usize::from(d.abs() <= 2.0 * s);
+        }
+    }
 }
 
 /// The batch form of the frame's error bars is the per-point one at each

@@ -34,8 +34,7 @@ use shearfree::model::parametric::{
 use shearfree::model::sampled::{SampledField, SampledFoliation};
 use shearfree::model::stress::FormulaStress;
 use shearfree::model::table::Table;
-use shearfree::numerics::pspline::Variance;
-use shearfree::numerics::pspline::{Criterion, PSplineOptions};
+use shearfree::numerics::pspline::{Criterion, PSplineOptions, Variance};
 use std::collections::HashMap;
 
 /// The Python keyword that gives a quantity, for error messages.

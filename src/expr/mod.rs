@@ -1317,8 +1317,6 @@ mod tests {
             .is_nan());
     }
 
-    /// Each operator and function folds to its own value (a sum that
-    /// folded as a difference would pass with a 0 on either side).
     #[test]
     fn if_takes_its_arguments_from_any_depth_of_the_stack() {
         // if() with 0 to 3 values below its arguments on the stack: the
@@ -1356,6 +1354,8 @@ mod tests {
         }
     }
 
+    /// Each operator and function folds to its own value (a sum that
+    /// folded as a difference would pass with a 0 on either side).
     #[test]
     fn constants_fold_to_the_value_of_each_operation() {
         let p = Params::new();
