@@ -72,6 +72,23 @@ fn naive_integration_into_the_surface_fails() {
     // last step evaluates r'/(H - z) at z = H, a 0/0: the slope there is garbage
     // (NaN or infinite) although the true curve is flat there.
     let s = solve(0.6, 1e-12);
+    // The same integrator is sound below the surface: shot to the solver's
+    // nodes up to 0.9 H, it lands on them. So what fails at the surface is
+    // the singular point, not the integration.
+    let mut compared = 0;
+    for (c, p) in s.curve.iter().zip(&s.slope) {
+        let [z, r] = *c;
+        if z <= 0.0 || z > 0.9 * s.height {
+            continue;
+        }
+        let (rn, pn) = unger::naive_shot(s.height, s.rs, s.slope_at_bottom, z, 1000);
+        assert!(
+            (rn - r).abs() < 1e-10 && (pn - p).abs() < 1e-10,
+            "z = {z}: naive ({rn}, {pn}), solver ({r}, {p})"
+        );
+        compared += 1;
+    }
+    assert!(compared >= 5, "{compared} nodes compared");
     let naive = unger::naive_slope_at_surface(0.6, 1.0, s.slope_at_bottom, 1000);
     assert!(
         !naive.is_finite() || naive.abs() > 1.0,

@@ -452,11 +452,21 @@ pub fn fenistein_rc(height: f64, rs: f64) -> f64 {
     rs * (1.0 - (height / rs).powf(2.5))
 }
 
+/// Naive integration of `eq:alpha` upward from the bottom with classical RK4:
+/// `steps` equal steps from (z, r, r') = (0, Rs, `slope0`) to `z_end`.
+/// Returns (r, r') at `z_end`. Below the surface this follows the centre
+/// curve to RK4's accuracy; see [`naive_slope_at_surface`] for what happens
+/// when it is run into the surface.
+pub fn naive_shot(height: f64, rs: f64, slope0: f64, z_end: f64, steps: usize) -> (f64, f64) {
+    alpha_rk4(height, 0.0, rs, slope0, z_end / steps as f64, steps)
+}
+
 /// Naive integration of `eq:alpha` upward from the bottom with classical RK4,
-/// straight into the singular surface. Returns r'(z) at the last step it
-/// reached; used to show why the solver starts on the series at the surface.
+/// straight into the singular surface ([`naive_shot`] with `z_end` = H).
+/// Returns r'(z) at the last step it reached; used to show why the solver
+/// starts on the series at the surface.
 pub fn naive_slope_at_surface(height: f64, rs: f64, slope0: f64, steps: usize) -> f64 {
-    alpha_rk4(height, 0.0, rs, slope0, height / steps as f64, steps).1
+    naive_shot(height, rs, slope0, height, steps).1
 }
 
 /// `steps` classical RK4 steps of size `dz` for `eq:alpha` from (z, r, r');
