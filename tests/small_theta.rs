@@ -286,7 +286,7 @@ fn figure_and_full_comparison_scale_with_the_height() {
     let at = |h: f64| {
         let mut opt = SmallThetaOptions::new(q);
         opt.height = h;
-        compare_full(&opt, &quadratic_mu(q).unwrap(), &[0.05, 0.15])
+        compare_full(&opt, &quadratic_mu(q).unwrap(), &[0.02, 0.05, 0.15])
     };
     let (one, two) = (at(1.0), at(2.0));
     let small2 = AngleField(ResField { q, height: 2.0 });
@@ -311,23 +311,27 @@ fn figure_and_full_comparison_scale_with_the_height() {
             c2.max_rel_deviation
         );
         // The deviation, recomputed from the returned full curve against the
-        // small-theta curve through the same start.
-        let sm = level_curve(&small2, c2.start, [0.02, 0.99 * 2.0], 1.2, 1e-11, 400);
+        // small-theta curve through the same start, integrated to each
+        // point's height (no interpolation).
         let mut dev = 0.0f64;
         for p in &c2.full {
-            let Some(w) = sm
-                .points
-                .windows(2)
-                .find(|w| w[0][1] <= p[1] && p[1] <= w[1][1])
-            else {
-                continue;
+            let (z0, z) = (c2.start[1], p[1]);
+            let sm = level_curve(&small2, c2.start, [z.min(z0), z.max(z0)], 1.2, 1e-12, 2);
+            let end = if z < z0 {
+                sm.points.first()
+            } else {
+                sm.points.last()
             };
-            let xs = w[0][0] + (p[1] - w[0][1]) / (w[1][1] - w[0][1]) * (w[1][0] - w[0][0]);
+            let [xs, zs] = *end.unwrap();
+            assert!(
+                (zs - z).abs() <= 1e-12 * z && sm.stopped.is_empty(),
+                "{zs} {z}"
+            );
             dev = dev.max((p[0] / xs - 1.0).abs());
         }
         assert!(dev > 0.0);
         assert!(
-            (dev / c2.max_rel_deviation - 1.0).abs() < 1e-6,
+            (dev / c2.max_rel_deviation - 1.0).abs() < 1e-8,
             "{dev} vs {}",
             c2.max_rel_deviation
         );
@@ -558,4 +562,48 @@ fn the_q_of_a_law_is_minus_its_curvature_over_its_value_at_zero() {
     for src in ["-1 + theta^2", "theta^2", "1/theta", "1 + sqrt(theta)"] {
         assert_eq!(q_of(src), None, "{src}");
     }
+}
+
+/// The compared full curves are read off the body's fan of characteristics
+/// on its documented levels: 800 heights log-spaced from z_b = 0.01 H to
+/// 0.99 H, one point per level and no level skipped.
+#[test]
+fn the_full_curves_lie_on_the_body_fans_levels() {
+    for h in [1.0, 2.0] {
+        let c = compare_at_height(1.5, h, &[0.02, 0.1]);
+        let (zb, top) = (0.01 * h, 0.99 * h);
+        let step = (top / zb).ln() / 799.0;
+        for cc in &c.curves {
+            assert!(cc.full.len() > 100, "{} points", cc.full.len());
+            let levels: Vec<f64> = cc.full.iter().map(|p| (p[1] / zb).ln() / step).collect();
+            for (k, w) in levels.windows(2).enumerate() {
+                assert!(
+                    (w[0] - w[0].round()).abs() < 1e-6 && (w[1] - w[0] - 1.0).abs() < 1e-6,
+                    "H = {h}, point {k}: level {} then {}",
+                    w[0],
+                    w[1]
+                );
+            }
+            assert!(levels.iter().all(|l| *l > -1e-6 && *l < 799.0 + 1e-6));
+        }
+    }
+}
+
+/// The breakdowns of the two fans are reported as the lowest of each kind,
+/// lowest first, whichever fan they came from and in whatever order.
+#[test]
+fn the_lowest_breakdown_of_each_kind_is_reported() {
+    use shearfree::studies::characteristics::Breakdown;
+    let out = |z: f64, theta: f64| (z, Breakdown::OutOfRange { z, theta });
+    let cross = |z: f64| (z, Breakdown::Crossing { z });
+    let all = [
+        out(0.9, -0.8),
+        cross(0.5),
+        out(0.2, -0.9),
+        cross(0.3),
+        out(f64::NAN, 1.0),
+    ];
+    let got = lowest_of_each_kind(&all);
+    assert_eq!(got, vec![all[2].1.to_string(), all[3].1.to_string()]);
+    assert!(lowest_of_each_kind(&[]).is_empty());
 }

@@ -366,7 +366,9 @@ pub fn figure_curves(q: f64, height: f64, offsets: &[f64]) -> Vec<LevelCurve> {
 pub struct ComparedCurve {
     /// Start [x, z].
     pub start: [f64; 2],
-    /// Points of the full solution's level curve.
+    /// Points of the full solution's level curve, one on each level of the
+    /// body's fan of characteristics it crosses: 800 levels log-spaced from
+    /// z_b = 0.01 H to 0.99 H.
     pub full: Vec<[f64; 2]>,
     /// Largest |x_full / x_small - 1| over the heights both reach.
     pub max_rel_deviation: f64,
@@ -386,7 +388,8 @@ pub struct FullComparison {
     pub fitted_exponent: Option<f64>,
     /// Level curves through the figure's start points (mid-height offsets).
     pub curves: Vec<ComparedCurve>,
-    /// Where the fan of characteristics breaks down, distinct kinds, lowest first.
+    /// Where the fans of characteristics break down: the lowest breakdown of
+    /// each kind, lowest first ([`lowest_of_each_kind`]).
     pub breakdowns: Vec<String>,
     /// Heights of the boundary data of the two fans (bottom fit, figure).
     pub boundary_heights: [f64; 2],
@@ -413,14 +416,17 @@ pub fn compare_full(opt: &SmallThetaOptions, mu: &Expr, offsets: &[f64]) -> Full
         boundary: res,
         tol: 1e-11,
     };
+    // eq:res is linear in x: the boundary angle at (x, z_lo) is g x.
     let g = res.value(1.0, zlo).abs();
     let tmax = opt.fit_theta.iter().cloned().fold(0.0, f64::max);
-    let fan = solver.fan(2.0 * tmax / g, 41, 0.5 * h, 400);
+    // This fan serves only the fit: it spans the fit range.
+    let fan = solver.fan(2.0 * tmax / g, 41, zhi, 400);
     let fits: Vec<f64> = opt
         .fit_theta
         .iter()
         .filter_map(|&t| {
-            let curve = fan.level_curve((1.0 + opt.q) * t * zlo, 0);
+            // The level curve of angle t starts where the boundary data is t.
+            let curve = fan.level_curve(t / g, 0);
             fit_power_law(&curve, [zlo, zhi]).map(|f| f.0)
         })
         .collect();
@@ -440,24 +446,18 @@ pub fn compare_full(opt: &SmallThetaOptions, mu: &Expr, offsets: &[f64]) -> Full
         .map(|&o| {
             let start = [o * h, fan2.zs[k0]];
             let full = fan2.level_curve(start[0], k0);
-            let sm = level_curve(&small, start, [zb, 0.99 * h], 1.2, 1e-11, 400);
-            let mut dev = 0.0f64;
-            for p in &full {
-                // The small-theta curve at the same height, by linear interpolation.
-                if let Some(w) = sm
-                    .points
-                    .windows(2)
-                    .find(|w| w[0][1] <= p[1] && p[1] <= w[1][1])
-                {
-                    let t = (p[1] - w[0][1]) / (w[1][1] - w[0][1]);
-                    let xs = w[0][0] + t * (w[1][0] - w[0][0]);
-                    dev = dev.max((p[0] / xs - 1.0).abs());
-                }
-            }
             let z_reached = [
                 full.first().map(|p| p[1]).unwrap_or(start[1]),
                 full.last().map(|p| p[1]).unwrap_or(start[1]),
             ];
+            // The small-theta curve over the heights the full one reached.
+            let sm = level_curve(&small, start, z_reached, 1.2, 1e-11, 400);
+            let mut dev = 0.0f64;
+            for p in &full {
+                if let Some(xs) = sheet_x_at(&small, &sm.points, p[1]) {
+                    dev = dev.max((p[0] / xs - 1.0).abs());
+                }
+            }
             let level = |z: f64| {
                 fan2.zs
                     .iter()
@@ -478,22 +478,62 @@ pub fn compare_full(opt: &SmallThetaOptions, mu: &Expr, offsets: &[f64]) -> Full
             }
         })
         .collect();
-    let mut breakdowns: Vec<String> = Vec::new();
-    let mut seen = std::collections::BTreeSet::new();
-    for (_, b) in fan.breakdowns.iter().chain(&fan2.breakdowns) {
-        let kind = std::mem::discriminant(b);
-        let key = format!("{kind:?}");
-        if seen.insert(key) {
-            breakdowns.push(b.to_string());
-        }
-    }
+    let all: Vec<_> = fan
+        .breakdowns
+        .iter()
+        .chain(&fan2.breakdowns)
+        .cloned()
+        .collect();
     FullComparison {
         mu: mu.source().to_string(),
         fitted_exponent: (!fits.is_empty()).then(|| fits.iter().sum::<f64>() / fits.len() as f64),
         curves,
-        breakdowns,
+        breakdowns: lowest_of_each_kind(&all),
         boundary_heights: [zlo, zb],
     }
+}
+
+/// x at height z on a sheet of `foliation` given by its `points` [x, z]
+/// (z ascending): cubic Hermite interpolation between the two points around
+/// z, with the sheet's slopes dx/dz = tan(theta) there. `None` outside the
+/// points, or where theta is undefined at either end.
+pub fn sheet_x_at<F: Foliation>(foliation: &F, points: &[[f64; 2]], z: f64) -> Option<f64> {
+    let w = points.windows(2).find(|w| w[0][1] <= z && z <= w[1][1])?;
+    let ([x0, z0], [x1, z1]) = (w[0], w[1]);
+    let slope = |x: f64, z: f64| foliation.theta(x, z).ok().map(f64::tan);
+    let (m0, m1) = (slope(x0, z0)?, slope(x1, z1)?);
+    let d = z1 - z0;
+    if d == 0.0 {
+        return Some(x0);
+    }
+    let t = (z - z0) / d;
+    let (t2, t3) = (t * t, t * t * t);
+    Some(
+        (2.0 * t3 - 3.0 * t2 + 1.0) * x0
+            + (t3 - 2.0 * t2 + t) * d * m0
+            + (-2.0 * t3 + 3.0 * t2) * x1
+            + (t3 - t2) * d * m1,
+    )
+}
+
+/// The lowest breakdown of each kind, lowest first, as text: what
+/// [`FullComparison::breakdowns`] reports from the breakdowns of both fans.
+/// A NaN height sorts last.
+pub fn lowest_of_each_kind(
+    breakdowns: &[(f64, crate::studies::characteristics::Breakdown)],
+) -> Vec<String> {
+    let mut sorted: Vec<_> = breakdowns.iter().collect();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut seen = Vec::new();
+    let mut out = Vec::new();
+    for (_, b) in sorted {
+        let kind = std::mem::discriminant(b);
+        if !seen.contains(&kind) {
+            seen.push(kind);
+            out.push(b.to_string());
+        }
+    }
+    out
 }
 
 /// Mid-height offsets x/H of the figure's curves.
