@@ -373,57 +373,102 @@ fn scattered<F: ScalarField>(
 /// in unoptimised test builds.
 #[test]
 fn scattered_samples_give_calibrated_frames_and_mask_their_gaps() {
+    let cover: Vec<[f64; 3]> = [21, 22, 23, 24].map(scattered_coverage).to_vec();
+    let mean = |k: usize| cover.iter().map(|c| c[k]).sum::<f64>() / cover.len() as f64;
+    // Calibrated, not vacuous: bands that covered everything would say
+    // nothing (nominal 2-sigma coverage 95 %).
+    assert!(
+        (0.88..=0.99).contains(&mean(0)),
+        "mean coverage {}",
+        mean(0)
+    );
+    // |grad omega| and omega (measured on these seeds: 73-100 % and 75-100 %
+    // per seed, 88 % and 89 % on average; over twelve seeds 94.6 % and
+    // 94.3 %, `scattered_coverage_over_twelve_seeds`). The errors of a
+    // smooth fit are correlated across the zone, so one seed's coverage is
+    // near 1 or well below it, and only the mean over seeds is a measure.
+    for (k, what) in [(1, "|grad omega|"), (2, "omega")] {
+        assert!(
+            (0.85..=0.99).contains(&mean(k)),
+            "mean {what} coverage {}",
+            mean(k)
+        );
+    }
+}
+
+/// The calibration of the scattered fit's bands over twelve noise seeds, as
+/// docs/data.md reports it: `cargo test --release --test data --
+/// --ignored scattered_coverage_over_twelve_seeds --nocapture` (2 s; in a
+/// debug build about 3 min, so it is not in the default run).
+#[test]
+#[ignore]
+fn scattered_coverage_over_twelve_seeds() {
+    let cover: Vec<[f64; 3]> = (21..33).map(scattered_coverage).collect();
+    println!("seed  frame  |grad omega|  omega");
+    for (seed, c) in (21..33).zip(&cover) {
+        println!("{seed:4}  {:.3}  {:.3}         {:.3}", c[0], c[1], c[2]);
+    }
+    let mean = |k: usize| cover.iter().map(|c| c[k]).sum::<f64>() / cover.len() as f64;
+    println!(
+        "mean  {:.3}  {:.3}         {:.3}",
+        mean(0),
+        mean(1),
+        mean(2)
+    );
+    for k in 0..3 {
+        assert!(
+            (0.90..=0.99).contains(&mean(k)),
+            "mean coverage {}",
+            mean(k)
+        );
+    }
+}
+
+/// The scattered fit of the tanh zone with noise seed `seed`: checks the
+/// noise estimate, the accuracy and the gap mask, and returns the 2-sigma
+/// coverage of (theta, kappa1, kappa3), |grad omega| and omega.
+fn scattered_coverage(seed: u64) -> [f64; 3] {
     use shearfree::error::Undefined;
     let (h, z) = TANH_BOX;
     let opt = PSplineOptions {
         segments: Some(SCATTERED_SEGMENTS),
         ..Default::default()
     };
-    let (mut covers, mut grad_covers) = (vec![], vec![]);
-    for seed in [21, 22, 23, 24] {
-        let hole = ([0.3, 0.3], 0.1);
-        let s = scattered(
-            &WideTanh,
-            Geometry::Planar,
-            h,
-            z,
-            SCATTERED_POINTS,
-            0.005,
-            seed,
-            hole,
-        );
-        let field = SampledField::fit_samples(&s, &opt).unwrap();
-        assert_eq!(field.grid, None);
-        let sigma = field.spline().noise;
-        assert!((sigma / 0.005 - 1.0).abs() < 0.1, "noise {sigma}");
-        let fol = SampledFoliation::new(field);
-        let st = compare_fitted(&WideTanh, &fol, &interior(h, z, 30));
-        assert!(st.theta.len() > 100, "{} points", st.theta.len());
-        assert!(max(&st.theta) < 0.05, "theta {:e}", max(&st.theta));
-        assert!(median(&st.k1) < 0.25, "kappa1 median {:e}", median(&st.k1));
-        let cover = st.covered as f64 / st.values as f64;
-        assert!(cover >= 0.75, "coverage {cover}");
-        covers.push(cover);
-        grad_covers.push(st.grad_covered as f64 / st.grad_values as f64);
-        let at = |a, b| ShearFreeFrame::at(Geometry::Planar, &fol, a, b);
-        assert!(
-            matches!(at(0.3, 0.3), Err(Undefined::SparseData { own: 0, .. })),
-            "{:?}",
-            at(0.3, 0.3)
-        );
-        assert!(matches!(at(0.7, 0.3), Err(Undefined::OutsideData { .. })));
-    }
-    // Calibrated, not vacuous: bands that covered everything would say
-    // nothing (nominal 2-sigma coverage 95 %).
-    let mean = covers.iter().sum::<f64>() / covers.len() as f64;
-    assert!((0.88..=0.99).contains(&mean), "mean coverage {mean}");
-    // |grad omega| (measured: 73-100 % per seed, 88 % on average, below the
-    // nominal 95 %: the scattered fit's smoothing bias is larger).
-    let mean = grad_covers.iter().sum::<f64>() / grad_covers.len() as f64;
-    assert!(
-        (0.85..=0.99).contains(&mean),
-        "mean |grad omega| coverage {mean}"
+    let hole = ([0.3, 0.3], 0.1);
+    let s = scattered(
+        &WideTanh,
+        Geometry::Planar,
+        h,
+        z,
+        SCATTERED_POINTS,
+        0.005,
+        seed,
+        hole,
     );
+    let field = SampledField::fit_samples(&s, &opt).unwrap();
+    assert_eq!(field.grid, None);
+    let sigma = field.spline().noise;
+    assert!((sigma / 0.005 - 1.0).abs() < 0.1, "noise {sigma}");
+    let fol = SampledFoliation::new(field);
+    let st = compare_fitted(&WideTanh, &fol, &interior(h, z, 30));
+    assert!(st.theta.len() > 100, "{} points", st.theta.len());
+    assert!(max(&st.theta) < 0.05, "theta {:e}", max(&st.theta));
+    assert!(median(&st.k1) < 0.25, "kappa1 median {:e}", median(&st.k1));
+    let cover = st.covered as f64 / st.values as f64;
+    assert!(cover >= 0.75, "coverage {cover}");
+    let at = |a, b| ShearFreeFrame::at(Geometry::Planar, &fol, a, b);
+    assert!(
+        matches!(at(0.3, 0.3), Err(Undefined::SparseData { own: 0, .. })),
+        "{:?}",
+        at(0.3, 0.3)
+    );
+    assert!(matches!(at(0.7, 0.3), Err(Undefined::OutsideData { .. })));
+    let n = st.grad_values as f64;
+    [
+        cover,
+        st.grad_covered as f64 / n,
+        st.value_covered as f64 / n,
+    ]
 }
 
 /// Points of the scattered test and its segments.
