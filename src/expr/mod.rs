@@ -1403,6 +1403,38 @@ mod tests {
         assert!(Expr::parse("1e999", &["r"], &Params::new()).is_err());
     }
 
+    /// The names a formula mentions, each once, in order of first
+    /// appearance (what the parameter fit and the CLI's name check read);
+    /// none if it does not tokenize.
+    #[test]
+    fn names_in_lists_each_name_once_in_order() {
+        assert_eq!(
+            names_in("a*x + sin(b_2) - a + pi*x"),
+            ["a", "x", "sin", "b_2", "pi"]
+        );
+        assert!(names_in("1 + 2.5e-3").is_empty());
+        assert!(names_in("a $ b").is_empty());
+    }
+
+    /// The length limit is inclusive: a formula of exactly `MAX_LEN` bytes
+    /// parses, one more byte is refused with the length in the message.
+    #[test]
+    fn a_formula_of_the_length_limit_parses_and_one_byte_more_does_not() {
+        let at_limit = "x".to_string() + &" ".repeat(MAX_LEN - 1);
+        let e = Expr::parse(&at_limit, &["x"], &Params::new()).unwrap();
+        assert_eq!(e.eval(&[2.0]), 2.0);
+        let over = at_limit + " ";
+        let err = Expr::parse(&over, &["x"], &Params::new()).unwrap_err();
+        assert!(
+            err.message.contains(&format!(
+                "{} bytes long; the limit is {MAX_LEN}",
+                MAX_LEN + 1
+            )),
+            "{}",
+            err.message
+        );
+    }
+
     /// Tests written for mutants the suite missed (docs/reliability.md).
     #[test]
     fn small_corners_of_the_language() {
