@@ -1435,6 +1435,24 @@ mod tests {
         );
     }
 
+    /// A constant integer exponent that fits an i32 compiles to `powi`; a
+    /// larger one (or a fractional one) to `powf`, so that an even exponent
+    /// beyond i32 is not cut to an odd one: (-1)^(2^31) = 1.
+    #[test]
+    fn integer_exponents_take_powi_up_to_the_i32_range() {
+        let tape = |src: &str| Expr::parse(src, &["x"], &Params::new()).unwrap().tape;
+        assert_eq!(tape("x^3"), vec![Op::Var(0), Op::PowI(3)]);
+        assert_eq!(tape("x^-2"), vec![Op::Var(0), Op::PowI(-2)]);
+        assert_eq!(tape("x^2147483647"), vec![Op::Var(0), Op::PowI(i32::MAX)]);
+        assert_eq!(
+            tape("x^2147483648"),
+            vec![Op::Var(0), Op::PowF(2147483648.0)]
+        );
+        assert_eq!(tape("x^2.5"), vec![Op::Var(0), Op::PowF(2.5)]);
+        assert_eq!(ev("x^2147483648", -1.0), 1.0);
+        assert_eq!(ev("x^2147483647", -1.0), -1.0);
+    }
+
     /// Tests written for mutants the suite missed (docs/reliability.md).
     #[test]
     fn small_corners_of_the_language() {
