@@ -245,3 +245,18 @@ fn compiled_level_set_residual_is_the_per_point_one_bit_for_bit() {
         assert!(defined > pts.len() / 2, "{defined}");
     }
 }
+
+/// The default batch form of `Foliation::theta_jets_into` (point by point),
+/// which a curve family takes: each entry is `theta_jet` at its point, the
+/// undefined points included.
+#[test]
+fn the_default_batch_jets_are_the_per_point_jets() {
+    let fam = CurveFamily::new(shearfree::scalar_field!(|z, a| a + z * z * 0.5));
+    let pts = [[1.1, 0.2], [0.5, 0.7], [f64::NAN, 0.3], [2.0, 0.4]];
+    let mut out = vec![Err(Undefined::DegenerateGradient); pts.len()];
+    fam.theta_jets_into(&pts, &mut out);
+    for (p, o) in pts.iter().zip(&out) {
+        assert_eq!(*o, fam.theta_jet(p[0], p[1]), "at {p:?}");
+    }
+    assert_eq!(out.iter().filter(|o| o.is_ok()).count(), 3);
+}

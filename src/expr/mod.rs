@@ -1401,6 +1401,13 @@ mod tests {
         assert!(Expr::parse("", &["r"], &Params::new()).is_err());
         assert!(Expr::parse("r $ 2", &["r"], &Params::new()).is_err());
         assert!(Expr::parse("1e999", &["r"], &Params::new()).is_err());
+        // The caret covers the whole number: one that overflows, and one
+        // that is a token too many.
+        let err = Expr::parse("r + 1e999", &["r"], &Params::new()).unwrap_err();
+        assert_eq!((err.position, err.width), (4, 5), "{err:?}");
+        let err = Expr::parse("r + 1 2.5", &["r"], &Params::new()).unwrap_err();
+        assert_eq!((err.position, err.width), (6, 3), "{err:?}");
+        assert!(err.message.contains("after the end"), "{err:?}");
     }
 
     /// The names a formula mentions, each once, in order of first
