@@ -1383,7 +1383,7 @@ mod tests {
     #[test]
     fn errors_point_at_the_problem() {
         let err = Expr::parse("0.5*erfc(rr-1)", &["r", "z"], &Params::new()).unwrap_err();
-        assert_eq!(err.position, 9);
+        assert_eq!((err.position, err.width), (9, 2));
         assert!(err.message.contains("unknown name `rr`"), "{}", err.message);
         let err = Expr::parse("sin(r", &["r"], &Params::new()).unwrap_err();
         assert!(err.message.contains("`)`"));
