@@ -260,3 +260,43 @@ fn the_default_batch_jets_are_the_per_point_jets() {
     }
     assert_eq!(out.iter().filter(|o| o.is_ok()).count(), 3);
 }
+
+/// `Oriented::auto` reverses e3 when more than half of the defined points
+/// are clearly backwards (cos(theta) < -0.5): at exactly half it keeps the
+/// foliation as given; undefined points are not counted.
+#[test]
+fn the_orientation_flips_on_a_majority_of_clearly_backward_points_only() {
+    use shearfree::model::foliation::Orientation;
+    let half = Orientation::survey([Some(0.1), Some(3.0), None], true);
+    assert_eq!(
+        (half.flip, half.defined, half.backwards_after),
+        (false, 2, 1)
+    );
+    let most = Orientation::survey([Some(0.1), Some(3.0), Some(-2.9), None], true);
+    assert_eq!(
+        (most.flip, most.defined, most.backwards_after),
+        (true, 3, 1)
+    );
+    let as_given = Orientation::survey([Some(3.0), Some(-2.9)], false);
+    assert_eq!((as_given.flip, as_given.backwards_after), (false, 2));
+}
+
+/// The reversed frame's angle is theta + pi wrapped to (-pi, pi]: a
+/// horizontal e1 (theta = 0) turns to pi, not to -pi.
+#[test]
+fn a_reversed_frame_of_theta_zero_has_theta_pi() {
+    use shearfree::model::foliation::Oriented;
+    let fol = Oriented {
+        inner: AngleField(shearfree::scalar_field!(|x, z| x * 0.0 + z * 0.0)),
+        flip: true,
+    };
+    assert_eq!(fol.theta_jet(0.5, 0.5).unwrap().re, std::f64::consts::PI);
+    let tilted = Oriented {
+        inner: AngleField(shearfree::scalar_field!(|x, z| x * 0.0 + z * 0.0 + 0.25)),
+        flip: true,
+    };
+    assert_eq!(
+        tilted.theta_jet(0.5, 0.5).unwrap().re,
+        0.25 - std::f64::consts::PI
+    );
+}

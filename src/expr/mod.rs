@@ -1388,7 +1388,13 @@ mod tests {
         let err = Expr::parse("sin(r", &["r"], &Params::new()).unwrap_err();
         assert!(err.message.contains("`)`"));
         let err = Expr::parse("r +* 2", &["r"], &Params::new()).unwrap_err();
-        assert_eq!(err.position, 3);
+        assert_eq!((err.position, err.width), (3, 1));
+        let err = Expr::parse("r + **2", &["r"], &Params::new()).unwrap_err();
+        assert_eq!((err.position, err.width), (4, 2), "{err:?}");
+        // A `)` is expected, and no other symbol stands in for it.
+        let err = Expr::parse("(r + 1, 2", &["r"], &Params::new()).unwrap_err();
+        assert_eq!(err.position, 6, "{err:?}");
+        assert!(err.message.contains("`)` to close the `(`"), "{err:?}");
         let err = Expr::parse("foo(r)", &["r"], &Params::new()).unwrap_err();
         assert!(err.message.contains("unknown function"));
         let err = Expr::parse("atan2(r)", &["r"], &Params::new()).unwrap_err();
@@ -1458,6 +1464,36 @@ mod tests {
         assert_eq!(tape("x^2.5"), vec![Op::Var(0), Op::PowF(2.5)]);
         assert_eq!(ev("x^2147483648", -1.0), 1.0);
         assert_eq!(ev("x^2147483647", -1.0), -1.0);
+    }
+
+    /// The nesting limit: the deepest formula that parses and one level
+    /// more, which is refused with the reason; a formula that reaches the
+    /// limit on its last token is refused too, not a panic.
+    #[test]
+    fn the_nesting_limit_is_exact_and_refuses_cleanly() {
+        let nested = |n: usize| "(".repeat(n) + "r" + &")".repeat(n);
+        let deepest = (1..MAX_DEPTH)
+            .take_while(|&n| Expr::parse(&nested(n), &["r"], &Params::new()).is_ok())
+            .last()
+            .unwrap();
+        // Each parenthesis is one level, and so is the operand in it.
+        assert_eq!(deepest, (MAX_DEPTH - 1) / 2);
+        let err = Expr::parse(&nested(deepest + 1), &["r"], &Params::new()).unwrap_err();
+        assert!(err.message.contains("nested more than 100"), "{err:?}");
+        // A unary minus is one level, and so is its operand: 99 of them
+        // before `r` make 100 levels, the limit.
+        let minus = |n: usize| "-".repeat(n) + "r";
+        let e = Expr::parse(&minus(MAX_DEPTH - 1), &["r"], &Params::new()).unwrap();
+        assert_eq!(e.eval(&[2.0]), -2.0);
+        let err = Expr::parse(&minus(MAX_DEPTH), &["r"], &Params::new()).unwrap_err();
+        assert!(err.message.contains("nested more than 100"), "{err:?}");
+        for n in [deepest, deepest + 1, deepest + 2] {
+            let err = Expr::parse(&"(".repeat(n), &["r"], &Params::new()).unwrap_err();
+            assert!(
+                err.message.contains("nested") || err.message.contains("end of the formula"),
+                "{err:?}"
+            );
+        }
     }
 
     /// Tests written for mutants the suite missed (docs/reliability.md).
