@@ -259,6 +259,18 @@ fn the_default_batch_jets_are_the_per_point_jets() {
         assert_eq!(*o, fam.theta_jet(p[0], p[1]), "at {p:?}");
     }
     assert_eq!(out.iter().filter(|o| o.is_ok()).count(), 3);
+    // The same through the orientation, as given and reversed.
+    for flip in [false, true] {
+        let fol = shearfree::model::foliation::Oriented {
+            inner: fam.clone(),
+            flip,
+        };
+        let mut out = vec![Err(Undefined::DegenerateGradient); pts.len()];
+        fol.theta_jets_into(&pts, &mut out);
+        for (p, o) in pts.iter().zip(&out) {
+            assert_eq!(*o, fol.theta_jet(p[0], p[1]), "flip {flip}, at {p:?}");
+        }
+    }
 }
 
 /// `Oriented::auto` reverses e3 when more than half of the defined points

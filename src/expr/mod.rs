@@ -1487,6 +1487,11 @@ mod tests {
         assert_eq!(e.eval(&[2.0]), -2.0);
         let err = Expr::parse(&minus(MAX_DEPTH), &["r"], &Params::new()).unwrap_err();
         assert!(err.message.contains("nested more than 100"), "{err:?}");
+        // The level is given back at each closing parenthesis: many groups
+        // side by side are not deep.
+        let wide = vec!["(r)"; 3 * MAX_DEPTH].join("+");
+        let e = Expr::parse(&wide, &["r"], &Params::new()).unwrap();
+        assert_eq!(e.eval(&[1.0]), 3.0 * MAX_DEPTH as f64);
         for n in [deepest, deepest + 1, deepest + 2] {
             let err = Expr::parse(&"(".repeat(n), &["r"], &Params::new()).unwrap_err();
             assert!(
