@@ -1492,6 +1492,10 @@ mod tests {
         let wide = vec!["(r)"; 3 * MAX_DEPTH].join("+");
         let e = Expr::parse(&wide, &["r"], &Params::new()).unwrap();
         assert_eq!(e.eval(&[1.0]), 3.0 * MAX_DEPTH as f64);
+        // And at each closing parenthesis of a call.
+        let calls = vec!["abs(r)"; 3 * MAX_DEPTH].join("+");
+        let e = Expr::parse(&calls, &["r"], &Params::new()).unwrap();
+        assert_eq!(e.eval(&[-1.0]), 3.0 * MAX_DEPTH as f64);
         for n in [deepest, deepest + 1, deepest + 2] {
             let err = Expr::parse(&"(".repeat(n), &["r"], &Params::new()).unwrap_err();
             assert!(
