@@ -475,6 +475,18 @@ fn scattered_coverage(seed: u64) -> [f64; 3] {
 const SCATTERED_POINTS: usize = 1200;
 const SCATTERED_SEGMENTS: [usize; 2] = [12, 8];
 
+/// A grid fit counts its samples as the grid's values (the fit report and
+/// its outlier note read the count), on a grid that is not square.
+#[test]
+fn a_grid_fit_counts_the_grid_values() {
+    let (h, z) = TANH_BOX;
+    let g = sample(&Tanh, Geometry::Planar, h, z, 0.02, 0.005, 4);
+    let (nh, nz) = (g.h.len(), g.z.len());
+    assert!(nh != nz && nh > 2 && nz > 2, "{nh} x {nz}");
+    let f = SampledField::fit(&g, &PSplineOptions::default()).unwrap();
+    assert_eq!((f.samples, f.grid), (nh * nz, Some([nh, nz])));
+}
+
 /// A grid read as samples takes the grid fit, to the bit.
 #[test]
 fn grid_samples_take_the_grid_fit() {
