@@ -487,6 +487,79 @@ fn a_grid_fit_counts_the_grid_values() {
     assert_eq!((f.samples, f.grid), (nh * nz, Some([nh, nz])));
 }
 
+/// The trusted region of a fit on data away from the origin and not of unit
+/// width: `EDGE_SEGMENTS` spline segments inside each of the four edges
+/// are masked (each band on its own), the rest is trusted; in scattered
+/// data, a hole is masked where it is.
+#[test]
+fn the_edge_bands_and_the_gaps_are_where_the_data_are() {
+    use shearfree::error::Undefined;
+    use shearfree::model::sampled::EDGE_SEGMENTS;
+    let (h, z) = ([1.0, 3.0], [0.5, 1.5]);
+    let g = sample(&Tanh, Geometry::Planar, h, z, 0.05, 0.0, 4);
+    let f = SampledField::fit(&g, &PSplineOptions::default()).unwrap();
+    let [mh, mz] = f.spline().segments();
+    let m = f.edge_margin();
+    assert!(
+        (m[0] - EDGE_SEGMENTS * 2.0 / mh as f64).abs() < 1e-15,
+        "{m:?}"
+    );
+    assert!(
+        (m[1] - EDGE_SEGMENTS * 1.0 / mz as f64).abs() < 1e-15,
+        "{m:?}"
+    );
+    let (hc, zc) = (2.0, 1.0);
+    assert!(f.trusted_region(hc, zc).is_ok());
+    for (a, b) in [
+        (h[0] + 0.5 * m[0], zc),
+        (h[1] - 0.5 * m[0], zc),
+        (hc, z[0] + 0.5 * m[1]),
+        (hc, z[1] - 0.5 * m[1]),
+        (h[0] + m[0], zc),
+    ] {
+        let r = f.trusted_region(a, b);
+        let near_edge = matches!(r, Err(Undefined::NearDataEdge { .. }));
+        // On the band's inner border itself (the last point) the point is
+        // trusted: the band is open there.
+        assert_eq!(near_edge, a != h[0] + m[0], "({a}, {b}): {r:?}");
+    }
+    assert!(f
+        .trusted_region(h[0] + 1.01 * m[0], z[1] - 1.01 * m[1])
+        .is_ok());
+    // Scattered points with a hole: the hole, and only the hole, is a gap.
+    let s = scattered(
+        &Tanh,
+        Geometry::Planar,
+        [1.0, 4.0],
+        [0.5, 2.5],
+        1200,
+        0.0,
+        7,
+        ([2.5, 1.5], 0.3),
+    );
+    let opt = PSplineOptions {
+        segments: Some(SCATTERED_SEGMENTS),
+        ..Default::default()
+    };
+    let f = SampledField::fit_samples(&s, &opt).unwrap();
+    assert!(
+        matches!(
+            f.trusted_region(2.5, 1.5),
+            Err(Undefined::SparseData { own: 0, .. })
+        ),
+        "{:?}",
+        f.trusted_region(2.5, 1.5)
+    );
+    // (The margins are 2 segments of 0.25: trusted 1.5 <= h <= 3.5, 1 <= z <= 2.)
+    for p in [[1.7, 1.2], [3.3, 1.8], [2.0, 1.95], [3.0, 1.1]] {
+        assert!(
+            f.trusted_region(p[0], p[1]).is_ok(),
+            "{p:?}: {:?}",
+            f.trusted_region(p[0], p[1])
+        );
+    }
+}
+
 /// A grid read as samples takes the grid fit, to the bit.
 #[test]
 fn grid_samples_take_the_grid_fit() {
