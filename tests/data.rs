@@ -515,13 +515,25 @@ fn the_edge_bands_and_the_gaps_are_where_the_data_are() {
         (h[1] - 0.5 * m[0], zc),
         (hc, z[0] + 0.5 * m[1]),
         (hc, z[1] - 0.5 * m[1]),
-        (h[0] + m[0], zc),
     ] {
         let r = f.trusted_region(a, b);
-        let near_edge = matches!(r, Err(Undefined::NearDataEdge { .. }));
-        // On the band's inner border itself (the last point) the point is
-        // trusted: the band is open there.
-        assert_eq!(near_edge, a != h[0] + m[0], "({a}, {b}): {r:?}");
+        assert!(
+            matches!(r, Err(Undefined::NearDataEdge { .. })),
+            "({a}, {b}): {r:?}"
+        );
+    }
+    // On a band's inner border itself the point is trusted.
+    for (a, b) in [
+        (h[0] + m[0], zc),
+        (h[1] - m[0], zc),
+        (hc, z[0] + m[1]),
+        (hc, z[1] - m[1]),
+    ] {
+        assert!(
+            f.trusted_region(a, b).is_ok(),
+            "({a}, {b}): {:?}",
+            f.trusted_region(a, b)
+        );
     }
     assert!(f
         .trusted_region(h[0] + 1.01 * m[0], z[1] - 1.01 * m[1])
@@ -557,6 +569,69 @@ fn the_edge_bands_and_the_gaps_are_where_the_data_are() {
             "{p:?}: {:?}",
             f.trusted_region(p[0], p[1])
         );
+    }
+}
+
+/// The gap mask counts the samples of the 3 x 3 spline cells around a
+/// point: with a 3 x 3 block of cells emptied but for k samples in its
+/// centre cell, k = 8 is a gap (fewer than `MIN_LOCAL_SAMPLES` = 9) and
+/// k = 9 is not.
+#[test]
+fn a_gap_is_fewer_than_nine_samples_in_the_cells_around_a_point() {
+    use shearfree::error::Undefined;
+    use shearfree::model::sampled::MIN_LOCAL_SAMPLES;
+    assert_eq!(MIN_LOCAL_SAMPLES, 9);
+    for k in [8usize, 9] {
+        let (mut hs, mut zs) = (vec![0.0, 1.0, 0.0, 1.0], vec![0.0, 0.0, 1.0, 1.0]);
+        for i in 0..40 {
+            for j in 0..40 {
+                let (a, b) = ((i as f64 + 0.5) / 40.0, (j as f64 + 0.5) / 40.0);
+                // 10 x 10 cells of 0.1 on [0, 1]^2: empty cells 3-5 both ways.
+                if (0.3..0.6).contains(&a) && (0.3..0.6).contains(&b) {
+                    continue;
+                }
+                hs.push(a);
+                zs.push(b);
+            }
+        }
+        for n in 0..k {
+            hs.push(0.41 + 0.01 * n as f64);
+            zs.push(0.43 + 0.005 * n as f64);
+        }
+        let omega = hs
+            .iter()
+            .zip(&zs)
+            .map(|(a, b)| Tanh.value(*a, *b))
+            .collect();
+        let n = hs.len();
+        let s = Samples::Scattered(ScatteredSamples {
+            geometry: Geometry::Planar,
+            h: hs,
+            z: zs,
+            omega,
+            source: "omega".into(),
+            distinct: [n, n],
+        });
+        let opt = PSplineOptions {
+            segments: Some([10, 10]),
+            ..Default::default()
+        };
+        let f = SampledField::fit_samples(&s, &opt).unwrap();
+        assert_eq!(f.spline().segments(), [10, 10]);
+        let r = f.trusted_region(0.45, 0.45);
+        if k < 9 {
+            assert!(
+                matches!(r, Err(Undefined::SparseData { own, .. }) if own as usize == k),
+                "k = {k}: {r:?}"
+            );
+        } else {
+            assert!(r.is_ok(), "k = {k}: {r:?}");
+        }
+        // The emptied cells next to it are gaps with no sample of their own.
+        assert!(matches!(
+            f.trusted_region(0.35, 0.55),
+            Err(Undefined::SparseData { own: 0, .. })
+        ));
     }
 }
 
