@@ -355,6 +355,12 @@ fn scattered<F: ScalarField>(
         zs.push(b);
         omega.push(f.value(a, b) + noise * rng.normal());
     }
+    scattered_samples(g, hs, zs, omega)
+}
+
+/// Scattered samples of omega at the points (hs[i], zs[i]).
+fn scattered_samples(g: Geometry, hs: Vec<f64>, zs: Vec<f64>, omega: Vec<f64>) -> Samples {
+    let n = hs.len();
     Samples::Scattered(ScatteredSamples {
         geometry: g,
         h: hs,
@@ -603,15 +609,7 @@ fn a_gap_is_fewer_than_nine_samples_in_the_cells_around_a_point() {
             .zip(&zs)
             .map(|(a, b)| Tanh.value(*a, *b))
             .collect();
-        let n = hs.len();
-        let s = Samples::Scattered(ScatteredSamples {
-            geometry: Geometry::Planar,
-            h: hs,
-            z: zs,
-            omega,
-            source: "omega".into(),
-            distinct: [n, n],
-        });
+        let s = scattered_samples(Geometry::Planar, hs, zs, omega);
         let opt = PSplineOptions {
             segments: Some([10, 10]),
             ..Default::default()

@@ -605,5 +605,5 @@ fn the_lowest_breakdown_of_each_kind_is_reported() {
     ];
     let got = lowest_of_each_kind(&all);
     assert_eq!(got, vec![all[2].1.to_string(), all[3].1.to_string()]);
-    assert!(lowest_of_each_kind(&[]).is_empty());
+    assert!(lowest_of_each_kind(std::iter::empty()).is_empty());
 }

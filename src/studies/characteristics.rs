@@ -401,7 +401,9 @@ impl<B: ScalarField> CharacteristicSolver<B> {
     }
 }
 
-fn hermite(p0: f64, m0: f64, p1: f64, m1: f64, h: f64, t: f64) -> (f64, f64) {
+/// The cubic Hermite interpolant on a cell of width `h` with values p0, p1
+/// and slopes m0, m1 at its ends: (value, derivative) at t in [0, 1].
+pub(crate) fn hermite(p0: f64, m0: f64, p1: f64, m1: f64, h: f64, t: f64) -> (f64, f64) {
     let (t2, t3) = (t * t, t * t * t);
     let v = (2.0 * t3 - 3.0 * t2 + 1.0) * p0
         + (t3 - 2.0 * t2 + t) * h * m0

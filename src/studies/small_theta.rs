@@ -478,17 +478,11 @@ pub fn compare_full(opt: &SmallThetaOptions, mu: &Expr, offsets: &[f64]) -> Full
             }
         })
         .collect();
-    let all: Vec<_> = fan
-        .breakdowns
-        .iter()
-        .chain(&fan2.breakdowns)
-        .cloned()
-        .collect();
     FullComparison {
         mu: mu.source().to_string(),
         fitted_exponent: (!fits.is_empty()).then(|| fits.iter().sum::<f64>() / fits.len() as f64),
         curves,
-        breakdowns: lowest_of_each_kind(&all),
+        breakdowns: lowest_of_each_kind(fan.breakdowns.iter().chain(&fan2.breakdowns)),
         boundary_heights: [zlo, zb],
     }
 }
@@ -507,22 +501,16 @@ pub fn sheet_x_at<F: Foliation>(foliation: &F, points: &[[f64; 2]], z: f64) -> O
         return Some(x0);
     }
     let t = (z - z0) / d;
-    let (t2, t3) = (t * t, t * t * t);
-    Some(
-        (2.0 * t3 - 3.0 * t2 + 1.0) * x0
-            + (t3 - 2.0 * t2 + t) * d * m0
-            + (-2.0 * t3 + 3.0 * t2) * x1
-            + (t3 - t2) * d * m1,
-    )
+    Some(crate::studies::characteristics::hermite(x0, m0, x1, m1, d, t).0)
 }
 
 /// The lowest breakdown of each kind, lowest first, as text: what
 /// [`FullComparison::breakdowns`] reports from the breakdowns of both fans.
 /// A NaN height sorts last.
-pub fn lowest_of_each_kind(
-    breakdowns: &[(f64, crate::studies::characteristics::Breakdown)],
+pub fn lowest_of_each_kind<'a>(
+    breakdowns: impl IntoIterator<Item = &'a (f64, crate::studies::characteristics::Breakdown)>,
 ) -> Vec<String> {
-    let mut sorted: Vec<_> = breakdowns.iter().collect();
+    let mut sorted: Vec<_> = breakdowns.into_iter().collect();
     sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut seen = Vec::new();
     let mut out = Vec::new();
