@@ -103,7 +103,8 @@ pub enum Undefined {
     BelowNoise {
         /// The fitted |grad omega|.
         gradient: f64,
-        /// Its posterior standard deviation.
+        /// Its posterior standard deviation (the derivative along the unit
+        /// normal, propagated from the noise).
         std: f64,
         /// How many standard deviations are required.
         gate: f64,

@@ -17,7 +17,7 @@ use crate::model::field::ScalarField;
 use crate::model::foliation::{Foliation, LevelSet};
 use crate::model::geometry::Geometry;
 use crate::model::table::{GridSamples, Samples};
-use crate::numerics::pspline::{fit_grid, fit_scattered, PSpline, PSplineOptions};
+use crate::numerics::pspline::{fit_grid, fit_scattered, PSpline, PSplineOptions, Variance};
 use nalgebra::{Const, DMatrix, U1};
 
 /// Spline segments masked along each edge of the data. With one, the
@@ -236,7 +236,7 @@ pub struct SampledFoliation {
     /// The fitted field.
     pub field: SampledField,
     /// |grad omega| must exceed this many of its posterior standard
-    /// deviations (default 3).
+    /// deviations (default 3), the error bar `frame_std` gives it.
     pub noise_gate: f64,
 }
 
@@ -261,10 +261,15 @@ impl SampledFoliation {
         if norm == 0.0 {
             return Err(Undefined::DegenerateGradient);
         }
-        let [std] =
-            self.field
-                .spline
-                .noise_std(h, z, &[[0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0]]);
+        // The posterior, as for the |grad omega| error bar of
+        // `kernel::uncertainty::frame_std`: it is the calibrated one for
+        // |grad omega|, whose smoothing bias the sandwich leaves out.
+        let [std] = self.field.spline.noise_std_as(
+            h,
+            z,
+            &[[0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0]],
+            &[Variance::Posterior],
+        );
         if norm <= self.noise_gate * std {
             return Err(Undefined::BelowNoise {
                 gradient: norm,
