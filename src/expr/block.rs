@@ -619,6 +619,9 @@ mod tests {
             "min(r, z) + max(r^2, z) + if(r - z, r^2, -z) + min(2, r) + if(1, z, r)",
             "-(-r) + (-z)^2 + 1/r - r/1 - 3/(r*z + 1)",
             "sqrt(z - 0.3) + ln(z)",
+            // Squares of terms with every first and second derivative
+            // non-zero (the other formulas square r, z and -z only).
+            "(r*z + sin(r) - cos(z))^2 + 2*(exp(r)*z^3)^2",
             "(((((r + 1)*(z + 2) + 3)*(r + 4) + 5)*(z + 6) + 7)*(r + 8) + 9)/(1 + (r*(z*(r*(z*(r*(z*(r + 1) + 1) + 1) + 1) + 1) + 1) + 1))",
         ] {
             compare(src, &points);
