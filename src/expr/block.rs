@@ -622,6 +622,8 @@ mod tests {
             // Squares of terms with every first and second derivative
             // non-zero (the other formulas square r, z and -z only).
             "(r*z + sin(r) - cos(z))^2 + 2*(exp(r)*z^3)^2",
+            // A number on the right of * (the others have it on the left).
+            "r*3 - (z*r^2)*0.5 + sin(z)*(-2)",
             "(((((r + 1)*(z + 2) + 3)*(r + 4) + 5)*(z + 6) + 7)*(r + 8) + 9)/(1 + (r*(z*(r*(z*(r*(z*(r + 1) + 1) + 1) + 1) + 1) + 1) + 1))",
         ] {
             compare(src, &points);
@@ -718,6 +720,14 @@ mod tests {
             (
                 vec![Op::Const(2.0), Op::Const(4.0), Op::Div, Op::Var(0), Op::Mul],
                 0.25,
+            ),
+            (
+                vec![Op::Const(2.0), Op::Const(3.0), Op::Add, Op::Var(0), Op::Add],
+                5.5,
+            ),
+            (
+                vec![Op::Const(2.0), Op::Const(3.0), Op::Mul, Op::Var(0), Op::Add],
+                6.5,
             ),
             (
                 vec![Op::Const(2.0), Op::Const(3.0), Op::Pow, Op::Var(0), Op::Add],
