@@ -624,6 +624,8 @@ mod tests {
             "(r*z + sin(r) - cos(z))^2 + 2*(exp(r)*z^3)^2",
             // A number on the right of * (the others have it on the left).
             "r*3 - (z*r^2)*0.5 + sin(z)*(-2)",
+            // A number over a jet with every second derivative non-zero.
+            "2/(1 + z^2 + r^2*z)",
             "(((((r + 1)*(z + 2) + 3)*(r + 4) + 5)*(z + 6) + 7)*(r + 8) + 9)/(1 + (r*(z*(r*(z*(r*(z*(r + 1) + 1) + 1) + 1) + 1) + 1) + 1))",
         ] {
             compare(src, &points);
