@@ -342,9 +342,11 @@ fn the_noise_gate_does_not_depend_on_the_units_of_omega() {
     let s = sample(&Erfc, Geometry::Axisymmetric, h, z, 0.01, 0.005, 3);
     let mut scaled = s.clone();
     scaled.omega.iter_mut().for_each(|w| *w *= 4.0);
-    let gate_at = |s: &GridSamples, gate: f64, r: f64, z: f64| {
-        let mut fol =
-            SampledFoliation::new(SampledField::fit(s, &PSplineOptions::default()).unwrap());
+    let fit = |s: &GridSamples| {
+        SampledFoliation::new(SampledField::fit(s, &PSplineOptions::default()).unwrap())
+    };
+    let (mut fol, mut fol4) = (fit(&s), fit(&scaled));
+    let gate_at = |fol: &mut SampledFoliation, gate: f64, r: f64, z: f64| {
         fol.noise_gate = gate;
         match fol.admit(r, z) {
             Err(Undefined::BelowNoise { gradient, std, .. }) => Some((gradient, std)),
@@ -357,22 +359,21 @@ fn the_noise_gate_does_not_depend_on_the_units_of_omega() {
     // In the zone (gradient about 9, along h) with a gate too high to pass,
     // and in the tail, below the default gate.
     for (gate, r, z) in [(1e9, 0.95, 0.3), (3.0, 1.15, 0.1)] {
-        let (g1, s1) = gate_at(&s, gate, r, z).unwrap();
-        let (g4, s4) = gate_at(&scaled, gate, r, z).unwrap();
+        let (g1, s1) = gate_at(&mut fol, gate, r, z).unwrap();
+        let (g4, s4) = gate_at(&mut fol4, gate, r, z).unwrap();
         assert!(s1 > 0.0 && g1 > 0.0, "{g1} {s1}");
         assert!((g4 / g1 / 4.0 - 1.0).abs() < 1e-9, "gradient {g1} -> {g4}");
         assert!((s4 / s1 / 4.0 - 1.0).abs() < 1e-9, "std {s1} -> {s4}");
     }
     // Both pass the default gate in the zone.
-    assert_eq!(gate_at(&s, 3.0, 0.95, 0.3), None);
-    assert_eq!(gate_at(&scaled, 3.0, 0.95, 0.3), None);
+    assert_eq!(gate_at(&mut fol, 3.0, 0.95, 0.3), None);
+    assert_eq!(gate_at(&mut fol4, 3.0, 0.95, 0.3), None);
     // The gate's standard deviation is the |grad omega| error bar that
     // frame_std reports: the posterior (measured here 0.063; the sandwich,
     // which the gate took before, 0.044).
-    let mut fol = SampledFoliation::new(SampledField::fit(&s, &PSplineOptions::default()).unwrap());
+    let (_, gate_std) = gate_at(&mut fol, 1e9, 0.95, 0.3).unwrap();
     fol.noise_gate = 0.0;
     let bar = frame_std(&fol, 0.95, 0.3).unwrap().grad_omega;
-    let (_, gate_std) = gate_at(&s, 1e9, 0.95, 0.3).unwrap();
     assert!((gate_std / bar - 1.0).abs() < 1e-12, "{gate_std} {bar}");
 }
 

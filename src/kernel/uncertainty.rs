@@ -27,9 +27,9 @@ use crate::model::constitutive::BodyForce;
 use crate::model::field::ScalarField;
 use crate::model::foliation::{level_set_angle, turn, AngleField};
 use crate::model::geometry::Geometry;
-use crate::model::sampled::SampledFoliation;
+use crate::model::sampled::{grad_omega_noise, SampledFoliation};
 use crate::model::stress::StressModel;
-use crate::numerics::pspline::Variance::{Posterior, Sandwich};
+use crate::numerics::pspline::Variance::Sandwich;
 use nalgebra::{Const, U1};
 use num_dual::DualSVec64;
 
@@ -94,7 +94,7 @@ pub fn frame_std(fol: &SampledFoliation, h: f64, z: f64) -> Result<FrameStd, Und
     fol.admit(h, z)?;
     let (g, theta, grad) = theta_sensitivity(fol, h, z);
     let [k1, k3] = curvatures(theta, grad);
-    let norm = g[0].hypot(g[1]);
+    let (grad_weights, grad_kind) = grad_omega_noise(g);
     // theta and the curvatures take the sandwich (the spread over noise
     // draws): smoothing flattens a zone's profile by nearly the same factor
     // in both components of grad omega, so their angle and its derivatives
@@ -105,13 +105,8 @@ pub fn frame_std(fol: &SampledFoliation, h: f64, z: f64) -> Result<FrameStd, Und
     let [theta, kappa1, kappa3, grad_omega] = fol.field.spline().noise_std_as(
         h,
         z,
-        &[
-            weights(theta),
-            weights(k1),
-            weights(k3),
-            [0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0],
-        ],
-        &[Sandwich, Sandwich, Sandwich, Posterior],
+        &[weights(theta), weights(k1), weights(k3), grad_weights],
+        &[Sandwich, Sandwich, Sandwich, grad_kind],
     );
     Ok(FrameStd {
         theta,

@@ -17,7 +17,9 @@ use crate::model::field::ScalarField;
 use crate::model::foliation::{Foliation, LevelSet};
 use crate::model::geometry::Geometry;
 use crate::model::table::{GridSamples, Samples};
-use crate::numerics::pspline::{fit_grid, fit_scattered, PSpline, PSplineOptions, Variance};
+use crate::numerics::pspline::{
+    fit_grid, fit_scattered, JetWeights, PSpline, PSplineOptions, Variance,
+};
 use nalgebra::{Const, DMatrix, U1};
 
 /// Spline segments masked along each edge of the data. With one, the
@@ -261,15 +263,8 @@ impl SampledFoliation {
         if norm == 0.0 {
             return Err(Undefined::DegenerateGradient);
         }
-        // The posterior, as for the |grad omega| error bar of
-        // `kernel::uncertainty::frame_std`: it is the calibrated one for
-        // |grad omega|, whose smoothing bias the sandwich leaves out.
-        let [std] = self.field.spline.noise_std_as(
-            h,
-            z,
-            &[[0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0]],
-            &[Variance::Posterior],
-        );
+        let (w, kind) = grad_omega_noise(g);
+        let [std] = self.field.spline.noise_std_as(h, z, &[w], &[kind]);
         if norm <= self.noise_gate * std {
             return Err(Undefined::BelowNoise {
                 gradient: norm,
@@ -279,6 +274,20 @@ impl SampledFoliation {
         }
         Ok(())
     }
+}
+
+/// How the noise of |grad omega| is propagated at a point whose fitted
+/// gradient is `g`: the jet weights of the derivative along the unit normal
+/// g / |g|, and the variance it takes, the posterior (the calibrated one for
+/// |grad omega|, whose smoothing bias the sandwich leaves out). The noise
+/// gate and `kernel::uncertainty::frame_std`'s |grad omega| error bar both
+/// take it, so that they are one number.
+pub(crate) fn grad_omega_noise(g: [f64; 2]) -> (JetWeights, Variance) {
+    let norm = g[0].hypot(g[1]);
+    (
+        [0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0],
+        Variance::Posterior,
+    )
 }
 
 impl Foliation for SampledFoliation {
