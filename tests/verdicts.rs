@@ -264,10 +264,15 @@ fn unger_finds_both_roots_just_below_the_fold() {
         String::from_utf8_lossy(&o.stderr)
     );
     let v = json(&o);
-    let mut rcs = vec![v["rc"].as_f64().unwrap()];
-    for r in v["other_roots"].as_array().unwrap() {
-        rcs.push(r[0].as_f64().unwrap());
-    }
+    // The dome is selected here; both open roots are alternatives.
+    assert_eq!(v["branch"], "dome");
+    let mut rcs: Vec<f64> = v["alternatives"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["branch"] == "open")
+        .map(|a| a["rc"].as_f64().unwrap())
+        .collect();
     rcs.sort_by(f64::total_cmp);
     assert_eq!(rcs.len(), 2, "{rcs:?}");
     assert!(
@@ -333,4 +338,44 @@ fn omega_increasing_outward_is_oriented_and_said() {
     let o = run(&["check", "--omega", "r", "--at", "1,0.2", "--json"]);
     let t = json(&o)["points"][0]["theta"].as_f64().unwrap();
     assert_eq!(t, 0.0);
+}
+
+/// Issue 41, item 8: every top-level field of `unger --json` belongs to the
+/// selected branch, and the alternatives are distinct solutions.
+#[test]
+fn unger_json_fields_belong_to_the_selected_branch() {
+    // H = 0.73: the dome is selected; the open band is an alternative.
+    let v = json(&run(&["unger", "--height", "0.73", "--json"]));
+    assert_eq!(v["branch"], "dome");
+    assert!(v["rc"].is_null() && v["slope_at_bottom"].is_null(), "{v}");
+    let apex = v["apex_height"].as_f64().unwrap();
+    let curve = v["curve"].as_array().unwrap();
+    // The dome's curve starts on the axis at its apex.
+    assert_eq!(curve[0][0].as_f64().unwrap(), apex);
+    assert_eq!(curve[0][1].as_f64().unwrap(), 0.0);
+    let alt = v["alternatives"].as_array().unwrap();
+    let open: Vec<_> = alt.iter().filter(|a| a["branch"] == "open").collect();
+    assert!(!open.is_empty(), "{alt:?}");
+    assert!(open
+        .iter()
+        .all(|a| a["torque"].as_f64().unwrap() > v["torque"].as_f64().unwrap()));
+    // H = 0.7: the open band is selected; the two domes are both listed, once each.
+    let v = json(&run(&["unger", "--height", "0.7", "--json"]));
+    assert_eq!(v["branch"], "open");
+    assert!(v["apex_height"].is_null(), "{v}");
+    let domes: Vec<[f64; 2]> = v["alternatives"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|a| a["branch"] == "dome")
+        .map(|a| {
+            [
+                a["apex_height"].as_f64().unwrap(),
+                a["torque"].as_f64().unwrap(),
+            ]
+        })
+        .collect();
+    assert_eq!(domes.len(), 2, "{domes:?}");
+    assert!((domes[0][0] - 0.457838).abs() < 1e-5 && (domes[0][1] - 0.2135773).abs() < 1e-6);
+    assert!((domes[1][0] - 0.579670).abs() < 1e-5 && (domes[1][1] - 0.2136094).abs() < 1e-6);
 }

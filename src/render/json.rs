@@ -4,8 +4,13 @@
 
 use serde_json::json;
 
-/// The JSON of a branch selection: the selected branch's torque and curve,
-/// the open band's fields where it exists, the dome's apex, the alternatives.
+/// The JSON of a branch selection. The top-level fields are the selected
+/// branch's (its torque, curve and own quantities: `rc` and
+/// `slope_at_bottom` of an open band, `apex_height` of a dome,
+/// `contact_height` and `wall_torque` of an inner-wall branch) beside
+/// Fenistein's law at this height; `alternatives` lists every other solution
+/// that was found, each distinct (other roots of the same branch included),
+/// in order of torque.
 pub fn selection_json(s: &crate::studies::dome::Selection) -> serde_json::Value {
     use crate::studies::dome::Branch;
     let mut v = json!({
@@ -13,53 +18,54 @@ pub fn selection_json(s: &crate::studies::dome::Selection) -> serde_json::Value 
         "rs": s.rs,
         "branch": s.branch,
         "torque": s.torque(),
+        "fenistein_rc": crate::studies::unger::fenistein_rc(s.height, s.rs),
     });
+    let mut alternatives: Vec<(f64, serde_json::Value)> = Vec::new();
     if let Some(o) = &s.open {
-        v["rc"] = json!(o.rc);
-        v["slope_at_bottom"] = json!(o.slope_at_bottom);
-        v["fenistein_rc"] = json!(o.fenistein_rc);
-        v["other_roots"] = json!(o.other_roots);
+        let fields = json!({"branch": "open", "torque": o.torque, "rc": o.rc, "slope_at_bottom": o.slope_at_bottom});
+        if s.branch == Branch::Open {
+            merge(&mut v, fields);
+            v["curve"] = json!(o.curve);
+        } else {
+            alternatives.push((o.torque, fields));
+        }
+        for [rc, t] in &o.other_roots {
+            alternatives.push((*t, json!({"branch": "open", "torque": t, "rc": rc})));
+        }
     }
     if let Some(d) = &s.dome {
-        v["apex_height"] = json!(d.apex_height);
-    }
-    let mut alternatives = Vec::new();
-    match s.branch {
-        Branch::Open => {
-            v["curve"] = json!(s.open.as_ref().map(|o| &o.curve));
-            if let Some(d) = &s.dome {
-                alternatives.push(
-                    json!({"branch": "dome", "torque": d.torque, "apex_height": d.apex_height}),
-                );
-            }
+        let fields = json!({"branch": "dome", "torque": d.torque, "apex_height": d.apex_height});
+        if s.branch == Branch::Dome {
+            merge(&mut v, fields);
+            v["curve"] = json!(d.curve);
+        } else {
+            alternatives.push((d.torque, fields));
         }
-        Branch::Dome => {
-            v["curve"] = json!(s.dome.as_ref().map(|d| &d.curve));
-        }
-        Branch::InnerWall => {
-            v["curve"] = json!(s.wall.as_ref().map(|w| &w.curve));
-        }
-    }
-    if let (Some(d), true) = (&s.dome, s.branch != Branch::Dome) {
-        alternatives
-            .push(json!({"branch": "dome", "torque": d.torque, "apex_height": d.apex_height}));
-    }
-    if s.branch != Branch::Open {
-        if let Some(o) = &s.open {
-            alternatives.push(json!({"branch": "open", "torque": o.torque, "rc": o.rc}));
+        for [a, t] in &d.other_roots {
+            alternatives.push((*t, json!({"branch": "dome", "torque": t, "apex_height": a})));
         }
     }
     if let Some(w) = &s.wall {
-        v["contact_height"] = json!(w.contact_height);
-        v["wall_torque"] = json!(w.wall_torque);
-        if s.branch != Branch::InnerWall {
-            alternatives.push(json!({"branch": "inner_wall", "torque": w.torque, "contact_height": w.contact_height}));
+        let fields = json!({"branch": "inner_wall", "torque": w.torque, "contact_height": w.contact_height, "wall_torque": w.wall_torque});
+        if s.branch == Branch::InnerWall {
+            merge(&mut v, fields);
+            v["curve"] = json!(w.curve);
+        } else {
+            alternatives.push((w.torque, fields));
         }
     }
+    alternatives.sort_by(|a, b| a.0.total_cmp(&b.0));
     v["ends_on"] = json!(s.branch.ends_on());
     v["cell"] = json!(s.cell);
-    v["alternatives"] = json!(alternatives);
+    v["alternatives"] = json!(alternatives.into_iter().map(|a| a.1).collect::<Vec<_>>());
     v
+}
+
+/// Copy the fields of the object `from` into the object `into`.
+fn merge(into: &mut serde_json::Value, from: serde_json::Value) {
+    if let (Some(a), serde_json::Value::Object(b)) = (into.as_object_mut(), from) {
+        a.extend(b);
+    }
 }
 
 #[cfg(feature = "balance")]
