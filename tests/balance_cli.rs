@@ -85,15 +85,25 @@ fn the_inclined_plane_recovers_tan_beta_and_writes_the_residual_table() {
     let mut lines = text.lines().filter(|l| !l.starts_with('#'));
     let head: Vec<&str> = lines.next().unwrap().split(',').collect();
     assert_eq!(
-        head[..8],
-        ["x", "z", "status", "theta", "R1", "R2", "R3", "norm"]
+        head[..9],
+        [
+            "x",
+            "z",
+            "status",
+            "status_code",
+            "theta",
+            "R1",
+            "R2",
+            "R3",
+            "norm"
+        ]
     );
     assert!(head.contains(&"dR2_dm"));
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     assert_eq!(rows.len(), 20);
     for r in &rows {
         assert_eq!(r.len(), head.len());
-        let r2: f64 = r[5].parse().unwrap();
+        let r2: f64 = r[6].parse().unwrap();
         assert!(r2.abs() < 1e-14);
     }
 }

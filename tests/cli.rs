@@ -292,7 +292,7 @@ fn residual_json_csv_and_svg() {
     // The provenance lines (`#`) follow the header; numpy and pandas skip them.
     let lines: Vec<&str> = table.lines().filter(|l| !l.starts_with('#')).collect();
     assert_eq!(lines.len(), 36);
-    assert!(lines[0].starts_with("r,z,status,theta,kappa1,kappa3,R1,R2,R3"));
+    assert!(lines[0].starts_with("r,z,status,status_code,theta,kappa1,kappa3,R1,R2,R3"));
     assert_eq!(lines[1].split(',').count(), lines[0].split(',').count());
     let pic = std::fs::read_to_string(&svg).unwrap();
     assert!(

@@ -217,7 +217,7 @@ fn fit_reports_the_noise_and_writes_its_files() {
         nodes.lines().filter(|l| !l.starts_with('#')).count(),
         1 + 61 * 61
     );
-    assert!(nodes.starts_with("r,z,data,fitted,status,theta,theta_std"));
+    assert!(nodes.starts_with("r,z,data,fitted,status,status_code,theta,theta_std"));
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
 }
 

@@ -57,7 +57,7 @@ fn the_report_has_the_bins_and_the_sfs_form_and_the_csv_every_node() {
     let text = std::fs::read_to_string(&csv).unwrap();
     let rows = text.lines().filter(|l| !l.starts_with('#')).count();
     assert_eq!(rows, 1 + 81 * 41);
-    assert!(text.starts_with("r,z,status,theta,theta_std,omega,P,s12_over_p"));
+    assert!(text.starts_with("r,z,status,status_code,theta,theta_std,omega,P,s12_over_p"));
 }
 
 #[test]

@@ -15,18 +15,7 @@ import pytest
 
 import shearfree as sf
 
-ROOT = pathlib.Path(__file__).resolve().parents[2]
-
-
-def cli_binary():
-    env = os.environ.get("SHEARFREE_BIN")
-    if env:
-        return env
-    for profile in ("release", "debug"):
-        p = ROOT / "target" / profile / "shearfree"
-        if p.exists():
-            return str(p)
-    pytest.skip("no shearfree binary: build it with `cargo build --release` or set SHEARFREE_BIN")
+from _cli import ROOT, cli_binary
 
 
 def cli_json(*args):
@@ -293,8 +282,9 @@ def test_the_gil_is_released_while_computing():
     span = {}
 
     def work():
+        # Calls until 0.3 s have passed, whatever the machine's speed.
         span["start"] = time.perf_counter()
-        for _ in range(3):
+        while time.perf_counter() - span["start"] < 0.3:
             sf.residual(r, z, omega=omega)
         span["end"] = time.perf_counter()
 

@@ -1,5 +1,11 @@
-//! CSV tables: a header line, then one row per point, as numpy.loadtxt and
-//! pandas.read_csv read them.
+//! CSV tables: a header line, then one row per point, as
+//! `numpy.genfromtxt(f, names=True, delimiter=',', comments='#')` and
+//! `pandas.read_csv(f, comment='#')` read them. Per-point tables have a
+//! `status` (`ok` or `undefined`) and a numeric `status_code` (0, or
+//! [`Undefined::code`], named by [`Undefined::KINDS`]) after the coordinates,
+//! and the reason of an undefined point in the last column as plain text
+//! without the delimiter, quotes or `#` ([`text_cell`]), since neither reader
+//! takes quoted fields alike.
 
 use crate::error::Undefined;
 use crate::kernel::outcome::Outcome;
@@ -89,7 +95,7 @@ impl ResidualCsv {
         };
         writeln!(
             w,
-            "{h},{z},status,theta,kappa1,kappa3,R1,R2,R3,norm,relative,P_prime,P,tau,{std_head}reason"
+            "{h},{z},status,status_code,theta,kappa1,kappa3,R1,R2,R3,norm,relative,P_prime,P,tau,{std_head}reason"
         )?;
         w.write_all(comment.as_bytes())
     }
@@ -159,16 +165,31 @@ fn nums(out: &mut Vec<u8>, buf: &mut zmij::Buffer, values: &[f64]) {
     }
 }
 
-/// Text written into a row with every `"` made `'` (so that a reason stays
-/// one quoted cell).
-struct Unquoted<'a>(&'a mut Vec<u8>);
+/// Text written into a row as one plain cell: `,` becomes `;`, `"` becomes
+/// `'`, `#` becomes `no.` and a line break a space, so that no reader splits
+/// it, quotes it or takes the rest of the row for a comment.
+struct PlainCell<'a>(&'a mut Vec<u8>);
 
-impl std::fmt::Write for Unquoted<'_> {
+impl std::fmt::Write for PlainCell<'_> {
     fn write_str(&mut self, s: &str) -> std::fmt::Result {
-        self.0
-            .extend(s.bytes().map(|b| if b == b'"' { b'\'' } else { b }));
+        for b in s.bytes() {
+            match b {
+                b',' => self.0.push(b';'),
+                b'"' => self.0.push(b'\''),
+                b'#' => self.0.extend_from_slice(b"no."),
+                b'\n' | b'\r' => self.0.push(b' '),
+                _ => self.0.push(b),
+            }
+        }
         Ok(())
     }
+}
+
+/// `text` as one plain CSV cell (see [`PlainCell`]).
+pub fn text_cell(text: &str) -> String {
+    let mut out = Vec::with_capacity(text.len());
+    let _ = write!(PlainCell(&mut out), "{text}");
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// One row of the residual CSV; `bar` is None without error bars, Some(None)
@@ -198,7 +219,7 @@ fn residual_row(
     };
     match values {
         Ok(v) => {
-            out.extend_from_slice(b"ok,");
+            out.extend_from_slice(b"ok,0,");
             nums(out, b, &[v.theta, v.kappa1, v.kappa3]);
             nums(out, b, &v.residual);
             nums(out, b, &[v.norm]);
@@ -211,11 +232,12 @@ fn residual_row(
             out.push(b'\n');
         }
         Err(reason) => {
-            out.extend_from_slice(b"undefined,,,,,,,,,,,,");
+            out.extend_from_slice(b"undefined,");
+            out.extend_from_slice(reason.code().to_string().as_bytes());
+            out.extend_from_slice(b",,,,,,,,,,,,");
             std_cells(out, b);
-            out.push(b'"');
-            let _ = write!(Unquoted(out), "{reason}");
-            out.extend_from_slice(b"\"\n");
+            let _ = write!(PlainCell(out), "{reason}");
+            out.push(b'\n');
         }
     }
 }
@@ -225,7 +247,7 @@ fn residual_row(
 pub fn fit_csv(report: &crate::studies::fit::FitReport) -> String {
     let [h, z] = report.summary.geometry.coordinate_names();
     let mut out =
-        format!("{h},{z},data,fitted,status,theta,theta_std,kappa1,kappa1_std,kappa3,kappa3_std\n");
+        format!("{h},{z},data,fitted,status,status_code,theta,theta_std,kappa1,kappa1_std,kappa3,kappa3_std\n");
     for n in &report.nodes {
         let frame = match n.frame {
             Some(f) => f.map(|x| format!("{x:e}")).join(","),
@@ -233,8 +255,8 @@ pub fn fit_csv(report: &crate::studies::fit::FitReport) -> String {
         };
         let _ = writeln!(
             out,
-            "{:e},{:e},{:e},{:e},{},{frame}",
-            n.coords[0], n.coords[1], n.data, n.fitted, n.status
+            "{:e},{:e},{:e},{:e},{},{},{frame}",
+            n.coords[0], n.coords[1], n.data, n.fitted, n.status, n.status_code
         );
     }
     out
@@ -254,7 +276,7 @@ pub fn balance_csv(
 ) -> String {
     let [h, z] = geometry.coordinate_names();
     let r = if relative { "rR" } else { "R" };
-    let mut head = format!("{h},{z},status,theta,{r}1,{r}2,{r}3,norm");
+    let mut head = format!("{h},{z},status,status_code,theta,{r}1,{r}2,{r}3,norm");
     for c in 1..=3 {
         for n in names {
             let _ = write!(head, ",d{r}{c}_d{n}");
@@ -267,7 +289,7 @@ pub fn balance_csv(
                 let norm = v.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
                 let _ = write!(
                     out,
-                    "{:e},{:e},ok,{:e},{:e},{:e},{:e},{:e}",
+                    "{:e},{:e},ok,0,{:e},{:e},{:e},{:e},{:e}",
                     p[0], p[1], v.theta, v.residual[0], v.residual[1], v.residual[2], norm
                 );
                 for row in &v.jacobian {
@@ -281,10 +303,11 @@ pub fn balance_csv(
                 let empty = ",".repeat(5 + 3 * names.len());
                 let _ = writeln!(
                     out,
-                    "{:e},{:e},undefined{empty},\"{}\"",
+                    "{:e},{:e},undefined,{}{empty},{}",
                     p[0],
                     p[1],
-                    e.to_string().replace('"', "'")
+                    e.code(),
+                    text_cell(&e.to_string())
                 );
             }
         }
@@ -304,7 +327,7 @@ pub fn family_scan_csv(results: &[crate::studies::family_scan::ScanResult]) -> S
     for r in results {
         let _ = writeln!(
             out,
-            "{:e},{},{:e},{:e},{:e},{},{:e},\"{}\"",
+            "{:e},{},{:e},{:e},{:e},{},{:e},{}",
             r.alpha,
             cell(r.fitted_exponent),
             r.expected_if_nonvanishing,
@@ -314,7 +337,7 @@ pub fn family_scan_csv(results: &[crate::studies::family_scan::ScanResult]) -> S
                 .map(|b| b.to_string())
                 .unwrap_or_default(),
             r.max_slope_perturbation,
-            r.regime.replace('"', "'")
+            text_cell(&r.regime)
         );
     }
     out
@@ -379,14 +402,14 @@ pub fn unger_sweep_csv(rows: &[(f64, Option<crate::studies::dome::Selection>)]) 
 pub fn check_csv(report: &crate::kernel::check::CheckReport) -> String {
     let [h, z] = report.geometry.coordinate_names();
     let mut out = format!(
-        "{h},{z},status,theta,kappa1,kappa3,eq18_1,eq18_2,eq18_3,frame_1,frame_2,frame_3,cartesian_1,cartesian_2,cartesian_3,abs_disagreement,rel_disagreement,max_digits_lost,ill_conditioned,reason\n"
+        "{h},{z},status,status_code,theta,kappa1,kappa3,eq18_1,eq18_2,eq18_3,frame_1,frame_2,frame_3,cartesian_1,cartesian_2,cartesian_3,abs_disagreement,rel_disagreement,max_digits_lost,ill_conditioned,reason\n"
     );
     for p in &report.points {
         match &p.outcome {
             Outcome::Ok(v) => {
                 let _ = write!(
                     out,
-                    "{:e},{:e},ok,{:e},{:e},{:e}",
+                    "{:e},{:e},ok,0,{:e},{:e},{:e}",
                     p.coords[0], p.coords[1], v.theta, v.kappa1, v.kappa3
                 );
                 for d in [v.div_closed_form, v.div_frame, v.div_cartesian] {
@@ -401,14 +424,15 @@ pub fn check_csv(report: &crate::kernel::check::CheckReport) -> String {
                     v.abs_disagreement, v.rel_disagreement, v.ill_conditioned
                 );
             }
-            Outcome::Undefined { reason, .. } => {
+            Outcome::Undefined { reason, detail } => {
                 let _ = writeln!(
                     out,
-                    "{:e},{:e},undefined{}\"{}\"",
+                    "{:e},{:e},undefined,{}{}{}",
                     p.coords[0],
                     p.coords[1],
+                    detail.code(),
                     ",".repeat(17),
-                    reason.replace('"', "'")
+                    text_cell(reason)
                 );
             }
         }
@@ -421,14 +445,14 @@ pub fn check_csv(report: &crate::kernel::check::CheckReport) -> String {
 pub fn measure_csv(r: &crate::studies::measure::MeasureReport) -> String {
     let [hn, zn] = r.geometry.coordinate_names();
     let mut s = format!(
-        "{hn},{zn},status,theta,theta_std,omega,P,s12_over_p,s12_over_p_std,s13_over_p,s13_over_p_std,s22_minus_s33_over_p,s22_minus_s33_over_p_std,mu,mu_std,nu,nu_std,balance_{hn},balance_2,balance_z\n"
+        "{hn},{zn},status,status_code,theta,theta_std,omega,P,s12_over_p,s12_over_p_std,s13_over_p,s13_over_p_std,s22_minus_s33_over_p,s22_minus_s33_over_p_std,mu,mu_std,nu,nu_std,balance_{hn},balance_2,balance_z,reason\n"
     );
     for (p, b) in r.points.iter().zip(&r.balance_points) {
         let [h, z] = p.coords;
         let bal = b.map_or(",,".to_string(), |b| format!("{},{},{}", b[0], b[1], b[2]));
-        match p.outcome.values() {
-            Some(v) => s.push_str(&format!(
-                "{h},{z},ok,{},{},{},{},{},{},{},{},{},{},{},{},{},{},{bal}\n",
+        match &p.outcome {
+            Outcome::Ok(v) => s.push_str(&format!(
+                "{h},{z},ok,0,{},{},{},{},{},{},{},{},{},{},{},{},{},{},{bal},\n",
                 v.theta,
                 v.theta_std,
                 v.omega,
@@ -444,7 +468,11 @@ pub fn measure_csv(r: &crate::studies::measure::MeasureReport) -> String {
                 v.nu,
                 v.nu_std
             )),
-            None => s.push_str(&format!("{h},{z},undefined,,,,,,,,,,,,,,,{bal}\n")),
+            Outcome::Undefined { reason, detail } => s.push_str(&format!(
+                "{h},{z},undefined,{},,,,,,,,,,,,,,,{bal},{}\n",
+                detail.code(),
+                text_cell(reason)
+            )),
         }
     }
     s

@@ -74,6 +74,9 @@ pub struct FitNode {
     pub fitted: f64,
     /// `ok`, `edge`, `noise` or `undefined`.
     pub status: &'static str,
+    /// 0 where the frame is defined, else the reason's
+    /// [`crate::error::Undefined::code`].
+    pub status_code: u8,
     /// theta, kappa1, kappa3 and their standard deviations where defined:
     /// [theta, theta_std, kappa1, kappa1_std, kappa3, kappa3_std].
     pub frame: Option<[f64; 6]>,
@@ -120,6 +123,7 @@ pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> Fi
         }
         let frame = ShearFreeFrame::at(geometry, fol, h, z)
             .and_then(|fr| frame_std(fol, h, z).map(|sd| (fr, sd)));
+        let status_code = frame.as_ref().err().map_or(0, |e| e.code());
         let (status, frame) = match frame {
             Ok((fr, sd)) => {
                 ok += 1;
@@ -151,6 +155,7 @@ pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> Fi
             data,
             fitted,
             status,
+            status_code,
             frame,
         });
     }
