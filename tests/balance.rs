@@ -460,6 +460,14 @@ fn worked_case_3_no_constant_mu_balances_the_demo_sheets() {
     // minimised at mu = 0 (no shear stress at all); no mu > 0 balances the sheets.
     let m = r.parameters[0].value.unwrap();
     assert!(m.abs() < 1e-6, "m = {m}");
+    // That optimum is the trivial balance (issue 41, item 2): degenerate,
+    // not converged, and without an error bar.
+    assert!(
+        r.degenerate.as_deref().unwrap().contains("no shear stress"),
+        "{r:?}"
+    );
+    assert!(!r.converged && r.parameters[0].std.is_none());
+    assert!(shearfree::studies::balance::answer(&r).starts_with("no balance with a shear stress"));
     // Bounded to the physical range mu >= 0.1, the residual stays large.
     let mut bounded = FreeParameter::new("m", 0.4);
     bounded.lower = 0.1;
@@ -477,6 +485,8 @@ fn worked_case_3_no_constant_mu_balances_the_demo_sheets() {
     let r = fit(&constant, &pts);
     assert!(r.parameters[0].at_bound);
     assert!(r.residual_rms > 1e-2, "{}", r.residual_rms);
+    // At the bound mu = 0.1 the stress shears: not degenerate.
+    assert!(r.degenerate.is_none(), "{:?}", r.degenerate);
 }
 
 #[test]

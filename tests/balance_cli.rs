@@ -206,6 +206,71 @@ fn a_parameter_whose_factor_ran_to_zero_is_undetermined() {
     assert!(q.is_finite() && sq > 0.0 && sq < 1.0, "q = {q} +/- {sq}");
 }
 
+/// Issue 41, item 2: constant mu on the demo's sheets runs to mu = 0, a
+/// stress without shear that balances anything; that is reported as
+/// DEGENERATE with exit 1, with the question and its answer, never as
+/// `m = 0 ± 0, CONVERGED`.
+#[test]
+fn a_fit_that_reaches_no_shear_stress_is_degenerate_not_converged() {
+    let args = [
+        "balance",
+        "--omega",
+        "0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))",
+        "--mu",
+        "m",
+        "--free",
+        "m=0.4",
+        "--grid",
+        "0.8:1.1:11,0.05:0.45:9",
+    ];
+    let o = run(&args);
+    assert_eq!(o.status.code(), Some(1));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("DEGENERATE") && !text.contains("CONVERGED"),
+        "{text}"
+    );
+    assert!(
+        text.contains("question: does mu = m, with m fitted, balance"),
+        "{text}"
+    );
+    assert!(
+        text.contains("answer: no balance with a shear stress"),
+        "{text}"
+    );
+    assert!(!text.contains("± 0.00e0"), "{text}");
+    let mut with_json = args.to_vec();
+    with_json.push("--json");
+    let v = json(&run(&with_json));
+    assert_eq!(v["converged"], false);
+    assert!(v["degenerate"]
+        .as_str()
+        .unwrap()
+        .contains("no shear stress"));
+    assert!(v["parameters"]["m"]["std"].is_null());
+    assert!(v["answer"].as_str().unwrap().starts_with("no balance"));
+    // Compared with a law that is not degenerate, it ranks last.
+    let o = run(&[
+        "balance",
+        "--omega",
+        "0.5*erfc((r - 1 + z^2.5)/(0.08*((z + 0.02)/0.6)^0.4))",
+        "--grid",
+        "0.8:1.1:11,0.05:0.45:9",
+        "--free",
+        "m=0.4",
+        "--bound",
+        "m=0.1:1",
+        "--compare",
+        "--law",
+        "trivial:m - m",
+        "--law",
+        "bounded:m",
+        "--json",
+    ]);
+    let v = json(&o);
+    assert_eq!(v["ranking"], serde_json::json!(["bounded", "trivial"]));
+}
+
 /// The negligible-effect rule compares each parameter's effect over its
 /// own size, so it does not depend on units: q in units of 1e-12 (Q = 1e12 q,
 /// a column 1e-12 the size) is as determined as q, next to a parameter c of

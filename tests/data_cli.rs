@@ -271,6 +271,90 @@ tol = 1e-10
     let o = run(&["derive", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("key `foliation.data`"));
+    // A law on data needs the filling height: the data's unit is unknown.
+    let no_height = f.with_file_name("no-height.toml");
+    std::fs::write(
+        &no_height,
+        std::fs::read_to_string(&scene)
+            .unwrap()
+            .replace("pp = \"1.3 + 0.2*r - 0.4*z^2\"", "mu = \"0.4\""),
+    )
+    .unwrap();
+    let o = run(&["derive", no_height.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("key `stress.height`"));
+}
+
+/// Issue 41, item 7: with --data and no --height, H is the top of the data
+/// and a note says so (it was the demo's 0.6 in any unit); the same zone in
+/// metres and in millimetres gives the same physics: theta equal, kappa in
+/// 1/length (a factor 1000), R in units of rho g (equal).
+#[test]
+fn data_without_height_take_the_top_and_units_do_not_change_the_physics() {
+    let metres = table("csv");
+    let mut mm = String::from("r,z,omega\n");
+    for line in metres.lines().skip(2) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        mm.push_str(&format!("{},{},{}\n", 1000.0 * v[0], 1000.0 * v[1], v[2]));
+    }
+    let (fm, fmm) = (
+        write("units", "m.csv", &metres),
+        write("units", "mm.csv", &mm),
+    );
+    let res = |f: &PathBuf, at: &str, height: Option<&str>| {
+        let mut a = vec![
+            "residual",
+            "--data",
+            f.to_str().unwrap(),
+            "--at",
+            at,
+            "--json",
+        ];
+        a.extend(["--mu", "0.4*(1 - theta^2/2)"]);
+        if let Some(h) = height {
+            a.extend(["--height", h]);
+        }
+        let o = run(&a);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        (json(&o), String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let (m, note) = res(&fm, "0.95,0.3", None);
+    assert!(note.contains("H = 0.6 is the top of the data"), "{note}");
+    let (mm_v, note) = res(&fmm, "950,300", None);
+    assert!(note.contains("H = 600 is the top of the data"), "{note}");
+    // With --height given there is no note.
+    let (_, note) = res(&fm, "0.95,0.3", Some("0.6"));
+    assert!(!note.contains("top of the data"), "{note}");
+    let (pm, pmm) = (&m["points"][0], &mm_v["points"][0]);
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    assert!((f(pm, "theta") - f(pmm, "theta")).abs() < 1e-9);
+    for k in ["kappa1", "kappa3"] {
+        assert!(
+            (f(pm, k) - 1000.0 * f(pmm, k)).abs() < 1e-7 * f(pm, k).abs().max(1.0),
+            "{k}"
+        );
+    }
+    for c in 0..3 {
+        let (a, b) = (
+            pm["residual"][c].as_f64().unwrap(),
+            pmm["residual"][c].as_f64().unwrap(),
+        );
+        assert!(
+            (a - b).abs() < 1e-8 * a.abs().max(1.0),
+            "R{} {a} {b}",
+            c + 1
+        );
+    }
+    let r2 = pm["residual"][1].as_f64().unwrap();
+    assert!(
+        r2.abs() > 1e-3,
+        "a balance that is not trivially zero: {r2}"
+    );
 }
 
 fn npy_bytes(shape: &[u64], data: &[f64]) -> Vec<u8> {

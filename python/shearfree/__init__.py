@@ -249,6 +249,28 @@ def frame(
     return _shape_result(d, shape)
 
 
+
+# H of formula scenes when ``height`` is not given (the command line's).
+_DEFAULT_HEIGHT = 0.6
+
+
+def _height(height: Optional[float], data: Optional["SampledFoliation"]) -> float:
+    """``height``, or where it is None: the top of ``data`` (its largest z,
+    with a warning: the data's unit is unknown, so no fixed default can
+    stand for it), else the formula scenes' default 0.6."""
+    if height is not None:
+        return float(height)
+    if data is None:
+        return _DEFAULT_HEIGHT
+    top = float(data.range[1][1])
+    _warnings.warn(
+        f"height not given: H = {top} is the top of the data (their largest z), taken as the "
+        "free surface for the hydrostatic pressure and for H in formulas; give height= if the "
+        "surface lies elsewhere",
+        stacklevel=3,
+    )
+    return top
+
 def residual(
     r: Any,
     z: Any,
@@ -264,7 +286,7 @@ def residual(
     mu: str = "0.4",
     nu: str = "1",
     pressure: str = "hydrostatic",
-    height: float = 0.6,
+    height: Optional[float] = None,
     rho_g: float = 1.0,
     incline: Any = 0.0,
 ) -> Dict[str, Any]:
@@ -274,7 +296,8 @@ def residual(
     ``mu`` and ``nu`` are formulas in ``theta`` (and the coordinates);
     ``pressure`` is ``"hydrostatic"`` (P = rho_g cos(incline) (H - z)) or a
     formula of the coordinates; ``height`` is the filling height H (free
-    surface at z = H); ``incline`` in radians, or a string such as
+    surface at z = H; default: with ``data=`` the top of the data, with a
+    warning, else 0.6); ``incline`` in radians, or a string such as
     ``"30deg"``. Formulas may use ``H`` and ``rho_g`` by name.
 
     Returns ``R`` (S + (3,)), ``norm`` (|R|), ``theta``, ``kappa1``,
@@ -284,6 +307,7 @@ def residual(
     """
     shape, h, zz = _coordinates(r, z)
     kind, source, fol = _foliation(omega, theta, family, data)
+    height = _height(height, data)
     p = _params(params, {"H": float(height), "rho_g": float(rho_g)})
     d = _native.residual(
         h, zz, geometry, kind, source, label, fol, p, orientation,
@@ -443,7 +467,7 @@ def balance(
     mu: str = "0.4",
     nu: str = "1",
     pressure: str = "hydrostatic",
-    height: float = 0.6,
+    height: Optional[float] = None,
     rho_g: float = 1.0,
     incline: Any = 0.0,
     pp: Optional[str] = None,
@@ -469,6 +493,7 @@ def balance(
     """
     shape, h, zz = _coordinates(r, z)
     kind, source, fol = _foliation(omega, theta, family, data)
+    height = _height(height, data)
     if not isinstance(free, Mapping) or not free:
         raise ValueError("argument `free`: name at least one parameter to fit, {NAME: START}")
     bounds = dict(bounds or {})

@@ -1048,7 +1048,11 @@ fn balance<'py>(
             )
         })
         .map_err(value_error)?;
-    let v = shearfree::render::json::balance_json(&report, &sc).map_err(value_error)?;
+    let question = shearfree::studies::balance::question(
+        fields.is_none().then_some(mu),
+        &sc.free,
+    );
+    let v = shearfree::render::json::balance_json(&report, &sc, &question).map_err(value_error)?;
     Ok((report.converged, v.to_string()))
 }
 

@@ -119,6 +119,22 @@ def test_data_foliation_equals_the_cli_on_the_same_samples(tmp_path):
     assert 0 < ev["omega_std"][0] < fol.noise_std
 
 
+
+def test_data_without_height_take_the_top_of_the_data_with_a_warning():
+    # Issue 41, item 7: the default H was the demo's 0.6 whatever the data's unit.
+    r = np.linspace(0.5, 1.5, 41)
+    z = np.linspace(0.0, 0.5, 21)
+    R, Z = np.meshgrid(r, z, indexing="ij")
+    omega = 0.5 * np.vectorize(__import__("math").erfc)((R - 1 + 0.5 * Z**2) / 0.2)
+    fol = sf.fit(R, Z, omega)
+    h, zz = np.array([0.95]), np.array([0.3])
+    with pytest.warns(UserWarning, match="H = 0.5 is the top of the data"):
+        res = sf.residual(h, zz, data=fol)
+    assert close(res["R"], sf.residual(h, zz, data=fol, height=0.5)["R"], 1e-14)
+    assert not close(res["R"], sf.residual(h, zz, data=fol, height=0.6)["R"], 1e-3)
+    with pytest.warns(UserWarning, match="top of the data"):
+        sf.balance(h, zz, data=fol, mu="m", free={"m": 0.4})
+
 def test_unger_and_balance_equal_the_cli():
     doc = cli_json("unger", "--height", "0.4")
     u = sf.unger(0.4)

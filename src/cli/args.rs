@@ -501,6 +501,9 @@ pub struct BalanceArgs {
     pub csv: Option<PathBuf>,
 }
 
+/// H of formula scenes when --height is not given (the demo scene's).
+pub const DEFAULT_HEIGHT: f64 = 0.6;
+
 /// The constitutive law and the body force, shared by `residual` and `balance`.
 #[derive(Args)]
 pub struct LawArgs {
@@ -518,14 +521,10 @@ pub struct LawArgs {
         allow_hyphen_values = true
     )]
     pub pressure: String,
-    /// Filling height H (free surface at z = H).
-    #[arg(
-        long,
-        value_name = "H",
-        default_value_t = 0.6,
-        allow_hyphen_values = true
-    )]
-    pub height: f64,
+    /// Filling height H (free surface at z = H), in the unit of the coordinates. Default: with
+    /// --data the top of the data (z max, with a note), else 0.6 (the demo scene's).
+    #[arg(long, value_name = "H", allow_hyphen_values = true)]
+    pub height: Option<f64>,
     /// rho g (the body force is F = -rho g e_z).
     #[arg(
         long = "rho-g",
@@ -544,6 +543,14 @@ pub struct LawArgs {
         allow_hyphen_values = true
     )]
     pub incline: f64,
+}
+
+impl LawArgs {
+    /// H: --height, or [`DEFAULT_HEIGHT`] where it was not given and not
+    /// resolved from the data (`cli::input::resolve_height`).
+    pub fn height(&self) -> f64 {
+        self.height.unwrap_or(DEFAULT_HEIGHT)
+    }
 }
 
 #[derive(Args)]

@@ -147,10 +147,11 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     Ok(status(report.summary.agree))
 }
 
-pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
+pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
+    let height_note = crate::cli::input::resolve_height(&mut a.constitutive, &a.scene)?;
     let g = a.scene.geometry;
     let implied = [
-        ("H", a.constitutive.height, "--height"),
+        ("H", a.constitutive.height(), "--height"),
         ("rho_g", a.constitutive.rho_g, "--rho-g"),
     ];
     let mut sc = crate::cli::input::scene_core(&a.scene, &implied, a.summary)?;
@@ -162,6 +163,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
     ];
     let unused = crate::cli::input::unused_params(&sc.params, &sources, &implied);
     sc.notes.extend(unused);
+    sc.notes.extend(height_note);
     let law = Constitutive::from_formulas(
         g,
         LawFormulas {
@@ -169,7 +171,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
             nu: &a.constitutive.nu,
             pressure: &a.constitutive.pressure,
         },
-        a.constitutive.height,
+        a.constitutive.height(),
         BodyForce {
             rho_g: a.constitutive.rho_g,
             incline: a.constitutive.incline,
@@ -202,7 +204,7 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         a.constitutive.mu,
         a.constitutive.nu,
         a.constitutive.pressure,
-        a.constitutive.height,
+        a.constitutive.height(),
         a.constitutive.rho_g
     );
     if let (Some(path), false, None) = (&a.csv, a.json, &a.svg) {
@@ -226,7 +228,11 @@ pub fn residual(a: ResidualArgs) -> Result<ExitCode, Error> {
         };
         let title = format!(
             "residual {what} = div sigma - F: {} = {}; mu = {}, nu = {}, H = {}",
-            sc.kind, sc.source, a.constitutive.mu, a.constitutive.nu, a.constitutive.height
+            sc.kind,
+            sc.source,
+            a.constitutive.mu,
+            a.constitutive.nu,
+            a.constitutive.height()
         );
         let component = match a.map.as_str() {
             "r1" => Some(0),
@@ -333,7 +339,7 @@ fn residual_notes(
     if signs.negative_pressure > 0 {
         crate::cli::note(&format!(
             "note: P < 0 at {} of {defined} points (above the free surface z = H = {}, or a pressure that goes negative): a cohesionless material carries no tension there",
-            signs.negative_pressure, a.constitutive.height
+            signs.negative_pressure, a.constitutive.height()
         ));
     }
     if signs.negative_friction > 0 {
@@ -406,7 +412,7 @@ fn residual_summary(
         let [hn, zn] = g.coordinate_names();
         outln!(
             "shearfree residual --summary: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
-            sc.kind, sc.source, a.constitutive.mu, a.constitutive.nu, a.constitutive.pressure, a.constitutive.height, a.constitutive.rho_g
+            sc.kind, sc.source, a.constitutive.mu, a.constitutive.nu, a.constitutive.pressure, a.constitutive.height(), a.constitutive.rho_g
         );
         outln!(
             "{total} points ({} undefined) in {seconds:.2} s, streamed",
@@ -1051,7 +1057,8 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     Ok(ExitCode::SUCCESS)
 }
 
-pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
+pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
+    let height_note = crate::cli::input::resolve_height(&mut a.constitutive, &a.scene)?;
     use shearfree::studies::balance::{
         balance, comparable, point_residuals, rank, BalanceOptions, ResidualScale,
     };
@@ -1093,6 +1100,8 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
             });
         }
         let (sc, points, notes) = crate::cli::input::balance_scene(&a, &a.constitutive.mu, false)?;
+        let law = a.pp.is_none().then_some(a.constitutive.mu.as_str());
+        let question = shearfree::studies::balance::question(law, &sc.free);
         let r = balance(
             sc.geometry,
             &sc.foliation,
@@ -1125,7 +1134,7 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
             write_atomic(path, csv.as_bytes())?;
         }
         if a.json {
-            let mut v = shearfree::render::json::balance_json(&r, &sc)?;
+            let mut v = shearfree::render::json::balance_json(&r, &sc, &question)?;
             crate::cli::stamp(&mut v);
             outln!("{}", to_json(&v)?);
         } else {
@@ -1136,14 +1145,17 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
                     a.constitutive.mu,
                     a.constitutive.nu,
                     a.constitutive.pressure,
-                    a.constitutive.height,
+                    a.constitutive.height(),
                     a.constitutive.rho_g
                 ),
             };
             let header = format!("shearfree balance: {}, {stress}", foliation_text(&sc));
-            crate::cli::emit(&report::balance_text(&r, &header));
+            crate::cli::emit(&report::balance_text(&r, &header, &question));
         }
-        notes.iter().for_each(|n| crate::cli::note(n));
+        height_note
+            .iter()
+            .chain(&notes)
+            .for_each(|n| crate::cli::note(n));
         return Ok(status(r.converged));
     }
     // --compare: one fit per law template, each with the free names it uses.
@@ -1169,7 +1181,8 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
             &points,
             &options,
         )?;
-        let mut j = shearfree::render::json::balance_json(&r, &sc)?;
+        let question = shearfree::studies::balance::question(Some(formula), &sc.free);
+        let mut j = shearfree::render::json::balance_json(&r, &sc, &question)?;
         j["name"] = json!(name);
         j["mu"] = json!(formula);
         jsons.push(j);
@@ -1195,12 +1208,15 @@ pub fn balance_cmd(a: BalanceArgs) -> Result<ExitCode, Error> {
             fits.len(),
             a.constitutive.nu,
             a.constitutive.pressure,
-            a.constitutive.height
+            a.constitutive.height()
         ));
         crate::cli::emit(&report::compare_text(&fits, &order, same));
     }
     all_notes.dedup();
-    all_notes.iter().for_each(|n| crate::cli::note(n));
+    height_note
+        .iter()
+        .chain(&all_notes)
+        .for_each(|n| crate::cli::note(n));
     Ok(status(ok))
 }
 

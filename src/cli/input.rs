@@ -4,7 +4,7 @@
 //! The library names the quantity that is wrong; this module adds the flag
 //! it came from (ripgrep's rule: the parser adds the flag name).
 
-use crate::cli::args::{BalanceArgs, SceneArgs};
+use crate::cli::args::{BalanceArgs, LawArgs, SceneArgs};
 use shearfree::error::Error;
 use shearfree::model::constitutive::{BodyForce, LawFormulas};
 use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
@@ -264,6 +264,27 @@ pub fn orientation_notes(
     (notes, law_note)
 }
 
+/// Where --height is not given and the foliation comes from --data: H is
+/// the top of the data (their largest z), with the note that says so; the
+/// data's unit is unknown, so no fixed default can stand for it. Formula
+/// scenes keep [`crate::cli::args::DEFAULT_HEIGHT`].
+pub fn resolve_height(law: &mut LawArgs, scene: &SceneArgs) -> Result<Option<String>, Error> {
+    let (None, Some(path)) = (law.height, &scene.data) else {
+        return Ok(None);
+    };
+    let name = path.display().to_string();
+    let table = read_data_file(path, scene.geometry)?;
+    let top = table
+        .points(scene.geometry, &name)?
+        .iter()
+        .map(|p| p[1])
+        .fold(f64::NEG_INFINITY, f64::max);
+    law.height = Some(top);
+    Ok(Some(format!(
+        "note: --height not given: H = {top} is the top of the data in {name} (their largest z), taken as the free surface for the hydrostatic pressure P = rho g (H - z) and for H in formulas; give --height H if the surface lies elsewhere"
+    )))
+}
+
 /// A parametric scene, its points and the notes for stderr.
 pub type BalanceScene = (ParametricScene, Vec<[f64; 2]>, Vec<String>);
 
@@ -278,7 +299,7 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     let mut params = parse_params(&s.params, &reserved)?;
     let free = parse_free(&a.free, &a.bounds)?;
     let implied: Vec<(&str, f64, &str)> = [
-        ("H", a.constitutive.height, "--height"),
+        ("H", a.constitutive.height(), "--height"),
         ("rho_g", a.constitutive.rho_g, "--rho-g"),
     ]
     .into_iter()
@@ -317,7 +338,7 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
                 nu: &a.constitutive.nu,
                 pressure: &a.constitutive.pressure,
             },
-            height: a.constitutive.height,
+            height: a.constitutive.height(),
         },
     };
     let body = BodyForce {

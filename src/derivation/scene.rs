@@ -46,7 +46,8 @@ pub struct StressSection {
     pub nu: Option<Spanned<String>>,
     /// `hydrostatic` (default) or a formula of the coordinates.
     pub pressure: Option<Spanned<String>>,
-    /// Filling height H (default 0.6).
+    /// Filling height H (default 0.6; required with `foliation.data` and a
+    /// law).
     pub height: Option<f64>,
     /// rho g (default 1).
     pub rho_g: Option<f64>,
@@ -341,6 +342,13 @@ impl Scene {
             }
         };
         let stress = file.stress.clone().unwrap_or_default();
+        if let (Some(mu), true, None) = (&stress.mu, fol.data.is_some(), stress.height) {
+            // The data's unit is unknown: no default H can stand for it.
+            return Err(Error::Invalid(format!(
+                "{name}:{}: key `stress.height`: required with `foliation.data` and a law (the filling height H, in the data's unit)",
+                at(mu.span())
+            )));
+        }
         let law = match &stress.mu {
             Some(mu) => {
                 let law_vars = ["theta", coords[0], "z"];

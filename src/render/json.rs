@@ -69,12 +69,16 @@ fn merge(into: &mut serde_json::Value, from: serde_json::Value) {
 }
 
 #[cfg(feature = "balance")]
-/// The JSON of one balance fit: the report with the parameters keyed by name.
+/// The JSON of one balance fit: the report with the parameters keyed by
+/// name, the `question` it answers and its `answer`.
 pub fn balance_json(
     r: &crate::studies::balance::BalanceReport,
     sc: &crate::model::parametric::ParametricScene,
+    question: &str,
 ) -> crate::error::Result<serde_json::Value> {
     let mut v = serde_json::to_value(r).map_err(|e| crate::error::Error::Invalid(e.to_string()))?;
+    v["question"] = json!(question);
+    v["answer"] = json!(crate::studies::balance::answer(r));
     let mut params = serde_json::Map::new();
     for (p, f) in r.parameters.iter().zip(&sc.free) {
         params.insert(

@@ -781,7 +781,11 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
 /// Render a balance fit: the parameters with standard errors, the residual
 /// before and after, the correlations, and what is undetermined.
 #[cfg(feature = "balance")]
-pub fn balance_text(r: &crate::studies::balance::BalanceReport, header: &str) -> String {
+pub fn balance_text(
+    r: &crate::studies::balance::BalanceReport,
+    header: &str,
+    question: &str,
+) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "{header}");
     let what = match r.scale {
@@ -800,6 +804,9 @@ pub fn balance_text(r: &crate::studies::balance::BalanceReport, header: &str) ->
     for p in &r.parameters {
         let value = match (p.value, p.std) {
             (Some(v), Some(s)) => format!("{v:.10} ± {s:.2e}"),
+            (Some(v), None) if r.degenerate.is_some() => {
+                format!("{v:.10} (no standard error: the balance is degenerate)")
+            }
             (Some(v), None) => format!("{v:.10} (no standard error: no degree of freedom left)"),
             (None, _) => format!(
                 "undetermined (the optimiser stopped at {:.6e})",
@@ -844,12 +851,14 @@ pub fn balance_text(r: &crate::studies::balance::BalanceReport, header: &str) ->
             let _ = writeln!(out, "  {:<width$} {}", p.name, cells.join(" "));
         }
     }
-    let verdict = if r.converged {
-        "CONVERGED"
-    } else {
-        "NOT CONVERGED"
+    let verdict = match (&r.degenerate, r.converged) {
+        (Some(_), _) => "DEGENERATE",
+        (None, true) => "CONVERGED",
+        (None, false) => "NOT CONVERGED",
     };
     let _ = writeln!(out, "{verdict}: {}", r.reason);
+    let _ = writeln!(out, "question: {question}");
+    let _ = writeln!(out, "answer: {}", crate::studies::balance::answer(r));
     out
 }
 
@@ -867,7 +876,7 @@ pub fn compare_text(
         .unwrap_or(f64::NAN);
     let _ = writeln!(
         out,
-        "{:<4} {:<14} {:>2} {:>12} {:>10} {:>12} {:>12}  converged  parameters",
+        "{:<4} {:<14} {:>2} {:>12} {:>10} {:>12} {:>12}  converged   parameters",
         "rank", "law", "k", "RMS |R|", "RMS/best", "AIC", "BIC"
     );
     for (rank, i) in order.iter().enumerate() {
@@ -886,7 +895,7 @@ pub fn compare_text(
             .collect();
         let _ = writeln!(
             out,
-            "{:<4} {:<14} {:>2} {:>12.3e} {:>10.3e} {:>12} {:>12}  {:<9}  {}",
+            "{:<4} {:<14} {:>2} {:>12.3e} {:>10.3e} {:>12} {:>12}  {:<10}  {}",
             rank + 1,
             name,
             r.parameters.len(),
@@ -894,7 +903,11 @@ pub fn compare_text(
             r.residual_rms / best,
             crit(r.aic),
             crit(r.bic),
-            if r.converged { "yes" } else { "NO" },
+            match (&r.degenerate, r.converged) {
+                (Some(_), _) => "DEGENERATE",
+                (None, true) => "yes",
+                (None, false) => "NO",
+            },
             values.join(", ")
         );
     }

@@ -219,6 +219,62 @@ pub struct BalanceReport {
     pub bic: Option<f64>,
     /// Combinations the residual does not determine.
     pub undetermined: Vec<Undetermined>,
+    /// Why the balance found is trivial, when it is: the fitted stress has
+    /// no shear stress at the points (tau = 0: an isotropic stress, which
+    /// shears nothing and balances any sheets), or no stress at all. Such a
+    /// fit does not count as converged.
+    pub degenerate: Option<String>,
+}
+
+/// The question a balance fit answers, in words: does the law `mu` (or,
+/// with `None`, the given stress fields), with the free parameters fitted,
+/// balance the sheets at the points?
+pub fn question(mu: Option<&str>, free: &[FreeParameter]) -> String {
+    let names: Vec<&str> = free.iter().map(|f| f.name.as_str()).collect();
+    let what = match mu {
+        Some(mu) => format!("mu = {mu}"),
+        None => "these stress fields".into(),
+    };
+    format!(
+        "does {what}, with {} fitted, balance the sheets at these points?",
+        names.join(", ")
+    )
+}
+
+/// The answer of a fit to [`question`], in words.
+pub fn answer(r: &BalanceReport) -> String {
+    match (&r.degenerate, r.converged) {
+        (Some(_), _) => "no balance with a shear stress: the least-squares optimum is the trivial stress with tau = 0, which balances any sheets; to fit the law's shape without its overall factor, minimise the residual relative to the stress (R1/P', R2/tau, R3/P)".into(),
+        (None, true) => format!(
+            "the best balance of this form leaves a residual RMS of {:.3e} (in rho g; {:.3e} at the start)",
+            r.residual_rms, r.residual_rms_start
+        ),
+        (None, false) => format!("undecided: {}", r.reason),
+    }
+}
+
+/// Relative shear stress max |tau| / max(|P|, |P'|) over the points at or
+/// below which the fitted stress counts as having no shear stress.
+pub const DEGENERATE_SHEAR: f64 = 1e-9;
+
+/// Why the stress at `out` is degenerate for a balance, if it is: no stress
+/// at all, or no shear stress (see [`BalanceReport::degenerate`]).
+fn degeneracy(out: &[std::result::Result<ResidualJacobian, Undefined>]) -> Option<String> {
+    let (mut tau, mut p) = (0.0f64, 0.0f64);
+    for v in out.iter().flatten() {
+        tau = tau.max(v.stress[2].abs());
+        p = p.max(v.stress[0].abs()).max(v.stress[1].abs());
+    }
+    if tau == 0.0 && p == 0.0 {
+        Some("the fitted stress vanishes at every point".into())
+    } else if tau <= DEGENERATE_SHEAR * p {
+        Some(format!(
+            "the fitted law has no shear stress at the points (max |tau|/P = {:.1e}): the stress is isotropic, shears nothing and balances any sheets",
+            tau / p
+        ))
+    } else {
+        None
+    }
 }
 
 /// The map from the optimiser's unbounded u to a parameter p in [lo, hi].
@@ -558,6 +614,7 @@ where
             relative_singular_value: *s,
         })
         .collect();
+    let degenerate = degeneracy(&problem.out);
     let parameters: Vec<FittedParameter> = free
         .iter()
         .enumerate()
@@ -567,7 +624,8 @@ where
                 name: f.name.clone(),
                 value: (!stats.in_null[j]).then_some(p_end[j]),
                 value_at_stop: p_end[j],
-                std: stats.std[j],
+                // A degenerate balance has no meaningful error.
+                std: stats.std[j].filter(|_| degenerate.is_none()),
                 start: f.start,
                 at_bound: (p_end[j] - f.lower).abs() <= scale
                     || (f.upper - p_end[j]).abs() <= scale,
@@ -589,6 +647,10 @@ where
     if !all_defined {
         converged = false;
         reason = format!("{reason}; the residual is undefined at some points at the end");
+    }
+    if let Some(why) = &degenerate {
+        converged = false;
+        reason = format!("{reason}; but {why}");
     }
     if !undetermined.is_empty() {
         converged = false;
@@ -625,6 +687,7 @@ where
         aic,
         bic,
         undetermined,
+        degenerate,
     })
 }
 
@@ -770,15 +833,19 @@ where
 
 /// Laws fitted on the same sheets and points, ranked: the order of
 /// `reports` by Akaike's criterion over the used residual components (an
-/// exactly zero residual, AIC = None, ranks first), ties by residual RMS.
+/// exactly zero residual, AIC = None, ranks first), ties by residual RMS;
+/// degenerate fits (no shear stress: a trivial balance) rank last.
 /// Only meaningful when [`comparable`] holds.
 pub fn rank(reports: &[&BalanceReport]) -> Vec<usize> {
     let key = |r: &BalanceReport| r.aic.unwrap_or(f64::NEG_INFINITY);
     let mut order: Vec<usize> = (0..reports.len()).collect();
     order.sort_by(|&a, &b| {
-        key(reports[a])
-            .total_cmp(&key(reports[b]))
-            .then(reports[a].residual_rms.total_cmp(&reports[b].residual_rms))
+        let (ra, rb) = (reports[a], reports[b]);
+        ra.degenerate
+            .is_some()
+            .cmp(&rb.degenerate.is_some())
+            .then(key(ra).total_cmp(&key(rb)))
+            .then(ra.residual_rms.total_cmp(&rb.residual_rms))
     });
     order
 }
