@@ -83,7 +83,7 @@ pub enum Undefined {
     },
     /// The point lies in a gap of scattered data: too few samples near it
     /// for the smoothed field to be the data's rather than the penalty's.
-    #[error("({h}, {z}) has {count} samples within 1.5 spline segments, {own} in its own cell (at least {needed}, and one in its own cell, are needed): a gap in the scattered data, where the smoothed field is filled in by the penalty, not by data")]
+    #[error("({h}, {z}) has {count} samples within 1.5 spline segments, {own} in its own cell (at least {needed}, and one in its own cell, are needed): a gap in the data, where the smoothed field is filled in by the penalty, not by data")]
     SparseData {
         /// The point's h.
         h: f64,

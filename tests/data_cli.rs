@@ -137,9 +137,13 @@ fn bad_data_is_an_error_that_says_where() {
     fails("coords", "x,z,omega\n1,2,3\n", &[], "no column `r`");
     let dup = format!("{good}0.6,0.0,0.5\n");
     fails("duplicate", &dup, &[], "appears twice");
+    // NaN in a value is a missing sample (issue 41, item 6); in a
+    // coordinate it is an error.
     let mut lines: Vec<String> = good.lines().map(String::from).collect();
-    lines[5] = "0.6,0.03,nan".into();
+    lines[5] = "0.6,nan,0.5".into();
     fails("nan", &(lines.join("\n") + "\n"), &[], "line(s) 6");
+    lines[5] = "0.6,0.03,inf".into();
+    fails("inf", &(lines.join("\n") + "\n"), &[], "line(s) 6");
     fails("one row", "r,z,omega\n0.9,0.3,0.5\n", &[], "single point");
     let flat: String = good
         .lines()
@@ -149,13 +153,21 @@ fn bad_data_is_an_error_that_says_where() {
         })
         .collect();
     fails("constant", &flat, &[], "constant has no level sets");
-    // A grid with a node missing is scattered data: the spline takes it,
-    // the erfc model (a profile per height) does not.
-    let mut scattered: Vec<String> = good.lines().map(String::from).collect();
-    scattered.remove(100);
+    // Points off a lattice are scattered data: the spline takes them, the
+    // erfc model (a profile per height) does not.
+    let scattered: String = good
+        .lines()
+        .enumerate()
+        .map(|(k, l)| match l.split_once(',') {
+            Some((r, rest)) if k > 1 => {
+                format!("{},{rest}\n", r.parse::<f64>().unwrap() + 1e-5 * k as f64)
+            }
+            _ => format!("{l}\n"),
+        })
+        .collect();
     fails(
         "scattered",
-        &(scattered.join("\n") + "\n"),
+        &scattered,
         &["--data-model", "erfc"],
         "the erfc model (a profile per height) needs a full grid",
     );
@@ -219,6 +231,75 @@ fn fit_reports_the_noise_and_writes_its_files() {
     );
     assert!(nodes.starts_with("r,z,data,fitted,status,status_code,theta,theta_std"));
     assert!(std::fs::read_to_string(&svg).unwrap().contains("<svg"));
+}
+
+/// Issue 41, item 6: NaN values on a grid, or rows left out of it, are
+/// missing samples: the grid solver weighs them 0 (the fit stays a grid
+/// fit, close to the fit of the full grid), and a hole they leave is masked
+/// like a gap in scattered data.
+#[test]
+fn missing_grid_nodes_are_weighed_zero_and_their_gaps_masked() {
+    let good = table("csv");
+    let mut nan = String::new();
+    let mut dropped = String::new();
+    for (k, l) in good.lines().enumerate() {
+        let hole = l.split(',').collect::<Vec<_>>();
+        let in_hole = k > 1 && {
+            let (r, z): (f64, f64) = (hole[0].parse().unwrap(), hole[1].parse().unwrap());
+            (r - 0.95).abs() < 0.035 && (z - 0.3).abs() < 0.035
+        };
+        // A hole of 7 x 7 nodes, and a few isolated missing nodes.
+        let isolated = k > 1 && k % 97 == 0;
+        if in_hole || isolated {
+            nan.push_str(&format!("{},{},nan\n", hole[0], hole[1]));
+        } else {
+            nan.push_str(&format!("{l}\n"));
+            dropped.push_str(&format!("{l}\n"));
+        }
+    }
+    for (name, text) in [("nan", &nan), ("dropped", &dropped)] {
+        let f = write("missing", &format!("{name}.csv"), text);
+        let file = f.to_str().unwrap();
+        let o = run(&["fit", "--data", file, "--json"]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let v = json(&o);
+        assert_eq!(v["summary"]["grid"], serde_json::json!([61, 61]), "{name}");
+        let missing = v["summary"]["missing"].as_u64().unwrap();
+        assert!(missing > 49 && missing < 49 + 50, "{name}: {missing}");
+        // Away from the hole the frame is the full grid's.
+        let full = write("missing", "full.csv", &good);
+        let at = |data: &str| {
+            let mut a = vec!["check", "--json", "--data", data];
+            for p in &POINTS[1..] {
+                a.extend(["--at", p]);
+            }
+            json(&run(&a))
+        };
+        let (d, f) = (at(file), at(full.to_str().unwrap()));
+        for (a, b) in d["points"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(f["points"].as_array().unwrap())
+        {
+            let (ta, tb) = (a["theta"].as_f64().unwrap(), b["theta"].as_f64().unwrap());
+            assert!((ta - tb).abs() < 1e-3, "{name}: {a} vs {b}");
+        }
+        // In the hole: masked as a gap.
+        let o = run(&["check", "--data", file, "--at", "0.95,0.3", "--json"]);
+        assert_eq!(o.status.code(), Some(1));
+        let p = &json(&o)["points"][0];
+        assert_eq!(p["status"], "undefined", "{p}");
+        assert!(
+            p["reason"].as_str().unwrap().contains("a gap in the data"),
+            "{p}"
+        );
+    }
 }
 
 /// A scene file can take its foliation from data (`[foliation] data = ...`,
@@ -553,7 +634,7 @@ fn scattered_points_are_fitted_and_their_gaps_masked() {
     let o = run(&a);
     assert_eq!(o.status.code(), Some(1));
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("a gap in the scattered data"), "{out}");
+    assert!(out.contains("a gap in the data"), "{out}");
     // The grid-only paths.
     for (cmd, needle) in [
         (

@@ -389,7 +389,7 @@ fn table_commands_write_csv_that_numpy_reads() {
         (vec!["family-scan", "--alpha", "0,0.4"], 8, 2),
         (
             vec!["check", "--omega", OMEGA, "--grid", "0.5:1:3,0.1:0.3:2"],
-            20,
+            21,
             6,
         ),
     ] {
@@ -407,7 +407,7 @@ fn table_commands_write_csv_that_numpy_reads() {
         let data: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
         assert_eq!(data.len(), rows + 1, "{args:?}");
         for l in &data {
-            // Quoted regime texts have no commas inside in these runs.
+            // No cell holds the delimiter (reasons and regimes are plain text).
             assert_eq!(l.split(',').count(), cols, "{args:?}: {l}");
         }
     }

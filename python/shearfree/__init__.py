@@ -99,7 +99,10 @@ def _coordinates(r: Any, z: Any) -> Tuple[Tuple[int, ...], _np.ndarray, _np.ndar
 
 
 def _samples(r: Any, z: Any, omega: Any) -> Tuple[_np.ndarray, _np.ndarray, _np.ndarray]:
-    """r, z and omega as float64 arrays of one broadcast shape."""
+    """r, z and omega as float64 arrays of one broadcast shape; a masked
+    omega's masked entries become NaN (no sample there)."""
+    if isinstance(omega, _np.ma.MaskedArray):
+        omega = _np.ma.asarray(omega, dtype=_np.float64).filled(_np.nan)
     try:
         return _np.broadcast_arrays(
             _np.asarray(r, dtype=_np.float64),
@@ -389,7 +392,10 @@ def fit(
 
     ``r``, ``z`` and ``omega`` broadcast against each other (e.g. ``r`` of
     shape (n, 1), ``z`` of shape (1, m) and ``omega`` (n, m), or three flat
-    columns); no point may appear twice. Points that do not fill a grid are
+    columns); no point may appear twice. NaN in ``omega`` (or a masked
+    entry of a numpy masked array) means no sample there: on a grid such a
+    node has weight 0, the fit stays a grid fit, and a gap it leaves gets
+    status ``sparse_data``. Points that fill less than half of a grid are
     fitted as scattered data (GCV only, at most 625 spline coefficients;
     points in gaps of the data get status ``sparse_data``). ``velocity=True`` takes
     ``omega`` as the azimuthal velocity v_phi and divides it by r in the

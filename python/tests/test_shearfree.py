@@ -135,6 +135,23 @@ def test_data_without_height_take_the_top_of_the_data_with_a_warning():
     with pytest.warns(UserWarning, match="top of the data"):
         sf.balance(h, zz, data=fol, mu="m", free={"m": 0.4})
 
+def test_nan_and_masked_samples_on_a_grid_are_missing_nodes():
+    # Issue 41, item 6: NaN was refused; dropping the rows made it scattered.
+    r = np.linspace(0.6, 1.2, 41)[:, None]
+    z = np.linspace(0.0, 0.6, 31)[None, :]
+    erfc = np.vectorize(math.erfc)
+    w = 0.5 * erfc((r - 1 + z**2) / (0.05 + 0.1 * z))
+    full = sf.fit(r, z, w)
+    hole = (np.abs(r - 0.9) < 0.05) & (np.abs(z - 0.3) < 0.05)
+    holed = np.where(hole, np.nan, w)
+    masked = np.ma.masked_array(w, mask=hole)
+    for fol in (sf.fit(r, z, holed), sf.fit(r, z, masked)):
+        assert fol.grid == (41, 31) and fol.samples == 41 * 31 - int(hole.sum())
+        out = sf.frame([0.9, 1.05], [0.3, 0.3], data=fol)
+        assert [sf.STATUS[int(s)] for s in out["status"]] == ["sparse_data", "ok"]
+        ref = sf.frame(1.05, 0.3, data=full)
+        assert abs(out["theta"][1] - ref["theta"]) < 1e-3
+
 def test_unger_and_balance_equal_the_cli():
     doc = cli_json("unger", "--height", "0.4")
     u = sf.unger(0.4)

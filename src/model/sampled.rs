@@ -47,18 +47,27 @@ pub struct SampledField {
     pub samples: usize,
     /// Where omega came from (`omega`, `v_phi / r`, ...).
     pub source: String,
-    /// Scattered samples: how many fall in each spline cell (h-major), for
-    /// the gap mask.
-    occupancy: Option<Vec<u32>>,
+    /// Scattered samples, or a grid with missing nodes: how many samples
+    /// fall in each spline cell, for the gap mask.
+    occupancy: Option<Occupancy>,
+}
+
+/// Samples per spline cell (h-major), and for a grid with missing nodes
+/// the nodes each cell would hold if none were missing.
+#[derive(Clone, Debug)]
+struct Occupancy {
+    counts: Vec<u32>,
+    full: Option<Vec<u32>>,
 }
 
 impl SampledField {
-    /// Fit grid samples.
+    /// Fit grid samples; a missing node (NaN) has weight 0 and the gaps it
+    /// leaves are masked ([`Undefined::SparseData`]).
     pub fn fit(samples: &GridSamples, opt: &PSplineOptions) -> Result<Self> {
         let (nh, nz) = (samples.h.len(), samples.z.len());
         let y = DMatrix::from_fn(nh, nz, |i, j| samples.at(i, j));
         let spline = fit_grid(&samples.h, &samples.z, &y, opt)?;
-        Ok(SampledField {
+        let mut field = SampledField {
             spline,
             range: [
                 [samples.h[0], samples.h[nh - 1]],
@@ -66,10 +75,26 @@ impl SampledField {
             ],
             geometry: samples.geometry,
             grid: Some([nh, nz]),
-            samples: nh * nz,
+            samples: nh * nz - samples.missing(),
             source: samples.source.clone(),
             occupancy: None,
-        })
+        };
+        if samples.missing() > 0 {
+            let [mh, mz] = field.spline.segments();
+            let (mut counts, mut full) = (vec![0u32; mh * mz], vec![0u32; mh * mz]);
+            for (i, &h) in samples.h.iter().enumerate() {
+                for (j, &z) in samples.z.iter().enumerate() {
+                    let [a, b] = field.cell(h, z);
+                    full[a * mz + b] += 1;
+                    counts[a * mz + b] += u32::from(!samples.at(i, j).is_nan());
+                }
+            }
+            field.occupancy = Some(Occupancy {
+                counts,
+                full: Some(full),
+            });
+        }
+        Ok(field)
     }
 
     /// Fit samples on a grid ([`SampledField::fit`]) or scattered
@@ -102,7 +127,7 @@ impl SampledField {
             let [i, j] = field.cell(h, z);
             counts[i * mz + j] += 1;
         }
-        field.occupancy = Some(counts);
+        field.occupancy = Some(Occupancy { counts, full: None });
         Ok(field)
     }
 
@@ -164,22 +189,29 @@ impl SampledField {
                 margin_z: mz,
             });
         }
-        if let Some(counts) = &self.occupancy {
+        if let Some(occ) = &self.occupancy {
             let [ci, cj] = self.cell(h, z);
             let [nh, nz] = self.spline.segments();
-            let (mut count, own) = (0u32, counts[ci * nz + cj]);
+            let (mut count, mut nodes, own) = (0u32, 0u32, occ.counts[ci * nz + cj]);
             for i in ci.saturating_sub(1)..(ci + 2).min(nh) {
                 for j in cj.saturating_sub(1)..(cj + 2).min(nz) {
-                    count += counts[i * nz + j];
+                    count += occ.counts[i * nz + j];
+                    nodes += occ.full.as_ref().map_or(0, |f| f[i * nz + j]);
                 }
             }
-            if own == 0 || count < MIN_LOCAL_SAMPLES {
+            // A grid's error bars are the full grid's: trusted where at
+            // most a quarter of the neighbourhood's nodes are missing.
+            let needed = match occ.full {
+                Some(_) => (3 * nodes).div_ceil(4),
+                None => MIN_LOCAL_SAMPLES,
+            };
+            if own == 0 || count < needed {
                 return Err(Undefined::SparseData {
                     h,
                     z,
                     count,
                     own,
-                    needed: MIN_LOCAL_SAMPLES,
+                    needed,
                 });
             }
         }

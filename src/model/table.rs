@@ -157,7 +157,8 @@ pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Tabl
     parse_table(&text, &name)
 }
 
-/// Samples of the level function omega on a full rectangular grid.
+/// Samples of the level function omega on a rectangular grid; NaN marks a
+/// node without a sample (a missing node, which the grid fit weighs 0).
 #[derive(Clone, Debug, PartialEq)]
 pub struct GridSamples {
     /// The scene.
@@ -166,16 +167,21 @@ pub struct GridSamples {
     pub h: Vec<f64>,
     /// Distinct z coordinates, ascending.
     pub z: Vec<f64>,
-    /// omega[i][j] at (h[i], z[j]), row-major in h.
+    /// omega[i][j] at (h[i], z[j]), row-major in h; NaN where missing.
     pub omega: Vec<f64>,
     /// Which column gave omega, and how (`omega`, `v_phi / r`, ...).
     pub source: String,
 }
 
 impl GridSamples {
-    /// omega at grid node (i, j).
+    /// omega at grid node (i, j) (NaN where missing).
     pub fn at(&self, i: usize, j: usize) -> f64 {
         self.omega[i * self.z.len() + j]
+    }
+
+    /// Number of nodes without a sample.
+    pub fn missing(&self) -> usize {
+        self.omega.iter().filter(|v| v.is_nan()).count()
     }
 }
 
@@ -240,9 +246,14 @@ impl Samples {
         }
     }
 
-    /// Number of samples.
+    /// Number of values, missing grid nodes included.
     pub fn len(&self) -> usize {
         self.omega().len()
+    }
+
+    /// Number of values that are samples (missing grid nodes excluded).
+    pub fn observed(&self) -> usize {
+        self.omega().iter().filter(|v| !v.is_nan()).count()
     }
 
     /// Whether there are no samples (never, for samples read from a table).
@@ -268,11 +279,29 @@ impl Samples {
         }
     }
 
-    /// The grid, or an error saying that `what` needs one.
+    /// The grid (missing nodes allowed), or an error saying that `what`
+    /// needs one.
     pub fn into_grid(self, what: &str) -> Result<GridSamples> {
         match self {
             Samples::Grid(g) => Ok(g),
             Samples::Scattered(s) => Err(not_a_grid(s.geometry, s.omega.len(), s.distinct, what)),
+        }
+    }
+
+    /// The grid with a sample at every node, or an error saying that `what`
+    /// needs one.
+    pub fn into_full_grid(self, what: &str) -> Result<GridSamples> {
+        let g = self.into_grid(what)?;
+        match g.missing() {
+            0 => Ok(g),
+            m => Err(Error::Malformed {
+                quantity: "data",
+                text: format!("{m} missing node(s)"),
+                reason: format!(
+                    "{what} needs a sample at every node of the grid, and {m} of {} are missing (NaN or absent): fill them",
+                    g.omega.len()
+                ),
+            }),
         }
     }
 }
@@ -420,7 +449,14 @@ impl Table {
                 }
             },
         };
-        let samples = self.layout_of(geometry, [ih, iz], iv, per_r, source)?;
+        let samples = self.layout_of(geometry, [ih, iz], iv, per_r, source, true)?;
+        if samples.observed() < 2 {
+            return Err(Error::Malformed {
+                quantity: "data",
+                text: format!("{} row(s)", samples.observed()),
+                reason: "a foliation needs samples on a grid, not a single value".into(),
+            });
+        }
         let (lo, hi) = samples
             .omega()
             .iter()
@@ -448,10 +484,14 @@ impl Table {
             self.require(zname)?,
             self.require(column)?,
         );
-        self.layout_of(geometry, [ih, iz], iv, false, column.to_string())?
-            .into_grid("a stress column")
+        self.layout_of(geometry, [ih, iz], iv, false, column.to_string(), false)?
+            .into_full_grid("a stress column")
     }
 
+    /// The rows as samples: a grid when the points fill at least half of
+    /// the lattice of their distinct coordinates (the rest, and NaN values
+    /// where `allow_missing`, are missing nodes), else scattered (NaN
+    /// values dropped).
     fn layout_of(
         &self,
         geometry: Geometry,
@@ -459,22 +499,32 @@ impl Table {
         iv: usize,
         per_r: bool,
         source: String,
+        allow_missing: bool,
     ) -> Result<Samples> {
         let hname = geometry.coordinate_names()[0];
+        // NaN (or an empty field) in the value marks a missing sample where
+        // the table allows them; anything else non-finite is an error.
+        let bad = |v: &[f64]| {
+            [ih, iz].iter().any(|&i| !v[i].is_finite())
+                || v[iv].is_infinite()
+                || (v[iv].is_nan() && !allow_missing)
+        };
         let nan: Vec<usize> = self
             .rows
             .iter()
-            .filter(|(_, v)| [ih, iz, iv].iter().any(|&i| !v[i].is_finite()))
+            .filter(|(_, v)| bad(v))
             .map(|(n, _)| *n)
             .collect();
         if !nan.is_empty() {
+            let what = if allow_missing {
+                "NaN, empty or infinite coordinates, or an infinite value"
+            } else {
+                "NaN, empty or infinite values in the columns used"
+            };
             return Err(Error::Malformed {
                 quantity: "data",
                 text: format!("{} row(s)", nan.len()),
-                reason: format!(
-                    "NaN, empty or infinite values in the columns used, on line(s) {}; remove or fill them",
-                    list(&nan)
-                ),
+                reason: format!("{what}, on line(s) {}; remove or fill them", list(&nan)),
             });
         }
         if per_r {
@@ -538,17 +588,27 @@ impl Table {
             nodes.push(i * z.len() + j);
         }
         let value = |v: &[f64]| if per_r { v[iv] / v[ih] } else { v[iv] };
-        if first.len() < h.len() * z.len() {
+        let observed = self.rows.iter().filter(|(_, v)| !v[iv].is_nan()).count();
+        // A lattice at least half filled is a grid with missing nodes (the
+        // grid solver weighs them 0); sparser points are scattered.
+        let nodes_total = h.len() * z.len();
+        if first.len() < nodes_total && 2 * observed < nodes_total {
+            let kept: Vec<&Vec<f64>> = self
+                .rows
+                .iter()
+                .map(|(_, v)| v)
+                .filter(|v| !v[iv].is_nan())
+                .collect();
             return Ok(Samples::Scattered(ScatteredSamples {
                 geometry,
-                h: self.rows.iter().map(|(_, v)| v[ih]).collect(),
-                z: self.rows.iter().map(|(_, v)| v[iz]).collect(),
-                omega: self.rows.iter().map(|(_, v)| value(v)).collect(),
+                h: kept.iter().map(|v| v[ih]).collect(),
+                z: kept.iter().map(|v| v[iz]).collect(),
+                omega: kept.iter().map(|v| value(v)).collect(),
                 source,
                 distinct: [h.len(), z.len()],
             }));
         }
-        let mut omega = vec![0.0; h.len() * z.len()];
+        let mut omega = vec![f64::NAN; nodes_total];
         for (k, (_, v)) in nodes.iter().zip(&self.rows) {
             omega[*k] = value(v);
         }

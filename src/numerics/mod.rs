@@ -4,6 +4,7 @@
 //! Imports nothing above `ad` and `error`.
 
 pub mod bspline;
+pub mod missing;
 pub mod ode;
 pub mod pspline;
 pub mod rng;

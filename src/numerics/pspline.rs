@@ -332,26 +332,65 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
     }
     let (dx, bx) = direction("spline segments along h", xs, mx, opt)?;
     let (dz, bz) = direction("spline segments along z", zs, mz, opt)?;
-    let yt = dx.t.transpose() * bx.transpose() * y * &bz * &dz.t;
-    let fitted_ls = &bx * (&dx.t * &yt * dz.t.transpose()) * bz.transpose();
-    let rss_ls = (y - fitted_ls).norm_squared();
-    let w = Whitened {
-        yt: &yt,
-        sx: &dx.s,
-        sz: &dz.s,
-        rss_ls,
-        n: xs.len() * zs.len(),
+    let missing = crate::numerics::missing::Missing::of(y)?;
+    let mut y = y.clone();
+    if let Some(m) = &missing {
+        m.fill_mean(&mut y);
+    }
+    // With missing nodes: choose the smoothing on the data with the missing
+    // nodes filled by the current fit (the separable search needs a full
+    // grid), solve the weighted problem exactly at that smoothing, and
+    // repeat; three rounds settle it for the few-percent gaps this is for.
+    let rounds = if missing.is_some() && opt.smoothing.is_none() {
+        3
+    } else {
+        1
     };
-    let (lambda, at_edge) = match opt.smoothing {
-        Some(l) => (l, false),
-        None => search(&w, opt.criterion),
+    let mut state = None;
+    for _ in 0..rounds {
+        let yt = dx.t.transpose() * bx.transpose() * &y * &bz * &dz.t;
+        let fitted_ls = &bx * (&dx.t * &yt * dz.t.transpose()) * bz.transpose();
+        let rss_ls = (&y - fitted_ls).norm_squared();
+        let w = Whitened {
+            yt: &yt,
+            sx: &dx.s,
+            sz: &dz.s,
+            rss_ls,
+            n: xs.len() * zs.len(),
+        };
+        let (lambda, at_edge) = match opt.smoothing {
+            Some(l) => (l, false),
+            None => search(&w, opt.criterion),
+        };
+        let (edf, rss, gcv, _) = w.score(lambda[0], lambda[1]);
+        let shrink = DMatrix::from_fn(dx.s.len(), dz.s.len(), |i, j| {
+            1.0 / (1.0 + lambda[0] * dx.s[i] + lambda[1] * dz.s[j])
+        });
+        let mut coef = &dx.t * yt.component_mul(&shrink) * dz.t.transpose();
+        if let Some(m) = &missing {
+            let pen = crate::numerics::missing::Penalised {
+                bx: &bx,
+                bz: &bz,
+                tx: &dx.t,
+                tz: &dz.t,
+                shrink: &shrink,
+                lambda,
+                px: difference_penalty(dx.t.nrows(), opt.penalty_order),
+                pz: difference_penalty(dz.t.nrows(), opt.penalty_order),
+            };
+            coef = pen.solve(m, &y, coef);
+            m.fill_from(&mut y, &(&bx * &coef * bz.transpose()));
+        }
+        state = Some((lambda, at_edge, edf, rss, gcv, shrink, coef));
+    }
+    let Some((lambda, at_edge, edf, rss, gcv, shrink, coef)) = state else {
+        return Err(Error::Invalid("values: no fit was made".into()));
     };
-    let (edf, rss, gcv, _) = w.score(lambda[0], lambda[1]);
-    let shrink = DMatrix::from_fn(dx.s.len(), dz.s.len(), |i, j| {
-        1.0 / (1.0 + lambda[0] * dx.s[i] + lambda[1] * dz.s[j])
-    });
-    let coef = &dx.t * yt.component_mul(&shrink) * dz.t.transpose();
-    let n = w.n;
+    // The residual and the counts over the observed nodes only.
+    let (n, rss) = match &missing {
+        Some(m) => (m.observed, m.rss(&y, &(&bx * &coef * bz.transpose()))),
+        None => (xs.len() * zs.len(), rss),
+    };
     let dof = n as f64 - edf;
     Ok(PSpline {
         bx: dx.basis,
@@ -1045,6 +1084,75 @@ mod tests {
         let line = vec![0.25; 200];
         let e = fit_scattered(&xs, &line, &y, &PSplineOptions::default()).unwrap_err();
         assert!(e.to_string().contains("one line"), "{e}");
+    }
+
+    /// Missing nodes (NaN) get zero weight: the fit at a given smoothing is
+    /// the exact solution of the weighted normal equations (a dense solve
+    /// here), and a few missing nodes change a noisy fit by a fraction of
+    /// its own error.
+    #[test]
+    fn missing_nodes_have_zero_weight() {
+        let (xs, zs) = grid(15, 12);
+        let f = |x: f64, z: f64| (2.0 * x - z).sin() + x * z;
+        let mut rng = crate::numerics::rng::SplitMix64(3);
+        let full = DMatrix::from_fn(15, 12, |i, j| f(xs[i], zs[j]) + 0.01 * rng.normal());
+        let mut y = full.clone();
+        for (i, j) in [(3, 4), (3, 5), (4, 4), (10, 2), (14, 11), (0, 0)] {
+            y[(i, j)] = f64::NAN;
+        }
+        let lambda = [0.3, 2.0];
+        let opt = PSplineOptions {
+            segments: Some([5, 4]),
+            smoothing: Some(lambda),
+            ..Default::default()
+        };
+        let s = fit_grid(&xs, &zs, &y, &opt).unwrap();
+        // The dense weighted solve, vec(C) column-major.
+        let bx = basis_matrix(&UniformBasis::new(0.0, 1.0, 5, 5), &xs);
+        let bz = basis_matrix(&UniformBasis::new(0.0, 0.5, 4, 5), &zs);
+        let (gx, gz) = (bx.transpose() * &bx, bz.transpose() * &bz);
+        let (px, pz) = (difference_penalty(10, 3), difference_penalty(9, 3));
+        let design = bz.kronecker(&bx);
+        let w = DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(
+            180,
+            y.iter().map(|v| if v.is_nan() { 0.0 } else { 1.0 }),
+        ));
+        let yw = nalgebra::DVector::from_iterator(
+            180,
+            y.iter().map(|v| if v.is_nan() { 0.0 } else { *v }),
+        );
+        let a = design.transpose() * &w * &design
+            + gz.kronecker(&px) * lambda[0]
+            + pz.kronecker(&gx) * lambda[1];
+        let c = a.lu().solve(&(design.transpose() * yw)).unwrap();
+        let coef = DMatrix::from_column_slice(10, 9, c.as_slice());
+        for (x, z) in [(0.2, 0.1), (0.25, 0.17), (0.7, 0.05), (0.99, 0.49)] {
+            let exact: f64 = {
+                let mut vx = [0.0; MAX_DEGREE + 1];
+                let mut vz = [0.0; MAX_DEGREE + 1];
+                let sx = s.bx.eval(x, &mut vx);
+                let sz = s.bz.eval(z, &mut vz);
+                (0..6)
+                    .flat_map(|a| (0..6).map(move |b| (a, b)))
+                    .map(|(a, b)| vx[a] * vz[b] * coef[(sx + a, sz + b)])
+                    .sum()
+            };
+            let v: f64 = s.value(x, z);
+            assert!((v - exact).abs() < 1e-10, "({x}, {z}): {v} vs {exact}");
+        }
+        assert_eq!(s.n, 180 - 6);
+        // GCV-chosen smoothing: the missing nodes move the fit by far less
+        // than the noise.
+        let auto = PSplineOptions::default();
+        let (a, b) = (
+            fit_grid(&xs, &zs, &y, &auto).unwrap(),
+            fit_grid(&xs, &zs, &full, &auto).unwrap(),
+        );
+        for (x, z) in [(0.2, 0.15), (0.5, 0.25), (0.8, 0.4)] {
+            let (va, vb): (f64, f64) = (a.value(x, z), b.value(x, z));
+            assert!((va - vb).abs() < 0.005, "({x}, {z}): {va} vs {vb}");
+        }
+        assert!((a.noise / 0.01 - 1.0).abs() < 0.25, "noise {}", a.noise);
     }
 
     #[test]

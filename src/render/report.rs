@@ -713,6 +713,10 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
     let mut out = String::new();
     let _ = writeln!(out, "shearfree fit: {} ({} scene)", s.source, s.geometry);
     let layout = match s.grid {
+        Some([a, b]) if s.missing > 0 => format!(
+            "{a} x {b} grid, {} nodes missing (NaN or absent: weight 0, gaps masked)",
+            s.missing
+        ),
         Some([a, b]) => format!("{a} x {b} grid"),
         None => format!("{} scattered points", s.samples),
     };
@@ -760,8 +764,8 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
         s.nodes_near_edge,
         s.edge_margin[0],
         s.edge_margin[1],
-        if s.grid.is_none() {
-            " or in a gap of the scattered points"
+        if s.grid.is_none() || s.missing > 0 {
+            " or in a gap of the data"
         } else {
             ""
         },

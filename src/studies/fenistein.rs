@@ -334,8 +334,12 @@ pub fn erfc_model(samples: &GridSamples) -> Result<ErfcModel> {
     let mut ssr = 0.0;
     let mut count = 0usize;
     for j in 0..nz {
-        let y: Vec<f64> = (0..nh).map(|i| samples.at(i, j)).collect();
-        match fit_height(&samples.h, &y, samples.z[j]) {
+        // The samples of this height (a missing node has none).
+        let (h, y): (Vec<f64>, Vec<f64>) = (0..nh)
+            .map(|i| (samples.h[i], samples.at(i, j)))
+            .filter(|(_, w)| !w.is_nan())
+            .unzip();
+        match fit_height(&h, &y, samples.z[j]) {
             Ok(f) => {
                 ssr += f.rms * f.rms * f.points as f64;
                 count += f.points;

@@ -24,8 +24,10 @@ pub struct FitSummary {
     pub geometry: Geometry,
     /// Grid lines (h, z); `null` for scattered samples.
     pub grid: Option<[usize; 2]>,
-    /// Number of samples.
+    /// Number of samples (missing grid nodes excluded).
     pub samples: usize,
+    /// Grid nodes without a sample (NaN or absent), weighed 0 by the fit.
+    pub missing: usize,
     /// Data range [[h0, h1], [z0, z1]].
     pub range: [[f64; 2]; 2],
     /// B-spline degree.
@@ -116,6 +118,10 @@ pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> Fi
     let (mut ok, mut edge, mut noise, mut other) = (0, 0, 0, 0);
     let (mut sum2, mut worst) = (0.0, 0.0f64);
     for [h, z, data] in s.points() {
+        if data.is_nan() {
+            // A missing grid node: no sample to compare with.
+            continue;
+        }
         let fitted = f.value(h, z);
         sum2 += (data - fitted) * (data - fitted);
         if sp.noise > 0.0 {
@@ -159,13 +165,14 @@ pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> Fi
             frame,
         });
     }
-    let n = s.len();
+    let n = s.observed();
     let summary = FitSummary {
         model: "p-spline",
         source: s.source().to_string(),
         geometry,
         grid: f.grid,
         samples: n,
+        missing: s.len() - n,
         range: f.range,
         degree: sp.degree(),
         penalty_order: opt.penalty_order,

@@ -113,7 +113,7 @@ pub fn read_fields(
     sign: StressSign,
 ) -> Result<MeasuredFields> {
     let omega = crate::model::sampled::samples_from_table(table, name, geometry, column)?
-        .into_grid("measure (the stresses are compared node by node)")?;
+        .into_full_grid("measure (the stresses are compared node by node)")?;
     let mut stress: Vec<GridSamples> = Vec::with_capacity(6);
     for c in names {
         let mut g = table.grid_column(geometry, c).map_err(|e| match e {
