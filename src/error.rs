@@ -67,10 +67,10 @@ pub enum Undefined {
         /// Data range in z.
         z1: f64,
     },
-    /// The point is inside the data but within two spline segments of their
-    /// edge, where the fit is constrained from one side only and its
-    /// derivatives are biased.
-    #[error("({h}, {z}) is within two spline segments ({margin_h:.3e} in h, {margin_z:.3e} in z) of the data's edge, where the smoothed field's derivatives are not reliable")]
+    /// The point is inside the data but in the band along their edge
+    /// (`model::sampled::EDGE_SEGMENTS` spline segments), where the fit is
+    /// constrained from one side only and its derivatives are biased.
+    #[error("({h}, {z}) is in the band along the data's edge ({margin_h:.3e} in h, {margin_z:.3e} in z), where the smoothed field's derivatives are not reliable")]
     NearDataEdge {
         /// The point's h.
         h: f64,

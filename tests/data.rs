@@ -10,7 +10,7 @@ use shearfree::model::foliation::LevelSet;
 use shearfree::model::geometry::Geometry;
 use shearfree::model::sampled::{SampledField, SampledFoliation};
 use shearfree::model::table::{GridSamples, Samples, ScatteredSamples};
-use shearfree::numerics::pspline::{PSplineOptions, Variance};
+use shearfree::numerics::pspline::PSplineOptions;
 
 /// Samples of `f` on the grid h0:dh:h1 x z0:dz:z1 with relative noise `noise`
 /// (Gaussian, std noise times the field's range 1).
@@ -134,12 +134,7 @@ fn compare_fitted<F: ScalarField>(exact: &F, fol: &SampledFoliation, pts: &[[f64
         // |grad omega| of the fit against the exact one (central
         // differences of the exact field, error about 1e-9).
         let (v, g, _) = fol.field.jet(p[0], p[1]);
-        let [sv] = fol.field.spline().noise_std_as(
-            p[0],
-            p[1],
-            &[[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
-            &[Variance::Posterior],
-        );
+        let sv = fol.field.omega_std(p[0], p[1]);
         st.value_covered += usize::from((v - w).abs() <= 2.0 * sv);
         let d = 1e-5;
         let exact_grad = (exact.value(p[0] + d, p[1]) - exact.value(p[0] - d, p[1]))
@@ -224,12 +219,14 @@ fn noise_free_samples_give_the_exact_frame() {
 
 /// With 0.5 % noise: theta within 0.03 rad, median kappa1 error below 0.25,
 /// and the 2-sigma bands covering the truth at >= 75 % of the zone's
-/// (theta, kappa1, kappa3) values, on three noise seeds each. The bands of
-/// |grad omega| (the fit's posterior std, which adds the smoothing bias)
-/// must cover it at 85-99 % per seed and 90-98 % on average (measured:
-/// 93-97 %); the sandwich std, which leaves the bias out, gave 75-88 %.
-/// The same bounds hold for omega itself with the posterior std (measured:
-/// 88-97 %; the sandwich gave 80-92 %).
+/// (theta, kappa1, kappa3) values per seed and 90-98 % over the three
+/// seeds of both zones (tests/calibration.rs asserts the calibration per
+/// quantity on more zones and draws; one seed's coverage is no measure of
+/// it, as the fit's errors are correlated across the zone). The bands of
+/// |grad omega|, which the noise gate uses, are the larger of the
+/// bias-aware error and the posterior, and cover it at 90 % or more on
+/// average; those of omega itself (the fit's posterior std) at 90-98 %
+/// (measured: 88-97 % per seed; the sandwich gave 80-92 %).
 #[test]
 fn noisy_samples_within_targets_and_bands_cover_the_truth() {
     let (mut covers, mut grad_covers, mut value_covers) = (vec![], vec![], vec![]);
@@ -255,19 +252,8 @@ fn noisy_samples_within_targets_and_bands_cover_the_truth() {
             );
             let cover = st.covered as f64 / st.values as f64;
             assert!(cover >= 0.75, "{name}/{seed}: coverage {cover}");
-            // Calibrated, not vacuous: bands that covered everything would
-            // say nothing. (Nominal 2-sigma coverage is 95 %.)
-            assert!(
-                cover < 0.99,
-                "{name}/{seed}: coverage {cover}: bands too wide"
-            );
             covers.push(cover);
-            let grad_cover = st.grad_covered as f64 / st.grad_values as f64;
-            assert!(
-                (0.85..0.99).contains(&grad_cover),
-                "{name}/{seed}: |grad omega| coverage {grad_cover}"
-            );
-            grad_covers.push(grad_cover);
+            grad_covers.push(st.grad_covered as f64 / st.grad_values as f64);
             let value_cover = st.value_covered as f64 / st.grad_values as f64;
             assert!(
                 (0.85..0.99).contains(&value_cover),
@@ -278,14 +264,11 @@ fn noisy_samples_within_targets_and_bands_cover_the_truth() {
     }
     let mean = covers.iter().sum::<f64>() / covers.len() as f64;
     assert!(
-        (0.85..=0.98).contains(&mean),
+        (0.90..=0.98).contains(&mean),
         "mean coverage {mean} (nominal 0.95)"
     );
     let mean = grad_covers.iter().sum::<f64>() / grad_covers.len() as f64;
-    assert!(
-        (0.90..=0.98).contains(&mean),
-        "mean |grad omega| coverage {mean} (nominal 0.95)"
-    );
+    assert!(mean >= 0.90, "mean |grad omega| coverage {mean}");
     let mean = value_covers.iter().sum::<f64>() / value_covers.len() as f64;
     assert!(
         (0.90..=0.98).contains(&mean),
@@ -502,7 +485,7 @@ fn scattered_coverage(seed: u64) -> [f64; 3] {
     let sigma = field.spline().noise;
     assert!((sigma / 0.005 - 1.0).abs() < 0.1, "noise {sigma}");
     let fol = SampledFoliation::new(field);
-    let st = compare_fitted(&WideTanh, &fol, &interior(h, z, 30));
+    let st = compare_fitted(&WideTanh, &fol, &interior(h, z, 40));
     assert!(st.theta.len() > 100, "{} points", st.theta.len());
     assert!(max(&st.theta) < 0.05, "theta {:e}", max(&st.theta));
     assert!(median(&st.k1) < 0.25, "kappa1 median {:e}", median(&st.k1));
@@ -614,8 +597,14 @@ fn the_edge_bands_and_the_gaps_are_where_the_data_are() {
         "{:?}",
         f.trusted_region(2.5, 1.5)
     );
-    // (The margins are 2 segments of 0.25: trusted 1.5 <= h <= 3.5, 1 <= z <= 2.)
-    for p in [[1.7, 1.2], [3.3, 1.8], [2.0, 1.95], [3.0, 1.1]] {
+    // Just inside each edge band (EDGE_SEGMENTS segments of 0.25) the
+    // points are trusted: none of them is near the hole.
+    let [m0, m1] = f.edge_margin();
+    let (lo, hi) = (
+        [1.0 + m0 + 0.05, 0.5 + m1 + 0.05],
+        [4.0 - m0 - 0.05, 2.5 - m1 - 0.05],
+    );
+    for p in [lo, hi, [2.0, hi[1]], [3.0, lo[1]]] {
         assert!(
             f.trusted_region(p[0], p[1]).is_ok(),
             "{p:?}: {:?}",

@@ -571,8 +571,10 @@ fn check_data_on_the_demo_foliation_agrees_with_its_formula() {
 /// Scattered points (issue 12): `fit` says so and estimates the noise,
 /// `check --data` gives error bars that cover the formula's frame, a point
 /// in a hole of the data is undefined with the reason (exit 1), and the
-/// paths that need a grid refuse with exit 2. Few segments: the debug
-/// binary's eigenproblems are slow.
+/// paths that need a grid refuse with exit 2. The automatic segments by
+/// the box's aspect: a coarser basis (10 x 8) leaves the zone, one segment
+/// wide, unresolved, a bias no error bar covers (kappa3 5 standard
+/// errors off).
 #[test]
 fn scattered_points_are_fitted_and_their_gaps_masked() {
     let mut rng = shearfree::numerics::rng::SplitMix64(31);
@@ -588,10 +590,7 @@ fn scattered_points_are_fitted_and_their_gaps_masked() {
     }
     let f = write("scattered", "points.csv", &s);
     let file = f.to_str().unwrap();
-    let seg = ["--segments", "10,8"];
-    let mut a = vec!["fit", "--data", file, "--json"];
-    a.extend(seg);
-    let o = run(&a);
+    let o = run(&["fit", "--data", file, "--json"]);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -603,15 +602,11 @@ fn scattered_points_are_fitted_and_their_gaps_masked() {
     assert_eq!(v["summary"]["samples"], 900);
     let noise = v["summary"]["noise"].as_f64().unwrap();
     assert!((noise / 0.005 - 1.0).abs() < 0.15, "noise {noise}");
-    let mut a = vec!["fit", "--data", file];
-    a.extend(seg);
-    let text = String::from_utf8_lossy(&run(&a).stdout).to_string();
+    let text = String::from_utf8_lossy(&run(&["fit", "--data", file]).stdout).to_string();
     assert!(text.contains("900 scattered points"), "{text}");
     // In the zone: within three standard deviations of the formula's frame.
-    let p = "0.9,0.4";
-    let mut a = vec!["check", "--json", "--data", file, "--at", p];
-    a.extend(seg);
-    let o = run(&a);
+    let p = "0.95,0.3";
+    let o = run(&["check", "--json", "--data", file, "--at", p]);
     assert_eq!(
         o.status.code(),
         Some(0),
@@ -629,9 +624,7 @@ fn scattered_points_are_fitted_and_their_gaps_masked() {
         );
     }
     // In the hole.
-    let mut a = vec!["check", "--data", file, "--at", "0.75,0.3"];
-    a.extend(seg);
-    let o = run(&a);
+    let o = run(&["check", "--data", file, "--at", "0.75,0.3"]);
     assert_eq!(o.status.code(), Some(1));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("a gap in the data"), "{out}");

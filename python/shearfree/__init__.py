@@ -383,7 +383,7 @@ def fit(
     smoothing: Optional[Tuple[float, float]] = None,
     criterion: str = "gcv",
     segments: Optional[Tuple[int, int]] = None,
-    noise_gate: float = 3.0,
+    noise_gate: Optional[float] = None,
     geometry: str = "axisymmetric",
     velocity: bool = False,
 ) -> SampledFoliation:
@@ -404,11 +404,14 @@ def fit(
     ``model="spline"`` is a tensor-product P-spline (degree 5, third-order
     difference penalty) whose derivatives AD takes exactly; the smoothing
     (lambda_r, lambda_z) is chosen by ``criterion`` ("gcv" or "reml") unless
-    ``smoothing`` gives it. The fit is trusted only inside the data, two
+    ``smoothing`` gives it. The fit is trusted only inside the data, three
     spline segments from the edges, and where |grad omega| exceeds
-    ``noise_gate`` standard deviations of its noise; elsewhere the status
-    says why. Pass the result as ``data=`` to the other functions; they
-    return ``*_std`` arrays (the error bars of the noise).
+    ``noise_gate`` of its standard errors (default: set by the fit's
+    effective degrees of freedom so that pure noise passes nowhere, about
+    4); elsewhere the status says why. Pass the result as ``data=`` to the
+    other functions; they return ``*_std`` arrays: the noise propagated
+    through the spline with the smoothing bias, calibrated on known zones
+    (docs/data.md, "Calibration").
     """
     if model != "spline":
         raise ValueError(
@@ -424,7 +427,7 @@ def fit(
         flat[0], flat[1], flat[2], geometry,
         None if smoothing is None else (float(smoothing[0]), float(smoothing[1])),
         None if segments is None else (int(segments[0]), int(segments[1])),
-        criterion, float(noise_gate),
+        criterion, None if noise_gate is None else float(noise_gate),
     )
 
 

@@ -105,7 +105,7 @@ def fit(
     smoothing: Optional[Tuple[float, float]] = None,
     criterion: str = "gcv",
     segments: Optional[Tuple[int, int]] = None,
-    noise_gate: float = 3.0,
+    noise_gate: Optional[float] = None,
     geometry: str = "axisymmetric",
     velocity: bool = False,
 ) -> SampledFoliation: ...

@@ -34,7 +34,7 @@ use shearfree::model::parametric::{
 use shearfree::model::sampled::{SampledField, SampledFoliation};
 use shearfree::model::stress::FormulaStress;
 use shearfree::model::table::Table;
-use shearfree::numerics::pspline::{Criterion, PSplineOptions, Variance};
+use shearfree::numerics::pspline::{Criterion, PSplineOptions};
 use std::collections::HashMap;
 
 /// The Python keyword that gives a quantity, for error messages.
@@ -210,11 +210,9 @@ impl PySampled {
         self.foliation.field.spline().smoothing_at_search_edge
     }
 
-    /// The fitted omega and its standard deviation at flat points. The
-    /// standard deviation is the fit's posterior one, which adds the
-    /// smoothing bias on average: on the synthetic zones of the crate's
-    /// tests/data.rs its 2-sigma bands covered the true omega at 88-97 % of
-    /// the zone's points (the spread over noise draws alone: 80-92 %).
+    /// The fitted omega and its standard deviation at flat points
+    /// (`SampledField::omega_std`: the larger of the bias-aware error and
+    /// the posterior).
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
@@ -228,13 +226,7 @@ impl PySampled {
                 .map(|p| {
                     if field.contains(p[0], p[1]) {
                         let (v, ..) = field.jet(p[0], p[1]);
-                        let [s] = field.spline().noise_std_as(
-                            p[0],
-                            p[1],
-                            &[[1.0, 0.0, 0.0, 0.0, 0.0, 0.0]],
-                            &[Variance::Posterior],
-                        );
-                        (v, s)
+                        (v, field.omega_std(p[0], p[1]))
                     } else {
                         (f64::NAN, f64::NAN)
                     }
@@ -271,7 +263,7 @@ impl PySampled {
 
 /// Fit a P-spline to grid samples of omega given as flat columns.
 #[pyfunction]
-#[pyo3(signature = (h, z, omega, geometry_name, smoothing=None, segments=None, criterion="gcv", noise_gate=3.0))]
+#[pyo3(signature = (h, z, omega, geometry_name, smoothing=None, segments=None, criterion="gcv", noise_gate=None))]
 #[allow(clippy::too_many_arguments)]
 fn fit(
     py: Python<'_>,
@@ -282,7 +274,7 @@ fn fit(
     smoothing: Option<(f64, f64)>,
     segments: Option<(usize, usize)>,
     criterion: &str,
-    noise_gate: f64,
+    noise_gate: Option<f64>,
 ) -> PyResult<PySampled> {
     let g = geometry(geometry_name)?;
     let pts = points(&h, &z)?;
@@ -325,9 +317,9 @@ fn fit(
         }
         opt.segments = Some([a, b]);
     }
-    if !(noise_gate.is_finite() && noise_gate >= 0.0) {
+    if let Some(gate) = noise_gate.filter(|g| !(g.is_finite() && *g >= 0.0)) {
         return Err(PyValueError::new_err(format!(
-            "argument `noise_gate`: {noise_gate}; must be a finite number >= 0"
+            "argument `noise_gate`: {gate}; must be a finite number >= 0"
         )));
     }
     let [hn, zn] = g.coordinate_names();
@@ -350,7 +342,9 @@ fn fit(
     });
     let mut foliation =
         fol.map_err(|e| value_error(e.context("the samples (flat index where a line is named)")))?;
-    foliation.noise_gate = noise_gate;
+    if let Some(gate) = noise_gate {
+        foliation.noise_gate = gate;
+    }
     Ok(PySampled {
         foliation,
         criterion: label,

@@ -429,13 +429,13 @@ def test_fit_takes_scattered_points_and_masks_their_gaps():
     omega_formula = "0.5*erfc((r - (1 - z^2.5))/(0.05 + 0.05*z))"
     w0 = 0.5 * np.array([math.erfc((a - (1 - b**2.5)) / (0.05 + 0.05 * b)) for a, b in zip(r, z)])
     w = w0 + 0.005 * rng.standard_normal(w0.shape)
-    fol = sf.fit(r, z, w, segments=(10, 8))
+    fol = sf.fit(r, z, w)
     assert fol.grid is None and fol.samples == 900
     assert "scattered=900" in repr(fol)
     assert abs(fol.noise_std / 0.005 - 1) < 0.15
-    out = sf.frame([0.9, 0.75], [0.4, 0.3], data=fol)
+    out = sf.frame([0.95, 0.75], [0.3, 0.3], data=fol)
     assert [sf.STATUS[int(s)] for s in out["status"]] == ["ok", "sparse_data"]
-    exact = sf.frame(0.9, 0.4, omega=omega_formula)
+    exact = sf.frame(0.95, 0.3, omega=omega_formula)
     for k in ("theta", "kappa1", "kappa3"):
         sd = out[k + "_std"][0]
         assert sd > 0 and abs(out[k][0] - exact[k]) < 3 * sd, (k, out[k][0], exact[k], sd)

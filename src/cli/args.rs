@@ -157,12 +157,14 @@ r,z,omega (axisymmetric) or x,z,omega (planar), or a velocity v_phi / v instead 
 (axisymmetric: omega = v_phi/r). The points may form a full rectangular grid (any spacing) or \
 be scattered (a grid with holes, a mesh, particle positions; no point twice). \
 The fit is a quintic tensor-product P-spline with third-order difference penalties; its two \
-smoothing parameters are chosen by GCV (or REML, grids only) unless given. The frame is masked \
-within two spline segments of the data's edge, in gaps of scattered points (fewer than 9 \
-samples in the 3 x 3 spline cells around a point, or none in its own), and where |grad omega| \
-is within 3 standard deviations of its noise; error bars are the estimated noise propagated \
-through the spline (grids: the sandwich variance; scattered points: the posterior variance, \
-see docs/data.md).")]
+smoothing parameters are chosen by GCV (or REML, grids only) unless given. NaN values, or \
+nodes no row gives, are missing samples of a grid (weight 0). The frame is masked within three \
+spline segments of the data's edge, in gaps of the data (scattered points: fewer than 9 samples \
+in the 3 x 3 spline cells around a point, or none in its own; grids: a quarter of those nodes \
+missing), and where |grad omega| is within the noise gate (about 4 standard errors, set by the \
+fit's degrees of freedom so that pure noise passes nowhere). Error bars are the noise \
+propagated through the spline with the smoothing bias, calibrated on known zones \
+(docs/data.md).")]
 pub struct FitArgs {
     /// Scene: axisymmetric (columns r, z) or planar (x, z).
     #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]

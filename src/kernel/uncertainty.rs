@@ -27,9 +27,8 @@ use crate::model::constitutive::BodyForce;
 use crate::model::field::ScalarField;
 use crate::model::foliation::{level_set_angle, turn, AngleField};
 use crate::model::geometry::Geometry;
-use crate::model::sampled::{grad_omega_noise, SampledFoliation};
+use crate::model::sampled::SampledFoliation;
 use crate::model::stress::StressModel;
-use crate::numerics::pspline::Variance::Sandwich;
 use nalgebra::{Const, U1};
 use num_dual::DualSVec64;
 
@@ -43,9 +42,7 @@ pub struct FrameStd {
     pub kappa1: f64,
     /// Of kappa3.
     pub kappa3: f64,
-    /// Of |grad omega|. On grid data this one is the fit's posterior
-    /// standard deviation, which includes the smoothing bias on average; the
-    /// other three are the spread over noise draws (see [`frame_std`]).
+    /// Of |grad omega| (the error bar the noise gate compares it with).
     pub grad_omega: f64,
 }
 
@@ -90,24 +87,21 @@ fn weights(d: S) -> [f64; 6] {
 
 /// The standard deviations of theta, kappa1, kappa3 and |grad omega| of a
 /// sampled foliation at (h, z); undefined where the foliation is.
+///
+/// Each is the noise's spread over draws (the sandwich) combined with the
+/// smoothing bias that the change of the fit between its smoothing and a
+/// ten times weaker one shows, averaged over the neighbouring segments
+/// ([`crate::numerics::pspline::PSpline::bias_aware`]): on synthetic zones
+/// with known truth (docs/data.md, "Calibration") the sandwich alone
+/// covered the truth at 84-94 % (2 sigma) where the zone bends near the
+/// bottom, with kappa1 off by up to 17 standard deviations.
 pub fn frame_std(fol: &SampledFoliation, h: f64, z: f64) -> Result<FrameStd, Undefined> {
     fol.admit(h, z)?;
     let (g, theta, grad) = theta_sensitivity(fol, h, z);
     let [k1, k3] = curvatures(theta, grad);
-    let (grad_weights, grad_kind) = grad_omega_noise(g);
-    // theta and the curvatures take the sandwich (the spread over noise
-    // draws): smoothing flattens a zone's profile by nearly the same factor
-    // in both components of grad omega, so their angle and its derivatives
-    // keep little of the bias. |grad omega| keeps all of it and takes the
-    // posterior, which adds it on average. Measured in tests/data.rs (two
-    // zones, three noise seeds): 2-sigma coverage of |grad omega| 75-88 %
-    // with the sandwich, 93-97 % with the posterior.
-    let [theta, kappa1, kappa3, grad_omega] = fol.field.spline().noise_std_as(
-        h,
-        z,
-        &[weights(theta), weights(k1), weights(k3), grad_weights],
-        &[Sandwich, Sandwich, Sandwich, grad_kind],
-    );
+    let ws = [weights(theta), weights(k1), weights(k3)];
+    let [theta, kappa1, kappa3] = fol.field.error_bars(h, z, &ws);
+    let grad_omega = fol.field.grad_omega_std(h, z, g);
     Ok(FrameStd {
         theta,
         kappa1,
@@ -175,6 +169,51 @@ pub fn residual_jet_sensitivity<S2: StressModel>(
     Ok(d)
 }
 
+/// d^2 R_k / dp_a dp_b, the curvature of the residual components in the
+/// theta jet p = (theta, d_h theta, d_z theta) at (h, z), by central
+/// differences of the residual kernel (relative step 1e-3: truncation
+/// ~1e-6 relative, ample for the second-order term of a variance).
+pub fn residual_jet_curvature<S2: StressModel>(
+    p0: [f64; 3],
+    stress: &S2,
+    body: BodyForce,
+    geometry: Geometry,
+    h: f64,
+    z: f64,
+) -> Result<[[[f64; 3]; 3]; 3], Undefined> {
+    let step = [1.0, p0[1].abs().max(1.0), p0[2].abs().max(1.0)].map(|s| 1e-3 * s);
+    let r = |da: [f64; 3]| {
+        let p = [p0[0] + da[0], p0[1] + da[1], p0[2] + da[2]];
+        let f = AngleField(LinearAngle { jet: p, at: [h, z] });
+        residual_with(geometry, &f, stress, body, h, z).map(|v| v.residual)
+    };
+    let at = |a: usize, sa: f64, b: usize, sb: f64| {
+        let mut d = [0.0; 3];
+        d[a] += sa * step[a];
+        d[b] += sb * step[b];
+        r(d)
+    };
+    let mut out = [[[0.0; 3]; 3]; 3];
+    let centre = r([0.0; 3])?;
+    for a in 0..3 {
+        for b in a..3 {
+            let v: [f64; 3] = if a == b {
+                let (p, m) = (at(a, 1.0, a, 0.0)?, at(a, -1.0, a, 0.0)?);
+                std::array::from_fn(|k| (p[k] - 2.0 * centre[k] + m[k]) / (step[a] * step[a]))
+            } else {
+                let (pp, pm) = (at(a, 1.0, b, 1.0)?, at(a, 1.0, b, -1.0)?);
+                let (mp, mm) = (at(a, -1.0, b, 1.0)?, at(a, -1.0, b, -1.0)?);
+                std::array::from_fn(|k| (pp[k] - pm[k] - mp[k] + mm[k]) / (4.0 * step[a] * step[b]))
+            };
+            for k in 0..3 {
+                out[k][a][b] = v[k];
+                out[k][b][a] = v[k];
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// The standard deviations of the residual components (R1, R2, R3) of a
 /// sampled foliation with the stress law `stress` at (h, z); `flip` as in
 /// [`crate::model::foliation::Oriented`] (e1, e3 reversed: theta + pi).
@@ -201,5 +240,51 @@ pub fn residual_std<S2: StressModel>(
         }
         acc
     };
-    Ok(fol.field.spline().noise_std(h, z, &[w(0), w(1), w(2)]))
+    let first = fol.field.error_bars(h, z, &[w(0), w(1), w(2)]);
+    // The second order in the jet's errors d (covariance C, noise and
+    // bias), with H the residual's curvature in the jet: R is not linear in
+    // the jet where a term is a product of two small estimates (with nu =
+    // 1 + c theta, R3 = -c theta P kappa1 near theta = 0), and there the
+    // first-order bar alone was 20 times too small on the calibration zones.
+    // The quadratic term d^T H d / 2 has variance tr((H C)^2) / 2, and the
+    // first-order term is taken with the slope at the estimate, which is
+    // itself off by H d; tr((H C)^2) in all, half for each, kept the largest
+    // pull of R on the calibration zones below 4 (1/2 alone: 5.8).
+    let cov = jet_covariance(
+        fol,
+        h,
+        z,
+        [weights(theta), weights(grad[0]), weights(grad[1])],
+    );
+    let hess = residual_jet_curvature([t0, grad[0].re, grad[1].re], stress, body, geometry, h, z)?;
+    Ok(std::array::from_fn(|k| {
+        // tr((H C)^2) = tr(M M), M = H C.
+        let m = mul3(&hess[k], &cov);
+        let mm = mul3(&m, &m);
+        let trace: f64 = (0..3).map(|a| mm[a][a]).sum();
+        (first[k] * first[k] + trace.max(0.0)).sqrt()
+    }))
+}
+
+/// The covariance of three functionals of omega's jet (their bias-aware
+/// error bars; the off-diagonal terms from the bars of the pairwise sums,
+/// var(a + b) = var(a) + var(b) + 2 cov(a, b)).
+fn jet_covariance(fol: &SampledFoliation, h: f64, z: f64, w: [[f64; 6]; 3]) -> [[f64; 3]; 3] {
+    let sum = |a: usize, b: usize| -> [f64; 6] { std::array::from_fn(|e| w[a][e] + w[b][e]) };
+    let [s0, s1, s2, s01, s02, s12] =
+        fol.field
+            .error_bars(h, z, &[w[0], w[1], w[2], sum(0, 1), sum(0, 2), sum(1, 2)]);
+    let var = [s0 * s0, s1 * s1, s2 * s2];
+    let cov = |sab: f64, a: usize, b: usize| {
+        // Bias-aware bars are no exact quadratic form: keep |corr| <= 1.
+        let c = 0.5 * (sab * sab - var[a] - var[b]);
+        let m = (var[a] * var[b]).sqrt();
+        c.clamp(-m, m)
+    };
+    let (c01, c02, c12) = (cov(s01, 0, 1), cov(s02, 0, 2), cov(s12, 1, 2));
+    [[var[0], c01, c02], [c01, var[1], c12], [c02, c12, var[2]]]
+}
+
+fn mul3(a: &[[f64; 3]; 3], b: &[[f64; 3]; 3]) -> [[f64; 3]; 3] {
+    std::array::from_fn(|i| std::array::from_fn(|j| (0..3).map(|k| a[i][k] * b[k][j]).sum()))
 }

@@ -17,15 +17,13 @@ use crate::model::field::ScalarField;
 use crate::model::foliation::{Foliation, LevelSet};
 use crate::model::geometry::Geometry;
 use crate::model::table::{GridSamples, Samples};
-use crate::numerics::pspline::{
-    fit_grid, fit_scattered, JetWeights, PSpline, PSplineOptions, Variance,
-};
+use crate::numerics::pspline::{fit_grid, fit_scattered, JetWeights, PSpline, PSplineOptions};
 use nalgebra::{Const, DMatrix, U1};
 
 /// Spline segments masked along each edge of the data. With one, the
 /// synthetic zones of tests/data.rs with 0.5 % noise still showed edge bias
 /// of 4 standard deviations in theta just inside the band; two remove it.
-pub const EDGE_SEGMENTS: f64 = 2.0;
+pub const EDGE_SEGMENTS: f64 = 3.0;
 
 /// Samples needed in the 3 x 3 spline cells around a point of a
 /// scattered-data fit (one per cell on average; the automatic segments put
@@ -218,6 +216,37 @@ impl SampledField {
         Ok(())
     }
 
+    /// The error bars of `Q` linear functionals of omega's jet at (h, z),
+    /// each given by its [`JetWeights`]: the fit's bias-aware standard
+    /// errors ([`PSpline::bias_aware`]), noise and smoothing bias together.
+    pub fn error_bars<const Q: usize>(&self, h: f64, z: f64, w: &[JetWeights; Q]) -> [f64; Q] {
+        self.spline.bias_aware(h, z, w).map(|e| e.total())
+    }
+
+    /// The error bar of |grad omega| at (h, z) where the fitted gradient is
+    /// `g`: the noise gate's and `kernel::uncertainty::frame_std`'s
+    /// ([`SampledField::cautious_std`] of the derivative along g / |g|).
+    pub fn grad_omega_std(&self, h: f64, z: f64, g: [f64; 2]) -> f64 {
+        self.cautious_std(h, z, grad_omega_weights(g))
+    }
+
+    /// The error bar of the fitted omega itself at (h, z)
+    /// ([`SampledField::cautious_std`]).
+    pub fn omega_std(&self, h: f64, z: f64) -> f64 {
+        self.cautious_std(h, z, [1.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    }
+
+    /// The larger of the bias-aware standard error and the Bayesian
+    /// posterior of one functional: for omega and |grad omega|, whose
+    /// smoothing bias in the tails can be a ripple that no smoothing level
+    /// removes (an overshoot beyond the plateau, the sheets reversed), which
+    /// only the posterior's prior-average bias covers.
+    fn cautious_std(&self, h: f64, z: f64, w: JetWeights) -> f64 {
+        let [b] = self.spline.bias_aware(h, z, &[w]);
+        let [e] = self.spline.functional_errors(h, z, &[w]);
+        e.posterior.max(b.total())
+    }
+
     /// omega with its gradient (g_h, g_z) and Hessian (h_hh, h_hz, h_zz).
     pub fn jet(&self, h: f64, z: f64) -> (f64, [f64; 2], [f64; 3]) {
         let (hh, zz) = crate::ad::jet::seed2_second(h, z);
@@ -269,18 +298,37 @@ impl ScalarField for SampledField {
 pub struct SampledFoliation {
     /// The fitted field.
     pub field: SampledField,
-    /// |grad omega| must exceed this many of its posterior standard
-    /// deviations (default 3), the error bar `frame_std` gives it.
+    /// |grad omega| must exceed this many of its standard errors (the
+    /// error bar `frame_std` gives it); default [`multiple_testing_gate`]
+    /// of the fit's effective degrees of freedom.
     pub noise_gate: f64,
 }
 
+/// The chance, per fit, that some patch of pure noise passes the noise
+/// gate ([`multiple_testing_gate`]).
+pub const GATE_FALSE_ALARM: f64 = 0.05;
+
+/// The noise gate for a fit with `edf` effective degrees of freedom:
+/// sqrt(2 ln(edf / [`GATE_FALSE_ALARM`])), at least 3. Every point of a map
+/// is tested, but the fit's noise is correlated over patches, about `edf`
+/// of them independent. Where omega is flat the fitted gradient is noise
+/// with two components, so |grad omega| / std is Rayleigh, P(> t) =
+/// exp(-t^2 / 2): a gate of 3 lets through 1.1 % of the patches, about one
+/// per fit of 100 degrees of freedom (in the calibration zones, reversed
+/// sheets 3.2 to 4.3 standard errors above the noise, theta off by pi).
+/// The gate above keeps the chance that any patch passes below 5 %.
+pub fn multiple_testing_gate(edf: f64) -> f64 {
+    (2.0 * (edf.max(1.0) / GATE_FALSE_ALARM).ln())
+        .sqrt()
+        .max(3.0)
+}
+
 impl SampledFoliation {
-    /// The foliation of a fitted field, with the default noise gate 3.
+    /// The foliation of a fitted field, with the noise gate of its effective
+    /// degrees of freedom ([`multiple_testing_gate`]).
     pub fn new(field: SampledField) -> Self {
-        SampledFoliation {
-            field,
-            noise_gate: 3.0,
-        }
+        let noise_gate = multiple_testing_gate(field.spline.edf);
+        SampledFoliation { field, noise_gate }
     }
 
     /// Ok where the data define a normal: inside the data and with
@@ -295,8 +343,7 @@ impl SampledFoliation {
         if norm == 0.0 {
             return Err(Undefined::DegenerateGradient);
         }
-        let (w, kind) = grad_omega_noise(g);
-        let [std] = self.field.spline.noise_std_as(h, z, &[w], &[kind]);
+        let std = self.field.grad_omega_std(h, z, g);
         if norm <= self.noise_gate * std {
             return Err(Undefined::BelowNoise {
                 gradient: norm,
@@ -308,18 +355,13 @@ impl SampledFoliation {
     }
 }
 
-/// How the noise of |grad omega| is propagated at a point whose fitted
-/// gradient is `g`: the jet weights of the derivative along the unit normal
-/// g / |g|, and the variance it takes, the posterior (the calibrated one for
-/// |grad omega|, whose smoothing bias the sandwich leaves out). The noise
+/// The jet weights of |grad omega|'s linear change at a point whose fitted
+/// gradient is `g`: the derivative along the unit normal g / |g|. The noise
 /// gate and `kernel::uncertainty::frame_std`'s |grad omega| error bar both
-/// take it, so that they are one number.
-pub(crate) fn grad_omega_noise(g: [f64; 2]) -> (JetWeights, Variance) {
+/// take its bias-aware standard error, so that they are one number.
+pub(crate) fn grad_omega_weights(g: [f64; 2]) -> JetWeights {
     let norm = g[0].hypot(g[1]);
-    (
-        [0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0],
-        Variance::Posterior,
-    )
+    [0.0, g[0] / norm, g[1] / norm, 0.0, 0.0, 0.0]
 }
 
 impl Foliation for SampledFoliation {

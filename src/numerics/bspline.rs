@@ -52,6 +52,14 @@ impl UniformBasis {
         self.segments
     }
 
+    /// The interval [lo, hi] the segments cover, and one segment's width.
+    pub fn span(&self) -> ([f64; 2], f64) {
+        (
+            [self.lo, self.lo + self.step * self.segments as f64],
+            self.step,
+        )
+    }
+
     /// The `degree + 1` basis functions that are non-zero at `x`, written to
     /// `out[..=degree]`; returns the index of the first. Outside `[lo, hi]`
     /// the end segment's polynomials are continued. Cox-de Boor recursion

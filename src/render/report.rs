@@ -759,7 +759,7 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
     );
     let _ = writeln!(
         out,
-        "  frame         defined at {} nodes; masked: {} within two segments of the edge ({:.3e} in {h}, {:.3e} in {z}){}, {} with |grad omega| within 3 std of its noise, {} otherwise undefined",
+        "  frame         defined at {} nodes; masked: {} in the edge band ({:.3e} in {h}, {:.3e} in {z}){}, {} with |grad omega| below the noise gate ({:.2} standard errors), {} otherwise undefined",
         s.nodes_defined,
         s.nodes_near_edge,
         s.edge_margin[0],
@@ -770,6 +770,7 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
             ""
         },
         s.nodes_below_noise,
+        s.noise_gate,
         s.nodes_undefined_otherwise
     );
     let n = s.samples as f64;

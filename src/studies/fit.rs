@@ -60,6 +60,9 @@ pub struct FitSummary {
     pub nodes_near_edge: usize,
     /// See `nodes_defined`.
     pub nodes_below_noise: usize,
+    /// The noise gate: |grad omega| must exceed this many of its standard
+    /// errors (`model::sampled::multiple_testing_gate`).
+    pub noise_gate: f64,
     /// See `nodes_defined`.
     pub nodes_undefined_otherwise: usize,
 }
@@ -192,6 +195,7 @@ pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> Fi
         nodes_defined: ok,
         nodes_near_edge: edge,
         nodes_below_noise: noise,
+        noise_gate: fol.noise_gate,
         nodes_undefined_otherwise: other,
     };
     FitReport { summary, nodes }

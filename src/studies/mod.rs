@@ -8,6 +8,7 @@
 
 #[cfg(feature = "balance")]
 pub mod balance;
+pub mod calibration;
 pub mod characteristics;
 pub mod demo;
 pub mod dome;

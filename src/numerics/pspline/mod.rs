@@ -18,7 +18,7 @@ mod scattered;
 mod variance;
 
 pub use scattered::fit_scattered;
-pub use variance::{JetWeights, Variance};
+pub use variance::{BiasAware, FunctionalError, JetWeights, Variance, BIAS_STEP};
 
 use crate::ad::DualF64;
 use crate::error::{Error, Result};
@@ -43,7 +43,7 @@ pub struct PSplineOptions {
     /// Order of the coefficient differences penalised (default 3: the
     /// penalty leaves quadratics in each direction untouched).
     pub penalty_order: usize,
-    /// Segments along (x, z); `None`: about one per two grid lines, at most 40.
+    /// Segments along (x, z); `None`: [`auto_segments`].
     pub segments: Option<[usize; 2]>,
     /// (lambda_x, lambda_z); `None`: chosen by `criterion`.
     pub smoothing: Option<[f64; 2]>,
@@ -87,29 +87,85 @@ struct Direction {
     s: Vec<f64>,
 }
 
-/// The basis in which the fit's covariance is diagonal.
+/// The basis in which the fit's coefficients are uncorrelated.
 #[derive(Clone, Debug)]
 enum Whitening {
-    /// Grid data: T = Tx (x) Tz, one transform per direction; the
-    /// coefficients' covariance is noise^2 Tx diag(f_ij^2) Tz^T.
+    /// Grid data: T = Tx (x) Tz, one transform per direction (whitened
+    /// coefficient (i, j) at index i + kx j of the [`Budget`]).
     Separable {
         /// Tx.
         tx: DMatrix<f64>,
         /// Tz.
         tz: DMatrix<f64>,
-        /// Shrinkage f_ij = 1 / (1 + lambda_x sx_i + lambda_z sz_j).
-        shrink: DMatrix<f64>,
     },
     /// Scattered data: one transform of all K coefficients (flattened
     /// column-major, index i + kx j), stored transposed so that the row of a
-    /// coefficient is a contiguous column; the posterior covariance of the
-    /// coefficients is noise^2 T diag(w) T^T.
+    /// coefficient is a contiguous column.
     Full {
         /// T^T, K x K.
         tt: DMatrix<f64>,
-        /// Variance weights w_k = 1 / (gamma_k + lambda (1 - gamma_k)).
-        weight: Vec<f64>,
     },
+}
+
+/// Per whitened coefficient k, the weights of the error budget of a linear
+/// functional whose whitened vector is m: the sandwich variance (the spread
+/// over noise draws) noise^2 sum s_k m_k^2, the Bayesian posterior variance
+/// noise^2 sum p_k m_k^2, the shift of the estimate when the smoothing is
+/// made [`variance::BIAS_STEP`] times weaker, sum c_k m_k, and that shift's
+/// noise variance noise^2 sum v_k m_k^2.
+///
+/// Grid fits (fitted whitened coefficient f_k y~_k, Cov(y~) = noise^2 I):
+/// s = f^2, p = f, c = (f - f') y~, v = (f - f')^2 with f' the shrinkage at
+/// the weaker smoothing. Scattered fits (coefficient y~_k w_k, w_k = 1 /
+/// (gamma_k + lambda (1 - gamma_k)), Cov(y~) = noise^2 diag(gamma)):
+/// s = gamma w^2, p = w, c = (w - w') y~, v = gamma (w - w')^2.
+#[derive(Clone, Debug, Default)]
+struct Budget {
+    s: Vec<f64>,
+    p: Vec<f64>,
+    c: Vec<f64>,
+    v: Vec<f64>,
+}
+
+impl Budget {
+    /// A grid fit's budget from its shrinkage f and whitened data y~
+    /// (column-major, index i + kx j).
+    fn separable(shrink: &DMatrix<f64>, yt: &DMatrix<f64>) -> Self {
+        let mut b = Budget::default();
+        for (&f, &y) in shrink.iter().zip(yt.iter()) {
+            // f = 1 / (1 + q): the weaker smoothing divides q.
+            let weaker = 1.0 / (1.0 + (1.0 / f - 1.0) / variance::BIAS_STEP);
+            let d = f - weaker;
+            b.s.push(f * f);
+            b.p.push(f);
+            b.c.push(d * y);
+            b.v.push(d * d);
+        }
+        b
+    }
+
+    /// A scattered fit's budget from its Demmler-Reinsch eigenvalues gamma,
+    /// penalty scale lambda and whitened data y~.
+    fn demmler(gamma: &[f64], lambda: f64, yt: &[f64]) -> Self {
+        let mut b = Budget::default();
+        let weight = |l: f64, g: f64| {
+            let den = g + l * (1.0 - g);
+            if den > 0.0 {
+                1.0 / den
+            } else {
+                0.0
+            }
+        };
+        for (&g, &y) in gamma.iter().zip(yt) {
+            let w = weight(lambda, g);
+            let d = w - weight(lambda / variance::BIAS_STEP, g);
+            b.s.push(g * w * w);
+            b.p.push(w);
+            b.c.push(d * y);
+            b.v.push(g * d * d);
+        }
+        b
+    }
 }
 
 /// A fitted P-spline surface y(x, z), from grid ([`fit_grid`]) or scattered
@@ -121,6 +177,7 @@ pub struct PSpline {
     /// Coefficients C, (number of x functions) x (number of z functions).
     coef: DMatrix<f64>,
     whitening: Whitening,
+    budget: Budget,
     /// Chosen (or given) smoothing parameters.
     pub lambda: [f64; 2],
     /// Effective degrees of freedom, trace of the hat matrix.
@@ -248,8 +305,8 @@ impl Whitened<'_> {
         }
         let rss = self.rss_ls + extra;
         let n = self.n as f64;
-        let gcv = if n > edf {
-            n * rss / ((n - edf) * (n - edf))
+        let gcv = if n > GCV_GAMMA * edf {
+            n * rss / ((n - GCV_GAMMA * edf) * (n - GCV_GAMMA * edf))
         } else {
             f64::INFINITY
         };
@@ -293,6 +350,32 @@ fn validate_options(opt: &PSplineOptions) -> Result<()> {
     Ok(())
 }
 
+/// Most segments per direction chosen automatically for grid data.
+pub const MAX_AUTO_SEGMENTS: usize = 48;
+
+/// Grid spacings per segment of the automatic basis.
+pub const LINES_PER_SEGMENT: f64 = 1.25;
+
+/// The automatic number of segments for `n` grid lines: one per
+/// [`LINES_PER_SEGMENT`] grid spacings (the penalty, not the basis, sets the
+/// smoothness), at most [`MAX_AUTO_SEGMENTS`] and at most n - 1 - degree
+/// (a basis function needs data). A coarser basis leaves a bias that no
+/// smoothing level shows, so that no error bar covers it: with one segment
+/// per two grid spacings, the calibration zones of docs/data.md had
+/// |grad omega| 5 standard errors off where the zone is 2 grid spacings
+/// wide, and kappa1 up to 10 where it bends near the bottom. The finer
+/// basis lets GCV choose a rougher fit, so curvatures are noisier on
+/// smooth zones (docs/data.md, "Accuracy"), and their error bars say so.
+pub fn auto_segments(n: usize, degree: usize) -> usize {
+    let m = ((n.saturating_sub(1)) as f64 / LINES_PER_SEGMENT).round() as usize;
+    m.min(MAX_AUTO_SEGMENTS)
+        .min(n.saturating_sub(1 + degree))
+        .max(1)
+}
+
+/// The degrees-of-freedom factor of GCV, n rss / (n - gamma edf)^2.
+pub const GCV_GAMMA: f64 = 1.4;
+
 /// Log10 of the searched smoothing range.
 const LOG_LAMBDA: [f64; 2] = [-12.0, 12.0];
 
@@ -321,8 +404,10 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
             zs.len()
         )));
     }
-    let auto = |n: usize| ((n - 1) / 2).clamp(1, 40);
-    let [mx, mz] = opt.segments.unwrap_or([auto(xs.len()), auto(zs.len())]);
+    let [mx, mz] = opt.segments.unwrap_or([
+        auto_segments(xs.len(), opt.degree),
+        auto_segments(zs.len(), opt.degree),
+    ]);
     for (quantity, m) in [
         ("spline segments along h", mx),
         ("spline segments along z", mz),
@@ -391,6 +476,10 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
     let Some((lambda, at_edge, edf, rss, gcv, shrink, coef)) = state else {
         return Err(Error::Invalid("values: no fit was made".into()));
     };
+    // The whitened data the fit came from (with missing nodes filled by the
+    // final fit, whose whitened coefficients are then exactly f y~).
+    let yt = dx.t.transpose() * bx.transpose() * &y * &bz * &dz.t;
+    let budget = Budget::separable(&shrink, &yt);
     // The residual and the counts over the observed nodes only.
     let (n, rss) = match &missing {
         Some(m) => (m.observed, m.rss(&y, &(&bx * &coef * bz.transpose()))),
@@ -401,11 +490,8 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
         bx: dx.basis,
         bz: dz.basis,
         coef,
-        whitening: Whitening::Separable {
-            tx: dx.t,
-            tz: dz.t,
-            shrink,
-        },
+        whitening: Whitening::Separable { tx: dx.t, tz: dz.t },
+        budget,
         lambda,
         edf,
         rss,

@@ -2,7 +2,7 @@
 //! since the data's Gram matrix is no tensor product.
 
 use super::{
-    difference_penalty, validate_options, Criterion, PSpline, PSplineOptions, Whitening,
+    difference_penalty, validate_options, Budget, Criterion, PSpline, PSplineOptions, Whitening,
     LOG_LAMBDA, MAX_SCATTERED_BASIS,
 };
 use crate::error::{Error, Result};
@@ -13,9 +13,26 @@ use nalgebra::DMatrix;
 /// refined a factor 10 either way.
 const LOG_RATIOS: [f64; 7] = [-6.0, -4.0, -2.0, 0.0, 2.0, 4.0, 6.0];
 
-/// Most spline segments per direction chosen automatically for scattered
-/// data: (20 + 5)^2 = 625 quintic coefficients.
-const MAX_SCATTERED_SEGMENTS: usize = 20;
+/// The automatic segments of a scattered fit of `n` points spanning
+/// `span` = (x1 - x0, z1 - z0): one per two lines of a grid of the same
+/// density (spacing sqrt(area / n)) in each direction, so that a box
+/// longer in x gets more segments in x, reduced in proportion until the
+/// (mx + degree)(mz + degree) coefficients fit [`MAX_SCATTERED_BASIS`].
+/// The same count in both directions left a zone 1.4 segments wide
+/// unresolved on a 1.0 x 0.6 box (kappa3 6 standard errors off, the same
+/// in every noise draw); by the aspect ratio it is 2 segments wide.
+fn auto_segments(n: usize, span: [f64; 2], degree: usize) -> [usize; 2] {
+    let d = (span[0] * span[1] / n as f64).sqrt();
+    let ideal = span.map(|s| 0.5 * s / d - 0.5);
+    let mut f = 1.0;
+    loop {
+        let m = ideal.map(|v| ((v * f).round() as usize).max(1));
+        if (m[0] + degree) * (m[1] + degree) <= MAX_SCATTERED_BASIS || m == [1, 1] {
+            return m;
+        }
+        f *= 0.98;
+    }
+}
 
 /// The eigen-decomposition of the scattered fit for one penalty
 /// P = a Px (x) I + b I (x) Pz: M = G + P = L L^T, L^-1 G L^-T = U diag(gamma) U^T,
@@ -117,8 +134,7 @@ impl Demmler {
 /// factor 10 from it; a ratio of 10^7 or 10^-7 counts as the edge of the
 /// search), the scale over 10^-12 ... 10^12 for each. REML is
 /// not implemented for scattered data (an error). Segments: `opt.segments`,
-/// or about one per two points along each direction of a square grid
-/// holding the same number of points, at most 20 (625 quintic coefficients).
+/// or [`auto_segments`] (at most 625 quintic coefficients).
 pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) -> Result<PSpline> {
     validate_options(opt)?;
     let n = y.len();
@@ -158,9 +174,9 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
             "data: the scattered points span no area (all on one line)".into(),
         ));
     }
-    let auto =
-        (((n as f64).sqrt() as usize).saturating_sub(1) / 2).clamp(1, MAX_SCATTERED_SEGMENTS);
-    let [mx, mz] = opt.segments.unwrap_or([auto, auto]);
+    let [mx, mz] = opt
+        .segments
+        .unwrap_or_else(|| auto_segments(n, [x1 - x0, z1 - z0], p));
     for (quantity, m) in [
         ("spline segments along h", mx),
         ("spline segments along z", mz),
@@ -259,16 +275,20 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
         }
     };
     let (edf, _, gcv) = dm.score(scale, yy, n);
-    let mut d = vec![0.0; k];
-    let mut weight = vec![0.0; k];
-    for q in 0..k {
-        let gq = dm.gamma[q];
-        let den = gq + scale * (1.0 - gq);
-        if den > 0.0 {
-            d[q] = dm.yt[q] / den;
-            weight[q] = 1.0 / den;
-        }
-    }
+    let d: Vec<f64> = dm
+        .gamma
+        .iter()
+        .zip(&dm.yt)
+        .map(|(&g, &y)| {
+            let den = g + scale * (1.0 - g);
+            if den > 0.0 {
+                y / den
+            } else {
+                0.0
+            }
+        })
+        .collect();
+    let budget = Budget::demmler(&dm.gamma, scale, &dm.yt);
     let c = &dm.t * nalgebra::DVector::from_vec(d);
     let coef = DMatrix::from_column_slice(kx, kz, c.as_slice());
     let mut spline = PSpline {
@@ -277,8 +297,8 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
         coef,
         whitening: Whitening::Full {
             tt: dm.t.transpose(),
-            weight,
         },
+        budget,
         lambda,
         edf,
         rss: 0.0,

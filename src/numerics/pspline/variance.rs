@@ -2,7 +2,7 @@
 //! P-spline's local jet (value and derivatives at a point), in the basis
 //! where the fit's coefficients are uncorrelated.
 
-use super::{PSpline, Whitening, MAX_BASIS, MAX_SCATTERED_BASIS};
+use super::{Budget, PSpline, Whitening, MAX_BASIS, MAX_SCATTERED_BASIS};
 use crate::numerics::bspline::{UniformBasis, MAX_DEGREE};
 use nalgebra::DMatrix;
 use num_dual::Dual2_64;
@@ -23,30 +23,161 @@ pub enum Variance {
     Posterior,
 }
 
+/// How many times weaker the smoothing of the comparison fit is: the change
+/// of an estimate between the chosen smoothing lambda and lambda /
+/// BIAS_STEP estimates its smoothing bias ([`FunctionalError::bias`]).
+pub const BIAS_STEP: f64 = 10.0;
+
+/// The spacing of [`PSpline::bias_aware`]'s 3 x 3 stencil, in spline
+/// segments.
+pub const STENCIL: f64 = 2.0;
+
+/// The error budget of a linear functional of the fit's jet at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FunctionalError {
+    /// The spread over noise draws (the sandwich: the delta method of the
+    /// linear smoother), one standard deviation.
+    pub noise: f64,
+    /// The Bayesian posterior standard deviation, which adds the smoothing
+    /// bias on average over the prior.
+    pub posterior: f64,
+    /// L(lambda) - L(lambda / [`BIAS_STEP`]): how far the estimate moves
+    /// when the smoothing is made that much weaker. Its expectation is the
+    /// part of the smoothing bias that the weaker smoothing removes.
+    pub shift: f64,
+    /// The standard deviation of `shift` from the noise alone.
+    pub shift_noise: f64,
+}
+
+impl FunctionalError {
+    /// The smoothing bias that the shift shows beyond its own noise:
+    /// sqrt(max(0, shift^2 - shift_noise^2)), an estimate of |bias| that is
+    /// 0 on average where there is none.
+    pub fn bias(&self) -> f64 {
+        (self.shift * self.shift - self.shift_noise * self.shift_noise)
+            .max(0.0)
+            .sqrt()
+    }
+
+    /// The standard error with the smoothing bias: sqrt(noise^2 + bias^2).
+    pub fn total(&self) -> f64 {
+        self.noise.hypot(self.bias())
+    }
+}
+
+/// A functional's standard error with its smoothing bias
+/// ([`PSpline::bias_aware`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BiasAware {
+    /// The spread over noise draws (sandwich), one standard deviation.
+    pub noise: f64,
+    /// The estimated smoothing bias (its magnitude).
+    pub bias: f64,
+}
+
+impl BiasAware {
+    /// sqrt(noise^2 + bias^2).
+    pub fn total(&self) -> f64 {
+        self.noise.hypot(self.bias)
+    }
+}
+
+/// The four sums of the budget over a functional's whitened vector, before
+/// the noise factor: [sandwich, posterior, shift, shift variance].
+type Sums = [f64; 4];
+
+impl Budget {
+    /// Add whitened coefficient k with the functional's component m.
+    #[inline]
+    fn add(&self, k: usize, m: f64, acc: &mut Sums) {
+        let m2 = m * m;
+        acc[0] += self.s[k] * m2;
+        acc[1] += self.p[k] * m2;
+        acc[2] += self.c[k] * m;
+        acc[3] += self.v[k] * m2;
+    }
+}
+
 /// (x-derivative order, z-derivative order) of each jet entry.
 const JET_ORDERS: [(usize, usize); 6] = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)];
 
 impl PSpline {
+    /// The error budgets of `Q` linear functionals of the jet at (x, z),
+    /// each given by its [`JetWeights`]: the noise (sandwich), posterior and
+    /// smoothing-shift parts of [`FunctionalError`].
+    pub fn functional_errors<const Q: usize>(
+        &self,
+        x: f64,
+        z: f64,
+        w: &[JetWeights; Q],
+    ) -> [FunctionalError; Q] {
+        let sums = match &self.whitening {
+            Whitening::Separable { tx, tz } => {
+                separable_sums(&self.bx, &self.bz, tx, tz, &self.budget, x, z, w)
+            }
+            Whitening::Full { tt } => full_sums(&self.bx, &self.bz, tt, &self.budget, x, z, w),
+        };
+        sums.map(|[s, p, c, v]| FunctionalError {
+            noise: self.noise * s.sqrt(),
+            posterior: self.noise * p.sqrt(),
+            shift: c,
+            shift_noise: self.noise * v.sqrt(),
+        })
+    }
+
+    /// The standard errors of `Q` linear functionals of the jet at (x, z)
+    /// with their smoothing bias: the noise part is the sandwich, and
+    /// bias^2 is the mean of shift^2 - shift_noise^2 ([`FunctionalError`])
+    /// of the same functionals over the 3 x 3 stencil of points one spline
+    /// segment apart around (x, z) (those inside the fitted rectangle),
+    /// clipped at 0. The bias varies smoothly, so the mean estimates it with
+    /// less noise than the point's own shift; subtracting the shift's noise
+    /// variance leaves it 0 on average where there is no bias.
+    ///
+    /// Calibrated on synthetic zones with known truth in
+    /// `studies::calibration` (docs/data.md, "Calibration").
+    pub fn bias_aware<const Q: usize>(
+        &self,
+        x: f64,
+        z: f64,
+        w: &[JetWeights; Q],
+    ) -> [BiasAware; Q] {
+        let centre = self.functional_errors(x, z, w);
+        let (([x0, x1], dx), ([z0, z1], dz)) = (self.bx.span(), self.bz.span());
+        let mut sum = [0.0; Q];
+        let mut n = 0.0;
+        for a in [-1.0, 0.0, 1.0] {
+            for b in [-1.0, 0.0, 1.0] {
+                let (xs, zs) = (x + STENCIL * a * dx, z + STENCIL * b * dz);
+                if !((x0..=x1).contains(&xs) && (z0..=z1).contains(&zs)) {
+                    continue;
+                }
+                let e = if a == 0.0 && b == 0.0 {
+                    centre
+                } else {
+                    self.functional_errors(xs, zs, w)
+                };
+                for (acc, e) in sum.iter_mut().zip(&e) {
+                    *acc += e.shift * e.shift - e.shift_noise * e.shift_noise;
+                }
+                n += 1.0;
+            }
+        }
+        std::array::from_fn(|q| BiasAware {
+            noise: centre[q].noise,
+            bias: (sum[q] / n).max(0.0).sqrt(),
+        })
+    }
+
     /// Standard deviations of `Q` linear functionals of the jet at (x, z),
-    /// each given by its [`JetWeights`], propagated from the noise:
-    /// sqrt(noise^2 sum_k w_k m_k^2) with m the functional in the whitened
-    /// basis, where the fit's coefficients are uncorrelated.
-    ///
-    /// Grid data: w = f_ij^2, the squared shrinkage, the frequentist
-    /// (sandwich) variance, which leaves out the smoothing bias. The
-    /// Bayesian posterior variance (f instead of f^2), which adds the bias on
-    /// average, was measured too: on the synthetic zones of tests/data.rs its
-    /// 2-sigma bands covered the truth at 98-100 % of the zone's theta,
-    /// kappa1, kappa3 values (too wide), the sandwich's at 88-95 % (nominal
-    /// 95 %).
-    ///
-    /// Scattered data: w_k = 1 / (gamma_k + lambda (1 - gamma_k)), the
-    /// Bayesian posterior variance. Scattered fits are coarser (at most 20
-    /// segments), so their smoothing bias is larger: over six noise seeds
-    /// each, on a narrow tanh zone (20 x 20 segments) and a wide one
-    /// (12 x 8), the sandwich's 2-sigma bands covered the truth at 89 % and
-    /// 87 % of the zone's theta, kappa1, kappa3 values on average, the
-    /// posterior's at 95.5 % and 96.4 %.
+    /// each given by its [`JetWeights`], propagated from the noise: grid
+    /// data the sandwich (the spread over noise draws, without the
+    /// smoothing bias), scattered data the Bayesian posterior (coarser fits,
+    /// whose smoothing bias is larger: over six noise seeds each, on a
+    /// narrow tanh zone (20 x 20 segments) and a wide one (12 x 8), the
+    /// sandwich's 2-sigma bands covered the truth at 89 % and 87 % of the
+    /// zone's theta, kappa1, kappa3 values on average, the posterior's at
+    /// 95.5 % and 96.4 %).
     pub fn noise_std<const Q: usize>(&self, x: f64, z: f64, w: &[JetWeights; Q]) -> [f64; Q] {
         self.noise_std_as(x, z, w, &[Variance::Sandwich; Q])
     }
@@ -63,15 +194,11 @@ impl PSpline {
         w: &[JetWeights; Q],
         kind: &[Variance; Q],
     ) -> [f64; Q] {
-        let var = match &self.whitening {
-            Whitening::Separable { tx, tz, shrink } => {
-                separable_variance(&self.bx, &self.bz, tx, tz, shrink, x, z, w, kind)
-            }
-            Whitening::Full { tt, weight } => {
-                full_variance(&self.bx, &self.bz, tt, weight, x, z, w)
-            }
-        };
-        var.map(|v| self.noise * v.sqrt())
+        let e = self.functional_errors(x, z, w);
+        std::array::from_fn(|q| match (kind[q], self.is_scattered()) {
+            (Variance::Sandwich, false) => e[q].noise,
+            _ => e[q].posterior,
+        })
     }
 }
 
@@ -89,19 +216,18 @@ fn basis_jet(b: &UniformBasis, t: f64) -> (usize, [[f64; MAX_DEGREE + 1]; 3]) {
     (s, out)
 }
 
-/// noise_std's sum for grid fits, before the noise factor.
-#[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // i, j index the shrinkage and both whitened bases
-fn separable_variance<const Q: usize>(
+/// The budget's sums for grid fits.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)] // i, j index both whitened bases
+fn separable_sums<const Q: usize>(
     bx: &UniformBasis,
     bz: &UniformBasis,
     tx: &DMatrix<f64>,
     tz: &DMatrix<f64>,
-    shrink: &DMatrix<f64>,
+    budget: &Budget,
     x: f64,
     z: f64,
     w: &[JetWeights; Q],
-    kind: &[Variance; Q],
-) -> [f64; Q] {
+) -> [Sums; Q] {
     let p = bx.degree();
     // Basis values and their first and second derivatives, whitened:
     // ux[m][i] = sum_a Tx[(sx + a, i)] d^m Bx_(sx+a)(x).
@@ -117,14 +243,10 @@ fn separable_variance<const Q: usize>(
     let mut uz = [[0.0; MAX_BASIS]; 3];
     whiten(bx, tx, x, &mut ux);
     whiten(bz, tz, z, &mut uz);
-    let mut var = [0.0; Q];
+    let kx = tx.ncols();
+    let mut sums = [[0.0; 4]; Q];
     for j in 0..tz.ncols() {
-        for i in 0..tx.ncols() {
-            let f = shrink[(i, j)];
-            let weight = |k: Variance| match k {
-                Variance::Sandwich => f * f,
-                Variance::Posterior => f,
-            };
+        for i in 0..kx {
             for (q, wq) in w.iter().enumerate() {
                 let mut m = 0.0;
                 for (k, &(ox, oz)) in JET_ORDERS.iter().enumerate() {
@@ -132,24 +254,24 @@ fn separable_variance<const Q: usize>(
                         m += wq[k] * ux[ox][i] * uz[oz][j];
                     }
                 }
-                var[q] += weight(kind[q]) * m * m;
+                budget.add(i + kx * j, m, &mut sums[q]);
             }
         }
     }
-    var
+    sums
 }
 
-/// noise_std's sum for scattered fits, before the noise factor.
+/// The budget's sums for scattered fits.
 #[allow(clippy::needless_range_loop)] // a, b index both directions' jets
-fn full_variance<const Q: usize>(
+fn full_sums<const Q: usize>(
     bx: &UniformBasis,
     bz: &UniformBasis,
     tt: &DMatrix<f64>,
-    weight: &[f64],
+    budget: &Budget,
     x: f64,
     z: f64,
     w: &[JetWeights; Q],
-) -> [f64; Q] {
+) -> [Sums; Q] {
     let p = bx.degree();
     let kx = bx.len();
     let (sx, jx) = basis_jet(bx, x);
@@ -171,9 +293,11 @@ fn full_variance<const Q: usize>(
             }
         }
     }
-    let mut var = [0.0; Q];
+    let mut sums = [[0.0; 4]; Q];
     for (q, mq) in m.iter().enumerate() {
-        var[q] = mq.iter().zip(weight).map(|(mk, wk)| wk * mk * mk).sum();
+        for (k, mk) in mq[..tt.nrows()].iter().enumerate() {
+            budget.add(k, *mk, &mut sums[q]);
+        }
     }
-    var
+    sums
 }

@@ -1,0 +1,383 @@
+//! Calibration of the error bars of foliations from data: synthetic zones
+//! with known truth, sampled with Gaussian noise, fitted, and every point
+//! the fit reports as defined compared with the exact frame and residual.
+//! A pull is (estimate - truth) / reported standard deviation; calibrated
+//! bars have about 95 % of the pulls within 2 and none far beyond.
+//!
+//! The zones are the cases where bars have failed: a millimetre zone with
+//! Fenistein's Rc(z) (`mm`), a planar zone whose centre goes as z^1.5 near
+//! the bottom (the shape of `eq:wide`) scattered and on a grid, a zone two
+//! to four grid spacings wide, and the resolved erfc and bending tanh zones.
+//! `cargo run --release --example calibrate` prints the table of
+//! docs/data.md ("Calibration"); the tests assert it on fewer draws.
+
+use crate::ad::special::{erfc, powf};
+use crate::ad::DualF64;
+use crate::kernel::frame::ShearFreeFrame;
+use crate::kernel::residual::residual_with;
+use crate::kernel::uncertainty::{frame_std, residual_std};
+use crate::model::constitutive::Constitutive;
+use crate::model::field::ScalarField;
+use crate::model::foliation::LevelSet;
+use crate::model::geometry::Geometry;
+use crate::model::sampled::{SampledField, SampledFoliation};
+use crate::model::table::{GridSamples, Samples, ScatteredSamples};
+use crate::numerics::pspline::PSplineOptions;
+use crate::numerics::rng::SplitMix64;
+
+/// A synthetic zone: omega = 1/2 erfc(u) or 1/2 (1 - tanh(u)) with
+/// u = (h - centre(z)) / width(z), centre = c0 + c1 (z / s_c)^c2 and
+/// width = w0 + w1 (z / s_w)^w2, sampled on a grid or at uniform random
+/// points of a rectangle with Gaussian noise.
+#[derive(Clone, Copy, Debug)]
+pub struct Zone {
+    /// Its name in tables.
+    pub name: &'static str,
+    /// The scene.
+    pub geometry: Geometry,
+    /// (c0, c1, c2) of the centre.
+    pub centre: [f64; 3],
+    /// (w0, w1, w2) of the width.
+    pub width: [f64; 3],
+    /// The lengths (s_c, s_w) that z is divided by in the power laws.
+    pub scale: [f64; 2],
+    /// erfc profile (else tanh).
+    pub erfc: bool,
+    /// The rectangle, h0..h1.
+    pub h: [f64; 2],
+    /// The rectangle, z0..z1.
+    pub z: [f64; 2],
+    /// Grid step, or `None` for scattered points.
+    pub step: Option<f64>,
+    /// Number of scattered points.
+    pub scattered: usize,
+    /// Noise standard deviation (omega's range is 1).
+    pub noise: f64,
+    /// Filling height of the law the residual is taken with.
+    pub height: f64,
+}
+
+impl ScalarField for Zone {
+    fn value<D: DualF64>(&self, h: D, z: D) -> D {
+        let c = powf(z / self.scale[0], self.centre[2]) * self.centre[1] + self.centre[0];
+        let w = powf(z / self.scale[1], self.width[2]) * self.width[1] + self.width[0];
+        let u = (h - c) / w;
+        if self.erfc {
+            erfc(u) * 0.5
+        } else {
+            (-u.tanh() + 1.0) * 0.5
+        }
+    }
+}
+
+/// A zone on a grid of step `step`, or at `scattered` points when `step` is
+/// `None`.
+#[allow(clippy::too_many_arguments)] // a table row
+const fn zone(
+    name: &'static str,
+    geometry: Geometry,
+    centre: [f64; 3],
+    width: [f64; 3],
+    scale: [f64; 2],
+    erfc: bool,
+    box_: ([f64; 2], [f64; 2]),
+    step: Option<f64>,
+    scattered: usize,
+    noise: f64,
+) -> Zone {
+    Zone {
+        name,
+        geometry,
+        centre,
+        width,
+        scale,
+        erfc,
+        h: box_.0,
+        z: box_.1,
+        step,
+        scattered,
+        noise,
+        height: box_.1[1],
+    }
+}
+
+const UNIT: ([f64; 2], [f64; 2]) = ([0.6, 1.2], [0.0, 0.6]);
+const PLANAR: ([f64; 2], [f64; 2]) = ([-0.4, 0.6], [0.0, 0.6]);
+
+/// The calibration zones.
+pub const ZONES: [Zone; 6] = [
+    // Rs = 85 mm, H = 35 mm, Fenistein's Rc(z) = Rs (1 - (z/Rs)^2.5),
+    // W = 2 + 6 (z/H)^0.7 mm, 1 mm grid, 2 % noise.
+    zone(
+        "mm",
+        Geometry::Axisymmetric,
+        [85.0, -85.0, 2.5],
+        [2.0, 6.0, 0.7],
+        [85.0, 35.0],
+        true,
+        ([55.0, 105.0], [0.0, 35.0]),
+        Some(1.0),
+        0,
+        0.02,
+    ),
+    zone(
+        "tanh-scattered",
+        Geometry::Planar,
+        [0.0, 0.2, 1.5],
+        [0.06, 0.1, 1.0],
+        [1.0; 2],
+        false,
+        PLANAR,
+        None,
+        2500,
+        0.005,
+    ),
+    zone(
+        "tanh-grid",
+        Geometry::Planar,
+        [0.0, 0.2, 1.5],
+        [0.06, 0.1, 1.0],
+        [1.0; 2],
+        false,
+        PLANAR,
+        Some(0.01),
+        0,
+        0.005,
+    ),
+    zone(
+        "narrow",
+        Geometry::Axisymmetric,
+        [1.0, -1.0, 2.5],
+        [0.02, 0.033, 1.0],
+        [1.0; 2],
+        true,
+        UNIT,
+        Some(0.01),
+        0,
+        0.005,
+    ),
+    zone(
+        "tanh-bend",
+        Geometry::Planar,
+        [0.0, 0.5, 2.0],
+        [0.06, 0.1, 1.0],
+        [1.0; 2],
+        false,
+        PLANAR,
+        Some(0.01),
+        0,
+        0.005,
+    ),
+    zone(
+        "erfc",
+        Geometry::Axisymmetric,
+        [1.0, -1.0, 2.5],
+        [0.05, 0.05, 1.0],
+        [1.0; 2],
+        true,
+        UNIT,
+        Some(0.01),
+        0,
+        0.005,
+    ),
+];
+
+/// The zone named `name`.
+pub fn zone_named(name: &str) -> Option<&'static Zone> {
+    ZONES.iter().find(|z| z.name == name)
+}
+
+impl Zone {
+    /// One noise draw of the samples.
+    pub fn samples(&self, seed: u64) -> Samples {
+        let mut rng = SplitMix64(seed);
+        match self.step {
+            Some(step) => {
+                let n = |a: [f64; 2]| ((a[1] - a[0]) / step).round() as usize + 1;
+                let hs: Vec<f64> = (0..n(self.h))
+                    .map(|i| self.h[0] + step * i as f64)
+                    .collect();
+                let zs: Vec<f64> = (0..n(self.z))
+                    .map(|j| self.z[0] + step * j as f64)
+                    .collect();
+                let mut omega = Vec::with_capacity(hs.len() * zs.len());
+                for &a in &hs {
+                    for &b in &zs {
+                        omega.push(self.value(a, b) + self.noise * rng.normal());
+                    }
+                }
+                Samples::Grid(GridSamples {
+                    geometry: self.geometry,
+                    h: hs,
+                    z: zs,
+                    omega,
+                    source: "omega".into(),
+                })
+            }
+            None => {
+                let (mut hs, mut zs, mut omega) = (vec![], vec![], vec![]);
+                for _ in 0..self.scattered {
+                    let a = rng.uniform(self.h[0], self.h[1]);
+                    let b = rng.uniform(self.z[0], self.z[1]);
+                    hs.push(a);
+                    zs.push(b);
+                    omega.push(self.value(a, b) + self.noise * rng.normal());
+                }
+                Samples::Scattered(ScatteredSamples {
+                    geometry: self.geometry,
+                    h: hs,
+                    z: zs,
+                    omega,
+                    source: "omega".into(),
+                    distinct: [self.scattered, self.scattered],
+                })
+            }
+        }
+    }
+
+    /// An n x n lattice of cell centres over the rectangle.
+    pub fn lattice(&self, n: usize) -> Vec<[f64; 2]> {
+        let at = |a: [f64; 2], i: usize| a[0] + (a[1] - a[0]) * (i as f64 + 0.5) / n as f64;
+        (0..n)
+            .flat_map(|i| (0..n).map(move |j| [at(self.h, i), at(self.z, j)]))
+            .collect()
+    }
+}
+
+/// The quantities whose bars are calibrated.
+pub const QUANTITIES: [&str; 7] = ["theta", "kappa1", "kappa3", "R1", "R2", "R3", "grad_omega"];
+
+/// The pulls of one quantity over the reported points.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Pulls {
+    /// Every reported point.
+    pub all: Vec<f64>,
+    /// The points in the zone, 0.1 <= omega <= 0.9.
+    pub zone: Vec<f64>,
+}
+
+/// Summary statistics of a set of pulls.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Coverage {
+    /// Number of pulls.
+    pub values: usize,
+    /// Fraction with |pull| <= 1.
+    pub within1: f64,
+    /// Fraction with |pull| <= 2.
+    pub within2: f64,
+    /// Largest |pull|.
+    pub worst: f64,
+    /// Number with |pull| > 5.
+    pub beyond5: usize,
+}
+
+impl Coverage {
+    /// The statistics of `pulls`.
+    pub fn of(pulls: &[f64]) -> Self {
+        let n = pulls.len().max(1) as f64;
+        let frac = |t: f64| pulls.iter().filter(|x| x.abs() <= t).count() as f64 / n;
+        Coverage {
+            values: pulls.len(),
+            within1: frac(1.0),
+            within2: frac(2.0),
+            worst: pulls.iter().fold(0.0f64, |a, x| a.max(x.abs())),
+            beyond5: pulls.iter().filter(|x| x.abs() > 5.0).count(),
+        }
+    }
+}
+
+fn wrap(d: f64) -> f64 {
+    (d + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+}
+
+/// The pulls of [`QUANTITIES`] of one fitted draw at `points`, the residual
+/// with `law`.
+pub fn draw_pulls(
+    zone: &Zone,
+    fol: &SampledFoliation,
+    law: &Constitutive,
+    points: &[[f64; 2]],
+    pulls: &mut [Pulls; 7],
+) {
+    let g = zone.geometry;
+    let exact = LevelSet(*zone);
+    for p in points {
+        let (Ok(a), Ok(sd), Ok(b)) = (
+            ShearFreeFrame::at(g, fol, p[0], p[1]),
+            frame_std(fol, p[0], p[1]),
+            ShearFreeFrame::at(g, &exact, p[0], p[1]),
+        ) else {
+            continue;
+        };
+        let in_zone = (0.1..=0.9).contains(&zone.value(p[0], p[1]));
+        let mut push = |q: usize, x: f64| {
+            pulls[q].all.push(x);
+            if in_zone {
+                pulls[q].zone.push(x);
+            }
+        };
+        push(0, wrap(a.theta - b.theta) / sd.theta);
+        push(1, (a.kappa1 - b.kappa1) / sd.kappa1);
+        push(2, (a.kappa3 - b.kappa3) / sd.kappa3);
+        // |grad omega| against central differences of the exact field.
+        let (_, gf, _) = fol.field.jet(p[0], p[1]);
+        let d = 1e-5 * (zone.h[1] - zone.h[0]);
+        let ge = (zone.value(p[0] + d, p[1]) - zone.value(p[0] - d, p[1]))
+            .hypot(zone.value(p[0], p[1] + d) - zone.value(p[0], p[1] - d))
+            / (2.0 * d);
+        push(6, (gf[0].hypot(gf[1]) - ge) / sd.grad_omega);
+        if let (Ok(ra), Ok(rb), Ok(rs)) = (
+            residual_with(g, fol, law, law.body, p[0], p[1]),
+            residual_with(g, &exact, law, law.body, p[0], p[1]),
+            residual_std(fol, false, law, law.body, g, p[0], p[1]),
+        ) {
+            for (c, s) in rs.iter().enumerate() {
+                if *s > 0.0 {
+                    push(3 + c, (ra.residual[c] - rb.residual[c]) / s);
+                }
+            }
+        }
+    }
+}
+
+/// The calibration of one zone.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ZoneCalibration {
+    /// The zone's name.
+    pub zone: &'static str,
+    /// Noise draws.
+    pub draws: usize,
+    /// Per quantity ([`QUANTITIES`]): every reported point, and the zone's.
+    pub coverage: [(Coverage, Coverage); 7],
+}
+
+/// Fit `seeds.len()` noise draws of `zone` with `opt` and compare on an
+/// n x n lattice; the residual is taken with `law`.
+pub fn calibrate(
+    zone: &Zone,
+    seeds: &[u64],
+    lattice: usize,
+    law: &Constitutive,
+    opt: &PSplineOptions,
+) -> crate::error::Result<ZoneCalibration> {
+    let points = zone.lattice(lattice);
+    let mut pulls: [Pulls; 7] = Default::default();
+    for &seed in seeds {
+        let field = SampledField::fit_samples(&zone.samples(seed), opt)?;
+        draw_pulls(
+            zone,
+            &SampledFoliation::new(field),
+            law,
+            &points,
+            &mut pulls,
+        );
+    }
+    Ok(ZoneCalibration {
+        zone: zone.name,
+        draws: seeds.len(),
+        coverage: pulls
+            .each_ref()
+            .map(|p| (Coverage::of(&p.all), Coverage::of(&p.zone))),
+    })
+}
