@@ -71,9 +71,57 @@ fn run(zone: &Zone, draws: u64) {
     }
 }
 
+/// The balance's calibration: q in mu = 0.4 (1 - q theta^2/2) on the
+/// zone's sheets from data against q on its exact sheets.
+fn run_balance(zone: &Zone, draws: u64, grid: &str) {
+    use shearfree::model::parametric::FreeParameter;
+    use shearfree::studies::calibration::calibrate_balance;
+    let g = shearfree::model::points::parse_grid(grid).expect("grid");
+    let seeds: Vec<u64> = (2000..2000 + draws).collect();
+    let free = [FreeParameter::new("q", 1.0)];
+    let t0 = std::time::Instant::now();
+    let d = calibrate_balance(
+        zone,
+        &seeds,
+        &g.points(),
+        "0.4*(1 - q*theta^2/2)",
+        &free,
+        &PSplineOptions::default(),
+    )
+    .expect("the balance runs");
+    let pulls: Vec<f64> = d
+        .iter()
+        .filter_map(|b| b.std[0].map(|s| (b.fitted[0] - b.truth[0]) / s))
+        .collect();
+    let n = pulls.len() as f64;
+    let within = |t: f64| pulls.iter().filter(|p| p.abs() <= t).count() as f64 / n;
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let fitted: Vec<f64> = d.iter().map(|b| b.fitted[0]).collect();
+    let m = mean(&fitted);
+    let spread = (fitted.iter().map(|q| (q - m) * (q - m)).sum::<f64>() / (n - 1.0)).sqrt();
+    let mut stds: Vec<f64> = d.iter().filter_map(|b| b.std[0]).collect();
+    stds.sort_by(f64::total_cmp);
+    println!(
+        "\nbalance on {} ({} draws, grid {grid}, {:.1} s): 1-sigma {:.0}%, 2-sigma {:.0}%, spread/median std {:.2}, truth q {:.3} (first draw), fitted mean {:.3}",
+        zone.name,
+        draws,
+        t0.elapsed().as_secs_f64(),
+        100.0 * within(1.0),
+        100.0 * within(2.0),
+        spread / stds[stds.len() / 2],
+        d[0].truth[0],
+        m
+    );
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let draws = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(12);
+    if args.first().is_some_and(|a| a == "balance") {
+        let zone = shearfree::studies::calibration::zone_named("mm").expect("mm");
+        run_balance(zone, draws, "72:90:10,6:30:7");
+        return;
+    }
     for zone in &ZONES {
         if args.first().is_none_or(|a| a == zone.name || a == "all") {
             run(zone, draws);

@@ -84,3 +84,45 @@ fn a_zone_two_to_four_grid_spacings_wide() {
 fn a_zone_bending_as_z_to_the_1_5_at_scattered_points() {
     assert_calibrated("tanh-scattered", 3, 30);
 }
+
+/// Issue 41, item 1: q fitted on sheets from data has the data's error
+/// (the spline's covariance pushed through the balance, with the
+/// correlation between neighbouring points): on the millimetre zone at the
+/// issue's points the residual scatter gave errors a third of the spread
+/// over noise draws; now the reported errors are at least the spread, and
+/// 2 sigma covers q fitted on the exact sheets at the same points.
+#[test]
+fn balance_errors_on_sheets_from_data_cover_the_spread() {
+    use shearfree::model::parametric::FreeParameter;
+    use shearfree::studies::calibration::calibrate_balance;
+    let zone = zone_named("mm").unwrap();
+    let grid = shearfree::model::points::parse_grid("72:90:10,6:30:7").unwrap();
+    let seeds: Vec<u64> = (2000..2024).collect();
+    let d = calibrate_balance(
+        zone,
+        &seeds,
+        &grid.points(),
+        "0.4*(1 - q*theta^2/2)",
+        &[FreeParameter::new("q", 1.0)],
+        &PSplineOptions::default(),
+    )
+    .unwrap();
+    let q: Vec<f64> = d.iter().map(|b| b.fitted[0]).collect();
+    let n = q.len() as f64;
+    let mean = q.iter().sum::<f64>() / n;
+    let spread = (q.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let mut std: Vec<f64> = d.iter().map(|b| b.std[0].unwrap()).collect();
+    std.sort_by(f64::total_cmp);
+    let ratio = spread / std[std.len() / 2];
+    assert!(
+        ratio <= 1.5,
+        "spread {spread} / median std {}",
+        std[std.len() / 2]
+    );
+    let covered = d
+        .iter()
+        .filter(|b| (b.fitted[0] - b.truth[0]).abs() <= 2.0 * b.std[0].unwrap())
+        .count() as f64
+        / n;
+    assert!(covered >= 0.9, "2-sigma coverage {covered}");
+}

@@ -956,7 +956,7 @@ fn balance<'py>(
     tol: f64,
     max_evaluations: usize,
 ) -> PyResult<(bool, String)> {
-    use shearfree::studies::balance::{balance as fit_balance, BalanceOptions, ResidualScale};
+    use shearfree::studies::balance::{balance_scene as fit_balance, BalanceOptions, ResidualScale};
     let g = geometry(geometry_name)?;
     let pts = points(&h, &z)?;
     let params = params_of(params);
@@ -1030,17 +1030,7 @@ fn balance<'py>(
     )
     .map_err(value_error)?;
     let report = py
-        .detach(|| {
-            fit_balance(
-                sc.geometry,
-                &sc.foliation,
-                &sc.stress,
-                sc.body,
-                &sc.free,
-                &pts,
-                &options,
-            )
-        })
+        .detach(|| fit_balance(&sc, &pts, &options))
         .map_err(value_error)?;
     let question = shearfree::studies::balance::question(
         fields.is_none().then_some(mu),

@@ -1060,7 +1060,7 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
 pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
     let height_note = crate::cli::input::resolve_height(&mut a.constitutive, &a.scene)?;
     use shearfree::studies::balance::{
-        balance, comparable, point_residuals, rank, BalanceOptions, ResidualScale,
+        balance_scene, comparable, point_residuals, rank, BalanceOptions, ResidualScale,
     };
     let scale = if a.scale == "stress" {
         ResidualScale::Stress
@@ -1102,15 +1102,7 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
         let (sc, points, notes) = crate::cli::input::balance_scene(&a, &a.constitutive.mu, false)?;
         let law = a.pp.is_none().then_some(a.constitutive.mu.as_str());
         let question = shearfree::studies::balance::question(law, &sc.free);
-        let r = balance(
-            sc.geometry,
-            &sc.foliation,
-            &sc.stress,
-            sc.body,
-            &sc.free,
-            &points,
-            &options,
-        )?;
+        let r = balance_scene(&sc, &points, &options)?;
         if let Some(path) = &a.csv {
             let at: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
             let rows = point_residuals(
@@ -1172,15 +1164,7 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
         };
         let (sc, points, notes) = crate::cli::input::balance_scene(&a, formula, true)
             .map_err(|e| e.context(format!("--law {name}")))?;
-        let r = balance(
-            sc.geometry,
-            &sc.foliation,
-            &sc.stress,
-            sc.body,
-            &sc.free,
-            &points,
-            &options,
-        )?;
+        let r = balance_scene(&sc, &points, &options)?;
         let question = shearfree::studies::balance::question(Some(formula), &sc.free);
         let mut j = shearfree::render::json::balance_json(&r, &sc, &question)?;
         j["name"] = json!(name);

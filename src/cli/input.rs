@@ -373,11 +373,6 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
             .map(|x| x.as_str()),
     );
     notes.extend(unused_params(&params, &sources, &implied));
-    if s.data.is_some() {
-        notes.push(
-            "note: with --data the standard errors come from the scatter of the residual; the measurement error of the fitted sheets (the *_std of residual --data) is not propagated into them".to_string(),
-        );
-    }
     Ok((scene, points, notes))
 }
 

@@ -22,13 +22,16 @@
 use crate::ad::DualF64;
 use crate::error::Undefined;
 use crate::kernel::frame::curvatures;
+use crate::kernel::jacobian::{residual_jacobian, ResidualJacobian};
 use crate::kernel::residual::residual_with;
 use crate::model::constitutive::BodyForce;
 use crate::model::field::ScalarField;
 use crate::model::foliation::{level_set_angle, turn, AngleField};
 use crate::model::geometry::Geometry;
+use crate::model::parametric::{Fixed, ParametricStress};
 use crate::model::sampled::SampledFoliation;
 use crate::model::stress::StressModel;
+use crate::numerics::pspline::JetWeights;
 use nalgebra::{Const, U1};
 use num_dual::DualSVec64;
 
@@ -135,6 +138,41 @@ impl ScalarField for LinearAngle {
     fn value<D: DualF64>(&self, h: D, z: D) -> D {
         (h - self.at[0]) * self.jet[1] + (z - self.at[1]) * self.jet[2] + self.jet[0]
     }
+}
+
+/// The theta jet p = (theta, d_h theta, d_z theta) of a sampled foliation
+/// at (h, z), theta turned by pi when `flip`, and the weights of each over
+/// omega's jet (its linear change with the fit, [`JetWeights`]).
+pub fn theta_jet_weights(
+    fol: &SampledFoliation,
+    flip: bool,
+    h: f64,
+    z: f64,
+) -> Result<([f64; 3], [JetWeights; 3]), Undefined> {
+    fol.admit(h, z)?;
+    let (_, theta, grad) = theta_sensitivity(fol, h, z);
+    let t0 = if flip { turn(theta.re) } else { theta.re };
+    Ok((
+        [t0, grad[0].re, grad[1].re],
+        [weights(theta), weights(grad[0]), weights(grad[1])],
+    ))
+}
+
+/// R and dR/dp at (h, z) on sheets whose theta jet there is `jet`
+/// (theta, d_h theta, d_z theta), for the parameters `params` of `stress`:
+/// what [`crate::kernel::jacobian::residual_jacobian`] gives on a
+/// foliation with that jet.
+pub fn residual_jacobian_at_jet<S2: ParametricStress>(
+    geometry: Geometry,
+    jet: [f64; 3],
+    stress: &S2,
+    body: BodyForce,
+    params: &[f64],
+    h: f64,
+    z: f64,
+) -> crate::error::Result<Result<ResidualJacobian, Undefined>> {
+    let f = Fixed(AngleField(LinearAngle { jet, at: [h, z] }));
+    residual_jacobian(geometry, &f, stress, body, params, h, z)
 }
 
 /// dR_k/dp_m, the sensitivity of the residual components to the theta jet

@@ -851,6 +851,19 @@ pub struct ParametricScene {
     pub free: Vec<FreeParameter>,
 }
 
+impl ParametricScene {
+    /// The sampled foliation of a scene whose sheets come from data, and
+    /// whether e1 and e3 are reversed.
+    pub fn sampled(&self) -> Option<(&crate::model::sampled::SampledFoliation, bool)> {
+        match &self.foliation.inner {
+            FormulaFoliation::Fixed(Fixed(crate::model::foliation::FoliationSpec::Data(d))) => {
+                Some((d, self.foliation.flip))
+            }
+            _ => None,
+        }
+    }
+}
+
 /// How [`ParametricScene::from_formulas`] treats orientation and unused names.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct BuildOptions {

@@ -381,3 +381,123 @@ pub fn calibrate(
             .map(|p| (Coverage::of(&p.all), Coverage::of(&p.zone))),
     })
 }
+
+impl Zone {
+    /// omega as a formula of the scene's coordinates, for the scenes that
+    /// take formulas (the exact sheets of a balance).
+    pub fn formula(&self) -> String {
+        let h = self.geometry.horizontal();
+        let [c0, c1, c2] = self.centre;
+        let [w0, w1, w2] = self.width;
+        let [sc, sw] = self.scale;
+        let u = format!("({h} - ({c0} + {c1}*(z/{sc})^{c2}))/({w0} + {w1}*(z/{sw})^{w2})");
+        if self.erfc {
+            format!("0.5*erfc({u})")
+        } else {
+            format!("0.5*(1 - tanh({u}))")
+        }
+    }
+}
+
+/// One draw of a balance calibration: the fitted parameters with their
+/// standard errors from the data, and the values that balance the exact
+/// sheets best at the same points.
+#[cfg(feature = "balance")]
+#[derive(Clone, Debug, PartialEq)]
+pub struct BalanceDraw {
+    /// Fitted on the data's sheets.
+    pub fitted: Vec<f64>,
+    /// Their standard errors (`None`: undetermined).
+    pub std: Vec<Option<f64>>,
+    /// Fitted on the exact sheets at the points the data's fit used.
+    pub truth: Vec<f64>,
+}
+
+/// Fit the law `mu` (its free parameters `free`, nu = 1, hydrostatic) on
+/// noise draws of `zone` at `points` and on its exact sheets.
+#[cfg(feature = "balance")]
+pub fn calibrate_balance(
+    zone: &Zone,
+    seeds: &[u64],
+    points: &[[f64; 2]],
+    mu: &str,
+    free: &[crate::model::parametric::FreeParameter],
+    opt: &PSplineOptions,
+) -> crate::error::Result<Vec<BalanceDraw>> {
+    use crate::model::constitutive::{BodyForce, LawFormulas};
+    use crate::model::foliation::FoliationSpec;
+    use crate::model::parametric::{BuildOptions, FoliationInput, ParametricScene, StressInput};
+    use crate::studies::balance::{balance_scene, point_residuals, BalanceOptions};
+    let stress = || StressInput::Law {
+        law: LawFormulas {
+            mu,
+            nu: "1",
+            pressure: "hydrostatic",
+        },
+        height: zone.height,
+    };
+    let body = BodyForce {
+        rho_g: 1.0,
+        incline: 0.0,
+    };
+    let scene = |fol: FoliationInput<'_>, pts: &[[f64; 2]]| {
+        ParametricScene::from_formulas(
+            zone.geometry,
+            fol,
+            stress(),
+            body,
+            &Default::default(),
+            free.to_vec(),
+            pts,
+            BuildOptions::default(),
+        )
+    };
+    let options = BalanceOptions::default();
+    let formula = zone.formula();
+    let mut out = Vec::with_capacity(seeds.len());
+    for &seed in seeds {
+        let field = SampledField::fit_samples(&zone.samples(seed), opt)?;
+        let data = scene(
+            FoliationInput::Given(FoliationSpec::Data(Box::new(SampledFoliation::new(field)))),
+            points,
+        )?;
+        let r = balance_scene(&data, points, &options)?;
+        let fitted: Vec<f64> = r
+            .parameters
+            .iter()
+            .map(|p| p.value.unwrap_or(p.value_at_stop))
+            .collect();
+        // The points the data's fit used, and the exact sheets' best values there.
+        let at_stop: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
+        let rows = point_residuals(
+            data.geometry,
+            &data.foliation,
+            &data.stress,
+            data.body,
+            &at_stop,
+            points,
+            options.scale,
+        )?;
+        let used: Vec<[f64; 2]> = points
+            .iter()
+            .zip(&rows)
+            .filter(|(_, r)| r.is_ok())
+            .map(|(p, _)| *p)
+            .collect();
+        let exact = scene(
+            FoliationInput::Formula {
+                kind: "omega",
+                source: &formula,
+                label: "A",
+            },
+            &used,
+        )?;
+        let t = balance_scene(&exact, &used, &options)?;
+        out.push(BalanceDraw {
+            fitted,
+            std: r.parameters.iter().map(|p| p.std).collect(),
+            truth: t.parameters.iter().map(|p| p.value_at_stop).collect(),
+        });
+    }
+    Ok(out)
+}

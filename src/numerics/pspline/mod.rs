@@ -18,7 +18,7 @@ mod scattered;
 mod variance;
 
 pub use scattered::fit_scattered;
-pub use variance::{BiasAware, FunctionalError, JetWeights, Variance, BIAS_STEP};
+pub use variance::{BiasAware, FunctionalError, JetWeights, SumBudget, Variance, BIAS_STEP};
 
 use crate::ad::DualF64;
 use crate::error::{Error, Result};

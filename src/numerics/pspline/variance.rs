@@ -202,6 +202,121 @@ impl PSpline {
     }
 }
 
+/// The error budget of k functionals of the fit that are sums over points
+/// ([`PSpline::sum_budget`]): the same parts as [`FunctionalError`], as
+/// k x k covariances.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SumBudget {
+    /// The covariance over noise draws (sandwich).
+    pub noise: DMatrix<f64>,
+    /// The Bayesian posterior covariance.
+    pub posterior: DMatrix<f64>,
+    /// The shift of each functional to a [`BIAS_STEP`] times weaker
+    /// smoothing.
+    pub shift: Vec<f64>,
+    /// The shifts' covariance over noise draws.
+    pub shift_noise: DMatrix<f64>,
+}
+
+impl SumBudget {
+    /// The covariance with the smoothing bias: noise + (shift shift^T -
+    /// shift_noise), the bias part clipped to be positive semi-definite.
+    pub fn total(&self) -> DMatrix<f64> {
+        if self.shift.is_empty() {
+            return self.noise.clone();
+        }
+        let s = nalgebra::DVector::from_column_slice(&self.shift);
+        let bias = &s * s.transpose() - &self.shift_noise;
+        let eig = nalgebra::SymmetricEigen::new((&bias + bias.transpose()) * 0.5);
+        let clipped = eig.eigenvalues.map(|v| v.max(0.0));
+        let b = &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose();
+        &self.noise + b
+    }
+}
+
+impl PSpline {
+    /// The error budget of `k` functionals each of which is a sum over
+    /// `items` of jet functionals: item (point, w) adds w[j] at the point to
+    /// functional j (`w.len() == k`).
+    #[allow(clippy::needless_range_loop)] // a, b index both directions' jets
+    pub fn sum_budget(&self, items: &[([f64; 2], Vec<JetWeights>)], k: usize) -> SumBudget {
+        let n = self.budget.s.len();
+        let mut m = vec![vec![0.0; n]; k];
+        for ([x, z], w) in items {
+            match &self.whitening {
+                Whitening::Separable { tx, tz } => {
+                    let ux = whitened_jet(&self.bx, tx, *x);
+                    let uz = whitened_jet(&self.bz, tz, *z);
+                    let kx = tx.ncols();
+                    for (mj, wj) in m.iter_mut().zip(w) {
+                        for (e, &(ox, oz)) in JET_ORDERS.iter().enumerate() {
+                            if wj[e] == 0.0 {
+                                continue;
+                            }
+                            for l in 0..tz.ncols() {
+                                let c = wj[e] * uz[oz][l];
+                                for i in 0..kx {
+                                    mj[i + kx * l] += c * ux[ox][i];
+                                }
+                            }
+                        }
+                    }
+                }
+                Whitening::Full { tt } => {
+                    let p = self.bx.degree();
+                    let kx = self.bx.len();
+                    let (sx, jx) = basis_jet(&self.bx, *x);
+                    let (sz, jz) = basis_jet(&self.bz, *z);
+                    for b in 0..=p {
+                        for a in 0..=p {
+                            let row = tt.column((sx + a) + kx * (sz + b));
+                            for (mj, wj) in m.iter_mut().zip(w) {
+                                let c: f64 = JET_ORDERS
+                                    .iter()
+                                    .enumerate()
+                                    .map(|(e, &(ox, oz))| wj[e] * jx[ox][a] * jz[oz][b])
+                                    .sum();
+                                if c != 0.0 {
+                                    mj.iter_mut().zip(row.iter()).for_each(|(v, t)| *v += c * t);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let n2 = self.noise * self.noise;
+        let quad = |weights: &[f64]| {
+            DMatrix::from_fn(k, k, |a, b| {
+                n2 * (0..n).map(|c| weights[c] * m[a][c] * m[b][c]).sum::<f64>()
+            })
+        };
+        SumBudget {
+            noise: quad(&self.budget.s),
+            posterior: quad(&self.budget.p),
+            shift: m
+                .iter()
+                .map(|mj| mj.iter().zip(&self.budget.c).map(|(a, b)| a * b).sum())
+                .collect(),
+            shift_noise: quad(&self.budget.v),
+        }
+    }
+}
+
+/// The whitened basis jet along one direction at `at`: out[m][i] =
+/// sum_a T[(s + a, i)] d^m B_(s+a)(at).
+fn whitened_jet(b: &UniformBasis, t: &DMatrix<f64>, at: f64) -> [[f64; MAX_BASIS]; 3] {
+    let p = b.degree();
+    let (s, jet) = basis_jet(b, at);
+    let mut out = [[0.0; MAX_BASIS]; 3];
+    for (i, col) in t.column_iter().enumerate() {
+        for (m, o) in out.iter_mut().enumerate() {
+            o[i] = (0..=p).map(|a| col[s + a] * jet[m][a]).sum();
+        }
+    }
+    out
+}
+
 /// Basis values and their first and second derivatives at `t`:
 /// (index of the first non-zero function, [d^0, d^1, d^2][a]).
 fn basis_jet(b: &UniformBasis, t: f64) -> (usize, [[f64; MAX_DEGREE + 1]; 3]) {
@@ -228,21 +343,8 @@ fn separable_sums<const Q: usize>(
     z: f64,
     w: &[JetWeights; Q],
 ) -> [Sums; Q] {
-    let p = bx.degree();
-    // Basis values and their first and second derivatives, whitened:
-    // ux[m][i] = sum_a Tx[(sx + a, i)] d^m Bx_(sx+a)(x).
-    let whiten = |b: &UniformBasis, t: &DMatrix<f64>, at: f64, out: &mut [[f64; MAX_BASIS]; 3]| {
-        let (s, jet) = basis_jet(b, at);
-        for (i, col) in t.column_iter().enumerate() {
-            for m in 0..3 {
-                out[m][i] = (0..=p).map(|a| col[s + a] * jet[m][a]).sum();
-            }
-        }
-    };
-    let mut ux = [[0.0; MAX_BASIS]; 3];
-    let mut uz = [[0.0; MAX_BASIS]; 3];
-    whiten(bx, tx, x, &mut ux);
-    whiten(bz, tz, z, &mut uz);
+    let ux = whitened_jet(bx, tx, x);
+    let uz = whitened_jet(bz, tz, z);
     let kx = tx.ncols();
     let mut sums = [[0.0; 4]; Q];
     for j in 0..tz.ncols() {
@@ -300,4 +402,66 @@ fn full_sums<const Q: usize>(
         }
     }
     sums
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::numerics::pspline::{fit_grid, fit_scattered, PSplineOptions};
+
+    fn fits() -> Vec<PSpline> {
+        let mut rng = crate::numerics::rng::SplitMix64(5);
+        let f = |x: f64, z: f64| (3.0 * (x - 0.5)).tanh() * (1.0 + z);
+        let (xs, zs): (Vec<f64>, Vec<f64>) = (
+            (0..31).map(|i| i as f64 / 30.0).collect(),
+            (0..21).map(|j| 0.5 * j as f64 / 20.0).collect(),
+        );
+        let y = DMatrix::from_fn(31, 21, |i, j| f(xs[i], zs[j]) + 0.01 * rng.normal());
+        let grid = fit_grid(&xs, &zs, &y, &PSplineOptions::default()).unwrap();
+        let (sx, sz): (Vec<f64>, Vec<f64>) = (0..800)
+            .map(|_| (rng.uniform(0.0, 1.0), rng.uniform(0.0, 0.5)))
+            .unzip();
+        let sy: Vec<f64> = sx
+            .iter()
+            .zip(&sz)
+            .map(|(a, b)| f(*a, *b) + 0.01 * rng.normal())
+            .collect();
+        let opt = PSplineOptions {
+            segments: Some([6, 5]),
+            ..Default::default()
+        };
+        vec![grid, fit_scattered(&sx, &sz, &sy, &opt).unwrap()]
+    }
+
+    /// The budget of a sum over points is that of each point's functional
+    /// for one point, and the covariance of two sums is what the variance of
+    /// their sum says (var(a + b) = var(a) + var(b) + 2 cov(a, b)).
+    #[test]
+    fn a_sum_budget_adds_the_points_functionals() {
+        let w1 = [0.0, 1.0, 0.5, 0.0, 0.0, 0.0];
+        let w2 = [0.3, 0.0, 0.0, 1.0, -0.5, 0.2];
+        let sum =
+            |a: JetWeights, b: JetWeights| -> JetWeights { std::array::from_fn(|e| a[e] + b[e]) };
+        for s in fits() {
+            let (p, q) = ([0.4, 0.2], [0.6, 0.3]);
+            let single = s.sum_budget(&[(p, vec![w1])], 1);
+            let [e] = s.functional_errors(p[0], p[1], &[w1]);
+            assert!((single.noise[(0, 0)].sqrt() - e.noise).abs() < 1e-12 * e.noise);
+            assert!((single.posterior[(0, 0)].sqrt() - e.posterior).abs() < 1e-12 * e.posterior);
+            assert!((single.shift[0] - e.shift).abs() < 1e-12 * e.shift.abs().max(1e-300));
+            assert!(
+                (single.shift_noise[(0, 0)].sqrt() - e.shift_noise).abs() < 1e-12 * e.shift_noise
+            );
+            // Two functionals, each a sum over two points.
+            let two = s.sum_budget(&[(p, vec![w1, w2]), (q, vec![w2, w1])], 2);
+            let both = s.sum_budget(&[(p, vec![sum(w1, w2)]), (q, vec![sum(w2, w1)])], 1);
+            let cov = 0.5 * (both.noise[(0, 0)] - two.noise[(0, 0)] - two.noise[(1, 1)]);
+            assert!(
+                (cov - two.noise[(0, 1)]).abs() < 1e-9 * both.noise[(0, 0)],
+                "{cov} {}",
+                two.noise[(0, 1)]
+            );
+            assert!((both.shift[0] - two.shift[0] - two.shift[1]).abs() < 1e-12);
+        }
+    }
 }

@@ -32,6 +32,8 @@
 // Index loops over (component, parameter) read like the formulas.
 #![allow(clippy::needless_range_loop)]
 
+pub mod data;
+
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::jacobian::{residual_jacobian_into, ResidualJacobian};
 use crate::model::constitutive::BodyForce;
@@ -156,8 +158,12 @@ pub struct FittedParameter {
     /// Where the optimiser stopped (also for undetermined parameters).
     pub value_at_stop: f64,
     /// Standard error; `None` when undetermined or when no degree of freedom
-    /// is left (m_used <= k).
+    /// is left (m_used <= k). With sheets from data, the data's
+    /// ([`BalanceReport::data`]); else the residual scatter's.
     pub std: Option<f64>,
+    /// The standard error from the scatter of the residual, s^2 (J^T W
+    /// J)^-1, which treats the residual as independent noise.
+    pub scatter_std: Option<f64>,
     /// The starting value.
     pub start: f64,
     /// Within 1e-9 (relative) of a bound at the end.
@@ -219,6 +225,11 @@ pub struct BalanceReport {
     pub bic: Option<f64>,
     /// Combinations the residual does not determine.
     pub undetermined: Vec<Undetermined>,
+    /// With sheets from data: the parameters' errors from the data
+    /// ([`data::data_errors`]); `parameters[j].std` is then `data.std[j]`,
+    /// and the residual scatter's standard error is in
+    /// `parameters[j].scatter_std`.
+    pub data: Option<data::DataErrors>,
     /// Why the balance found is trivial, when it is: the fitted stress has
     /// no shear stress at the points (tau = 0: an isotropic stress, which
     /// shears nothing and balances any sheets), or no stress at all. Such a
@@ -626,6 +637,7 @@ where
                 value_at_stop: p_end[j],
                 // A degenerate balance has no meaningful error.
                 std: stats.std[j].filter(|_| degenerate.is_none()),
+                scatter_std: stats.std[j].filter(|_| degenerate.is_none()),
                 start: f.start,
                 at_bound: (p_end[j] - f.lower).abs() <= scale
                     || (f.upper - p_end[j]).abs() <= scale,
@@ -687,8 +699,80 @@ where
         aic,
         bic,
         undetermined,
+        data: None,
         degenerate,
     })
+}
+
+/// [`balance`] of a parametric scene at `points`; with sheets from data,
+/// the standard errors and correlations are the data's
+/// ([`BalanceReport::use_data_errors`]).
+pub fn balance_scene(
+    sc: &crate::model::parametric::ParametricScene,
+    points: &[[f64; 2]],
+    options: &BalanceOptions,
+) -> Result<BalanceReport> {
+    let mut r = balance(
+        sc.geometry,
+        &sc.foliation,
+        &sc.stress,
+        sc.body,
+        &sc.free,
+        points,
+        options,
+    )?;
+    if let Some((fol, flip)) = sc.sampled() {
+        let at: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
+        let rows = point_residuals(
+            sc.geometry,
+            &sc.foliation,
+            &sc.stress,
+            sc.body,
+            &at,
+            points,
+            options.scale,
+        )?;
+        let defined: Vec<[f64; 2]> = points
+            .iter()
+            .zip(&rows)
+            .filter(|(_, r)| r.is_ok())
+            .map(|(p, _)| *p)
+            .collect();
+        let ds = data::DataScene {
+            geometry: sc.geometry,
+            foliation: fol,
+            flip,
+            stress: &sc.stress,
+            body: sc.body,
+        };
+        r.use_data_errors(&ds, &defined, options)?;
+    }
+    Ok(r)
+}
+
+impl BalanceReport {
+    /// Replace the standard errors and correlations by those from the data
+    /// behind the sheets `sc` ([`data::data_errors`]), at the points where
+    /// the residual is defined at the fitted values.
+    pub fn use_data_errors<S: ParametricStress + Sync>(
+        &mut self,
+        sc: &data::DataScene<'_, S>,
+        points: &[[f64; 2]],
+        options: &BalanceOptions,
+    ) -> Result<()> {
+        if self.degenerate.is_some() {
+            return Ok(());
+        }
+        let params: Vec<f64> = self.parameters.iter().map(|p| p.value_at_stop).collect();
+        let determined: Vec<bool> = self.parameters.iter().map(|p| p.value.is_some()).collect();
+        let e = data::data_errors(sc, &params, points, options, &determined)?;
+        for (p, s) in self.parameters.iter_mut().zip(&e.std) {
+            p.std = *s;
+        }
+        self.correlation = e.correlation.clone();
+        self.data = Some(e);
+        Ok(())
+    }
 }
 
 struct Covariance {

@@ -1,0 +1,226 @@
+//! The errors of parameters fitted on sheets from data: the fit's own
+//! uncertainty, propagated through the balance.
+//!
+//! The fitted parameters p solve F(p, c) = sum_i J_i^T W R_i = 0, with the
+//! residual R_i and its Jacobian J_i = dR_i/dp at the points, both
+//! depending on the spline's coefficients c only through each point's
+//! theta jet (theta, d_h theta, d_z theta). By the implicit function
+//! theorem dp = -A^-1 sum_i G_i d(jet_i), A = dF/dp (Gauss-Newton plus the
+//! second-order term sum R_i d^2R_i/dp^2), G_i = dF/d(jet_i) =
+//! J_i'^T W R_i + J_i^T W R_i' (' the derivative in the jet, by central
+//! differences of the residual kernel at that jet), and each jet is
+//! linear in the fit. So every parameter is a linear functional of the fit,
+//! a sum over the points, and its covariance is the fit's error budget of
+//! that sum ([`crate::numerics::pspline::PSpline::sum_budget`]): the noise
+//! with the correlation between neighbouring points that the smoothing
+//! makes, and the smoothing bias, as for the frame's error bars.
+//!
+//! The scatter of the residual is not used: where a law does not balance
+//! the sheets, the residual is the model's error, not noise, and the
+//! parameter that best balances the true sheets is a definite number; its
+//! uncertainty is what the data leave. Whether the law balances the sheets
+//! within the data's noise is the goodness of fit's question.
+
+use super::{apply_scale, BalanceOptions};
+use crate::error::{Result, Undefined};
+use crate::kernel::jacobian::ResidualJacobian;
+use crate::kernel::uncertainty::{residual_jacobian_at_jet, theta_jet_weights};
+use crate::model::constitutive::BodyForce;
+use crate::model::geometry::Geometry;
+use crate::model::parametric::{ParametricStress, MAX_FREE};
+use crate::model::sampled::SampledFoliation;
+use crate::numerics::pspline::JetWeights;
+use nalgebra::DMatrix;
+
+/// The parameters' errors from the data the sheets were fitted to.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct DataErrors {
+    /// One standard deviation per parameter, noise and smoothing bias
+    /// together (`None` where the parameter is undetermined).
+    pub std: Vec<Option<f64>>,
+    /// The noise part (the spread over noise draws of the data).
+    pub noise: Vec<Option<f64>>,
+    /// The estimated smoothing bias of each.
+    pub bias: Vec<Option<f64>>,
+    /// Correlation matrix.
+    pub correlation: Vec<Vec<Option<f64>>>,
+    /// Points that entered the propagation.
+    pub points: usize,
+}
+
+/// The scene of a balance whose sheets are a sampled foliation: what
+/// [`data_errors`] needs besides the fit's result.
+pub struct DataScene<'a, S> {
+    /// The scene.
+    pub geometry: Geometry,
+    /// The fitted sheets.
+    pub foliation: &'a SampledFoliation,
+    /// e1 and e3 reversed (theta + pi).
+    pub flip: bool,
+    /// The stress model with the free parameters.
+    pub stress: &'a S,
+    /// The body force.
+    pub body: BodyForce,
+}
+
+/// R and J of one point on the fit's scale and weights, at theta jet `jet`.
+fn point<S: ParametricStress>(
+    sc: &DataScene<'_, S>,
+    params: &[f64],
+    options: &BalanceOptions,
+    jet: [f64; 3],
+    h: f64,
+    z: f64,
+) -> Result<std::result::Result<ResidualJacobian, Undefined>> {
+    let mut out = [residual_jacobian_at_jet(
+        sc.geometry,
+        jet,
+        sc.stress,
+        sc.body,
+        params,
+        h,
+        z,
+    )?];
+    apply_scale(&mut out, &mut Vec::new(), options.scale, params.len());
+    Ok(out[0])
+}
+
+/// One point's contributions: the Gauss-Newton and second-order parts of
+/// A (k x k) and G = dF/d(jet) (k x 3), or `None` where the residual is
+/// undefined at a perturbed jet.
+#[allow(clippy::type_complexity)]
+fn contributions<S: ParametricStress>(
+    sc: &DataScene<'_, S>,
+    params: &[f64],
+    options: &BalanceOptions,
+    jet: [f64; 3],
+    [h, z]: [f64; 2],
+) -> Result<Option<(DMatrix<f64>, DMatrix<f64>)>> {
+    let k = params.len();
+    let w = options.weights;
+    let Ok(v0) = point(sc, params, options, jet, h, z)? else {
+        return Ok(None);
+    };
+    let mut a = DMatrix::zeros(k, k);
+    for c in 0..3 {
+        for i in 0..k {
+            for j in 0..k {
+                a[(i, j)] += w[c] * v0.jacobian[c][i] * v0.jacobian[c][j];
+            }
+        }
+    }
+    // Second order: sum_c w_c R_c d^2 R_c / dp_i dp_j, by central
+    // differences of the (exact, AD) Jacobian in p.
+    for j in 0..k {
+        let step = 1e-5 * params[j].abs().max(1e-3);
+        let (mut up, mut down) = (params.to_vec(), params.to_vec());
+        up[j] += step;
+        down[j] -= step;
+        let (Ok(vu), Ok(vd)) = (
+            point(sc, &up, options, jet, h, z)?,
+            point(sc, &down, options, jet, h, z)?,
+        ) else {
+            return Ok(None);
+        };
+        for c in 0..3 {
+            for i in 0..k {
+                let d2 = (vu.jacobian[c][i] - vd.jacobian[c][i]) / (2.0 * step);
+                a[(i, j)] += w[c] * v0.residual[c] * d2;
+            }
+        }
+    }
+    // G = dF/d(jet): F_i = sum_c w_c J_ci R_c.
+    let mut g = DMatrix::zeros(k, 3);
+    let scale = [1.0, jet[1].abs().max(1.0), jet[2].abs().max(1.0)];
+    for m in 0..3 {
+        let step = 1e-5 * scale[m];
+        let (mut up, mut down) = (jet, jet);
+        up[m] += step;
+        down[m] -= step;
+        let (Ok(vu), Ok(vd)) = (
+            point(sc, params, options, up, h, z)?,
+            point(sc, params, options, down, h, z)?,
+        ) else {
+            return Ok(None);
+        };
+        for i in 0..k {
+            let f = |v: &ResidualJacobian| {
+                (0..3)
+                    .map(|c| w[c] * v.jacobian[c][i] * v.residual[c])
+                    .sum::<f64>()
+            };
+            g[(i, m)] = (f(&vu) - f(&vd)) / (2.0 * step);
+        }
+    }
+    Ok(Some((a, g)))
+}
+
+/// The errors of the fitted `params` from the data behind the sheets, at
+/// `points` (those where the residual is defined); `determined[j]` false
+/// leaves parameter j out (an undetermined combination).
+pub fn data_errors<S: ParametricStress + Sync>(
+    sc: &DataScene<'_, S>,
+    params: &[f64],
+    points: &[[f64; 2]],
+    options: &BalanceOptions,
+    determined: &[bool],
+) -> Result<DataErrors> {
+    let k = params.len().min(MAX_FREE);
+    let keep: Vec<usize> = (0..k).filter(|j| determined[*j]).collect();
+    let none = |k: usize| DataErrors {
+        std: vec![None; k],
+        noise: vec![None; k],
+        bias: vec![None; k],
+        correlation: vec![vec![None; k]; k],
+        points: 0,
+    };
+    let mut a = DMatrix::zeros(k, k);
+    let mut per_point: Vec<([f64; 2], DMatrix<f64>, [JetWeights; 3])> = Vec::new();
+    for p in points {
+        let Ok((jet, weights)) = theta_jet_weights(sc.foliation, sc.flip, p[0], p[1]) else {
+            continue;
+        };
+        if let Some((ai, gi)) = contributions(sc, params, options, jet, *p)? {
+            a += ai;
+            per_point.push((*p, gi, weights));
+        }
+    }
+    let kk = keep.len();
+    if kk == 0 || per_point.is_empty() {
+        return Ok(none(k));
+    }
+    let ak = DMatrix::from_fn(kk, kk, |i, j| a[(keep[i], keep[j])]);
+    let Some(inv) = ak.try_inverse() else {
+        return Ok(none(k));
+    };
+    // dp = -A^-1 G d(jet): each parameter's weights over omega's jet at
+    // each point.
+    let items: Vec<([f64; 2], Vec<JetWeights>)> = per_point
+        .iter()
+        .map(|(p, g, w)| {
+            let gk = DMatrix::from_fn(kk, 3, |i, m| g[(keep[i], m)]);
+            let d = -&inv * gk;
+            let weights = (0..kk)
+                .map(|j| std::array::from_fn(|e| (0..3).map(|m| d[(j, m)] * w[m][e]).sum::<f64>()))
+                .collect();
+            (*p, weights)
+        })
+        .collect();
+    let budget = sc.foliation.field.spline().sum_budget(&items, kk);
+    let total = budget.total();
+    let mut out = none(k);
+    out.points = per_point.len();
+    for (i, &j) in keep.iter().enumerate() {
+        let t = total[(i, i)].max(0.0);
+        let n = budget.noise[(i, i)].max(0.0);
+        out.std[j] = Some(t.sqrt());
+        out.noise[j] = Some(n.sqrt());
+        out.bias[j] = Some((t - n).max(0.0).sqrt());
+        for (l, &jl) in keep.iter().enumerate() {
+            let d = (total[(i, i)] * total[(l, l)]).sqrt();
+            out.correlation[j][jl] = (d > 0.0).then(|| total[(i, l)] / d);
+        }
+    }
+    Ok(out)
+}
