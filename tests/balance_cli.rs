@@ -357,3 +357,92 @@ fn bad_input_is_exit_2_with_the_flag_named() {
         assert!(!err.contains("panicked"));
     }
 }
+
+/// Issue 41, items 1 and 3: on sheets from data the JSON has the data's
+/// errors (noise and smoothing bias) beside the residual scatter's, the
+/// goodness of fit with its verdict, and with --bootstrap the spread of
+/// refits; --compare ranks by the effective criterion.
+#[test]
+fn sheets_from_data_report_their_errors_goodness_and_bootstrap() {
+    let dir = std::env::temp_dir().join(format!("shearfree-balance-data-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("plane.csv");
+    let mut rng = common::Rng(5);
+    let mut text = String::from("x,z,omega\n");
+    for i in 0..51 {
+        for j in 0..31 {
+            let (x, z) = (-0.5 + 0.02 * i as f64, 0.02 * j as f64);
+            let w = 0.5 * (1.0 + ((z - 0.3) / 0.15f64).tanh()) + 0.01 * x + 0.005 * rng.normal();
+            text.push_str(&format!("{x},{z},{w}\n"));
+        }
+    }
+    std::fs::write(&file, text).unwrap();
+    let base = [
+        "balance",
+        "--geometry",
+        "planar",
+        "--data",
+        file.to_str().unwrap(),
+        "--incline",
+        "0.3",
+        "--height",
+        "0.6",
+        "--grid",
+        "-0.3:0.3:7,0.15:0.45:7",
+        "--json",
+    ];
+    let mut a = base.to_vec();
+    a.extend(["--mu", "m", "--free", "m=0.1", "--bootstrap", "8"]);
+    let o = run(&a);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v = json(&o);
+    let m = &v["parameters"]["m"];
+    let (value, std) = (m["value"].as_f64().unwrap(), m["std"].as_f64().unwrap());
+    assert!(
+        (value - 0.3f64.tan()).abs() < 4.0 * std,
+        "{value} +/- {std}"
+    );
+    assert!(std >= v["data"]["std"][0].as_f64().unwrap());
+    assert!(std >= m["scatter_std"].as_f64().unwrap());
+    assert_eq!(m["sign_determined"], true);
+    let g = &v["data"]["goodness"];
+    assert!(
+        g["verdict"].as_str().unwrap().starts_with("consistent"),
+        "{g}"
+    );
+    assert!(g["effective_values"].as_f64().unwrap() < g["values"].as_f64().unwrap());
+    assert!(
+        v["answer"].as_str().unwrap().starts_with("yes"),
+        "{}",
+        v["answer"]
+    );
+    let b = &v["bootstrap"];
+    assert_eq!(b["draws"], 8);
+    let spread = b["std"][0].as_f64().unwrap();
+    assert!(
+        spread > 0.0 && spread < 3.0 * std,
+        "bootstrap spread {spread}, std {std}"
+    );
+    // --compare: a constant law against one with a free slope in theta.
+    let mut a = base.to_vec();
+    a.extend([
+        "--free",
+        "m=0.1",
+        "--free",
+        "c=0",
+        "--compare",
+        "--law",
+        "constant:m",
+        "--law",
+        "linear:m + c*theta",
+    ]);
+    let v = json(&run(&a));
+    for law in v["laws"].as_array().unwrap() {
+        assert!(law["effective_aic"].as_f64().is_some(), "{law}");
+    }
+}

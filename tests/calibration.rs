@@ -126,3 +126,84 @@ fn balance_errors_on_sheets_from_data_cover_the_spread() {
         / n;
     assert!(covered >= 0.9, "2-sigma coverage {covered}");
 }
+
+/// Issue 41, item 3: the goodness of fit of a residual with error bars from
+/// data. On sheets that the law balances exactly (planar horizontal-ish
+/// sheets, mu = tan(beta) on an incline) the p-value is roughly uniform
+/// over noise draws: few draws below 0.01, chi2/dof near 1; with a law
+/// that does not balance the millimetre zone it is far below 0.01.
+#[test]
+fn the_goodness_of_fit_is_uniform_when_the_law_balances_and_small_when_not() {
+    use shearfree::kernel::goodness::residual_goodness;
+    use shearfree::kernel::residual::run_residual;
+    use shearfree::model::foliation::Oriented;
+    use shearfree::model::geometry::Geometry;
+    use shearfree::model::sampled::{SampledField, SampledFoliation};
+    use shearfree::model::table::GridSamples;
+    use shearfree::numerics::rng::SplitMix64;
+    let beta: f64 = 0.3;
+    let incline = Constitutive::from_formulas(
+        Geometry::Planar,
+        LawFormulas {
+            mu: "tan(0.3)",
+            nu: "1",
+            pressure: "hydrostatic",
+        },
+        0.6,
+        BodyForce {
+            rho_g: 1.0,
+            incline: beta,
+        },
+        &Default::default(),
+    )
+    .unwrap();
+    let h: Vec<f64> = (0..51).map(|i| -0.5 + 0.02 * i as f64).collect();
+    let z: Vec<f64> = (0..31).map(|j| 0.02 * j as f64).collect();
+    let mut points = Vec::new();
+    for i in 0..7 {
+        for j in 0..7 {
+            points.push([-0.3 + 0.1 * i as f64, 0.15 + 0.05 * j as f64]);
+        }
+    }
+    let (mut low, mut mean) = (0, 0.0);
+    let draws = 12;
+    for seed in 0..draws {
+        let mut rng = SplitMix64(700 + seed);
+        let mut omega = Vec::new();
+        for &a in &h {
+            for &b in &z {
+                omega.push(
+                    0.5 * (1.0 + ((b - 0.3) / 0.15f64).tanh()) + 0.01 * a + 0.005 * rng.normal(),
+                );
+            }
+        }
+        let s = GridSamples {
+            geometry: Geometry::Planar,
+            h: h.clone(),
+            z: z.clone(),
+            omega,
+            source: "omega".into(),
+        };
+        let fol = SampledFoliation::new(SampledField::fit(&s, &PSplineOptions::default()).unwrap());
+        let (oriented, _) = Oriented::auto(fol, &points);
+        let rep = run_residual(Geometry::Planar, &oriented, &incline, &points);
+        let g = residual_goodness(&oriented.inner, oriented.flip, &incline, incline.body, &rep)
+            .unwrap();
+        assert!(g.values > 30 && g.effective_values > 5.0, "{g:?}");
+        low += usize::from(g.p_value < 0.01);
+        mean += g.chi2_per_dof / draws as f64;
+    }
+    assert!(low <= 1, "{low} of {draws} draws below p = 0.01");
+    assert!((0.6..1.6).contains(&mean), "mean chi2/dof {mean}");
+    // The millimetre zone with a law that does not balance it.
+    let zone = zone_named("mm").unwrap();
+    let fol = SampledFoliation::new(
+        SampledField::fit_samples(&zone.samples(3000), &PSplineOptions::default()).unwrap(),
+    );
+    let grid = shearfree::model::points::parse_grid("72:90:10,6:30:7").unwrap();
+    let (oriented, _) = Oriented::auto(fol, &grid.points());
+    let wrong = law("mm");
+    let rep = run_residual(zone.geometry, &oriented, &wrong, &grid.points());
+    let g = residual_goodness(&oriented.inner, oriented.flip, &wrong, wrong.body, &rep).unwrap();
+    assert!(!g.consistent && g.p_value < 1e-6, "{g:?}");
+}

@@ -501,6 +501,20 @@ pub struct BalanceArgs {
     /// Also write the residual at the fitted values, per point, as CSV to FILE.
     #[arg(long, value_name = "FILE", conflicts_with = "compare")]
     pub csv: Option<PathBuf>,
+    /// With --data: refit N resampled data sets (the fitted field plus noise of the estimated
+    /// size, the spline and the balance fitted anew) and report the parameters' spread, a check of
+    /// their standard errors (progress on a terminal).
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 0,
+        requires = "data",
+        conflicts_with = "compare"
+    )]
+    pub bootstrap: usize,
+    /// The seed of --bootstrap's noise.
+    #[arg(long, value_name = "SEED", default_value_t = 1, requires = "bootstrap")]
+    pub seed: u64,
 }
 
 /// H of formula scenes when --height is not given (the demo scene's).

@@ -212,6 +212,16 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     }
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
     let bars = error_bars(&sc, g, Some(&law));
+    let goodness = match &sc.foliation.inner {
+        FoliationSpec::Data(d) => shearfree::kernel::goodness::residual_goodness(
+            d,
+            sc.foliation.flip,
+            &law,
+            law.body,
+            &rep,
+        ),
+        _ => None,
+    };
     if let Some(path) = &a.csv {
         let comment = crate::cli::provenance_comment();
         shearfree::render::output::write_atomic_with(path, |w| {
@@ -249,6 +259,11 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
         let mut extra = serde_json::Map::new();
         extra.insert("orientation".into(), orientation_json(&sc));
         extra.insert("produced_by".into(), crate::cli::provenance());
+        if let Some(gf) = &goodness {
+            let mut v = serde_json::to_value(gf).map_err(|e| Error::Invalid(e.to_string()))?;
+            v["verdict"] = json!(gf.verdict());
+            extra.insert("goodness_of_fit".into(), v);
+        }
         crate::cli::emit_with(|w| {
             shearfree::render::json::write_residual_json(&mut *w, &rep, bars.as_deref(), &extra)?;
             w.write_all(b"\n")
@@ -263,6 +278,9 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
                     crate::cli::emit(&report::error_bar_text(g, &sc.points, b, bars_through(&sc)));
                 }
             }
+        }
+        if let Some(gf) = &goodness {
+            crate::cli::emit(&format!("goodness of fit: {}\n", gf.verdict()));
         }
     }
     let signs = shearfree::kernel::residual::stress_signs(&rep);
@@ -359,12 +377,20 @@ fn residual_notes(
 /// A progress bar on stderr for `total` points: drawn only on a terminal, for
 /// at least 1e5 points, and not with --quiet.
 fn progress_bar(total: usize, quiet: bool) -> indicatif::ProgressBar {
+    task_bar(total, "points", !quiet && total >= 100_000)
+}
+
+/// A progress bar on stderr for `total` items of `unit`, drawn when `show`
+/// and stderr is a terminal.
+fn task_bar(total: usize, unit: &str, show: bool) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
     let bar = indicatif::ProgressBar::new(total as u64);
-    if !quiet && std::io::stderr().is_terminal() && total >= 100_000 {
+    if show && std::io::stderr().is_terminal() {
         bar.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} points, {eta} left")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+            indicatif::ProgressStyle::with_template(&format!(
+                "{{bar:40}} {{pos}}/{{len}} {unit}, {{eta}} left"
+            ))
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
         );
     } else {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -1103,6 +1129,12 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
         let law = a.pp.is_none().then_some(a.constitutive.mu.as_str());
         let question = shearfree::studies::balance::question(law, &sc.free);
         let r = balance_scene(&sc, &points, &options)?;
+        let boot = match (&a.scene.data, a.bootstrap) {
+            (Some(path), n) if n > 0 => {
+                Some(bootstrap_balance(&a, path, &sc, &points, &options, &r, n)?)
+            }
+            _ => None,
+        };
         if let Some(path) = &a.csv {
             let at: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
             let rows = point_residuals(
@@ -1127,6 +1159,9 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
         }
         if a.json {
             let mut v = shearfree::render::json::balance_json(&r, &sc, &question)?;
+            if let Some(b) = &boot {
+                v["bootstrap"] = json!(b);
+            }
             crate::cli::stamp(&mut v);
             outln!("{}", to_json(&v)?);
         } else {
@@ -1143,6 +1178,9 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
             };
             let header = format!("shearfree balance: {}, {stress}", foliation_text(&sc));
             crate::cli::emit(&report::balance_text(&r, &header, &question));
+            if let Some(b) = &boot {
+                crate::cli::emit(&report::bootstrap_text(&r, b));
+            }
         }
         height_note
             .iter()
@@ -1202,6 +1240,45 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
         .chain(&all_notes)
         .for_each(|n| crate::cli::note(n));
     Ok(status(ok))
+}
+
+/// `balance --bootstrap N`: the data read again, refitted N times.
+fn bootstrap_balance(
+    a: &BalanceArgs,
+    path: &std::path::Path,
+    sc: &shearfree::model::parametric::ParametricScene,
+    points: &[[f64; 2]],
+    options: &shearfree::studies::balance::BalanceOptions,
+    r: &shearfree::studies::balance::BalanceReport,
+    n: usize,
+) -> Result<shearfree::studies::balance::data::Bootstrap, Error> {
+    let table = shearfree::model::table::read_data_file(path, a.scene.geometry)?;
+    let samples = shearfree::model::sampled::samples_from_table(
+        &table,
+        &path.display().to_string(),
+        a.scene.geometry,
+        a.scene.column.as_deref(),
+    )?;
+    let fit = crate::cli::input::spline_options(
+        a.scene.smoothing.as_deref(),
+        a.scene.segments.as_deref(),
+        None,
+    )?;
+    let estimate: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
+    let bar = task_bar(n, "refits", true);
+    let b = shearfree::studies::balance::data::bootstrap(
+        sc,
+        &samples,
+        &fit,
+        points,
+        options,
+        &estimate,
+        n,
+        a.seed,
+        &mut |d| bar.set_position(d as u64),
+    )?;
+    bar.finish_and_clear();
+    Ok(b)
 }
 
 pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {

@@ -8,6 +8,7 @@ pub mod batch;
 pub mod check;
 pub mod divergence;
 pub mod frame;
+pub mod goodness;
 pub mod jacobian;
 pub mod outcome;
 pub mod residual;

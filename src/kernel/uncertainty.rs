@@ -264,6 +264,20 @@ pub fn residual_std<S2: StressModel>(
     h: f64,
     z: f64,
 ) -> Result<[f64; 3], Undefined> {
+    residual_functionals(fol, flip, stress, body, geometry, h, z).map(|(s, _)| s)
+}
+
+/// [`residual_std`] with the residual components' weights over omega's
+/// jet (their first-order change with the fit, for correlations).
+pub fn residual_functionals<S2: StressModel>(
+    fol: &SampledFoliation,
+    flip: bool,
+    stress: &S2,
+    body: BodyForce,
+    geometry: Geometry,
+    h: f64,
+    z: f64,
+) -> Result<([f64; 3], [JetWeights; 3]), Undefined> {
     fol.admit(h, z)?;
     let (_, theta, grad) = theta_sensitivity(fol, h, z);
     let t0 = if flip { turn(theta.re) } else { theta.re };
@@ -278,7 +292,8 @@ pub fn residual_std<S2: StressModel>(
         }
         acc
     };
-    let first = fol.field.error_bars(h, z, &[w(0), w(1), w(2)]);
+    let ws = [w(0), w(1), w(2)];
+    let first = fol.field.error_bars(h, z, &ws);
     // The second order in the jet's errors d (covariance C, noise and
     // bias), with H the residual's curvature in the jet: R is not linear in
     // the jet where a term is a product of two small estimates (with nu =
@@ -295,13 +310,14 @@ pub fn residual_std<S2: StressModel>(
         [weights(theta), weights(grad[0]), weights(grad[1])],
     );
     let hess = residual_jet_curvature([t0, grad[0].re, grad[1].re], stress, body, geometry, h, z)?;
-    Ok(std::array::from_fn(|k| {
+    let std = std::array::from_fn(|k| {
         // tr((H C)^2) = tr(M M), M = H C.
         let m = mul3(&hess[k], &cov);
         let mm = mul3(&m, &m);
         let trace: f64 = (0..3).map(|a| mm[a][a]).sum();
         (first[k] * first[k] + trace.max(0.0)).sqrt()
-    }))
+    });
+    Ok((std, ws))
 }
 
 /// The covariance of three functionals of omega's jet (their bias-aware

@@ -4,6 +4,7 @@
 //! Imports nothing above `ad` and `error`.
 
 pub mod bspline;
+pub mod chi2;
 pub mod missing;
 pub mod ode;
 pub mod pspline;

@@ -79,6 +79,10 @@ pub fn balance_json(
     let mut v = serde_json::to_value(r).map_err(|e| crate::error::Error::Invalid(e.to_string()))?;
     v["question"] = json!(question);
     v["answer"] = json!(crate::studies::balance::answer(r));
+    if let Some(g) = r.data.as_ref().and_then(|d| d.goodness.as_ref()) {
+        v["data"]["goodness"]["verdict"] = json!(g.verdict());
+        v["effective_aic"] = json!(r.effective_aic());
+    }
     let mut params = serde_json::Map::new();
     for (p, f) in r.parameters.iter().zip(&sc.free) {
         params.insert(
@@ -86,6 +90,11 @@ pub fn balance_json(
             json!({
                 "value": p.value,
                 "std": p.std,
+                "scatter_std": p.scatter_std,
+                "sign_determined": match (p.value, p.std) {
+                    (Some(v), Some(s)) => Some(v.abs() > 2.0 * s),
+                    _ => None,
+                },
                 "start": p.start,
                 "lower": f.lower.is_finite().then_some(f.lower),
                 "upper": f.upper.is_finite().then_some(f.upper),

@@ -856,6 +856,38 @@ pub fn balance_text(
             let _ = writeln!(out, "  {:<width$} {}", p.name, cells.join(" "));
         }
     }
+    if let Some(d) = &r.data {
+        let _ = writeln!(
+            out,
+            "errors from the data: the noise and smoothing bias of the fitted sheets, propagated through the balance at {} points",
+            d.points
+        );
+        for (((p, n), b), s) in r.parameters.iter().zip(&d.noise).zip(&d.bias).zip(&d.std) {
+            if let (Some(v), Some(n), Some(b), Some(s)) = (p.value, n, b, s) {
+                let scatter = p
+                    .scatter_std
+                    .map(|x| format!("; the residual's scatter alone says {x:.2e}"))
+                    .unwrap_or_default();
+                let _ = writeln!(
+                    out,
+                    "  {:<width$}   noise {n:.2e}, smoothing bias {b:.2e}{scatter}",
+                    p.name
+                );
+                if v.abs() <= 2.0 * s {
+                    let _ = writeln!(
+                        out,
+                        "  {:<width$}   the data do not determine its sign: the 2-sigma interval [{:.4}, {:.4}] contains 0",
+                        p.name,
+                        v - 2.0 * s,
+                        v + 2.0 * s
+                    );
+                }
+            }
+        }
+        if let Some(g) = &d.goodness {
+            let _ = writeln!(out, "goodness of fit: {}", g.verdict());
+        }
+    }
     let verdict = match (&r.degenerate, r.converged) {
         (Some(_), _) => "DEGENERATE",
         (None, true) => "CONVERGED",
@@ -864,6 +896,31 @@ pub fn balance_text(
     let _ = writeln!(out, "{verdict}: {}", r.reason);
     let _ = writeln!(out, "question: {question}");
     let _ = writeln!(out, "answer: {}", crate::studies::balance::answer(r));
+    out
+}
+
+/// Render a balance's bootstrap: each parameter's spread over the refits
+/// beside its standard error.
+#[cfg(feature = "balance")]
+pub fn bootstrap_text(
+    r: &crate::studies::balance::BalanceReport,
+    b: &crate::studies::balance::data::Bootstrap,
+) -> String {
+    let mut out = format!(
+        "bootstrap: {} refits of resampled data ({} failed)\n",
+        b.draws, b.failed
+    );
+    for (j, p) in r.parameters.iter().enumerate() {
+        let std = p
+            .std
+            .map(|s| format!("{s:.2e}"))
+            .unwrap_or_else(|| "-".into());
+        let _ = writeln!(
+            out,
+            "  {}: spread {:.2e} (standard error {std}), mean shift {:+.2e}",
+            p.name, b.std[j], b.shift[j]
+        );
+    }
     out
 }
 
@@ -893,9 +950,10 @@ pub fn compare_text(
         let values: Vec<String> = r
             .parameters
             .iter()
-            .map(|p| match p.value {
-                Some(v) => format!("{} = {v:.6}", p.name),
-                None => format!("{} undetermined", p.name),
+            .map(|p| match (p.value, p.std) {
+                (Some(v), Some(s)) => format!("{} = {v:.6} ± {s:.2e}", p.name),
+                (Some(v), None) => format!("{} = {v:.6}", p.name),
+                (None, _) => format!("{} undetermined", p.name),
             })
             .collect();
         let _ = writeln!(
@@ -906,7 +964,7 @@ pub fn compare_text(
             r.parameters.len(),
             r.residual_rms,
             r.residual_rms / best,
-            crit(r.aic),
+            crit(r.effective_aic().or(r.aic)),
             crit(r.bic),
             match (&r.degenerate, r.converged) {
                 (Some(_), _) => "DEGENERATE",
@@ -918,6 +976,15 @@ pub fn compare_text(
     }
     for (name, formula, r) in fits {
         let _ = writeln!(out, "  {name}: mu = {formula}; {}", r.reason);
+        if let Some(g) = r.data.as_ref().and_then(|d| d.goodness.as_ref()) {
+            let _ = writeln!(out, "  {name}: {}", g.verdict());
+        }
+    }
+    if fits.iter().all(|f| f.2.effective_aic().is_some()) {
+        let _ = writeln!(
+            out,
+            "AIC here is the data's: chi^2 of the residual over its error bars, scaled to the effective number of independent values, + 2k"
+        );
     }
     if !comparable {
         let _ = writeln!(

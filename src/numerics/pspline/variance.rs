@@ -238,8 +238,29 @@ impl PSpline {
     /// The error budget of `k` functionals each of which is a sum over
     /// `items` of jet functionals: item (point, w) adds w[j] at the point to
     /// functional j (`w.len() == k`).
-    #[allow(clippy::needless_range_loop)] // a, b index both directions' jets
     pub fn sum_budget(&self, items: &[([f64; 2], Vec<JetWeights>)], k: usize) -> SumBudget {
+        let n = self.budget.s.len();
+        let m = self.sum_budget_vectors(items, k);
+        let n2 = self.noise * self.noise;
+        let quad = |weights: &[f64]| {
+            DMatrix::from_fn(k, k, |a, b| {
+                n2 * (0..n).map(|c| weights[c] * m[a][c] * m[b][c]).sum::<f64>()
+            })
+        };
+        SumBudget {
+            noise: quad(&self.budget.s),
+            posterior: quad(&self.budget.p),
+            shift: m
+                .iter()
+                .map(|mj| mj.iter().zip(&self.budget.c).map(|(a, b)| a * b).sum())
+                .collect(),
+            shift_noise: quad(&self.budget.v),
+        }
+    }
+
+    /// The whitened vectors of `k` sums of jet functionals over `items`.
+    #[allow(clippy::needless_range_loop)] // a, b index both directions' jets
+    fn sum_budget_vectors(&self, items: &[([f64; 2], Vec<JetWeights>)], k: usize) -> Vec<Vec<f64>> {
         let n = self.budget.s.len();
         let mut m = vec![vec![0.0; n]; k];
         for ([x, z], w) in items {
@@ -285,21 +306,40 @@ impl PSpline {
                 }
             }
         }
-        let n2 = self.noise * self.noise;
-        let quad = |weights: &[f64]| {
-            DMatrix::from_fn(k, k, |a, b| {
-                n2 * (0..n).map(|c| weights[c] * m[a][c] * m[b][c]).sum::<f64>()
+        m
+    }
+}
+
+impl PSpline {
+    /// The correlation matrix over noise draws (the sandwich) of single
+    /// jet functionals, each at its own point.
+    pub fn noise_correlation(&self, items: &[([f64; 2], JetWeights)]) -> DMatrix<f64> {
+        let n = self.budget.s.len();
+        let vectors: Vec<Vec<f64>> = items
+            .iter()
+            .map(|(p, w)| {
+                let b = self.sum_budget_vectors(&[(*p, vec![*w])], 1);
+                b.into_iter().next().unwrap_or_else(|| vec![0.0; n])
             })
-        };
-        SumBudget {
-            noise: quad(&self.budget.s),
-            posterior: quad(&self.budget.p),
-            shift: m
-                .iter()
-                .map(|mj| mj.iter().zip(&self.budget.c).map(|(a, b)| a * b).sum())
-                .collect(),
-            shift_noise: quad(&self.budget.v),
+            .collect();
+        let m = items.len();
+        let mut c = DMatrix::from_fn(m, m, |a, b| {
+            if b < a {
+                return 0.0;
+            }
+            (0..n)
+                .map(|k| self.budget.s[k] * vectors[a][k] * vectors[b][k])
+                .sum::<f64>()
+        });
+        for a in 0..m {
+            for b in 0..a {
+                c[(a, b)] = c[(b, a)];
+            }
         }
+        let d: Vec<f64> = (0..m)
+            .map(|a| c[(a, a)].max(f64::MIN_POSITIVE).sqrt())
+            .collect();
+        DMatrix::from_fn(m, m, |a, b| c[(a, b)] / (d[a] * d[b]))
     }
 }
 

@@ -23,6 +23,7 @@
 
 use super::{apply_scale, BalanceOptions};
 use crate::error::{Result, Undefined};
+use crate::kernel::goodness::{goodness_of_fit, GoodnessOfFit, Standardised};
 use crate::kernel::jacobian::ResidualJacobian;
 use crate::kernel::uncertainty::{residual_jacobian_at_jet, theta_jet_weights};
 use crate::model::constitutive::BodyForce;
@@ -47,6 +48,9 @@ pub struct DataErrors {
     pub correlation: Vec<Vec<Option<f64>>>,
     /// Points that entered the propagation.
     pub points: usize,
+    /// Whether the residual at the fitted values is consistent with the
+    /// data's noise.
+    pub goodness: Option<GoodnessOfFit>,
 }
 
 /// The scene of a balance whose sheets are a sampled foliation: what
@@ -86,17 +90,27 @@ fn point<S: ParametricStress>(
     Ok(out[0])
 }
 
-/// One point's contributions: the Gauss-Newton and second-order parts of
-/// A (k x k) and G = dF/d(jet) (k x 3), or `None` where the residual is
+/// One point's contributions.
+struct Contributions {
+    /// The Gauss-Newton and second-order parts of A (k x k).
+    a: DMatrix<f64>,
+    /// G = dF/d(jet) (k x 3).
+    g: DMatrix<f64>,
+    /// The scaled residual at the fitted values.
+    residual: [f64; 3],
+    /// dR_c/d(jet_m).
+    slope: [[f64; 3]; 3],
+}
+
+/// One point's [`Contributions`], or `None` where the residual is
 /// undefined at a perturbed jet.
-#[allow(clippy::type_complexity)]
 fn contributions<S: ParametricStress>(
     sc: &DataScene<'_, S>,
     params: &[f64],
     options: &BalanceOptions,
     jet: [f64; 3],
     [h, z]: [f64; 2],
-) -> Result<Option<(DMatrix<f64>, DMatrix<f64>)>> {
+) -> Result<Option<Contributions>> {
     let k = params.len();
     let w = options.weights;
     let Ok(v0) = point(sc, params, options, jet, h, z)? else {
@@ -132,6 +146,7 @@ fn contributions<S: ParametricStress>(
     }
     // G = dF/d(jet): F_i = sum_c w_c J_ci R_c.
     let mut g = DMatrix::zeros(k, 3);
+    let mut slope = [[0.0; 3]; 3];
     let scale = [1.0, jet[1].abs().max(1.0), jet[2].abs().max(1.0)];
     for m in 0..3 {
         let step = 1e-5 * scale[m];
@@ -152,8 +167,16 @@ fn contributions<S: ParametricStress>(
             };
             g[(i, m)] = (f(&vu) - f(&vd)) / (2.0 * step);
         }
+        for c in 0..3 {
+            slope[c][m] = (vu.residual[c] - vd.residual[c]) / (2.0 * step);
+        }
     }
-    Ok(Some((a, g)))
+    Ok(Some(Contributions {
+        a,
+        g,
+        residual: v0.residual,
+        slope,
+    }))
 }
 
 /// The errors of the fitted `params` from the data behind the sheets, at
@@ -174,16 +197,35 @@ pub fn data_errors<S: ParametricStress + Sync>(
         bias: vec![None; k],
         correlation: vec![vec![None; k]; k],
         points: 0,
+        goodness: None,
     };
     let mut a = DMatrix::zeros(k, k);
     let mut per_point: Vec<([f64; 2], DMatrix<f64>, [JetWeights; 3])> = Vec::new();
+    let mut standardised = Vec::new();
+    let spline = sc.foliation.field.spline();
     for p in points {
         let Ok((jet, weights)) = theta_jet_weights(sc.foliation, sc.flip, p[0], p[1]) else {
             continue;
         };
-        if let Some((ai, gi)) = contributions(sc, params, options, jet, *p)? {
-            a += ai;
-            per_point.push((*p, gi, weights));
+        if let Some(ci) = contributions(sc, params, options, jet, *p)? {
+            a += &ci.a;
+            // The weighted residual components as functionals of the fit.
+            let rw: [JetWeights; 3] = std::array::from_fn(|c| {
+                let sw = options.weights[c].sqrt();
+                std::array::from_fn(|e| {
+                    sw * (0..3).map(|m| ci.slope[c][m] * weights[m][e]).sum::<f64>()
+                })
+            });
+            let bars = sc.foliation.field.error_bars(p[0], p[1], &rw);
+            for c in 0..3 {
+                standardised.push(Standardised {
+                    value: options.weights[c].sqrt() * ci.residual[c],
+                    std: bars[c],
+                    point: *p,
+                    weights: rw[c],
+                });
+            }
+            per_point.push((*p, ci.g, weights));
         }
     }
     let kk = keep.len();
@@ -207,10 +249,11 @@ pub fn data_errors<S: ParametricStress + Sync>(
             (*p, weights)
         })
         .collect();
-    let budget = sc.foliation.field.spline().sum_budget(&items, kk);
+    let budget = spline.sum_budget(&items, kk);
     let total = budget.total();
     let mut out = none(k);
     out.points = per_point.len();
+    out.goodness = goodness_of_fit(spline, &standardised, kk);
     for (i, &j) in keep.iter().enumerate() {
         let t = total[(i, i)].max(0.0);
         let n = budget.noise[(i, i)].max(0.0);
@@ -223,4 +266,122 @@ pub fn data_errors<S: ParametricStress + Sync>(
         }
     }
     Ok(out)
+}
+
+/// The spread of the fitted parameters over refits of resampled data.
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct Bootstrap {
+    /// Refits that gave a converged, determined fit.
+    pub draws: usize,
+    /// Refits that did not (left out).
+    pub failed: usize,
+    /// Mean of each parameter over the refits.
+    pub mean: Vec<f64>,
+    /// Standard deviation of each over the refits.
+    pub std: Vec<f64>,
+    /// mean - the estimate: how far the refits move on average, an
+    /// estimate of the smoothing bias (each refit smooths the already
+    /// smoothed field again).
+    pub shift: Vec<f64>,
+}
+
+/// A parametric bootstrap of a balance on sheets from data: `draws` times,
+/// new samples are the fitted field at the sample points plus Gaussian
+/// noise of the fit's estimated size (missing grid nodes stay missing), the
+/// spline is fitted anew with `fit` (its smoothing chosen again), and the
+/// balance refitted from `estimate`. `progress` is called after each draw.
+#[allow(clippy::too_many_arguments)]
+pub fn bootstrap(
+    sc: &crate::model::parametric::ParametricScene,
+    samples: &crate::model::table::Samples,
+    fit: &crate::numerics::pspline::PSplineOptions,
+    points: &[[f64; 2]],
+    options: &BalanceOptions,
+    estimate: &[f64],
+    draws: usize,
+    seed: u64,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Bootstrap> {
+    use crate::model::field::ScalarField;
+    use crate::model::foliation::FoliationSpec;
+    use crate::model::parametric::{Fixed, FormulaFoliation};
+    use crate::model::sampled::SampledField;
+    use crate::model::table::Samples;
+    let Some((fol, _)) = sc.sampled() else {
+        return Err(crate::error::Error::Invalid(
+            "bootstrap: the sheets do not come from data".into(),
+        ));
+    };
+    let field = &fol.field;
+    let noise = field.spline().noise;
+    let mut rng = crate::numerics::rng::SplitMix64(seed);
+    let mut values: Vec<Vec<f64>> = Vec::new();
+    let mut failed = 0;
+    let mut free = sc.free.clone();
+    for (f, e) in free.iter_mut().zip(estimate) {
+        f.start = e.clamp(f.lower, f.upper);
+    }
+    for d in 0..draws {
+        let mut s = samples.clone();
+        match &mut s {
+            Samples::Grid(g) => {
+                let nz = g.z.len();
+                for (k, w) in g.omega.iter_mut().enumerate() {
+                    if !w.is_nan() {
+                        let (h, z) = (g.h[k / nz], g.z[k % nz]);
+                        *w = field.value(h, z) + noise * rng.normal();
+                    }
+                }
+            }
+            Samples::Scattered(p) => {
+                for k in 0..p.omega.len() {
+                    p.omega[k] = field.value(p.h[k], p.z[k]) + noise * rng.normal();
+                }
+            }
+        }
+        let refit =
+            crate::model::sampled::SampledFoliation::new(SampledField::fit_samples(&s, fit)?);
+        let mut scene = sc.clone();
+        scene.foliation.inner =
+            FormulaFoliation::Fixed(Fixed(FoliationSpec::Data(Box::new(refit))));
+        let r = super::balance(
+            scene.geometry,
+            &scene.foliation,
+            &scene.stress,
+            scene.body,
+            &free,
+            points,
+            options,
+        );
+        match r {
+            Ok(r) if r.converged => {
+                values.push(r.parameters.iter().map(|p| p.value_at_stop).collect())
+            }
+            _ => failed += 1,
+        }
+        progress(d + 1);
+    }
+    let n = values.len();
+    let k = estimate.len();
+    let mean: Vec<f64> = (0..k)
+        .map(|j| values.iter().map(|v| v[j]).sum::<f64>() / n.max(1) as f64)
+        .collect();
+    let std: Vec<f64> = (0..k)
+        .map(|j| {
+            let ss: f64 = values.iter().map(|v| (v[j] - mean[j]).powi(2)).sum();
+            if n > 1 {
+                (ss / (n - 1) as f64).sqrt()
+            } else {
+                f64::NAN
+            }
+        })
+        .collect();
+    Ok(Bootstrap {
+        draws: n,
+        failed,
+        shift: (0..k).map(|j| mean[j] - estimate[j]).collect(),
+        mean,
+        std,
+    })
 }

@@ -226,9 +226,8 @@ pub struct BalanceReport {
     /// Combinations the residual does not determine.
     pub undetermined: Vec<Undetermined>,
     /// With sheets from data: the parameters' errors from the data
-    /// ([`data::data_errors`]); `parameters[j].std` is then `data.std[j]`,
-    /// and the residual scatter's standard error is in
-    /// `parameters[j].scatter_std`.
+    /// ([`data::data_errors`]); `parameters[j].std` is then the larger of
+    /// `data.std[j]` and the residual scatter's `parameters[j].scatter_std`.
     pub data: Option<data::DataErrors>,
     /// Why the balance found is trivial, when it is: the fitted stress has
     /// no shear stress at the points (tau = 0: an isotropic stress, which
@@ -256,10 +255,20 @@ pub fn question(mu: Option<&str>, free: &[FreeParameter]) -> String {
 pub fn answer(r: &BalanceReport) -> String {
     match (&r.degenerate, r.converged) {
         (Some(_), _) => "no balance with a shear stress: the least-squares optimum is the trivial stress with tau = 0, which balances any sheets; to fit the law's shape without its overall factor, minimise the residual relative to the stress (R1/P', R2/tau, R3/P)".into(),
-        (None, true) => format!(
-            "the best balance of this form leaves a residual RMS of {:.3e} (in rho g; {:.3e} at the start)",
-            r.residual_rms, r.residual_rms_start
-        ),
+        (None, true) => match r.data.as_ref().and_then(|d| d.goodness.as_ref()) {
+            Some(g) if g.consistent => format!(
+                "yes, within the data's noise (chi2/dof = {:.3}, p = {:.2e}); the residual RMS is {:.3e}",
+                g.chi2_per_dof, g.p_value, r.residual_rms
+            ),
+            Some(g) if g.dof > 0.0 => format!(
+                "no: the best balance of this form leaves a residual beyond the data's noise (chi2/dof = {:.3}, p = {:.2e}; RMS {:.3e})",
+                g.chi2_per_dof, g.p_value, r.residual_rms
+            ),
+            _ => format!(
+                "the best balance of this form leaves a residual RMS of {:.3e} (in rho g; {:.3e} at the start)",
+                r.residual_rms, r.residual_rms_start
+            ),
+        },
         (None, false) => format!("undecided: {}", r.reason),
     }
 }
@@ -751,6 +760,15 @@ pub fn balance_scene(
 }
 
 impl BalanceReport {
+    /// Akaike's criterion with the data's effective count: T nu / m + 2 k,
+    /// the chi^2 of the residual over its error bars scaled to the
+    /// effective number of independent values (`kernel::goodness`); `None`
+    /// without sheets from data.
+    pub fn effective_aic(&self) -> Option<f64> {
+        let g = self.data.as_ref()?.goodness.as_ref()?;
+        Some(g.chi2 * g.effective_values / g.values as f64 + 2.0 * self.parameters.len() as f64)
+    }
+
     /// Replace the standard errors and correlations by those from the data
     /// behind the sheets `sc` ([`data::data_errors`]), at the points where
     /// the residual is defined at the fitted values.
@@ -766,8 +784,16 @@ impl BalanceReport {
         let params: Vec<f64> = self.parameters.iter().map(|p| p.value_at_stop).collect();
         let determined: Vec<bool> = self.parameters.iter().map(|p| p.value.is_some()).collect();
         let e = data::data_errors(sc, &params, points, options, &determined)?;
+        // The larger of the data's error and the residual scatter's: the
+        // propagation linearises at the estimate and its bias estimate can
+        // miss a smoothing bias that the residual's scatter shows (on a
+        // planar zone with a law that balances it, q was 2 standard errors
+        // of the data off on average, within the scatter's error).
         for (p, s) in self.parameters.iter_mut().zip(&e.std) {
-            p.std = *s;
+            p.std = match (*s, p.scatter_std) {
+                (Some(a), Some(b)) => Some(a.max(b)),
+                (a, b) => a.or(b),
+            };
         }
         self.correlation = e.correlation.clone();
         self.data = Some(e);
@@ -916,12 +942,19 @@ where
 }
 
 /// Laws fitted on the same sheets and points, ranked: the order of
-/// `reports` by Akaike's criterion over the used residual components (an
-/// exactly zero residual, AIC = None, ranks first), ties by residual RMS;
+/// `reports` by Akaike's criterion, with sheets from data the effective one
+/// ([`BalanceReport::effective_aic`]), else over the used residual
+/// components (an exactly zero residual, AIC = None, ranks first), ties by
+/// residual RMS;
 /// degenerate fits (no shear stress: a trivial balance) rank last.
 /// Only meaningful when [`comparable`] holds.
 pub fn rank(reports: &[&BalanceReport]) -> Vec<usize> {
-    let key = |r: &BalanceReport| r.aic.unwrap_or(f64::NEG_INFINITY);
+    // With sheets from data every fit has the effective criterion.
+    let effective = reports.iter().all(|r| r.effective_aic().is_some());
+    let key = |r: &BalanceReport| match effective {
+        true => r.effective_aic().unwrap_or(f64::INFINITY),
+        false => r.aic.unwrap_or(f64::NEG_INFINITY),
+    };
     let mut order: Vec<usize> = (0..reports.len()).collect();
     order.sort_by(|&a, &b| {
         let (ra, rb) = (reports[a], reports[b]);
