@@ -102,14 +102,15 @@ fn run_balance(zone: &Zone, draws: u64, grid: &str) {
     let mut stds: Vec<f64> = d.iter().filter_map(|b| b.std[0]).collect();
     stds.sort_by(f64::total_cmp);
     println!(
-        "\nbalance on {} ({} draws, grid {grid}, {:.1} s): 1-sigma {:.0}%, 2-sigma {:.0}%, spread/median std {:.2}, truth q {:.3} (first draw), fitted mean {:.3}",
+        "\nbalance on {} ({} draws, grid {grid}, {:.1} s): 1-sigma {:.0}%, 2-sigma {:.0}%, spread/median std {:.2} (median std {:.3}), truth q mean {:.3}, fitted mean {:.3}",
         zone.name,
         draws,
         t0.elapsed().as_secs_f64(),
         100.0 * within(1.0),
         100.0 * within(2.0),
         spread / stds[stds.len() / 2],
-        d[0].truth[0],
+        stds[stds.len() / 2],
+        mean(&d.iter().map(|b| b.truth[0]).collect::<Vec<_>>()),
         m
     );
 }
@@ -119,7 +120,8 @@ fn main() {
     let draws = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(12);
     if args.first().is_some_and(|a| a == "balance") {
         let zone = shearfree::studies::calibration::zone_named("mm").expect("mm");
-        run_balance(zone, draws, "72:90:10,6:30:7");
+        let grid = args.get(2).map_or("72:90:10,6:30:7", |g| g.as_str());
+        run_balance(zone, draws, grid);
         return;
     }
     for zone in &ZONES {

@@ -67,9 +67,10 @@ pub enum Undefined {
         /// Data range in z.
         z1: f64,
     },
-    /// The point is inside the data but in the band along their edge
-    /// (`model::sampled::EDGE_SEGMENTS` spline segments), where the fit is
-    /// constrained from one side only and its derivatives are biased.
+    /// The point is inside the data but in the band along their edge (the
+    /// smoothing's window, at least `model::sampled::EDGE_SEGMENTS` spline
+    /// segments), where the fit is constrained from one side only and its
+    /// derivatives are biased.
     #[error("({h}, {z}) is in the band along the data's edge ({margin_h:.3e} in h, {margin_z:.3e} in z), where the smoothed field's derivatives are not reliable")]
     NearDataEdge {
         /// The point's h.

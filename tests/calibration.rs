@@ -96,7 +96,11 @@ fn balance_errors_on_sheets_from_data_cover_the_spread() {
     use shearfree::model::parametric::FreeParameter;
     use shearfree::studies::calibration::calibrate_balance;
     let zone = zone_named("mm").unwrap();
-    let grid = shearfree::model::points::parse_grid("72:90:10,6:30:7").unwrap();
+    // The rows z = 6 and 30 lie in the masked band along the
+    // data's edge (the smoothing's window, 6.9 mm here): the rows between.
+    // On other point sets 2 sigma covers less (docs/theory.md, the table of
+    // the balance's calibration).
+    let grid = shearfree::model::points::parse_grid("72:90:10,8:28:6").unwrap();
     let seeds: Vec<u64> = (2000..2024).collect();
     let d = calibrate_balance(
         zone,
@@ -159,10 +163,12 @@ fn the_goodness_of_fit_is_uniform_when_the_law_balances_and_small_when_not() {
     .unwrap();
     let h: Vec<f64> = (0..51).map(|i| -0.5 + 0.02 * i as f64).collect();
     let z: Vec<f64> = (0..31).map(|j| 0.02 * j as f64).collect();
+    // Points over the trusted region (the edge band is a fifth of the
+    // data along h, where the field is linear, and along z).
     let mut points = Vec::new();
-    for i in 0..7 {
-        for j in 0..7 {
-            points.push([-0.3 + 0.1 * i as f64, 0.15 + 0.05 * j as f64]);
+    for i in 0..9 {
+        for j in 0..9 {
+            points.push([-0.28 + 0.07 * i as f64, 0.13 + 0.0425 * j as f64]);
         }
     }
     let (mut low, mut mean) = (0, 0.0);
@@ -200,7 +206,11 @@ fn the_goodness_of_fit_is_uniform_when_the_law_balances_and_small_when_not() {
     let fol = SampledFoliation::new(
         SampledField::fit_samples(&zone.samples(3000), &PSplineOptions::default()).unwrap(),
     );
-    let grid = shearfree::model::points::parse_grid("72:90:10,6:30:7").unwrap();
+    // The rows z = 6 and 30 lie in the masked band along the
+    // data's edge (the smoothing's window, 6.9 mm here): the rows between.
+    // On other point sets 2 sigma covers less (docs/theory.md, the table of
+    // the balance's calibration).
+    let grid = shearfree::model::points::parse_grid("72:90:10,8:28:6").unwrap();
     let (oriented, _) = Oriented::auto(fol, &grid.points());
     let wrong = law("mm");
     let rep = run_residual(zone.geometry, &oriented, &wrong, &grid.points());

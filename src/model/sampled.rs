@@ -25,6 +25,12 @@ use nalgebra::{Const, DMatrix, U1};
 /// of 4 standard deviations in theta just inside the band; two remove it.
 pub const EDGE_SEGMENTS: f64 = 3.0;
 
+/// The largest fraction of the data's extent along a direction that the
+/// edge band takes: a field that is nearly polynomial along a direction
+/// (the penalty's null space) is smoothed over a window of a third of the
+/// data, and is not biased at the edge by it.
+pub const EDGE_MAX_FRACTION: f64 = 0.2;
+
 /// Samples needed in the 3 x 3 spline cells around a point of a
 /// scattered-data fit (one per cell on average; the automatic segments put
 /// about four per cell), besides one in the point's own cell.
@@ -146,14 +152,22 @@ impl SampledField {
         &self.spline
     }
 
-    /// Width of the band along each edge of the data that is masked:
-    /// [`EDGE_SEGMENTS`] spline segments in h and in z.
+    /// Width of the band along each edge of the data that is masked: the
+    /// smoothing's window ([`PSpline::window`]) in h and in z, at least
+    /// [`EDGE_SEGMENTS`] spline segments and at most [`EDGE_MAX_FRACTION`]
+    /// of the data's extent. Within a window of the edge the
+    /// fit leans on one side's data and its bias is not what the change
+    /// between smoothing levels shows: on a grid zone whose centre goes as
+    /// z^1.5 (kappa1 ~ z^-1/2 at the bottom) a fixed three-segment band left
+    /// kappa1 up to 20 standard deviations off in the bottom rows.
     pub fn edge_margin(&self) -> [f64; 2] {
         let [mh, mz] = self.spline.segments();
         let [[h0, h1], [z0, z1]] = self.range;
+        let band = |w: f64, m: usize| w.min(m as f64 * EDGE_MAX_FRACTION).max(EDGE_SEGMENTS);
+        let [wh, wz] = self.spline.window;
         [
-            EDGE_SEGMENTS * (h1 - h0) / mh as f64,
-            EDGE_SEGMENTS * (z1 - z0) / mz as f64,
+            band(wh, mh) * (h1 - h0) / mh as f64,
+            band(wz, mz) * (z1 - z0) / mz as f64,
         ]
     }
 

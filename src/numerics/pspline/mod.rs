@@ -125,6 +125,10 @@ struct Budget {
     p: Vec<f64>,
     c: Vec<f64>,
     v: Vec<f64>,
+    /// The next step's shift and its noise variance (lambda / BIAS_STEP to
+    /// lambda / BIAS_STEP^2), as `c` and `v`.
+    c2: Vec<f64>,
+    v2: Vec<f64>,
 }
 
 impl Budget {
@@ -133,13 +137,18 @@ impl Budget {
     fn separable(shrink: &DMatrix<f64>, yt: &DMatrix<f64>) -> Self {
         let mut b = Budget::default();
         for (&f, &y) in shrink.iter().zip(yt.iter()) {
-            // f = 1 / (1 + q): the weaker smoothing divides q.
-            let weaker = 1.0 / (1.0 + (1.0 / f - 1.0) / variance::BIAS_STEP);
-            let d = f - weaker;
+            // f = 1 / (1 + q): the weaker smoothings divide q.
+            let weaker = |k: f64| 1.0 / (1.0 + (1.0 / f - 1.0) / k);
+            let (w1, w2) = (
+                weaker(variance::BIAS_STEP),
+                weaker(variance::BIAS_STEP.powi(2)),
+            );
             b.s.push(f * f);
             b.p.push(f);
-            b.c.push(d * y);
-            b.v.push(d * d);
+            b.c.push((f - w1) * y);
+            b.v.push((f - w1) * (f - w1));
+            b.c2.push((w1 - w2) * y);
+            b.v2.push((w1 - w2) * (w1 - w2));
         }
         b
     }
@@ -158,11 +167,14 @@ impl Budget {
         };
         for (&g, &y) in gamma.iter().zip(yt) {
             let w = weight(lambda, g);
-            let d = w - weight(lambda / variance::BIAS_STEP, g);
+            let w1 = weight(lambda / variance::BIAS_STEP, g);
+            let w2 = weight(lambda / variance::BIAS_STEP.powi(2), g);
             b.s.push(g * w * w);
             b.p.push(w);
-            b.c.push(d * y);
-            b.v.push(g * d * d);
+            b.c.push((w - w1) * y);
+            b.v.push(g * (w - w1) * (w - w1));
+            b.c2.push((w1 - w2) * y);
+            b.v2.push(g * (w1 - w2) * (w1 - w2));
         }
         b
     }
@@ -194,6 +206,13 @@ pub struct PSpline {
     /// Whether the chosen smoothing sits at the edge of the searched range
     /// (10^-12 ... 10^12) in either direction.
     pub smoothing_at_search_edge: bool,
+    /// The smoothing's window along (x, z), in spline segments: the
+    /// segments per effective degree of freedom of the fit in that
+    /// direction alone (`segments / sum 1 / (1 + lambda s)` over the
+    /// direction's penalty eigenvalues s). Within about a window of the
+    /// data's edge the fit is constrained from one side and its bias is not
+    /// the interior's.
+    pub window: [f64; 2],
 }
 
 fn basis_matrix(b: &UniformBasis, xs: &[f64]) -> DMatrix<f64> {
@@ -218,6 +237,16 @@ fn difference_penalty(k: usize, order: usize) -> DMatrix<f64> {
     d.transpose() * d
 }
 
+/// The whitening of one direction: T with T^T G T = I and T^T P T =
+/// diag(s), G = B^T B the Gram matrix and P the difference penalty.
+///
+/// G itself is ill-conditioned (the end basis functions barely reach the
+/// data; condition 10^12 at 1.25 grid lines per segment), so T is not
+/// taken from G's Cholesky factor: with M = G + c P (c = tr G / tr P),
+/// which is well-conditioned, M = L L^T and L^-1 G L^-T = U diag(g) U^T
+/// with 0 <= g <= 1, T = L^-T U diag(g)^-1/2 and s = (1 - g) / (c g). A
+/// direction the data hardly see has small g and a large penalty, and its
+/// errors stay in it.
 fn direction(
     quantity: &'static str,
     coords: &[f64],
@@ -232,38 +261,45 @@ fn direction(
     let basis = UniformBasis::new(lo, hi, segments, opt.degree);
     let b = basis_matrix(&basis, coords);
     let g = b.transpose() * &b;
-    let Some(chol) = g.cholesky() else {
+    let p = difference_penalty(basis.len(), opt.penalty_order);
+    let c = g.trace() / p.trace();
+    let singular = || Error::Invalid(format!("{quantity}: singular spline Gram matrix"));
+    let Some(chol) = (&g + &p * c).cholesky() else {
+        return Err(singular());
+    };
+    let l = chol.l();
+    // L^-1 G L^-T, symmetric.
+    let mut lg = g;
+    if !l.solve_lower_triangular_mut(&mut lg) {
+        return Err(singular());
+    }
+    let mut a = lg.transpose();
+    if !l.solve_lower_triangular_mut(&mut a) {
+        return Err(singular());
+    }
+    let a = (&a + a.transpose()) * 0.5;
+    let eig = a.symmetric_eigen();
+    // A basis function without data: G sees nothing of some direction.
+    let floor = 1e-14;
+    if eig.eigenvalues.iter().any(|&v| v < floor) {
         return Err(Error::OutOfRange {
             quantity,
             value: segments as f64,
             expected: "too many spline segments for the grid lines in this direction (a basis function without data)",
         });
-    };
-    let l = chol.l();
-    let p = difference_penalty(basis.len(), opt.penalty_order);
-    // A = L^-1 P L^-T, symmetric.
-    let mut lp = p;
-    if !l.solve_lower_triangular_mut(&mut lp) {
-        return Err(Error::Invalid(format!(
-            "{quantity}: singular spline Gram matrix"
-        )));
     }
-    let mut a = lp.transpose();
-    if !l.solve_lower_triangular_mut(&mut a) {
-        return Err(Error::Invalid(format!(
-            "{quantity}: singular spline Gram matrix"
-        )));
-    }
-    let a = (&a + a.transpose()) * 0.5;
-    let eig = a.symmetric_eigen();
-    // T = L^-T U.
     let mut t = eig.eigenvectors;
     if !l.transpose().solve_upper_triangular_mut(&mut t) {
-        return Err(Error::Invalid(format!(
-            "{quantity}: singular spline Gram matrix"
-        )));
+        return Err(singular());
     }
-    let s = eig.eigenvalues.iter().map(|&v| v.max(0.0)).collect();
+    for (k, &gk) in eig.eigenvalues.iter().enumerate() {
+        t.column_mut(k).scale_mut(1.0 / gk.sqrt());
+    }
+    let s = eig
+        .eigenvalues
+        .iter()
+        .map(|&gk| ((1.0 - gk) / (c * gk)).max(0.0))
+        .collect();
     Ok((Direction { basis, t, s }, b))
 }
 
@@ -373,8 +409,11 @@ pub fn auto_segments(n: usize, degree: usize) -> usize {
         .max(1)
 }
 
-/// The degrees-of-freedom factor of GCV, n rss / (n - gamma edf)^2.
-pub const GCV_GAMMA: f64 = 1.4;
+/// The degrees-of-freedom factor of GCV, n rss / (n - gamma edf)^2: 1,
+/// plain GCV. A factor above 1 (Kim and Gu's 1.4) smooths more, and the
+/// stronger smoothing along z widens the band along the data's edge
+/// where the fit is not trusted (`model::sampled::SampledField::edge_margin`).
+pub const GCV_GAMMA: f64 = 1.0;
 
 /// Log10 of the searched smoothing range.
 const LOG_LAMBDA: [f64; 2] = [-12.0, 12.0];
@@ -486,6 +525,8 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
         None => (xs.len() * zs.len(), rss),
     };
     let dof = n as f64 - edf;
+    let window = [(&dx.s, mx, lambda[0]), (&dz.s, mz, lambda[1])]
+        .map(|(s, m, l)| m as f64 / s.iter().map(|s| 1.0 / (1.0 + l * s)).sum::<f64>());
     Ok(PSpline {
         bx: dx.basis,
         bz: dz.basis,
@@ -503,41 +544,65 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
         gcv,
         n,
         smoothing_at_search_edge: at_edge,
+        window,
     })
 }
 
 /// Minimise the criterion over log10 lambda in [-12, 12]^2: a coarse grid
-/// (step 0.5), then a fine one (step 0.025) around its best cell.
+/// (step 0.5), then a fine one (step 0.025) around each of its
+/// [`REFINED_MINIMA`] best local minima. The criterion is often flat along
+/// one lambda with two shallow basins; refining one only would let a
+/// change in the data's ninth digit pick the other basin.
 fn search(w: &Whitened, criterion: Criterion) -> ([f64; 2], bool) {
+    let score = |l: [f64; 2]| {
+        let (_, _, gcv, reml) = w.score(10f64.powf(l[0]), 10f64.powf(l[1]));
+        match criterion {
+            Criterion::Gcv => gcv,
+            Criterion::Reml => reml,
+        }
+    };
+    let clamp = |v: f64| v.clamp(LOG_LAMBDA[0], LOG_LAMBDA[1]);
+    let steps = ((LOG_LAMBDA[1] - LOG_LAMBDA[0]) / 0.5).round() as usize;
+    let at = |i: usize| LOG_LAMBDA[0] + i as f64 * 0.5;
+    let coarse: Vec<Vec<f64>> = (0..=steps)
+        .map(|a| (0..=steps).map(|b| score([at(a), at(b)])).collect())
+        .collect();
+    let mut minima: Vec<(f64, [f64; 2])> = Vec::new();
+    for a in 0..=steps {
+        for b in 0..=steps {
+            let g = coarse[a][b];
+            let lower = (a.saturating_sub(1)..=(a + 1).min(steps))
+                .any(|i| (b.saturating_sub(1)..=(b + 1).min(steps)).any(|j| coarse[i][j] < g));
+            if g.is_finite() && !lower {
+                minima.push((g, [at(a), at(b)]));
+            }
+        }
+    }
+    minima.sort_by(|x, y| x.0.total_cmp(&y.0));
     let mut best = (f64::INFINITY, [0.0, 0.0]);
-    let scan = |centre: [f64; 2], half: f64, step: f64, best: &mut (f64, [f64; 2])| {
-        let n = (2.0 * half / step).round() as i32;
-        for a in 0..=n {
-            for b in 0..=n {
+    for &(_, centre) in minima.iter().take(REFINED_MINIMA) {
+        for a in 0..=40 {
+            for b in 0..=40 {
                 let l = [
-                    (centre[0] - half + a as f64 * step).clamp(LOG_LAMBDA[0], LOG_LAMBDA[1]),
-                    (centre[1] - half + b as f64 * step).clamp(LOG_LAMBDA[0], LOG_LAMBDA[1]),
+                    clamp(centre[0] - 0.5 + a as f64 * 0.025),
+                    clamp(centre[1] - 0.5 + b as f64 * 0.025),
                 ];
-                let (_, _, gcv, reml) = w.score(10f64.powf(l[0]), 10f64.powf(l[1]));
-                let g = match criterion {
-                    Criterion::Gcv => gcv,
-                    Criterion::Reml => reml,
-                };
+                let g = score(l);
                 if g < best.0 {
-                    *best = (g, l);
+                    best = (g, l);
                 }
             }
         }
-    };
-    scan([0.0, 0.0], 12.0, 0.5, &mut best);
-    let coarse = best.1;
-    scan(coarse, 0.5, 0.025, &mut best);
+    }
     let l = best.1;
     let edge = l
         .iter()
         .any(|&v| v <= LOG_LAMBDA[0] + 0.5 || v >= LOG_LAMBDA[1] - 0.5);
     ([10f64.powf(l[0]), 10f64.powf(l[1])], edge)
 }
+
+/// How many of the coarse grid's local minima [`search`] refines.
+const REFINED_MINIMA: usize = 3;
 
 impl PSpline {
     /// The surface at (x, z), with the derivatives `D` carries.
@@ -686,6 +751,50 @@ mod tests {
             assert!((va - vb).abs() < 0.005, "({x}, {z}): {va} vs {vb}");
         }
         assert!((a.noise / 0.01 - 1.0).abs() < 0.25, "noise {}", a.noise);
+    }
+
+    /// The default basis has about 1.25 grid lines per segment, where the
+    /// Gram matrix has condition ~10^12: the fit must not depend on the
+    /// coordinates' last digit (it did, by 10 % in rss at this smoothing,
+    /// when the whitening came from the Gram matrix's Cholesky factor).
+    #[test]
+    fn the_fit_does_not_hang_on_the_coordinates_last_digit() {
+        let (xs, zs) = grid(81, 41);
+        let mut rng = crate::numerics::rng::SplitMix64(5);
+        let y = DMatrix::from_fn(81, 41, |i, j| {
+            0.5 * (1.0 - ((xs[i] - 0.5 + 0.3 * zs[j]) / (0.1 + 0.2 * zs[j])).tanh())
+                + 0.01 * rng.normal()
+        });
+        let nudged: Vec<f64> = zs.iter().map(|z| z * (1.0 + f64::EPSILON)).collect();
+        let opt = PSplineOptions {
+            smoothing: Some([300.0, 250.0]),
+            ..Default::default()
+        };
+        let (a, b) = (
+            fit_grid(&xs, &zs, &y, &opt).unwrap(),
+            fit_grid(&xs, &nudged, &y, &opt).unwrap(),
+        );
+        assert!((a.rss / b.rss - 1.0).abs() < 1e-9, "{} vs {}", a.rss, b.rss);
+        for (x, z) in [(0.1, 0.02), (0.5, 0.25), (0.97, 0.49)] {
+            let (va, vb): (f64, f64) = (a.value(x, z), b.value(x, z));
+            assert!((va - vb).abs() < 1e-10, "({x}, {z}): {va} vs {vb}");
+        }
+        // And the whitening is one: T^T G T = I, T^T P T = diag(s), to
+        // rounding scaled by the directions' penalties (a direction the data
+        // hardly see has a large s, and f = 1/(1 + lambda s) ~ 0 in the fit).
+        let (d, bm) = direction("z", &zs, auto_segments(41, 5), &opt).unwrap();
+        let g = d.t.transpose() * bm.transpose() * &bm * &d.t;
+        let p = d.t.transpose() * difference_penalty(d.t.nrows(), 3) * &d.t;
+        let mut worst = [0.0f64; 2];
+        for i in 0..g.nrows() {
+            for j in 0..g.ncols() {
+                let scale = ((1.0 + d.s[i]) * (1.0 + d.s[j])).sqrt();
+                let (gw, pw) = if i == j { (1.0, d.s[i]) } else { (0.0, 0.0) };
+                worst[0] = worst[0].max((g[(i, j)] - gw).abs() / scale);
+                worst[1] = worst[1].max((p[(i, j)] - pw).abs() / (scale * scale));
+            }
+        }
+        assert!(worst[0] < 1e-12 && worst[1] < 1e-12, "{worst:?}");
     }
 
     #[test]

@@ -306,6 +306,17 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
         gcv,
         n,
         smoothing_at_search_edge: at_edge,
+        // Per coefficient the penalty along z is lambda_z kz Pz / tr Pz
+        // against the mean of G's diagonal (likewise along x).
+        window: [(&px, mx, lambda[0]), (&pz, mz, lambda[1])].map(|(p, m, l)| {
+            let scale = l * p.nrows() as f64 / p.trace();
+            let eig = p.clone().symmetric_eigenvalues();
+            m as f64
+                / eig
+                    .iter()
+                    .map(|e| 1.0 / (1.0 + scale * e.max(0.0)))
+                    .sum::<f64>()
+        }),
     };
     // The residual directly (the search's difference formula loses digits
     // when the fit is close to the data).

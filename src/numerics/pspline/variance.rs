@@ -28,6 +28,19 @@ pub enum Variance {
 /// BIAS_STEP estimates its smoothing bias ([`FunctionalError::bias`]).
 pub const BIAS_STEP: f64 = 10.0;
 
+/// The detection threshold of [`PSpline::bias_aware`]: the smoothing bias
+/// is counted where the stencil's mean of shift^2 - shift_noise^2 exceeds
+/// this times the mean shift_noise^2. Clipping that mean at 0 alone, the
+/// noise in the estimate made the bars cautious where there is no bias
+/// (2-sigma 98.7-99.1 % on the smooth calibration zones); at 0.5, 94-98 %
+/// with no value beyond 5 standard deviations (docs/data.md).
+pub const BIAS_DETECTION: f64 = 0.5;
+
+/// The largest ratio of successive smoothing shifts [`SumBudget::total`]
+/// takes: the bias it reports is at most 1 / (1 - this) times the first
+/// shift.
+pub const MAX_BIAS_RATIO: f64 = 0.75;
+
 /// The spacing of [`PSpline::bias_aware`]'s 3 x 3 stencil, in spline
 /// segments.
 pub const STENCIL: f64 = 2.0;
@@ -144,7 +157,7 @@ impl PSpline {
     ) -> [BiasAware; Q] {
         let centre = self.functional_errors(x, z, w);
         let (([x0, x1], dx), ([z0, z1], dz)) = (self.bx.span(), self.bz.span());
-        let mut sum = [0.0; Q];
+        let (mut sum, mut noise2) = ([0.0; Q], [0.0; Q]);
         let mut n = 0.0;
         for a in [-1.0, 0.0, 1.0] {
             for b in [-1.0, 0.0, 1.0] {
@@ -157,15 +170,25 @@ impl PSpline {
                 } else {
                     self.functional_errors(xs, zs, w)
                 };
-                for (acc, e) in sum.iter_mut().zip(&e) {
+                for ((acc, v), e) in sum.iter_mut().zip(noise2.iter_mut()).zip(&e) {
                     *acc += e.shift * e.shift - e.shift_noise * e.shift_noise;
+                    *v += e.shift_noise * e.shift_noise;
                 }
                 n += 1.0;
             }
         }
-        std::array::from_fn(|q| BiasAware {
-            noise: centre[q].noise,
-            bias: (sum[q] / n).max(0.0).sqrt(),
+        // A bias is counted where the stencil shows it: its squared estimate
+        // above BIAS_DETECTION times the shifts' own noise variance.
+        std::array::from_fn(|q| {
+            let b2 = sum[q] / n;
+            BiasAware {
+                noise: centre[q].noise,
+                bias: if b2 > BIAS_DETECTION * noise2[q] / n {
+                    b2.sqrt()
+                } else {
+                    0.0
+                },
+            }
         })
     }
 
@@ -216,17 +239,41 @@ pub struct SumBudget {
     pub shift: Vec<f64>,
     /// The shifts' covariance over noise draws.
     pub shift_noise: DMatrix<f64>,
+    /// The next step's shift (from lambda / BIAS_STEP to lambda /
+    /// BIAS_STEP^2) of each functional.
+    pub next_shift: Vec<f64>,
+    /// Its variance over noise draws.
+    pub next_shift_noise: Vec<f64>,
 }
 
 impl SumBudget {
-    /// The covariance with the smoothing bias: noise + (shift shift^T -
-    /// shift_noise), the bias part clipped to be positive semi-definite.
+    /// The covariance with the smoothing bias: noise + (b b^T - shift_noise
+    /// g g^T), b the shift scaled by g = 1 / (1 - rho) for the bias the
+    /// first step leaves, the bias part clipped to be positive
+    /// semi-definite. rho, the next step's shift over the first's (noise
+    /// corrected, at most [`MAX_BIAS_RATIO`]), is how slowly the bias goes
+    /// away: a sum over many points averages the noise but not the bias,
+    /// so the bias must be estimated whole, not bounded by one step.
     pub fn total(&self) -> DMatrix<f64> {
         if self.shift.is_empty() {
             return self.noise.clone();
         }
-        let s = nalgebra::DVector::from_column_slice(&self.shift);
-        let bias = &s * s.transpose() - &self.shift_noise;
+        let g: Vec<f64> = (0..self.shift.len())
+            .map(|j| {
+                let first = self.shift[j].powi(2) - self.shift_noise[(j, j)];
+                let next = self.next_shift[j].powi(2) - self.next_shift_noise[j];
+                let rho = if first > 0.0 && next > 0.0 {
+                    (next / first).sqrt().min(MAX_BIAS_RATIO)
+                } else {
+                    0.0
+                };
+                1.0 / (1.0 - rho)
+            })
+            .collect();
+        let k = g.len();
+        let s = nalgebra::DVector::from_fn(k, |j, _| self.shift[j] * g[j]);
+        let bias = &s * s.transpose()
+            - DMatrix::from_fn(k, k, |a, b| self.shift_noise[(a, b)] * g[a] * g[b]);
         let eig = nalgebra::SymmetricEigen::new((&bias + bias.transpose()) * 0.5);
         let clipped = eig.eigenvalues.map(|v| v.max(0.0));
         let b = &eig.eigenvectors * DMatrix::from_diagonal(&clipped) * eig.eigenvectors.transpose();
@@ -255,6 +302,20 @@ impl PSpline {
                 .map(|mj| mj.iter().zip(&self.budget.c).map(|(a, b)| a * b).sum())
                 .collect(),
             shift_noise: quad(&self.budget.v),
+            next_shift: m
+                .iter()
+                .map(|mj| mj.iter().zip(&self.budget.c2).map(|(a, b)| a * b).sum())
+                .collect(),
+            next_shift_noise: m
+                .iter()
+                .map(|mj| {
+                    n2 * mj
+                        .iter()
+                        .zip(&self.budget.v2)
+                        .map(|(a, v)| a * a * v)
+                        .sum::<f64>()
+                })
+                .collect(),
         }
     }
 
