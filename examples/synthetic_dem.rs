@@ -8,6 +8,7 @@
 //! ```text
 //! cargo run --release --example synthetic_dem -- examples/data/synthetic_dem.csv
 //! cargo run --release --example synthetic_dem -- planted.csv --s13 0.05
+//! cargo run --release --example synthetic_dem -- exact.csv --noise 0
 //! cargo run --release --example synthetic_dem -- height.csv --mu '0.4*(1 - 0.75*theta^2)*(1 + 0.3*(z - 0.3))'
 //! cargo run --release -- measure --data examples/data/synthetic_dem.csv
 //! ```
@@ -22,6 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let mut path = "examples/data/synthetic_dem.csv".to_string();
     let (mut s13, mut mu, mut seed) = (0.0, "0.4*(1 - 0.75*theta^2)".to_string(), 1u64);
+    let mut noise = 0.01;
     let mut i = 0;
     while i < args.len() {
         match args[i].as_str() {
@@ -31,6 +33,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             "--mu" => {
                 mu = args.get(i + 1).ok_or("--mu needs a formula")?.clone();
+                i += 1;
+            }
+            "--noise" => {
+                noise = args.get(i + 1).ok_or("--noise needs a value")?.parse()?;
                 i += 1;
             }
             "--seed" => {
@@ -49,8 +55,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         s13,
         0.7,
         ([0.5, 1.5], 81, [0.0, 0.6], 41),
-        0.01,
-        0.01,
+        noise,
+        noise,
         seed,
     )?;
     // The header first (numpy.genfromtxt(names=True) reads the first line),

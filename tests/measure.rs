@@ -54,7 +54,8 @@ fn law(theta: f64) -> f64 {
 fn the_binned_law_is_the_law_that_made_the_data_within_its_errors() {
     let r = run(&table(MU, 0.0, 0.01, 1));
     assert_eq!(r.bins.len(), 10);
-    assert!(r.defined > 2000, "{}", r.defined);
+    // Trusted farther than the smoothing's window from the data's edge.
+    assert!(r.defined > 1200, "{}", r.defined);
     // The noise estimates are the noise put in (1 % of rho g H = 0.007).
     for s in r.stress_noise {
         assert!((s / 0.007 - 1.0).abs() < 0.05, "{s}");
@@ -318,4 +319,57 @@ fn the_law_template_fitted_to_the_bins_recovers_the_law() {
     .is_err());
     let e = fit_law("mu0 + 0*theta", &free, &Default::default(), &x, &y, &s).unwrap_err();
     assert!(e.to_string().contains("does not use"), "{e}");
+}
+
+/// Issue 41, item 4: theta from a noisy omega fit flattens the binned law
+/// (q was 4 standard errors low at 2 % noise, mostly from an ill-conditioned
+/// spline basis). At 4 % noise, over noise draws, the fitted q corrected
+/// for theta's errors is within its standard error of the truth on
+/// average, and nearer to it than the fit that ignores them.
+#[test]
+fn the_law_fitted_from_noisy_theta_is_not_biased() {
+    use shearfree::model::parametric::FreeParameter;
+    use shearfree::studies::law_fit::fit_mu_law;
+    let free = [FreeParameter::new("mu0", 0.3), FreeParameter::new("q", 1.0)];
+    let (mut naive, mut corrected, mut std) = (vec![], vec![], vec![]);
+    for seed in 1..=8 {
+        let r = run(&table(MU, 0.0, 0.04, seed));
+        let f = fit_mu_law(
+            &r,
+            "mu0*(1 - q*theta^2/2)",
+            &free,
+            &Default::default(),
+            r.bins.len(),
+        )
+        .unwrap();
+        assert!(f.naive.converged, "{f:?}");
+        naive.push(f.naive.parameters[1].value);
+        corrected.push(f.corrected[1]);
+        std.push(f.naive.parameters[1].std);
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (bias, raw) = (mean(&corrected) - 1.5, mean(&naive) - 1.5);
+    assert!(bias.abs() < mean(&std), "bias {bias}, std {std:?}");
+    assert!(bias.abs() < raw.abs(), "{corrected:?} against {naive:?}");
+}
+
+/// Issue 41, item 4: exact fields are not "inconsistent" for their
+/// interpolation error. The test says how exact they are, and the law
+/// averaged over each bin's thetas is recovered without the binning's bias.
+#[test]
+fn exact_fields_are_exact_not_inconsistent() {
+    use shearfree::model::parametric::FreeParameter;
+    use shearfree::studies::law_fit::fit_mu_law;
+    let r = run(&table(MU, 0.0, 0.0, 1));
+    let t = r.theta_alone;
+    assert!(t.consistent, "{t:?}");
+    assert!(t.exact_to.is_some_and(|e| e > 0.0 && e < 1e-6), "{t:?}");
+    let free = [FreeParameter::new("mu0", 0.3), FreeParameter::new("q", 1.0)];
+    let f = fit_mu_law(&r, "mu0*(1 - q*theta^2/2)", &free, &Default::default(), 10).unwrap();
+    let q = &f.naive.parameters[1];
+    assert!((q.value - 1.5).abs() < 1e-5, "{q:?}");
+    assert!((q.value - 1.5).abs() < 3.0 * q.std, "{q:?}");
+    assert!(f.naive.chi2_per_dof < 2.0, "{:?}", f.naive);
+    // Noisy data are judged against their noise, not the floor.
+    assert!(run(&table(MU, 0.0, 0.01, 3)).theta_alone.exact_to.is_none());
 }

@@ -1440,12 +1440,16 @@ fn measure_law(
     rep: &shearfree::studies::measure::MeasureReport,
 ) -> Result<MeasureLaw, Error> {
     let free = shearfree::model::parametric::parse_free(&a.free, &[])?;
-    let x: Vec<f64> = rep.bins.iter().map(|b| b.theta).collect();
-    let y: Vec<f64> = rep.bins.iter().map(|b| b.mu).collect();
-    let s: Vec<f64> = rep.bins.iter().map(|b| b.mu_std).collect();
     let params = shearfree::expr::Params::new();
-    let fit = shearfree::studies::law_fit::fit_law(formula, &free, &params, &x, &y, &s)
+    // theta's errors flatten the binned law: the fit is corrected for them
+    // (SIMEX), the measured one kept as `naive`.
+    let sim = shearfree::studies::law_fit::fit_mu_law(rep, formula, &free, &params, a.bins)
         .map_err(|e| e.context("--law"))?;
+    let mut fit = sim.naive.clone();
+    for (p, c) in fit.parameters.iter_mut().zip(&sim.corrected) {
+        p.value = *c;
+    }
+    fit.simex = Some(Box::new(sim));
     let Some(height) = a.height else {
         return Ok((fit, None));
     };

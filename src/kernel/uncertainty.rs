@@ -47,6 +47,11 @@ pub struct FrameStd {
     pub kappa3: f64,
     /// Of |grad omega| (the error bar the noise gate compares it with).
     pub grad_omega: f64,
+    /// The noise part of theta's (its spread over noise draws, without the
+    /// smoothing bias): what a simulation of theta's noise adds. Not in
+    /// the reports, which give the whole error bar.
+    #[cfg_attr(feature = "serde", serde(skip))]
+    pub theta_noise: f64,
 }
 
 type S = DualSVec64<5>;
@@ -103,13 +108,14 @@ pub fn frame_std(fol: &SampledFoliation, h: f64, z: f64) -> Result<FrameStd, Und
     let (g, theta, grad) = theta_sensitivity(fol, h, z);
     let [k1, k3] = curvatures(theta, grad);
     let ws = [weights(theta), weights(k1), weights(k3)];
-    let [theta, kappa1, kappa3] = fol.field.error_bars(h, z, &ws);
+    let [t, k1, k3] = fol.field.spline().bias_aware(h, z, &ws);
     let grad_omega = fol.field.grad_omega_std(h, z, g);
     Ok(FrameStd {
-        theta,
-        kappa1,
-        kappa3,
+        theta: t.total(),
+        kappa1: k1.total(),
+        kappa3: k3.total(),
         grad_omega,
+        theta_noise: t.noise,
     })
 }
 

@@ -337,6 +337,7 @@ mod tests {
             Some(PointBars {
                 frame: FrameStd {
                     theta: 1e-3,
+                    theta_noise: 1e-3,
                     kappa1: 0.25,
                     kappa3: 3.5e-7,
                     grad_omega: 0.125,

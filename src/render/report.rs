@@ -1154,13 +1154,18 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
     }
     let t = &r.theta_alone;
     s.push_str(&format!(
-        "\nDo mu and nu depend on theta alone? chi2/dof of mu about the in-bin lines {:.3} (z = {:.2}, {} dof), of nu {:.3} (z = {:.2}); mu's split by height z = {:.2}, by sheet z = {:.2}\n",
+        "\nDo mu and nu depend on theta alone? chi2/dof of mu about the in-bin quadratics {:.3} (z = {:.2}, {} dof), of nu {:.3} (z = {:.2}); mu's split by height z = {:.2}, by sheet z = {:.2}\n",
         t.mu_chi2_per_dof, t.mu_chi2_z, t.dof, t.nu_chi2_per_dof, t.nu_chi2_z, t.mu_split_z, t.mu_split_sheet
     ));
-    s.push_str(if t.consistent {
-        "  consistent: the scatter within the bins is the measurement noise, with no trend in height or sheet (every z-score <= 3)\n"
-    } else {
-        "  NOT consistent: more scatter than the noise, or a trend at fixed theta (a z-score > 3): mu or nu depends on more than theta, or the error bars are too small\n"
+    s.push_str(&match (t.consistent, t.exact_to) {
+        (true, Some(e)) => format!(
+            "  consistent, exact to {e:.0e}: the data carry no noise above the resolution floor ({:.0e} of mu and nu), and mu depends on theta alone to {e:.0e} (rms about the in-bin quadratics)\n",
+            crate::studies::measure::RESOLUTION
+        ),
+        (true, None) => "  consistent: the scatter within the bins is the measurement noise, with no trend in height or sheet (every z-score <= 3)\n".to_string(),
+        (false, _) => {
+        "  NOT consistent: more scatter than the noise, or a trend at fixed theta (a z-score > 3): mu or nu depends on more than theta, or the error bars are too small\n".to_string()
+        }
     });
     let b = &r.balance;
     s.push_str(&format!(
@@ -1191,9 +1196,19 @@ pub fn law_fit_text(
             format!("NOT converged: {}", f.reason)
         }
     );
-    for p in &f.parameters {
+    for (j, p) in f.parameters.iter().enumerate() {
+        let naive = f
+            .simex
+            .as_ref()
+            .map(|m| {
+                format!(
+                    "   (corrected for theta's errors; as measured {})",
+                    sci(m.naive.parameters[j].value)
+                )
+            })
+            .unwrap_or_default();
         s.push_str(&format!(
-            "  {} = {} +/- {}\n",
+            "  {} = {} +/- {}{naive}\n",
             p.name,
             sci(p.value),
             sci(p.std)

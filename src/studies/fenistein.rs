@@ -515,8 +515,10 @@ impl ErfcModel {
         let (prc, pd, pw, pwd) = (params[0], params[1], params[3], params[4]);
         let gz = -(pd * pw + (-prc + h) * pwd) / (pw * pw);
         let grad_u = num_dual::DualNum::sqrt(&(ParamDual::from(1.0) / (pw * pw) + gz * gz));
+        let theta_std = std(theta);
         Ok(crate::kernel::uncertainty::FrameStd {
-            theta: std(theta),
+            theta: theta_std,
+            theta_noise: theta_std,
             kappa1: std(k1),
             kappa3: std(k3),
             grad_omega: std(grad_u),

@@ -49,6 +49,9 @@ pub struct LawFit {
     pub converged: bool,
     /// Why it stopped.
     pub reason: String,
+    /// Where the parameters are corrected for the errors in theta: the
+    /// correction, with the uncorrected fit (`simex.naive`).
+    pub simex: Option<Box<SimexFit>>,
 }
 
 /// The template and its parameters' derivatives at theta, for K slots.
@@ -77,12 +80,31 @@ fn eval(e: &Expr, theta: f64, p: &[f64]) -> (f64, [f64; MAX_FREE]) {
     }
 }
 
+/// The template averaged over each bin's thetas against the bins' means
+/// (the mean of a curved law over a bin is not its value at the bin's mean
+/// theta).
 struct Curve<'a> {
     e: &'a Expr,
-    x: &'a [f64],
+    x: &'a [Vec<f64>],
     y: &'a [f64],
     s: &'a [f64],
     p: Vec<f64>,
+}
+
+impl Curve<'_> {
+    /// The template and its parameter derivatives averaged over bin i.
+    fn mean(&self, i: usize) -> (f64, [f64; MAX_FREE]) {
+        let (mut v, mut d) = (0.0, [0.0; MAX_FREE]);
+        for &t in &self.x[i] {
+            let (a, b) = eval(self.e, t, &self.p);
+            v += a;
+            for (d, b) in d.iter_mut().zip(b) {
+                *d += b;
+            }
+        }
+        let n = self.x[i].len() as f64;
+        (v / n, d.map(|d| d / n))
+    }
 }
 
 impl LeastSquaresProblem<f64, Dyn, Dyn> for Curve<'_> {
@@ -100,7 +122,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Curve<'_> {
 
     fn residuals(&self) -> Option<LmVector<f64>> {
         let r: Vec<f64> = (0..self.x.len())
-            .map(|i| (self.y[i] - eval(self.e, self.x[i], &self.p).0) / self.s[i])
+            .map(|i| (self.y[i] - self.mean(i).0) / self.s[i])
             .collect();
         r.iter()
             .all(|v| v.is_finite())
@@ -111,7 +133,7 @@ impl LeastSquaresProblem<f64, Dyn, Dyn> for Curve<'_> {
         let k = self.p.len();
         let mut j = LmMatrix::zeros(self.x.len(), k);
         for i in 0..self.x.len() {
-            let (_, d) = eval(self.e, self.x[i], &self.p);
+            let (_, d) = self.mean(i);
             for c in 0..k {
                 j[(i, c)] = -d[c] / self.s[i];
             }
@@ -130,6 +152,32 @@ pub fn fit_law(
     y: &[f64],
     s: &[f64],
 ) -> Result<LawFit> {
+    let x: Vec<Vec<f64>> = x.iter().map(|x| vec![*x]).collect();
+    fit_law_binned(formula, free, params, &x, y, s)
+}
+
+/// Fit `formula` to binned points: bin i holds the thetas `members[i]` and
+/// the mean y[i] +/- s[i] of their values; the template is averaged over
+/// each bin's thetas, which removes the binning's own bias (on exact data
+/// of mu = 0.4 (1 - 0.75 theta^2) in ten bins, q came out 1.4915 from the
+/// bins' mean thetas against 1.5).
+pub fn fit_law_binned(
+    formula: &str,
+    free: &[FreeParameter],
+    params: &Params,
+    members: &[Vec<f64>],
+    y: &[f64],
+    s: &[f64],
+) -> Result<LawFit> {
+    let x = members;
+    if x.iter().any(|m| m.is_empty()) || x.len() != y.len() || y.len() != s.len() {
+        return Err(Error::Invalid(format!(
+            "a law fit takes as many bins ({}) as values ({}) and errors ({}), none empty",
+            x.len(),
+            y.len(),
+            s.len()
+        )));
+    }
     let k = free.len();
     if k == 0 || k > MAX_FREE {
         return Err(Error::Malformed {
@@ -214,5 +262,184 @@ pub fn fit_law(
         dof,
         converged,
         reason,
+        simex: None,
     })
+}
+
+/// One measured point for the errors-in-variables fit: theta with its
+/// standard deviation and the measured stress in the SFS basis at theta.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ThetaPoint {
+    /// The measured theta.
+    pub theta: f64,
+    /// Its standard deviation.
+    pub theta_std: f64,
+    /// s_ab = e_a . sigma . e_b in the frame at theta.
+    pub sfs: [[f64; 3]; 3],
+}
+
+impl ThetaPoint {
+    /// (theta + d, mu = s23 / s33 in the frame turned by d about e2).
+    fn turned(&self, d: f64) -> (f64, f64) {
+        let (s, c) = d.sin_cos();
+        // Rows: e1' = c e1 - s e3, e2' = e2, e3' = s e1 + c e3.
+        let r = [[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]];
+        let at = |a: usize, b: usize| {
+            let mut acc = 0.0;
+            for i in 0..3 {
+                for j in 0..3 {
+                    acc += r[a][i] * self.sfs[i][j] * r[b][j];
+                }
+            }
+            acc
+        };
+        (self.theta + d, at(1, 2) / at(2, 2))
+    }
+}
+
+/// The law fit corrected for the errors in theta (SIMEX).
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub struct SimexFit {
+    /// The fit to the measured bins, theta's errors ignored.
+    pub naive: LawFit,
+    /// The parameters extrapolated to no error in theta.
+    pub corrected: Vec<f64>,
+    /// The added error variances, in units of theta's own (lambda).
+    pub lambdas: Vec<f64>,
+    /// The mean parameters at each lambda.
+    pub path: Vec<Vec<f64>>,
+}
+
+/// SIMEX's extrapolation: least squares of p(lambda) = a + b lambda + c
+/// lambda^2 through lambda = 0 (`measured`) and the means `path` at
+/// [`SIMEX_LAMBDAS`], evaluated at lambda = -1 (no error), per parameter.
+pub fn simex_extrapolate(measured: &[f64], path: &[Vec<f64>]) -> Vec<f64> {
+    let mut lam = vec![0.0];
+    lam.extend(&SIMEX_LAMBDAS[..path.len()]);
+    let design = nalgebra::DMatrix::from_fn(lam.len(), 3, |i, j| lam[i].powi(j as i32));
+    (0..measured.len())
+        .map(|j| {
+            let mut v = vec![measured[j]];
+            v.extend(path.iter().map(|p| p[j]));
+            let y = nalgebra::DVector::from_vec(v);
+            let coef = (design.transpose() * &design)
+                .try_inverse()
+                .map(|inv| inv * design.transpose() * y)
+                .unwrap_or_else(|| nalgebra::DVector::from_element(3, f64::NAN));
+            coef[0] - coef[1] + coef[2]
+        })
+        .collect()
+}
+
+/// Bins points (theta, mu): each bin's thetas and its mean mu.
+pub type Binner<'a> = dyn Fn(&[(f64, f64)]) -> Vec<(Vec<f64>, f64)> + 'a;
+
+/// The added variance factors of [`fit_law_simex`].
+pub const SIMEX_LAMBDAS: [f64; 4] = [0.5, 1.0, 1.5, 2.0];
+
+/// SIMEX (Cook and Stefanski 1994) for a law of theta fitted to binned
+/// points whose theta is measured with error: noise in theta moves points
+/// between bins and turns the frame in which mu = s23/s33 is read, which
+/// flattens the fitted law (q low by 4 standard errors on the tests' zone
+/// with 2 % noise). The points' theta is given `replicates` extra errors
+/// of variance lambda theta_std^2 for each lambda in [`SIMEX_LAMBDAS`], mu
+/// read in the turned frame, the points binned again by `bin` (each bin's
+/// thetas and mean mu) and the law refitted (with the bins' errors `s` of the measured fit); the mean
+/// parameters, quadratic in lambda, are extrapolated to lambda = -1, no
+/// error. The standard errors are the measured fit's.
+#[allow(clippy::too_many_arguments)]
+pub fn fit_law_simex(
+    formula: &str,
+    free: &[FreeParameter],
+    params: &Params,
+    points: &[ThetaPoint],
+    bin: &Binner<'_>,
+    s: &[f64],
+    replicates: usize,
+    seed: u64,
+) -> Result<SimexFit> {
+    let split = |b: Vec<(Vec<f64>, f64)>| -> (Vec<Vec<f64>>, Vec<f64>) { b.into_iter().unzip() };
+    let base: Vec<(f64, f64)> = points.iter().map(|p| p.turned(0.0)).collect();
+    let (x, y) = split(bin(&base));
+    let naive = fit_law_binned(formula, free, params, &x, &y, s)?;
+    let start: Vec<FreeParameter> = free
+        .iter()
+        .zip(&naive.parameters)
+        .map(|(f, p)| FreeParameter {
+            start: p.value,
+            ..f.clone()
+        })
+        .collect();
+    let k = free.len();
+    let mut rng = crate::numerics::rng::SplitMix64(seed);
+    let mut path = Vec::new();
+    for lambda in SIMEX_LAMBDAS {
+        let mut sum = vec![0.0; k];
+        let mut n = 0usize;
+        for _ in 0..replicates {
+            let moved: Vec<(f64, f64)> = points
+                .iter()
+                .map(|p| p.turned(lambda.sqrt() * p.theta_std * rng.normal()))
+                .collect();
+            let (x, y) = split(bin(&moved));
+            if x.len() != s.len() {
+                continue;
+            }
+            if let Ok(f) = fit_law_binned(formula, &start, params, &x, &y, s) {
+                for (a, p) in sum.iter_mut().zip(&f.parameters) {
+                    *a += p.value;
+                }
+                n += 1;
+            }
+        }
+        if n == 0 {
+            return Err(Error::Invalid(
+                "the errors-in-variables correction: no replicate could be fitted".into(),
+            ));
+        }
+        path.push(sum.iter().map(|v| v / n as f64).collect::<Vec<f64>>());
+    }
+    let measured: Vec<f64> = naive.parameters.iter().map(|p| p.value).collect();
+    let corrected = simex_extrapolate(&measured, &path);
+    Ok(SimexFit {
+        naive,
+        corrected,
+        lambdas: SIMEX_LAMBDAS.to_vec(),
+        path,
+    })
+}
+
+/// The law fit of `formula` to a report's bins of mu, corrected for the
+/// errors in theta ([`fit_law_simex`], 16
+/// replicates per added variance).
+pub fn fit_mu_law(
+    r: &crate::studies::measure::MeasureReport,
+    formula: &str,
+    free: &[FreeParameter],
+    params: &Params,
+    bins: usize,
+) -> Result<SimexFit> {
+    let points: Vec<ThetaPoint> = r
+        .points
+        .iter()
+        .filter_map(|p| p.outcome.values())
+        .map(|p| ThetaPoint {
+            theta: p.theta,
+            theta_std: p.theta_noise_std,
+            sfs: p.sfs,
+        })
+        .collect();
+    let s: Vec<f64> = r.bins.iter().map(|b| b.mu_std).collect();
+    let binning = r.binning;
+    fit_law_simex(
+        formula,
+        free,
+        params,
+        &points,
+        &|p| crate::studies::measure::bin_means(p, bins, binning),
+        &s,
+        16,
+        1,
+    )
 }

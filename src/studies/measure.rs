@@ -176,6 +176,8 @@ pub struct MeasuredPoint {
     pub theta: f64,
     /// Standard deviation of theta (from the velocity's noise).
     pub theta_std: f64,
+    /// Its noise part (without the smoothing bias).
+    pub theta_noise_std: f64,
     /// z (copied for binning by height).
     pub z: f64,
     /// The fitted omega here (which sheet).
@@ -257,7 +259,8 @@ pub struct Departure {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ThetaAlone {
-    /// Total chi-square per degree of freedom of mu about the in-bin lines.
+    /// Total chi-square per degree of freedom of mu about the in-bin
+    /// quadratics in theta.
     pub mu_chi2_per_dof: f64,
     /// Degrees of freedom.
     pub dof: usize,
@@ -272,6 +275,10 @@ pub struct ThetaAlone {
     pub nu_chi2_per_dof: f64,
     /// Its z-score.
     pub nu_chi2_z: f64,
+    /// On data whose noise is below [`RESOLUTION`] (most points' std of mu
+    /// at the floor): the rms of mu about the in-bin quadratics, to which
+    /// mu depends on theta alone. `None` on noisy data.
+    pub exact_to: Option<f64>,
     /// True when at least one bin was tested and none of the z-scores
     /// exceeds 3 (a NaN counts as exceeding): the data do not show a
     /// dependence on anything but theta.
@@ -350,6 +357,14 @@ pub fn rotate<D: DualF64>(theta: D, s: [D; 6]) -> [[D; 3]; 3] {
 
 type D7 = DualSVec64<7>;
 
+/// The floor of the standard deviation of mu and nu at a point: ratios of
+/// fitted fields carry the spline's interpolation error and the file's
+/// rounding even when the data have no noise (2.5e-9 on exact fields
+/// written with 9 digits), which the noise estimate does not see. Where
+/// the floor dominates, the tests of [`ThetaAlone`] say how exact the data
+/// are instead of calling their interpolation error inconsistent.
+pub const RESOLUTION: f64 = 1e-7;
+
 fn seeded(theta: f64, s: [f64; 6]) -> (D7, [D7; 6]) {
     let t = D7::from_re(theta).derivative(0);
     let c = std::array::from_fn(|k| D7::from_re(s[k]).derivative(k + 1));
@@ -388,10 +403,12 @@ fn point(
     let nu = r[0][0] / p;
     let (mu_std, mu_std_theta) = spread(mu, bars.theta, noise);
     let (nu_std, nu_std_theta) = spread(nu, bars.theta, noise);
+    let (mu_std, nu_std) = (mu_std.max(RESOLUTION), nu_std.max(RESOLUTION));
     let sfs = std::array::from_fn(|a| std::array::from_fn(|b| r[a][b].re));
     Ok(MeasuredPoint {
         theta,
         theta_std: bars.theta,
+        theta_noise_std: bars.theta_noise,
         z,
         omega: fol.inner.field.jet(h, z).0,
         sfs,
@@ -448,6 +465,33 @@ fn measured_balance(
     [b[0] - f[0], b[1] - f[1], b[2] - f[2]]
 }
 
+/// The thetas and the mean mu of each bin of `points` (theta, mu), binned
+/// as [`measure`] bins them (bins of fewer than 4 points left out).
+pub fn bin_means(points: &[(f64, f64)], bins: usize, binning: Binning) -> Vec<(Vec<f64>, f64)> {
+    let mut sorted: Vec<f64> = points.iter().map(|p| p.0).collect();
+    sorted.sort_by(f64::total_cmp);
+    if sorted.is_empty() {
+        return Vec::new();
+    }
+    let e = edges(&sorted, bins, binning);
+    (0..bins)
+        .filter_map(|b| {
+            let (lo, hi) = (e[b], e[b + 1]);
+            let m: Vec<&(f64, f64)> = points
+                .iter()
+                .filter(|p| p.0 >= lo && (p.0 < hi || (b + 1 == bins && p.0 <= hi)))
+                .collect();
+            let n = m.len() as f64;
+            (m.len() >= 4).then(|| {
+                (
+                    m.iter().map(|p| p.0).collect(),
+                    m.iter().map(|p| p.1).sum::<f64>() / n,
+                )
+            })
+        })
+        .collect()
+}
+
 /// Quantiles or equal widths of the sorted thetas: the bins' edges.
 fn edges(sorted: &[f64], bins: usize, binning: Binning) -> Vec<f64> {
     let n = sorted.len();
@@ -466,17 +510,35 @@ fn edges(sorted: &[f64], bins: usize, binning: Binning) -> Vec<f64> {
         .collect()
 }
 
-/// Weighted straight line y = a + b (x - x0) through (x, y, sigma): the
-/// residuals.
-fn line_residuals(x: &[f64], y: &[f64], s: &[f64]) -> Vec<f64> {
-    let w: Vec<f64> = s.iter().map(|s| 1.0 / (s * s)).collect();
-    let sw: f64 = w.iter().sum();
-    let x0 = x.iter().zip(&w).map(|(x, w)| x * w).sum::<f64>() / sw;
-    let y0 = y.iter().zip(&w).map(|(y, w)| y * w).sum::<f64>() / sw;
-    let sxx: f64 = x.iter().zip(&w).map(|(x, w)| w * (x - x0).powi(2)).sum();
-    let sxy: f64 = (0..x.len()).map(|i| w[i] * (x[i] - x0) * (y[i] - y0)).sum();
-    let b = if sxx > 0.0 { sxy / sxx } else { 0.0 };
-    (0..x.len()).map(|i| y[i] - y0 - b * (x[i] - x0)).collect()
+/// Residuals of y about the weighted least-squares quadratic in x (weights
+/// 1 / s^2): within a bin mu(theta) is smooth, and a quadratic takes up its
+/// curvature across the bin, which a line would leave as residual (the
+/// binning's own resolution, far above the noise on exact data).
+fn curve_residuals(x: &[f64], y: &[f64], s: &[f64]) -> Vec<f64> {
+    let sw: f64 = s.iter().map(|s| 1.0 / (s * s)).sum();
+    let x0 = x.iter().zip(s).map(|(x, s)| x / (s * s)).sum::<f64>() / sw;
+    let span = x
+        .iter()
+        .fold(0.0f64, |m, x| m.max((x - x0).abs()))
+        .max(f64::MIN_POSITIVE);
+    let mut n = nalgebra::Matrix3::<f64>::zeros();
+    let mut r = nalgebra::Vector3::<f64>::zeros();
+    for ((x, y), s) in x.iter().zip(y).zip(s) {
+        let t = (x - x0) / span;
+        let v = nalgebra::Vector3::new(1.0, t, t * t) / *s;
+        n += v * v.transpose();
+        r += v * (y / s);
+    }
+    let c = n.cholesky().map(|c| c.solve(&r)).unwrap_or_else(|| {
+        nalgebra::Vector3::new(y.iter().sum::<f64>() / y.len() as f64, 0.0, 0.0)
+    });
+    x.iter()
+        .zip(y)
+        .map(|(x, y)| {
+            let t = (x - x0) / span;
+            y - c[0] - c[1] * t - c[2] * t * t
+        })
+        .collect()
 }
 
 /// Mean residual of the upper half (by `key`) minus the lower, over its
@@ -597,6 +659,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
     let mut bins = Vec::new();
     let (mut chi_mu, mut chi_nu, mut dof) = (0.0, 0.0, 0usize);
     let (mut sz, mut ss, mut nsplit) = (0.0, 0.0, 0usize);
+    let (mut res2, mut floored) = (0.0, 0usize);
     for b in 0..opt.bins {
         let (lo, hi) = (e[b], e[b + 1]);
         let members: Vec<&&MeasuredPoint> = defined
@@ -604,7 +667,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             .filter(|p| p.theta >= lo && (p.theta < hi || (b + 1 == opt.bins && p.theta <= hi)))
             .collect();
         let k = members.len();
-        if k < 3 {
+        if k < 4 {
             continue;
         }
         let kf = k as f64;
@@ -624,8 +687,8 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         let mu_s: Vec<f64> = members.iter().map(|p| p.mu_std).collect();
         let nu: Vec<f64> = members.iter().map(|p| p.nu).collect();
         let nu_s: Vec<f64> = members.iter().map(|p| p.nu_std).collect();
-        let rm = line_residuals(&theta, &mu, &mu_s);
-        let rn = line_residuals(&theta, &nu, &nu_s);
+        let rm = curve_residuals(&theta, &mu, &mu_s);
+        let rn = curve_residuals(&theta, &nu, &nu_s);
         let cm: f64 = rm.iter().zip(&mu_s).map(|(r, s)| (r / s).powi(2)).sum();
         let cn: f64 = rn.iter().zip(&nu_s).map(|(r, s)| (r / s).powi(2)).sum();
         let zs: Vec<f64> = members.iter().map(|p| p.z).collect();
@@ -633,8 +696,10 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         let split_z = split(&rm, &mu_s, &zs);
         let split_sheet = split(&rm, &mu_s, &ws);
         chi_mu += cm;
+        res2 += rm.iter().map(|r| r * r).sum::<f64>();
+        floored += mu_s.iter().filter(|s| **s <= RESOLUTION).count();
         chi_nu += cn;
-        dof += k - 2;
+        dof += k - 3;
         sz += split_z;
         ss += split_sheet;
         nsplit += 1;
@@ -646,8 +711,8 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             mu_std: se(&|p| p.mu_std, &|p| p.mu_std_theta),
             nu: mean(&|p| p.nu),
             nu_std: se(&|p| p.nu_std, &|p| p.nu_std_theta),
-            mu_chi2_per_dof: cm / (k - 2) as f64,
-            nu_chi2_per_dof: cn / (k - 2) as f64,
+            mu_chi2_per_dof: cm / (k - 3) as f64,
+            nu_chi2_per_dof: cn / (k - 3) as f64,
             mu_split_z: split_z,
             mu_split_sheet: split_sheet,
         });
@@ -671,6 +736,8 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             mu_split_sheet: b,
             nu_chi2_per_dof: chi_nu / dof.max(1) as f64,
             nu_chi2_z: nu_z,
+            exact_to: (2 * floored > dof + 3 * nsplit)
+                .then(|| (res2 / (dof + 3 * nsplit) as f64).sqrt()),
             // Nothing compared (every bin too small) is not consistency; a
             // NaN z-score fails the comparison.
             consistent: dof > 0
