@@ -17,7 +17,7 @@
 //! Linearisation is the approximation: it holds while the standard
 //! deviations are small against the quantities' own scales (theta's std
 //! well below 1 rad). The bands are calibrated on synthetic data with known
-//! truth in `tests/data.rs`.
+//! truth in `tests/it/data.rs`.
 
 use crate::ad::DualF64;
 use crate::error::Undefined;

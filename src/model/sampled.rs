@@ -21,7 +21,7 @@ use crate::numerics::pspline::{fit_grid, fit_scattered, JetWeights, PSpline, PSp
 use nalgebra::{Const, DMatrix, U1};
 
 /// Spline segments masked along each edge of the data. With one, the
-/// synthetic zones of tests/data.rs with 0.5 % noise still showed edge bias
+/// synthetic zones of tests/it/data.rs with 0.5 % noise still showed edge bias
 /// of 4 standard deviations in theta just inside the band; two remove it.
 pub const EDGE_SEGMENTS: f64 = 3.0;
 

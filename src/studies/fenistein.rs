@@ -313,7 +313,7 @@ fn polynomial(x: &[f64], y: &[f64], s: &[f64], d: usize) -> Option<Polynomial> {
 
 /// The polynomial of degree min(5, n/4) through the table. The degree is
 /// fixed rather than chosen from the data: choosing it by BIC made the error
-/// bars of the frame too small (tests/fenistein.rs: pull rms 1.32 and 2-sigma
+/// bars of the frame too small (tests/it/fenistein.rs: pull rms 1.32 and 2-sigma
 /// coverage 0.92 with BIC, 1.07 and 0.95 with the fixed degree), the usual
 /// price of selecting a model on the same data.
 fn smooth(x: &[f64], y: &[f64], s: &[f64]) -> Result<Polynomial> {

@@ -1,7 +1,7 @@
 //! The constant-mu contradiction: the power-law family scan, the planar
 //! tension test, and eq:27 itself.
 
-mod common;
+use crate::common;
 use common::*;
 use shearfree::expr::Params;
 use shearfree::kernel::residual::residual_at;

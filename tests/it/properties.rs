@@ -2,9 +2,9 @@
 //! scenes and random stress fields. The three divergences agree, the frame is
 //! orthonormal and right-handed, the connection table is antisymmetric, and
 //! residuals of exact solutions vanish. Failing cases are shrunk and kept by
-//! proptest in tests/properties.proptest-regressions.
+//! proptest in tests/it/properties.proptest-regressions.
 
-mod common;
+use crate::common;
 use common::*;
 use proptest::prelude::*;
 use shearfree::expr::Params;

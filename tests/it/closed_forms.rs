@@ -1,7 +1,7 @@
 //! Frames with known closed forms, and the three input kinds giving the same
 //! frame where they describe the same sheets.
 
-mod common;
+use crate::common;
 use approx::assert_relative_eq;
 use common::*;
 use shearfree::error::Undefined;

@@ -2,7 +2,7 @@
 //! here was written for a mutant that cargo-mutants showed the rest of the
 //! suite would not notice (docs/reliability.md, "Mutation testing").
 
-mod common;
+use crate::common;
 use common::*;
 use shearfree::error::Undefined;
 use shearfree::kernel::divergence::{

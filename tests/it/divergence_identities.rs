@@ -1,7 +1,7 @@
 //! The three divergences of the SFS stress agree, and the frame is sane, for
 //! non-trivial foliations of every input kind in both scenes.
 
-mod common;
+use crate::common;
 use common::*;
 use shearfree::kernel::check::check_point;
 use shearfree::kernel::frame::ShearFreeFrame;

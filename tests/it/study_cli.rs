@@ -2,7 +2,7 @@
 //! meaningless input is refused or noted, H and rho_g are names in
 //! formulas, unused parameters are noted, log-spaced grids and point files.
 
-mod common;
+use crate::common;
 use common::run;
 
 const OMEGA: &str = "0.5*erfc((r-1+z^2.5)/0.08)";

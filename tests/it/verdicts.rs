@@ -4,7 +4,7 @@
 use std::io::Read;
 use std::process::{Command, Stdio};
 
-mod common;
+use crate::common;
 use common::{json, run};
 
 /// Largest per-component disagreement between the three divergences, on the

@@ -671,7 +671,7 @@ impl shearfree::model::parametric::ParametricField for Overburden {
     }
 }
 
-mod common;
+use crate::common;
 
 #[test]
 fn standard_errors_are_calibrated_on_a_residual_with_known_noise() {

@@ -236,7 +236,7 @@ fn check_report_snapshot() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let mut settings = insta::Settings::clone_current();
-    settings.set_snapshot_path("../snapshots");
+    settings.set_snapshot_path("../../snapshots");
     settings.set_prepend_module_to_snapshot(false);
     // Disagreements are rounding noise; pin only that they are below 1e-13
     // (exactly 0 included: which components round to 0 is the last bit's

@@ -2,7 +2,7 @@
 //! snapshot; the derived equations are the reference's; bad files are
 //! reported with file, line and key.
 
-mod common;
+use crate::common;
 use common::*;
 use shearfree::derivation::scene::Scene;
 use shearfree::derivation::{render, run};

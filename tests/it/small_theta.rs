@@ -2,7 +2,7 @@
 //! are O(theta^3), the exponent is 1/(1+q), and the full-equation solver
 //! reduces to the small-theta one.
 
-mod common;
+use crate::common;
 use common::*;
 use shearfree::expr::Params;
 use shearfree::kernel::frame::seed2;

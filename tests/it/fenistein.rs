@@ -1,7 +1,7 @@
 //! Fenistein's per-height erfc model (issue 12): Rc(z) and W(z) with
 //! calibrated errors, and the analytic foliation it writes.
 
-mod common;
+use crate::common;
 use common::theta_law;
 use shearfree::expr::Expr;
 use shearfree::kernel::frame::ShearFreeFrame;

@@ -1,7 +1,7 @@
 //! `shearfree balance` from the command line: the JSON contract, exit
 //! statuses, --compare and bad input (issue 13).
 
-mod common;
+use crate::common;
 use common::{json, run};
 
 const EQ_RES: &str = "-x/(2.5*(1 - z)*ln(1 - z))";

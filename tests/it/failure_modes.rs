@@ -1,6 +1,6 @@
 //! Where methods lose accuracy or break, and how the tool says so.
 
-mod common;
+use crate::common;
 use common::*;
 use shearfree::bench::{closed_form, fd, points, reference, zone_u};
 use shearfree::error::Undefined;

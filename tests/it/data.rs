@@ -1,7 +1,7 @@
 //! Foliations from sampled data: formats, bad input, accuracy against the
 //! exact foliation and calibration of the error bars (issue 12).
 
-mod common;
+use crate::common;
 use common::*;
 use shearfree::kernel::frame::ShearFreeFrame;
 use shearfree::kernel::uncertainty::frame_std;
@@ -220,7 +220,7 @@ fn noise_free_samples_give_the_exact_frame() {
 /// With 0.5 % noise: theta within 0.03 rad, median kappa1 error below 0.25,
 /// and the 2-sigma bands covering the truth at >= 75 % of the zone's
 /// (theta, kappa1, kappa3) values per seed and 90-98 % over the three
-/// seeds of both zones (tests/calibration.rs asserts the calibration per
+/// seeds of both zones (tests/it/calibration.rs asserts the calibration per
 /// quantity on more zones and draws; one seed's coverage is no measure of
 /// it, as the fit's errors are correlated across the zone). The bands of
 /// |grad omega|, which the noise gate uses, are the larger of the

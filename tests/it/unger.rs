@@ -1,7 +1,7 @@
 //! Unger's centre curve: convergence, small-H asymptotics, the singular
 //! surface, the Euler-Lagrange equivalence and the no-band case.
 
-mod common;
+use crate::common;
 use common::*;
 use num_dual::DualNum;
 use shearfree::studies::unger::{self, Curve, UngerError, UngerOptions};

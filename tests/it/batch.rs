@@ -4,7 +4,7 @@
 //! or the blocking, with undefined points reported in place and for the same
 //! reasons.
 
-mod common;
+use crate::common;
 use common::theta_law;
 use shearfree::prelude::*;
 use shearfree::{bulk_frame, bulk_residual};

@@ -1,5 +1,4 @@
 //! Helpers shared by the integration tests.
-#![allow(dead_code)]
 
 use shearfree::expr::{Expr, Params};
 use shearfree::model::foliation::FoliationSpec;
@@ -58,7 +57,7 @@ pub fn round_json(v: &mut serde_json::Value, digits: i32) {
 /// insta settings that keep snapshots in the top-level `snapshots/` folder.
 pub fn snapshot_settings() -> insta::Settings {
     let mut s = insta::Settings::clone_current();
-    s.set_snapshot_path("../snapshots");
+    s.set_snapshot_path("../../snapshots");
     s.set_prepend_module_to_snapshot(false);
     s
 }

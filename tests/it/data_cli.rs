@@ -2,9 +2,9 @@
 //! the common writers produce, every bad-input case with its exit status,
 //! and `check --data` against `check --omega` of the generating formula.
 
-use std::path::PathBuf;
-mod common;
+use crate::common;
 use common::{json, run};
+use std::path::PathBuf;
 
 /// A file in a fresh per-test directory.
 fn write(test: &str, name: &str, text: &str) -> PathBuf {

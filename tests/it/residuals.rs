@@ -1,6 +1,6 @@
 //! Residuals vanish for exact solutions of the force balance.
 
-mod common;
+use crate::common;
 use common::*;
 use shearfree::expr::Params;
 use shearfree::kernel::residual::{residual_at, run_residual};

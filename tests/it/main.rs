@@ -1,0 +1,32 @@
+//! The integration tests, one binary (each file a module): the library,
+//! the CLI binary and the Python-facing formats against independent
+//! oracles. `cargo test --test it MODULE::` runs one file's tests.
+
+#[allow(dead_code)]
+mod common;
+
+mod balance;
+mod balance_cli;
+mod batch;
+mod calibration;
+mod cli;
+mod closed_forms;
+mod contradiction;
+mod data;
+mod data_cli;
+mod derivations;
+mod divergence_identities;
+mod dome;
+mod failure_modes;
+mod fenistein;
+mod fuzz_corpus;
+mod hostile;
+mod kernel_guards;
+mod measure;
+mod measure_cli;
+mod properties;
+mod residuals;
+mod small_theta;
+mod study_cli;
+mod unger;
+mod verdicts;
