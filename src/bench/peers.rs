@@ -73,11 +73,11 @@ fn gcc(dir: &Path, name: &str, source: &str) -> Result<std::path::PathBuf, Strin
 /// Generate the SymPy C code (needs python3 with sympy) and build its
 /// driver; the executable, or why not.
 pub fn build_sympy_c(dir: &Path) -> Result<std::path::PathBuf, String> {
-    let gen = dir.join("sympy_c_gen.py");
-    std::fs::write(&gen, SYMPY_C_GEN)
-        .map_err(|e| format!("cannot write {}: {e}", gen.display()))?;
+    let script = dir.join("sympy_c_gen.py");
+    std::fs::write(&script, SYMPY_C_GEN)
+        .map_err(|e| format!("cannot write {}: {e}", script.display()))?;
     checked(
-        Command::new("python3").arg(&gen).arg(dir),
+        Command::new("python3").arg(&script).arg(dir),
         "python3 (sympy) code generation",
     )
     .map_err(|e| {

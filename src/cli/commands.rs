@@ -572,10 +572,9 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
         if let Some(i) = results
             .iter()
             .position(|(_, r)| matches!(r, Err(unger::UngerError::Input(_))))
+            && let (_, Err(unger::UngerError::Input(e))) = results.swap_remove(i)
         {
-            if let (_, Err(unger::UngerError::Input(e))) = results.swap_remove(i) {
-                return Err(e);
-            }
+            return Err(e);
         }
         let all_ok = results.iter().all(|(_, r)| r.is_ok());
         if a.json {

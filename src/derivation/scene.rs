@@ -201,10 +201,10 @@ fn key_in_table(src: &str, header_line: usize, msg: &str) -> Option<(usize, Stri
         if t.starts_with('[') {
             break;
         }
-        if let Some((k, v)) = t.split_once('=') {
-            if v.trim() == quoted || v.trim().trim_matches('"') == quoted.trim_matches('"') {
-                return Some((i + 1, k.trim().to_string()));
-            }
+        if let Some((k, v)) = t.split_once('=')
+            && (v.trim() == quoted || v.trim().trim_matches('"') == quoted.trim_matches('"'))
+        {
+            return Some((i + 1, k.trim().to_string()));
         }
     }
     None
@@ -358,10 +358,10 @@ impl Scene {
                     formula(nu, "stress.nu", &law_vars)?;
                 }
                 let pressure = stress.pressure.clone();
-                if let Some(p) = &pressure {
-                    if p.get_ref().trim() != "hydrostatic" {
-                        formula(p, "stress.pressure", &coords)?;
-                    }
+                if let Some(p) = &pressure
+                    && p.get_ref().trim() != "hydrostatic"
+                {
+                    formula(p, "stress.pressure", &coords)?;
                 }
                 let nu_s = nu
                     .as_ref()

@@ -72,10 +72,10 @@ impl PointDual<3> for DualSVec64<2> {
     }
     #[inline]
     fn coefficients(u: Unary, x: f64) -> [f64; 3] {
-        if let Unary::PowF(n) = u {
-            if let Some([f0, f1, _]) = special::powf_derivatives(x, n) {
-                return [f0, f1, 0.0];
-            }
+        if let Unary::PowF(n) = u
+            && let Some([f0, f1, _]) = special::powf_derivatives(x, n)
+        {
+            return [f0, f1, 0.0];
         }
         let d = u.apply(Dual64::new(x, 1.0));
         [d.re, d.eps, 0.0]
@@ -99,10 +99,10 @@ impl PointDual<6> for Dual2SVec64<2> {
     }
     #[inline]
     fn coefficients(u: Unary, x: f64) -> [f64; 3] {
-        if let Unary::PowF(n) = u {
-            if let Some(f) = special::powf_derivatives(x, n) {
-                return f;
-            }
+        if let Unary::PowF(n) = u
+            && let Some(f) = special::powf_derivatives(x, n)
+        {
+            return f;
         }
         let d = u.apply(Dual2_64::new(x, 1.0, 0.0));
         [d.re, d.v1, d.v2]

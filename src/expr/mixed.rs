@@ -73,10 +73,10 @@ impl FlatTape {
                     stack.push(None);
                 }
                 _ => {
-                    if let Op::Var(v) = *op {
-                        if v < 64 {
-                            reads |= 1 << v;
-                        }
+                    if let Op::Var(v) = *op
+                        && v < 64
+                    {
+                        reads |= 1 << v;
                     }
                     let delta = stack_delta(op);
                     for _ in 0..(1 - delta).max(0) {

@@ -376,10 +376,10 @@ enum Layer {
 pub fn names_in(source: &str) -> Vec<String> {
     let mut out: Vec<String> = Vec::new();
     for t in tokenize(source).unwrap_or_default() {
-        if let Tok::Name(n) = t.tok {
-            if !out.contains(&n) {
-                out.push(n);
-            }
+        if let Tok::Name(n) = t.tok
+            && !out.contains(&n)
+        {
+            out.push(n);
         }
     }
     out

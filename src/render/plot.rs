@@ -504,21 +504,21 @@ pub fn small_theta_figure_svg(
             .map_err(plot_err)?;
         }
         // The reference power through the middle curve's lowest point, dashed.
-        if let Some(mid) = pos.get(pos.len() / 2) {
-            if let Some(p0) = mid.points.iter().find(|p| p[0] > 0.0 && p[1] > 0.0) {
-                let a = 1.0 / (1.0 + q);
-                let n = 60;
-                let line: Vec<(f64, f64)> = (0..=n)
-                    .map(|i| {
-                        let z = zmin * (zmax / zmin).powf(i as f64 / n as f64);
-                        (z, p0[0] * (z / p0[1]).powf(a) * 0.7)
-                    })
-                    .collect();
-                for seg in line.chunks(2) {
-                    if seg.len() == 2 {
-                        lg.draw_series(LineSeries::new(seg.to_vec(), BLACK.stroke_width(2)))
-                            .map_err(plot_err)?;
-                    }
+        if let Some(mid) = pos.get(pos.len() / 2)
+            && let Some(p0) = mid.points.iter().find(|p| p[0] > 0.0 && p[1] > 0.0)
+        {
+            let a = 1.0 / (1.0 + q);
+            let n = 60;
+            let line: Vec<(f64, f64)> = (0..=n)
+                .map(|i| {
+                    let z = zmin * (zmax / zmin).powf(i as f64 / n as f64);
+                    (z, p0[0] * (z / p0[1]).powf(a) * 0.7)
+                })
+                .collect();
+            for seg in line.chunks(2) {
+                if seg.len() == 2 {
+                    lg.draw_series(LineSeries::new(seg.to_vec(), BLACK.stroke_width(2)))
+                        .map_err(plot_err)?;
                 }
             }
         }

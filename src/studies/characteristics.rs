@@ -379,13 +379,13 @@ impl<B: ScalarField> CharacteristicSolver<B> {
         // Crossings: x must increase with x0 at every level.
         for k in 0..levels {
             for i in 0..n - 1 {
-                if let (Some(a), Some(b)) = (states[i][k], states[i + 1][k]) {
-                    if b[0] <= a[0] {
-                        breakdowns.push((zs[k], Breakdown::Crossing { z: zs[k] }));
-                        for col in states.iter_mut().take(i + 2).skip(i) {
-                            for s in col.iter_mut().skip(k) {
-                                *s = None;
-                            }
+                if let (Some(a), Some(b)) = (states[i][k], states[i + 1][k])
+                    && b[0] <= a[0]
+                {
+                    breakdowns.push((zs[k], Breakdown::Crossing { z: zs[k] }));
+                    for col in states.iter_mut().take(i + 2).skip(i) {
+                        for s in col.iter_mut().skip(k) {
+                            *s = None;
                         }
                     }
                 }

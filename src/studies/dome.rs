@@ -149,10 +149,10 @@ fn roots_on_unit_interval(gap: &dyn Fn(f64) -> Option<f64>) -> Vec<f64> {
         if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
             if ga == 0.0 {
                 roots.push(a);
-            } else if ga.signum() != gb.signum() {
-                if let Some(r) = unger::refine(gap, a, b, ga) {
-                    roots.push(r);
-                }
+            } else if ga.signum() != gb.signum()
+                && let Some(r) = unger::refine(gap, a, b, ga)
+            {
+                roots.push(r);
             }
         }
     }

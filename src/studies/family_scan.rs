@@ -170,10 +170,10 @@ pub fn family_scan(
                 let mut samples = Vec::new();
                 for &z in &zs {
                     let r = r0.r(z) + a * z.powf(alpha);
-                    if let Ok(v) = residual_at(Geometry::Axisymmetric, &fam, &law, r, z) {
-                        if v.norm > 0.0 {
-                            samples.push([z, v.norm]);
-                        }
+                    if let Ok(v) = residual_at(Geometry::Axisymmetric, &fam, &law, r, z)
+                        && v.norm > 0.0
+                    {
+                        samples.push([z, v.norm]);
                     }
                 }
                 if samples.len() >= 2 {

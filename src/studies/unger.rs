@@ -228,10 +228,10 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, 
         if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
             if ga == 0.0 {
                 roots.push(a);
-            } else if ga.signum() != gb.signum() {
-                if let Some(r) = refine(&gap, a, b, ga) {
-                    roots.push(r);
-                }
+            } else if ga.signum() != gb.signum()
+                && let Some(r) = refine(&gap, a, b, ga)
+            {
+                roots.push(r);
             }
         }
     }
@@ -246,10 +246,10 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, 
         min_gap = min_gap.min(gm);
         if gm < 0.0 {
             for (a, b) in [(lo, m), (m, hi)] {
-                if let Some(ga) = gap(a) {
-                    if let Some(r) = refine(&gap, a, b, ga) {
-                        roots.push(r);
-                    }
+                if let Some(ga) = gap(a)
+                    && let Some(r) = refine(&gap, a, b, ga)
+                {
+                    roots.push(r);
                 }
             }
         }
@@ -328,10 +328,10 @@ pub fn min_gap(height: f64, rs: f64, opt: &UngerOptions) -> Result<(f64, f64), U
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .ok_or(UngerError::Failed("no curve of eq:alpha reached z = 0"))?;
     for (a, m, b, _) in sampled_minima(&samples) {
-        if let Some(found) = golden_min(&gap, a, m, b) {
-            if found.1 < best.1 {
-                best = found;
-            }
+        if let Some(found) = golden_min(&gap, a, m, b)
+            && found.1 < best.1
+        {
+            best = found;
         }
     }
     Ok(best)

@@ -340,11 +340,11 @@ pub fn grouped(p: &Poly, s: Style) -> String {
     let pp = by_field.get(&Field::Pp).cloned();
     let pr = by_field.get(&Field::P).cloned();
     let mut done = Vec::new();
-    if let (Some(a), Some(b)) = (&pp, &pr) {
-        if a.neg() == *b {
-            parts.push(format!("(P - P') {}", factored_or_paren(b, s)));
-            done.extend([Field::Pp, Field::P]);
-        }
+    if let (Some(a), Some(b)) = (&pp, &pr)
+        && a.neg() == *b
+    {
+        parts.push(format!("(P - P') {}", factored_or_paren(b, s)));
+        done.extend([Field::Pp, Field::P]);
     }
     for f in fields {
         if done.contains(&f) {

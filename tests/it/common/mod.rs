@@ -39,13 +39,16 @@ pub fn expr(src: &str, vars: &[&str]) -> Expr {
 pub fn round_json(v: &mut serde_json::Value, digits: i32) {
     match v {
         serde_json::Value::Number(n) => {
-            if let Some(x) = n.as_f64() {
-                if x != 0.0 && x.is_finite() && !n.is_i64() && !n.is_u64() {
-                    let p = digits - 1 - x.abs().log10().floor() as i32;
-                    let s = 10f64.powi(p);
-                    let r = (x * s).round() / s;
-                    *v = serde_json::json!(r);
-                }
+            if let Some(x) = n.as_f64()
+                && x != 0.0
+                && x.is_finite()
+                && !n.is_i64()
+                && !n.is_u64()
+            {
+                let p = digits - 1 - x.abs().log10().floor() as i32;
+                let s = 10f64.powi(p);
+                let r = (x * s).round() / s;
+                *v = serde_json::json!(r);
             }
         }
         serde_json::Value::Array(a) => a.iter_mut().for_each(|x| round_json(x, digits)),
