@@ -178,9 +178,14 @@ pub struct FitArgs {
     /// Smoothing parameters LH,LZ (or one value for both) instead of choosing them.
     #[arg(long, value_name = "LH,LZ", allow_hyphen_values = true)]
     pub smoothing: Option<String>,
-    /// Spline segments NH,NZ (default: one per two grid lines, at most 40; scattered points: about one per two points of a square grid holding as many, at most 20 each, 625 coefficients in all).
+    /// Spline segments NH,NZ (default: one per 1.25 grid lines, at most 48 and lines - 6; scattered points: about one per two points of a square grid holding as many, at most 20 each, 625 coefficients in all).
     #[arg(long, value_name = "NH,NZ")]
     pub segments: Option<String>,
+    /// Orientation of e3, as for every command: `auto` reverses e1 and e3 (theta + pi, kappa1
+    /// and kappa3 with the opposite sign) when cos(theta) < -1/2 at most nodes, with a note on
+    /// stderr; `as-given` keeps e3 along grad omega.
+    #[arg(long, value_name = "auto|as-given", default_value = "auto", value_parser = ["auto", "as-given"])]
+    pub orientation: String,
     /// The model: spline (a P-spline of omega) or erfc (Fenistein's per-height fit: the tables Rc(z), W(z) with errors, their polynomials, and the foliation as an --omega formula).
     #[arg(long, value_name = "MODEL", default_value = "spline", value_parser = ["spline", "erfc"])]
     pub data_model: String,

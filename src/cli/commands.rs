@@ -1045,8 +1045,18 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
         Some(&a.criterion),
     )?;
     let name = a.data.display().to_string();
-    let (fol, rep) =
-        shearfree::studies::fit::fit_table(&table, &name, a.geometry, a.column.as_deref(), &opt)?;
+    let auto = a.orientation == "auto";
+    let (fol, orientation, rep) = shearfree::studies::fit::fit_table(
+        &table,
+        &name,
+        a.geometry,
+        a.column.as_deref(),
+        &opt,
+        auto,
+    )?;
+    for note in crate::cli::input::orientation_notes(auto, &orientation).0 {
+        crate::cli::note(&note);
+    }
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::fit_csv(&rep));
         write_atomic(path, csv.as_bytes())?;

@@ -193,7 +193,7 @@ pub fn scene_core(
     } else {
         Oriented::as_given(foliation, &points)
     };
-    let (mut notes, law_note) = orientation_notes(a, &orientation);
+    let (mut notes, law_note) = orientation_notes(a.orientation == "auto", &orientation);
     if a.data.is_some() && a.data_model == "erfc" {
         notes.push(format!(
             "note: --data-model erfc: the sheets are the analytic foliation of Fenistein's fit (`shearfree fit --data-model erfc` shows its tables); the error bars (theta, kappa1, kappa3 and the residual) are propagated from the tables' errors: --omega '{}'",
@@ -239,10 +239,7 @@ pub fn scene_points(a: &SceneArgs) -> Result<(Vec<[f64; 2]>, Option<Grid>), Erro
 
 /// The notes on the orientation: reversed (for every command), and points
 /// left at |theta| > pi/2 (for commands that evaluate a law of theta).
-pub fn orientation_notes(
-    a: &SceneArgs,
-    orientation: &Orientation,
-) -> (Vec<String>, Option<String>) {
+pub fn orientation_notes(auto: bool, orientation: &Orientation) -> (Vec<String>, Option<String>) {
     let mut notes = Vec::new();
     let mut law_note = None;
     if orientation.flip {
@@ -251,7 +248,7 @@ pub fn orientation_notes(
         );
     }
     if orientation.backwards_after > 0 {
-        let why = if a.orientation == "auto" {
+        let why = if auto {
             "omega not monotone across the points, or sheets tilted past the horizontal"
         } else {
             "--orientation as-given"
@@ -352,7 +349,7 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     let scene = ParametricScene::from_formulas(
         s.geometry, foliation, stress, body, &params, free, &points, options,
     )?;
-    let (mut notes, law_note) = orientation_notes(s, &scene.orientation);
+    let (mut notes, law_note) = orientation_notes(s.orientation == "auto", &scene.orientation);
     notes.extend(law_note);
     let fol_src = s
         .omega

@@ -773,6 +773,15 @@ pub fn fit_text(r: &crate::studies::fit::FitReport) -> String {
         s.noise_gate,
         s.nodes_undefined_otherwise
     );
+    let _ = writeln!(
+        out,
+        "  orientation   {}",
+        if s.reversed {
+            "e1 and e3 reversed against grad omega (theta + pi; kappa1, kappa3 change sign), as every command orients these sheets"
+        } else {
+            "e3 along grad omega"
+        }
+    );
     let n = s.samples as f64;
     if s.max_standardised_residual > 3.0 + 2.0 * n.ln().sqrt() {
         let _ = writeln!(

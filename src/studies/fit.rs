@@ -7,6 +7,7 @@ use crate::error::Result;
 use crate::kernel::frame::ShearFreeFrame;
 use crate::kernel::uncertainty::frame_std;
 use crate::model::field::ScalarField;
+use crate::model::foliation::{Orientation, Oriented};
 use crate::model::geometry::Geometry;
 use crate::model::sampled::{samples_from_table, SampledField, SampledFoliation};
 use crate::model::table::{Samples, Table};
@@ -65,6 +66,10 @@ pub struct FitSummary {
     pub noise_gate: f64,
     /// See `nodes_defined`.
     pub nodes_undefined_otherwise: usize,
+    /// Whether e1 and e3 are reversed against grad omega (theta + pi, and
+    /// kappa1, kappa3 with the opposite sign), as the other commands orient
+    /// the same sheets.
+    pub reversed: bool,
 }
 
 /// One grid node.
@@ -98,22 +103,38 @@ pub struct FitReport {
     pub nodes: Vec<FitNode>,
 }
 
-/// Fit and diagnose a parsed table (text or NumPy).
+/// Fit and diagnose a parsed table (text or NumPy). With `auto`, e1 and e3
+/// are reversed when most nodes have cos(theta) < -1/2 (as every command
+/// orients the sheets, [`Oriented::auto`]); otherwise they follow grad
+/// omega.
 pub fn fit_table(
     table: &Table,
     name: &str,
     geometry: Geometry,
     column: Option<&str>,
     opt: &PSplineOptions,
-) -> Result<(SampledFoliation, FitReport)> {
+    auto: bool,
+) -> Result<(Oriented<SampledFoliation>, Orientation, FitReport)> {
     let samples = samples_from_table(table, name, geometry, column)?;
     let fol = SampledFoliation::new(SampledField::fit_samples(&samples, opt)?);
+    let nodes: Vec<[f64; 2]> = samples.points().iter().map(|p| [p[0], p[1]]).collect();
+    let (fol, orientation) = if auto {
+        Oriented::auto(fol, &nodes)
+    } else {
+        Oriented::as_given(fol, &nodes)
+    };
     let report = diagnose(&fol, &samples, opt);
-    Ok((fol, report))
+    Ok((fol, orientation, report))
 }
 
-/// The diagnostics of a fitted foliation against its samples.
-pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> FitReport {
+/// The diagnostics of a fitted foliation, oriented, against its samples:
+/// theta, kappa1 and kappa3 in the oriented frame.
+pub fn diagnose(
+    oriented: &Oriented<SampledFoliation>,
+    s: &Samples,
+    opt: &PSplineOptions,
+) -> FitReport {
+    let fol = &oriented.inner;
     let f = &fol.field;
     let sp = f.spline();
     let geometry = s.geometry();
@@ -130,7 +151,7 @@ pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> Fi
         if sp.noise > 0.0 {
             worst = worst.max((data - fitted).abs() / sp.noise);
         }
-        let frame = ShearFreeFrame::at(geometry, fol, h, z)
+        let frame = ShearFreeFrame::at(geometry, oriented, h, z)
             .and_then(|fr| frame_std(fol, h, z).map(|sd| (fr, sd)));
         let status_code = frame.as_ref().err().map_or(0, |e| e.code());
         let (status, frame) = match frame {
@@ -197,6 +218,7 @@ pub fn diagnose(fol: &SampledFoliation, s: &Samples, opt: &PSplineOptions) -> Fi
         nodes_below_noise: noise,
         noise_gate: fol.noise_gate,
         nodes_undefined_otherwise: other,
+        reversed: oriented.flip,
     };
     FitReport { summary, nodes }
 }

@@ -704,3 +704,74 @@ fn the_streamed_residual_csv_is_the_held_one() {
         }
     }
 }
+
+/// Issue 43, one orientation everywhere: `fit` orients the sheets as every
+/// other command does. Data of 1 - omega (omega increasing outward) give
+/// the frame of omega: theta and the curvatures of the two fits agree at
+/// every node to the fits' resolution (noise-free data, whose smoothing GCV
+/// chooses anew for each: theta within 1e-3, kappa1 within 5 %; reversed
+/// sheets would be pi and a sign off), with a note; `--orientation as-given`
+/// keeps grad omega.
+#[test]
+fn fit_orients_the_sheets_as_the_other_commands() {
+    let text = table("csv");
+    let mut flipped = String::from("r,z,omega\n");
+    for line in text.lines().skip(2) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        flipped.push_str(&format!("{},{},{}\n", v[0], v[1], 1.0 - v[2]));
+    }
+    let a = write("fit-orient", "a.csv", &text);
+    let b = write("fit-orient", "b.csv", &flipped);
+    let frames = |path: &PathBuf, extra: &[&str]| {
+        let out = path.with_extension("out.csv");
+        let mut args = vec!["fit", "--data", path.to_str().unwrap(), "--csv"];
+        args.push(out.to_str().unwrap());
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let csv = std::fs::read_to_string(&out).unwrap();
+        let mut lines = csv.lines().filter(|l| !l.starts_with('#'));
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+        let (t, k1) = (col("theta"), col("kappa1"));
+        let rows: Vec<(f64, f64)> = lines
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (
+                    f[t].parse().unwrap_or(f64::NAN),
+                    f[k1].parse().unwrap_or(f64::NAN),
+                )
+            })
+            .collect();
+        (rows, String::from_utf8_lossy(&o.stderr).to_string())
+    };
+    let (ra, na) = frames(&a, &[]);
+    let (rb, nb) = frames(&b, &[]);
+    assert!(!na.contains("reversed") && nb.contains("reversed"), "{nb}");
+    let mut compared = 0;
+    for (x, y) in ra.iter().zip(&rb) {
+        if x.0.is_finite() && y.0.is_finite() {
+            assert!(
+                (x.0 - y.0).abs() < 1e-3 && (x.1 - y.1).abs() < 5e-2 * x.1.abs().max(1.0),
+                "{x:?} {y:?}"
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared > 500, "{compared}");
+    // As given: theta + pi and kappa1 of the opposite sign.
+    let (rg, _) = frames(&b, &["--orientation", "as-given"]);
+    let i = ra
+        .iter()
+        .position(|x| x.0.is_finite() && x.1.abs() > 0.1)
+        .unwrap();
+    let turned = rg[i].0 - ra[i].0;
+    let off = (turned.abs() - std::f64::consts::PI).abs();
+    assert!(off < 1e-4, "{:?} {:?}", rg[i], ra[i]);
+    assert!(
+        (rg[i].1 + ra[i].1).abs() < 1e-2 * ra[i].1.abs(),
+        "{:?} {:?}",
+        rg[i],
+        ra[i]
+    );
+}
