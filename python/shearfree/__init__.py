@@ -547,6 +547,7 @@ def measure(
     binning: str = "equal-count",
     rho_g: float = 1.0,
     incline: Any = 0.0,
+    theta_range: Optional[Tuple[float, float]] = None,
 ) -> Dict[str, Any]:
     """Test eq:stressr and mu(theta), nu(theta) on measured fields: the dict
     of ``shearfree measure --json`` (``bins``, ``sfs_form``,
@@ -560,6 +561,8 @@ def measure(
     once); ``stress`` has shape S + (6,), the components in the scene's
     coordinates in the order s_rr, s_pp, s_zz, s_rz, s_rp, s_zp
     (axisymmetric, p = phi) or s_xx, s_yy, s_zz, s_xz, s_xy, s_yz (planar).
+    ``theta_range=(lo, hi)`` (radians) bins only the nodes with theta in
+    [lo, hi], as ``--theta-range`` does.
     """
     a, b, w = _samples(r, z, omega)
     st = _np.asarray(stress, dtype=_np.float64)
@@ -568,7 +571,10 @@ def measure(
             f"argument `stress`: shape {st.shape}; expected {a.shape + (6,)} (the six components last)"
         )
     flat = [_np.ascontiguousarray(x).reshape(-1) for x in (a, b, w, st)]
-    d = _native.measure(*flat, geometry, stress_sign, int(bins), binning, float(rho_g), _angle(incline))
+    rng = None if theta_range is None else (float(theta_range[0]), float(theta_range[1]))
+    d = _native.measure(
+        *flat, geometry, stress_sign, int(bins), binning, float(rho_g), _angle(incline), rng
+    )
     out = _json.loads(d.pop("json"))
     hname = "r" if geometry == "axisymmetric" else "x"
     n = d["h"].size

@@ -1044,7 +1044,7 @@ fn balance<'py>(
 /// components (in the order of `stress_columns`), as the CLI's JSON text
 /// and per-point columns.
 #[pyfunction]
-#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline))]
+#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline, theta_range=None))]
 #[allow(clippy::too_many_arguments)]
 fn measure<'py>(
     py: Python<'py>,
@@ -1058,6 +1058,7 @@ fn measure<'py>(
     binning: &str,
     rho_g: f64,
     incline: f64,
+    theta_range: Option<(f64, f64)>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use shearfree::studies::measure::{
         measure as run, read_fields, stress_columns, Binning, MeasureOptions, StressSign,
@@ -1109,6 +1110,7 @@ fn measure<'py>(
         bins,
         binning,
         body: body(rho_g, incline),
+        theta_range: theta_range.map(|(lo, hi)| [lo, hi]),
         ..MeasureOptions::default()
     };
     let rep = py

@@ -418,6 +418,15 @@ def test_measure_equals_the_cli_on_the_same_file():
         sf.measure(d["r"], d["z"], d["omega"], stress[:, :5])
     with pytest.raises(ValueError, match="sign"):
         sf.measure(d["r"], d["z"], d["omega"], -stress)
+    # theta_range bins as --theta-range does.
+    doc = cli_json("measure", "--data", str(path), "--bins", "6", "--theta-range", "-0.3:0.1")
+    m = sf.measure(d["r"], d["z"], d["omega"], stress, bins=6, theta_range=(-0.3, 0.1))
+    assert m["theta_range"] == doc["theta_range"] == [-0.3, 0.1]
+    for a, b in zip(m["bins"], doc["bins"]):
+        assert a["count"] == b["count"] and close(a["mu"], b["mu"], 1e-12)
+        assert -0.3 <= a["theta_range"][0] and a["theta_range"][1] <= 0.1
+    with pytest.raises(ValueError, match="theta range"):
+        sf.measure(d["r"], d["z"], d["omega"], stress, theta_range=(0.3, 0.1))
 
 
 def test_fit_takes_scattered_points_and_masks_their_gaps():

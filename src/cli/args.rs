@@ -94,6 +94,11 @@ pub struct MeasureArgs {
     /// How the bins divide theta: equal-count (quantiles) or equal-width.
     #[arg(long, value_name = "HOW", default_value = "equal-count", value_parser = ["equal-count", "equal-width"])]
     pub binning: String,
+    /// Bin only the nodes with theta in [LO, HI] (radians, in the oriented frame): the bins, the
+    /// theta-alone test and --law use them (e.g. one zone of a cell with two, or the small
+    /// angles a template is meant for); the SFS departures use every node.
+    #[arg(long, value_name = "LO:HI", allow_hyphen_values = true)]
+    pub theta_range: Option<String>,
     /// rho g of the body force in the balance check (uniform).
     #[arg(
         long,

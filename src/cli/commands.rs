@@ -1009,6 +1009,28 @@ pub fn thin_points(v: &mut serde_json::Value, max: usize) {
     }
 }
 
+/// `--theta-range LO:HI`.
+fn parse_theta_range(s: &str) -> Result<[f64; 2], Error> {
+    let bad = |reason: &str| Error::Malformed {
+        quantity: "--theta-range",
+        text: s.to_string(),
+        reason: reason.to_string(),
+    };
+    let (lo, hi) = s
+        .split_once(':')
+        .ok_or_else(|| bad("expected LO:HI in radians"))?;
+    let num = |t: &str| {
+        t.trim()
+            .parse::<f64>()
+            .map_err(|_| bad("expected LO:HI in radians"))
+    };
+    let (lo, hi) = (num(lo)?, num(hi)?);
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return Err(bad("LO and HI must be finite, with LO < HI"));
+    }
+    Ok([lo, hi])
+}
+
 pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     let table = shearfree::model::table::read_data_file(&a.data, a.geometry)?;
     if a.data_model == "erfc" {
@@ -1350,6 +1372,11 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
             a.segments.as_deref(),
             Some(&a.criterion),
         )?,
+        theta_range: a
+            .theta_range
+            .as_deref()
+            .map(parse_theta_range)
+            .transpose()?,
     };
     let rep = measure(&fields, &opt)?;
     let law = match &a.law {

@@ -145,6 +145,7 @@ pub fn measure_json(r: &crate::studies::measure::MeasureReport) -> serde_json::V
         "nodes": r.points.len(),
         "defined": r.defined,
         "binning": r.binning,
+        "theta_range": r.theta_range,
         "bins": r.bins,
         "sfs_form": form,
         "theta_alone": r.theta_alone,

@@ -1139,8 +1139,12 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
         crate::studies::measure::Binning::EqualCount => "equal-count",
         crate::studies::measure::Binning::EqualWidth => "equal-width",
     };
+    let range = r
+        .theta_range
+        .map(|[lo, hi]| format!(" (nodes with theta in [{lo}, {hi}] only)"))
+        .unwrap_or_default();
     s.push_str(&format!(
-        "\nmu = s23/s33 and nu = s11/s33 in {} {binning} bins of theta:\n",
+        "\nmu = s23/s33 and nu = s11/s33 in {} {binning} bins of theta{range}:\n",
         r.bins.len()
     ));
     s.push_str(&format!(

@@ -424,6 +424,10 @@ pub fn fit_mu_law(
         .points
         .iter()
         .filter_map(|p| p.outcome.values())
+        .filter(|p| {
+            r.theta_range
+                .is_none_or(|[lo, hi]| (lo..=hi).contains(&p.theta))
+        })
         .map(|p| ThetaPoint {
             theta: p.theta,
             theta_std: p.theta_noise_std,

@@ -71,6 +71,11 @@ pub struct MeasureOptions {
     pub body: BodyForce,
     /// Smoothing of the velocity and stress fields.
     pub spline: PSplineOptions,
+    /// Only the nodes with theta in [lo, hi] (radians) enter the bins, the
+    /// theta-alone test and a law fit to the bins (`None`: every defined
+    /// node): one shear zone of a cell with two, or the angles a law is
+    /// meant for.
+    pub theta_range: Option<[f64; 2]>,
 }
 
 impl Default for MeasureOptions {
@@ -83,6 +88,7 @@ impl Default for MeasureOptions {
                 incline: 0.0,
             },
             spline: PSplineOptions::default(),
+            theta_range: None,
         }
     }
 }
@@ -328,6 +334,8 @@ pub struct MeasureReport {
     pub defined: usize,
     /// Whether e1, e3 were reversed (the reference's orientation).
     pub reversed: bool,
+    /// The theta range of the bins ([`MeasureOptions::theta_range`]).
+    pub theta_range: Option<[f64; 2]>,
     /// The sheets fitted to the velocity, oriented (for residuals of a law
     /// on the same foliation).
     #[cfg_attr(feature = "serde", serde(skip))]
@@ -644,16 +652,37 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         })
         .collect();
     let defined: Vec<&MeasuredPoint> = points.iter().filter_map(|p| p.outcome.values()).collect();
-    if defined.len() < 2 * opt.bins.max(2) {
+    if let Some([lo, hi]) = opt.theta_range {
+        crate::error::ensure(
+            "theta range",
+            hi - lo,
+            lo.is_finite() && hi.is_finite() && lo < hi,
+            "must be LO:HI with finite LO < HI (radians)",
+        )?;
+    }
+    let in_range = |t: f64| {
+        opt.theta_range
+            .is_none_or(|[lo, hi]| (lo..=hi).contains(&t))
+    };
+    let binned: Vec<&MeasuredPoint> = defined
+        .iter()
+        .copied()
+        .filter(|p| in_range(p.theta))
+        .collect();
+    if binned.len() < 2 * opt.bins.max(2) {
+        let range = opt
+            .theta_range
+            .map(|[lo, hi]| format!(" with theta in [{lo}, {hi}]"))
+            .unwrap_or_default();
         return Err(Error::Invalid(format!(
-            "the frame and the stress are defined at {} nodes only; {} bins need at least {} (more data, fewer bins, or a lower noise gate)",
-            defined.len(),
+            "the frame and the stress are defined at {} nodes{range} only; {} bins need at least {} (more data, fewer bins, or a lower noise gate)",
+            binned.len(),
             opt.bins,
             2 * opt.bins.max(2)
         )));
     }
     // Bins.
-    let mut sorted: Vec<f64> = defined.iter().map(|p| p.theta).collect();
+    let mut sorted: Vec<f64> = binned.iter().map(|p| p.theta).collect();
     sorted.sort_by(f64::total_cmp);
     let e = edges(&sorted, opt.bins, opt.binning);
     let mut bins = Vec::new();
@@ -662,7 +691,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
     let (mut res2, mut floored) = (0.0, 0usize);
     for b in 0..opt.bins {
         let (lo, hi) = (e[b], e[b + 1]);
-        let members: Vec<&&MeasuredPoint> = defined
+        let members: Vec<&&MeasuredPoint> = binned
             .iter()
             .filter(|p| p.theta >= lo && (p.theta < hi || (b + 1 == opt.bins && p.theta <= hi)))
             .collect();
@@ -775,6 +804,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         stress_noise: noise,
         omega_noise,
         reversed: orientation.flip,
+        theta_range: opt.theta_range,
         foliation: fol,
     })
 }

@@ -373,3 +373,43 @@ fn exact_fields_are_exact_not_inconsistent() {
     // Noisy data are judged against their noise, not the floor.
     assert!(run(&table(MU, 0.0, 0.01, 3)).theta_alone.exact_to.is_none());
 }
+
+/// Issue 43, law fits with a theta range: only the nodes in the range are
+/// binned (every bin's theta inside it, fewer nodes than the whole), and a
+/// template fitted to them recovers the law there; a range with no node is
+/// an error that names the range.
+#[test]
+fn a_theta_range_bins_only_its_nodes() {
+    use shearfree::model::parametric::FreeParameter;
+    use shearfree::studies::law_fit::fit_mu_law;
+    let t = table(MU, 0.0, 0.01, 5);
+    let f = read_fields(&t, "t", G, None, stress_columns(G), StressSign::Compression).unwrap();
+    let all = measure(&f, &MeasureOptions::default()).unwrap();
+    let opt = MeasureOptions {
+        theta_range: Some([-0.35, 0.05]),
+        ..MeasureOptions::default()
+    };
+    let r = measure(&f, &opt).unwrap();
+    let counted: usize = r.bins.iter().map(|b| b.count).sum();
+    let total: usize = all.bins.iter().map(|b| b.count).sum();
+    assert!(counted > 200 && counted < total, "{counted} of {total}");
+    for b in &r.bins {
+        assert!(
+            b.theta_range[0] >= -0.35 && b.theta_range[1] <= 0.05,
+            "{b:?}"
+        );
+    }
+    let free = [FreeParameter::new("mu0", 0.3), FreeParameter::new("q", 1.0)];
+    let fit = fit_mu_law(&r, "mu0*(1 - q*theta^2/2)", &free, &Default::default(), 10).unwrap();
+    let q = fit.corrected[1];
+    assert!(
+        (q - 1.5).abs() < 3.0 * fit.naive.parameters[1].std,
+        "{fit:?}"
+    );
+    let none = MeasureOptions {
+        theta_range: Some([3.0, 4.0]),
+        ..MeasureOptions::default()
+    };
+    let e = measure(&f, &none).unwrap_err().to_string();
+    assert!(e.contains("theta in [3, 4]"), "{e}");
+}

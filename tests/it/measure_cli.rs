@@ -175,3 +175,28 @@ fn the_law_fit_and_the_figures() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+/// `--theta-range`: a malformed or empty range is exit 2 naming the flag;
+/// a valid one says which nodes were binned.
+#[test]
+fn theta_range_is_checked_and_reported() {
+    for bad in ["0.3:0.1", "a:b", "0.1", "-inf:0"] {
+        let o = bin()
+            .args(["measure", "--data", DATA, "--theta-range", bad])
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains("--theta-range"), "{bad}: {e}");
+    }
+    let o = bin()
+        .args(["measure", "--data", DATA, "--theta-range", "-0.3:0.1"])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("nodes with theta in [-0.3, 0.1] only"),
+        "{out}"
+    );
+}
