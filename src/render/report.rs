@@ -1170,6 +1170,12 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
         "\nDo mu and nu depend on theta alone? chi2/dof of mu about the in-bin quadratics {:.3} (z = {:.2}, {} dof), of nu {:.3} (z = {:.2}); mu's split by height z = {:.2}, by sheet z = {:.2}\n",
         t.mu_chi2_per_dof, t.mu_chi2_z, t.dof, t.nu_chi2_per_dof, t.nu_chi2_z, t.mu_split_z, t.mu_split_sheet
     ));
+    if t.mixed_zones {
+        s.push_str(&format!(
+            "  WARNING: {} binned nodes have |theta| > pi/2: the bins mix the sheets of two zones (a second zone, or a zone cut by the data's edge); the test is not passed. --theta-range LO:HI keeps one zone\n",
+            t.beyond_vertical
+        ));
+    }
     s.push_str(&match (t.consistent, t.exact_to) {
         (true, Some(e)) => format!(
             "  consistent, exact to {e:.0e}: the data carry no noise above the resolution floor ({:.0e} of mu and nu), and mu depends on theta alone to {e:.0e} (rms about the in-bin quadratics)\n",

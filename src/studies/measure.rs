@@ -285,6 +285,14 @@ pub struct ThetaAlone {
     /// at the floor): the rms of mu about the in-bin quadratics, to which
     /// mu depends on theta alone. `None` on noisy data.
     pub exact_to: Option<f64>,
+    /// Binned nodes with |theta| > pi/2 (cos theta < 0) in the oriented
+    /// frame: where they are more than [`MIXED_FRACTION`] of the binned
+    /// nodes but not most of them, the bins mix the sheets of two zones (a
+    /// periodic cell's second zone, or a zone cut by the data's edge), and
+    /// the test is not passed; `--theta-range` keeps one zone.
+    pub beyond_vertical: usize,
+    /// Whether they mix two zones (see `beyond_vertical`).
+    pub mixed_zones: bool,
     /// True when at least one bin was tested and none of the z-scores
     /// exceeds 3 (a NaN counts as exceeding): the data do not show a
     /// dependence on anything but theta.
@@ -364,6 +372,16 @@ pub fn rotate<D: DualF64>(theta: D, s: [D; 6]) -> [[D; 3]; 3] {
 }
 
 type D7 = DualSVec64<7>;
+
+/// The fraction of binned nodes at |theta| > pi/2 above which the bins
+/// mix two zones ([`ThetaAlone::beyond_vertical`]).
+pub const MIXED_FRACTION: f64 = 0.01;
+
+/// Whether `beyond` of `n` binned nodes at |theta| > pi/2 mix two zones.
+pub fn mixes_zones(beyond: usize, n: usize) -> bool {
+    let f = beyond as f64 / n.max(1) as f64;
+    f > MIXED_FRACTION && f < 1.0 - MIXED_FRACTION
+}
 
 /// The floor of the standard deviation of mu and nu at a point: ratios of
 /// fitted fields carry the spline's interpolation error and the file's
@@ -753,6 +771,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             0.0
         }
     };
+    let beyond_vertical = binned.iter().filter(|p| p.theta.cos() < 0.0).count();
     let theta_alone = {
         let mu_z = chi2_z(chi_mu, dof);
         let nu_z = chi2_z(chi_nu, dof);
@@ -767,10 +786,14 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             nu_chi2_z: nu_z,
             exact_to: (2 * floored > dof + 3 * nsplit)
                 .then(|| (res2 / (dof + 3 * nsplit) as f64).sqrt()),
+            beyond_vertical,
+            mixed_zones: mixes_zones(beyond_vertical, binned.len()),
             // Nothing compared (every bin too small) is not consistency; a
-            // NaN z-score fails the comparison.
+            // NaN z-score fails the comparison; bins that mix two zones
+            // compare nothing meaningful.
             consistent: dof > 0
                 && nsplit > 0
+                && !mixes_zones(beyond_vertical, binned.len())
                 && [mu_z, nu_z, a.abs(), b.abs()].iter().all(|v| *v <= 3.0),
         }
     };

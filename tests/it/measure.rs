@@ -413,3 +413,35 @@ fn a_theta_range_bins_only_its_nodes() {
     let e = measure(&f, &none).unwrap_err().to_string();
     assert!(e.contains("theta in [3, 4]"), "{e}");
 }
+
+/// Issue 43, two zones: where omega falls and rises again, the second
+/// zone's sheets are at |theta| > pi/2 in the oriented frame. Binned with
+/// the first they make no theta-alone test: flagged and not consistent;
+/// a theta range that keeps one zone is tested as usual.
+#[test]
+fn bins_that_mix_two_zones_are_not_consistent() {
+    let t = synthetic(
+        G,
+        "0.5*erfc((r - 0.8)/0.1) + 0.5*erfc((1.25 - r)/0.1)",
+        MU,
+        "1.1",
+        0.0,
+        0.7,
+        ([0.5, 1.5], 81, [0.0, 0.6], 41),
+        0.01,
+        0.01,
+        3,
+    )
+    .unwrap();
+    let f = read_fields(&t, "t", G, None, stress_columns(G), StressSign::Compression).unwrap();
+    let r = measure(&f, &MeasureOptions::default()).unwrap();
+    let a = r.theta_alone;
+    assert!(a.mixed_zones && !a.consistent, "{a:?}");
+    assert!(a.beyond_vertical > 100, "{a:?}");
+    let one = MeasureOptions {
+        theta_range: Some([-1.2, 1.2]),
+        ..MeasureOptions::default()
+    };
+    let a = measure(&f, &one).unwrap().theta_alone;
+    assert!(!a.mixed_zones && a.beyond_vertical == 0, "{a:?}");
+}
