@@ -424,10 +424,7 @@ pub fn fit_mu_law(
         .points
         .iter()
         .filter_map(|p| p.outcome.values())
-        .filter(|p| {
-            r.theta_range
-                .is_none_or(|[lo, hi]| (lo..=hi).contains(&p.theta))
-        })
+        .filter(|p| crate::studies::theta_bins::in_theta_range(r.theta_range, p.theta))
         .map(|p| ThetaPoint {
             theta: p.theta,
             theta_std: p.theta_noise_std,
@@ -441,7 +438,7 @@ pub fn fit_mu_law(
         free,
         params,
         &points,
-        &|p| crate::studies::measure::bin_means(p, bins, binning),
+        &|p| crate::studies::theta_bins::bin_means(p, bins, binning),
         &s,
         16,
         1,

@@ -36,6 +36,9 @@ use crate::model::table::{GridSamples, Table};
 use crate::numerics::pspline::PSplineOptions;
 use num_dual::DualSVec64;
 
+pub use crate::studies::theta_bins::Binning;
+use crate::studies::theta_bins::{bins_of, in_theta_range};
+
 pub use crate::model::stat::stress_columns;
 
 /// How the file's stress is signed.
@@ -47,17 +50,6 @@ pub enum StressSign {
     Compression,
     /// Tension positive (most DEM codes' contact sums, continuum mechanics).
     Tension,
-}
-
-/// How theta is divided into bins.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
-#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
-pub enum Binning {
-    /// The same number of points in every bin (quantiles of theta).
-    EqualCount,
-    /// Bins of the same width between the smallest and largest theta.
-    EqualWidth,
 }
 
 /// Options of [`measure`].
@@ -391,6 +383,16 @@ pub fn mixes_zones(beyond: usize, n: usize) -> bool {
 /// are instead of calling their interpolation error inconsistent.
 pub const RESOLUTION: f64 = 1e-7;
 
+/// A std of mu or nu at least [`RESOLUTION`]; a NaN stays NaN (f64::max
+/// would turn it into the floor, a confident bar from nothing).
+fn floored_std(s: f64) -> f64 {
+    if s.is_finite() {
+        s.max(RESOLUTION)
+    } else {
+        s
+    }
+}
+
 fn seeded(theta: f64, s: [f64; 6]) -> (D7, [D7; 6]) {
     let t = D7::from_re(theta).derivative(0);
     let c = std::array::from_fn(|k| D7::from_re(s[k]).derivative(k + 1));
@@ -429,7 +431,7 @@ fn point(
     let nu = r[0][0] / p;
     let (mu_std, mu_std_theta) = spread(mu, bars.theta, noise);
     let (nu_std, nu_std_theta) = spread(nu, bars.theta, noise);
-    let (mu_std, nu_std) = (mu_std.max(RESOLUTION), nu_std.max(RESOLUTION));
+    let (mu_std, nu_std) = (floored_std(mu_std), floored_std(nu_std));
     let sfs = std::array::from_fn(|a| std::array::from_fn(|b| r[a][b].re));
     Ok(MeasuredPoint {
         theta,
@@ -489,51 +491,6 @@ fn measured_balance(
     let (sb, cb) = body.incline.sin_cos();
     let f = [0.0, -body.rho_g * sb, -body.rho_g * cb];
     [b[0] - f[0], b[1] - f[1], b[2] - f[2]]
-}
-
-/// The thetas and the mean mu of each bin of `points` (theta, mu), binned
-/// as [`measure`] bins them (bins of fewer than 4 points left out).
-pub fn bin_means(points: &[(f64, f64)], bins: usize, binning: Binning) -> Vec<(Vec<f64>, f64)> {
-    let mut sorted: Vec<f64> = points.iter().map(|p| p.0).collect();
-    sorted.sort_by(f64::total_cmp);
-    if sorted.is_empty() {
-        return Vec::new();
-    }
-    let e = edges(&sorted, bins, binning);
-    (0..bins)
-        .filter_map(|b| {
-            let (lo, hi) = (e[b], e[b + 1]);
-            let m: Vec<&(f64, f64)> = points
-                .iter()
-                .filter(|p| p.0 >= lo && (p.0 < hi || (b + 1 == bins && p.0 <= hi)))
-                .collect();
-            let n = m.len() as f64;
-            (m.len() >= 4).then(|| {
-                (
-                    m.iter().map(|p| p.0).collect(),
-                    m.iter().map(|p| p.1).sum::<f64>() / n,
-                )
-            })
-        })
-        .collect()
-}
-
-/// Quantiles or equal widths of the sorted thetas: the bins' edges.
-fn edges(sorted: &[f64], bins: usize, binning: Binning) -> Vec<f64> {
-    let n = sorted.len();
-    let (lo, hi) = (sorted[0], sorted[n - 1]);
-    (0..=bins)
-        .map(|i| match binning {
-            Binning::EqualWidth => lo + (hi - lo) * i as f64 / bins as f64,
-            Binning::EqualCount => {
-                if i == bins {
-                    hi
-                } else {
-                    sorted[i * n / bins]
-                }
-            }
-        })
-        .collect()
 }
 
 /// Residuals of y about the weighted least-squares quadratic in x (weights
@@ -678,14 +635,10 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             "must be LO:HI with finite LO < HI (radians)",
         )?;
     }
-    let in_range = |t: f64| {
-        opt.theta_range
-            .is_none_or(|[lo, hi]| (lo..=hi).contains(&t))
-    };
     let binned: Vec<&MeasuredPoint> = defined
         .iter()
         .copied()
-        .filter(|p| in_range(p.theta))
+        .filter(|p| in_theta_range(opt.theta_range, p.theta))
         .collect();
     if binned.len() < 2 * opt.bins.max(2) {
         let range = opt
@@ -699,24 +652,12 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             2 * opt.bins.max(2)
         )));
     }
-    // Bins.
-    let mut sorted: Vec<f64> = binned.iter().map(|p| p.theta).collect();
-    sorted.sort_by(f64::total_cmp);
-    let e = edges(&sorted, opt.bins, opt.binning);
     let mut bins = Vec::new();
     let (mut chi_mu, mut chi_nu, mut dof) = (0.0, 0.0, 0usize);
     let (mut sz, mut ss, mut nsplit) = (0.0, 0.0, 0usize);
-    let (mut res2, mut floored) = (0.0, 0usize);
-    for b in 0..opt.bins {
-        let (lo, hi) = (e[b], e[b + 1]);
-        let members: Vec<&&MeasuredPoint> = binned
-            .iter()
-            .filter(|p| p.theta >= lo && (p.theta < hi || (b + 1 == opt.bins && p.theta <= hi)))
-            .collect();
+    let (mut res2, mut floored, mut counted) = (0.0, 0usize, 0usize);
+    for ([lo, hi], members) in bins_of(&binned, |p| p.theta, opt.bins, opt.binning) {
         let k = members.len();
-        if k < 4 {
-            continue;
-        }
         let kf = k as f64;
         let theta: Vec<f64> = members.iter().map(|p| p.theta).collect();
         let mean =
@@ -745,6 +686,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         chi_mu += cm;
         res2 += rm.iter().map(|r| r * r).sum::<f64>();
         floored += mu_s.iter().filter(|s| **s <= RESOLUTION).count();
+        counted += k;
         chi_nu += cn;
         dof += k - 3;
         sz += split_z;
@@ -772,6 +714,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         }
     };
     let beyond_vertical = binned.iter().filter(|p| p.theta.cos() < 0.0).count();
+    let mixed_zones = mixes_zones(beyond_vertical, binned.len());
     let theta_alone = {
         let mu_z = chi2_z(chi_mu, dof);
         let nu_z = chi2_z(chi_nu, dof);
@@ -784,16 +727,15 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             mu_split_sheet: b,
             nu_chi2_per_dof: chi_nu / dof.max(1) as f64,
             nu_chi2_z: nu_z,
-            exact_to: (2 * floored > dof + 3 * nsplit)
-                .then(|| (res2 / (dof + 3 * nsplit) as f64).sqrt()),
+            exact_to: (2 * floored > counted).then(|| (res2 / counted as f64).sqrt()),
             beyond_vertical,
-            mixed_zones: mixes_zones(beyond_vertical, binned.len()),
+            mixed_zones,
             // Nothing compared (every bin too small) is not consistency; a
             // NaN z-score fails the comparison; bins that mix two zones
             // compare nothing meaningful.
             consistent: dof > 0
                 && nsplit > 0
-                && !mixes_zones(beyond_vertical, binned.len())
+                && !mixed_zones
                 && [mu_z, nu_z, a.abs(), b.abs()].iter().all(|v| *v <= 3.0),
         }
     };
@@ -920,4 +862,16 @@ pub fn synthetic(
     ];
     names.extend(stress_columns(geometry).iter().map(|c| c.to_string()));
     Ok(Table { names, rows })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_std_floor_keeps_a_nan() {
+        assert!(floored_std(f64::NAN).is_nan());
+        assert_eq!(floored_std(1e-12), RESOLUTION);
+        assert_eq!(floored_std(0.01), 0.01);
+    }
 }

@@ -21,5 +21,6 @@ pub mod law_fit;
 pub mod measure;
 pub mod small_theta;
 pub mod tension;
+pub mod theta_bins;
 pub mod trace;
 pub mod unger;
