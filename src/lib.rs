@@ -64,6 +64,8 @@ pub mod expr;
 pub mod kernel;
 pub mod model;
 pub mod numerics;
+#[cfg(feature = "particles")]
+pub mod particles;
 pub mod studies;
 pub mod symbolic;
 

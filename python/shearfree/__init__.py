@@ -58,6 +58,7 @@ __all__ = [
     "StudyFailed",
     "balance",
     "check",
+    "coarse_grain",
     "fit",
     "frame",
     "measure",
@@ -429,6 +430,59 @@ def fit(
         None if segments is None else (int(segments[0]), int(segments[1])),
         criterion, None if noise_gate is None else float(noise_gate),
     )
+
+
+def coarse_grain(
+    files: Any,
+    geometry: str,
+    grid: Any,
+    *,
+    kernel: str = "lucy",
+    width: Optional[float] = None,
+    axis: Tuple[float, float] = (0.0, 0.0),
+    map: Optional[Mapping[str, str]] = None,
+) -> Dict[str, Any]:
+    """LAMMPS/LIGGGHTS text dumps (plain or gzipped, one path or a list, in
+    time order) coarse-grained onto a grid, as ``shearfree coarse-grain``
+    does (docs/particles.md).
+
+    ``geometry`` is ``"planar"`` (nodes x, z; averaged over y, the flow
+    direction) or ``"axisymmetric"`` (nodes r, z about ``axis``); ``grid``
+    is ``((a0, a1, n), (z0, z1, m))`` or the text ``"a0:a1:n,z0:z1:m"``;
+    ``kernel`` is ``"lucy"`` (``width`` = cutoff radius), ``"gaussian"``
+    (``width`` = standard deviation) or ``"bins"``; ``map`` renames dump
+    columns (``{"mass": "c_m", "stress": "c_peratom"}``).
+
+    Returns a dict: ``"x"``/``"r"`` and ``"z"`` (the nodes, 1-D), every
+    field as a 2-D array of shape (len(h), len(z)) (``phi``, ``rho``, the
+    velocity, ``omega``, the stress, compression-positive, ``count``,
+    ``strain_rate``, ``inertial_number``) with ``NAME_std`` (time-block
+    standard errors, absent for one snapshot), ``"units"`` (in the dump's
+    L, M, T), ``"snapshots"``, ``"timesteps"``, ``"has_stress"`` and
+    ``"blocks"`` (block length, count and the blocking analysis' outcome).
+    Raises ``ValueError`` naming the file and line for a bad dump.
+    """
+    paths = [str(files)] if isinstance(files, (str, bytes)) or hasattr(files, "__fspath__") else [str(f) for f in files]
+    if isinstance(grid, str):
+        grid_text = grid
+    else:
+        (a0, a1, n), (z0, z1, m) = grid
+        grid_text = f"{float(a0)!r}:{float(a1)!r}:{int(n)},{float(z0)!r}:{float(z1)!r}:{int(m)}"
+    pairs = [f"{k}={v}" for k, v in (map or {}).items()]
+    out = _json.loads(
+        _native.coarse_grain(
+            paths, geometry, grid_text,
+            (kernel, None if width is None else float(width)),
+            (float(axis[0]), float(axis[1])), pairs,
+        )
+    )
+    h, z = _np.array(out["h"]), _np.array(out["z"])
+    result: Dict[str, Any] = {out["coordinates"][0]: h, "z": z}
+    for name, values in out["fields"].items():
+        result[name] = _np.array(values, dtype=float).reshape(len(h), len(z))
+    for key in ("units", "snapshots", "timesteps", "has_stress", "blocks"):
+        result[key] = out[key]
+    return result
 
 
 def unger(

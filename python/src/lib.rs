@@ -928,6 +928,71 @@ fn unger(
     }
 }
 
+/// DEM dumps coarse-grained onto a grid (`shearfree coarse-grain`), as
+/// JSON text: the nodes, each field and its `_std`, and how they were made.
+#[pyfunction]
+#[pyo3(signature = (files, geometry_name, grid, kernel, axis, map))]
+fn coarse_grain(
+    py: Python<'_>,
+    files: Vec<String>,
+    geometry_name: &str,
+    grid: &str,
+    kernel: (String, Option<f64>),
+    axis: (f64, f64),
+    map: Vec<String>,
+) -> PyResult<String> {
+    let (kernel, width) = kernel;
+    use shearfree::particles::{self as p, CoarseGrainSpec, ColumnMap, Grid, Kernel};
+    let geometry = geometry(geometry_name)?;
+    let kernel: Kernel = kernel.parse().map_err(value_error)?;
+    let grid = shearfree::model::points::parse_grid(grid)
+        .and_then(|g| Grid::from_points(&g))
+        .map_err(value_error)?;
+    let width = match (kernel, width) {
+        (Kernel::Bins, _) => 0.0,
+        (_, Some(w)) => w,
+        (_, None) => {
+            return Err(PyValueError::new_err(
+                "argument `width`: the lucy and gaussian kernels need a width (lucy: cutoff radius, gaussian: standard deviation)",
+            ))
+        }
+    };
+    let spec = CoarseGrainSpec {
+        geometry,
+        grid,
+        kernel,
+        width,
+        axis: [axis.0, axis.1],
+        map: ColumnMap::parse(&map).map_err(value_error)?,
+    };
+    let paths: Vec<std::path::PathBuf> = files.iter().map(Into::into).collect();
+    let cg = py
+        .detach(|| p::coarse_grain(&paths, &spec, &mut |_, _| {}))
+        .map_err(value_error)?;
+    let [hname, zname] = geometry.coordinate_names();
+    let g = cg.grid;
+    let mut fields = serde_json::Map::new();
+    for (k, f) in cg.fields.iter().enumerate() {
+        let name = f.name(geometry);
+        fields.insert(name.clone(), serde_json::json!(cg.values[k]));
+        if let Some(e) = cg.errors.as_ref().filter(|_| f.has_error()) {
+            fields.insert(format!("{name}_std"), serde_json::json!(e[k]));
+        }
+    }
+    let v = serde_json::json!({
+        "coordinates": [hname, zname],
+        "h": (0..g.h.n).map(|i| g.h.node(i)).collect::<Vec<_>>(),
+        "z": (0..g.z.n).map(|j| g.z.node(j)).collect::<Vec<_>>(),
+        "fields": fields,
+        "units": cg.fields.iter().map(|f| (f.name(geometry), f.unit())).collect::<std::collections::BTreeMap<_, _>>(),
+        "snapshots": cg.snapshots,
+        "timesteps": cg.timesteps,
+        "has_stress": cg.has_stress,
+        "blocks": cg.blocks,
+    });
+    Ok(v.to_string())
+}
+
 /// A Levenberg-Marquardt fit of free parameters, as the CLI's JSON text.
 #[pyfunction]
 #[pyo3(signature = (h, z, geometry_name, kind, source, label, data, params, orientation, mu, nu, pressure, height, rho_g, incline, fields, free, weights, scale, tol, max_evaluations))]
@@ -956,7 +1021,9 @@ fn balance<'py>(
     tol: f64,
     max_evaluations: usize,
 ) -> PyResult<(bool, String)> {
-    use shearfree::studies::balance::{balance_scene as fit_balance, BalanceOptions, ResidualScale};
+    use shearfree::studies::balance::{
+        balance_scene as fit_balance, BalanceOptions, ResidualScale,
+    };
     let g = geometry(geometry_name)?;
     let pts = points(&h, &z)?;
     let params = params_of(params);
@@ -1032,10 +1099,7 @@ fn balance<'py>(
     let report = py
         .detach(|| fit_balance(&sc, &pts, &options))
         .map_err(value_error)?;
-    let question = shearfree::studies::balance::question(
-        fields.is_none().then_some(mu),
-        &sc.free,
-    );
+    let question = shearfree::studies::balance::question(fields.is_none().then_some(mu), &sc.free);
     let v = shearfree::render::json::balance_json(&report, &sc, &question).map_err(value_error)?;
     Ok((report.converged, v.to_string()))
 }
@@ -1201,6 +1265,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(unger, m)?)?;
     m.add_function(wrap_pyfunction!(balance, m)?)?;
     m.add_function(wrap_pyfunction!(measure, m)?)?;
+    m.add_function(wrap_pyfunction!(coarse_grain, m)?)?;
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
     m.add_function(wrap_pyfunction!(library_version, m)?)?;
     Ok(())

@@ -52,6 +52,8 @@ pub enum Command {
     Balance(Box<BalanceArgs>),
     /// Test eq:stressr and mu(theta), nu(theta) on measured stresses (DEM, experiments).
     Measure(Box<MeasureArgs>),
+    /// Fields from DEM particles: LAMMPS/LIGGGHTS dumps averaged onto a grid, with time-block errors.
+    CoarseGrain(Box<CoarseGrainArgs>),
 }
 
 #[derive(Args)]
@@ -82,6 +84,10 @@ pub struct MeasureArgs {
     /// The data file (text, .npy/.npz or MercuryCG .stat).
     #[arg(long, value_name = "FILE")]
     pub data: PathBuf,
+    /// Use only the data rows with (h, z) in H0:H1,Z0:Z1 (bounds included; inf/-inf leave a side
+    /// open): one zone of a cell with two, or away from a wall.
+    #[arg(long, value_name = "H0:H1,Z0:Z1", allow_hyphen_values = true)]
+    pub window: Option<String>,
     /// NAME: the column of the level function (default omega, else v_phi or v); KEY=NAME: read the stress column KEY (e.g. s_rz) from the file's column NAME. Repeatable.
     #[arg(long, value_name = "NAME|KEY=NAME")]
     pub column: Vec<String>,
@@ -177,6 +183,10 @@ pub struct FitArgs {
     /// The data file.
     #[arg(long, value_name = "FILE")]
     pub data: PathBuf,
+    /// Use only the data rows with (h, z) in H0:H1,Z0:Z1 (bounds included; inf/-inf leave a side
+    /// open): one zone of a cell with two, or away from a wall.
+    #[arg(long, value_name = "H0:H1,Z0:Z1", allow_hyphen_values = true)]
+    pub window: Option<String>,
     /// The column that holds the level function (default: omega, else v_phi or v).
     #[arg(long, value_name = "NAME")]
     pub column: Option<String>,
@@ -333,6 +343,10 @@ pub struct SceneArgs {
     /// (axisymmetric: omega = v_phi/r). Smoothed by a P-spline; see `shearfree fit`.
     #[arg(long, value_name = "FILE")]
     pub data: Option<PathBuf>,
+    /// Use only the data rows with (h, z) in H0:H1,Z0:Z1 (bounds included; inf/-inf leave a side
+    /// open): one zone of a cell with two, or away from a wall.
+    #[arg(long, value_name = "H0:H1,Z0:Z1", allow_hyphen_values = true)]
+    pub window: Option<String>,
     /// Orientation of e3: `auto` reverses e1 and e3 (theta + pi, i.e. -omega) when
     /// cos(theta) < 0 at most of the points, so that theta follows the reference's convention
     /// (omega decreasing outward, |theta| <= pi/2) and mu(theta) is evaluated where it is meant;
@@ -752,4 +766,51 @@ mod tests {
             Some(shearfree::kernel::check::DEFAULT_TOL)
         );
     }
+}
+
+#[derive(Args)]
+#[command(after_help = "Examples:\n  \
+shearfree coarse-grain run/dump.*.lammpstrj --geometry planar --grid -20:20:41,0:16:17 --width 1.5 --csv fields.csv\n  \
+shearfree coarse-grain dumps/*.gz --geometry axisymmetric --axis 0,0 --grid 0:40:41,0:20:21 --kernel bins --csv fields.csv --json\n\n\
+Reads LAMMPS or LIGGGHTS text dumps (dump custom; plain or gzipped; one or more snapshots a file) with the \
+columns x y z (or xu, xs), vx vy vz, mass, diameter (or radius) and optionally a six-component per-atom \
+stress compute c_NAME[1..6] (compute stress/atom ... virial: LAMMPS' sign, stress times volume, without \
+the kinetic part; the kinetic part is added here from the velocity fluctuations). Writes phi, rho, the \
+velocity, the stress (compression-positive), count, strain_rate and inertial_number at each node, each \
+with a NAME_std column: the standard error from time blocks (the block length is chosen by a blocking \
+analysis and reported). Units are the dump's. The CSV is read by fit, check, residual, balance and \
+measure (--data).")]
+pub struct CoarseGrainArgs {
+    /// The dump files, in time order.
+    #[arg(required = true, value_name = "FILES")]
+    pub files: Vec<PathBuf>,
+    /// Scene: planar (nodes x, z; averaged over y, the flow direction) or axisymmetric (nodes r, z about --axis).
+    #[arg(long, value_parser = parse_geometry)]
+    pub geometry: Geometry,
+    /// The nodes A0:A1:N,Z0:Z1:M (r or x, then z), in the dump's length unit.
+    #[arg(long, value_name = "A0:A1:N,Z0:Z1:M", allow_hyphen_values = true)]
+    pub grid: String,
+    /// The kernel: lucy (cutoff radius --width), gaussian (standard deviation --width, cut at 3) or bins (the bin of the grain's centre).
+    #[arg(long, value_enum, default_value = "lucy")]
+    pub kernel: shearfree::particles::Kernel,
+    /// The kernel's width (lucy: cutoff radius, gaussian: standard deviation), in the dump's length unit.
+    #[arg(long, value_name = "W", allow_hyphen_values = true)]
+    pub width: Option<f64>,
+    /// The axis X0,Y0 (parallel to z) of the axisymmetric scene.
+    #[arg(
+        long,
+        value_name = "X0,Y0",
+        default_value = "0,0",
+        allow_hyphen_values = true
+    )]
+    pub axis: String,
+    /// QUANTITY=COLUMN: read QUANTITY (x, y, z, vx, vy, vz, mass, diameter, radius, or stress for the prefix of six columns PREFIX[1..6]) from the dump's COLUMN. Repeatable.
+    #[arg(long, value_name = "QUANTITY=COLUMN")]
+    pub map: Vec<String>,
+    /// Write the fields (one row a node) as CSV.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Print one JSON object (the summary) instead of the text.
+    #[arg(long)]
+    pub json: bool,
 }

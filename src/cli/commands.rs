@@ -382,7 +382,7 @@ fn progress_bar(total: usize, quiet: bool) -> indicatif::ProgressBar {
 
 /// A progress bar on stderr for `total` items of `unit`, drawn when `show`
 /// and stderr is a terminal.
-fn task_bar(total: usize, unit: &str, show: bool) -> indicatif::ProgressBar {
+pub(crate) fn task_bar(total: usize, unit: &str, show: bool) -> indicatif::ProgressBar {
     use std::io::IsTerminal;
     let bar = indicatif::ProgressBar::new(total as u64);
     if show && std::io::stderr().is_terminal() {
@@ -1032,7 +1032,7 @@ fn parse_theta_range(s: &str) -> Result<[f64; 2], Error> {
 }
 
 pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
-    let table = shearfree::model::table::read_data_file(&a.data, a.geometry)?;
+    let table = crate::cli::input::read_data(&a.data, a.geometry, a.window.as_deref())?;
     if a.data_model == "erfc" {
         if a.svg.is_some() {
             return Err(Error::Invalid(
@@ -1283,7 +1283,7 @@ fn bootstrap_balance(
     r: &shearfree::studies::balance::BalanceReport,
     n: usize,
 ) -> Result<shearfree::studies::balance::data::Bootstrap, Error> {
-    let table = shearfree::model::table::read_data_file(path, a.scene.geometry)?;
+    let table = crate::cli::input::read_data(path, a.scene.geometry, a.scene.window.as_deref())?;
     let samples = shearfree::model::sampled::samples_from_table(
         &table,
         &path.display().to_string(),
@@ -1347,7 +1347,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
             None => omega_column = Some(c.as_str()),
         }
     }
-    let table = shearfree::model::table::read_data_file(&a.data, g)?;
+    let table = crate::cli::input::read_data(&a.data, g, a.window.as_deref())?;
     let file = a.data.display().to_string();
     let sign = if a.stress_sign == "tension" {
         StressSign::Tension

@@ -56,6 +56,9 @@ pub fn flag_for(quantity: &str) -> Option<&'static str> {
         "bins" => "--bins",
         "smoothing" => "--smoothing",
         "spline segments along h" | "spline segments along z" => "--segments",
+        "kernel width" => "--width",
+        "window" => "--window",
+        "column map" => "--map",
         _ => return None,
     })
 }
@@ -214,6 +217,22 @@ pub fn scene_core(
     })
 }
 
+/// Read `--data`, cut to `--window` when given.
+pub fn read_data(
+    path: &std::path::Path,
+    geometry: shearfree::model::geometry::Geometry,
+    window: Option<&str>,
+) -> Result<shearfree::model::table::Table, Error> {
+    let table = read_data_file(path, geometry)?;
+    match window {
+        Some(w) => {
+            let w: shearfree::model::table::Window = w.parse()?;
+            table.window(geometry, w, &path.display().to_string())
+        }
+        None => Ok(table),
+    }
+}
+
 /// The points of `--at` and `--grid`, in that order.
 pub fn scene_points(a: &SceneArgs) -> Result<(Vec<[f64; 2]>, Option<Grid>), Error> {
     let mut points = Vec::new();
@@ -270,7 +289,7 @@ pub fn resolve_height(law: &mut LawArgs, scene: &SceneArgs) -> Result<Option<Str
         return Ok(None);
     };
     let name = path.display().to_string();
-    let table = read_data_file(path, scene.geometry)?;
+    let table = read_data(path, scene.geometry, scene.window.as_deref())?;
     let top = table
         .points(scene.geometry, &name)?
         .iter()
@@ -395,7 +414,7 @@ pub fn data_foliation(
     ),
     Error,
 > {
-    let table = read_data_file(path, a.geometry)?;
+    let table = read_data(path, a.geometry, a.window.as_deref())?;
     if a.data_model == "erfc" {
         let name = path.display().to_string();
         let model = shearfree::studies::fenistein::erfc_model_of_table(

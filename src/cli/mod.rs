@@ -5,6 +5,7 @@
 //! No physics here: every number printed comes from the library.
 
 pub mod args;
+pub mod coarse;
 pub mod commands;
 pub mod input;
 
@@ -72,6 +73,7 @@ pub fn run() -> ExitCode {
         Command::Fit(a) => commands::fit_cmd(a),
         Command::Balance(a) => commands::balance_cmd(*a),
         Command::Measure(a) => commands::measure_cmd(*a),
+        Command::CoarseGrain(a) => coarse::coarse_grain_cmd(*a),
     };
     match result {
         Ok(code) => code,

@@ -8,7 +8,7 @@
 //! writes `# r z omega`). Empty fields and `nan` are NaN. Axisymmetric
 //! tables have columns `r`, `z` and `omega`, or a velocity `v_phi` (or `v`)
 //! from which omega = v_phi / r; planar tables `x`, `z` and `omega` or `v`
-//! (the velocity along e2, used as it is). Another column can be named as
+//! (or `v_y`: the velocity along e2, used as it is). Another column can be named as
 //! the level function.
 
 use crate::error::{Error, Result};
@@ -149,12 +149,41 @@ pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Tabl
             )));
         }
     }
-    let text = std::fs::read_to_string(path).map_err(io)?;
+    let bytes = std::fs::read(path).map_err(io)?;
+    let not_a_table = |reason: &str| Error::Malformed {
+        quantity: "data",
+        text: name.clone(),
+        reason: reason.to_string(),
+    };
+    if bytes.starts_with(&[0x1f, 0x8b]) {
+        return Err(not_a_table(
+            "the file is gzip-compressed: a table must be plain text; a gzipped LAMMPS dump of particles is read by `shearfree coarse-grain`, which writes the fields as a table",
+        ));
+    }
+    let text = String::from_utf8(bytes)
+        .map_err(|_| not_a_table("the file is not UTF-8 text (nor .npy/.npz)"))?;
+    if looks_like_lammps_dump(&text) {
+        return Err(not_a_table(
+            "this is a LAMMPS/LIGGGHTS dump of particles (ITEM: lines), not a table of fields: coarse-grain it first with `shearfree coarse-grain FILES --geometry ... --grid ...`, which writes a table this command reads",
+        ));
+    }
+    if text.starts_with("# Chunk-averaged data") {
+        return Err(not_a_table(
+            "this is a LAMMPS fix ave/chunk file: its rows are per timestep blocks; coarse-grain the particles with `shearfree coarse-grain`, or write one averaged block as a table with a header row",
+        ));
+    }
     if name.ends_with(".stat") {
         let (names, rows) = crate::model::stat::parse_stat(&text, &name, geometry)?;
         return Ok(Table { names, rows });
     }
     parse_table(&text, &name)
+}
+
+/// Whether `text` starts as a LAMMPS text dump does (`ITEM: TIMESTEP`).
+fn looks_like_lammps_dump(text: &str) -> bool {
+    text.lines()
+        .find(|l| !l.trim().is_empty())
+        .is_some_and(|l| l.trim_start().starts_with("ITEM:"))
 }
 
 /// Samples of the level function omega on a rectangular grid; NaN marks a
@@ -346,7 +375,83 @@ fn index(axis: &[f64], x: f64, tol: f64) -> Option<usize> {
     (i < axis.len() && (axis[i] - x).abs() <= tol).then_some(i)
 }
 
+/// A rectangle of the (h, z) plane, `H0:H1,Z0:Z1`: the part of a data
+/// file a command uses (one zone of a cell with two, away from a wall).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Window {
+    /// [h0, h1] (r or x).
+    pub h: [f64; 2],
+    /// [z0, z1].
+    pub z: [f64; 2],
+}
+
+impl std::str::FromStr for Window {
+    type Err = Error;
+
+    /// `H0:H1,Z0:Z1`, each pair with lo < hi (`-inf`/`inf` leave a side open).
+    fn from_str(s: &str) -> Result<Window> {
+        let bad = |reason: &str| Error::Malformed {
+            quantity: "window",
+            text: s.to_string(),
+            reason: reason.to_string(),
+        };
+        let pair = |t: &str| -> Result<[f64; 2]> {
+            let (a, b) = t
+                .split_once(':')
+                .ok_or_else(|| bad("expected H0:H1,Z0:Z1, e.g. -10:0,0:15"))?;
+            let (a, b): (f64, f64) = (
+                a.trim()
+                    .parse()
+                    .map_err(|_| bad("a bound is not a number"))?,
+                b.trim()
+                    .parse()
+                    .map_err(|_| bad("a bound is not a number"))?,
+            );
+            if a.is_nan() || b.is_nan() || a >= b {
+                return Err(bad("each pair needs lo < hi"));
+            }
+            Ok([a, b])
+        };
+        let (h, z) = s
+            .split_once(',')
+            .ok_or_else(|| bad("expected H0:H1,Z0:Z1, e.g. -10:0,0:15"))?;
+        Ok(Window {
+            h: pair(h)?,
+            z: pair(z)?,
+        })
+    }
+}
+
 impl Table {
+    /// The rows whose (h, z) lie in `window` (bounds included); an error
+    /// when none do. Rows with a missing coordinate are kept (the readers
+    /// report them).
+    pub fn window(self, geometry: Geometry, window: Window, name: &str) -> Result<Table> {
+        let [hname, zname] = geometry.coordinate_names();
+        let (ih, iz) = (self.require(hname)?, self.require(zname)?);
+        let inside = |v: f64, [a, b]: [f64; 2]| v.is_nan() || (a..=b).contains(&v);
+        let total = self.rows.len();
+        let rows: Vec<(usize, Vec<f64>)> = self
+            .rows
+            .into_iter()
+            .filter(|(_, r)| inside(r[ih], window.h) && inside(r[iz], window.z))
+            .collect();
+        if rows.is_empty() {
+            return Err(Error::Malformed {
+                quantity: "window",
+                text: format!(
+                    "{}:{},{}:{}",
+                    window.h[0], window.h[1], window.z[0], window.z[1]
+                ),
+                reason: format!("none of the {total} rows of {name} lies inside"),
+            });
+        }
+        Ok(Table {
+            names: self.names,
+            rows,
+        })
+    }
+
     fn column(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
     }
@@ -427,7 +532,11 @@ impl Table {
         let iz = need("z")?;
         let (iv, per_r, source) = match column {
             Some(c) => (need(c)?, false, c.to_string()),
-            None => match (self.column("omega"), self.column("v_phi"), self.column("v")) {
+            None => match (
+                self.column("omega"),
+                self.column("v_phi"),
+                self.column("v").or_else(|| self.column("v_y")),
+            ) {
                 (Some(i), _, _) => (i, false, "omega".to_string()),
                 (None, Some(i), _) | (None, None, Some(i)) => {
                     let name = &self.names[i];
@@ -442,7 +551,7 @@ impl Table {
                         quantity: "data",
                         text: "omega".into(),
                         reason: format!(
-                            "no column `omega`, `v_phi` or `v` (name another with --column); the table has: {}",
+                            "no column `omega`, `v_phi`, `v` or `v_y` (name another with --column); the table has: {}",
                             self.columns_present()
                         ),
                     })

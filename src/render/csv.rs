@@ -525,3 +525,60 @@ pub fn erfc_model_csv(m: &crate::studies::fenistein::ErfcModel) -> String {
     }
     s
 }
+
+/// Coarse-grained particle fields, one row a node: the coordinates (`x` or
+/// `r`, and `z`), every field, then a `NAME_std` column (time-block standard
+/// error) for each field that has one; `#` lines first say how the table
+/// was made (`comments`). NaN is written `nan`.
+#[cfg(feature = "particles")]
+pub fn coarse_grained_csv(cg: &crate::particles::CoarseGrained, comments: &[String]) -> String {
+    let g = cg.geometry;
+    let mut out = Vec::new();
+    for c in comments {
+        out.extend_from_slice(format!("# {c}\n").as_bytes());
+    }
+    let [hname, zname] = g.coordinate_names();
+    let mut header = vec![hname.to_string(), zname.to_string()];
+    header.extend(cg.fields.iter().map(|f| f.name(g)));
+    let with_error: Vec<usize> = match &cg.errors {
+        Some(_) => (0..cg.fields.len())
+            .filter(|&f| cg.fields[f].has_error())
+            .collect(),
+        None => Vec::new(),
+    };
+    header.extend(
+        with_error
+            .iter()
+            .map(|&f| format!("{}_std", cg.fields[f].name(g))),
+    );
+    out.extend_from_slice(header.join(",").as_bytes());
+    out.push(b'\n');
+    let mut buf = zmij::Buffer::new();
+    let mut cell = |out: &mut Vec<u8>, v: f64| {
+        if v.is_finite() {
+            num(out, &mut buf, v);
+        } else {
+            out.extend_from_slice(b"nan");
+        }
+    };
+    for i in 0..cg.grid.h.n {
+        for j in 0..cg.grid.z.n {
+            let node = cg.grid.index(i, j);
+            cell(&mut out, cg.grid.h.node(i));
+            out.push(b',');
+            cell(&mut out, cg.grid.z.node(j));
+            for v in &cg.values {
+                out.push(b',');
+                cell(&mut out, v[node]);
+            }
+            if let Some(e) = &cg.errors {
+                for &f in &with_error {
+                    out.push(b',');
+                    cell(&mut out, e[f][node]);
+                }
+            }
+            out.push(b'\n');
+        }
+    }
+    String::from_utf8(out).unwrap_or_default()
+}

@@ -97,6 +97,17 @@ pub struct MeasuredFields {
     pub stress: [GridSamples; 6],
 }
 
+/// The coarse-graining's name of an axisymmetric stress column
+/// (`particles::Field::name`), for the short names of [`stress_columns`].
+fn stress_alias(short: &str) -> Option<&'static str> {
+    match short {
+        "s_pp" => Some("s_phiphi"),
+        "s_rp" => Some("s_rphi"),
+        "s_zp" => Some("s_phiz"),
+        _ => None,
+    }
+}
+
 /// Read the fields from a table: omega as `--data` reads it (`column`
 /// picks another column), and the stress columns `names` (by default
 /// [`stress_columns`]). `sign` says how the file signs its stress; when the
@@ -114,6 +125,11 @@ pub fn read_fields(
         .into_full_grid("measure (the stresses are compared node by node)")?;
     let mut stress: Vec<GridSamples> = Vec::with_capacity(6);
     for c in names {
+        // The long spellings the coarse-graining writes (s_phiphi for s_pp).
+        let c = match stress_alias(c) {
+            Some(long) if !table.names.iter().any(|n| n == c) => long,
+            _ => c,
+        };
         let mut g = table.grid_column(geometry, c).map_err(|e| match e {
             Error::Malformed {
                 quantity, reason, ..

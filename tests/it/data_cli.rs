@@ -131,7 +131,7 @@ fn bad_data_is_an_error_that_says_where() {
         "column",
         "r,z,w\n1,2,3\n",
         &[],
-        "no column `omega`, `v_phi` or `v`",
+        "no column `omega`, `v_phi`, `v` or `v_y`",
     );
     fails("named", &good, &["--column", "speed"], "no column `speed`");
     fails("coords", "x,z,omega\n1,2,3\n", &[], "no column `r`");

@@ -24,6 +24,8 @@ mod hostile;
 mod kernel_guards;
 mod measure;
 mod measure_cli;
+mod particles;
+mod particles_cli;
 mod properties;
 mod residuals;
 mod small_theta;

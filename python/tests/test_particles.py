@@ -1,0 +1,49 @@
+"""coarse_grain from Python against the command line's CSV of the same
+dumps, and its errors."""
+
+import gzip
+import pathlib
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import shearfree as sf
+
+from _cli import ROOT, cli_binary
+
+FIXTURES = sorted((ROOT / "tests" / "data" / "lammps").glob("*.lammpstrj.gz"))
+
+
+def test_coarse_grain_matches_the_cli_table(tmp_path):
+    grid = ((-8.0, 8.0, 17), (0.0, 8.0, 9))
+    r = sf.coarse_grain(FIXTURES, "planar", grid, width=1.5)
+    csv = tmp_path / "f.csv"
+    out = subprocess.run(
+        [cli_binary(), "coarse-grain", *map(str, FIXTURES), "--geometry", "planar",
+         "--grid", "-8:8:17,0:8:9", "--width", "1.5", "--csv", str(csv)],
+        capture_output=True, text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    table = pd.read_csv(csv, comment="#")
+    assert r["x"].shape == (17,) and r["z"].shape == (9,)
+    for name in ("phi", "rho", "v_y", "s_xz", "s_yz", "v_y_std", "inertial_number"):
+        assert r[name].shape == (17, 9)
+        np.testing.assert_allclose(r[name].ravel(), table[name].to_numpy(), rtol=1e-13, atol=0)
+    np.testing.assert_allclose(np.repeat(r["x"], 9), table["x"].to_numpy())
+    assert r["snapshots"] == len(FIXTURES)
+    assert r["units"]["s_xz"] == "M L-1 T-2"
+    assert r["blocks"]["plateau"] == "untested"
+
+
+def test_a_bad_dump_is_a_value_error_with_file_and_line(tmp_path):
+    bad = tmp_path / "bad.lammpstrj"
+    text = gzip.open(FIXTURES[0], "rt").read().splitlines()
+    bad.write_text("\n".join(text[:20]) + "\n")
+    with pytest.raises(ValueError, match=r"bad.lammpstrj:20"):
+        sf.coarse_grain(bad, "planar", "-8:8:17,0:8:9", width=1.5)
+    with pytest.raises(ValueError, match="width"):
+        sf.coarse_grain(FIXTURES[:1], "planar", "-8:8:17,0:8:9")
+    with pytest.raises(ValueError, match="kernel"):
+        sf.coarse_grain(FIXTURES[:1], "planar", "-8:8:17,0:8:9", kernel="tophat", width=1.0)
