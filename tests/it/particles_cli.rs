@@ -84,7 +84,7 @@ fn binning_the_fixture_agrees_with_an_independent_binning() {
     let csv = tmp("bins.csv");
     let files = fixtures();
     assert_eq!(files.len(), 5);
-    let out = coarse_grain_fixtures(&[
+    coarse_grain_fixtures(&[
         "--grid",
         "-7.5:7.5:16,0.5:7.5:8",
         "--kernel",
