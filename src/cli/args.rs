@@ -116,6 +116,12 @@ pub struct MeasureArgs {
     /// Incline angle of the planar scene: radians (0.3) or degrees (30deg).
     #[arg(long, value_name = "ANGLE", default_value = "0", value_parser = parse_angle, allow_hyphen_values = true)]
     pub incline: f64,
+    /// The length over which the nodes' stress errors are correlated (a smoothing kernel's), in
+    /// the data's unit: pi L^2 / (dh dz) nodes count as one independent value in the bins'
+    /// errors and the chi-square tests. Default: the file's `# correlation_length:` line
+    /// (coarse-grain writes it), else 0 (independent nodes).
+    #[arg(long, value_name = "L")]
+    pub correlation_length: Option<f64>,
     /// Smoothing parameters LH,LZ (or one value for both) instead of choosing them.
     #[arg(long, value_name = "LH,LZ", allow_hyphen_values = true)]
     pub smoothing: Option<String>,

@@ -96,6 +96,10 @@ fn provenance(cg: &CoarseGrained, spec: &CoarseGrainSpec, command: &str) -> Vec<
         "units: the dump's (L, M, T); stress compression-positive (contact + kinetic), M L-1 T-2"
             .into(),
     ];
+    c.push(format!(
+        "correlation_length: {} (the kernel's; nodes closer than this share grains, so their errors are correlated)",
+        cg.correlation_length
+    ));
     if let Some(b) = cg.blocks {
         c.push(format!(
             "_std: time-block standard errors, {} blocks of {} snapshots (plateau: {:?})",
@@ -169,6 +173,7 @@ fn summary_json(
         "width": spec.width,
         "has_stress": cg.has_stress,
         "blocks": cg.blocks,
+        "correlation_length": cg.correlation_length,
         "columns": cg.fields.iter().map(|f| json!({"name": f.name(cg.geometry), "unit": f.unit()})).collect::<Vec<_>>(),
         "csv": a.csv.as_ref().map(|p| p.display().to_string()),
     })

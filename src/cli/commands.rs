@@ -1377,6 +1377,21 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
             .as_deref()
             .map(parse_theta_range)
             .transpose()?,
+        correlated_nodes: 1.0,
+    };
+    // The errors' correlation length: given, else as the file declares it
+    // (coarse-grain writes its kernel's), else none.
+    let length = match a.correlation_length {
+        Some(l) => Some(l),
+        None => std::fs::read_to_string(&a.data)
+            .ok()
+            .and_then(|t| shearfree::model::table::declared_correlation_length(&t)),
+    };
+    let opt = MeasureOptions {
+        correlated_nodes: length.map_or(1.0, |l| {
+            shearfree::studies::measure::correlated_nodes(l, &fields.omega)
+        }),
+        ..opt
     };
     let rep = measure(&fields, &opt)?;
     let law = match &a.law {

@@ -179,6 +179,19 @@ pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Tabl
     parse_table(&text, &name)
 }
 
+/// The correlation length a table declares in a leading comment line
+/// `# correlation_length: L ...` (as `coarse-grain` writes it), if any.
+pub fn declared_correlation_length(text: &str) -> Option<f64> {
+    text.lines()
+        .take_while(|l| l.trim_start().starts_with('#') || l.trim().is_empty())
+        .find_map(|l| {
+            let rest = l.trim_start().trim_start_matches('#').trim_start();
+            let v = rest.strip_prefix("correlation_length:")?;
+            v.split_whitespace().next()?.parse::<f64>().ok()
+        })
+        .filter(|v| v.is_finite() && *v >= 0.0)
+}
+
 /// Whether `text` starts as a LAMMPS text dump does (`ITEM: TIMESTEP`).
 fn looks_like_lammps_dump(text: &str) -> bool {
     text.lines()

@@ -173,6 +173,25 @@ impl Weights {
         self.kernel
     }
 
+    /// The kernel's correlation length on `grid`: sqrt(A / pi) with
+    /// A = 1 / integral of W^2, the area over which the kernel averages
+    /// independent grains (Lucy 21 pi c^2 / 55; the cut Gaussian about
+    /// 4 pi w^2; bins one cell). Nodes closer than about this share grains,
+    /// so their errors are correlated: a mean over a region holds about
+    /// pi L^2 / (dh dz) nodes per independent value.
+    pub fn correlation_length(&self, grid: &Grid) -> f64 {
+        let pi = std::f64::consts::PI;
+        let area = match self.kernel {
+            Kernel::Lucy => 21.0 * pi * self.width * self.width / 55.0,
+            Kernel::Gaussian => {
+                let cut = 1.0 - (-4.5f64).exp();
+                4.0 * pi * self.width * self.width * cut * cut / (1.0 - (-9.0f64).exp())
+            }
+            Kernel::Bins => grid.h.step() * grid.z.step(),
+        };
+        (area / pi).sqrt()
+    }
+
     /// W at distance s in the plane (0 beyond the cutoff).
     pub fn at(&self, s2: f64) -> f64 {
         let c = self.cutoff;

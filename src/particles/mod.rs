@@ -65,6 +65,9 @@ pub struct CoarseGrained {
     pub has_stress: bool,
     /// The first and last timestep.
     pub timesteps: [i64; 2],
+    /// The kernel's correlation length ([`Weights::correlation_length`]):
+    /// nodes closer than this have correlated errors.
+    pub correlation_length: f64,
 }
 
 /// Adds snapshots one at a time.
@@ -167,6 +170,7 @@ impl CoarseGrainer {
             grains: self.grains,
             has_stress,
             timesteps,
+            correlation_length: self.weights.correlation_length(&grid),
         })
     }
 }

@@ -151,6 +151,8 @@ pub fn measure_json(r: &crate::studies::measure::MeasureReport) -> serde_json::V
         "theta_alone": r.theta_alone,
         "balance": r.balance,
         "stress_noise": r.stress_noise,
+        "stress_errors_given": r.stress_errors_given,
+        "correlated_nodes": r.correlated_nodes,
         "omega_noise": r.omega_noise,
         "orientation": {"reversed": r.reversed},
     })

@@ -1123,6 +1123,18 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
             .collect::<Vec<_>>()
             .join(" ")
     ));
+    if r.stress_errors_given {
+        s.push_str("  stress errors: the file's per-node NAME_std columns (the noise above is the fields' own estimate, not used)\n");
+    }
+    if r.correlated_nodes > 1.0 {
+        s.push_str(&format!(
+            "  correlated errors: {:.1} nodes count as one independent value (bins' errors and chi-square tests)\n",
+            r.correlated_nodes
+        ));
+    }
+    if r.stress_errors_given || r.correlated_nodes > 1.0 {
+        s.push('\n');
+    }
     s.push_str("The stress in the SFS basis against eq:stressr (P = s33; mean +/- standard error, rms against the noise's rms):\n");
     for (name, d) in ["s12/P", "s13/P", "(s22 - s33)/P"].iter().zip(&r.sfs_form) {
         s.push_str(&format!(

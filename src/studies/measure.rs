@@ -68,6 +68,13 @@ pub struct MeasureOptions {
     /// node): one shear zone of a cell with two, or the angles a law is
     /// meant for.
     pub theta_range: Option<[f64; 2]>,
+    /// Grid nodes per independent value of the stress errors (1: the
+    /// nodes' errors are independent). A kernel-smoothed field (e.g.
+    /// `coarse-grain`'s, correlation length L on spacing dh, dz) has about
+    /// pi L^2 / (dh dz): the bins' standard errors, the chi-square tests of
+    /// the theta-alone test and the departures' standard errors count that
+    /// many nodes as one.
+    pub correlated_nodes: f64,
 }
 
 impl Default for MeasureOptions {
@@ -81,6 +88,7 @@ impl Default for MeasureOptions {
             },
             spline: PSplineOptions::default(),
             theta_range: None,
+            correlated_nodes: 1.0,
         }
     }
 }
@@ -95,6 +103,11 @@ pub struct MeasuredFields {
     /// The stress components on the same grid, `stress[c].omega[k]` is
     /// component c at node k.
     pub stress: [GridSamples; 6],
+    /// Per-node standard deviations of the stress components, from the
+    /// file's `NAME_std` columns when it has them for all six (e.g.
+    /// `coarse-grain`'s time-block errors); else None and the noise is
+    /// estimated from the fields.
+    pub stress_std: Option<[Vec<f64>; 6]>,
 }
 
 /// The coarse-graining's name of an axisymmetric stress column
@@ -124,6 +137,7 @@ pub fn read_fields(
     let omega = crate::model::sampled::samples_from_table(table, name, geometry, column)?
         .into_full_grid("measure (the stresses are compared node by node)")?;
     let mut stress: Vec<GridSamples> = Vec::with_capacity(6);
+    let mut used: Vec<String> = Vec::with_capacity(6);
     for c in names {
         // The long spellings the coarse-graining writes (s_phiphi for s_pp).
         let c = match stress_alias(c) {
@@ -146,6 +160,7 @@ pub fn read_fields(
         if sign == StressSign::Tension {
             g.omega.iter_mut().for_each(|v| *v = -*v);
         }
+        used.push(c.to_string());
         stress.push(g);
     }
     let stress: [GridSamples; 6] = stress
@@ -179,7 +194,73 @@ pub fn read_fields(
             ),
         });
     }
-    Ok(MeasuredFields { omega, stress })
+    let stress_std = given_errors(table, geometry, &used)?;
+    Ok(MeasuredFields {
+        omega,
+        stress,
+        stress_std,
+    })
+}
+
+/// The `NAME_std` columns of the stress columns `used`, on the grid: all
+/// six or none (some but not all is an error); a non-positive or missing
+/// std is an error that names the column.
+fn given_errors(
+    table: &Table,
+    geometry: Geometry,
+    used: &[String],
+) -> Result<Option<[Vec<f64>; 6]>> {
+    let names: Vec<String> = used.iter().map(|c| format!("{c}_std")).collect();
+    let present: Vec<&String> = names.iter().filter(|n| table.names.contains(n)).collect();
+    if present.is_empty() {
+        return Ok(None);
+    }
+    if present.len() < 6 {
+        return Err(Error::Malformed {
+            quantity: "data",
+            text: present
+                .iter()
+                .map(|s| s.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+            reason: format!(
+                "per-node errors need all six stress columns' std ({}), or none",
+                names.join(", ")
+            ),
+        });
+    }
+    let mut out: Vec<Vec<f64>> = Vec::with_capacity(6);
+    for n in &names {
+        let g = table.grid_column(geometry, n)?;
+        if let Some(k) = g.omega.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(Error::Malformed {
+                quantity: "data",
+                text: n.clone(),
+                reason: format!(
+                    "the error {} at node {k} is not a positive number (per-node errors must be > 0 everywhere)",
+                    g.omega[k]
+                ),
+            });
+        }
+        out.push(g.omega);
+    }
+    out.try_into()
+        .map(Some)
+        .map_err(|_| Error::Invalid("six stress errors".into()))
+}
+
+/// Grid nodes per independent value for errors correlated over `length`
+/// on the grid of `samples`: pi length^2 / (dh dz), at least 1.
+pub fn correlated_nodes(length: f64, samples: &GridSamples) -> f64 {
+    let step = |v: &[f64]| {
+        if v.len() < 2 {
+            f64::INFINITY
+        } else {
+            (v[v.len() - 1] - v[0]) / (v.len() - 1) as f64
+        }
+    };
+    let cell = step(&samples.h) * step(&samples.z);
+    (std::f64::consts::PI * length * length / cell).max(1.0)
 }
 
 /// The stress at a node of the sheets' frame, with its error bars.
@@ -344,6 +425,11 @@ pub struct MeasureReport {
     pub balance: MeasuredBalance,
     /// Noise of each stress component (P-spline estimate).
     pub stress_noise: [f64; 6],
+    /// Whether the stress errors are the file's per-node `NAME_std`
+    /// columns (else `stress_noise`, estimated, at every node).
+    pub stress_errors_given: bool,
+    /// [`MeasureOptions::correlated_nodes`] as used.
+    pub correlated_nodes: f64,
     /// Noise of omega.
     pub omega_noise: f64,
     /// Points where the frame and the stress are defined.
@@ -558,15 +644,15 @@ fn split(res: &[f64], s: &[f64], key: &[f64]) -> f64 {
 
 /// Wilson-Hilferty: the z-score of a chi-square with `dof` degrees of
 /// freedom.
-fn chi2_z(chi2: f64, dof: usize) -> f64 {
-    if dof == 0 {
+fn chi2_z(chi2: f64, dof: f64) -> f64 {
+    if dof <= 0.0 {
         return 0.0;
     }
-    let k = dof as f64;
+    let k = dof;
     ((chi2 / k).cbrt() - (1.0 - 2.0 / (9.0 * k))) / (2.0 / (9.0 * k)).sqrt()
 }
 
-fn departure(values: &[f64], stds: &[f64]) -> Departure {
+fn departure(values: &[f64], stds: &[f64], correlated: f64) -> Departure {
     let n = values.len().max(1) as f64;
     let w: f64 = stds.iter().map(|s| 1.0 / (s * s)).sum();
     let mean = values
@@ -577,7 +663,7 @@ fn departure(values: &[f64], stds: &[f64]) -> Departure {
         / w;
     Departure {
         mean,
-        mean_std: (1.0 / w).sqrt(),
+        mean_std: (correlated.min(n) / w).sqrt(),
         rms: (values.iter().map(|v| v * v).sum::<f64>() / n).sqrt(),
         rms_noise: (stds.iter().map(|s| s * s).sum::<f64>() / n).sqrt(),
         max: values.iter().fold(0.0f64, |m, v| m.max(v.abs())),
@@ -622,12 +708,26 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
     let noise: [f64; 6] =
         std::array::from_fn(|k| fits[k].as_ref().map_or(0.0, |f| f.spline().noise));
     let values = |k: usize| -> [f64; 6] { std::array::from_fn(|c| fields.stress[c].omega[k]) };
+    // The file's per-node errors when it has them, else the estimate.
+    let noise_at = |k: usize| -> [f64; 6] {
+        match &fields.stress_std {
+            Some(s) => std::array::from_fn(|c| s[c][k]),
+            None => noise,
+        }
+    };
+    crate::error::ensure(
+        "correlated nodes",
+        opt.correlated_nodes,
+        opt.correlated_nodes.is_finite() && opt.correlated_nodes >= 1.0,
+        "must be at least 1 (nodes per independent value)",
+    )?;
+    let c = opt.correlated_nodes;
     let points: Vec<AtPoint<MeasuredPoint>> = nodes
         .iter()
         .enumerate()
         .map(|(k, p)| AtPoint {
             coords: *p,
-            outcome: Outcome::from_result(point(&fol, p[0], p[1], values(k), &noise)),
+            outcome: Outcome::from_result(point(&fol, p[0], p[1], values(k), &noise_at(k))),
         })
         .collect();
     let balance_points: Vec<Option<[f64; 3]>> = nodes
@@ -683,7 +783,8 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
                 .iter()
                 .map(|p| tot(p).powi(2) - th(p).powi(2))
                 .sum::<f64>()
-                / (kf * kf);
+                / (kf * kf)
+                * c.min(kf);
             let corr = members.iter().map(|p| th(p)).sum::<f64>() / kf;
             (indep.max(0.0) + corr * corr).sqrt()
         };
@@ -697,8 +798,11 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         let cn: f64 = rn.iter().zip(&nu_s).map(|(r, s)| (r / s).powi(2)).sum();
         let zs: Vec<f64> = members.iter().map(|p| p.z).collect();
         let ws: Vec<f64> = members.iter().map(|p| p.omega).collect();
-        let split_z = split(&rm, &mu_s, &zs);
-        let split_sheet = split(&rm, &mu_s, &ws);
+        // Correlated nodes: each half's mean has c.min(k / 2) times the
+        // variance the nodes' errors give.
+        let deflate = c.min(kf / 2.0).max(1.0).sqrt();
+        let split_z = split(&rm, &mu_s, &zs) / deflate;
+        let split_sheet = split(&rm, &mu_s, &ws) / deflate;
         chi_mu += cm;
         res2 += rm.iter().map(|r| r * r).sum::<f64>();
         floored += mu_s.iter().filter(|s| **s <= RESOLUTION).count();
@@ -732,8 +836,10 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
     let beyond_vertical = binned.iter().filter(|p| p.theta.cos() < 0.0).count();
     let mixed_zones = mixes_zones(beyond_vertical, binned.len());
     let theta_alone = {
-        let mu_z = chi2_z(chi_mu, dof);
-        let nu_z = chi2_z(chi_nu, dof);
+        // c correlated nodes count as one: chi^2 / c with dof / c.
+        let dof_eff = dof as f64 / c;
+        let mu_z = chi2_z(chi_mu / c, dof_eff);
+        let nu_z = chi2_z(chi_nu / c, dof_eff);
         let (a, b) = (stouffer(sz), stouffer(ss));
         ThetaAlone {
             mu_chi2_per_dof: chi_mu / dof.max(1) as f64,
@@ -755,10 +861,10 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
                 && [mu_z, nu_z, a.abs(), b.abs()].iter().all(|v| *v <= 3.0),
         }
     };
-    let sfs_form = std::array::from_fn(|c| {
-        let v: Vec<f64> = defined.iter().map(|p| p.departures[c]).collect();
-        let s: Vec<f64> = defined.iter().map(|p| p.departures_std[c]).collect();
-        departure(&v, &s)
+    let sfs_form = std::array::from_fn(|k| {
+        let v: Vec<f64> = defined.iter().map(|p| p.departures[k]).collect();
+        let s: Vec<f64> = defined.iter().map(|p| p.departures_std[k]).collect();
+        departure(&v, &s, c)
     });
     let norms: Vec<f64> = balance_points
         .iter()
@@ -783,6 +889,8 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             rms_relative: (rho_g > 0.0).then(|| rms / rho_g),
         },
         stress_noise: noise,
+        stress_errors_given: fields.stress_std.is_some(),
+        correlated_nodes: c,
         omega_noise,
         reversed: orientation.flip,
         theta_range: opt.theta_range,

@@ -445,3 +445,115 @@ fn bins_that_mix_two_zones_are_not_consistent() {
     let a = measure(&f, &one).unwrap().theta_alone;
     assert!(!a.mixed_zones && a.beyond_vertical == 0, "{a:?}");
 }
+
+/// The table of `table(MU, 0, 0, seed)` with kernel-correlated noise of std
+/// `sigma` on each stress component (white noise convolved with a Lucy
+/// stencil of radius `radius` nodes) and the `s_*_std` columns; returns it
+/// with the stencil's nodes per independent value, (sum K)^2 / sum K^2.
+fn correlated_table(sigma: f64, radius: i64, seed: u64) -> (Table, f64) {
+    let mut t = table(MU, 0.0, 0.0, seed);
+    let (nh, nz) = (81usize, 41usize);
+    let mut stencil = Vec::new();
+    for di in -radius..=radius {
+        for dj in -radius..=radius {
+            let u = ((di * di + dj * dj) as f64).sqrt() / (radius as f64 + 1.0);
+            if u < 1.0 {
+                stencil.push((di, dj, (1.0 + 3.0 * u) * (1.0 - u).powi(3)));
+            }
+        }
+    }
+    let norm = stencil.iter().map(|s| s.2 * s.2).sum::<f64>().sqrt();
+    let c = stencil.iter().map(|s| s.2).sum::<f64>().powi(2) / norm.powi(2);
+    let mut rng = crate::common::Rng(1000 + seed);
+    let pad = radius as usize;
+    let (wh, wz) = (nh + 2 * pad, nz + 2 * pad);
+    let names = stress_columns(G);
+    let col = |t: &Table, n: &str| t.names.iter().position(|x| x == n).unwrap();
+    for name in names {
+        let white: Vec<f64> = (0..wh * wz).map(|_| rng.normal()).collect();
+        let k = col(&t, name);
+        for (row, (_, values)) in t.rows.iter_mut().enumerate() {
+            // synthetic writes h slowest, z fastest.
+            let (i, j) = (row / nz + pad, row % nz + pad);
+            let e: f64 = stencil
+                .iter()
+                .map(|(di, dj, w)| {
+                    w * white[(i as i64 + di) as usize * wz + (j as i64 + dj) as usize]
+                })
+                .sum();
+            values[k] += sigma * e / norm;
+        }
+    }
+    for name in names {
+        t.names.push(format!("{name}_std"));
+    }
+    for (_, values) in t.rows.iter_mut() {
+        values.extend([sigma; 6]);
+    }
+    (t, c)
+}
+
+/// Issue 43: per-node errors correlated by a kernel. Read from the
+/// `_std` columns and counted with the kernel's nodes per independent
+/// value, the theta-alone test stays consistent and the bins' mu cover the
+/// law; counted as independent, the same data fail the test.
+#[test]
+fn kernel_correlated_errors_are_counted_as_fewer_independent_nodes() {
+    let (mut inside, mut bins, mut consistent, mut flagged_as_independent) = (0, 0, 0, 0);
+    let draws = 4;
+    for seed in 0..draws {
+        let (t, c) = correlated_table(0.007, 3, seed);
+        let f = read_fields(&t, "t", G, None, stress_columns(G), StressSign::Compression).unwrap();
+        assert!(f.stress_std.is_some());
+        let opt = MeasureOptions {
+            correlated_nodes: c,
+            ..MeasureOptions::default()
+        };
+        let r = measure(&f, &opt).unwrap();
+        assert!(
+            r.stress_errors_given && r.correlated_nodes > 10.0,
+            "{}",
+            r.correlated_nodes
+        );
+        consistent += usize::from(r.theta_alone.consistent);
+        for b in &r.bins {
+            bins += 1;
+            inside += usize::from((b.mu - law(b.theta)).abs() <= 2.0 * b.mu_std);
+        }
+        let naive = measure(&f, &MeasureOptions::default()).unwrap();
+        flagged_as_independent += usize::from(!naive.theta_alone.consistent);
+    }
+    let coverage = inside as f64 / bins as f64;
+    // Measured: 98.3 % over 6 draws (60 bins); the bins' errors err on the
+    // side of caution (the theta part is taken as fully correlated).
+    assert!(coverage >= 0.9, "2-sigma coverage of mu {coverage}");
+    assert!(
+        consistent >= draws as usize - 1,
+        "consistent in {consistent} of {draws}"
+    );
+    assert!(
+        flagged_as_independent >= draws as usize / 2,
+        "{flagged_as_independent}"
+    );
+}
+
+#[test]
+fn per_node_errors_come_all_six_or_none_and_positive() {
+    let (mut t, _) = correlated_table(0.007, 1, 9);
+    let last = t.names.len() - 1;
+    let mut partial = t.clone();
+    partial.names[last] = "something_else".into();
+    let e = read_fields(
+        &partial,
+        "t",
+        G,
+        None,
+        stress_columns(G),
+        StressSign::Compression,
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("all six"), "{e}");
+    t.rows[5].1[last] = 0.0;
+    let e = read_fields(&t, "t", G, None, stress_columns(G), StressSign::Compression).unwrap_err();
+    assert!(e.to_string().contains("not a positive number"), "{e}");
+}
