@@ -6,6 +6,7 @@
 //! The model describes; it does not compute frames or divergences (that is
 //! [`crate::kernel`]).
 
+pub mod chunk;
 pub mod constitutive;
 pub mod field;
 pub mod foliation;

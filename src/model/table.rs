@@ -127,7 +127,8 @@ pub fn parse_table(text: &str, name: &str) -> Result<Table> {
 }
 
 /// Read a data file: `.npy`/`.npz` as NumPy arrays (feature `npy`), `.stat`
-/// as MercuryCG statistics (`model::stat`), anything else as delimited text. Errors name the file.
+/// as MercuryCG statistics (`model::stat`), LAMMPS `fix ave/chunk` output
+/// (`model::chunk`), anything else as delimited text. Errors name the file.
 pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Table> {
     let name = path.display().to_string();
     let io = |source| Error::Io {
@@ -167,10 +168,9 @@ pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Tabl
             "this is a LAMMPS/LIGGGHTS dump of particles (ITEM: lines), not a table of fields: coarse-grain it first with `shearfree coarse-grain FILES --geometry ... --grid ...`, which writes a table this command reads",
         ));
     }
-    if text.starts_with("# Chunk-averaged data") {
-        return Err(not_a_table(
-            "this is a LAMMPS fix ave/chunk file: its rows are per timestep blocks; coarse-grain the particles with `shearfree coarse-grain`, or write one averaged block as a table with a header row",
-        ));
+    if crate::model::chunk::is_ave_chunk(&text) {
+        let (names, rows) = crate::model::chunk::parse_ave_chunk(&text, &name, geometry)?;
+        return Ok(Table { names, rows });
     }
     if name.ends_with(".stat") {
         let (names, rows) = crate::model::stat::parse_stat(&text, &name, geometry)?;

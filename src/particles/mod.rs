@@ -283,3 +283,43 @@ pub fn coarse_grain(
     }
     cg.finish()
 }
+
+/// Read `data` as a dump and coarse-grain every snapshot it holds onto a
+/// small grid, in both scenes, ignoring errors: what the fuzz target
+/// `dump` (fuzz/fuzz_targets) and its corpus replay run. Must not panic.
+pub fn fuzz_dump(data: &[u8]) {
+    for geometry in [Geometry::Planar, Geometry::Axisymmetric] {
+        let Ok(grid) = Grid::new(
+            Axis {
+                lo: 0.0,
+                hi: 2.0,
+                n: 3,
+            },
+            Axis {
+                lo: 0.0,
+                hi: 2.0,
+                n: 3,
+            },
+        ) else {
+            return;
+        };
+        let spec = CoarseGrainSpec {
+            geometry,
+            grid,
+            kernel: Kernel::Lucy,
+            width: 1.0,
+            axis: [0.0, 0.0],
+            map: ColumnMap::default(),
+        };
+        let Ok(mut cg) = CoarseGrainer::new(spec) else {
+            return;
+        };
+        let mut reader = DumpReader::new(data, "fuzz.dump", ColumnMap::default());
+        while let Ok(Some(snap)) = reader.next_snapshot() {
+            if cg.add(&snap, "fuzz.dump").is_err() {
+                break;
+            }
+        }
+        let _ = cg.finish();
+    }
+}

@@ -1,6 +1,7 @@
-//! A short deterministic run of the fuzz corpora (tests/fuzz_corpus/, a
-//! minimised copy of what `cargo fuzz` kept): the same code as the fuzz
-//! targets in fuzz/fuzz_targets, which must not panic on any of them.
+//! A short deterministic run of the fuzz corpora (tests/fuzz_corpus/: expr,
+//! scene, dump, chunk; a minimised copy of what `cargo fuzz` kept): the
+//! same code as the fuzz targets in fuzz/fuzz_targets, which must not panic
+//! on any of them.
 
 use shearfree::expr::{Expr, Params};
 use shearfree::kernel::frame::ShearFreeFrame;
@@ -57,4 +58,34 @@ fn scene_corpus_replays_without_panic() {
             let _ = shearfree::derivation::scene::Scene::parse("corpus.toml", src);
         }
     }
+}
+
+#[test]
+fn dump_corpus_replays_without_panic() {
+    let all = files("dump");
+    assert!(all.len() >= 50, "corpus too small: {}", all.len());
+    for path in &all {
+        shearfree::particles::fuzz_dump(&std::fs::read(path).unwrap());
+    }
+}
+
+#[test]
+fn ave_chunk_corpus_replays_without_panic() {
+    let all = files("chunk");
+    assert!(all.len() >= 50, "corpus too small: {}", all.len());
+    let mut read = 0;
+    for path in &all {
+        let Ok(src) = String::from_utf8(std::fs::read(path).unwrap()) else {
+            continue;
+        };
+        for g in [Geometry::Planar, Geometry::Axisymmetric] {
+            read += usize::from(shearfree::model::chunk::parse_ave_chunk(&src, "c.txt", g).is_ok());
+        }
+    }
+    // Both the error paths and real files.
+    assert!(
+        read > 0 && read < 2 * all.len(),
+        "{read} of {}",
+        2 * all.len()
+    );
 }

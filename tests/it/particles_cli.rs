@@ -348,3 +348,75 @@ fn mangled_dumps_never_panic_and_errors_name_a_line() {
         }
     }
 }
+
+#[test]
+fn a_fix_ave_chunk_file_is_averaged_over_its_blocks() {
+    use shearfree::model::geometry::Geometry;
+    use shearfree::model::table::read_data_file;
+    let path = Path::new(FIXTURES).join("ave_chunk.txt");
+    let t = read_data_file(&path, Geometry::Planar).unwrap();
+    let col = |n: &str| t.names.iter().position(|c| c == n).unwrap();
+    // Independently: the Ncount-weighted mean of vy over the three blocks.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let blocks: Vec<Vec<Vec<f64>>> = text
+        .lines()
+        .skip(3)
+        .collect::<Vec<_>>()
+        .chunks(129)
+        .map(|b| {
+            b[1..]
+                .iter()
+                .map(|l| l.split_whitespace().map(|w| w.parse().unwrap()).collect())
+                .collect()
+        })
+        .collect();
+    assert_eq!(blocks.len(), 3);
+    for (c, (_, row)) in t.rows.iter().enumerate() {
+        let (mut s, mut w) = (0.0, 0.0);
+        for b in &blocks {
+            s += b[c][3] * b[c][6];
+            w += b[c][3];
+        }
+        let vy = row[col("v_y")];
+        if w > 0.0 {
+            assert!((vy - s / w).abs() <= 1e-12, "chunk {c}: {vy} vs {}", s / w);
+        } else {
+            assert!(vy.is_nan());
+        }
+        let rho: f64 = blocks.iter().map(|b| b[c][4]).sum::<f64>() / 3.0;
+        assert!((row[col("rho")] - rho).abs() <= 1e-12);
+        assert_eq!(row[col("x")], blocks[0][c][1]);
+    }
+    assert!(t.names.contains(&"v_y_std".to_string()));
+    // fit reads it (the flow v_y is the level function).
+    let out = run(&[
+        "fit",
+        "--geometry",
+        "planar",
+        "--data",
+        path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("v_y"));
+    // Cut short, a block's rows missing: an error with file and line.
+    let cut: String = text.lines().take(200).collect::<Vec<_>>().join("\n");
+    let bad = tmp("cut_chunk.txt");
+    std::fs::write(&bad, cut).unwrap();
+    let out = run(&[
+        "fit",
+        "--geometry",
+        "planar",
+        "--data",
+        bad.to_str().unwrap(),
+    ]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("cut_chunk.txt:133") && err.contains("cut short"),
+        "{err}"
+    );
+}
