@@ -47,3 +47,21 @@ def test_a_bad_dump_is_a_value_error_with_file_and_line(tmp_path):
         sf.coarse_grain(FIXTURES[:1], "planar", "-8:8:17,0:8:9")
     with pytest.raises(ValueError, match="kernel"):
         sf.coarse_grain(FIXTURES[:1], "planar", "-8:8:17,0:8:9", kernel="tophat", width=1.0)
+
+
+def test_the_npz_holds_the_csv_fields_on_the_grid(tmp_path):
+    csv, npz = tmp_path / "f.csv", tmp_path / "f.npz"
+    out = subprocess.run(
+        [cli_binary(), "coarse-grain", *map(str, FIXTURES), "--geometry", "planar",
+         "--grid", "-8:8:17,0:8:9", "--width", "1.5", "--csv", str(csv), "--npz", str(npz)],
+        capture_output=True, text=True,
+    )
+    assert out.returncode == 0, out.stderr
+    table = pd.read_csv(csv, comment="#")
+    with np.load(npz) as d:
+        assert d["x"].shape == (17,) and d["z"].shape == (9,)
+        for name in table.columns:
+            if name in ("x", "z"):
+                continue
+            assert d[name].shape == (17, 9), name
+            np.testing.assert_array_equal(d[name].ravel(), table[name].to_numpy(), err_msg=name)

@@ -816,6 +816,10 @@ pub struct CoarseGrainArgs {
     /// Write the fields (one row a node) as CSV.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
+    /// Write the fields as a NumPy .npz archive (numpy.load): x or r and z (1-D), each field and
+    /// NAME_std as arrays of shape (nh, nz).
+    #[arg(long, value_name = "FILE")]
+    pub npz: Option<PathBuf>,
     /// Print one JSON object (the summary) instead of the text.
     #[arg(long)]
     pub json: bool,

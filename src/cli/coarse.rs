@@ -14,7 +14,7 @@ use std::process::ExitCode;
 
 /// Run `coarse-grain`.
 pub fn coarse_grain_cmd(a: CoarseGrainArgs) -> Result<ExitCode, Error> {
-    if let Some(p) = &a.csv {
+    for p in [&a.csv, &a.npz].into_iter().flatten() {
         check_writable(p)?;
     }
     let grid = Grid::from_points(&parse_grid(&a.grid)?).map_err(|e| e.context("--grid"))?;
@@ -50,6 +50,9 @@ pub fn coarse_grain_cmd(a: CoarseGrainArgs) -> Result<ExitCode, Error> {
         let text =
             shearfree::render::csv::coarse_grained_csv(&cg, &provenance(&cg, &spec, &command));
         write_atomic(p, text.as_bytes())?;
+    }
+    if let Some(p) = &a.npz {
+        write_atomic(p, &shearfree::render::npz::coarse_grained_npz(&cg)?)?;
     }
     warn(&cg);
     if a.json {
@@ -150,7 +153,7 @@ fn summary_text(cg: &CoarseGrained, spec: &CoarseGrainSpec, a: &CoarseGrainArgs)
             }
         );
     }
-    if let Some(p) = &a.csv {
+    for p in [&a.csv, &a.npz].into_iter().flatten() {
         s += &format!("fields written to {}\n", p.display());
     }
     s
@@ -176,5 +179,6 @@ fn summary_json(
         "correlation_length": cg.correlation_length,
         "columns": cg.fields.iter().map(|f| json!({"name": f.name(cg.geometry), "unit": f.unit()})).collect::<Vec<_>>(),
         "csv": a.csv.as_ref().map(|p| p.display().to_string()),
+        "npz": a.npz.as_ref().map(|p| p.display().to_string()),
     })
 }

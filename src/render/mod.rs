@@ -6,6 +6,8 @@
 pub mod csv;
 #[cfg(feature = "serde")]
 pub mod json;
+#[cfg(all(feature = "npy", feature = "particles"))]
+pub mod npz;
 pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
