@@ -480,7 +480,7 @@ def coarse_grain(
     result: Dict[str, Any] = {out["coordinates"][0]: h, "z": z}
     for name, values in out["fields"].items():
         result[name] = _np.array(values, dtype=float).reshape(len(h), len(z))
-    for key in ("units", "snapshots", "timesteps", "has_stress", "blocks"):
+    for key in ("units", "snapshots", "timesteps", "has_stress", "blocks", "correlation_length"):
         result[key] = out[key]
     return result
 
@@ -602,6 +602,8 @@ def measure(
     rho_g: float = 1.0,
     incline: Any = 0.0,
     theta_range: Optional[Tuple[float, float]] = None,
+    stress_std: Any = None,
+    correlation_length: Optional[float] = None,
 ) -> Dict[str, Any]:
     """Test eq:stressr and mu(theta), nu(theta) on measured fields: the dict
     of ``shearfree measure --json`` (``bins``, ``sfs_form``,
@@ -616,7 +618,12 @@ def measure(
     coordinates in the order s_rr, s_pp, s_zz, s_rz, s_rp, s_zp
     (axisymmetric, p = phi) or s_xx, s_yy, s_zz, s_xz, s_xy, s_yz (planar).
     ``theta_range=(lo, hi)`` (radians) bins only the nodes with theta in
-    [lo, hi], as ``--theta-range`` does.
+    [lo, hi], as ``--theta-range`` does. ``stress_std`` (the shape of
+    ``stress``, positive) gives per-node errors of the stress, as the
+    ``NAME_std`` columns of a file do (e.g. :func:`coarse_grain`'s), and
+    ``correlation_length`` the length over which they are correlated (the
+    coarse-graining kernel's; ``result["correlation_length"]`` of
+    :func:`coarse_grain`), as ``--correlation-length`` does.
     """
     a, b, w = _samples(r, z, omega)
     st = _np.asarray(stress, dtype=_np.float64)
@@ -626,8 +633,15 @@ def measure(
         )
     flat = [_np.ascontiguousarray(x).reshape(-1) for x in (a, b, w, st)]
     rng = None if theta_range is None else (float(theta_range[0]), float(theta_range[1]))
+    errs = None
+    if stress_std is not None:
+        e = _np.asarray(stress_std, dtype=_np.float64)
+        if e.shape != st.shape:
+            raise ValueError(f"argument `stress_std`: shape {e.shape}; expected {st.shape}")
+        errs = _np.ascontiguousarray(e).reshape(-1)
     d = _native.measure(
-        *flat, geometry, stress_sign, int(bins), binning, float(rho_g), _angle(incline), rng
+        *flat, geometry, stress_sign, int(bins), binning, float(rho_g), _angle(incline), rng,
+        errs, None if correlation_length is None else float(correlation_length),
     )
     out = _json.loads(d.pop("json"))
     hname = "r" if geometry == "axisymmetric" else "x"

@@ -989,6 +989,7 @@ fn coarse_grain(
         "timesteps": cg.timesteps,
         "has_stress": cg.has_stress,
         "blocks": cg.blocks,
+        "correlation_length": cg.correlation_length,
     });
     Ok(v.to_string())
 }
@@ -1108,7 +1109,7 @@ fn balance<'py>(
 /// components (in the order of `stress_columns`), as the CLI's JSON text
 /// and per-point columns.
 #[pyfunction]
-#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline, theta_range=None))]
+#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline, theta_range=None, stress_std=None, correlation_length=None))]
 #[allow(clippy::too_many_arguments)]
 fn measure<'py>(
     py: Python<'py>,
@@ -1123,9 +1124,12 @@ fn measure<'py>(
     rho_g: f64,
     incline: f64,
     theta_range: Option<(f64, f64)>,
+    stress_std: Option<PyReadonlyArray1<'py, f64>>,
+    correlation_length: Option<f64>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use shearfree::studies::measure::{
-        measure as run, read_fields, stress_columns, Binning, MeasureOptions, StressSign,
+        correlated_nodes, measure as run, read_fields, stress_columns, Binning, MeasureOptions,
+        StressSign,
     };
     let g = geometry(geometry_name)?;
     let (hs, zs) = coordinate_slices(&h, &z)?;
@@ -1156,16 +1160,33 @@ fn measure<'py>(
             )))
         }
     };
+    let errors = match &stress_std {
+        Some(e) if e.as_slice()?.len() != s.len() => {
+            return Err(PyValueError::new_err(format!(
+                "argument `stress_std`: {} values where the stress has {}",
+                e.as_slice()?.len(),
+                s.len()
+            )))
+        }
+        Some(e) => Some(e.as_slice()?),
+        None => None,
+    };
     let cols = stress_columns(g);
     let [hn, zn] = g.coordinate_names();
     let mut names = vec![hn.to_string(), zn.to_string(), "omega".to_string()];
     names.extend(cols.iter().map(|c| c.to_string()));
+    if errors.is_some() {
+        names.extend(cols.iter().map(|c| format!("{c}_std")));
+    }
     let table = Table {
         names,
         rows: (0..hs.len())
             .map(|i| {
                 let mut row = vec![hs[i], zs[i], w[i]];
                 row.extend_from_slice(&s[6 * i..6 * i + 6]);
+                if let Some(e) = errors {
+                    row.extend_from_slice(&e[6 * i..6 * i + 6]);
+                }
                 (i, row)
             })
             .collect(),
@@ -1187,6 +1208,11 @@ fn measure<'py>(
                 cols,
                 sign,
             )?;
+            let opt = MeasureOptions {
+                correlated_nodes: correlation_length
+                    .map_or(1.0, |l| correlated_nodes(l, &fields.omega)),
+                ..opt
+            };
             run(&fields, &opt)
         })
         .map_err(value_error)?;

@@ -65,3 +65,33 @@ def test_the_npz_holds_the_csv_fields_on_the_grid(tmp_path):
                 continue
             assert d[name].shape == (17, 9), name
             np.testing.assert_array_equal(d[name].ravel(), table[name].to_numpy(), err_msg=name)
+
+
+def test_measure_takes_the_coarse_grained_errors_as_the_cli_does(tmp_path):
+    grid = ((-8.0, 8.0, 33), (0.0, 8.0, 17))
+    r = sf.coarse_grain(FIXTURES, "planar", grid, width=1.5)
+    names = ["s_xx", "s_yy", "s_zz", "s_xz", "s_xy", "s_yz"]
+    x, z = np.meshgrid(r["x"], r["z"], indexing="ij")
+    stress = np.stack([r[n] for n in names], axis=-1)
+    std = np.stack([r[n + "_std"] for n in names], axis=-1)
+    py = sf.measure(x, z, r["v_y"], stress, geometry="planar", bins=4,
+                    stress_std=std, correlation_length=r["correlation_length"])
+    csv = tmp_path / "f.csv"
+    subprocess.run(
+        [cli_binary(), "coarse-grain", *map(str, FIXTURES), "--geometry", "planar",
+         "--grid", "-8:8:33,0:8:17", "--width", "1.5", "--csv", str(csv)],
+        check=True, capture_output=True,
+    )
+    out = subprocess.run(
+        [cli_binary(), "measure", "--geometry", "planar", "--data", str(csv), "--bins", "4", "--json"],
+        capture_output=True, text=True,
+    )
+    assert out.returncode in (0, 1), out.stderr
+    import json
+    cli = json.loads(out.stdout)
+    assert py["stress_errors_given"] and cli["stress_errors_given"]
+    assert py["correlated_nodes"] == pytest.approx(cli["correlated_nodes"], rel=1e-12)
+    assert py["correlated_nodes"] > 5
+    for a, b in zip(py["bins"], cli["bins"]):
+        assert a["mu"] == pytest.approx(b["mu"], rel=1e-9)
+        assert a["mu_std"] == pytest.approx(b["mu_std"], rel=1e-9)
