@@ -14,8 +14,8 @@
 //! blocks outlast it. The errors are widened by Student's t for the number
 //! of blocks ([`student_factor`]), so that +-2 std is a 95 % interval.
 //! Calibration (tests/it/particles.rs): over 60 synthetic runs, 2 std
-//! covered the truth at 96.8 % of the nodes for uncorrelated snapshots and
-//! 94.7 % for snapshots correlated over about 19 (AR(1), 512 snapshots).
+//! covered the truth at 96.5 % of the nodes for uncorrelated snapshots and
+//! 92.5 % for snapshots correlated over about 19 (AR(1), 512 snapshots).
 
 use crate::model::geometry::Geometry;
 use crate::particles::fields::{evaluate, Field};
