@@ -1079,6 +1079,7 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     for note in crate::cli::input::orientation_notes(auto, &orientation).0 {
         crate::cli::note(&note);
     }
+    crate::cli::input::warn_given_noise(&table, &rep.summary.source, rep.summary.noise);
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::fit_csv(&rep));
         write_atomic(path, csv.as_bytes())?;
@@ -1394,6 +1395,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         ..opt
     };
     let rep = measure(&fields, &opt)?;
+    crate::cli::input::warn_given_noise(&table, &fields.omega.source, rep.omega_noise);
     let law = match &a.law {
         Some(f) => Some(measure_law(&a, f, &rep)?),
         None => None,

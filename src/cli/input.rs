@@ -233,6 +233,22 @@ pub fn read_data(
     }
 }
 
+/// A warning when the fit's noise estimate is below half the per-node error
+/// the file gives for the level function (its `NAME_std` column, median):
+/// smoothed data (a coarse-graining kernel) have correlated noise, which
+/// the spline takes for signal, so theta's error bars come out too small.
+pub fn warn_given_noise(table: &shearfree::model::table::Table, source: &str, estimated: f64) {
+    // The fit's summary names it "v_y from FILE".
+    let source = source.split(" from ").next().unwrap_or(source).trim();
+    if let Some(given) = table.given_error(source)
+        && estimated < 0.5 * given
+    {
+        crate::cli::note(&format!(
+            "warning: the fit's noise estimate for {source} ({estimated:.3e}) is below the file's own error {source}_std (median {given:.3e}): the nodes' noise is correlated (a smoothing kernel), the fit takes it for signal, and theta's error bars are too small by about that ratio"
+        ));
+    }
+}
+
 /// The points of `--at` and `--grid`, in that order.
 pub fn scene_points(a: &SceneArgs) -> Result<(Vec<[f64; 2]>, Option<Grid>), Error> {
     let mut points = Vec::new();

@@ -465,6 +465,25 @@ impl Table {
         })
     }
 
+    /// The median of the finite positive values of the column `NAME_std`
+    /// for the level function read from `source` (`omega`, `v_y`, ...; a
+    /// derived source such as `v_phi / r` has none): the per-node error the
+    /// file gives for it, if any.
+    pub fn given_error(&self, source: &str) -> Option<f64> {
+        let i = self.column(&format!("{source}_std"))?;
+        let mut v: Vec<f64> = self
+            .rows
+            .iter()
+            .map(|(_, r)| r[i])
+            .filter(|x| x.is_finite() && *x > 0.0)
+            .collect();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        Some(v[v.len() / 2])
+    }
+
     fn column(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
     }

@@ -208,6 +208,15 @@ fn the_fields_table_is_read_by_measure() {
     ]);
     assert_eq!(none.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&none.stderr).contains("--window"));
+    // The spline's noise estimate on kernel-smoothed velocities is far
+    // below the file's own v_y_std: fit says its theta errors are too small.
+    let f = run(&["fit", "--geometry", "planar", "--data", data]);
+    assert!(f.status.success());
+    assert!(
+        String::from_utf8_lossy(&f.stderr).contains("below the file's own error v_y_std"),
+        "{}",
+        String::from_utf8_lossy(&f.stderr)
+    );
     // A dump given where a table is expected says what to do.
     let d = run(&[
         "fit",
