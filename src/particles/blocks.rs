@@ -306,3 +306,72 @@ pub(crate) fn block_errors(
     };
     Some((best.1, info))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Stream `n` snapshots whose single sum is the snapshot's index.
+    fn stream(n: usize) -> Vec<Block> {
+        let mut tb = TimeBlocks::new(1);
+        for k in 0..n {
+            tb.next_snapshot()[0] += k as f64;
+        }
+        assert_eq!(tb.snapshots(), n);
+        tb.finish()
+    }
+
+    #[test]
+    fn blocks_stay_few_consecutive_and_lose_no_snapshot() {
+        for n in [1, 2, 7, 64, 65, 100, 128, 129, 200, 1000] {
+            let b = stream(n);
+            assert!(b.len() <= MAX_BLOCKS, "{n}: {} blocks", b.len());
+            assert_eq!(b.iter().map(|x| x.snapshots).sum::<usize>(), n);
+            // Consecutive: block k's sum is that of its own indices.
+            let mut first = 0;
+            for x in &b {
+                let want: f64 = (first..first + x.snapshots).map(|k| k as f64).sum();
+                assert_eq!(x.sums[0], want, "{n}");
+                first += x.snapshots;
+            }
+            // Equal lengths, but for a longer last block (never a short one).
+            let len = b[0].snapshots;
+            assert!(b[..b.len() - 1].iter().all(|x| x.snapshots == len), "{n}");
+            let last = b[b.len() - 1].snapshots;
+            assert!(
+                b.len() == 1 || (2 * last >= len && 2 * last < 3 * len),
+                "{n}: {len} then {last}"
+            );
+        }
+        // 100 snapshots: 64 would be exceeded, so pairs of 2 (50 blocks).
+        assert_eq!(stream(100).len(), 50);
+    }
+
+    #[test]
+    fn pairing_merges_neighbours_and_an_odd_last_joins_the_last_pair() {
+        let blocks: Vec<Block> = (0..5)
+            .map(|k| Block {
+                sums: vec![k as f64],
+                snapshots: 1,
+            })
+            .collect();
+        let m = merge_pairs(blocks);
+        assert_eq!(m.len(), 2);
+        assert_eq!((m[0].sums[0], m[0].snapshots), (1.0, 2));
+        assert_eq!((m[1].sums[0], m[1].snapshots), (9.0, 3));
+    }
+
+    #[test]
+    fn the_student_factor_is_the_t_quantile_over_two_sigma() {
+        // scipy.stats.t.ppf(norm.cdf(2), B - 1) / 2 for B = 8, 16, 64.
+        for (b, want) in [(8, 1.2144026), (16, 1.0905813), (64, 1.0202328)] {
+            assert!(
+                (student_factor(b) - want).abs() < 1e-3,
+                "{b}: {}",
+                student_factor(b)
+            );
+        }
+        assert!((student_factor(2) - 6.983865).abs() < 1e-6);
+        assert!(student_factor(10_000) > 1.0 && student_factor(10_000) < 1.001);
+    }
+}
