@@ -330,6 +330,23 @@ impl<R: BufRead> DumpReader<R> {
         }
     }
 
+    /// The value of the first `ITEM: TIMESTEP`, reading no further (None
+    /// for a file without one). Consumes the reader's start.
+    pub fn first_timestep(&mut self) -> Result<Option<i64>> {
+        while let Some(l) = self.next_line()? {
+            if l == "ITEM: TIMESTEP" {
+                let l = self.expect_line("the timestep")?;
+                return l.parse::<i64>().map(Some).map_err(|_| {
+                    dump_error(
+                        &self.at(),
+                        format!("the timestep `{}` is not an integer", clip(&l)),
+                    )
+                });
+            }
+        }
+        Ok(None)
+    }
+
     /// The next snapshot, or None after the last.
     pub fn next_snapshot(&mut self) -> Result<Option<Snapshot>> {
         let first = loop {

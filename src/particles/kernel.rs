@@ -22,7 +22,7 @@ use crate::model::geometry::Geometry;
 pub enum Kernel {
     /// Lucy's polynomial, 5 / (pi c^2) (1 + 3 s/c) (1 - s/c)^3 for s < c,
     /// with c = the width (its standard deviation per direction is
-    /// 0.30 c); MercuryCG's default.
+    /// 0.30 c).
     Lucy,
     /// The Gaussian of standard deviation `width` per direction, cut at
     /// 3 widths and renormalised.

@@ -257,7 +257,16 @@ fn gunzip(file: BufReader<std::fs::File>) -> Box<dyn Read> {
     Box::new(flate2::bufread::MultiGzDecoder::new(file))
 }
 
-/// Coarse-grain the snapshots of `files` in turn; `progress(k, n)` is
+/// The first `ITEM: TIMESTEP` value of a dump, without reading its atoms.
+fn first_timestep(path: &Path) -> Result<Option<i64>> {
+    let mut r = open_dump(path, ColumnMap::default())?;
+    r.first_timestep()
+}
+
+/// Coarse-grain the snapshots of `files` in time order (the files sorted by
+/// their first timestep, so that a shell's lexical order of `dump.*` does
+/// not matter; the time blocks need consecutive snapshots); a timestep that
+/// does not increase is an error that names the file. `progress(k, n)` is
 /// called after file k of n.
 pub fn coarse_grain(
     files: &[PathBuf],
@@ -265,10 +274,29 @@ pub fn coarse_grain(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<CoarseGrained> {
     let mut cg = CoarseGrainer::new(spec.clone())?;
-    for (k, path) in files.iter().enumerate() {
+    let mut ordered: Vec<(i64, &PathBuf)> = Vec::with_capacity(files.len());
+    for path in files {
+        ordered.push((first_timestep(path)?.unwrap_or(i64::MIN), path));
+    }
+    ordered.sort_by_key(|(t, _)| *t);
+    let mut last: Option<i64> = None;
+    for (k, (_, path)) in ordered.into_iter().enumerate() {
         let mut reader = open_dump(path, spec.map.clone())?;
         let mut found = false;
         while let Some(snap) = reader.next_snapshot()? {
+            if let Some(t) = last
+                && snap.timestep <= t
+            {
+                return Err(Error::Malformed {
+                    quantity: "dump",
+                    text: path.display().to_string(),
+                    reason: format!(
+                        "timestep {} comes after timestep {t}: a snapshot given twice, or files that overlap in time",
+                        snap.timestep
+                    ),
+                });
+            }
+            last = Some(snap.timestep);
             cg.add(&snap, &path.display().to_string())?;
             found = true;
         }

@@ -429,3 +429,45 @@ fn a_fix_ave_chunk_file_is_averaged_over_its_blocks() {
         "{err}"
     );
 }
+
+#[test]
+fn files_are_taken_in_time_order_and_a_repeated_snapshot_is_an_error() {
+    let files: Vec<String> = fixtures().iter().map(|p| p.display().to_string()).collect();
+    let grid = [
+        "--geometry",
+        "planar",
+        "--grid",
+        "-8:8:17,0:8:9",
+        "--width",
+        "1.5",
+        "--csv",
+    ];
+    let csv = |name: &str, order: &[String]| {
+        let path = tmp(name);
+        let mut args: Vec<&str> = vec!["coarse-grain"];
+        args.extend(order.iter().map(String::as_str));
+        args.extend(grid);
+        args.push(path.to_str().unwrap());
+        let out = run(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(&path)
+            .unwrap()
+            .lines()
+            .filter(|l| !l.starts_with("# command"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    };
+    let reversed: Vec<String> = files.iter().rev().cloned().collect();
+    assert_eq!(csv("forward.csv", &files), csv("reversed.csv", &reversed));
+    let twice = [files[0].clone(), files[1].clone(), files[0].clone()];
+    let mut args: Vec<&str> = vec!["coarse-grain"];
+    args.extend(twice.iter().map(String::as_str));
+    args.extend(&grid[..6]);
+    let out = run(&args);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("comes after timestep"));
+}
