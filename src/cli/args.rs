@@ -787,7 +787,7 @@ with a NAME_std column: the standard error from time blocks (the block length is
 analysis and reported). Units are the dump's. The CSV is read by fit, check, residual, balance and \
 measure (--data).")]
 pub struct CoarseGrainArgs {
-    /// The dump files, in time order.
+    /// The dump files (any order: they are sorted by their first timestep).
     #[arg(required = true, value_name = "FILES")]
     pub files: Vec<PathBuf>,
     /// Scene: planar (nodes x, z; averaged over y, the flow direction) or axisymmetric (nodes r, z about --axis).
