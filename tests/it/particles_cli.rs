@@ -471,3 +471,103 @@ fn files_are_taken_in_time_order_and_a_repeated_snapshot_is_an_error() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("comes after timestep"));
 }
+
+#[test]
+fn an_axisymmetric_dump_gives_omega_and_the_long_stress_names_measure_reads() {
+    // Grains on rings about the axis (x0, y0) = (1, -2), omega = 0.05 + 0.02 z,
+    // each with a hydrostatic-like stress (-LAMMPS sign) and a small s_rz.
+    let (x0, y0) = (1.0, -2.0);
+    let mut rng = crate::common::Rng(5);
+    let mut text = String::new();
+    for t in 0..3 {
+        let n = 3000;
+        text += &format!(
+            "ITEM: TIMESTEP\n{t}\nITEM: NUMBER OF ATOMS\n{n}\nITEM: BOX BOUNDS ff ff fm\n-12 14\n-15 11\n0 6\n\
+ITEM: ATOMS id x y z vx vy vz radius mass c_p[1] c_p[2] c_p[3] c_p[4] c_p[5] c_p[6]\n"
+        );
+        for i in 0..n {
+            let r = (4.0 + 96.0 * rng.unit()).sqrt();
+            let phi = 2.0 * std::f64::consts::PI * rng.unit();
+            let z = 6.0 * rng.unit();
+            let w = 0.05 + 0.02 * z + 0.01 * r;
+            let (c, s) = (phi.cos(), phi.sin());
+            let p = 6.0 - z;
+            // sigma = p I + 0.1 p (e_r e_z + e_z e_r), as LAMMPS' -sigma V with V = 1.
+            let (xz, yz) = (0.1 * p * c, 0.1 * p * s);
+            text += &format!(
+                "{i} {} {} {z} {} {} 0 0.5 1 {} {} {} 0 {} {}\n",
+                x0 + r * c,
+                y0 + r * s,
+                -w * r * s,
+                w * r * c,
+                -p,
+                -p,
+                -p,
+                -xz,
+                -yz
+            );
+        }
+    }
+    let dump = tmp("ring.dump");
+    std::fs::write(&dump, text).unwrap();
+    let csv = tmp("ring.csv");
+    let out = run(&[
+        "coarse-grain",
+        dump.to_str().unwrap(),
+        "--geometry",
+        "axisymmetric",
+        "--axis",
+        "1,-2",
+        "--grid",
+        "3:9:13,1:5:9",
+        "--width",
+        "1.5",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (header, rows) = read_csv(&csv);
+    for name in [
+        "r",
+        "omega",
+        "v_phi",
+        "s_rr",
+        "s_phiphi",
+        "s_rphi",
+        "s_rz",
+        "s_phiz",
+        "omega_std",
+    ] {
+        assert!(header.iter().any(|h| h == name), "no {name} in {header:?}");
+    }
+    let col = |n: &str| header.iter().position(|h| h == n).unwrap();
+    for row in &rows {
+        let (r, z) = (row[col("r")], row[col("z")]);
+        // The kernel-smoothed truth (Lucy c = 1.5: <dr^2> = 5 c^2 / 56), within
+        // 4 time-block errors.
+        let want = 0.05 + 0.02 * z + 0.01 * (r * r + 5.0 * 1.5 * 1.5 / 56.0) / r;
+        let (got, std) = (row[col("omega")], row[col("omega_std")]);
+        assert!(
+            (got - want).abs() < 4.0 * std,
+            "omega at ({r}, {z}): {got} vs {want} +- {std}"
+        );
+        // The stress over the solid fraction's volume: s_rz / s_rr = 0.1 exactly.
+        assert!((row[col("s_rz")] / row[col("s_rr")] - 0.1).abs() < 1e-12);
+        assert!(row[col("s_rphi")].abs() < 1e-12 * row[col("s_rr")]);
+    }
+    // measure finds s_phiphi, s_rphi, s_phiz under its short names.
+    let m = run(&[
+        "measure",
+        "--data",
+        csv.to_str().unwrap(),
+        "--bins",
+        "2",
+        "--json",
+    ]);
+    let err = String::from_utf8_lossy(&m.stderr);
+    assert!(!err.contains("no column"), "{err}");
+}
