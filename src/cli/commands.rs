@@ -1079,7 +1079,7 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     for note in crate::cli::input::orientation_notes(auto, &orientation).0 {
         crate::cli::note(&note);
     }
-    crate::cli::input::warn_given_noise(&table, &rep.summary.source, rep.summary.noise);
+    crate::cli::input::warn_given_noise(&table, a.geometry, a.column.as_deref(), rep.summary.noise);
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::fit_csv(&rep));
         write_atomic(path, csv.as_bytes())?;
@@ -1357,6 +1357,11 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
     };
     let name_refs: [&str; 6] = std::array::from_fn(|k| names[k].as_str());
     let fields = read_fields(&table, &file, g, omega_column, name_refs, sign)?;
+    // The errors' correlation length: given, else as the file declares it
+    // (coarse-grain writes its kernel's), else none.
+    let length = a
+        .correlation_length
+        .or_else(|| shearfree::model::table::declared_correlation_length(&a.data));
     let opt = MeasureOptions {
         bins: a.bins,
         binning: if a.binning == "equal-width" {
@@ -1378,24 +1383,12 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
             .as_deref()
             .map(parse_theta_range)
             .transpose()?,
-        correlated_nodes: 1.0,
-    };
-    // The errors' correlation length: given, else as the file declares it
-    // (coarse-grain writes its kernel's), else none.
-    let length = match a.correlation_length {
-        Some(l) => Some(l),
-        None => std::fs::read_to_string(&a.data)
-            .ok()
-            .and_then(|t| shearfree::model::table::declared_correlation_length(&t)),
-    };
-    let opt = MeasureOptions {
         correlated_nodes: length.map_or(1.0, |l| {
             shearfree::studies::measure::correlated_nodes(l, &fields.omega)
         }),
-        ..opt
     };
     let rep = measure(&fields, &opt)?;
-    crate::cli::input::warn_given_noise(&table, &fields.omega.source, rep.omega_noise);
+    crate::cli::input::warn_given_noise(&table, g, omega_column, rep.omega_noise);
     let law = match &a.law {
         Some(f) => Some(measure_law(&a, f, &rep)?),
         None => None,

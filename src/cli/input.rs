@@ -237,10 +237,13 @@ pub fn read_data(
 /// the file gives for the level function (its `NAME_std` column, median):
 /// smoothed data (a coarse-graining kernel) have correlated noise, which
 /// the spline takes for signal, so theta's error bars come out too small.
-pub fn warn_given_noise(table: &shearfree::model::table::Table, source: &str, estimated: f64) {
-    // The fit's summary names it "v_y from FILE".
-    let source = source.split(" from ").next().unwrap_or(source).trim();
-    if let Some(given) = table.given_error(source)
+pub fn warn_given_noise(
+    table: &shearfree::model::table::Table,
+    geometry: shearfree::model::geometry::Geometry,
+    column: Option<&str>,
+    estimated: f64,
+) {
+    if let Some((source, given)) = table.given_error(geometry, column)
         && estimated < 0.5 * given
     {
         crate::cli::note(&format!(

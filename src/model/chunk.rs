@@ -30,21 +30,13 @@
 //! per-atom averages of stress times volume, not a stress; coarse-grain
 //! the dumps for the stress.
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::geometry::Geometry;
-use crate::model::stat::Columns;
+use crate::model::stat::{malformed, numbered_lines, Columns};
 
 /// Whether `text` is a `fix ave/chunk` file.
 pub fn is_ave_chunk(text: &str) -> bool {
     text.starts_with("# Chunk-averaged data")
-}
-
-fn malformed(name: &str, line: usize, reason: String) -> Error {
-    Error::Malformed {
-        quantity: "data",
-        text: format!("{name}:{line}"),
-        reason,
-    }
 }
 
 /// The scene's name of a column of the file.
@@ -77,12 +69,7 @@ struct Acc {
 /// Parse a `fix ave/chunk` file into the table's columns; `name` names it
 /// in errors.
 pub fn parse_ave_chunk(text: &str, name: &str, geometry: Geometry) -> Result<Columns> {
-    let lines: Vec<(usize, &str)> = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty())
-        .collect();
+    let lines = numbered_lines(text);
     let header = lines
         .iter()
         .take(3)

@@ -41,7 +41,8 @@ pub fn stress_columns(geometry: Geometry) -> [&'static str; 6] {
     }
 }
 
-fn malformed(name: &str, line: usize, reason: String) -> Error {
+/// A data error at `name:line`.
+pub(crate) fn malformed(name: &str, line: usize, reason: String) -> Error {
     Error::Malformed {
         quantity: "data",
         text: format!("{name}:{line}"),
@@ -52,15 +53,19 @@ fn malformed(name: &str, line: usize, reason: String) -> Error {
 /// Column names and (line number, values) rows.
 pub type Columns = (Vec<String>, Vec<(usize, Vec<f64>)>);
 
-/// Parse a MercuryCG `.stat` file into the table's columns; `name` names
-/// it in errors.
-pub fn parse_stat(text: &str, name: &str, geometry: Geometry) -> Result<Columns> {
-    let lines: Vec<(usize, &str)> = text
-        .lines()
+/// The non-blank lines of `text`, trimmed, with their 1-based numbers.
+pub(crate) fn numbered_lines(text: &str) -> Vec<(usize, &str)> {
+    text.lines()
         .enumerate()
         .map(|(i, l)| (i + 1, l.trim()))
         .filter(|(_, l)| !l.is_empty())
-        .collect();
+        .collect()
+}
+
+/// Parse a MercuryCG `.stat` file into the table's columns; `name` names
+/// it in errors.
+pub fn parse_stat(text: &str, name: &str, geometry: Geometry) -> Result<Columns> {
+    let lines = numbered_lines(text);
     if lines.len() < 4 {
         return Err(malformed(
             name,

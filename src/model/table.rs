@@ -179,10 +179,14 @@ pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Tabl
     parse_table(&text, &name)
 }
 
-/// The correlation length a table declares in a leading comment line
-/// `# correlation_length: L ...` (as `coarse-grain` writes it), if any.
-pub fn declared_correlation_length(text: &str) -> Option<f64> {
-    text.lines()
+/// The correlation length a data file declares in a leading comment line
+/// `# correlation_length: L ...` (as `coarse-grain` writes it), if any;
+/// only the leading comment lines are read.
+pub fn declared_correlation_length(path: &std::path::Path) -> Option<f64> {
+    use std::io::BufRead;
+    let file = std::io::BufReader::new(std::fs::File::open(path).ok()?);
+    file.lines()
+        .map_while(|l| l.ok())
         .take_while(|l| l.trim_start().starts_with('#') || l.trim().is_empty())
         .find_map(|l| {
             let rest = l.trim_start().trim_start_matches('#').trim_start();
@@ -465,12 +469,55 @@ impl Table {
         })
     }
 
-    /// The median of the finite positive values of the column `NAME_std`
-    /// for the level function read from `source` (`omega`, `v_y`, ...; a
-    /// derived source such as `v_phi / r` has none): the per-node error the
-    /// file gives for it, if any.
-    pub fn given_error(&self, source: &str) -> Option<f64> {
-        let i = self.column(&format!("{source}_std"))?;
+    /// The column of the level function: `column` if given, else `omega`,
+    /// else a velocity (`v_phi`, `v` or `v_y`; divided by r in the
+    /// axisymmetric scene, `per_r`); with the name the samples carry.
+    fn level_column(
+        &self,
+        geometry: Geometry,
+        column: Option<&str>,
+    ) -> Result<(usize, bool, String)> {
+        Ok(match column {
+            Some(c) => (self.require(c)?, false, c.to_string()),
+            None => match (
+                self.column("omega"),
+                self.column("v_phi"),
+                self.column("v").or_else(|| self.column("v_y")),
+            ) {
+                (Some(i), _, _) => (i, false, "omega".to_string()),
+                (None, Some(i), _) | (None, None, Some(i)) => {
+                    let name = &self.names[i];
+                    if geometry == Geometry::Axisymmetric {
+                        (i, true, format!("{name} / r"))
+                    } else {
+                        (i, false, name.clone())
+                    }
+                }
+                _ => {
+                    return Err(Error::Malformed {
+                        quantity: "data",
+                        text: "omega".into(),
+                        reason: format!(
+                            "no column `omega`, `v_phi`, `v` or `v_y` (name another with --column); the table has: {}",
+                            self.columns_present()
+                        ),
+                    })
+                }
+            },
+        })
+    }
+
+    /// The level function's column (as [`Table::samples`] picks it from
+    /// `column`) and the median of the finite positive values of its
+    /// `NAME_std` column: the per-node error the file gives for it, if any
+    /// (none for a velocity divided by r).
+    pub fn given_error(&self, geometry: Geometry, column: Option<&str>) -> Option<(String, f64)> {
+        let (iv, per_r, _) = self.level_column(geometry, column).ok()?;
+        if per_r {
+            return None;
+        }
+        let name = self.names[iv].clone();
+        let i = self.column(&format!("{name}_std"))?;
         let mut v: Vec<f64> = self
             .rows
             .iter()
@@ -481,7 +528,7 @@ impl Table {
             return None;
         }
         v.sort_by(f64::total_cmp);
-        Some(v[v.len() / 2])
+        Some((name, v[v.len() / 2]))
     }
 
     fn column(&self, name: &str) -> Option<usize> {
@@ -562,34 +609,7 @@ impl Table {
         let need = |name: &str| self.require(name);
         let ih = need(hname)?;
         let iz = need("z")?;
-        let (iv, per_r, source) = match column {
-            Some(c) => (need(c)?, false, c.to_string()),
-            None => match (
-                self.column("omega"),
-                self.column("v_phi"),
-                self.column("v").or_else(|| self.column("v_y")),
-            ) {
-                (Some(i), _, _) => (i, false, "omega".to_string()),
-                (None, Some(i), _) | (None, None, Some(i)) => {
-                    let name = &self.names[i];
-                    if geometry == Geometry::Axisymmetric {
-                        (i, true, format!("{name} / r"))
-                    } else {
-                        (i, false, name.clone())
-                    }
-                }
-                _ => {
-                    return Err(Error::Malformed {
-                        quantity: "data",
-                        text: "omega".into(),
-                        reason: format!(
-                            "no column `omega`, `v_phi`, `v` or `v_y` (name another with --column); the table has: {}",
-                            self.columns_present()
-                        ),
-                    })
-                }
-            },
-        };
+        let (iv, per_r, source) = self.level_column(geometry, column)?;
         let samples = self.layout_of(geometry, [ih, iz], iv, per_r, source, true)?;
         if samples.observed() < 2 {
             return Err(Error::Malformed {

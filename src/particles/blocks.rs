@@ -218,7 +218,8 @@ fn median(v: &[f64]) -> f64 {
 }
 
 /// The standard errors of `fields` (by field, then node) from the blocks,
-/// with the blocking analysis; None with fewer than 2 snapshots.
+/// with the blocking analysis; None with fewer than 2 snapshots. `values`
+/// are the fields of all the blocks (`evaluate` of their mean sums).
 ///
 /// The levels are the blocks as streamed and their successive pairings,
 /// down to [`MIN_BLOCKS`] blocks. The level reported is the one whose
@@ -230,6 +231,7 @@ fn median(v: &[f64]) -> f64 {
 /// statistical uncertainty.
 pub(crate) fn block_errors(
     blocks: Vec<Block>,
+    values: &[Vec<f64>],
     grid: &Grid,
     geometry: Geometry,
     fields: &[Field],
@@ -253,10 +255,9 @@ pub(crate) fn block_errors(
     // Fields whose errors are above rounding (a field that does not change
     // between snapshots, such as the density of grains that stay put, has
     // errors of 1e-17 that say nothing of the correlation time).
-    let values = evaluate(&mean_sums(&blocks, None), grid, geometry, fields);
     let base: Vec<f64> = first
         .iter()
-        .zip(&values)
+        .zip(values)
         .map(|(e, v)| {
             let (err, size) = (
                 median(e),

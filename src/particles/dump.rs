@@ -330,18 +330,20 @@ impl<R: BufRead> DumpReader<R> {
         }
     }
 
+    /// The next line as the value of an item: `what` (e.g. "the timestep")
+    /// that must be `kind` (e.g. "an integer").
+    fn item_value<T: std::str::FromStr>(&mut self, what: &str, kind: &str) -> Result<T> {
+        let l = self.expect_line(what)?;
+        l.parse::<T>()
+            .map_err(|_| dump_error(&self.at(), format!("{what} `{}` is not {kind}", clip(&l))))
+    }
+
     /// The value of the first `ITEM: TIMESTEP`, reading no further (None
     /// for a file without one). Consumes the reader's start.
     pub fn first_timestep(&mut self) -> Result<Option<i64>> {
         while let Some(l) = self.next_line()? {
             if l == "ITEM: TIMESTEP" {
-                let l = self.expect_line("the timestep")?;
-                return l.parse::<i64>().map(Some).map_err(|_| {
-                    dump_error(
-                        &self.at(),
-                        format!("the timestep `{}` is not an integer", clip(&l)),
-                    )
-                });
+                return self.item_value("the timestep", "an integer").map(Some);
             }
         }
         Ok(None)
@@ -371,21 +373,9 @@ impl<R: BufRead> DumpReader<R> {
                 ));
             };
             if what == "TIMESTEP" {
-                let l = self.expect_line("the timestep")?;
-                timestep = Some(l.parse::<i64>().map_err(|_| {
-                    dump_error(
-                        &self.at(),
-                        format!("the timestep `{}` is not an integer", clip(&l)),
-                    )
-                })?);
+                timestep = Some(self.item_value("the timestep", "an integer")?);
             } else if what == "NUMBER OF ATOMS" {
-                let l = self.expect_line("the number of atoms")?;
-                count = Some(l.parse::<usize>().map_err(|_| {
-                    dump_error(
-                        &self.at(),
-                        format!("the number of atoms `{}` is not a count", clip(&l)),
-                    )
-                })?);
+                count = Some(self.item_value("the number of atoms", "a count")?);
             } else if let Some(flags) = what.strip_prefix("BOX BOUNDS") {
                 bounds = Some(self.read_box(flags)?);
             } else if let Some(cols) = what.strip_prefix("ATOMS") {

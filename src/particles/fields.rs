@@ -37,6 +37,9 @@ pub(crate) const CONTACT: usize = 12;
 pub(crate) const COUNT: usize = 18;
 /// Sums per node.
 pub(crate) const SUMS: usize = 19;
+/// The index pairs of the six components of a symmetric tensor, in
+/// LAMMPS' order (xx, yy, zz, xy, xz, yz) and the fields' order.
+pub(crate) const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
 
 /// One coarse-grained field.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,7 +81,6 @@ impl Field {
             Geometry::Planar => ["x", "y", "z"],
             Geometry::Axisymmetric => ["r", "phi", "z"],
         };
-        const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
         match self {
             Field::SolidFraction => "phi".into(),
             Field::Density => "rho".into(),
@@ -122,7 +124,6 @@ pub fn evaluate(sums: &[f64], grid: &Grid, geometry: Geometry, fields: &[Field])
             continue;
         }
         let u = [0, 1, 2].map(|k| s[MOMENTUM + k] / rho);
-        const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
         for (k, (a, b)) in PAIRS.iter().enumerate() {
             stress[node][k] = s[CONTACT + k] + s[MOMENTUM_FLUX + k] - rho * u[*a] * u[*b];
         }

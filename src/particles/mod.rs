@@ -155,7 +155,7 @@ impl CoarseGrainer {
         let fields = Field::all(geometry);
         let blocks = self.blocks.finish();
         let values = fields::evaluate(&blocks::mean_sums(&blocks, None), &grid, geometry, &fields);
-        let (errors, info) = match blocks::block_errors(blocks, &grid, geometry, &fields) {
+        let (errors, info) = match blocks::block_errors(blocks, &values, &grid, geometry, &fields) {
             Some((e, i)) => (Some(e), Some(i)),
             None => (None, None),
         };
@@ -209,11 +209,10 @@ fn contributions(
     q[fields::MASS] = m;
     q[fields::VOLUME] = p.volume;
     q[fields::VOLUME_DIAMETER] = p.volume * p.diameter;
-    const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
     for k in 0..3 {
         q[fields::MOMENTUM + k] = m * v[k];
     }
-    for (k, (a, b)) in PAIRS.iter().enumerate() {
+    for (k, (a, b)) in fields::PAIRS.iter().enumerate() {
         q[fields::MOMENTUM_FLUX + k] = m * v[*a] * v[*b];
         q[fields::CONTACT + k] = t[k];
     }
