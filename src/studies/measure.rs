@@ -852,10 +852,12 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             exact_to: (2 * floored > counted).then(|| (res2 / counted as f64).sqrt()),
             beyond_vertical,
             mixed_zones,
-            // Nothing compared (every bin too small) is not consistency; a
-            // NaN z-score fails the comparison; bins that mix two zones
-            // compare nothing meaningful.
+            // Nothing compared (every bin too small, or fewer than one
+            // independent value once correlated nodes count as one) is not
+            // consistency; a NaN z-score fails the comparison; bins that
+            // mix two zones compare nothing meaningful.
             consistent: dof > 0
+                && dof_eff >= 1.0
                 && nsplit > 0
                 && !mixed_zones
                 && [mu_z, nu_z, a.abs(), b.abs()].iter().all(|v| *v <= 3.0),

@@ -557,3 +557,34 @@ fn per_node_errors_come_all_six_or_none_and_positive() {
     let e = read_fields(&t, "t", G, None, stress_columns(G), StressSign::Compression).unwrap_err();
     assert!(e.to_string().contains("not a positive number"), "{e}");
 }
+
+#[test]
+fn fewer_independent_values_than_one_degree_of_freedom_is_not_consistent() {
+    // Twice as many correlated nodes as degrees of freedom: half an
+    // independent value, whose chi-square z-score alone would pass.
+    let f = read_fields(
+        &table(MU, 0.0, 0.01, 2),
+        "t",
+        G,
+        None,
+        stress_columns(G),
+        StressSign::Compression,
+    )
+    .unwrap();
+    let plain = measure(&f, &MeasureOptions::default()).unwrap();
+    let dof = plain.theta_alone.dof as f64;
+    let r = measure(
+        &f,
+        &MeasureOptions {
+            correlated_nodes: 2.0 * dof,
+            ..MeasureOptions::default()
+        },
+    )
+    .unwrap();
+    let t = r.theta_alone;
+    assert!(
+        t.mu_chi2_z.abs() <= 3.0 && t.nu_chi2_z.abs() <= 3.0,
+        "{t:?}"
+    );
+    assert!(!t.consistent, "{t:?}");
+}
