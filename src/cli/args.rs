@@ -417,9 +417,11 @@ pub struct CheckArgs {
     /// Also write the per-point table as CSV to FILE (with `#` lines saying what produced it).
     #[arg(long, value_name = "FILE", conflicts_with = "summary")]
     pub csv: Option<PathBuf>,
+    #[command(flatten)]
+    pub grid_out: GridOutputArgs,
     /// Only the summary and verdict over a --grid, streamed line by line in constant memory
     /// (no per-point output; up to 1e10 points).
-    #[arg(long, requires = "grid", conflicts_with_all = ["at", "points"])]
+    #[arg(long, requires = "grid", conflicts_with_all = ["at", "points", "netcdf", "vtk"])]
     pub summary: bool,
     /// No progress bar on stderr (shown only on a terminal, for --summary).
     #[arg(long)]
@@ -427,6 +429,49 @@ pub struct CheckArgs {
     /// Print one JSON object instead of the report.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Gridded output files, the same variables in each: netCDF (xarray,
+/// ncdump), VTK (ParaView), with the length unit in their metadata.
+#[derive(Args, Clone, Debug, Default)]
+pub struct GridOutputArgs {
+    /// Write the gridded results as netCDF-3 classic (CF-1.8: units, long names, the status as a
+    /// flag variable, the error bars as ancillary variables; `xarray.open_dataset(FILE)` reads it).
+    #[arg(long, value_name = "FILE")]
+    pub netcdf: Option<PathBuf>,
+    /// Write the gridded results as a legacy VTK rectilinear grid for ParaView (x the horizontal
+    /// coordinate, z up; with theta, the frame vectors e1 and e3 for glyphs or streamlines).
+    #[arg(long, value_name = "FILE")]
+    pub vtk: Option<PathBuf>,
+    /// The length unit of the data (e.g. mm, m, d for grain diameters), written into the metadata
+    /// of every output: kappa in UNIT-1, stresses in rho_g UNIT. It changes no number. Default: none
+    /// (the metadata say "L, the data's length unit").
+    #[arg(long, value_name = "UNIT", value_parser = parse_length_unit)]
+    pub length_unit: Option<String>,
+}
+
+impl GridOutputArgs {
+    /// Whether any gridded file was asked for.
+    pub fn any(&self) -> bool {
+        self.netcdf.is_some() || self.vtk.is_some()
+    }
+}
+
+/// A unit symbol: letters, digits, `_`, `.`, `-`, `^`, `/` only (it goes into
+/// UDUNITS-style strings such as `mm-1`).
+fn parse_length_unit(s: &str) -> Result<String, String> {
+    let ok = !s.is_empty()
+        && s.len() <= 32
+        && s.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_.^/".contains(c));
+    if ok {
+        Ok(s.to_string())
+    } else {
+        Err(format!(
+            "`{s}` is not a unit symbol: start with a letter, then letters, digits, _ . ^ / (e.g. mm, m, d)"
+        ))
+    }
 }
 
 #[derive(Args)]
@@ -453,9 +498,11 @@ pub struct ResidualArgs {
     /// on a diverging scale (with nu = 1 and hydrostatic P only R2 is non-zero).
     #[arg(long, value_name = "norm|r1|r2|r3", default_value = "norm", value_parser = ["norm", "r1", "r2", "r3"], requires = "svg")]
     pub map: String,
+    #[command(flatten)]
+    pub grid_out: GridOutputArgs,
     /// Only the summary (max, RMS, worst point) of a --grid, streamed line by line in constant
     /// memory, with no per-point output; takes grids of up to 1e10 points.
-    #[arg(long, requires = "grid", conflicts_with_all = ["csv", "svg", "at", "points"])]
+    #[arg(long, requires = "grid", conflicts_with_all = ["csv", "svg", "netcdf", "vtk", "at", "points"])]
     pub summary: bool,
     /// No progress bar on stderr (it is shown only on a terminal, for --summary).
     #[arg(long)]
@@ -820,6 +867,8 @@ pub struct CoarseGrainArgs {
     /// NAME_std as arrays of shape (nh, nz).
     #[arg(long, value_name = "FILE")]
     pub npz: Option<PathBuf>,
+    #[command(flatten)]
+    pub grid_out: GridOutputArgs,
     /// Print one JSON object (the summary) instead of the text.
     #[arg(long)]
     pub json: bool,

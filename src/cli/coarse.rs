@@ -9,6 +9,7 @@ use shearfree::model::points::{parse_grid, parse_point};
 use shearfree::particles::{
     coarse_grain, CoarseGrainSpec, CoarseGrained, ColumnMap, Grid, Kernel, Plateau,
 };
+use shearfree::render::grids;
 use shearfree::render::output::{check_writable, write_atomic};
 use std::process::ExitCode;
 
@@ -17,6 +18,7 @@ pub fn coarse_grain_cmd(a: CoarseGrainArgs) -> Result<ExitCode, Error> {
     for p in [&a.csv, &a.npz].into_iter().flatten() {
         check_writable(p)?;
     }
+    crate::cli::gridout::check(&a.grid_out)?;
     let grid = Grid::from_points(&parse_grid(&a.grid)?).map_err(|e| e.context("--grid"))?;
     let width = match (a.kernel, a.width) {
         (Kernel::Bins, None) => 0.0,
@@ -51,8 +53,19 @@ pub fn coarse_grain_cmd(a: CoarseGrainArgs) -> Result<ExitCode, Error> {
             shearfree::render::csv::coarse_grained_csv(&cg, &provenance(&cg, &spec, &command));
         write_atomic(p, text.as_bytes())?;
     }
-    if let Some(p) = &a.npz {
-        write_atomic(p, &shearfree::render::npz::coarse_grained_npz(&cg)?)?;
+    if a.npz.is_some() || a.grid_out.any() {
+        let mut ds = grids::coarse_grained(&cg, crate::cli::gridout::units(&a.grid_out));
+        ds.attributes.extend([
+            (
+                "kernel".to_string(),
+                format!("{:?}", spec.kernel).to_lowercase(),
+            ),
+            ("kernel_width".to_string(), spec.width.to_string()),
+        ]);
+        if let Some(p) = &a.npz {
+            write_atomic(p, &shearfree::render::npz::dataset_npz(&ds)?)?;
+        }
+        crate::cli::gridout::write(&a.grid_out, ds)?;
     }
     warn(&cg);
     if a.json {
@@ -145,7 +158,7 @@ fn summary_text(cg: &CoarseGrained, spec: &CoarseGrainSpec, a: &CoarseGrainArgs)
             f.name(cg.geometry),
             lo,
             hi,
-            f.unit(),
+            crate::cli::gridout::units(&a.grid_out).render(f.unit()),
             if finite.len() < v.len() {
                 format!(", {} nodes undefined (no grains)", v.len() - finite.len())
             } else {
@@ -153,7 +166,8 @@ fn summary_text(cg: &CoarseGrained, spec: &CoarseGrainSpec, a: &CoarseGrainArgs)
             }
         );
     }
-    for p in [&a.csv, &a.npz].into_iter().flatten() {
+    let files = [&a.csv, &a.npz, &a.grid_out.netcdf, &a.grid_out.vtk];
+    for p in files.into_iter().flatten() {
         s += &format!("fields written to {}\n", p.display());
     }
     s
@@ -177,8 +191,10 @@ fn summary_json(
         "has_stress": cg.has_stress,
         "blocks": cg.blocks,
         "correlation_length": cg.correlation_length,
-        "columns": cg.fields.iter().map(|f| json!({"name": f.name(cg.geometry), "unit": f.unit()})).collect::<Vec<_>>(),
+        "columns": cg.fields.iter().map(|f| json!({"name": f.name(cg.geometry), "unit": crate::cli::gridout::units(&a.grid_out).render(f.unit())})).collect::<Vec<_>>(),
         "csv": a.csv.as_ref().map(|p| p.display().to_string()),
         "npz": a.npz.as_ref().map(|p| p.display().to_string()),
+        "netcdf": a.grid_out.netcdf.as_ref().map(|p| p.display().to_string()),
+        "vtk": a.grid_out.vtk.as_ref().map(|p| p.display().to_string()),
     })
 }

@@ -92,7 +92,23 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     if let Some(path) = &a.csv {
         shearfree::render::output::check_writable(path)?;
     }
+    crate::cli::gridout::check(&a.grid_out)?;
+    let grid = match (a.grid_out.any(), &sc.grid) {
+        (true, Some(grid)) if grid.a.n * grid.b.n == sc.points.len() => Some(grid),
+        (true, _) => return Err(Error::Invalid(
+            "--netcdf and --vtk write the nodes of a --grid; give one, without --at or --points"
+                .into(),
+        )),
+        (false, _) => None,
+    };
     let report = run_check(g, &sc.foliation, &stress, &sc.points, a.tol)?;
+    if let Some(grid) = grid {
+        let units = crate::cli::gridout::units(&a.grid_out);
+        let mut ds = shearfree::render::grids::check(&report, grid, units)?;
+        ds.attributes
+            .push(("foliation".into(), format!("{} = {}", sc.kind, sc.source)));
+        crate::cli::gridout::write(&a.grid_out, ds)?;
+    }
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::check_csv(&report));
         write_atomic(path, csv.as_bytes())?;
@@ -184,8 +200,15 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     for path in [&a.csv, &a.svg].into_iter().flatten() {
         shearfree::render::output::check_writable(path)?;
     }
+    crate::cli::gridout::check(&a.grid_out)?;
     if a.svg.is_some() && sc.grid.is_none() {
         return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
+    }
+    if a.grid_out.any() && sc.grid.is_none_or(|g| g.a.n * g.b.n != sc.points.len()) {
+        return Err(Error::Invalid(
+            "--netcdf and --vtk write the nodes of a --grid; give one, without --at or --points"
+                .into(),
+        ));
     }
     if a.svg.is_some() && sc.grid.is_some_and(|g| g.a.n * g.b.n != sc.points.len()) {
         return Err(Error::Invalid(
@@ -207,7 +230,7 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
         a.constitutive.height(),
         a.constitutive.rho_g
     );
-    if let (Some(path), false, None) = (&a.csv, a.json, &a.svg) {
+    if let (Some(path), false, None, false) = (&a.csv, a.json, &a.svg, a.grid_out.any()) {
         return residual_csv_streamed(&a, &sc, &law, path, &header);
     }
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
@@ -227,6 +250,12 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
         shearfree::render::output::write_atomic_with(path, |w| {
             shearfree::render::csv::write_residual_csv(w, &rep, bars.as_deref(), &comment)
         })?;
+    }
+    if let (true, Some(grid)) = (a.grid_out.any(), &sc.grid) {
+        let units = crate::cli::gridout::units(&a.grid_out);
+        let mut ds = shearfree::render::grids::residual(&rep, bars.as_deref(), grid, units)?;
+        ds.attributes.extend(residual_attributes(&a, &sc));
+        crate::cli::gridout::write(&a.grid_out, ds)?;
     }
     if let (Some(path), Some(grid)) = (&a.svg, &sc.grid) {
         let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
@@ -269,8 +298,9 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
             w.write_all(b"\n")
         });
     } else {
-        match &a.csv {
-            // The per-point values are in the file: the terminal gets the summary.
+        let files = [&a.csv, &a.grid_out.netcdf, &a.grid_out.vtk];
+        match files.into_iter().flatten().next() {
+            // The per-point values are in a file: the terminal gets the summary.
             Some(path) => crate::cli::emit(&csv_summary_text(&header, g, path, &rep.summary)),
             None => {
                 crate::cli::emit(&report::residual_text(&rep, &header));
@@ -286,6 +316,22 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     let signs = shearfree::kernel::residual::stress_signs(&rep);
     residual_notes(&a, &sc, &rep.summary, &signs);
     Ok(status(rep.summary.undefined == 0))
+}
+
+/// The scene and the law as global attributes of a gridded residual file.
+fn residual_attributes(a: &ResidualArgs, sc: &crate::cli::input::Scene) -> Vec<(String, String)> {
+    let c = &a.constitutive;
+    [
+        ("foliation", format!("{} = {}", sc.kind, sc.source)),
+        ("mu", c.mu.clone()),
+        ("nu", c.nu.clone()),
+        ("pressure", c.pressure.clone()),
+        ("height", c.height().to_string()),
+        ("rho_g", c.rho_g.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
 }
 
 /// The terminal's part of a residual run whose per-point values went to `path`.

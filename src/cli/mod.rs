@@ -7,6 +7,7 @@
 pub mod args;
 pub mod coarse;
 pub mod commands;
+pub mod gridout;
 pub mod input;
 
 use args::{Cli, Command};
@@ -107,8 +108,9 @@ pub fn with_provenance(csv: String) -> String {
     }
 }
 
-/// The provenance as `#` comment lines.
-pub fn provenance_comment() -> String {
+/// The command line as a shell would take it back (arguments with spaces
+/// or shell characters single-quoted).
+pub fn command_line() -> String {
     let args: Vec<String> = std::env::args()
         .map(|a| {
             if a.chars()
@@ -120,10 +122,15 @@ pub fn provenance_comment() -> String {
             }
         })
         .collect();
+    args.join(" ")
+}
+
+/// The provenance as `#` comment lines.
+pub fn provenance_comment() -> String {
     format!(
         "# produced by shearfree {}\n# command: {}\n",
         env!("CARGO_PKG_VERSION"),
-        args.join(" ")
+        command_line()
     )
 }
 

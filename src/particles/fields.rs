@@ -93,6 +93,27 @@ impl Field {
         }
     }
 
+    /// What the field is, in words (for the CF `long_name`).
+    pub fn long_name(self, geometry: Geometry) -> String {
+        let axes = match geometry {
+            Geometry::Planar => ["x", "y", "z"],
+            Geometry::Axisymmetric => ["r", "phi", "z"],
+        };
+        match self {
+            Field::SolidFraction => "solid fraction".into(),
+            Field::Density => "mass density".into(),
+            Field::Velocity(k) => format!("velocity, {} component", axes[k]),
+            Field::Omega => "angular velocity v_phi / r".into(),
+            Field::Stress(k) => format!(
+                "stress (compression positive), {}{} component",
+                axes[PAIRS[k].0], axes[PAIRS[k].1]
+            ),
+            Field::Count => "grains per snapshot the kernel reaches".into(),
+            Field::StrainRate => "shear rate of the primary flow".into(),
+            Field::InertialNumber => "inertial number".into(),
+        }
+    }
+
     /// The unit, in the dump's units (L length, M mass, T time).
     pub fn unit(self) -> &'static str {
         match self {

@@ -1,8 +1,8 @@
 //! NumPy `.npz` archives (as `numpy.savez` writes them; `numpy.load` reads
-//! them): the coarse-grained fields as 2-D arrays of shape (nh, nz).
+//! them): a gridded dataset's variables as 2-D arrays of shape (nh, nz).
 
 use crate::error::{Error, Result};
-use crate::particles::CoarseGrained;
+use crate::render::dataset::GridDataset;
 use npyz::WriterBuilder;
 use std::io::{Cursor, Write};
 
@@ -32,27 +32,25 @@ fn array<W: Write + std::io::Seek>(
     w.finish().map_err(zip_error)
 }
 
-/// The fields as an `.npz`: the node coordinates (`x` or `r`, and `z`,
-/// 1-D), every field and every `NAME_std` as arrays of shape (nh, nz)
-/// (h index first), NaN where no grain reaches a node.
-pub fn coarse_grained_npz(cg: &CoarseGrained) -> Result<Vec<u8>> {
-    let g = cg.grid;
+/// A gridded dataset as an `.npz`: the node coordinates (`x` or `r`, and
+/// `z`, 1-D), then every variable (and `NAME_std`) as an array of shape
+/// (nh, nz), h index first, NaN where undefined; `status` (0 where
+/// defined, else the code of [`crate::error::Undefined::KINDS`]) as a
+/// float array of the same shape when the dataset has one.
+pub fn dataset_npz(ds: &GridDataset) -> Result<Vec<u8>> {
+    ds.validate()?;
     let mut zip = zip::ZipWriter::new(Cursor::new(Vec::new()));
-    let [hname, zname] = cg.geometry.coordinate_names();
-    let h: Vec<f64> = (0..g.h.n).map(|i| g.h.node(i)).collect();
-    let z: Vec<f64> = (0..g.z.n).map(|j| g.z.node(j)).collect();
-    array(&mut zip, hname, &[h.len() as u64], &h)?;
-    array(&mut zip, zname, &[z.len() as u64], &z)?;
-    let shape = [g.h.n as u64, g.z.n as u64];
-    for (f, v) in cg.fields.iter().zip(&cg.values) {
-        array(&mut zip, &f.name(cg.geometry), &shape, v)?;
+    for a in &ds.axes {
+        array(&mut zip, a.name, &[a.nodes.len() as u64], &a.nodes)?;
     }
-    if let Some(errors) = &cg.errors {
-        for (f, e) in cg.fields.iter().zip(errors) {
-            if f.has_error() {
-                array(&mut zip, &format!("{}_std", f.name(cg.geometry)), &shape, e)?;
-            }
-        }
+    let [nh, nz] = ds.shape();
+    let shape = [nh as u64, nz as u64];
+    for v in &ds.variables {
+        array(&mut zip, &v.name, &shape, &v.values)?;
+    }
+    if let Some(s) = &ds.status {
+        let codes: Vec<f64> = s.codes.iter().map(|&c| f64::from(c)).collect();
+        array(&mut zip, "status", &shape, &codes)?;
     }
     Ok(zip.finish().map_err(zip_error)?.into_inner())
 }

@@ -18,9 +18,22 @@ pub fn write_atomic_with(
     path: &Path,
     produce: impl FnOnce(&mut (dyn Write + Send)) -> std::io::Result<()>,
 ) -> Result<()> {
-    let fail = |what: &str, e: std::io::Error| {
-        Error::Invalid(format!("cannot write {}: {what}: {e}", path.display()))
-    };
+    write_atomic_file(path, |tmp| {
+        let fail = |what: &str, e: std::io::Error| {
+            Error::Invalid(format!("cannot write {}: {what}: {e}", path.display()))
+        };
+        let f = std::fs::File::create(tmp).map_err(|e| fail("create", e))?;
+        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
+        produce(&mut w).map_err(|e| fail("write", e))?;
+        let f = w.into_inner().map_err(|e| fail("write", e.into_error()))?;
+        f.sync_all().map_err(|e| fail("sync", e))
+    })
+}
+
+/// [`write_atomic`] for a writer that takes a path (such as a netCDF
+/// library's): `produce` writes the temporary file at the path it is
+/// given, which is then renamed over `path`, or removed on failure.
+pub fn write_atomic_file(path: &Path, produce: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
     if path.is_dir() {
         return Err(Error::Invalid(format!(
             "cannot write {}: it is a directory",
@@ -36,14 +49,10 @@ pub fn write_atomic_with(
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| {
-        let f = std::fs::File::create(&tmp).map_err(|e| fail("create", e))?;
-        let mut w = std::io::BufWriter::with_capacity(1 << 20, f);
-        produce(&mut w).map_err(|e| fail("write", e))?;
-        let f = w.into_inner().map_err(|e| fail("write", e.into_error()))?;
-        f.sync_all().map_err(|e| fail("sync", e))?;
-        std::fs::rename(&tmp, path).map_err(|e| fail("rename", e))
-    })();
+    let result = produce(&tmp).and_then(|()| {
+        std::fs::rename(&tmp, path)
+            .map_err(|e| Error::Invalid(format!("cannot write {}: rename: {e}", path.display())))
+    });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }

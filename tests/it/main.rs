@@ -20,6 +20,7 @@ mod dome;
 mod failure_modes;
 mod fenistein;
 mod fuzz_corpus;
+mod gridded_cli;
 mod hostile;
 mod kernel_guards;
 mod measure;
