@@ -63,6 +63,7 @@ __all__ = [
     "frame",
     "measure",
     "residual",
+    "to_dataframe",
     "to_xarray",
     "unger",
 ]
@@ -652,15 +653,53 @@ def measure(
     return out
 
 
-def to_xarray(result: Mapping[str, Any], r: Any, z: Any, *, geometry: str = "axisymmetric"):
+def _attributes(names, length_unit: Optional[str]) -> Dict[str, Dict[str, Any]]:
+    """CF attributes (long_name, units, ancillary_variables, flags) of the
+    variables ``names``, as the netCDF files of the command line give them."""
+    table = {n: {"long_name": long, "units": u} for n, long, u in _native.variable_attributes(length_unit)}
+    out: Dict[str, Dict[str, Any]] = {}
+    for k in names:
+        base = k[:-4] if k.endswith("_std") else k
+        a = dict(table.get(base, {}))
+        if k.endswith("_std") and a:
+            a["long_name"] = "standard error of " + a["long_name"]
+        if k + "_std" in names:
+            a["ancillary_variables"] = k + "_std"
+        if k == "status":
+            a = {
+                "long_name": "status of the point: ok, or why it is undefined",
+                "units": "1",
+                "flag_values": _np.array(sorted(STATUS), dtype=_np.int8),
+                "flag_meanings": " ".join(STATUS[c] for c in sorted(STATUS)),
+            }
+        out[k] = a
+    return out
+
+
+def _global_attributes(geometry: str, length_unit: Optional[str]) -> Dict[str, str]:
+    return {
+        "Conventions": "CF-1.8",
+        "source": f"shearfree {_native.library_version()} (Python)",
+        "geometry": geometry,
+        "length_unit": length_unit or "L: the data's length unit (not named)",
+    }
+
+
+def to_xarray(
+    result: Mapping[str, Any], r: Any, z: Any, *, geometry: str = "axisymmetric",
+    length_unit: Optional[str] = None,
+):
     """A result of :func:`frame`, :func:`residual` or :func:`check` on a grid
     as an ``xarray.Dataset`` with coordinates ``r`` (or ``x``) and ``z``.
 
     ``r`` and ``z`` are the 1D axes of the grid the result was computed on
     (``frame(r[:, None], z[None, :], ...)``); vector axes become a dimension
     ``component`` (1..3, the paper's indices for e1, e2, e3) and the
-    connection's three axes ``a``, ``b``, ``c``. Needs xarray (not a
-    dependency of shearfree).
+    connection's three axes ``a``, ``b``, ``c``. Each variable has the
+    ``long_name`` and ``units`` of the command line's netCDF files (lengths
+    in ``length_unit``, or ``L``, the data's unit), error bars are linked
+    by ``ancillary_variables``, and ``status`` is a CF flag variable. Needs
+    xarray (not a dependency of shearfree).
     """
     try:
         import xarray as xr
@@ -693,4 +732,43 @@ def to_xarray(result: Mapping[str, Any], r: Any, z: Any, *, geometry: str = "axi
         coords[extra] = _np.arange(1, 4)
     used = {d for dims, _ in data_vars.values() for d in dims}
     coords = {k: v for k, v in coords.items() if k in used}
-    return xr.Dataset(data_vars, coords=coords)
+    ds = xr.Dataset(data_vars, coords=coords, attrs=_global_attributes(geometry, length_unit))
+    for k, a in _attributes(list(data_vars), length_unit).items():
+        ds[k].attrs.update(a)
+    for c in (hname, "z"):
+        ds[c].attrs.update({"units": length_unit or "L", "axis": "Z" if c == "z" else "X"})
+    return ds
+
+
+def to_dataframe(result: Mapping[str, Any], *, length_unit: Optional[str] = None):
+    """A per-point result (:func:`frame`, :func:`residual`, :func:`check`,
+    or the ``points`` of :func:`measure`) as a ``pandas.DataFrame``: one row
+    a point (the arrays flattened in C order), one column a scalar, vectors
+    as columns ``NAME1``, ``NAME2``, ``NAME3`` (``R1``..``R3``, as in the
+    CSV files; ``e1_1``.. for the frame vectors), the connection left out.
+    ``df.attrs`` holds the units and long names by column. Needs pandas."""
+    try:
+        import pandas as pd
+    except ImportError:
+        raise ImportError("to_dataframe needs pandas: pip install pandas") from None
+    arrays = {k: v for k, v in result.items() if isinstance(v, _np.ndarray)}
+    shape = arrays["status"].shape if "status" in arrays else None
+    if shape is None:
+        scalars = [v.shape for v in arrays.values() if v.ndim >= 1]
+        shape = min(scalars, key=len) if scalars else ()
+    n = int(_np.prod(shape))
+    cols: Dict[str, _np.ndarray] = {}
+    for k, v in arrays.items():
+        if v.shape == shape:
+            cols[k] = v.reshape(n)
+        elif v.shape == (*shape, 3):
+            sep = "_" if k[-1].isdigit() else ""
+            for c in range(3):
+                cols[f"{k}{sep}{c + 1}"] = v.reshape(n, 3)[:, c]
+    if not cols:
+        raise ValueError("no per-point array in the result")
+    df = pd.DataFrame(cols)
+    table = _attributes(list(cols), length_unit)
+    df.attrs = {"units": {k: a.get("units") for k, a in table.items() if a},
+                "long_name": {k: a.get("long_name") for k, a in table.items() if a}}
+    return df

@@ -1275,6 +1275,21 @@ fn status_codes() -> Vec<(u8, &'static str)> {
     v
 }
 
+/// The long name and units of every per-point quantity, by name, with the
+/// length unit `length_unit` (or `L`, the data's unit): the attributes the
+/// netCDF files give the same variables.
+#[pyfunction]
+#[pyo3(signature = (length_unit=None))]
+fn variable_attributes(length_unit: Option<String>) -> Vec<(&'static str, &'static str, String)> {
+    let units = shearfree::render::dataset::Units {
+        length: length_unit,
+    };
+    shearfree::render::grids::POINT_VARIABLES
+        .iter()
+        .map(|&(name, long, u)| (name, long, units.render(u)))
+        .collect()
+}
+
 /// The version of the Rust library.
 #[pyfunction]
 fn library_version() -> &'static str {
@@ -1294,5 +1309,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(coarse_grain, m)?)?;
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
     m.add_function(wrap_pyfunction!(library_version, m)?)?;
+    m.add_function(wrap_pyfunction!(variable_attributes, m)?)?;
     Ok(())
 }
