@@ -151,6 +151,9 @@ pub struct MeasureArgs {
     /// Write the figure of mu(theta) and nu(theta) per bin with error bars (and the fitted --law) to FILE (SVG).
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
     /// Write a map of a departure from eq:stressr over its standard deviation, with the sheets, to FILE (SVG; needs evenly spaced data).
     #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
@@ -222,6 +225,9 @@ pub struct FitArgs {
     /// Write a map of the standardised fit residual with the fitted sheets and masked nodes to FILE.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -240,6 +246,9 @@ pub struct BenchArgs {
     /// Write the speed-against-accuracy chart to FILE.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
     /// Skip the Python peers.
     #[arg(long)]
     pub no_peers: bool,
@@ -312,6 +321,9 @@ pub struct SmallThetaArgs {
     /// Draw the reference's figure (constant-omega lines, log-log inset) to FILE.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
 }
 
 pub const FORMULA_HELP: &str =
@@ -494,6 +506,9 @@ pub struct ResidualArgs {
     /// Also draw a residual map with the sheets on top to FILE (needs --grid).
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
     /// What the --svg map shows: `norm` (log10 |R|) or the signed component `r1`, `r2`, `r3`
     /// on a diverging scale (with nu = 1 and hydrostatic P only R2 is non-zero).
     #[arg(long, value_name = "norm|r1|r2|r3", default_value = "norm", value_parser = ["norm", "r1", "r2", "r3"], requires = "svg")]
@@ -699,6 +714,9 @@ pub struct UngerArgs {
     /// the transition, to FILE (SVG).
     #[arg(long, value_name = "FILE", requires = "sweep")]
     pub svg: Option<PathBuf>,
+    /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
+    #[arg(long, value_name = "FILE", requires = "sweep")]
+    pub png: Option<PathBuf>,
     /// Find the height where the open band and the dome have equal torque, and the open
     /// band's existence limit.
     #[arg(long, conflicts_with_all = ["height", "sweep"])]

@@ -1,6 +1,7 @@
 //! One function per subcommand: read the arguments, call the library, print.
 
 use crate::cli::args::*;
+use crate::cli::gridout::Figure;
 use crate::cli::input::parse_list;
 use crate::cli::{status, to_json};
 use crate::outln;
@@ -197,11 +198,12 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     if a.summary {
         return residual_summary(&a, &sc, &law);
     }
-    for path in [&a.csv, &a.svg].into_iter().flatten() {
+    for path in [&a.csv, &a.svg, &a.png].into_iter().flatten() {
         shearfree::render::output::check_writable(path)?;
     }
     crate::cli::gridout::check(&a.grid_out)?;
-    if a.svg.is_some() && sc.grid.is_none() {
+    let figure = Figure::asked(&a.svg, &a.png);
+    if figure.is_some() && sc.grid.is_none() {
         return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
     }
     if a.grid_out.any() && sc.grid.is_none_or(|g| g.a.n * g.b.n != sc.points.len()) {
@@ -210,12 +212,12 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
                 .into(),
         ));
     }
-    if a.svg.is_some() && sc.grid.is_some_and(|g| g.a.n * g.b.n != sc.points.len()) {
+    if figure.is_some() && sc.grid.is_some_and(|g| g.a.n * g.b.n != sc.points.len()) {
         return Err(Error::Invalid(
             "--svg maps the --grid alone; leave out --at and --points for it".into(),
         ));
     }
-    if a.svg.is_some() && sc.grid.is_some_and(|g| g.a.log || g.b.log) {
+    if figure.is_some() && sc.grid.is_some_and(|g| g.a.log || g.b.log) {
         return Err(Error::Invalid(
             "--svg draws a map of evenly spaced cells; use a linear --grid for it".into(),
         ));
@@ -230,7 +232,7 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
         a.constitutive.height(),
         a.constitutive.rho_g
     );
-    if let (Some(path), false, None, false) = (&a.csv, a.json, &a.svg, a.grid_out.any()) {
+    if let (Some(path), false, None, false) = (&a.csv, a.json, &figure, a.grid_out.any()) {
         return residual_csv_streamed(&a, &sc, &law, path, &header);
     }
     let rep = run_residual(g, &sc.foliation, &law, &sc.points);
@@ -257,7 +259,7 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
         ds.attributes.extend(residual_attributes(&a, &sc));
         crate::cli::gridout::write(&a.grid_out, ds)?;
     }
-    if let (Some(path), Some(grid)) = (&a.svg, &sc.grid) {
+    if let (Some(fig), Some(grid)) = (&figure, &sc.grid) {
         let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
         let what = match a.map.as_str() {
             "r1" => "R1",
@@ -281,7 +283,7 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
         };
         let svg =
             shearfree::render::plot::residual_map_svg(&rep, grid, &sheets, &title, component)?;
-        write_atomic(path, svg.as_bytes())?;
+        fig.write(&svg)?;
     }
     if a.json {
         // Streamed: a tree of the points would take several times the text.
@@ -605,9 +607,10 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
         if a.branch != "open" {
             return unger_sweep_branches(&a, &heights, &opt);
         }
-        if a.csv.is_some() || a.svg.is_some() {
+        if a.csv.is_some() || a.svg.is_some() || a.png.is_some() {
             return Err(Error::Invalid(
-                "--csv and --svg of a sweep draw every branch; leave out --branch open".into(),
+                "--csv, --svg and --png of a sweep draw every branch; leave out --branch open"
+                    .into(),
             ));
         }
         let results: Vec<_> = heights
@@ -729,7 +732,7 @@ fn unger_sweep_branches(
         let csv = crate::cli::with_provenance(shearfree::render::csv::unger_sweep_csv(&rows));
         write_atomic(path, csv.as_bytes())?;
     }
-    if let Some(path) = &a.svg {
+    if let Some(fig) = Figure::asked(&a.svg, &a.png) {
         let t = shearfree::studies::dome::transition(a.rs, opt).ok();
         let pts: Vec<shearfree::render::plot::SweepRow> = rows
             .iter()
@@ -748,7 +751,7 @@ fn unger_sweep_branches(
             t.map(|t| t.transition_height / a.rs),
             t.map(|t| t.open_limit / a.rs),
         )?;
-        write_atomic(path, svg.as_bytes())?;
+        fig.write(&svg)?;
     }
     if a.json {
         let arr: Vec<serde_json::Value> = rows
@@ -926,7 +929,7 @@ pub fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
             }
         }
     }
-    for path in [&a.csv, &a.svg].into_iter().flatten() {
+    for path in [&a.csv, &a.svg, &a.png].into_iter().flatten() {
         shearfree::render::output::check_writable(path)?;
     }
     let opt = SmallThetaOptions {
@@ -940,12 +943,12 @@ pub fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
         let csv = crate::cli::with_provenance(shearfree::render::csv::small_theta_csv(&rep, &full));
         write_atomic(path, csv.as_bytes())?;
     }
-    if let Some(path) = &a.svg {
+    if let Some(fig) = Figure::asked(&a.svg, &a.png) {
         let curves = figure_curves(a.q, a.height, &offsets);
         let full_pts: Vec<Vec<[f64; 2]>> = full.curves.iter().map(|c| c.full.clone()).collect();
         let svg =
             shearfree::render::plot::small_theta_figure_svg(a.q, a.height, &curves, &full_pts)?;
-        write_atomic(path, svg.as_bytes())?;
+        fig.write(&svg)?;
     }
     if a.json {
         let mut v = serde_json::to_value(&rep).map_err(|e| Error::Invalid(e.to_string()))?;
@@ -1018,8 +1021,8 @@ pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
         .as_object_mut()
         .and_then(|o| o.remove("chart_svg"))
         .and_then(|c| c.as_str().map(String::from));
-    if let (Some(path), Some(svg)) = (&a.svg, chart) {
-        write_atomic(path, svg.as_bytes())?;
+    if let (Some(fig), Some(svg)) = (Figure::asked(&a.svg, &a.png), chart) {
+        fig.write(&svg)?;
     }
     if a.json {
         outln!("{}", to_json(&v)?);
@@ -1080,9 +1083,9 @@ fn parse_theta_range(s: &str) -> Result<[f64; 2], Error> {
 pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     let table = crate::cli::input::read_data(&a.data, a.geometry, a.window.as_deref())?;
     if a.data_model == "erfc" {
-        if a.svg.is_some() {
+        if a.svg.is_some() || a.png.is_some() {
             return Err(Error::Invalid(
-                "--svg maps the spline fit; with --data-model erfc use --csv for the table of heights".into(),
+                "--svg and --png map the spline fit; with --data-model erfc use --csv for the table of heights".into(),
             ));
         }
         let name = a.data.display().to_string();
@@ -1130,7 +1133,7 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
         let csv = crate::cli::with_provenance(shearfree::render::csv::fit_csv(&rep));
         write_atomic(path, csv.as_bytes())?;
     }
-    if let Some(path) = &a.svg {
+    if let Some(fig) = Figure::asked(&a.svg, &a.png) {
         let s = &rep.summary;
         // Scattered points are drawn as squares of about their mean spacing.
         let side = (s.samples as f64).sqrt().ceil() as usize;
@@ -1151,7 +1154,7 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
         };
         let sheets = shearfree::studies::trace::sheets_across(a.geometry, &fol, &grid, 9);
         let svg = shearfree::render::plot::fit_map_svg(&rep, &grid, &sheets)?;
-        write_atomic(path, svg.as_bytes())?;
+        fig.write(&svg)?;
     }
     if a.json {
         outln!("{}", to_json(&rep)?);
@@ -1364,7 +1367,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         measure, read_fields, stress_columns, Binning, MeasureOptions, StressSign,
     };
     let g = a.geometry;
-    for path in [&a.csv, &a.svg, &a.map, &a.balance_map]
+    for path in [&a.csv, &a.svg, &a.png, &a.map, &a.balance_map]
         .into_iter()
         .flatten()
     {
@@ -1443,7 +1446,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         let csv = crate::cli::with_provenance(shearfree::render::csv::measure_csv(&rep));
         write_atomic(path, csv.as_bytes())?;
     }
-    if let Some(path) = &a.svg {
+    if let Some(fig) = Figure::asked(&a.svg, &a.png) {
         let curve = match &law {
             Some((fit, _)) => {
                 let mut fixed = shearfree::expr::Params::new();
@@ -1467,7 +1470,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
             &rep,
             curve.as_ref().map(|_| (label, &f as &dyn Fn(f64) -> f64)),
         )?;
-        write_atomic(path, svg.as_bytes())?;
+        fig.write(&svg)?;
     }
     if a.map.is_some() || a.balance_map.is_some() {
         let grid = uniform_grid(&fields.omega).ok_or_else(|| {

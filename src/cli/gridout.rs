@@ -1,10 +1,11 @@
-//! The gridded output files (`--netcdf`, `--vtk`) of any command, from one
-//! [`GridDataset`].
+//! The output files every command shares: gridded (`--netcdf`, `--vtk`,
+//! from one [`GridDataset`]) and figures (`--svg`, `--png`).
 
 use crate::cli::args::GridOutputArgs;
 use shearfree::error::Error;
 use shearfree::render::dataset::{GridDataset, Units};
-use shearfree::render::output::check_writable;
+use shearfree::render::output::{check_writable, write_atomic};
+use std::path::{Path, PathBuf};
 
 /// The unit symbols the user named.
 pub fn units(a: &GridOutputArgs) -> Units {
@@ -31,4 +32,37 @@ pub fn write(a: &GridOutputArgs, mut ds: GridDataset) -> Result<(), Error> {
         shearfree::render::vtk::write_vtk(p, &ds)?;
     }
     Ok(())
+}
+
+/// The figure files asked for: `--svg` and `--png` (the same figure).
+pub struct Figure<'a> {
+    svg: Option<&'a Path>,
+    png: Option<&'a Path>,
+}
+
+impl<'a> Figure<'a> {
+    /// `Some` when `--svg` or `--png` was given.
+    pub fn asked(svg: &'a Option<PathBuf>, png: &'a Option<PathBuf>) -> Option<Self> {
+        (svg.is_some() || png.is_some()).then_some(Figure {
+            svg: svg.as_deref(),
+            png: png.as_deref(),
+        })
+    }
+
+    /// Write the figure `svg` to the SVG file and, rasterised, to the PNG.
+    pub fn write(&self, svg: &str) -> Result<(), Error> {
+        if let Some(p) = self.svg {
+            write_atomic(p, svg.as_bytes())?;
+        }
+        if let Some(p) = self.png {
+            let png = shearfree::render::raster::svg_to_png(svg)?;
+            if !png.has_fonts {
+                crate::cli::note(
+                    "warning: no fonts found on this system: the PNG's text is missing (the SVG has it; install e.g. fonts-dejavu-core)",
+                );
+            }
+            write_atomic(p, &png.bytes)?;
+        }
+        Ok(())
+    }
 }

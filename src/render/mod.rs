@@ -16,6 +16,8 @@ pub mod npz;
 pub mod output;
 #[cfg(feature = "plot")]
 pub mod plot;
+#[cfg(feature = "raster")]
+pub mod raster;
 pub mod report;
 #[cfg(feature = "vtk")]
 pub mod vtk;

@@ -408,3 +408,55 @@ fn gridded_files_need_a_grid_and_a_unit_symbol() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unit symbol"));
 }
+
+/// The `width` and `height` of an SVG's root element.
+fn svg_size(svg: &str) -> [f64; 2] {
+    let attr = |name: &str| -> f64 {
+        let at = svg.find(&format!("{name}=\"")).unwrap() + name.len() + 2;
+        svg[at..].split('"').next().unwrap().parse().unwrap()
+    };
+    [attr("width"), attr("height")]
+}
+
+#[test]
+fn png_figures_decode_at_twice_the_svg_size_with_ink_in_them() {
+    let (svg, png) = (tmp("map.svg"), tmp("map.png"));
+    ok(&[
+        "residual",
+        "--omega",
+        OMEGA_M,
+        "--grid",
+        "0.8:1.1:16,0.05:0.55:11",
+        "--svg",
+        svg.to_str().unwrap(),
+        "--png",
+        png.to_str().unwrap(),
+    ]);
+    let [w, h] = svg_size(&std::fs::read_to_string(&svg).unwrap());
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(
+        [info.width, info.height],
+        [(2.0 * w) as u32, (2.0 * h) as u32]
+    );
+    let px = &buf[..info.buffer_size()];
+    let channels = info.color_type.samples();
+    let dark = px
+        .chunks(channels)
+        .filter(|p| p[..3].iter().all(|&c| c < 60))
+        .count();
+    let white = px
+        .chunks(channels)
+        .filter(|p| p[..3].iter().all(|&c| c > 250))
+        .count();
+    let n = px.len() / channels;
+    // A map over most of it, black text, axes and sheets, a white margin.
+    assert!(white > n / 50 && white < n / 2, "{white} white of {n}");
+    assert!(dark > n / 1000, "{dark} dark pixels of {n}");
+    // A second kind of figure, as PNG alone.
+    let fig = tmp("small_theta.png");
+    ok(&["small-theta", "--q", "1.5", "--png", fig.to_str().unwrap()]);
+    assert!(std::fs::metadata(&fig).unwrap().len() > 10_000);
+}
