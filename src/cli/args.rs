@@ -154,10 +154,10 @@ pub struct MeasureArgs {
     /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
     #[arg(long, value_name = "FILE")]
     pub png: Option<PathBuf>,
-    /// Write a map of a departure from eq:stressr over its standard deviation, with the sheets, to FILE (SVG; needs evenly spaced data).
+    /// Write a map of a departure from eq:stressr over its standard deviation, with the sheets, to FILE (SVG, or PNG when FILE ends in .png; needs evenly spaced data).
     #[arg(long, value_name = "FILE")]
     pub map: Option<PathBuf>,
-    /// Write a map of |div sigma - F| of the measured stress (does the coarse-graining conserve momentum?), with the sheets, to FILE (SVG; needs evenly spaced data).
+    /// Write a map of |div sigma - F| of the measured stress (does the coarse-graining conserve momentum?), with the sheets, to FILE (SVG, or PNG when FILE ends in .png; needs evenly spaced data).
     #[arg(long, value_name = "FILE")]
     pub balance_map: Option<PathBuf>,
     /// Which departure --map shows: s12, s13 or s22-s33 (each over P = s33).
@@ -487,6 +487,7 @@ fn parse_length_unit(s: &str) -> Result<String, String> {
 }
 
 #[derive(Args)]
+#[command(group(ArgGroup::new("figure").multiple(true).args(["svg", "png"])))]
 #[command(after_help = format!("Examples:\n  \
 shearfree residual --omega '0.5*erfc((r-1+z^2.5)/0.08)' --grid 0.8:1.1:31,0.05:0.55:26 --svg map.svg\n  \
 shearfree residual --family 'A + 0.3*z^0.4' --mu '0.5*(1 - 0.75*theta^2)' --at 0.2,0.1 --json\n  \
@@ -509,9 +510,9 @@ pub struct ResidualArgs {
     /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
     #[arg(long, value_name = "FILE")]
     pub png: Option<PathBuf>,
-    /// What the --svg map shows: `norm` (log10 |R|) or the signed component `r1`, `r2`, `r3`
+    /// What the --svg / --png map shows: `norm` (log10 |R|) or the signed component `r1`, `r2`, `r3`
     /// on a diverging scale (with nu = 1 and hydrostatic P only R2 is non-zero).
-    #[arg(long, value_name = "norm|r1|r2|r3", default_value = "norm", value_parser = ["norm", "r1", "r2", "r3"], requires = "svg")]
+    #[arg(long, value_name = "norm|r1|r2|r3", default_value = "norm", value_parser = ["norm", "r1", "r2", "r3"], requires = "figure")]
     pub map: String,
     #[command(flatten)]
     pub grid_out: GridOutputArgs,

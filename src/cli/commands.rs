@@ -1487,11 +1487,11 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
                 _ => 2,
             };
             let svg = shearfree::render::plot::departure_map_svg(&rep, &grid, &sheets, component)?;
-            write_atomic(path, svg.as_bytes())?;
+            Figure::by_extension(path).write(&svg)?;
         }
         if let Some(path) = &a.balance_map {
             let svg = shearfree::render::plot::measured_balance_svg(&rep, &grid, &sheets)?;
-            write_atomic(path, svg.as_bytes())?;
+            Figure::by_extension(path).write(&svg)?;
         }
     }
     if a.json {

@@ -41,6 +41,17 @@ pub struct Figure<'a> {
 }
 
 impl<'a> Figure<'a> {
+    /// One figure file, SVG or PNG by its extension (`.png`, any case).
+    pub fn by_extension(path: &'a Path) -> Self {
+        let png = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+        Figure {
+            svg: (!png).then_some(path),
+            png: png.then_some(path),
+        }
+    }
+
     /// `Some` when `--svg` or `--png` was given.
     pub fn asked(svg: &'a Option<PathBuf>, png: &'a Option<PathBuf>) -> Option<Self> {
         (svg.is_some() || png.is_some()).then_some(Figure {

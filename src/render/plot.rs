@@ -185,7 +185,7 @@ pub fn cell_map_svg(
     {
         let root = SVGBackend::with_string(&mut svg, (900, 640)).into_drawing_area();
         root.fill(&WHITE).map_err(plot_err)?;
-        let (main, bar) = root.split_horizontally(790);
+        let (main, bar) = root.split_horizontally(MAP_WIDTH);
         let (h0, h1) = (grid.a.start.min(grid.a.end), grid.a.start.max(grid.a.end));
         let (z0, z1) = (grid.b.start.min(grid.b.end), grid.b.start.max(grid.b.end));
         let pad = |a: f64, b: f64| if a == b { (a - 0.5, b + 0.5) } else { (a, b) };
@@ -308,7 +308,7 @@ pub fn cell_map_svg(
             .margin_bottom(57)
             .margin_right(10)
             .y_label_area_size(55)
-            .caption(caption, ("sans-serif", 15))
+            .caption(caption, ("sans-serif", bar_caption_size(caption, 900 - MAP_WIDTH)))
             .build_cartesian_2d(0.0..1.0, bottom..top)
             .map_err(plot_err)?;
         let span = top - bottom;
@@ -348,6 +348,16 @@ pub fn cell_map_svg(
         svg = embed_raster(svg, na, nb, &rgb, (x0, y0, x1 - x0, y1 - y0))?;
     }
     Ok(svg)
+}
+
+/// Width in pixels of a map's plot; the colour bar takes the rest of 900.
+const MAP_WIDTH: u32 = 770;
+
+/// The font size (at most 15 px) at which a colour bar's caption fits the
+/// bar's column of `width` pixels (sans-serif glyphs average about 0.56 em).
+fn bar_caption_size(caption: &str, width: u32) -> u32 {
+    let n = caption.chars().count().max(1) as f64;
+    ((f64::from(width) - 8.0) / (0.56 * n)).floor().clamp(9.0, 15.0) as u32
 }
 
 /// Maps with more cells than this are drawn as an embedded raster image (one
