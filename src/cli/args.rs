@@ -228,6 +228,8 @@ pub struct FitArgs {
     /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).
     #[arg(long, value_name = "FILE")]
     pub png: Option<PathBuf>,
+    #[command(flatten)]
+    pub grid_out: GridOutputArgs,
 }
 
 #[derive(Args)]

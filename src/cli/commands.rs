@@ -281,8 +281,14 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
             "r3" => Some(2),
             _ => None,
         };
-        let svg =
-            shearfree::render::plot::residual_map_svg(&rep, grid, &sheets, &title, component)?;
+        let svg = shearfree::render::plot::residual_map_svg(
+            &rep,
+            grid,
+            &sheets,
+            &title,
+            component,
+            a.grid_out.length_unit.as_deref(),
+        )?;
         fig.write(&svg)?;
     }
     if a.json {
@@ -1081,11 +1087,12 @@ fn parse_theta_range(s: &str) -> Result<[f64; 2], Error> {
 }
 
 pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
+    crate::cli::gridout::check(&a.grid_out)?;
     let table = crate::cli::input::read_data(&a.data, a.geometry, a.window.as_deref())?;
     if a.data_model == "erfc" {
-        if a.svg.is_some() || a.png.is_some() {
+        if a.svg.is_some() || a.png.is_some() || a.grid_out.any() {
             return Err(Error::Invalid(
-                "--svg and --png map the spline fit; with --data-model erfc use --csv for the table of heights".into(),
+                "--svg, --png, --netcdf and --vtk map the spline fit; with --data-model erfc use --csv for the table of heights".into(),
             ));
         }
         let name = a.data.display().to_string();
@@ -1117,6 +1124,14 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     )?;
     let name = a.data.display().to_string();
     let auto = a.orientation == "auto";
+    if a.grid_out.any() {
+        let samples = table.samples(a.geometry, a.column.as_deref())?;
+        if matches!(samples, shearfree::model::table::Samples::Scattered(_)) {
+            return Err(Error::Invalid(format!(
+                "--netcdf and --vtk write the fit on the data's grid, and {name} holds scattered samples: `residual --data {name} --grid A0:A1:N,Z0:Z1:M --netcdf F` writes the fitted frame on a grid"
+            )));
+        }
+    }
     let (fol, orientation, rep) = shearfree::studies::fit::fit_table(
         &table,
         &name,
@@ -1132,6 +1147,11 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::fit_csv(&rep));
         write_atomic(path, csv.as_bytes())?;
+    }
+    if a.grid_out.any() {
+        let units = crate::cli::gridout::units(&a.grid_out);
+        let ds = shearfree::render::grids::fit(&rep, units)?;
+        crate::cli::gridout::write(&a.grid_out, ds)?;
     }
     if let Some(fig) = Figure::asked(&a.svg, &a.png) {
         let s = &rep.summary;

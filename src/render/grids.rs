@@ -1,5 +1,5 @@
 //! The [`GridDataset`] of each gridded report: which variables a check, a
-//! residual map or a coarse-graining writes, with their names, long names, units and
+//! residual map, a fit or a coarse-graining writes, with their names, long names, units and
 //! error bars. Every gridded format (`.npz`, netCDF, VTK) is written from
 //! these.
 
@@ -10,6 +10,7 @@ use crate::kernel::residual::{ResidualReport, ResidualValues};
 use crate::kernel::uncertainty::ErrorBars;
 use crate::model::points::Grid;
 use crate::render::dataset::{GridAxis, GridDataset, GridStatus, Units};
+use crate::studies::fit::FitReport;
 
 #[cfg(feature = "particles")]
 use crate::particles::CoarseGrained;
@@ -260,4 +261,88 @@ fn status<'a, T: 'a>(outcomes: impl Iterator<Item = &'a Outcome<T>>) -> GridStat
             })
             .collect(),
     }
+}
+
+/// The P-spline fit of gridded samples on their own nodes: the data, the
+/// fit, theta, kappa1, kappa3 with their error bars, and the status (nodes
+/// without a sample hold NaN, with the status `outside_data`). Scattered
+/// samples have no grid, and are an error.
+pub fn fit(rep: &FitReport, units: Units) -> Result<GridDataset> {
+    let s = &rep.summary;
+    let Some([nh, nz]) = s.grid else {
+        return Err(Error::Invalid(
+            "gridded output of a fit: the samples are scattered, with no grid of their own".into(),
+        ));
+    };
+    let axis = |k: usize| -> Vec<f64> {
+        let mut v: Vec<f64> = rep.nodes.iter().map(|n| n.coords[k]).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let (h, z) = (axis(0), axis(1));
+    if h.len() != nh || z.len() != nz {
+        return Err(Error::Invalid(format!(
+            "gridded output of a fit: the samples span {} x {} node coordinates, not the grid's {nh} x {nz} (a whole line without samples)",
+            h.len(),
+            z.len()
+        )));
+    }
+    let [hname, zname] = s.geometry.coordinate_names();
+    let axes = [
+        GridAxis {
+            name: hname,
+            nodes: h.clone(),
+        },
+        GridAxis {
+            name: zname,
+            nodes: z.clone(),
+        },
+    ];
+    let mut ds = GridDataset::new(s.geometry, axes, units, "P-spline fit of omega");
+    let at = |c: [f64; 2]| -> Option<usize> {
+        let i = h.binary_search_by(|v| v.total_cmp(&c[0])).ok()?;
+        let j = z.binary_search_by(|v| v.total_cmp(&c[1])).ok()?;
+        Some(i * nz + j)
+    };
+    let mut cols = vec![vec![f64::NAN; nh * nz]; 8];
+    let mut codes = vec![outside_data_code(); nh * nz];
+    for n in &rep.nodes {
+        let Some(k) = at(n.coords) else { continue };
+        cols[0][k] = n.data;
+        cols[1][k] = n.fitted;
+        if let Some(f) = n.frame {
+            for (c, v) in f.iter().enumerate() {
+                cols[2 + c][k] = *v;
+            }
+        }
+        codes[k] = n.status_code;
+    }
+    let mut cols = cols.into_iter();
+    let mut next = || cols.next().unwrap_or_default();
+    // The names of the fit's CSV columns.
+    ds.push("data", "omega as sampled", "1", next());
+    ds.push("fitted", "omega of the P-spline fit", "1", next());
+    for name in ["theta", "kappa1", "kappa3"] {
+        let (value, std) = (next(), next());
+        push_point_variable(&mut ds, name, value);
+        ds.push_error(name, std);
+    }
+    ds.status = Some(GridStatus { codes });
+    let missing = rep.summary.missing.to_string();
+    ds.attributes.extend([
+        ("source_file".to_string(), s.source.clone()),
+        ("noise".to_string(), s.noise.to_string()),
+        ("nodes_without_sample".to_string(), missing),
+    ]);
+    ds.validate()?;
+    Ok(ds)
+}
+
+/// The status code of a node outside the data (or without a sample).
+fn outside_data_code() -> u8 {
+    crate::error::Undefined::KINDS
+        .iter()
+        .find(|(_, name)| *name == "outside_data")
+        .map_or(u8::MAX, |&(code, _)| code)
 }

@@ -21,6 +21,7 @@ pub fn residual_map_svg(
     sheets: &[Vec<[f64; 2]>],
     title: &str,
     component: Option<usize>,
+    length_unit: Option<&str>,
 ) -> Result<String> {
     let relative = report
         .points
@@ -55,15 +56,20 @@ pub fn residual_map_svg(
     } else {
         Scale::Log
     };
-    cell_map_svg(
-        report.geometry.coordinate_names(),
-        grid,
-        &cells,
-        sheets,
-        title,
-        &caption,
-        scale,
-    )
+    let [h, z] = report
+        .geometry
+        .coordinate_names()
+        .map(|n| axis_label(n, length_unit));
+    cell_map_svg([&h, &z], grid, &cells, sheets, title, &caption, scale)
+}
+
+/// An axis label: the coordinate's name, with its unit in brackets when
+/// one was named (`r [mm]`).
+pub fn axis_label(name: &str, unit: Option<&str>) -> String {
+    match unit {
+        Some(u) => format!("{name} [{u}]"),
+        None => name.to_string(),
+    }
 }
 
 /// The fit map of `shearfree fit`: |data - fit| / noise per node (linear,
@@ -308,7 +314,10 @@ pub fn cell_map_svg(
             .margin_bottom(57)
             .margin_right(10)
             .y_label_area_size(55)
-            .caption(caption, ("sans-serif", bar_caption_size(caption, 900 - MAP_WIDTH)))
+            .caption(
+                caption,
+                ("sans-serif", bar_caption_size(caption, 900 - MAP_WIDTH)),
+            )
             .build_cartesian_2d(0.0..1.0, bottom..top)
             .map_err(plot_err)?;
         let span = top - bottom;
@@ -357,7 +366,9 @@ const MAP_WIDTH: u32 = 770;
 /// bar's column of `width` pixels (sans-serif glyphs average about 0.56 em).
 fn bar_caption_size(caption: &str, width: u32) -> u32 {
     let n = caption.chars().count().max(1) as f64;
-    ((f64::from(width) - 8.0) / (0.56 * n)).floor().clamp(9.0, 15.0) as u32
+    ((f64::from(width) - 8.0) / (0.56 * n))
+        .floor()
+        .clamp(9.0, 15.0) as u32
 }
 
 /// Maps with more cells than this are drawn as an embedded raster image (one

@@ -229,7 +229,7 @@ fn residual_netcdf_and_vtk_hold_the_csv_values_with_units_and_status() {
 
 #[test]
 fn millimetres_and_metres_give_the_same_physics_with_their_labels() {
-    let (m, mm) = (tmp("m.nc"), tmp("mm.nc"));
+    let (m, mm, mm_svg) = (tmp("m.nc"), tmp("mm.nc"), tmp("mm.svg"));
     let omega_mm = "0.5*erfc((r/1000 - 1 + (z/1000)^2.5)/0.08)";
     ok(&[
         "residual",
@@ -256,6 +256,8 @@ fn millimetres_and_metres_give_the_same_physics_with_their_labels() {
         mm.to_str().unwrap(),
         "--length-unit",
         "mm",
+        "--svg",
+        mm_svg.to_str().unwrap(),
     ]);
     let (a, b) = (read_nc(&m), read_nc(&mm));
     let close = |x: &[f64], y: &[f64], scale: f64| {
@@ -282,6 +284,11 @@ fn millimetres_and_metres_give_the_same_physics_with_their_labels() {
         ("m-1".into(), "mm-1".into())
     );
     assert_eq!(b.attr("z", "units"), "mm");
+    let svg = std::fs::read_to_string(&mm_svg).unwrap();
+    assert!(
+        svg.contains("r [mm]") && svg.contains("z [mm]"),
+        "axis labels with the unit"
+    );
 }
 
 #[test]
@@ -459,4 +466,73 @@ fn png_figures_decode_at_twice_the_svg_size_with_ink_in_them() {
     let fig = tmp("small_theta.png");
     ok(&["small-theta", "--q", "1.5", "--png", fig.to_str().unwrap()]);
     assert!(std::fs::metadata(&fig).unwrap().len() > 10_000);
+}
+
+#[test]
+fn fit_netcdf_puts_the_csv_rows_on_the_data_grid() {
+    // omega of the demo zone on a 21 x 17 grid, with a little deterministic noise.
+    let data = tmp("omega_grid.csv");
+    let mut text = String::from("r,z,omega\n");
+    let mut rng = crate::common::Rng(7);
+    for i in 0..21 {
+        for j in 0..17 {
+            let (r, z) = (0.7 + 0.03 * i as f64, 0.02 + 0.03 * j as f64);
+            let w = 0.08 * ((z + 0.02) / 0.6f64).powf(0.4);
+            let omega = 0.5 * libm::erfc((r - 1.0 + z.powf(2.5)) / w) + 0.003 * rng.normal();
+            text += &format!("{r},{z},{omega}\n");
+        }
+    }
+    std::fs::write(&data, text).unwrap();
+    let data = data.to_str().unwrap();
+    let (csv, nc) = (tmp("fit.csv"), tmp("fit.nc"));
+    ok(&[
+        "fit",
+        "--data",
+        data,
+        "--csv",
+        csv.to_str().unwrap(),
+        "--netcdf",
+        nc.to_str().unwrap(),
+    ]);
+    let table = csv_columns(&csv);
+    let f = read_nc(&nc);
+    let (r, z) = (&f.vars["r"], &f.vars["z"]);
+    let nz = z.len();
+    assert_eq!(r.len() * nz, table["r"].len(), "every node a sample");
+    let status = f.status.as_ref().unwrap();
+    for (k, (rk, zk)) in table["r"].iter().zip(&table["z"]).enumerate() {
+        let i = r.iter().position(|v| v == rk).unwrap();
+        let j = z.iter().position(|v| v == zk).unwrap();
+        let at = i * nz + j;
+        for name in [
+            "data",
+            "fitted",
+            "theta",
+            "theta_std",
+            "kappa1_std",
+            "kappa3",
+        ] {
+            let (a, b) = (f.vars[name][at], table[name][k]);
+            assert!(
+                a == b || (a.is_nan() && b.is_nan()),
+                "{name} at row {k}: {a} {b}"
+            );
+        }
+        assert_eq!(f64::from(status[at]), table["status_code"][k]);
+    }
+    assert!(status.contains(&0) && status.iter().any(|&c| c != 0));
+    assert_eq!(f.attr("theta", "ancillary_variables"), "theta_std");
+    let scattered = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/data/scattered_omega.csv"
+    );
+    let out = run(&[
+        "fit",
+        "--data",
+        scattered,
+        "--netcdf",
+        tmp("s.nc").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("residual --data"));
 }
