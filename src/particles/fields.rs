@@ -41,6 +41,15 @@ pub(crate) const SUMS: usize = 19;
 /// LAMMPS' order (xx, yy, zz, xy, xz, yz) and the fields' order.
 pub(crate) const PAIRS: [(usize, usize); 6] = [(0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2)];
 
+/// The names of the scene basis (e_h, e_2, e_z): planar x, y, z;
+/// axisymmetric r, phi, z.
+fn basis_names(geometry: Geometry) -> [&'static str; 3] {
+    match geometry {
+        Geometry::Planar => ["x", "y", "z"],
+        Geometry::Axisymmetric => ["r", "phi", "z"],
+    }
+}
+
 /// One coarse-grained field.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Field {
@@ -77,10 +86,7 @@ impl Field {
 
     /// The column name: `phi`, `rho`, `v_x`/`v_r`, ..., `s_xx`/`s_rr`, ...
     pub fn name(self, geometry: Geometry) -> String {
-        let axes = match geometry {
-            Geometry::Planar => ["x", "y", "z"],
-            Geometry::Axisymmetric => ["r", "phi", "z"],
-        };
+        let axes = basis_names(geometry);
         match self {
             Field::SolidFraction => "phi".into(),
             Field::Density => "rho".into(),
@@ -95,10 +101,7 @@ impl Field {
 
     /// What the field is, in words (for the CF `long_name`).
     pub fn long_name(self, geometry: Geometry) -> String {
-        let axes = match geometry {
-            Geometry::Planar => ["x", "y", "z"],
-            Geometry::Axisymmetric => ["r", "phi", "z"],
-        };
+        let axes = basis_names(geometry);
         match self {
             Field::SolidFraction => "solid fraction".into(),
             Field::Density => "mass density".into(),
