@@ -387,18 +387,7 @@ fn embed_raster(
     (x, y, w, h): (i32, i32, i32, i32),
 ) -> Result<String> {
     use base64::Engine as _;
-    let mut png_bytes = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut png_bytes, na as u32, nb as u32);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        let mut writer = enc
-            .write_header()
-            .map_err(|e| Error::Invalid(format!("PNG: {e}")))?;
-        writer
-            .write_image_data(rgb)
-            .map_err(|e| Error::Invalid(format!("PNG: {e}")))?;
-    }
+    let png_bytes = encode_rgb_png(na as u32, nb as u32, rgb, false)?;
     let data = base64::engine::general_purpose::STANDARD.encode(&png_bytes);
     let image = format!(
         "<image x=\"{x}\" y=\"{y}\" width=\"{w}\" height=\"{h}\" preserveAspectRatio=\"none\" style=\"image-rendering:pixelated\" href=\"data:image/png;base64,{data}\"/>\n"
@@ -412,6 +401,26 @@ fn embed_raster(
     out.push_str(&image);
     out.push_str(&svg[at..]);
     Ok(out)
+}
+
+/// `rgb` (8-bit RGB, row by row from the top) as a PNG of `width` x
+/// `height`; `best`: the strongest compression with the Paeth filter (for
+/// files), else the encoder's defaults (for small embedded images).
+pub(crate) fn encode_rgb_png(width: u32, height: u32, rgb: &[u8], best: bool) -> Result<Vec<u8>> {
+    let fail = |e: png::EncodingError| Error::Invalid(format!("PNG: {e}"));
+    let mut bytes = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut bytes, width, height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        if best {
+            enc.set_compression(png::Compression::Best);
+            enc.set_filter(png::FilterType::Paeth);
+        }
+        let mut writer = enc.write_header().map_err(fail)?;
+        writer.write_image_data(rgb).map_err(fail)?;
+    }
+    Ok(bytes)
 }
 
 /// The reference's figure of the small-theta solution: the constant-omega

@@ -68,20 +68,7 @@ pub fn svg_to_png(svg: &str) -> Result<Png> {
         .chunks_exact(4)
         .flat_map(|p| [p[0], p[1], p[2]])
         .collect();
-    let mut bytes = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut bytes, w, h);
-        enc.set_color(png::ColorType::Rgb);
-        enc.set_depth(png::BitDepth::Eight);
-        enc.set_compression(png::Compression::Best);
-        enc.set_filter(png::FilterType::Paeth);
-        let mut writer = enc
-            .write_header()
-            .map_err(|e| fail("encoding", e.to_string()))?;
-        writer
-            .write_image_data(&rgb)
-            .map_err(|e| fail("encoding", e.to_string()))?;
-    }
+    let bytes = crate::render::plot::encode_rgb_png(w, h, &rgb, true)?;
     Ok(Png {
         bytes,
         size: [w, h],
