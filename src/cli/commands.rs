@@ -94,18 +94,11 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         shearfree::render::output::check_writable(path)?;
     }
     crate::cli::gridout::check(&a.grid_out)?;
-    let grid = match (a.grid_out.any(), &sc.grid) {
-        (true, Some(grid)) if grid.a.n * grid.b.n == sc.points.len() => Some(grid),
-        (true, _) => return Err(Error::Invalid(
-            "--netcdf and --vtk write the nodes of a --grid; give one, without --at or --points"
-                .into(),
-        )),
-        (false, _) => None,
-    };
+    let grid = crate::cli::gridout::grid_for(&a.grid_out, sc.grid.as_ref(), sc.points.len())?;
     let report = run_check(g, &sc.foliation, &stress, &sc.points, a.tol)?;
     if let Some(grid) = grid {
         let units = crate::cli::gridout::units(&a.grid_out);
-        let mut ds = shearfree::render::grids::check(&report, grid, units)?;
+        let mut ds = shearfree::render::grids::check(&report, &grid, units)?;
         ds.attributes
             .push(("foliation".into(), format!("{} = {}", sc.kind, sc.source)));
         crate::cli::gridout::write(&a.grid_out, ds)?;
@@ -206,12 +199,7 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     if figure.is_some() && sc.grid.is_none() {
         return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
     }
-    if a.grid_out.any() && sc.grid.is_none_or(|g| g.a.n * g.b.n != sc.points.len()) {
-        return Err(Error::Invalid(
-            "--netcdf and --vtk write the nodes of a --grid; give one, without --at or --points"
-                .into(),
-        ));
-    }
+    let out_grid = crate::cli::gridout::grid_for(&a.grid_out, sc.grid.as_ref(), sc.points.len())?;
     if figure.is_some() && sc.grid.is_some_and(|g| g.a.n * g.b.n != sc.points.len()) {
         return Err(Error::Invalid(
             "--svg maps the --grid alone; leave out --at and --points for it".into(),
@@ -253,7 +241,7 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
             shearfree::render::csv::write_residual_csv(w, &rep, bars.as_deref(), &comment)
         })?;
     }
-    if let (true, Some(grid)) = (a.grid_out.any(), &sc.grid) {
+    if let Some(grid) = &out_grid {
         let units = crate::cli::gridout::units(&a.grid_out);
         let mut ds = shearfree::render::grids::residual(&rep, bars.as_deref(), grid, units)?;
         ds.attributes.extend(residual_attributes(&a, &sc));

@@ -3,6 +3,7 @@
 
 use crate::cli::args::GridOutputArgs;
 use shearfree::error::Error;
+use shearfree::model::points::Grid;
 use shearfree::render::dataset::{GridDataset, Units};
 use shearfree::render::output::{check_writable, write_atomic};
 use std::path::{Path, PathBuf};
@@ -20,6 +21,23 @@ pub fn check(a: &GridOutputArgs) -> Result<(), Error> {
         check_writable(p)?;
     }
     Ok(())
+}
+
+/// The grid the files asked for are written on: `None` when none was
+/// asked for; an error when the points are not those of a `--grid` alone.
+pub fn grid_for(
+    a: &GridOutputArgs,
+    grid: Option<&Grid>,
+    points: usize,
+) -> Result<Option<Grid>, Error> {
+    match grid {
+        _ if !a.any() => Ok(None),
+        Some(g) if g.a.n * g.b.n == points => Ok(Some(*g)),
+        _ => Err(Error::Invalid(
+            "--netcdf and --vtk write the nodes of a --grid; give one, without --at or --points"
+                .into(),
+        )),
+    }
 }
 
 /// Write the files asked for, with the command line as the history.
