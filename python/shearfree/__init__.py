@@ -681,7 +681,7 @@ def _global_attributes(geometry: str, length_unit: Optional[str]) -> Dict[str, s
         "Conventions": "CF-1.8",
         "source": f"shearfree {_native.library_version()} (Python)",
         "geometry": geometry,
-        "length_unit": length_unit or "L: the data's length unit (not named)",
+        "length_unit": _native.length_metadata(length_unit)[1],
     }
 
 
@@ -735,8 +735,9 @@ def to_xarray(
     ds = xr.Dataset(data_vars, coords=coords, attrs=_global_attributes(geometry, length_unit))
     for k, a in _attributes(list(data_vars), length_unit).items():
         ds[k].attrs.update(a)
+    symbol = _native.length_metadata(length_unit)[0]
     for c in (hname, "z"):
-        ds[c].attrs.update({"units": length_unit or "L", "axis": "Z" if c == "z" else "X"})
+        ds[c].attrs.update({"units": symbol, "axis": "Z" if c == "z" else "X"})
     return ds
 
 

@@ -1290,6 +1290,17 @@ fn variable_attributes(length_unit: Option<String>) -> Vec<(&'static str, &'stat
         .collect()
 }
 
+/// The length symbol (`length_unit`, or `L`) and the global `length_unit`
+/// attribute that explains it, as the netCDF files give them.
+#[pyfunction]
+#[pyo3(signature = (length_unit=None))]
+fn length_metadata(length_unit: Option<String>) -> (String, String) {
+    let units = shearfree::render::dataset::Units {
+        length: length_unit,
+    };
+    (units.length_symbol().to_string(), units.length_attribute())
+}
+
 /// The version of the Rust library.
 #[pyfunction]
 fn library_version() -> &'static str {
@@ -1310,5 +1321,6 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
     m.add_function(wrap_pyfunction!(library_version, m)?)?;
     m.add_function(wrap_pyfunction!(variable_attributes, m)?)?;
+    m.add_function(wrap_pyfunction!(length_metadata, m)?)?;
     Ok(())
 }

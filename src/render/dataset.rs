@@ -45,7 +45,7 @@ impl Units {
     pub fn length_attribute(&self) -> String {
         match &self.length {
             Some(u) => u.clone(),
-            None => "L: the data's length unit (not given; --length-unit names it)".into(),
+            None => "L: the data's length unit (not named)".into(),
         }
     }
 }

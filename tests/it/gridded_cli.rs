@@ -324,13 +324,10 @@ fn check_netcdf_holds_the_three_divergences() {
 
 #[test]
 fn coarse_grain_netcdf_and_vtk_hold_the_csv_fields() {
-    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/lammps");
-    let mut files: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path().display().to_string())
-        .filter(|p| p.ends_with(".lammpstrj.gz"))
+    let files: Vec<String> = crate::particles_cli::fixtures()
+        .iter()
+        .map(|p| p.display().to_string())
         .collect();
-    files.sort();
     let (csv, nc, vtk) = (tmp("cg.csv"), tmp("cg.nc"), tmp("cg.vtk"));
     let mut args = vec!["coarse-grain"];
     args.extend(files.iter().map(String::as_str));

@@ -6,9 +6,10 @@ use crate::common::run;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/lammps");
+pub const FIXTURES: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/lammps");
 
-fn fixtures() -> Vec<PathBuf> {
+/// The fixture dumps, in name order.
+pub fn fixtures() -> Vec<PathBuf> {
     let mut v: Vec<PathBuf> = std::fs::read_dir(FIXTURES)
         .unwrap()
         .map(|e| e.unwrap().path())
