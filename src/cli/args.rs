@@ -166,6 +166,8 @@ pub struct MeasureArgs {
     /// With --law: also the residual of eq. (18) on the measured sheets for the fitted mu, nu = the weighted mean of the measured nu, and the hydrostatic pressure with this filling height H.
     #[arg(long, value_name = "H", requires = "law")]
     pub height: Option<f64>,
+    #[command(flatten)]
+    pub grid_out: GridOutputArgs,
 }
 
 #[derive(Args)]
@@ -222,7 +224,10 @@ pub struct FitArgs {
     /// Write every node (data, fit, status, theta, kappa1, kappa3 with std) to FILE as CSV.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,
-    /// Write a map of the standardised fit residual with the fitted sheets and masked nodes to FILE.
+    /// Write the figure of the fit to FILE (SVG): the fitted field with its sheets labelled by
+    /// level beside the standardised residual with the masked nodes; with --data-model erfc,
+    /// Rc(z) and W(z) per height with their error bars, the smoothing polynomials and Fenistein's
+    /// law.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
     /// The same figure as PNG to FILE (rasterised from the SVG at 2 pixels per SVG unit).

@@ -272,7 +272,7 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
         let svg = shearfree::render::plot::residual_map_svg(
             &rep,
             grid,
-            &sheets,
+            &shearfree::render::plot::Sheet::unlabelled(&sheets),
             &title,
             component,
             a.grid_out.length_unit.as_deref(),
@@ -1078,9 +1078,9 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     crate::cli::gridout::check(&a.grid_out)?;
     let table = crate::cli::input::read_data(&a.data, a.geometry, a.window.as_deref())?;
     if a.data_model == "erfc" {
-        if a.svg.is_some() || a.png.is_some() || a.grid_out.any() {
+        if a.grid_out.netcdf.is_some() || a.grid_out.vtk.is_some() {
             return Err(Error::Invalid(
-                "--svg, --png, --netcdf and --vtk map the spline fit; with --data-model erfc use --csv for the table of heights".into(),
+                "--netcdf and --vtk write the spline fit on the data's grid; with --data-model erfc use --csv for the table of heights".into(),
             ));
         }
         let name = a.data.display().to_string();
@@ -1093,6 +1093,14 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
         if let Some(path) = &a.csv {
             let csv = crate::cli::with_provenance(shearfree::render::csv::erfc_model_csv(&model));
             write_atomic(path, csv.as_bytes())?;
+        }
+        if let Some(fig) = Figure::asked(&a.svg, &a.png) {
+            let svg = shearfree::render::plot::erfc_model_svg(
+                &model,
+                a.geometry == shearfree::model::geometry::Geometry::Axisymmetric,
+                a.grid_out.length_unit.as_deref(),
+            )?;
+            fig.write(&svg)?;
         }
         if a.json {
             let mut v = serde_json::to_value(&model).map_err(|e| Error::Invalid(e.to_string()))?;
@@ -1160,8 +1168,24 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
                 log: false,
             },
         };
-        let sheets = shearfree::studies::trace::sheets_across(a.geometry, &fol, &grid, 9);
-        let svg = shearfree::render::plot::fit_map_svg(&rep, &grid, &sheets)?;
+        let field = &fol.inner.field;
+        let sheets: Vec<shearfree::render::plot::Sheet> =
+            shearfree::studies::trace::sheets_at_levels(
+                a.geometry,
+                &fol,
+                &grid,
+                rep.nodes.iter().map(|n| n.fitted),
+                |h, z| field.jet(h, z).0,
+            )
+            .into_iter()
+            .map(|(level, points)| shearfree::render::plot::Sheet::at_level(level, points))
+            .collect();
+        let svg = shearfree::render::plot::fit_map_svg(
+            &rep,
+            &grid,
+            &sheets,
+            a.grid_out.length_unit.as_deref(),
+        )?;
         fig.write(&svg)?;
     }
     if a.json {
@@ -1381,6 +1405,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
     {
         shearfree::render::output::check_writable(path)?;
     }
+    crate::cli::gridout::check(&a.grid_out)?;
     // --column NAME (omega) and --column KEY=NAME (stress renames).
     let defaults = stress_columns(g);
     let mut names: [String; 6] = defaults.map(str::to_string);
@@ -1480,6 +1505,17 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         )?;
         fig.write(&svg)?;
     }
+    if a.grid_out.any() {
+        let grid = uniform_grid(&fields.omega).ok_or_else(|| {
+            Error::Invalid(
+                "--netcdf and --vtk write evenly spaced nodes; these data are not on an evenly spaced grid"
+                    .into(),
+            )
+        })?;
+        let units = crate::cli::gridout::units(&a.grid_out);
+        let ds = shearfree::render::grids::measure(&rep, &grid, units)?;
+        crate::cli::gridout::write(&a.grid_out, ds)?;
+    }
     if a.map.is_some() || a.balance_map.is_some() {
         let grid = uniform_grid(&fields.omega).ok_or_else(|| {
             Error::Invalid(
@@ -1487,18 +1523,22 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
                     .into(),
             )
         })?;
-        let sheets = shearfree::studies::trace::sheets_across(g, &rep.foliation, &grid, 9);
+        let sheets = shearfree::render::plot::Sheet::unlabelled(
+            &shearfree::studies::trace::sheets_across(g, &rep.foliation, &grid, 9),
+        );
+        let unit = a.grid_out.length_unit.as_deref();
         if let Some(path) = &a.map {
             let component = match a.departure.as_str() {
                 "s12" => 0,
                 "s13" => 1,
                 _ => 2,
             };
-            let svg = shearfree::render::plot::departure_map_svg(&rep, &grid, &sheets, component)?;
+            let svg =
+                shearfree::render::plot::departure_map_svg(&rep, &grid, &sheets, component, unit)?;
             Figure::by_extension(path).write(&svg)?;
         }
         if let Some(path) = &a.balance_map {
-            let svg = shearfree::render::plot::measured_balance_svg(&rep, &grid, &sheets)?;
+            let svg = shearfree::render::plot::measured_balance_svg(&rep, &grid, &sheets, unit)?;
             Figure::by_extension(path).write(&svg)?;
         }
     }

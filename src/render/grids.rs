@@ -346,3 +346,72 @@ fn outside_data_code() -> u8 {
         .find(|(_, name)| *name == "outside_data")
         .map_or(u8::MAX, |&(code, _)| code)
 }
+
+/// The measured stress on its grid (`measure`): theta, omega, P, the three
+/// departures from `eq:stressr` over P, mu and nu with their error bars,
+/// and |div sigma - F| of the smoothed stress by component, with the status
+/// of every node.
+pub fn measure(
+    rep: &crate::studies::measure::MeasureReport,
+    grid: &Grid,
+    units: Units,
+) -> Result<GridDataset> {
+    use crate::studies::measure::MeasuredPoint;
+    let axes = grid_axes(rep.geometry, grid, rep.points.len())?;
+    let mut ds = GridDataset::new(
+        rep.geometry,
+        axes,
+        units,
+        "measured stress in the SFS frame",
+    );
+    let column = |f: &dyn Fn(&MeasuredPoint) -> f64| -> Vec<f64> {
+        rep.points
+            .iter()
+            .map(|p| p.outcome.values().map_or(f64::NAN, f))
+            .collect()
+    };
+    push_point_variable(&mut ds, "theta", column(&|v| v.theta));
+    ds.push_error("theta", column(&|v| v.theta_std));
+    ds.push(
+        "omega",
+        "omega of the velocity field",
+        "1",
+        column(&|v| v.omega),
+    );
+    ds.push(
+        "P",
+        "normal stress P = s33 in the SFS frame",
+        "S",
+        column(&|v| v.p),
+    );
+    let departures = [
+        ("s12_over_p", "s12 / P (eq:stressr: 0)"),
+        ("s13_over_p", "s13 / P (eq:stressr: 0)"),
+        ("s22_minus_s33_over_p", "(s22 - s33) / P (eq:stressr: 0)"),
+    ];
+    for (k, (name, long)) in departures.into_iter().enumerate() {
+        ds.push(name, long, "1", column(&|v| v.departures[k]));
+        ds.push_error(name, column(&|v| v.departures_std[k]));
+    }
+    ds.push("mu", "mu = s23 / s33 (tau / P)", "1", column(&|v| v.mu));
+    ds.push_error("mu", column(&|v| v.mu_std));
+    ds.push("nu", "nu = s11 / s33 (P' / P)", "1", column(&|v| v.nu));
+    ds.push_error("nu", column(&|v| v.nu_std));
+    let [hname, _] = rep.geometry.coordinate_names();
+    for (k, along) in [hname, "2", "z"].into_iter().enumerate() {
+        let values = rep
+            .balance_points
+            .iter()
+            .map(|b| b.map_or(f64::NAN, |b| b[k]))
+            .collect();
+        let long = format!("div sigma - F of the smoothed stress, {along} component");
+        ds.push(&format!("balance_{along}"), &long, "S L-1", values);
+    }
+    ds.attributes.push((
+        "unit_symbols".into(),
+        "S: the unit of the stress data".into(),
+    ));
+    ds.status = Some(status(rep.points.iter().map(|p| &p.outcome)));
+    ds.validate()?;
+    Ok(ds)
+}

@@ -70,6 +70,21 @@ impl Polynomial {
             .fold(0.0, |acc, c| acc * z + c)
     }
 
+    /// The standard error of the value at z, from the coefficients'
+    /// covariance.
+    pub fn std_at(&self, z: f64) -> f64 {
+        let row: Vec<f64> = (0..self.coefficients.len())
+            .map(|k| z.powi(k as i32))
+            .collect();
+        let var: f64 = self
+            .covariance
+            .iter()
+            .zip(&row)
+            .map(|(c, a)| a * c.iter().zip(&row).map(|(cij, b)| cij * b).sum::<f64>())
+            .sum();
+        var.max(0.0).sqrt()
+    }
+
     /// The value and its first two derivatives at z, and the rows that map
     /// the coefficients to them (for the delta method).
     fn jet(&self, z: f64) -> ([f64; 3], [Vec<f64>; 3]) {

@@ -94,3 +94,76 @@ pub fn sheets_across<F: Foliation>(
         .filter(|s| s.len() > 1)
         .collect()
 }
+
+/// The sheets of a field `value` at round levels (about ten steps of 1, 2
+/// or 5 times a power of ten across the range of `values`), each traced
+/// from where `value` crosses its level on the rectangle's horizontal
+/// mid-line, with the level. A level that the mid-line does not cross is
+/// left out.
+pub fn sheets_at_levels<F: Foliation>(
+    geometry: Geometry,
+    foliation: &F,
+    grid: &crate::model::points::Grid,
+    values: impl Iterator<Item = f64>,
+    value: impl Fn(f64, f64) -> f64,
+) -> Vec<(f64, Vec<[f64; 2]>)> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+            (a.min(v), b.max(v))
+        });
+    if hi <= lo || !hi.is_finite() {
+        return Vec::new();
+    }
+    let step = round_step((hi - lo) / 10.0);
+    let bounds = Bounds {
+        h: [grid.a.start.min(grid.a.end), grid.a.start.max(grid.a.end)],
+        z: [grid.b.start.min(grid.b.end), grid.b.start.max(grid.b.end)],
+    };
+    let diag = ((bounds.h[1] - bounds.h[0]).powi(2) + (bounds.z[1] - bounds.z[0]).powi(2)).sqrt();
+    let zmid = 0.5 * (bounds.z[0] + bounds.z[1]);
+    let n = 400;
+    let hs: Vec<f64> = (0..=n)
+        .map(|i| bounds.h[0] + (bounds.h[1] - bounds.h[0]) * i as f64 / n as f64)
+        .collect();
+    let vs: Vec<f64> = hs.iter().map(|&h| value(h, zmid)).collect();
+    let first = (lo / step).floor() as i64 + 1;
+    let last = (hi / step).ceil() as i64 - 1;
+    (first..=last)
+        .filter_map(|k| {
+            let level = k as f64 * step;
+            let i = (0..n)
+                .find(|&i| (vs[i] - level) * (vs[i + 1] - level) <= 0.0 && vs[i] != vs[i + 1])?;
+            let (mut a, mut b) = (hs[i], hs[i + 1]);
+            let fa = vs[i] - level;
+            for _ in 0..50 {
+                let m = 0.5 * (a + b);
+                if (value(m, zmid) - level) * fa > 0.0 {
+                    a = m;
+                } else {
+                    b = m;
+                }
+            }
+            let sheet = trace_sheet(
+                geometry,
+                foliation,
+                [0.5 * (a + b), zmid],
+                bounds,
+                diag / 400.0,
+                2000,
+            );
+            (sheet.len() > 1).then_some((level, sheet))
+        })
+        .collect()
+}
+
+/// The round step (1, 2 or 5 times a power of ten) nearest to `x` (in
+/// its logarithm).
+fn round_step(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    [1.0, 2.0, 5.0, 10.0]
+        .into_iter()
+        .map(|m| m * p)
+        .min_by(|a, b| (a / x).ln().abs().total_cmp(&(b / x).ln().abs()))
+        .unwrap_or(p)
+}

@@ -197,20 +197,50 @@ fn the_command_line_gives_the_tables_and_uses_the_model_as_a_foliation() {
     assert_eq!(a, b);
     assert!((a - exact).abs() < 0.03, "{a} {exact}");
     assert!((a - exact).abs() < 4.0 * sd, "{a} {exact} +/- {sd}");
-    // --svg belongs to the spline model.
-    let out = std::process::Command::new(bin)
-        .args([
+    // The figure of the model: every height's Rc in the SVG's data (one
+    // error bar each) and Fenistein's law with Rs = Rc(0); --netcdf belongs
+    // to the spline model.
+    let dir = std::env::temp_dir().join(format!("shearfree-erfc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("erfc.svg");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
             "fit",
             "--data",
             data,
             "--data-model",
             "erfc",
-            "--svg",
-            "/tmp/x.svg",
-        ])
-        .output()
-        .unwrap();
+            "--length-unit",
+            "mm",
+        ];
+        args.extend_from_slice(extra);
+        std::process::Command::new(bin)
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let out = run(&["--svg", svg.to_str().unwrap()]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = std::fs::read_to_string(&svg).unwrap();
+    for label in [
+        "Rc [mm]",
+        "z [mm]",
+        "|W| [mm]",
+        "Rs (1 - (z/Rs)^(5/2))",
+        "standard error (",
+    ] {
+        assert!(text.contains(label), "{label} missing from the erfc figure");
+    }
+    let nc = dir.join("erfc.nc");
+    let out = run(&["--netcdf", nc.to_str().unwrap()]);
     assert_eq!(out.status.code(), Some(2));
+    assert!(!nc.exists());
+    std::fs::remove_dir_all(&dir).ok();
 }
 
 #[test]

@@ -533,3 +533,126 @@ fn fit_netcdf_puts_the_csv_rows_on_the_data_grid() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("residual --data"));
 }
+
+#[test]
+fn measure_netcdf_and_vtk_hold_the_csv_values() {
+    let data = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/data/synthetic_dem.csv"
+    );
+    let (csv, nc, vtk) = (tmp("m.csv"), tmp("m.nc"), tmp("m.vtk"));
+    ok(&[
+        "measure",
+        "--data",
+        data,
+        "--length-unit",
+        "d",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--netcdf",
+        nc.to_str().unwrap(),
+        "--vtk",
+        vtk.to_str().unwrap(),
+    ]);
+    let table = csv_columns(&csv);
+    let f = read_nc(&nc);
+    for name in [
+        "theta",
+        "theta_std",
+        "mu",
+        "mu_std",
+        "nu",
+        "s13_over_p",
+        "balance_r",
+    ] {
+        assert!(same(&f.vars[name], &table[name]), "{name}");
+    }
+    assert!(f.vars["mu"].iter().filter(|v| v.is_finite()).count() > 100);
+    assert_eq!(f.attr("mu", "ancillary_variables"), "mu_std");
+    assert_eq!(f.attr("balance_r", "units"), "S d-1");
+    assert_eq!(f.attr("r", "units"), "d");
+    let codes: Vec<f64> = f.status.unwrap().iter().map(|c| f64::from(*c)).collect();
+    assert!(same(&codes, &table["status_code"]));
+    let (dims, _, arrays) = read_vtk(&vtk);
+    assert_eq!(dims[0] as usize * dims[2] as usize, table["theta"].len());
+    // VTK's order: x (r) fastest.
+    let (nr, nz) = (dims[0] as usize, dims[2] as usize);
+    let transposed: Vec<f64> = (0..nz)
+        .flat_map(|j| (0..nr).map(move |i| (i, j)))
+        .map(|(i, j)| table["mu"][i * nz + j])
+        .collect();
+    assert!(same(&arrays["mu"].1, &transposed));
+    assert_eq!(arrays["e1"].0, 3);
+}
+
+/// The fit figure: the fitted field with its labelled sheets, the
+/// standardised residual beside it, the length unit on both panels' axes,
+/// and the legend below the data (past the axis labels).
+#[test]
+fn the_fit_figure_labels_its_sheets_and_keeps_the_legend_off_the_data() {
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/data/demo_omega.csv");
+    let svg = tmp("fit.svg");
+    ok(&[
+        "fit",
+        "--data",
+        data,
+        "--svg",
+        svg.to_str().unwrap(),
+        "--length-unit",
+        "mm",
+    ]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    let texts: Vec<&str> = text
+        .split("<text")
+        .skip(1)
+        .filter_map(|t| {
+            t.split_once('>')
+                .and_then(|(_, r)| r.split_once('<'))
+                .map(|(v, _)| v.trim())
+        })
+        .collect();
+    assert_eq!(texts.iter().filter(|t| **t == "r [mm]").count(), 2);
+    assert!(texts.iter().any(|t| t.starts_with("standardised residual")));
+    // The legend's texts sit below every axis label of the panels.
+    let y_of = |needle: &str| -> f64 {
+        let at = text.find(needle).unwrap();
+        let tag = &text[text[..at].rfind("<text").unwrap()..at];
+        let y = tag.split("y=\"").nth(1).unwrap();
+        y[..y.find('"').unwrap()].parse().unwrap()
+    };
+    assert!(y_of("cells frame masked") > y_of("r [mm]"));
+    assert!(y_of("labelled by level") > y_of("r [mm]"));
+}
+
+/// The sheets of the fit figure lie on their levels: round levels 0.1 to
+/// 0.9 of omega = erfc(...)/2, each traced sheet within 1e-3 of its level
+/// at every point, labelled without rounding noise.
+#[test]
+fn sheets_at_levels_lie_on_their_round_levels() {
+    use shearfree::expr::Expr;
+    use shearfree::model::foliation::LevelSet;
+    use shearfree::model::geometry::Geometry;
+    use shearfree::render::plot::Sheet;
+    use shearfree::studies::trace::sheets_at_levels;
+    let omega = Expr::parse(OMEGA_M, &["r", "z"], &Default::default()).unwrap();
+    let grid = shearfree::model::points::parse_grid("0.6:1.3:36,0.05:0.55:26").unwrap();
+    let nodes = grid.points();
+    let values = nodes.iter().map(|p| omega.eval(&[p[0], p[1]]));
+    let fol = LevelSet(omega.clone());
+    let sheets = sheets_at_levels(Geometry::Axisymmetric, &fol, &grid, values, |r, z| {
+        omega.eval(&[r, z])
+    });
+    let levels: Vec<f64> = sheets.iter().map(|s| s.0).collect();
+    assert_eq!(levels.len(), 9, "{levels:?}");
+    for (k, (level, points)) in sheets.iter().enumerate() {
+        assert!((level - 0.1 * (k + 1) as f64).abs() < 1e-12, "{levels:?}");
+        assert!(points.len() > 50);
+        let off = points
+            .iter()
+            .map(|p| (omega.eval(&[p[0], p[1]]) - level).abs())
+            .fold(0.0, f64::max);
+        assert!(off < 1e-3, "level {level}: off by {off}");
+        let label = Sheet::at_level(*level, points.clone()).label.unwrap();
+        assert_eq!(label, format!("{:.1}", level));
+    }
+}
