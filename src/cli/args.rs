@@ -615,6 +615,8 @@ pub struct BalanceArgs {
     /// The seed of --bootstrap's noise.
     #[arg(long, value_name = "SEED", default_value_t = 1, requires = "bootstrap")]
     pub seed: u64,
+    #[command(flatten)]
+    pub grid_out: GridOutputArgs,
 }
 
 /// H of formula scenes when --height is not given (the demo scene's).

@@ -1230,6 +1230,12 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
         };
         format!("{} scene, {kind} = {src}", sc.geometry)
     };
+    crate::cli::gridout::check(&a.grid_out)?;
+    if a.compare && a.grid_out.any() {
+        return Err(Error::Invalid(
+            "--netcdf and --vtk write one fit's residual; without --compare, fit the law whose residual to write".into(),
+        ));
+    }
     if !a.compare {
         if a.free.is_empty() {
             return Err(Error::Malformed {
@@ -1239,6 +1245,8 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
             });
         }
         let (sc, points, notes) = crate::cli::input::balance_scene(&a, &a.constitutive.mu, false)?;
+        let (_, grid) = crate::cli::input::scene_points(&a.scene)?;
+        let out_grid = crate::cli::gridout::grid_for(&a.grid_out, grid.as_ref(), points.len())?;
         let law = a.pp.is_none().then_some(a.constitutive.mu.as_str());
         let question = shearfree::studies::balance::question(law, &sc.free);
         let r = balance_scene(&sc, &points, &options)?;
@@ -1248,7 +1256,7 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
             }
             _ => None,
         };
-        if let Some(path) = &a.csv {
+        if a.csv.is_some() || out_grid.is_some() {
             let at: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
             let rows = point_residuals(
                 sc.geometry,
@@ -1261,14 +1269,28 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
             )?;
             let names: Vec<&str> = sc.free.iter().map(|f| f.name.as_str()).collect();
             let relative = scale == ResidualScale::Stress;
-            let csv = crate::cli::with_provenance(shearfree::render::csv::balance_csv(
-                sc.geometry,
-                &points,
-                &rows,
-                &names,
-                relative,
-            ));
-            write_atomic(path, csv.as_bytes())?;
+            if let Some(path) = &a.csv {
+                let csv = crate::cli::with_provenance(shearfree::render::csv::balance_csv(
+                    sc.geometry,
+                    &points,
+                    &rows,
+                    &names,
+                    relative,
+                ));
+                write_atomic(path, csv.as_bytes())?;
+            }
+            if let Some(grid) = &out_grid {
+                let units = crate::cli::gridout::units(&a.grid_out);
+                let ds = shearfree::render::grids::balance(
+                    sc.geometry,
+                    grid,
+                    &rows,
+                    &names,
+                    relative,
+                    units,
+                )?;
+                crate::cli::gridout::write(&a.grid_out, ds)?;
+            }
         }
         if a.json {
             let mut v = shearfree::render::json::balance_json(&r, &sc, &question)?;

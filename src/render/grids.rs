@@ -415,3 +415,70 @@ pub fn measure(
     ds.validate()?;
     Ok(ds)
 }
+
+/// The residual of a balance at its fitted parameters on a `--grid`: theta,
+/// R1..R3 (over the stress each balances with `relative`) and |R|, the
+/// derivatives dR_c/dp of each free parameter `names`, and the status.
+pub fn balance(
+    geometry: crate::model::geometry::Geometry,
+    grid: &Grid,
+    rows: &[std::result::Result<
+        crate::kernel::jacobian::ResidualJacobian,
+        crate::error::Undefined,
+    >],
+    names: &[&str],
+    relative: bool,
+    units: Units,
+) -> Result<GridDataset> {
+    use crate::kernel::jacobian::ResidualJacobian;
+    let axes = grid_axes(geometry, grid, rows.len())?;
+    let mut ds = GridDataset::new(
+        geometry,
+        axes,
+        units,
+        "force-balance residual at the fitted parameters",
+    );
+    let column = |f: &dyn Fn(&ResidualJacobian) -> f64| -> Vec<f64> {
+        rows.iter()
+            .map(|r| r.as_ref().map_or(f64::NAN, f))
+            .collect()
+    };
+    push_point_variable(&mut ds, "theta", column(&|v| v.theta));
+    let (prefix, unit, over) = if relative {
+        (
+            "rR",
+            "1",
+            " over the stress it balances (R1/P', R2/tau, R3/P)",
+        )
+    } else {
+        ("R", "rho_g", "")
+    };
+    for c in 0..3 {
+        let long = format!("residual div sigma - F along e{}{over}", c + 1);
+        ds.push(
+            &format!("{prefix}{}", c + 1),
+            &long,
+            unit,
+            column(&|v| v.residual[c]),
+        );
+        for (k, n) in names.iter().enumerate() {
+            let long = format!("d{prefix}{}/d{n}, per unit of {n}", c + 1);
+            ds.push(
+                &format!("d{prefix}{}_d{n}", c + 1),
+                &long,
+                unit,
+                column(&|v| v.jacobian[c][k]),
+            );
+        }
+    }
+    let norm = |v: &ResidualJacobian| v.residual.iter().map(|x| x * x).sum::<f64>().sqrt();
+    ds.push("norm", "|R| over the three components", unit, column(&norm));
+    ds.status = Some(GridStatus {
+        codes: rows
+            .iter()
+            .map(|r| r.as_ref().map_or_else(|e| e.code(), |_| 0))
+            .collect(),
+    });
+    ds.validate()?;
+    Ok(ds)
+}

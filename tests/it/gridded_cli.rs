@@ -656,3 +656,41 @@ fn sheets_at_levels_lie_on_their_round_levels() {
         assert_eq!(label, format!("{:.1}", level));
     }
 }
+
+/// balance --netcdf: the residual at the fitted parameters on the grid, the
+/// same values as its CSV; refused with --compare (which fits several).
+#[test]
+fn balance_netcdf_holds_the_residual_at_the_fitted_parameters() {
+    let (csv, nc) = (tmp("b.csv"), tmp("b.nc"));
+    let base = [
+        "balance",
+        "--geometry",
+        "planar",
+        "--theta",
+        "-x/(2.5*(1 - z)*ln(1 - z))",
+        "--mu",
+        "0.4*(1 - q*theta^2/2)",
+        "--height",
+        "1",
+        "--free",
+        "q=0",
+        "--grid",
+        "-0.01:0.01:9,0.2:0.62:7",
+        "--netcdf",
+        nc.to_str().unwrap(),
+    ];
+    let mut args = base.to_vec();
+    args.extend(["--csv", csv.to_str().unwrap()]);
+    ok(&args);
+    let table = csv_columns(&csv);
+    let f = read_nc(&nc);
+    for name in ["theta", "R1", "R2", "R3", "norm", "dR2_dq"] {
+        assert!(same(&f.vars[name], &table[name]), "{name}");
+    }
+    assert!(f.vars["dR2_dq"].iter().any(|v| v.abs() > 1e-6));
+    assert_eq!(f.attr("R2", "units"), "rho_g");
+    let mut args = base.to_vec();
+    args.extend(["--compare", "--law", "c:m", "--free", "m=0.4"]);
+    let out = run(&args);
+    assert_eq!(out.status.code(), Some(2));
+}
