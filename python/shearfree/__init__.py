@@ -611,8 +611,9 @@ def measure(
     ``theta_alone``, ``balance``, the noise estimates) with per-node arrays
     under ``points``: ``r``/``x``, ``z``, ``theta``, ``theta_std``, ``P``,
     ``mu``, ``mu_std``, ``nu``, ``nu_std``, ``departures`` and
-    ``departures_std`` (n, 3: s12/P, s13/P, (s22 - s33)/P), ``status``,
-    ``reason``, in the order of the grid (h major).
+    ``departures_std`` (S + (3,): s12/P, s13/P, (s22 - s33)/P),
+    ``status``, ``reason``, each of the input's broadcast shape S and order
+    (``reason`` keyed by the input's index).
 
     ``r``, ``z``, ``omega`` broadcast to the grid's shape S (every node
     once); ``stress`` has shape S + (6,), the components in the scene's
@@ -646,11 +647,46 @@ def measure(
     )
     out = _json.loads(d.pop("json"))
     hname = "r" if geometry == "axisymmetric" else "x"
-    n = d["h"].size
-    pts = _shape_result({k: v for k, v in d.items()}, (n,))
+    pts = _in_input_order(d, flat[0], flat[1], a.shape)
     pts[hname] = pts.pop("h")
     out["points"] = pts
     return out
+
+
+def _in_input_order(
+    d: Dict[str, Any], h: _np.ndarray, z: Any, shape: Tuple[int, ...]
+) -> Dict[str, Any]:
+    """The per-node arrays of the native ``measure`` (one row a node, the
+    grid's h-major order) put back in the order and the shape of the input
+    nodes ``h``, ``z`` (flat, of the broadcast shape ``shape``), with the
+    vector axes last; ``reason`` keyed by the input's index."""
+    order = _np.lexsort((z, h))
+    if not (_np.array_equal(h[order], d["h"]) and _np.array_equal(z[order], d["z"])):
+        raise RuntimeError("measure: the nodes came back in an unexpected order")
+    out: Dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, _np.ndarray):
+            if v.ndim == 1 and v.size != order.size:
+                v = v.reshape(order.size, -1)  # a vector per node, flat
+            put = _np.empty_like(v)
+            put[order] = v
+            out[k] = put.reshape(shape + v.shape[1:])
+        elif k == "reasons":
+            out["reason"] = {
+                _index(int(order[i]), shape): why for i, why in v
+            }
+        else:
+            out[k] = v
+    if "status" in out:
+        out["status"] = out["status"].astype(_np.int8, copy=False)
+    return out
+
+
+def _index(flat: int, shape: Tuple[int, ...]) -> Any:
+    """A flat index as the index of an array of ``shape`` (an int in 1-D)."""
+    if len(shape) == 1:
+        return flat
+    return tuple(int(j) for j in _np.unravel_index(flat, shape))
 
 
 def _attributes(names, length_unit: Optional[str]) -> Dict[str, Dict[str, Any]]:

@@ -13,7 +13,7 @@
 //! A point where the frame is undefined is not an error: its `status` is
 //! the code of `Undefined::code` and its reason is listed.
 
-use numpy::{IntoPyArray, PyReadonlyArray1};
+use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -210,15 +210,21 @@ impl PySampled {
         self.foliation.field.spline().smoothing_at_search_edge
     }
 
-    /// The fitted omega and its standard deviation at flat points
+    /// The fitted omega and its standard deviation at the points (h, z)
     /// (`SampledField::omega_std`: the larger of the bias-aware error and
-    /// the posterior).
+    /// the posterior), as arrays of the coordinates' broadcast shape (NaN
+    /// outside the data).
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
-        h: PyReadonlyArray1<'py, f64>,
-        z: PyReadonlyArray1<'py, f64>,
+        h: &Bound<'py, PyAny>,
+        z: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        // The package's own broadcasting rule, so that evaluate reads
+        // coordinates as every other function does.
+        let coords = py.import("shearfree")?.getattr("_coordinates")?.call1((h, z))?;
+        let (shape, h, z): (Vec<usize>, PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>) =
+            coords.extract()?;
         let pts = points(&h, &z)?;
         let field = &self.foliation.field;
         let (value, std): (Vec<f64>, Vec<f64>) = py.detach(|| {
@@ -234,8 +240,8 @@ impl PySampled {
                 .unzip()
         });
         let d = PyDict::new(py);
-        d.set_item("omega", value.into_pyarray(py))?;
-        d.set_item("omega_std", std.into_pyarray(py))?;
+        d.set_item("omega", value.into_pyarray(py).reshape(shape.clone())?)?;
+        d.set_item("omega_std", std.into_pyarray(py).reshape(shape)?)?;
         Ok(d)
     }
 

@@ -101,3 +101,4 @@ def test_to_dataframe_flattens_points_with_the_csv_names():
     assert df.attrs["units"]["kappa1"] == "m-1"
     fr = sf.to_dataframe(sf.frame(r[:, None], z[None, :], omega="0.5*erfc((r-1+z^2.5)/0.08)"))
     assert {"e1_1", "e1_3", "e3_1"} <= set(fr.columns) and "connection" not in fr.columns
+

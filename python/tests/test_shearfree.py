@@ -448,3 +448,70 @@ def test_fit_takes_scattered_points_and_masks_their_gaps():
     for k in ("theta", "kappa1", "kappa3"):
         sd = out[k + "_std"][0]
         assert sd > 0 and abs(out[k][0] - exact[k]) < 3 * sd, (k, out[k][0], exact[k], sd)
+
+
+def test_measure_and_evaluate_keep_the_input_grid_shape():
+    """Grid-shaped input (here z-major, meshgrid's 'xy' indexing) gives
+    grid-shaped results: each node's values where that node sits in the
+    input, equal to the flat call's."""
+    path = ROOT / "examples" / "data" / "synthetic_dem.csv"
+    d = np.genfromtxt(path, delimiter=",", names=True, comments="#")
+    cols = ["s_rr", "s_pp", "s_zz", "s_rz", "s_rp", "s_zp"]
+    stress = np.column_stack([d[c] for c in cols])
+    flat = sf.measure(d["r"], d["z"], d["omega"], stress, bins=6)["points"]
+    r, z = np.unique(d["r"]), np.unique(d["z"])
+    R, Z = np.meshgrid(r, z)  # shape (nz, nr): z major
+    index = {(a, b): i for i, (a, b) in enumerate(zip(d["r"], d["z"]))}
+    at = np.array([[index[(a, b)] for a, b in zip(ra, za)] for ra, za in zip(R, Z)])
+    grid = sf.measure(R, Z, d["omega"][at], stress[at], bins=6)["points"]
+    assert grid["mu"].shape == R.shape and grid["departures"].shape == R.shape + (3,)
+    assert np.array_equal(grid["r"], R) and np.array_equal(grid["z"], Z)
+    for k in ("theta", "mu", "mu_std", "nu", "P", "departures", "status"):
+        assert np.array_equal(grid[k], flat[k][at], equal_nan=True), k
+    for (i, j), why in grid["reason"].items():
+        assert flat["reason"][int(at[i, j])] == why
+    fol = sf.fit(R, Z, d["omega"][at])
+    ev = fol.evaluate(R[:3, :4], Z[:3, :4])
+    assert ev["omega"].shape == (3, 4) and ev["omega_std"].shape == (3, 4)
+    row = fol.evaluate(R[1, :4], 0.3)
+    assert row["omega"].shape == (4,)
+    assert np.array_equal(fol.evaluate(R[1, :4], Z[1, :4])["omega"], ev["omega"][1])
+
+
+def test_plot_helpers_label_units_and_centre_signed_scales(tmp_path, monkeypatch):
+    pytest.importorskip("matplotlib")
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import shearfree.plot as sp
+
+    r = np.linspace(0.6, 1.3, 36)
+    z = np.linspace(0.05, 0.55, 26)
+    omega = "0.5*erfc((r - 1 + z^2.5)/0.08)"
+    res = sf.residual(r[:, None], z[None, :], omega=omega, mu="0.4", height=0.6)
+    ax = sp.field(r, z, res, "kappa1", length_unit="mm")
+    assert ax.get_xlabel() == "r [mm]" and ax.get_ylabel() == "z [mm]"
+    mesh = ax.collections[0]
+    assert mesh.norm.vmin == -mesh.norm.vmax > -np.inf
+    assert np.isclose(mesh.norm.vmax, np.nanmax(np.abs(res["kappa1"])))
+    bar = ax.figure.axes[-1]
+    assert "[mm-1]" in bar.get_ylabel()
+    from matplotlib.collections import LineCollection
+
+    lines = [c for c in ax.collections if isinstance(c, LineCollection)]
+    assert lines and len(lines[0].get_segments()) > 10  # the sheets: streamlines of e1
+    ax.figure.savefig(tmp_path / "kappa1.png")
+    assert (tmp_path / "kappa1.png").stat().st_size > 10_000
+    ax = sp.field(r, z, res, "R", component=1)
+    assert ax.figure.axes[-1].get_ylabel().startswith("R[2]:")
+    with pytest.raises(ValueError, match="shape"):
+        sp.field(r[:-1], z, res, "theta")
+    path = ROOT / "examples" / "data" / "synthetic_dem.csv"
+    d = np.genfromtxt(path, delimiter=",", names=True, comments="#")
+    stress = np.column_stack([d[c] for c in ["s_rr", "s_pp", "s_zz", "s_rz", "s_rp", "s_zp"]])
+    m = sf.measure(d["r"], d["z"], d["omega"], stress, bins=6)
+    ax = sp.mu_theta(m, law=lambda t: 0.4 * (1 - 0.75 * t**2), law_label="0.4 (1 - 0.75 theta^2)")
+    labels = ax.get_legend_handles_labels()[1]
+    assert any(x.endswith("(6 bins)") for x in labels) and "0.4 (1 - 0.75 theta^2)" in labels
+    ax.figure.savefig(tmp_path / "mu.png")
