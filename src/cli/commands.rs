@@ -422,6 +422,22 @@ fn progress_bar(total: usize, quiet: bool) -> indicatif::ProgressBar {
     task_bar(total, "points", !quiet && total >= 100_000)
 }
 
+/// A spinner with `message` on stderr while `work` runs, drawn only on a
+/// terminal (one long step, such as a scattered fit, has no count to show).
+pub(crate) fn with_spinner<T>(message: &str, work: impl FnOnce() -> T) -> T {
+    use std::io::IsTerminal;
+    let bar = if std::io::stderr().is_terminal() {
+        let b = indicatif::ProgressBar::new_spinner().with_message(message.to_string());
+        b.enable_steady_tick(std::time::Duration::from_millis(120));
+        b
+    } else {
+        indicatif::ProgressBar::hidden()
+    };
+    let out = work();
+    bar.finish_and_clear();
+    out
+}
+
 /// A progress bar on stderr for `total` items of `unit`, drawn when `show`
 /// and stderr is a terminal.
 pub(crate) fn task_bar(total: usize, unit: &str, show: bool) -> indicatif::ProgressBar {
@@ -714,13 +730,16 @@ fn unger_sweep_branches(
 ) -> Result<ExitCode, Error> {
     use shearfree::studies::dome::{select_in, Branch};
     let mut rows = Vec::new();
+    let bar = task_bar(heights.len(), "heights", heights.len() > 1);
     for &h in heights {
         match select_in(h, unger_cell(a), opt) {
             Ok(s) => rows.push((h, Some(s))),
             Err(unger::UngerError::Input(e)) => return Err(e),
             Err(_) => rows.push((h, None)),
         }
+        bar.inc(1);
     }
+    bar.finish_and_clear();
     let all_ok = rows.iter().all(|(_, s)| s.is_some());
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::unger_sweep_csv(&rows));
@@ -1128,14 +1147,16 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
             )));
         }
     }
-    let (fol, orientation, rep) = shearfree::studies::fit::fit_table(
-        &table,
-        &name,
-        a.geometry,
-        a.column.as_deref(),
-        &opt,
-        auto,
-    )?;
+    let (fol, orientation, rep) = with_spinner(&format!("fitting {name}"), || {
+        shearfree::studies::fit::fit_table(
+            &table,
+            &name,
+            a.geometry,
+            a.column.as_deref(),
+            &opt,
+            auto,
+        )
+    })?;
     for note in crate::cli::input::orientation_notes(auto, &orientation).0 {
         crate::cli::note(&note);
     }

@@ -453,7 +453,9 @@ pub fn data_foliation(
     }
     let opt = spline_options(a.smoothing.as_deref(), a.segments.as_deref(), None)?;
     let name = path.display().to_string();
-    let fol = sampled_from_table(&table, &name, a.geometry, a.column.as_deref(), &opt)?;
+    let fol = crate::cli::commands::with_spinner(&format!("fitting {name}"), || {
+        sampled_from_table(&table, &name, a.geometry, a.column.as_deref(), &opt)
+    })?;
     Ok((FoliationSpec::Data(Box::new(fol)), None))
 }
 
