@@ -1,8 +1,12 @@
-//! `eq:full` beyond the small-angle limit, by the method of characteristics.
+//! `eq:full` beyond the small-angle limit, by the method of characteristics,
+//! in the planar scene and in the axisymmetric cell.
 //!
 //! With m(theta) = d ln mu / d theta, `eq:full` is the quasi-linear equation
 //! a theta_x + b theta_z = c with a = sin(theta) - m cos(theta),
-//! b = cos(theta) + m sin(theta), c = sin(theta)/(H - z). Along its
+//! b = cos(theta) + m sin(theta), c = sin(theta)/(H - z). In the
+//! axisymmetric cell (nu = 1, tau = mu P, P = rho g (H - z); the e2
+//! component of `eq:euler`, docs/theory.md "The forward problem") the same
+//! holds with c = sin(theta)/(H - z) + 2 cos(theta)/r. Along its
 //! characteristics, parametrised by z,
 //! dx/dz = a/b, d theta/dz = c/b.
 //! Each characteristic starts on boundary data theta_b(x0) at z = z_b near
@@ -101,10 +105,13 @@ fn positive(v: f64) -> bool {
     v > 0.0
 }
 
-/// A solver of `eq:full` from boundary data at z = z_b.
+/// A solver of `eq:full` (or, with `hoop`, its axisymmetric form) from
+/// boundary data at z = z_b.
 pub struct CharacteristicSolver<B> {
     /// mu(theta).
     pub mu: Expr,
+    /// The axisymmetric cell's hoop term 2 cos(theta)/r in c (x is then r).
+    pub hoop: bool,
     /// H.
     pub height: f64,
     /// Height of the boundary data.
@@ -119,8 +126,9 @@ pub struct CharacteristicSolver<B> {
 pub type CharState = [f64; 4];
 
 impl<B: ScalarField> CharacteristicSolver<B> {
-    /// m(theta) = d ln mu / d theta and the characteristic speeds (a/b, c/b), generic.
-    fn speeds<D: DualF64>(&self, theta: D, z: f64) -> Option<(D, D)> {
+    /// m(theta) = d ln mu / d theta and the characteristic speeds (a/b, c/b)
+    /// at (x, z), generic.
+    fn speeds<D: DualF64>(&self, theta: D, x: D, z: f64) -> Option<(D, D)> {
         if !positive(self.mu.eval(&[theta.re()])) {
             return None;
         }
@@ -133,13 +141,31 @@ impl<B: ScalarField> CharacteristicSolver<B> {
         let (s, c) = theta.sin_cos();
         let a = s - m * c;
         let b = c + m * s;
-        Some((a / b, s / (b * (self.height - z))))
+        let mut rhs = s / (self.height - z);
+        if self.hoop {
+            rhs += c * 2.0 / x;
+        }
+        Some((a / b, rhs / b))
     }
 
+    /// The characteristic equations with their variational part: the state
+    /// (x, theta) and its sensitivity to the label, d/dx0 of both.
     fn rhs(&self, z: f64, y: &CharState) -> CharState {
-        let th = Dual64::from_re(y[1]).derivative();
-        match self.speeds(th, z) {
-            Some((fx, ft)) => [fx.re, ft.re, fx.eps * y[3], ft.eps * y[3]],
+        use num_dual::DualSVec64;
+        let th = DualSVec64::<2>::from_re(y[1]).derivative(0);
+        let x = DualSVec64::<2>::from_re(y[0]).derivative(1);
+        match self.speeds(th, x, z) {
+            Some((fx, ft)) => {
+                use nalgebra::Const;
+                let gx = fx.eps.unwrap_generic(Const::<2>, Const::<1>);
+                let gt = ft.eps.unwrap_generic(Const::<2>, Const::<1>);
+                [
+                    fx.re,
+                    ft.re,
+                    gx[0] * y[3] + gx[1] * y[2],
+                    gt[0] * y[3] + gt[1] * y[2],
+                ]
+            }
             None => [f64::NAN; 4],
         }
     }
@@ -278,15 +304,22 @@ impl<B: ScalarField> CharacteristicSolver<B> {
     /// the sensitivities, theta_z from the characteristic equation).
     pub fn jet(&self, x: f64, z: f64, guess: f64) -> Result<(Jet2, f64), Breakdown> {
         let (x0, y) = self.label(x, z, guess)?;
+        Ok((self.jet_of_state(&y, z)?, x0))
+    }
+
+    /// theta with its gradient where the characteristic state `y` is at
+    /// height z: theta_x from the sensitivities, theta_z from the
+    /// characteristic equation.
+    pub fn jet_of_state(&self, y: &CharState, z: f64) -> Result<Jet2, Breakdown> {
         let th = y[1];
         let tx = y[3] / y[2];
         let (fx, ft) = self
-            .speeds(th, z)
+            .speeds(th, y[0], z)
             .ok_or(Breakdown::OutOfRange { z, theta: th })?;
         // Along the characteristic: dtheta/dz = theta_z + theta_x dx/dz.
         let tz = ft - tx * fx;
         let eps = Derivative::some(nalgebra::SVector::<f64, 2>::new(tx, tz));
-        Ok((Jet2::new(th, eps), x0))
+        Ok(Jet2::new(th, eps))
     }
 }
 
@@ -321,6 +354,20 @@ impl<B: ScalarField> CharacteristicSolver<B> {
     /// `n` and `levels` are at least 2 (smaller values are raised to 2: a fan
     /// needs two characteristics and two levels to interpolate between).
     pub fn fan(&self, x0_max: f64, n: usize, z_end: f64, levels: usize) -> CharacteristicFan {
+        self.fan_about(0.0, x0_max, n, z_end, levels)
+    }
+
+    /// [`CharacteristicSolver::fan`] with labels evenly spaced in
+    /// [centre - x0_max, centre + x0_max] (the axisymmetric cell's slit at
+    /// r = Rs).
+    pub fn fan_about(
+        &self,
+        centre: f64,
+        x0_max: f64,
+        n: usize,
+        z_end: f64,
+        levels: usize,
+    ) -> CharacteristicFan {
         let (n, levels) = (n.max(2), levels.max(2));
         let z_end = z_end.min(self.height * (1.0 - 1e-9));
         let (s0, s1) = (self.zb.ln(), z_end.ln());
@@ -328,7 +375,7 @@ impl<B: ScalarField> CharacteristicSolver<B> {
             .map(|k| (s0 + (s1 - s0) * k as f64 / (levels - 1) as f64).exp())
             .collect();
         let x0s: Vec<f64> = (0..n)
-            .map(|i| -x0_max + 2.0 * x0_max * i as f64 / (n - 1) as f64)
+            .map(|i| centre - x0_max + 2.0 * x0_max * i as f64 / (n - 1) as f64)
             .collect();
         let mut states = Vec::with_capacity(n);
         let mut breakdowns = Vec::new();

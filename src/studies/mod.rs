@@ -16,6 +16,7 @@ pub mod family_scan;
 #[cfg(feature = "balance")]
 pub mod fenistein;
 pub mod fit;
+pub mod forward;
 #[cfg(feature = "balance")]
 pub mod law_fit;
 pub mod measure;

@@ -410,6 +410,7 @@ pub fn compare_full(opt: &SmallThetaOptions, mu: &Expr, offsets: &[f64]) -> Full
     let zlo = opt.fit_range[0] * h;
     let zhi = opt.fit_range[1] * h;
     let solver = CharacteristicSolver {
+        hoop: false,
         mu: mu.clone(),
         height: h,
         zb: zlo,
@@ -433,6 +434,7 @@ pub fn compare_full(opt: &SmallThetaOptions, mu: &Expr, offsets: &[f64]) -> Full
     // 2. The body of the cell: data at z_b = 0.01 H with |theta_b| <= 0.6.
     let zb = 0.01 * h;
     let solver = CharacteristicSolver {
+        hoop: false,
         mu: mu.clone(),
         height: h,
         zb,

@@ -19,6 +19,7 @@ mod divergence_identities;
 mod dome;
 mod failure_modes;
 mod fenistein;
+mod forward;
 mod fuzz_corpus;
 mod gridded_cli;
 mod hostile;

@@ -112,6 +112,7 @@ fn full_solver_reduces_to_small_theta_and_solves_eq_full() {
     let res = ResField { q, height: 1.0 };
     let mu = quadratic_mu(q).unwrap();
     let solver = CharacteristicSolver {
+        hoop: false,
         mu: mu.clone(),
         height: 1.0,
         zb: 0.01,
@@ -140,6 +141,7 @@ fn full_solver_reduces_to_small_theta_and_solves_eq_full() {
     assert!(devs[1] < 1e-4, "{devs:?}");
     // With q theta^2 -> 0 by q -> 0 at fixed theta, too.
     let near = CharacteristicSolver {
+        hoop: false,
         mu: quadratic_mu(1e-6).unwrap(),
         height: 1.0,
         zb: 0.01,
@@ -163,6 +165,7 @@ fn breakdowns_are_reported_not_papered_over() {
     let q = 1.5;
     let res = ResField { q, height: 1.0 };
     let solver = CharacteristicSolver {
+        hoop: false,
         mu: quadratic_mu(q).unwrap(),
         height: 1.0,
         zb: 0.01,
