@@ -54,6 +54,8 @@ pub enum Command {
     Measure(Box<MeasureArgs>),
     /// Fields from DEM particles: LAMMPS/LIGGGHTS dumps averaged onto a grid, with time-block errors.
     CoarseGrain(Box<CoarseGrainArgs>),
+    /// The sheets a friction law mu(theta) predicts, by characteristics from the slit.
+    Forward(Box<crate::cli::forward::ForwardArgs>),
 }
 
 #[derive(Args)]

@@ -7,6 +7,7 @@
 pub mod args;
 pub mod coarse;
 pub mod commands;
+pub mod forward;
 pub mod gridout;
 pub mod input;
 
@@ -75,6 +76,7 @@ pub fn run() -> ExitCode {
         Command::Balance(a) => commands::balance_cmd(*a),
         Command::Measure(a) => commands::measure_cmd(*a),
         Command::CoarseGrain(a) => coarse::coarse_grain_cmd(*a),
+        Command::Forward(a) => forward::forward_cmd(*a),
     };
     match result {
         Ok(code) => code,

@@ -157,3 +157,68 @@ fn the_width_exponent_is_eq_wide_s_and_the_planar_limit_holds() {
         );
     }
 }
+
+/// `shearfree forward`: the JSON's numbers are the library's, the CSV and
+/// the netCDF hold the nodes, the verdict is PASS only where nodes were
+/// reached and balance, and bad input exits 2.
+#[test]
+fn the_forward_command_reports_its_check_and_writes_the_nodes() {
+    use crate::common::run;
+    let dir = std::env::temp_dir().join(format!("shearfree-forward-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (csv, nc) = (dir.join("f.csv"), dir.join("f.nc"));
+    let out = run(&[
+        "forward",
+        "--mu",
+        "0.4*(1 - q*theta^2/2)",
+        "--param",
+        "q=3",
+        "--height",
+        "0.5",
+        "--grid",
+        "0.8:1.2:21,0.02:0.3:15",
+        "--json",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--netcdf",
+        nc.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!((v["q"].as_f64().unwrap() - 3.0).abs() < 1e-12);
+    let alpha = v["width_exponent"]["alpha"].as_f64().unwrap();
+    assert!((alpha - 0.25).abs() < 1e-3, "{alpha}");
+    let reached = v["nodes_reached"].as_u64().unwrap();
+    assert!(reached > 50 && v["nodes"] == 315, "{v}");
+    assert_eq!(v["self_consistency"]["verdict"], "PASS");
+    assert!(v["self_consistency"]["max_residual"].as_f64().unwrap() < 1e-9);
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = text.lines().filter(|l| !l.starts_with('#')).collect();
+    assert!(
+        rows[0].starts_with("r,z,status,status_code,theta,kappa1,kappa3"),
+        "{}",
+        rows[0]
+    );
+    assert_eq!(rows.len(), 316);
+    assert_eq!(
+        rows.iter().filter(|r| r.contains(",ok,")).count() as u64,
+        reached
+    );
+    assert!(nc.exists());
+    // No node reached: nothing was compared, so no PASS.
+    let out = run(&["forward", "--grid", "5:6:3,0.1:0.2:3"]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("FAIL: no node is reached"));
+    // A law without positive friction at theta = 0, or a curvature q <= -1.
+    for mu in ["-0.1", "0.4*(1 + theta^2)"] {
+        let out = run(&["forward", "--mu", mu]);
+        assert_eq!(out.status.code(), Some(2), "{mu}");
+        assert!(String::from_utf8_lossy(&out.stderr).contains("friction law"));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

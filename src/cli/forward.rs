@@ -1,0 +1,300 @@
+//! `shearfree forward`: the sheets a friction law predicts, from the slit
+//! up (`studies::forward`), with their self-consistency check.
+
+use crate::cli::args::{parse_geometry, GridOutputArgs};
+use crate::cli::gridout::Figure;
+use crate::cli::to_json;
+use crate::outln;
+use clap::Args;
+use serde_json::json;
+use shearfree::error::Error;
+use shearfree::expr::Expr;
+use shearfree::kernel::residual::{run_residual, ResidualReport};
+use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::geometry::Geometry;
+use shearfree::model::points::{parse_grid, parse_params, Grid};
+use shearfree::render::output::{check_writable, write_atomic};
+use shearfree::studies::forward::{Forward, ForwardOptions};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// The largest |div sigma - F| / (rho g) of the predicted sheets with their
+/// own law that counts as balanced (the integrator's tolerance is 1e-11).
+pub const SELF_CONSISTENT: f64 = 1e-6;
+
+#[derive(Args)]
+#[command(after_help = "Examples:\n  \
+shearfree forward\n  \
+shearfree forward --mu '0.4*(1 - q*theta^2/2)' --param q=3 --height 0.5 --svg sheets.svg\n  \
+shearfree forward --geometry planar --rs 0 --grid -0.3:0.3:61,0.02:0.55:54 --csv theta.csv\n\n\
+With nu = 1 and tau = mu(theta) P, the e2 component of eq. (18) is the field equation \
+d ln mu/dx^3 + d theta/dx^1 = sin(theta)/(H - z) + 2 cos(theta)/r (planar: without 2 cos(theta)/r), \
+solved by characteristics from the slit's small-angle fan eq:res at z_b (with q = -mu''(0)/mu(0)). \
+Points the characteristics do not reach, or where they cross, turn horizontal or leave the law's \
+range (mu <= 0), are undefined with the reason. The residual of eq. (18) of the predicted sheets \
+with their own law is the self-consistency check. Not yet: the centre of the zone (Unger's \
+minimum torque for mu(theta)) and fits of the law to Rc(H). Lengths in any unit (the same for all); \
+angles in radians. Exit status: 0 self-consistent, 1 no point reached or the check failed, 2 bad input.")]
+pub struct ForwardArgs {
+    /// Scene: axisymmetric (r, z; the split-bottom cell, slit at r = Rs) or planar (x, z).
+    #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
+    pub geometry: Geometry,
+    /// The friction law mu(theta) = tau/P, a formula in theta (mu(0) > 0; its curvature q =
+    /// -mu''(0)/mu(0) must exceed -1). Default: the reference's eq:28 with mu0 = 0.4, q = 1.5.
+    #[arg(
+        long,
+        value_name = "EXPR",
+        default_value = "0.4*(1 - 1.5*theta^2/2)",
+        allow_hyphen_values = true
+    )]
+    pub mu: String,
+    /// A named parameter of the law (repeatable).
+    #[arg(long = "param", value_name = "NAME=VALUE", allow_hyphen_values = true)]
+    pub params: Vec<String>,
+    /// Filling height H (free surface at z = H).
+    #[arg(long, value_name = "H", default_value_t = 0.6)]
+    pub height: f64,
+    /// Position of the slit: Rs in the axisymmetric cell, x of the slit in the planar scene.
+    /// Default: 1 (axisymmetric), 0 (planar).
+    #[arg(long, value_name = "RS", allow_hyphen_values = true)]
+    pub rs: Option<f64>,
+    /// The height of the boundary data (the slit's fan eq:res), as a fraction of H.
+    #[arg(long, value_name = "FRACTION", default_value_t = 0.02)]
+    pub start: f64,
+    /// Nodes A0:A1:N,Z0:Z1:M where theta, kappa1, kappa3 and the residual are reported.
+    /// Default: Rs -/+ H/2 by z_b to 0.95 H, 41 x 31.
+    #[arg(long, value_name = "A0:A1:N,Z0:Z1:M", allow_hyphen_values = true)]
+    pub grid: Option<String>,
+    /// Sheets drawn in the figure.
+    #[arg(long, value_name = "N", default_value_t = 9)]
+    pub sheets: usize,
+    /// Write the nodes (theta, kappa1, kappa3, the stress, the residual, status) as CSV to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Print one JSON object instead of the report.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the map of theta with the predicted sheets to FILE (SVG).
+    #[arg(long, value_name = "FILE")]
+    pub svg: Option<PathBuf>,
+    /// The same figure as PNG to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub png: Option<PathBuf>,
+    #[command(flatten)]
+    pub grid_out: GridOutputArgs,
+}
+
+/// The scene's grid: `--grid`, or around the slit.
+fn nodes(a: &ForwardArgs, rs: f64, zb: f64) -> Result<Grid, Error> {
+    match &a.grid {
+        Some(g) => parse_grid(g),
+        None => {
+            let h = a.height;
+            let lo = if a.geometry == Geometry::Axisymmetric {
+                (rs - 0.5 * h).max(0.02 * rs)
+            } else {
+                rs - 0.5 * h
+            };
+            parse_grid(&format!(
+                "{lo}:{}:41,{}:{}:31",
+                rs + 0.5 * h,
+                zb * 1.5,
+                0.95 * h
+            ))
+        }
+    }
+}
+
+pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
+    for p in [&a.csv, &a.svg, &a.png].into_iter().flatten() {
+        check_writable(p)?;
+    }
+    crate::cli::gridout::check(&a.grid_out)?;
+    let params = parse_params(&a.params, &["theta"])?;
+    let mu = Expr::parse(&a.mu, &["theta"], &params).map_err(|source| Error::Formula {
+        quantity: "friction law",
+        source,
+    })?;
+    let rs = a.rs.unwrap_or(if a.geometry == Geometry::Axisymmetric {
+        1.0
+    } else {
+        0.0
+    });
+    let opt = ForwardOptions {
+        geometry: a.geometry,
+        height: a.height,
+        rs,
+        start: a.start,
+        ..ForwardOptions::default()
+    };
+    let fwd = Forward::new(mu, &opt)?;
+    let grid = nodes(&a, rs, fwd.start_height())?;
+    let law = Constitutive::from_formulas(
+        a.geometry,
+        LawFormulas {
+            mu: &a.mu,
+            nu: "1",
+            pressure: "hydrostatic",
+        },
+        a.height,
+        BodyForce {
+            rho_g: 1.0,
+            incline: 0.0,
+        },
+        &params,
+    )?;
+    let rep = crate::cli::commands::with_spinner("solving the characteristics", || {
+        run_residual(a.geometry, &fwd, &law, &grid.points())
+    });
+    let summary = summarise(&fwd, &rep);
+    if let Some(path) = &a.csv {
+        let csv = crate::cli::with_provenance(shearfree::render::csv::residual_csv(&rep, None));
+        write_atomic(path, csv.as_bytes())?;
+    }
+    if a.grid_out.any() {
+        let units = crate::cli::gridout::units(&a.grid_out);
+        let ds = shearfree::render::grids::residual(&rep, None, &grid, units)?;
+        crate::cli::gridout::write(&a.grid_out, ds)?;
+    }
+    if let Some(fig) = Figure::asked(&a.svg, &a.png) {
+        fig.write(&figure(&a, &fwd, &rep, &grid)?)?;
+    }
+    if a.json {
+        let mut v = summary.clone();
+        v["geometry"] = json!(a.geometry.to_string());
+        v["mu"] = json!(a.mu);
+        v["height"] = json!(a.height);
+        v["rs"] = json!(rs);
+        crate::cli::stamp(&mut v);
+        outln!("{}", to_json(&v)?);
+    } else {
+        crate::cli::emit(&text(&a, rs, &summary));
+    }
+    let ok = summary["self_consistency"]["verdict"] == "PASS";
+    Ok(if ok {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+/// The numbers of the report: the law's q, the fan's start, the
+/// breakdowns, the width exponent and the self-consistency residual.
+fn summarise(fwd: &Forward, rep: &ResidualReport) -> serde_json::Value {
+    let reached: Vec<f64> = rep
+        .points
+        .iter()
+        .filter_map(|p| p.outcome.values().map(|v| v.relative.unwrap_or(v.norm)))
+        .collect();
+    let worst = reached.iter().cloned().fold(0.0f64, f64::max);
+    let nan = reached.iter().any(|r| !r.is_finite());
+    let verdict = if reached.is_empty() || nan || worst > SELF_CONSISTENT {
+        "FAIL"
+    } else {
+        "PASS"
+    };
+    let mut kinds: Vec<(String, f64)> = Vec::new();
+    for (z, b) in fwd.breakdowns() {
+        let kind = b.summary().to_string();
+        if !kinds.iter().any(|(k, _)| *k == kind) {
+            kinds.push((kind, *z));
+        }
+    }
+    let alpha = fwd.width_exponent();
+    json!({
+        "q": fwd.q(),
+        "start_height": fwd.start_height(),
+        "nodes": rep.points.len(),
+        "nodes_reached": reached.len(),
+        "self_consistency": {
+            "max_residual": if reached.is_empty() { None } else { Some(worst) },
+            "limit": SELF_CONSISTENT,
+            "verdict": verdict,
+        },
+        "width_exponent": alpha.map(|(a, r)| json!({"alpha": a, "eq_wide": 1.0 / (1.0 + fwd.q()), "fit_range": r})),
+        "breakdowns": kinds.iter().map(|(k, z)| json!({"what": k, "lowest_z": z})).collect::<Vec<_>>(),
+        "centre": "not computed (Unger's minimum torque for mu(theta) is not implemented yet)",
+    })
+}
+
+fn text(a: &ForwardArgs, rs: f64, s: &serde_json::Value) -> String {
+    let mut t = format!(
+        "shearfree forward: {} scene, mu = {}, H = {}, slit at {} = {rs}\n",
+        a.geometry,
+        a.mu,
+        a.height,
+        a.geometry.horizontal()
+    );
+    t += &format!(
+        "  the slit's fan eq:res at z_b = {:.6} with q = -mu''(0)/mu(0) = {:.6}\n",
+        s["start_height"].as_f64().unwrap_or(f64::NAN),
+        s["q"].as_f64().unwrap_or(f64::NAN)
+    );
+    if let Some(w) = s["width_exponent"].as_object() {
+        t += &format!(
+            "  width exponent near the bottom alpha = {:.5} (eq:wide: 1/(1+q) = {:.5}; fitted over z in {:.3e} to {:.3e})\n",
+            w["alpha"].as_f64().unwrap_or(f64::NAN),
+            w["eq_wide"].as_f64().unwrap_or(f64::NAN),
+            w["fit_range"][0].as_f64().unwrap_or(f64::NAN),
+            w["fit_range"][1].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    for b in s["breakdowns"].as_array().into_iter().flatten() {
+        t += &format!(
+            "  breaks down: {} (lowest at z = {:.4})\n",
+            b["what"].as_str().unwrap_or(""),
+            b["lowest_z"].as_f64().unwrap_or(f64::NAN)
+        );
+    }
+    let sc = &s["self_consistency"];
+    t += &format!(
+        "  {} of {} nodes reached by the characteristics\n",
+        s["nodes_reached"], s["nodes"]
+    );
+    t += &match sc["max_residual"].as_f64() {
+        Some(m) => format!(
+            "{}: the predicted sheets balance with their own law: max |div sigma - F| = {m:.2e} rho g (limit {:.0e})\n",
+            sc["verdict"].as_str().unwrap_or(""),
+            SELF_CONSISTENT
+        ),
+        None => "FAIL: no node is reached by the characteristics: nothing was compared\n".to_string(),
+    };
+    t + "  not yet: the centre of the zone (minimum torque for mu(theta)) and Rc(H)\n"
+}
+
+/// The map of theta over the nodes with the predicted sheets.
+fn figure(
+    a: &ForwardArgs,
+    fwd: &Forward,
+    rep: &ResidualReport,
+    grid: &Grid,
+) -> Result<String, Error> {
+    use shearfree::render::plot::{axis_label, map::map_figure_svg, MapPanel, Scale, Sheet};
+    let cells: Vec<shearfree::render::plot::Cell> = rep
+        .points
+        .iter()
+        .map(|p| {
+            let v = p.outcome.values().map(|v| v.theta);
+            (p.coords, v, v.is_none())
+        })
+        .collect();
+    let unit = a.grid_out.length_unit.as_deref();
+    let sheets = Sheet::unlabelled(&fwd.sheets(a.sheets));
+    let panel = MapPanel {
+        axes: a.geometry.coordinate_names().map(|n| axis_label(n, unit)),
+        grid,
+        cells: &cells,
+        sheets: &sheets,
+        sheets_are: "predicted sheets (integral curves of e1)",
+        crossed_are: "not reached (see the breakdowns)",
+        title: format!(
+            "sheets of mu = {} (q = {:.3}), H = {}",
+            a.mu,
+            fwd.q(),
+            a.height
+        ),
+        caption: "theta [rad]".to_string(),
+        scale: Scale::Signed,
+    };
+    map_figure_svg(None, &[panel], 900)
+}
