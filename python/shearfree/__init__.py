@@ -60,6 +60,7 @@ __all__ = [
     "check",
     "coarse_grain",
     "fit",
+    "forward",
     "frame",
     "measure",
     "residual",
@@ -329,6 +330,40 @@ def residual(
             stacklevel=2,
         )
     return out
+
+
+def forward(
+    r: Any,
+    z: Any,
+    *,
+    mu: str = "0.4*(1 - 1.5*theta^2/2)",
+    geometry: str = "axisymmetric",
+    height: float = 0.6,
+    rs: Optional[float] = None,
+    start: float = 0.02,
+    params: Optional[Mapping[str, float]] = None,
+) -> Dict[str, Any]:
+    """The sheets the friction law ``mu`` (a formula of theta) predicts, as
+    ``shearfree forward`` solves them: d ln mu/dx^3 + d theta/dx^1 =
+    sin(theta)/(H - z) + 2 cos(theta)/r (planar: without the last term) by
+    characteristics from the slit's fan eq:res at ``start * height``, the
+    slit at r = ``rs`` (default 1; planar x = 0).
+
+    Returns ``theta``, ``kappa1``, ``kappa3``, the residual ``R`` (S + (3,))
+    of eq. (18) of the predicted sheets with their own law (nu = 1,
+    hydrostatic, rho g = 1: the self-consistency check) and ``norm``,
+    ``status`` and ``reason`` (points the characteristics do not reach, or
+    where they cross, are undefined), and the numbers ``q`` (=
+    -mu''(0)/mu(0)), ``start_height`` and ``width_exponent`` (alpha near
+    the bottom; eq:wide predicts 1/(1+q)).
+    """
+    shape, h, zz = _coordinates(r, z)
+    p = _params(params)
+    d = _native.forward(
+        h, zz, str(mu), geometry, float(height), None if rs is None else float(rs),
+        float(start), p,
+    )
+    return _shape_result(d, shape)
 
 
 def check(

@@ -45,6 +45,17 @@ class SampledFoliation:
     def smoothing_at_search_edge(self) -> bool: ...
     def evaluate(self, h: ArrayLike, z: ArrayLike) -> Dict[str, npt.NDArray[np.float64]]: ...
 
+def forward(
+    r: ArrayLike,
+    z: ArrayLike,
+    *,
+    mu: str = "0.4*(1 - 1.5*theta^2/2)",
+    geometry: str = "axisymmetric",
+    height: float = 0.6,
+    rs: Optional[float] = None,
+    start: float = 0.02,
+    params: Optional[Mapping[str, float]] = None,
+) -> Result: ...
 def frame(
     r: ArrayLike,
     z: ArrayLike,

@@ -13,6 +13,8 @@
 //! A point where the frame is undefined is not an error: its `status` is
 //! the code of `Undefined::code` and its reason is listed.
 
+mod forward;
+
 use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -222,9 +224,15 @@ impl PySampled {
     ) -> PyResult<Bound<'py, PyDict>> {
         // The package's own broadcasting rule, so that evaluate reads
         // coordinates as every other function does.
-        let coords = py.import("shearfree")?.getattr("_coordinates")?.call1((h, z))?;
-        let (shape, h, z): (Vec<usize>, PyReadonlyArray1<'py, f64>, PyReadonlyArray1<'py, f64>) =
-            coords.extract()?;
+        let coords = py
+            .import("shearfree")?
+            .getattr("_coordinates")?
+            .call1((h, z))?;
+        let (shape, h, z): (
+            Vec<usize>,
+            PyReadonlyArray1<'py, f64>,
+            PyReadonlyArray1<'py, f64>,
+        ) = coords.extract()?;
         let pts = points(&h, &z)?;
         let field = &self.foliation.field;
         let (value, std): (Vec<f64>, Vec<f64>) = py.detach(|| {
@@ -1324,6 +1332,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(balance, m)?)?;
     m.add_function(wrap_pyfunction!(measure, m)?)?;
     m.add_function(wrap_pyfunction!(coarse_grain, m)?)?;
+    m.add_function(wrap_pyfunction!(forward::forward, m)?)?;
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
     m.add_function(wrap_pyfunction!(library_version, m)?)?;
     m.add_function(wrap_pyfunction!(variable_attributes, m)?)?;

@@ -515,3 +515,24 @@ def test_plot_helpers_label_units_and_centre_signed_scales(tmp_path, monkeypatch
     labels = ax.get_legend_handles_labels()[1]
     assert any(x.endswith("(6 bins)") for x in labels) and "0.4 (1 - 0.75 theta^2)" in labels
     ax.figure.savefig(tmp_path / "mu.png")
+
+
+def test_forward_equals_the_cli_and_balances_with_its_own_law(tmp_path):
+    csv = tmp_path / "f.csv"
+    doc = cli_json("forward", "--mu", "0.4*(1 - q*theta^2/2)", "--param", "q=1.5",
+                   "--height", "0.5", "--grid", "0.8:1.2:9,0.05:0.3:6", "--csv", str(csv))
+    d = np.genfromtxt(csv, delimiter=",", names=True, comments="#", dtype=None, encoding="utf-8")
+    r = np.linspace(0.8, 1.2, 9)
+    z = np.linspace(0.05, 0.3, 6)
+    f = sf.forward(r[:, None], z[None, :], mu="0.4*(1 - q*theta^2/2)", params={"q": 1.5}, height=0.5)
+    assert f["theta"].shape == (9, 6) and f["R"].shape == (9, 6, 3)
+    ok = f["status"] == 0
+    assert ok.sum() == doc["nodes_reached"] > 10
+    assert np.allclose(f["theta"].ravel(), d["theta"], rtol=0, atol=1e-12, equal_nan=True)
+    assert np.nanmax(f["norm"]) <= doc["self_consistency"]["max_residual"] * (1 + 1e-9) < 1e-9
+    assert abs(f["q"] - 1.5) < 1e-12 and abs(f["width_exponent"] - 0.4) < 1e-3
+    assert all(isinstance(k, tuple) for k in f["reason"])
+    with pytest.raises(ValueError, match="mu = -0.1"):
+        sf.forward(r, 0.1, mu="-0.1")
+    with pytest.raises(ValueError, match="curvature q"):
+        sf.forward(r, 0.1, mu="0.4*(1 + theta^2)")
