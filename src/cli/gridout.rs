@@ -1,12 +1,55 @@
 //! The output files every command shares: gridded (`--netcdf`, `--vtk`,
 //! from one [`GridDataset`]) and figures (`--svg`, `--png`).
 
-use crate::cli::args::GridOutputArgs;
+use clap::Args;
 use shearfree::error::Error;
 use shearfree::model::points::Grid;
 use shearfree::render::dataset::{GridDataset, Units};
 use shearfree::render::output::{check_writable, write_atomic};
 use std::path::{Path, PathBuf};
+
+/// Gridded output files, the same variables in each: netCDF (xarray,
+/// ncdump), VTK (ParaView), with the length unit in their metadata.
+#[derive(Args, Clone, Debug, Default)]
+pub struct GridOutputArgs {
+    /// Write the gridded results as netCDF-3 classic (CF-1.8: units, long names, the status as a
+    /// flag variable, the error bars as ancillary variables; `xarray.open_dataset(FILE)` reads it).
+    #[arg(long, value_name = "FILE")]
+    pub netcdf: Option<PathBuf>,
+    /// Write the gridded results as a legacy VTK rectilinear grid for ParaView (x the horizontal
+    /// coordinate, z up; with theta, the frame vectors e1 and e3 for glyphs or streamlines).
+    #[arg(long, value_name = "FILE")]
+    pub vtk: Option<PathBuf>,
+    /// The length unit of the data (e.g. mm, m, d for grain diameters), written into the metadata
+    /// of every output: kappa in UNIT-1, stresses in rho_g UNIT. It changes no number. Default: none
+    /// (the metadata say "L, the data's length unit").
+    #[arg(long, value_name = "UNIT", value_parser = parse_length_unit)]
+    pub length_unit: Option<String>,
+}
+
+impl GridOutputArgs {
+    /// Whether any gridded file was asked for.
+    pub fn any(&self) -> bool {
+        self.netcdf.is_some() || self.vtk.is_some()
+    }
+}
+
+/// A unit symbol: a letter, then letters, digits, `_`, `.`, `^`, `/` only (it goes into
+/// UDUNITS-style strings such as `mm-1`).
+fn parse_length_unit(s: &str) -> Result<String, String> {
+    let ok = !s.is_empty()
+        && s.len() <= 32
+        && s.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_.^/".contains(c));
+    if ok {
+        Ok(s.to_string())
+    } else {
+        Err(format!(
+            "`{s}` is not a unit symbol: start with a letter, then letters, digits, _ . ^ / (e.g. mm, m, d)"
+        ))
+    }
+}
 
 /// The unit symbols the user named.
 pub fn units(a: &GridOutputArgs) -> Units {

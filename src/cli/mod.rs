@@ -5,11 +5,15 @@
 //! No physics here: every number printed comes from the library.
 
 pub mod args;
+pub mod balance;
 pub mod coarse;
 pub mod commands;
+pub mod fit;
 pub mod forward;
 pub mod gridout;
 pub mod input;
+pub mod measure;
+pub mod unger;
 
 use args::{Cli, Command};
 use clap::Parser;
@@ -66,15 +70,15 @@ pub fn run() -> ExitCode {
         Command::Demo { json } => commands::demo(json),
         Command::Check(a) => commands::check(*a),
         Command::Residual(a) => commands::residual(*a),
-        Command::Unger(a) => commands::unger_cmd(a),
+        Command::Unger(a) => unger::unger_cmd(a),
         Command::FamilyScan(a) => commands::family_scan_cmd(a),
         Command::Tension(a) => commands::tension_cmd(a),
         Command::SmallTheta(a) => commands::small_theta_cmd(a),
         Command::Derive(a) => commands::derive_cmd(a),
         Command::Bench(a) => commands::bench_cmd(a),
-        Command::Fit(a) => commands::fit_cmd(a),
-        Command::Balance(a) => commands::balance_cmd(*a),
-        Command::Measure(a) => commands::measure_cmd(*a),
+        Command::Fit(a) => fit::fit_cmd(a),
+        Command::Balance(a) => balance::balance_cmd(*a),
+        Command::Measure(a) => measure::measure_cmd(*a),
         Command::CoarseGrain(a) => coarse::coarse_grain_cmd(*a),
         Command::Forward(a) => forward::forward_cmd(*a),
     };
