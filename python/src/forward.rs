@@ -79,10 +79,7 @@ pub fn forward<'py>(
     let out: Vec<Result<ResidualValues, Undefined>> = rep
         .points
         .iter()
-        .map(|p| match &p.outcome {
-            shearfree::kernel::outcome::Outcome::Ok(v) => Ok(*v),
-            shearfree::kernel::outcome::Outcome::Undefined { detail, .. } => Err(*detail),
-        })
+        .map(|p| p.outcome.as_result().copied())
         .collect();
     if out.len() != pts.len() {
         return Err(PyValueError::new_err("forward: a point was lost"));

@@ -843,10 +843,7 @@ fn check<'py>(
     let out: Vec<Result<&shearfree::kernel::check::PointValues, Undefined>> = report
         .points
         .iter()
-        .map(|pc| match &pc.outcome {
-            shearfree::kernel::outcome::Outcome::Ok(v) => Ok(&**v),
-            shearfree::kernel::outcome::Outcome::Undefined { detail, .. } => Err(*detail),
-        })
+        .map(|pc| pc.outcome.as_result().map(|v| &**v))
         .collect();
     let d = PyDict::new(py);
     d.set_item(
@@ -1238,10 +1235,7 @@ fn measure<'py>(
     let out: Vec<Result<shearfree::studies::measure::MeasuredPoint, Undefined>> = rep
         .points
         .iter()
-        .map(|p| match &p.outcome {
-            shearfree::kernel::outcome::Outcome::Ok(v) => Ok(*v),
-            shearfree::kernel::outcome::Outcome::Undefined { detail, .. } => Err(*detail),
-        })
+        .map(|p| p.outcome.as_result().copied())
         .collect();
     // The nodes in the order of the fit's grid (h major), with their coordinates.
     d.set_item(

@@ -60,7 +60,10 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
             });
         }
         let (sc, points, notes) = crate::cli::input::balance_scene(&a, &a.constitutive.mu, false)?;
-        let (_, grid) = crate::cli::input::scene_points(&a.scene)?;
+        // The grid alone, without reading --points again (balance_scene read it).
+        let grid = (a.scene.grid.as_deref())
+            .map(shearfree::model::points::parse_grid)
+            .transpose()?;
         let out_grid = crate::cli::gridout::grid_for(&a.grid_out, grid.as_ref(), points.len())?;
         let law = a.pp.is_none().then_some(a.constitutive.mu.as_str());
         let question = shearfree::studies::balance::question(law, &sc.free);

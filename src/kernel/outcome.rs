@@ -31,6 +31,15 @@ impl<T> Outcome<T> {
         }
     }
 
+    /// The values, or the machine-readable reason they are undefined: the
+    /// inverse of [`Outcome::from_result`], borrowing the values.
+    pub fn as_result(&self) -> Result<&T, Undefined> {
+        match self {
+            Outcome::Ok(v) => Ok(v),
+            Outcome::Undefined { detail, .. } => Err(*detail),
+        }
+    }
+
     /// The values, if defined.
     pub fn values(&self) -> Option<&T> {
         match self {
