@@ -2,6 +2,7 @@
 //! up (`studies::forward`), with their self-consistency check.
 
 use crate::cli::args::{parse_geometry, GridOutputArgs};
+use crate::cli::forward_centre;
 use crate::cli::gridout::Figure;
 use crate::cli::to_json;
 use crate::outln;
@@ -26,15 +27,21 @@ pub const SELF_CONSISTENT: f64 = 1e-6;
 #[command(after_help = "Examples:\n  \
 shearfree forward\n  \
 shearfree forward --mu '0.4*(1 - q*theta^2/2)' --param q=3 --height 0.5 --svg sheets.svg\n  \
-shearfree forward --geometry planar --rs 0 --grid -0.3:0.3:61,0.02:0.55:54 --csv theta.csv\n\n\
+shearfree forward --geometry planar --rs 0 --grid -0.3:0.3:61,0.02:0.55:54 --csv theta.csv\n  \
+shearfree forward --mu '0.4*(1 - q*theta^2/2)' --fit fenistein --free q=0\n  \
+shearfree forward --mu '0.4*(1 - q*theta^2/2)' --fit rc_of_h.csv --free q=0.2 --json\n\n\
 With nu = 1 and tau = mu(theta) P, the e2 component of eq. (18) is the field equation \
 d ln mu/dx^3 + d theta/dx^1 = sin(theta)/(H - z) + 2 cos(theta)/r (planar: without 2 cos(theta)/r), \
 solved by characteristics from the slit's small-angle fan eq:res at z_b (with q = -mu''(0)/mu(0)). \
 Points the characteristics do not reach, or where they cross, turn horizontal or leave the law's \
 range (mu <= 0), are undefined with the reason. The residual of eq. (18) of the predicted sheets \
-with their own law is the self-consistency check. Not yet: the centre of the zone (Unger's \
-minimum torque for mu(theta)) and fits of the law to Rc(H). Lengths in any unit (the same for all); \
-angles in radians. Exit status: 0 self-consistent, 1 no point reached or the check failed, 2 bad input.")]
+with their own law is the self-consistency check. In the axisymmetric cell the centre of the zone \
+is the curve of least torque, integral (H - z) mu(theta) r^2 ds (Unger's principle for mu(theta)); \
+it exists only where Legendre's condition mu + mu'' > 0 holds on it (for mu0 (1 - q theta^2/2): \
+q < 1). --fit fits the law's --free parameters so that the centre meets Fenistein's law or a \
+table, then solves the fitted law. Lengths in any unit (the same for all); angles in radians. \
+Exit status: 0 self-consistent (and the fit converged), 1 no point reached, the check failed or \
+the fit did not converge, 2 bad input.")]
 pub struct ForwardArgs {
     /// Scene: axisymmetric (r, z; the split-bottom cell, slit at r = Rs) or planar (x, z).
     #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
@@ -62,7 +69,7 @@ pub struct ForwardArgs {
     #[arg(long, value_name = "FRACTION", default_value_t = 0.02)]
     pub start: f64,
     /// Nodes A0:A1:N,Z0:Z1:M where theta, kappa1, kappa3 and the residual are reported.
-    /// Default: Rs -/+ H/2 by z_b to 0.95 H, 41 x 31.
+    /// Default: Rs -/+ H/2 (widened inward to the centre's surface radius) by z_b to 0.95 H, 41 x 31.
     #[arg(long, value_name = "A0:A1:N,Z0:Z1:M", allow_hyphen_values = true)]
     pub grid: Option<String>,
     /// Sheets drawn in the figure.
@@ -80,18 +87,34 @@ pub struct ForwardArgs {
     /// The same figure as PNG to FILE.
     #[arg(long, value_name = "FILE")]
     pub png: Option<PathBuf>,
+    /// Fit the law's --free parameters to centre positions: `fenistein` (1 - Rc/Rs = (H/Rs)^(5/2)
+    /// at H/Rs = 0.10, 0.15, ..., 0.60), or a CSV table with columns H,rc[,rc_std] (surface radii,
+    /// H and Rc in units of Rs) or z,rc[,rc_std] (the centre inside this cell of --height and
+    /// --rs, e.g. `fit --data-model erfc --csv` output).
+    #[arg(long, value_name = "fenistein|FILE")]
+    pub fit: Option<String>,
+    /// A free parameter of the law and its start, NAME=START (repeatable; with --fit).
+    #[arg(long = "free", value_name = "NAME=START", allow_hyphen_values = true)]
+    pub free: Vec<String>,
+    /// The width exponents alpha the experiments report, LO:HI; the fit says whether its
+    /// 1/(1+q) falls in the range.
+    #[arg(long, value_name = "LO:HI", default_value = "0.2:0.5")]
+    pub alpha: String,
     #[command(flatten)]
     pub grid_out: GridOutputArgs,
 }
 
-/// The scene's grid: `--grid`, or around the slit.
-fn nodes(a: &ForwardArgs, rs: f64, zb: f64) -> Result<Grid, Error> {
+/// The scene's grid: `--grid`, or around the slit (and out to the centre's
+/// surface radius `rc`, if any).
+fn nodes(a: &ForwardArgs, rs: f64, zb: f64, rc: Option<f64>) -> Result<Grid, Error> {
     match &a.grid {
         Some(g) => parse_grid(g),
         None => {
             let h = a.height;
             let lo = if a.geometry == Geometry::Axisymmetric {
-                (rs - 0.5 * h).max(0.02 * rs)
+                (rs - 0.5 * h)
+                    .min(rc.unwrap_or(rs) - 0.1 * h)
+                    .max(0.02 * rs)
             } else {
                 rs - 0.5 * h
             };
@@ -110,16 +133,22 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
         check_writable(p)?;
     }
     crate::cli::gridout::check(&a.grid_out)?;
-    let params = parse_params(&a.params, &["theta"])?;
-    let mu = Expr::parse(&a.mu, &["theta"], &params).map_err(|source| Error::Formula {
-        quantity: "friction law",
-        source,
-    })?;
+    let mut params = parse_params(&a.params, &["theta"])?;
     let rs = a.rs.unwrap_or(if a.geometry == Geometry::Axisymmetric {
         1.0
     } else {
         0.0
     });
+    let fitted = crate::cli::forward_centre::fit(&a, &params, rs)?;
+    if let Some(f) = &fitted {
+        for p in &f.fit.parameters {
+            params.insert(p.name.clone(), p.value);
+        }
+    }
+    let mu = Expr::parse(&a.mu, &["theta"], &params).map_err(|source| Error::Formula {
+        quantity: "friction law",
+        source,
+    })?;
     let opt = ForwardOptions {
         geometry: a.geometry,
         height: a.height,
@@ -127,8 +156,12 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
         start: a.start,
         ..ForwardOptions::default()
     };
+    let centre = crate::cli::commands::with_spinner("the centre of least torque", || {
+        forward_centre::centre(&mu, &a, rs)
+    });
     let fwd = Forward::new(mu, &opt)?;
-    let grid = nodes(&a, rs, fwd.start_height())?;
+    let rc = centre.as_ref().ok().and_then(|c| c.as_ref().map(|c| c.rc));
+    let grid = nodes(&a, rs, fwd.start_height(), rc)?;
     let law = Constitutive::from_formulas(
         a.geometry,
         LawFormulas {
@@ -146,7 +179,11 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
     let rep = crate::cli::commands::with_spinner("solving the characteristics", || {
         run_residual(a.geometry, &fwd, &law, &grid.points())
     });
-    let summary = summarise(&fwd, &rep);
+    let mut summary = summarise(&fwd, &rep);
+    summary["centre"] = forward_centre::centre_json(&centre);
+    if let Some(f) = &fitted {
+        summary["fit"] = forward_centre::fit_json(f);
+    }
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::residual_csv(&rep, None));
         write_atomic(path, csv.as_bytes())?;
@@ -157,7 +194,7 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
         crate::cli::gridout::write(&a.grid_out, ds)?;
     }
     if let Some(fig) = Figure::asked(&a.svg, &a.png) {
-        fig.write(&figure(&a, &fwd, &rep, &grid)?)?;
+        fig.write(&figure(&a, &fwd, &rep, &grid, &centre)?)?;
     }
     if a.json {
         let mut v = summary.clone();
@@ -168,9 +205,15 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
         crate::cli::stamp(&mut v);
         outln!("{}", to_json(&v)?);
     } else {
-        crate::cli::emit(&text(&a, rs, &summary));
+        let mut t = text(&a, rs, &summary);
+        t += &forward_centre::centre_text(&centre);
+        if let Some(f) = &fitted {
+            t += &forward_centre::fit_text(f);
+        }
+        crate::cli::emit(&t);
     }
-    let ok = summary["self_consistency"]["verdict"] == "PASS";
+    let ok = summary["self_consistency"]["verdict"] == "PASS"
+        && fitted.as_ref().is_none_or(|f| f.fit.converged);
     Ok(if ok {
         ExitCode::SUCCESS
     } else {
@@ -213,7 +256,6 @@ fn summarise(fwd: &Forward, rep: &ResidualReport) -> serde_json::Value {
         },
         "width_exponent": alpha.map(|(a, r)| json!({"alpha": a, "eq_wide": 1.0 / (1.0 + fwd.q()), "fit_range": r})),
         "breakdowns": kinds.iter().map(|(k, z)| json!({"what": k, "lowest_z": z})).collect::<Vec<_>>(),
-        "centre": "not computed (Unger's minimum torque for mu(theta) is not implemented yet)",
     })
 }
 
@@ -259,7 +301,7 @@ fn text(a: &ForwardArgs, rs: f64, s: &serde_json::Value) -> String {
         ),
         None => "FAIL: no node is reached by the characteristics: nothing was compared\n".to_string(),
     };
-    t + "  not yet: the centre of the zone (minimum torque for mu(theta)) and Rc(H)\n"
+    t
 }
 
 /// The map of theta over the nodes with the predicted sheets.
@@ -268,6 +310,7 @@ fn figure(
     fwd: &Forward,
     rep: &ResidualReport,
     grid: &Grid,
+    centre: &Result<Option<shearfree::studies::centre::Centre>, String>,
 ) -> Result<String, Error> {
     use shearfree::render::plot::{axis_label, map::map_figure_svg, MapPanel, Scale, Sheet};
     let cells: Vec<shearfree::render::plot::Cell> = rep
@@ -280,6 +323,10 @@ fn figure(
         .collect();
     let unit = a.grid_out.length_unit.as_deref();
     let sheets = Sheet::unlabelled(&fwd.sheets(a.sheets));
+    let centre_curve: Option<Vec<[f64; 2]>> = match centre {
+        Ok(Some(c)) => Some(c.curve.iter().map(|p| [p[1], p[0]]).collect()),
+        _ => None,
+    };
     let panel = MapPanel {
         axes: a.geometry.coordinate_names().map(|n| axis_label(n, unit)),
         grid,
@@ -295,6 +342,9 @@ fn figure(
         ),
         caption: "theta [rad]".to_string(),
         scale: Scale::Signed,
+        highlight: centre_curve
+            .as_deref()
+            .map(|c| (c, "centre of the zone (least torque)")),
     };
     map_figure_svg(None, &[panel], 900)
 }

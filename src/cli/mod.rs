@@ -10,6 +10,7 @@ pub mod coarse;
 pub mod commands;
 pub mod fit;
 pub mod forward;
+pub mod forward_centre;
 pub mod gridout;
 pub mod input;
 pub mod measure;

@@ -9,6 +9,7 @@
 #[cfg(feature = "balance")]
 pub mod balance;
 pub mod calibration;
+pub mod centre;
 pub mod characteristics;
 pub mod demo;
 pub mod dome;
@@ -20,6 +21,7 @@ pub mod forward;
 #[cfg(feature = "balance")]
 pub mod law_fit;
 pub mod measure;
+pub mod rc_fit;
 pub mod small_theta;
 pub mod tension;
 pub mod theta_bins;

@@ -144,6 +144,16 @@ pub enum UngerError {
         /// H/Rs.
         ratio: f64,
     },
+    /// The friction law fails Legendre's condition g'' = (mu + mu'')
+    /// cos^3(theta) > 0 at this sheet angle: the torque has no smooth
+    /// minimiser (a zig-zag lowers it).
+    #[error("no smooth centre curve: Legendre's condition mu + mu'' > 0 fails at the sheet angle theta = {theta:.4} rad (g''/g = {margin:.3e}) on the curves that would reach the slit, and a zig-zag of sheets lowers the torque there (for mu0 (1 - q theta^2/2), mu + mu'' = mu0 (1 - q - q theta^2/2): at theta = 0 for every q >= 1)")]
+    NoMinimum {
+        /// The sheet angle where the condition fails.
+        theta: f64,
+        /// g''/g there.
+        margin: f64,
+    },
     /// Bad parameters (nothing was integrated).
     #[error(transparent)]
     Input(#[from] crate::error::Error),
@@ -177,6 +187,12 @@ impl serde::Serialize for UngerError {
             UngerError::NoWallContact { ratio } => {
                 let mut v = s.serialize_struct_variant("UngerError", 4, "NoWallContact", 1)?;
                 v.serialize_field("ratio", ratio)?;
+                v.end()
+            }
+            UngerError::NoMinimum { theta, margin } => {
+                let mut v = s.serialize_struct_variant("UngerError", 5, "NoMinimum", 2)?;
+                v.serialize_field("theta", theta)?;
+                v.serialize_field("margin", margin)?;
                 v.end()
             }
         }
@@ -222,46 +238,11 @@ fn shoot(rc: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) -> O
 pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, UngerError> {
     check_inputs(height, rs, opt)?;
     let gap = |rc: f64| shoot(rc, height, rs, opt, 2).map(|s| s.gap);
-    let samples = scan_gap(&gap, rs);
-    let mut roots = Vec::new();
-    for w in samples.windows(2) {
-        if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
-            if ga == 0.0 {
-                roots.push(a);
-            } else if ga.signum() != gb.signum()
-                && let Some(r) = refine(&gap, a, b, ga)
-            {
-                roots.push(r);
-            }
-        }
-    }
-    // Near the fold both roots can fall between two samples: every sampled
-    // local minimum of a positive gap is bracketed and minimised before
-    // concluding, and a negative minimum splits its bracket into two roots.
-    let mut min_gap = f64::INFINITY;
-    for (lo, mid, hi) in local_minima(&samples) {
-        let Some((m, gm)) = golden_min(&gap, lo, mid, hi) else {
-            continue;
-        };
-        min_gap = min_gap.min(gm);
-        if gm < 0.0 {
-            for (a, b) in [(lo, m), (m, hi)] {
-                if let Some(ga) = gap(a)
-                    && let Some(r) = refine(&gap, a, b, ga)
-                {
-                    roots.push(r);
-                }
-            }
-        }
-    }
+    let (roots, min_gap) = shooting_roots(&gap, rs);
     if roots.is_empty() {
-        let sampled = samples
-            .iter()
-            .filter_map(|(_, g)| *g)
-            .fold(f64::INFINITY, f64::min);
         return Err(UngerError::NoBand {
             ratio: height / rs,
-            min_gap: min_gap.min(sampled),
+            min_gap,
         });
     }
     let mut shots: Vec<(f64, Shot)> = roots
@@ -288,6 +269,49 @@ pub fn solve(height: f64, rs: f64, opt: &UngerOptions) -> Result<UngerSolution, 
         curve: pts.iter().map(|(z, y)| [*z, y[0]]).collect(),
         slope: pts.iter().map(|(_, y)| y[1]).collect(),
     })
+}
+
+/// Every root in Rc in (0, Rs) of a shooting gap r(0) - Rs, and the
+/// smallest gap seen (for the message when there is none). Sign changes
+/// between log-spaced samples are refined by regula falsi; near the fold
+/// both roots can fall between two samples, so every sampled local minimum
+/// of a positive gap is bracketed and minimised before concluding, and a
+/// negative minimum splits its bracket into two roots.
+pub(crate) fn shooting_roots(gap: &dyn Fn(f64) -> Option<f64>, rs: f64) -> (Vec<f64>, f64) {
+    let samples = scan_gap(gap, rs);
+    let mut roots = Vec::new();
+    for w in samples.windows(2) {
+        if let ((a, Some(ga)), (b, Some(gb))) = (w[0], w[1]) {
+            if ga == 0.0 {
+                roots.push(a);
+            } else if ga.signum() != gb.signum()
+                && let Some(r) = refine(gap, a, b, ga)
+            {
+                roots.push(r);
+            }
+        }
+    }
+    let mut min_gap = f64::INFINITY;
+    for (lo, mid, hi) in local_minima(&samples) {
+        let Some((m, gm)) = golden_min(gap, lo, mid, hi) else {
+            continue;
+        };
+        min_gap = min_gap.min(gm);
+        if gm < 0.0 {
+            for (a, b) in [(lo, m), (m, hi)] {
+                if let Some(ga) = gap(a)
+                    && let Some(r) = refine(gap, a, b, ga)
+                {
+                    roots.push(r);
+                }
+            }
+        }
+    }
+    let sampled = samples
+        .iter()
+        .filter_map(|(_, g)| *g)
+        .fold(f64::INFINITY, f64::min);
+    (roots, min_gap.min(sampled))
 }
 
 pub(crate) fn check_inputs(height: f64, rs: f64, opt: &UngerOptions) -> Result<(), UngerError> {

@@ -2,6 +2,7 @@
 //! characteristics from the slit's fan, in the axisymmetric cell and the
 //! planar scene.
 
+use crate::common::run;
 use shearfree::expr::Expr;
 use shearfree::model::geometry::Geometry;
 use shearfree::studies::characteristics::CharacteristicSolver;
@@ -163,7 +164,6 @@ fn the_width_exponent_is_eq_wide_s_and_the_planar_limit_holds() {
 /// reached and balance, and bad input exits 2.
 #[test]
 fn the_forward_command_reports_its_check_and_writes_the_nodes() {
-    use crate::common::run;
     let dir = std::env::temp_dir().join(format!("shearfree-forward-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let (csv, nc) = (dir.join("f.csv"), dir.join("f.nc"));
@@ -225,4 +225,130 @@ fn the_forward_command_reports_its_check_and_writes_the_nodes() {
         assert!(String::from_utf8_lossy(&out.stderr).contains("friction law"));
     }
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `forward --fit`: the law's q fitted to a table of surface radii made
+/// from a known q (recovered within its error), the centre in the JSON at
+/// the fitted law, and the inputs that make no sense refused (exit 2).
+#[test]
+fn forward_fits_the_law_to_a_table_of_surface_radii() {
+    use shearfree::studies::centre::AngleLaw;
+    use shearfree::studies::rc_fit::RcTarget;
+    use shearfree::studies::unger::UngerOptions;
+    let dir = std::env::temp_dir().join(format!("sf_forward_fit_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let e = Expr::parse(
+        "0.4*(1 - q*theta^2/2)",
+        &["theta", "q"],
+        &Default::default(),
+    )
+    .unwrap();
+    let truth = AngleLaw::new(e, vec![0.2]).unwrap();
+    let ratios = [0.15, 0.2, 0.25, 0.3, 0.35, 0.4, 0.45];
+    let blank = RcTarget::Surface {
+        ratios: ratios.to_vec(),
+        rc: vec![0.0; 7],
+        std: None,
+    };
+    let exact = blank.predict(&truth, &UngerOptions::default()).unwrap();
+    let z = [0.5, -1.0, 1.3, -0.2, 0.7, -1.4, 0.3];
+    let mut table = String::from("H,rc,rc_std\n");
+    for ((h, rc), z) in ratios.iter().zip(&exact).zip(z) {
+        table += &format!("{h},{},0.002\n", rc + 0.002 * z);
+    }
+    table += "0.5,nan,0.002\n";
+    let path = dir.join("rc.csv");
+    std::fs::write(&path, table).unwrap();
+    let p = path.to_str().unwrap();
+    let mu = "0.4*(1 - q*theta^2/2)";
+    let out = run(&[
+        "forward", "--mu", mu, "--fit", p, "--free", "q=0", "--height", "0.4", "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let q = &v["fit"]["parameters"]["q"];
+    let (qv, qs) = (q["value"].as_f64().unwrap(), q["std"].as_f64().unwrap());
+    assert!((qv - 0.2).abs() < 3.0 * qs && qs < 0.02, "{q}");
+    assert_eq!(v["fit"]["skipped_lines"], serde_json::json!([9]));
+    assert_eq!(v["fit"]["errors_from"], "given errors");
+    assert_eq!(v["fit"]["alpha"]["one_q_explains_both"], false);
+    // The sheets and the centre are those of the fitted law.
+    assert!((v["q"].as_f64().unwrap() - qv).abs() < 1e-12);
+    let rc = v["centre"]["rc_surface"].as_f64().unwrap();
+    // Between the centres of q = 0.1 and 0.3 at H/Rs = 0.4.
+    assert!(rc > 0.8605 && rc < 0.9006, "{rc}");
+    // Refused: --free without --fit, --fit in the planar scene, a table
+    // without the columns, a malformed alpha range.
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "x,rc\n0.1,0.99\n").unwrap();
+    for args in [
+        vec!["forward", "--mu", mu, "--free", "q=0"],
+        vec![
+            "forward",
+            "--mu",
+            mu,
+            "--geometry",
+            "planar",
+            "--fit",
+            "fenistein",
+            "--free",
+            "q=0",
+        ],
+        vec![
+            "forward",
+            "--mu",
+            mu,
+            "--fit",
+            bad.to_str().unwrap(),
+            "--free",
+            "q=0",
+        ],
+        vec![
+            "forward",
+            "--mu",
+            mu,
+            "--fit",
+            "fenistein",
+            "--free",
+            "q=0",
+            "--alpha",
+            "0.5:0.2",
+        ],
+        vec!["forward", "--mu", mu, "--fit", "fenistein", "--free", "m=0"],
+    ] {
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(!out.stderr.is_empty());
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The centre in `forward`'s JSON: present where Legendre's condition
+/// holds (q < 1), and absent with the reason where it does not.
+#[test]
+fn forward_reports_the_centre_or_why_there_is_none() {
+    let out = run(&[
+        "forward",
+        "--mu",
+        "0.4*(1 - 0.3*theta^2/2)",
+        "--height",
+        "0.4",
+        "--json",
+    ]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = &v["centre"];
+    let rc = c["rc_surface"].as_f64().unwrap();
+    assert!(rc > 0.8 && rc < 0.9128, "{c}");
+    assert!(c["legendre_margin"].as_f64().unwrap() > 0.0);
+    let out = run(&["forward", "--json"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        v["centre"]["none"].as_str().unwrap().contains("Legendre"),
+        "{v}"
+    );
 }

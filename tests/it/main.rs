@@ -9,6 +9,7 @@ mod balance;
 mod balance_cli;
 mod batch;
 mod calibration;
+mod centre;
 mod cli;
 mod closed_forms;
 mod contradiction;

@@ -80,7 +80,13 @@ pub struct MapPanel<'a> {
     pub caption: String,
     /// How the values are coloured.
     pub scale: Scale,
+    /// A curve drawn bold over the sheets (h, z), e.g. the centre of the
+    /// zone, and what it is, for the legend.
+    pub highlight: Option<(&'a [[f64; 2]], &'a str)>,
 }
+
+/// The colour of a highlighted curve.
+const HIGHLIGHT: RGBColor = RGBColor(0, 110, 40);
 
 /// The range of the colour bar: log10 values over at most 12 decades, the
 /// data's range, or symmetric about 0.
@@ -172,6 +178,9 @@ fn entries(p: &MapPanel) -> Vec<Entry> {
     }
     if !p.sheets.is_empty() {
         out.push((Glyph::Line(BLACK, 1), p.sheets_are.to_string()));
+    }
+    if let Some((_, what)) = p.highlight {
+        out.push((Glyph::Line(HIGHLIGHT, 3), what.to_string()));
     }
     out
 }
@@ -287,6 +296,20 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, p: &MapPanel) -> Result<Opt
             .map_err(plot_err)?;
         chart
             .draw_series(LineSeries::new(line(), BLACK.stroke_width(1)))
+            .map_err(plot_err)?;
+    }
+    if let Some((curve, _)) = p.highlight {
+        let line = || {
+            curve
+                .iter()
+                .filter(|q| q[1] >= z0 && q[1] <= z1)
+                .map(|q| (q[0], q[1]))
+        };
+        chart
+            .draw_series(LineSeries::new(line(), WHITE.mix(0.9).stroke_width(5)))
+            .map_err(plot_err)?;
+        chart
+            .draw_series(LineSeries::new(line(), HIGHLIGHT.stroke_width(3)))
             .map_err(plot_err)?;
     }
     label_sheets(&mut chart, p.sheets, [z0, z1])?;

@@ -74,6 +74,7 @@ pub fn residual_map_svg(
         title: title.to_string(),
         caption,
         scale,
+        highlight: None,
     };
     map_figure_svg(None, &[panel], ONE_PANEL)
 }
@@ -115,6 +116,7 @@ pub fn departure_map_svg(
         ),
         caption: format!("{} / std", names[component]),
         scale: Scale::Signed,
+        highlight: None,
     };
     map_figure_svg(None, &[panel], ONE_PANEL)
 }
@@ -152,6 +154,7 @@ pub fn measured_balance_svg(
             .to_string(),
         caption: "log10 |div sigma - F|".to_string(),
         scale: Scale::Log,
+        highlight: None,
     };
     map_figure_svg(None, &[panel], ONE_PANEL)
 }
@@ -200,6 +203,7 @@ pub fn fit_map_svg(
             title: "fitted field with its sheets".to_string(),
             caption: "fitted value".to_string(),
             scale: Scale::Linear,
+            highlight: None,
         },
         MapPanel {
             axes: axes(s.geometry, length_unit),
@@ -211,6 +215,7 @@ pub fn fit_map_svg(
             title: "standardised residual (data - fit) / noise".to_string(),
             caption: "residual / noise".to_string(),
             scale: Scale::Signed,
+            highlight: None,
         },
     ];
     map_figure_svg(Some(&title), &panels, 720)

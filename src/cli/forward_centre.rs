@@ -1,0 +1,238 @@
+//! The centre of the zone in `shearfree forward`: the least-torque curve of
+//! the law (`studies::centre`) and `--fit`, the law's free parameters
+//! fitted to centre positions (`studies::rc_fit`).
+
+use crate::cli::forward::ForwardArgs;
+use serde_json::{json, Value};
+use shearfree::error::Error;
+use shearfree::expr::{Expr, Params};
+use shearfree::model::geometry::Geometry;
+use shearfree::model::parametric::parse_free;
+use shearfree::studies::centre::{self, AngleLaw, Centre};
+use shearfree::studies::rc_fit::{self, RcFit, RcTarget};
+use shearfree::studies::unger::{fenistein_rc, UngerError, UngerOptions};
+
+/// A fit of the law to centre positions, with what it was fitted to.
+pub struct Fitted {
+    /// The fit.
+    pub fit: RcFit,
+    /// `fenistein` or the table's path.
+    pub source: String,
+    /// Table lines left out (no value).
+    pub skipped: Vec<usize>,
+    /// The experiments' alpha range.
+    pub alpha_range: [f64; 2],
+}
+
+fn parse_range(text: &str) -> Result<[f64; 2], Error> {
+    let bad = |reason: &str| Error::Malformed {
+        quantity: "alpha range",
+        text: text.to_string(),
+        reason: reason.to_string(),
+    };
+    let (lo, hi) = text
+        .split_once(':')
+        .ok_or_else(|| bad("expected LO:HI, e.g. 0.2:0.5"))?;
+    let lo: f64 = lo.trim().parse().map_err(|_| bad("LO is not a number"))?;
+    let hi: f64 = hi.trim().parse().map_err(|_| bad("HI is not a number"))?;
+    if !(lo > 0.0 && hi > lo && hi <= 1.0) {
+        return Err(bad("need 0 < LO < HI <= 1"));
+    }
+    Ok([lo, hi])
+}
+
+/// `--fit`: None without it; the free parameters fitted to the target.
+pub fn fit(a: &ForwardArgs, params: &Params, rs: f64) -> Result<Option<Fitted>, Error> {
+    let alpha_range = parse_range(&a.alpha)?;
+    let Some(source) = &a.fit else {
+        if !a.free.is_empty() {
+            return Err(Error::Invalid(
+                "--free names parameters to fit; it needs --fit fenistein|FILE".into(),
+            ));
+        }
+        return Ok(None);
+    };
+    if a.geometry != Geometry::Axisymmetric {
+        return Err(Error::Invalid(
+            "--fit fits the centre of the axisymmetric cell; the planar scene has none".into(),
+        ));
+    }
+    let free = parse_free(&a.free, &[])?;
+    if free.is_empty() {
+        return Err(Error::Invalid(
+            "--fit needs at least one --free NAME=START (a parameter of --mu)".into(),
+        ));
+    }
+    let mut vars = vec!["theta"];
+    vars.extend(free.iter().map(|f| f.name.as_str()));
+    let mut fixed = params.clone();
+    for f in &free {
+        fixed.remove(&f.name);
+    }
+    let expr = Expr::parse(&a.mu, &vars, &fixed).map_err(|source| Error::Formula {
+        quantity: "friction law",
+        source,
+    })?;
+    let used = shearfree::expr::names_in(&a.mu);
+    if let Some(f) = free.iter().find(|f| !used.contains(&f.name)) {
+        return Err(Error::Invalid(format!(
+            "--free {}: the law `{}` does not use it",
+            f.name, a.mu
+        )));
+    }
+    let starts: Vec<f64> = free.iter().map(|f| f.start).collect();
+    let law = AngleLaw::new(expr, starts.clone())?;
+    let (target, skipped) = if source == "fenistein" {
+        (rc_fit::fenistein_target(), vec![])
+    } else {
+        let path = std::path::Path::new(source);
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            action: "read",
+            path: path.to_path_buf(),
+            source: e,
+        })?;
+        let table = shearfree::model::table::parse_table(&text, source)?;
+        RcTarget::from_table(&table, source, a.height, rs)?
+    };
+    let names: Vec<String> = free.iter().map(|f| f.name.clone()).collect();
+    let fit = crate::cli::commands::with_spinner("fitting the law to the centre", || {
+        rc_fit::fit_centre(&law, &names, &starts, &target, &UngerOptions::default())
+    })?;
+    Ok(Some(Fitted {
+        fit,
+        source: source.clone(),
+        skipped,
+        alpha_range,
+    }))
+}
+
+/// Whether the fit's alpha = 1/(1+q) (within two standard errors) falls in the range.
+fn alpha_agrees(f: &Fitted) -> bool {
+    let [a, s] = f.fit.alpha;
+    let [lo, hi] = f.alpha_range;
+    a + 2.0 * s >= lo && a - 2.0 * s <= hi
+}
+
+/// The fit as JSON (`parameters.NAME.value`, `.std`).
+pub fn fit_json(f: &Fitted) -> Value {
+    let mut params = serde_json::Map::new();
+    for p in &f.fit.parameters {
+        params.insert(p.name.clone(), json!({"value": p.value, "std": p.std}));
+    }
+    let [lo, hi] = f.alpha_range;
+    json!({
+        "target": f.source,
+        "skipped_lines": f.skipped,
+        "parameters": params,
+        "correlation": f.fit.correlation,
+        "predicted": f.fit.predicted,
+        "rms": f.fit.rms,
+        "max_misfit": f.fit.max_misfit,
+        "chi2_per_dof": f.fit.chi2_per_dof,
+        "dof": f.fit.dof,
+        "errors_from": if f.fit.errors_from_misfit { "misfit" } else { "given errors" },
+        "q": {"value": f.fit.q[0], "std": f.fit.q[1]},
+        "alpha": {"value": f.fit.alpha[0], "std": f.fit.alpha[1], "experiments": [lo, hi],
+                  "q_range": [1.0 / hi - 1.0, 1.0 / lo - 1.0], "one_q_explains_both": alpha_agrees(f)},
+        "converged": f.fit.converged,
+        "iterations": f.fit.iterations,
+    })
+}
+
+/// The fit as text.
+pub fn fit_text(f: &Fitted) -> String {
+    let fit = &f.fit;
+    let mut t = format!(
+        "  fit of the centre to {} ({} positions{}):\n",
+        if f.source == "fenistein" {
+            "Fenistein's law 1 - Rc/Rs = (H/Rs)^(5/2), H/Rs = 0.10..0.60"
+        } else {
+            f.source.as_str()
+        },
+        fit.predicted.len(),
+        if f.skipped.is_empty() {
+            String::new()
+        } else {
+            format!("; lines {:?} without a value left out", f.skipped)
+        }
+    );
+    for p in &fit.parameters {
+        t += &format!("    {} = {:.6} +/- {:.6}\n", p.name, p.value, p.std);
+    }
+    t += &format!(
+        "    misfit: rms {:.3e}, max {:.3e}{}\n",
+        fit.rms,
+        fit.max_misfit,
+        match fit.chi2_per_dof {
+            Some(c) => format!(", chi2/dof = {c:.3} ({} dof)", fit.dof),
+            None => " (no errors given: the errors are scaled by this misfit, a measure of how far the law's family is from the curve, not a confidence interval)".to_string(),
+        }
+    );
+    let [lo, hi] = f.alpha_range;
+    t += &format!(
+        "    q = -mu''(0)/mu(0) = {:.4} +/- {:.4}: width exponent alpha = 1/(1+q) = {:.4} +/- {:.4}\n",
+        fit.q[0], fit.q[1], fit.alpha[0], fit.alpha[1]
+    );
+    t += &if alpha_agrees(f) {
+        format!("    one q explains both: alpha lies in the experiments' {lo}-{hi}\n")
+    } else {
+        format!(
+            "    no single q explains both: the widths' alpha = {lo}-{hi} needs q in {:.3}-{:.3}, the centre wants q = {:.4}\n",
+            1.0 / hi - 1.0,
+            1.0 / lo - 1.0,
+            fit.q[0]
+        )
+    };
+    if !fit.converged {
+        t += "    NOT CONVERGED: the fit stopped after 100 iterations\n";
+    }
+    t
+}
+
+/// The centre of the law `mu` (axisymmetric only), or why there is none.
+pub fn centre(mu: &Expr, a: &ForwardArgs, rs: f64) -> Result<Option<Centre>, String> {
+    if a.geometry != Geometry::Axisymmetric {
+        return Ok(None);
+    }
+    let law = AngleLaw::new(mu.clone(), vec![]).map_err(|e| e.to_string())?;
+    match centre::solve(&law, a.height, rs, &UngerOptions::default()) {
+        Ok(c) => Ok(Some(c)),
+        Err(UngerError::Input(e)) => Err(e.to_string()),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+/// The centre as JSON (`centre.rc_surface`, ...).
+pub fn centre_json(c: &Result<Option<Centre>, String>) -> Value {
+    match c {
+        Ok(Some(c)) => json!({
+            "rc_surface": c.rc,
+            "fenistein_rc": fenistein_rc(c.height, c.rs),
+            "surface_angle": c.surface_angle,
+            "slope_at_bottom": c.slope_at_bottom,
+            "torque": c.torque,
+            "legendre_margin": c.legendre_margin,
+            "other_roots": c.other_roots,
+            "curve": c.curve.iter().map(|p| [p[1], p[0]]).collect::<Vec<_>>(),
+        }),
+        Ok(None) => {
+            json!({"none": "the planar scene's centre is not computed (the torque principle is axisymmetric)"})
+        }
+        Err(why) => json!({"none": why}),
+    }
+}
+
+/// The centre as a text line.
+pub fn centre_text(c: &Result<Option<Centre>, String>) -> String {
+    match c {
+        Ok(Some(c)) => format!(
+            "  centre of the zone (least torque): Rc = {:.6} at the surface (Fenistein's law: {:.6}), r'(0) = {:.4}, Legendre margin {:.3}\n",
+            c.rc,
+            fenistein_rc(c.height, c.rs),
+            c.slope_at_bottom,
+            c.legendre_margin
+        ),
+        Ok(None) => String::new(),
+        Err(why) => format!("  no centre of the zone: {why}\n"),
+    }
+}
