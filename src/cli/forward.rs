@@ -87,6 +87,16 @@ pub struct ForwardArgs {
     /// The same figure as PNG to FILE.
     #[arg(long, value_name = "FILE")]
     pub png: Option<PathBuf>,
+    /// Write the centre's surface position against the filling height, 1 - Rc/Rs against H/Rs
+    /// = 0.05..0.75 on log-log axes, beside Fenistein's law and constant mu, to FILE (SVG).
+    #[arg(long, value_name = "FILE")]
+    pub rc_svg: Option<PathBuf>,
+    /// The same figure as PNG to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub rc_png: Option<PathBuf>,
+    /// Draw the Rc(H) figure for several values of one parameter of the law, NAME=V1,V2,...
+    #[arg(long, value_name = "NAME=V1,V2,...")]
+    pub scan: Option<String>,
     /// Fit the law's --free parameters to centre positions: `fenistein` (1 - Rc/Rs = (H/Rs)^(5/2)
     /// at H/Rs = 0.10, 0.15, ..., 0.60), or a CSV table with columns H,rc[,rc_std] (surface radii,
     /// H and Rc in units of Rs) or z,rc[,rc_std] (the centre inside this cell of --height and
@@ -129,7 +139,10 @@ fn nodes(a: &ForwardArgs, rs: f64, zb: f64, rc: Option<f64>) -> Result<Grid, Err
 }
 
 pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
-    for p in [&a.csv, &a.svg, &a.png].into_iter().flatten() {
+    for p in [&a.csv, &a.svg, &a.png, &a.rc_svg, &a.rc_png]
+        .into_iter()
+        .flatten()
+    {
         check_writable(p)?;
     }
     crate::cli::gridout::check(&a.grid_out)?;
@@ -192,6 +205,17 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
         let units = crate::cli::gridout::units(&a.grid_out);
         let ds = shearfree::render::grids::residual(&rep, None, &grid, units)?;
         crate::cli::gridout::write(&a.grid_out, ds)?;
+    }
+    if let Some(fig) = Figure::asked(&a.rc_svg, &a.rc_png) {
+        let laws =
+            crate::cli::commands::with_spinner("the centre against the filling height", || {
+                forward_centre::rc_of_height(&a, &params)
+            })?;
+        fig.write(&shearfree::render::plot::rc_of_height_svg(&laws)?)?;
+        summary["rc_of_height"] = laws
+            .iter()
+            .map(|(label, pts)| json!({"law": label, "h_over_rs_and_rc_over_rs": pts}))
+            .collect();
     }
     if let Some(fig) = Figure::asked(&a.svg, &a.png) {
         fig.write(&figure(&a, &fwd, &rep, &grid, &centre)?)?;

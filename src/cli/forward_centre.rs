@@ -236,3 +236,63 @@ pub fn centre_text(c: &Result<Option<Centre>, String>) -> String {
         Err(why) => format!("  no centre of the zone: {why}\n"),
     }
 }
+
+/// The laws of the Rc(H) figure: constant mu (Unger), then the law (at
+/// each value of `--scan`, or as given), each as (label, [[H/Rs, Rc/Rs]])
+/// over the heights where it has a centre.
+pub fn rc_of_height(
+    a: &ForwardArgs,
+    params: &Params,
+) -> Result<Vec<(String, Vec<[f64; 2]>)>, Error> {
+    let ratios: Vec<f64> = (0..29).map(|i| 0.05 + 0.025 * i as f64).collect();
+    let mut variants: Vec<(String, Params)> = Vec::new();
+    match &a.scan {
+        None => variants.push((format!("mu = {}", a.mu), params.clone())),
+        Some(scan) => {
+            let bad = |reason: &str| Error::Malformed {
+                quantity: "parameter scan",
+                text: scan.clone(),
+                reason: reason.to_string(),
+            };
+            let (name, values) = scan
+                .split_once('=')
+                .ok_or_else(|| bad("expected NAME=V1,V2,..., e.g. q=0,0.2,0.4"))?;
+            let name = name.trim();
+            if !shearfree::expr::names_in(&a.mu).iter().any(|n| n == name) {
+                return Err(bad("the law does not use this name"));
+            }
+            for v in values.split(',') {
+                let v: f64 = v
+                    .trim()
+                    .parse()
+                    .map_err(|_| bad("a value is not a number"))?;
+                let mut p = params.clone();
+                p.insert(name.to_string(), v);
+                variants.push((format!("{name} = {v}"), p));
+            }
+        }
+    }
+    let mut laws = vec![(
+        "constant mu (Unger)".to_string(),
+        Expr::constant(1.0, &["theta"]),
+    )];
+    for (label, p) in variants {
+        let e = Expr::parse(&a.mu, &["theta"], &p).map_err(|source| Error::Formula {
+            quantity: "friction law",
+            source,
+        })?;
+        laws.push((label, e));
+    }
+    let opt = UngerOptions::default();
+    let mut out = Vec::new();
+    for (label, e) in laws {
+        let law = AngleLaw::new(e, vec![])?;
+        let pts = centre::surface_radii(&law, &ratios, &opt)
+            .into_iter()
+            .zip(&ratios)
+            .filter_map(|(rc, h)| rc.ok().map(|rc| [*h, rc]))
+            .collect();
+        out.push((label, pts));
+    }
+    Ok(out)
+}

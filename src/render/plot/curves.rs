@@ -387,3 +387,91 @@ pub fn measure_svg(
     }
     Ok(svg)
 }
+
+/// The centre's surface position against the filling height for several
+/// laws: 1 - Rc/Rs against H/Rs on log-log axes (a power law is a straight
+/// line), each law's curve as (label, [[H/Rs, Rc/Rs], ...]) with the
+/// heights where it has no centre left out, beside Fenistein's
+/// 1 - Rc/Rs = (H/Rs)^(5/2) (slope 5/2).
+pub fn rc_of_height_svg(laws: &[(String, Vec<[f64; 2]>)]) -> Result<String> {
+    let pts = laws.iter().flat_map(|l| l.1.iter());
+    let hs: Vec<f64> = pts.clone().map(|p| p[0]).filter(|h| *h > 0.0).collect();
+    let gaps: Vec<f64> = pts.map(|p| 1.0 - p[1]).filter(|g| *g > 0.0).collect();
+    if hs.is_empty() || gaps.is_empty() {
+        return Err(Error::Invalid(
+            "no law has a centre at any height: nothing to draw".into(),
+        ));
+    }
+    let (h0, h1) = (
+        hs.iter().cloned().fold(f64::INFINITY, f64::min),
+        hs.iter().cloned().fold(0.0f64, f64::max),
+    );
+    let fen = |h: f64| h.powf(2.5);
+    let g0 = gaps.iter().cloned().fold(fen(h0), f64::min) * 0.8;
+    let g1 = gaps.iter().cloned().fold(fen(h1), f64::max) * 1.25;
+    let palette = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(148, 103, 189),
+        RGBColor(140, 86, 75),
+        RGBColor(227, 119, 194),
+        RGBColor(23, 190, 207),
+    ];
+    let mut entries: Vec<Entry> = vec![(
+        Glyph::Dashed(BLACK),
+        "Fenistein's law 1 - Rc/Rs = (H/Rs)^(5/2)".into(),
+    )];
+    for (k, (label, _)) in laws.iter().enumerate() {
+        entries.push((Glyph::Line(palette[k % palette.len()], 2), label.clone()));
+    }
+    let strip = legend::strip_height(&entries, 900);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 600 + strip)).into_drawing_area();
+        root.fill(&WHITE).map_err(plot_err)?;
+        let (plot, below) = root.split_vertically(600);
+        legend::draw(&below, &entries)?;
+        let mut ch = ChartBuilder::on(&plot)
+            .caption(
+                "centre of the zone (least torque) at the surface against the filling height",
+                ("sans-serif", 20),
+            )
+            .margin(14)
+            .x_label_area_size(50)
+            .y_label_area_size(70)
+            .build_cartesian_2d((h0 * 0.95..h1 * 1.05).log_scale(), (g0..g1).log_scale())
+            .map_err(plot_err)?;
+        ch.configure_mesh()
+            .x_desc("H/Rs")
+            .y_desc("1 - Rc/Rs")
+            .x_label_formatter(&|v| format!("{v:.2}"))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .label_style(("sans-serif", 16))
+            .light_line_style(RGBColor(245, 245, 245))
+            .draw()
+            .map_err(plot_err)?;
+        let n = 100;
+        let fen_line = (0..=n).map(|i| {
+            let h = h0 * (h1 / h0).powf(i as f64 / n as f64);
+            (h, fen(h))
+        });
+        ch.draw_series(DashedLineSeries::new(fen_line, 8, 5, BLACK.stroke_width(2)))
+            .map_err(plot_err)?;
+        for (k, (_, curve)) in laws.iter().enumerate() {
+            let c = palette[k % palette.len()];
+            let line: Vec<(f64, f64)> = curve
+                .iter()
+                .filter(|p| p[1] < 1.0)
+                .map(|p| (p[0], 1.0 - p[1]))
+                .collect();
+            ch.draw_series(LineSeries::new(line.clone(), c.stroke_width(2)))
+                .map_err(plot_err)?;
+            ch.draw_series(line.iter().map(|p| Circle::new(*p, 3, c.filled())))
+                .map_err(plot_err)?;
+        }
+        root.present().map_err(plot_err)?;
+    }
+    Ok(svg)
+}

@@ -9,7 +9,9 @@ pub mod legend;
 pub mod map;
 mod maps;
 
-pub use curves::{measure_svg, small_theta_figure_svg, unger_branches_svg, SweepRow};
+pub use curves::{
+    measure_svg, rc_of_height_svg, small_theta_figure_svg, unger_branches_svg, SweepRow,
+};
 pub use erfc::erfc_model_svg;
 pub use map::{Cell, MapPanel, Sheet};
 pub use maps::{departure_map_svg, fit_map_svg, measured_balance_svg, residual_map_svg};
