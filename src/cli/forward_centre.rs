@@ -237,13 +237,13 @@ pub fn centre_text(c: &Result<Option<Centre>, String>) -> String {
     }
 }
 
+/// One law's surface radii: (label, [[H/Rs, Rc/Rs], ...]).
+pub type LawCurve = (String, Vec<[f64; 2]>);
+
 /// The laws of the Rc(H) figure: constant mu (Unger), then the law (at
 /// each value of `--scan`, or as given), each as (label, [[H/Rs, Rc/Rs]])
 /// over the heights where it has a centre.
-pub fn rc_of_height(
-    a: &ForwardArgs,
-    params: &Params,
-) -> Result<Vec<(String, Vec<[f64; 2]>)>, Error> {
+pub fn rc_of_height(a: &ForwardArgs, params: &Params) -> Result<Vec<LawCurve>, Error> {
     let ratios: Vec<f64> = (0..29).map(|i| 0.05 + 0.025 * i as f64).collect();
     let mut variants: Vec<(String, Params)> = Vec::new();
     match &a.scan {
