@@ -61,6 +61,8 @@ __all__ = [
     "coarse_grain",
     "fit",
     "forward",
+    "centre",
+    "fit_centre",
     "frame",
     "measure",
     "residual",
@@ -364,6 +366,74 @@ def forward(
         float(start), p,
     )
     return _shape_result(d, shape)
+
+
+def centre(
+    *,
+    mu: str = "0.4*(1 - 0.3*theta^2/2)",
+    height: float = 0.6,
+    rs: float = 1.0,
+    params: Optional[Mapping[str, float]] = None,
+) -> Dict[str, Any]:
+    """The centre of the zone that the law ``mu`` (a formula of theta)
+    predicts in the split-bottom cell, as ``shearfree forward`` reports it:
+    the curve of least torque, integral of (H - z) mu(theta) r^2 ds from the
+    slit at ``rs`` to the free surface at z = ``height`` (Unger's principle
+    for mu(theta)).
+
+    Returns ``rc_surface`` (Rc at z = H), ``curve`` ((N, 2): r, z from the
+    bottom up), ``surface_angle``, ``slope_at_bottom``, ``torque`` and
+    ``legendre_margin`` (the smallest g''/g along the curve). Raises
+    ValueError where there is no smooth centre: Legendre's condition
+    mu + mu'' > 0 fails (for mu0 (1 - q theta^2/2) at every q >= 1) or no
+    band reaches the surface.
+    """
+    d = _native.centre(str(mu), float(height), float(rs), _params(params))
+    d["curve"] = _np.asarray(d["curve"]).reshape(-1, 2)
+    return d
+
+
+def fit_centre(
+    *,
+    mu: str,
+    free: Mapping[str, float],
+    target: Any = "fenistein",
+    height: float = 0.6,
+    rs: float = 1.0,
+    params: Optional[Mapping[str, float]] = None,
+) -> Dict[str, Any]:
+    """Fit the law's ``free`` parameters (name -> start) so that its centre
+    meets ``target``: ``"fenistein"`` (1 - Rc/Rs = (H/Rs)^(5/2) at H/Rs =
+    0.10..0.60, without errors: the errors are then scaled by the misfit),
+    a mapping with ``H`` and ``rc`` (surface radii in units of Rs), or with
+    ``z`` and ``rc`` (the centre inside one cell of ``height`` and ``rs``),
+    each with an optional ``rc_std``. The same fit as ``shearfree forward
+    --fit``.
+
+    Returns ``parameters`` (name -> {value, std}), ``predicted``, ``rms``,
+    ``max_misfit``, ``chi2_per_dof`` (None without errors), ``dof``,
+    ``errors_from``, ``q`` and ``alpha`` ([value, std]; alpha = 1/(1+q)) and
+    ``converged``.
+    """
+    free_items = [(str(k), float(v)) for k, v in free.items()]
+    if isinstance(target, str):
+        if target != "fenistein":
+            raise ValueError(f"centre target `{target}`: expected 'fenistein' or a mapping")
+        kind, x, rc, sd = "fenistein", None, None, None
+    else:
+        if "H" in target and "z" not in target:
+            kind, x = "surface", target["H"]
+        elif "z" in target and "H" not in target:
+            kind, x = "curve", target["z"]
+        else:
+            raise ValueError("centre target: give `H` (surface radii) or `z` (a centre curve), not both")
+        x = [float(v) for v in _np.ravel(x)]
+        rc = [float(v) for v in _np.ravel(target["rc"])]
+        sd = target.get("rc_std")
+        sd = None if sd is None else [float(v) for v in _np.ravel(sd)]
+    return _native.fit_centre(
+        str(mu), free_items, kind, x, rc, sd, float(height), float(rs), _params(params)
+    )
 
 
 def check(

@@ -98,3 +98,133 @@ pub fn forward<'py>(
     d.set_item("width_exponent", alpha.map(|a| a.0))?;
     Ok(d)
 }
+
+/// The law's centre of the zone (least torque) at one filling height:
+/// rc_surface, the curve as (N, 2) [r, z], and the Legendre margin.
+#[pyfunction]
+#[pyo3(signature = (mu, height, rs, params))]
+pub fn centre<'py>(
+    py: Python<'py>,
+    mu: &str,
+    height: f64,
+    rs: f64,
+    params: Option<HashMap<String, f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use shearfree::studies::centre::{solve, AngleLaw};
+    use shearfree::studies::unger::{UngerError, UngerOptions};
+    let params = params_of(params);
+    let law = Expr::parse(mu, &["theta"], &params).map_err(|source| {
+        value_error(Error::Formula {
+            quantity: "mu",
+            source,
+        })
+    })?;
+    let law = AngleLaw::new(law, vec![]).map_err(value_error)?;
+    let c = py
+        .detach(|| solve(&law, height, rs, &UngerOptions::default()))
+        .map_err(|e| match e {
+            UngerError::Input(e) => value_error(e),
+            other => PyValueError::new_err(other.to_string()),
+        })?;
+    let d = PyDict::new(py);
+    d.set_item("rc_surface", c.rc)?;
+    d.set_item("surface_angle", c.surface_angle)?;
+    d.set_item("slope_at_bottom", c.slope_at_bottom)?;
+    d.set_item("torque", c.torque)?;
+    d.set_item("legendre_margin", c.legendre_margin)?;
+    // Flat [r0, z0, r1, z1, ...]; the Python side reshapes it to (N, 2).
+    let flat: Vec<f64> = c.curve.iter().flat_map(|p| [p[1], p[0]]).collect();
+    d.set_item("curve", flat.into_pyarray(py))?;
+    Ok(d)
+}
+
+/// The law's free parameters fitted so that its centre meets the target:
+/// `fenistein`, or surface radii (`H`, `rc`, optional `rc_std`, in units of
+/// Rs), or a centre inside one cell (`z`, `rc`, optional `rc_std`, with
+/// `height` and `rs`).
+#[pyfunction]
+#[pyo3(signature = (mu, free, target, abscissa, rc, rc_std, height, rs, params))]
+#[allow(clippy::too_many_arguments)]
+pub fn fit_centre<'py>(
+    py: Python<'py>,
+    mu: &str,
+    free: Vec<(String, f64)>,
+    target: &str,
+    abscissa: Option<Vec<f64>>,
+    rc: Option<Vec<f64>>,
+    rc_std: Option<Vec<f64>>,
+    height: f64,
+    rs: f64,
+    params: Option<HashMap<String, f64>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use shearfree::studies::centre::AngleLaw;
+    use shearfree::studies::rc_fit::{fenistein_target, fit_centre, RcTarget};
+    use shearfree::studies::unger::UngerOptions;
+    let mut params = params_of(params);
+    let names: Vec<String> = free.iter().map(|f| f.0.clone()).collect();
+    for n in &names {
+        params.remove(n);
+    }
+    let mut vars = vec!["theta"];
+    vars.extend(names.iter().map(String::as_str));
+    let e = Expr::parse(mu, &vars, &params).map_err(|source| {
+        value_error(Error::Formula {
+            quantity: "mu",
+            source,
+        })
+    })?;
+    let starts: Vec<f64> = free.iter().map(|f| f.1).collect();
+    let law = AngleLaw::new(e, starts.clone()).map_err(value_error)?;
+    let need = |v: Option<Vec<f64>>| {
+        v.ok_or_else(|| PyValueError::new_err("centre positions need the heights and rc"))
+    };
+    let t = match target {
+        "fenistein" => fenistein_target(),
+        "surface" => RcTarget::Surface {
+            ratios: need(abscissa)?,
+            rc: need(rc)?,
+            std: rc_std,
+        },
+        "curve" => RcTarget::Curve {
+            height,
+            rs,
+            z: need(abscissa)?,
+            rc: need(rc)?,
+            std: rc_std,
+        },
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "centre target `{other}`: expected fenistein, surface or curve"
+            )))
+        }
+    };
+    let f = py
+        .detach(|| fit_centre(&law, &names, &starts, &t, &UngerOptions::default()))
+        .map_err(value_error)?;
+    let d = PyDict::new(py);
+    let ps = PyDict::new(py);
+    for p in &f.parameters {
+        let one = PyDict::new(py);
+        one.set_item("value", p.value)?;
+        one.set_item("std", p.std)?;
+        ps.set_item(&p.name, one)?;
+    }
+    d.set_item("parameters", ps)?;
+    d.set_item("predicted", f.predicted.clone().into_pyarray(py))?;
+    d.set_item("rms", f.rms)?;
+    d.set_item("max_misfit", f.max_misfit)?;
+    d.set_item("chi2_per_dof", f.chi2_per_dof)?;
+    d.set_item("dof", f.dof)?;
+    d.set_item(
+        "errors_from",
+        if f.errors_from_misfit {
+            "misfit"
+        } else {
+            "given errors"
+        },
+    )?;
+    d.set_item("q", f.q.to_vec())?;
+    d.set_item("alpha", f.alpha.to_vec())?;
+    d.set_item("converged", f.converged)?;
+    Ok(d)
+}

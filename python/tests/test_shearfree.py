@@ -536,3 +536,28 @@ def test_forward_equals_the_cli_and_balances_with_its_own_law(tmp_path):
         sf.forward(r, 0.1, mu="-0.1")
     with pytest.raises(ValueError, match="curvature q"):
         sf.forward(r, 0.1, mu="0.4*(1 + theta^2)")
+
+
+def test_centre_and_its_fit_equal_the_cli():
+    mu = "0.4*(1 - q*theta^2/2)"
+    doc = cli_json("forward", "--mu", mu, "--param", "q=0.3", "--height", "0.4",
+                   "--grid", "0.8:1.2:3,0.05:0.3:3")
+    c = sf.centre(mu=mu, params={"q": 0.3}, height=0.4)
+    assert c["rc_surface"] == pytest.approx(doc["centre"]["rc_surface"], abs=1e-12)
+    assert c["curve"].shape[1] == 2 and c["curve"][0, 0] == pytest.approx(1.0, abs=1e-9)
+    assert c["curve"][-1, 1] == pytest.approx(0.4)
+    with pytest.raises(ValueError, match="Legendre"):
+        sf.centre(mu=mu, params={"q": 1.5})
+    # Surface radii of q = 0.3 itself, with errors: q back within its error.
+    hs = [0.1, 0.15, 0.2, 0.25, 0.3, 0.35]
+    rc = [sf.centre(mu=mu, params={"q": 0.3}, height=h)["rc_surface"] for h in hs]
+    f = sf.fit_centre(mu=mu, free={"q": 0.0}, target={"H": hs, "rc": rc, "rc_std": [1e-3] * 6})
+    q = f["parameters"]["q"]
+    assert abs(q["value"] - 0.3) < 1e-5 and q["std"] > 0 and f["errors_from"] == "given errors"
+    assert f["converged"] and f["alpha"][0] == pytest.approx(1 / 1.3, rel=1e-4)
+    fen = sf.fit_centre(mu=mu, free={"q": 0.0})
+    doc = cli_json("forward", "--mu", mu, "--fit", "fenistein", "--free", "q=0",
+                   "--grid", "0.8:1.2:3,0.05:0.3:3")
+    assert fen["parameters"]["q"]["value"] == pytest.approx(doc["fit"]["parameters"]["q"]["value"], abs=1e-12)
+    with pytest.raises(ValueError, match="not both"):
+        sf.fit_centre(mu=mu, free={"q": 0.0}, target={"H": hs, "z": hs, "rc": rc})
