@@ -118,6 +118,10 @@ fn run_balance(zone: &Zone, draws: u64, grid: &str) {
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let draws = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(12);
+    if args.first().is_some_and(|a| a == "centre") {
+        run_centre(draws as usize);
+        return;
+    }
     if args.first().is_some_and(|a| a == "balance") {
         let zone = shearfree::studies::calibration::zone_named("mm").expect("mm");
         let grid = args.get(2).map_or("72:90:10,6:30:7", |g| g.as_str());
@@ -129,4 +133,62 @@ fn main() {
             run(zone, draws);
         }
     }
+}
+
+/// `centre N`: the law's q fitted to N noisy tables of surface radii made
+/// from q = 0.3 (11 heights H/Rs = 0.10..0.50, sigma = 2e-3, Box-Muller
+/// deviates from a fixed LCG): the coverage of the reported errors.
+fn run_centre(draws: usize) {
+    use shearfree::expr::Expr;
+    use shearfree::studies::centre::AngleLaw;
+    use shearfree::studies::rc_fit::{fit_centre, RcTarget};
+    use shearfree::studies::unger::UngerOptions;
+    let opt = UngerOptions::default();
+    let e = Expr::parse("0.4*(1 - q*theta^2/2)", &["theta", "q"], &Default::default()).unwrap();
+    let law = AngleLaw::new(e, vec![0.0]).unwrap();
+    let ratios: Vec<f64> = (0..11).map(|i| 0.1 + 0.04 * i as f64).collect();
+    let (truth, sigma) = (0.3, 2e-3);
+    let blank = RcTarget::Surface {
+        ratios: ratios.clone(),
+        rc: vec![0.0; 11],
+        std: None,
+    };
+    let exact = blank.predict(&law.with_values(&[truth]), &opt).unwrap();
+    let mut state = 0x2545_f491_4f6c_dd1du64;
+    let mut uniform = || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((state >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+    };
+    let (mut one, mut two, mut ss, mut stds) = (0, 0, 0.0, Vec::new());
+    for _ in 0..draws {
+        let rc: Vec<f64> = exact
+            .iter()
+            .map(|v| {
+                let (u1, u2) = (uniform(), uniform());
+                v + sigma * (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+            })
+            .collect();
+        let t = RcTarget::Surface {
+            ratios: ratios.clone(),
+            rc,
+            std: Some(vec![sigma; 11]),
+        };
+        let f = fit_centre(&law, &["q".into()], &[0.0], &t, &opt).unwrap();
+        let p = &f.parameters[0];
+        let pull = (p.value - truth) / p.std;
+        one += usize::from(pull.abs() < 1.0);
+        two += usize::from(pull.abs() < 2.0);
+        ss += pull * pull;
+        stds.push(p.std);
+    }
+    stds.sort_by(f64::total_cmp);
+    println!(
+        "centre fit, q = {truth}, sigma = {sigma}, {draws} draws: 1-sigma {:.0} %, 2-sigma {:.0} %, rms pull {:.3}, median std {:.5}",
+        100.0 * one as f64 / draws as f64,
+        100.0 * two as f64 / draws as f64,
+        (ss / draws as f64).sqrt(),
+        stds[draws / 2]
+    );
 }
