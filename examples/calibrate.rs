@@ -144,7 +144,12 @@ fn run_centre(draws: usize) {
     use shearfree::studies::rc_fit::{fit_centre, RcTarget};
     use shearfree::studies::unger::UngerOptions;
     let opt = UngerOptions::default();
-    let e = Expr::parse("0.4*(1 - q*theta^2/2)", &["theta", "q"], &Default::default()).unwrap();
+    let e = Expr::parse(
+        "0.4*(1 - q*theta^2/2)",
+        &["theta", "q"],
+        &Default::default(),
+    )
+    .unwrap();
     let law = AngleLaw::new(e, vec![0.0]).unwrap();
     let ratios: Vec<f64> = (0..11).map(|i| 0.1 + 0.04 * i as f64).collect();
     let (truth, sigma) = (0.3, 2e-3);

@@ -278,7 +278,8 @@ fn summarise(fwd: &Forward, rep: &ResidualReport) -> serde_json::Value {
             "limit": SELF_CONSISTENT,
             "verdict": verdict,
         },
-        "width_exponent": alpha.map(|(a, r)| json!({"alpha": a, "eq_wide": 1.0 / (1.0 + fwd.q()), "fit_range": r})),
+        "width_exponent": alpha.map(|(a, _)| a),
+        "width_exponent_fit": alpha.map(|(_, r)| json!({"eq_wide": 1.0 / (1.0 + fwd.q()), "fit_range": r})),
         "breakdowns": kinds.iter().map(|(k, z)| json!({"what": k, "lowest_z": z})).collect::<Vec<_>>(),
     })
 }
@@ -296,10 +297,12 @@ fn text(a: &ForwardArgs, rs: f64, s: &serde_json::Value) -> String {
         s["start_height"].as_f64().unwrap_or(f64::NAN),
         s["q"].as_f64().unwrap_or(f64::NAN)
     );
-    if let Some(w) = s["width_exponent"].as_object() {
+    if let (Some(alpha), Some(w)) = (
+        s["width_exponent"].as_f64(),
+        s["width_exponent_fit"].as_object(),
+    ) {
         t += &format!(
-            "  width exponent near the bottom alpha = {:.5} (eq:wide: 1/(1+q) = {:.5}; fitted over z in {:.3e} to {:.3e})\n",
-            w["alpha"].as_f64().unwrap_or(f64::NAN),
+            "  width exponent near the bottom alpha = {alpha:.5} (eq:wide: 1/(1+q) = {:.5}; fitted over z in {:.3e} to {:.3e})\n",
             w["eq_wide"].as_f64().unwrap_or(f64::NAN),
             w["fit_range"][0].as_f64().unwrap_or(f64::NAN),
             w["fit_range"][1].as_f64().unwrap_or(f64::NAN)

@@ -299,8 +299,48 @@ pub fn fit_centre(
             "centre fit: the law has no centre curve at the start {start:?} at some of the positions (try another start)"
         ))
     })?;
+    let j0 = jacobian(&residual, start, m).ok_or_else(|| {
+        Error::Invalid(
+            "centre fit: the law's centre is undefined at the parameters' finite-difference steps"
+                .into(),
+        )
+    })?;
+    determined(&j0, start, names)?;
     let (p, r, jac, iterations, converged) = levenberg_marquardt(&residual, start, start_r)?;
+    determined(&jac, &p, names)?;
     summarise(law, names, target, &p, &r, &jac, iterations, converged)
+}
+
+/// Fails where the positions do not determine a parameter: its whole
+/// size (max(|p|, 1)) moves them by less than 1e-5 of what the most
+/// effective parameter's does (an overall factor of mu, which the torque
+/// principle cannot see, is the typical case), or the columns scaled to
+/// unit norm are dependent (singular values below 1e-6 of the largest).
+fn determined(j: &DMatrix<f64>, p: &[f64], names: &[String]) -> Result<()> {
+    let effect: Vec<f64> = (0..p.len())
+        .map(|c| j.column(c).norm() * p[c].abs().max(1.0))
+        .collect();
+    let most = effect.iter().cloned().fold(0.0f64, f64::max);
+    if let Some(c) = (0..p.len()).find(|&c| effect[c].is_nan() || effect[c] <= 1e-5 * most) {
+        return Err(Error::Invalid(format!(
+            "centre fit: the centre positions do not determine `{}` (it moves them by {:.1e} of what the most effective parameter does; an overall factor of mu does not move the centre): give it a value instead",
+            names[c],
+            if most > 0.0 { effect[c] / most } else { 0.0 }
+        )));
+    }
+    let mut unit = j.clone();
+    for c in 0..p.len() {
+        let n = unit.column(c).norm();
+        unit.column_mut(c).scale_mut(1.0 / n);
+    }
+    let sv = unit.singular_values();
+    let (lo, hi) = (sv.min(), sv.max());
+    if lo.is_nan() || lo <= 1e-6 * hi {
+        return Err(Error::Invalid(format!(
+            "centre fit: the centre positions determine only a combination of {names:?} (singular values {lo:.1e} and {hi:.1e} of the scaled Jacobian)"
+        )));
+    }
+    Ok(())
 }
 
 /// Central-difference Jacobian of the residual at p.

@@ -175,3 +175,28 @@ fn fenistein_s_law_wants_a_small_q() {
     assert!(f.rms > 1e-3 && f.rms < 1e-2, "{}", f.rms);
     assert!(f.alpha[0] > 0.8);
 }
+
+/// An overall factor of mu does not move the centre: a fit that frees it
+/// is refused, naming it, instead of returning an arbitrary value.
+#[test]
+fn the_fit_refuses_a_parameter_the_centre_cannot_see() {
+    use shearfree::studies::rc_fit::{fenistein_target, fit_centre};
+    let e = Expr::parse(
+        "m*(1 - q*theta^2/2)",
+        &["theta", "q", "m"],
+        &Default::default(),
+    )
+    .unwrap();
+    let law = AngleLaw::new(e, vec![0.0, 0.4]).unwrap();
+    let names = ["q".to_string(), "m".to_string()];
+    let err = fit_centre(
+        &law,
+        &names,
+        &[0.0, 0.4],
+        &fenistein_target(),
+        &UngerOptions::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("do not determine `m`"), "{err}");
+}

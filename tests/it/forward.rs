@@ -191,10 +191,10 @@ fn the_forward_command_reports_its_check_and_writes_the_nodes() {
     );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!((v["q"].as_f64().unwrap() - 3.0).abs() < 1e-12);
-    let alpha = v["width_exponent"]["alpha"].as_f64().unwrap();
+    let alpha = v["width_exponent"].as_f64().unwrap();
     assert!((alpha - 0.25).abs() < 1e-3, "{alpha}");
     // Fitted near the bottom: z in [1e-5, 1e-3] H.
-    let range = &v["width_exponent"]["fit_range"];
+    let range = &v["width_exponent_fit"]["fit_range"];
     assert!((range[0].as_f64().unwrap() - 5e-6).abs() < 1e-18, "{range}");
     assert!((range[1].as_f64().unwrap() - 5e-4).abs() < 1e-16, "{range}");
     let reached = v["nodes_reached"].as_u64().unwrap();
