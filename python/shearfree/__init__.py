@@ -411,7 +411,7 @@ def fit_centre(
     --fit``.
 
     Returns ``parameters`` (name -> {value, std}), ``predicted``, ``rms``,
-    ``max_misfit``, ``chi2_per_dof`` (None without errors), ``dof``,
+    ``max_misfit``, ``chi2_per_dof`` and ``p_value`` (None without errors; p < 1e-3: the law's centre does not meet the positions, and the errors are not confidence intervals), ``dof``,
     ``errors_from``, ``q`` and ``alpha`` ([value, std]; alpha = 1/(1+q)) and
     ``converged``.
     """

@@ -214,6 +214,7 @@ pub fn fit_centre<'py>(
     d.set_item("rms", f.rms)?;
     d.set_item("max_misfit", f.max_misfit)?;
     d.set_item("chi2_per_dof", f.chi2_per_dof)?;
+    d.set_item("p_value", f.p_value)?;
     d.set_item("dof", f.dof)?;
     d.set_item(
         "errors_from",

@@ -40,8 +40,9 @@ is the curve of least torque, integral (H - z) mu(theta) r^2 ds (Unger's princip
 it exists only where Legendre's condition mu + mu'' > 0 holds on it (for mu0 (1 - q theta^2/2): \
 q < 1). --fit fits the law's --free parameters so that the centre meets Fenistein's law or a \
 table, then solves the fitted law. Lengths in any unit (the same for all); angles in radians. \
-Exit status: 0 self-consistent (and the fit converged), 1 no point reached, the check failed or \
-the fit did not converge, 2 bad input.")]
+Exit status: 0 self-consistent (and the fit converged and, with errors, meets the positions), \
+1 no point reached, the check failed, or the fit did not converge or does not meet the positions \
+within their errors (chi-square p < 1e-3), 2 bad input.")]
 pub struct ForwardArgs {
     /// Scene: axisymmetric (r, z; the split-bottom cell, slit at r = Rs) or planar (x, z).
     #[arg(long, default_value = "axisymmetric", value_parser = parse_geometry)]
@@ -237,7 +238,7 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
         crate::cli::emit(&t);
     }
     let ok = summary["self_consistency"]["verdict"] == "PASS"
-        && fitted.as_ref().is_none_or(|f| f.fit.converged);
+        && fitted.as_ref().is_none_or(forward_centre::fit_stands);
     Ok(if ok {
         ExitCode::SUCCESS
     } else {

@@ -12,6 +12,9 @@ use shearfree::studies::centre::{self, AngleLaw, Centre};
 use shearfree::studies::rc_fit::{self, RcFit, RcTarget};
 use shearfree::studies::unger::{fenistein_rc, UngerError, UngerOptions};
 
+/// The smallest chi-square p-value of a fit that counts as consistent.
+const CONSISTENT_P: f64 = 1e-3;
+
 /// A fit of the law to centre positions, with what it was fitted to.
 pub struct Fitted {
     /// The fit.
@@ -129,6 +132,8 @@ pub fn fit_json(f: &Fitted) -> Value {
         "rms": f.fit.rms,
         "max_misfit": f.fit.max_misfit,
         "chi2_per_dof": f.fit.chi2_per_dof,
+        "p_value": f.fit.p_value,
+        "consistent": f.fit.p_value.map(|p| p >= CONSISTENT_P),
         "dof": f.fit.dof,
         "errors_from": if f.fit.errors_from_misfit { "misfit" } else { "given errors" },
         "q": {"value": f.fit.q[0], "std": f.fit.q[1]},
@@ -168,6 +173,16 @@ pub fn fit_text(f: &Fitted) -> String {
             None => " (no errors given: the errors are scaled by this misfit, a measure of how far the law's family is from the curve, not a confidence interval)".to_string(),
         }
     );
+    if let Some(p) = fit.p_value {
+        t += &if p >= CONSISTENT_P {
+            format!("    consistent: the law's centre meets the positions within their errors (p = {p:.3})\n")
+        } else {
+            format!(
+                "    NOT CONSISTENT: the law's centre does not meet the positions within their errors ({}); the errors above assume it does and are not confidence intervals\n",
+                if p < 1e-16 { "p < 1e-16".to_string() } else { format!("p = {p:.1e}") }
+            )
+        };
+    }
     let [lo, hi] = f.alpha_range;
     t += &format!(
         "    q = -mu''(0)/mu(0) = {:.4} +/- {:.4}: width exponent alpha = 1/(1+q) = {:.4} +/- {:.4}\n",
@@ -295,4 +310,10 @@ pub fn rc_of_height(a: &ForwardArgs, params: &Params) -> Result<Vec<LawCurve>, E
         out.push((label, pts));
     }
     Ok(out)
+}
+
+/// Whether the fit stands: converged, and consistent with the positions'
+/// errors where they were given.
+pub fn fit_stands(f: &Fitted) -> bool {
+    f.fit.converged && f.fit.p_value.is_none_or(|p| p >= CONSISTENT_P)
 }

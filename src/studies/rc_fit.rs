@@ -248,6 +248,11 @@ pub struct RcFit {
     pub chi2_per_dof: Option<f64>,
     /// Positions minus parameters.
     pub dof: usize,
+    /// The chi-square p-value of the misfit with the given errors (None
+    /// without errors): below 1e-3 the law's centre does not describe the
+    /// positions, and the parameters' errors, which assume it does, are
+    /// not confidence intervals.
+    pub p_value: Option<f64>,
     /// Whether the errors are scaled by the misfit (no errors were given).
     pub errors_from_misfit: bool,
     /// The law's curvature q = -mu''(0)/mu(0) at the fit and its error.
@@ -478,6 +483,7 @@ fn summarise(
         rms,
         max_misfit: misfit.iter().fold(0.0f64, |a, d| a.max(d.abs())),
         chi2_per_dof: (!from_misfit).then(|| ssr / dof as f64),
+        p_value: (!from_misfit).then(|| crate::numerics::chi2::chi2_sf(ssr, dof as f64)),
         dof,
         errors_from_misfit: from_misfit,
         q: [q, dq],

@@ -352,3 +352,49 @@ fn forward_reports_the_centre_or_why_there_is_none() {
         "{v}"
     );
 }
+
+/// `forward --fit` on `fit --data-model erfc --csv` output (the centre
+/// Rc(z) inside one cell): the demo zone's centre 1 - z^2.5 leaves the slit
+/// vertically, which no least-torque curve does, so the fit is reported
+/// NOT CONSISTENT and exits 1 rather than quoting its q as an answer.
+#[test]
+fn forward_fit_reads_the_erfc_fit_and_says_when_the_centre_does_not_fit() {
+    let dir = std::env::temp_dir().join(format!("sf_forward_erfc_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("erfc.csv");
+    let data = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/data/demo_omega.csv");
+    let out = run(&[
+        "fit",
+        "--data",
+        data,
+        "--data-model",
+        "erfc",
+        "--csv",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mu = "0.4*(1 - q*theta^2/2)";
+    let args = [
+        "forward",
+        "--mu",
+        mu,
+        "--fit",
+        csv.to_str().unwrap(),
+        "--free",
+        "q=0",
+    ];
+    let out = run(&[&args[..], &["--height", "0.6", "--json"]].concat());
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let fit = &v["fit"];
+    assert_eq!(fit["consistent"], false, "{fit}");
+    assert!(fit["chi2_per_dof"].as_f64().unwrap() > 100.0);
+    assert_eq!(fit["predicted"].as_array().unwrap().len(), 61);
+    let out = run(&[&args[..], &["--height", "0.6"]].concat());
+    assert!(String::from_utf8_lossy(&out.stdout).contains("NOT CONSISTENT"));
+    std::fs::remove_dir_all(&dir).ok();
+}
