@@ -107,8 +107,8 @@ pub struct ForwardArgs {
     /// A free parameter of the law and its start, NAME=START (repeatable; with --fit).
     #[arg(long = "free", value_name = "NAME=START", allow_hyphen_values = true)]
     pub free: Vec<String>,
-    /// The width exponents alpha the experiments report, LO:HI; the fit says whether its
-    /// 1/(1+q) falls in the range.
+    /// The width exponent alpha the experiments report, LO:HI or one value; the fit says
+    /// whether its 1/(1+q) falls in the range (within two standard errors).
     #[arg(long, value_name = "LO:HI", default_value = "0.2:0.5")]
     pub alpha: String,
     #[command(flatten)]

@@ -33,13 +33,20 @@ fn parse_range(text: &str) -> Result<[f64; 2], Error> {
         text: text.to_string(),
         reason: reason.to_string(),
     };
-    let (lo, hi) = text
-        .split_once(':')
-        .ok_or_else(|| bad("expected LO:HI, e.g. 0.2:0.5"))?;
-    let lo: f64 = lo.trim().parse().map_err(|_| bad("LO is not a number"))?;
-    let hi: f64 = hi.trim().parse().map_err(|_| bad("HI is not a number"))?;
-    if !(lo > 0.0 && hi > lo && hi <= 1.0) {
-        return Err(bad("need 0 < LO < HI <= 1"));
+    let number = |t: &str, what: &str| -> Result<f64, Error> {
+        t.trim()
+            .parse()
+            .map_err(|_| bad(&format!("{what} is not a number")))
+    };
+    let [lo, hi] = match text.split_once(':') {
+        Some((lo, hi)) => [number(lo, "LO")?, number(hi, "HI")?],
+        None => {
+            let a = number(text, "the exponent")?;
+            [a, a]
+        }
+    };
+    if !(lo > 0.0 && hi >= lo && hi <= 1.0) {
+        return Err(bad("need 0 < LO <= HI <= 1 (LO:HI, or one value)"));
     }
     Ok([lo, hi])
 }

@@ -67,13 +67,8 @@ pub fn fenistein_target() -> RcTarget {
 
 impl RcTarget {
     /// Number of measured positions.
-    pub fn len(&self) -> usize {
+    fn count(&self) -> usize {
         self.values().len()
-    }
-
-    /// Whether there are none.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
     }
 
     /// The measured positions.
@@ -275,7 +270,7 @@ pub fn fit_centre(
     opt: &UngerOptions,
 ) -> Result<RcFit> {
     target.check()?;
-    let (m, k) = (target.len(), start.len());
+    let (m, k) = (target.count(), start.len());
     if k == 0 || names.len() != k || law.values().len() != k {
         return Err(Error::Invalid(format!(
             "centre fit: {} free parameters named, {} starts, {} in the law (need one or more, all equal)",
