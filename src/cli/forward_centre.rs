@@ -10,7 +10,7 @@ use shearfree::model::geometry::Geometry;
 use shearfree::model::parametric::parse_free;
 use shearfree::studies::centre::{self, AngleLaw, Centre};
 use shearfree::studies::rc_fit::{self, RcFit, RcTarget};
-use shearfree::studies::unger::{fenistein_rc, UngerError, UngerOptions};
+use shearfree::studies::unger::{fenistein_rc, UngerOptions};
 
 /// The smallest chi-square p-value of a fit that counts as consistent.
 const CONSISTENT_P: f64 = 1e-3;
@@ -217,11 +217,9 @@ pub fn centre(mu: &Expr, a: &ForwardArgs, rs: f64) -> Result<Option<Centre>, Str
         return Ok(None);
     }
     let law = AngleLaw::new(mu.clone(), vec![]).map_err(|e| e.to_string())?;
-    match centre::solve(&law, a.height, rs, &UngerOptions::default()) {
-        Ok(c) => Ok(Some(c)),
-        Err(UngerError::Input(e)) => Err(e.to_string()),
-        Err(e) => Err(e.to_string()),
-    }
+    centre::solve(&law, a.height, rs, &UngerOptions::default())
+        .map(Some)
+        .map_err(|e| e.to_string())
 }
 
 /// The centre as JSON (`centre.rc_surface`, ...).

@@ -202,14 +202,8 @@ fn hermite(c: &centre::Centre, z: f64) -> f64 {
         .partition_point(|p| p[0] <= z)
         .clamp(1, c.curve.len() - 1);
     let ([z0, r0], [z1, r1]) = (c.curve[k - 1], c.curve[k]);
-    let (m0, m1) = (c.slope[k - 1], c.slope[k]);
     let h = z1 - z0;
-    let t = (z - z0) / h;
-    let (t2, t3) = (t * t, t * t * t);
-    (2.0 * t3 - 3.0 * t2 + 1.0) * r0
-        + (t3 - 2.0 * t2 + t) * h * m0
-        + (-2.0 * t3 + 3.0 * t2) * r1
-        + (t3 - t2) * h * m1
+    crate::studies::characteristics::hermite(r0, c.slope[k - 1], r1, c.slope[k], h, (z - z0) / h).0
 }
 
 /// One fitted parameter.
@@ -450,10 +444,11 @@ fn summarise(
     let correlation = (0..k)
         .map(|a| (0..k).map(|b| cov[(a, b)] / (std[a] * std[b])).collect())
         .collect();
-    let fitted = law.with_values(p);
-    let predicted = target
-        .predict(&fitted, &UngerOptions::default())
-        .map_err(|e| Error::Invalid(format!("centre fit: the fitted law has no centre: {e}")))?;
+    // The residual r_i = (predicted_i - measured_i)/sigma_i at the fit.
+    let sigma = target.errors();
+    let predicted: Vec<f64> = (0..m)
+        .map(|i| r[i] * sigma.map_or(1.0, |s| s[i]) + target.values()[i])
+        .collect();
     let misfit: Vec<f64> = predicted
         .iter()
         .zip(target.values())
@@ -504,16 +499,13 @@ fn curvature_with_error(law: &AngleLaw, p: &[f64], cov: &DMatrix<f64>) -> Result
     Ok((q, (grad.transpose() * cov * &grad)[(0, 0)].max(0.0).sqrt()))
 }
 
-/// The law's q = -mu''(0)/mu(0), by AD.
+/// The law's q = -mu''(0)/mu(0), by AD (`small_theta::q_of_jet`).
 pub fn law_q(law: &AngleLaw) -> Result<f64> {
-    let t = num_dual::Dual2_64::from_re(0.0).derivative();
-    let m = law.mu(t);
-    let q = -m.v2 / m.re;
-    if !(m.re > 0.0 && q.is_finite()) {
-        return Err(Error::Invalid(format!(
-            "friction law: mu(0) = {} must be positive",
+    let m = law.mu(num_dual::Dual2_64::from_re(0.0).derivative());
+    crate::studies::small_theta::q_of_jet(m).ok_or_else(|| {
+        Error::Invalid(format!(
+            "friction law: mu(0) = {} must be positive (and mu''(0) finite)",
             m.re
-        )));
-    }
-    Ok(q)
+        ))
+    })
 }

@@ -532,7 +532,11 @@ pub const FIGURE_OFFSETS: [f64; 7] = [0.01, 0.02, 0.05, 0.1, 0.15, 0.2, 0.3];
 /// The q of a law mu(theta) by its expansion at theta = 0 (`eq:28`):
 /// q = -mu''(0) / mu(0), from AD; `None` where mu(0) <= 0 or is not finite.
 pub fn law_q(mu: &crate::expr::Expr) -> Option<f64> {
-    let t = num_dual::Dual2_64::from_re(0.0).derivative();
-    let m = mu.eval(&[t]);
+    q_of_jet(mu.eval(&[num_dual::Dual2_64::from_re(0.0).derivative()]))
+}
+
+/// q = -mu''(0) / mu(0) from the second-order jet of mu at theta = 0;
+/// `None` where mu(0) <= 0 or either is not finite.
+pub fn q_of_jet(m: num_dual::Dual2_64) -> Option<f64> {
     (m.re > 0.0 && m.re.is_finite() && m.v2.is_finite()).then(|| -m.v2 / m.re)
 }
