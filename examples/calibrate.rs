@@ -8,6 +8,8 @@
 //! ```sh
 //! cargo run --release --example calibrate            # every zone, 12 draws each
 //! cargo run --release --example calibrate -- mm 24   # one zone, 24 draws
+//! cargo run --release --example calibrate -- balance 24 GRID  # q on mm
+//! cargo run --release --example calibrate -- law 24   # q on the laws' sheets
 //! ```
 //!
 //! "all" counts every point the fit reports as defined (tails and edges
@@ -89,6 +91,40 @@ fn run_balance(zone: &Zone, draws: u64, grid: &str) {
         &PSplineOptions::default(),
     )
     .expect("the balance runs");
+    print_balance(zone.name, grid, &d, t0);
+}
+
+/// `law N`: the balance's calibration on the zones of the laws' own
+/// sheets (`studies::balanced_zone`), where the law's q is the truth.
+fn run_law_balance(draws: u64) {
+    use shearfree::studies::balanced_zone::LAW_ZONES;
+    use shearfree::studies::calibration::calibrate_law_balance;
+    for spec in &LAW_ZONES {
+        let t0 = std::time::Instant::now();
+        let zone = spec.build().expect("the law's sheets");
+        let g = shearfree::model::points::parse_grid(spec.points).expect("grid");
+        let seeds: Vec<u64> = (2000..2000 + draws).collect();
+        let d = calibrate_law_balance(
+            &zone,
+            &seeds,
+            &g.points(),
+            &[1.0],
+            &PSplineOptions::default(),
+        )
+        .expect("the balance runs");
+        print_balance(spec.name, spec.points, &d, t0);
+    }
+}
+
+/// One line of a balance calibration: the coverage of the first
+/// parameter's errors, the spread over draws against the median error,
+/// and the means of the truth and of the fitted values.
+fn print_balance(
+    name: &str,
+    grid: &str,
+    d: &[shearfree::studies::calibration::BalanceDraw],
+    t0: std::time::Instant,
+) {
     let pulls: Vec<f64> = d
         .iter()
         .filter_map(|b| b.std[0].map(|s| (b.fitted[0] - b.truth[0]) / s))
@@ -102,16 +138,16 @@ fn run_balance(zone: &Zone, draws: u64, grid: &str) {
     let mut stds: Vec<f64> = d.iter().filter_map(|b| b.std[0]).collect();
     stds.sort_by(f64::total_cmp);
     println!(
-        "\nbalance on {} ({} draws, grid {grid}, {:.1} s): 1-sigma {:.0}%, 2-sigma {:.0}%, spread/median std {:.2} (median std {:.3}), truth q mean {:.3}, fitted mean {:.3}",
-        zone.name,
-        draws,
+        "\nbalance on {name} ({} draws, grid {grid}, {:.1} s): 1-sigma {:.0}%, 2-sigma {:.0}%, spread/median std {:.2} (median std {:.3}), truth q mean {:.3}, fitted mean {:.3} (its standard error {:.3})",
+        d.len(),
         t0.elapsed().as_secs_f64(),
         100.0 * within(1.0),
         100.0 * within(2.0),
         spread / stds[stds.len() / 2],
         stds[stds.len() / 2],
         mean(&d.iter().map(|b| b.truth[0]).collect::<Vec<_>>()),
-        m
+        m,
+        spread / n.sqrt()
     );
 }
 
@@ -120,6 +156,10 @@ fn main() {
     let draws = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(12);
     if args.first().is_some_and(|a| a == "centre") {
         run_centre(draws as usize);
+        return;
+    }
+    if args.first().is_some_and(|a| a == "law") {
+        run_law_balance(draws);
         return;
     }
     if args.first().is_some_and(|a| a == "balance") {

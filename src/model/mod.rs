@@ -18,4 +18,5 @@ pub mod points;
 pub mod sampled;
 pub mod stat;
 pub mod stress;
+pub mod synthetic;
 pub mod table;

@@ -21,9 +21,8 @@ use crate::model::field::ScalarField;
 use crate::model::foliation::LevelSet;
 use crate::model::geometry::Geometry;
 use crate::model::sampled::{SampledField, SampledFoliation};
-use crate::model::table::{GridSamples, Samples, ScatteredSamples};
+use crate::model::table::Samples;
 use crate::numerics::pspline::PSplineOptions;
-use crate::numerics::rng::SplitMix64;
 
 /// A synthetic zone: omega = 1/2 erfc(u) or 1/2 (1 - tanh(u)) with
 /// u = (h - centre(z)) / width(z), centre = c0 + c1 (z / s_c)^c2 and
@@ -190,49 +189,16 @@ pub fn zone_named(name: &str) -> Option<&'static Zone> {
 impl Zone {
     /// One noise draw of the samples.
     pub fn samples(&self, seed: u64) -> Samples {
-        let mut rng = SplitMix64(seed);
-        match self.step {
-            Some(step) => {
-                let n = |a: [f64; 2]| ((a[1] - a[0]) / step).round() as usize + 1;
-                let hs: Vec<f64> = (0..n(self.h))
-                    .map(|i| self.h[0] + step * i as f64)
-                    .collect();
-                let zs: Vec<f64> = (0..n(self.z))
-                    .map(|j| self.z[0] + step * j as f64)
-                    .collect();
-                let mut omega = Vec::with_capacity(hs.len() * zs.len());
-                for &a in &hs {
-                    for &b in &zs {
-                        omega.push(self.value(a, b) + self.noise * rng.normal());
-                    }
-                }
-                Samples::Grid(GridSamples {
-                    geometry: self.geometry,
-                    h: hs,
-                    z: zs,
-                    omega,
-                    source: "omega".into(),
-                })
-            }
-            None => {
-                let (mut hs, mut zs, mut omega) = (vec![], vec![], vec![]);
-                for _ in 0..self.scattered {
-                    let a = rng.uniform(self.h[0], self.h[1]);
-                    let b = rng.uniform(self.z[0], self.z[1]);
-                    hs.push(a);
-                    zs.push(b);
-                    omega.push(self.value(a, b) + self.noise * rng.normal());
-                }
-                Samples::Scattered(ScatteredSamples {
-                    geometry: self.geometry,
-                    h: hs,
-                    z: zs,
-                    omega,
-                    source: "omega".into(),
-                    distinct: [self.scattered, self.scattered],
-                })
-            }
-        }
+        let value = |h: f64, z: f64| self.value(h, z);
+        crate::model::synthetic::draw_samples(
+            &value,
+            self.geometry,
+            [self.h, self.z],
+            self.step,
+            self.scattered,
+            self.noise,
+            seed,
+        )
     }
 
     /// An n x n lattice of cell centres over the rectangle.
@@ -413,61 +379,77 @@ pub struct BalanceDraw {
     pub truth: Vec<f64>,
 }
 
-/// Fit the law `mu` (its free parameters `free`, nu = 1, hydrostatic) on
-/// noise draws of `zone` at `points` and on its exact sheets.
+/// The parameters that balance a zone's exact sheets at given points.
 #[cfg(feature = "balance")]
-pub fn calibrate_balance(
-    zone: &Zone,
+type TruthAt<'a> = dyn Fn(&[[f64; 2]]) -> crate::error::Result<Vec<f64>> + 'a;
+
+/// What a balance calibration needs of a zone: its scene, its noise
+/// draws and the parameters that balance its exact sheets at given points.
+#[cfg(feature = "balance")]
+struct BalanceTruth<'a> {
+    geometry: Geometry,
+    height: f64,
+    samples: &'a dyn Fn(u64) -> Samples,
+    truth: &'a TruthAt<'a>,
+}
+
+/// The law `mu` (free parameters `free`, nu = 1, hydrostatic, rho g = 1)
+/// at `points` of a scene, with the sheets `fol`.
+#[cfg(feature = "balance")]
+fn law_scene(
+    geometry: Geometry,
+    height: f64,
+    fol: crate::model::parametric::FoliationInput<'_>,
+    mu: &str,
+    free: &[crate::model::parametric::FreeParameter],
+    points: &[[f64; 2]],
+) -> crate::error::Result<crate::model::parametric::ParametricScene> {
+    use crate::model::constitutive::{BodyForce, LawFormulas};
+    use crate::model::parametric::{BuildOptions, ParametricScene, StressInput};
+    let law = LawFormulas {
+        mu,
+        nu: "1",
+        pressure: "hydrostatic",
+    };
+    let body = BodyForce {
+        rho_g: 1.0,
+        incline: 0.0,
+    };
+    ParametricScene::from_formulas(
+        geometry,
+        fol,
+        StressInput::Law { law, height },
+        body,
+        &Default::default(),
+        free.to_vec(),
+        points,
+        BuildOptions::default(),
+    )
+}
+
+/// Fit the law on each noise draw's sheets and compare with the truth at
+/// the points that fit used.
+#[cfg(feature = "balance")]
+fn balance_draws(
+    zone: &BalanceTruth<'_>,
     seeds: &[u64],
     points: &[[f64; 2]],
     mu: &str,
     free: &[crate::model::parametric::FreeParameter],
     opt: &PSplineOptions,
 ) -> crate::error::Result<Vec<BalanceDraw>> {
-    use crate::model::constitutive::{BodyForce, LawFormulas};
     use crate::model::foliation::FoliationSpec;
-    use crate::model::parametric::{BuildOptions, FoliationInput, ParametricScene, StressInput};
+    use crate::model::parametric::FoliationInput;
     use crate::studies::balance::{balance_scene, point_residuals, BalanceOptions};
-    let stress = || StressInput::Law {
-        law: LawFormulas {
-            mu,
-            nu: "1",
-            pressure: "hydrostatic",
-        },
-        height: zone.height,
-    };
-    let body = BodyForce {
-        rho_g: 1.0,
-        incline: 0.0,
-    };
-    let scene = |fol: FoliationInput<'_>, pts: &[[f64; 2]]| {
-        ParametricScene::from_formulas(
-            zone.geometry,
-            fol,
-            stress(),
-            body,
-            &Default::default(),
-            free.to_vec(),
-            pts,
-            BuildOptions::default(),
-        )
-    };
     let options = BalanceOptions::default();
-    let formula = zone.formula();
     let mut out = Vec::with_capacity(seeds.len());
     for &seed in seeds {
-        let field = SampledField::fit_samples(&zone.samples(seed), opt)?;
-        let data = scene(
-            FoliationInput::Given(FoliationSpec::Data(Box::new(SampledFoliation::new(field)))),
-            points,
-        )?;
+        let field = SampledField::fit_samples(&(zone.samples)(seed), opt)?;
+        let sheets = FoliationSpec::Data(Box::new(SampledFoliation::new(field)));
+        let given = FoliationInput::Given(sheets);
+        let data = law_scene(zone.geometry, zone.height, given, mu, free, points)?;
         let r = balance_scene(&data, points, &options)?;
-        let fitted: Vec<f64> = r
-            .parameters
-            .iter()
-            .map(|p| p.value.unwrap_or(p.value_at_stop))
-            .collect();
-        // The points the data's fit used, and the exact sheets' best values there.
+        // The points the data's fit used.
         let at_stop: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
         let rows = point_residuals(
             data.geometry,
@@ -484,20 +466,78 @@ pub fn calibrate_balance(
             .filter(|(_, r)| r.is_ok())
             .map(|(p, _)| *p)
             .collect();
-        let exact = scene(
-            FoliationInput::Formula {
-                kind: "omega",
-                source: &formula,
-                label: "A",
-            },
-            &used,
-        )?;
-        let t = balance_scene(&exact, &used, &options)?;
         out.push(BalanceDraw {
-            fitted,
+            fitted: r
+                .parameters
+                .iter()
+                .map(|p| p.value.unwrap_or(p.value_at_stop))
+                .collect(),
             std: r.parameters.iter().map(|p| p.std).collect(),
-            truth: t.parameters.iter().map(|p| p.value_at_stop).collect(),
+            truth: (zone.truth)(&used)?,
         });
     }
     Ok(out)
+}
+
+/// Fit the law `mu` (its free parameters `free`, nu = 1, hydrostatic) on
+/// noise draws of `zone` at `points`, against the parameters that balance
+/// its exact sheets best at the points each draw used.
+#[cfg(feature = "balance")]
+pub fn calibrate_balance(
+    zone: &Zone,
+    seeds: &[u64],
+    points: &[[f64; 2]],
+    mu: &str,
+    free: &[crate::model::parametric::FreeParameter],
+    opt: &PSplineOptions,
+) -> crate::error::Result<Vec<BalanceDraw>> {
+    use crate::model::parametric::FoliationInput;
+    use crate::studies::balance::{balance_scene, BalanceOptions};
+    let formula = zone.formula();
+    let truth = |used: &[[f64; 2]]| {
+        let exact = FoliationInput::Formula {
+            kind: "omega",
+            source: &formula,
+            label: "A",
+        };
+        let scene = law_scene(zone.geometry, zone.height, exact, mu, free, used)?;
+        let t = balance_scene(&scene, used, &BalanceOptions::default())?;
+        Ok(t.parameters.iter().map(|p| p.value_at_stop).collect())
+    };
+    let truth = BalanceTruth {
+        geometry: zone.geometry,
+        height: zone.height,
+        samples: &|seed| zone.samples(seed),
+        truth: &truth,
+    };
+    balance_draws(&truth, seeds, points, mu, free, opt)
+}
+
+/// Fit the law of a [`BalancedZone`] (its parameters free, from `start`)
+/// on noise draws of its sheets at `points`, against the parameters it was
+/// solved with: the truth whatever the points.
+#[cfg(feature = "balance")]
+pub fn calibrate_law_balance(
+    zone: &crate::studies::balanced_zone::BalancedZone,
+    seeds: &[u64],
+    points: &[[f64; 2]],
+    start: &[f64],
+    opt: &PSplineOptions,
+) -> crate::error::Result<Vec<BalanceDraw>> {
+    use crate::model::parametric::FreeParameter;
+    let spec = &zone.spec;
+    let free: Vec<FreeParameter> = spec
+        .truth
+        .iter()
+        .zip(start)
+        .map(|((name, _), s)| FreeParameter::new(name, *s))
+        .collect();
+    let values: Vec<f64> = spec.truth.iter().map(|(_, v)| *v).collect();
+    let truth = BalanceTruth {
+        geometry: spec.geometry,
+        height: spec.height,
+        samples: &|seed| zone.samples(seed),
+        truth: &|_| Ok(values.clone()),
+    };
+    balance_draws(&truth, seeds, points, spec.mu, &free, opt)
 }

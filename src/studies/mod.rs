@@ -8,6 +8,7 @@
 
 #[cfg(feature = "balance")]
 pub mod balance;
+pub mod balanced_zone;
 pub mod calibration;
 pub mod centre;
 pub mod characteristics;

@@ -25,6 +25,7 @@ mod fuzz_corpus;
 mod gridded_cli;
 mod hostile;
 mod kernel_guards;
+mod law_zone;
 mod measure;
 mod measure_cli;
 mod particles;

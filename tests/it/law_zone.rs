@@ -1,0 +1,87 @@
+//! The zones of laws (`studies::balanced_zone`): sheets that a law
+//! balances exactly, made from its forward solution, and the balance's
+//! errors on them, where the law's parameter is the truth whatever the
+//! points.
+
+use shearfree::model::points::parse_grid;
+use shearfree::numerics::pspline::PSplineOptions;
+use shearfree::studies::balanced_zone::{law_zone_named, BalancedZone};
+use shearfree::studies::calibration::calibrate_law_balance;
+use std::sync::OnceLock;
+
+/// The split-bottom cell's zone, traced once for all the tests.
+fn cell() -> &'static BalancedZone {
+    static ZONE: OnceLock<BalancedZone> = OnceLock::new();
+    ZONE.get_or_init(|| law_zone_named("law-cell").unwrap().build().unwrap())
+}
+
+/// The level sets of omega are the forward solution's sheets: the angle
+/// of omega's level set (by central differences, tan(theta) = -omega_z /
+/// omega_h) is the solution's theta to 1e-4 rad, twenty times below the
+/// smallest noise-driven error of theta the calibrations see (median 2e-3
+/// at 0.5 % noise, docs/data.md); the interpolation between traced sheets
+/// leaves about 1e-5 where they converge near the slit.
+#[test]
+fn the_level_sets_of_a_law_zone_are_the_laws_sheets() {
+    let zone = cell();
+    let (mut worst, mut n) = (0.0f64, 0);
+    for j in 0..15 {
+        for i in 0..40 {
+            let h = 0.5 + 0.6 * i as f64 / 39.0;
+            let z = 0.05 + 0.38 * j as f64 / 14.0;
+            let omega = zone.omega(h, z).unwrap();
+            if !(0.02..=0.98).contains(&omega) {
+                continue;
+            }
+            let e = 1e-5;
+            let d = |dh: f64, dz: f64| zone.omega(h + dh, z + dz).unwrap();
+            let level = (-(d(0.0, e) - d(0.0, -e)) / (d(e, 0.0) - d(-e, 0.0))).atan();
+            let theta = zone.forward.jet(h, z).unwrap().re;
+            worst = worst.max((level - theta).abs());
+            n += 1;
+        }
+    }
+    assert!(n > 100, "{n} zone points");
+    assert!(worst < 1e-4, "worst |theta| difference {worst:e}");
+}
+
+/// Without noise the balance on the fitted sheets gives the law's q.
+#[test]
+fn the_balance_recovers_the_law_from_its_noise_free_sheets() {
+    let mut zone = law_zone_named("law-cell").unwrap().build().unwrap();
+    zone.spec.noise = 0.0;
+    let points = parse_grid(zone.spec.points).unwrap().points();
+    let d =
+        calibrate_law_balance(&zone, &[1], &points, &[1.0], &PSplineOptions::default()).unwrap();
+    let q = d[0].fitted[0];
+    assert!((q - 0.5).abs() < 0.03, "q = {q}");
+}
+
+/// Over noise draws on the cell's zone, two standard errors cover the
+/// law's q and the errors are not smaller than the spread.
+#[test]
+fn balance_errors_cover_the_law_on_its_own_sheets() {
+    let zone = cell();
+    let points = parse_grid(zone.spec.points).unwrap().points();
+    let seeds: Vec<u64> = (2000..2016).collect();
+    let d =
+        calibrate_law_balance(zone, &seeds, &points, &[1.0], &PSplineOptions::default()).unwrap();
+    let q: Vec<f64> = d.iter().map(|b| b.fitted[0]).collect();
+    let n = q.len() as f64;
+    let mean = q.iter().sum::<f64>() / n;
+    let spread = (q.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let mut std: Vec<f64> = d.iter().map(|b| b.std[0].unwrap()).collect();
+    std.sort_by(f64::total_cmp);
+    let median = std[std.len() / 2];
+    assert!(
+        spread / median <= 1.5,
+        "spread {spread} / median std {median}"
+    );
+    let covered = d
+        .iter()
+        .filter(|b| (b.fitted[0] - b.truth[0]).abs() <= 2.0 * b.std[0].unwrap())
+        .count() as f64
+        / n;
+    assert!(covered >= 0.9, "2-sigma coverage {covered}");
+    assert!(d.iter().all(|b| b.truth[0] == 0.5));
+}
