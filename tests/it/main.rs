@@ -24,6 +24,7 @@ mod forward;
 mod fuzz_corpus;
 mod gridded_cli;
 mod hostile;
+mod jacobian;
 mod kernel_guards;
 mod law_zone;
 mod measure;

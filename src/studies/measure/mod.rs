@@ -39,6 +39,12 @@ use num_dual::DualSVec64;
 pub use crate::studies::theta_bins::Binning;
 use crate::studies::theta_bins::{bins_of, in_theta_range};
 
+mod read;
+mod synthetic;
+
+pub use read::*;
+pub use synthetic::*;
+
 pub use crate::model::stat::stress_columns;
 
 /// How the file's stress is signed.
@@ -108,159 +114,6 @@ pub struct MeasuredFields {
     /// `coarse-grain`'s time-block errors); else None and the noise is
     /// estimated from the fields.
     pub stress_std: Option<[Vec<f64>; 6]>,
-}
-
-/// The coarse-graining's name of an axisymmetric stress column
-/// (`particles::Field::name`), for the short names of [`stress_columns`].
-fn stress_alias(short: &str) -> Option<&'static str> {
-    match short {
-        "s_pp" => Some("s_phiphi"),
-        "s_rp" => Some("s_rphi"),
-        "s_zp" => Some("s_phiz"),
-        _ => None,
-    }
-}
-
-/// Read the fields from a table: omega as `--data` reads it (`column`
-/// picks another column), and the stress columns `names` (by default
-/// [`stress_columns`]). `sign` says how the file signs its stress; when the
-/// mean normal stress comes out negative at most nodes the sign is taken
-/// to be wrong (an error that says so, with lines).
-pub fn read_fields(
-    table: &Table,
-    name: &str,
-    geometry: Geometry,
-    column: Option<&str>,
-    names: [&str; 6],
-    sign: StressSign,
-) -> Result<MeasuredFields> {
-    let omega = crate::model::sampled::samples_from_table(table, name, geometry, column)?
-        .into_full_grid("measure (the stresses are compared node by node)")?;
-    let mut stress: Vec<GridSamples> = Vec::with_capacity(6);
-    let mut used: Vec<String> = Vec::with_capacity(6);
-    for c in names {
-        // The long spellings the coarse-graining writes (s_phiphi for s_pp).
-        let c = match stress_alias(c) {
-            Some(long) if !table.names.iter().any(|n| n == c) => long,
-            _ => c,
-        };
-        let mut g = table.grid_column(geometry, c).map_err(|e| match e {
-            Error::Malformed {
-                quantity, reason, ..
-            } if reason.starts_with("no column") => Error::Malformed {
-                quantity,
-                text: format!("{name}: {c}"),
-                reason: format!(
-                    "{reason}; measure needs the stress columns {} (or rename them)",
-                    names.join(", ")
-                ),
-            },
-            other => other,
-        })?;
-        if sign == StressSign::Tension {
-            g.omega.iter_mut().for_each(|v| *v = -*v);
-        }
-        used.push(c.to_string());
-        stress.push(g);
-    }
-    let stress: [GridSamples; 6] = stress
-        .try_into()
-        .map_err(|_| Error::Invalid("six stress columns".into()))?;
-    let n = omega.omega.len();
-    let negative = (0..n)
-        .filter(|&k| stress[0].omega[k] + stress[1].omega[k] + stress[2].omega[k] < 0.0)
-        .count();
-    if 2 * negative > n {
-        let example = table
-            .rows
-            .iter()
-            .take(3)
-            .map(|(l, _)| l.to_string())
-            .collect::<Vec<_>>()
-            .join(", ");
-        return Err(Error::Malformed {
-            quantity: "stress sign",
-            text: name.to_string(),
-            reason: format!(
-                "the mean normal stress (s11 + s22 + s33)/3 is negative at {negative} of {n} nodes (e.g. lines {example}) as read {}: a granular material is compressed, so the file's stress has the other sign; give it as {}",
-                match sign {
-                    StressSign::Compression => "compression-positive",
-                    StressSign::Tension => "tension-positive",
-                },
-                match sign {
-                    StressSign::Compression => "tension",
-                    StressSign::Tension => "compression",
-                }
-            ),
-        });
-    }
-    let stress_std = given_errors(table, geometry, &used)?;
-    Ok(MeasuredFields {
-        omega,
-        stress,
-        stress_std,
-    })
-}
-
-/// The `NAME_std` columns of the stress columns `used`, on the grid: all
-/// six or none (some but not all is an error); a non-positive or missing
-/// std is an error that names the column.
-fn given_errors(
-    table: &Table,
-    geometry: Geometry,
-    used: &[String],
-) -> Result<Option<[Vec<f64>; 6]>> {
-    let names: Vec<String> = used.iter().map(|c| format!("{c}_std")).collect();
-    let present: Vec<&String> = names.iter().filter(|n| table.names.contains(n)).collect();
-    if present.is_empty() {
-        return Ok(None);
-    }
-    if present.len() < 6 {
-        return Err(Error::Malformed {
-            quantity: "data",
-            text: present
-                .iter()
-                .map(|s| s.as_str())
-                .collect::<Vec<_>>()
-                .join(", "),
-            reason: format!(
-                "per-node errors need all six stress columns' std ({}), or none",
-                names.join(", ")
-            ),
-        });
-    }
-    let mut out: Vec<Vec<f64>> = Vec::with_capacity(6);
-    for n in &names {
-        let g = table.grid_column(geometry, n)?;
-        if let Some(k) = g.omega.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
-            return Err(Error::Malformed {
-                quantity: "data",
-                text: n.clone(),
-                reason: format!(
-                    "the error {} at node {k} is not a positive number (per-node errors must be > 0 everywhere)",
-                    g.omega[k]
-                ),
-            });
-        }
-        out.push(g.omega);
-    }
-    out.try_into()
-        .map(Some)
-        .map_err(|_| Error::Invalid("six stress errors".into()))
-}
-
-/// Grid nodes per independent value for errors correlated over `length`
-/// on the grid of `samples`: pi length^2 / (dh dz), at least 1.
-pub fn correlated_nodes(length: f64, samples: &GridSamples) -> f64 {
-    let step = |v: &[f64]| {
-        if v.len() < 2 {
-            f64::INFINITY
-        } else {
-            (v[v.len() - 1] - v[0]) / (v.len() - 1) as f64
-        }
-    };
-    let cell = step(&samples.h) * step(&samples.z);
-    (std::f64::consts::PI * length * length / cell).max(1.0)
 }
 
 /// The stress at a node of the sheets' frame, with its error bars.
@@ -898,96 +751,6 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         theta_range: opt.theta_range,
         foliation: fol,
     })
-}
-
-/// A synthetic DEM-like data set with known truth, for tests and the
-/// example: omega from `omega` (a formula of the scene coordinates), the
-/// stress of `eq:stressr` with P = rho g (H - z), P' = nu P, tau = mu P of
-/// the formulas `mu`, `nu` (of theta, h and z), plus `s13` P on e1e3 (a
-/// planted departure; 0 for none), and Gaussian noise: `omega_noise` on
-/// omega, `stress_noise` rho g H on each stress component. The sheets'
-/// frame is oriented by the reference's convention. Returns the table with
-/// the columns of [`stress_columns`].
-#[allow(clippy::too_many_arguments)]
-pub fn synthetic(
-    geometry: Geometry,
-    omega: &str,
-    mu: &str,
-    nu: &str,
-    s13: f64,
-    height: f64,
-    grid: ([f64; 2], usize, [f64; 2], usize),
-    omega_noise: f64,
-    stress_noise: f64,
-    seed: u64,
-) -> Result<Table> {
-    use crate::expr::{Expr, Params};
-    use crate::model::foliation::LevelSet;
-    let params = Params::new();
-    let coords = geometry.coordinate_names();
-    let parse = |src: &str, vars: &[&str], q: &'static str| {
-        Expr::parse(src, vars, &params).map_err(|e| Error::Formula {
-            quantity: q,
-            source: e,
-        })
-    };
-    let w = parse(omega, &coords, "omega")?;
-    let law_vars = ["theta", geometry.horizontal(), "z"];
-    let mu = parse(mu, &law_vars, "mu")?;
-    let nu = parse(nu, &law_vars, "nu")?;
-    let ([h0, h1], nh, [z0, z1], nz) = grid;
-    let nodes: Vec<[f64; 2]> = (0..nh)
-        .flat_map(|i| {
-            (0..nz).map(move |j| {
-                [
-                    h0 + (h1 - h0) * i as f64 / (nh - 1) as f64,
-                    z0 + (z1 - z0) * j as f64 / (nz - 1) as f64,
-                ]
-            })
-        })
-        .collect();
-    let (fol, _) = Oriented::auto(LevelSet(w.clone()), &nodes);
-    let mut rng = crate::numerics::rng::SplitMix64(seed);
-    let mut rows = Vec::new();
-    for (k, p) in nodes.iter().enumerate() {
-        let theta: f64 = fol.theta(p[0], p[1]).map_err(|u| {
-            Error::Invalid(format!("synthetic: the frame is undefined at {p:?}: {u}"))
-        })?;
-        let pr = height - p[1];
-        let m = mu.eval(&[theta, p[0], p[1]]);
-        let n = nu.eval(&[theta, p[0], p[1]]);
-        // sigma = P' e1e1 + P (e2e2 + e3e3) + tau (e2e3 + e3e2) + s13 P (e1e3 + e3e1)
-        let e = crate::kernel::frame::sfs_frame_field(theta);
-        let sfs = [
-            [n * pr, 0.0, s13 * pr],
-            [0.0, pr, m * pr],
-            [s13 * pr, m * pr, pr],
-        ];
-        let mut cart = [[0.0; 3]; 3];
-        for i in 0..3 {
-            for j in 0..3 {
-                for a in 0..3 {
-                    for b in 0..3 {
-                        cart[i][j] += e[a][i] * sfs[a][b] * e[b][j];
-                    }
-                }
-            }
-        }
-        let s = [
-            cart[0][0], cart[1][1], cart[2][2], cart[0][2], cart[0][1], cart[2][1],
-        ];
-        let wv: f64 = w.eval(&[p[0], p[1]]);
-        let mut row = vec![p[0], p[1], wv + omega_noise * rng.normal()];
-        row.extend(s.iter().map(|v| v + stress_noise * height * rng.normal()));
-        rows.push((k + 2, row));
-    }
-    let mut names = vec![
-        coords[0].to_string(),
-        coords[1].to_string(),
-        "omega".to_string(),
-    ];
-    names.extend(stress_columns(geometry).iter().map(|c| c.to_string()));
-    Ok(Table { names, rows })
 }
 
 #[cfg(test)]
