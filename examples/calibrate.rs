@@ -125,29 +125,18 @@ fn print_balance(
     d: &[shearfree::studies::calibration::BalanceDraw],
     t0: std::time::Instant,
 ) {
-    let pulls: Vec<f64> = d
-        .iter()
-        .filter_map(|b| b.std[0].map(|s| (b.fitted[0] - b.truth[0]) / s))
-        .collect();
-    let n = pulls.len() as f64;
-    let within = |t: f64| pulls.iter().filter(|p| p.abs() <= t).count() as f64 / n;
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let fitted: Vec<f64> = d.iter().map(|b| b.fitted[0]).collect();
-    let m = mean(&fitted);
-    let spread = (fitted.iter().map(|q| (q - m) * (q - m)).sum::<f64>() / (n - 1.0)).sqrt();
-    let mut stds: Vec<f64> = d.iter().filter_map(|b| b.std[0]).collect();
-    stds.sort_by(f64::total_cmp);
+    let c = shearfree::studies::calibration::BalanceCoverage::of(d, 0);
     println!(
         "\nbalance on {name} ({} draws, grid {grid}, {:.1} s): 1-sigma {:.0}%, 2-sigma {:.0}%, spread/median std {:.2} (median std {:.3}), truth q mean {:.3}, fitted mean {:.3} (its standard error {:.3})",
         d.len(),
         t0.elapsed().as_secs_f64(),
-        100.0 * within(1.0),
-        100.0 * within(2.0),
-        spread / stds[stds.len() / 2],
-        stds[stds.len() / 2],
-        mean(&d.iter().map(|b| b.truth[0]).collect::<Vec<_>>()),
-        m,
-        spread / n.sqrt()
+        100.0 * c.within[0],
+        100.0 * c.within[1],
+        c.spread / c.median_std,
+        c.median_std,
+        c.truth,
+        c.mean,
+        c.spread / (d.len() as f64).sqrt()
     );
 }
 

@@ -379,6 +379,52 @@ pub struct BalanceDraw {
     pub truth: Vec<f64>,
 }
 
+/// The coverage of one parameter's errors over the draws of a balance
+/// calibration.
+#[cfg(feature = "balance")]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BalanceCoverage {
+    /// Draws with an error bar.
+    pub draws: usize,
+    /// Fraction of them with |fitted - truth| <= 1 and 2 errors.
+    pub within: [f64; 2],
+    /// Mean of the fitted values over all draws.
+    pub mean: f64,
+    /// Their standard deviation over the draws.
+    pub spread: f64,
+    /// The median reported error.
+    pub median_std: f64,
+    /// Mean of the truth over the draws.
+    pub truth: f64,
+}
+
+#[cfg(feature = "balance")]
+impl BalanceCoverage {
+    /// Parameter `j` over `draws` (at least two, one with an error bar).
+    pub fn of(draws: &[BalanceDraw], j: usize) -> Self {
+        let fitted: Vec<f64> = draws.iter().map(|b| b.fitted[j]).collect();
+        let n = fitted.len() as f64;
+        let mean = fitted.iter().sum::<f64>() / n;
+        let spread = (fitted.iter().map(|q| (q - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let pulls: Vec<f64> = draws
+            .iter()
+            .filter_map(|b| b.std[j].map(|s| (b.fitted[j] - b.truth[j]) / s))
+            .collect();
+        let within = |t: f64| pulls.iter().filter(|p| p.abs() <= t).count() as f64;
+        let mut stds: Vec<f64> = draws.iter().filter_map(|b| b.std[j]).collect();
+        stds.sort_by(f64::total_cmp);
+        let m = pulls.len() as f64;
+        BalanceCoverage {
+            draws: pulls.len(),
+            within: [within(1.0) / m, within(2.0) / m],
+            mean,
+            spread,
+            median_std: stds.get(stds.len() / 2).copied().unwrap_or(f64::NAN),
+            truth: draws.iter().map(|b| b.truth[j]).sum::<f64>() / n,
+        }
+    }
+}
+
 /// The parameters that balance a zone's exact sheets at given points.
 #[cfg(feature = "balance")]
 type TruthAt<'a> = dyn Fn(&[[f64; 2]]) -> crate::error::Result<Vec<f64>> + 'a;

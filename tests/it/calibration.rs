@@ -94,7 +94,7 @@ fn a_zone_bending_as_z_to_the_1_5_at_scattered_points() {
 #[test]
 fn balance_errors_on_sheets_from_data_cover_the_spread() {
     use shearfree::model::parametric::FreeParameter;
-    use shearfree::studies::calibration::calibrate_balance;
+    use shearfree::studies::calibration::{calibrate_balance, BalanceCoverage};
     let zone = zone_named("mm").unwrap();
     // The issue's rows z = 6 and 30 lie in the masked band along the
     // data's edge (the smoothing's window, 6.9 mm here): the rows between.
@@ -111,24 +111,15 @@ fn balance_errors_on_sheets_from_data_cover_the_spread() {
         &PSplineOptions::default(),
     )
     .unwrap();
-    let q: Vec<f64> = d.iter().map(|b| b.fitted[0]).collect();
-    let n = q.len() as f64;
-    let mean = q.iter().sum::<f64>() / n;
-    let spread = (q.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    let mut std: Vec<f64> = d.iter().map(|b| b.std[0].unwrap()).collect();
-    std.sort_by(f64::total_cmp);
-    let ratio = spread / std[std.len() / 2];
+    let c = BalanceCoverage::of(&d, 0);
+    assert_eq!(c.draws, d.len(), "every draw has an error bar");
     assert!(
-        ratio <= 1.5,
-        "spread {spread} / median std {}",
-        std[std.len() / 2]
+        c.spread / c.median_std <= 1.5,
+        "spread {} / median std {}",
+        c.spread,
+        c.median_std
     );
-    let covered = d
-        .iter()
-        .filter(|b| (b.fitted[0] - b.truth[0]).abs() <= 2.0 * b.std[0].unwrap())
-        .count() as f64
-        / n;
-    assert!(covered >= 0.9, "2-sigma coverage {covered}");
+    assert!(c.within[1] >= 0.9, "2-sigma coverage {}", c.within[1]);
 }
 
 /// Issue 41, item 3: the goodness of fit of a residual with error bars from

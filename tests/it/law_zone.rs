@@ -6,7 +6,7 @@
 use shearfree::model::points::parse_grid;
 use shearfree::numerics::pspline::PSplineOptions;
 use shearfree::studies::balanced_zone::{law_zone_named, BalancedZone};
-use shearfree::studies::calibration::calibrate_law_balance;
+use shearfree::studies::calibration::{calibrate_law_balance, BalanceCoverage};
 use std::sync::OnceLock;
 
 /// The split-bottom cell's zone, traced once for all the tests.
@@ -66,22 +66,14 @@ fn balance_errors_cover_the_law_on_its_own_sheets() {
     let seeds: Vec<u64> = (2000..2016).collect();
     let d =
         calibrate_law_balance(zone, &seeds, &points, &[1.0], &PSplineOptions::default()).unwrap();
-    let q: Vec<f64> = d.iter().map(|b| b.fitted[0]).collect();
-    let n = q.len() as f64;
-    let mean = q.iter().sum::<f64>() / n;
-    let spread = (q.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-    let mut std: Vec<f64> = d.iter().map(|b| b.std[0].unwrap()).collect();
-    std.sort_by(f64::total_cmp);
-    let median = std[std.len() / 2];
+    let c = BalanceCoverage::of(&d, 0);
+    assert_eq!(c.draws, d.len(), "every draw has an error bar");
     assert!(
-        spread / median <= 1.5,
-        "spread {spread} / median std {median}"
+        c.spread / c.median_std <= 1.5,
+        "spread {} / median std {}",
+        c.spread,
+        c.median_std
     );
-    let covered = d
-        .iter()
-        .filter(|b| (b.fitted[0] - b.truth[0]).abs() <= 2.0 * b.std[0].unwrap())
-        .count() as f64
-        / n;
-    assert!(covered >= 0.9, "2-sigma coverage {covered}");
+    assert!(c.within[1] >= 0.9, "2-sigma coverage {}", c.within[1]);
     assert!(d.iter().all(|b| b.truth[0] == 0.5));
 }
