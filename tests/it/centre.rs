@@ -200,3 +200,37 @@ fn the_fit_refuses_a_parameter_the_centre_cannot_see() {
     .to_string();
     assert!(err.contains("do not determine `m`"), "{err}");
 }
+
+/// A law that is not even in theta tilts the sheet at the surface: the
+/// centre starts where g'(p_H) = 0, i.e. tan(theta_H) = -mu'(theta_H) /
+/// mu(theta_H), which bisection on the closed form gives independently of
+/// the solver's Newton on AD derivatives.
+#[test]
+fn a_tilted_law_starts_the_centre_at_its_own_surface_angle() {
+    let mu = |t: f64| 0.4 - 0.04 * t * t + 0.04 * t;
+    let dmu = |t: f64| -0.08 * t + 0.04;
+    let f = |t: f64| t.tan() * mu(t) + dmu(t);
+    let (mut lo, mut hi) = (-0.5, 0.0);
+    assert!(f(lo) < 0.0 && f(hi) > 0.0);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid) < 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let c = solve(
+        &law("0.4*(1 - 0.1*theta^2) + 0.04*theta"),
+        0.3,
+        1.0,
+        &UngerOptions::default(),
+    )
+    .unwrap();
+    assert!(
+        (c.surface_angle - lo).abs() < 1e-12,
+        "surface angle {} against {lo}",
+        c.surface_angle
+    );
+    assert!(lo < -0.1, "the tilt {lo} is not a first Newton step");
+}
