@@ -45,13 +45,25 @@ fn slope(forward: &Forward, h: f64, z: f64) -> Option<f64> {
     (t.cos() > 1e-3).then(|| t.tan())
 }
 
-/// One fourth-order Runge-Kutta step of a sheet from (h, z) by dz.
-fn rk4(forward: &Forward, h: f64, z: f64, dz: f64) -> Option<f64> {
+/// One fourth-order Runge-Kutta step of a sheet from (h, z) by dz: the new
+/// h, and the slope at the start.
+fn rk4(forward: &Forward, h: f64, z: f64, dz: f64) -> Option<(f64, f64)> {
     let k1 = slope(forward, h, z)?;
     let k2 = slope(forward, h + 0.5 * dz * k1, z + 0.5 * dz)?;
     let k3 = slope(forward, h + 0.5 * dz * k2, z + 0.5 * dz)?;
     let k4 = slope(forward, h + dz * k3, z + dz)?;
-    Some(h + dz / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4))
+    Some((h + dz / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4), k1))
+}
+
+/// Where a point lies when no traced sheet passes through it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Beyond {
+    /// Before the first sheet (smaller h).
+    First,
+    /// After the last sheet (larger h).
+    Last,
+    /// Outside the traced heights, or too few sheets were kept.
+    Levels,
 }
 
 impl SheetLabels {
@@ -109,6 +121,9 @@ impl SheetLabels {
     ) -> Option<(Vec<f64>, Vec<f64>)> {
         let n = self.zs.len();
         let mut h = vec![f64::NAN; n];
+        // The slope on each level: the first Runge-Kutta stage of the step
+        // that leaves it, else (the end levels) evaluated on its own.
+        let mut m: Vec<Option<f64>> = vec![None; n];
         h[k_ref] = s;
         for dir in [1i64, -1] {
             let mut k = k_ref as i64;
@@ -117,14 +132,18 @@ impl SheetLabels {
                 let step = (b - a) / substeps as f64;
                 let mut x = h[k as usize];
                 for j in 0..substeps {
-                    x = rk4(forward, x, a + step * j as f64, step)?;
+                    let (next, k1) = rk4(forward, x, a + step * j as f64, step)?;
+                    if j == 0 {
+                        m[k as usize] = Some(k1);
+                    }
+                    x = next;
                 }
                 k += dir;
                 h[k as usize] = x;
             }
         }
         let m = (0..n)
-            .map(|k| slope(forward, h[k], self.zs[k]))
+            .map(|k| m[k].or_else(|| slope(forward, h[k], self.zs[k])))
             .collect::<Option<Vec<f64>>>()?;
         Some((h, m))
     }
@@ -134,12 +153,12 @@ impl SheetLabels {
         &self.labels
     }
 
-    /// The label of the sheet through (h, z): `Err(-1)` below the first
-    /// sheet, `Err(1)` above the last, `Err(0)` outside the levels.
-    pub fn label(&self, h: f64, z: f64) -> Result<f64, i8> {
+    /// The label of the sheet through (h, z), or where the point lies
+    /// beyond the traced sheets.
+    pub fn label(&self, h: f64, z: f64) -> std::result::Result<f64, Beyond> {
         let (z0, z1) = (self.zs[0], self.zs[self.zs.len() - 1]);
         if !(z0..=z1).contains(&z) || self.labels.len() < 4 {
-            return Err(0);
+            return Err(Beyond::Levels);
         }
         let dz = self.zs[1] - z0;
         let k = (((z - z0) / dz) as usize).min(self.zs.len() - 2);
@@ -150,10 +169,10 @@ impl SheetLabels {
         };
         let xs: Vec<f64> = (0..self.labels.len()).map(at).collect();
         if h < xs[0] {
-            return Err(-1);
+            return Err(Beyond::First);
         }
         if h > xs[xs.len() - 1] {
-            return Err(1);
+            return Err(Beyond::Last);
         }
         let i = xs.partition_point(|x| *x <= h).clamp(2, xs.len() - 2) - 2;
         Ok(lagrange(&xs[i..i + 4], &self.labels[i..i + 4], h))
@@ -323,9 +342,9 @@ impl BalancedZone {
     pub fn omega(&self, h: f64, z: f64) -> Option<f64> {
         let u = match self.sheets.label(h, z) {
             Ok(s) => (s - self.centre) / self.width,
-            Err(-1) => -EDGE,
-            Err(1) => EDGE,
-            Err(_) => return None,
+            Err(Beyond::First) => -EDGE,
+            Err(Beyond::Last) => EDGE,
+            Err(Beyond::Levels) => return None,
         };
         Some(0.5 * crate::ad::special::erfc(u))
     }

@@ -94,7 +94,7 @@ fn a_zone_bending_as_z_to_the_1_5_at_scattered_points() {
 #[test]
 fn balance_errors_on_sheets_from_data_cover_the_spread() {
     use shearfree::model::parametric::FreeParameter;
-    use shearfree::studies::calibration::{calibrate_balance, BalanceCoverage};
+    use shearfree::studies::calibration::calibrate_balance;
     let zone = zone_named("mm").unwrap();
     // The issue's rows z = 6 and 30 lie in the masked band along the
     // data's edge (the smoothing's window, 6.9 mm here): the rows between.
@@ -111,15 +111,7 @@ fn balance_errors_on_sheets_from_data_cover_the_spread() {
         &PSplineOptions::default(),
     )
     .unwrap();
-    let c = BalanceCoverage::of(&d, 0);
-    assert_eq!(c.draws, d.len(), "every draw has an error bar");
-    assert!(
-        c.spread / c.median_std <= 1.5,
-        "spread {} / median std {}",
-        c.spread,
-        c.median_std
-    );
-    assert!(c.within[1] >= 0.9, "2-sigma coverage {}", c.within[1]);
+    crate::common::assert_balance_errors_cover(&d);
 }
 
 /// Issue 41, item 3: the goodness of fit of a residual with error bars from

@@ -6,7 +6,7 @@
 use shearfree::model::points::parse_grid;
 use shearfree::numerics::pspline::PSplineOptions;
 use shearfree::studies::balanced_zone::{law_zone_named, BalancedZone};
-use shearfree::studies::calibration::{calibrate_law_balance, BalanceCoverage};
+use shearfree::studies::calibration::calibrate_law_balance;
 use std::sync::OnceLock;
 
 /// The split-bottom cell's zone, traced once for all the tests.
@@ -66,14 +66,6 @@ fn balance_errors_cover_the_law_on_its_own_sheets() {
     let seeds: Vec<u64> = (2000..2016).collect();
     let d =
         calibrate_law_balance(zone, &seeds, &points, &[1.0], &PSplineOptions::default()).unwrap();
-    let c = BalanceCoverage::of(&d, 0);
-    assert_eq!(c.draws, d.len(), "every draw has an error bar");
-    assert!(
-        c.spread / c.median_std <= 1.5,
-        "spread {} / median std {}",
-        c.spread,
-        c.median_std
-    );
-    assert!(c.within[1] >= 0.9, "2-sigma coverage {}", c.within[1]);
+    crate::common::assert_balance_errors_cover(&d);
     assert!(d.iter().all(|b| b.truth[0] == 0.5));
 }

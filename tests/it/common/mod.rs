@@ -85,3 +85,18 @@ pub fn theta_law(g: Geometry) -> shearfree::model::constitutive::Constitutive {
     )
     .expect("the tests' law parses")
 }
+
+/// A balance calibration's first parameter: every draw has an error bar,
+/// the spread over draws is at most 1.5 times the median error, and two
+/// errors cover the truth in at least 90 % of the draws.
+pub fn assert_balance_errors_cover(d: &[shearfree::studies::calibration::BalanceDraw]) {
+    let c = shearfree::studies::calibration::BalanceCoverage::of(d, 0);
+    assert_eq!(c.draws, d.len(), "every draw has an error bar");
+    assert!(
+        c.spread / c.median_std <= 1.5,
+        "spread {} / median std {}",
+        c.spread,
+        c.median_std
+    );
+    assert!(c.within[1] >= 0.9, "2-sigma coverage {}", c.within[1]);
+}
