@@ -710,6 +710,7 @@ def measure(
     theta_range: Optional[Tuple[float, float]] = None,
     stress_std: Any = None,
     correlation_length: Optional[float] = None,
+    omega_std: Any = None,
 ) -> Dict[str, Any]:
     """Test eq:stressr and mu(theta), nu(theta) on measured fields: the dict
     of ``shearfree measure --json`` (``bins``, ``sfs_form``,
@@ -731,6 +732,11 @@ def measure(
     ``correlation_length`` the length over which they are correlated (the
     coarse-graining kernel's; ``result["correlation_length"]`` of
     :func:`coarse_grain`), as ``--correlation-length`` does.
+    ``omega_std`` (the shape of ``omega``, positive) gives per-node errors
+    of omega (e.g. :func:`coarse_grain`'s ``v_y_std``), as a file's
+    ``NAME_std`` column of the level function does: the smoothing is then
+    chosen by the unbiased risk with their covariance (correlated over
+    ``correlation_length``) and theta's errors are propagated from them.
     """
     a, b, w = _samples(r, z, omega)
     st = _np.asarray(stress, dtype=_np.float64)
@@ -746,9 +752,13 @@ def measure(
         if e.shape != st.shape:
             raise ValueError(f"argument `stress_std`: shape {e.shape}; expected {st.shape}")
         errs = _np.ascontiguousarray(e).reshape(-1)
+    werr = None
+    if omega_std is not None:
+        e = _np.broadcast_to(_np.asarray(omega_std, dtype=_np.float64), a.shape)
+        werr = _np.ascontiguousarray(e).reshape(-1)
     d = _native.measure(
         *flat, geometry, stress_sign, int(bins), binning, float(rho_g), _angle(incline), rng,
-        errs, None if correlation_length is None else float(correlation_length),
+        errs, None if correlation_length is None else float(correlation_length), werr,
     )
     out = _json.loads(d.pop("json"))
     hname = "r" if geometry == "axisymmetric" else "x"

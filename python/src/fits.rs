@@ -118,7 +118,7 @@ pub(crate) fn balance<'py>(
 /// components (in the order of `stress_columns`), as the CLI's JSON text
 /// and per-point columns.
 #[pyfunction]
-#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline, theta_range=None, stress_std=None, correlation_length=None))]
+#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline, theta_range=None, stress_std=None, correlation_length=None, omega_std=None))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn measure<'py>(
     py: Python<'py>,
@@ -135,6 +135,7 @@ pub(crate) fn measure<'py>(
     theta_range: Option<(f64, f64)>,
     stress_std: Option<PyReadonlyArray1<'py, f64>>,
     correlation_length: Option<f64>,
+    omega_std: Option<PyReadonlyArray1<'py, f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use shearfree::studies::measure::{
         correlated_nodes, measure as run, read_fields, stress_columns, Binning, MeasureOptions,
@@ -180,6 +181,17 @@ pub(crate) fn measure<'py>(
         Some(e) => Some(e.as_slice()?),
         None => None,
     };
+    let omega_errors = match &omega_std {
+        Some(e) if e.as_slice()?.len() != w.len() => {
+            return Err(PyValueError::new_err(format!(
+                "argument `omega_std`: {} values where omega has {}",
+                e.as_slice()?.len(),
+                w.len()
+            )))
+        }
+        Some(e) => Some(e.as_slice()?),
+        None => None,
+    };
     let cols = stress_columns(g);
     let [hn, zn] = g.coordinate_names();
     let mut names = vec![hn.to_string(), zn.to_string(), "omega".to_string()];
@@ -187,7 +199,11 @@ pub(crate) fn measure<'py>(
     if errors.is_some() {
         names.extend(cols.iter().map(|c| format!("{c}_std")));
     }
+    if omega_errors.is_some() {
+        names.push("omega_std".to_string());
+    }
     let table = Table {
+        correlation_length,
         names,
         rows: (0..hs.len())
             .map(|i| {
@@ -195,6 +211,9 @@ pub(crate) fn measure<'py>(
                 row.extend_from_slice(&s[6 * i..6 * i + 6]);
                 if let Some(e) = errors {
                     row.extend_from_slice(&e[6 * i..6 * i + 6]);
+                }
+                if let Some(e) = omega_errors {
+                    row.push(e[i]);
                 }
                 (i, row)
             })

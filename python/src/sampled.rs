@@ -225,6 +225,7 @@ pub(crate) fn fit(
     // duplicates, scattered points, constant omega) apply; "lines" are the
     // flat indices of the input, 0-based.
     let table = Table {
+        correlation_length: None,
         names: vec![hn.to_string(), zn.to_string(), "omega".to_string()],
         rows: pts
             .iter()

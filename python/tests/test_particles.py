@@ -75,7 +75,8 @@ def test_measure_takes_the_coarse_grained_errors_as_the_cli_does(tmp_path):
     stress = np.stack([r[n] for n in names], axis=-1)
     std = np.stack([r[n + "_std"] for n in names], axis=-1)
     py = sf.measure(x, z, r["v_y"], stress, geometry="planar", bins=4,
-                    stress_std=std, correlation_length=r["correlation_length"])
+                    stress_std=std, correlation_length=r["correlation_length"],
+                    omega_std=r["v_y_std"])
     csv = tmp_path / "f.csv"
     subprocess.run(
         [cli_binary(), "coarse-grain", *map(str, FIXTURES), "--geometry", "planar",
@@ -92,6 +93,8 @@ def test_measure_takes_the_coarse_grained_errors_as_the_cli_does(tmp_path):
     assert py["stress_errors_given"] and cli["stress_errors_given"]
     assert py["correlated_nodes"] == pytest.approx(cli["correlated_nodes"], rel=1e-12)
     assert py["correlated_nodes"] > 5
+    assert cli["omega_errors_given"]["rms"] > 0
+    assert py["omega_errors_given"] == pytest.approx(cli["omega_errors_given"], rel=1e-12)
     for a, b in zip(py["bins"], cli["bins"]):
         assert a["mu"] == pytest.approx(b["mu"], rel=1e-9)
         assert a["mu_std"] == pytest.approx(b["mu_std"], rel=1e-9)

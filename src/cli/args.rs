@@ -201,6 +201,11 @@ pub struct FitArgs {
     /// open): one zone of a cell with two, or away from a wall.
     #[arg(long, value_name = "H0:H1,Z0:Z1", allow_hyphen_values = true)]
     pub window: Option<String>,
+    /// The length over which the file's per-node errors (its `NAME_std` columns) are
+    /// correlated, in the data's unit (a smoothing kernel's; coarse-grain writes it in a
+    /// `# correlation_length:` line, the default); 0: independent nodes.
+    #[arg(long, value_name = "L")]
+    pub correlation_length: Option<f64>,
     /// The column that holds the level function (default: omega, else v_phi or v).
     #[arg(long, value_name = "NAME")]
     pub column: Option<String>,
@@ -375,6 +380,11 @@ pub struct SceneArgs {
     /// open): one zone of a cell with two, or away from a wall.
     #[arg(long, value_name = "H0:H1,Z0:Z1", allow_hyphen_values = true)]
     pub window: Option<String>,
+    /// The length over which the file's per-node errors (its `NAME_std` columns) are
+    /// correlated, in the data's unit (a smoothing kernel's; coarse-grain writes it in a
+    /// `# correlation_length:` line, the default); 0: independent nodes.
+    #[arg(long, value_name = "L")]
+    pub correlation_length: Option<f64>,
     /// Orientation of e3: `auto` reverses e1 and e3 (theta + pi, i.e. -omega) when
     /// cos(theta) < 0 at most of the points, so that theta follows the reference's convention
     /// (omega decreasing outward, |theta| <= pi/2) and mu(theta) is evaluated where it is meant;

@@ -205,7 +205,11 @@ fn bootstrap_balance(
     r: &shearfree::studies::balance::BalanceReport,
     n: usize,
 ) -> Result<shearfree::studies::balance::data::Bootstrap, Error> {
-    let table = crate::cli::input::read_data(path, a.scene.geometry, a.scene.window.as_deref())?;
+    let mut table =
+        crate::cli::input::read_data(path, a.scene.geometry, a.scene.window.as_deref())?;
+    if a.scene.correlation_length.is_some() {
+        table.correlation_length = a.scene.correlation_length;
+    }
     let samples = shearfree::model::sampled::samples_from_table(
         &table,
         &path.display().to_string(),
@@ -219,9 +223,16 @@ fn bootstrap_balance(
     )?;
     let estimate: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
     let bar = task_bar(n, "refits", true);
+    let errors = match &samples {
+        shearfree::model::table::Samples::Grid(_) => {
+            table.node_errors(a.scene.geometry, a.scene.column.as_deref())?
+        }
+        shearfree::model::table::Samples::Scattered(_) => None,
+    };
     let b = shearfree::studies::balance::data::bootstrap(
         sc,
         &samples,
+        errors.as_ref(),
         &fit,
         points,
         options,

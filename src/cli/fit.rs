@@ -14,7 +14,10 @@ use std::process::ExitCode;
 
 pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     crate::cli::gridout::check(&a.grid_out)?;
-    let table = crate::cli::input::read_data(&a.data, a.geometry, a.window.as_deref())?;
+    let mut table = crate::cli::input::read_data(&a.data, a.geometry, a.window.as_deref())?;
+    if a.correlation_length.is_some() {
+        table.correlation_length = a.correlation_length;
+    }
     if a.data_model == "erfc" {
         if a.grid_out.netcdf.is_some() || a.grid_out.vtk.is_some() {
             return Err(Error::Invalid(
@@ -79,7 +82,13 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     for note in crate::cli::input::orientation_notes(auto, &orientation).0 {
         crate::cli::note(&note);
     }
-    crate::cli::input::warn_given_noise(&table, a.geometry, a.column.as_deref(), rep.summary.noise);
+    crate::cli::input::note_given_noise(
+        &table,
+        a.geometry,
+        a.column.as_deref(),
+        rep.summary.noise,
+        fol.inner.field.spline().node_errors(),
+    );
     if let Some(path) = &a.csv {
         let csv = crate::cli::with_provenance(shearfree::render::csv::fit_csv(&rep));
         write_atomic(path, csv.as_bytes())?;

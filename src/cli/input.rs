@@ -233,23 +233,33 @@ pub fn read_data(
     }
 }
 
-/// A warning when the fit's noise estimate is below half the per-node error
-/// the file gives for the level function (its `NAME_std` column, median):
-/// smoothed data (a coarse-graining kernel) have correlated noise, which
-/// the spline takes for signal, so theta's error bars come out too small.
-pub fn warn_given_noise(
+/// The note on where theta's error bars come from when the file gives
+/// per-node errors of the level function (its `NAME_std` column): the
+/// fit propagated them (`used`: their rms and correlation length, as
+/// `PSpline::node_errors` gives them), or (scattered samples) could not;
+/// `estimated` is the fit's own noise estimate.
+pub fn note_given_noise(
     table: &shearfree::model::table::Table,
     geometry: shearfree::model::geometry::Geometry,
     column: Option<&str>,
     estimated: f64,
+    used: Option<[f64; 2]>,
 ) {
-    if let Some((source, given)) = table.given_error(geometry, column)
-        && estimated < 0.5 * given
-    {
-        crate::cli::note(&format!(
-            "warning: the fit's noise estimate for {source} ({estimated:.3e}) is below the file's own error {source}_std (median {given:.3e}): the nodes' noise is correlated (a smoothing kernel), the fit takes it for signal, and theta's error bars are too small by about that ratio"
-        ));
-    }
+    let Some((source, median)) = table.given_error(geometry, column) else {
+        return;
+    };
+    let text = match used {
+        Some([rms, l]) if l > 0.0 => format!(
+            "note: theta's error bars are propagated from the file's per-node errors {source}_std (rms {rms:.3e}), correlated over {l} (the correlation length; the fit's own noise estimate is {estimated:.3e})"
+        ),
+        Some([rms, _]) => format!(
+            "note: theta's error bars are propagated from the file's per-node errors {source}_std (rms {rms:.3e}), taken as independent: the file declares no correlation length (a `# correlation_length: L` line, or --correlation-length L); a smoothing kernel's nodes are correlated and their errors are then too small"
+        ),
+        None => format!(
+            "warning: the file's per-node errors {source}_std (median {median:.3e}) are not used: the samples are scattered, and only a grid fit takes them; theta's error bars scale with the fit's own noise estimate ({estimated:.3e})"
+        ),
+    };
+    crate::cli::note(&text);
 }
 
 /// The points of `--at` and `--grid`, in that order.
@@ -433,7 +443,10 @@ pub fn data_foliation(
     ),
     Error,
 > {
-    let table = read_data(path, a.geometry, a.window.as_deref())?;
+    let mut table = read_data(path, a.geometry, a.window.as_deref())?;
+    if a.correlation_length.is_some() {
+        table.correlation_length = a.correlation_length;
+    }
     if a.data_model == "erfc" {
         let name = path.display().to_string();
         let model = shearfree::studies::fenistein::erfc_model_of_table(
@@ -456,6 +469,14 @@ pub fn data_foliation(
     let fol = crate::cli::commands::with_spinner(&format!("fitting {name}"), || {
         sampled_from_table(&table, &name, a.geometry, a.column.as_deref(), &opt)
     })?;
+    let spline = fol.field.spline();
+    note_given_noise(
+        &table,
+        a.geometry,
+        a.column.as_deref(),
+        spline.noise,
+        spline.node_errors(),
+    );
     Ok((FoliationSpec::Data(Box::new(fol)), None))
 }
 

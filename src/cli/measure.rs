@@ -70,7 +70,10 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
             None => omega_column = Some(c.as_str()),
         }
     }
-    let table = crate::cli::input::read_data(&a.data, g, a.window.as_deref())?;
+    let mut table = crate::cli::input::read_data(&a.data, g, a.window.as_deref())?;
+    if a.correlation_length.is_some() {
+        table.correlation_length = a.correlation_length;
+    }
     let file = a.data.display().to_string();
     let sign = if a.stress_sign == "tension" {
         StressSign::Tension
@@ -81,9 +84,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
     let fields = read_fields(&table, &file, g, omega_column, name_refs, sign)?;
     // The errors' correlation length: given, else as the file declares it
     // (coarse-grain writes its kernel's), else none.
-    let length = a
-        .correlation_length
-        .or_else(|| shearfree::model::table::declared_correlation_length(&a.data));
+    let length = table.correlation_length;
     let opt = MeasureOptions {
         bins: a.bins,
         binning: if a.binning == "equal-width" {
@@ -110,7 +111,13 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         }),
     };
     let rep = measure(&fields, &opt)?;
-    crate::cli::input::warn_given_noise(&table, g, omega_column, rep.omega_noise);
+    crate::cli::input::note_given_noise(
+        &table,
+        g,
+        omega_column,
+        rep.omega_noise,
+        rep.omega_given_noise,
+    );
     let law = match &a.law {
         Some(f) => Some(measure_law(&a, f, &rep)?),
         None => None,

@@ -49,6 +49,7 @@ pub fn read_numpy(bytes: &[u8], name: &str, geometry: Geometry) -> Result<Table>
         let (shape, v) = read_array(Cursor::new(bytes), name)?;
         return match shape.as_slice() {
             [n, 3] => Ok(Table {
+                correlation_length: None,
                 names: vec![hname.into(), "z".into(), "omega".into()],
                 rows: (0..*n as usize)
                     .map(|i| (i + 1, v[3 * i..3 * i + 3].to_vec()))
@@ -96,7 +97,11 @@ pub fn read_numpy(bytes: &[u8], name: &str, geometry: Geometry) -> Result<Table>
                     (k + 1, row)
                 })
                 .collect();
-            return Ok(Table { names, rows });
+            return Ok(Table {
+                names,
+                rows,
+                correlation_length: None,
+            });
         }
     }
     let len = arrays.first().map(|a| a.2.len()).unwrap_or(0);
@@ -111,6 +116,7 @@ pub fn read_numpy(bytes: &[u8], name: &str, geometry: Geometry) -> Result<Table>
         ));
     }
     Ok(Table {
+        correlation_length: None,
         names: arrays.iter().map(|a| a.0.clone()).collect(),
         rows: (0..len)
             .map(|k| (k + 1, arrays.iter().map(|a| a.2[k]).collect()))

@@ -16,8 +16,10 @@ use crate::error::{Result, Undefined};
 use crate::model::field::ScalarField;
 use crate::model::foliation::{Foliation, LevelSet};
 use crate::model::geometry::Geometry;
-use crate::model::table::{GridSamples, Samples};
-use crate::numerics::pspline::{fit_grid, fit_scattered, JetWeights, PSpline, PSplineOptions};
+use crate::model::table::{GridSamples, NodeErrors, Samples};
+use crate::numerics::pspline::{
+    fit_grid, fit_grid_with_errors, fit_scattered, JetWeights, PSpline, PSplineOptions,
+};
 use nalgebra::{Const, DMatrix, U1};
 
 /// Spline segments masked along each edge of the data. With one, the
@@ -71,6 +73,13 @@ impl SampledField {
         let (nh, nz) = (samples.h.len(), samples.z.len());
         let y = DMatrix::from_fn(nh, nz, |i, j| samples.at(i, j));
         let spline = fit_grid(&samples.h, &samples.z, &y, opt)?;
+        Ok(Self::of_grid(samples, spline))
+    }
+
+    /// The field of a spline fitted to grid samples, with the occupancy of
+    /// its cells when nodes are missing.
+    fn of_grid(samples: &GridSamples, spline: PSpline) -> Self {
+        let (nh, nz) = (samples.h.len(), samples.z.len());
         let mut field = SampledField {
             spline,
             range: [
@@ -98,7 +107,33 @@ impl SampledField {
                 full: Some(full),
             });
         }
-        Ok(field)
+        field
+    }
+
+    /// Fit grid samples with per-node errors `e` of omega on the same grid:
+    /// [`fit_grid_with_errors`] (the smoothing chosen by the unbiased risk
+    /// with their covariance, the error bars propagated from them,
+    /// correlated over `e.correlation_length`, 0 when `None`).
+    pub fn fit_with_errors(
+        samples: &GridSamples,
+        e: &NodeErrors,
+        opt: &PSplineOptions,
+    ) -> Result<Self> {
+        let (nh, nz) = (samples.h.len(), samples.z.len());
+        if e.h != samples.h || e.z != samples.z || e.std.len() != nh * nz {
+            return Err(crate::error::Error::Invalid(format!(
+                "per-node errors ({}): a {} x {} grid, not the {nh} x {nz} grid of the samples",
+                e.column,
+                e.h.len(),
+                e.z.len()
+            )));
+        }
+        let y = DMatrix::from_fn(nh, nz, |i, j| samples.at(i, j));
+        let std = DMatrix::from_fn(nh, nz, |i, j| e.std[i * nz + j]);
+        let l = e.correlation_length.unwrap_or(0.0);
+        let spline = fit_grid_with_errors(&samples.h, &samples.z, &y, opt, &std, l)
+            .map_err(|err| err.context(format!("`{}`", e.column)))?;
+        Ok(Self::of_grid(samples, spline))
     }
 
     /// Fit samples on a grid ([`SampledField::fit`]) or scattered
@@ -286,6 +321,25 @@ pub fn samples_from_table(
     Ok(samples)
 }
 
+/// Fit a table's samples of omega ([`samples_from_table`]). On a grid whose
+/// level function has per-node errors (its `NAME_std` column,
+/// [`Table::node_errors`](crate::model::table::Table::node_errors)), the
+/// fit's smoothing is chosen and its error bars are propagated from them,
+/// correlated over the table's correlation length (0 when it declares
+/// none) ([`SampledField::fit_with_errors`]).
+pub fn field_from_table(
+    table: &crate::model::table::Table,
+    samples: &Samples,
+    geometry: Geometry,
+    column: Option<&str>,
+    opt: &PSplineOptions,
+) -> Result<SampledField> {
+    match (samples, table.node_errors(geometry, column)?) {
+        (Samples::Grid(g), Some(e)) => SampledField::fit_with_errors(g, &e, opt),
+        _ => SampledField::fit_samples(samples, opt),
+    }
+}
+
 /// Take omega from a parsed table (text or NumPy) and fit it.
 pub fn sampled_from_table(
     table: &crate::model::table::Table,
@@ -295,8 +349,8 @@ pub fn sampled_from_table(
     opt: &PSplineOptions,
 ) -> Result<SampledFoliation> {
     let samples = samples_from_table(table, name, geometry, column)?;
-    Ok(SampledFoliation::new(SampledField::fit_samples(
-        &samples, opt,
+    Ok(SampledFoliation::new(field_from_table(
+        table, &samples, geometry, column, opt,
     )?))
 }
 

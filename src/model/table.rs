@@ -21,6 +21,10 @@ pub struct Table {
     pub names: Vec<String>,
     /// (1-based line number, values) per data row.
     pub rows: Vec<(usize, Vec<f64>)>,
+    /// The length over which the nodes' errors are correlated, as a
+    /// comment line `# correlation_length: L` declares it (`coarse-grain`
+    /// writes one: its kernel's), in the data's unit.
+    pub correlation_length: Option<f64>,
 }
 
 fn split(line: &str, delim: Option<char>) -> Vec<&str> {
@@ -123,7 +127,26 @@ pub fn parse_table(text: &str, name: &str) -> Result<Table> {
             "no data rows after the header".into(),
         ));
     }
-    Ok(Table { names, rows })
+    let correlation_length = lines[..first]
+        .iter()
+        .find_map(|(_, l)| comment_correlation_length(l));
+    Ok(Table {
+        names,
+        rows,
+        correlation_length,
+    })
+}
+
+/// L from a comment line `# correlation_length: L ...`, if it is one and L
+/// is finite and >= 0.
+fn comment_correlation_length(line: &str) -> Option<f64> {
+    let rest = line.trim_start().strip_prefix('#')?.trim_start();
+    let v = rest.strip_prefix("correlation_length:")?;
+    v.split_whitespace()
+        .next()?
+        .parse::<f64>()
+        .ok()
+        .filter(|v| v.is_finite() && *v >= 0.0)
 }
 
 /// Read a data file: `.npy`/`.npz` as NumPy arrays (feature `npy`), `.stat`
@@ -170,30 +193,21 @@ pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Tabl
     }
     if crate::model::chunk::is_ave_chunk(&text) {
         let (names, rows) = crate::model::chunk::parse_ave_chunk(&text, &name, geometry)?;
-        return Ok(Table { names, rows });
+        return Ok(Table {
+            names,
+            rows,
+            correlation_length: None,
+        });
     }
     if name.ends_with(".stat") {
         let (names, rows) = crate::model::stat::parse_stat(&text, &name, geometry)?;
-        return Ok(Table { names, rows });
+        return Ok(Table {
+            names,
+            rows,
+            correlation_length: None,
+        });
     }
     parse_table(&text, &name)
-}
-
-/// The correlation length a data file declares in a leading comment line
-/// `# correlation_length: L ...` (as `coarse-grain` writes it), if any;
-/// only the leading comment lines are read.
-pub fn declared_correlation_length(path: &std::path::Path) -> Option<f64> {
-    use std::io::BufRead;
-    let file = std::io::BufReader::new(std::fs::File::open(path).ok()?);
-    file.lines()
-        .map_while(|l| l.ok())
-        .take_while(|l| l.trim_start().starts_with('#') || l.trim().is_empty())
-        .find_map(|l| {
-            let rest = l.trim_start().trim_start_matches('#').trim_start();
-            let v = rest.strip_prefix("correlation_length:")?;
-            v.split_whitespace().next()?.parse::<f64>().ok()
-        })
-        .filter(|v| v.is_finite() && *v >= 0.0)
 }
 
 /// Whether `text` starts as a LAMMPS text dump does (`ITEM: TIMESTEP`).
@@ -229,6 +243,23 @@ impl GridSamples {
     pub fn missing(&self) -> usize {
         self.omega.iter().filter(|v| v.is_nan()).count()
     }
+}
+
+/// The per-node errors of the level function on a grid
+/// ([`Table::node_errors`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct NodeErrors {
+    /// The column they came from (`omega_std`, `v_y_std`, ...).
+    pub column: String,
+    /// Distinct h coordinates, ascending (those of the samples).
+    pub h: Vec<f64>,
+    /// Distinct z coordinates, ascending.
+    pub z: Vec<f64>,
+    /// The standard error at (h[i], z[j]), row-major in h; NaN where the
+    /// node has no sample.
+    pub std: Vec<f64>,
+    /// The length over which they are correlated, if the table declares it.
+    pub correlation_length: Option<f64>,
 }
 
 /// Samples of omega at scattered points (a grid with holes, a mesh,
@@ -464,6 +495,7 @@ impl Table {
             });
         }
         Ok(Table {
+            correlation_length: self.correlation_length,
             names: self.names,
             rows,
         })
@@ -529,6 +561,56 @@ impl Table {
         }
         v.sort_by(f64::total_cmp);
         Some((name, v[v.len() / 2]))
+    }
+
+    /// The per-node errors of the level function (as [`Table::samples`]
+    /// picks it from `column`): its `NAME_std` column on the same grid
+    /// (divided by r where omega is v_phi / r), with the table's
+    /// correlation length. `None` without such a column or when the samples
+    /// are scattered. A node with a sample but a missing, infinite or
+    /// non-positive error is an error naming the lines.
+    pub fn node_errors(
+        &self,
+        geometry: Geometry,
+        column: Option<&str>,
+    ) -> Result<Option<NodeErrors>> {
+        let (iv, per_r, _) = self.level_column(geometry, column)?;
+        let name = format!("{}_std", self.names[iv]);
+        let Some(is) = self.column(&name) else {
+            return Ok(None);
+        };
+        let bad: Vec<usize> = self
+            .rows
+            .iter()
+            .filter(|(_, v)| {
+                let given = v[is].is_finite() && v[is] > 0.0;
+                !v[iv].is_nan() && !given
+            })
+            .map(|(n, _)| *n)
+            .collect();
+        if !bad.is_empty() {
+            return Err(Error::Malformed {
+                quantity: "data",
+                text: format!("{} row(s)", bad.len()),
+                reason: format!(
+                    "`{name}` is missing, infinite or not positive where `{}` has a value, on line(s) {}",
+                    self.names[iv],
+                    list(&bad)
+                ),
+            });
+        }
+        let hname = geometry.coordinate_names()[0];
+        let layout = [self.require(hname)?, self.require("z")?];
+        match self.layout_of(geometry, layout, is, per_r, name.clone(), true)? {
+            Samples::Grid(g) => Ok(Some(NodeErrors {
+                column: name,
+                h: g.h,
+                z: g.z,
+                std: g.omega,
+                correlation_length: self.correlation_length,
+            })),
+            Samples::Scattered(_) => Ok(None),
+        }
     }
 
     fn column(&self, name: &str) -> Option<usize> {

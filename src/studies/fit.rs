@@ -9,7 +9,7 @@ use crate::kernel::uncertainty::frame_std;
 use crate::model::field::ScalarField;
 use crate::model::foliation::{Orientation, Oriented};
 use crate::model::geometry::Geometry;
-use crate::model::sampled::{samples_from_table, SampledField, SampledFoliation};
+use crate::model::sampled::{field_from_table, samples_from_table, SampledFoliation};
 use crate::model::table::{Samples, Table};
 use crate::numerics::pspline::{Criterion, PSplineOptions};
 
@@ -39,7 +39,8 @@ pub struct FitSummary {
     pub segments: [usize; 2],
     /// Smoothing parameters (lambda_h, lambda_z).
     pub smoothing: [f64; 2],
-    /// `given`, or the criterion that chose the smoothing.
+    /// `given`, or the criterion that chose the smoothing (`risk`: the
+    /// unbiased risk with the file's per-node errors).
     pub smoothing_chosen_by: &'static str,
     /// Whether the chosen smoothing is at the edge of the searched range.
     pub smoothing_at_search_edge: bool,
@@ -47,6 +48,13 @@ pub struct FitSummary {
     pub edf: f64,
     /// Noise standard deviation estimated from the residuals.
     pub noise: f64,
+    /// When the error bars are propagated from the file's per-node errors
+    /// of omega (its `NAME_std` column): their root mean square; else
+    /// `null` (the error bars scale with `noise`).
+    pub given_noise_rms: Option<f64>,
+    /// The correlation length those errors were taken with (0:
+    /// independent nodes); `null` without per-node errors.
+    pub given_noise_correlation_length: Option<f64>,
     /// RMS of data minus fit.
     pub residual_rms: f64,
     /// Largest |data - fit| / noise.
@@ -116,7 +124,7 @@ pub fn fit_table(
     auto: bool,
 ) -> Result<(Oriented<SampledFoliation>, Orientation, FitReport)> {
     let samples = samples_from_table(table, name, geometry, column)?;
-    let fol = SampledFoliation::new(SampledField::fit_samples(&samples, opt)?);
+    let fol = SampledFoliation::new(field_from_table(table, &samples, geometry, column, opt)?);
     let nodes: Vec<[f64; 2]> = samples.points().iter().map(|p| [p[0], p[1]]).collect();
     let (fol, orientation) = if auto {
         Oriented::auto(fol, &nodes)
@@ -204,12 +212,15 @@ pub fn diagnose(
         smoothing: sp.lambda,
         smoothing_chosen_by: match (opt.smoothing, opt.criterion) {
             (Some(_), _) => "given",
+            (None, _) if sp.node_errors().is_some() => "risk",
             (None, Criterion::Gcv) => "gcv",
             (None, Criterion::Reml) => "reml",
         },
         smoothing_at_search_edge: sp.smoothing_at_search_edge,
         edf: sp.edf,
         noise: sp.noise,
+        given_noise_rms: sp.node_errors().map(|e| e[0]),
+        given_noise_correlation_length: sp.node_errors().map(|e| e[1]),
         residual_rms: (sum2 / n as f64).sqrt(),
         max_standardised_residual: worst,
         edge_margin: f.edge_margin(),

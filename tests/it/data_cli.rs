@@ -61,14 +61,7 @@ fn check(args: &[&str]) -> serde_json::Value {
         a.extend(["--at", p]);
     }
     a.extend(args);
-    let o = run(&a);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    json(&o)
+    common::run_ok_json(&a)
 }
 
 /// Issue 12's accuracy between two `check --json` outputs at the same points:

@@ -29,6 +29,7 @@ mod kernel_guards;
 mod law_zone;
 mod measure;
 mod measure_cli;
+mod node_errors;
 mod particles;
 mod particles_cli;
 mod properties;

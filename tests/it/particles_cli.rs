@@ -209,14 +209,22 @@ fn the_fields_table_is_read_by_measure() {
     ]);
     assert_eq!(none.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&none.stderr).contains("--window"));
-    // The spline's noise estimate on kernel-smoothed velocities is far
-    // below the file's own v_y_std: fit says its theta errors are too small.
-    let f = run(&["fit", "--geometry", "planar", "--data", data]);
+    // theta's errors come from the file's v_y_std, correlated over the
+    // kernel's length that coarse-grain declared.
+    let f = run(&["fit", "--geometry", "planar", "--data", data, "--json"]);
     assert!(f.status.success());
+    let err = String::from_utf8_lossy(&f.stderr);
     assert!(
-        String::from_utf8_lossy(&f.stderr).contains("below the file's own error v_y_std"),
-        "{}",
-        String::from_utf8_lossy(&f.stderr)
+        err.contains("propagated from the file's per-node errors v_y_std"),
+        "{err}"
+    );
+    let l = crate::common::json(&f)["summary"]["given_noise_correlation_length"]
+        .as_f64()
+        .unwrap();
+    // Lucy: L = sqrt(21 / 55) c.
+    assert!(
+        (l / (1.5 * (21.0f64 / 55.0).sqrt()) - 1.0).abs() < 1e-6,
+        "{l}"
     );
     // A dump given where a table is expected says what to do.
     let d = run(&[

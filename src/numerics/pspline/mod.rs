@@ -14,6 +14,7 @@
 //! degrees of freedom, its residual and its posterior covariance cost O(K) per
 //! trial smoothing (K coefficients) after two small eigenproblems.
 
+mod given;
 mod scattered;
 mod variance;
 
@@ -213,6 +214,9 @@ pub struct PSpline {
     /// data's edge the fit is constrained from one side and its bias is not
     /// the interior's.
     pub window: [f64; 2],
+    /// Per-node errors the budget is propagated from, if the data gave
+    /// them ([`PSpline::use_node_errors`]).
+    given: Option<given::GivenNoise>,
 }
 
 fn basis_matrix(b: &UniformBasis, xs: &[f64]) -> DMatrix<f64> {
@@ -312,13 +316,21 @@ struct Whitened<'a> {
     /// Residual sum of squares of the unpenalised least-squares fit.
     rss_ls: f64,
     n: usize,
+    /// With given per-node errors: the noise variance of each whitened
+    /// datum (the diagonal of their covariance, `given`), for the
+    /// unbiased risk rss + 2 tr(A Sigma).
+    noise_variance: Option<&'a DMatrix<f64>>,
 }
 
 impl Whitened<'_> {
     /// (edf, rss, gcv, reml) at (lambda_x, lambda_z); `reml` is minus twice
-    /// the profiled restricted log-likelihood, up to a constant.
+    /// the profiled restricted log-likelihood, up to a constant. With
+    /// `noise_variance` the third is the unbiased risk rss + 2 tr(A Sigma)
+    /// instead of GCV (Mallows' C_p for correlated noise of known
+    /// covariance, which GCV would take for signal).
     fn score(&self, lx: f64, lz: f64) -> (f64, f64, f64, f64) {
         let (mut edf, mut extra, mut shrunk, mut logdet, mut fixed) = (0.0, 0.0, 0.0, 0.0, 0usize);
+        let mut trace_a_sigma = 0.0;
         let tiny = |s: &[f64]| 1e-10 * s.iter().copied().fold(0.0, f64::max);
         let (tx, tz) = (tiny(self.sx), tiny(self.sz));
         for (j, &sz) in self.sz.iter().enumerate() {
@@ -326,6 +338,9 @@ impl Whitened<'_> {
                 let q = lx * sx + lz * sz;
                 let f = 1.0 / (1.0 + q);
                 edf += f;
+                if let Some(v) = self.noise_variance {
+                    trace_a_sigma += f * v[(i, j)];
+                }
                 let yt = self.yt[(i, j)];
                 let y = yt * (1.0 - f);
                 extra += y * y;
@@ -341,7 +356,9 @@ impl Whitened<'_> {
         }
         let rss = self.rss_ls + extra;
         let n = self.n as f64;
-        let gcv = if n > GCV_GAMMA * edf {
+        let gcv = if self.noise_variance.is_some() {
+            rss + 2.0 * trace_a_sigma
+        } else if n > GCV_GAMMA * edf {
             n * rss / ((n - GCV_GAMMA * edf) * (n - GCV_GAMMA * edf))
         } else {
             f64::INFINITY
@@ -421,6 +438,35 @@ const LOG_LAMBDA: [f64; 2] = [-12.0, 12.0];
 /// Fit a P-spline surface to `y` (rows along `xs`, columns along `zs`).
 /// Needs at least `degree + 2` distinct coordinates in each direction.
 pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) -> Result<PSpline> {
+    fit_grid_as(xs, zs, y, opt, None)
+}
+
+/// [`fit_grid`] for data with per-node errors `std` (NaN at missing
+/// nodes) correlated over `correlation_length`: unless `opt` gives the
+/// smoothing, it is chosen by the unbiased risk with their covariance
+/// (rms level, diagonal in the whitened basis) instead of `opt.criterion`,
+/// and the error budget is propagated from them
+/// ([`PSpline::use_node_errors`]).
+pub fn fit_grid_with_errors(
+    xs: &[f64],
+    zs: &[f64],
+    y: &DMatrix<f64>,
+    opt: &PSplineOptions,
+    std: &DMatrix<f64>,
+    correlation_length: f64,
+) -> Result<PSpline> {
+    let mut spline = fit_grid_as(xs, zs, y, opt, Some((std, correlation_length)))?;
+    spline.use_node_errors(xs, zs, std, correlation_length)?;
+    Ok(spline)
+}
+
+fn fit_grid_as(
+    xs: &[f64],
+    zs: &[f64],
+    y: &DMatrix<f64>,
+    opt: &PSplineOptions,
+    errors: Option<(&DMatrix<f64>, f64)>,
+) -> Result<PSpline> {
     validate_options(opt)?;
     for (quantity, n) in [
         ("grid lines along h", xs.len()),
@@ -461,6 +507,9 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
     }
     let (dx, bx) = direction("spline segments along h", xs, mx, opt)?;
     let (dz, bz) = direction("spline segments along z", zs, mz, opt)?;
+    let noise_variance = errors
+        .map(|(std, l)| given::whitened_noise_variance(&dx, &dz, xs, zs, std, l))
+        .transpose()?;
     let missing = crate::numerics::missing::Missing::of(y)?;
     let mut y = y.clone();
     if let Some(m) = &missing {
@@ -486,6 +535,7 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
             sz: &dz.s,
             rss_ls,
             n: xs.len() * zs.len(),
+            noise_variance: noise_variance.as_ref(),
         };
         let (lambda, at_edge) = match opt.smoothing {
             Some(l) => (l, false),
@@ -545,6 +595,7 @@ pub fn fit_grid(xs: &[f64], zs: &[f64], y: &DMatrix<f64>, opt: &PSplineOptions) 
         n,
         smoothing_at_search_edge: at_edge,
         window,
+        given: None,
     })
 }
 

@@ -317,6 +317,7 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
                     .map(|e| 1.0 / (1.0 + scale * e.max(0.0)))
                     .sum::<f64>()
         }),
+        given: None,
     };
     // The residual directly (the search's difference formula loses digits
     // when the fit is close to the data).

@@ -112,7 +112,7 @@ impl Budget {
 }
 
 /// (x-derivative order, z-derivative order) of each jet entry.
-const JET_ORDERS: [(usize, usize); 6] = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)];
+pub(super) const JET_ORDERS: [(usize, usize); 6] = [(0, 0), (1, 0), (0, 1), (2, 0), (1, 1), (0, 2)];
 
 impl PSpline {
     /// The error budgets of `Q` linear functionals of the jet at (x, z),
@@ -124,17 +124,38 @@ impl PSpline {
         z: f64,
         w: &[JetWeights; Q],
     ) -> [FunctionalError; Q] {
+        let given = self.given_noise_std(x, z, w);
+        self.budget_errors(x, z, w, given)
+    }
+
+    /// [`PSpline::functional_errors`] with the noise part from `given` when
+    /// it is there (per-node errors), else from the budget's sums.
+    fn budget_errors<const Q: usize>(
+        &self,
+        x: f64,
+        z: f64,
+        w: &[JetWeights; Q],
+        given: Option<[f64; Q]>,
+    ) -> [FunctionalError; Q] {
         let sums = match &self.whitening {
             Whitening::Separable { tx, tz } => {
                 separable_sums(&self.bx, &self.bz, tx, tz, &self.budget, x, z, w)
             }
             Whitening::Full { tt } => full_sums(&self.bx, &self.bz, tt, &self.budget, x, z, w),
         };
+        let sigma = self.noise_at(x, z);
+        let mut q = 0;
         sums.map(|[s, p, c, v]| FunctionalError {
-            noise: self.noise * s.sqrt(),
-            posterior: self.noise * p.sqrt(),
+            noise: match given {
+                Some(n) => {
+                    q += 1;
+                    n[q - 1]
+                }
+                None => sigma * s.sqrt(),
+            },
+            posterior: sigma * p.sqrt(),
             shift: c,
-            shift_noise: self.noise * v.sqrt(),
+            shift_noise: sigma * v.sqrt(),
         })
     }
 
@@ -165,10 +186,12 @@ impl PSpline {
                 if !((x0..=x1).contains(&xs) && (z0..=z1).contains(&zs)) {
                     continue;
                 }
+                // The neighbours give only the shift and its noise (from
+                // the budget's sums, also with per-node errors).
                 let e = if a == 0.0 && b == 0.0 {
                     centre
                 } else {
-                    self.functional_errors(xs, zs, w)
+                    self.budget_errors(xs, zs, w, None)
                 };
                 for ((acc, v), e) in sum.iter_mut().zip(noise2.iter_mut()).zip(&e) {
                     *acc += e.shift * e.shift - e.shift_noise * e.shift_noise;
@@ -288,7 +311,17 @@ impl PSpline {
     pub fn sum_budget(&self, items: &[([f64; 2], Vec<JetWeights>)], k: usize) -> SumBudget {
         let n = self.budget.s.len();
         let m = self.sum_budget_vectors(items, k);
-        let n2 = self.noise * self.noise;
+        // With per-node errors, their mean square over the summed points.
+        let n2 = match items.len() {
+            0 => self.noise * self.noise,
+            len => {
+                items
+                    .iter()
+                    .map(|([x, z], _)| self.noise_at(*x, *z).powi(2))
+                    .sum::<f64>()
+                    / len as f64
+            }
+        };
         let quad = |weights: &[f64]| {
             DMatrix::from_fn(k, k, |a, b| {
                 n2 * (0..n).map(|c| weights[c] * m[a][c] * m[b][c]).sum::<f64>()
@@ -406,7 +439,7 @@ impl PSpline {
 
 /// The whitened basis jet along one direction at `at`: out[m][i] =
 /// sum_a T[(s + a, i)] d^m B_(s+a)(at).
-fn whitened_jet(b: &UniformBasis, t: &DMatrix<f64>, at: f64) -> [[f64; MAX_BASIS]; 3] {
+pub(super) fn whitened_jet(b: &UniformBasis, t: &DMatrix<f64>, at: f64) -> [[f64; MAX_BASIS]; 3] {
     let p = b.degree();
     let (s, jet) = basis_jet(b, at);
     let mut out = [[0.0; MAX_BASIS]; 3];

@@ -370,6 +370,12 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
     if r.stress_errors_given {
         s.push_str("  stress errors: the file's per-node NAME_std columns (the noise above is the fields' own estimate, not used)\n");
     }
+    if let Some([rms, l]) = r.omega_given_noise {
+        s.push_str(&format!(
+            "  theta errors: from the file's per-node errors of omega (rms {}), correlated over {l}; the smoothing chosen by the unbiased risk with them\n",
+            sci(rms)
+        ));
+    }
     if r.correlated_nodes > 1.0 {
         s.push_str(&format!(
             "  correlated errors: {:.1} nodes count as one independent value (bins' errors and chi-square tests)\n",

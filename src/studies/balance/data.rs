@@ -290,11 +290,15 @@ pub struct Bootstrap {
 /// new samples are the fitted field at the sample points plus Gaussian
 /// noise of the fit's estimated size (missing grid nodes stay missing), the
 /// spline is fitted anew with `fit` (its smoothing chosen again), and the
-/// balance refitted from `estimate`. `progress` is called after each draw.
+/// balance refitted from `estimate`. With per-node errors `errors` (grid
+/// samples) the noise is drawn from them instead, correlated as they are
+/// ([`crate::model::synthetic::correlated_noise`]), and each refit takes
+/// them as the original fit did. `progress` is called after each draw.
 #[allow(clippy::too_many_arguments)]
 pub fn bootstrap(
     sc: &crate::model::parametric::ParametricScene,
     samples: &crate::model::table::Samples,
+    errors: Option<&crate::model::table::NodeErrors>,
     fit: &crate::numerics::pspline::PSplineOptions,
     points: &[[f64; 2]],
     options: &BalanceOptions,
@@ -327,10 +331,15 @@ pub fn bootstrap(
         match &mut s {
             Samples::Grid(g) => {
                 let nz = g.z.len();
+                let drawn = errors.map(|e| crate::model::synthetic::correlated_noise(e, &mut rng));
                 for (k, w) in g.omega.iter_mut().enumerate() {
                     if !w.is_nan() {
                         let (h, z) = (g.h[k / nz], g.z[k % nz]);
-                        *w = field.value(h, z) + noise * rng.normal();
+                        let e = match &drawn {
+                            Some(d) => d[k],
+                            None => noise * rng.normal(),
+                        };
+                        *w = field.value(h, z) + e;
                     }
                 }
             }
@@ -340,8 +349,11 @@ pub fn bootstrap(
                 }
             }
         }
-        let refit =
-            crate::model::sampled::SampledFoliation::new(SampledField::fit_samples(&s, fit)?);
+        let refit = match (&s, errors) {
+            (Samples::Grid(g), Some(e)) => SampledField::fit_with_errors(g, e, fit)?,
+            _ => SampledField::fit_samples(&s, fit)?,
+        };
+        let refit = crate::model::sampled::SampledFoliation::new(refit);
         let mut scene = sc.clone();
         scene.foliation.inner =
             FormulaFoliation::Fixed(Fixed(FoliationSpec::Data(Box::new(refit))));

@@ -114,6 +114,10 @@ pub struct MeasuredFields {
     /// `coarse-grain`'s time-block errors); else None and the noise is
     /// estimated from the fields.
     pub stress_std: Option<[Vec<f64>; 6]>,
+    /// Per-node errors of omega (the file's `NAME_std` column of the level
+    /// function, e.g. `v_y_std`), which theta's error bars are then
+    /// propagated from ([`SampledField::fit_with_errors`]).
+    pub omega_std: Option<crate::model::table::NodeErrors>,
 }
 
 /// The stress at a node of the sheets' frame, with its error bars.
@@ -285,6 +289,10 @@ pub struct MeasureReport {
     pub correlated_nodes: f64,
     /// Noise of omega.
     pub omega_noise: f64,
+    /// When theta's errors are propagated from the file's per-node errors
+    /// of omega: their rms and the correlation length taken (0:
+    /// independent); else `null`.
+    pub omega_given_noise: Option<[f64; 2]>,
     /// Points where the frame and the stress are defined.
     pub defined: usize,
     /// Whether e1, e3 were reversed (the reference's orientation).
@@ -541,8 +549,13 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
     )?;
     crate::model::constitutive::validate_body(fields.omega.geometry, opt.body)?;
     let g = fields.omega.geometry;
-    let sampled = SampledFoliation::new(SampledField::fit(&fields.omega, &opt.spline)?);
+    let field = match &fields.omega_std {
+        Some(e) => SampledField::fit_with_errors(&fields.omega, e, &opt.spline)?,
+        None => SampledField::fit(&fields.omega, &opt.spline)?,
+    };
+    let sampled = SampledFoliation::new(field);
     let omega_noise = sampled.field.spline().noise;
+    let omega_given_noise = sampled.field.spline().node_errors();
     let nodes: Vec<[f64; 2]> = fields
         .omega
         .h
@@ -747,6 +760,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         stress_errors_given: fields.stress_std.is_some(),
         correlated_nodes: c,
         omega_noise,
+        omega_given_noise,
         reversed: orientation.flip,
         theta_range: opt.theta_range,
         foliation: fol,

@@ -92,6 +92,7 @@ pub fn read_fields(
         omega,
         stress,
         stress_std,
+        omega_std: table.node_errors(geometry, column)?,
     })
 }
 

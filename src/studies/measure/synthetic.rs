@@ -90,5 +90,9 @@ pub fn synthetic(
         "omega".to_string(),
     ];
     names.extend(stress_columns(geometry).iter().map(|c| c.to_string()));
-    Ok(Table { names, rows })
+    Ok(Table {
+        names,
+        rows,
+        correlation_length: None,
+    })
 }

@@ -22,6 +22,19 @@ pub fn json(o: &std::process::Output) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).expect("JSON on stdout")
 }
 
+/// Run the tool with `args`, assert exit status 0 (showing stderr if not)
+/// and return its stdout as JSON.
+pub fn run_ok_json(args: &[&str]) -> serde_json::Value {
+    let o = run(args);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    json(&o)
+}
+
 pub fn foliation(kind: &str, src: &str, g: Geometry) -> FoliationSpec {
     FoliationSpec::from_formula(kind, src, g, "A", &Params::new()).unwrap()
 }
