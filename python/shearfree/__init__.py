@@ -711,6 +711,7 @@ def measure(
     stress_std: Any = None,
     correlation_length: Optional[float] = None,
     omega_std: Any = None,
+    data_model: str = "spline",
 ) -> Dict[str, Any]:
     """Test eq:stressr and mu(theta), nu(theta) on measured fields: the dict
     of ``shearfree measure --json`` (``bins``, ``sfs_form``,
@@ -737,6 +738,10 @@ def measure(
     ``NAME_std`` column of the level function does: the smoothing is then
     chosen by the unbiased risk with their covariance (correlated over
     ``correlation_length``) and theta's errors are propagated from them.
+    ``data_model="erfc"`` takes the sheets from Fenistein's erfc profile
+    at each height instead of the P-spline, as ``--data-model erfc`` does
+    (no edge band, so the sheets reach the bottom rows; ``erfc_model`` in
+    the result holds its tables).
     """
     a, b, w = _samples(r, z, omega)
     st = _np.asarray(stress, dtype=_np.float64)
@@ -759,6 +764,7 @@ def measure(
     d = _native.measure(
         *flat, geometry, stress_sign, int(bins), binning, float(rho_g), _angle(incline), rng,
         errs, None if correlation_length is None else float(correlation_length), werr,
+        str(data_model),
     )
     out = _json.loads(d.pop("json"))
     hname = "r" if geometry == "axisymmetric" else "x"

@@ -118,7 +118,7 @@ pub(crate) fn balance<'py>(
 /// components (in the order of `stress_columns`), as the CLI's JSON text
 /// and per-point columns.
 #[pyfunction]
-#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline, theta_range=None, stress_std=None, correlation_length=None, omega_std=None))]
+#[pyo3(signature = (h, z, omega, stress, geometry_name, stress_sign, bins, binning, rho_g, incline, theta_range=None, stress_std=None, correlation_length=None, omega_std=None, data_model="spline"))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn measure<'py>(
     py: Python<'py>,
@@ -136,6 +136,7 @@ pub(crate) fn measure<'py>(
     stress_std: Option<PyReadonlyArray1<'py, f64>>,
     correlation_length: Option<f64>,
     omega_std: Option<PyReadonlyArray1<'py, f64>>,
+    data_model: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
     use shearfree::studies::measure::{
         correlated_nodes, measure as run, read_fields, stress_columns, Binning, MeasureOptions,
@@ -219,7 +220,17 @@ pub(crate) fn measure<'py>(
             })
             .collect(),
     };
+    let sheets = match data_model {
+        "spline" => shearfree::studies::measure::SheetModel::Spline,
+        "erfc" => shearfree::studies::measure::SheetModel::Erfc,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "argument `data_model`: `{other}`; expected \"spline\" or \"erfc\""
+            )))
+        }
+    };
     let opt = MeasureOptions {
+        sheets,
         bins,
         binning,
         body: body(rho_g, incline),

@@ -95,6 +95,41 @@ def test_measure_takes_the_coarse_grained_errors_as_the_cli_does(tmp_path):
     assert py["correlated_nodes"] > 5
     assert cli["omega_errors_given"]["rms"] > 0
     assert py["omega_errors_given"] == pytest.approx(cli["omega_errors_given"], rel=1e-12)
+    assert py["sheets"] == cli["sheets"] == "spline"
     for a, b in zip(py["bins"], cli["bins"]):
         assert a["mu"] == pytest.approx(b["mu"], rel=1e-9)
         assert a["mu_std"] == pytest.approx(b["mu_std"], rel=1e-9)
+
+
+def test_measure_with_the_erfc_model_is_the_clis(tmp_path):
+    grid = ((-8.0, 8.0, 33), (0.0, 8.0, 17))
+    r = sf.coarse_grain(FIXTURES, "planar", grid, width=1.5)
+    names = ["s_xx", "s_yy", "s_zz", "s_xz", "s_xy", "s_yz"]
+    x, z = np.meshgrid(r["x"], r["z"], indexing="ij")
+    stress = np.stack([r[n] for n in names], axis=-1)
+    std = np.stack([r[n + "_std"] for n in names], axis=-1)
+    py = sf.measure(x, z, r["v_y"], stress, geometry="planar", bins=3,
+                    stress_std=std, correlation_length=r["correlation_length"],
+                    omega_std=r["v_y_std"], data_model="erfc")
+    csv = tmp_path / "f.csv"
+    subprocess.run(
+        [cli_binary(), "coarse-grain", *map(str, FIXTURES), "--geometry", "planar",
+         "--grid", "-8:8:33,0:8:17", "--width", "1.5", "--csv", str(csv)],
+        check=True, capture_output=True,
+    )
+    out = subprocess.run(
+        [cli_binary(), "measure", "--geometry", "planar", "--data", str(csv), "--bins", "3",
+         "--data-model", "erfc", "--json"],
+        capture_output=True, text=True,
+    )
+    assert out.returncode in (0, 1), out.stderr
+    import json
+    cli = json.loads(out.stdout)
+    assert py["sheets"] == cli["sheets"] == "erfc"
+    assert py["erfc_model"]["omega"] == cli["erfc_model"]["omega"]
+    assert py["defined"] == cli["defined"] > 0
+    for a, b in zip(py["bins"], cli["bins"]):
+        assert a["mu"] == pytest.approx(b["mu"], rel=1e-9)
+        assert a["mu_std"] == pytest.approx(b["mu_std"], rel=1e-9)
+    with pytest.raises(ValueError, match="data_model"):
+        sf.measure(x, z, r["v_y"], stress, geometry="planar", data_model="tanh")

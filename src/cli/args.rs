@@ -119,12 +119,19 @@ pub struct MeasureArgs {
     /// Incline angle of the planar scene: radians (0.3) or degrees (30deg).
     #[arg(long, value_name = "ANGLE", default_value = "0", value_parser = parse_angle, allow_hyphen_values = true)]
     pub incline: f64,
-    /// The length over which the nodes' stress errors are correlated (a smoothing kernel's), in
+    /// The length over which the nodes' errors are correlated (a smoothing kernel's), in
     /// the data's unit: pi L^2 / (dh dz) nodes count as one independent value in the bins'
-    /// errors and the chi-square tests. Default: the file's `# correlation_length:` line
-    /// (coarse-grain writes it), else 0 (independent nodes).
+    /// errors and the chi-square tests, and omega's NAME_std errors are correlated over it.
+    /// Default: the file's `# correlation_length:` line (coarse-grain writes it), else 0
+    /// (independent nodes).
     #[arg(long, value_name = "L")]
     pub correlation_length: Option<f64>,
+    /// How omega is modelled to find the sheets: spline (a P-spline over the grid, masked along
+    /// the data's edges) or erfc (Fenistein's erfc profile at each height, Rc(z) and W(z)
+    /// smoothed by polynomials: no edge band, so the sheets reach the bottom rows; theta's
+    /// errors from the tables; masked where the profile is flat within its noise).
+    #[arg(long, value_name = "MODEL", default_value = "spline", value_parser = ["spline", "erfc"])]
+    pub data_model: String,
     /// Smoothing parameters LH,LZ (or one value for both) instead of choosing them.
     #[arg(long, value_name = "LH,LZ", allow_hyphen_values = true)]
     pub smoothing: Option<String>,

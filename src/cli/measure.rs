@@ -106,18 +106,29 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
             .as_deref()
             .map(parse_theta_range)
             .transpose()?,
+        sheets: if a.data_model == "erfc" {
+            shearfree::studies::measure::SheetModel::Erfc
+        } else {
+            shearfree::studies::measure::SheetModel::Spline
+        },
         correlated_nodes: length.map_or(1.0, |l| {
             shearfree::studies::measure::correlated_nodes(l, &fields.omega)
         }),
     };
     let rep = measure(&fields, &opt)?;
-    crate::cli::input::note_given_noise(
-        &table,
-        g,
-        omega_column,
-        rep.omega_noise,
-        rep.omega_given_noise,
-    );
+    match (&rep.erfc, table.given_error(g, omega_column)) {
+        (Some(_), Some((source, _))) => crate::cli::note(&format!(
+            "note: --data-model erfc: theta's errors come from the erfc model's tables of Rc(z) and W(z); the file's per-node errors {source}_std are not used"
+        )),
+        (Some(_), None) => {}
+        (None, _) => crate::cli::input::note_given_noise(
+            &table,
+            g,
+            omega_column,
+            rep.omega_noise,
+            rep.omega_given_noise,
+        ),
+    }
     let law = match &a.law {
         Some(f) => Some(measure_law(&a, f, &rep)?),
         None => None,

@@ -154,6 +154,8 @@ pub fn measure_json(r: &crate::studies::measure::MeasureReport) -> serde_json::V
         "stress_errors_given": r.stress_errors_given,
         "correlated_nodes": r.correlated_nodes,
         "omega_noise": r.omega_noise,
+        "sheets": r.sheets,
+        "erfc_model": r.erfc,
         "omega_errors_given": r.omega_given_noise.map(|[rms, l]| {
             serde_json::json!({"rms": rms, "correlation_length": l})
         }),

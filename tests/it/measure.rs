@@ -588,3 +588,81 @@ fn fewer_independent_values_than_one_degree_of_freedom_is_not_consistent() {
     );
     assert!(!t.consistent, "{t:?}");
 }
+
+/// `--data-model erfc`: Fenistein's per-height fit gives the sheets down
+/// to the bottom row, where the spline's edge band leaves none, and the
+/// bins' mu and nu are the law's within their errors (the zone is an erfc
+/// profile with polynomial Rc(z) and W(z), which the model holds exactly).
+#[test]
+fn the_erfc_model_reaches_the_bottom_and_recovers_the_law() {
+    use shearfree::studies::measure::SheetModel;
+    let t = synthetic(
+        G,
+        OMEGA,
+        MU,
+        "1.1",
+        0.0,
+        0.7,
+        ([0.2, 1.8], 129, [0.0, 0.6], 41),
+        0.01,
+        0.01,
+        4,
+    )
+    .unwrap();
+    let f = read_fields(
+        &t,
+        "synthetic",
+        G,
+        None,
+        stress_columns(G),
+        StressSign::Compression,
+    )
+    .unwrap();
+    let erfc = MeasureOptions {
+        sheets: SheetModel::Erfc,
+        ..MeasureOptions::default()
+    };
+    let r = measure(&f, &erfc).unwrap();
+    let spline = measure(&f, &MeasureOptions::default()).unwrap();
+    assert_eq!(r.sheets, SheetModel::Erfc);
+    assert!(r.erfc.is_some() && spline.erfc.is_none());
+    let bottom = |r: &MeasureReport| {
+        r.points
+            .iter()
+            .filter(|p| p.coords[1] < 0.05 && p.outcome.values().is_some())
+            .count()
+    };
+    assert_eq!(bottom(&spline), 0);
+    assert!(bottom(&r) > 100, "{}", bottom(&r));
+    // The tails, where the profile is flat within its noise, are masked.
+    assert!(r.defined < r.points.len(), "{}", r.defined);
+    let mut pulls = Vec::new();
+    for b in &r.bins {
+        pulls.push((b.mu - law(b.theta)) / b.mu_std);
+        pulls.push((b.nu - NU) / b.nu_std);
+    }
+    let rms = (pulls.iter().map(|p| p * p).sum::<f64>() / pulls.len() as f64).sqrt();
+    assert!(pulls.iter().all(|p| p.abs() < 3.5), "{pulls:?}");
+    assert!((0.5..1.6).contains(&rms), "rms pull {rms} ({pulls:?})");
+    // On the narrower grid the data cut the inner plateau at the top
+    // (|u| = 0.86 at z = 0.6): those heights are masked, not trusted.
+    let cut = read_fields(
+        &table(MU, 0.0, 0.01, 4),
+        "synthetic",
+        G,
+        None,
+        stress_columns(G),
+        StressSign::Compression,
+    )
+    .unwrap();
+    let r = measure(&cut, &erfc).unwrap();
+    let top = r.points.iter().filter(|p| p.coords[1] > 0.55);
+    assert!(
+        top.clone().all(|p| p.outcome.values().is_none()),
+        "the cut heights are masked"
+    );
+    assert!(r
+        .points
+        .iter()
+        .any(|p| p.coords[1] < 0.05 && p.outcome.values().is_some()));
+}

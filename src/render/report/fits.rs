@@ -370,6 +370,15 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
     if r.stress_errors_given {
         s.push_str("  stress errors: the file's per-node NAME_std columns (the noise above is the fields' own estimate, not used)\n");
     }
+    if let Some(m) = &r.erfc {
+        s.push_str(&format!(
+            "  sheets: Fenistein's erfc model, omega = {} ({} heights fitted, {} skipped; profile rms {}); theta's errors from the tables of Rc(z) and W(z)\n",
+            m.omega,
+            m.heights.len(),
+            m.skipped.len(),
+            sci(m.rms)
+        ));
+    }
     if let Some([rms, l]) = r.omega_given_noise {
         s.push_str(&format!(
             "  theta errors: from the file's per-node errors of omega (rms {}), correlated over {l}; the smoothing chosen by the unbiased risk with them\n",

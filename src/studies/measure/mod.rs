@@ -27,22 +27,24 @@
 use crate::ad::DualF64;
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::outcome::{AtPoint, Outcome};
-use crate::kernel::uncertainty::frame_std;
 use crate::model::constitutive::BodyForce;
-use crate::model::foliation::{Foliation, Oriented};
+use crate::model::foliation::{Foliation, FoliationSpec, Oriented};
 use crate::model::geometry::Geometry;
-use crate::model::sampled::{SampledField, SampledFoliation};
+use crate::model::sampled::SampledField;
 use crate::model::table::{GridSamples, Table};
 use crate::numerics::pspline::PSplineOptions;
+use crate::studies::fenistein::ErfcModel;
 use num_dual::DualSVec64;
 
 pub use crate::studies::theta_bins::Binning;
 use crate::studies::theta_bins::{bins_of, in_theta_range};
 
 mod read;
+mod sheets;
 mod synthetic;
 
 pub use read::*;
+pub use sheets::{SheetModel, ERFC_TAIL_GATE, PLATEAU_U};
 pub use synthetic::*;
 
 pub use crate::model::stat::stress_columns;
@@ -81,6 +83,8 @@ pub struct MeasureOptions {
     /// the theta-alone test and the departures' standard errors count that
     /// many nodes as one.
     pub correlated_nodes: f64,
+    /// How omega is modelled to find the sheets.
+    pub sheets: SheetModel,
 }
 
 impl Default for MeasureOptions {
@@ -95,6 +99,7 @@ impl Default for MeasureOptions {
             spline: PSplineOptions::default(),
             theta_range: None,
             correlated_nodes: 1.0,
+            sheets: SheetModel::Spline,
         }
     }
 }
@@ -302,7 +307,11 @@ pub struct MeasureReport {
     /// The sheets fitted to the velocity, oriented (for residuals of a law
     /// on the same foliation).
     #[cfg_attr(feature = "serde", serde(skip))]
-    pub foliation: Oriented<SampledFoliation>,
+    pub foliation: Oriented<FoliationSpec>,
+    /// How omega was modelled to find the sheets.
+    pub sheets: SheetModel,
+    /// The erfc model, when the sheets are its ([`SheetModel::Erfc`]).
+    pub erfc: Option<ErfcModel>,
 }
 
 /// s_ab = e_a . S . e_b for the SFS frame of angle theta, with S in the
@@ -372,14 +381,15 @@ fn spread(q: D7, theta_std: f64, noise: &[f64; 6]) -> (f64, f64) {
 }
 
 fn point(
-    fol: &Oriented<SampledFoliation>,
+    fol: &Oriented<FoliationSpec>,
+    erfc: Option<(&ErfcModel, [f64; 2])>,
     h: f64,
     z: f64,
     s: [f64; 6],
     noise: &[f64; 6],
 ) -> std::result::Result<MeasuredPoint, Undefined> {
     let theta: f64 = fol.theta(h, z)?;
-    let bars = frame_std(&fol.inner, h, z)?;
+    let bars = sheets::bars_at(&fol.inner, erfc, h, z)?;
     let (t, c) = seeded(theta, s);
     let r = rotate(t, c);
     let p = r[2][2];
@@ -401,7 +411,7 @@ fn point(
         theta_std: bars.theta,
         theta_noise_std: bars.theta_noise,
         z,
-        omega: fol.inner.field.jet(h, z).0,
+        omega: sheets::level(&fol.inner, h, z),
         sfs,
         p: p.re,
         departures: [dep[0].re, dep[1].re, dep[2].re],
@@ -549,20 +559,21 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
     )?;
     crate::model::constitutive::validate_body(fields.omega.geometry, opt.body)?;
     let g = fields.omega.geometry;
-    let field = match &fields.omega_std {
-        Some(e) => SampledField::fit_with_errors(&fields.omega, e, &opt.spline)?,
-        None => SampledField::fit(&fields.omega, &opt.spline)?,
-    };
-    let sampled = SampledFoliation::new(field);
-    let omega_noise = sampled.field.spline().noise;
-    let omega_given_noise = sampled.field.spline().node_errors();
+    let sheets::Sheets {
+        foliation,
+        erfc,
+        omega_noise,
+        omega_given_noise,
+    } = sheets::Sheets::fit(fields, opt.sheets, &opt.spline)?;
     let nodes: Vec<[f64; 2]> = fields
         .omega
         .h
         .iter()
         .flat_map(|&h| fields.omega.z.iter().map(move |&z| [h, z]))
         .collect();
-    let (fol, orientation) = Oriented::auto(sampled, &nodes);
+    let (fol, orientation) = Oriented::auto(foliation, &nodes);
+    let hs = &fields.omega.h;
+    let h_range = [hs[0], hs[hs.len() - 1]];
     let fits: Vec<Option<SampledField>> = fields
         .stress
         .iter()
@@ -593,16 +604,30 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         .enumerate()
         .map(|(k, p)| AtPoint {
             coords: *p,
-            outcome: Outcome::from_result(point(&fol, p[0], p[1], values(k), &noise_at(k))),
+            outcome: Outcome::from_result(point(
+                &fol,
+                erfc.as_ref().map(|m| (m, h_range)),
+                p[0],
+                p[1],
+                values(k),
+                &noise_at(k),
+            )),
         })
         .collect();
     let balance_points: Vec<Option<[f64; 3]>> = nodes
         .iter()
         .enumerate()
         .map(|(k, p)| {
-            // Trusted where the velocity's fit is (same grid, same margins);
+            // Trusted where the velocity's fit is (same grid, same margins),
+            // or with the erfc model's sheets where the stress fits are;
             // the noise gate of the sheets does not concern the stress.
-            let edge_ok = fol.inner.field.trusted_region(p[0], p[1]).is_ok();
+            let edge_ok = match &fol.inner {
+                FoliationSpec::Data(d) => d.field.trusted_region(p[0], p[1]).is_ok(),
+                _ => fits
+                    .iter()
+                    .flatten()
+                    .all(|f| f.trusted_region(p[0], p[1]).is_ok()),
+            };
             let on_axis = g == Geometry::Axisymmetric && p[0] <= 0.0;
             (edge_ok && !on_axis)
                 .then(|| measured_balance(g, &fits, values(k), opt.body, p[0], p[1]))
@@ -764,6 +789,8 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         reversed: orientation.flip,
         theta_range: opt.theta_range,
         foliation: fol,
+        sheets: opt.sheets,
+        erfc,
     })
 }
 
