@@ -67,22 +67,35 @@ def test_the_npz_holds_the_csv_fields_on_the_grid(tmp_path):
             np.testing.assert_array_equal(d[name].ravel(), table[name].to_numpy(), err_msg=name)
 
 
-def test_measure_takes_the_coarse_grained_errors_as_the_cli_does(tmp_path):
+def _fixture_fields():
+    """The fixture dumps coarse-grained in Python: the fields, the grid's
+    x and z, the stress (six components last) and its per-node errors."""
     grid = ((-8.0, 8.0, 33), (0.0, 8.0, 17))
     r = sf.coarse_grain(FIXTURES, "planar", grid, width=1.5)
     names = ["s_xx", "s_yy", "s_zz", "s_xz", "s_xy", "s_yz"]
     x, z = np.meshgrid(r["x"], r["z"], indexing="ij")
     stress = np.stack([r[n] for n in names], axis=-1)
     std = np.stack([r[n + "_std"] for n in names], axis=-1)
-    py = sf.measure(x, z, r["v_y"], stress, geometry="planar", bins=4,
-                    stress_std=std, correlation_length=r["correlation_length"],
-                    omega_std=r["v_y_std"])
+    return r, x, z, stress, std
+
+
+def _fixture_csv(tmp_path):
+    """The same fields written by the CLI's coarse-grain."""
     csv = tmp_path / "f.csv"
     subprocess.run(
         [cli_binary(), "coarse-grain", *map(str, FIXTURES), "--geometry", "planar",
          "--grid", "-8:8:33,0:8:17", "--width", "1.5", "--csv", str(csv)],
         check=True, capture_output=True,
     )
+    return csv
+
+
+def test_measure_takes_the_coarse_grained_errors_as_the_cli_does(tmp_path):
+    r, x, z, stress, std = _fixture_fields()
+    py = sf.measure(x, z, r["v_y"], stress, geometry="planar", bins=4,
+                    stress_std=std, correlation_length=r["correlation_length"],
+                    omega_std=r["v_y_std"])
+    csv = _fixture_csv(tmp_path)
     out = subprocess.run(
         [cli_binary(), "measure", "--geometry", "planar", "--data", str(csv), "--bins", "4", "--json"],
         capture_output=True, text=True,
@@ -102,21 +115,11 @@ def test_measure_takes_the_coarse_grained_errors_as_the_cli_does(tmp_path):
 
 
 def test_measure_with_the_erfc_model_is_the_clis(tmp_path):
-    grid = ((-8.0, 8.0, 33), (0.0, 8.0, 17))
-    r = sf.coarse_grain(FIXTURES, "planar", grid, width=1.5)
-    names = ["s_xx", "s_yy", "s_zz", "s_xz", "s_xy", "s_yz"]
-    x, z = np.meshgrid(r["x"], r["z"], indexing="ij")
-    stress = np.stack([r[n] for n in names], axis=-1)
-    std = np.stack([r[n + "_std"] for n in names], axis=-1)
+    r, x, z, stress, std = _fixture_fields()
     py = sf.measure(x, z, r["v_y"], stress, geometry="planar", bins=3,
                     stress_std=std, correlation_length=r["correlation_length"],
                     omega_std=r["v_y_std"], data_model="erfc")
-    csv = tmp_path / "f.csv"
-    subprocess.run(
-        [cli_binary(), "coarse-grain", *map(str, FIXTURES), "--geometry", "planar",
-         "--grid", "-8:8:33,0:8:17", "--width", "1.5", "--csv", str(csv)],
-        check=True, capture_output=True,
-    )
+    csv = _fixture_csv(tmp_path)
     out = subprocess.run(
         [cli_binary(), "measure", "--geometry", "planar", "--data", str(csv), "--bins", "3",
          "--data-model", "erfc", "--json"],
