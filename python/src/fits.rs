@@ -220,6 +220,11 @@ pub(crate) fn measure<'py>(
             })
             .collect(),
     };
+    if let Some(l) = correlation_length.filter(|l| !(l.is_finite() && *l >= 0.0)) {
+        return Err(PyValueError::new_err(format!(
+            "argument `correlation_length`: {l}; must be a finite length >= 0"
+        )));
+    }
     let sheets = match data_model {
         "spline" => shearfree::studies::measure::SheetModel::Spline,
         "erfc" => shearfree::studies::measure::SheetModel::Erfc,

@@ -124,7 +124,7 @@ pub struct MeasureArgs {
     /// errors and the chi-square tests, and omega's NAME_std errors are correlated over it.
     /// Default: the file's `# correlation_length:` line (coarse-grain writes it), else 0
     /// (independent nodes).
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", allow_hyphen_values = true)]
     pub correlation_length: Option<f64>,
     /// How omega is modelled to find the sheets: spline (a P-spline over the grid, masked along
     /// the data's edges) or erfc (Fenistein's erfc profile at each height, Rc(z) and W(z)
@@ -211,7 +211,7 @@ pub struct FitArgs {
     /// The length over which the file's per-node errors (its `NAME_std` columns) are
     /// correlated, in the data's unit (a smoothing kernel's; coarse-grain writes it in a
     /// `# correlation_length:` line, the default); 0: independent nodes.
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", allow_hyphen_values = true)]
     pub correlation_length: Option<f64>,
     /// The column that holds the level function (default: omega, else v_phi or v).
     #[arg(long, value_name = "NAME")]
@@ -390,7 +390,7 @@ pub struct SceneArgs {
     /// The length over which the file's per-node errors (its `NAME_std` columns) are
     /// correlated, in the data's unit (a smoothing kernel's; coarse-grain writes it in a
     /// `# correlation_length:` line, the default); 0: independent nodes.
-    #[arg(long, value_name = "L")]
+    #[arg(long, value_name = "L", allow_hyphen_values = true)]
     pub correlation_length: Option<f64>,
     /// Orientation of e3: `auto` reverses e1 and e3 (theta + pi, i.e. -omega) when
     /// cos(theta) < 0 at most of the points, so that theta follows the reference's convention

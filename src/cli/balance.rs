@@ -207,9 +207,7 @@ fn bootstrap_balance(
 ) -> Result<shearfree::studies::balance::data::Bootstrap, Error> {
     let mut table =
         crate::cli::input::read_data(path, a.scene.geometry, a.scene.window.as_deref())?;
-    if a.scene.correlation_length.is_some() {
-        table.correlation_length = a.scene.correlation_length;
-    }
+    crate::cli::input::override_correlation_length(&mut table, a.scene.correlation_length)?;
     let samples = shearfree::model::sampled::samples_from_table(
         &table,
         &path.display().to_string(),

@@ -15,9 +15,7 @@ use std::process::ExitCode;
 pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     crate::cli::gridout::check(&a.grid_out)?;
     let mut table = crate::cli::input::read_data(&a.data, a.geometry, a.window.as_deref())?;
-    if a.correlation_length.is_some() {
-        table.correlation_length = a.correlation_length;
-    }
+    crate::cli::input::override_correlation_length(&mut table, a.correlation_length)?;
     if a.data_model == "erfc" {
         if a.grid_out.netcdf.is_some() || a.grid_out.vtk.is_some() {
             return Err(Error::Invalid(

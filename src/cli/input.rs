@@ -233,6 +233,25 @@ pub fn read_data(
     }
 }
 
+/// Set the table's correlation length from `--correlation-length` when
+/// given (it overrides the file's line); a negative or non-finite length is
+/// an error.
+pub fn override_correlation_length(
+    table: &mut shearfree::model::table::Table,
+    given: Option<f64>,
+) -> Result<(), Error> {
+    if let Some(l) = given {
+        shearfree::error::ensure(
+            "correlation length",
+            l,
+            l.is_finite() && l >= 0.0,
+            "must be a finite length >= 0 (--correlation-length)",
+        )?;
+        table.correlation_length = Some(l);
+    }
+    Ok(())
+}
+
 /// The note on where theta's error bars come from when the file gives
 /// per-node errors of the level function (its `NAME_std` column): the
 /// fit propagated them (`used`: their rms and correlation length, as
@@ -444,9 +463,7 @@ pub fn data_foliation(
     Error,
 > {
     let mut table = read_data(path, a.geometry, a.window.as_deref())?;
-    if a.correlation_length.is_some() {
-        table.correlation_length = a.correlation_length;
-    }
+    override_correlation_length(&mut table, a.correlation_length)?;
     if a.data_model == "erfc" {
         let name = path.display().to_string();
         let model = shearfree::studies::fenistein::erfc_model_of_table(

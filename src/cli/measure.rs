@@ -71,9 +71,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         }
     }
     let mut table = crate::cli::input::read_data(&a.data, g, a.window.as_deref())?;
-    if a.correlation_length.is_some() {
-        table.correlation_length = a.correlation_length;
-    }
+    crate::cli::input::override_correlation_length(&mut table, a.correlation_length)?;
     let file = a.data.display().to_string();
     let sign = if a.stress_sign == "tension" {
         StressSign::Tension

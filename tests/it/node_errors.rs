@@ -246,6 +246,30 @@ fn the_command_line_takes_a_files_per_node_errors() {
     ]);
     let given = theta_std(&["--data", path, "--correlation-length", "0"]);
     assert!((given / own - 1.0).abs() < 0.2, "{given} against {own}");
+    let o = run(&["fit", "--data", path, "--correlation-length", "-1"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("correlation length"), "{err}");
+    let o = run(&["measure", "--data", path, "--correlation-length", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("correlation length"));
+    // Scattered samples do not take the column, and say so.
+    let mut rng = SplitMix64(8);
+    let mut text = "r,z,omega,omega_std\n".to_string();
+    for _ in 0..900 {
+        let (r, z) = (rng.uniform(0.6, 1.2), rng.uniform(0.0, 0.6));
+        let w = 0.5 * libm::erfc((r - (1.0 - z.powf(2.5))) / (0.05 + 0.05 * z));
+        text.push_str(&format!("{r},{z},{},0.01\n", w + 0.01 * rng.normal()));
+    }
+    let scattered = f.with_file_name("scattered.csv");
+    std::fs::write(&scattered, text).unwrap();
+    let o = run(&["fit", "--data", scattered.to_str().unwrap(), "--json"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("are not used: the samples are scattered"),
+        "{err}"
+    );
+    assert!(json(&o)["summary"]["given_noise_rms"].is_null());
     let bad = zone_file("node-errors-bad", None, Some(40));
     let o = run(&["fit", "--data", bad.to_str().unwrap()]);
     let err = String::from_utf8_lossy(&o.stderr);

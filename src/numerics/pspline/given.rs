@@ -267,6 +267,22 @@ mod tests {
     }
 
     #[test]
+    fn the_given_errors_are_bilinear_between_the_nodes() {
+        // A bilinear sigma is reproduced exactly between the nodes (it
+        // varies along both directions, so a wrong neighbour shows).
+        let (xs, zs, mut s) = fit(9, 0.0, 0.0);
+        let sigma = |x: f64, z: f64| 1.0 + x + 2.0 * z + 3.0 * x * z;
+        let std = DMatrix::from_fn(9, 9, |i, j| sigma(xs[i], zs[j]));
+        s.use_node_errors(&xs, &zs, &std, 0.0).unwrap();
+        for (x, z) in [(0.3, 0.7), (0.06, 0.94), (0.51, 0.13), (0.0, 1.0)] {
+            let got = s.noise_at(x, z);
+            assert!((got - sigma(x, z)).abs() < 1e-12, "({x}, {z}): {got}");
+        }
+        // Constant beyond the nodes.
+        assert!((s.noise_at(1.5, 0.5) - sigma(1.0, 0.5)).abs() < 1e-12);
+    }
+
+    #[test]
     fn independent_errors_scale_the_budget_by_the_given_level() {
         let (xs, zs, s) = fit(25, 0.0, 0.0);
         let mut g = s.clone();

@@ -370,6 +370,7 @@ pub fn measure_text(r: &crate::studies::measure::MeasureReport, header: &str) ->
     if r.stress_errors_given {
         s.push_str("  stress errors: the file's per-node NAME_std columns (the noise above is the fields' own estimate, not used)\n");
     }
+    #[cfg(feature = "balance")]
     if let Some(m) = &r.erfc {
         s.push_str(&format!(
             "  sheets: Fenistein's erfc model, omega = {} ({} heights fitted, {} skipped; profile rms {}); theta's errors from the tables of Rc(z) and W(z)\n",

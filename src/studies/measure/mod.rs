@@ -33,7 +33,6 @@ use crate::model::geometry::Geometry;
 use crate::model::sampled::SampledField;
 use crate::model::table::{GridSamples, Table};
 use crate::numerics::pspline::PSplineOptions;
-use crate::studies::fenistein::ErfcModel;
 use num_dual::DualSVec64;
 
 pub use crate::studies::theta_bins::Binning;
@@ -44,7 +43,7 @@ mod sheets;
 mod synthetic;
 
 pub use read::*;
-pub use sheets::{SheetModel, ERFC_TAIL_GATE, PLATEAU_U};
+pub use sheets::{ErfcModel, SheetModel, ERFC_TAIL_GATE, PLATEAU_U};
 pub use synthetic::*;
 
 pub use crate::model::stat::stress_columns;

@@ -9,7 +9,16 @@ use crate::model::field::ScalarField;
 use crate::model::foliation::FoliationSpec;
 use crate::model::sampled::{SampledField, SampledFoliation};
 use crate::numerics::pspline::PSplineOptions;
-use crate::studies::fenistein::{erfc_model, ErfcModel};
+
+#[cfg(feature = "balance")]
+pub use crate::studies::fenistein::ErfcModel;
+
+/// Without the `balance` feature (whose Levenberg-Marquardt fits it
+/// needs) there is no erfc model: this type has no values.
+#[cfg(not(feature = "balance"))]
+#[derive(Clone, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+pub enum ErfcModel {}
 
 /// How `measure` models omega to find the sheets.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -74,24 +83,36 @@ impl Sheets {
                     omega_given_noise,
                 })
             }
-            SheetModel::Erfc => {
-                let m = erfc_model(&fields.omega)?;
-                let foliation = FoliationSpec::from_formula(
-                    "omega",
-                    &m.omega,
-                    fields.omega.geometry,
-                    "s",
-                    &Default::default(),
-                )?;
-                Ok(Sheets {
-                    foliation,
-                    omega_noise: m.rms,
-                    erfc: Some(m),
-                    omega_given_noise: None,
-                })
-            }
+            SheetModel::Erfc => fit_erfc(fields),
         }
     }
+}
+
+/// The erfc model's sheets of `fields`.
+#[cfg(feature = "balance")]
+fn fit_erfc(fields: &MeasuredFields) -> Result<Sheets> {
+    let m = crate::studies::fenistein::erfc_model(&fields.omega)?;
+    let foliation = FoliationSpec::from_formula(
+        "omega",
+        &m.omega,
+        fields.omega.geometry,
+        "s",
+        &Default::default(),
+    )?;
+    Ok(Sheets {
+        foliation,
+        omega_noise: m.rms,
+        erfc: Some(m),
+        omega_given_noise: None,
+    })
+}
+
+/// Without the `balance` feature: an error.
+#[cfg(not(feature = "balance"))]
+fn fit_erfc(_: &MeasuredFields) -> Result<Sheets> {
+    Err(crate::error::Error::Invalid(
+        "sheets: the erfc model needs the library's `balance` feature".into(),
+    ))
 }
 
 /// The error bars of the frame at (h, z) of `foliation` (as
@@ -104,47 +125,67 @@ pub(super) fn bars_at(
     z: f64,
 ) -> std::result::Result<FrameStd, Undefined> {
     match (foliation, erfc) {
-        (FoliationSpec::Data(d), _) => crate::kernel::uncertainty::frame_std(d, h, z),
-        (FoliationSpec::Level(_), Some((m, [h0, h1]))) => {
-            // A profile cut by the data's edge leaves its plateau, and with
-            // it W, to the fit's assumption.
-            let margin = PLATEAU_U * m.w.at(z).abs();
-            let rc = m.rc.at(z);
-            if rc - h0 < margin || h1 - rc < margin {
-                return Err(Undefined::NearDataEdge {
-                    h,
-                    z,
-                    margin_h: margin,
-                    margin_z: 0.0,
-                });
-            }
-            // omega = erfc(u) / 2, u = (h - Rc(z)) / W(z): its slope along h
-            // against the profile's noise relative to its step, at the
-            // nearest fitted height.
-            let near = m
-                .heights
-                .iter()
-                .min_by(|a, b| (a.z - z).abs().total_cmp(&(b.z - z).abs()));
-            let relative = near.map_or(f64::NAN, |f| f.rms / f.b.abs());
-            let w = m.w.at(z).abs();
-            let u = (h - m.rc.at(z)) / w;
-            let gradient = (-u * u).exp() / (std::f64::consts::PI.sqrt() * w);
-            let std = relative / w;
-            // NaN (no fitted height) masks too.
-            let resolved = gradient > ERFC_TAIL_GATE * std;
-            if !resolved {
-                return Err(Undefined::BelowNoise {
-                    gradient,
-                    std,
-                    gate: ERFC_TAIL_GATE,
-                });
-            }
-            m.frame_std(h, z)
-        }
+        (FoliationSpec::Data(d), _) => crate::kernel::uncertainty::frame_std(d.as_ref(), h, z),
+        (FoliationSpec::Level(_), Some((m, range))) => erfc_bars(m, range, h, z),
         _ => Err(Undefined::NonFinite {
             what: "the sheets' error bars (no model for them)",
         }),
     }
+}
+
+/// The erfc model's error bars at (h, z), with its edge and tail masks
+/// (`[h0, h1]` the data's h range).
+#[cfg(feature = "balance")]
+fn erfc_bars(
+    m: &ErfcModel,
+    [h0, h1]: [f64; 2],
+    h: f64,
+    z: f64,
+) -> std::result::Result<FrameStd, Undefined> {
+    // A profile cut by the data's edge leaves its plateau, and with
+    // it W, to the fit's assumption.
+    let margin = PLATEAU_U * m.w.at(z).abs();
+    let rc = m.rc.at(z);
+    if rc - h0 < margin || h1 - rc < margin {
+        return Err(Undefined::NearDataEdge {
+            h,
+            z,
+            margin_h: margin,
+            margin_z: 0.0,
+        });
+    }
+    // omega = erfc(u) / 2, u = (h - Rc(z)) / W(z): its slope along h
+    // against the profile's noise relative to its step, at the
+    // nearest fitted height.
+    let near = m
+        .heights
+        .iter()
+        .min_by(|a, b| (a.z - z).abs().total_cmp(&(b.z - z).abs()));
+    let relative = near.map_or(f64::NAN, |f| f.rms / f.b.abs());
+    let w = m.w.at(z).abs();
+    let u = (h - m.rc.at(z)) / w;
+    let gradient = (-u * u).exp() / (std::f64::consts::PI.sqrt() * w);
+    let std = relative / w;
+    // NaN (no fitted height) masks too.
+    let resolved = gradient > ERFC_TAIL_GATE * std;
+    if !resolved {
+        return Err(Undefined::BelowNoise {
+            gradient,
+            std,
+            gate: ERFC_TAIL_GATE,
+        });
+    }
+    m.frame_std(h, z)
+}
+
+#[cfg(not(feature = "balance"))]
+fn erfc_bars(
+    m: &ErfcModel,
+    _: [f64; 2],
+    _: f64,
+    _: f64,
+) -> std::result::Result<FrameStd, Undefined> {
+    match *m {}
 }
 
 /// omega of the sheets at (h, z): which sheet the point is on.
