@@ -203,8 +203,8 @@ pub(crate) fn measure<'py>(
     if omega_errors.is_some() {
         names.push("omega_std".to_string());
     }
-    let table = Table {
-        correlation_length,
+    let mut table = Table {
+        correlation_length: None,
         names,
         rows: (0..hs.len())
             .map(|i| {
@@ -220,10 +220,8 @@ pub(crate) fn measure<'py>(
             })
             .collect(),
     };
-    if let Some(l) = correlation_length.filter(|l| !(l.is_finite() && *l >= 0.0)) {
-        return Err(PyValueError::new_err(format!(
-            "argument `correlation_length`: {l}; must be a finite length >= 0"
-        )));
+    if let Some(l) = correlation_length {
+        table.set_correlation_length(l).map_err(value_error)?;
     }
     let sheets = match data_model {
         "spline" => shearfree::studies::measure::SheetModel::Spline,

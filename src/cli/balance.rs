@@ -221,12 +221,7 @@ fn bootstrap_balance(
     )?;
     let estimate: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
     let bar = task_bar(n, "refits", true);
-    let errors = match &samples {
-        shearfree::model::table::Samples::Grid(_) => {
-            table.node_errors(a.scene.geometry, a.scene.column.as_deref())?
-        }
-        shearfree::model::table::Samples::Scattered(_) => None,
-    };
+    let errors = table.node_errors(a.scene.geometry, a.scene.column.as_deref())?;
     let b = shearfree::studies::balance::data::bootstrap(
         sc,
         &samples,

@@ -240,16 +240,10 @@ pub fn override_correlation_length(
     table: &mut shearfree::model::table::Table,
     given: Option<f64>,
 ) -> Result<(), Error> {
-    if let Some(l) = given {
-        shearfree::error::ensure(
-            "correlation length",
-            l,
-            l.is_finite() && l >= 0.0,
-            "must be a finite length >= 0 (--correlation-length)",
-        )?;
-        table.correlation_length = Some(l);
+    match given {
+        Some(l) => Ok(table.set_correlation_length(l)?),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// The note on where theta's error bars come from when the file gives

@@ -136,6 +136,20 @@ impl SampledField {
         Ok(Self::of_grid(samples, spline))
     }
 
+    /// [`SampledField::fit_with_errors`] for grid samples with per-node
+    /// errors `errors`, else [`SampledField::fit_samples`] (scattered
+    /// samples do not take them).
+    pub fn fit_samples_given(
+        samples: &Samples,
+        errors: Option<&NodeErrors>,
+        opt: &PSplineOptions,
+    ) -> Result<Self> {
+        match (samples, errors) {
+            (Samples::Grid(g), Some(e)) => Self::fit_with_errors(g, e, opt),
+            _ => Self::fit_samples(samples, opt),
+        }
+    }
+
     /// Fit samples on a grid ([`SampledField::fit`]) or scattered
     /// ([`fit_scattered`]: GCV only, at most 625 coefficients; points in
     /// gaps of the data are masked, [`Undefined::SparseData`]).
@@ -334,10 +348,8 @@ pub fn field_from_table(
     column: Option<&str>,
     opt: &PSplineOptions,
 ) -> Result<SampledField> {
-    match (samples, table.node_errors(geometry, column)?) {
-        (Samples::Grid(g), Some(e)) => SampledField::fit_with_errors(g, &e, opt),
-        _ => SampledField::fit_samples(samples, opt),
-    }
+    let errors = table.node_errors(geometry, column)?;
+    SampledField::fit_samples_given(samples, errors.as_ref(), opt)
 }
 
 /// Take omega from a parsed table (text or NumPy) and fit it.

@@ -67,20 +67,10 @@ pub fn correlated_noise(e: &crate::model::table::NodeErrors, rng: &mut SplitMix6
     use nalgebra::DMatrix;
     let l = e.correlation_length.unwrap_or(0.0);
     let factor = |v: &[f64]| {
-        let c = DMatrix::from_fn(v.len(), v.len(), |a, b| {
-            let r = if l > 0.0 {
-                (-((v[a] - v[b]) / l).powi(2)).exp()
-            } else {
-                0.0
-            };
-            // A little on the diagonal keeps a nearly singular correlation
-            // (L many spacings) factorable; it adds 1e-9 of white noise.
-            if a == b {
-                1.0 + 1e-9
-            } else {
-                r
-            }
-        });
+        // A little on the diagonal keeps a nearly singular correlation
+        // (L many spacings) factorable; it adds 1e-9 of white noise.
+        let c = crate::numerics::pspline::node_correlation(v, l)
+            + DMatrix::identity(v.len(), v.len()) * 1e-9;
         c.cholesky()
             .map(|f| f.l())
             .unwrap_or_else(|| DMatrix::identity(v.len(), v.len()))

@@ -563,6 +563,20 @@ impl Table {
         Some((name, v[v.len() / 2]))
     }
 
+    /// Set the length over which the nodes' errors are correlated,
+    /// overriding the file's `# correlation_length:` line; it must be
+    /// finite and >= 0.
+    pub fn set_correlation_length(&mut self, l: f64) -> Result<()> {
+        crate::error::ensure(
+            "correlation length",
+            l,
+            l >= 0.0,
+            "must be a finite length >= 0",
+        )?;
+        self.correlation_length = Some(l);
+        Ok(())
+    }
+
     /// The per-node errors of the level function (as [`Table::samples`]
     /// picks it from `column`): its `NAME_std` column on the same grid
     /// (divided by r where omega is v_phi / r), with the table's

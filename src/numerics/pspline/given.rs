@@ -24,7 +24,7 @@
 //!   noises counts.
 
 use super::variance::{whitened_jet, JetWeights, JET_ORDERS};
-use super::{basis_matrix, Direction, PSpline, Whitening};
+use super::{basis_matrix, PSpline, Whitening};
 use crate::error::{Error, Result};
 use crate::numerics::bspline::UniformBasis;
 use nalgebra::DMatrix;
@@ -70,37 +70,85 @@ fn bracket(v: &[f64], t: f64) -> (usize, f64) {
     (k, f)
 }
 
+/// The correlation exp(-d^2 / L^2) between the nodes `v` (the identity for
+/// L = 0): the model of the nodes' errors this module propagates and
+/// `model::synthetic::correlated_noise` draws from.
+pub fn node_correlation(v: &[f64], l: f64) -> DMatrix<f64> {
+    DMatrix::from_fn(v.len(), v.len(), |a, b| {
+        if l > 0.0 {
+            (-((v[a] - v[b]) / l).powi(2)).exp()
+        } else {
+            f64::from(u8::from(a == b))
+        }
+    })
+}
+
 /// T^T B^T C B T along one direction: the covariance of the whitened
 /// coefficients of unit-variance noise with correlation exp(-d^2 / L^2)
 /// between the nodes `xs`.
 fn noise_covariance(b: &UniformBasis, t: &DMatrix<f64>, xs: &[f64], l: f64) -> DMatrix<f64> {
     let u = basis_matrix(b, xs) * t;
-    let c = DMatrix::from_fn(xs.len(), xs.len(), |a, c| {
-        if l > 0.0 {
-            (-((xs[a] - xs[c]) / l).powi(2)).exp()
-        } else {
-            f64::from(u8::from(a == c))
-        }
-    });
-    u.transpose() * c * u
+    u.transpose() * node_correlation(xs, l) * u
 }
 
-/// The variance of each whitened datum of noise with per-node errors
-/// `std` (at their rms level) correlated over `l`: rms^2 Kx_ii Kz_jj.
-pub(super) fn whitened_noise_variance(
-    dx: &Direction,
-    dz: &Direction,
-    xs: &[f64],
-    zs: &[f64],
-    std: &DMatrix<f64>,
-    l: f64,
-) -> Result<DMatrix<f64>> {
-    let rms = checked_rms(std)?.1;
-    let kx = noise_covariance(&dx.basis, &dx.t, xs, l);
-    let kz = noise_covariance(&dz.basis, &dz.t, zs, l);
-    Ok(DMatrix::from_fn(kx.nrows(), kz.nrows(), |i, j| {
-        rms * rms * kx[(i, i)] * kz[(j, j)]
-    }))
+/// Per-node errors checked against the grid, with their whitened
+/// covariance along each direction: built once for both the choice of the
+/// smoothing and the error budget.
+pub(super) struct Correlated {
+    kx: DMatrix<f64>,
+    kz: DMatrix<f64>,
+    median: f64,
+    rms: f64,
+    correlation_length: f64,
+}
+
+impl Correlated {
+    /// Check `std` (rows along `xs`, columns along `zs`, NaN at missing
+    /// nodes: finite and > 0 elsewhere) and `l` (finite, >= 0), and take
+    /// the covariance in the whitened bases `(bx, tx)`, `(bz, tz)`.
+    #[allow(clippy::too_many_arguments)] // two bases, their nodes, the errors
+    pub(super) fn new(
+        (bx, tx): (&UniformBasis, &DMatrix<f64>),
+        (bz, tz): (&UniformBasis, &DMatrix<f64>),
+        xs: &[f64],
+        zs: &[f64],
+        std: &DMatrix<f64>,
+        l: f64,
+    ) -> Result<Self> {
+        if std.nrows() != xs.len() || std.ncols() != zs.len() {
+            return Err(Error::Invalid(format!(
+                "per-node errors: {} x {} array for a {} x {} grid",
+                std.nrows(),
+                std.ncols(),
+                xs.len(),
+                zs.len()
+            )));
+        }
+        if !(l.is_finite() && l >= 0.0) {
+            return Err(Error::OutOfRange {
+                quantity: "correlation length",
+                value: l,
+                expected: "finite and >= 0",
+            });
+        }
+        let (median, rms) = checked_rms(std)?;
+        Ok(Correlated {
+            kx: noise_covariance(bx, tx, xs, l),
+            kz: noise_covariance(bz, tz, zs, l),
+            median,
+            rms,
+            correlation_length: l,
+        })
+    }
+
+    /// The variance of each whitened datum at the errors' rms level:
+    /// rms^2 Kx_ii Kz_jj.
+    pub(super) fn whitened_variance(&self) -> DMatrix<f64> {
+        let r2 = self.rms * self.rms;
+        DMatrix::from_fn(self.kx.nrows(), self.kz.nrows(), |i, j| {
+            r2 * self.kx[(i, i)] * self.kz[(j, j)]
+        })
+    }
 }
 
 /// (median, rms) of the given errors (NaN entries skipped); an error
@@ -134,52 +182,54 @@ impl PSpline {
                 "per-node errors: only a fit on a grid takes them".into(),
             ));
         };
-        if std.nrows() != xs.len() || std.ncols() != zs.len() {
-            return Err(Error::Invalid(format!(
-                "per-node errors: {} x {} array for a {} x {} grid",
-                std.nrows(),
-                std.ncols(),
-                xs.len(),
-                zs.len()
-            )));
-        }
-        if !(correlation_length.is_finite() && correlation_length >= 0.0) {
-            return Err(Error::OutOfRange {
-                quantity: "correlation length",
-                value: correlation_length,
-                expected: "finite and >= 0",
-            });
-        }
-        let (median, rms) = checked_rms(std)?;
-        let kx = noise_covariance(&self.bx, tx, xs, correlation_length);
-        let kz = noise_covariance(&self.bz, tz, zs, correlation_length);
+        let c = Correlated::new(
+            (&self.bx, tx),
+            (&self.bz, tz),
+            xs,
+            zs,
+            std,
+            correlation_length,
+        )?;
+        self.apply_node_errors(xs, zs, std, c);
+        Ok(())
+    }
+
+    /// [`PSpline::use_node_errors`] with the errors checked and their
+    /// covariance taken (`c`, from the same `std`).
+    pub(super) fn apply_node_errors(
+        &mut self,
+        xs: &[f64],
+        zs: &[f64],
+        std: &DMatrix<f64>,
+        c: Correlated,
+    ) {
         // NaN (no residual degrees of freedom) leaves no floor.
-        let floor = (self.noise / rms).powi(2).max(0.0);
-        let (nx, nz) = (kx.nrows(), kz.nrows());
+        let floor = (self.noise / c.rms).powi(2).max(0.0);
+        let (nx, nz) = (c.kx.nrows(), c.kz.nrows());
         let shrink = DMatrix::from_fn(nx, nz, |i, j| self.budget.p[i + nx * j]);
         let b = &mut self.budget;
         for j in 0..nz {
             for i in 0..nx {
                 let k = i + nx * j;
-                let f = (kx[(i, i)] * kz[(j, j)]).max(floor);
+                let f = (c.kx[(i, i)] * c.kz[(j, j)]).max(floor);
                 b.s[k] *= f;
                 b.p[k] *= f;
                 b.v[k] *= f;
                 b.v2[k] *= f;
             }
         }
+        let median = c.median;
         self.given = Some(GivenNoise {
             xs: xs.to_vec(),
             zs: zs.to_vec(),
             std: std.map(|v| if v.is_nan() { median } else { v }),
-            rms,
-            correlation_length,
-            kx,
-            kz,
+            rms: c.rms,
+            correlation_length: c.correlation_length,
+            kx: c.kx,
+            kz: c.kz,
             shrink,
             floor,
         });
-        Ok(())
     }
 
     /// With per-node errors, the exact noise standard deviation of the

@@ -18,6 +18,7 @@ mod given;
 mod scattered;
 mod variance;
 
+pub use given::node_correlation;
 pub use scattered::fit_scattered;
 pub use variance::{BiasAware, FunctionalError, JetWeights, SumBudget, Variance, BIAS_STEP};
 
@@ -455,9 +456,7 @@ pub fn fit_grid_with_errors(
     std: &DMatrix<f64>,
     correlation_length: f64,
 ) -> Result<PSpline> {
-    let mut spline = fit_grid_as(xs, zs, y, opt, Some((std, correlation_length)))?;
-    spline.use_node_errors(xs, zs, std, correlation_length)?;
-    Ok(spline)
+    fit_grid_as(xs, zs, y, opt, Some((std, correlation_length)))
 }
 
 fn fit_grid_as(
@@ -507,9 +506,14 @@ fn fit_grid_as(
     }
     let (dx, bx) = direction("spline segments along h", xs, mx, opt)?;
     let (dz, bz) = direction("spline segments along z", zs, mz, opt)?;
-    let noise_variance = errors
-        .map(|(std, l)| given::whitened_noise_variance(&dx, &dz, xs, zs, std, l))
+    let correlated = errors
+        .map(|(std, l)| {
+            given::Correlated::new((&dx.basis, &dx.t), (&dz.basis, &dz.t), xs, zs, std, l)
+        })
         .transpose()?;
+    let noise_variance = correlated
+        .as_ref()
+        .map(given::Correlated::whitened_variance);
     let missing = crate::numerics::missing::Missing::of(y)?;
     let mut y = y.clone();
     if let Some(m) = &missing {
@@ -577,7 +581,7 @@ fn fit_grid_as(
     let dof = n as f64 - edf;
     let window = [(&dx.s, mx, lambda[0]), (&dz.s, mz, lambda[1])]
         .map(|(s, m, l)| m as f64 / s.iter().map(|s| 1.0 / (1.0 + l * s)).sum::<f64>());
-    Ok(PSpline {
+    let mut spline = PSpline {
         bx: dx.basis,
         bz: dz.basis,
         coef,
@@ -596,7 +600,11 @@ fn fit_grid_as(
         smoothing_at_search_edge: at_edge,
         window,
         given: None,
-    })
+    };
+    if let (Some(c), Some((std, _))) = (correlated, errors) {
+        spline.apply_node_errors(xs, zs, std, c);
+    }
+    Ok(spline)
 }
 
 /// Minimise the criterion over log10 lambda in [-12, 12]^2: a coarse grid

@@ -144,19 +144,18 @@ impl PSpline {
             Whitening::Full { tt } => full_sums(&self.bx, &self.bz, tt, &self.budget, x, z, w),
         };
         let sigma = self.noise_at(x, z);
-        let mut q = 0;
-        sums.map(|[s, p, c, v]| FunctionalError {
-            noise: match given {
-                Some(n) => {
-                    q += 1;
-                    n[q - 1]
-                }
-                None => sigma * s.sqrt(),
-            },
+        let mut errors = sums.map(|[s, p, c, v]| FunctionalError {
+            noise: sigma * s.sqrt(),
             posterior: sigma * p.sqrt(),
             shift: c,
             shift_noise: sigma * v.sqrt(),
-        })
+        });
+        if let Some(noise) = given {
+            for (e, n) in errors.iter_mut().zip(noise) {
+                e.noise = n;
+            }
+        }
+        errors
     }
 
     /// The standard errors of `Q` linear functionals of the jet at (x, z)

@@ -349,11 +349,9 @@ pub fn bootstrap(
                 }
             }
         }
-        let refit = match (&s, errors) {
-            (Samples::Grid(g), Some(e)) => SampledField::fit_with_errors(g, e, fit)?,
-            _ => SampledField::fit_samples(&s, fit)?,
-        };
-        let refit = crate::model::sampled::SampledFoliation::new(refit);
+        let refit = crate::model::sampled::SampledFoliation::new(SampledField::fit_samples_given(
+            &s, errors, fit,
+        )?);
         let mut scene = sc.clone();
         scene.foliation.inner =
             FormulaFoliation::Fixed(Fixed(FoliationSpec::Data(Box::new(refit))));
