@@ -1,7 +1,8 @@
 //! Seconds per call of the batch residual API on N points (the Rust side of
 //! the Python bindings' overhead measurement, docs/performance.md):
-//! `cargo run --release --example batch_timing -- N REPEATS [fresh]`
-//! (`fresh`: a new output buffer per call instead of one reused).
+//! `cargo run --release --example batch_timing -- N REPEATS [fresh|frame]`
+//! (`fresh`: a new output buffer per call instead of one reused; `frame`:
+//! the frame alone, `bulk_frame`, one buffer reused).
 //!
 //! The scene is the one `python/bench/overhead.py` times through Python:
 //! omega = 0.5 erfc((r - 1 + 0.4 z^2)/0.15), the law mu = 0.4 (1 - 0.75
@@ -36,6 +37,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let points: Vec<[f64; 2]> = (0..n)
         .map(|i| [0.5 + i as f64 / (n - 1).max(1) as f64, 0.3])
         .collect();
+    if args.get(3).is_some_and(|a| a == "frame") {
+        let mut out = vec![Err(Undefined::DegenerateGradient); n];
+        for _ in 0..repeats {
+            let t = std::time::Instant::now();
+            shearfree::kernel::batch::bulk_frame(g, &fol, &points, &mut out)?;
+            let s = t.elapsed().as_secs_f64();
+            let defined = out.iter().filter(|o| o.is_ok()).count();
+            println!("{s:.6} {defined}");
+        }
+        return Ok(());
+    }
     let mut out = vec![Err(Undefined::DegenerateGradient); n];
     let fresh = args.get(3).is_some_and(|a| a == "fresh");
     for _ in 0..repeats {

@@ -45,7 +45,7 @@ from __future__ import annotations
 import json as _json
 import math as _math
 import warnings as _warnings
-from typing import Any, Dict, Mapping, Optional, Tuple
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as _np
 
@@ -213,6 +213,16 @@ def _shape_result(d: Dict[str, Any], shape: Tuple[int, ...]) -> Dict[str, Any]:
     return out
 
 
+def _outputs(outputs: Optional[Sequence[str]]) -> Optional[list]:
+    """``outputs=`` as the native call takes it: None (all) or a list of
+    names (a lone string is one name, not its letters)."""
+    if outputs is None:
+        return None
+    if isinstance(outputs, str):
+        return [outputs]
+    return [str(o) for o in outputs]
+
+
 def _note_orientation(d: Dict[str, Any]) -> None:
     o = d.get("orientation", {})
     if o.get("flipped"):
@@ -236,6 +246,7 @@ def frame(
     geometry: str = "axisymmetric",
     params: Optional[Mapping[str, float]] = None,
     orientation: str = "auto",
+    outputs: Optional[Sequence[str]] = None,
 ) -> Dict[str, Any]:
     """The shear-free-sheet frame at the points (r, z).
 
@@ -249,10 +260,18 @@ def frame(
     only); ``orientation`` (whether e1, e3 were reversed). With ``data=``,
     also ``theta_std``, ``kappa1_std``, ``kappa3_std`` (delta method through
     the fit's posterior covariance).
+
+    ``outputs``: the names of the arrays wanted (e.g. ``("kappa1",
+    "kappa3")``); ``theta``, ``status``, ``reason`` and ``orientation``
+    always come. The others are then neither computed nor stored: theta and
+    the curvatures alone take about 28 bytes a point at the peak of the
+    call, the whole frame about 316 (docs/performance.md), and the error
+    bars are computed only when asked for.
     """
     shape, h, zz = _coordinates(r, z)
     kind, source, fol = _foliation(omega, theta, family, data)
-    d = _native.frame(h, zz, geometry, kind, source, label, fol, _params(params), orientation)
+    d = _native.frame(h, zz, geometry, kind, source, label, fol, _params(params), orientation,
+                      _outputs(outputs))
     _note_orientation(d)
     return _shape_result(d, shape)
 
@@ -297,6 +316,7 @@ def residual(
     height: Optional[float] = None,
     rho_g: float = 1.0,
     incline: Any = 0.0,
+    outputs: Optional[Sequence[str]] = None,
 ) -> Dict[str, Any]:
     """The force residual R = div(sigma) - F along (e1, e2, e3) (eq. (18))
     for the constitutive law tau = mu(theta) P, P' = nu(theta) P.
@@ -311,7 +331,8 @@ def residual(
     Returns ``R`` (S + (3,)), ``norm`` (|R|), ``theta``, ``kappa1``,
     ``kappa3``, the stress ``P_prime``, ``P``, ``tau``, ``status``,
     ``reason``, ``orientation``; with ``data=`` also ``R_std`` (S + (3,)),
-    ``theta_std``, ``kappa1_std``, ``kappa3_std``.
+    ``theta_std``, ``kappa1_std``, ``kappa3_std``. ``outputs``: the names
+    of the arrays wanted, as for :func:`frame` (``theta`` always comes).
     """
     shape, h, zz = _coordinates(r, z)
     kind, source, fol = _foliation(omega, theta, family, data)
@@ -320,6 +341,8 @@ def residual(
     d = _native.residual(
         h, zz, geometry, kind, source, label, fol, p, orientation,
         str(mu), str(nu), str(pressure), float(height), float(rho_g), _angle(incline),
+        # P is asked for too, to check its sign.
+        _outputs(outputs if outputs is None else [*_outputs(outputs), "P"]),
     )
     _note_orientation(d)
     out = _shape_result(d, shape)
@@ -331,6 +354,8 @@ def residual(
             "material carries no tension there",
             stacklevel=2,
         )
+    if outputs is not None and "P" not in _outputs(outputs):
+        del out["P"]
     return out
 
 

@@ -1,6 +1,6 @@
 """Type stubs of shearfree (the Python bindings of the Rust library)."""
 
-from typing import Any, Dict, Mapping, Optional, Tuple, Union
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -43,7 +43,9 @@ class SampledFoliation:
     def noise_gate(self) -> float: ...
     @property
     def smoothing_at_search_edge(self) -> bool: ...
-    def evaluate(self, h: ArrayLike, z: ArrayLike) -> Dict[str, npt.NDArray[np.float64]]: ...
+    def evaluate(
+        self, h: ArrayLike, z: ArrayLike, outputs: Optional[Sequence[str]] = None
+    ) -> Dict[str, npt.NDArray[np.float64]]: ...
 
 def forward(
     r: ArrayLike,
@@ -68,6 +70,7 @@ def frame(
     geometry: str = "axisymmetric",
     params: Optional[Mapping[str, float]] = None,
     orientation: str = "auto",
+    outputs: Optional[Sequence[str]] = None,
 ) -> Result: ...
 def residual(
     r: ArrayLike,
@@ -87,6 +90,7 @@ def residual(
     height: float = 0.6,
     rho_g: float = 1.0,
     incline: Angle = 0.0,
+    outputs: Optional[Sequence[str]] = None,
 ) -> Result: ...
 def check(
     r: ArrayLike,

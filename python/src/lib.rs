@@ -31,7 +31,7 @@ use shearfree::kernel::batch::{bulk_frame, bulk_residual};
 use shearfree::kernel::check::run_check;
 use shearfree::kernel::frame::ShearFreeFrame;
 use shearfree::kernel::residual::ResidualValues;
-use shearfree::kernel::uncertainty::{frame_std, residual_std};
+use shearfree::kernel::uncertainty::{frame_std, residual_std, FrameStd};
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
 use shearfree::model::geometry::Geometry;
@@ -296,6 +296,69 @@ fn put<const N: usize>(col: &mut [f64], i: usize, values: [f64; N]) {
     col[i * N..(i + 1) * N].copy_from_slice(&values);
 }
 
+/// The output columns a caller asked for (`outputs=`) out of a function's
+/// `all` (name, width): theta always (the orientation survey reads it),
+/// the others where asked for, all of them without `outputs`.
+struct Selection {
+    names: Vec<&'static str>,
+    widths: Vec<usize>,
+    /// The column of each of `all`, None where it is not wanted.
+    slot: Vec<Option<usize>>,
+}
+
+impl Selection {
+    fn new(
+        all: &[(&'static str, usize)],
+        wanted: Option<&[String]>,
+        function: &str,
+        data_only: &[&str],
+    ) -> PyResult<Self> {
+        if let Some(w) = wanted {
+            for name in w {
+                if !all.iter().any(|(a, _)| a == name) {
+                    let known: Vec<&str> = all.iter().map(|(a, _)| *a).collect();
+                    let why = if data_only.contains(&name.as_str()) {
+                        " (error bars come with data= only)".to_string()
+                    } else {
+                        format!("; expected some of {}", known.join(", "))
+                    };
+                    return Err(PyValueError::new_err(format!(
+                        "argument `outputs`: `{name}` is not an output of {function}{why}"
+                    )));
+                }
+            }
+        }
+        let mut sel = Selection {
+            names: Vec::new(),
+            widths: Vec::new(),
+            slot: Vec::new(),
+        };
+        for (k, &(name, width)) in all.iter().enumerate() {
+            let keep = k == 0 || wanted.is_none_or(|w| w.iter().any(|n| n == name));
+            sel.slot.push(keep.then_some(sel.names.len()));
+            if keep {
+                sel.names.push(name);
+                sel.widths.push(width);
+            }
+        }
+        Ok(sel)
+    }
+
+    /// Whether any of `all[k]` for k in `ks` is wanted.
+    fn any(&self, ks: std::ops::Range<usize>) -> bool {
+        ks.into_iter()
+            .any(|k| self.slot.get(k).copied().flatten().is_some())
+    }
+
+    /// Store `values` as point `i`'s entries of `all[k]`, if wanted.
+    #[inline]
+    fn put<const N: usize>(&self, c: &mut [&mut [f64]], k: usize, i: usize, values: [f64; N]) {
+        if let Some(Some(col)) = self.slot.get(k) {
+            put(c[*col], i, values);
+        }
+    }
+}
+
 /// Evaluate as given, then, if the reference's convention reverses e1 and
 /// e3 (`Orientation::survey` of the angles just computed, as
 /// `Oriented::auto` decides), once more reversed: the orientation costs a
@@ -375,7 +438,7 @@ fn into_dict<'py>(
 
 /// The SFS frame at flat points.
 #[pyfunction]
-#[pyo3(signature = (h, z, geometry_name, kind, source, label, data, params, orientation))]
+#[pyo3(signature = (h, z, geometry_name, kind, source, label, data, params, orientation, outputs=None))]
 #[allow(clippy::too_many_arguments)]
 fn frame<'py>(
     py: Python<'py>,
@@ -388,6 +451,7 @@ fn frame<'py>(
     data: Option<PyRef<'py, PySampled>>,
     params: Option<HashMap<String, f64>>,
     orientation: &str,
+    outputs: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = geometry(geometry_name)?;
     let coords = coordinate_slices(&h, &z)?;
@@ -401,19 +465,28 @@ fn frame<'py>(
     };
     let spec = foliation_spec(g, &args, &params)?;
     let sampled = matches!(spec, FoliationSpec::Data(_));
-    let mut names = vec!["theta", "kappa1", "kappa3", "e1", "e2", "e3", "connection"];
-    let mut widths = vec![1, 1, 1, 3, 3, 3, 27];
+    let mut all = vec![
+        ("theta", 1),
+        ("kappa1", 1),
+        ("kappa3", 1),
+        ("e1", 3),
+        ("e2", 3),
+        ("e3", 3),
+        ("connection", 27),
+    ];
+    let bar_names = ["theta_std", "kappa1_std", "kappa3_std"];
     if sampled {
-        names.extend(["theta_std", "kappa1_std", "kappa3_std"]);
-        widths.extend([1, 1, 1]);
+        all.extend(bar_names.map(|n| (n, 1)));
     }
-    type Bars = Option<Result<shearfree::kernel::uncertainty::FrameStd, Undefined>>;
+    let sel = Selection::new(&all, outputs.as_deref(), "frame", &bar_names)?;
+    let want_bars = sel.any(7..10);
+    type Bars = Option<Result<FrameStd, Undefined>>;
     let (cols, found, _) = py.detach(|| {
         oriented_columns(
             spec,
             auto,
             coords,
-            &widths,
+            &sel.widths,
             0,
             |fol, pts| -> Vec<Result<(ShearFreeFrame, Bars), Undefined>> {
                 let mut frames = vec![Err(Undefined::DegenerateGradient); pts.len()];
@@ -424,7 +497,7 @@ fn frame<'py>(
                     .zip(pts)
                     .map(|(f, p)| {
                         let bars = match &fol.inner {
-                            FoliationSpec::Data(d) => Some(frame_std(d, p[0], p[1])),
+                            FoliationSpec::Data(d) if want_bars => Some(frame_std(d, p[0], p[1])),
                             _ => None,
                         };
                         Ok((f?, bars))
@@ -432,34 +505,36 @@ fn frame<'py>(
                     .collect()
             },
             |(f, bars), c, i| {
-                put(c[0], i, [f.theta]);
-                put(c[1], i, [f.kappa1]);
-                put(c[2], i, [f.kappa3]);
-                put(c[3], i, f.e[0]);
-                put(c[4], i, f.e[1]);
-                put(c[5], i, f.e[2]);
-                put(c[6], i, flatten27(&f.connection));
+                sel.put(c, 0, i, [f.theta]);
+                sel.put(c, 1, i, [f.kappa1]);
+                sel.put(c, 2, i, [f.kappa3]);
+                sel.put(c, 3, i, f.e[0]);
+                sel.put(c, 4, i, f.e[1]);
+                sel.put(c, 5, i, f.e[2]);
+                if sel.any(6..7) {
+                    sel.put(c, 6, i, flatten27(&f.connection));
+                }
                 match bars {
                     Some(Ok(b)) => {
-                        put(c[7], i, [b.theta]);
-                        put(c[8], i, [b.kappa1]);
-                        put(c[9], i, [b.kappa3]);
+                        sel.put(c, 7, i, [b.theta]);
+                        sel.put(c, 8, i, [b.kappa1]);
+                        sel.put(c, 9, i, [b.kappa3]);
                     }
-                    Some(Err(_)) => (7..10).for_each(|k| put(c[k], i, [f64::NAN])),
+                    Some(Err(_)) => (7..10).for_each(|k| sel.put(c, k, i, [f64::NAN])),
                     None => {}
                 }
             },
         )
     });
     let d = PyDict::new(py);
-    into_dict(py, &d, cols, &names)?;
+    into_dict(py, &d, cols, &sel.names)?;
     d.set_item("orientation", orientation_dict(py, &found)?)?;
     Ok(d)
 }
 
 /// R = div(sigma) - F at flat points for a constitutive law.
 #[pyfunction]
-#[pyo3(signature = (h, z, geometry_name, kind, source, label, data, params, orientation, mu, nu, pressure, height, rho_g, incline))]
+#[pyo3(signature = (h, z, geometry_name, kind, source, label, data, params, orientation, mu, nu, pressure, height, rho_g, incline, outputs=None))]
 #[allow(clippy::too_many_arguments)]
 fn residual<'py>(
     py: Python<'py>,
@@ -478,6 +553,7 @@ fn residual<'py>(
     height: f64,
     rho_g: f64,
     incline: f64,
+    outputs: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = geometry(geometry_name)?;
     let coords = coordinate_slices(&h, &z)?;
@@ -499,35 +575,68 @@ fn residual<'py>(
     )
     .map_err(value_error)?;
     let sampled = matches!(spec, FoliationSpec::Data(_));
-    let mut names = vec![
-        "theta", "kappa1", "kappa3", "R", "norm", "P_prime", "P", "tau",
+    let mut all = vec![
+        ("theta", 1),
+        ("kappa1", 1),
+        ("kappa3", 1),
+        ("R", 3),
+        ("norm", 1),
+        ("P_prime", 1),
+        ("P", 1),
+        ("tau", 1),
     ];
-    let mut widths = vec![1, 1, 1, 3, 1, 1, 1, 1];
+    let bar_names = ["R_std", "theta_std", "kappa1_std", "kappa3_std"];
     if sampled {
-        names.extend(["R_std", "theta_std", "kappa1_std", "kappa3_std"]);
-        widths.extend([3, 1, 1, 1]);
+        all.extend([
+            ("R_std", 3),
+            ("theta_std", 1),
+            ("kappa1_std", 1),
+            ("kappa3_std", 1),
+        ]);
     }
-    type Bars = Option<Result<([f64; 3], shearfree::kernel::uncertainty::FrameStd), Undefined>>;
+    let sel = Selection::new(&all, outputs.as_deref(), "residual", &bar_names)?;
+    let (want_r_std, want_frame_std) = (sel.any(8..9), sel.any(9..12));
+    type Bars = Option<([f64; 3], FrameStd)>;
     let (cols, found, _) = py.detach(|| {
         oriented_columns(
             spec,
             auto,
             coords,
-            &widths,
+            &sel.widths,
             0,
             |fol, pts| -> Vec<Result<(ResidualValues, Bars), Undefined>> {
                 let mut values = vec![Err(Undefined::DegenerateGradient); pts.len()];
                 // The lengths match by construction.
                 let _ = bulk_residual(g, fol, &law, law.body, pts, &mut values);
+                let nan = FrameStd {
+                    theta: f64::NAN,
+                    kappa1: f64::NAN,
+                    kappa3: f64::NAN,
+                    grad_omega: f64::NAN,
+                    theta_noise: f64::NAN,
+                };
                 values
                     .into_iter()
                     .zip(pts)
                     .map(|(v, p)| {
                         let bars = match &fol.inner {
-                            FoliationSpec::Data(d) => Some((|| {
-                                let r = residual_std(d, fol.flip, &law, law.body, g, p[0], p[1])?;
-                                Ok((r, frame_std(d, p[0], p[1])?))
-                            })()),
+                            // Undefined bars (either) leave them all NaN.
+                            FoliationSpec::Data(d) if want_r_std || want_frame_std => Some(
+                                (|| -> Result<_, Undefined> {
+                                    let r = match want_r_std {
+                                        true => residual_std(
+                                            d, fol.flip, &law, law.body, g, p[0], p[1],
+                                        )?,
+                                        false => [f64::NAN; 3],
+                                    };
+                                    let f = match want_frame_std {
+                                        true => frame_std(d, p[0], p[1])?,
+                                        false => nan,
+                                    };
+                                    Ok((r, f))
+                                })()
+                                .unwrap_or(([f64::NAN; 3], nan)),
+                            ),
                             _ => None,
                         };
                         Ok((v?, bars))
@@ -535,32 +644,25 @@ fn residual<'py>(
                     .collect()
             },
             |(v, bars), c, i| {
-                put(c[0], i, [v.theta]);
-                put(c[1], i, [v.kappa1]);
-                put(c[2], i, [v.kappa3]);
-                put(c[3], i, v.residual);
-                put(c[4], i, [v.norm]);
-                put(c[5], i, [v.stress[0]]);
-                put(c[6], i, [v.stress[1]]);
-                put(c[7], i, [v.stress[2]]);
-                match bars {
-                    Some(Ok((r, f))) => {
-                        put(c[8], i, *r);
-                        put(c[9], i, [f.theta]);
-                        put(c[10], i, [f.kappa1]);
-                        put(c[11], i, [f.kappa3]);
-                    }
-                    Some(Err(_)) => {
-                        put(c[8], i, [f64::NAN; 3]);
-                        (9..12).for_each(|k| put(c[k], i, [f64::NAN]));
-                    }
-                    None => {}
+                sel.put(c, 0, i, [v.theta]);
+                sel.put(c, 1, i, [v.kappa1]);
+                sel.put(c, 2, i, [v.kappa3]);
+                sel.put(c, 3, i, v.residual);
+                sel.put(c, 4, i, [v.norm]);
+                sel.put(c, 5, i, [v.stress[0]]);
+                sel.put(c, 6, i, [v.stress[1]]);
+                sel.put(c, 7, i, [v.stress[2]]);
+                if let Some((r, f)) = bars {
+                    sel.put(c, 8, i, *r);
+                    sel.put(c, 9, i, [f.theta]);
+                    sel.put(c, 10, i, [f.kappa1]);
+                    sel.put(c, 11, i, [f.kappa3]);
                 }
             },
         )
     });
     let d = PyDict::new(py);
-    into_dict(py, &d, cols, &names)?;
+    into_dict(py, &d, cols, &sel.names)?;
     d.set_item("orientation", orientation_dict(py, &found)?)?;
     Ok(d)
 }

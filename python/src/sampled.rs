@@ -99,13 +99,28 @@ impl PySampled {
     /// The fitted omega and its standard deviation at the points (h, z)
     /// (`SampledField::omega_std`: the larger of the bias-aware error and
     /// the posterior), as arrays of the coordinates' broadcast shape (NaN
-    /// outside the data).
+    /// outside the data). `outputs`: the names wanted (omega always comes;
+    /// without `omega_std` it is not computed).
+    #[pyo3(signature = (h, z, outputs=None))]
     fn evaluate<'py>(
         &self,
         py: Python<'py>,
         h: &Bound<'py, PyAny>,
         z: &Bound<'py, PyAny>,
+        outputs: Option<Vec<String>>,
     ) -> PyResult<Bound<'py, PyDict>> {
+        if let Some(bad) = outputs
+            .iter()
+            .flatten()
+            .find(|o| !["omega", "omega_std"].contains(&o.as_str()))
+        {
+            return Err(PyValueError::new_err(format!(
+                "argument `outputs`: `{bad}` is not an output of evaluate; expected some of omega, omega_std"
+            )));
+        }
+        let want_std = outputs
+            .as_ref()
+            .is_none_or(|o| o.iter().any(|n| n == "omega_std"));
         // The package's own broadcasting rule, so that evaluate reads
         // coordinates as every other function does.
         let coords = py
@@ -120,6 +135,16 @@ impl PySampled {
         let pts = points(&h, &z)?;
         let field = &self.foliation.field;
         let (value, std): (Vec<f64>, Vec<f64>) = py.detach(|| {
+            if !want_std {
+                let v = pts
+                    .par_iter()
+                    .map(|p| match field.contains(p[0], p[1]) {
+                        true => field.jet(p[0], p[1]).0,
+                        false => f64::NAN,
+                    })
+                    .collect();
+                return (v, Vec::new());
+            }
             pts.par_iter()
                 .map(|p| {
                     if field.contains(p[0], p[1]) {
@@ -133,7 +158,9 @@ impl PySampled {
         });
         let d = PyDict::new(py);
         d.set_item("omega", value.into_pyarray(py).reshape(shape.clone())?)?;
-        d.set_item("omega_std", std.into_pyarray(py).reshape(shape)?)?;
+        if want_std {
+            d.set_item("omega_std", std.into_pyarray(py).reshape(shape)?)?;
+        }
         Ok(d)
     }
 

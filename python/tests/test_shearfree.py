@@ -561,3 +561,47 @@ def test_centre_and_its_fit_equal_the_cli():
     assert fen["parameters"]["q"]["value"] == pytest.approx(doc["fit"]["parameters"]["q"]["value"], abs=1e-12)
     with pytest.raises(ValueError, match="not both"):
         sf.fit_centre(mu=mu, free={"q": 0.0}, target={"H": hs, "z": hs, "rc": rc})
+
+
+def _zone_fit():
+    r = np.linspace(0.5, 1.5, 41)
+    z = np.linspace(0.0, 0.6, 25)
+    R, Z = np.meshgrid(r, z, indexing="ij")
+    rng = np.random.default_rng(3)
+    omega = 0.5 * np.vectorize(math.erfc)((R - 1 + 0.5 * Z**2) / 0.2)
+    return sf.fit(R, Z, omega + 0.002 * rng.standard_normal(omega.shape))
+
+
+def test_outputs_select_the_arrays_and_keep_their_values():
+    fol = _zone_fit()
+    h = np.linspace(0.8, 1.2, 30)
+    z = np.full(30, 0.3)
+    for call, kw, wanted in [
+        (sf.frame, dict(omega="0.5*erfc((r - 1 + 0.4*z^2)/0.15)"), ("kappa1", "kappa3")),
+        (sf.frame, dict(data=fol), ("kappa3", "theta_std")),
+        (sf.residual, dict(data=fol, height=0.6), ("R", "R_std")),
+        (sf.residual, dict(data=fol, height=0.6), ("kappa1_std",)),
+    ]:
+        whole = call(h, z, **kw)
+        part = call(h, z, outputs=wanted, **kw)
+        arrays = {k for k, v in part.items() if isinstance(v, np.ndarray)}
+        assert arrays == {"theta", "status", *wanted}, (call.__name__, arrays)
+        assert np.array_equal(part["status"], whole["status"])
+        for k in ("theta", *wanted):
+            assert np.array_equal(part[k], whole[k], equal_nan=True), (call.__name__, k)
+        assert np.any(np.isfinite(part[wanted[0]]))
+    ev = fol.evaluate(h, z, outputs=("omega",))
+    assert set(ev) == {"omega"}
+    assert np.array_equal(ev["omega"], fol.evaluate(h, z)["omega"])
+
+
+@pytest.mark.parametrize("call,kw,name,needle", [
+    (sf.frame, dict(omega="r - z"), "kappa2", "expected some of theta"),
+    (sf.frame, dict(omega="r - z"), "theta_std", "error bars come with data="),
+    (sf.residual, dict(omega="r - z"), "R_std", "error bars come with data="),
+])
+def test_an_unknown_output_is_a_value_error(call, kw, name, needle):
+    with pytest.raises(ValueError, match=needle):
+        call([1.0], [0.3], outputs=[name], **kw)
+    with pytest.raises(ValueError, match="not an output of evaluate"):
+        _zone_fit().evaluate([1.0], [0.3], outputs=["theta"])

@@ -14,6 +14,7 @@
 
 pub mod chart;
 pub mod closed_form;
+pub mod data;
 pub mod fd;
 pub mod jacobian;
 pub mod paired;

@@ -576,6 +576,11 @@ pub fn run_bench(
         "Jacobian cost ({nj} points, one thread, in process)"
     ));
     let jac = super::jacobian::jacobian_cost(nj, cfg.reps)?;
+    let nd = (cfg.n_w1 / 10).max(10_000);
+    log(&format!(
+        "data path (fits, frame with error bars on {nd} points, one thread)"
+    ));
+    let data = super::data::data_cost(nd, cfg.reps)?;
     let chart = chart_svg(
         "W1/W2 speed against accuracy (demo scene)",
         &markers,
@@ -585,6 +590,7 @@ pub fn run_bench(
     Ok(json!({
         "workloads": {"W1": w1, "W2": w2, "W3": w3},
         "jacobian": jac,
+        "data": data,
         "paired": paired,
         "machine": machine(),
         "config": {"n_w1": cfg.n_w1, "n_w2": m, "w3_sides": cfg.w3_sides, "accuracy_sample": k, "reps": cfg.reps,
@@ -772,6 +778,12 @@ the ratio within each round, its median and range):",
                 mb(&e["peak_rss_bytes"])
             );
         }
+    }
+    if v["data"].is_object() {
+        let _ = write!(out, "\n{}", super::data::data_table(&v["data"]));
+    }
+    if let Some(line) = super::data::python_line(&v["python"]) {
+        let _ = writeln!(out, "{line}");
     }
     if v["jacobian"].is_object() {
         let _ = write!(out, "\n{}", jacobian_table(&v["jacobian"]));

@@ -284,6 +284,15 @@ pub struct BenchArgs {
     /// in process, 1e5 points; --quick 1e4).
     #[arg(long)]
     pub jacobian: bool,
+    /// Only the data path: the grid and scattered fits of the demo zone and the frame with its
+    /// error bars from the fitted P-spline, one thread, in process (1e5 points; --quick 1e4).
+    #[arg(long, conflicts_with = "jacobian")]
+    pub data: bool,
+    /// A Python with shearfree installed: add the Python frame's overhead against the Rust
+    /// batch call and its memory a point (python/bench/frame_overhead.py; needs the
+    /// batch_timing example built) under `python` in the report.
+    #[arg(long, value_name = "PYTHON")]
+    pub python: Option<PathBuf>,
     /// (internal) run one measurement and print its JSON line.
     #[arg(long, hide = true)]
     pub worker: Option<String>,

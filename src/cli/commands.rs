@@ -714,6 +714,22 @@ pub fn derive_cmd(a: DeriveArgs) -> Result<ExitCode, Error> {
     Ok(status(rep.pass))
 }
 
+/// The bench report's `python` section: measured with `--python`, else why not.
+fn python_section(a: &BenchArgs) -> serde_json::Value {
+    let (n, rounds) = if a.quick {
+        (100_000, 2)
+    } else {
+        (1_000_000, 3)
+    };
+    match &a.python {
+        Some(py) => {
+            eprintln!("bench: Python frame overhead ({n} points, {rounds} rounds)");
+            shearfree::bench::data::python_overhead(py, n, rounds)
+        }
+        None => json!({"skipped": "no --python given"}),
+    }
+}
+
 pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
     use shearfree::bench::suite::{run_bench, table, BenchConfig};
     if let Some(spec) = &a.worker {
@@ -724,6 +740,26 @@ pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
             "{}",
             serde_json::to_string(&out).map_err(|e| Error::Invalid(e.to_string()))?
         );
+        return Ok(ExitCode::SUCCESS);
+    }
+    if a.data {
+        let n = if a.quick { 10_000 } else { 100_000 };
+        // The full report's keys: data.*, python.*.
+        let v = json!({
+            "data": shearfree::bench::data::data_cost(n, a.reps)?,
+            "python": python_section(&a),
+            "machine": shearfree::bench::suite::machine(),
+        });
+        if a.json {
+            outln!("{}", to_json(&v)?);
+        } else {
+            let py = shearfree::bench::data::python_line(&v["python"]).unwrap_or_default();
+            crate::cli::emit(&format!(
+                "machine: {}\n{}{py}",
+                v["machine"].as_str().unwrap_or(""),
+                shearfree::bench::data::data_table(&v["data"])
+            ));
+        }
         return Ok(ExitCode::SUCCESS);
     }
     if a.jacobian {
@@ -757,6 +793,7 @@ pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
     let result = run_bench(&cfg, &exe, &dir, &mut log);
     let _ = std::fs::remove_dir_all(&dir);
     let mut v = result?;
+    v["python"] = python_section(&a);
     let chart = v
         .as_object_mut()
         .and_then(|o| o.remove("chart_svg"))

@@ -29,7 +29,7 @@ use crate::model::field::ScalarField;
 use crate::model::foliation::{level_set_angle, turn, AngleField};
 use crate::model::geometry::Geometry;
 use crate::model::parametric::{Fixed, ParametricStress};
-use crate::model::sampled::SampledFoliation;
+use crate::model::sampled::{grad_omega_weights, SampledFoliation};
 use crate::model::stress::StressModel;
 use crate::numerics::pspline::JetWeights;
 use nalgebra::{Const, U1};
@@ -78,12 +78,18 @@ pub fn bars_at(bars: Option<&[ErrorBars]>, i: usize) -> Option<PointBars> {
 /// theta and its gradient as duals over omega's jet (g_h, g_z, h_hh, h_hz, h_zz).
 fn theta_sensitivity(fol: &SampledFoliation, h: f64, z: f64) -> ([f64; 2], S, [S; 2]) {
     let (_, g, hs) = fol.field.jet(h, z);
+    let (theta, grad) = theta_duals(g, hs);
+    (g, theta, grad)
+}
+
+/// theta and its gradient as duals over the jet entries, from omega's
+/// gradient `g` and Hessian `hs` (h_hh, h_hz, h_zz).
+fn theta_duals(g: [f64; 2], hs: [f64; 3]) -> (S, [S; 2]) {
     let seed = |v: f64, i: usize| S::from_re(v).derivative(i);
-    let (theta, grad) = level_set_angle(
+    level_set_angle(
         [seed(g[0], 0), seed(g[1], 1)],
         [seed(hs[0], 2), seed(hs[1], 3), seed(hs[2], 4)],
-    );
-    (g, theta, grad)
+    )
 }
 
 /// Weights over the jet (value, d_h, d_z, d_hh, d_hz, d_zz) of a dual over
@@ -104,12 +110,21 @@ fn weights(d: S) -> [f64; 6] {
 /// covered the truth at 84-94 % (2 sigma) where the zone bends near the
 /// bottom, with kappa1 off by up to 17 standard deviations.
 pub fn frame_std(fol: &SampledFoliation, h: f64, z: f64) -> Result<FrameStd, Undefined> {
-    fol.admit(h, z)?;
-    let (g, theta, grad) = theta_sensitivity(fol, h, z);
-    let [k1, k3] = curvatures(theta, grad);
-    let ws = [weights(theta), weights(k1), weights(k3)];
-    let [t, k1, k3] = fol.field.spline().bias_aware(h, z, &ws);
-    let grad_omega = fol.field.grad_omega_std(h, z, g);
+    // One evaluation of the budget for the gate and the bars: |grad
+    // omega|'s error bar is the cautious one of `SampledField::grad_omega_std`.
+    let ([t, k1, k3], grad_omega) = fol.admit_with(h, z, |g, hs| {
+        let (theta, grad) = theta_duals(g, hs);
+        let [k1, k3] = curvatures(theta, grad);
+        let ws = [
+            weights(theta),
+            weights(k1),
+            weights(k3),
+            grad_omega_weights(g),
+        ];
+        let [t, k1, k3, (b, posterior)] = fol.field.spline().bias_aware_with_posterior(h, z, &ws);
+        let grad_omega = posterior.max(b.total());
+        (grad_omega, ([t.0, k1.0, k3.0], grad_omega))
+    })?;
     Ok(FrameStd {
         theta: t.total(),
         kappa1: k1.total(),

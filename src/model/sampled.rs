@@ -305,9 +305,8 @@ impl SampledField {
     /// removes (an overshoot beyond the plateau, the sheets reversed), which
     /// only the posterior's prior-average bias covers.
     fn cautious_std(&self, h: f64, z: f64, w: JetWeights) -> f64 {
-        let [b] = self.spline.bias_aware(h, z, &[w]);
-        let [e] = self.spline.functional_errors(h, z, &[w]);
-        e.posterior.max(b.total())
+        let [(b, posterior)] = self.spline.bias_aware_with_posterior(h, z, &[w]);
+        posterior.max(b.total())
     }
 
     /// omega with its gradient (g_h, g_z) and Hessian (h_hh, h_hz, h_zz).
@@ -414,8 +413,22 @@ impl SampledFoliation {
     /// Ok where the data define a normal: inside the data and with
     /// |grad omega| above the noise gate.
     pub fn admit(&self, h: f64, z: f64) -> std::result::Result<(), Undefined> {
+        self.admit_with(h, z, |g, _| (self.field.grad_omega_std(h, z, g), ()))
+    }
+
+    /// [`SampledFoliation::admit`] with the noise gate's |grad omega| error
+    /// bar computed by `bars` from omega's gradient and Hessian there,
+    /// together with whatever else the caller needs at the same point (one
+    /// evaluation of the jet and of the error budget): `bars` returns the
+    /// error bar and that, which is returned where the point is admitted.
+    pub fn admit_with<T>(
+        &self,
+        h: f64,
+        z: f64,
+        bars: impl FnOnce([f64; 2], [f64; 3]) -> (f64, T),
+    ) -> std::result::Result<T, Undefined> {
         self.field.trusted_region(h, z)?;
-        let (_, g, _) = self.field.jet(h, z);
+        let (_, g, hs) = self.field.jet(h, z);
         let norm = g[0].hypot(g[1]);
         if !norm.is_finite() {
             return Err(Undefined::NonFinite { what: "grad omega" });
@@ -423,7 +436,7 @@ impl SampledFoliation {
         if norm == 0.0 {
             return Err(Undefined::DegenerateGradient);
         }
-        let std = self.field.grad_omega_std(h, z, g);
+        let (std, extra) = bars(g, hs);
         if norm <= self.noise_gate * std {
             return Err(Undefined::BelowNoise {
                 gradient: norm,
@@ -431,7 +444,7 @@ impl SampledFoliation {
                 gate: self.noise_gate,
             });
         }
-        Ok(())
+        Ok(extra)
     }
 }
 

@@ -219,6 +219,8 @@ impl PSpline {
             }
         }
         let median = c.median;
+        // The budget changed: blocks built from the old one are stale.
+        self.local = Default::default();
         self.given = Some(GivenNoise {
             xs: xs.to_vec(),
             zs: zs.to_vec(),

@@ -15,6 +15,7 @@
 //! trial smoothing (K coefficients) after two small eigenproblems.
 
 mod given;
+mod local;
 mod scattered;
 mod variance;
 
@@ -218,6 +219,9 @@ pub struct PSpline {
     /// Per-node errors the budget is propagated from, if the data gave
     /// them ([`PSpline::use_node_errors`]).
     given: Option<given::GivenNoise>,
+    /// The per-cell covariance blocks of the error budget, built on first
+    /// use ([`local`]).
+    local: local::LocalBlocks,
 }
 
 fn basis_matrix(b: &UniformBasis, xs: &[f64]) -> DMatrix<f64> {
@@ -600,6 +604,7 @@ fn fit_grid_as(
         smoothing_at_search_edge: at_edge,
         window,
         given: None,
+        local: Default::default(),
     };
     if let (Some(c), Some((std, _))) = (correlated, errors) {
         spline.apply_node_errors(xs, zs, std, c);

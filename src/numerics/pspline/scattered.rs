@@ -8,6 +8,7 @@ use super::{
 use crate::error::{Error, Result};
 use crate::numerics::bspline::{UniformBasis, MAX_DEGREE};
 use nalgebra::DMatrix;
+use rayon::prelude::*;
 
 /// log10 (lambda_z / lambda_x) tried for scattered data before the best is
 /// refined a factor 10 either way.
@@ -248,21 +249,25 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
                 let (gcv, l) = dm.search(yy, n);
                 Ok((gcv, l, dm))
             };
+            // Each ratio's eigenproblem is independent: they run in
+            // parallel, and the best is taken in the ratios' order (the
+            // first of equal scores), as one after the other would.
             let mut best: Option<(f64, f64, f64, Demmler)> = None;
-            let consider = |lr: f64, best: &mut Option<(f64, f64, f64, Demmler)>| -> Result<()> {
-                let (gcv, l, dm) = fit(lr)?;
-                if best.as_ref().is_none_or(|b| gcv < b.0) {
-                    *best = Some((gcv, lr, l, dm));
-                }
-                Ok(())
-            };
-            for lr in LOG_RATIOS {
-                consider(lr, &mut best)?;
-            }
+            let consider =
+                |ratios: &[f64], best: &mut Option<(f64, f64, f64, Demmler)>| -> Result<()> {
+                    let trials: Vec<Result<(f64, f64, Demmler)>> =
+                        ratios.par_iter().map(|&lr| fit(lr)).collect();
+                    for (&lr, trial) in ratios.iter().zip(trials) {
+                        let (gcv, l, dm) = trial?;
+                        if best.as_ref().is_none_or(|b| gcv < b.0) {
+                            *best = Some((gcv, lr, l, dm));
+                        }
+                    }
+                    Ok(())
+                };
+            consider(&LOG_RATIOS, &mut best)?;
             let centre = best.as_ref().map_or(0.0, |b| b.1);
-            for lr in [centre - 1.0, centre + 1.0] {
-                consider(lr, &mut best)?;
-            }
+            consider(&[centre - 1.0, centre + 1.0], &mut best)?;
 
             let Some((_, lr, l, dm)) = best else {
                 return Err(Error::Invalid("data: no smoothing was tried".into()));
@@ -318,6 +323,7 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
                     .sum::<f64>()
         }),
         given: None,
+        local: Default::default(),
     };
     // The residual directly (the search's difference formula loses digits
     // when the fit is close to the data).

@@ -2,6 +2,7 @@
 //! P-spline's local jet (value and derivatives at a point), in the basis
 //! where the fit's coefficients are uncorrelated.
 
+use super::local::{LocalError, Want};
 use super::{Budget, PSpline, Whitening, MAX_BASIS, MAX_SCATTERED_BASIS};
 use crate::numerics::bspline::{UniformBasis, MAX_DEGREE};
 use nalgebra::DMatrix;
@@ -175,6 +176,50 @@ impl PSpline {
         z: f64,
         w: &[JetWeights; Q],
     ) -> [BiasAware; Q] {
+        if let Some(local) = self.local_errors(
+            x,
+            z,
+            w,
+            Want {
+                sandwich: true,
+                posterior: false,
+                bias: true,
+            },
+        ) {
+            return local.map(|l| detect_bias(&l));
+        }
+        self.bias_aware_by_sums(x, z, w)
+    }
+
+    /// [`PSpline::bias_aware`] with each functional's Bayesian posterior
+    /// standard deviation too, in one pass over the per-cell blocks.
+    pub fn bias_aware_with_posterior<const Q: usize>(
+        &self,
+        x: f64,
+        z: f64,
+        w: &[JetWeights; Q],
+    ) -> [(BiasAware, f64); Q] {
+        let want = Want {
+            sandwich: true,
+            posterior: true,
+            bias: true,
+        };
+        if let Some(local) = self.local_errors(x, z, w, want) {
+            return local.map(|l| (detect_bias(&l), l.posterior));
+        }
+        let b = self.bias_aware_by_sums(x, z, w);
+        let e = self.functional_errors(x, z, w);
+        std::array::from_fn(|q| (b[q], e[q].posterior))
+    }
+
+    /// [`PSpline::bias_aware`] from the whitened sums at the stencil's
+    /// nine points (the path the per-cell blocks are checked against).
+    pub(super) fn bias_aware_by_sums<const Q: usize>(
+        &self,
+        x: f64,
+        z: f64,
+        w: &[JetWeights; Q],
+    ) -> [BiasAware; Q] {
         let centre = self.functional_errors(x, z, w);
         let (([x0, x1], dx), ([z0, z1], dz)) = (self.bx.span(), self.bz.span());
         let (mut sum, mut noise2) = ([0.0; Q], [0.0; Q]);
@@ -239,11 +284,37 @@ impl PSpline {
         w: &[JetWeights; Q],
         kind: &[Variance; Q],
     ) -> [f64; Q] {
+        let grid_sandwich = !self.is_scattered() && kind.contains(&Variance::Sandwich);
+        let want = Want {
+            sandwich: grid_sandwich,
+            posterior: !grid_sandwich || kind.contains(&Variance::Posterior),
+            bias: false,
+        };
+        if let Some(l) = self.local_errors(x, z, w, want) {
+            return std::array::from_fn(|q| match (kind[q], self.is_scattered()) {
+                (Variance::Sandwich, false) => l[q].noise,
+                _ => l[q].posterior,
+            });
+        }
         let e = self.functional_errors(x, z, w);
         std::array::from_fn(|q| match (kind[q], self.is_scattered()) {
             (Variance::Sandwich, false) => e[q].noise,
             _ => e[q].posterior,
         })
+    }
+}
+
+/// The bias-aware error of one functional from its stencil's sums, as
+/// [`PSpline::bias_aware`] counts it.
+fn detect_bias(l: &LocalError) -> BiasAware {
+    let b2 = l.bias2_sum / l.count;
+    BiasAware {
+        noise: l.noise,
+        bias: if b2 > BIAS_DETECTION * l.noise2_sum / l.count {
+            b2.sqrt()
+        } else {
+            0.0
+        },
     }
 }
 
