@@ -199,6 +199,181 @@ pub fn data_cost(n: usize, reps: usize) -> Result<Value> {
     }))
 }
 
+/// The status line `key` of this process (Linux), bytes.
+fn status_bytes(key: &str) -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with(key))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+#[cfg(all(target_os = "linux", target_env = "gnu"))]
+mod glibc {
+    unsafe extern "C" {
+        /// Return the free memory at the top of the heaps to the system
+        /// (glibc's `<malloc.h>`); safe to call at any time.
+        pub safe fn malloc_trim(pad: usize) -> i32;
+    }
+}
+
+/// Hand freed heap memory back to the system, so that memory a step
+/// reuses shows in the resident set again.
+fn trim() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    glibc::malloc_trim(0);
+}
+
+/// Seconds of `f` and the peak resident memory it added (bytes): freed
+/// memory is handed back and the peak reset to the current resident set
+/// first (Linux, `/proc/self/clear_refs`); None where that is not possible.
+fn measured<T>(f: impl FnOnce() -> T) -> (f64, Option<f64>, T) {
+    trim();
+    let reset = std::fs::write("/proc/self/clear_refs", "5").is_ok();
+    let before = status_bytes("VmRSS:");
+    let t = Instant::now();
+    let out = f();
+    let s = t.elapsed().as_secs_f64();
+    let peak = status_bytes("VmHWM:");
+    let grown = match (reset, before, peak) {
+        (true, Some(b), Some(p)) => Some((p - b).max(0.0)),
+        _ => None,
+    };
+    (s, grown, out)
+}
+
+/// The slope of log y against log x between the first and last rows.
+fn exponent(rows: &[(f64, f64)]) -> f64 {
+    match (rows.first(), rows.last()) {
+        (Some(a), Some(b)) if b.0 > a.0 && a.1 > 0.0 && b.1 > 0.0 => {
+            (b.1 / a.1).ln() / (b.0 / a.0).ln()
+        }
+        _ => f64::NAN,
+    }
+}
+
+/// Time and peak memory against size, one thread: grid fits of the demo
+/// zone on square grids of about `nodes` nodes (cubic), scattered fits of
+/// `samples` points, and the frame with error bars of the 61 x 61 cubic fit
+/// on `points` lattice points (its blocks built in the first, untimed,
+/// pass); with the growth exponent of each (log-log slope between the
+/// smallest and the largest).
+pub fn scaling(nodes: &[usize], samples: &[usize], points: &[usize]) -> Result<Value> {
+    let pool = one_thread()?;
+    let cubic = PSplineOptions {
+        degree: 3,
+        ..Default::default()
+    };
+    let mut grid = Vec::new();
+    for &n in nodes {
+        let side = (n as f64).sqrt().round().max(8.0) as usize;
+        let mut rng = SplitMix64(2026);
+        let h: Vec<f64> = (0..side)
+            .map(|i| 0.6 + 0.6 * i as f64 / (side - 1) as f64)
+            .collect();
+        let z: Vec<f64> = (0..side)
+            .map(|j| 0.6 * j as f64 / (side - 1) as f64)
+            .collect();
+        let mut values = Vec::with_capacity(side * side);
+        for &a in &h {
+            for &b in &z {
+                values.push(omega(a, b) + 0.005 * rng.normal());
+            }
+        }
+        let s = GridSamples {
+            geometry: Geometry::Axisymmetric,
+            h,
+            z,
+            omega: values,
+            source: "bench".into(),
+        };
+        let (t, mem, fit) = pool.install(|| measured(|| SampledField::fit(&s, &cubic)));
+        let seg = fit?.spline().segments();
+        grid.push(
+            json!({"samples": side * side, "segments": seg, "seconds": t, "peak_bytes": mem}),
+        );
+    }
+    let mut scattered = Vec::new();
+    for &n in samples {
+        let mut rng = SplitMix64(2027);
+        let [mut h, mut z, mut w] = [Vec::new(), Vec::new(), Vec::new()];
+        for _ in 0..n {
+            let (r, zz) = (rng.uniform(0.6, 1.2), rng.uniform(0.0, 0.6));
+            h.push(r);
+            z.push(zz);
+            w.push(omega(r, zz) + 0.005 * rng.normal());
+        }
+        let opt = PSplineOptions::default();
+        let (t, mem, fit) = pool.install(|| measured(|| fit_scattered(&h, &z, &w, &opt)));
+        let seg = fit?.segments();
+        scattered.push(json!({"samples": n, "segments": seg, "seconds": t, "peak_bytes": mem}));
+    }
+    let fol = SampledFoliation::new(SampledField::fit(&grid_samples(), &cubic)?);
+    let warm = lattice(points.iter().copied().max().unwrap_or(0));
+    for p in &warm {
+        let _ = frame_std(&fol, p[0], p[1]);
+    }
+    let mut frames = Vec::new();
+    for &n in points {
+        let pts = lattice(n);
+        let (t, mem, ok) = measured(|| {
+            let bars: Vec<_> = pts.iter().map(|p| frame_std(&fol, p[0], p[1])).collect();
+            bars.iter().filter(|b| b.is_ok()).count()
+        });
+        frames.push(json!({"points": pts.len(), "defined": ok, "seconds": t, "peak_bytes": mem}));
+    }
+    let growth = |rows: &[Value], size: &str, what: &str| {
+        let pairs: Vec<(f64, f64)> = rows
+            .iter()
+            .filter_map(|r| Some((r[size].as_f64()?, r[what].as_f64()?)))
+            .collect();
+        exponent(&pairs)
+    };
+    Ok(json!({
+        "threads": 1,
+        "memory": "peak resident set during the step above the resident set before it (Linux)",
+        "grid_fit": {"rows": grid, "time_exponent": growth(&grid, "samples", "seconds"),
+                     "memory_exponent": growth(&grid, "samples", "peak_bytes")},
+        "scattered_fit": {"rows": scattered, "time_exponent": growth(&scattered, "samples", "seconds"),
+                          "memory_exponent": growth(&scattered, "samples", "peak_bytes")},
+        "frame_std": {"rows": frames, "time_exponent": growth(&frames, "points", "seconds"),
+                      "memory_exponent": growth(&frames, "points", "peak_bytes")},
+    }))
+}
+
+/// The scaling table ([`scaling`]) as text.
+pub fn scaling_table(v: &Value) -> String {
+    use std::fmt::Write;
+    let mut out = String::from("time and peak memory against size (one thread)\n");
+    for (key, size, label) in [
+        ("grid_fit", "samples", "grid fit, cubic"),
+        ("scattered_fit", "samples", "scattered fit"),
+        ("frame_std", "points", "frame + bars"),
+    ] {
+        let s = &v[key];
+        let _ = writeln!(
+            out,
+            "{label}: time ~ n^{:.2}, memory ~ n^{:.2}",
+            s["time_exponent"].as_f64().unwrap_or(f64::NAN),
+            s["memory_exponent"].as_f64().unwrap_or(f64::NAN)
+        );
+        for r in s["rows"].as_array().into_iter().flatten() {
+            let mb = r["peak_bytes"]
+                .as_f64()
+                .map_or("n/a".to_string(), |b| format!("{:.1} MB", b / 1e6));
+            let seg = r
+                .get("segments")
+                .map_or(String::new(), |g| format!(" ({}x{} segments)", g[0], g[1]));
+            let _ = writeln!(
+                out,
+                "  {:>9} {size}{seg}: {:.4} s, {mb}",
+                r[size],
+                r["seconds"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+    }
+    out
+}
+
 /// The data-path section as a table.
 pub fn data_table(d: &Value) -> String {
     use std::fmt::Write;

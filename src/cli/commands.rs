@@ -745,8 +745,23 @@ pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
     if a.data {
         let n = if a.quick { 10_000 } else { 100_000 };
         // The full report's keys: data.*, python.*.
+        let sizes = match a.quick {
+            true => (
+                vec![1_000, 10_000],
+                vec![1_000, 10_000],
+                vec![10_000, 100_000],
+            ),
+            false => (
+                vec![1_000, 10_000, 100_000],
+                vec![1_000, 10_000, 100_000],
+                vec![10_000, 100_000, 1_000_000],
+            ),
+        };
+        eprintln!("bench: data path; then time and memory against size");
+        let mut data = shearfree::bench::data::data_cost(n, a.reps)?;
+        data["scaling"] = shearfree::bench::data::scaling(&sizes.0, &sizes.1, &sizes.2)?;
         let v = json!({
-            "data": shearfree::bench::data::data_cost(n, a.reps)?,
+            "data": data,
             "python": python_section(&a),
             "machine": shearfree::bench::suite::machine(),
         });
@@ -755,9 +770,10 @@ pub fn bench_cmd(a: BenchArgs) -> Result<ExitCode, Error> {
         } else {
             let py = shearfree::bench::data::python_line(&v["python"]).unwrap_or_default();
             crate::cli::emit(&format!(
-                "machine: {}\n{}{py}",
+                "machine: {}\n{}{py}\n{}",
                 v["machine"].as_str().unwrap_or(""),
-                shearfree::bench::data::data_table(&v["data"])
+                shearfree::bench::data::data_table(&v["data"]),
+                shearfree::bench::data::scaling_table(&v["data"]["scaling"])
             ));
         }
         return Ok(ExitCode::SUCCESS);
