@@ -29,7 +29,7 @@ use crate::numerics::bspline::{UniformBasis, MAX_DEGREE};
 use nalgebra::DMatrix;
 use std::sync::OnceLock;
 
-use super::variance::{JetWeights, JET_ORDERS, STENCIL};
+use super::variance::{basis_jet, JetWeights, JET_ORDERS, STENCIL};
 
 /// Most local coefficients, (MAX_DEGREE + 1)^2.
 const MAX_LOCAL: usize = (MAX_DEGREE + 1) * (MAX_DEGREE + 1);
@@ -176,19 +176,6 @@ fn point_stencil(b: &UniformBasis, x: f64) -> [bool; 3] {
 /// The stencil of the points of segment `s` (away from its knots).
 fn cell_stencil(b: &UniformBasis, s: usize) -> [bool; 3] {
     [s >= 2, true, s + 2 < b.segments()]
-}
-
-/// Basis values and derivatives at `t`: (first index, [order][a]).
-fn basis_jet(b: &UniformBasis, t: f64) -> (usize, [[f64; MAX_DEGREE + 1]; 3]) {
-    let mut v = [num_dual::Dual2_64::from_re(0.0); MAX_DEGREE + 1];
-    let s = b.eval(num_dual::Dual2_64::from_re(t).derivative(), &mut v);
-    let mut out = [[0.0; MAX_DEGREE + 1]; 3];
-    for (a, d) in v[..=b.degree()].iter().enumerate() {
-        out[0][a] = d.re;
-        out[1][a] = d.v1;
-        out[2][a] = d.v2;
-    }
-    (s, out)
 }
 
 impl PSpline {
@@ -436,7 +423,7 @@ fn gathered_block(m: &DMatrix<f64>, kx: usize, xs: &[usize], zs: &[usize], q: us
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::numerics::pspline::{fit_grid, fit_scattered, PSplineOptions};
+    use crate::numerics::pspline::{fit_grid, PSplineOptions};
 
     fn fits() -> Vec<PSpline> {
         let mut rng = crate::numerics::rng::SplitMix64(11);
@@ -455,19 +442,7 @@ mod tests {
                 fit_grid(&xs, &zs, &y, &opt).unwrap()
             })
             .into();
-        let (sx, sz): (Vec<f64>, Vec<f64>) = (0..900)
-            .map(|_| (rng.uniform(0.0, 1.0), rng.uniform(0.0, 0.5)))
-            .unzip();
-        let sy: Vec<f64> = sx
-            .iter()
-            .zip(&sz)
-            .map(|(a, b)| f(*a, *b) + 0.01 * rng.normal())
-            .collect();
-        let opt = PSplineOptions {
-            segments: Some([8, 6]),
-            ..Default::default()
-        };
-        out.push(fit_scattered(&sx, &sz, &sy, &opt).unwrap());
+        out.push(super::super::fixtures::scattered(&mut rng, 900, f, [8, 6]));
         out
     }
 

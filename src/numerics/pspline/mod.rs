@@ -704,6 +704,36 @@ impl PSpline {
     }
 }
 
+/// Fits the unit tests of the submodules share.
+#[cfg(test)]
+pub(super) mod fixtures {
+    use super::{fit_scattered, PSpline, PSplineOptions};
+    use crate::numerics::rng::SplitMix64;
+
+    /// A scattered fit of `n` uniform points of f on [0, 1] x [0, 0.5]
+    /// with noise 0.01, on the given segments.
+    pub fn scattered(
+        rng: &mut SplitMix64,
+        n: usize,
+        f: impl Fn(f64, f64) -> f64,
+        segments: [usize; 2],
+    ) -> PSpline {
+        let (sx, sz): (Vec<f64>, Vec<f64>) = (0..n)
+            .map(|_| (rng.uniform(0.0, 1.0), rng.uniform(0.0, 0.5)))
+            .unzip();
+        let sy: Vec<f64> = sx
+            .iter()
+            .zip(&sz)
+            .map(|(a, b)| f(*a, *b) + 0.01 * rng.normal())
+            .collect();
+        let opt = PSplineOptions {
+            segments: Some(segments),
+            ..Default::default()
+        };
+        fit_scattered(&sx, &sz, &sy, &opt).unwrap()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -523,7 +523,7 @@ pub(super) fn whitened_jet(b: &UniformBasis, t: &DMatrix<f64>, at: f64) -> [[f64
 
 /// Basis values and their first and second derivatives at `t`:
 /// (index of the first non-zero function, [d^0, d^1, d^2][a]).
-fn basis_jet(b: &UniformBasis, t: f64) -> (usize, [[f64; MAX_DEGREE + 1]; 3]) {
+pub(super) fn basis_jet(b: &UniformBasis, t: f64) -> (usize, [[f64; MAX_DEGREE + 1]; 3]) {
     let mut v = [Dual2_64::from_re(0.0); MAX_DEGREE + 1];
     let s = b.eval(Dual2_64::from_re(t).derivative(), &mut v);
     let mut out = [[0.0; MAX_DEGREE + 1]; 3];
@@ -611,7 +611,7 @@ fn full_sums<const Q: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::numerics::pspline::{fit_grid, fit_scattered, PSplineOptions};
+    use crate::numerics::pspline::{fit_grid, PSplineOptions};
 
     fn fits() -> Vec<PSpline> {
         let mut rng = crate::numerics::rng::SplitMix64(5);
@@ -622,19 +622,10 @@ mod tests {
         );
         let y = DMatrix::from_fn(31, 21, |i, j| f(xs[i], zs[j]) + 0.01 * rng.normal());
         let grid = fit_grid(&xs, &zs, &y, &PSplineOptions::default()).unwrap();
-        let (sx, sz): (Vec<f64>, Vec<f64>) = (0..800)
-            .map(|_| (rng.uniform(0.0, 1.0), rng.uniform(0.0, 0.5)))
-            .unzip();
-        let sy: Vec<f64> = sx
-            .iter()
-            .zip(&sz)
-            .map(|(a, b)| f(*a, *b) + 0.01 * rng.normal())
-            .collect();
-        let opt = PSplineOptions {
-            segments: Some([6, 5]),
-            ..Default::default()
-        };
-        vec![grid, fit_scattered(&sx, &sz, &sy, &opt).unwrap()]
+        vec![
+            grid,
+            super::super::fixtures::scattered(&mut rng, 800, f, [6, 5]),
+        ]
     }
 
     /// The budget of a sum over points is that of each point's functional
