@@ -433,10 +433,14 @@ mod tests {
             (0..26).map(|j| 0.5 * j as f64 / 25.0).collect(),
         );
         let y = DMatrix::from_fn(41, 26, |i, j| f(xs[i], zs[j]) + 0.01 * rng.normal());
-        let mut out: Vec<PSpline> = [5, 3]
-            .map(|degree| {
+        // Degree 7 fills the largest local vector (MAX_LOCAL); its
+        // automatic segments leave a basis function without data on this
+        // grid, so it gets fewer.
+        let mut out: Vec<PSpline> = [(5, None), (3, None), (7, Some([16, 10]))]
+            .map(|(degree, segments)| {
                 let opt = PSplineOptions {
                     degree,
+                    segments,
                     ..Default::default()
                 };
                 fit_grid(&xs, &zs, &y, &opt).unwrap()
