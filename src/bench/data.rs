@@ -46,12 +46,14 @@ fn seconds<F: FnMut()>(mut f: F) -> f64 {
     t.elapsed().as_secs_f64()
 }
 
-/// The grid samples of the demo zone.
-fn grid_samples() -> GridSamples {
+/// The demo zone on a `side` x `side` grid over [0.6, 1.2] x [0, 0.6]
+/// (61: the demo data's 0.01 spacing).
+fn grid_samples(side: usize) -> GridSamples {
     let mut rng = SplitMix64(2026);
-    let h: Vec<f64> = (0..=60).map(|i| 0.6 + 0.01 * i as f64).collect();
-    let z: Vec<f64> = (0..=60).map(|j| 0.01 * j as f64).collect();
-    let mut values = Vec::with_capacity(h.len() * z.len());
+    let step = 0.6 / (side - 1) as f64;
+    let h: Vec<f64> = (0..side).map(|i| 0.6 + step * i as f64).collect();
+    let z: Vec<f64> = (0..side).map(|j| step * j as f64).collect();
+    let mut values = Vec::with_capacity(side * side);
     for &a in &h {
         for &b in &z {
             values.push(omega(a, b) + 0.005 * rng.normal());
@@ -120,13 +122,15 @@ fn frame_costs(fol: &SampledFoliation, points: &[[f64; 2]], reps: usize) -> Resu
     }))
 }
 
-/// The 3,000 scattered samples of the demo zone.
-fn scattered_samples() -> [Vec<f64>; 3] {
+/// `n` uniform random samples of the demo zone over [0.6, 1.2] x [0, 0.6];
+/// with `hole`, none within 0.05 of (0.8, 0.4) (the demo's
+/// `scattered_omega.csv`).
+fn scattered_samples(n: usize, hole: bool) -> [Vec<f64>; 3] {
     let mut rng = SplitMix64(2027);
     let [mut h, mut z, mut w] = [Vec::new(), Vec::new(), Vec::new()];
-    while h.len() < 3000 {
+    while h.len() < n {
         let (r, zz) = (rng.uniform(0.6, 1.2), rng.uniform(0.0, 0.6));
-        if (r - 0.8).hypot(zz - 0.4) < 0.05 {
+        if hole && (r - 0.8).hypot(zz - 0.4) < 0.05 {
             continue;
         }
         h.push(r);
@@ -140,7 +144,7 @@ fn scattered_samples() -> [Vec<f64>; 3] {
 /// frame with error bars (ns a point) on about `n` points, best of `reps`,
 /// with the targets and whether they hold.
 pub fn data_cost(n: usize, reps: usize) -> Result<Value> {
-    let samples = grid_samples();
+    let samples = grid_samples(61);
     let pts = lattice(n);
     let mut grid = serde_json::Map::new();
     let mut fit_s = f64::NAN;
@@ -162,7 +166,7 @@ pub fn data_cost(n: usize, reps: usize) -> Result<Value> {
         }
         grid.insert(name.into(), row);
     }
-    let [h, z, w] = scattered_samples();
+    let [h, z, w] = scattered_samples(3000, true);
     let mut segments = [0, 0];
     let mut scattered_fit = || {
         (0..reps.max(1))
@@ -266,26 +270,7 @@ pub fn scaling(nodes: &[usize], samples: &[usize], points: &[usize]) -> Result<V
     let mut grid = Vec::new();
     for &n in nodes {
         let side = (n as f64).sqrt().round().max(8.0) as usize;
-        let mut rng = SplitMix64(2026);
-        let h: Vec<f64> = (0..side)
-            .map(|i| 0.6 + 0.6 * i as f64 / (side - 1) as f64)
-            .collect();
-        let z: Vec<f64> = (0..side)
-            .map(|j| 0.6 * j as f64 / (side - 1) as f64)
-            .collect();
-        let mut values = Vec::with_capacity(side * side);
-        for &a in &h {
-            for &b in &z {
-                values.push(omega(a, b) + 0.005 * rng.normal());
-            }
-        }
-        let s = GridSamples {
-            geometry: Geometry::Axisymmetric,
-            h,
-            z,
-            omega: values,
-            source: "bench".into(),
-        };
+        let s = grid_samples(side);
         let (t, mem, fit) = pool.install(|| measured(|| SampledField::fit(&s, &cubic)));
         let seg = fit?.spline().segments();
         grid.push(
@@ -294,20 +279,13 @@ pub fn scaling(nodes: &[usize], samples: &[usize], points: &[usize]) -> Result<V
     }
     let mut scattered = Vec::new();
     for &n in samples {
-        let mut rng = SplitMix64(2027);
-        let [mut h, mut z, mut w] = [Vec::new(), Vec::new(), Vec::new()];
-        for _ in 0..n {
-            let (r, zz) = (rng.uniform(0.6, 1.2), rng.uniform(0.0, 0.6));
-            h.push(r);
-            z.push(zz);
-            w.push(omega(r, zz) + 0.005 * rng.normal());
-        }
+        let [h, z, w] = scattered_samples(n, false);
         let opt = PSplineOptions::default();
         let (t, mem, fit) = pool.install(|| measured(|| fit_scattered(&h, &z, &w, &opt)));
         let seg = fit?.segments();
         scattered.push(json!({"samples": n, "segments": seg, "seconds": t, "peak_bytes": mem}));
     }
-    let fol = SampledFoliation::new(SampledField::fit(&grid_samples(), &cubic)?);
+    let fol = SampledFoliation::new(SampledField::fit(&grid_samples(61), &cubic)?);
     let warm = lattice(points.iter().copied().max().unwrap_or(0));
     for p in &warm {
         let _ = frame_std(&fol, p[0], p[1]);

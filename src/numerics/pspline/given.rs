@@ -115,15 +115,7 @@ impl Correlated {
         std: &DMatrix<f64>,
         l: f64,
     ) -> Result<Self> {
-        if std.nrows() != xs.len() || std.ncols() != zs.len() {
-            return Err(Error::Invalid(format!(
-                "per-node errors: {} x {} array for a {} x {} grid",
-                std.nrows(),
-                std.ncols(),
-                xs.len(),
-                zs.len()
-            )));
-        }
+        super::grid_shape("per-node errors", std, xs, zs)?;
         if !(l.is_finite() && l >= 0.0) {
             return Err(Error::OutOfRange {
                 quantity: "correlation length",

@@ -121,14 +121,8 @@ fn zero_block(n: usize) -> Box<[f64]> {
     vec![0.0; n * (n + 1) / 2].into_boxed_slice()
 }
 
-/// Set (r, c), r <= c, of a packed block of n x n.
-#[inline]
-fn set_pair(b: &mut [f64], n: usize, r: usize, c: usize, v: f64) {
-    b[packed(n, r, c)] = v;
-}
-
 /// A local vector of [`MAX_LOCAL`] weights.
-type Local = [f64; MAX_LOCAL];
+pub(super) type Local = [f64; MAX_LOCAL];
 
 /// m^T B m for each of `ms`, B packed ([`packed`]): per row, the diagonal
 /// and twice the products beyond it.
@@ -167,6 +161,33 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// The local vectors of `Q` jet functionals at a point whose basis jets
+/// along x and z are `jx`, `jz` ([`basis_jet`]): m[a + (p + 1) b] =
+/// sum over the jet entries k of w[k] d^ox B_a(x) d^oz B_b(z), the weights
+/// of the coefficients C_(sx+a, sz+b).
+pub(super) fn local_weights<const Q: usize>(
+    p: usize,
+    jx: &[[f64; MAX_DEGREE + 1]; 3],
+    jz: &[[f64; MAX_DEGREE + 1]; 3],
+    w: &[JetWeights; Q],
+) -> [Local; Q] {
+    std::array::from_fn(|q| {
+        let mut m = [0.0; MAX_LOCAL];
+        for (k, &(ox, oz)) in JET_ORDERS.iter().enumerate() {
+            let wk = w[q][k];
+            if wk == 0.0 {
+                continue;
+            }
+            for b in 0..=p {
+                for a in 0..=p {
+                    m[a + (p + 1) * b] += wk * jx[ox][a] * jz[oz][b];
+                }
+            }
+        }
+        m
+    })
+}
+
 /// The stencil of a point at `x` in `b`'s interval, as `bias_aware` tests it.
 fn point_stencil(b: &UniformBasis, x: f64) -> [bool; 3] {
     let ([x0, x1], dx) = b.span();
@@ -200,21 +221,7 @@ impl PSpline {
         if cell.stencil != stencil {
             return None;
         }
-        let ms: [Local; Q] = std::array::from_fn(|q| {
-            let mut m = [0.0; MAX_LOCAL];
-            for (k, &(ox, oz)) in JET_ORDERS.iter().enumerate() {
-                let wk = w[q][k];
-                if wk == 0.0 {
-                    continue;
-                }
-                for b in 0..=p {
-                    for a in 0..=p {
-                        m[a + (p + 1) * b] += wk * jx[ox][a] * jz[oz][b];
-                    }
-                }
-            }
-            m
-        });
+        let ms = local_weights(p, &jx, &jz, w);
         let form = |b: &[f64], wanted: bool| {
             if wanted {
                 quadratic(b, n, &ms)
@@ -395,7 +402,7 @@ fn separable_block(xd: &[f64], tz: &DMatrix<f64>, zs: &[usize], q: usize) -> Box
             let (a2, b2) = (c % q, c / q);
             let xr = &xd[(a + q * a2) * kz..(a + q * a2 + 1) * kz];
             let zr = &zp[(b + q * b2) * kz..(b + q * b2 + 1) * kz];
-            set_pair(&mut out, n, r, c, dot(xr, zr));
+            out[packed(n, r, c)] = dot(xr, zr);
         }
     }
     out

@@ -483,15 +483,7 @@ fn fit_grid_as(
             });
         }
     }
-    if y.nrows() != xs.len() || y.ncols() != zs.len() {
-        return Err(Error::Invalid(format!(
-            "values: {} x {} array for a {} x {} grid",
-            y.nrows(),
-            y.ncols(),
-            xs.len(),
-            zs.len()
-        )));
-    }
+    grid_shape("values", y, xs, zs)?;
     let [mx, mz] = opt.segments.unwrap_or([
         auto_segments(xs.len(), opt.degree),
         auto_segments(zs.len(), opt.degree),
@@ -610,6 +602,20 @@ fn fit_grid_as(
         spline.apply_node_errors(xs, zs, std, c);
     }
     Ok(spline)
+}
+
+/// An error naming `what` unless `m` has a row per x and a column per z.
+fn grid_shape(what: &str, m: &DMatrix<f64>, xs: &[f64], zs: &[f64]) -> Result<()> {
+    if m.nrows() != xs.len() || m.ncols() != zs.len() {
+        return Err(Error::Invalid(format!(
+            "{what}: {} x {} array for a {} x {} grid",
+            m.nrows(),
+            m.ncols(),
+            xs.len(),
+            zs.len()
+        )));
+    }
+    Ok(())
 }
 
 /// Minimise the criterion over log10 lambda in [-12, 12]^2: a coarse grid

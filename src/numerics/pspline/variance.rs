@@ -2,7 +2,7 @@
 //! P-spline's local jet (value and derivatives at a point), in the basis
 //! where the fit's coefficients are uncorrelated.
 
-use super::local::{LocalError, Want};
+use super::local::{local_weights, LocalError, Want};
 use super::{Budget, PSpline, Whitening, MAX_BASIS, MAX_SCATTERED_BASIS};
 use crate::numerics::bspline::{UniformBasis, MAX_DEGREE};
 use nalgebra::DMatrix;
@@ -582,15 +582,13 @@ fn full_sums<const Q: usize>(
     let kx = bx.len();
     let (sx, jx) = basis_jet(bx, x);
     let (sz, jz) = basis_jet(bz, z);
+    let local = local_weights(p, &jx, &jz, w);
     let mut m = [[0.0; MAX_SCATTERED_BASIS]; Q];
     for b in 0..=p {
         for a in 0..=p {
             let row = tt.column((sx + a) + kx * (sz + b));
-            for (q, wq) in w.iter().enumerate() {
-                let mut c = 0.0;
-                for (k, &(ox, oz)) in JET_ORDERS.iter().enumerate() {
-                    c += wq[k] * jx[ox][a] * jz[oz][b];
-                }
+            for (q, lq) in local.iter().enumerate() {
+                let c = lq[a + (p + 1) * b];
                 if c != 0.0 {
                     for (mk, t) in m[q].iter_mut().zip(row.iter()) {
                         *mk += c * t;
