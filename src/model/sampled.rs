@@ -410,6 +410,18 @@ impl SampledFoliation {
         SampledFoliation { field, noise_gate }
     }
 
+    /// These sheets refitted with `scale` times a fresh draw `xi` of the
+    /// data's noise added, the smoothing and the noise gate held
+    /// ([`PSpline::with_noise`]).
+    pub fn with_noise(&self, xi: &[f64], scale: f64) -> Self {
+        let mut field = self.field.clone();
+        field.spline = field.spline.with_noise(xi, scale);
+        SampledFoliation {
+            field,
+            noise_gate: self.noise_gate,
+        }
+    }
+
     /// Ok where the data define a normal: inside the data and with
     /// |grad omega| above the noise gate.
     pub fn admit(&self, h: f64, z: f64) -> std::result::Result<(), Undefined> {
