@@ -671,6 +671,7 @@ def balance(
     scale: str = "absolute",
     tol: float = 1e-12,
     max_evaluations: int = 400,
+    noise_draws: int = 40,
 ) -> Dict[str, Any]:
     """Fit the free parameters of the formulas so that the force residual
     vanishes at the points, by Levenberg-Marquardt with AD Jacobians: the
@@ -683,8 +684,14 @@ def balance(
     minimises R1/P', R2/tau, R3/P. The result has ``parameters`` (name ->
     value, std, ...), ``correlation``, ``residual_rms_start``,
     ``residual_rms``, ``iterations``, ``converged`` and ``reason``; check
-    ``converged`` (the command line exits 1 when it is False).
+    ``converged`` (the command line exits 1 when it is False). With
+    ``data``, the errors are the data's (``data`` in the result); their
+    noise part comes from ``noise_draws`` refits over draws of the data's
+    noise added to the fitted sheets (0: the linear propagation), as
+    ``--noise-draws`` does.
     """
+    if isinstance(noise_draws, bool) or not isinstance(noise_draws, int) or noise_draws < 0:
+        raise ValueError(f"argument `noise_draws`: {noise_draws!r}; expected a whole number >= 0")
     shape, h, zz = _coordinates(r, z)
     kind, source, fol = _foliation(omega, theta, family, data)
     height = _height(height, data)
@@ -715,7 +722,7 @@ def balance(
     _, text = _native.balance(
         h, zz, geometry, kind, source, label, fol, _params(params, implied), orientation,
         str(mu), str(nu), str(pressure), float(height), float(rho_g), _angle(incline),
-        fields, items, w, scale, float(tol), int(max_evaluations),
+        fields, items, w, scale, float(tol), int(max_evaluations), noise_draws,
     )
     return _json.loads(text)
 

@@ -158,6 +158,7 @@ def balance(
     scale: str = "absolute",
     tol: float = 1e-12,
     max_evaluations: int = 400,
+    noise_draws: int = 40,
 ) -> Result: ...
 def measure(
     r: ArrayLike,

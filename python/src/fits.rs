@@ -5,7 +5,7 @@ use super::*;
 
 /// A Levenberg-Marquardt fit of free parameters, as the CLI's JSON text.
 #[pyfunction]
-#[pyo3(signature = (h, z, geometry_name, kind, source, label, data, params, orientation, mu, nu, pressure, height, rho_g, incline, fields, free, weights, scale, tol, max_evaluations))]
+#[pyo3(signature = (h, z, geometry_name, kind, source, label, data, params, orientation, mu, nu, pressure, height, rho_g, incline, fields, free, weights, scale, tol, max_evaluations, noise_draws))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn balance<'py>(
     py: Python<'py>,
@@ -30,6 +30,7 @@ pub(crate) fn balance<'py>(
     scale: &str,
     tol: f64,
     max_evaluations: usize,
+    noise_draws: usize,
 ) -> PyResult<(bool, String)> {
     use shearfree::studies::balance::{
         balance_scene as fit_balance, BalanceOptions, ResidualScale,
@@ -90,6 +91,7 @@ pub(crate) fn balance<'py>(
         tolerance: tol,
         max_evaluations,
         scale,
+        noise_draws,
         ..BalanceOptions::default()
     };
     let sc = ParametricScene::from_formulas(

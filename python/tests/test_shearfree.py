@@ -135,6 +135,23 @@ def test_data_without_height_take_the_top_of_the_data_with_a_warning():
     with pytest.warns(UserWarning, match="top of the data"):
         sf.balance(h, zz, data=fol, mu="m", free={"m": 0.4})
 
+
+def test_balance_on_data_takes_its_noise_from_refits_or_the_propagation():
+    rng = np.random.default_rng(3)
+    r = np.linspace(0.5, 1.5, 41)[:, None]
+    z = np.linspace(0.05, 0.5, 21)[None, :]
+    erfc = np.vectorize(math.erfc)
+    w = 0.5 * erfc((r - 1 + 0.5 * z**2) / (0.1 + 0.2 * z)) + 0.005 * rng.standard_normal((41, 21))
+    fol = sf.fit(r, z, w)
+    R, Z = np.meshgrid(np.linspace(0.85, 1.1, 6), np.linspace(0.15, 0.35, 5), indexing="ij")
+    kw = dict(data=fol, mu="0.4*(1 - q*theta^2/2)", free={"q": 0.5}, height=0.5)
+    drawn = sf.balance(R.ravel(), Z.ravel(), noise_draws=12, **kw)["data"]
+    linear = sf.balance(R.ravel(), Z.ravel(), noise_draws=0, **kw)["data"]
+    assert drawn["noise_draws"] == 12 and linear["noise_draws"] == 0
+    # The propagation's noise is reported beside the refits' in both.
+    assert close(drawn["noise_linear"][0], linear["noise"][0], 1e-9)
+    assert drawn["noise"][0] > 0 and drawn["noise"][0] != linear["noise"][0]
+
 def test_nan_and_masked_samples_on_a_grid_are_missing_nodes():
     # Issue 41, item 6: NaN was refused; dropping the rows made it scattered.
     r = np.linspace(0.6, 1.2, 41)[:, None]
@@ -285,6 +302,8 @@ ERRORS = [
     (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 2.0}, bounds={"m": (0, 1)}), "bound"),
     (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 0.1}, pp="1"), "all three"),
     (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 0.1}, scale="log"), "scale"),
+    (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 0.1}, noise_draws=-1), "noise_draws"),
+    (lambda: sf.balance(1, 0.3, omega="-r", mu="m", free={"m": 0.1}, noise_draws=2.5), "noise_draws"),
 ]
 
 

@@ -601,6 +601,10 @@ pub struct BalanceArgs {
     /// The seed of --bootstrap's noise.
     #[arg(long, value_name = "SEED", default_value_t = 1, requires = "bootstrap")]
     pub seed: u64,
+    /// With --data: the parameters' noise errors from N refits over draws of the data's noise
+    /// added to the fitted sheets (smoothing held); 0 propagates the noise linearly instead.
+    #[arg(long, value_name = "N", default_value_t = shearfree::studies::balance::refits::DEFAULT_NOISE_DRAWS)]
+    pub noise_draws: usize,
     #[command(flatten)]
     pub grid_out: GridOutputArgs,
 }

@@ -32,6 +32,7 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
         tolerance: a.tol,
         max_evaluations: a.max_evaluations,
         scale,
+        noise_draws: a.noise_draws,
         ..BalanceOptions::default()
     };
     let foliation_text = |sc: &shearfree::model::parametric::ParametricScene| {

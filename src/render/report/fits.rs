@@ -215,9 +215,13 @@ pub fn balance_text(
         }
     }
     if let Some(d) = &r.data {
+        let how = match d.noise_draws {
+            0 => "the noise propagated linearly".to_string(),
+            n => format!("the noise from {n} refits over draws of the data's noise"),
+        };
         let _ = writeln!(
             out,
-            "errors from the data: the noise and smoothing bias of the fitted sheets, propagated through the balance at {} points",
+            "errors from the data: the noise and smoothing bias of the fitted sheets through the balance at {} points ({how})",
             d.points
         );
         for (((p, n), b), s) in r.parameters.iter().zip(&d.noise).zip(&d.bias).zip(&d.std) {

@@ -40,8 +40,14 @@ pub struct DataErrors {
     /// One standard deviation per parameter, noise and smoothing bias
     /// together (`None` where the parameter is undetermined).
     pub std: Vec<Option<f64>>,
-    /// The noise part (the spread over noise draws of the data).
+    /// The noise part (the spread over noise draws of the data): from the
+    /// refits over draws of the data's noise when `noise_draws > 0`
+    /// ([`super::refits`]), else the linear propagation.
     pub noise: Vec<Option<f64>>,
+    /// The noise part by the linear propagation, for comparison.
+    pub noise_linear: Vec<Option<f64>>,
+    /// Refits behind `noise` (0: the linear propagation).
+    pub noise_draws: usize,
     /// The estimated smoothing bias of each.
     pub bias: Vec<Option<f64>>,
     /// Correlation matrix.
@@ -181,19 +187,24 @@ fn contributions<S: ParametricStress>(
 
 /// The errors of the fitted `params` from the data behind the sheets, at
 /// `points` (those where the residual is defined); `determined[j]` false
-/// leaves parameter j out (an undetermined combination).
+/// leaves parameter j out (an undetermined combination). With `refits`
+/// the noise part is their covariance, else the linear propagation's; the
+/// smoothing bias is the propagation's in both.
 pub fn data_errors<S: ParametricStress + Sync>(
     sc: &DataScene<'_, S>,
     params: &[f64],
     points: &[[f64; 2]],
     options: &BalanceOptions,
     determined: &[bool],
+    refits: Option<&super::refits::NoiseRefits>,
 ) -> Result<DataErrors> {
     let k = params.len().min(MAX_FREE);
     let keep: Vec<usize> = (0..k).filter(|j| determined[*j]).collect();
     let none = |k: usize| DataErrors {
         std: vec![None; k],
         noise: vec![None; k],
+        noise_linear: vec![None; k],
+        noise_draws: 0,
         bias: vec![None; k],
         correlation: vec![vec![None; k]; k],
         points: 0,
@@ -250,15 +261,23 @@ pub fn data_errors<S: ParametricStress + Sync>(
         })
         .collect();
     let budget = spline.sum_budget(&items, kk);
-    let total = budget.total();
+    let mut total = budget.total();
+    let mut noise = budget.noise.clone();
     let mut out = none(k);
+    if let Some(r) = refits {
+        let drawn = DMatrix::from_fn(kk, kk, |i, l| r.covariance[(keep[i], keep[l])]);
+        total += &drawn - &noise;
+        noise = drawn;
+        out.noise_draws = r.draws;
+    }
     out.points = per_point.len();
     out.goodness = goodness_of_fit(spline, &standardised, kk);
     for (i, &j) in keep.iter().enumerate() {
         let t = total[(i, i)].max(0.0);
-        let n = budget.noise[(i, i)].max(0.0);
+        let n = noise[(i, i)].max(0.0);
         out.std[j] = Some(t.sqrt());
         out.noise[j] = Some(n.sqrt());
+        out.noise_linear[j] = Some(budget.noise[(i, i)].max(0.0).sqrt());
         out.bias[j] = Some((t - n).max(0.0).sqrt());
         for (l, &jl) in keep.iter().enumerate() {
             let d = (total[(i, i)] * total[(l, l)]).sqrt();

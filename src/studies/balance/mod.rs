@@ -34,6 +34,7 @@
 
 mod covariance;
 pub mod data;
+pub mod refits;
 
 use covariance::*;
 
@@ -136,6 +137,10 @@ pub struct BalanceOptions {
     /// Relative singular value below which a parameter combination counts as
     /// undetermined.
     pub rank_tol: f64,
+    /// With sheets from data: refits over draws of the data's noise that
+    /// give the noise part of the errors ([`refits`]); 0 takes the linear
+    /// propagation ([`data`]).
+    pub noise_draws: usize,
 }
 
 impl Default for BalanceOptions {
@@ -146,6 +151,7 @@ impl Default for BalanceOptions {
             tolerance: 1e-12,
             max_evaluations: 400,
             rank_tol: 1e-8,
+            noise_draws: refits::DEFAULT_NOISE_DRAWS,
         }
     }
 }
@@ -716,9 +722,14 @@ where
     })
 }
 
+/// The seed of the noise draws of [`refits::noise_refits`] (fixed: the
+/// same data give the same errors).
+pub const NOISE_SEED: u64 = 0x5eed;
+
 /// [`balance`] of a parametric scene at `points`; with sheets from data,
 /// the standard errors and correlations are the data's
-/// ([`BalanceReport::use_data_errors`]).
+/// ([`BalanceReport::use_data_errors`]), their noise part from
+/// `options.noise_draws` refits ([`refits`]).
 pub fn balance_scene(
     sc: &crate::model::parametric::ParametricScene,
     points: &[[f64; 2]],
@@ -757,7 +768,11 @@ pub fn balance_scene(
             stress: &sc.stress,
             body: sc.body,
         };
-        r.use_data_errors(&ds, &defined, options)?;
+        let drawn = match (options.noise_draws, &r.degenerate) {
+            (0, _) | (_, Some(_)) => None,
+            (n, None) => refits::noise_refits(sc, &defined, options, &at, n, NOISE_SEED)?,
+        };
+        r.use_data_errors(&ds, &defined, options, drawn.as_ref())?;
     }
     Ok(r)
 }
@@ -780,13 +795,14 @@ impl BalanceReport {
         sc: &data::DataScene<'_, S>,
         points: &[[f64; 2]],
         options: &BalanceOptions,
+        refits: Option<&refits::NoiseRefits>,
     ) -> Result<()> {
         if self.degenerate.is_some() {
             return Ok(());
         }
         let params: Vec<f64> = self.parameters.iter().map(|p| p.value_at_stop).collect();
         let determined: Vec<bool> = self.parameters.iter().map(|p| p.value.is_some()).collect();
-        let e = data::data_errors(sc, &params, points, options, &determined)?;
+        let e = data::data_errors(sc, &params, points, options, &determined, refits)?;
         // The larger of the data's error and the residual scatter's: the
         // propagation linearises at the estimate and its bias estimate can
         // miss a smoothing bias that the residual's scatter shows (on a

@@ -100,13 +100,17 @@ pub fn theta_law(g: Geometry) -> shearfree::model::constitutive::Constitutive {
 }
 
 /// A balance calibration's first parameter: every draw has an error bar,
-/// the spread over draws is at most 1.5 times the median error, and two
+/// the spread over draws is 0.67 to 1.5 times the median error, and two
 /// errors cover the truth in at least 90 % of the draws.
 pub fn assert_balance_errors_cover(d: &[shearfree::studies::calibration::BalanceDraw]) {
     let c = shearfree::studies::calibration::BalanceCoverage::of(d, 0);
     assert_eq!(c.draws, d.len(), "every draw has an error bar");
+    // The errors are neither smaller nor much larger than the spread: the
+    // linear propagation's noise part made them 1.6 times the spread on
+    // both zones (spread / median std 0.62 and 0.59).
+    let ratio = c.spread / c.median_std;
     assert!(
-        c.spread / c.median_std <= 1.5,
+        (0.67..=1.5).contains(&ratio),
         "spread {} / median std {}",
         c.spread,
         c.median_std
