@@ -327,8 +327,6 @@ pub fn bootstrap(
     progress: &mut dyn FnMut(usize),
 ) -> Result<Bootstrap> {
     use crate::model::field::ScalarField;
-    use crate::model::foliation::FoliationSpec;
-    use crate::model::parametric::{Fixed, FormulaFoliation};
     use crate::model::sampled::SampledField;
     use crate::model::table::Samples;
     let Some((fol, _)) = sc.sampled() else {
@@ -341,10 +339,7 @@ pub fn bootstrap(
     let mut rng = crate::numerics::rng::SplitMix64(seed);
     let mut values: Vec<Vec<f64>> = Vec::new();
     let mut failed = 0;
-    let mut free = sc.free.clone();
-    for (f, e) in free.iter_mut().zip(estimate) {
-        f.start = e.clamp(f.lower, f.upper);
-    }
+    let free = super::refits::started_at(sc, estimate);
     for d in 0..draws {
         let mut s = samples.clone();
         match &mut s {
@@ -371,19 +366,7 @@ pub fn bootstrap(
         let refit = crate::model::sampled::SampledFoliation::new(SampledField::fit_samples_given(
             &s, errors, fit,
         )?);
-        let mut scene = sc.clone();
-        scene.foliation.inner =
-            FormulaFoliation::Fixed(Fixed(FoliationSpec::Data(Box::new(refit))));
-        let r = super::balance(
-            scene.geometry,
-            &scene.foliation,
-            &scene.stress,
-            scene.body,
-            &free,
-            points,
-            options,
-        );
-        match r {
+        match super::refits::refit_on(sc, refit, &free, points, options) {
             Ok(r) if r.converged => {
                 values.push(r.parameters.iter().map(|p| p.value_at_stop).collect())
             }

@@ -17,10 +17,11 @@
 //! the reported errors covered q at 1 sigma in 91 % of draws, far above
 //! the 68 % an honest error gives.
 
-use super::{balance, BalanceOptions};
+use super::{balance, BalanceOptions, BalanceReport};
 use crate::error::Result;
 use crate::model::foliation::FoliationSpec;
-use crate::model::parametric::{Fixed, FormulaFoliation, ParametricScene};
+use crate::model::parametric::{Fixed, FormulaFoliation, FreeParameter, ParametricScene};
+use crate::model::sampled::SampledFoliation;
 use crate::numerics::rng::SplitMix64;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
@@ -58,10 +59,7 @@ pub fn noise_refits(
     let Some((fol, _)) = sc.sampled() else {
         return Ok(None);
     };
-    let mut free = sc.free.clone();
-    for (f, e) in free.iter_mut().zip(estimate) {
-        f.start = e.clamp(f.lower, f.upper);
-    }
+    let free = started_at(sc, estimate);
     let mut rng = SplitMix64(seed);
     let deviates: Vec<Vec<f64>> = (0..draws)
         .map(|_| fol.field.spline().noise_deviates(&mut rng))
@@ -69,19 +67,7 @@ pub fn noise_refits(
     let refits: Vec<Option<Vec<f64>>> = deviates
         .par_iter()
         .map(|xi| -> Result<Option<Vec<f64>>> {
-            let mut scene = sc.clone();
-            scene.foliation.inner = FormulaFoliation::Fixed(Fixed(FoliationSpec::Data(Box::new(
-                fol.with_noise(xi, 1.0),
-            ))));
-            let r = balance(
-                scene.geometry,
-                &scene.foliation,
-                &scene.stress,
-                scene.body,
-                &free,
-                points,
-                options,
-            )?;
+            let r = refit_on(sc, fol.with_noise(xi, 1.0), &free, points, options)?;
             Ok((r.converged && r.degenerate.is_none())
                 .then(|| r.parameters.iter().map(|p| p.value_at_stop).collect()))
         })
@@ -93,6 +79,37 @@ pub fn noise_refits(
             draws: values.len(),
             failed: draws - values.len(),
         }),
+    )
+}
+
+/// The free parameters of `sc` started at `estimate`, clamped to their
+/// bounds: where refits start.
+pub(super) fn started_at(sc: &ParametricScene, estimate: &[f64]) -> Vec<FreeParameter> {
+    let mut free = sc.free.clone();
+    for (f, e) in free.iter_mut().zip(estimate) {
+        f.start = e.clamp(f.lower, f.upper);
+    }
+    free
+}
+
+/// The balance of `sc` with its sheets replaced by `sheets`, from `free`.
+pub(super) fn refit_on(
+    sc: &ParametricScene,
+    sheets: SampledFoliation,
+    free: &[FreeParameter],
+    points: &[[f64; 2]],
+    options: &BalanceOptions,
+) -> Result<BalanceReport> {
+    let mut scene = sc.clone();
+    scene.foliation.inner = FormulaFoliation::Fixed(Fixed(FoliationSpec::Data(Box::new(sheets))));
+    balance(
+        scene.geometry,
+        &scene.foliation,
+        &scene.stress,
+        scene.body,
+        free,
+        points,
+        options,
     )
 }
 
