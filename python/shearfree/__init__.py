@@ -69,6 +69,7 @@ __all__ = [
     "to_dataframe",
     "to_xarray",
     "unger",
+    "width_exponent",
 ]
 
 __version__ = _native.library_version()
@@ -426,6 +427,7 @@ def fit_centre(
     height: float = 0.6,
     rs: float = 1.0,
     params: Optional[Mapping[str, float]] = None,
+    widths: Optional[Mapping[str, Any]] = None,
 ) -> Dict[str, Any]:
     """Fit the law's ``free`` parameters (name -> start) so that its centre
     meets ``target``: ``"fenistein"`` (1 - Rc/Rs = (H/Rs)^(5/2) at H/Rs =
@@ -438,7 +440,12 @@ def fit_centre(
     Returns ``parameters`` (name -> {value, std}), ``predicted``, ``rms``,
     ``max_misfit``, ``chi2_per_dof`` and ``p_value`` (None without errors; p < 1e-3: the law's centre does not meet the positions, and the errors are not confidence intervals), ``dof``,
     ``errors_from``, ``q`` and ``alpha`` ([value, std]; alpha = 1/(1+q)) and
-    ``converged``.
+    ``converged``. With ``widths`` (a mapping with ``z``, ``w`` and an
+    optional ``w_std``: the zone's measured width W(z), e.g. the columns of
+    ``fit --data-model erfc --csv``), also ``widths``
+    (:func:`width_exponent` of them, with ``one_q_explains_both``: the
+    centre's alpha within two standard errors of the difference), as
+    ``--widths`` does.
     """
     free_items = [(str(k), float(v)) for k, v in free.items()]
     if isinstance(target, str):
@@ -456,9 +463,35 @@ def fit_centre(
         rc = [float(v) for v in _np.ravel(target["rc"])]
         sd = target.get("rc_std")
         sd = None if sd is None else [float(v) for v in _np.ravel(sd)]
-    return _native.fit_centre(
+    out = _native.fit_centre(
         str(mu), free_items, kind, x, rc, sd, float(height), float(rs), _params(params)
     )
+    if widths is not None:
+        a, s = out["alpha"]
+        out["widths"] = _width_exponent(widths, (float(a), float(s)))
+    return out
+
+
+def width_exponent(z: Any, w: Any, w_std: Any = None) -> Dict[str, Any]:
+    """The width exponent alpha of measured widths, W ~ z^alpha (eq:wide):
+    the slope of ln W against ln z by weighted least squares (weights
+    (W / w_std)^2; without ``w_std`` the error is scaled by the scatter).
+    Returns ``value``, ``std``, ``prefactor`` (A in W = A z^alpha),
+    ``points``, ``z_range``, ``chi2_per_dof`` and ``p_value`` (None without
+    errors), ``errors_from`` and ``q`` = 1/alpha - 1. Heights and widths
+    must be positive.
+    """
+    return _width_exponent({"z": z, "w": w, "w_std": w_std}, None)
+
+
+def _width_exponent(widths: Mapping[str, Any], centre: Optional[Tuple[float, float]]) -> Dict[str, Any]:
+    if not isinstance(widths, Mapping) or "z" not in widths or "w" not in widths:
+        raise ValueError("argument `widths`: a mapping with `z` and `w` (and optionally `w_std`)")
+    z = [float(v) for v in _np.ravel(widths["z"])]
+    w = [float(v) for v in _np.ravel(widths["w"])]
+    sd = widths.get("w_std")
+    sd = None if sd is None else [float(v) for v in _np.ravel(sd)]
+    return _native.width_exponent(z, w, sd, centre)
 
 
 def check(

@@ -58,6 +58,17 @@ def forward(
     start: float = 0.02,
     params: Optional[Mapping[str, float]] = None,
 ) -> Result: ...
+def fit_centre(
+    *,
+    mu: str,
+    free: Mapping[str, float],
+    target: Any = "fenistein",
+    height: float = 0.6,
+    rs: float = 1.0,
+    params: Optional[Mapping[str, float]] = None,
+    widths: Optional[Mapping[str, Any]] = None,
+) -> Result: ...
+def width_exponent(z: ArrayLike, w: ArrayLike, w_std: Optional[ArrayLike] = None) -> Result: ...
 def frame(
     r: ArrayLike,
     z: ArrayLike,

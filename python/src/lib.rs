@@ -920,6 +920,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(forward::forward, m)?)?;
     m.add_function(wrap_pyfunction!(forward::centre, m)?)?;
     m.add_function(wrap_pyfunction!(forward::fit_centre, m)?)?;
+    m.add_function(wrap_pyfunction!(forward::width_exponent, m)?)?;
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
     m.add_function(wrap_pyfunction!(library_version, m)?)?;
     m.add_function(wrap_pyfunction!(variable_attributes, m)?)?;

@@ -582,6 +582,25 @@ def test_centre_and_its_fit_equal_the_cli():
         sf.fit_centre(mu=mu, free={"q": 0.0}, target={"H": hs, "z": hs, "rc": rc})
 
 
+def test_width_exponent_and_the_centres_alpha_equal_the_cli(tmp_path):
+    mu = "0.4*(1 - q*theta^2/2)"
+    z = np.linspace(0.04, 0.4, 10)
+    w = 0.05 * z**0.45 * (1 + 0.02 * np.sin(3 * np.arange(10)))
+    e = sf.width_exponent(z, w, 0.02 * 0.05 * z**0.45)
+    assert abs(e["value"] - 0.45) < 3 * e["std"] and e["errors_from"] == "given errors"
+    assert sf.width_exponent(z, 0.05 * z**0.45)["value"] == pytest.approx(0.45, abs=1e-12)
+    table = tmp_path / "w.csv"
+    table.write_text("z,w,w_std\n" + "".join(f"{float(a)!r},{float(b)!r},{float(0.02 * 0.05 * a**0.45)!r}\n" for a, b in zip(z, w)))
+    doc = cli_json("forward", "--mu", mu, "--fit", "fenistein", "--free", "q=0", "--widths", str(table),
+                   "--grid", "0.8:1.2:3,0.05:0.3:3")
+    f = sf.fit_centre(mu=mu, free={"q": 0.0}, widths={"z": z, "w": w, "w_std": 0.02 * 0.05 * z**0.45})
+    assert f["widths"]["value"] == pytest.approx(doc["fit"]["alpha"]["widths"]["value"], abs=1e-12)
+    assert f["widths"]["one_q_explains_both"] is False
+    assert doc["fit"]["alpha"]["one_q_explains_both"] is False
+    with pytest.raises(ValueError, match="widths"):
+        sf.width_exponent([0.1, 0.2, 0.3], [0.01, -0.02, 0.03])
+
+
 def _zone_fit():
     r = np.linspace(0.5, 1.5, 41)
     z = np.linspace(0.0, 0.6, 25)

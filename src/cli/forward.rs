@@ -111,6 +111,11 @@ pub struct ForwardArgs {
     /// whether its 1/(1+q) falls in the range (within two standard errors).
     #[arg(long, value_name = "LO:HI", default_value = "0.2:0.5")]
     pub alpha: String,
+    /// Measured widths instead of --alpha: a CSV table with columns z,w[,w_std] (the zone's
+    /// width W(z) in this cell, e.g. `fit --data-model erfc --csv` output); alpha is the slope of
+    /// ln W against ln z, with its error, and the fit says whether one q explains it and the centre.
+    #[arg(long, value_name = "FILE", requires = "fit")]
+    pub widths: Option<PathBuf>,
     #[command(flatten)]
     pub grid_out: GridOutputArgs,
 }

@@ -11,6 +11,7 @@ use shearfree::model::parametric::parse_free;
 use shearfree::studies::centre::{self, AngleLaw, Centre};
 use shearfree::studies::rc_fit::{self, RcFit, RcTarget};
 use shearfree::studies::unger::{fenistein_rc, UngerOptions};
+use shearfree::studies::width_exponent::{WidthExponent, Widths};
 
 /// The smallest chi-square p-value of a fit that counts as consistent.
 const CONSISTENT_P: f64 = 1e-3;
@@ -25,6 +26,9 @@ pub struct Fitted {
     pub skipped: Vec<usize>,
     /// The experiments' alpha range.
     pub alpha_range: [f64; 2],
+    /// With `--widths`: alpha measured from the widths, and the table's
+    /// lines left out.
+    pub widths: Option<(WidthExponent, Vec<usize>)>,
 }
 
 fn parse_range(text: &str) -> Result<[f64; 2], Error> {
@@ -101,9 +105,11 @@ pub fn fit(a: &ForwardArgs, params: &Params, rs: f64) -> Result<Option<Fitted>, 
             path: path.to_path_buf(),
             source: e,
         })?;
-        let table = shearfree::model::table::parse_table(&text, source)?;
+        let table = shearfree::model::table::parse_table(&text, source)
+            .map_err(|e| retitle(e, "centre positions"))?;
         RcTarget::from_table(&table, source, a.height, rs)?
     };
+    let widths = a.widths.as_deref().map(measured_widths).transpose()?;
     let names: Vec<String> = free.iter().map(|f| f.name.clone()).collect();
     let fit = crate::cli::commands::with_spinner("fitting the law to the centre", || {
         rc_fit::fit_centre(&law, &names, &starts, &target, &UngerOptions::default())
@@ -113,12 +119,49 @@ pub fn fit(a: &ForwardArgs, params: &Params, rs: f64) -> Result<Option<Fitted>, 
         source: source.clone(),
         skipped,
         alpha_range,
+        widths,
     }))
 }
 
-/// Whether the fit's alpha = 1/(1+q) (within two standard errors) falls in the range.
+/// A table reader's error about `data` as one about `quantity` (the table
+/// is not the --data samples).
+fn retitle(e: Error, quantity: &'static str) -> Error {
+    match e {
+        Error::Malformed {
+            quantity: "data",
+            text,
+            reason,
+        } => Error::Malformed {
+            quantity,
+            text,
+            reason,
+        },
+        other => other,
+    }
+}
+
+/// `--widths FILE`: the width exponent of the table's W(z).
+fn measured_widths(path: &std::path::Path) -> Result<(WidthExponent, Vec<usize>), Error> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+        action: "read",
+        path: path.to_path_buf(),
+        source: e,
+    })?;
+    let name = path.display().to_string();
+    let table =
+        shearfree::model::table::parse_table(&text, &name).map_err(|e| retitle(e, "widths"))?;
+    let w = Widths::from_table(&table, &name)?;
+    Ok((w.exponent()?, w.skipped))
+}
+
+/// Whether the fit's alpha = 1/(1+q) agrees with the widths: within two
+/// standard errors of the difference from the measured exponent, or (without
+/// `--widths`) falling in the experiments' range within two of its own.
 fn alpha_agrees(f: &Fitted) -> bool {
     let [a, s] = f.fit.alpha;
+    if let Some((w, _)) = &f.widths {
+        return w.agrees_with(f.fit.alpha);
+    }
     let [lo, hi] = f.alpha_range;
     a + 2.0 * s >= lo && a - 2.0 * s <= hi
 }
@@ -145,7 +188,12 @@ pub fn fit_json(f: &Fitted) -> Value {
         "errors_from": if f.fit.errors_from_misfit { "misfit" } else { "given errors" },
         "q": {"value": f.fit.q[0], "std": f.fit.q[1]},
         "alpha": {"value": f.fit.alpha[0], "std": f.fit.alpha[1], "experiments": [lo, hi],
-                  "q_range": [1.0 / hi - 1.0, 1.0 / lo - 1.0], "one_q_explains_both": alpha_agrees(f)},
+                  "q_range": [1.0 / hi - 1.0, 1.0 / lo - 1.0], "one_q_explains_both": alpha_agrees(f),
+                  "widths": f.widths.as_ref().map(|(w, skipped)| json!({
+                      "value": w.alpha, "std": w.std, "prefactor": w.prefactor, "points": w.points,
+                      "z_range": w.z_range, "chi2_per_dof": w.chi2_per_dof, "p_value": w.p_value,
+                      "errors_from": if w.errors_from_scatter { "scatter" } else { "given errors" },
+                      "q": 1.0 / w.alpha - 1.0, "skipped_lines": skipped}))},
         "converged": f.fit.converged,
         "iterations": f.fit.iterations,
     })
@@ -195,6 +243,10 @@ pub fn fit_text(f: &Fitted) -> String {
         "    q = -mu''(0)/mu(0) = {:.4} +/- {:.4}: width exponent alpha = 1/(1+q) = {:.4} +/- {:.4}\n",
         fit.q[0], fit.q[1], fit.alpha[0], fit.alpha[1]
     );
+    if let Some((w, _)) = &f.widths {
+        t += &widths_text(f, w);
+        return t + not_converged(fit);
+    }
     t += &if alpha_agrees(f) {
         format!("    one q explains both: alpha lies in the experiments' {lo}-{hi}\n")
     } else {
@@ -205,9 +257,44 @@ pub fn fit_text(f: &Fitted) -> String {
             fit.q[0]
         )
     };
-    if !fit.converged {
-        t += "    NOT CONVERGED: the fit stopped after 100 iterations\n";
+    t + not_converged(fit)
+}
+
+fn not_converged(fit: &RcFit) -> &'static str {
+    if fit.converged {
+        ""
+    } else {
+        "    NOT CONVERGED: the fit stopped after 100 iterations\n"
     }
+}
+
+/// The measured exponent against the centre's, as text.
+fn widths_text(f: &Fitted, w: &WidthExponent) -> String {
+    let mut t = format!(
+        "    measured widths: alpha = {:.4} +/- {:.4} (ln W against ln z, {} heights, z = {:.4}..{:.4}{}), q = 1/alpha - 1 = {:.4}\n",
+        w.alpha,
+        w.std,
+        w.points,
+        w.z_range[0],
+        w.z_range[1],
+        match (w.chi2_per_dof, w.p_value) {
+            (Some(c), Some(p)) => format!("; chi2/dof = {c:.3}, p = {p:.3}"),
+            _ => "; no errors given: the error is scaled by the scatter".into(),
+        },
+        1.0 / w.alpha - 1.0
+    );
+    if w.p_value.is_some_and(|p| p < CONSISTENT_P) {
+        t += "    NOT A POWER LAW: ln W is not a straight line in ln z within the widths' errors; alpha is the line's slope only\n";
+    }
+    let [a, s] = f.fit.alpha;
+    t += &if alpha_agrees(f) {
+        format!("    one q explains both: the centre's alpha {a:.4} +/- {s:.4} agrees with the widths' within two standard errors\n")
+    } else {
+        format!(
+            "    no single q explains both: the centre's alpha {a:.4} +/- {s:.4} differs from the widths' by {:.1} standard errors\n",
+            w.separation(f.fit.alpha)
+        )
+    };
     t
 }
 

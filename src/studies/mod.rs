@@ -28,3 +28,4 @@ pub mod tension;
 pub mod theta_bins;
 pub mod trace;
 pub mod unger;
+pub mod width_exponent;

@@ -227,16 +227,13 @@ fn the_forward_command_reports_its_check_and_writes_the_nodes() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// `forward --fit`: the law's q fitted to a table of surface radii made
-/// from a known q (recovered within its error), the centre in the JSON at
-/// the fitted law, and the inputs that make no sense refused (exit 2).
-#[test]
-fn forward_fits_the_law_to_a_table_of_surface_radii() {
+/// A table `H,rc,rc_std` of surface radii of mu = 0.4 (1 - 0.2 theta^2/2)
+/// at seven heights with fixed deviates of 0.002, and a row without a
+/// value (line 9), written into `dir`.
+fn surface_radii_table(dir: &std::path::Path) -> std::path::PathBuf {
     use shearfree::studies::centre::AngleLaw;
     use shearfree::studies::rc_fit::RcTarget;
     use shearfree::studies::unger::UngerOptions;
-    let dir = std::env::temp_dir().join(format!("sf_forward_fit_{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
     let e = Expr::parse(
         "0.4*(1 - q*theta^2/2)",
         &["theta", "q"],
@@ -259,6 +256,17 @@ fn forward_fits_the_law_to_a_table_of_surface_radii() {
     table += "0.5,nan,0.002\n";
     let path = dir.join("rc.csv");
     std::fs::write(&path, table).unwrap();
+    path
+}
+
+/// `forward --fit`: the law's q fitted to a table of surface radii made
+/// from a known q (recovered within its error), the centre in the JSON at
+/// the fitted law, and the inputs that make no sense refused (exit 2).
+#[test]
+fn forward_fits_the_law_to_a_table_of_surface_radii() {
+    let dir = std::env::temp_dir().join(format!("sf_forward_fit_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = surface_radii_table(&dir);
     let p = path.to_str().unwrap();
     let mu = "0.4*(1 - q*theta^2/2)";
     let out = run(&[
@@ -325,6 +333,89 @@ fn forward_fits_the_law_to_a_table_of_surface_radii() {
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(!out.stderr.is_empty());
     }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `forward --fit ... --widths FILE`: alpha measured from W(z) with its
+/// error, against the centre's 1/(1+q): widths made with the centre's
+/// alpha agree, widths of half the exponent do not, and a width that has
+/// no logarithm is refused with its line (exit 2).
+#[test]
+fn forward_compares_the_centres_alpha_with_measured_widths() {
+    let dir = std::env::temp_dir().join(format!("sf_forward_widths_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let rc = surface_radii_table(&dir);
+    let deviates = [0.3, -1.1, 0.8, 0.2, -0.6, 1.2, -0.4, 0.9, -1.3, 0.1];
+    let widths = |alpha: f64, name: &str| {
+        let mut t = String::from("z,rc,rc_std,w,w_std\n");
+        for (i, d) in deviates.iter().enumerate() {
+            let z = 0.04 * (i + 1) as f64;
+            let w = 0.05 * z.powf(alpha);
+            t += &format!("{z},0.9,0.01,{},{}\n", w * (1.0 + 0.02 * d), 0.02 * w);
+        }
+        let path = dir.join(name);
+        std::fs::write(&path, t).unwrap();
+        path
+    };
+    let mu = "0.4*(1 - q*theta^2/2)";
+    let fit = |w: &std::path::Path| {
+        let out = run(&[
+            "forward",
+            "--mu",
+            mu,
+            "--fit",
+            rc.to_str().unwrap(),
+            "--free",
+            "q=0",
+            "--height",
+            "0.4",
+            "--widths",
+            w.to_str().unwrap(),
+            "--json",
+        ]);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["fit"]["alpha"].clone()
+    };
+    let a = fit(&widths(1.0 / 1.2, "same.csv"));
+    let measured = &a["widths"];
+    let (value, std) = (
+        measured["value"].as_f64().unwrap(),
+        measured["std"].as_f64().unwrap(),
+    );
+    assert!(
+        (value - 1.0 / 1.2).abs() < 3.0 * std && std < 0.02,
+        "{measured}"
+    );
+    assert_eq!(measured["points"], 10);
+    assert_eq!(measured["errors_from"], "given errors");
+    assert_eq!(a["one_q_explains_both"], true, "{a}");
+    let b = fit(&widths(0.4, "half.csv"));
+    assert!(
+        (b["widths"]["value"].as_f64().unwrap() - 0.4).abs() < 0.03,
+        "{b}"
+    );
+    assert_eq!(b["one_q_explains_both"], false, "{b}");
+    let bad = dir.join("bad.csv");
+    std::fs::write(&bad, "z,w\n0.1,0.02\n0.2,-0.01\n0.3,0.03\n").unwrap();
+    let out = run(&[
+        "forward",
+        "--mu",
+        mu,
+        "--fit",
+        rc.to_str().unwrap(),
+        "--free",
+        "q=0",
+        "--widths",
+        bad.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("line 3"));
     std::fs::remove_dir_all(&dir).ok();
 }
 
