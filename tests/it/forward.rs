@@ -358,36 +358,24 @@ fn forward_compares_the_centres_alpha_with_measured_widths() {
         path
     };
     let mu = "0.4*(1 - q*theta^2/2)";
-    let fit = |w: &std::path::Path| {
-        let out = run(&[
-            "forward",
-            "--mu",
-            mu,
-            "--fit",
-            rc.to_str().unwrap(),
-            "--free",
-            "q=0",
-            "--height",
-            "0.4",
-            "--widths",
-            w.to_str().unwrap(),
+    let with_widths = |w: &std::path::Path| {
+        let (rc, w) = (rc.to_str().unwrap(), w.to_str().unwrap());
+        run(&[
+            "forward", "--mu", mu, "--fit", rc, "--free", "q=0", "--height", "0.4", "--widths", w,
             "--json",
-        ]);
-        assert_eq!(
-            out.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        ])
+    };
+    let fit = |w: &std::path::Path| {
+        let out = with_widths(w);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(0), "{err}");
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         v["fit"]["alpha"].clone()
     };
     let a = fit(&widths(1.0 / 1.2, "same.csv"));
     let measured = &a["widths"];
-    let (value, std) = (
-        measured["value"].as_f64().unwrap(),
-        measured["std"].as_f64().unwrap(),
-    );
+    let value = measured["value"].as_f64().unwrap();
+    let std = measured["std"].as_f64().unwrap();
     assert!(
         (value - 1.0 / 1.2).abs() < 3.0 * std && std < 0.02,
         "{measured}"
@@ -396,24 +384,12 @@ fn forward_compares_the_centres_alpha_with_measured_widths() {
     assert_eq!(measured["errors_from"], "given errors");
     assert_eq!(a["one_q_explains_both"], true, "{a}");
     let b = fit(&widths(0.4, "half.csv"));
-    assert!(
-        (b["widths"]["value"].as_f64().unwrap() - 0.4).abs() < 0.03,
-        "{b}"
-    );
+    let half = b["widths"]["value"].as_f64().unwrap();
+    assert!((half - 0.4).abs() < 0.03, "{b}");
     assert_eq!(b["one_q_explains_both"], false, "{b}");
     let bad = dir.join("bad.csv");
     std::fs::write(&bad, "z,w\n0.1,0.02\n0.2,-0.01\n0.3,0.03\n").unwrap();
-    let out = run(&[
-        "forward",
-        "--mu",
-        mu,
-        "--fit",
-        rc.to_str().unwrap(),
-        "--free",
-        "q=0",
-        "--widths",
-        bad.to_str().unwrap(),
-    ]);
+    let out = with_widths(&bad);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("line 3"));
     std::fs::remove_dir_all(&dir).ok();
