@@ -148,6 +148,7 @@ def test_balance_on_data_takes_its_noise_from_refits_or_the_propagation():
     drawn = sf.balance(R.ravel(), Z.ravel(), noise_draws=12, **kw)["data"]
     linear = sf.balance(R.ravel(), Z.ravel(), noise_draws=0, **kw)["data"]
     assert drawn["noise_draws"] == 12 and linear["noise_draws"] == 0
+    assert drawn["noise_draws_failed"] == 0
     # The propagation's noise is reported beside the refits' in both.
     assert close(drawn["noise_linear"][0], linear["noise"][0], 1e-9)
     assert drawn["noise"][0] > 0 and drawn["noise"][0] != linear["noise"][0]

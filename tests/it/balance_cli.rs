@@ -409,6 +409,9 @@ fn sheets_from_data_report_their_errors_goodness_and_bootstrap() {
     );
     assert!(std >= v["data"]["std"][0].as_f64().unwrap());
     assert!(std >= m["scatter_std"].as_f64().unwrap());
+    // The noise part from the default 40 refits, every one converged.
+    assert_eq!(v["data"]["noise_draws"], 40);
+    assert_eq!(v["data"]["noise_draws_failed"], 0);
     assert_eq!(m["sign_determined"], true);
     let g = &v["data"]["goodness"];
     assert!(

@@ -48,6 +48,8 @@ pub struct DataErrors {
     pub noise_linear: Vec<Option<f64>>,
     /// Refits behind `noise` (0: the linear propagation).
     pub noise_draws: usize,
+    /// Refits that did not converge and were left out.
+    pub noise_draws_failed: usize,
     /// The estimated smoothing bias of each.
     pub bias: Vec<Option<f64>>,
     /// Correlation matrix.
@@ -205,6 +207,7 @@ pub fn data_errors<S: ParametricStress + Sync>(
         noise: vec![None; k],
         noise_linear: vec![None; k],
         noise_draws: 0,
+        noise_draws_failed: 0,
         bias: vec![None; k],
         correlation: vec![vec![None; k]; k],
         points: 0,
@@ -269,6 +272,7 @@ pub fn data_errors<S: ParametricStress + Sync>(
         total += &drawn - &noise;
         noise = drawn;
         out.noise_draws = r.draws;
+        out.noise_draws_failed = r.failed;
     }
     out.points = per_point.len();
     out.goodness = goodness_of_fit(spline, &standardised, kk);
