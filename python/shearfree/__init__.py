@@ -491,7 +491,7 @@ def _width_exponent(widths: Mapping[str, Any], centre: Optional[Tuple[float, flo
     w = [float(v) for v in _np.ravel(widths["w"])]
     sd = widths.get("w_std")
     sd = None if sd is None else [float(v) for v in _np.ravel(sd)]
-    return _native.width_exponent(z, w, sd, centre)
+    return _json.loads(_native.width_exponent(z, w, sd, centre))
 
 
 def check(

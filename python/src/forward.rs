@@ -230,38 +230,25 @@ pub fn fit_centre<'py>(
     Ok(d)
 }
 
-/// The width exponent of measured widths W(z) (`studies::width_exponent`),
-/// and with `centre_alpha` ([value, std]) whether it agrees with it.
+/// The width exponent of measured widths W(z) (`studies::width_exponent`)
+/// as its report's JSON text, and with `centre_alpha` ([value, std])
+/// whether it agrees with it.
 #[pyfunction]
 #[pyo3(signature = (z, w, w_std, centre_alpha))]
-pub fn width_exponent<'py>(
-    py: Python<'py>,
+pub fn width_exponent(
+    py: Python<'_>,
     z: Vec<f64>,
     w: Vec<f64>,
     w_std: Option<Vec<f64>>,
     centre_alpha: Option<(f64, f64)>,
-) -> PyResult<Bound<'py, PyDict>> {
+) -> PyResult<String> {
     use shearfree::studies::width_exponent::fit_width_exponent;
-    let f = fit_width_exponent(&z, &w, w_std.as_deref()).map_err(value_error)?;
-    let d = PyDict::new(py);
-    d.set_item("value", f.alpha)?;
-    d.set_item("std", f.std)?;
-    d.set_item("prefactor", f.prefactor)?;
-    d.set_item("points", f.points)?;
-    d.set_item("z_range", f.z_range.to_vec())?;
-    d.set_item("chi2_per_dof", f.chi2_per_dof)?;
-    d.set_item("p_value", f.p_value)?;
-    d.set_item(
-        "errors_from",
-        if f.errors_from_scatter {
-            "scatter"
-        } else {
-            "given errors"
-        },
-    )?;
-    d.set_item("q", 1.0 / f.alpha - 1.0)?;
+    let f = py
+        .detach(|| fit_width_exponent(&z, &w, w_std.as_deref()))
+        .map_err(value_error)?;
+    let mut v = f.report();
     if let Some((a, s)) = centre_alpha {
-        d.set_item("one_q_explains_both", f.agrees_with([a, s]))?;
+        v["one_q_explains_both"] = serde_json::json!(f.agrees_with([a, s]));
     }
-    Ok(d)
+    Ok(v.to_string())
 }

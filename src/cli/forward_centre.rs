@@ -8,6 +8,7 @@ use shearfree::error::Error;
 use shearfree::expr::{Expr, Params};
 use shearfree::model::geometry::Geometry;
 use shearfree::model::parametric::parse_free;
+use shearfree::model::table::parse_table_of;
 use shearfree::studies::centre::{self, AngleLaw, Centre};
 use shearfree::studies::rc_fit::{self, RcFit, RcTarget};
 use shearfree::studies::unger::{fenistein_rc, UngerOptions};
@@ -105,8 +106,7 @@ pub fn fit(a: &ForwardArgs, params: &Params, rs: f64) -> Result<Option<Fitted>, 
             path: path.to_path_buf(),
             source: e,
         })?;
-        let table = shearfree::model::table::parse_table(&text, source)
-            .map_err(|e| retitle(e, "centre positions"))?;
+        let table = parse_table_of("centre positions", &text, source)?;
         RcTarget::from_table(&table, source, a.height, rs)?
     };
     let widths = a.widths.as_deref().map(measured_widths).transpose()?;
@@ -123,23 +123,6 @@ pub fn fit(a: &ForwardArgs, params: &Params, rs: f64) -> Result<Option<Fitted>, 
     }))
 }
 
-/// A table reader's error about `data` as one about `quantity` (the table
-/// is not the --data samples).
-fn retitle(e: Error, quantity: &'static str) -> Error {
-    match e {
-        Error::Malformed {
-            quantity: "data",
-            text,
-            reason,
-        } => Error::Malformed {
-            quantity,
-            text,
-            reason,
-        },
-        other => other,
-    }
-}
-
 /// `--widths FILE`: the width exponent of the table's W(z).
 fn measured_widths(path: &std::path::Path) -> Result<(WidthExponent, Vec<usize>), Error> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
@@ -148,8 +131,7 @@ fn measured_widths(path: &std::path::Path) -> Result<(WidthExponent, Vec<usize>)
         source: e,
     })?;
     let name = path.display().to_string();
-    let table =
-        shearfree::model::table::parse_table(&text, &name).map_err(|e| retitle(e, "widths"))?;
+    let table = parse_table_of("widths", &text, &name)?;
     let w = Widths::from_table(&table, &name)?;
     Ok((w.exponent()?, w.skipped))
 }
@@ -189,11 +171,11 @@ pub fn fit_json(f: &Fitted) -> Value {
         "q": {"value": f.fit.q[0], "std": f.fit.q[1]},
         "alpha": {"value": f.fit.alpha[0], "std": f.fit.alpha[1], "experiments": [lo, hi],
                   "q_range": [1.0 / hi - 1.0, 1.0 / lo - 1.0], "one_q_explains_both": alpha_agrees(f),
-                  "widths": f.widths.as_ref().map(|(w, skipped)| json!({
-                      "value": w.alpha, "std": w.std, "prefactor": w.prefactor, "points": w.points,
-                      "z_range": w.z_range, "chi2_per_dof": w.chi2_per_dof, "p_value": w.p_value,
-                      "errors_from": if w.errors_from_scatter { "scatter" } else { "given errors" },
-                      "q": 1.0 / w.alpha - 1.0, "skipped_lines": skipped}))},
+                  "widths": f.widths.as_ref().map(|(w, skipped)| {
+                      let mut v = w.report();
+                      v["skipped_lines"] = json!(skipped);
+                      v
+                  })},
         "converged": f.fit.converged,
         "iterations": f.fit.iterations,
     })

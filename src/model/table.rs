@@ -42,10 +42,18 @@ fn number(field: &str) -> Option<f64> {
     f.parse().ok()
 }
 
-/// Parse delimited text. `name` names the source in errors.
+/// Parse delimited text. `name` names the source in errors, which are
+/// about the quantity `data` (the samples); [`parse_table_of`] for a table
+/// of something else.
 pub fn parse_table(text: &str, name: &str) -> Result<Table> {
+    parse_table_of("data", text, name)
+}
+
+/// [`parse_table`] for a table of `quantity` (e.g. `widths`), which its
+/// errors name.
+pub fn parse_table_of(quantity: &'static str, text: &str, name: &str) -> Result<Table> {
     let malformed = |line: usize, reason: String| Error::Malformed {
-        quantity: "data",
+        quantity,
         text: format!("{name}:{line}"),
         reason,
     };

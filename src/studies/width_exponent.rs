@@ -16,7 +16,6 @@ use crate::numerics::chi2::chi2_sf;
 
 /// A fitted width exponent.
 #[derive(Clone, Debug, PartialEq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct WidthExponent {
     /// alpha, the slope of ln W against ln z.
     pub alpha: f64,
@@ -33,8 +32,6 @@ pub struct WidthExponent {
     pub chi2_per_dof: Option<f64>,
     /// Its chi-square p-value (`None` without errors).
     pub p_value: Option<f64>,
-    /// Whether the errors were scaled by the scatter (no errors given).
-    pub errors_from_scatter: bool,
 }
 
 impl WidthExponent {
@@ -48,6 +45,33 @@ impl WidthExponent {
     /// |value - alpha| in standard errors of the difference.
     pub fn separation(&self, [value, std]: [f64; 2]) -> f64 {
         (value - self.alpha).abs() / std.hypot(self.std)
+    }
+
+    /// Where the error comes from: the given errors, or (without them)
+    /// the scatter about the line.
+    pub fn errors_from(&self) -> &'static str {
+        match self.chi2_per_dof {
+            Some(_) => "given errors",
+            None => "scatter",
+        }
+    }
+
+    /// The one report of the fit, for the command line's JSON and Python:
+    /// `value` (alpha), `std`, `prefactor`, `points`, `z_range`,
+    /// `chi2_per_dof`, `p_value`, `errors_from` and `q` = 1/alpha - 1.
+    #[cfg(feature = "serde")]
+    pub fn report(&self) -> serde_json::Value {
+        serde_json::json!({
+            "value": self.alpha,
+            "std": self.std,
+            "prefactor": self.prefactor,
+            "points": self.points,
+            "z_range": self.z_range,
+            "chi2_per_dof": self.chi2_per_dof,
+            "p_value": self.p_value,
+            "errors_from": self.errors_from(),
+            "q": 1.0 / self.alpha - 1.0,
+        })
     }
 }
 
@@ -179,7 +203,6 @@ pub fn fit_width_exponent(z: &[f64], w: &[f64], w_std: Option<&[f64]>) -> Result
         z_range: [lo, hi],
         chi2_per_dof: w_std.map(|_| chi2 / dof),
         p_value: w_std.map(|_| chi2_sf(chi2, dof)),
-        errors_from_scatter: w_std.is_none(),
     })
 }
 

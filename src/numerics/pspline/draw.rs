@@ -1,6 +1,7 @@
 //! Draws of a fit's own noise: the spline that the same smoothing makes of
-//! the data plus a fresh draw of noise of their size, for simulation
-//! extrapolation (`studies::balance::simex`) and other Monte Carlo checks.
+//! the data plus a fresh draw of noise of their size: the noise refits of
+//! a balance's errors (`studies::balance::refits`) and other Monte Carlo
+//! checks.
 //!
 //! With the smoothing held, the fit is linear in the data, so adding noise
 //! e to the data adds the fit of e to the coefficients. In the whitened
