@@ -400,22 +400,36 @@ def centre(
     height: float = 0.6,
     rs: float = 1.0,
     params: Optional[Mapping[str, float]] = None,
+    transition: bool = False,
 ) -> Dict[str, Any]:
     """The centre of the zone that the law ``mu`` (a formula of theta)
-    predicts in the split-bottom cell, as ``shearfree forward`` reports it:
-    the curve of least torque, integral of (H - z) mu(theta) r^2 ds from the
-    slit at ``rs`` to the free surface at z = ``height`` (Unger's principle
-    for mu(theta)).
+    predicts in the split-bottom cell, as ``shearfree forward`` reports it
+    under ``centre``: of the curves from the slit at ``rs`` that make the
+    torque, integral of (H - z) mu(theta) r^2 ds, stationary, the one of
+    least torque (Unger's principle for mu(theta)). It is either the open
+    band, which reaches the free surface at z = ``height``, or a dome, which
+    closes on the axis below it.
 
-    Returns ``rc_surface`` (Rc at z = H), ``curve`` ((N, 2): r, z from the
-    bottom up), ``surface_angle``, ``slope_at_bottom``, ``torque`` and
-    ``legendre_margin`` (the smallest g''/g along the curve). Raises
-    ValueError where there is no smooth centre: Legendre's condition
-    mu + mu'' > 0 fails (for mu0 (1 - q theta^2/2) at every q >= 1) or no
-    band reaches the surface.
+    Returns ``branch`` (``"open"`` or ``"dome"``) and the selected branch's
+    fields, None where a field belongs to the other branch: ``rc_surface``
+    (Rc at z = H), ``surface_angle`` and ``slope_at_bottom`` (open);
+    ``apex_height`` and ``apex_cone_angle`` (dome: the angle below the
+    horizontal at which it leaves the axis, 0 for a law smooth there);
+    ``torque``, ``legendre_margin`` (the smallest (mu + mu'')/mu along the
+    curve), ``other_roots`` and ``curve`` ((N, 2): r, z from the slit up);
+    ``fenistein_rc``; ``alternatives`` (the other branch where it exists,
+    metastable) and ``absent`` (why a branch does not exist). With
+    ``transition=True`` also ``transition``: the filling ``height`` where the
+    open band's and the dome's torques cross, with ``apex_height`` and
+    ``torque`` there, or ``none`` with the reason (a scan of H/Rs = 0.05..2,
+    a few seconds). Raises ValueError where neither branch exists (e.g.
+    Legendre's condition mu + mu'' > 0 fails, for mu0 (1 - q theta^2/2) at
+    every q >= 1), with both reasons.
     """
-    d = _native.centre(str(mu), float(height), float(rs), _params(params))
-    d["curve"] = _np.asarray(d["curve"]).reshape(-1, 2)
+    d = _json.loads(_native.centre(str(mu), float(height), float(rs), _params(params), bool(transition)))
+    if d["branch"] is None:
+        raise ValueError(d["none"])
+    d["curve"] = _np.asarray(d["curve"], dtype=float).reshape(-1, 2)
     return d
 
 

@@ -99,18 +99,20 @@ pub fn forward<'py>(
     Ok(d)
 }
 
-/// The law's centre of the zone (least torque) at one filling height:
-/// rc_surface, the curve as (N, 2) [r, z], and the Legendre margin.
+/// The law's centre of the zone (least torque) at one filling height: the
+/// open band or the dome, as `LawSelection::report` writes it (JSON text),
+/// with `transition` the height where the branches switch.
 #[pyfunction]
-#[pyo3(signature = (mu, height, rs, params))]
-pub fn centre<'py>(
-    py: Python<'py>,
+#[pyo3(signature = (mu, height, rs, params, transition))]
+pub fn centre(
+    py: Python<'_>,
     mu: &str,
     height: f64,
     rs: f64,
     params: Option<HashMap<String, f64>>,
-) -> PyResult<Bound<'py, PyDict>> {
-    use shearfree::studies::centre::{solve, AngleLaw};
+    transition: bool,
+) -> PyResult<String> {
+    use shearfree::studies::centre::{self, AngleLaw};
     use shearfree::studies::unger::{UngerError, UngerOptions};
     let params = params_of(params);
     let law = Expr::parse(mu, &["theta"], &params).map_err(|source| {
@@ -120,22 +122,21 @@ pub fn centre<'py>(
         })
     })?;
     let law = AngleLaw::new(law, vec![]).map_err(value_error)?;
-    let c = py
-        .detach(|| solve(&law, height, rs, &UngerOptions::default()))
-        .map_err(|e| match e {
-            UngerError::Input(e) => value_error(e),
-            other => PyValueError::new_err(other.to_string()),
-        })?;
-    let d = PyDict::new(py);
-    d.set_item("rc_surface", c.rc)?;
-    d.set_item("surface_angle", c.surface_angle)?;
-    d.set_item("slope_at_bottom", c.slope_at_bottom)?;
-    d.set_item("torque", c.torque)?;
-    d.set_item("legendre_margin", c.legendre_margin)?;
-    // Flat [r0, z0, r1, z1, ...]; the Python side reshapes it to (N, 2).
-    let flat: Vec<f64> = c.curve.iter().flat_map(|p| [p[1], p[0]]).collect();
-    d.set_item("curve", flat.into_pyarray(py))?;
-    Ok(d)
+    let opt = UngerOptions::default();
+    let (sel, switch) = py.detach(|| {
+        let sel = centre::select(&law, height, rs, &opt);
+        let switch = transition.then(|| centre::transition(&law, rs, &opt));
+        (sel, switch)
+    });
+    let sel = sel.map_err(|e| match e {
+        UngerError::Input(e) => value_error(e),
+        other => PyValueError::new_err(other.to_string()),
+    })?;
+    let mut v = sel.report();
+    if let Some(t) = &switch {
+        v["transition"] = centre::transition_report(t);
+    }
+    Ok(v.to_string())
 }
 
 /// The law's free parameters fitted so that its centre meets the target:

@@ -583,6 +583,27 @@ def test_centre_and_its_fit_equal_the_cli():
         sf.fit_centre(mu=mu, free={"q": 0.0}, target={"H": hs, "z": hs, "rc": rc})
 
 
+def test_the_dome_and_the_transition_equal_the_cli():
+    mu = "0.4*(1 - q*sin(theta)^2/2)"
+    doc = cli_json("forward", "--mu", mu, "--param", "q=0.3", "--height", "0.7", "--transition",
+                   "--grid", "0.8:1.2:3,0.05:0.3:3")
+    c = sf.centre(mu=mu, params={"q": 0.3}, height=0.7, transition=True)
+    assert c["branch"] == doc["centre"]["branch"] == "dome"
+    assert c["rc_surface"] is None and c["apex_cone_angle"] == 0.0
+    assert c["apex_height"] == pytest.approx(doc["centre"]["apex_height"], abs=1e-12)
+    assert c["transition"]["height"] == pytest.approx(doc["centre"]["transition"]["height"], abs=1e-12)
+    assert 0.05 < c["transition"]["height"] < 0.7
+    # The curve runs from the slit up to the apex on the axis.
+    assert c["curve"][0] == pytest.approx([1.0, 0.0], abs=1e-9)
+    assert c["curve"][-1] == pytest.approx([0.0, c["apex_height"]], abs=1e-12)
+    # Below the switch the open band is selected, the dome metastable or absent.
+    low = sf.centre(mu=mu, params={"q": 0.3}, height=0.5)
+    assert low["branch"] == "open" and low["apex_height"] is None
+    # The reference's law (q > 0) has no regular dome, and says why.
+    with pytest.raises(ValueError, match="no regular dome"):
+        sf.centre(mu="0.4*(1 - 0.25*theta^2/2)", height=0.8)
+
+
 def test_width_exponent_and_the_centres_alpha_equal_the_cli(tmp_path):
     mu = "0.4*(1 - q*theta^2/2)"
     z = np.linspace(0.04, 0.4, 10)

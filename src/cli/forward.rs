@@ -116,6 +116,10 @@ pub struct ForwardArgs {
     /// ln W against ln z, with its error, and the fit says whether one q explains it and the centre.
     #[arg(long, value_name = "FILE", requires = "fit")]
     pub widths: Option<PathBuf>,
+    /// Also find the filling height where the law's zone switches from the open band to the
+    /// dome (the torques cross), scanning H/Rs = 0.05..2 (a few seconds).
+    #[arg(long)]
+    pub transition: bool,
     #[command(flatten)]
     pub grid_out: GridOutputArgs,
 }
@@ -178,8 +182,9 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
     let centre = crate::cli::commands::with_spinner("the centre of least torque", || {
         forward_centre::centre(&mu, &a, rs)
     });
+    let switch = forward_centre::transition(&mu, &a, rs);
     let fwd = Forward::new(mu, &opt)?;
-    let rc = centre.as_ref().ok().and_then(|c| c.as_ref().map(|c| c.rc));
+    let rc = forward_centre::selected_rc(&centre);
     let grid = nodes(&a, rs, fwd.start_height(), rc)?;
     let law = Constitutive::from_formulas(
         a.geometry,
@@ -200,6 +205,9 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
     });
     let mut summary = summarise(&fwd, &rep);
     summary["centre"] = forward_centre::centre_json(&centre);
+    if let Some(t) = &switch {
+        summary["centre"]["transition"] = t.clone();
+    }
     if let Some(f) = &fitted {
         summary["fit"] = forward_centre::fit_json(f);
     }
@@ -237,6 +245,9 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
     } else {
         let mut t = text(&a, rs, &summary);
         t += &forward_centre::centre_text(&centre);
+        if let Some(sw) = &switch {
+            t += &forward_centre::transition_text(sw);
+        }
         if let Some(f) = &fitted {
             t += &forward_centre::fit_text(f);
         }
@@ -343,7 +354,7 @@ fn figure(
     fwd: &Forward,
     rep: &ResidualReport,
     grid: &Grid,
-    centre: &Result<Option<shearfree::studies::centre::Centre>, String>,
+    centre: &Result<Option<shearfree::studies::centre::LawSelection>, String>,
 ) -> Result<String, Error> {
     use shearfree::render::plot::{axis_label, map::map_figure_svg, MapPanel, Scale, Sheet};
     let cells: Vec<shearfree::render::plot::Cell> = rep
@@ -356,10 +367,7 @@ fn figure(
         .collect();
     let unit = a.grid_out.length_unit.as_deref();
     let sheets = Sheet::unlabelled(&fwd.sheets(a.sheets));
-    let centre_curve: Option<Vec<[f64; 2]>> = match centre {
-        Ok(Some(c)) => Some(c.curve.iter().map(|p| [p[1], p[0]]).collect()),
-        _ => None,
-    };
+    let centre_curve = forward_centre::selected_curve(centre);
     let panel = MapPanel {
         axes: a.geometry.coordinate_names().map(|n| axis_label(n, unit)),
         grid,

@@ -9,7 +9,8 @@ use shearfree::expr::{Expr, Params};
 use shearfree::model::geometry::Geometry;
 use shearfree::model::parametric::parse_free;
 use shearfree::model::table::parse_table_of;
-use shearfree::studies::centre::{self, AngleLaw, Centre};
+use shearfree::studies::centre::{self, AngleLaw, Centre, LawDome, LawSelection};
+use shearfree::studies::dome::Branch;
 use shearfree::studies::rc_fit::{self, RcFit, RcTarget};
 use shearfree::studies::unger::{fenistein_rc, UngerOptions};
 use shearfree::studies::width_exponent::{WidthExponent, Widths};
@@ -280,30 +281,53 @@ fn widths_text(f: &Fitted, w: &WidthExponent) -> String {
     t
 }
 
-/// The centre of the law `mu` (axisymmetric only), or why there is none.
-pub fn centre(mu: &Expr, a: &ForwardArgs, rs: f64) -> Result<Option<Centre>, String> {
+/// The centre of the law `mu` (axisymmetric only): the open band and the
+/// dome at this height, the one of least torque selected.
+pub fn centre(mu: &Expr, a: &ForwardArgs, rs: f64) -> Result<Option<LawSelection>, String> {
     if a.geometry != Geometry::Axisymmetric {
         return Ok(None);
     }
     let law = AngleLaw::new(mu.clone(), vec![]).map_err(|e| e.to_string())?;
-    centre::solve(&law, a.height, rs, &UngerOptions::default())
+    centre::select(&law, a.height, rs, &UngerOptions::default())
         .map(Some)
         .map_err(|e| e.to_string())
 }
 
-/// The centre as JSON (`centre.rc_surface`, ...).
-pub fn centre_json(c: &Result<Option<Centre>, String>) -> Value {
+/// `--transition`: the height where the law's zone switches from the open
+/// band to the dome (none without the flag or in the planar scene).
+pub fn transition(mu: &Expr, a: &ForwardArgs, rs: f64) -> Option<Value> {
+    if !a.transition || a.geometry != Geometry::Axisymmetric {
+        return None;
+    }
+    let law = AngleLaw::new(mu.clone(), vec![]).ok()?;
+    let t = crate::cli::commands::with_spinner("the open band's switch to the dome", || {
+        centre::transition(&law, rs, &UngerOptions::default())
+    });
+    Some(centre::transition_report(&t))
+}
+
+/// The surface radius of the open band, where the torque selects it.
+pub fn selected_rc(c: &Result<Option<LawSelection>, String>) -> Option<f64> {
     match c {
-        Ok(Some(c)) => json!({
-            "rc_surface": c.rc,
-            "fenistein_rc": fenistein_rc(c.height, c.rs),
-            "surface_angle": c.surface_angle,
-            "slope_at_bottom": c.slope_at_bottom,
-            "torque": c.torque,
-            "legendre_margin": c.legendre_margin,
-            "other_roots": c.other_roots,
-            "curve": c.curve.iter().map(|p| [p[1], p[0]]).collect::<Vec<_>>(),
-        }),
+        Ok(Some(s)) if s.branch == Some(Branch::Open) => s.open.as_ref().ok().map(|o| o.rc),
+        _ => None,
+    }
+}
+
+/// The selected branch's curve, [[r, z], ...].
+pub fn selected_curve(c: &Result<Option<LawSelection>, String>) -> Option<Vec<[f64; 2]>> {
+    let Ok(Some(s)) = c else { return None };
+    let curve = match s.branch? {
+        Branch::Open => &s.open.as_ref().ok()?.curve,
+        _ => &s.dome.as_ref().ok()?.curve,
+    };
+    Some(curve.iter().map(|p| [p[1], p[0]]).collect())
+}
+
+/// The centre as JSON (`centre.branch`, `centre.rc_surface`, ...).
+pub fn centre_json(c: &Result<Option<LawSelection>, String>) -> Value {
+    match c {
+        Ok(Some(s)) => s.report(),
         Ok(None) => {
             json!({"none": "the planar scene's centre is not computed (the torque principle is axisymmetric)"})
         }
@@ -311,18 +335,76 @@ pub fn centre_json(c: &Result<Option<Centre>, String>) -> Value {
     }
 }
 
-/// The centre as a text line.
-pub fn centre_text(c: &Result<Option<Centre>, String>) -> String {
-    match c {
-        Ok(Some(c)) => format!(
-            "  centre of the zone (least torque): Rc = {:.6} at the surface (Fenistein's law: {:.6}), r'(0) = {:.4}, Legendre margin {:.3}\n",
-            c.rc,
-            fenistein_rc(c.height, c.rs),
-            c.slope_at_bottom,
-            c.legendre_margin
+/// The centre as text lines.
+pub fn centre_text(c: &Result<Option<LawSelection>, String>) -> String {
+    let s = match c {
+        Ok(Some(s)) => s,
+        Ok(None) => return String::new(),
+        Err(why) => return format!("  no centre of the zone: {why}\n"),
+    };
+    let open = s.open.as_ref().ok();
+    let dome = s.dome.as_ref().ok();
+    let open_line = |o: &Centre| {
+        format!(
+            "Rc = {:.6} at the surface (Fenistein's law: {:.6}), r'(0) = {:.4}, torque {:.6e}, Legendre margin {:.3}",
+            o.rc,
+            fenistein_rc(o.height, o.rs),
+            o.slope_at_bottom,
+            o.torque,
+            o.legendre_margin
+        )
+    };
+    let dome_line =
+        |d: &LawDome| {
+            format!(
+            "a dome closing on the axis at z_a = {:.6} ({}), torque {:.6e}, Legendre margin {:.3}",
+            d.apex_height,
+            if d.apex_cone_angle == 0.0 {
+                "leaving it horizontally".to_string()
+            } else {
+                format!("on a cone {:.4} rad below the horizontal", d.apex_cone_angle)
+            },
+            d.torque,
+            d.legendre_margin
+        )
+        };
+    match (s.branch, open, dome) {
+        (Some(Branch::Open), Some(o), d) => {
+            let mut t = format!("  centre of the zone (least torque): {}\n", open_line(o));
+            if let Some(d) = d {
+                t += &format!("    metastable: {}\n", dome_line(d));
+            }
+            t
+        }
+        (Some(_), o, Some(d)) => {
+            let mut t = format!("  centre of the zone (least torque): {}\n", dome_line(d));
+            t += &match (o, &s.open) {
+                (Some(o), _) => format!("    metastable: the open band, {}\n", open_line(o)),
+                (None, Err(e)) => format!("    no open band: {e}\n"),
+                _ => String::new(),
+            };
+            t
+        }
+        _ => format!(
+            "  no centre of the zone: {}\n",
+            s.report()["none"]
+                .as_str()
+                .unwrap_or("neither branch exists")
         ),
-        Ok(None) => String::new(),
-        Err(why) => format!("  no centre of the zone: {why}\n"),
+    }
+}
+
+/// `--transition` as a text line.
+pub fn transition_text(t: &Value) -> String {
+    match t["height"].as_f64() {
+        Some(h) => format!(
+            "  the zone switches from the open band to a dome at H = {h:.9} (the torques cross; apex z_a = {:.9})\n",
+            t["apex_height"].as_f64().unwrap_or(f64::NAN)
+        ),
+        None => format!(
+            "  no switch to a dome found: {}\n",
+            t["none"].as_str().unwrap_or("")
+        ),
     }
 }
 

@@ -45,44 +45,111 @@ pub struct DomeSolution {
     pub curve: Vec<[f64; 2]>,
 }
 
-struct DomeShot {
+pub(crate) struct DomeShot {
     /// r(z = 0) - Rs.
-    gap: f64,
-    torque: f64,
+    pub gap: f64,
+    pub torque: f64,
+    /// The smallest (m + m'')/m along the curve (Legendre's margin).
+    pub margin: f64,
     /// [z, r] from the apex down.
-    path: Vec<[f64; 2]>,
+    pub path: Vec<[f64; 2]>,
 }
 
-/// Integrate the dome with apex height `apex` down to z = 0.
+/// How a dome leaves the axis, for a torque with line weight m(phi)
+/// along a curve of direction (dr/ds, dz/ds) = (sin(phi), cos(phi)):
+/// f = integral of (H - z) r^2 m(phi) ds (m = 1 for `eq:26`).
+pub(crate) struct Apex<'a> {
+    /// m, m' and m'' at phi.
+    pub weight: &'a dyn Fn(f64) -> [f64; 3],
+    /// The angle phi_a at which the curve leaves the axis (pi/2: horizontally).
+    pub angle: f64,
+    /// The angle phi where m <= 0 or m + m'' <= 0 was first met on a shot.
+    pub failed: std::cell::Cell<Option<f64>>,
+}
+
+/// The constant weight of `eq:26`: m = 1, leaving the axis horizontally.
+fn unit_weight(_: f64) -> [f64; 3] {
+    [1.0, 0.0, 0.0]
+}
+
+/// Integrate the dome with apex height `apex` down to z = 0 (constant mu).
 fn shoot(apex: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) -> Option<DomeShot> {
+    let unit = Apex {
+        weight: &unit_weight,
+        angle: 0.5 * std::f64::consts::PI,
+        failed: std::cell::Cell::new(None),
+    };
+    shoot_weighted(&unit, apex, height, rs, opt, samples)
+}
+
+/// The Euler-Lagrange equation of the weighted torque along the curve:
+/// (m + m'') dphi/ds = 2 (m cos(phi) - m' sin(phi))/r + (m sin(phi) + m'
+/// cos(phi))/(H - z), with (m + m'')/m, or None where m <= 0 or m + m'' <= 0.
+fn turning(w: [f64; 3], phi: f64, r: f64, depth: f64) -> (f64, Option<f64>) {
+    let [m, m1, m2] = w;
+    let (st, ct) = phi.sin_cos();
+    let big = m + m2;
+    let rate = (2.0 * (m * ct - m1 * st) / r + (m * st + m1 * ct) / depth) / big;
+    let margin = big / m;
+    (rate, (m > 0.0 && margin > 0.0).then_some(margin))
+}
+
+/// Integrate the dome of `shape` with apex height `apex` down to z = 0.
+pub(crate) fn shoot_weighted(
+    shape: &Apex,
+    apex: f64,
+    height: f64,
+    rs: f64,
+    opt: &UngerOptions,
+    samples: usize,
+) -> Option<DomeShot> {
     let depth = height - apex;
     if depth <= 0.0 || apex <= 0.0 {
         return None;
     }
-    // Regular start at arclength s0 from the apex: r = s, z = z_a - c s^2/2,
-    // theta = pi/2 + c s with c = 1/(3 (H - z_a)); torque ~ (H - z_a) s^3/3.
+    let weight = shape.weight;
+    let pa = shape.angle;
+    // Regular start at arclength s0 from the apex: phi = phi_a + c s with
+    // c = (m sin(phi_a) + m' cos(phi_a)) / (3 (m + m'') (H - z_a)), r and z
+    // to second order in s, torque ~ (H - z_a) m sin(phi_a)^2 s^3/3. For
+    // m = 1 and phi_a = pi/2: r = s, z = z_a - c s^2/2, c = 1/(3 (H - z_a)).
+    let [ma, m1a, m2a] = weight(pa);
+    let (sa, ca) = pa.sin_cos();
     let s0 = opt.series_start * depth;
-    let c = 1.0 / (3.0 * depth);
+    let c = (ma * sa + m1a * ca) / (3.0 * (ma + m2a) * depth);
     let y0 = [
-        s0,
-        apex - 0.5 * c * s0 * s0,
-        0.5 * std::f64::consts::PI + c * s0,
-        depth * s0.powi(3) / 3.0,
+        s0 * sa + 0.5 * c * s0 * s0 * ca,
+        apex + s0 * ca - 0.5 * c * s0 * s0 * sa,
+        pa + c * s0,
+        depth * ma * sa * sa * s0.powi(3) / 3.0,
     ];
+    let margin = std::cell::Cell::new((ma + m2a) / ma);
+    let bad = std::cell::Cell::new(None);
+    let watch = |phi: f64, m: Option<f64>| match m {
+        Some(m) => margin.set(margin.get().min(m)),
+        None => {
+            bad.set(Some(phi));
+            if shape.failed.get().is_none() {
+                shape.failed.set(Some(phi));
+            }
+        }
+    };
     let f_s = |_s: f64, y: &[f64; 4]| {
         let [r, z, t, _] = *y;
+        let w = weight(t);
+        let (rate, m) = turning(w, t, r, height - z);
+        watch(t, m);
         let (st, ct) = t.sin_cos();
-        [
-            st,
-            ct,
-            2.0 * ct / r + st / (height - z),
-            (height - z) * r * r,
-        ]
+        [st, ct, rate, (height - z) * r * r * w[0]]
     };
     let s_max = 4.0 * (height + rs);
     let n_out = 4000;
     let turned = |_: f64, y: &[f64; 4]| {
         if y[2] - 0.5 * std::f64::consts::PI >= SWITCH {
+            Some("turned".to_string())
+        } else if y[1] <= 0.0 && y[0] > 0.0 && y[2] > 0.5 * std::f64::consts::PI {
+            // A flat dome reaches the bottom before it has turned: the
+            // last point above it starts the z leg.
             Some("turned".to_string())
         } else if y[0] <= 0.0 || y[1] <= 0.0 || y[2] <= 0.0 {
             Some("lost".to_string())
@@ -90,23 +157,27 @@ fn shoot(apex: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) ->
             None
         }
     };
-    let (leg1, why, _) = integrate_until(f_s, s0, s_max, y0, opt.tol, n_out, turned);
-    if why.as_deref() != Some("turned") {
-        return None;
-    }
     let mut path: Vec<[f64; 2]> = vec![[apex, 0.0]];
-    path.extend(leg1.iter().map(|(_, y)| [y[1], y[0]]));
-    let start = leg1.last()?.1;
-    // Second leg in z, downwards: dr/dz = tan(theta), dtheta/dz = (dtheta/ds)/cos(theta),
-    // df/dz = (H - z) r^2 / cos(theta) (ds = dz / cos(theta), cos(theta) < 0, dz < 0).
+    let start = if pa - 0.5 * std::f64::consts::PI >= SWITCH {
+        path.push([y0[1], y0[0]]);
+        y0
+    } else {
+        let (leg1, why, _) = integrate_until(f_s, s0, s_max, y0, opt.tol, n_out, turned);
+        if why.as_deref() != Some("turned") {
+            return None;
+        }
+        path.extend(leg1.iter().map(|(_, y)| [y[1], y[0]]));
+        leg1.last()?.1
+    };
+    // Second leg in z, downwards: dr/dz = tan(phi), dphi/dz = (dphi/ds)/cos(phi),
+    // df/dz = (H - z) r^2 m / cos(phi) (ds = dz / cos(phi), cos(phi) < 0, dz < 0).
     let f_z = |z: f64, y: &[f64; 3]| {
         let [r, t, _] = *y;
+        let w = weight(t);
+        let (rate, m) = turning(w, t, r, height - z);
+        watch(t, m);
         let (st, ct) = t.sin_cos();
-        [
-            st / ct,
-            (2.0 * ct / r + st / (height - z)) / ct,
-            (height - z) * r * r / ct,
-        ]
+        [st / ct, rate / ct, (height - z) * r * r * w[0] / ct]
     };
     let z1 = start[1];
     let leg2 = integrate(
@@ -118,7 +189,10 @@ fn shoot(apex: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) ->
         samples.max(2),
     )
     .ok()?;
-    // The curve must keep going down (theta in (pi/2, 3 pi/2)) and stay off the axis.
+    if bad.get().is_some() {
+        return None;
+    }
+    // The curve must keep going down (phi in (pi/2, 3 pi/2)) and stay off the axis.
     let pi = std::f64::consts::PI;
     if leg2
         .iter()
@@ -127,11 +201,12 @@ fn shoot(apex: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) ->
         return None;
     }
     path.extend(leg2.iter().skip(1).map(|(z, y)| [*z, y[0]]));
-    // f grows along the whole curve: dz < 0 and cos(theta) < 0 on the z leg.
+    // f grows along the whole curve: dz < 0 and cos(phi) < 0 on the z leg.
     let last = leg2.last()?.1;
     let shot = DomeShot {
         gap: last[0] - rs,
         torque: last[2],
+        margin: margin.get(),
         path,
     };
     (shot.torque.is_finite() && shot.gap.is_finite()).then_some(shot)
@@ -139,7 +214,7 @@ fn shoot(apex: f64, height: f64, rs: f64, opt: &UngerOptions, samples: usize) ->
 
 /// The roots of `gap` on (0, 1): 159 samples, every sign change refined by
 /// regula falsi.
-fn roots_on_unit_interval(gap: &dyn Fn(f64) -> Option<f64>) -> Vec<f64> {
+pub(crate) fn roots_on_unit_interval(gap: &dyn Fn(f64) -> Option<f64>) -> Vec<f64> {
     let n = 160;
     let samples: Vec<(f64, Option<f64>)> = (1..n)
         .map(|i| (i as f64 / n as f64, gap(i as f64 / n as f64)))

@@ -154,6 +154,14 @@ pub enum UngerError {
         /// g''/g there.
         margin: f64,
     },
+    /// The friction law lets no surface leave the axis regularly: no angle
+    /// between the horizontal and the vertical has d/dphi (mu / sin(phi)) =
+    /// 0, so the least-torque dome would have a flat top (not solved).
+    #[error("no regular dome: a surface can leave the axis only at an angle where d(mu/sin(phi))/dphi = 0, and this law has none between the horizontal and the vertical (mu'(theta) = {dmu:.4e} at the horizontal, theta = -pi/2); its friction has a corner at the horizontal, so the least-torque dome would have a flat top, which is not solved (a law smooth across the horizontal, e.g. with sin(theta)^2 in place of theta^2, has a regular dome)")]
+    SingularApex {
+        /// mu'(theta) at theta = -pi/2.
+        dmu: f64,
+    },
     /// Bad parameters (nothing was integrated).
     #[error(transparent)]
     Input(#[from] crate::error::Error),
@@ -187,6 +195,11 @@ impl serde::Serialize for UngerError {
             UngerError::NoWallContact { ratio } => {
                 let mut v = s.serialize_struct_variant("UngerError", 4, "NoWallContact", 1)?;
                 v.serialize_field("ratio", ratio)?;
+                v.end()
+            }
+            UngerError::SingularApex { dmu } => {
+                let mut v = s.serialize_struct_variant("UngerError", 6, "SingularApex", 1)?;
+                v.serialize_field("dmu", dmu)?;
                 v.end()
             }
             UngerError::NoMinimum { theta, margin } => {

@@ -7,7 +7,7 @@ use shearfree::expr::Expr;
 use shearfree::studies::centre::{euler_lagrange, solve, AngleLaw};
 use shearfree::studies::unger::{self, UngerError, UngerOptions};
 
-fn law(src: &str) -> AngleLaw {
+pub(crate) fn law(src: &str) -> AngleLaw {
     AngleLaw::new(
         Expr::parse(src, &["theta"], &Default::default()).unwrap(),
         vec![],

@@ -22,7 +22,9 @@ fn the_dome_closes_on_the_axis_reaches_the_slit_and_its_torque_is_the_functional
         samples: 4001,
         ..UngerOptions::default()
     };
-    for h in [0.73, 0.8, 1.0] {
+    // From H/Rs of about 1.1 the dome is flat enough to reach the bottom
+    // before it has turned down by `dome::SWITCH`.
+    for h in [0.73, 0.8, 1.0, 1.5, 3.0] {
         let d = dome::solve(h, 1.0, &opt).unwrap();
         let first = d.curve[0];
         let last = *d.curve.last().unwrap();

@@ -10,6 +10,7 @@ mod balance_cli;
 mod batch;
 mod calibration;
 mod centre;
+mod centre_dome;
 mod cli;
 mod closed_forms;
 mod contradiction;

@@ -39,6 +39,13 @@ use crate::studies::unger::{self, UngerError, UngerOptions};
 use num_dual::{Dual2_64, DualNum};
 use std::cell::Cell;
 
+mod dome;
+mod select;
+pub use dome::{solve_dome, LawDome};
+#[cfg(feature = "serde")]
+pub use select::transition_report;
+pub use select::{select, transition, LawSelection, LawTransition};
+
 /// A friction law mu(theta; p): a formula whose variables are theta and
 /// then its parameters, with the parameters' values.
 #[derive(Clone, Debug)]
@@ -79,6 +86,12 @@ impl AngleLaw {
         vars.push(theta);
         vars.extend(self.values.iter().map(|v| D::from(*v)));
         self.expr.eval(&vars)
+    }
+
+    /// mu, d mu/d theta and d^2 mu/d theta^2 at theta (AD).
+    pub fn angle_terms(&self, theta: f64) -> [f64; 3] {
+        let m = self.mu(Dual2_64::from_re(theta).derivative());
+        [m.re, m.v1, m.v2]
     }
 
     /// The slope part of the Lagrangian, g(p) = mu(atan p) sqrt(1 + p^2),
