@@ -6,11 +6,10 @@
 //! output).
 //!
 //! The fit is Levenberg-Marquardt on r_i = (Rc_model - Rc_i)/sigma_i, with
-//! the Jacobian by central differences of the shooting solution (the
-//! centre is the root of a shooting problem, differentiated through its
-//! parameters by differencing re-solved roots, step 1e-5 of each
-//! parameter's scale, about 1e-6 relative accuracy at the integrator's
-//! 1e-11). The loop is written here rather than taken from the
+//! the Jacobian by forward-mode AD through the shooting problem
+//! ([`centre::sensitivity`]: the curve and its start differentiated along
+//! Rc and each parameter, the root's derivative by the implicit function
+//! theorem). The loop is written here rather than taken from the
 //! `levenberg-marquardt` crate because a trial step may leave the law's
 //! admissible region (Legendre's condition, mu > 0): there the model is
 //! undefined, and the loop must back off (raise the damping) instead of
@@ -96,12 +95,42 @@ impl RcTarget {
                 .into_iter()
                 .collect(),
             RcTarget::Curve { height, rs, z, .. } => {
-                let fine = UngerOptions {
-                    samples: 801,
-                    ..*opt
-                };
+                let c = centre::solve(law, *height, *rs, &fine(opt))?;
+                Ok(z.iter()
+                    .map(|&z| hermite(&c, &radii(&c), &c.slope, z))
+                    .collect())
+            }
+        }
+    }
+
+    /// The derivatives of [`RcTarget::predict`] with respect to the law's
+    /// parameters (one column each), by [`centre::sensitivity`].
+    pub fn jacobian(
+        &self,
+        law: &AngleLaw,
+        opt: &UngerOptions,
+    ) -> std::result::Result<DMatrix<f64>, UngerError> {
+        let k = law.values().len();
+        match self {
+            RcTarget::Surface { ratios, .. } => {
+                let quick = UngerOptions { samples: 2, ..*opt };
+                let mut j = DMatrix::zeros(ratios.len(), k);
+                for (i, &h) in ratios.iter().enumerate() {
+                    let c = centre::solve(law, h, 1.0, &quick)?;
+                    let d = centre::sensitivity(law, &c, &quick)?;
+                    for (col, v) in d.rc.iter().enumerate() {
+                        j[(i, col)] = *v;
+                    }
+                }
+                Ok(j)
+            }
+            RcTarget::Curve { height, rs, z, .. } => {
+                let fine = fine(opt);
                 let c = centre::solve(law, *height, *rs, &fine)?;
-                Ok(z.iter().map(|&z| hermite(&c, z)).collect())
+                let d = centre::sensitivity(law, &c, &fine)?;
+                Ok(DMatrix::from_fn(z.len(), k, |i, col| {
+                    hermite(&c, &d.curve[col], &d.slope[col], z[i])
+                }))
             }
         }
     }
@@ -194,16 +223,30 @@ impl RcTarget {
     }
 }
 
-/// r at height z on the centre curve, cubic Hermite from r and r' at the
-/// curve's bracketing points (error of order dz^4 r'''').
-fn hermite(c: &centre::Centre, z: f64) -> f64 {
+/// The options of a centre inside one cell: 801 points on the curve.
+fn fine(opt: &UngerOptions) -> UngerOptions {
+    UngerOptions {
+        samples: 801,
+        ..*opt
+    }
+}
+
+/// The centre curve's radii.
+fn radii(c: &centre::Centre) -> Vec<f64> {
+    c.curve.iter().map(|p| p[1]).collect()
+}
+
+/// A quantity `v` with z-derivative `dv` sampled at the centre curve's
+/// heights, at height z: cubic Hermite from the bracketing points (error of
+/// order dz^4 times the fourth derivative).
+fn hermite(c: &centre::Centre, v: &[f64], dv: &[f64], z: f64) -> f64 {
     let k = c
         .curve
         .partition_point(|p| p[0] <= z)
         .clamp(1, c.curve.len() - 1);
-    let ([z0, r0], [z1, r1]) = (c.curve[k - 1], c.curve[k]);
+    let (z0, z1) = (c.curve[k - 1][0], c.curve[k][0]);
     let h = z1 - z0;
-    crate::studies::characteristics::hermite(r0, c.slope[k - 1], r1, c.slope[k], h, (z - z0) / h).0
+    crate::studies::characteristics::hermite(v[k - 1], dv[k - 1], v[k], dv[k], h, (z - z0) / h).0
 }
 
 /// One fitted parameter.
@@ -293,14 +336,17 @@ pub fn fit_centre(
             "centre fit: the law has no centre curve at the start {start:?} at some of the positions (try another start)"
         ))
     })?;
-    let j0 = jacobian(&residual, start, m).ok_or_else(|| {
-        Error::Invalid(
-            "centre fit: the law's centre is undefined at the parameters' finite-difference steps"
-                .into(),
-        )
-    })?;
+    let weighted_jacobian = |p: &[f64]| -> Option<DMatrix<f64>> {
+        let mut j = target.jacobian(&law.with_values(p), opt).ok()?;
+        for (i, s) in sigma.iter().enumerate() {
+            j.row_mut(i).scale_mut(1.0 / s);
+        }
+        j.iter().all(|v| v.is_finite()).then_some(j)
+    };
+    let j0 = weighted_jacobian(start).ok_or_else(|| undefined_derivative(start))?;
     determined(&j0, start, names)?;
-    let (p, r, jac, iterations, converged) = levenberg_marquardt(&residual, start, start_r)?;
+    let (p, r, jac, iterations, converged) =
+        levenberg_marquardt(&residual, &weighted_jacobian, start, start_r)?;
     determined(&jac, &p, names)?;
     summarise(law, names, target, &p, &r, &jac, iterations, converged)
 }
@@ -337,22 +383,11 @@ fn determined(j: &DMatrix<f64>, p: &[f64], names: &[String]) -> Result<()> {
     Ok(())
 }
 
-/// Central-difference Jacobian of the residual at p.
-fn jacobian(
-    residual: &dyn Fn(&[f64]) -> Option<DVector<f64>>,
-    p: &[f64],
-    m: usize,
-) -> Option<DMatrix<f64>> {
-    let mut j = DMatrix::zeros(m, p.len());
-    for c in 0..p.len() {
-        let h = 1e-5 * p[c].abs().max(1e-2);
-        let (mut a, mut b) = (p.to_vec(), p.to_vec());
-        a[c] += h;
-        b[c] -= h;
-        let d = (residual(&a)? - residual(&b)?) / (2.0 * h);
-        j.set_column(c, &d);
-    }
-    Some(j)
+/// The centre's derivatives could not be computed at `p`.
+fn undefined_derivative(p: &[f64]) -> Error {
+    Error::Invalid(format!(
+        "centre fit: the centre's derivatives with respect to the parameters are undefined at {p:?} (the root is at a fold, or the sensitivities did not integrate)"
+    ))
 }
 
 type LmOutcome = (Vec<f64>, DVector<f64>, DMatrix<f64>, usize, bool);
@@ -361,19 +396,13 @@ type LmOutcome = (Vec<f64>, DVector<f64>, DMatrix<f64>, usize, bool);
 /// is undefined.
 fn levenberg_marquardt(
     residual: &dyn Fn(&[f64]) -> Option<DVector<f64>>,
+    jacobian: &dyn Fn(&[f64]) -> Option<DMatrix<f64>>,
     start: &[f64],
     mut r: DVector<f64>,
 ) -> Result<LmOutcome> {
-    let m = r.len();
     let mut p = start.to_vec();
     let mut lambda = 1e-3;
-    let undefined = || {
-        Error::Invalid(
-            "centre fit: the law's centre is undefined at the parameters' finite-difference steps"
-                .into(),
-        )
-    };
-    let mut j = jacobian(residual, &p, m).ok_or_else(undefined)?;
+    let mut j = jacobian(&p).ok_or_else(|| undefined_derivative(&p))?;
     for it in 1..=100 {
         let a = j.transpose() * &j;
         let g = j.transpose() * &r;
@@ -401,7 +430,7 @@ fn levenberg_marquardt(
                     lambda = (lambda / 10.0).max(1e-12);
                     accepted = true;
                     if small || reduction <= 1e-14 {
-                        let j = jacobian(residual, &p, m).ok_or_else(undefined)?;
+                        let j = jacobian(&p).ok_or_else(|| undefined_derivative(&p))?;
                         return Ok((p, r, j, it, true));
                     }
                     break;
@@ -411,10 +440,10 @@ fn levenberg_marquardt(
         }
         if !accepted {
             // No step lowers the sum of squares: a minimum to the
-            // differences' accuracy.
+            // model's accuracy.
             return Ok((p, r, j, it, true));
         }
-        j = jacobian(residual, &p, m).ok_or_else(undefined)?;
+        j = jacobian(&p).ok_or_else(|| undefined_derivative(&p))?;
     }
     Ok((p, r, j, 100, false))
 }
@@ -483,18 +512,24 @@ fn summarise(
     })
 }
 
-/// q = -mu''(0)/mu(0) at p and its error through the parameters' covariance
-/// (gradient by central differences).
+/// q = -mu''(0)/mu(0) at p and its error through the parameters'
+/// covariance (its gradient by AD in the parameters).
 fn curvature_with_error(law: &AngleLaw, p: &[f64], cov: &DMatrix<f64>) -> Result<(f64, f64)> {
-    let q_at = |p: &[f64]| law_q(&law.with_values(p));
-    let q = q_at(p)?;
+    use num_dual::{Dual2, Dual64};
+    let law = law.with_values(p);
+    let q = law_q(&law)?;
     let mut grad = DVector::zeros(p.len());
     for c in 0..p.len() {
-        let h = 1e-6 * p[c].abs().max(1e-2);
-        let (mut a, mut b) = (p.to_vec(), p.to_vec());
-        a[c] += h;
-        b[c] -= h;
-        grad[c] = (q_at(&a)? - q_at(&b)?) / (2.0 * h);
+        let values: Vec<Dual2<Dual64>> = p
+            .iter()
+            .enumerate()
+            .map(|(j, v)| Dual2::from_re(Dual64::new(*v, if j == c { 1.0 } else { 0.0 })))
+            .collect();
+        let m = law.mu_with(
+            Dual2::<Dual64>::from_re(Dual64::from(0.0)).derivative(),
+            &values,
+        );
+        grad[c] = (-m.v2 / m.re).eps;
     }
     Ok((q, (grad.transpose() * cov * &grad)[(0, 0)].max(0.0).sqrt()))
 }

@@ -234,3 +234,65 @@ fn a_tilted_law_starts_the_centre_at_its_own_surface_angle() {
     );
     assert!(lo < -0.1, "the tilt {lo} is not a first Newton step");
 }
+
+/// The fit's Jacobian by AD through the shooting problem equals central
+/// differences of re-solved centres (step 1e-5) to 1e-6 (3e-8 measured), for
+/// surface radii and for a centre inside one cell, with two parameters;
+/// at the slit, where r(0) = Rs whatever the law, the curve's derivative
+/// vanishes.
+#[test]
+fn the_centre_s_ad_sensitivities_equal_differences_of_re_solved_centres() {
+    use shearfree::studies::centre::sensitivity;
+    use shearfree::studies::rc_fit::RcTarget;
+    let law = AngleLaw::new(
+        Expr::parse(
+            "0.4*(1 - q*theta^2/2) + b*theta",
+            &["theta", "q", "b"],
+            &Default::default(),
+        )
+        .unwrap(),
+        vec![0.3, 0.02],
+    )
+    .unwrap();
+    let opt = UngerOptions::default();
+    let targets = [
+        RcTarget::Surface {
+            ratios: vec![0.1, 0.2, 0.35],
+            rc: vec![0.0; 3],
+            std: None,
+        },
+        RcTarget::Curve {
+            height: 0.4,
+            rs: 1.0,
+            z: vec![0.05, 0.2, 0.35, 0.4],
+            rc: vec![0.0; 4],
+            std: None,
+        },
+    ];
+    for t in &targets {
+        let j = t.jacobian(&law, &opt).unwrap();
+        for c in 0..2 {
+            let h = 1e-5;
+            let (mut a, mut b) = (law.values().to_vec(), law.values().to_vec());
+            a[c] += h;
+            b[c] -= h;
+            let pa = t.predict(&law.with_values(&a), &opt).unwrap();
+            let pb = t.predict(&law.with_values(&b), &opt).unwrap();
+            for i in 0..pa.len() {
+                let fd = (pa[i] - pb[i]) / (2.0 * h);
+                assert!(
+                    (j[(i, c)] - fd).abs() <= 1e-6 * fd.abs().max(1e-2),
+                    "{t:?} row {i} col {c}: AD {} FD {fd}",
+                    j[(i, c)]
+                );
+            }
+        }
+    }
+    let c = solve(&law, 0.4, 1.0, &opt).unwrap();
+    let s = sensitivity(&law, &c, &opt).unwrap();
+    for k in 0..2 {
+        assert!(s.curve[k][0].abs() < 1e-7, "{}", s.curve[k][0]);
+        assert_eq!(*s.curve[k].last().unwrap(), s.rc[k]);
+        assert!(s.rc[k].abs() > 1e-3);
+    }
+}

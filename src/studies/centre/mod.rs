@@ -41,10 +41,12 @@ use std::cell::Cell;
 
 mod dome;
 mod select;
+mod sensitivity;
 pub use dome::{solve_dome, LawDome};
 #[cfg(feature = "serde")]
 pub use select::transition_report;
 pub use select::{select, transition, LawSelection, LawTransition};
+pub use sensitivity::{sensitivity, Sensitivity};
 
 /// A friction law mu(theta; p): a formula whose variables are theta and
 /// then its parameters, with the parameters' values.
@@ -82,9 +84,16 @@ impl AngleLaw {
 
     /// mu at theta, generic.
     pub fn mu<D: DualF64>(&self, theta: D) -> D {
-        let mut vars = Vec::with_capacity(1 + self.values.len());
+        let values: Vec<D> = self.values.iter().map(|v| D::from(*v)).collect();
+        self.mu_with(theta, &values)
+    }
+
+    /// mu at theta with the parameters `values` (dual numbers where the
+    /// parameters' derivatives are wanted), generic.
+    pub fn mu_with<D: DualF64>(&self, theta: D, values: &[D]) -> D {
+        let mut vars = Vec::with_capacity(1 + values.len());
         vars.push(theta);
-        vars.extend(self.values.iter().map(|v| D::from(*v)));
+        vars.extend_from_slice(values);
         self.expr.eval(&vars)
     }
 
@@ -97,8 +106,18 @@ impl AngleLaw {
     /// The slope part of the Lagrangian, g(p) = mu(atan p) sqrt(1 + p^2),
     /// with g' and g'' (AD).
     pub fn slope_terms(&self, p: f64) -> [f64; 3] {
-        let d = Dual2_64::from_re(p).derivative();
-        let g = self.mu(d.atan()) * (d * d + 1.0).sqrt();
+        self.slope_terms_with(p, &self.values)
+    }
+
+    /// g, g' and g'' at slope `p` with the parameters `values`, generic
+    /// (the sensitivities carry derivatives in p and in the parameters).
+    pub(crate) fn slope_terms_with<D: DualF64>(&self, p: D, values: &[D]) -> [D; 3] {
+        let d = num_dual::Dual2::<D>::from_re(p).derivative();
+        let values: Vec<num_dual::Dual2<D>> = values
+            .iter()
+            .map(|v| num_dual::Dual2::from_re(*v))
+            .collect();
+        let g = self.mu_with(d.atan(), &values) * (d * d + 1.0).sqrt();
         [g.re, g.v1, g.v2]
     }
 }
