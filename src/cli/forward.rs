@@ -10,11 +10,13 @@ use clap::Args;
 use serde_json::json;
 use shearfree::error::Error;
 use shearfree::expr::Expr;
+use shearfree::expr::Params;
 use shearfree::kernel::residual::{run_residual, ResidualReport};
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::model::geometry::Geometry;
 use shearfree::model::points::{parse_grid, parse_params, Grid};
 use shearfree::render::output::{check_writable, write_atomic};
+use shearfree::studies::centre::LawSelection;
 use shearfree::studies::forward::{Forward, ForwardOptions};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -70,7 +72,7 @@ pub struct ForwardArgs {
     #[arg(long, value_name = "FRACTION", default_value_t = 0.02)]
     pub start: f64,
     /// Nodes A0:A1:N,Z0:Z1:M where theta, kappa1, kappa3 and the residual are reported.
-    /// Default: Rs -/+ H/2 (widened inward to the centre's surface radius) by z_b to 0.95 H, 41 x 31.
+    /// Default: Rs -/+ H/2 (widened inward to the centre: its surface radius, or the axis for a dome) by z_b to 0.95 H, 41 x 31.
     #[arg(long, value_name = "A0:A1:N,Z0:Z1:M", allow_hyphen_values = true)]
     pub grid: Option<String>,
     /// Sheets drawn in the figure.
@@ -125,7 +127,7 @@ pub struct ForwardArgs {
 }
 
 /// The scene's grid: `--grid`, or around the slit (and out to the centre's
-/// surface radius `rc`, if any).
+/// innermost radius `rc`, if any).
 fn nodes(a: &ForwardArgs, rs: f64, zb: f64, rc: Option<f64>) -> Result<Grid, Error> {
     match &a.grid {
         Some(g) => parse_grid(g),
@@ -184,25 +186,11 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
     });
     let switch = forward_centre::transition(&mu, &a, rs);
     let fwd = Forward::new(mu, &opt)?;
-    let rc = forward_centre::selected_rc(&centre);
+    let rc = forward_centre::selected_reach(&centre);
     let grid = nodes(&a, rs, fwd.start_height(), rc)?;
-    let law = Constitutive::from_formulas(
-        a.geometry,
-        LawFormulas {
-            mu: &a.mu,
-            nu: "1",
-            pressure: "hydrostatic",
-        },
-        a.height,
-        BodyForce {
-            rho_g: 1.0,
-            incline: 0.0,
-        },
-        &params,
-    )?;
     let rep = crate::cli::commands::with_spinner("solving the characteristics", || {
-        run_residual(a.geometry, &fwd, &law, &grid.points())
-    });
+        balance_of(&a, &params, &fwd, &grid)
+    })?;
     let mut summary = summarise(&fwd, &rep);
     summary["centre"] = forward_centre::centre_json(&centre);
     if let Some(t) = &switch {
@@ -231,8 +219,23 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
             .map(|(label, pts)| json!({"law": label, "h_over_rs_and_rc_over_rs": pts}))
             .collect();
     }
+    let centre_lines = forward_centre::centre_text(&centre);
     if let Some(fig) = Figure::asked(&a.svg, &a.png) {
-        fig.write(&figure(&a, &fwd, &rep, &grid, &centre)?)?;
+        let (panels, fig_grid) = match &a.scan {
+            Some(_) => crate::cli::commands::with_spinner("the sheets of each law", || {
+                scan_panels(&a, &params, &opt)
+            })?,
+            None => (
+                vec![LawPanel {
+                    label: String::new(),
+                    fwd,
+                    rep,
+                    centre,
+                }],
+                grid,
+            ),
+        };
+        fig.write(&figure(&a, &panels, &fig_grid)?)?;
     }
     if a.json {
         let mut v = summary.clone();
@@ -244,7 +247,7 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
         outln!("{}", to_json(&v)?);
     } else {
         let mut t = text(&a, rs, &summary);
-        t += &forward_centre::centre_text(&centre);
+        t += &centre_lines;
         if let Some(sw) = &switch {
             t += &forward_centre::transition_text(sw);
         }
@@ -348,44 +351,155 @@ fn text(a: &ForwardArgs, rs: f64, s: &serde_json::Value) -> String {
     t
 }
 
-/// The map of theta over the nodes with the predicted sheets.
-fn figure(
+/// The characteristics' stress and its residual at the grid's nodes, for
+/// the law of `a` with `params` (nu = 1, hydrostatic pressure).
+fn balance_of(
     a: &ForwardArgs,
+    params: &Params,
     fwd: &Forward,
-    rep: &ResidualReport,
     grid: &Grid,
-    centre: &Result<Option<shearfree::studies::centre::LawSelection>, String>,
-) -> Result<String, Error> {
-    use shearfree::render::plot::{axis_label, map::map_figure_svg, MapPanel, Scale, Sheet};
-    let cells: Vec<shearfree::render::plot::Cell> = rep
-        .points
+) -> Result<ResidualReport, Error> {
+    let law = Constitutive::from_formulas(
+        a.geometry,
+        LawFormulas {
+            mu: &a.mu,
+            nu: "1",
+            pressure: "hydrostatic",
+        },
+        a.height,
+        BodyForce {
+            rho_g: 1.0,
+            incline: 0.0,
+        },
+        params,
+    )?;
+    Ok(run_residual(a.geometry, fwd, &law, &grid.points()))
+}
+
+/// One law's panel of the sheets figure.
+struct LawPanel {
+    /// The scan's value (`q = 0.3`), empty without `--scan`.
+    label: String,
+    fwd: Forward,
+    rep: ResidualReport,
+    centre: Result<Option<LawSelection>, String>,
+}
+
+/// With `--scan`: each value's sheets, residual and centre, on a grid that
+/// reaches in to the innermost of their centres (or on `--grid`).
+fn scan_panels(
+    a: &ForwardArgs,
+    params: &Params,
+    opt: &ForwardOptions,
+) -> Result<(Vec<LawPanel>, Grid), Error> {
+    let mut laws = Vec::new();
+    for (label, p) in forward_centre::scan_variants(a, params)? {
+        let mu = Expr::parse(&a.mu, &["theta"], &p).map_err(|source| Error::Formula {
+            quantity: "friction law",
+            source,
+        })?;
+        let centre = forward_centre::centre(&mu, a, opt.rs);
+        laws.push((label, p, mu, centre));
+    }
+    let reach = laws
         .iter()
-        .map(|p| {
-            let v = p.outcome.values().map(|v| v.theta);
-            (p.coords, v, v.is_none())
+        .filter_map(|l| forward_centre::selected_reach(&l.3))
+        .reduce(f64::min);
+    let mut panels = Vec::new();
+    let mut grid = None;
+    for (label, p, mu, centre) in laws {
+        let fwd = Forward::new(mu, opt)?;
+        let g = match &grid {
+            Some(g) => g,
+            None => grid.insert(nodes(a, opt.rs, fwd.start_height(), reach)?),
+        };
+        let rep = balance_of(a, &p, &fwd, g)?;
+        panels.push(LawPanel {
+            label,
+            fwd,
+            rep,
+            centre,
+        });
+    }
+    let grid = grid.ok_or_else(|| Error::Invalid("--scan: no values".into()))?;
+    Ok((panels, grid))
+}
+
+/// The map of theta over the nodes with the predicted sheets, one panel
+/// per law.
+fn figure(a: &ForwardArgs, laws: &[LawPanel], grid: &Grid) -> Result<String, Error> {
+    use shearfree::render::plot::{axis_label, map::map_figure_svg, MapPanel, Scale, Sheet};
+    let unit = a.grid_out.length_unit.as_deref();
+    // Fenistein's surface positions, the point (Rc(H), H) for each filling
+    // height H up to this one: the curve r = Rs (1 - (z/Rs)^(5/2)).
+    let fenistein: Option<Vec<[f64; 2]>> = (a.geometry == Geometry::Axisymmetric).then(|| {
+        let rs = a.rs.unwrap_or(1.0);
+        (0..=100)
+            .map(|i| {
+                let z = a.height * i as f64 / 100.0;
+                [shearfree::studies::unger::fenistein_rc(z, rs), z]
+            })
+            .collect()
+    });
+    type Drawn = (
+        Vec<shearfree::render::plot::Cell>,
+        Vec<Sheet>,
+        Option<(Vec<[f64; 2]>, &'static str)>,
+    );
+    let drawn: Vec<Drawn> = laws
+        .iter()
+        .map(|l| {
+            let cells = l
+                .rep
+                .points
+                .iter()
+                .map(|p| {
+                    let v = p.outcome.values().map(|v| v.theta);
+                    (p.coords, v, v.is_none())
+                })
+                .collect();
+            let sheets = Sheet::unlabelled(&l.fwd.sheets(a.sheets));
+            let centre = forward_centre::selected_curve(&l.centre)
+                .map(|c| (c, forward_centre::selected_label(&l.centre)));
+            (cells, sheets, centre)
         })
         .collect();
-    let unit = a.grid_out.length_unit.as_deref();
-    let sheets = Sheet::unlabelled(&fwd.sheets(a.sheets));
-    let centre_curve = forward_centre::selected_curve(centre);
-    let panel = MapPanel {
-        axes: a.geometry.coordinate_names().map(|n| axis_label(n, unit)),
-        grid,
-        cells: &cells,
-        sheets: &sheets,
-        sheets_are: "predicted sheets (integral curves of e1)",
-        crossed_are: "not reached (see the breakdowns)",
-        title: format!(
-            "sheets of mu = {} (q = {:.3}), H = {}",
-            a.mu,
-            fwd.q(),
-            a.height
-        ),
-        caption: "theta [rad]".to_string(),
-        scale: Scale::Signed,
-        highlight: centre_curve
-            .as_deref()
-            .map(|c| (c, "centre of the zone (least torque)")),
-    };
-    map_figure_svg(None, &[panel], 900)
+    let panels: Vec<MapPanel> = laws
+        .iter()
+        .zip(&drawn)
+        .map(|(l, (cells, sheets, centre))| MapPanel {
+            axes: a.geometry.coordinate_names().map(|n| axis_label(n, unit)),
+            grid,
+            cells,
+            sheets,
+            sheets_are: "predicted sheets (integral curves of e1)",
+            crossed_are: "not reached (see the breakdowns)",
+            title: if l.label.is_empty() {
+                format!(
+                    "sheets of mu = {} (q = {:.3}), H = {}",
+                    a.mu,
+                    l.fwd.q() + 0.0,
+                    a.height
+                )
+            } else {
+                format!(
+                    "mu = {}, {}: -mu''(0)/mu(0) = {:.3}, H = {}",
+                    a.mu,
+                    l.label,
+                    l.fwd.q() + 0.0,
+                    a.height
+                )
+            },
+            caption: "theta [rad]".to_string(),
+            scale: Scale::Signed,
+            highlight: centre.as_ref().map(|(c, what)| (c.as_slice(), *what)),
+            reference: fenistein.as_deref().map(|c| {
+                (
+                    c,
+                    "Fenistein's surface positions Rc(H), 1 - Rc/Rs = (H/Rs)^(5/2)",
+                )
+            }),
+        })
+        .collect();
+    map_figure_svg(None, &panels, 900)
 }

@@ -306,12 +306,10 @@ pub fn transition(mu: &Expr, a: &ForwardArgs, rs: f64) -> Option<Value> {
     Some(centre::transition_report(&t))
 }
 
-/// The surface radius of the open band, where the torque selects it.
-pub fn selected_rc(c: &Result<Option<LawSelection>, String>) -> Option<f64> {
-    match c {
-        Ok(Some(s)) if s.branch == Some(Branch::Open) => s.open.as_ref().ok().map(|o| o.rc),
-        _ => None,
-    }
+/// The smallest radius of the selected branch's curve (the open band's
+/// surface radius, the dome's axis), for the default grid.
+pub fn selected_reach(c: &Result<Option<LawSelection>, String>) -> Option<f64> {
+    selected_curve(c)?.iter().map(|p| p[0]).reduce(f64::min)
 }
 
 /// The selected branch's curve, [[r, z], ...].
@@ -322,6 +320,16 @@ pub fn selected_curve(c: &Result<Option<LawSelection>, String>) -> Option<Vec<[f
         _ => &s.dome.as_ref().ok()?.curve,
     };
     Some(curve.iter().map(|p| [p[1], p[0]]).collect())
+}
+
+/// What the selected branch's curve is, for a figure's legend.
+pub fn selected_label(c: &Result<Option<LawSelection>, String>) -> &'static str {
+    match c {
+        Ok(Some(s)) if s.branch == Some(Branch::Dome) => {
+            "the zone's dome (least torque), closing on the axis"
+        }
+        _ => "centre of the zone (least torque)",
+    }
 }
 
 /// The centre as JSON (`centre.branch`, `centre.rc_surface`, ...).
@@ -408,6 +416,37 @@ pub fn transition_text(t: &Value) -> String {
     }
 }
 
+/// The laws of `--scan NAME=V1,V2,...` as (label, parameters), or the law
+/// as given (labelled `mu = ...`) without it.
+pub fn scan_variants(a: &ForwardArgs, params: &Params) -> Result<Vec<(String, Params)>, Error> {
+    let Some(scan) = &a.scan else {
+        return Ok(vec![(format!("mu = {}", a.mu), params.clone())]);
+    };
+    let bad = |reason: &str| Error::Malformed {
+        quantity: "parameter scan",
+        text: scan.clone(),
+        reason: reason.to_string(),
+    };
+    let (name, values) = scan
+        .split_once('=')
+        .ok_or_else(|| bad("expected NAME=V1,V2,..., e.g. q=0,0.2,0.4"))?;
+    let name = name.trim();
+    if !shearfree::expr::names_in(&a.mu).iter().any(|n| n == name) {
+        return Err(bad("the law does not use this name"));
+    }
+    let mut variants = Vec::new();
+    for v in values.split(',') {
+        let v: f64 = v
+            .trim()
+            .parse()
+            .map_err(|_| bad("a value is not a number"))?;
+        let mut p = params.clone();
+        p.insert(name.to_string(), v);
+        variants.push((format!("{name} = {v}"), p));
+    }
+    Ok(variants)
+}
+
 /// One law's surface radii: (label, [[H/Rs, Rc/Rs], ...]).
 pub type LawCurve = (String, Vec<[f64; 2]>);
 
@@ -416,33 +455,7 @@ pub type LawCurve = (String, Vec<[f64; 2]>);
 /// over the heights where it has a centre.
 pub fn rc_of_height(a: &ForwardArgs, params: &Params) -> Result<Vec<LawCurve>, Error> {
     let ratios: Vec<f64> = (0..29).map(|i| 0.05 + 0.025 * i as f64).collect();
-    let mut variants: Vec<(String, Params)> = Vec::new();
-    match &a.scan {
-        None => variants.push((format!("mu = {}", a.mu), params.clone())),
-        Some(scan) => {
-            let bad = |reason: &str| Error::Malformed {
-                quantity: "parameter scan",
-                text: scan.clone(),
-                reason: reason.to_string(),
-            };
-            let (name, values) = scan
-                .split_once('=')
-                .ok_or_else(|| bad("expected NAME=V1,V2,..., e.g. q=0,0.2,0.4"))?;
-            let name = name.trim();
-            if !shearfree::expr::names_in(&a.mu).iter().any(|n| n == name) {
-                return Err(bad("the law does not use this name"));
-            }
-            for v in values.split(',') {
-                let v: f64 = v
-                    .trim()
-                    .parse()
-                    .map_err(|_| bad("a value is not a number"))?;
-                let mut p = params.clone();
-                p.insert(name.to_string(), v);
-                variants.push((format!("{name} = {v}"), p));
-            }
-        }
-    }
+    let variants = scan_variants(a, params)?;
     let mut laws = vec![(
         "constant mu (Unger)".to_string(),
         Expr::constant(1.0, &["theta"]),

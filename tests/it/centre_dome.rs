@@ -136,6 +136,11 @@ fn the_apex_is_regular_only_where_mu_over_sin_is_stationary() {
         }
         other => panic!("expected SingularApex, got {other:?}"),
     }
+    // At no filling height, so the transition says why at once.
+    assert!(matches!(
+        centre::transition(&law("0.4*(1 - 0.25*theta^2/2)"), 1.0, &opt),
+        Err(UngerError::SingularApex { .. })
+    ));
     let s = centre::select(&law("0.4*(1 - 0.25*theta^2/2)"), 0.8, 1.0, &opt).unwrap();
     assert_eq!(s.branch, None);
     assert!(s.torque().is_nan());
@@ -174,4 +179,47 @@ fn forward_reports_the_dome_above_the_transition() {
     assert!((t - u.transition_height).abs() < 1e-7, "{t}");
     let curve = c["curve"].as_array().unwrap();
     assert_eq!(curve.last().unwrap()[0], 0.0);
+}
+
+/// The sheets figure: one panel per `--scan` value, each with its law's
+/// centre (the dome where it is selected, named so) and Fenistein's
+/// surface positions dashed.
+#[test]
+fn forward_draws_one_panel_per_scanned_law_with_its_centre() {
+    let dir = std::env::temp_dir().join(format!("sf_dome_fig_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let svg = dir.join("sheets.svg");
+    crate::common::run(&[
+        "forward",
+        "--mu",
+        "0.4*(1 - q*sin(theta)^2/2)",
+        "--param",
+        "q=0",
+        "--scan",
+        "q=0,0.3",
+        "--height",
+        "0.7",
+        "--svg",
+        svg.to_str().unwrap(),
+    ]);
+    let text = std::fs::read_to_string(&svg).unwrap();
+    assert!(
+        text.contains("q = 0: -mu&apos;&apos;(0)/mu(0) = 0.000"),
+        "no q = 0 panel"
+    );
+    assert!(
+        text.contains("q = 0.3: -mu&apos;&apos;(0)/mu(0) = 0.300"),
+        "no q = 0.3 panel"
+    );
+    // q = 0 at H/Rs = 0.7 is still open (Unger's switch is at 0.7256), q = 0.3 a dome.
+    assert_eq!(text.matches("centre of the zone (least torque)").count(), 1);
+    assert_eq!(
+        text.matches("the zone&apos;s dome (least torque)").count(),
+        1
+    );
+    assert_eq!(
+        text.matches("Fenistein&apos;s surface positions").count(),
+        2
+    );
+    std::fs::remove_dir_all(&dir).ok();
 }

@@ -83,6 +83,9 @@ pub struct MapPanel<'a> {
     /// A curve drawn bold over the sheets (h, z), e.g. the centre of the
     /// zone, and what it is, for the legend.
     pub highlight: Option<(&'a [[f64; 2]], &'a str)>,
+    /// A curve drawn dashed over the sheets (h, z) for comparison, e.g.
+    /// the experiments' centre, and what it is, for the legend.
+    pub reference: Option<(&'a [[f64; 2]], &'a str)>,
 }
 
 /// The colour of a highlighted curve.
@@ -181,6 +184,9 @@ fn entries(p: &MapPanel) -> Vec<Entry> {
     }
     if let Some((_, what)) = p.highlight {
         out.push((Glyph::Line(HIGHLIGHT, 3), what.to_string()));
+    }
+    if let Some((_, what)) = p.reference {
+        out.push((Glyph::Dashed(BLACK), what.to_string()));
     }
     out
 }
@@ -298,18 +304,21 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, p: &MapPanel) -> Result<Opt
             .draw_series(LineSeries::new(line(), BLACK.stroke_width(1)))
             .map_err(plot_err)?;
     }
+    // Curves are drawn inside the map only (no strokes along its edges).
+    let inside = |q: &&[f64; 2]| q[0] >= h0 && q[0] <= h1 && q[1] >= z0 && q[1] <= z1;
     if let Some((curve, _)) = p.highlight {
-        let line = || {
-            curve
-                .iter()
-                .filter(|q| q[1] >= z0 && q[1] <= z1)
-                .map(|q| (q[0], q[1]))
-        };
+        let line = || curve.iter().filter(|q| inside(q)).map(|q| (q[0], q[1]));
         chart
             .draw_series(LineSeries::new(line(), WHITE.mix(0.9).stroke_width(5)))
             .map_err(plot_err)?;
         chart
             .draw_series(LineSeries::new(line(), HIGHLIGHT.stroke_width(3)))
+            .map_err(plot_err)?;
+    }
+    if let Some((curve, _)) = p.reference {
+        let line = curve.iter().filter(|q| inside(q)).map(|q| (q[0], q[1]));
+        chart
+            .draw_series(DashedLineSeries::new(line, 8, 5, BLACK.stroke_width(2)))
             .map_err(plot_err)?;
     }
     label_sheets(&mut chart, p.sheets, [z0, z1])?;

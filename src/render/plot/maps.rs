@@ -75,6 +75,7 @@ pub fn residual_map_svg(
         caption,
         scale,
         highlight: None,
+        reference: None,
     };
     map_figure_svg(None, &[panel], ONE_PANEL)
 }
@@ -117,6 +118,7 @@ pub fn departure_map_svg(
         caption: format!("{} / std", names[component]),
         scale: Scale::Signed,
         highlight: None,
+        reference: None,
     };
     map_figure_svg(None, &[panel], ONE_PANEL)
 }
@@ -155,6 +157,7 @@ pub fn measured_balance_svg(
         caption: "log10 |div sigma - F|".to_string(),
         scale: Scale::Log,
         highlight: None,
+        reference: None,
     };
     map_figure_svg(None, &[panel], ONE_PANEL)
 }
@@ -204,6 +207,7 @@ pub fn fit_map_svg(
             caption: "fitted value".to_string(),
             scale: Scale::Linear,
             highlight: None,
+            reference: None,
         },
         MapPanel {
             axes: axes(s.geometry, length_unit),
@@ -216,6 +220,7 @@ pub fn fit_map_svg(
             caption: "residual / noise".to_string(),
             scale: Scale::Signed,
             highlight: None,
+            reference: None,
         },
     ];
     map_figure_svg(Some(&title), &panels, 720)

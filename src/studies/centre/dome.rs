@@ -104,6 +104,12 @@ fn apex_angles(weight: &dyn Fn(f64) -> [f64; 3]) -> Result<Vec<f64>, UngerError>
     Ok(roots)
 }
 
+/// Whether the law lets a dome leave the axis regularly at all (at any
+/// filling height): the error of [`solve_dome`] where it does not.
+pub(super) fn regular_apex(law: &AngleLaw) -> Result<(), UngerError> {
+    apex_angles(&|phi: f64| law.angle_terms(sheet_angle(phi))).map(|_| ())
+}
+
 /// The dome of the law at filling height `height` and slit radius `rs`,
 /// the one of least torque when several apex heights (or apex angles) close
 /// on the slit.
@@ -115,9 +121,10 @@ pub fn solve_dome(
 ) -> Result<LawDome, UngerError> {
     unger::check_inputs(height, rs, opt)?;
     let weight = |phi: f64| law.angle_terms(sheet_angle(phi));
+    let angles = apex_angles(&weight)?;
     let mut shots: Vec<(f64, f64, DomeShot)> = Vec::new();
     let mut failed = None;
-    for angle in apex_angles(&weight)? {
+    for angle in angles {
         let shape = Apex {
             weight: &weight,
             angle,

@@ -83,6 +83,7 @@ pub fn transition(
     opt: &UngerOptions,
 ) -> Result<LawTransition, UngerError> {
     unger::check_inputs(rs, rs, opt)?;
+    super::dome::regular_apex(law)?;
     let quick = UngerOptions { samples: 2, ..*opt };
     let pick = |h: f64| select(law, h * rs, rs, &quick).map(|s| s.branch);
     let diff = |h: f64| -> Option<f64> {
