@@ -31,16 +31,20 @@ shearfree forward\n  \
 shearfree forward --mu '0.4*(1 - q*theta^2/2)' --param q=3 --height 0.5 --svg sheets.svg\n  \
 shearfree forward --geometry planar --rs 0 --grid -0.3:0.3:61,0.02:0.55:54 --csv theta.csv\n  \
 shearfree forward --mu '0.4*(1 - q*theta^2/2)' --fit fenistein --free q=0\n  \
-shearfree forward --mu '0.4*(1 - q*theta^2/2)' --fit rc_of_h.csv --free q=0.2 --json\n\n\
+shearfree forward --mu '0.4*(1 - q*theta^2/2)' --fit rc_of_h.csv --free q=0.2 --json\n  \
+shearfree forward --mu '0.4*(1 - q*sin(theta)^2/2)' --param q=0 --scan q=0,0.3 --height 0.7 \
+--transition --svg domes.svg\n\n\
 With nu = 1 and tau = mu(theta) P, the e2 component of eq. (18) is the field equation \
 d ln mu/dx^3 + d theta/dx^1 = sin(theta)/(H - z) + 2 cos(theta)/r (planar: without 2 cos(theta)/r), \
 solved by characteristics from the slit's small-angle fan eq:res at z_b (with q = -mu''(0)/mu(0)). \
 Points the characteristics do not reach, or where they cross, turn horizontal or leave the law's \
 range (mu <= 0), are undefined with the reason. The residual of eq. (18) of the predicted sheets \
 with their own law is the self-consistency check. In the axisymmetric cell the centre of the zone \
-is the curve of least torque, integral (H - z) mu(theta) r^2 ds (Unger's principle for mu(theta)); \
-it exists only where Legendre's condition mu + mu'' > 0 holds on it (for mu0 (1 - q theta^2/2): \
-q < 1). --fit fits the law's --free parameters so that the centre meets Fenistein's law or a \
+is the curve of least torque, integral (H - z) mu(theta) r^2 ds (Unger's principle for mu(theta)): \
+the open band, which reaches the free surface, or the dome, which closes on the axis below it, \
+whichever has the smaller torque (--transition finds the filling where they switch). A curve \
+exists only where Legendre's condition mu + mu'' > 0 holds on it (for mu0 (1 - q theta^2/2): \
+q < 1); a dome leaves the axis regularly only at an angle where d(mu/sin phi)/dphi = 0. --fit fits the law's --free parameters so that the centre meets Fenistein's law or a \
 table, then solves the fitted law. Lengths in any unit (the same for all); angles in radians. \
 Exit status: 0 self-consistent (and the fit converged and, with errors, meets the positions), \
 1 no point reached, the check failed, or the fit did not converge or does not meet the positions \
@@ -97,7 +101,8 @@ pub struct ForwardArgs {
     /// The same figure as PNG to FILE.
     #[arg(long, value_name = "FILE")]
     pub rc_png: Option<PathBuf>,
-    /// Draw the Rc(H) figure for several values of one parameter of the law, NAME=V1,V2,...
+    /// Draw the figures for several values of one parameter of the law, NAME=V1,V2,...: one
+    /// curve each in the Rc(H) figure, one panel each in the sheets figure (--svg/--png).
     #[arg(long, value_name = "NAME=V1,V2,...")]
     pub scan: Option<String>,
     /// Fit the law's --free parameters to centre positions: `fenistein` (1 - Rc/Rs = (H/Rs)^(5/2)

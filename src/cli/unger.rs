@@ -18,91 +18,11 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
         ..UngerOptions::default()
     };
     if let Some(sweep) = &a.sweep {
-        let parts: Vec<&str> = sweep.split(':').collect();
-        let bad = || {
-            Error::Invalid(format!(
-                "--sweep `{sweep}`: expected H0:H1:N, e.g. 0.05:0.7:14"
-            ))
-        };
-        if parts.len() != 3 {
-            return Err(bad());
-        }
-        let h0: f64 = parts[0].trim().parse().map_err(|_| bad())?;
-        let h1: f64 = parts[1].trim().parse().map_err(|_| bad())?;
-        let n: usize = parts[2].trim().parse().map_err(|_| bad())?;
-        if !((1..=10_000).contains(&n) && h0.is_finite() && h1.is_finite()) {
-            return Err(bad());
-        }
-        let heights: Vec<f64> = (0..n)
-            .map(|i| {
-                if n == 1 {
-                    h0
-                } else {
-                    h0 + (h1 - h0) * i as f64 / (n - 1) as f64
-                }
-            })
-            .collect();
-        if a.branch != "open" {
+        let heights = sweep_heights(sweep)?;
+        if a.branch != BranchChoice::Open {
             return unger_sweep_branches(&a, &heights, &opt);
         }
-        if a.csv.is_some() || a.svg.is_some() || a.png.is_some() {
-            return Err(Error::Invalid(
-                "--csv, --svg and --png of a sweep draw every branch; leave out --branch open"
-                    .into(),
-            ));
-        }
-        let results: Vec<_> = heights
-            .iter()
-            .map(|&h| (h, unger::solve(h, a.rs, &opt)))
-            .collect();
-        let mut results = results;
-        if let Some(i) = results
-            .iter()
-            .position(|(_, r)| matches!(r, Err(unger::UngerError::Input(_))))
-            && let (_, Err(unger::UngerError::Input(e))) = results.swap_remove(i)
-        {
-            return Err(e);
-        }
-        let all_ok = results.iter().all(|(_, r)| r.is_ok());
-        if a.json {
-            let arr: Vec<serde_json::Value> = results
-                .iter()
-                .map(|(h, r)| match r {
-                    Ok(s) => json!({"height": s.height, "rs": s.rs, "rc": s.rc,
-                        "slope_at_bottom": s.slope_at_bottom, "torque": s.torque,
-                        "fenistein_rc": s.fenistein_rc}),
-                    Err(e) => json!({"height": h, "rs": a.rs, "error": e.to_string()}),
-                })
-                .collect();
-            outln!("{}", to_json(&arr)?);
-        } else {
-            outln!(
-                "Unger's centre curve against Fenistein's law 1 - R_c/Rs = (H/Rs)^(5/2), Rs = {}",
-                a.rs
-            );
-            outln!(
-                "{:>8} {:>12} {:>14} {:>12} {:>12}",
-                "H/Rs",
-                "R_c/Rs",
-                "Fenistein",
-                "1-R_c/Rs",
-                "(H/Rs)^2.5"
-            );
-            for (h, r) in &results {
-                match r {
-                    Ok(s) => outln!(
-                        "{:>8.4} {:>12.6} {:>14.6} {:>12.4e} {:>12.4e}",
-                        h / a.rs,
-                        s.rc / a.rs,
-                        s.fenistein_rc / s.rs,
-                        1.0 - s.rc / s.rs,
-                        1.0 - s.fenistein_rc / s.rs
-                    ),
-                    Err(_) => outln!("{:>8.4}   no band reaches the free surface", h / a.rs),
-                }
-            }
-        }
-        return Ok(status(all_ok));
+        return unger_sweep_open(&a, &heights, &opt);
     }
     if a.transition {
         let t = shearfree::studies::dome::transition(a.rs, &opt).map_err(unger_input)?;
@@ -113,12 +33,108 @@ pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
         }
         return Ok(ExitCode::SUCCESS);
     }
+    unger_at_height(&a, &opt)
+}
+
+/// `--sweep H0:H1:N`: N filling heights from H0 to H1.
+fn sweep_heights(sweep: &str) -> Result<Vec<f64>, Error> {
+    let parts: Vec<&str> = sweep.split(':').collect();
+    let bad = || {
+        Error::Invalid(format!(
+            "--sweep `{sweep}`: expected H0:H1:N, e.g. 0.05:0.7:14"
+        ))
+    };
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let h0: f64 = parts[0].trim().parse().map_err(|_| bad())?;
+    let h1: f64 = parts[1].trim().parse().map_err(|_| bad())?;
+    let n: usize = parts[2].trim().parse().map_err(|_| bad())?;
+    if !((1..=10_000).contains(&n) && h0.is_finite() && h1.is_finite()) {
+        return Err(bad());
+    }
+    Ok((0..n)
+        .map(|i| {
+            if n == 1 {
+                h0
+            } else {
+                h0 + (h1 - h0) * i as f64 / (n - 1) as f64
+            }
+        })
+        .collect())
+}
+
+/// `unger --sweep ... --branch open`: Unger's centre against Fenistein's law.
+fn unger_sweep_open(a: &UngerArgs, heights: &[f64], opt: &UngerOptions) -> Result<ExitCode, Error> {
+    if a.csv.is_some() || a.svg.is_some() || a.png.is_some() {
+        return Err(Error::Invalid(
+            "--csv, --svg and --png of a sweep draw every branch; leave out --branch open".into(),
+        ));
+    }
+    let mut results: Vec<_> = heights
+        .iter()
+        .map(|&h| (h, unger::solve(h, a.rs, opt)))
+        .collect();
+    if let Some(i) = results
+        .iter()
+        .position(|(_, r)| matches!(r, Err(unger::UngerError::Input(_))))
+        && let (_, Err(unger::UngerError::Input(e))) = results.swap_remove(i)
+    {
+        return Err(e);
+    }
+    let all_ok = results.iter().all(|(_, r)| r.is_ok());
+    if a.json {
+        let arr: Vec<serde_json::Value> = results
+            .iter()
+            .map(|(h, r)| match r {
+                Ok(s) => json!({"height": s.height, "rs": s.rs, "rc": s.rc,
+                    "slope_at_bottom": s.slope_at_bottom, "torque": s.torque,
+                    "fenistein_rc": s.fenistein_rc}),
+                Err(e) => json!({"height": h, "rs": a.rs, "error": e.to_string()}),
+            })
+            .collect();
+        outln!("{}", to_json(&arr)?);
+        return Ok(status(all_ok));
+    }
+    outln!(
+        "Unger's centre curve against Fenistein's law 1 - R_c/Rs = (H/Rs)^(5/2), Rs = {}",
+        a.rs
+    );
+    outln!(
+        "{:>8} {:>12} {:>14} {:>12} {:>12}",
+        "H/Rs",
+        "R_c/Rs",
+        "Fenistein",
+        "1-R_c/Rs",
+        "(H/Rs)^2.5"
+    );
+    for (h, r) in &results {
+        match r {
+            Ok(s) => outln!(
+                "{:>8.4} {:>12.6} {:>14.6} {:>12.4e} {:>12.4e}",
+                h / a.rs,
+                s.rc / a.rs,
+                s.fenistein_rc / s.rs,
+                1.0 - s.rc / s.rs,
+                1.0 - s.fenistein_rc / s.rs
+            ),
+            Err(_) => outln!("{:>8.4}   no band reaches the free surface", h / a.rs),
+        }
+    }
+    Ok(status(all_ok))
+}
+
+/// `unger --height H`: the chosen branch (or both, selected by torque).
+fn unger_at_height(a: &UngerArgs, opt: &UngerOptions) -> Result<ExitCode, Error> {
     let h = a.height.unwrap_or(f64::NAN);
-    let result = match a.branch.as_str() {
-        "open" => unger::solve(h, a.rs, &opt).map(|s| (json!(s), report::unger_text(&s))),
-        "dome" => shearfree::studies::dome::solve(h, a.rs, &opt)
-            .map(|d| (json!(d), report::dome_text(&d))),
-        _ => shearfree::studies::dome::select_in(h, unger_cell(&a), &opt).map(|s| {
+    let result = match a.branch {
+        BranchChoice::Open => {
+            unger::solve(h, a.rs, opt).map(|s| (json!(s), report::unger_text(&s)))
+        }
+        BranchChoice::Dome => {
+            shearfree::studies::dome::solve(h, a.rs, opt).map(|d| (json!(d), report::dome_text(&d)))
+        }
+        BranchChoice::Auto => shearfree::studies::dome::select_in(h, unger_cell(a), opt).map(|s| {
             (
                 shearfree::render::json::selection_json(&s),
                 report::selection_text(&s),

@@ -223,3 +223,46 @@ fn forward_draws_one_panel_per_scanned_law_with_its_centre() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The apex angle is a property of the law's shape: an overall factor of
+/// mu (1e-9) leaves the dome unchanged; a steep cone (q = -10, far from the
+/// horizontal) is found as the first angle below the horizontal where
+/// d(mu/sin phi)/dphi = 0; and a law that is not positive at the
+/// horizontal is refused by name.
+#[test]
+fn the_apex_angle_depends_on_the_law_s_shape_only() {
+    let opt = UngerOptions::default();
+    let d = centre::solve_dome(&law("0.4*(1 + 0.25*theta^2/2)"), 1.0, 1.0, &opt).unwrap();
+    let tiny = centre::solve_dome(&law("4e-10*(1 + 0.25*theta^2/2)"), 1.0, 1.0, &opt).unwrap();
+    assert!(
+        (tiny.apex_cone_angle - d.apex_cone_angle).abs() < 1e-12,
+        "{tiny:?}"
+    );
+    assert!((tiny.apex_height - d.apex_height).abs() < 1e-9);
+    assert_eq!(
+        centre::apex_cone_angles(&law("0.4*(1 + 0.25*theta^2/2)")).unwrap(),
+        vec![d.apex_cone_angle]
+    );
+    // q = -10: A = mu cos(phi) - mu' sin(phi) stays positive from the
+    // horizontal to about 0.4 rad from the vertical.
+    let steep = centre::apex_cone_angles(&law("0.4*(1 + 10*theta^2/2)")).unwrap();
+    let a = |phi: f64| {
+        let u = phi - std::f64::consts::PI;
+        (1.0 + 5.0 * u * u) * phi.cos() - 10.0 * u * phi.sin()
+    };
+    assert_eq!(steep.len(), 1, "{steep:?}");
+    let phi = std::f64::consts::FRAC_PI_2 + steep[0];
+    assert!(
+        steep[0] > 1.1 && steep[0] < std::f64::consts::FRAC_PI_2,
+        "{steep:?}"
+    );
+    assert!(a(phi).abs() < 1e-12);
+    for k in 1..100 {
+        let before = std::f64::consts::FRAC_PI_2 + steep[0] * k as f64 / 100.0;
+        assert!(a(before) > 0.0, "A <= 0 at {before} before the root {phi}");
+    }
+    match centre::solve_dome(&law("0.4*(1 - 0.5*theta^2)"), 0.8, 1.0, &opt) {
+        Err(UngerError::Input(e)) => assert!(e.to_string().contains("at the horizontal"), "{e}"),
+        other => panic!("expected a refusal, got {other:?}"),
+    }
+}

@@ -295,6 +295,20 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, p: &MapPanel) -> Result<Opt
                 .map(|c| Cross::new((c.0[0], c.0[1]), 3, CROSS)),
         )
         .map_err(plot_err)?;
+    draw_curves(&mut chart, p, [h0, h1, z0, z1])?;
+    label_sheets(&mut chart, p.sheets, [z0, z1])?;
+    colour_bar(&bar, &p.caption, p.scale, (bottom, top))?;
+    Ok(raster)
+}
+
+/// The sheets, the highlighted curve and the dashed reference over the
+/// map, curves inside the map `[h0, h1, z0, z1]` only (no strokes along its
+/// edges).
+fn draw_curves<DB: DrawingBackend>(
+    chart: &mut ChartContext<DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    p: &MapPanel,
+    [h0, h1, z0, z1]: [f64; 4],
+) -> Result<()> {
     for s in p.sheets {
         let line = || s.points.iter().map(|q| (q[0], q[1]));
         chart
@@ -304,7 +318,6 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, p: &MapPanel) -> Result<Opt
             .draw_series(LineSeries::new(line(), BLACK.stroke_width(1)))
             .map_err(plot_err)?;
     }
-    // Curves are drawn inside the map only (no strokes along its edges).
     let inside = |q: &&[f64; 2]| q[0] >= h0 && q[0] <= h1 && q[1] >= z0 && q[1] <= z1;
     if let Some((curve, _)) = p.highlight {
         let line = || curve.iter().filter(|q| inside(q)).map(|q| (q[0], q[1]));
@@ -321,9 +334,7 @@ fn draw_panel(area: &DrawingArea<SVGBackend, Shift>, p: &MapPanel) -> Result<Opt
             .draw_series(DashedLineSeries::new(line, 8, 5, BLACK.stroke_width(2)))
             .map_err(plot_err)?;
     }
-    label_sheets(&mut chart, p.sheets, [z0, z1])?;
-    colour_bar(&bar, &p.caption, p.scale, (bottom, top))?;
-    Ok(raster)
+    Ok(())
 }
 
 /// The font size (at most 17 px) at which a panel's title fits its width.

@@ -104,10 +104,12 @@ fn apex_angles(weight: &dyn Fn(f64) -> [f64; 3]) -> Result<Vec<f64>, UngerError>
     Ok(roots)
 }
 
-/// Whether the law lets a dome leave the axis regularly at all (at any
-/// filling height): the error of [`solve_dome`] where it does not.
-pub(super) fn regular_apex(law: &AngleLaw) -> Result<(), UngerError> {
-    apex_angles(&|phi: f64| law.angle_terms(sheet_angle(phi))).map(|_| ())
+/// The angles below the horizontal, phi_a - pi/2 in [0, pi/2), at which a
+/// dome of the law can leave the axis regularly (the same at every filling
+/// height), or [`solve_dome`]'s error where there is none.
+pub fn apex_cone_angles(law: &AngleLaw) -> Result<Vec<f64>, UngerError> {
+    let angles = apex_angles(&|phi: f64| law.angle_terms(sheet_angle(phi)))?;
+    Ok(angles.into_iter().map(|a| a - FRAC_PI_2).collect())
 }
 
 /// The dome of the law at filling height `height` and slit radius `rs`,

@@ -42,7 +42,7 @@ use std::cell::Cell;
 mod dome;
 mod select;
 mod sensitivity;
-pub use dome::{solve_dome, LawDome};
+pub use dome::{apex_cone_angles, solve_dome, LawDome};
 #[cfg(feature = "serde")]
 pub use select::transition_report;
 pub use select::{select, transition, LawSelection, LawTransition};

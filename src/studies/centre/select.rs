@@ -83,7 +83,7 @@ pub fn transition(
     opt: &UngerOptions,
 ) -> Result<LawTransition, UngerError> {
     unger::check_inputs(rs, rs, opt)?;
-    super::dome::regular_apex(law)?;
+    super::dome::apex_cone_angles(law)?;
     let quick = UngerOptions { samples: 2, ..*opt };
     let pick = |h: f64| select(law, h * rs, rs, &quick).map(|s| s.branch);
     let diff = |h: f64| -> Option<f64> {
