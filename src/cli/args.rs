@@ -661,17 +661,6 @@ impl LawArgs {
     }
 }
 
-/// Which branch of Unger's principle `unger` solves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum BranchChoice {
-    /// Both, and the one of least torque selected.
-    Auto,
-    /// The open band alone (it reaches the free surface).
-    Open,
-    /// The dome alone (it closes on the axis).
-    Dome,
-}
-
 #[derive(Args)]
 #[command(group(ArgGroup::new("heights").required(true).args(["height", "sweep", "transition"])))]
 pub struct UngerArgs {
@@ -716,8 +705,8 @@ pub struct UngerArgs {
     pub outer_radius: Option<f64>,
     /// Which branch: `auto` solves the open band and the dome and selects the one of least
     /// torque (eq:26); `open` and `dome` solve that branch alone.
-    #[arg(long, value_enum, default_value_t = BranchChoice::Auto)]
-    pub branch: BranchChoice,
+    #[arg(long, value_enum, default_value_t = crate::cli::unger::BranchChoice::Auto)]
+    pub branch: crate::cli::unger::BranchChoice,
     /// With --sweep: also write the table as CSV to FILE.
     #[arg(long, value_name = "FILE", requires = "sweep")]
     pub csv: Option<PathBuf>,

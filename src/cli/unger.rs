@@ -12,6 +12,17 @@ use shearfree::render::report;
 use shearfree::studies::unger::{self, UngerOptions};
 use std::process::ExitCode;
 
+/// Which branch of Unger's principle `unger` solves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BranchChoice {
+    /// Both, and the one of least torque selected.
+    Auto,
+    /// The open band alone (it reaches the free surface).
+    Open,
+    /// The dome alone (it closes on the axis).
+    Dome,
+}
+
 pub fn unger_cmd(a: UngerArgs) -> Result<ExitCode, Error> {
     let opt = UngerOptions {
         tol: a.tol,
