@@ -58,6 +58,14 @@ def forward(
     start: float = 0.02,
     params: Optional[Mapping[str, float]] = None,
 ) -> Result: ...
+def centre(
+    *,
+    mu: str = "0.4*(1 - 0.3*theta^2/2)",
+    height: float = 0.6,
+    rs: float = 1.0,
+    params: Optional[Mapping[str, float]] = None,
+    transition: bool = False,
+) -> Result: ...
 def fit_centre(
     *,
     mu: str,

@@ -393,12 +393,7 @@ pub fn centre_text(c: &Result<Option<LawSelection>, String>) -> String {
             };
             t
         }
-        _ => format!(
-            "  no centre of the zone: {}\n",
-            s.report()["none"]
-                .as_str()
-                .unwrap_or("neither branch exists")
-        ),
+        _ => format!("  no centre of the zone: {}\n", s.neither()),
     }
 }
 

@@ -23,6 +23,16 @@ pub struct LawSelection {
 }
 
 impl LawSelection {
+    /// Why neither branch exists: both reasons in one sentence.
+    pub fn neither(&self) -> String {
+        let why = |e: Option<&UngerError>| e.map(|e| e.to_string()).unwrap_or_default();
+        format!(
+            "no open band ({}) and no dome ({})",
+            why(self.open.as_ref().err()),
+            why(self.dome.as_ref().err())
+        )
+    }
+
     /// The selected branch's torque (NaN when neither exists).
     pub fn torque(&self) -> f64 {
         match (self.branch, &self.open, &self.dome) {
@@ -97,13 +107,16 @@ pub fn transition(
             Some(Branch::Open) => last_open = Some(h),
             Some(Branch::Dome) if last_open.is_some() => {
                 let a = h - 0.05;
-                let fine: Vec<f64> = (0..=20).map(|k| a + 0.0025 * k as f64).collect();
+                let fine: Vec<(f64, Option<f64>)> = (0..=20)
+                    .map(|k| a + 0.0025 * k as f64)
+                    .map(|h| (h, diff(h)))
+                    .collect();
                 for w in fine.windows(2) {
-                    if let (Some(ga), Some(gb)) = (diff(w[0]), diff(w[1]))
+                    if let ((ha, Some(ga)), (hb, Some(gb))) = (w[0], w[1])
                         && ga < 0.0
                         && gb >= 0.0
                     {
-                        let h = unger::refine(&diff, w[0], w[1], ga)
+                        let h = unger::refine(&diff, ha, hb, ga)
                             .ok_or(UngerError::Failed("the transition could not be refined"))?;
                         let d = solve_dome(law, h * rs, rs, opt)?;
                         return Ok(LawTransition {
@@ -187,11 +200,7 @@ impl LawSelection {
             v["alternatives"] = json!([o]);
         }
         if self.branch.is_none() {
-            v["none"] = json!(format!(
-                "no open band ({}) and no dome ({})",
-                why(self.open.as_ref().err()).unwrap_or_default(),
-                why(self.dome.as_ref().err()).unwrap_or_default()
-            ));
+            v["none"] = json!(self.neither());
         }
         v
     }

@@ -30,9 +30,11 @@ pub struct Sensitivity {
 
 /// (d r, d r') along one direction (None: Rc; Some(k): parameter k) at the
 /// curve's points, bottom first, as `Centre::curve` orders them.
+/// `p_h` is the law's surface slope (g'(p_h) = 0).
 fn directional(
     law: &AngleLaw,
     c: &Centre,
+    p_h: f64,
     opt: &UngerOptions,
     dir: Option<usize>,
 ) -> Result<Vec<[f64; 2]>> {
@@ -44,7 +46,6 @@ fn directional(
         .map(|(j, v)| Dual64::new(*v, seed(dir == Some(j))))
         .collect();
     let rc = Dual64::new(c.rc, seed(dir.is_none()));
-    let p_h = surface_slope(law)?;
     let [_, g1, g2] = law.slope_terms_with(Dual64::from(p_h), &values);
     let p_h = Dual64::new(p_h, -g1.eps / g2.re);
     let [g_h, _, g2_h] = law.slope_terms_with(p_h, &values);
@@ -79,7 +80,8 @@ fn directional(
 /// The derivatives of the centre `c` (the open band of [`super::solve`]
 /// for `law` with options `opt`) with respect to the law's parameters.
 pub fn sensitivity(law: &AngleLaw, c: &Centre, opt: &UngerOptions) -> Result<Sensitivity> {
-    let by_rc = directional(law, c, opt, None)?;
+    let p_h = surface_slope(law)?;
+    let by_rc = directional(law, c, p_h, opt, None)?;
     let d_gap = by_rc[0][0];
     if !(d_gap.is_finite() && d_gap != 0.0) {
         return Err(Error::Invalid(format!(
@@ -92,7 +94,7 @@ pub fn sensitivity(law: &AngleLaw, c: &Centre, opt: &UngerOptions) -> Result<Sen
         slope: Vec::new(),
     };
     for k in 0..law.values().len() {
-        let by_p = directional(law, c, opt, Some(k))?;
+        let by_p = directional(law, c, p_h, opt, Some(k))?;
         let d_rc = -by_p[0][0] / d_gap;
         out.rc.push(d_rc);
         out.curve.push(
