@@ -603,6 +603,7 @@ pub struct BalanceArgs {
     pub seed: u64,
     /// With --data: the parameters' noise errors from N refits over draws of the data's noise
     /// added to the fitted sheets (smoothing held); 0 propagates the noise linearly instead.
+    /// A resolution part (refits on one and two spline segments fewer) is added either way.
     #[arg(long, value_name = "N", default_value_t = shearfree::studies::balance::refits::DEFAULT_NOISE_DRAWS)]
     pub noise_draws: usize,
     #[command(flatten)]

@@ -56,6 +56,17 @@ pub struct SampledField {
     /// Scattered samples, or a grid with missing nodes: how many samples
     /// fall in each spline cell, for the gap mask.
     occupancy: Option<Occupancy>,
+    /// What the field was fitted to, for refits on another basis
+    /// ([`SampledField::refit_coarser`]).
+    data: Option<std::sync::Arc<FitData>>,
+}
+
+/// The samples, their per-node errors and the fit's settings.
+#[derive(Debug)]
+struct FitData {
+    samples: Samples,
+    errors: Option<NodeErrors>,
+    options: PSplineOptions,
 }
 
 /// Samples per spline cell (h-major), and for a grid with missing nodes
@@ -73,7 +84,39 @@ impl SampledField {
         let (nh, nz) = (samples.h.len(), samples.z.len());
         let y = DMatrix::from_fn(nh, nz, |i, j| samples.at(i, j));
         let spline = fit_grid(&samples.h, &samples.z, &y, opt)?;
-        Ok(Self::of_grid(samples, spline))
+        Ok(Self::of_grid(samples, spline).keeping(Samples::Grid(samples.clone()), None, opt))
+    }
+
+    /// This field with the data it was fitted to.
+    fn keeping(
+        mut self,
+        samples: Samples,
+        errors: Option<NodeErrors>,
+        opt: &PSplineOptions,
+    ) -> Self {
+        self.data = Some(std::sync::Arc::new(FitData {
+            samples,
+            errors,
+            options: *opt,
+        }));
+        self
+    }
+
+    /// The same data fitted with `fewer` segments fewer in each direction
+    /// (at least one), the smoothing chosen as the original fit chose it:
+    /// another basis of about the same resolution. `None` for a field not
+    /// fitted here (no data kept).
+    pub fn refit_coarser(&self, fewer: usize) -> Option<Result<SampledField>> {
+        let d = self.data.as_ref()?;
+        let segments = self
+            .spline
+            .segments()
+            .map(|m| m.saturating_sub(fewer).max(1));
+        let opt = PSplineOptions {
+            segments: Some(segments),
+            ..d.options
+        };
+        Some(Self::fit_samples_given(&d.samples, d.errors.as_ref(), &opt))
     }
 
     /// The field of a spline fitted to grid samples, with the occupancy of
@@ -91,6 +134,7 @@ impl SampledField {
             samples: nh * nz - samples.missing(),
             source: samples.source.clone(),
             occupancy: None,
+            data: None,
         };
         if samples.missing() > 0 {
             let [mh, mz] = field.spline.segments();
@@ -133,7 +177,11 @@ impl SampledField {
         let l = e.correlation_length.unwrap_or(0.0);
         let spline = fit_grid_with_errors(&samples.h, &samples.z, &y, opt, &std, l)
             .map_err(|err| err.context(format!("`{}`", e.column)))?;
-        Ok(Self::of_grid(samples, spline))
+        Ok(Self::of_grid(samples, spline).keeping(
+            Samples::Grid(samples.clone()),
+            Some(e.clone()),
+            opt,
+        ))
     }
 
     /// [`SampledField::fit_with_errors`] for grid samples with per-node
@@ -173,6 +221,7 @@ impl SampledField {
             samples: s.omega.len(),
             source: s.source.clone(),
             occupancy: None,
+            data: None,
         };
         let [mh, mz] = field.spline.segments();
         let mut counts = vec![0u32; mh * mz];
@@ -181,7 +230,7 @@ impl SampledField {
             counts[i * mz + j] += 1;
         }
         field.occupancy = Some(Occupancy { counts, full: None });
-        Ok(field)
+        Ok(field.keeping(samples.clone(), None, opt))
     }
 
     /// The spline cell (segment indices along h and z) holding (h, z),

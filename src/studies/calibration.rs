@@ -442,7 +442,7 @@ struct BalanceTruth<'a> {
 /// The law `mu` (free parameters `free`, nu = 1, hydrostatic, rho g = 1)
 /// at `points` of a scene, with the sheets `fol`.
 #[cfg(feature = "balance")]
-fn law_scene(
+pub fn law_scene(
     geometry: Geometry,
     height: f64,
     fol: crate::model::parametric::FoliationInput<'_>,

@@ -412,6 +412,17 @@ fn sheets_from_data_report_their_errors_goodness_and_bootstrap() {
     // The noise part from the default 40 refits, every one converged.
     assert_eq!(v["data"]["noise_draws"], 40);
     assert_eq!(v["data"]["noise_draws_failed"], 0);
+    // The resolution part: refits on one and two segments fewer, inside
+    // the total error.
+    assert_eq!(
+        v["data"]["resolution_refits"]["fewer"],
+        serde_json::json!([1, 2])
+    );
+    let res = v["data"]["resolution"][0].as_f64().unwrap();
+    assert!(
+        res.is_finite() && res <= v["data"]["std"][0].as_f64().unwrap(),
+        "{res}"
+    );
     assert_eq!(m["sign_determined"], true);
     let g = &v["data"]["goodness"];
     assert!(

@@ -69,3 +69,47 @@ fn balance_errors_cover_the_law_on_its_own_sheets() {
     crate::common::assert_balance_errors_cover(&d);
     assert!(d.iter().all(|b| b.truth[0] == 0.5));
 }
+
+/// On the planar zone (scattered samples, the basis at its cap of 625
+/// coefficients) q depends on the basis that represents the sheets: the
+/// refits on one and two segments fewer move it by a sizeable fraction of
+/// its error, and that spread is part of the reported error.
+#[test]
+fn the_balance_error_includes_the_sheets_resolution() {
+    use shearfree::model::foliation::FoliationSpec;
+    use shearfree::model::parametric::{FoliationInput, FreeParameter};
+    use shearfree::model::sampled::{SampledField, SampledFoliation};
+    let zone = law_zone_named("law-planar").unwrap().build().unwrap();
+    let field = SampledField::fit_samples(&zone.samples(2000), &PSplineOptions::default()).unwrap();
+    let coarser = field.refit_coarser(1).unwrap().unwrap();
+    let [m, n] = field.spline().segments();
+    assert_eq!(coarser.spline().segments(), [m - 1, n - 1]);
+    let sheets = FoliationSpec::Data(Box::new(SampledFoliation::new(field)));
+    let points = parse_grid(zone.spec.points).unwrap().points();
+    let free = [FreeParameter::new("q", 1.0)];
+    let sc = shearfree::studies::calibration::law_scene(
+        zone.spec.geometry,
+        zone.spec.height,
+        FoliationInput::Given(sheets),
+        zone.spec.mu,
+        &free,
+        &points,
+    )
+    .unwrap();
+    let opts = shearfree::studies::balance::BalanceOptions {
+        noise_draws: 0,
+        ..Default::default()
+    };
+    let r = shearfree::studies::balance::balance_scene(&sc, &points, &opts).unwrap();
+    let d = r.data.as_ref().unwrap();
+    let refits = d.resolution_refits.as_ref().unwrap();
+    assert_eq!(refits.fewer, [1, 2]);
+    let res = d.resolution[0].unwrap();
+    let std = r.parameters[0].std.unwrap();
+    assert!(res > 0.1 && res <= std, "resolution {res}, std {std}");
+    let n = d.noise[0].unwrap();
+    assert!(
+        (std * std - res * res - n * n).abs()
+            <= 1e-9 * std * std + d.bias[0].unwrap().powi(2) + 1e-12
+    );
+}

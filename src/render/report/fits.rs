@@ -221,18 +221,30 @@ pub fn balance_text(
         };
         let _ = writeln!(
             out,
-            "errors from the data: the noise and smoothing bias of the fitted sheets through the balance at {} points ({how})",
+            "errors from the data: the noise, smoothing bias and resolution of the fitted sheets through the balance at {} points ({how})",
             d.points
         );
-        for (((p, n), b), s) in r.parameters.iter().zip(&d.noise).zip(&d.bias).zip(&d.std) {
-            if let (Some(v), Some(n), Some(b), Some(s)) = (p.value, n, b, s) {
+        if let Some(c) = &d.resolution_refits {
+            let fewer: Vec<String> = c.fewer.iter().map(|f| f.to_string()).collect();
+            let _ = writeln!(
+                out,
+                "resolution: the spread of the estimate over the sheets' basis and refits with {} segments fewer in each direction",
+                fewer.join(" and ")
+            );
+        }
+        for (i, p) in r.parameters.iter().enumerate() {
+            if let (Some(v), Some(n), Some(b), Some(s)) = (p.value, d.noise[i], d.bias[i], d.std[i])
+            {
+                let res = d.resolution[i]
+                    .map(|x| format!(", resolution {x:.2e}"))
+                    .unwrap_or_default();
                 let scatter = p
                     .scatter_std
                     .map(|x| format!("; the residual's scatter alone says {x:.2e}"))
                     .unwrap_or_default();
                 let _ = writeln!(
                     out,
-                    "  {:<width$}   noise {n:.2e}, smoothing bias {b:.2e}{scatter}",
+                    "  {:<width$}   noise {n:.2e}, smoothing bias {b:.2e}{res}{scatter}",
                     p.name
                 );
                 if v.abs() <= 2.0 * s {

@@ -52,6 +52,11 @@ pub struct DataErrors {
     pub noise_draws_failed: usize,
     /// The estimated smoothing bias of each.
     pub bias: Vec<Option<f64>>,
+    /// The resolution part of each: the spread of the estimate over the
+    /// fit's basis and two coarser ones ([`super::refits::resolution_refits`]; `None` without them).
+    pub resolution: Vec<Option<f64>>,
+    /// The coarser fits behind `resolution`.
+    pub resolution_refits: Option<super::refits::Resolution>,
     /// Correlation matrix.
     pub correlation: Vec<Vec<Option<f64>>>,
     /// Points that entered the propagation.
@@ -191,7 +196,8 @@ fn contributions<S: ParametricStress>(
 /// `points` (those where the residual is defined); `determined[j]` false
 /// leaves parameter j out (an undetermined combination). With `refits`
 /// the noise part is their covariance, else the linear propagation's; the
-/// smoothing bias is the propagation's in both.
+/// smoothing bias is the propagation's in both. With `resolution` its
+/// covariance is added.
 pub fn data_errors<S: ParametricStress + Sync>(
     sc: &DataScene<'_, S>,
     params: &[f64],
@@ -199,6 +205,7 @@ pub fn data_errors<S: ParametricStress + Sync>(
     options: &BalanceOptions,
     determined: &[bool],
     refits: Option<&super::refits::NoiseRefits>,
+    resolution: Option<&super::refits::Resolution>,
 ) -> Result<DataErrors> {
     let k = params.len().min(MAX_FREE);
     let keep: Vec<usize> = (0..k).filter(|j| determined[*j]).collect();
@@ -209,6 +216,8 @@ pub fn data_errors<S: ParametricStress + Sync>(
         noise_draws: 0,
         noise_draws_failed: 0,
         bias: vec![None; k],
+        resolution: vec![None; k],
+        resolution_refits: None,
         correlation: vec![vec![None; k]; k],
         points: 0,
         goodness: None,
@@ -274,6 +283,13 @@ pub fn data_errors<S: ParametricStress + Sync>(
         out.noise_draws = r.draws;
         out.noise_draws_failed = r.failed;
     }
+    if let Some(r) = resolution {
+        total += DMatrix::from_fn(kk, kk, |i, l| r.covariance[(keep[i], keep[l])]);
+        for (i, &j) in keep.iter().enumerate() {
+            out.resolution[j] = Some(r.covariance[(keep[i], keep[i])].sqrt());
+        }
+        out.resolution_refits = Some(r.clone());
+    }
     out.points = per_point.len();
     out.goodness = goodness_of_fit(spline, &standardised, kk);
     for (i, &j) in keep.iter().enumerate() {
@@ -282,7 +298,8 @@ pub fn data_errors<S: ParametricStress + Sync>(
         out.std[j] = Some(t.sqrt());
         out.noise[j] = Some(n.sqrt());
         out.noise_linear[j] = Some(budget.noise[(i, i)].max(0.0).sqrt());
-        out.bias[j] = Some((t - n).max(0.0).sqrt());
+        let res = out.resolution[j].map_or(0.0, |r| r * r);
+        out.bias[j] = Some((t - n - res).max(0.0).sqrt());
         for (l, &jl) in keep.iter().enumerate() {
             let d = (total[(i, i)] * total[(l, l)]).sqrt();
             out.correlation[j][jl] = (d > 0.0).then(|| total[(i, l)] / d);

@@ -768,11 +768,17 @@ pub fn balance_scene(
             stress: &sc.stress,
             body: sc.body,
         };
-        let drawn = match (options.noise_draws, &r.degenerate) {
-            (0, _) | (_, Some(_)) => None,
-            (n, None) => refits::noise_refits(sc, &defined, options, &at, n, NOISE_SEED)?,
+        let (drawn, coarser) = match (options.noise_draws, &r.degenerate) {
+            (_, Some(_)) => (None, None),
+            (n, None) => (
+                match n {
+                    0 => None,
+                    n => refits::noise_refits(sc, &defined, options, &at, n, NOISE_SEED)?,
+                },
+                refits::resolution_refits(sc, &defined, options, &at)?,
+            ),
         };
-        r.use_data_errors(&ds, &defined, options, drawn.as_ref())?;
+        r.use_data_errors(&ds, &defined, options, drawn.as_ref(), coarser.as_ref())?;
     }
     Ok(r)
 }
@@ -796,13 +802,22 @@ impl BalanceReport {
         points: &[[f64; 2]],
         options: &BalanceOptions,
         refits: Option<&refits::NoiseRefits>,
+        resolution: Option<&refits::Resolution>,
     ) -> Result<()> {
         if self.degenerate.is_some() {
             return Ok(());
         }
         let params: Vec<f64> = self.parameters.iter().map(|p| p.value_at_stop).collect();
         let determined: Vec<bool> = self.parameters.iter().map(|p| p.value.is_some()).collect();
-        let e = data::data_errors(sc, &params, points, options, &determined, refits)?;
+        let e = data::data_errors(
+            sc,
+            &params,
+            points,
+            options,
+            &determined,
+            refits,
+            resolution,
+        )?;
         // The larger of the data's error and the residual scatter's: the
         // propagation linearises at the estimate and its bias estimate can
         // miss a smoothing bias that the residual's scatter shows (on a
