@@ -124,7 +124,7 @@ pub struct UngerSolution {
 #[derive(Debug, thiserror::Error)]
 pub enum UngerError {
     /// No band reaches the free surface for this H/Rs.
-    #[error("no shear band reaches the free surface for H/Rs = {ratio:.4}: every curve of eq:alpha that is regular at the surface ends outside the slit (r(0) - Rs >= {min_gap:.3e} > 0); the shear zone closes below the surface (a dome)")]
+    #[error("no shear band reaches the free surface for H/Rs = {ratio:.4}: every centre curve regular at the surface (eq:alpha for constant mu, the least-torque curve of mu(theta) otherwise) ends outside the slit (r(0) - Rs >= {min_gap:.3e} > 0); the shear zone closes below the surface, in a dome where one exists")]
     NoBand {
         /// H/Rs.
         ratio: f64,
