@@ -486,7 +486,7 @@ fn balance_draws(
 ) -> crate::error::Result<Vec<BalanceDraw>> {
     use crate::model::foliation::FoliationSpec;
     use crate::model::parametric::FoliationInput;
-    use crate::studies::balance::{balance_scene, point_residuals, BalanceOptions};
+    use crate::studies::balance::{balance_scene, defined_points, BalanceOptions};
     let options = BalanceOptions::default();
     let mut out = Vec::with_capacity(seeds.len());
     for &seed in seeds {
@@ -497,21 +497,7 @@ fn balance_draws(
         let r = balance_scene(&data, points, &options)?;
         // The points the data's fit used.
         let at_stop: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
-        let rows = point_residuals(
-            data.geometry,
-            &data.foliation,
-            &data.stress,
-            data.body,
-            &at_stop,
-            points,
-            options.scale,
-        )?;
-        let used: Vec<[f64; 2]> = points
-            .iter()
-            .zip(&rows)
-            .filter(|(_, r)| r.is_ok())
-            .map(|(p, _)| *p)
-            .collect();
+        let used = defined_points(&data, &at_stop, points, options.scale)?;
         out.push(BalanceDraw {
             fitted: r
                 .parameters

@@ -34,9 +34,8 @@
 
 mod covariance;
 pub mod data;
+mod outcome;
 pub mod refits;
-
-use covariance::*;
 
 use crate::error::{Error, Result, Undefined};
 use crate::kernel::jacobian::{residual_jacobian_into, ResidualJacobian};
@@ -497,20 +496,8 @@ where
     F: ParametricFoliation + Sync,
     S: ParametricStress + Sync,
 {
+    check_options(options)?;
     let w = options.weights;
-    if w.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || w.iter().all(|v| *v == 0.0) {
-        return Err(Error::Malformed {
-            quantity: "weights",
-            text: format!("{},{},{}", w[0], w[1], w[2]),
-            reason: "must be three finite non-negative numbers, not all 0".into(),
-        });
-    }
-    crate::error::ensure(
-        "tolerance",
-        options.tolerance,
-        options.tolerance > 0.0 && options.tolerance < 1.0,
-        "must lie in (0, 1)",
-    )?;
     let k = free.len();
     let start: Vec<f64> = free.iter().map(|f| f.start).collect();
     let mut out0 = vec![Err(Undefined::DegenerateGradient); points.len()];
@@ -570,156 +557,37 @@ where
     // after a rejected trial step.
     let u_end = problem.u.clone();
     problem.set_params(&LmVector::from_column_slice(&u_end));
-    let p_end = problem.p.clone();
-    let all_defined = problem.out.iter().all(|o| o.is_ok());
-    let (ssr, max) = sums(&problem.out, w);
-    // Rows that depend on the parameters, weighted, in p.
-    // A derivative that is zero but for rounding (|dR/dp| far below the
-    // magnitude of the terms it is made of, as for an overall factor of mu on
-    // the relative scale) counts as zero.
-    let mut signal = [0.0f64; MAX_FREE];
-    let mut size = [0.0f64; MAX_FREE];
-    for (v, t) in problem.out.iter().zip(&problem.terms) {
-        if let Ok(v) = v {
-            for c in 0..3 {
-                for j in 0..k {
-                    signal[j] += w[c] * v.jacobian[c][j].powi(2);
-                    size[j] += w[c] * t[c][j].powi(2);
-                }
-            }
-        }
-    }
-    // A parameter whose whole size moves the residual by less than 1e-10 of
-    // what the most effective parameter's does (q in m (1 - q theta^2/2) when
-    // m -> 0) is not determined either: the column-normalised SVD below is
-    // blind to a column's magnitude. The size is |p| (at the end or the
-    // start; the width of the bounds, or 1, when both are 0), so that the
-    // test does not depend on the parameters' units.
-    let effect: Vec<f64> = (0..k)
-        .map(|j| signal[j].sqrt() * parameter_size(&free[j], p_end[j]))
-        .collect();
-    let top = effect.iter().copied().fold(0.0, f64::max);
-    let rounding: Vec<bool> = (0..k)
-        .map(|j| signal[j].sqrt() <= 1e-10 * size[j].sqrt() || effect[j] <= 1e-10 * top)
-        .collect();
-    let mut rows: Vec<[f64; MAX_FREE]> = Vec::new();
-    let mut ssr_used = 0.0;
-    for v in problem.out.iter_mut().flatten() {
-        for row in v.jacobian.iter_mut() {
-            for j in 0..k {
-                if rounding[j] {
-                    row[j] = 0.0;
-                }
-            }
-        }
-    }
-    for v in problem.out.iter().flatten() {
-        for ((jc, rc), (wc, sw)) in v
-            .jacobian
-            .iter()
-            .zip(v.residual)
-            .zip(w.iter().zip(problem.sqrt_w))
-        {
-            let row = jc.map(|x| x * sw);
-            if *wc > 0.0 && row[..k].iter().any(|x| *x != 0.0) {
-                rows.push(row);
-                ssr_used += wc * rc * rc;
-            }
-        }
-    }
-    let m = rows.len();
-    let jac = nalgebra::DMatrix::from_fn(m, k, |i, j| rows[i][j]);
-    let stats = covariance(&jac, ssr_used, options.rank_tol);
-    let undetermined: Vec<Undetermined> = stats
-        .null
-        .iter()
-        .map(|(v, s)| Undetermined {
-            combination: free
-                .iter()
-                .zip(v)
-                .filter(|(_, c)| c.abs() >= 1e-3)
-                .map(|(f, c)| (f.name.clone(), *c))
-                .collect(),
-            relative_singular_value: *s,
-        })
-        .collect();
-    let degenerate = degeneracy(&problem.out);
-    let parameters: Vec<FittedParameter> = free
-        .iter()
-        .enumerate()
-        .map(|(j, f)| {
-            let scale = 1e-9 * (1.0 + p_end[j].abs());
-            FittedParameter {
-                name: f.name.clone(),
-                value: (!stats.in_null[j]).then_some(p_end[j]),
-                value_at_stop: p_end[j],
-                // A degenerate balance has no meaningful error.
-                std: stats.std[j].filter(|_| degenerate.is_none()),
-                scatter_std: stats.std[j].filter(|_| degenerate.is_none()),
-                start: f.start,
-                at_bound: (p_end[j] - f.lower).abs() <= scale
-                    || (f.upper - p_end[j]).abs() <= scale,
-            }
-        })
-        .collect();
-    let finite = p_end.iter().all(|v| v.is_finite()) && ssr.is_finite();
-    let (mut converged, mut reason) = match &termination {
-        None => (
-            true,
-            "no free parameter: the residual at the given values".to_string(),
-        ),
-        Some(t) => (t.was_successful(), reason_text(t)),
-    };
-    if !finite {
-        converged = false;
-        reason = format!("{reason}; a non-finite value appeared");
-    }
-    if !all_defined {
-        converged = false;
-        reason = format!("{reason}; the residual is undefined at some points at the end");
-    }
-    if let Some(why) = &degenerate {
-        converged = false;
-        reason = format!("{reason}; but {why}");
-    }
-    if !undetermined.is_empty() {
-        converged = false;
-        reason = format!(
-            "{reason}; but {} parameter combination(s) are not determined by the residual",
-            undetermined.len()
-        );
-    }
-    // The criteria count every weighted component at the defined points, so
-    // that laws with different parameters compare on the same data.
-    let m_all = n * w.iter().filter(|x| **x > 0.0).count();
-    let mf = m_all as f64;
-    let (aic, bic) = if ssr > 0.0 && m_all > 0 {
-        let l = mf * (ssr / mf).ln();
-        (Some(l + 2.0 * k as f64), Some(l + k as f64 * mf.ln()))
-    } else {
-        (None, None)
-    };
-    Ok(BalanceReport {
-        scale: options.scale,
-        parameters,
-        correlation: stats.correlation,
-        residual_rms_start: (ssr0 / n as f64).sqrt(),
-        residual_rms: (ssr / n as f64).sqrt(),
-        residual_max: max,
+    let end = outcome::End {
+        free,
+        p: problem.p.clone(),
+        weights: w,
+        sqrt_w: problem.sqrt_w,
+        termination,
         iterations,
-        converged,
-        reason,
+        ssr0,
         points: points.len(),
-        undefined_points: points.len() - n,
-        residuals_used: m,
-        residuals: m_all,
-        residual_variance: (m > k).then(|| ssr_used / (m - k) as f64),
-        aic,
-        bic,
-        undetermined,
-        data: None,
-        degenerate,
-    })
+        defined: n,
+    };
+    Ok(end.report(&mut problem.out, &problem.terms, options))
+}
+
+/// The weights and the tolerance, checked.
+fn check_options(options: &BalanceOptions) -> Result<()> {
+    let w = options.weights;
+    if w.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || w.iter().all(|v| *v == 0.0) {
+        return Err(Error::Malformed {
+            quantity: "weights",
+            text: format!("{},{},{}", w[0], w[1], w[2]),
+            reason: "must be three finite non-negative numbers, not all 0".into(),
+        });
+    }
+    crate::error::ensure(
+        "tolerance",
+        options.tolerance,
+        options.tolerance > 0.0 && options.tolerance < 1.0,
+        "must lie in (0, 1)",
+    )?;
+    Ok(())
 }
 
 /// The seed of the noise draws of [`refits::noise_refits`] (fixed: the
@@ -746,21 +614,7 @@ pub fn balance_scene(
     )?;
     if let Some((fol, flip)) = sc.sampled() {
         let at: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
-        let rows = point_residuals(
-            sc.geometry,
-            &sc.foliation,
-            &sc.stress,
-            sc.body,
-            &at,
-            points,
-            options.scale,
-        )?;
-        let defined: Vec<[f64; 2]> = points
-            .iter()
-            .zip(&rows)
-            .filter(|(_, r)| r.is_ok())
-            .map(|(p, _)| *p)
-            .collect();
+        let defined = defined_points(sc, &at, points, options.scale)?;
         let ds = data::DataScene {
             geometry: sc.geometry,
             foliation: fol,
@@ -781,6 +635,31 @@ pub fn balance_scene(
         r.use_data_errors(&ds, &defined, options, drawn.as_ref(), coarser.as_ref())?;
     }
     Ok(r)
+}
+
+/// The `points` where the residual of `sc` is defined at the parameter
+/// values `at` (e.g. the fitted ones), on `scale`.
+pub fn defined_points(
+    sc: &crate::model::parametric::ParametricScene,
+    at: &[f64],
+    points: &[[f64; 2]],
+    scale: ResidualScale,
+) -> Result<Vec<[f64; 2]>> {
+    let rows = point_residuals(
+        sc.geometry,
+        &sc.foliation,
+        &sc.stress,
+        sc.body,
+        at,
+        points,
+        scale,
+    )?;
+    Ok(points
+        .iter()
+        .zip(&rows)
+        .filter(|(_, r)| r.is_ok())
+        .map(|(p, _)| *p)
+        .collect())
 }
 
 impl BalanceReport {
