@@ -107,9 +107,34 @@ fn the_balance_error_includes_the_sheets_resolution() {
     let res = d.resolution[0].unwrap();
     let std = r.parameters[0].std.unwrap();
     assert!(res > 0.1 && res <= std, "resolution {res}, std {std}");
-    let n = d.noise[0].unwrap();
-    assert!(
-        (std * std - res * res - n * n).abs()
-            <= 1e-9 * std * std + d.bias[0].unwrap().powi(2) + 1e-12
+    // The same errors without the resolution part: the total is theirs
+    // plus the resolution's variance.
+    let at = [r.parameters[0].value_at_stop];
+    let defined =
+        shearfree::studies::balance::defined_points(&sc, &at, &points, opts.scale).unwrap();
+    let (fol, flip) = sc.sampled().unwrap();
+    let ds = shearfree::studies::balance::data::DataScene {
+        geometry: sc.geometry,
+        foliation: fol,
+        flip,
+        stress: &sc.stress,
+        body: sc.body,
+    };
+    let mut bare = r.clone();
+    bare.use_data_errors(&ds, &defined, &opts, None, None)
+        .unwrap();
+    let (with, without) = (
+        d.std[0].unwrap(),
+        bare.data.as_ref().unwrap().std[0].unwrap(),
     );
+    assert!(
+        (with * with - without * without - res * res).abs() <= 1e-9 * with * with,
+        "{with} against {without} and {res}"
+    );
+    // The smoothing bias part is the same with or without it.
+    let (b1, b0) = (
+        d.bias[0].unwrap(),
+        bare.data.as_ref().unwrap().bias[0].unwrap(),
+    );
+    assert!((b1 - b0).abs() <= 1e-6 * with, "bias {b1} against {b0}");
 }
