@@ -41,6 +41,7 @@ use crate::studies::theta_bins::{bins_of, in_theta_range};
 mod read;
 mod sheets;
 mod synthetic;
+mod tally;
 
 pub use read::*;
 pub use sheets::{ErfcModel, SheetModel, ERFC_TAIL_GATE, PLATEAU_U};
@@ -465,63 +466,6 @@ fn measured_balance(
     [b[0] - f[0], b[1] - f[1], b[2] - f[2]]
 }
 
-/// Residuals of y about the weighted least-squares quadratic in x (weights
-/// 1 / s^2): within a bin mu(theta) is smooth, and a quadratic takes up its
-/// curvature across the bin, which a line would leave as residual (the
-/// binning's own resolution, far above the noise on exact data).
-fn curve_residuals(x: &[f64], y: &[f64], s: &[f64]) -> Vec<f64> {
-    let sw: f64 = s.iter().map(|s| 1.0 / (s * s)).sum();
-    let x0 = x.iter().zip(s).map(|(x, s)| x / (s * s)).sum::<f64>() / sw;
-    let span = x
-        .iter()
-        .fold(0.0f64, |m, x| m.max((x - x0).abs()))
-        .max(f64::MIN_POSITIVE);
-    let mut n = nalgebra::Matrix3::<f64>::zeros();
-    let mut r = nalgebra::Vector3::<f64>::zeros();
-    for ((x, y), s) in x.iter().zip(y).zip(s) {
-        let t = (x - x0) / span;
-        let v = nalgebra::Vector3::new(1.0, t, t * t) / *s;
-        n += v * v.transpose();
-        r += v * (y / s);
-    }
-    let c = n.cholesky().map(|c| c.solve(&r)).unwrap_or_else(|| {
-        nalgebra::Vector3::new(y.iter().sum::<f64>() / y.len() as f64, 0.0, 0.0)
-    });
-    x.iter()
-        .zip(y)
-        .map(|(x, y)| {
-            let t = (x - x0) / span;
-            y - c[0] - c[1] * t - c[2] * t * t
-        })
-        .collect()
-}
-
-/// Mean residual of the upper half (by `key`) minus the lower, over its
-/// standard error.
-fn split(res: &[f64], s: &[f64], key: &[f64]) -> f64 {
-    let mut order: Vec<usize> = (0..res.len()).collect();
-    order.sort_by(|&a, &b| key[a].total_cmp(&key[b]));
-    let half = order.len() / 2;
-    let mean = |idx: &[usize]| {
-        let w: f64 = idx.iter().map(|&i| 1.0 / (s[i] * s[i])).sum();
-        let m = idx.iter().map(|&i| res[i] / (s[i] * s[i])).sum::<f64>() / w;
-        (m, 1.0 / w)
-    };
-    let (a, va) = mean(&order[..half]);
-    let (b, vb) = mean(&order[half..]);
-    (b - a) / (va + vb).sqrt()
-}
-
-/// Wilson-Hilferty: the z-score of a chi-square with `dof` degrees of
-/// freedom.
-fn chi2_z(chi2: f64, dof: f64) -> f64 {
-    if dof <= 0.0 {
-        return 0.0;
-    }
-    let k = dof;
-    ((chi2 / k).cbrt() - (1.0 - 2.0 / (9.0 * k))) / (2.0 / (9.0 * k)).sqrt()
-}
-
 fn departure(values: &[f64], stds: &[f64], correlated: f64) -> Departure {
     let n = values.len().max(1) as f64;
     let w: f64 = stds.iter().map(|s| 1.0 / (s * s)).sum();
@@ -658,101 +602,12 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             2 * opt.bins.max(2)
         )));
     }
-    let mut bins = Vec::new();
-    let (mut chi_mu, mut chi_nu, mut dof) = (0.0, 0.0, 0usize);
-    let (mut sz, mut ss, mut nsplit) = (0.0, 0.0, 0usize);
-    let (mut res2, mut floored, mut counted) = (0.0, 0usize, 0usize);
-    for ([lo, hi], members) in bins_of(&binned, |p| p.theta, opt.bins, opt.binning) {
-        let k = members.len();
-        let kf = k as f64;
-        let theta: Vec<f64> = members.iter().map(|p| p.theta).collect();
-        let mean =
-            |f: &dyn Fn(&MeasuredPoint) -> f64| members.iter().map(|p| f(p)).sum::<f64>() / kf;
-        let se = |tot: &dyn Fn(&MeasuredPoint) -> f64, th: &dyn Fn(&MeasuredPoint) -> f64| {
-            let indep: f64 = members
-                .iter()
-                .map(|p| tot(p).powi(2) - th(p).powi(2))
-                .sum::<f64>()
-                / (kf * kf)
-                * c.min(kf);
-            let corr = members.iter().map(|p| th(p)).sum::<f64>() / kf;
-            (indep.max(0.0) + corr * corr).sqrt()
-        };
-        let mu: Vec<f64> = members.iter().map(|p| p.mu).collect();
-        let mu_s: Vec<f64> = members.iter().map(|p| p.mu_std).collect();
-        let nu: Vec<f64> = members.iter().map(|p| p.nu).collect();
-        let nu_s: Vec<f64> = members.iter().map(|p| p.nu_std).collect();
-        let rm = curve_residuals(&theta, &mu, &mu_s);
-        let rn = curve_residuals(&theta, &nu, &nu_s);
-        let cm: f64 = rm.iter().zip(&mu_s).map(|(r, s)| (r / s).powi(2)).sum();
-        let cn: f64 = rn.iter().zip(&nu_s).map(|(r, s)| (r / s).powi(2)).sum();
-        let zs: Vec<f64> = members.iter().map(|p| p.z).collect();
-        let ws: Vec<f64> = members.iter().map(|p| p.omega).collect();
-        // Correlated nodes: each half's mean has c.min(k / 2) times the
-        // variance the nodes' errors give.
-        let deflate = c.min(kf / 2.0).max(1.0).sqrt();
-        let split_z = split(&rm, &mu_s, &zs) / deflate;
-        let split_sheet = split(&rm, &mu_s, &ws) / deflate;
-        chi_mu += cm;
-        res2 += rm.iter().map(|r| r * r).sum::<f64>();
-        floored += mu_s.iter().filter(|s| **s <= RESOLUTION).count();
-        counted += k;
-        chi_nu += cn;
-        dof += k - 3;
-        sz += split_z;
-        ss += split_sheet;
-        nsplit += 1;
-        bins.push(Bin {
-            theta: mean(&|p| p.theta),
-            theta_range: [lo, hi],
-            count: k,
-            mu: mean(&|p| p.mu),
-            mu_std: se(&|p| p.mu_std, &|p| p.mu_std_theta),
-            nu: mean(&|p| p.nu),
-            nu_std: se(&|p| p.nu_std, &|p| p.nu_std_theta),
-            mu_chi2_per_dof: cm / (k - 3) as f64,
-            nu_chi2_per_dof: cn / (k - 3) as f64,
-            mu_split_z: split_z,
-            mu_split_sheet: split_sheet,
-        });
-    }
-    let stouffer = |s: f64| {
-        if nsplit > 0 {
-            s / (nsplit as f64).sqrt()
-        } else {
-            0.0
-        }
-    };
-    let beyond_vertical = binned.iter().filter(|p| p.theta.cos() < 0.0).count();
-    let mixed_zones = mixes_zones(beyond_vertical, binned.len());
-    let theta_alone = {
-        // c correlated nodes count as one: chi^2 / c with dof / c.
-        let dof_eff = dof as f64 / c;
-        let mu_z = chi2_z(chi_mu / c, dof_eff);
-        let nu_z = chi2_z(chi_nu / c, dof_eff);
-        let (a, b) = (stouffer(sz), stouffer(ss));
-        ThetaAlone {
-            mu_chi2_per_dof: chi_mu / dof.max(1) as f64,
-            dof,
-            mu_chi2_z: mu_z,
-            mu_split_z: a,
-            mu_split_sheet: b,
-            nu_chi2_per_dof: chi_nu / dof.max(1) as f64,
-            nu_chi2_z: nu_z,
-            exact_to: (2 * floored > counted).then(|| (res2 / counted as f64).sqrt()),
-            beyond_vertical,
-            mixed_zones,
-            // Nothing compared (every bin too small, or fewer than one
-            // independent value once correlated nodes count as one) is not
-            // consistency; a NaN z-score fails the comparison; bins that
-            // mix two zones compare nothing meaningful.
-            consistent: dof > 0
-                && dof_eff >= 1.0
-                && nsplit > 0
-                && !mixed_zones
-                && [mu_z, nu_z, a.abs(), b.abs()].iter().all(|v| *v <= 3.0),
-        }
-    };
+    let mut tally = tally::Tally::default();
+    let bins: Vec<Bin> = bins_of(&binned, |p| p.theta, opt.bins, opt.binning)
+        .into_iter()
+        .map(|(range, members)| tally.bin(range, &members, c))
+        .collect();
+    let theta_alone = tally.theta_alone(&binned, c);
     let sfs_form = std::array::from_fn(|k| {
         let v: Vec<f64> = defined.iter().map(|p| p.departures[k]).collect();
         let s: Vec<f64> = defined.iter().map(|p| p.departures_std[k]).collect();
