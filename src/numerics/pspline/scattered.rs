@@ -200,32 +200,7 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
     }
     let bx = UniformBasis::new(x0, x1, mx, p);
     let bz = UniformBasis::new(z0, z1, mz, p);
-    let k = kx * kz;
-    let mut g = DMatrix::<f64>::zeros(k, k);
-    let mut bty = vec![0.0; k];
-    let mut yy = 0.0;
-    let (mut vx, mut vz) = ([0.0; MAX_DEGREE + 1], [0.0; MAX_DEGREE + 1]);
-    let mut idx = [0usize; (MAX_DEGREE + 1) * (MAX_DEGREE + 1)];
-    let mut val = [0.0; (MAX_DEGREE + 1) * (MAX_DEGREE + 1)];
-    for a in 0..n {
-        let sx = bx.eval(xs[a], &mut vx);
-        let sz = bz.eval(zs[a], &mut vz);
-        let mut c = 0;
-        for (j, wz) in vz[..=p].iter().enumerate() {
-            for (i, wx) in vx[..=p].iter().enumerate() {
-                idx[c] = (sx + i) + kx * (sz + j);
-                val[c] = wx * wz;
-                c += 1;
-            }
-        }
-        for u in 0..c {
-            bty[idx[u]] += val[u] * y[a];
-            for v in 0..c {
-                g[(idx[u], idx[v])] += val[u] * val[v];
-            }
-        }
-        yy += y[a] * y[a];
-    }
+    let (g, bty, yy) = normal_equations(&bx, &bz, xs, zs, y);
     let (px, pz) = (
         difference_penalty(kx, opt.penalty_order),
         difference_penalty(kz, opt.penalty_order),
@@ -237,48 +212,7 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
     // Differences along x act on the index i of C_ij: I (x) Px on vec(C).
     let pen_x = iz.kronecker(&px) * (tg / (px.trace() * kz as f64));
     let pen_z = pz.kronecker(&ix) * (tg / (pz.trace() * kx as f64));
-    let (lambda, scale, dm, at_edge) = match opt.smoothing {
-        Some([lx, lz]) => {
-            let dm = Demmler::new(&g, &(&pen_x * lx + &pen_z * lz), &bty)?;
-            ([lx, lz], 1.0, dm, false)
-        }
-        None => {
-            let fit = |log_ratio: f64| -> Result<(f64, f64, Demmler)> {
-                let r = 10f64.powf(log_ratio);
-                let dm = Demmler::new(&g, &(&pen_x + &pen_z * r), &bty)?;
-                let (gcv, l) = dm.search(yy, n);
-                Ok((gcv, l, dm))
-            };
-            // Each ratio's eigenproblem is independent: they run in
-            // parallel, and the best is taken in the ratios' order (the
-            // first of equal scores), as one after the other would.
-            let mut best: Option<(f64, f64, f64, Demmler)> = None;
-            let consider =
-                |ratios: &[f64], best: &mut Option<(f64, f64, f64, Demmler)>| -> Result<()> {
-                    let trials: Vec<Result<(f64, f64, Demmler)>> =
-                        ratios.par_iter().map(|&lr| fit(lr)).collect();
-                    for (&lr, trial) in ratios.iter().zip(trials) {
-                        let (gcv, l, dm) = trial?;
-                        if best.as_ref().is_none_or(|b| gcv < b.0) {
-                            *best = Some((gcv, lr, l, dm));
-                        }
-                    }
-                    Ok(())
-                };
-            consider(&LOG_RATIOS, &mut best)?;
-            let centre = best.as_ref().map_or(0.0, |b| b.1);
-            consider(&[centre - 1.0, centre + 1.0], &mut best)?;
-
-            let Some((_, lr, l, dm)) = best else {
-                return Err(Error::Invalid("data: no smoothing was tried".into()));
-            };
-            let at_edge = l <= LOG_LAMBDA[0] + 0.5
-                || l >= LOG_LAMBDA[1] - 0.5
-                || lr.abs() >= LOG_RATIOS[LOG_RATIOS.len() - 1] + 1.0;
-            let s = 10f64.powf(l);
-            ([s, s * 10f64.powf(lr)], s, dm, at_edge)
-        }
-    };
+    let (lambda, scale, dm, at_edge) = choose_smoothing(&g, [&pen_x, &pen_z], &bty, yy, n, opt)?;
     let (edf, _, gcv) = dm.score(scale, yy, n);
     let d: Vec<f64> = dm
         .gamma
@@ -313,15 +247,7 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
         smoothing_at_search_edge: at_edge,
         // Per coefficient the penalty along z is lambda_z kz Pz / tr Pz
         // against the mean of G's diagonal (likewise along x).
-        window: [(&px, mx, lambda[0]), (&pz, mz, lambda[1])].map(|(p, m, l)| {
-            let scale = l * p.nrows() as f64 / p.trace();
-            let eig = p.clone().symmetric_eigenvalues();
-            m as f64
-                / eig
-                    .iter()
-                    .map(|e| 1.0 / (1.0 + scale * e.max(0.0)))
-                    .sum::<f64>()
-        }),
+        window: [(&px, mx, lambda[0]), (&pz, mz, lambda[1])].map(|(p, m, l)| window(p, m, l)),
         given: None,
         local: Default::default(),
     };
@@ -341,6 +267,117 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
         f64::NAN
     };
     Ok(spline)
+}
+
+/// The normal equations of the least-squares fit in the tensor basis
+/// bx (x) bz: G = B^T B (coefficient i + kx j for x-function i and
+/// z-function j), B^T y, and y^T y.
+fn normal_equations(
+    bx: &UniformBasis,
+    bz: &UniformBasis,
+    xs: &[f64],
+    zs: &[f64],
+    y: &[f64],
+) -> (DMatrix<f64>, Vec<f64>, f64) {
+    let (kx, kz) = (bx.len(), bz.len());
+    let p = bx.degree();
+    let n = y.len();
+    let k = kx * kz;
+    let mut g = DMatrix::<f64>::zeros(k, k);
+    let mut bty = vec![0.0; k];
+    let mut yy = 0.0;
+    let (mut vx, mut vz) = ([0.0; MAX_DEGREE + 1], [0.0; MAX_DEGREE + 1]);
+    let mut idx = [0usize; (MAX_DEGREE + 1) * (MAX_DEGREE + 1)];
+    let mut val = [0.0; (MAX_DEGREE + 1) * (MAX_DEGREE + 1)];
+    for a in 0..n {
+        let sx = bx.eval(xs[a], &mut vx);
+        let sz = bz.eval(zs[a], &mut vz);
+        let mut c = 0;
+        for (j, wz) in vz[..=p].iter().enumerate() {
+            for (i, wx) in vx[..=p].iter().enumerate() {
+                idx[c] = (sx + i) + kx * (sz + j);
+                val[c] = wx * wz;
+                c += 1;
+            }
+        }
+        for u in 0..c {
+            bty[idx[u]] += val[u] * y[a];
+            for v in 0..c {
+                g[(idx[u], idx[v])] += val[u] * val[v];
+            }
+        }
+        yy += y[a] * y[a];
+    }
+    (g, bty, yy)
+}
+
+/// The smoothing (lambda_x, lambda_z), its scale, the Demmler-Reinsch
+/// basis at the chosen ratio and whether the choice sits at the edge of the
+/// search: `opt.smoothing` when given, else by GCV over the ratios
+/// [`LOG_RATIOS`] and the two neighbours of the best.
+fn choose_smoothing(
+    g: &DMatrix<f64>,
+    [pen_x, pen_z]: [&DMatrix<f64>; 2],
+    bty: &[f64],
+    yy: f64,
+    n: usize,
+    opt: &PSplineOptions,
+) -> Result<([f64; 2], f64, Demmler, bool)> {
+    Ok(match opt.smoothing {
+        Some([lx, lz]) => {
+            let dm = Demmler::new(g, &(pen_x * lx + pen_z * lz), bty)?;
+            ([lx, lz], 1.0, dm, false)
+        }
+        None => {
+            let fit = |log_ratio: f64| -> Result<(f64, f64, Demmler)> {
+                let r = 10f64.powf(log_ratio);
+                let dm = Demmler::new(g, &(pen_x + pen_z * r), bty)?;
+                let (gcv, l) = dm.search(yy, n);
+                Ok((gcv, l, dm))
+            };
+            // Each ratio's eigenproblem is independent: they run in
+            // parallel, and the best is taken in the ratios' order (the
+            // first of equal scores), as one after the other would.
+            let mut best: Option<(f64, f64, f64, Demmler)> = None;
+            let consider =
+                |ratios: &[f64], best: &mut Option<(f64, f64, f64, Demmler)>| -> Result<()> {
+                    let trials: Vec<Result<(f64, f64, Demmler)>> =
+                        ratios.par_iter().map(|&lr| fit(lr)).collect();
+                    for (&lr, trial) in ratios.iter().zip(trials) {
+                        let (gcv, l, dm) = trial?;
+                        if best.as_ref().is_none_or(|b| gcv < b.0) {
+                            *best = Some((gcv, lr, l, dm));
+                        }
+                    }
+                    Ok(())
+                };
+            consider(&LOG_RATIOS, &mut best)?;
+            let centre = best.as_ref().map_or(0.0, |b| b.1);
+            consider(&[centre - 1.0, centre + 1.0], &mut best)?;
+
+            let Some((_, lr, l, dm)) = best else {
+                return Err(Error::Invalid("data: no smoothing was tried".into()));
+            };
+            let at_edge = l <= LOG_LAMBDA[0] + 0.5
+                || l >= LOG_LAMBDA[1] - 0.5
+                || lr.abs() >= LOG_RATIOS[LOG_RATIOS.len() - 1] + 1.0;
+            let s = 10f64.powf(l);
+            ([s, s * 10f64.powf(lr)], s, dm, at_edge)
+        }
+    })
+}
+
+/// The smoothing's window along one direction, in segments: `m` segments
+/// per effective degree of freedom of the penalty `p` at `lambda` (per
+/// coefficient lambda k P / tr P against the mean of G's diagonal).
+fn window(p: &DMatrix<f64>, m: usize, lambda: f64) -> f64 {
+    let scale = lambda * p.nrows() as f64 / p.trace();
+    let eig = p.clone().symmetric_eigenvalues();
+    m as f64
+        / eig
+            .iter()
+            .map(|e| 1.0 / (1.0 + scale * e.max(0.0)))
+            .sum::<f64>()
 }
 
 #[cfg(test)]
