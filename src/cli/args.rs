@@ -225,8 +225,8 @@ pub struct FitArgs {
     /// Orientation of e3, as for every command: `auto` reverses e1 and e3 (theta + pi, kappa1
     /// and kappa3 with the opposite sign) when cos(theta) < -1/2 at most nodes, with a note on
     /// stderr; `as-given` keeps e3 along grad omega.
-    #[arg(long, value_name = "auto|as-given", default_value = "auto", value_parser = ["auto", "as-given"])]
-    pub orientation: String,
+    #[arg(long, value_enum, default_value_t = crate::cli::input::OrientationChoice::Auto)]
+    pub orientation: crate::cli::input::OrientationChoice,
     /// The model: spline (a P-spline of omega) or erfc (Fenistein's per-height fit: the tables Rc(z), W(z) with errors, their polynomials, and the foliation as an --omega formula).
     #[arg(long, value_name = "MODEL", default_value = "spline", value_parser = ["spline", "erfc"])]
     pub data_model: String,
@@ -405,8 +405,8 @@ pub struct SceneArgs {
     /// cos(theta) < 0 at most of the points, so that theta follows the reference's convention
     /// (omega decreasing outward, |theta| <= pi/2) and mu(theta) is evaluated where it is meant;
     /// a note on stderr says so. `as-given` keeps e3 along grad omega.
-    #[arg(long, value_name = "auto|as-given", default_value = "auto", value_parser = ["auto", "as-given"])]
-    pub orientation: String,
+    #[arg(long, value_enum, default_value_t = crate::cli::input::OrientationChoice::Auto)]
+    pub orientation: crate::cli::input::OrientationChoice,
     /// With --data: the column that holds the level function.
     #[arg(long, value_name = "NAME", requires = "data")]
     pub column: Option<String>,
@@ -561,8 +561,8 @@ pub struct BalanceArgs {
     /// What is minimised: `absolute` (R = div sigma - F, a force density) or `stress` (R1/P',
     /// R2/tau, R3/P: the balance relative to the stress each component balances; an overall
     /// factor of mu then drops out and is reported undetermined).
-    #[arg(long, value_name = "absolute|stress", default_value = "absolute", value_parser = ["absolute", "stress"])]
-    pub scale: String,
+    #[arg(long, value_name = "absolute|stress", default_value = "absolute", value_parser = crate::cli::balance::parse_scale)]
+    pub scale: shearfree::studies::balance::ResidualScale,
     /// Relative tolerance of the objective and of the parameters.
     #[arg(long, value_name = "REL", default_value_t = 1e-12)]
     pub tol: f64,

@@ -9,140 +9,168 @@ use serde_json::json;
 use shearfree::error::Error;
 use shearfree::render::output::write_atomic;
 use shearfree::render::report;
+use shearfree::studies::balance::{
+    balance_scene, comparable, point_residuals, rank, BalanceOptions, ResidualScale,
+};
 use std::process::ExitCode;
 
 pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
     let height_note = crate::cli::input::resolve_height(&mut a.constitutive, &a.scene)?;
-    use shearfree::studies::balance::{
-        balance_scene, comparable, point_residuals, rank, BalanceOptions, ResidualScale,
-    };
-    let scale = if a.scale == "stress" {
-        ResidualScale::Stress
-    } else {
-        ResidualScale::Absolute
-    };
-    let w = parse_list(&a.weights, "weights")?;
-    let weights: [f64; 3] = w.as_slice().try_into().map_err(|_| Error::Malformed {
-        quantity: "weights",
-        text: a.weights.clone(),
-        reason: "expected three numbers W1,W2,W3".into(),
-    })?;
-    let options = BalanceOptions {
-        weights,
-        tolerance: a.tol,
-        max_evaluations: a.max_evaluations,
-        scale,
-        noise_draws: a.noise_draws,
-        ..BalanceOptions::default()
-    };
-    let foliation_text = |sc: &shearfree::model::parametric::ParametricScene| {
-        let s = &a.scene;
-        let (kind, src) = match (&s.omega, &s.theta, &s.family, &s.data) {
-            (_, _, _, Some(p)) => ("data", p.display().to_string()),
-            (Some(x), _, _, _) => ("omega", x.clone()),
-            (_, Some(x), _, _) => ("theta", x.clone()),
-            (_, _, Some(x), _) => ("family", x.clone()),
-            _ => ("?", String::new()),
-        };
-        format!("{} scene, {kind} = {src}", sc.geometry)
-    };
+    let options = balance_options(&a)?;
     crate::cli::gridout::check(&a.grid_out)?;
     if a.compare && a.grid_out.any() {
         return Err(Error::Invalid(
             "--netcdf and --vtk write one fit's residual; without --compare, fit the law whose residual to write".into(),
         ));
     }
-    if !a.compare {
-        if a.free.is_empty() {
-            return Err(Error::Malformed {
-                quantity: "free parameter",
-                text: String::new(),
-                reason: "name at least one parameter to fit, NAME=START".into(),
-            });
-        }
-        let (sc, points, notes) = crate::cli::input::balance_scene(&a, &a.constitutive.mu, false)?;
-        // The grid alone, without reading --points again (balance_scene read it).
-        let grid = (a.scene.grid.as_deref())
-            .map(shearfree::model::points::parse_grid)
-            .transpose()?;
-        let out_grid = crate::cli::gridout::grid_for(&a.grid_out, grid.as_ref(), points.len())?;
-        let law = a.pp.is_none().then_some(a.constitutive.mu.as_str());
-        let question = shearfree::studies::balance::question(law, &sc.free);
-        let r = balance_scene(&sc, &points, &options)?;
-        let boot = match (&a.scene.data, a.bootstrap) {
-            (Some(path), n) if n > 0 => {
-                Some(bootstrap_balance(&a, path, &sc, &points, &options, &r, n)?)
-            }
-            _ => None,
-        };
-        if a.csv.is_some() || out_grid.is_some() {
-            let at: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
-            let rows = point_residuals(
-                sc.geometry,
-                &sc.foliation,
-                &sc.stress,
-                sc.body,
-                &at,
-                &points,
-                scale,
-            )?;
-            let names: Vec<&str> = sc.free.iter().map(|f| f.name.as_str()).collect();
-            let relative = scale == ResidualScale::Stress;
-            if let Some(path) = &a.csv {
-                let csv = crate::cli::with_provenance(shearfree::render::csv::balance_csv(
-                    sc.geometry,
-                    &points,
-                    &rows,
-                    &names,
-                    relative,
-                ));
-                write_atomic(path, csv.as_bytes())?;
-            }
-            if let Some(grid) = &out_grid {
-                let units = crate::cli::gridout::units(&a.grid_out);
-                let ds = shearfree::render::grids::balance(
-                    sc.geometry,
-                    grid,
-                    &rows,
-                    &names,
-                    relative,
-                    units,
-                )?;
-                crate::cli::gridout::write(&a.grid_out, ds)?;
-            }
-        }
-        if a.json {
-            let mut v = shearfree::render::json::balance_json(&r, &sc, &question)?;
-            if let Some(b) = &boot {
-                v["bootstrap"] = json!(b);
-            }
-            crate::cli::stamp(&mut v);
-            outln!("{}", to_json(&v)?);
-        } else {
-            let stress = match (&a.pp, &a.p, &a.tau) {
-                (Some(pp), Some(p), Some(tau)) => format!("P' = {pp}, P = {p}, tau = {tau}"),
-                _ => format!(
-                    "mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
-                    a.constitutive.mu,
-                    a.constitutive.nu,
-                    a.constitutive.pressure,
-                    a.constitutive.height(),
-                    a.constitutive.rho_g
-                ),
-            };
-            let header = format!("shearfree balance: {}, {stress}", foliation_text(&sc));
-            crate::cli::emit(&report::balance_text(&r, &header, &question));
-            if let Some(b) = &boot {
-                crate::cli::emit(&report::bootstrap_text(&r, b));
-            }
-        }
-        height_note
-            .iter()
-            .chain(&notes)
-            .for_each(|n| crate::cli::note(n));
-        return Ok(status(r.converged));
+    if a.compare {
+        balance_compare(&a, &options, height_note)
+    } else {
+        balance_one(&a, &options, height_note)
     }
-    // --compare: one fit per law template, each with the free names it uses.
+}
+
+/// `--scale`: `absolute` or `stress`.
+pub fn parse_scale(s: &str) -> Result<ResidualScale, String> {
+    match s {
+        "absolute" => Ok(ResidualScale::Absolute),
+        "stress" => Ok(ResidualScale::Stress),
+        _ => Err(format!("`{s}`: expected absolute or stress")),
+    }
+}
+
+/// The fit's settings from the flags.
+fn balance_options(a: &BalanceArgs) -> Result<BalanceOptions, Error> {
+    let w = parse_list(&a.weights, "weights")?;
+    let weights: [f64; 3] = w.as_slice().try_into().map_err(|_| Error::Malformed {
+        quantity: "weights",
+        text: a.weights.clone(),
+        reason: "expected three numbers W1,W2,W3".into(),
+    })?;
+    Ok(BalanceOptions {
+        weights,
+        tolerance: a.tol,
+        max_evaluations: a.max_evaluations,
+        scale: a.scale,
+        noise_draws: a.noise_draws,
+        ..BalanceOptions::default()
+    })
+}
+
+/// The sheets in one line, for the text report's header.
+fn foliation_text(a: &BalanceArgs, sc: &shearfree::model::parametric::ParametricScene) -> String {
+    let s = &a.scene;
+    let (kind, src) = match (&s.omega, &s.theta, &s.family, &s.data) {
+        (_, _, _, Some(p)) => ("data", p.display().to_string()),
+        (Some(x), _, _, _) => ("omega", x.clone()),
+        (_, Some(x), _, _) => ("theta", x.clone()),
+        (_, _, Some(x), _) => ("family", x.clone()),
+        _ => ("?", String::new()),
+    };
+    format!("{} scene, {kind} = {src}", sc.geometry)
+}
+
+/// One fit of `--mu` (or the stress fields), with its outputs.
+fn balance_one(
+    a: &BalanceArgs,
+    options: &BalanceOptions,
+    height_note: Option<String>,
+) -> Result<ExitCode, Error> {
+    let scale = options.scale;
+    if a.free.is_empty() {
+        return Err(Error::Malformed {
+            quantity: "free parameter",
+            text: String::new(),
+            reason: "name at least one parameter to fit, NAME=START".into(),
+        });
+    }
+    let (sc, points, notes) = crate::cli::input::balance_scene(a, &a.constitutive.mu, false)?;
+    // The grid alone, without reading --points again (balance_scene read it).
+    let grid = (a.scene.grid.as_deref())
+        .map(shearfree::model::points::parse_grid)
+        .transpose()?;
+    let out_grid = crate::cli::gridout::grid_for(&a.grid_out, grid.as_ref(), points.len())?;
+    let law = a.pp.is_none().then_some(a.constitutive.mu.as_str());
+    let question = shearfree::studies::balance::question(law, &sc.free);
+    let r = balance_scene(&sc, &points, options)?;
+    let boot = match (&a.scene.data, a.bootstrap) {
+        (Some(path), n) if n > 0 => Some(bootstrap_balance(a, path, &sc, &points, options, &r, n)?),
+        _ => None,
+    };
+    if a.csv.is_some() || out_grid.is_some() {
+        let at: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
+        let rows = point_residuals(
+            sc.geometry,
+            &sc.foliation,
+            &sc.stress,
+            sc.body,
+            &at,
+            &points,
+            scale,
+        )?;
+        let names: Vec<&str> = sc.free.iter().map(|f| f.name.as_str()).collect();
+        let relative = scale == ResidualScale::Stress;
+        if let Some(path) = &a.csv {
+            let csv = crate::cli::with_provenance(shearfree::render::csv::balance_csv(
+                sc.geometry,
+                &points,
+                &rows,
+                &names,
+                relative,
+            ));
+            write_atomic(path, csv.as_bytes())?;
+        }
+        if let Some(grid) = &out_grid {
+            let units = crate::cli::gridout::units(&a.grid_out);
+            let ds = shearfree::render::grids::balance(
+                sc.geometry,
+                grid,
+                &rows,
+                &names,
+                relative,
+                units,
+            )?;
+            crate::cli::gridout::write(&a.grid_out, ds)?;
+        }
+    }
+    if a.json {
+        let mut v = shearfree::render::json::balance_json(&r, &sc, &question)?;
+        if let Some(b) = &boot {
+            v["bootstrap"] = json!(b);
+        }
+        crate::cli::stamp(&mut v);
+        outln!("{}", to_json(&v)?);
+    } else {
+        let stress = match (&a.pp, &a.p, &a.tau) {
+            (Some(pp), Some(p), Some(tau)) => format!("P' = {pp}, P = {p}, tau = {tau}"),
+            _ => format!(
+                "mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
+                a.constitutive.mu,
+                a.constitutive.nu,
+                a.constitutive.pressure,
+                a.constitutive.height(),
+                a.constitutive.rho_g
+            ),
+        };
+        let header = format!("shearfree balance: {}, {stress}", foliation_text(a, &sc));
+        crate::cli::emit(&report::balance_text(&r, &header, &question));
+        if let Some(b) = &boot {
+            crate::cli::emit(&report::bootstrap_text(&r, b));
+        }
+    }
+    height_note
+        .iter()
+        .chain(&notes)
+        .for_each(|n| crate::cli::note(n));
+    Ok(status(r.converged))
+}
+
+/// `--compare`: one fit per law template, each with the free names it uses.
+fn balance_compare(
+    a: &BalanceArgs,
+    options: &BalanceOptions,
+    height_note: Option<String>,
+) -> Result<ExitCode, Error> {
     let mut fits = Vec::new();
     let mut jsons = Vec::new();
     let mut all_notes = Vec::new();
@@ -154,9 +182,9 @@ pub fn balance_cmd(mut a: BalanceArgs) -> Result<ExitCode, Error> {
                 reason: "expected NAME:FORMULA, e.g. quadratic:m*(1 - q*theta^2/2)".into(),
             });
         };
-        let (sc, points, notes) = crate::cli::input::balance_scene(&a, formula, true)
+        let (sc, points, notes) = crate::cli::input::balance_scene(a, formula, true)
             .map_err(|e| e.context(format!("--law {name}")))?;
-        let r = balance_scene(&sc, &points, &options)?;
+        let r = balance_scene(&sc, &points, options)?;
         let question = shearfree::studies::balance::question(Some(formula), &sc.free);
         let mut j = shearfree::render::json::balance_json(&r, &sc, &question)?;
         j["name"] = json!(name);

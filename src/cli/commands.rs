@@ -53,42 +53,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
         &sc.params,
     )?;
     if a.summary {
-        let Some(grid) = sc.grid else {
-            return Err(Error::Invalid(
-                "--summary streams a --grid; give one".into(),
-            ));
-        };
-        let bar = progress_bar(grid.a.n * grid.b.n, a.quiet);
-        let t0 = std::time::Instant::now();
-        let s = shearfree::kernel::check::summarise_grid(
-            g,
-            &sc.foliation,
-            &stress,
-            &grid,
-            a.tol,
-            &mut |d, _| bar.set_position(d as u64),
-        )?;
-        bar.finish_and_clear();
-        if a.json {
-            let mut v = json!({"summary": s, "geometry": g.to_string(), "seconds": t0.elapsed().as_secs_f64()});
-            crate::cli::stamp(&mut v);
-            outln!("{}", to_json(&v)?);
-        } else {
-            outln!(
-                "shearfree check --summary: {g} scene, {} = {}, {} points streamed in {:.2} s",
-                sc.kind,
-                sc.source,
-                s.points,
-                t0.elapsed().as_secs_f64()
-            );
-            outln!(
-                "  undefined {}, ill-conditioned {}, disagreeing {}; largest disagreement {:.3e} relative ({:.3e} absolute), up to {:.1} digits lost",
-                s.undefined, s.ill_conditioned, s.disagreeing, s.max_rel_disagreement, s.max_abs_disagreement, s.max_digits_lost
-            );
-            outln!("{}", report::summary_verdict(&s));
-        }
-        sc.notes.iter().for_each(|n| crate::cli::note(n));
-        return Ok(status(s.agree));
+        return check_summary(&a, &sc, &stress);
     }
     if let Some(path) = &a.csv {
         shearfree::render::output::check_writable(path)?;
@@ -155,6 +120,52 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     }
     sc.notes.iter().for_each(|n| crate::cli::note(n));
     Ok(status(report.summary.agree))
+}
+
+/// `check --summary`: the grid streamed, one line of counts.
+fn check_summary(
+    a: &CheckArgs,
+    sc: &crate::cli::input::Scene,
+    stress: &FormulaStress,
+) -> Result<ExitCode, Error> {
+    let g = a.scene.geometry;
+    let Some(grid) = sc.grid else {
+        return Err(Error::Invalid(
+            "--summary streams a --grid; give one".into(),
+        ));
+    };
+    let bar = progress_bar(grid.a.n * grid.b.n, a.quiet);
+    let t0 = std::time::Instant::now();
+    let s = shearfree::kernel::check::summarise_grid(
+        g,
+        &sc.foliation,
+        stress,
+        &grid,
+        a.tol,
+        &mut |d, _| bar.set_position(d as u64),
+    )?;
+    bar.finish_and_clear();
+    if a.json {
+        let mut v =
+            json!({"summary": s, "geometry": g.to_string(), "seconds": t0.elapsed().as_secs_f64()});
+        crate::cli::stamp(&mut v);
+        outln!("{}", to_json(&v)?);
+    } else {
+        outln!(
+            "shearfree check --summary: {g} scene, {} = {}, {} points streamed in {:.2} s",
+            sc.kind,
+            sc.source,
+            s.points,
+            t0.elapsed().as_secs_f64()
+        );
+        outln!(
+            "  undefined {}, ill-conditioned {}, disagreeing {}; largest disagreement {:.3e} relative ({:.3e} absolute), up to {:.1} digits lost",
+            s.undefined, s.ill_conditioned, s.disagreeing, s.max_rel_disagreement, s.max_abs_disagreement, s.max_digits_lost
+        );
+        outln!("{}", report::summary_verdict(&s));
+    }
+    sc.notes.iter().for_each(|n| crate::cli::note(n));
+    Ok(status(s.agree))
 }
 
 pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {

@@ -58,7 +58,7 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
         Some(&a.criterion),
     )?;
     let name = a.data.display().to_string();
-    let auto = a.orientation == "auto";
+    let auto = a.orientation == crate::cli::input::OrientationChoice::Auto;
     if a.grid_out.any() {
         let samples = table.samples(a.geometry, a.column.as_deref())?;
         if matches!(samples, shearfree::model::table::Samples::Scattered(_)) {

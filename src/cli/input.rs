@@ -19,6 +19,16 @@ use shearfree::model::sampled::sampled_from_table;
 use shearfree::model::table::read_data_file;
 use shearfree::numerics::pspline::{Criterion, PSplineOptions};
 
+/// How `--orientation` orients e3.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OrientationChoice {
+    /// Reverse e1 and e3 where most of the points would otherwise have
+    /// cos(theta) < 0 (with a note).
+    Auto,
+    /// Keep e3 along grad omega.
+    AsGiven,
+}
+
 /// The flag that gives a quantity on the command line.
 pub fn flag_for(quantity: &str) -> Option<&'static str> {
     Some(match quantity {
@@ -194,12 +204,13 @@ pub fn scene_core(
     } else {
         scene_points(a)?
     };
-    let (foliation, orientation) = if a.orientation == "auto" {
+    let (foliation, orientation) = if a.orientation == OrientationChoice::Auto {
         Oriented::auto(foliation, &points)
     } else {
         Oriented::as_given(foliation, &points)
     };
-    let (mut notes, law_note) = orientation_notes(a.orientation == "auto", &orientation);
+    let (mut notes, law_note) =
+        orientation_notes(a.orientation == OrientationChoice::Auto, &orientation);
     if a.data.is_some() && a.data_model == "erfc" {
         notes.push(format!(
             "note: --data-model erfc: the sheets are the analytic foliation of Fenistein's fit (`shearfree fit --data-model erfc` shows its tables); the error bars (theta, kappa1, kappa3 and the residual) are propagated from the tables' errors: --omega '{}'",
@@ -407,13 +418,14 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
         incline: a.constitutive.incline,
     };
     let options = BuildOptions {
-        orient: s.orientation == "auto",
+        orient: s.orientation == OrientationChoice::Auto,
         drop_unused,
     };
     let scene = ParametricScene::from_formulas(
         s.geometry, foliation, stress, body, &params, free, &points, options,
     )?;
-    let (mut notes, law_note) = orientation_notes(s.orientation == "auto", &scene.orientation);
+    let (mut notes, law_note) =
+        orientation_notes(s.orientation == OrientationChoice::Auto, &scene.orientation);
     notes.extend(law_note);
     let fol_src = s
         .omega

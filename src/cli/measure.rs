@@ -35,9 +35,7 @@ fn parse_theta_range(s: &str) -> Result<[f64; 2], Error> {
 }
 
 pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
-    use shearfree::studies::measure::{
-        measure, read_fields, stress_columns, Binning, MeasureOptions, StressSign,
-    };
+    use shearfree::studies::measure::{measure, read_fields, StressSign};
     let g = a.geometry;
     for path in [&a.csv, &a.svg, &a.png, &a.map, &a.balance_map]
         .into_iter()
@@ -46,30 +44,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         shearfree::render::output::check_writable(path)?;
     }
     crate::cli::gridout::check(&a.grid_out)?;
-    // --column NAME (omega) and --column KEY=NAME (stress renames).
-    let defaults = stress_columns(g);
-    let mut names: [String; 6] = defaults.map(str::to_string);
-    let mut omega_column = None;
-    for c in &a.column {
-        match c.split_once('=') {
-            Some((key, col)) => {
-                let Some(k) = defaults.iter().position(|d| *d == key.trim()) else {
-                    return Err(Error::Malformed {
-                        quantity: "column",
-                        text: c.clone(),
-                        reason: format!(
-                            "`{}` is not a stress component of the {g} scene; they are {}",
-                            key.trim(),
-                            defaults.join(", ")
-                        ),
-                    }
-                    .context("--column"));
-                };
-                names[k] = col.trim().to_string();
-            }
-            None => omega_column = Some(c.as_str()),
-        }
-    }
+    let (names, omega_column) = stress_names(&a)?;
     let mut table = crate::cli::input::read_data(&a.data, g, a.window.as_deref())?;
     crate::cli::input::override_correlation_length(&mut table, a.correlation_length)?;
     let file = a.data.display().to_string();
@@ -83,36 +58,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
     // The errors' correlation length: given, else as the file declares it
     // (coarse-grain writes its kernel's), else none.
     let length = table.correlation_length;
-    let opt = MeasureOptions {
-        bins: a.bins,
-        binning: if a.binning == "equal-width" {
-            Binning::EqualWidth
-        } else {
-            Binning::EqualCount
-        },
-        body: BodyForce {
-            rho_g: a.rho_g,
-            incline: a.incline,
-        },
-        spline: crate::cli::input::spline_options(
-            a.smoothing.as_deref(),
-            a.segments.as_deref(),
-            Some(&a.criterion),
-        )?,
-        theta_range: a
-            .theta_range
-            .as_deref()
-            .map(parse_theta_range)
-            .transpose()?,
-        sheets: if a.data_model == "erfc" {
-            shearfree::studies::measure::SheetModel::Erfc
-        } else {
-            shearfree::studies::measure::SheetModel::Spline
-        },
-        correlated_nodes: length.map_or(1.0, |l| {
-            shearfree::studies::measure::correlated_nodes(l, &fields.omega)
-        }),
-    };
+    let opt = measure_options(&a, &fields, length)?;
     let rep = measure(&fields, &opt)?;
     match (&rep.erfc, table.given_error(g, omega_column)) {
         (Some(_), Some((source, _))) => crate::cli::note(&format!(
@@ -135,69 +81,7 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         let csv = crate::cli::with_provenance(shearfree::render::csv::measure_csv(&rep));
         write_atomic(path, csv.as_bytes())?;
     }
-    if let Some(fig) = Figure::asked(&a.svg, &a.png) {
-        let curve = match &law {
-            Some((fit, _)) => {
-                let mut fixed = shearfree::expr::Params::new();
-                for p in &fit.parameters {
-                    fixed.insert(p.name.clone(), p.value);
-                }
-                Some(
-                    shearfree::expr::Expr::parse(&fit.formula, &["theta"], &fixed).map_err(
-                        |source| Error::Formula {
-                            quantity: "law",
-                            source,
-                        },
-                    )?,
-                )
-            }
-            None => None,
-        };
-        let f = |t: f64| curve.as_ref().map_or(f64::NAN, |e| e.eval(&[t]));
-        let label = a.law.as_deref().unwrap_or("");
-        let svg = shearfree::render::plot::measure_svg(
-            &rep,
-            curve.as_ref().map(|_| (label, &f as &dyn Fn(f64) -> f64)),
-        )?;
-        fig.write(&svg)?;
-    }
-    if a.grid_out.any() {
-        let grid = uniform_grid(&fields.omega).ok_or_else(|| {
-            Error::Invalid(
-                "--netcdf and --vtk write evenly spaced nodes; these data are not on an evenly spaced grid"
-                    .into(),
-            )
-        })?;
-        let units = crate::cli::gridout::units(&a.grid_out);
-        let ds = shearfree::render::grids::measure(&rep, &grid, units)?;
-        crate::cli::gridout::write(&a.grid_out, ds)?;
-    }
-    if a.map.is_some() || a.balance_map.is_some() {
-        let grid = uniform_grid(&fields.omega).ok_or_else(|| {
-            Error::Invalid(
-                "--map and --balance-map draw evenly spaced cells; these data are not on an evenly spaced grid"
-                    .into(),
-            )
-        })?;
-        let sheets = shearfree::render::plot::Sheet::unlabelled(
-            &shearfree::studies::trace::sheets_across(g, &rep.foliation, &grid, 9),
-        );
-        let unit = a.grid_out.length_unit.as_deref();
-        if let Some(path) = &a.map {
-            let component = match a.departure.as_str() {
-                "s12" => 0,
-                "s13" => 1,
-                _ => 2,
-            };
-            let svg =
-                shearfree::render::plot::departure_map_svg(&rep, &grid, &sheets, component, unit)?;
-            Figure::by_extension(path).write(&svg)?;
-        }
-        if let Some(path) = &a.balance_map {
-            let svg = shearfree::render::plot::measured_balance_svg(&rep, &grid, &sheets, unit)?;
-            Figure::by_extension(path).write(&svg)?;
-        }
-    }
+    measure_figures(&a, &rep, law.as_ref(), &fields)?;
     if a.json {
         let mut v = shearfree::render::json::measure_json(&rep);
         v["file"] = json!(file);
@@ -224,6 +108,151 @@ pub fn measure_cmd(a: MeasureArgs) -> Result<ExitCode, Error> {
         crate::cli::note("note: omega increases outward in these data: e1 and e3 are reversed (theta + pi) so that theta follows the reference's convention; the sign of mu = s23/s33 is that of this frame");
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The six stress columns (the scene's names, renamed by `--column
+/// KEY=NAME`) and the level function's column (`--column NAME`).
+fn stress_names(a: &MeasureArgs) -> Result<([String; 6], Option<&str>), Error> {
+    // --column NAME (omega) and --column KEY=NAME (stress renames).
+    let g = a.geometry;
+    let defaults = shearfree::studies::measure::stress_columns(g);
+    let mut names: [String; 6] = defaults.map(str::to_string);
+    let mut omega_column = None;
+    for c in &a.column {
+        match c.split_once('=') {
+            Some((key, col)) => {
+                let Some(k) = defaults.iter().position(|d| *d == key.trim()) else {
+                    return Err(Error::Malformed {
+                        quantity: "column",
+                        text: c.clone(),
+                        reason: format!(
+                            "`{}` is not a stress component of the {g} scene; they are {}",
+                            key.trim(),
+                            defaults.join(", ")
+                        ),
+                    }
+                    .context("--column"));
+                };
+                names[k] = col.trim().to_string();
+            }
+            None => omega_column = Some(c.as_str()),
+        }
+    }
+    Ok((names, omega_column))
+}
+
+/// The measurement's settings from the flags, with `length` the errors'
+/// correlation length.
+fn measure_options(
+    a: &MeasureArgs,
+    fields: &shearfree::studies::measure::MeasuredFields,
+    length: Option<f64>,
+) -> Result<shearfree::studies::measure::MeasureOptions, Error> {
+    Ok(shearfree::studies::measure::MeasureOptions {
+        bins: a.bins,
+        binning: if a.binning == "equal-width" {
+            shearfree::studies::measure::Binning::EqualWidth
+        } else {
+            shearfree::studies::measure::Binning::EqualCount
+        },
+        body: BodyForce {
+            rho_g: a.rho_g,
+            incline: a.incline,
+        },
+        spline: crate::cli::input::spline_options(
+            a.smoothing.as_deref(),
+            a.segments.as_deref(),
+            Some(&a.criterion),
+        )?,
+        theta_range: a
+            .theta_range
+            .as_deref()
+            .map(parse_theta_range)
+            .transpose()?,
+        sheets: if a.data_model == "erfc" {
+            shearfree::studies::measure::SheetModel::Erfc
+        } else {
+            shearfree::studies::measure::SheetModel::Spline
+        },
+        correlated_nodes: length.map_or(1.0, |l| {
+            shearfree::studies::measure::correlated_nodes(l, &fields.omega)
+        }),
+    })
+}
+
+/// The figures and grids asked for: --svg/--png (with the law's curve),
+/// --netcdf/--vtk, --map and --balance-map.
+fn measure_figures(
+    a: &MeasureArgs,
+    rep: &shearfree::studies::measure::MeasureReport,
+    law: Option<&MeasureLaw>,
+    fields: &shearfree::studies::measure::MeasuredFields,
+) -> Result<(), Error> {
+    let g = a.geometry;
+    if let Some(fig) = Figure::asked(&a.svg, &a.png) {
+        let curve = match law {
+            Some((fit, _)) => {
+                let mut fixed = shearfree::expr::Params::new();
+                for p in &fit.parameters {
+                    fixed.insert(p.name.clone(), p.value);
+                }
+                Some(
+                    shearfree::expr::Expr::parse(&fit.formula, &["theta"], &fixed).map_err(
+                        |source| Error::Formula {
+                            quantity: "law",
+                            source,
+                        },
+                    )?,
+                )
+            }
+            None => None,
+        };
+        let f = |t: f64| curve.as_ref().map_or(f64::NAN, |e| e.eval(&[t]));
+        let label = a.law.as_deref().unwrap_or("");
+        let svg = shearfree::render::plot::measure_svg(
+            rep,
+            curve.as_ref().map(|_| (label, &f as &dyn Fn(f64) -> f64)),
+        )?;
+        fig.write(&svg)?;
+    }
+    if a.grid_out.any() {
+        let grid = uniform_grid(&fields.omega).ok_or_else(|| {
+            Error::Invalid(
+                "--netcdf and --vtk write evenly spaced nodes; these data are not on an evenly spaced grid"
+                    .into(),
+            )
+        })?;
+        let units = crate::cli::gridout::units(&a.grid_out);
+        let ds = shearfree::render::grids::measure(rep, &grid, units)?;
+        crate::cli::gridout::write(&a.grid_out, ds)?;
+    }
+    if a.map.is_some() || a.balance_map.is_some() {
+        let grid = uniform_grid(&fields.omega).ok_or_else(|| {
+            Error::Invalid(
+                "--map and --balance-map draw evenly spaced cells; these data are not on an evenly spaced grid"
+                    .into(),
+            )
+        })?;
+        let sheets = shearfree::render::plot::Sheet::unlabelled(
+            &shearfree::studies::trace::sheets_across(g, &rep.foliation, &grid, 9),
+        );
+        let unit = a.grid_out.length_unit.as_deref();
+        if let Some(path) = &a.map {
+            let component = match a.departure.as_str() {
+                "s12" => 0,
+                "s13" => 1,
+                _ => 2,
+            };
+            let svg =
+                shearfree::render::plot::departure_map_svg(rep, &grid, &sheets, component, unit)?;
+            Figure::by_extension(path).write(&svg)?;
+        }
+        if let Some(path) = &a.balance_map {
+            let svg = shearfree::render::plot::measured_balance_svg(rep, &grid, &sheets, unit)?;
+            Figure::by_extension(path).write(&svg)?;
+        }
+    }
+    Ok(())
 }
 
 /// The law fit of `measure --law`: the binned mu against the template, and

@@ -215,52 +215,7 @@ pub fn balance_text(
         }
     }
     if let Some(d) = &r.data {
-        let how = match d.noise_draws {
-            0 => "the noise propagated linearly".to_string(),
-            n => format!("the noise from {n} refits over draws of the data's noise"),
-        };
-        let _ = writeln!(
-            out,
-            "errors from the data: the noise, smoothing bias and resolution of the fitted sheets through the balance at {} points ({how})",
-            d.points
-        );
-        if let Some(c) = &d.resolution_refits {
-            let fewer: Vec<String> = c.fewer.iter().map(|f| f.to_string()).collect();
-            let _ = writeln!(
-                out,
-                "resolution: the spread of the estimate over the sheets' basis and refits with {} segments fewer in each direction",
-                fewer.join(" and ")
-            );
-        }
-        for (i, p) in r.parameters.iter().enumerate() {
-            if let (Some(v), Some(n), Some(b), Some(s)) = (p.value, d.noise[i], d.bias[i], d.std[i])
-            {
-                let res = d.resolution[i]
-                    .map(|x| format!(", resolution {x:.2e}"))
-                    .unwrap_or_default();
-                let scatter = p
-                    .scatter_std
-                    .map(|x| format!("; the residual's scatter alone says {x:.2e}"))
-                    .unwrap_or_default();
-                let _ = writeln!(
-                    out,
-                    "  {:<width$}   noise {n:.2e}, smoothing bias {b:.2e}{res}{scatter}",
-                    p.name
-                );
-                if v.abs() <= 2.0 * s {
-                    let _ = writeln!(
-                        out,
-                        "  {:<width$}   the data do not determine its sign: the 2-sigma interval [{:.4}, {:.4}] contains 0",
-                        p.name,
-                        v - 2.0 * s,
-                        v + 2.0 * s
-                    );
-                }
-            }
-        }
-        if let Some(g) = &d.goodness {
-            let _ = writeln!(out, "goodness of fit: {}", g.verdict());
-        }
+        data_errors_text(&mut out, r, d, width);
     }
     let verdict = match (&r.degenerate, r.converged) {
         (Some(_), _) => "DEGENERATE",
@@ -588,4 +543,59 @@ pub fn erfc_model_text(m: &crate::studies::fenistein::ErfcModel, file: &str) -> 
         m.omega
     ));
     s
+}
+
+/// The lines of a balance's errors from the data behind its sheets.
+#[cfg(feature = "balance")]
+fn data_errors_text(
+    out: &mut String,
+    r: &crate::studies::balance::BalanceReport,
+    d: &crate::studies::balance::data::DataErrors,
+    width: usize,
+) {
+    let how = match d.noise_draws {
+        0 => "the noise propagated linearly".to_string(),
+        n => format!("the noise from {n} refits over draws of the data's noise"),
+    };
+    let _ = writeln!(
+        out,
+        "errors from the data: the noise, smoothing bias and resolution of the fitted sheets through the balance at {} points ({how})",
+        d.points
+    );
+    if let Some(c) = &d.resolution_refits {
+        let fewer: Vec<String> = c.fewer.iter().map(|f| f.to_string()).collect();
+        let _ = writeln!(
+            out,
+            "resolution: the spread of the estimate over the sheets' basis and refits with {} segments fewer in each direction",
+            fewer.join(" and ")
+        );
+    }
+    for (i, p) in r.parameters.iter().enumerate() {
+        if let (Some(v), Some(n), Some(b), Some(s)) = (p.value, d.noise[i], d.bias[i], d.std[i]) {
+            let res = d.resolution[i]
+                .map(|x| format!(", resolution {x:.2e}"))
+                .unwrap_or_default();
+            let scatter = p
+                .scatter_std
+                .map(|x| format!("; the residual's scatter alone says {x:.2e}"))
+                .unwrap_or_default();
+            let _ = writeln!(
+                out,
+                "  {:<width$}   noise {n:.2e}, smoothing bias {b:.2e}{res}{scatter}",
+                p.name
+            );
+            if v.abs() <= 2.0 * s {
+                let _ = writeln!(
+                    out,
+                    "  {:<width$}   the data do not determine its sign: the 2-sigma interval [{:.4}, {:.4}] contains 0",
+                    p.name,
+                    v - 2.0 * s,
+                    v + 2.0 * s
+                );
+            }
+        }
+    }
+    if let Some(g) = &d.goodness {
+        let _ = writeln!(out, "goodness of fit: {}", g.verdict());
+    }
 }
