@@ -134,14 +134,7 @@ pub fn jacobian_cost(n: usize, reps: usize) -> Result<Value> {
             );
         });
         // The Jacobian path's residual is the plain one (to rounding).
-        let mut worst = 0.0f64;
-        for (a, b) in out.iter().zip(&jout) {
-            if let (Ok(a), Ok(b)) = (a, b) {
-                for c in 0..3 {
-                    worst = worst.max((a.residual[c] - b.residual[c]).abs() / (1.0 + a.norm));
-                }
-            }
-        }
+        let worst = largest_difference(&out, &jout);
         let ns = 1e9 * t / n as f64;
         rows.push(json!({
             "k": k,
@@ -161,4 +154,21 @@ pub fn jacobian_cost(n: usize, reps: usize) -> Result<Value> {
         "parametric_f64_ns_per_point": f64_path,
         "jacobian": rows,
     }))
+}
+
+/// The largest difference of the residuals of the plain path `plain` and
+/// the Jacobian path `jacobian`, relative to 1 + |R|.
+fn largest_difference(
+    plain: &[Result<crate::kernel::residual::ResidualValues, crate::error::Undefined>],
+    jacobian: &[Result<crate::kernel::jacobian::ResidualJacobian, crate::error::Undefined>],
+) -> f64 {
+    let mut worst = 0.0f64;
+    for (a, b) in plain.iter().zip(jacobian) {
+        if let (Ok(a), Ok(b)) = (a, b) {
+            for c in 0..3 {
+                worst = worst.max((a.residual[c] - b.residual[c]).abs() / (1.0 + a.norm));
+            }
+        }
+    }
+    worst
 }
