@@ -137,69 +137,9 @@ impl Demmler {
 /// not implemented for scattered data (an error). Segments: `opt.segments`,
 /// or [`auto_segments`] (at most 625 quintic coefficients).
 pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) -> Result<PSpline> {
-    validate_options(opt)?;
+    let (bx, bz) = scattered_basis(xs, zs, y, opt)?;
     let n = y.len();
-    if xs.len() != n || zs.len() != n {
-        return Err(Error::Invalid(format!(
-            "values: {} values at {} x and {} z coordinates",
-            n,
-            xs.len(),
-            zs.len()
-        )));
-    }
-    if opt.smoothing.is_none() && opt.criterion == Criterion::Reml {
-        return Err(Error::Malformed {
-            quantity: "smoothing criterion",
-            text: "reml".into(),
-            reason: "REML is implemented for grid data only; scattered data use GCV".into(),
-        });
-    }
-    let p = opt.degree;
-    let need = (p + 2) * (p + 2);
-    if n < need {
-        return Err(Error::OutOfRange {
-            quantity: "scattered points",
-            value: n as f64,
-            expected: "a spline fit of scattered data needs at least (degree + 2)^2 points (49 for the default quintic)",
-        });
-    }
-    let span = |v: &[f64]| {
-        v.iter()
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
-                (a.min(x), b.max(x))
-            })
-    };
-    let ((x0, x1), (z0, z1)) = (span(xs), span(zs));
-    if !(x1 > x0 && z1 > z0) {
-        return Err(Error::Invalid(
-            "data: the scattered points span no area (all on one line)".into(),
-        ));
-    }
-    let [mx, mz] = opt
-        .segments
-        .unwrap_or_else(|| auto_segments(n, [x1 - x0, z1 - z0], p));
-    for (quantity, m) in [
-        ("spline segments along h", mx),
-        ("spline segments along z", mz),
-    ] {
-        if m == 0 {
-            return Err(Error::OutOfRange {
-                quantity,
-                value: 0.0,
-                expected: "must be at least 1",
-            });
-        }
-    }
-    let (kx, kz) = (mx + p, mz + p);
-    if kx * kz > MAX_SCATTERED_BASIS {
-        return Err(Error::OutOfRange {
-            quantity: "spline coefficients",
-            value: (kx * kz) as f64,
-            expected: "a scattered-data fit takes at most 625 coefficients ((segments along h + degree) x (segments along z + degree))",
-        });
-    }
-    let bx = UniformBasis::new(x0, x1, mx, p);
-    let bz = UniformBasis::new(z0, z1, mz, p);
+    let ([mx, mz], [kx, kz]) = ([bx.segments(), bz.segments()], [bx.len(), bz.len()]);
     let (g, bty, yy) = normal_equations(&bx, &bz, xs, zs, y);
     let (px, pz) = (
         difference_penalty(kx, opt.penalty_order),
@@ -267,6 +207,82 @@ pub fn fit_scattered(xs: &[f64], zs: &[f64], y: &[f64], opt: &PSplineOptions) ->
         f64::NAN
     };
     Ok(spline)
+}
+
+/// The bases along x and z of a scattered fit of `y` at (`xs`, `zs`), the
+/// data and the options checked: `opt.segments` or [`auto_segments`], at
+/// most [`MAX_SCATTERED_BASIS`] coefficients.
+fn scattered_basis(
+    xs: &[f64],
+    zs: &[f64],
+    y: &[f64],
+    opt: &PSplineOptions,
+) -> Result<(UniformBasis, UniformBasis)> {
+    validate_options(opt)?;
+    let n = y.len();
+    if xs.len() != n || zs.len() != n {
+        return Err(Error::Invalid(format!(
+            "values: {} values at {} x and {} z coordinates",
+            n,
+            xs.len(),
+            zs.len()
+        )));
+    }
+    if opt.smoothing.is_none() && opt.criterion == Criterion::Reml {
+        return Err(Error::Malformed {
+            quantity: "smoothing criterion",
+            text: "reml".into(),
+            reason: "REML is implemented for grid data only; scattered data use GCV".into(),
+        });
+    }
+    let p = opt.degree;
+    let need = (p + 2) * (p + 2);
+    if n < need {
+        return Err(Error::OutOfRange {
+            quantity: "scattered points",
+            value: n as f64,
+            expected: "a spline fit of scattered data needs at least (degree + 2)^2 points (49 for the default quintic)",
+        });
+    }
+    let span = |v: &[f64]| {
+        v.iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| {
+                (a.min(x), b.max(x))
+            })
+    };
+    let ((x0, x1), (z0, z1)) = (span(xs), span(zs));
+    if !(x1 > x0 && z1 > z0) {
+        return Err(Error::Invalid(
+            "data: the scattered points span no area (all on one line)".into(),
+        ));
+    }
+    let [mx, mz] = opt
+        .segments
+        .unwrap_or_else(|| auto_segments(n, [x1 - x0, z1 - z0], p));
+    for (quantity, m) in [
+        ("spline segments along h", mx),
+        ("spline segments along z", mz),
+    ] {
+        if m == 0 {
+            return Err(Error::OutOfRange {
+                quantity,
+                value: 0.0,
+                expected: "must be at least 1",
+            });
+        }
+    }
+    let (kx, kz) = (mx + p, mz + p);
+    if kx * kz > MAX_SCATTERED_BASIS {
+        return Err(Error::OutOfRange {
+            quantity: "spline coefficients",
+            value: (kx * kz) as f64,
+            expected: "a scattered-data fit takes at most 625 coefficients ((segments along h + degree) x (segments along z + degree))",
+        });
+    }
+    Ok((
+        UniformBasis::new(x0, x1, mx, p),
+        UniformBasis::new(z0, z1, mz, p),
+    ))
 }
 
 /// The normal equations of the least-squares fit in the tensor basis

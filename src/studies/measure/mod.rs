@@ -466,6 +466,70 @@ fn measured_balance(
     [b[0] - f[0], b[1] - f[1], b[2] - f[2]]
 }
 
+/// The measured stress's force balance at each node, where the fits are
+/// trusted (`None` elsewhere and on the axis).
+fn measured_balances(
+    g: Geometry,
+    fol: &Oriented<FoliationSpec>,
+    fits: &[Option<SampledField>; 6],
+    nodes: &[[f64; 2]],
+    values: &dyn Fn(usize) -> [f64; 6],
+    body: BodyForce,
+) -> Vec<Option<[f64; 3]>> {
+    nodes
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            // Trusted where the velocity's fit is (same grid, same margins),
+            // or with the erfc model's sheets where the stress fits are;
+            // the noise gate of the sheets does not concern the stress.
+            let edge_ok = match &fol.inner {
+                FoliationSpec::Data(d) => d.field.trusted_region(p[0], p[1]).is_ok(),
+                _ => fits
+                    .iter()
+                    .flatten()
+                    .all(|f| f.trusted_region(p[0], p[1]).is_ok()),
+            };
+            let on_axis = g == Geometry::Axisymmetric && p[0] <= 0.0;
+            (edge_ok && !on_axis).then(|| measured_balance(g, fits, values(k), body, p[0], p[1]))
+        })
+        .collect()
+}
+
+/// The `defined` points whose theta lies in `opt.theta_range`, at least
+/// two per bin.
+fn binned_points<'a>(
+    defined: &[&'a MeasuredPoint],
+    opt: &MeasureOptions,
+) -> Result<Vec<&'a MeasuredPoint>> {
+    if let Some([lo, hi]) = opt.theta_range {
+        crate::error::ensure(
+            "theta range",
+            hi - lo,
+            lo.is_finite() && hi.is_finite() && lo < hi,
+            "must be LO:HI with finite LO < HI (radians)",
+        )?;
+    }
+    let binned: Vec<&MeasuredPoint> = defined
+        .iter()
+        .copied()
+        .filter(|p| in_theta_range(opt.theta_range, p.theta))
+        .collect();
+    if binned.len() < 2 * opt.bins.max(2) {
+        let range = opt
+            .theta_range
+            .map(|[lo, hi]| format!(" with theta in [{lo}, {hi}]"))
+            .unwrap_or_default();
+        return Err(Error::Invalid(format!(
+            "the frame and the stress are defined at {} nodes{range} only; {} bins need at least {} (more data, fewer bins, or a lower noise gate)",
+            binned.len(),
+            opt.bins,
+            2 * opt.bins.max(2)
+        )));
+    }
+    Ok(binned)
+}
+
 fn departure(values: &[f64], stds: &[f64], correlated: f64) -> Departure {
     let n = values.len().max(1) as f64;
     let w: f64 = stds.iter().map(|s| 1.0 / (s * s)).sum();
@@ -557,51 +621,9 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
             )),
         })
         .collect();
-    let balance_points: Vec<Option<[f64; 3]>> = nodes
-        .iter()
-        .enumerate()
-        .map(|(k, p)| {
-            // Trusted where the velocity's fit is (same grid, same margins),
-            // or with the erfc model's sheets where the stress fits are;
-            // the noise gate of the sheets does not concern the stress.
-            let edge_ok = match &fol.inner {
-                FoliationSpec::Data(d) => d.field.trusted_region(p[0], p[1]).is_ok(),
-                _ => fits
-                    .iter()
-                    .flatten()
-                    .all(|f| f.trusted_region(p[0], p[1]).is_ok()),
-            };
-            let on_axis = g == Geometry::Axisymmetric && p[0] <= 0.0;
-            (edge_ok && !on_axis)
-                .then(|| measured_balance(g, &fits, values(k), opt.body, p[0], p[1]))
-        })
-        .collect();
+    let balance_points = measured_balances(g, &fol, &fits, &nodes, &values, opt.body);
     let defined: Vec<&MeasuredPoint> = points.iter().filter_map(|p| p.outcome.values()).collect();
-    if let Some([lo, hi]) = opt.theta_range {
-        crate::error::ensure(
-            "theta range",
-            hi - lo,
-            lo.is_finite() && hi.is_finite() && lo < hi,
-            "must be LO:HI with finite LO < HI (radians)",
-        )?;
-    }
-    let binned: Vec<&MeasuredPoint> = defined
-        .iter()
-        .copied()
-        .filter(|p| in_theta_range(opt.theta_range, p.theta))
-        .collect();
-    if binned.len() < 2 * opt.bins.max(2) {
-        let range = opt
-            .theta_range
-            .map(|[lo, hi]| format!(" with theta in [{lo}, {hi}]"))
-            .unwrap_or_default();
-        return Err(Error::Invalid(format!(
-            "the frame and the stress are defined at {} nodes{range} only; {} bins need at least {} (more data, fewer bins, or a lower noise gate)",
-            binned.len(),
-            opt.bins,
-            2 * opt.bins.max(2)
-        )));
-    }
+    let binned = binned_points(&defined, opt)?;
     let mut tally = tally::Tally::default();
     let bins: Vec<Bin> = bins_of(&binned, |p| p.theta, opt.bins, opt.binning)
         .into_iter()
