@@ -131,6 +131,13 @@ fn the_balance_error_includes_the_sheets_resolution() {
         (with * with - without * without - res * res).abs() <= 1e-9 * with * with,
         "{with} against {without} and {res}"
     );
+    // The parts add up: noise, smoothing bias and resolution.
+    let n = d.noise[0].unwrap();
+    let b = d.bias[0].unwrap();
+    assert!(
+        (with * with - n * n - b * b - res * res).abs() <= 1e-9 * with * with,
+        "{with}: noise {n}, bias {b}, resolution {res}"
+    );
     // The smoothing bias part is the same with or without it.
     let (b1, b0) = (
         d.bias[0].unwrap(),
