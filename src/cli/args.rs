@@ -505,8 +505,8 @@ pub struct ResidualArgs {
     pub png: Option<PathBuf>,
     /// What the --svg / --png map shows: `norm` (log10 |R|) or the signed component `r1`, `r2`, `r3`
     /// on a diverging scale (with nu = 1 and hydrostatic P only R2 is non-zero).
-    #[arg(long, value_name = "norm|r1|r2|r3", default_value = "norm", value_parser = ["norm", "r1", "r2", "r3"], requires = "figure")]
-    pub map: String,
+    #[arg(long, value_enum, default_value_t = crate::cli::commands::MapShows::Norm, requires = "figure")]
+    pub map: crate::cli::commands::MapShows,
     #[command(flatten)]
     pub grid_out: GridOutputArgs,
     /// Only the summary (max, RMS, worst point) of a --grid, streamed line by line in constant

@@ -207,20 +207,8 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     }
     crate::cli::gridout::check(&a.grid_out)?;
     let figure = Figure::asked(&a.svg, &a.png);
-    if figure.is_some() && sc.grid.is_none() {
-        return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
-    }
+    check_residual_figure(figure.is_some(), &sc)?;
     let out_grid = crate::cli::gridout::grid_for(&a.grid_out, sc.grid.as_ref(), sc.points.len())?;
-    if figure.is_some() && sc.grid.is_some_and(|g| g.a.n * g.b.n != sc.points.len()) {
-        return Err(Error::Invalid(
-            "--svg maps the --grid alone; leave out --at and --points for it".into(),
-        ));
-    }
-    if figure.is_some() && sc.grid.is_some_and(|g| g.a.log || g.b.log) {
-        return Err(Error::Invalid(
-            "--svg draws a map of evenly spaced cells; use a linear --grid for it".into(),
-        ));
-    }
     let header = format!(
         "shearfree residual: {g} scene, {} = {}, mu = {}, nu = {}, pressure {}, H = {}, rho g = {}",
         sc.kind,
@@ -259,36 +247,7 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
         crate::cli::gridout::write(&a.grid_out, ds)?;
     }
     if let (Some(fig), Some(grid)) = (&figure, &sc.grid) {
-        let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
-        let what = match a.map.as_str() {
-            "r1" => "R1",
-            "r2" => "R2",
-            "r3" => "R3",
-            _ => "|R|",
-        };
-        let title = format!(
-            "residual {what} = div sigma - F: {} = {}; mu = {}, nu = {}, H = {}",
-            sc.kind,
-            sc.source,
-            a.constitutive.mu,
-            a.constitutive.nu,
-            a.constitutive.height()
-        );
-        let component = match a.map.as_str() {
-            "r1" => Some(0),
-            "r2" => Some(1),
-            "r3" => Some(2),
-            _ => None,
-        };
-        let svg = shearfree::render::plot::residual_map_svg(
-            &rep,
-            grid,
-            &shearfree::render::plot::Sheet::unlabelled(&sheets),
-            &title,
-            component,
-            a.grid_out.length_unit.as_deref(),
-        )?;
-        fig.write(&svg)?;
+        residual_map(&a, &sc, &rep, fig, grid)?;
     }
     if a.json {
         // Streamed: a tree of the points would take several times the text.
@@ -323,6 +282,74 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     let signs = shearfree::kernel::residual::stress_signs(&rep);
     residual_notes(&a, &sc, &rep.summary, &signs);
     Ok(status(rep.summary.undefined == 0))
+}
+
+/// What `residual --map` shows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MapShows {
+    /// log10 |R|.
+    Norm,
+    /// R1, signed, on a diverging scale.
+    R1,
+    /// R2, signed.
+    R2,
+    /// R3, signed.
+    R3,
+}
+
+/// `--svg`/`--png` of the residual need a full linear `--grid` alone.
+fn check_residual_figure(figure: bool, sc: &crate::cli::input::Scene) -> Result<(), Error> {
+    if figure && sc.grid.is_none() {
+        return Err(Error::Invalid("--svg draws a map and needs --grid".into()));
+    }
+    if figure && sc.grid.is_some_and(|g| g.a.n * g.b.n != sc.points.len()) {
+        return Err(Error::Invalid(
+            "--svg maps the --grid alone; leave out --at and --points for it".into(),
+        ));
+    }
+    if figure && sc.grid.is_some_and(|g| g.a.log || g.b.log) {
+        return Err(Error::Invalid(
+            "--svg draws a map of evenly spaced cells; use a linear --grid for it".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// The map of the residual (`--map`: r1, r2, r3 or the norm) over `grid`,
+/// with the sheets drawn across it.
+fn residual_map(
+    a: &ResidualArgs,
+    sc: &crate::cli::input::Scene,
+    rep: &shearfree::kernel::residual::ResidualReport,
+    fig: &Figure,
+    grid: &shearfree::model::points::Grid,
+) -> Result<(), Error> {
+    let g = a.scene.geometry;
+    let sheets = shearfree::studies::trace::sheets_across(g, &sc.foliation, grid, 9);
+    let (what, component) = match a.map {
+        MapShows::R1 => ("R1", Some(0)),
+        MapShows::R2 => ("R2", Some(1)),
+        MapShows::R3 => ("R3", Some(2)),
+        MapShows::Norm => ("|R|", None),
+    };
+    let title = format!(
+        "residual {what} = div sigma - F: {} = {}; mu = {}, nu = {}, H = {}",
+        sc.kind,
+        sc.source,
+        a.constitutive.mu,
+        a.constitutive.nu,
+        a.constitutive.height()
+    );
+    let svg = shearfree::render::plot::residual_map_svg(
+        rep,
+        grid,
+        &shearfree::render::plot::Sheet::unlabelled(&sheets),
+        &title,
+        component,
+        a.grid_out.length_unit.as_deref(),
+    )?;
+    fig.write(&svg)?;
+    Ok(())
 }
 
 /// The scene and the law as global attributes of a gridded residual file.
