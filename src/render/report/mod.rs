@@ -171,9 +171,8 @@ pub fn check_text(report: &CheckReport, header: &str) -> String {
     out
 }
 
-/// Render the demo report.
-pub fn demo_text(d: &DemoReport) -> String {
-    let mut out = String::new();
+/// The demo's scene and its eq. (18) check.
+fn demo_check_text(out: &mut String, d: &DemoReport) {
     let s = &d.check;
     let _ = writeln!(
         out,
@@ -212,6 +211,10 @@ pub fn demo_text(d: &DemoReport) -> String {
         "  (eq. (18) vs the moving-frame formula vs d_j sigma_ij of the 3D Cartesian field)"
     );
     let _ = writeln!(out);
+}
+
+/// The frame along the centre of the demo's zone.
+fn demo_centre_text(out: &mut String, d: &DemoReport) {
     let _ = writeln!(
         out,
         "the frame along the centre of the shear zone, r = Rc(z):"
@@ -233,6 +236,10 @@ pub fn demo_text(d: &DemoReport) -> String {
         );
     }
     let _ = writeln!(out);
+}
+
+/// Why constant mu gives no wide zone: Unger's centre, the family scan, the tension.
+fn demo_constant_mu_text(out: &mut String, d: &DemoReport) {
     let _ = writeln!(
         out,
         "constant mu cannot give wide shear zones (constant mu = {}, nu = 1, hydrostatic):",
@@ -280,6 +287,10 @@ pub fn demo_text(d: &DemoReport) -> String {
         );
     }
     let _ = writeln!(out);
+}
+
+/// Why mu(theta) gives one: the small-theta exponent (eq:wide).
+fn demo_wide_text(out: &mut String, d: &DemoReport) {
     let _ = writeln!(out, "orientation-dependent friction gives wide zones:");
     {
         let st = &d.small_theta;
@@ -297,6 +308,16 @@ pub fn demo_text(d: &DemoReport) -> String {
         }
     }
     let _ = writeln!(out);
+}
+
+/// Render the demo report.
+pub fn demo_text(d: &DemoReport) -> String {
+    let mut out = String::new();
+    demo_check_text(&mut out, d);
+    demo_centre_text(&mut out, d);
+    demo_constant_mu_text(&mut out, d);
+    demo_wide_text(&mut out, d);
+    let s = &d.check;
     let _ = writeln!(
         out,
         "{}",
