@@ -94,7 +94,7 @@ fn balance_one(
     let question = shearfree::studies::balance::question(law, &sc.free);
     let r = balance_scene(&sc, &points, options)?;
     let boot = match (&a.scene.data, a.bootstrap) {
-        (Some(path), n) if n > 0 => Some(bootstrap_balance(a, path, &sc, &points, options, &r, n)?),
+        (Some(_), n) if n > 0 => Some(bootstrap_balance(a, &sc, &points, options, &r, n)?),
         _ => None,
     };
     if a.csv.is_some() || out_grid.is_some() {
@@ -224,38 +224,19 @@ fn balance_compare(
     Ok(status(ok))
 }
 
-/// `balance --bootstrap N`: the data read again, refitted N times.
+/// `balance --bootstrap N`: the sheets' data refitted N times.
 fn bootstrap_balance(
     a: &BalanceArgs,
-    path: &std::path::Path,
     sc: &shearfree::model::parametric::ParametricScene,
     points: &[[f64; 2]],
     options: &shearfree::studies::balance::BalanceOptions,
     r: &shearfree::studies::balance::BalanceReport,
     n: usize,
 ) -> Result<shearfree::studies::balance::data::Bootstrap, Error> {
-    let mut table =
-        crate::cli::input::read_data(path, a.scene.geometry, a.scene.window.as_deref())?;
-    crate::cli::input::override_correlation_length(&mut table, a.scene.correlation_length)?;
-    let samples = shearfree::model::sampled::samples_from_table(
-        &table,
-        &path.display().to_string(),
-        a.scene.geometry,
-        a.scene.column.as_deref(),
-    )?;
-    let fit = crate::cli::input::spline_options(
-        a.scene.smoothing.as_deref(),
-        a.scene.segments.as_deref(),
-        None,
-    )?;
     let estimate: Vec<f64> = r.parameters.iter().map(|p| p.value_at_stop).collect();
     let bar = task_bar(n, "refits", true);
-    let errors = table.node_errors(a.scene.geometry, a.scene.column.as_deref())?;
     let b = shearfree::studies::balance::data::bootstrap(
         sc,
-        &samples,
-        errors.as_ref(),
-        &fit,
         points,
         options,
         &estimate,

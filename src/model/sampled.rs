@@ -107,16 +107,23 @@ impl SampledField {
     /// another basis of about the same resolution. `None` for a field not
     /// fitted here (no data kept).
     pub fn refit_coarser(&self, fewer: usize) -> Option<Result<SampledField>> {
-        let d = self.data.as_ref()?;
+        let (samples, errors, options) = self.fit_data()?;
         let segments = self
             .spline
             .segments()
             .map(|m| m.saturating_sub(fewer).max(1));
         let opt = PSplineOptions {
             segments: Some(segments),
-            ..d.options
+            ..*options
         };
-        Some(Self::fit_samples_given(&d.samples, d.errors.as_ref(), &opt))
+        Some(Self::fit_samples_given(samples, errors, &opt))
+    }
+
+    /// The samples the field was fitted to, their per-node errors and the
+    /// fit's settings; `None` for a field not fitted here.
+    pub fn fit_data(&self) -> Option<(&Samples, Option<&NodeErrors>, &PSplineOptions)> {
+        let d = self.data.as_ref()?;
+        Some((&d.samples, d.errors.as_ref(), &d.options))
     }
 
     /// The field of a spline fitted to grid samples, with the occupancy of

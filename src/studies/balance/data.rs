@@ -327,19 +327,16 @@ pub struct Bootstrap {
 }
 
 /// A parametric bootstrap of a balance on sheets from data: `draws` times,
-/// new samples are the fitted field at the sample points plus Gaussian
-/// noise of the fit's estimated size (missing grid nodes stay missing), the
-/// spline is fitted anew with `fit` (its smoothing chosen again), and the
-/// balance refitted from `estimate`. With per-node errors `errors` (grid
-/// samples) the noise is drawn from them instead, correlated as they are
+/// new samples are the fitted field at the sample points the field was
+/// fitted to plus Gaussian noise of the fit's estimated size (missing grid
+/// nodes stay missing), the spline is fitted anew with the field's own
+/// settings (its smoothing chosen again), and the balance refitted from
+/// `estimate`. With per-node errors (grid samples) the noise is drawn from
+/// them instead, correlated as they are
 /// ([`crate::model::synthetic::correlated_noise`]), and each refit takes
 /// them as the original fit did. `progress` is called after each draw.
-#[allow(clippy::too_many_arguments)]
 pub fn bootstrap(
     sc: &crate::model::parametric::ParametricScene,
-    samples: &crate::model::table::Samples,
-    errors: Option<&crate::model::table::NodeErrors>,
-    fit: &crate::numerics::pspline::PSplineOptions,
     points: &[[f64; 2]],
     options: &BalanceOptions,
     estimate: &[f64],
@@ -356,6 +353,11 @@ pub fn bootstrap(
         ));
     };
     let field = &fol.field;
+    let Some((samples, errors, fit)) = field.fit_data() else {
+        return Err(crate::error::Error::Invalid(
+            "bootstrap: the sheets do not keep the data they were fitted to".into(),
+        ));
+    };
     let noise = field.spline().noise;
     let mut rng = crate::numerics::rng::SplitMix64(seed);
     let mut values: Vec<Vec<f64>> = Vec::new();
