@@ -222,6 +222,19 @@ pub enum Error {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// A name given twice with two values: as a parameter, and as a
+    /// quantity the scene names for its formulas (H, the filling height).
+    #[error("`{name}` is given twice, as the parameter {name} = {parameter} and as the {quantity} {value}; give it once")]
+    GivenTwice {
+        /// The name formulas use (`H`, `rho_g`).
+        name: String,
+        /// The parameter's value.
+        parameter: f64,
+        /// The quantity that also gives it (`height`, `rho_g`).
+        quantity: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// Any other bad input, described in words.
     #[error("{0}")]
     Invalid(String),
@@ -242,7 +255,8 @@ impl Error {
         match self {
             Error::Formula { quantity, .. }
             | Error::OutOfRange { quantity, .. }
-            | Error::Malformed { quantity, .. } => Some(quantity),
+            | Error::Malformed { quantity, .. }
+            | Error::GivenTwice { quantity, .. } => Some(quantity),
             Error::Context { source, .. } => source.quantity(),
             Error::Io { .. } | Error::Study { .. } | Error::Invalid(_) => None,
         }

@@ -37,6 +37,7 @@
 //! | [`model`] | geometry, fields, foliations, stress, laws, point sets | API |
 //! | [`kernel`] | frame, divergences, check, residual, batch | API |
 //! | [`studies`] | the reference's arguments (Unger, family scan, ...) | free to change |
+//! | [`app`] | one typed scene for every front end ([`app::SceneSpec`]) | free to change |
 //! | [`symbolic`], `derivation` | derivations as data | free to change |
 //! | `render` | text, CSV, SVG | free to change |
 //! | `bench` | the benchmark harness | free to change |
@@ -59,6 +60,7 @@
 #![cfg_attr(test, allow(clippy::unwrap_used, clippy::expect_used, clippy::panic))]
 
 pub mod ad;
+pub mod app;
 pub mod error;
 pub mod expr;
 pub mod kernel;

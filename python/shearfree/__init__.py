@@ -162,24 +162,26 @@ def _params(params: Optional[Mapping[str, float]], implied: Mapping[str, float] 
 
 
 def _angle(incline: Any) -> float:
+    """``incline`` in radians: a number, or text the library reads
+    (``"0.3"``, ``"0.3rad"``, ``"30deg"``)."""
     if isinstance(incline, str):
-        t = incline.strip()
-        scale = 1.0
-        if t.endswith("deg"):
-            t, scale = t[:-3], _math.pi / 180.0
-        elif t.endswith("rad"):
-            t = t[:-3]
-        try:
-            v = float(t) * scale
-        except ValueError:
-            raise ValueError(
-                f"argument `incline`: `{incline}` is not an angle: radians (0.3) or degrees ('30deg')"
-            ) from None
-    else:
-        v = float(incline)
+        return _native.parse_angle(incline)
+    v = float(incline)
     if not _math.isfinite(v):
         raise ValueError(f"argument `incline`: {v} is not finite")
     return v
+
+
+def _say_notes(d: Dict[str, Any]) -> None:
+    """Say the scene's notes (the library's rules: H from the data's top)."""
+    for kind, value in d.pop("notes", []):
+        if kind == "height_from_data":
+            _warnings.warn(
+                f"height not given: H = {value} is the top of the data (their largest z), taken "
+                "as the free surface for the hydrostatic pressure and for H in formulas; give "
+                "height= if the surface lies elsewhere",
+                stacklevel=3,
+            )
 
 
 _VECTORS = {
@@ -337,14 +339,15 @@ def residual(
     """
     shape, h, zz = _coordinates(r, z)
     kind, source, fol = _foliation(omega, theta, family, data)
-    height = _height(height, data)
-    p = _params(params, {"H": float(height), "rho_g": float(rho_g)})
     d = _native.residual(
-        h, zz, geometry, kind, source, label, fol, p, orientation,
-        str(mu), str(nu), str(pressure), float(height), float(rho_g), _angle(incline),
+        h, zz, geometry, kind, source, label, fol, _params(params), orientation,
+        str(mu), str(nu), str(pressure), None if height is None else float(height),
+        float(rho_g), _angle(incline),
         # P is asked for too, to check its sign.
         _outputs(outputs if outputs is None else [*_outputs(outputs), "P"]),
     )
+    _say_notes(d)
+    height = d.pop("height")
     _note_orientation(d)
     out = _shape_result(d, shape)
     ok = out["status"] == 0

@@ -2,6 +2,7 @@
 //! measured stress field judged in the SFS basis.
 
 use super::*;
+use shearfree::app::OrientationMode;
 
 /// A Levenberg-Marquardt fit of free parameters, as the CLI's JSON text.
 #[pyfunction]
@@ -76,7 +77,7 @@ pub(crate) fn balance<'py>(
             height,
         },
     };
-    let orient = orientation_mode(orientation)?;
+    let orient = orientation_mode(orientation)? == OrientationMode::Auto;
     let scale = match scale {
         "absolute" => ResidualScale::Absolute,
         "stress" => ResidualScale::Stress,

@@ -16,25 +16,29 @@
 mod fits;
 mod forward;
 mod sampled;
+mod scene;
 
 use fits::{balance, measure};
 use sampled::{fit, PySampled};
+use scene::{
+    body, coordinate_slices, foliation, geometry, notes, orientation_mode, params_of, points,
+    scene, value_error, FoliationArgs,
+};
 
 use numpy::{IntoPyArray, PyArrayMethods, PyReadonlyArray1};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
-use shearfree::error::{Error, Undefined};
-use shearfree::expr::Params;
+use shearfree::app::{LawSpec, OrientationMode};
+use shearfree::error::Undefined;
 use shearfree::kernel::batch::{bulk_frame, bulk_residual};
 use shearfree::kernel::check::run_check;
 use shearfree::kernel::frame::ShearFreeFrame;
 use shearfree::kernel::residual::ResidualValues;
 use shearfree::kernel::uncertainty::{frame_std, residual_std, FrameStd};
-use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::constitutive::LawFormulas;
 use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
-use shearfree::model::geometry::Geometry;
 use shearfree::model::parametric::{
     BuildOptions, FoliationInput, FreeParameter, ParametricScene, StressInput,
 };
@@ -43,115 +47,6 @@ use shearfree::model::stress::FormulaStress;
 use shearfree::model::table::Table;
 use shearfree::numerics::pspline::{Criterion, PSplineOptions};
 use std::collections::HashMap;
-
-/// The Python keyword that gives a quantity, for error messages.
-fn keyword_for(quantity: &str) -> Option<&'static str> {
-    Some(match quantity {
-        "omega" => "omega",
-        "theta" => "theta",
-        "family" => "family",
-        "label" => "label",
-        "mu" => "mu",
-        "nu" => "nu",
-        "pressure" => "pressure",
-        "P'" => "pp",
-        "P" => "p",
-        "tau" => "tau",
-        "height" => "height",
-        "rho_g" => "rho_g",
-        "incline" => "incline",
-        "rs" => "rs",
-        "inner radius" => "inner_radius",
-        "outer radius" => "outer_radius",
-        "tol" | "tolerance" => "tol",
-        "point" | "points" => "r, z",
-        "parameter" => "params",
-        "free parameter" | "free parameters" => "free",
-        "bound" => "bounds",
-        "weights" => "weights",
-        "data" => "omega samples",
-        "smoothing" => "smoothing",
-        "spline segments along h" | "spline segments along z" => "segments",
-        _ => return None,
-    })
-}
-
-/// The library error as a `ValueError`, with the keyword in front and, for
-/// an unknown name in a formula, how to give it a value.
-fn value_error(e: Error) -> PyErr {
-    let hint = e
-        .unknown_name()
-        .map(|n| format!("\n  (give `{n}` a value with params={{\"{n}\": VALUE}})"));
-    let e = match &e {
-        Error::Context { .. } => e,
-        _ => match e.quantity().and_then(keyword_for) {
-            Some(k) => e.context(format!("argument `{k}`")),
-            None => e,
-        },
-    };
-    PyValueError::new_err(format!("{e}{}", hint.unwrap_or_default()))
-}
-
-fn geometry(name: &str) -> PyResult<Geometry> {
-    match name {
-        "axisymmetric" => Ok(Geometry::Axisymmetric),
-        "planar" => Ok(Geometry::Planar),
-        other => Err(PyValueError::new_err(format!(
-            "argument `geometry`: `{other}` is not a scene; expected \"axisymmetric\" or \"planar\""
-        ))),
-    }
-}
-
-/// The points (h, z) of two flat arrays of equal length.
-fn points(h: &PyReadonlyArray1<'_, f64>, z: &PyReadonlyArray1<'_, f64>) -> PyResult<Vec<[f64; 2]>> {
-    let (h, z) = coordinate_slices(h, z)?;
-    Ok(h.iter().zip(z).map(|(&a, &b)| [a, b]).collect())
-}
-
-/// The coordinate slices of two flat arrays of equal length.
-fn coordinate_slices<'a>(
-    h: &'a PyReadonlyArray1<'_, f64>,
-    z: &'a PyReadonlyArray1<'_, f64>,
-) -> PyResult<(&'a [f64], &'a [f64])> {
-    let (a, b) = (h.as_slice()?, z.as_slice()?);
-    if a.len() != b.len() {
-        return Err(PyValueError::new_err(format!(
-            "the coordinate arrays have {} and {} points; they must have the same number",
-            a.len(),
-            b.len()
-        )));
-    }
-    Ok((a, b))
-}
-
-/// The foliation arguments of every function.
-struct FoliationArgs<'a> {
-    kind: &'a str,
-    source: &'a str,
-    label: &'a str,
-    data: Option<&'a PySampled>,
-}
-
-fn params_of(params: Option<HashMap<String, f64>>) -> Params {
-    params.unwrap_or_default().into_iter().collect()
-}
-
-/// The formula's foliation (or the fitted one), oriented over the points.
-fn foliation(
-    g: Geometry,
-    f: &FoliationArgs<'_>,
-    params: &Params,
-    pts: &[[f64; 2]],
-    orientation: &str,
-) -> PyResult<(Oriented<FoliationSpec>, Orientation)> {
-    let auto = orientation_mode(orientation)?;
-    let spec = foliation_spec(g, f, params)?;
-    Ok(if auto {
-        Oriented::auto(spec, pts)
-    } else {
-        Oriented::as_given(spec, pts)
-    })
-}
 
 fn orientation_dict<'py>(py: Python<'py>, o: &Orientation) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
@@ -213,11 +108,6 @@ fn flatten27(c: &[[[f64; 3]; 3]; 3]) -> [f64; 27] {
         out[k] = *v;
     }
     out
-}
-
-/// The body force: gravity rho g, tilted by the incline.
-fn body(rho_g: f64, incline: f64) -> BodyForce {
-    BodyForce { rho_g, incline }
 }
 
 /// Points per parallel block of the columnar evaluation.
@@ -388,34 +278,6 @@ fn oriented_columns<T>(
     (cols, found, oriented)
 }
 
-fn orientation_mode(orientation: &str) -> PyResult<bool> {
-    match orientation {
-        "auto" => Ok(true),
-        "as-given" | "as_given" => Ok(false),
-        other => Err(PyValueError::new_err(format!(
-            "argument `orientation`: `{other}`; expected \"auto\" or \"as-given\""
-        ))),
-    }
-}
-
-/// The formula's foliation, or the fitted one.
-fn foliation_spec(g: Geometry, f: &FoliationArgs<'_>, params: &Params) -> PyResult<FoliationSpec> {
-    match f.data {
-        Some(d) => {
-            if d.foliation.field.geometry != g {
-                return Err(PyValueError::new_err(format!(
-                    "argument `data`: the samples were fitted in the {} scene, not the {g} one",
-                    d.foliation.field.geometry
-                )));
-            }
-            Ok(FoliationSpec::Data(Box::new(d.foliation.clone())))
-        }
-        None => {
-            FoliationSpec::from_formula(f.kind, f.source, g, f.label, params).map_err(value_error)
-        }
-    }
-}
-
 /// Put the columns into the dict under `names`, with status and reasons.
 fn into_dict<'py>(
     py: Python<'py>,
@@ -455,15 +317,14 @@ fn frame<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = geometry(geometry_name)?;
     let coords = coordinate_slices(&h, &z)?;
-    let params = params_of(params);
-    let auto = orientation_mode(orientation)?;
+    let auto = orientation_mode(orientation)? == OrientationMode::Auto;
     let args = FoliationArgs {
         kind,
         source,
         label,
         data: data.as_deref(),
     };
-    let spec = foliation_spec(g, &args, &params)?;
+    let spec = scene(g, &args, params_of(params), None)?.foliation;
     let sampled = matches!(spec, FoliationSpec::Data(_));
     let mut all = vec![
         ("theta", 1),
@@ -550,30 +411,34 @@ fn residual<'py>(
     mu: &str,
     nu: &str,
     pressure: &str,
-    height: f64,
+    height: Option<f64>,
     rho_g: f64,
     incline: f64,
     outputs: Option<Vec<String>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let g = geometry(geometry_name)?;
     let coords = coordinate_slices(&h, &z)?;
-    let params = params_of(params);
-    let auto = orientation_mode(orientation)?;
+    let auto = orientation_mode(orientation)? == OrientationMode::Auto;
     let args = FoliationArgs {
         kind,
         source,
         label,
         data: data.as_deref(),
     };
-    let spec = foliation_spec(g, &args, &params)?;
-    let law = Constitutive::from_formulas(
-        g,
-        LawFormulas { mu, nu, pressure },
+    let law = LawSpec {
+        mu: mu.into(),
+        nu: nu.into(),
+        pressure: pressure.into(),
         height,
-        body(rho_g, incline),
-        &params,
-    )
-    .map_err(value_error)?;
+        rho_g,
+        incline,
+    };
+    let built = scene(g, &args, params_of(params), Some(law))?;
+    let (scene_notes, height) = (notes(&built), built.height);
+    let spec = built.foliation;
+    let law = built
+        .law
+        .ok_or_else(|| PyRuntimeError::new_err("residual: the scene has no law"))?;
     let sampled = matches!(spec, FoliationSpec::Data(_));
     let mut all = vec![
         ("theta", 1),
@@ -664,6 +529,8 @@ fn residual<'py>(
     let d = PyDict::new(py);
     into_dict(py, &d, cols, &sel.names)?;
     d.set_item("orientation", orientation_dict(py, &found)?)?;
+    d.set_item("notes", scene_notes)?;
+    d.set_item("height", height)?;
     Ok(d)
 }
 
@@ -923,6 +790,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(forward::width_exponent, m)?)?;
     m.add_function(wrap_pyfunction!(status_codes, m)?)?;
     m.add_function(wrap_pyfunction!(library_version, m)?)?;
+    m.add_function(wrap_pyfunction!(scene::parse_angle, m)?)?;
     m.add_function(wrap_pyfunction!(variable_attributes, m)?)?;
     m.add_function(wrap_pyfunction!(length_metadata, m)?)?;
     Ok(())

@@ -136,6 +136,26 @@ def test_data_without_height_take_the_top_of_the_data_with_a_warning():
         sf.balance(h, zz, data=fol, mu="m", free={"m": 0.4})
 
 
+def test_the_scene_rules_are_the_librarys():
+    # H and rho_g are names of the law's scene; a second value for one is refused.
+    h, zz = np.array([0.95]), np.array([0.3])
+    omega = "0.5*erfc((r - 1 + z^2)/0.1)"
+    a = sf.residual(h, zz, omega=omega, height=0.7, rho_g=2.0)
+    b = sf.residual(h, zz, omega=omega, height=0.7, rho_g=2.0, pressure="rho_g*(H - z)")
+    assert close(a["R"], b["R"], 1e-14)
+    with pytest.raises(ValueError, match="`H` is given twice"):
+        sf.residual(h, zz, omega=omega, height=0.7, params={"H": 0.5})
+    # Angles as the command line reads them.
+    x = np.array([0.3])
+    planar = dict(omega="0.2*z - x", geometry="planar")
+    deg = sf.residual(x, zz, incline="30deg", **planar)
+    rad = sf.residual(x, zz, incline=math.pi / 6, **planar)
+    assert close(deg["R"], rad["R"], 1e-14)
+    assert not close(deg["R"], sf.residual(x, zz, **planar)["R"], 1e-6)
+    with pytest.raises(ValueError, match="not an angle"):
+        sf.residual(x, zz, incline="thirty", **planar)
+
+
 def test_balance_on_data_takes_its_noise_from_refits_or_the_propagation():
     rng = np.random.default_rng(3)
     r = np.linspace(0.5, 1.5, 41)[:, None]

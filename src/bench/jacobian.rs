@@ -16,7 +16,7 @@ use crate::expr::Params;
 use crate::kernel::batch::bulk_residual;
 use crate::kernel::jacobian::bulk_residual_jacobian;
 use crate::model::constitutive::{BodyForce, Constitutive, LawFormulas};
-use crate::model::foliation::FoliationSpec;
+use crate::model::foliation::{FoliationKind, FoliationSpec};
 use crate::model::geometry::Geometry;
 use crate::model::parametric::{
     BuildOptions, FoliationInput, FreeParameter, ParametricScene, StressInput,
@@ -57,7 +57,7 @@ pub fn jacobian_cost(n: usize, reps: usize) -> Result<Value> {
     let mut plain = fixed.clone();
     plain.extend(all.iter().map(|(k, v)| (k.to_string(), *v)));
     let g = Geometry::Axisymmetric;
-    let fol = FoliationSpec::from_formula("omega", OMEGA, g, "A", &plain)?;
+    let fol = FoliationSpec::of_kind(FoliationKind::Omega, OMEGA, g, "A", &plain)?;
     let law_formulas = LawFormulas {
         mu: MU,
         nu: "1",

@@ -221,8 +221,8 @@ pub fn w1_eval(method: Method, pts: &[[f64; 2]], out: &mut [[f64; 6]]) -> Result
         }
         Method::AdExpr => {
             let params = Default::default();
-            let fol = FoliationSpec::from_formula(
-                "omega",
+            let fol = FoliationSpec::of_kind(
+                crate::model::foliation::FoliationKind::Omega,
                 &scene.omega_formula(),
                 Geometry::Axisymmetric,
                 "A",

@@ -611,7 +611,7 @@ pub struct BalanceArgs {
 }
 
 /// H of formula scenes when --height is not given (the demo scene's).
-pub const DEFAULT_HEIGHT: f64 = 0.6;
+pub use shearfree::app::DEFAULT_HEIGHT;
 
 /// The constitutive law and the body force, shared by `residual` and `balance`.
 #[derive(Args)]
@@ -806,22 +806,10 @@ pub struct TensionArgs {
     pub json: bool,
 }
 
-/// An angle: radians (`0.3`, `0.3rad`) or degrees (`30deg`).
+/// An angle: radians (`0.3`, `0.3rad`) or degrees (`30deg`)
+/// ([`shearfree::app::parse_angle`]).
 pub fn parse_angle(s: &str) -> Result<f64, String> {
-    let t = s.trim();
-    let (num, scale) = if let Some(d) = t.strip_suffix("deg") {
-        (d, std::f64::consts::PI / 180.0)
-    } else if let Some(r) = t.strip_suffix("rad") {
-        (r, 1.0)
-    } else {
-        (t, 1.0)
-    };
-    match num.trim().parse::<f64>() {
-        Ok(v) if v.is_finite() => Ok(v * scale),
-        _ => Err(format!(
-            "`{s}` is not an angle: radians (0.3) or degrees (30deg)"
-        )),
-    }
+    shearfree::app::parse_angle(s).map_err(|e| e.to_string())
 }
 
 pub fn parse_geometry(s: &str) -> Result<Geometry, String> {

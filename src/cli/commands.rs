@@ -10,7 +10,7 @@ use shearfree::error::Error;
 use shearfree::kernel::check::run_check;
 use shearfree::kernel::residual::run_residual;
 use shearfree::kernel::uncertainty::{frame_std, residual_std, ErrorBars, PointBars};
-use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::model::constitutive::Constitutive;
 use shearfree::model::foliation::FoliationSpec;
 use shearfree::model::stress::FormulaStress;
 use shearfree::render::output::write_atomic;
@@ -33,7 +33,7 @@ pub fn demo(json: bool) -> Result<ExitCode, Error> {
 
 pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     let g = a.scene.geometry;
-    let mut sc = crate::cli::input::scene_core(&a.scene, &[], a.summary)?;
+    let mut sc = crate::cli::input::scene_core(&a.scene, None, a.summary)?;
     let sources: Vec<&str> = [
         Some(sc.source.as_str()),
         a.pp.as_deref(),
@@ -45,6 +45,8 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     .collect();
     let unused = crate::cli::input::unused_params(&sc.params, &sources, &[]);
     sc.notes.extend(unused);
+    let scene_notes = std::mem::take(&mut sc.scene_notes);
+    sc.notes.extend(scene_notes);
     let stress = FormulaStress::from_formulas(
         g,
         a.pp.as_deref(),
@@ -169,13 +171,14 @@ fn check_summary(
 }
 
 pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
-    let height_note = crate::cli::input::resolve_height(&mut a.constitutive, &a.scene)?;
     let g = a.scene.geometry;
+    let law = crate::cli::input::law_spec(&a.constitutive);
+    let mut sc = crate::cli::input::scene_core(&a.scene, Some(law), a.summary)?;
+    a.constitutive.height = sc.height;
     let implied = [
         ("H", a.constitutive.height(), "--height"),
         ("rho_g", a.constitutive.rho_g, "--rho-g"),
     ];
-    let mut sc = crate::cli::input::scene_core(&a.scene, &implied, a.summary)?;
     let sources = [
         sc.source.as_str(),
         &a.constitutive.mu,
@@ -184,21 +187,12 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     ];
     let unused = crate::cli::input::unused_params(&sc.params, &sources, &implied);
     sc.notes.extend(unused);
-    sc.notes.extend(height_note);
-    let law = Constitutive::from_formulas(
-        g,
-        LawFormulas {
-            mu: &a.constitutive.mu,
-            nu: &a.constitutive.nu,
-            pressure: &a.constitutive.pressure,
-        },
-        a.constitutive.height(),
-        BodyForce {
-            rho_g: a.constitutive.rho_g,
-            incline: a.constitutive.incline,
-        },
-        &sc.params,
-    )?;
+    let scene_notes = std::mem::take(&mut sc.scene_notes);
+    sc.notes.extend(scene_notes);
+    let law = sc
+        .law
+        .take()
+        .ok_or_else(|| Error::Invalid("residual: the scene has no law".into()))?;
     if a.summary {
         return residual_summary(&a, &sc, &law);
     }

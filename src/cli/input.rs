@@ -5,9 +5,10 @@
 //! it came from (ripgrep's rule: the parser adds the flag name).
 
 use crate::cli::args::{BalanceArgs, LawArgs, SceneArgs};
+use shearfree::app::{FoliationSource, LawSpec, Note, OrientationMode, SceneSpec};
 use shearfree::error::Error;
 use shearfree::model::constitutive::{BodyForce, LawFormulas};
-use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
+use shearfree::model::foliation::{FoliationKind, FoliationSpec, Orientation};
 use shearfree::model::parametric::{
     parse_free, BuildOptions, FoliationInput, ParametricScene, StressInput,
 };
@@ -27,6 +28,16 @@ pub enum OrientationChoice {
     Auto,
     /// Keep e3 along grad omega.
     AsGiven,
+}
+
+impl OrientationChoice {
+    /// The library's mode.
+    pub fn mode(self) -> OrientationMode {
+        match self {
+            OrientationChoice::Auto => OrientationMode::Auto,
+            OrientationChoice::AsGiven => OrientationMode::AsGiven,
+        }
+    }
 }
 
 /// The flag that gives a quantity on the command line.
@@ -100,7 +111,7 @@ pub fn explain(e: Error) -> String {
 
 /// The parsed scene options.
 pub struct Scene {
-    pub foliation: Oriented<FoliationSpec>,
+    pub foliation: shearfree::model::foliation::Oriented<FoliationSpec>,
     pub orientation: Orientation,
     /// Notes for stderr, said once the command has run (bad input stays a
     /// clean one-line error).
@@ -116,6 +127,13 @@ pub struct Scene {
     /// The erfc model when --data-model erfc built the foliation (for its
     /// error bars).
     pub erfc: Option<shearfree::studies::fenistein::ErfcModel>,
+    /// The notes of the scene's rules (H from the data's top), said after
+    /// the others.
+    pub scene_notes: Vec<String>,
+    /// The law, when the command evaluates one.
+    pub law: Option<shearfree::model::constitutive::Constitutive>,
+    /// The filling height the law uses.
+    pub height: Option<f64>,
 }
 
 /// Values that flags give and formulas may use by name, e.g. H from
@@ -160,37 +178,77 @@ pub fn unused_params(
         .collect()
 }
 
-/// The scene, with implied names (H, rho_g) visible in the formulas; with
-/// `summary_only` the grid is parsed up to
-/// [`MAX_STREAMED_POINTS`] and not materialised (`points` holds a sample).
-pub fn scene_core(
-    a: &SceneArgs,
-    implied: &Implied<'_>,
-    summary_only: bool,
-) -> Result<Scene, Error> {
+/// The law flags as the scene takes them (H `None` where --height is not
+/// given: the scene's rule decides).
+pub fn law_spec(law: &LawArgs) -> LawSpec {
+    LawSpec {
+        mu: law.mu.clone(),
+        nu: law.nu.clone(),
+        pressure: law.pressure.clone(),
+        height: law.height,
+        rho_g: law.rho_g,
+        incline: law.incline,
+    }
+}
+
+/// The note of the scene's rules, in the command line's words.
+fn note_text(note: &Note, a: &SceneArgs) -> String {
+    match note {
+        Note::HeightFromData { top } => {
+            let name = a
+                .data
+                .as_ref()
+                .map(|p| format!(" in {}", p.display()))
+                .unwrap_or_default();
+            format!(
+                "note: --height not given: H = {top} is the top of the data{name} (their largest z), taken as the free surface for the hydrostatic pressure P = rho g (H - z) and for H in formulas; give --height H if the surface lies elsewhere"
+            )
+        }
+    }
+}
+
+/// The scene, built by [`SceneSpec::build`] from the flags: with a law the
+/// names H and rho_g are visible in the formulas; with `summary_only` the
+/// grid is parsed up to [`MAX_STREAMED_POINTS`] and not materialised
+/// (`points` holds a sample).
+pub fn scene_core(a: &SceneArgs, law: Option<LawSpec>, summary_only: bool) -> Result<Scene, Error> {
     let mut reserved = a.geometry.coordinate_names().to_vec();
     if a.family.is_some() {
         reserved.push(a.label.as_str());
     }
-    let mut params = parse_params(&a.params, &reserved)?;
-    add_implied(&mut params, implied)?;
+    let params = parse_params(&a.params, &reserved)?;
     let mut erfc = None;
-    let (foliation, kind, source) = match (&a.omega, &a.theta, &a.family, &a.data) {
+    let foliation = match (&a.omega, &a.theta, &a.family, &a.data) {
         (_, _, _, Some(path)) => {
             let (fol, model) = data_foliation(a, path)?;
             erfc = model;
-            let source = fol.source().to_string();
-            (fol, "data", source)
+            match fol {
+                FoliationSpec::Data(d) => FoliationSource::Fitted(d),
+                // The erfc model's analytic sheets.
+                other => formula(FoliationKind::Omega, other.source(), a),
+            }
         }
-        (Some(s), _, _, _) => formula("omega", s, a, &params)?,
-        (_, Some(s), _, _) => formula("theta", s, a, &params)?,
-        (_, _, Some(s), _) => formula("family", s, a, &params)?,
+        (Some(s), _, _, _) => formula(FoliationKind::Omega, s, a),
+        (_, Some(s), _, _) => formula(FoliationKind::Theta, s, a),
+        (_, _, Some(s), _) => formula(FoliationKind::Family, s, a),
         _ => {
             return Err(Error::Invalid(
                 "give one of --omega, --theta, --family, --data".into(),
             ))
         }
     };
+    let kind = match &foliation {
+        FoliationSource::Formula { kind, .. } => kind.name(),
+        FoliationSource::Fitted(_) => "data",
+    };
+    let built = SceneSpec {
+        geometry: a.geometry,
+        foliation,
+        params,
+        law,
+    }
+    .build()?;
+    let source = built.foliation.source().to_string();
     let (points, grid) = if summary_only {
         // A streamed summary: the grid is never held; the orientation is
         // surveyed on a sample of it.
@@ -204,30 +262,30 @@ pub fn scene_core(
     } else {
         scene_points(a)?
     };
-    let (foliation, orientation) = if a.orientation == OrientationChoice::Auto {
-        Oriented::auto(foliation, &points)
-    } else {
-        Oriented::as_given(foliation, &points)
-    };
+    let (foliation, orientation) = a.orientation.mode().orient(built.foliation, &points);
     let (mut notes, law_note) =
         orientation_notes(a.orientation == OrientationChoice::Auto, &orientation);
-    if a.data.is_some() && a.data_model == "erfc" {
+    if erfc.is_some() {
         notes.push(format!(
             "note: --data-model erfc: the sheets are the analytic foliation of Fenistein's fit (`shearfree fit --data-model erfc` shows its tables); the error bars (theta, kappa1, kappa3 and the residual) are propagated from the tables' errors: --omega '{}'",
             foliation.inner.source()
         ));
     }
+    let scene_notes = built.notes.iter().map(|n| note_text(n, a)).collect();
     Ok(Scene {
         foliation,
         orientation,
         notes,
+        scene_notes,
         law_note,
-        params,
+        params: built.params,
         points,
         grid,
         kind,
         source,
         erfc,
+        law: built.law,
+        height: built.height,
     })
 }
 
@@ -449,14 +507,12 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     Ok((scene, points, notes))
 }
 
-fn formula(
-    kind: &'static str,
-    source: &str,
-    a: &SceneArgs,
-    params: &shearfree::expr::Params,
-) -> Result<(FoliationSpec, &'static str, String), Error> {
-    let fol = FoliationSpec::from_formula(kind, source, a.geometry, &a.label, params)?;
-    Ok((fol, kind, source.to_string()))
+fn formula(kind: FoliationKind, text: &str, a: &SceneArgs) -> FoliationSource {
+    FoliationSource::Formula {
+        kind,
+        text: text.to_string(),
+        label: a.label.clone(),
+    }
 }
 
 /// Read and fit `--data FILE` with the smoothing options and the model;
@@ -481,8 +537,8 @@ pub fn data_foliation(
             a.geometry,
             a.column.as_deref(),
         )?;
-        let fol = FoliationSpec::from_formula(
-            "omega",
+        let fol = FoliationSpec::of_kind(
+            FoliationKind::Omega,
             &model.omega,
             a.geometry,
             &a.label,

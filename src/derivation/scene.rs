@@ -4,7 +4,7 @@
 use crate::error::{Error, Result};
 use crate::expr::{Expr, Params};
 use crate::model::constitutive::{BodyForce, Constitutive, LawFormulas};
-use crate::model::foliation::FoliationSpec;
+use crate::model::foliation::{FoliationKind, FoliationSpec};
 use crate::model::geometry::Geometry;
 use crate::model::points::{parse_grid, Grid};
 use crate::model::stress::FormulaStress;
@@ -290,17 +290,13 @@ impl Scene {
         let fol = file.foliation.get_ref();
         let coords = geometry.coordinate_names();
         let label = fol.label.clone().unwrap_or_else(|| "A".into());
-        let given: Vec<(&str, &Spanned<String>)> = [
-            ("omega", &fol.omega),
-            ("theta", &fol.theta),
-            ("family", &fol.family),
-            ("data", &fol.data),
-        ]
-        .into_iter()
-        .filter_map(|(k, v)| v.as_ref().map(|v| (k, v)))
-        .collect();
-        let foliation = match given.as_slice() {
-            [(kind, sp)] if *kind == "data" => {
+        let formulas: Vec<(FoliationKind, &Spanned<String>)> = FoliationKind::ALL
+            .into_iter()
+            .zip([&fol.omega, &fol.theta, &fol.family])
+            .filter_map(|(k, v)| v.as_ref().map(|v| (k, v)))
+            .collect();
+        let foliation = match (formulas.as_slice(), &fol.data) {
+            ([], Some(sp)) => {
                 let base = Path::new(name).parent().unwrap_or(Path::new("."));
                 let path = base.join(sp.get_ref());
                 let where_ = format!("{name}:{}: key `foliation.data`", at(sp.span()));
@@ -316,19 +312,14 @@ impl Scene {
                 .map_err(|e| Error::Invalid(format!("{where_}: {e}")))?;
                 FoliationSpec::Data(Box::new(fol))
             }
-            [(kind, sp)] => {
+            ([(kind, sp)], None) => {
                 let key = format!("foliation.{kind}");
-                let vars: Vec<&str> = if *kind == "family" {
-                    vec!["z", label.as_str()]
-                } else {
-                    coords.to_vec()
-                };
-                let e = formula(sp, &key, &vars)?;
-                FoliationSpec::from_formula(kind, e.source(), geometry, &label, &params).map_err(
+                let e = formula(sp, &key, &kind.variables(geometry, &label))?;
+                FoliationSpec::of_kind(*kind, e.source(), geometry, &label, &params).map_err(
                     |e| Error::Invalid(format!("{name}:{}: key `{key}`: {e}", at(sp.span()))),
                 )?
             }
-            [] => {
+            ([], None) => {
                 return Err(Error::Invalid(format!(
                     "{name}:{}: key `foliation`: give one of `omega`, `theta`, `family` or `data`",
                     at(file.foliation.span())

@@ -169,3 +169,44 @@ impl<F: Foliation> Foliation for Oriented<F> {
         Ok(if self.flip { turn(t) } else { t })
     }
 }
+
+/// Whether e1 and e3 are reversed where the sheets are given backwards.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum OrientationMode {
+    /// Reversed (theta + pi) where cos(theta) < -1/2 at most points, so
+    /// that theta follows the reference's convention.
+    #[default]
+    Auto,
+    /// As given, never reversed.
+    AsGiven,
+}
+
+impl OrientationMode {
+    /// The foliation oriented over `points`, and what the survey found.
+    pub fn orient<F: Foliation>(
+        self,
+        foliation: F,
+        points: &[[f64; 2]],
+    ) -> (Oriented<F>, Orientation) {
+        match self {
+            OrientationMode::Auto => Oriented::auto(foliation, points),
+            OrientationMode::AsGiven => Oriented::as_given(foliation, points),
+        }
+    }
+}
+
+impl std::str::FromStr for OrientationMode {
+    type Err = crate::error::Error;
+
+    fn from_str(s: &str) -> crate::error::Result<Self> {
+        match s {
+            "auto" => Ok(OrientationMode::Auto),
+            "as-given" | "as_given" => Ok(OrientationMode::AsGiven),
+            other => Err(crate::error::Error::Malformed {
+                quantity: "orientation",
+                text: other.to_string(),
+                reason: "expected auto or as-given".into(),
+            }),
+        }
+    }
+}

@@ -100,10 +100,95 @@ impl Foliation for FoliationSpec {
     }
 }
 
+/// How a formula gives the sheets: a closed set, parsed once where text
+/// comes in (`omega`, `theta`, `family`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum FoliationKind {
+    /// A level function omega of the scene coordinates: the sheets are its
+    /// level sets.
+    Omega,
+    /// The angle field theta of the scene coordinates (`eq:theta`).
+    Theta,
+    /// A curve family h = f(z; label), one sheet a label value.
+    Family,
+}
+
+impl FoliationKind {
+    /// Every kind, in the order the front ends list them.
+    pub const ALL: [FoliationKind; 3] = [
+        FoliationKind::Omega,
+        FoliationKind::Theta,
+        FoliationKind::Family,
+    ];
+
+    /// The kind's name as the front ends spell it (`omega`, `theta`, `family`).
+    pub fn name(self) -> &'static str {
+        match self {
+            FoliationKind::Omega => "omega",
+            FoliationKind::Theta => "theta",
+            FoliationKind::Family => "family",
+        }
+    }
+
+    /// The variables its formula is written in: the scene coordinates, or z
+    /// and the family's label.
+    pub fn variables(self, geometry: Geometry, label: &str) -> Vec<&str> {
+        match self {
+            FoliationKind::Family => vec!["z", label],
+            _ => geometry.coordinate_names().to_vec(),
+        }
+    }
+}
+
+impl std::fmt::Display for FoliationKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for FoliationKind {
+    type Err = crate::error::Error;
+
+    fn from_str(s: &str) -> crate::error::Result<Self> {
+        FoliationKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| crate::error::Error::Malformed {
+                quantity: "foliation kind",
+                text: s.to_string(),
+                reason: "expected omega, theta or family".into(),
+            })
+    }
+}
+
+/// The family's label must name neither a coordinate nor a constant.
+pub(crate) fn check_label(label: &str, geometry: Geometry) -> crate::error::Result<()> {
+    if label == "z" || label == geometry.horizontal() || label == "pi" {
+        return Err(crate::error::Error::Malformed {
+            quantity: "label",
+            text: label.to_string(),
+            reason: "clashes with a coordinate or constant".into(),
+        });
+    }
+    Ok(())
+}
+
 impl FoliationSpec {
-    /// Build a foliation from a formula. `kind` is `omega`, `theta` or
-    /// `family`; `omega` and `theta` are formulas in the scene coordinates,
-    /// `family` a formula for h in `z` and the label `label`.
+    /// Build a foliation from a formula named by its kind as text
+    /// (`omega`, `theta` or `family`): [`FoliationSpec::of_kind`].
+    pub fn from_formula(
+        kind: &str,
+        source: &str,
+        geometry: Geometry,
+        label: &str,
+        params: &crate::expr::Params,
+    ) -> crate::error::Result<Self> {
+        FoliationSpec::of_kind(kind.parse()?, source, geometry, label, params)
+    }
+
+    /// Build a foliation from a formula of `kind`: `omega` and `theta` are
+    /// formulas in the scene coordinates, `family` a formula for h in `z`
+    /// and the label `label`.
     ///
     /// A level function whose outermost operations are a strictly monotone
     /// function and affine maps, omega = c f(u) + d (the erfc of a shear
@@ -111,47 +196,32 @@ impl FoliationSpec {
     /// orientation of c f' kept ([`Expr::level_core`]): the same sheets and
     /// frame, and a frame also where omega saturates to 0 or 1 in f64 and
     /// its own gradient underflows. `source()` stays the formula as given.
-    pub fn from_formula(
-        kind: &str,
+    pub fn of_kind(
+        kind: FoliationKind,
         source: &str,
-        geometry: crate::model::geometry::Geometry,
+        geometry: Geometry,
         label: &str,
         params: &crate::expr::Params,
     ) -> crate::error::Result<Self> {
-        use crate::error::Error;
-        let quantity: &'static str = match kind {
-            "omega" => "omega",
-            "theta" => "theta",
-            "family" => "family",
-            other => return Err(Error::Invalid(format!("unknown foliation kind `{other}`"))),
-        };
-        let formula = |vars: &[&str]| {
-            Expr::parse(source, vars, params).map_err(|e| Error::Formula {
-                quantity,
-                source: e,
-            })
-        };
-        let coords = geometry.coordinate_names();
-        Ok(match kind {
-            "omega" => {
-                // The same sheets without a monotone outer function (the
-                // erfc of a shear zone): fewer operations, and no loss of
-                // the gradient where omega saturates (`Expr::level_core`).
-                let omega = formula(&coords)?;
-                FoliationSpec::Level(LevelSet(omega.level_core().unwrap_or(omega)))
-            }
-            "theta" => FoliationSpec::Angle(AngleField(formula(&coords)?)),
-            "family" => {
-                if label == "z" || label == geometry.horizontal() || label == "pi" {
-                    return Err(Error::Malformed {
-                        quantity: "label",
-                        text: label.to_string(),
-                        reason: "clashes with a coordinate or constant".into(),
-                    });
+        if kind == FoliationKind::Family {
+            check_label(label, geometry)?;
+        }
+        let formula =
+            Expr::parse(source, &kind.variables(geometry, label), params).map_err(|e| {
+                crate::error::Error::Formula {
+                    quantity: kind.name(),
+                    source: e,
                 }
-                FoliationSpec::Family(CurveFamily::new(formula(&["z", label])?))
+            })?;
+        Ok(match kind {
+            // The same sheets without a monotone outer function (the erfc
+            // of a shear zone): fewer operations, and no loss of the
+            // gradient where omega saturates (`Expr::level_core`).
+            FoliationKind::Omega => {
+                FoliationSpec::Level(LevelSet(formula.level_core().unwrap_or(formula)))
             }
-            other => return Err(Error::Invalid(format!("unknown foliation kind `{other}`"))),
+            FoliationKind::Theta => FoliationSpec::Angle(AngleField(formula)),
+            FoliationKind::Family => FoliationSpec::Family(CurveFamily::new(formula)),
         })
     }
 }

@@ -2,6 +2,7 @@
 //! parts: the names, their starts and bounds, and the validation.
 
 use super::*;
+use crate::model::foliation::{check_label, FoliationKind};
 
 /// A free parameter: its name in the formulas, where the fit starts, and
 /// the closed range it must stay in (infinite ends for none).
@@ -214,11 +215,11 @@ impl ParametricScene {
         }
         let coords = geometry.coordinate_names();
         let label = match &foliation {
-            FoliationInput::Formula {
-                kind: "family",
-                label,
-                ..
-            } => Some(*label),
+            FoliationInput::Formula { kind, label, .. }
+                if kind.parse::<FoliationKind>()? == FoliationKind::Family =>
+            {
+                Some(*label)
+            }
             _ => None,
         };
         for (i, f) in free.iter().enumerate() {
@@ -287,7 +288,7 @@ impl ParametricScene {
                 kind,
                 source,
                 label,
-            } => Some((*kind, *source, *label)),
+            } => Some((kind.parse::<FoliationKind>()?, *source, *label)),
             FoliationInput::Given(_) => None,
         };
         let fol = match foliation {
@@ -295,34 +296,26 @@ impl ParametricScene {
                 kind,
                 source,
                 label,
-            } => match kind {
-                "omega" => {
-                    let e = parse(source, &coords, "omega")?;
-                    mark(&e, 2);
+            } => {
+                let kind: FoliationKind = kind.parse()?;
+                if kind == FoliationKind::Family {
+                    check_label(label, geometry)?;
+                }
+                let e = parse(source, &kind.variables(geometry, label), kind.name())?;
+                mark(&e, 2);
+                match kind {
                     // The same sheets through the argument of a monotone
-                    // outer function (FoliationSpec::from_formula does the
+                    // outer function (FoliationSpec::of_kind does the
                     // same): no erfc of nested parameter duals.
-                    FormulaFoliation::Level(ParamLevelSet(e.level_core().unwrap_or(e)))
-                }
-                "theta" => {
-                    let e = parse(source, &coords, "theta")?;
-                    mark(&e, 2);
-                    FormulaFoliation::Angle(ParamAngleField(e))
-                }
-                "family" => {
-                    if label == "z" || label == geometry.horizontal() || label == "pi" {
-                        return Err(Error::Malformed {
-                            quantity: "label",
-                            text: label.to_string(),
-                            reason: "clashes with a coordinate or constant".into(),
-                        });
+                    FoliationKind::Omega => {
+                        FormulaFoliation::Level(ParamLevelSet(e.level_core().unwrap_or(e)))
                     }
-                    let e = parse(source, &["z", label], "family")?;
-                    mark(&e, 2);
-                    FormulaFoliation::Family(ParamCurveFamily { f: e, guess: 0.0 })
+                    FoliationKind::Theta => FormulaFoliation::Angle(ParamAngleField(e)),
+                    FoliationKind::Family => {
+                        FormulaFoliation::Family(ParamCurveFamily { f: e, guess: 0.0 })
+                    }
                 }
-                other => return Err(Error::Invalid(format!("unknown foliation kind `{other}`"))),
-            },
+            }
             FoliationInput::Given(spec) => FormulaFoliation::Fixed(Fixed(spec)),
         };
         // Sheets that no free parameter moves take the plain fast path (theta
@@ -334,11 +327,9 @@ impl ParametricScene {
             | (FormulaFoliation::Family(ParamCurveFamily { f: e, .. }), Some((kind, src, label)))
                 if (0..free.len()).all(|j| !e.uses_var(2 + j)) =>
             {
-                FormulaFoliation::Fixed(Fixed(
-                    crate::model::foliation::FoliationSpec::from_formula(
-                        kind, src, geometry, label, params,
-                    )?,
-                ))
+                FormulaFoliation::Fixed(Fixed(crate::model::foliation::FoliationSpec::of_kind(
+                    *kind, src, geometry, label, params,
+                )?))
             }
             _ => fol,
         };

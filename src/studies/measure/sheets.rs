@@ -92,8 +92,8 @@ impl Sheets {
 #[cfg(feature = "balance")]
 fn fit_erfc(fields: &MeasuredFields) -> Result<Sheets> {
     let m = crate::studies::fenistein::erfc_model(&fields.omega)?;
-    let foliation = FoliationSpec::from_formula(
-        "omega",
+    let foliation = FoliationSpec::of_kind(
+        crate::model::foliation::FoliationKind::Omega,
         &m.omega,
         fields.omega.geometry,
         "s",
