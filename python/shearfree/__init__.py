@@ -140,7 +140,7 @@ def _foliation(omega, theta, family, data) -> Tuple[str, str, Optional[SampledFo
     return kind, source, None
 
 
-def _params(params: Optional[Mapping[str, float]], implied: Mapping[str, float] = {}) -> Dict[str, float]:
+def _params(params: Optional[Mapping[str, float]]) -> Dict[str, float]:
     out: Dict[str, float] = {}
     for k, v in (params or {}).items():
         if not isinstance(k, str):
@@ -152,12 +152,6 @@ def _params(params: Optional[Mapping[str, float]], implied: Mapping[str, float] 
         if not _math.isfinite(x):
             raise ValueError(f"argument `params`: `{k}` = {x} is not finite")
         out[k] = x
-    for k, v in implied.items():
-        if k in out and out[k] != v:
-            raise ValueError(
-                f"`{k}` is given twice, params={{'{k}': {out[k]}}} and the keyword value {v}; give it once"
-            )
-        out[k] = v
     return out
 
 
@@ -279,27 +273,6 @@ def frame(
     return _shape_result(d, shape)
 
 
-
-# H of formula scenes when ``height`` is not given (the command line's).
-_DEFAULT_HEIGHT = 0.6
-
-
-def _height(height: Optional[float], data: Optional["SampledFoliation"]) -> float:
-    """``height``, or where it is None: the top of ``data`` (its largest z,
-    with a warning: the data's unit is unknown, so no fixed default can
-    stand for it), else the formula scenes' default 0.6."""
-    if height is not None:
-        return float(height)
-    if data is None:
-        return _DEFAULT_HEIGHT
-    top = float(data.range[1][1])
-    _warnings.warn(
-        f"height not given: H = {top} is the top of the data (their largest z), taken as the "
-        "free surface for the hydrostatic pressure and for H in formulas; give height= if the "
-        "surface lies elsewhere",
-        stacklevel=3,
-    )
-    return top
 
 def residual(
     r: Any,
@@ -744,7 +717,6 @@ def balance(
         raise ValueError(f"argument `noise_draws`: {noise_draws!r}; expected a whole number >= 0")
     shape, h, zz = _coordinates(r, z)
     kind, source, fol = _foliation(omega, theta, family, data)
-    height = _height(height, data)
     if not isinstance(free, Mapping) or not free:
         raise ValueError("argument `free`: name at least one parameter to fit, {NAME: START}")
     bounds = dict(bounds or {})
@@ -759,7 +731,6 @@ def balance(
             -_math.inf if lo is None else float(lo),
             _math.inf if hi is None else float(hi),
         ))
-    implied = {k: v for k, v in (("H", float(height)), ("rho_g", float(rho_g))) if k not in free}
     fields = None
     given = [x is not None for x in (pp, p, tau)]
     if all(given):
@@ -769,11 +740,13 @@ def balance(
     w = tuple(float(x) for x in weights)
     if len(w) != 3:
         raise ValueError("argument `weights`: expected three numbers (W1, W2, W3)")
-    _, text = _native.balance(
-        h, zz, geometry, kind, source, label, fol, _params(params, implied), orientation,
-        str(mu), str(nu), str(pressure), float(height), float(rho_g), _angle(incline),
+    _, text, notes = _native.balance(
+        h, zz, geometry, kind, source, label, fol, _params(params), orientation,
+        str(mu), str(nu), str(pressure), None if height is None else float(height),
+        float(rho_g), _angle(incline),
         fields, items, w, scale, float(tol), int(max_evaluations), noise_draws,
     )
+    _say_notes({"notes": notes})
     return _json.loads(text)
 
 

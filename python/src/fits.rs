@@ -22,7 +22,7 @@ pub(crate) fn balance<'py>(
     mu: &str,
     nu: &str,
     pressure: &str,
-    height: f64,
+    height: Option<f64>,
     rho_g: f64,
     incline: f64,
     fields: Option<(String, String, String)>,
@@ -32,13 +32,13 @@ pub(crate) fn balance<'py>(
     tol: f64,
     max_evaluations: usize,
     noise_draws: usize,
-) -> PyResult<(bool, String)> {
+) -> PyResult<(bool, String, Vec<crate::scene::NotePair>)> {
     use shearfree::studies::balance::{
         balance_scene as fit_balance, BalanceOptions, ResidualScale,
     };
     let g = geometry(geometry_name)?;
     let pts = points(&h, &z)?;
-    let params = params_of(params);
+    let mut params = params_of(params);
     if free.is_empty() {
         return Err(PyValueError::new_err(
             "argument `free`: name at least one parameter to fit, {NAME: START}",
@@ -53,19 +53,20 @@ pub(crate) fn balance<'py>(
             upper,
         })
         .collect();
+    // The scene's rules (app): H given, else the data's top (with a
+    // note), else the default; H and rho_g by name unless fitted.
+    let data_top = data.as_deref().map(|d| d.foliation.field.range[1][1]);
+    let (height, note) = shearfree::app::filling_height(height, data_top);
+    let free_names: Vec<&str> = free.iter().map(|f| f.name.as_str()).collect();
+    shearfree::app::add_law_names(&mut params, height, rho_g, &free_names).map_err(value_error)?;
+    let notes = crate::scene::note_pairs(note.as_slice());
     let foliation = match data.as_deref() {
         Some(d) => FoliationInput::Given(FoliationSpec::Data(Box::new(d.foliation.clone()))),
         None => FoliationInput::Formula {
-            kind: match kind {
-                "omega" => "omega",
-                "theta" => "theta",
-                "family" => "family",
-                other => {
-                    return Err(PyValueError::new_err(format!(
-                        "unknown foliation kind `{other}`"
-                    )))
-                }
-            },
+            kind: kind
+                .parse::<shearfree::model::foliation::FoliationKind>()
+                .map_err(value_error)?
+                .name(),
             source,
             label,
         },
@@ -114,7 +115,7 @@ pub(crate) fn balance<'py>(
         .map_err(value_error)?;
     let question = shearfree::studies::balance::question(fields.is_none().then_some(mu), &sc.free);
     let v = shearfree::render::json::balance_json(&report, &sc, &question).map_err(value_error)?;
-    Ok((report.converged, v.to_string()))
+    Ok((report.converged, v.to_string(), notes))
 }
 
 /// `measure` on flat columns: coordinates, omega and the six stress

@@ -10,4 +10,7 @@
 mod scene;
 
 pub use crate::model::foliation::OrientationMode;
-pub use scene::{parse_angle, FoliationSource, LawSpec, Note, Scene, SceneSpec, DEFAULT_HEIGHT};
+pub use scene::{
+    add_law_names, filling_height, parse_angle, FoliationSource, LawSpec, Note, Scene, SceneSpec,
+    DEFAULT_HEIGHT,
+};

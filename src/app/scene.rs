@@ -139,21 +139,19 @@ impl SceneSpec {
             }
         }
         let mut notes = Vec::new();
-        let height = law.as_ref().map(|l| match (l.height, &foliation) {
-            (Some(h), _) => h,
-            (None, FoliationSource::Fitted(d)) => {
-                let top = d.field.range[1][1];
-                notes.push(Note::HeightFromData { top });
-                top
+        let data_top = match &foliation {
+            FoliationSource::Fitted(d) => Some(d.field.range[1][1]),
+            FoliationSource::Formula { .. } => None,
+        };
+        let height = match &law {
+            Some(l) => {
+                let (h, note) = filling_height(l.height, data_top);
+                notes.extend(note);
+                add_law_names(&mut params, h, l.rho_g, &[])?;
+                Some(h)
             }
-            (None, FoliationSource::Formula { .. }) => DEFAULT_HEIGHT,
-        });
-        if let (Some(l), Some(h)) = (&law, height) {
-            add_implied(
-                &mut params,
-                &[("H", h, "height"), ("rho_g", l.rho_g, "rho_g")],
-            )?;
-        }
+            None => None,
+        };
         let foliation = match foliation {
             FoliationSource::Formula { kind, text, label } => {
                 FoliationSpec::of_kind(kind, &text, geometry, &label, &params)?
@@ -196,13 +194,26 @@ impl SceneSpec {
     }
 }
 
-/// `params` with the implied names (name, value, the quantity that gives
-/// it) added; a name given both ways with different values is an error.
-pub(crate) fn add_implied(
-    params: &mut Params,
-    implied: &[(&str, f64, &'static str)],
-) -> Result<()> {
-    for &(name, value, quantity) in implied {
+/// The filling height H: the one given; else, for data, the data's top
+/// (their largest z, `data_top`) with [`Note::HeightFromData`] (the data's
+/// unit is unknown, so no fixed default can stand for it); else
+/// [`DEFAULT_HEIGHT`].
+pub fn filling_height(given: Option<f64>, data_top: Option<f64>) -> (f64, Option<Note>) {
+    match (given, data_top) {
+        (Some(h), _) => (h, None),
+        (None, Some(top)) => (top, Some(Note::HeightFromData { top })),
+        (None, None) => (DEFAULT_HEIGHT, None),
+    }
+}
+
+/// `params` with the law's names H (`height`) and rho_g added, except
+/// those that are `free` (fitted) parameters; a name also given as a
+/// parameter with another value is [`Error::GivenTwice`].
+pub fn add_law_names(params: &mut Params, height: f64, rho_g: f64, free: &[&str]) -> Result<()> {
+    for (name, value, quantity) in [("H", height, "height"), ("rho_g", rho_g, "rho_g")] {
+        if free.contains(&name) {
+            continue;
+        }
         match params.get(name) {
             Some(v) if *v != value => {
                 return Err(Error::GivenTwice {
@@ -306,6 +317,23 @@ mod tests {
         };
         let e = spec.build().unwrap_err().to_string();
         assert!(e.contains("`a`") && e.contains("finite"), "{e}");
+    }
+
+    #[test]
+    fn the_height_is_given_or_the_datas_top_or_the_default() {
+        assert_eq!(filling_height(Some(0.3), Some(35.0)), (0.3, None));
+        assert_eq!(
+            filling_height(None, Some(35.0)),
+            (35.0, Some(Note::HeightFromData { top: 35.0 }))
+        );
+        assert_eq!(filling_height(None, None), (DEFAULT_HEIGHT, None));
+        // A free H is fitted, not implied.
+        let mut p = Params::new();
+        p.insert("H".into(), 0.5);
+        add_law_names(&mut p, 0.6, 1.0, &["H"]).unwrap();
+        assert_eq!(p.get("H"), Some(&0.5));
+        assert_eq!(p.get("rho_g"), Some(&1.0));
+        assert!(add_law_names(&mut p, 0.6, 1.0, &[]).is_err());
     }
 
     #[test]

@@ -5,7 +5,9 @@
 //! it came from (ripgrep's rule: the parser adds the flag name).
 
 use crate::cli::args::{BalanceArgs, LawArgs, SceneArgs};
-use shearfree::app::{FoliationSource, LawSpec, Note, OrientationMode, SceneSpec};
+use shearfree::app::{
+    add_law_names, filling_height, FoliationSource, LawSpec, Note, OrientationMode, SceneSpec,
+};
 use shearfree::error::Error;
 use shearfree::model::constitutive::{BodyForce, LawFormulas};
 use shearfree::model::foliation::{FoliationKind, FoliationSpec, Orientation};
@@ -139,27 +141,6 @@ pub struct Scene {
 /// Values that flags give and formulas may use by name, e.g. H from
 /// --height: (name, value, flag).
 pub type Implied<'a> = [(&'a str, f64, &'a str)];
-
-/// `params` with the implied names added; a name given both ways with
-/// different values is an error.
-pub fn add_implied(
-    params: &mut shearfree::expr::Params,
-    implied: &Implied<'_>,
-) -> Result<(), Error> {
-    for (name, value, flag) in implied {
-        match params.get(*name) {
-            Some(v) if v != value => {
-                return Err(Error::Invalid(format!(
-                    "`{name}` is given twice, --param {name}={v} and {flag} {value}; give it once"
-                )))
-            }
-            _ => {
-                params.insert(name.to_string(), *value);
-            }
-        }
-    }
-    Ok(())
-}
 
 /// The notes for --param names that no formula mentions.
 pub fn unused_params(
@@ -409,10 +390,9 @@ pub fn resolve_height(law: &mut LawArgs, scene: &SceneArgs) -> Result<Option<Str
         .iter()
         .map(|p| p[1])
         .fold(f64::NEG_INFINITY, f64::max);
-    law.height = Some(top);
-    Ok(Some(format!(
-        "note: --height not given: H = {top} is the top of the data in {name} (their largest z), taken as the free surface for the hydrostatic pressure P = rho g (H - z) and for H in formulas; give --height H if the surface lies elsewhere"
-    )))
+    let (height, note) = filling_height(None, Some(top));
+    law.height = Some(height);
+    Ok(note.map(|n| note_text(&n, scene)))
 }
 
 /// A parametric scene, its points and the notes for stderr.
@@ -435,7 +415,13 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     .into_iter()
     .filter(|(n, ..)| !free.iter().any(|f| f.name == *n))
     .collect();
-    add_implied(&mut params, &implied)?;
+    let free_names: Vec<&str> = free.iter().map(|f| f.name.as_str()).collect();
+    add_law_names(
+        &mut params,
+        a.constitutive.height(),
+        a.constitutive.rho_g,
+        &free_names,
+    )?;
     let (points, _) = scene_points(s)?;
     let foliation = match (&s.omega, &s.theta, &s.family, &s.data) {
         (_, _, _, Some(path)) => FoliationInput::Given(data_foliation(s, path)?.0),

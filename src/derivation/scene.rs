@@ -1,9 +1,10 @@
 //! Scene files: a derivation as data (TOML, read with serde; unknown keys
 //! are rejected). See `docs/derivations.md` for the format.
 
+use crate::app::{FoliationSource, LawSpec, SceneSpec};
 use crate::error::{Error, Result};
 use crate::expr::{Expr, Params};
-use crate::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use crate::model::constitutive::Constitutive;
 use crate::model::foliation::{FoliationKind, FoliationSpec};
 use crate::model::geometry::Geometry;
 use crate::model::points::{parse_grid, Grid};
@@ -283,123 +284,26 @@ impl Scene {
             }
             params.insert(k.clone(), *v);
         }
-        let formula = |sp: &Spanned<String>, key: &str, vars: &[&str]| -> Result<Expr> {
-            Expr::parse(sp.get_ref(), vars, &params)
-                .map_err(|e| Error::Invalid(format!("{name}:{}: key `{key}`: {e}", at(sp.span()))))
-        };
-        let fol = file.foliation.get_ref();
-        let coords = geometry.coordinate_names();
-        let label = fol.label.clone().unwrap_or_else(|| "A".into());
-        let formulas: Vec<(FoliationKind, &Spanned<String>)> = FoliationKind::ALL
-            .into_iter()
-            .zip([&fol.omega, &fol.theta, &fol.family])
-            .filter_map(|(k, v)| v.as_ref().map(|v| (k, v)))
-            .collect();
-        let foliation = match (formulas.as_slice(), &fol.data) {
-            ([], Some(sp)) => {
-                let base = Path::new(name).parent().unwrap_or(Path::new("."));
-                let path = base.join(sp.get_ref());
-                let where_ = format!("{name}:{}: key `foliation.data`", at(sp.span()));
-                let table = crate::model::table::read_data_file(&path, geometry)
-                    .map_err(|e| Error::Invalid(format!("{where_}: {e}")))?;
-                let fol = crate::model::sampled::sampled_from_table(
-                    &table,
-                    &path.display().to_string(),
-                    geometry,
-                    fol.column.as_deref(),
-                    &crate::numerics::pspline::PSplineOptions::default(),
-                )
-                .map_err(|e| Error::Invalid(format!("{where_}: {e}")))?;
-                FoliationSpec::Data(Box::new(fol))
-            }
-            ([(kind, sp)], None) => {
-                let key = format!("foliation.{kind}");
-                let e = formula(sp, &key, &kind.variables(geometry, &label))?;
-                FoliationSpec::of_kind(*kind, e.source(), geometry, &label, &params).map_err(
-                    |e| Error::Invalid(format!("{name}:{}: key `{key}`: {e}", at(sp.span()))),
-                )?
-            }
-            ([], None) => {
-                return Err(Error::Invalid(format!(
-                    "{name}:{}: key `foliation`: give one of `omega`, `theta`, `family` or `data`",
-                    at(file.foliation.span())
-                )))
-            }
-            _ => {
-                return Err(Error::Invalid(format!(
-                "{name}:{}: key `foliation`: give only one of `omega`, `theta`, `family` or `data`",
-                at(file.foliation.span())
-            )))
-            }
-        };
+        let place = Place { name, src };
         let stress = file.stress.clone().unwrap_or_default();
-        if let (Some(mu), true, None) = (&stress.mu, fol.data.is_some(), stress.height) {
-            // The data's unit is unknown: no default H can stand for it.
-            return Err(Error::Invalid(format!(
-                "{name}:{}: key `stress.height`: required with `foliation.data` and a law (the filling height H, in the data's unit)",
-                at(mu.span())
-            )));
-        }
-        let law = match &stress.mu {
-            Some(mu) => {
-                let law_vars = ["theta", coords[0], "z"];
-                formula(mu, "stress.mu", &law_vars)?;
-                let nu = stress.nu.clone();
-                if let Some(nu) = &nu {
-                    formula(nu, "stress.nu", &law_vars)?;
-                }
-                let pressure = stress.pressure.clone();
-                if let Some(p) = &pressure
-                    && p.get_ref().trim() != "hydrostatic"
-                {
-                    formula(p, "stress.pressure", &coords)?;
-                }
-                let nu_s = nu
-                    .as_ref()
-                    .map(|s| s.get_ref().clone())
-                    .unwrap_or_else(|| "1".into());
-                let p_s = pressure
-                    .as_ref()
-                    .map(|s| s.get_ref().clone())
-                    .unwrap_or_else(|| "hydrostatic".into());
-                Some(
-                    Constitutive::from_formulas(
-                        geometry,
-                        LawFormulas {
-                            mu: mu.get_ref(),
-                            nu: &nu_s,
-                            pressure: &p_s,
-                        },
-                        stress.height.unwrap_or(0.6),
-                        BodyForce {
-                            rho_g: stress.rho_g.unwrap_or(1.0),
-                            incline: stress.incline.unwrap_or(0.0),
-                        },
-                        &params,
-                    )
-                    .map_err(|e| {
-                        let key = match e.quantity() {
-                            Some("rho_g") => "stress.rho_g",
-                            Some("height") => "stress.height",
-                            Some("incline") => "stress.incline",
-                            Some("mu") => "stress.mu",
-                            Some("nu") => "stress.nu",
-                            Some("pressure") => "stress.pressure",
-                            _ => "stress",
-                        };
-                        e.context(format!("{name}: key `{key}`"))
-                    })?,
-                )
-            }
-            None => None,
+        let spec = SceneSpec {
+            geometry,
+            foliation: foliation_source(&place, &file.foliation, geometry)?,
+            params,
+            law: law_spec(&place, &stress, file.foliation.get_ref().data.is_some())?,
         };
+        let built = spec
+            .build()
+            .map_err(|e| place.key_error(e, file.foliation.get_ref(), &stress))?;
+        let params = built.params;
+        let coords = geometry.coordinate_names();
         for (sp, key) in [
             (&stress.pp, "stress.pp"),
             (&stress.p, "stress.p"),
             (&stress.tau, "stress.tau"),
         ] {
             if let Some(sp) = sp {
-                formula(sp, key, &coords)?;
+                Expr::parse(sp.get_ref(), &coords, &params).map_err(|e| place.at(sp, key, e))?;
             }
         }
         let fields = FormulaStress::from_formulas(
@@ -426,11 +330,123 @@ impl Scene {
             path: name.to_string(),
             file,
             geometry,
-            foliation,
-            law,
+            foliation: built.foliation,
+            law: built.law,
             fields,
             grid,
             params,
         })
     }
+}
+
+/// The file a scene came from, for errors with line and key.
+struct Place<'a> {
+    name: &'a str,
+    src: &'a str,
+}
+
+impl Place<'_> {
+    /// `error` at the line of `sp`, under `key`.
+    fn at(&self, sp: &Spanned<String>, key: &str, error: impl std::fmt::Display) -> Error {
+        let line = line_of(self.src, sp.span().start);
+        Error::Invalid(format!("{}:{line}: key `{key}`: {error}", self.name))
+    }
+
+    /// A build error with the key (and the line, where the key has one)
+    /// of the quantity it names.
+    fn key_error(&self, e: Error, fol: &FoliationSection, stress: &StressSection) -> Error {
+        let formula = |key: &str, sp: &Option<Spanned<String>>| match sp {
+            Some(sp) => self.at(sp, key, &e),
+            None => Error::Invalid(format!("{}: key `{key}`: {e}", self.name)),
+        };
+        match e.quantity() {
+            Some("omega") => formula("foliation.omega", &fol.omega),
+            Some("theta") => formula("foliation.theta", &fol.theta),
+            Some("family") | Some("label") => formula("foliation.family", &fol.family),
+            Some("mu") => formula("stress.mu", &stress.mu),
+            Some("nu") => formula("stress.nu", &stress.nu),
+            Some("pressure") => formula("stress.pressure", &stress.pressure),
+            Some(q @ ("rho_g" | "height" | "incline")) => {
+                let name = self.name;
+                e.context(format!("{name}: key `stress.{q}`"))
+            }
+            Some("parameter") => e.context(format!("{}: key `params`", self.name)),
+            _ => e.context(format!("{}: key `stress`", self.name)),
+        }
+    }
+}
+
+/// The sheets the foliation section gives: exactly one of a formula (by
+/// its kind) or a data file (relative to the scene file), fitted with the
+/// default P-spline options.
+fn foliation_source(
+    place: &Place<'_>,
+    section: &Spanned<FoliationSection>,
+    geometry: Geometry,
+) -> Result<FoliationSource> {
+    let fol = section.get_ref();
+    let label = fol.label.clone().unwrap_or_else(|| "A".into());
+    let formulas: Vec<(FoliationKind, &Spanned<String>)> = FoliationKind::ALL
+        .into_iter()
+        .zip([&fol.omega, &fol.theta, &fol.family])
+        .filter_map(|(k, v)| v.as_ref().map(|v| (k, v)))
+        .collect();
+    let line = line_of(place.src, section.span().start);
+    let name = place.name;
+    match (formulas.as_slice(), &fol.data) {
+        ([], Some(sp)) => {
+            let base = Path::new(name).parent().unwrap_or(Path::new("."));
+            let path = base.join(sp.get_ref());
+            let key = "foliation.data";
+            let table = crate::model::table::read_data_file(&path, geometry)
+                .map_err(|e| place.at(sp, key, e))?;
+            let fitted = crate::model::sampled::sampled_from_table(
+                &table,
+                &path.display().to_string(),
+                geometry,
+                fol.column.as_deref(),
+                &crate::numerics::pspline::PSplineOptions::default(),
+            )
+            .map_err(|e| place.at(sp, key, e))?;
+            Ok(FoliationSource::Fitted(Box::new(fitted)))
+        }
+        ([(kind, sp)], None) => Ok(FoliationSource::Formula {
+            kind: *kind,
+            text: sp.get_ref().clone(),
+            label,
+        }),
+        ([], None) => Err(Error::Invalid(format!(
+            "{name}:{line}: key `foliation`: give one of `omega`, `theta`, `family` or `data`"
+        ))),
+        _ => Err(Error::Invalid(format!(
+            "{name}:{line}: key `foliation`: give only one of `omega`, `theta`, `family` or `data`"
+        ))),
+    }
+}
+
+/// The law the stress section gives (with `mu`); with data the height is
+/// required (the data's unit is unknown: no default H can stand for it).
+fn law_spec(place: &Place<'_>, stress: &StressSection, data: bool) -> Result<Option<LawSpec>> {
+    let Some(mu) = &stress.mu else {
+        return Ok(None);
+    };
+    if data && stress.height.is_none() {
+        return Err(place.at(
+            mu,
+            "stress.height",
+            "required with `foliation.data` and a law (the filling height H, in the data's unit)",
+        ));
+    }
+    let text = |s: &Option<Spanned<String>>, default: &str| {
+        s.as_ref()
+            .map_or_else(|| default.to_string(), |s| s.get_ref().trim().to_string())
+    };
+    Ok(Some(LawSpec {
+        mu: mu.get_ref().clone(),
+        nu: text(&stress.nu, "1"),
+        pressure: text(&stress.pressure, "hydrostatic"),
+        height: stress.height,
+        rho_g: stress.rho_g.unwrap_or(1.0),
+        incline: stress.incline.unwrap_or(0.0),
+    }))
 }

@@ -277,3 +277,31 @@ fn the_family_scan_check_uses_its_height() {
     let r = run_check_spec(&scene, &derived, &spec);
     assert!(r.pass && r.figure.contains(&expected(0.4)), "{}", r.figure);
 }
+
+/// A law scene names H and rho g for its formulas, as the command line
+/// and Python do (`app::SceneSpec::build`), and a bad value of either is
+/// reported under its key.
+#[test]
+fn a_law_scene_file_names_h_and_rho_g() {
+    let base = "title = \"t\"\ngeometry = \"planar\"\ngrid = \"0:1:3,0.1:0.5:3\"\n\n[foliation]\nomega = \"z - x\"\n\n[stress]\nmu = \"0.3\"\nheight = 0.7\nrho_g = 2.0\n";
+    let plain = scene::Scene::parse("a.toml", base).unwrap();
+    let named =
+        scene::Scene::parse("b.toml", &format!("{base}pressure = \"rho_g*(H - z)\"\n")).unwrap();
+    assert_eq!(named.params.get("H"), Some(&0.7));
+    assert_eq!(named.params.get("rho_g"), Some(&2.0));
+    let (a, b) = (plain.law.unwrap(), named.law.unwrap());
+    for z in [0.1, 0.4, 0.65] {
+        let (pa, pb): (f64, f64) = (a.pressure(0.5, z), b.pressure(0.5, z));
+        assert!((pa - pb).abs() < 1e-15 && pa > 0.0, "{pa} {pb}");
+    }
+    let e = scene::Scene::parse("c.toml", &base.replace("rho_g = 2.0", "rho_g = -1.0"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("c.toml") && e.contains("stress.rho_g"), "{e}");
+    let e = scene::Scene::parse("d.toml", &format!("{base}\n[params]\nH = 0.5\n"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(e.contains("`H` is given twice"), "{e}");
+}
