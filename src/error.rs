@@ -1,6 +1,7 @@
 //! Errors as values: what the library reports instead of panicking.
 
 use crate::expr::ExprError;
+pub use crate::quantity::Quantity;
 use thiserror::Error;
 
 /// Why the shear-free frame is not defined at a point. Reported per point,
@@ -167,7 +168,7 @@ pub enum Error {
     #[error("formula for {quantity}: {source}")]
     Formula {
         /// Which quantity the formula gives (`omega`, `mu`, `pressure`, ...).
-        quantity: &'static str,
+        quantity: Quantity,
         /// The parse error, with position.
         #[source]
         source: ExprError,
@@ -176,7 +177,7 @@ pub enum Error {
     #[error("{quantity} = {value}: {expected}")]
     OutOfRange {
         /// The quantity (`height`, `q`, `tol`, ...).
-        quantity: &'static str,
+        quantity: Quantity,
         /// The value given.
         value: f64,
         /// What is allowed, as a phrase ("must be positive").
@@ -186,7 +187,7 @@ pub enum Error {
     #[error("{quantity} `{text}`: {reason}")]
     Malformed {
         /// The quantity (`point`, `grid`, `parameter`, ...).
-        quantity: &'static str,
+        quantity: Quantity,
         /// The text given.
         text: String,
         /// What is wrong with it, and what would be right.
@@ -231,7 +232,7 @@ pub enum Error {
         /// The parameter's value.
         parameter: f64,
         /// The quantity that also gives it (`height`, `rho_g`).
-        quantity: &'static str,
+        quantity: Quantity,
         /// Its value.
         value: f64,
     },
@@ -252,12 +253,18 @@ impl Error {
     /// The quantity this error is about, if it names one (looking through
     /// [`Error::Context`]).
     pub fn quantity(&self) -> Option<&'static str> {
+        self.about().map(Quantity::name)
+    }
+
+    /// The quantity this error is about, as the closed set front ends
+    /// match on (looking through [`Error::Context`]).
+    pub fn about(&self) -> Option<Quantity> {
         match self {
             Error::Formula { quantity, .. }
             | Error::OutOfRange { quantity, .. }
             | Error::Malformed { quantity, .. }
-            | Error::GivenTwice { quantity, .. } => Some(quantity),
-            Error::Context { source, .. } => source.quantity(),
+            | Error::GivenTwice { quantity, .. } => Some(*quantity),
+            Error::Context { source, .. } => source.about(),
             Error::Io { .. } | Error::Study { .. } | Error::Invalid(_) => None,
         }
     }
@@ -275,7 +282,7 @@ impl Error {
 
 /// Check that `value` is finite and lies in the range `ok` describes.
 /// `expected` is the phrase shown when it does not ("must be positive").
-pub fn ensure(quantity: &'static str, value: f64, ok: bool, expected: &'static str) -> Result<f64> {
+pub fn ensure(quantity: Quantity, value: f64, ok: bool, expected: &'static str) -> Result<f64> {
     if value.is_finite() && ok {
         Ok(value)
     } else {
@@ -348,15 +355,23 @@ mod tests {
 
     #[test]
     fn context_keeps_the_quantity_and_prefixes_the_message() {
-        let e = ensure("height", f64::INFINITY, true, "must be a finite number")
-            .unwrap_err()
-            .context("--height");
+        let e = ensure(
+            Quantity::Height,
+            f64::INFINITY,
+            true,
+            "must be a finite number",
+        )
+        .unwrap_err()
+        .context("--height");
         assert_eq!(e.quantity(), Some("height"));
         assert_eq!(
             e.to_string(),
             "--height: height = inf: must be a finite number"
         );
-        assert!(ensure("q", -2.0, -2.0 > -1.0, "needs q > -1").is_err());
-        assert_eq!(ensure("q", 0.5, 0.5 > -1.0, "needs q > -1").unwrap(), 0.5);
+        assert!(ensure(Quantity::Q, -2.0, -2.0 > -1.0, "needs q > -1").is_err());
+        assert_eq!(
+            ensure(Quantity::Q, 0.5, 0.5 > -1.0, "needs q > -1").unwrap(),
+            0.5
+        );
     }
 }

@@ -32,7 +32,7 @@
 //! |---|---|---|
 //! | [`ad`] | the [`DualF64`] bound, jets, erf/erfc/atan2 | API |
 //! | [`expr`] | the formula language (parser, tape) | API |
-//! | [`error`] | [`Error`], [`Undefined`] | API |
+//! | [`error`], [`quantity`] | [`Error`], [`Undefined`], the [`Quantity`] an error names | API |
 //! | [`numerics`] | ODE integrator, seeded random numbers | internal, may change |
 //! | [`model`] | geometry, fields, foliations, stress, laws, point sets | API |
 //! | [`kernel`] | frame, divergences, check, residual, batch | API |
@@ -68,6 +68,7 @@ pub mod model;
 pub mod numerics;
 #[cfg(feature = "particles")]
 pub mod particles;
+pub mod quantity;
 pub mod studies;
 pub mod symbolic;
 
@@ -83,6 +84,7 @@ pub use num_dual;
 pub use ad::DualF64;
 pub use error::{Error, Result, Undefined};
 pub use expr::{Expr, Params};
+pub use quantity::Quantity;
 
 pub use kernel::batch::{bulk_frame, bulk_residual, frame_into, residual_into};
 pub use kernel::check::{run_check, CheckReport};

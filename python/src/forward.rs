@@ -37,7 +37,7 @@ pub fn forward<'py>(
     let params = params_of(params);
     let law = Expr::parse(mu, &["theta"], &params).map_err(|source| {
         value_error(Error::Formula {
-            quantity: "mu",
+            quantity: shearfree::Quantity::Mu,
             source,
         })
     })?;
@@ -117,7 +117,7 @@ pub fn centre(
     let params = params_of(params);
     let law = Expr::parse(mu, &["theta"], &params).map_err(|source| {
         value_error(Error::Formula {
-            quantity: "mu",
+            quantity: shearfree::Quantity::Mu,
             source,
         })
     })?;
@@ -170,7 +170,7 @@ pub fn fit_centre<'py>(
     vars.extend(names.iter().map(String::as_str));
     let e = Expr::parse(mu, &vars, &params).map_err(|source| {
         value_error(Error::Formula {
-            quantity: "mu",
+            quantity: shearfree::Quantity::Mu,
             source,
         })
     })?;

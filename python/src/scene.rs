@@ -12,37 +12,86 @@ use shearfree::expr::Params;
 use shearfree::model::constitutive::BodyForce;
 use shearfree::model::foliation::{FoliationSpec, Orientation, Oriented};
 use shearfree::model::geometry::Geometry;
+use shearfree::Quantity;
 use std::collections::HashMap;
 
-/// The Python keyword that gives a quantity, for error messages.
-pub(crate) fn keyword_for(quantity: &str) -> Option<&'static str> {
+/// The Python keyword that gives a quantity, for error messages (`None`:
+/// no keyword gives it).
+pub(crate) fn keyword_for(quantity: Quantity) -> Option<&'static str> {
     Some(match quantity {
-        "omega" => "omega",
-        "theta" => "theta",
-        "family" => "family",
-        "label" => "label",
-        "mu" => "mu",
-        "nu" => "nu",
-        "pressure" => "pressure",
-        "P'" => "pp",
-        "P" => "p",
-        "tau" => "tau",
-        "height" => "height",
-        "rho_g" => "rho_g",
-        "incline" => "incline",
-        "rs" => "rs",
-        "inner radius" => "inner_radius",
-        "outer radius" => "outer_radius",
-        "tol" | "tolerance" => "tol",
-        "point" | "points" => "r, z",
-        "parameter" => "params",
-        "free parameter" | "free parameters" => "free",
-        "bound" => "bounds",
-        "weights" => "weights",
-        "data" => "omega samples",
-        "smoothing" => "smoothing",
-        "spline segments along h" | "spline segments along z" => "segments",
-        _ => return None,
+        Quantity::Omega => "omega",
+        Quantity::Theta => "theta",
+        Quantity::Family => "family",
+        Quantity::Label => "label",
+        Quantity::Orientation => "orientation",
+        Quantity::Mu => "mu",
+        Quantity::Nu => "nu",
+        Quantity::Pressure => "pressure",
+        Quantity::PPrime => "pp",
+        Quantity::P => "p",
+        Quantity::Tau => "tau",
+        Quantity::Height => "height",
+        Quantity::RhoG => "rho_g",
+        Quantity::Incline => "incline",
+        Quantity::Rs => "rs",
+        Quantity::InnerRadius => "inner_radius",
+        Quantity::OuterRadius => "outer_radius",
+        Quantity::Tol => "tol",
+        Quantity::Tolerance => "tol",
+        Quantity::Point => "r, z",
+        Quantity::Points => "r, z",
+        Quantity::Parameter => "params",
+        Quantity::FreeParameter => "free",
+        Quantity::FreeParameters => "free",
+        Quantity::Bound => "bounds",
+        Quantity::Weights => "weights",
+        Quantity::Data => "omega samples",
+        Quantity::CorrelationLength => "correlation_length",
+        Quantity::Criterion => "criterion",
+        Quantity::SmoothingCriterion => "criterion",
+        Quantity::Smoothing => "smoothing",
+        Quantity::SegmentsAlongH => "segments",
+        Quantity::SegmentsAlongZ => "segments",
+        Quantity::StressSign => "stress_sign",
+        Quantity::ThetaRange => "theta_range",
+        Quantity::Bins => "bins",
+        Quantity::KernelWidth => "width",
+        Quantity::SlitRadius => "rs",
+        Quantity::Law
+        | Quantity::FrictionLaw
+        | Quantity::QuadraticFrictionLaw
+        | Quantity::Q
+        | Quantity::Alpha
+        | Quantity::AlphaRange
+        | Quantity::FitAngle
+        | Quantity::Widths
+        | Quantity::CentrePositions
+        | Quantity::Grid
+        | Quantity::GridAxis
+        | Quantity::GridR
+        | Quantity::OutputSlice
+        | Quantity::ParameterScan
+        | Quantity::Sweep
+        | Quantity::Column
+        | Quantity::ColumnMap
+        | Quantity::Window
+        | Quantity::PenaltyOrder
+        | Quantity::SplineCoefficients
+        | Quantity::ScatteredPoints
+        | Quantity::Dump
+        | Quantity::Particles
+        | Quantity::Kernel
+        | Quantity::OuterFactor
+        | Quantity::OuterOffset
+        | Quantity::Start
+        | Quantity::ThetaMax
+        | Quantity::CorrelatedNodes
+        | Quantity::FitRangeStart
+        | Quantity::FitRangeEnd
+        | Quantity::GridLinesAlongH
+        | Quantity::GridLinesAlongZ
+        | Quantity::SplineDegree
+        | Quantity::FoliationKind => return None,
     })
 }
 
@@ -54,7 +103,7 @@ pub(crate) fn value_error(e: Error) -> PyErr {
         .map(|n| format!("\n  (give `{n}` a value with params={{\"{n}\": VALUE}})"));
     let e = match &e {
         Error::Context { .. } => e,
-        _ => match e.quantity().and_then(keyword_for) {
+        _ => match e.about().and_then(keyword_for) {
             Some(k) => e.context(format!("argument `{k}`")),
             None => e,
         },

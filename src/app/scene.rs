@@ -9,6 +9,7 @@ use crate::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use crate::model::foliation::{FoliationKind, FoliationSpec};
 use crate::model::geometry::Geometry;
 use crate::model::sampled::SampledFoliation;
+use crate::quantity::Quantity;
 
 /// The filling height H of a formula scene whose height is not given: the
 /// reference's demo cell (Rs = 1).
@@ -58,7 +59,7 @@ pub fn parse_angle(text: &str) -> Result<f64> {
         (t.strip_suffix("rad").unwrap_or(t), 1.0)
     };
     let bad = || Error::Malformed {
-        quantity: "incline",
+        quantity: Quantity::Incline,
         text: text.to_string(),
         reason: "not an angle: radians (0.3) or degrees (30deg)".into(),
     };
@@ -131,7 +132,7 @@ impl SceneSpec {
         for (name, v) in params.iter() {
             if !v.is_finite() {
                 return Err(Error::OutOfRange {
-                    quantity: "parameter",
+                    quantity: Quantity::Parameter,
                     value: *v,
                     expected: "must be finite",
                 })
@@ -210,7 +211,10 @@ pub fn filling_height(given: Option<f64>, data_top: Option<f64>) -> (f64, Option
 /// those that are `free` (fitted) parameters; a name also given as a
 /// parameter with another value is [`Error::GivenTwice`].
 pub fn add_law_names(params: &mut Params, height: f64, rho_g: f64, free: &[&str]) -> Result<()> {
-    for (name, value, quantity) in [("H", height, "height"), ("rho_g", rho_g, "rho_g")] {
+    for (name, value, quantity) in [
+        ("H", height, Quantity::Height),
+        ("rho_g", rho_g, Quantity::RhoG),
+    ] {
         if free.contains(&name) {
             continue;
         }

@@ -7,6 +7,7 @@ use crate::cli::{status, to_json};
 use crate::outln;
 use serde_json::json;
 use shearfree::error::Error;
+use shearfree::quantity::Quantity;
 use shearfree::render::output::write_atomic;
 use shearfree::render::report;
 use shearfree::studies::balance::{
@@ -41,9 +42,9 @@ pub fn parse_scale(s: &str) -> Result<ResidualScale, String> {
 
 /// The fit's settings from the flags.
 fn balance_options(a: &BalanceArgs) -> Result<BalanceOptions, Error> {
-    let w = parse_list(&a.weights, "weights")?;
+    let w = parse_list(&a.weights, shearfree::Quantity::Weights)?;
     let weights: [f64; 3] = w.as_slice().try_into().map_err(|_| Error::Malformed {
-        quantity: "weights",
+        quantity: Quantity::Weights,
         text: a.weights.clone(),
         reason: "expected three numbers W1,W2,W3".into(),
     })?;
@@ -79,7 +80,7 @@ fn balance_one(
     let scale = options.scale;
     if a.free.is_empty() {
         return Err(Error::Malformed {
-            quantity: "free parameter",
+            quantity: Quantity::FreeParameter,
             text: String::new(),
             reason: "name at least one parameter to fit, NAME=START".into(),
         });
@@ -177,7 +178,7 @@ fn balance_compare(
     for item in &a.law {
         let Some((name, formula)) = item.split_once(':') else {
             return Err(Error::Malformed {
-                quantity: "law",
+                quantity: Quantity::Law,
                 text: item.clone(),
                 reason: "expected NAME:FORMULA, e.g. quadratic:m*(1 - q*theta^2/2)".into(),
             });

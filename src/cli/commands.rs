@@ -13,6 +13,7 @@ use shearfree::kernel::uncertainty::{frame_std, residual_std, ErrorBars, PointBa
 use shearfree::model::constitutive::Constitutive;
 use shearfree::model::foliation::FoliationSpec;
 use shearfree::model::stress::FormulaStress;
+use shearfree::quantity::Quantity;
 use shearfree::render::output::write_atomic;
 use shearfree::render::report;
 use shearfree::studies::demo::{run_demo, DemoScene};
@@ -617,7 +618,7 @@ fn orientation_json(sc: &crate::cli::input::Scene) -> serde_json::Value {
 }
 
 pub fn family_scan_cmd(a: FamilyScanArgs) -> Result<ExitCode, Error> {
-    let alphas = parse_list(&a.alpha, "alpha")?;
+    let alphas = parse_list(&a.alpha, shearfree::Quantity::Alpha)?;
     let opt = ScanOptions {
         height: a.height,
         rs: a.rs,
@@ -645,7 +646,7 @@ pub fn family_scan_cmd(a: FamilyScanArgs) -> Result<ExitCode, Error> {
 }
 
 pub fn tension_cmd(a: TensionArgs) -> Result<ExitCode, Error> {
-    let alphas = parse_list(&a.alpha, "alpha")?;
+    let alphas = parse_list(&a.alpha, shearfree::Quantity::Alpha)?;
     let results: Vec<_> = alphas
         .iter()
         .map(|&al| {
@@ -678,7 +679,7 @@ pub fn small_theta_cmd(a: SmallThetaArgs) -> Result<ExitCode, Error> {
         match &a.mu {
             Some(src) => shearfree::expr::Expr::parse(src, &["theta"], &Default::default())
                 .map_err(|e| Error::Formula {
-                    quantity: "mu",
+                    quantity: Quantity::Mu,
                     source: e,
                 })?,
             None => quadratic_mu(a.q)?,

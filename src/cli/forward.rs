@@ -15,6 +15,7 @@ use shearfree::kernel::residual::{run_residual, ResidualReport};
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
 use shearfree::model::geometry::Geometry;
 use shearfree::model::points::{parse_grid, parse_params, Grid};
+use shearfree::quantity::Quantity;
 use shearfree::render::output::{check_writable, write_atomic};
 use shearfree::studies::centre::LawSelection;
 use shearfree::studies::forward::{Forward, ForwardOptions};
@@ -176,7 +177,7 @@ pub fn forward_cmd(a: ForwardArgs) -> Result<ExitCode, Error> {
         }
     }
     let mu = Expr::parse(&a.mu, &["theta"], &params).map_err(|source| Error::Formula {
-        quantity: "friction law",
+        quantity: Quantity::FrictionLaw,
         source,
     })?;
     let opt = ForwardOptions {
@@ -400,7 +401,7 @@ fn scan_panels(
     let mut laws = Vec::new();
     for (label, p) in forward_centre::scan_variants(a, params)? {
         let mu = Expr::parse(&a.mu, &["theta"], &p).map_err(|source| Error::Formula {
-            quantity: "friction law",
+            quantity: Quantity::FrictionLaw,
             source,
         })?;
         let centre = forward_centre::centre(&mu, a, opt.rs);

@@ -9,6 +9,7 @@ use shearfree::expr::{Expr, Params};
 use shearfree::model::geometry::Geometry;
 use shearfree::model::parametric::parse_free;
 use shearfree::model::table::parse_table_of;
+use shearfree::quantity::Quantity;
 use shearfree::studies::centre::{self, AngleLaw, Centre, LawDome, LawSelection};
 use shearfree::studies::dome::Branch;
 use shearfree::studies::rc_fit::{self, RcFit, RcTarget};
@@ -35,7 +36,7 @@ pub struct Fitted {
 
 fn parse_range(text: &str) -> Result<[f64; 2], Error> {
     let bad = |reason: &str| Error::Malformed {
-        quantity: "alpha range",
+        quantity: Quantity::AlphaRange,
         text: text.to_string(),
         reason: reason.to_string(),
     };
@@ -86,7 +87,7 @@ pub fn fit(a: &ForwardArgs, params: &Params, rs: f64) -> Result<Option<Fitted>, 
         fixed.remove(&f.name);
     }
     let expr = Expr::parse(&a.mu, &vars, &fixed).map_err(|source| Error::Formula {
-        quantity: "friction law",
+        quantity: Quantity::FrictionLaw,
         source,
     })?;
     let used = shearfree::expr::names_in(&a.mu);
@@ -107,7 +108,7 @@ pub fn fit(a: &ForwardArgs, params: &Params, rs: f64) -> Result<Option<Fitted>, 
             path: path.to_path_buf(),
             source: e,
         })?;
-        let table = parse_table_of("centre positions", &text, source)?;
+        let table = parse_table_of(Quantity::CentrePositions, &text, source)?;
         RcTarget::from_table(&table, source, a.height, rs)?
     };
     let widths = a.widths.as_deref().map(measured_widths).transpose()?;
@@ -132,7 +133,7 @@ fn measured_widths(path: &std::path::Path) -> Result<(WidthExponent, Vec<usize>)
         source: e,
     })?;
     let name = path.display().to_string();
-    let table = parse_table_of("widths", &text, &name)?;
+    let table = parse_table_of(Quantity::Widths, &text, &name)?;
     let w = Widths::from_table(&table, &name)?;
     Ok((w.exponent()?, w.skipped))
 }
@@ -418,7 +419,7 @@ pub fn scan_variants(a: &ForwardArgs, params: &Params) -> Result<Vec<(String, Pa
         return Ok(vec![(format!("mu = {}", a.mu), params.clone())]);
     };
     let bad = |reason: &str| Error::Malformed {
-        quantity: "parameter scan",
+        quantity: Quantity::ParameterScan,
         text: scan.clone(),
         reason: reason.to_string(),
     };
@@ -457,7 +458,7 @@ pub fn rc_of_height(a: &ForwardArgs, params: &Params) -> Result<Vec<LawCurve>, E
     )];
     for (label, p) in variants {
         let e = Expr::parse(&a.mu, &["theta"], &p).map_err(|source| Error::Formula {
-            quantity: "friction law",
+            quantity: Quantity::FrictionLaw,
             source,
         })?;
         laws.push((label, e));

@@ -21,6 +21,7 @@ use shearfree::model::points::{
 use shearfree::model::sampled::sampled_from_table;
 use shearfree::model::table::read_data_file;
 use shearfree::numerics::pspline::{Criterion, PSplineOptions};
+use shearfree::quantity::Quantity;
 
 /// How `--orientation` orients e3.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -42,68 +43,101 @@ impl OrientationChoice {
     }
 }
 
-/// The flag that gives a quantity on the command line.
-pub fn flag_for(quantity: &str) -> Option<&'static str> {
+/// The flag that gives a quantity on the command line (`None`: no flag
+/// gives it, e.g. a quantity read from a file).
+pub fn flag_for(quantity: Quantity) -> Option<&'static str> {
     Some(match quantity {
-        "omega" => "--omega",
-        "theta" => "--theta",
-        "family" => "--family",
-        "label" => "--label",
-        "mu" => "--mu",
-        "nu" => "--nu",
-        "pressure" => "--pressure",
-        "P'" => "--pp",
-        "P" => "--p",
-        "tau" => "--tau",
-        "height" => "--height",
-        "rho_g" => "--rho-g",
-        "incline" => "--incline",
-        "rs" => "--rs",
-        "inner radius" => "--inner-radius",
-        "outer radius" => "--outer-radius",
-        "tol" => "--tol",
-        "q" => "--q",
-        "alpha" => "--alpha",
-        "alpha range" => "--alpha",
-        "widths" => "--widths",
-        "centre positions" => "--fit",
-        "point" => "--at",
-        "grid" | "grid axis" => "--grid",
-        "points" => "--points",
-        "parameter" => "--param",
-        "free parameter" | "free parameters" => "--free",
-        "bound" => "--bound",
-        "weights" => "--weights",
-        "tolerance" => "--tol",
-        "sweep" => "--sweep",
-        "data" => "--data",
-        "criterion" => "--criterion",
-        "stress sign" => "--stress-sign",
-        "bins" => "--bins",
-        "smoothing" => "--smoothing",
-        "spline segments along h" | "spline segments along z" => "--segments",
-        "kernel width" => "--width",
-        "window" => "--window",
-        "column map" => "--map",
-        _ => return None,
+        Quantity::Omega => "--omega",
+        Quantity::Theta => "--theta",
+        Quantity::Family => "--family",
+        Quantity::Label => "--label",
+        Quantity::Orientation => "--orientation",
+        Quantity::Mu => "--mu",
+        Quantity::Nu => "--nu",
+        Quantity::Pressure => "--pressure",
+        Quantity::PPrime => "--pp",
+        Quantity::P => "--p",
+        Quantity::Tau => "--tau",
+        Quantity::Law => "--law",
+        Quantity::Height => "--height",
+        Quantity::RhoG => "--rho-g",
+        Quantity::Incline => "--incline",
+        Quantity::Rs => "--rs",
+        Quantity::InnerRadius => "--inner-radius",
+        Quantity::OuterRadius => "--outer-radius",
+        Quantity::Tol => "--tol",
+        Quantity::Tolerance => "--tol",
+        Quantity::Q => "--q",
+        Quantity::Alpha => "--alpha",
+        Quantity::AlphaRange => "--alpha",
+        Quantity::Widths => "--widths",
+        Quantity::CentrePositions => "--fit",
+        Quantity::Point => "--at",
+        Quantity::Points => "--points",
+        Quantity::Grid => "--grid",
+        Quantity::GridAxis => "--grid",
+        Quantity::Parameter => "--param",
+        Quantity::FreeParameter => "--free",
+        Quantity::FreeParameters => "--free",
+        Quantity::Bound => "--bound",
+        Quantity::Weights => "--weights",
+        Quantity::Sweep => "--sweep",
+        Quantity::Data => "--data",
+        Quantity::Column => "--column",
+        Quantity::ColumnMap => "--map",
+        Quantity::CorrelationLength => "--correlation-length",
+        Quantity::Window => "--window",
+        Quantity::Criterion => "--criterion",
+        Quantity::SmoothingCriterion => "--criterion",
+        Quantity::Smoothing => "--smoothing",
+        Quantity::SegmentsAlongH => "--segments",
+        Quantity::SegmentsAlongZ => "--segments",
+        Quantity::SplineCoefficients => "--segments",
+        Quantity::StressSign => "--stress-sign",
+        Quantity::ThetaRange => "--theta-range",
+        Quantity::Bins => "--bins",
+        Quantity::Kernel => "--kernel",
+        Quantity::KernelWidth => "--width",
+        Quantity::SlitRadius => "--rs",
+        Quantity::Start => "--start",
+        Quantity::FoliationKind
+        | Quantity::FrictionLaw
+        | Quantity::QuadraticFrictionLaw
+        | Quantity::FitAngle
+        | Quantity::GridR
+        | Quantity::OutputSlice
+        | Quantity::ParameterScan
+        | Quantity::SplineDegree
+        | Quantity::PenaltyOrder
+        | Quantity::ScatteredPoints
+        | Quantity::Particles
+        | Quantity::OuterFactor
+        | Quantity::OuterOffset
+        | Quantity::CorrelatedNodes
+        | Quantity::FitRangeStart
+        | Quantity::FitRangeEnd
+        | Quantity::GridLinesAlongH
+        | Quantity::GridLinesAlongZ
+        | Quantity::ThetaMax
+        | Quantity::Dump => return None,
     })
 }
 
 /// The error as the command line shows it: with the flag that gave the
 /// wrong value in front, and how to give an unknown name a value.
 pub fn explain(e: Error) -> String {
-    let hint = e.unknown_name().map(|n| match e.quantity() {
-        Some("pressure") if n.starts_with("hyd") => {
+    let hint = e.unknown_name().map(|n| match e.about() {
+        Some(Quantity::Pressure) if n.starts_with("hyd") => {
             "\n  (did you mean `--pressure hydrostatic`?)".to_string()
         }
-        Some("family") => format!(
+        Some(Quantity::Family) => format!(
             "\n  (if `{n}` labels the curves, name it with --label {n}; otherwise give it a value with --param {n}=VALUE)"
         ),
         _ => format!("\n  (give `{n}` a value with --param {n}=VALUE)"),
     });
     let e = match &e {
         Error::Context { .. } => e,
-        _ => match e.quantity().and_then(flag_for) {
+        _ => match e.about().and_then(flag_for) {
             Some(flag) => e.context(flag),
             None => e,
         },
@@ -556,13 +590,13 @@ pub fn spline_options(
 ) -> Result<PSplineOptions, Error> {
     let mut opt = PSplineOptions::default();
     if let Some(s) = smoothing {
-        let v = parse_list(s, "smoothing")?;
+        let v = parse_list(s, Quantity::Smoothing)?;
         opt.smoothing = Some(match v[..] {
             [l] => [l, l],
             [lh, lz] => [lh, lz],
             _ => {
                 return Err(Error::Malformed {
-                    quantity: "smoothing",
+                    quantity: Quantity::Smoothing,
                     text: s.to_string(),
                     reason: "expected LH,LZ or one value for both".into(),
                 })
@@ -570,13 +604,13 @@ pub fn spline_options(
         });
     }
     if let Some(s) = segments {
-        let v = parse_list(s, "spline segments along h")?;
+        let v = parse_list(s, Quantity::SegmentsAlongH)?;
         let ok = |x: f64| x >= 1.0 && x.fract() == 0.0 && x <= 120.0;
         match v[..] {
             [nh, nz] if ok(nh) && ok(nz) => opt.segments = Some([nh as usize, nz as usize]),
             _ => {
                 return Err(Error::Malformed {
-                    quantity: "spline segments along h",
+                    quantity: Quantity::SegmentsAlongH,
                     text: s.to_string(),
                     reason: "expected two whole numbers NH,NZ in 1..=120".into(),
                 })
@@ -588,7 +622,7 @@ pub fn spline_options(
         Some("reml") => opt.criterion = Criterion::Reml,
         Some(other) => {
             return Err(Error::Malformed {
-                quantity: "criterion",
+                quantity: Quantity::Criterion,
                 text: other.to_string(),
                 reason: "expected gcv or reml".into(),
             })
@@ -598,7 +632,7 @@ pub fn spline_options(
 }
 
 /// A comma-separated list of finite numbers for `quantity`.
-pub fn parse_list(s: &str, quantity: &'static str) -> Result<Vec<f64>, Error> {
+pub fn parse_list(s: &str, quantity: Quantity) -> Result<Vec<f64>, Error> {
     let v: Result<Vec<f64>, _> = s.split(',').map(|x| x.trim().parse::<f64>()).collect();
     match v {
         Ok(v) if !v.is_empty() && v.iter().all(|x| x.is_finite()) => Ok(v),

@@ -8,6 +8,7 @@ use serde_json::json;
 use shearfree::error::Error;
 use shearfree::kernel::residual::run_residual;
 use shearfree::model::constitutive::{BodyForce, Constitutive, LawFormulas};
+use shearfree::quantity::Quantity;
 use shearfree::render::output::write_atomic;
 use shearfree::render::report;
 use std::process::ExitCode;
@@ -15,7 +16,7 @@ use std::process::ExitCode;
 /// `--theta-range LO:HI`.
 fn parse_theta_range(s: &str) -> Result<[f64; 2], Error> {
     let bad = |reason: &str| Error::Malformed {
-        quantity: "--theta-range",
+        quantity: Quantity::ThetaRange,
         text: s.to_string(),
         reason: reason.to_string(),
     };
@@ -123,7 +124,7 @@ fn stress_names(a: &MeasureArgs) -> Result<([String; 6], Option<&str>), Error> {
             Some((key, col)) => {
                 let Some(k) = defaults.iter().position(|d| *d == key.trim()) else {
                     return Err(Error::Malformed {
-                        quantity: "column",
+                        quantity: Quantity::Column,
                         text: c.clone(),
                         reason: format!(
                             "`{}` is not a stress component of the {g} scene; they are {}",
@@ -199,7 +200,7 @@ fn measure_figures(
                 Some(
                     shearfree::expr::Expr::parse(&fit.formula, &["theta"], &fixed).map_err(
                         |source| Error::Formula {
-                            quantity: "law",
+                            quantity: Quantity::Law,
                             source,
                         },
                     )?,

@@ -9,6 +9,7 @@ use crate::model::foliation::{FoliationKind, FoliationSpec};
 use crate::model::geometry::Geometry;
 use crate::model::points::{parse_grid, Grid};
 use crate::model::stress::FormulaStress;
+use crate::quantity::Quantity;
 use serde::Deserialize;
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -359,21 +360,100 @@ impl Place<'_> {
             Some(sp) => self.at(sp, key, &e),
             None => Error::Invalid(format!("{}: key `{key}`: {e}", self.name)),
         };
-        match e.quantity() {
-            Some("omega") => formula("foliation.omega", &fol.omega),
-            Some("theta") => formula("foliation.theta", &fol.theta),
-            Some("family") | Some("label") => formula("foliation.family", &fol.family),
-            Some("mu") => formula("stress.mu", &stress.mu),
-            Some("nu") => formula("stress.nu", &stress.nu),
-            Some("pressure") => formula("stress.pressure", &stress.pressure),
-            Some(q @ ("rho_g" | "height" | "incline")) => {
-                let name = self.name;
-                e.context(format!("{name}: key `stress.{q}`"))
-            }
-            Some("parameter") => e.context(format!("{}: key `params`", self.name)),
-            _ => e.context(format!("{}: key `stress`", self.name)),
+        let span = match e.about() {
+            Some(Quantity::Omega) => &fol.omega,
+            Some(Quantity::Theta) => &fol.theta,
+            Some(Quantity::Family | Quantity::Label) => &fol.family,
+            Some(Quantity::Mu) => &stress.mu,
+            Some(Quantity::Nu) => &stress.nu,
+            Some(Quantity::Pressure) => &stress.pressure,
+            _ => &None,
+        };
+        match (e.about().and_then(scene_key), span) {
+            (Some(key), Some(_)) => formula(key, span),
+            (Some(key), None) => e.context(format!("{}: key `{key}`", self.name)),
+            (None, _) => e.context(format!("{}: key `stress`", self.name)),
         }
     }
+}
+
+/// The scene file's key of a quantity (`None`: no key gives it).
+fn scene_key(quantity: Quantity) -> Option<&'static str> {
+    Some(match quantity {
+        Quantity::Omega => "foliation.omega",
+        Quantity::Theta => "foliation.theta",
+        Quantity::Family => "foliation.family",
+        Quantity::Label => "foliation.label",
+        Quantity::Mu => "stress.mu",
+        Quantity::Nu => "stress.nu",
+        Quantity::Pressure => "stress.pressure",
+        Quantity::PPrime => "stress.pp",
+        Quantity::P => "stress.p",
+        Quantity::Tau => "stress.tau",
+        Quantity::Height => "stress.height",
+        Quantity::RhoG => "stress.rho_g",
+        Quantity::Incline => "stress.incline",
+        Quantity::Point => "grid",
+        Quantity::Grid => "grid",
+        Quantity::GridAxis => "grid",
+        Quantity::Parameter => "params",
+        Quantity::Data => "foliation.data",
+        Quantity::Column => "foliation.column",
+        Quantity::FoliationKind
+        | Quantity::Orientation
+        | Quantity::Law
+        | Quantity::FrictionLaw
+        | Quantity::QuadraticFrictionLaw
+        | Quantity::Rs
+        | Quantity::InnerRadius
+        | Quantity::OuterRadius
+        | Quantity::Tol
+        | Quantity::Tolerance
+        | Quantity::Q
+        | Quantity::Alpha
+        | Quantity::AlphaRange
+        | Quantity::FitAngle
+        | Quantity::Widths
+        | Quantity::CentrePositions
+        | Quantity::Points
+        | Quantity::GridR
+        | Quantity::OutputSlice
+        | Quantity::ParameterScan
+        | Quantity::FreeParameter
+        | Quantity::FreeParameters
+        | Quantity::Bound
+        | Quantity::Weights
+        | Quantity::Sweep
+        | Quantity::ColumnMap
+        | Quantity::CorrelationLength
+        | Quantity::Window
+        | Quantity::Criterion
+        | Quantity::SmoothingCriterion
+        | Quantity::Smoothing
+        | Quantity::SplineDegree
+        | Quantity::PenaltyOrder
+        | Quantity::SegmentsAlongH
+        | Quantity::SegmentsAlongZ
+        | Quantity::SplineCoefficients
+        | Quantity::ScatteredPoints
+        | Quantity::StressSign
+        | Quantity::ThetaRange
+        | Quantity::Bins
+        | Quantity::Dump
+        | Quantity::Particles
+        | Quantity::Kernel
+        | Quantity::KernelWidth
+        | Quantity::OuterFactor
+        | Quantity::OuterOffset
+        | Quantity::SlitRadius
+        | Quantity::Start
+        | Quantity::ThetaMax
+        | Quantity::CorrelatedNodes
+        | Quantity::FitRangeStart
+        | Quantity::FitRangeEnd
+        | Quantity::GridLinesAlongH
+        | Quantity::GridLinesAlongZ => return None,
+    })
 }
 
 /// The sheets the foliation section gives: exactly one of a formula (by

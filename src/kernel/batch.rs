@@ -34,6 +34,7 @@ use crate::model::constitutive::BodyForce;
 use crate::model::foliation::Foliation;
 use crate::model::geometry::Geometry;
 use crate::model::stress::StressModel;
+use crate::quantity::Quantity;
 use rayon::prelude::*;
 
 pub use crate::kernel::frame::BLOCK;
@@ -43,7 +44,7 @@ pub(crate) fn same_length(points: usize, out: usize) -> Result<()> {
         Ok(())
     } else {
         Err(Error::Malformed {
-            quantity: "output slice",
+            quantity: Quantity::OutputSlice,
             text: format!("{out} entries"),
             reason: format!("needs one entry per point ({points})"),
         })

@@ -10,6 +10,7 @@ use crate::kernel::outcome::{AtPoint, Outcome};
 use crate::model::foliation::Foliation;
 use crate::model::geometry::Geometry;
 use crate::model::stress::StressModel;
+use crate::quantity::Quantity;
 use rayon::prelude::*;
 
 /// Azimuth (rad) at which the 3D Cartesian cross-check is evaluated; a
@@ -241,7 +242,12 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
     points: &[[f64; 2]],
     tol: f64,
 ) -> crate::error::Result<CheckReport> {
-    crate::error::ensure("tol", tol, tol > 0.0, "the tolerance must be positive")?;
+    crate::error::ensure(
+        Quantity::Tol,
+        tol,
+        tol > 0.0,
+        "the tolerance must be positive",
+    )?;
     // Points are independent: evaluated on all cores, collected in order, and
     // summarised sequentially, so the report does not depend on the thread count.
     let points: Vec<PointCheck> = points
@@ -350,7 +356,12 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
     tol: f64,
     progress: &mut dyn FnMut(usize, usize),
 ) -> crate::error::Result<CheckSummary> {
-    crate::error::ensure("tol", tol, tol > 0.0, "the tolerance must be positive")?;
+    crate::error::ensure(
+        Quantity::Tol,
+        tol,
+        tol > 0.0,
+        "the tolerance must be positive",
+    )?;
     let total = grid.a.n * grid.b.n;
     let mut acc = summarise(&[], tol);
     let mut line: Vec<PointCheck> = Vec::with_capacity(grid.b.n);

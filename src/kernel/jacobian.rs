@@ -73,6 +73,7 @@ use crate::kernel::residual::{
 use crate::model::constitutive::BodyForce;
 use crate::model::geometry::Geometry;
 use crate::model::parametric::{ParametricFoliation, ParametricStress, MAX_FREE};
+use crate::quantity::Quantity;
 use nalgebra::{Const, U1};
 use num_dual::{Derivative, DualSVec, DualSVec64};
 use rayon::prelude::*;
@@ -308,7 +309,7 @@ fn check_count(k: usize) -> Result<()> {
         Ok(())
     } else {
         Err(Error::Malformed {
-            quantity: "free parameters",
+            quantity: Quantity::FreeParameters,
             text: format!("{k}"),
             reason: format!("at most {MAX_FREE} parameters can be free at once"),
         })

@@ -14,6 +14,7 @@ use crate::error::{ensure, Error, Result};
 use crate::expr::{Expr, Params};
 use crate::model::geometry::Geometry;
 use crate::model::stress::{components_jet_by_duals, StressModel};
+use crate::quantity::Quantity;
 
 /// How P is given.
 #[derive(Clone, Debug)]
@@ -75,7 +76,7 @@ impl BodyForce {
 /// planar scene.
 pub fn validate_scene_numbers(geometry: Geometry, height: f64, body: BodyForce) -> Result<()> {
     ensure(
-        "height",
+        Quantity::Height,
         height,
         height > 0.0,
         "must be a finite positive number: the free surface z = H lies above the bottom z = 0",
@@ -87,20 +88,20 @@ pub fn validate_scene_numbers(geometry: Geometry, height: f64, body: BodyForce) 
 /// without a filling height).
 pub fn validate_body(geometry: Geometry, body: BodyForce) -> Result<()> {
     ensure(
-        "rho_g",
+        Quantity::RhoG,
         body.rho_g,
         body.rho_g >= 0.0,
         "must be a finite number >= 0 (gravity points down, along -e_z)",
     )?;
     ensure(
-        "incline",
+        Quantity::Incline,
         body.incline,
         body.incline.abs() < std::f64::consts::FRAC_PI_2,
         "must be a finite angle in (-pi/2, pi/2) radians (write degrees as 30deg); a larger tilt turns gravity past the plane",
     )?;
     if body.incline != 0.0 && geometry != Geometry::Planar {
         return Err(Error::OutOfRange {
-            quantity: "incline",
+            quantity: Quantity::Incline,
             value: body.incline,
             expected: "an incline tilts gravity along e2 and only fits the planar scene",
         });
@@ -111,22 +112,22 @@ pub fn validate_body(geometry: Geometry, body: BodyForce) -> Result<()> {
 /// Constant laws that no cohesionless granular material has: mu < 0 (shear
 /// stress against the shear), nu < 0 (tension along e1), P < 0 (tension).
 pub fn validate_constants(mu: Option<f64>, nu: Option<f64>, pressure: Option<f64>) -> Result<()> {
-    let check = |quantity: &'static str, v: Option<f64>, expected: &'static str| match v {
+    let check = |quantity: Quantity, v: Option<f64>, expected: &'static str| match v {
         Some(v) => ensure(quantity, v, v >= 0.0, expected).map(|_| ()),
         None => Ok(()),
     };
     check(
-        "mu",
+        Quantity::Mu,
         mu,
         "must be a finite number >= 0: friction opposes the shear",
     )?;
     check(
-        "nu",
+        Quantity::Nu,
         nu,
         "must be a finite number >= 0: P' = nu P would be a tension",
     )?;
     check(
-        "pressure",
+        Quantity::Pressure,
         pressure,
         "must be >= 0: a cohesionless material carries no tension",
     )
@@ -178,7 +179,7 @@ impl Constitutive {
         validate_scene_numbers(geometry, height, body)?;
         // mu and nu of the sheet angle and, beyond eq:23, of the position.
         let law_vars = ["theta", geometry.horizontal(), "z"];
-        let parse = |src: &str, vars: &[&str], quantity: &'static str| {
+        let parse = |src: &str, vars: &[&str], quantity: Quantity| {
             Expr::parse(src, vars, params).map_err(|e| Error::Formula {
                 quantity,
                 source: e,
@@ -187,11 +188,15 @@ impl Constitutive {
         let pressure = if pressure.trim() == "hydrostatic" {
             Pressure::Hydrostatic
         } else {
-            Pressure::Field(parse(pressure, &geometry.coordinate_names(), "pressure")?)
+            Pressure::Field(parse(
+                pressure,
+                &geometry.coordinate_names(),
+                Quantity::Pressure,
+            )?)
         };
         let law = Constitutive {
-            mu: parse(mu, &law_vars, "mu")?,
-            nu: parse(nu, &law_vars, "nu")?,
+            mu: parse(mu, &law_vars, Quantity::Mu)?,
+            nu: parse(nu, &law_vars, Quantity::Nu)?,
             pressure,
             height,
             body,

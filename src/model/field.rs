@@ -12,6 +12,7 @@ use crate::ad::flat::FlatDual2;
 use crate::ad::jet::{seed2, Jet2};
 use crate::ad::DualF64;
 use crate::expr::Expr;
+use crate::quantity::Quantity;
 use num_dual::Dual2SVec64;
 
 /// A scalar function of two variables, evaluated generically so that AD can
@@ -140,14 +141,14 @@ impl<F> MonotoneOuter<F> {
     pub fn new(outer: Monotone, factor: f64, core: F, offset: f64) -> crate::error::Result<Self> {
         if !(factor.is_finite() && factor != 0.0) {
             return Err(crate::error::Error::OutOfRange {
-                quantity: "factor of the monotone outer function",
+                quantity: Quantity::OuterFactor,
                 value: factor,
                 expected: "must be finite and non-zero",
             });
         }
         if !offset.is_finite() {
             return Err(crate::error::Error::OutOfRange {
-                quantity: "offset of the monotone outer function",
+                quantity: Quantity::OuterOffset,
                 value: offset,
                 expected: "must be finite",
             });

@@ -12,11 +12,12 @@
 use crate::error::{Error, Result};
 use crate::model::geometry::Geometry;
 use crate::model::table::Table;
+use crate::quantity::Quantity;
 use std::io::{Cursor, Read};
 
 fn malformed(name: &str, reason: String) -> Error {
     Error::Malformed {
-        quantity: "data",
+        quantity: Quantity::Data,
         text: name.to_string(),
         reason,
     }

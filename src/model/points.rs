@@ -4,11 +4,12 @@
 
 use crate::error::Error;
 use crate::expr::Params;
+use crate::quantity::Quantity;
 
 /// Most points one grid may hold.
 pub const MAX_GRID_POINTS: usize = 4_000_000;
 
-fn malformed(quantity: &'static str, text: &str, reason: impl Into<String>) -> Error {
+fn malformed(quantity: Quantity, text: &str, reason: impl Into<String>) -> Error {
     Error::Malformed {
         quantity,
         text: text.to_string(),
@@ -16,7 +17,7 @@ fn malformed(quantity: &'static str, text: &str, reason: impl Into<String>) -> E
     }
 }
 
-fn number(s: &str, quantity: &'static str, whole: &str) -> Result<f64, Error> {
+fn number(s: &str, quantity: Quantity, whole: &str) -> Result<f64, Error> {
     let v: f64 = s
         .trim()
         .parse()
@@ -32,12 +33,15 @@ pub fn parse_point(s: &str) -> Result<[f64; 2], Error> {
     let parts: Vec<&str> = s.split(',').collect();
     if parts.len() != 2 {
         return Err(malformed(
-            "point",
+            Quantity::Point,
             s,
             "expected two coordinates `A,B`, e.g. 0.9,0.3",
         ));
     }
-    Ok([number(parts[0], "point", s)?, number(parts[1], "point", s)?])
+    Ok([
+        number(parts[0], Quantity::Point, s)?,
+        number(parts[1], Quantity::Point, s)?,
+    ])
 }
 
 /// One axis of a grid: `n` values from `start` to `end` inclusive, evenly
@@ -113,7 +117,7 @@ fn parse_axis(s: &str) -> Result<Axis, Error> {
     let parts: Vec<&str> = s.split(':').collect();
     if parts.len() != 3 {
         return Err(malformed(
-            "grid axis",
+            Quantity::GridAxis,
             s,
             "expected START:END:N (or START:END:Nlog), e.g. 0.5:1.2:8",
         ));
@@ -125,7 +129,7 @@ fn parse_axis(s: &str) -> Result<Axis, Error> {
     };
     let n: usize = count.parse().map_err(|_| {
         malformed(
-            "grid axis",
+            Quantity::GridAxis,
             s,
             format!(
                 "N = `{}` is not a whole number (or Nlog for log spacing)",
@@ -134,15 +138,15 @@ fn parse_axis(s: &str) -> Result<Axis, Error> {
         )
     })?;
     if n == 0 {
-        return Err(malformed("grid axis", s, "N must be at least 1"));
+        return Err(malformed(Quantity::GridAxis, s, "N must be at least 1"));
     }
     let (start, end) = (
-        number(parts[0], "grid axis", s)?,
-        number(parts[1], "grid axis", s)?,
+        number(parts[0], Quantity::GridAxis, s)?,
+        number(parts[1], Quantity::GridAxis, s)?,
     );
     if log && (start * end <= 0.0 || (start * end).is_nan()) {
         return Err(malformed(
-            "grid axis",
+            Quantity::GridAxis,
             s,
             "a log-spaced axis needs START and END of one sign, not 0, e.g. 1e-4:0.5:20log",
         ));
@@ -163,7 +167,7 @@ pub fn parse_grid_up_to(s: &str, limit: usize) -> Result<Grid, Error> {
     let parts: Vec<&str> = s.split(',').collect();
     if parts.len() != 2 {
         return Err(malformed(
-            "grid",
+            Quantity::Grid,
             s,
             "expected A0:A1:N,B0:B1:M, e.g. 0.5:1.2:8,0.05:0.55:6",
         ));
@@ -175,7 +179,7 @@ pub fn parse_grid_up_to(s: &str, limit: usize) -> Result<Grid, Error> {
     match grid.a.n.checked_mul(grid.b.n) {
         Some(n) if n <= limit => Ok(grid),
         _ => Err(malformed(
-            "grid",
+            Quantity::Grid,
             s,
             format!(
                 "{} x {} points; the limit is {limit}{}",
@@ -198,7 +202,7 @@ pub fn parse_params(items: &[String], reserved: &[&str]) -> Result<Params, Error
     for item in items {
         let Some((name, value)) = item.split_once('=') else {
             return Err(malformed(
-                "parameter",
+                Quantity::Parameter,
                 item,
                 "expected NAME=VALUE, e.g. W0=0.08",
             ));
@@ -211,22 +215,22 @@ pub fn parse_params(items: &[String], reserved: &[&str]) -> Result<Params, Error
             && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
         if !ok_name {
             return Err(malformed(
-                "parameter",
+                Quantity::Parameter,
                 item,
                 format!("`{name}` is not a valid name (letters, digits, _)"),
             ));
         }
         if name == "pi" || reserved.contains(&name) {
             return Err(malformed(
-                "parameter",
+                Quantity::Parameter,
                 item,
                 format!("`{name}` is a coordinate or reserved name here"),
             ));
         }
-        let v = number(value, "parameter", item)?;
+        let v = number(value, Quantity::Parameter, item)?;
         if params.insert(name.to_string(), v).is_some() {
             return Err(malformed(
-                "parameter",
+                Quantity::Parameter,
                 item,
                 format!("`{name}` is given twice"),
             ));
@@ -243,7 +247,7 @@ pub fn check_explicit_point(
 ) -> Result<(), Error> {
     if geometry == crate::model::geometry::Geometry::Axisymmetric && p[0] <= 0.0 {
         return Err(malformed(
-            "point",
+            Quantity::Point,
             &format!("{},{}", p[0], p[1]),
             format!(
                 "r = {} is on or behind the axis; the axisymmetric scene needs r > 0",

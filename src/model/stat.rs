@@ -30,6 +30,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::geometry::Geometry;
+use crate::quantity::Quantity;
 
 /// The columns of the stress tensor in the scene's coordinates, in the
 /// order (hh, 22, zz, hz, h2, z2): axisymmetric `s_rr, s_pp, s_zz, s_rz,
@@ -44,7 +45,7 @@ pub fn stress_columns(geometry: Geometry) -> [&'static str; 6] {
 /// A data error at `name:line`.
 pub(crate) fn malformed(name: &str, line: usize, reason: String) -> Error {
     Error::Malformed {
-        quantity: "data",
+        quantity: Quantity::Data,
         text: format!("{name}:{line}"),
         reason,
     }

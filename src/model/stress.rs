@@ -4,6 +4,7 @@
 use crate::ad::jet::{grad2, seed2, Jet2};
 use crate::ad::DualF64;
 use crate::model::field::ScalarField;
+use crate::quantity::Quantity;
 
 /// A stress model: the SFS components (P', P, tau) at a point on a sheet of
 /// angle theta. Coordinate-only fields ignore theta; constitutive laws such
@@ -93,7 +94,7 @@ impl FormulaStress {
     ) -> crate::error::Result<Self> {
         let coords = geometry.coordinate_names();
         let h = geometry.horizontal();
-        let parse = |given: Option<&str>, default: &str, quantity: &'static str| {
+        let parse = |given: Option<&str>, default: &str, quantity: Quantity| {
             let src = match given {
                 Some(s) => s.to_string(),
                 None => default.replace('h', h),
@@ -106,9 +107,9 @@ impl FormulaStress {
             })
         };
         Ok(StressFields {
-            pp: parse(pp, DEFAULT_PP, "P'")?,
-            p: parse(p, DEFAULT_P, "P")?,
-            tau: parse(tau, DEFAULT_TAU, "tau")?,
+            pp: parse(pp, DEFAULT_PP, Quantity::PPrime)?,
+            p: parse(p, DEFAULT_P, Quantity::P)?,
+            tau: parse(tau, DEFAULT_TAU, Quantity::Tau)?,
         })
     }
 }

@@ -13,6 +13,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::geometry::Geometry;
+use crate::quantity::Quantity;
 
 /// A parsed table: column names and numeric rows with their line numbers.
 #[derive(Clone, Debug, PartialEq)]
@@ -46,12 +47,12 @@ fn number(field: &str) -> Option<f64> {
 /// about the quantity `data` (the samples); [`parse_table_of`] for a table
 /// of something else.
 pub fn parse_table(text: &str, name: &str) -> Result<Table> {
-    parse_table_of("data", text, name)
+    parse_table_of(Quantity::Data, text, name)
 }
 
 /// [`parse_table`] for a table of `quantity` (e.g. `widths`), which its
 /// errors name.
-pub fn parse_table_of(quantity: &'static str, text: &str, name: &str) -> Result<Table> {
+pub fn parse_table_of(quantity: Quantity, text: &str, name: &str) -> Result<Table> {
     let malformed = |line: usize, reason: String| Error::Malformed {
         quantity,
         text: format!("{name}:{line}"),
@@ -183,7 +184,7 @@ pub fn read_data_file(path: &std::path::Path, geometry: Geometry) -> Result<Tabl
     }
     let bytes = std::fs::read(path).map_err(io)?;
     let not_a_table = |reason: &str| Error::Malformed {
-        quantity: "data",
+        quantity: Quantity::Data,
         text: name.clone(),
         reason: reason.to_string(),
     };
@@ -380,7 +381,7 @@ impl Samples {
         match g.missing() {
             0 => Ok(g),
             m => Err(Error::Malformed {
-                quantity: "data",
+                quantity: Quantity::Data,
                 text: format!("{m} missing node(s)"),
                 reason: format!(
                     "{what} needs a sample at every node of the grid, and {m} of {} are missing (NaN or absent): fill them",
@@ -394,7 +395,7 @@ impl Samples {
 fn not_a_grid(geometry: Geometry, filled: usize, [nh, nz]: [usize; 2], what: &str) -> Error {
     let hname = geometry.coordinate_names()[0];
     Error::Malformed {
-        quantity: "data",
+        quantity: Quantity::Data,
         text: format!("{filled} rows"),
         reason: format!(
             "the points do not form a full grid ({nh} distinct {hname} x {nz} distinct z = {} nodes, {filled} filled); {what} needs a full grid (the spline model of fit, check and residual takes scattered points): resample onto a rectangular grid",
@@ -447,7 +448,7 @@ impl std::str::FromStr for Window {
     /// `H0:H1,Z0:Z1`, each pair with lo < hi (`-inf`/`inf` leave a side open).
     fn from_str(s: &str) -> Result<Window> {
         let bad = |reason: &str| Error::Malformed {
-            quantity: "window",
+            quantity: Quantity::Window,
             text: s.to_string(),
             reason: reason.to_string(),
         };
@@ -494,7 +495,7 @@ impl Table {
             .collect();
         if rows.is_empty() {
             return Err(Error::Malformed {
-                quantity: "window",
+                quantity: Quantity::Window,
                 text: format!(
                     "{}:{},{}:{}",
                     window.h[0], window.h[1], window.z[0], window.z[1]
@@ -535,7 +536,7 @@ impl Table {
                 }
                 _ => {
                     return Err(Error::Malformed {
-                        quantity: "data",
+                        quantity: Quantity::Data,
                         text: "omega".into(),
                         reason: format!(
                             "no column `omega`, `v_phi`, `v` or `v_y` (name another with --column); the table has: {}",
@@ -576,7 +577,7 @@ impl Table {
     /// finite and >= 0.
     pub fn set_correlation_length(&mut self, l: f64) -> Result<()> {
         crate::error::ensure(
-            "correlation length",
+            Quantity::CorrelationLength,
             l,
             l >= 0.0,
             "must be a finite length >= 0",
@@ -612,7 +613,7 @@ impl Table {
             .collect();
         if !bad.is_empty() {
             return Err(Error::Malformed {
-                quantity: "data",
+                quantity: Quantity::Data,
                 text: format!("{} row(s)", bad.len()),
                 reason: format!(
                     "`{name}` is missing, infinite or not positive where `{}` has a value, on line(s) {}",
@@ -642,7 +643,7 @@ impl Table {
     /// The index of the column `name`, or an error that lists the columns.
     fn require(&self, name: &str) -> Result<usize> {
         self.column(name).ok_or_else(|| Error::Malformed {
-            quantity: "data",
+            quantity: Quantity::Data,
             text: name.to_string(),
             reason: format!(
                 "no column `{name}`; the table has: {}",
@@ -668,7 +669,7 @@ impl Table {
         let [hname, zname] = geometry.coordinate_names();
         let col = |c: &str| {
             self.column(c).ok_or_else(|| Error::Malformed {
-                quantity: "points",
+                quantity: Quantity::Points,
                 text: name.to_string(),
                 reason: format!("no column `{c}`; the table has: {}", self.columns_present()),
             })
@@ -679,7 +680,7 @@ impl Table {
             let p = [row[ih], row[iz]];
             if !(p[0].is_finite() && p[1].is_finite()) {
                 return Err(Error::Malformed {
-                    quantity: "points",
+                    quantity: Quantity::Points,
                     text: format!("{name}:{line}"),
                     reason: "a coordinate is missing or not finite".into(),
                 });
@@ -688,7 +689,7 @@ impl Table {
         }
         if out.is_empty() {
             return Err(Error::Malformed {
-                quantity: "points",
+                quantity: Quantity::Points,
                 text: name.to_string(),
                 reason: "no data rows".into(),
             });
@@ -717,7 +718,7 @@ impl Table {
         let samples = self.layout_of(geometry, [ih, iz], iv, per_r, source, true)?;
         if samples.observed() < 2 {
             return Err(Error::Malformed {
-                quantity: "data",
+                quantity: Quantity::Data,
                 text: format!("{} row(s)", samples.observed()),
                 reason: "a foliation needs samples on a grid, not a single value".into(),
             });
@@ -730,7 +731,7 @@ impl Table {
             });
         if lo == hi {
             return Err(Error::Malformed {
-                quantity: "data",
+                quantity: Quantity::Data,
                 text: samples.source().to_string(),
                 reason: format!("omega = {lo} at every point: a constant has no level sets"),
             });
@@ -787,7 +788,7 @@ impl Table {
                 "NaN, empty or infinite values in the columns used"
             };
             return Err(Error::Malformed {
-                quantity: "data",
+                quantity: Quantity::Data,
                 text: format!("{} row(s)", nan.len()),
                 reason: format!("{what}, on line(s) {}; remove or fill them", list(&nan)),
             });
@@ -801,7 +802,7 @@ impl Table {
                 .collect();
             if !axis.is_empty() {
                 return Err(Error::Malformed {
-                    quantity: "data",
+                    quantity: Quantity::Data,
                     text: format!("{} row(s)", axis.len()),
                     reason: format!(
                         "omega = v_phi / r needs r > 0, but r <= 0 on line(s) {}",
@@ -812,7 +813,7 @@ impl Table {
         }
         if self.rows.len() < 2 {
             return Err(Error::Malformed {
-                quantity: "data",
+                quantity: Quantity::Data,
                 text: "1 row".into(),
                 reason: "a foliation needs samples on a grid, not a single point".into(),
             });
@@ -842,7 +843,7 @@ impl Table {
             };
             if let Some(line) = first.insert((i, j), *n) {
                 return Err(Error::Malformed {
-                    quantity: "data",
+                    quantity: Quantity::Data,
                     text: format!("lines {line} and {n}"),
                     reason: format!(
                         "the point ({hname}, z) = ({}, {}) appears twice",

@@ -29,6 +29,7 @@
 //! with that sign already flipped.
 
 use crate::error::{Error, Result};
+use crate::quantity::Quantity;
 use std::io::BufRead;
 
 /// One grain of a snapshot: the quantities the coarse-graining uses.
@@ -127,7 +128,7 @@ impl ColumnMap {
 
 fn malformed_map(text: &str, reason: &str) -> Error {
     Error::Malformed {
-        quantity: "column map",
+        quantity: Quantity::ColumnMap,
         text: text.to_string(),
         reason: reason.to_string(),
     }
@@ -266,7 +267,7 @@ fn stress_columns(names: &[&str], map: &ColumnMap, at: &str) -> Result<Option<[u
 
 fn dump_error(at: &str, reason: String) -> Error {
     Error::Malformed {
-        quantity: "dump",
+        quantity: Quantity::Dump,
         text: at.to_string(),
         reason,
     }

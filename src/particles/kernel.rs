@@ -15,6 +15,7 @@
 
 use crate::error::{Error, Result};
 use crate::model::geometry::Geometry;
+use crate::quantity::Quantity;
 
 /// The kernel W of the coarse-graining.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -41,7 +42,7 @@ impl std::str::FromStr for Kernel {
             "gaussian" => Ok(Kernel::Gaussian),
             "bins" => Ok(Kernel::Bins),
             other => Err(Error::Malformed {
-                quantity: "kernel",
+                quantity: Quantity::Kernel,
                 text: other.to_string(),
                 reason: "expected lucy, gaussian or bins".into(),
             }),
@@ -87,7 +88,7 @@ impl Grid {
         for (name, a) in [("grid h axis", h), ("grid z axis", z)] {
             if !(a.lo.is_finite() && a.hi.is_finite() && a.hi > a.lo && a.n >= 2) {
                 return Err(Error::Malformed {
-                    quantity: "grid",
+                    quantity: Quantity::Grid,
                     text: format!("{}:{}:{}", a.lo, a.hi, a.n),
                     reason: format!("the {name} needs finite ends, hi > lo and at least 2 nodes"),
                 });
@@ -101,7 +102,7 @@ impl Grid {
         let axis = |a: &crate::model::points::Axis| {
             if a.log {
                 return Err(Error::Malformed {
-                    quantity: "grid",
+                    quantity: Quantity::Grid,
                     text: format!("{}:{}:{}log", a.start, a.end, a.n),
                     reason: "coarse-graining nodes are evenly spaced (no log axis)".into(),
                 });
@@ -146,7 +147,7 @@ impl Weights {
     pub fn new(kernel: Kernel, width: f64) -> Result<Weights> {
         if kernel != Kernel::Bins && !(width.is_finite() && width > 0.0) {
             return Err(Error::OutOfRange {
-                quantity: "kernel width",
+                quantity: Quantity::KernelWidth,
                 value: width,
                 expected: "a positive length",
             });

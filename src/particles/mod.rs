@@ -20,6 +20,7 @@ pub use kernel::{Axis, Grid, Kernel, Weights};
 
 use crate::error::{Error, Result};
 use crate::model::geometry::Geometry;
+use crate::quantity::Quantity;
 use fields::SUMS;
 use std::io::{BufRead, BufReader, Read};
 use std::path::{Path, PathBuf};
@@ -86,7 +87,7 @@ impl CoarseGrainer {
         let weights = Weights::new(spec.kernel, spec.width)?;
         if spec.geometry == Geometry::Axisymmetric && spec.grid.h.lo < 0.0 {
             return Err(Error::OutOfRange {
-                quantity: "grid r",
+                quantity: Quantity::GridR,
                 value: spec.grid.h.lo,
                 expected: "r >= 0 in the axisymmetric scene",
             });
@@ -107,7 +108,7 @@ impl CoarseGrainer {
         match self.has_stress {
             Some(h) if h != snap.has_stress => {
                 return Err(Error::Malformed {
-                    quantity: "dump",
+                    quantity: Quantity::Dump,
                     text: at.to_string(),
                     reason: "some snapshots have per-atom stress columns and others not".into(),
                 })
@@ -146,7 +147,7 @@ impl CoarseGrainer {
         let snapshots = self.blocks.snapshots();
         let (Some(has_stress), Some(timesteps)) = (self.has_stress, self.timesteps) else {
             return Err(Error::Malformed {
-                quantity: "particles",
+                quantity: Quantity::Particles,
                 text: "0 snapshots".into(),
                 reason: "no snapshot to coarse-grain".into(),
             });
@@ -287,7 +288,7 @@ pub fn coarse_grain(
                 && snap.timestep <= t
             {
                 return Err(Error::Malformed {
-                    quantity: "dump",
+                    quantity: Quantity::Dump,
                     text: path.display().to_string(),
                     reason: format!(
                         "timestep {} comes after timestep {t}: a snapshot given twice, or files that overlap in time",
@@ -301,7 +302,7 @@ pub fn coarse_grain(
         }
         if !found {
             return Err(Error::Malformed {
-                quantity: "dump",
+                quantity: Quantity::Dump,
                 text: path.display().to_string(),
                 reason: "the file holds no snapshot (empty)".into(),
             });

@@ -23,6 +23,7 @@ use crate::expr::Expr;
 use crate::model::geometry::Geometry;
 use crate::model::synthetic::draw_samples;
 use crate::model::table::Samples;
+use crate::quantity::Quantity;
 use crate::studies::characteristics::hermite;
 use crate::studies::forward::{Forward, ForwardOptions};
 
@@ -298,7 +299,7 @@ impl LawZone {
             .map(|(k, v)| (k.to_string(), *v))
             .collect();
         let mu = Expr::parse(self.mu, &["theta"], &params).map_err(|e| Error::Formula {
-            quantity: "mu",
+            quantity: Quantity::Mu,
             source: e,
         })?;
         let options = ForwardOptions {

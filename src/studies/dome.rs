@@ -20,6 +20,7 @@
 //! R_i^2 (H - z_w)^2 / 2 to f (wall friction equal to the internal one).
 
 use crate::numerics::ode::{integrate, integrate_until};
+use crate::quantity::Quantity;
 use crate::studies::unger::{self, UngerError, UngerOptions, UngerSolution};
 
 /// theta - pi/2 at which the integration switches from arclength to z.
@@ -317,10 +318,10 @@ impl Cell {
     /// Check 0 < R_i < Rs < R_o.
     pub fn validate(&self) -> crate::error::Result<()> {
         use crate::error::ensure;
-        ensure("rs", self.rs, self.rs > 0.0, "must be positive")?;
+        ensure(Quantity::Rs, self.rs, self.rs > 0.0, "must be positive")?;
         if let Some(ri) = self.inner {
             ensure(
-                "inner radius",
+                Quantity::InnerRadius,
                 ri,
                 ri > 0.0 && ri < self.rs,
                 "must lie between 0 and the slit radius Rs",
@@ -328,7 +329,7 @@ impl Cell {
         }
         if let Some(ro) = self.outer {
             ensure(
-                "outer radius",
+                Quantity::OuterRadius,
                 ro,
                 ro > self.rs,
                 "must be larger than the slit radius Rs",

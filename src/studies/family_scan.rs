@@ -12,6 +12,7 @@ use crate::model::constitutive::Constitutive;
 use crate::model::field::ScalarField;
 use crate::model::foliation::CurveFamily;
 use crate::model::geometry::Geometry;
+use crate::quantity::Quantity;
 use crate::studies::unger::{CenterCurve, Curve, UngerError, UngerOptions};
 
 /// The family r = r0(z) + A z^alpha, evaluated as `value(z, A)`.
@@ -113,14 +114,14 @@ pub fn family_scan(
 ) -> Result<Vec<ScanResult>, UngerError> {
     for &alpha in alphas {
         ensure(
-            "alpha",
+            Quantity::Alpha,
             alpha,
             (0.0..=4.0).contains(&alpha),
             "the scan takes 0 <= alpha <= 4",
         )?;
     }
     ensure(
-        "mu",
+        Quantity::Mu,
         mu,
         mu > 0.0,
         "a friction coefficient must be positive",

@@ -19,6 +19,7 @@
 use crate::ad::special::erfc;
 use crate::error::{Error, Result};
 use crate::model::table::GridSamples;
+use crate::quantity::Quantity;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra_lm::{storage::Owned, DVector as LmVector, Dyn, U4};
 use num_dual::DualSVec64;
@@ -365,7 +366,7 @@ pub fn erfc_model(samples: &GridSamples) -> Result<ErfcModel> {
     }
     if heights.len() < 3 {
         return Err(Error::Malformed {
-            quantity: "data",
+            quantity: Quantity::Data,
             text: samples.source.clone(),
             reason: format!(
                 "the erfc profile fits at {} of {nz} heights only (e.g. z = {}: {}); the model needs a zone at three or more",

@@ -31,6 +31,7 @@ use crate::kernel::frame::Jet2;
 use crate::model::field::ScalarField;
 use crate::model::foliation::Foliation;
 use crate::model::geometry::Geometry;
+use crate::quantity::Quantity;
 use crate::studies::characteristics::{Breakdown, CharacteristicFan, CharacteristicSolver};
 
 /// The slit's small-angle fan `eq:res`, theta(h, z) with x = h - Rs.
@@ -120,23 +121,28 @@ impl Forward {
     /// Solve the fan of `mu` (a formula of theta) in the scene.
     pub fn new(mu: Expr, opt: &ForwardOptions) -> Result<Self> {
         let h = opt.height;
-        crate::error::ensure("height", h, h > 0.0 && h.is_finite(), "must be positive")?;
+        crate::error::ensure(
+            Quantity::Height,
+            h,
+            h > 0.0 && h.is_finite(),
+            "must be positive",
+        )?;
         if opt.geometry == Geometry::Axisymmetric {
             crate::error::ensure(
-                "slit radius",
+                Quantity::SlitRadius,
                 opt.rs,
                 opt.rs > 0.0 && opt.rs.is_finite(),
                 "must be positive",
             )?;
         }
         crate::error::ensure(
-            "start",
+            Quantity::Start,
             opt.start,
             opt.start > 0.0 && opt.start < 0.5,
             "must lie in (0, 0.5) (a fraction of H)",
         )?;
         crate::error::ensure(
-            "theta_max",
+            Quantity::ThetaMax,
             opt.theta_max,
             opt.theta_max > 0.0 && opt.theta_max < 1.5,
             "must lie in (0, 1.5) rad",

@@ -10,6 +10,7 @@
 use crate::error::{Error, Result};
 use crate::expr::{Expr, Params};
 use crate::model::parametric::FreeParameter;
+use crate::quantity::Quantity;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt};
 use nalgebra_lm::{storage::Owned, DMatrix as LmMatrix, DVector as LmVector, Dyn};
 use num_dual::DualSVec64;
@@ -181,7 +182,7 @@ pub fn fit_law_binned(
     let k = free.len();
     if k == 0 || k > MAX_FREE {
         return Err(Error::Malformed {
-            quantity: "free parameters",
+            quantity: Quantity::FreeParameters,
             text: format!("{k}"),
             reason: format!("a law fit needs 1 to {MAX_FREE} free parameters"),
         });
@@ -189,13 +190,13 @@ pub fn fit_law_binned(
     let mut vars = vec!["theta"];
     vars.extend(free.iter().map(|f| f.name.as_str()));
     let e = Expr::parse(formula, &vars, params).map_err(|source| Error::Formula {
-        quantity: "law",
+        quantity: Quantity::Law,
         source,
     })?;
     let used = crate::expr::names_in(formula);
     if let Some(f) = free.iter().find(|f| !used.contains(&f.name)) {
         return Err(Error::Malformed {
-            quantity: "free parameter",
+            quantity: Quantity::FreeParameter,
             text: f.name.clone(),
             reason: format!("the law `{formula}` does not use it"),
         });

@@ -20,6 +20,7 @@
 //! says so.
 
 use crate::error::{Error, Result};
+use crate::quantity::Quantity;
 use crate::studies::centre::{self, AngleLaw};
 use crate::studies::unger::{UngerError, UngerOptions};
 use nalgebra::{DMatrix, DVector};
@@ -148,7 +149,7 @@ impl RcTarget {
     ) -> Result<(RcTarget, Vec<usize>)> {
         let col = |c: &str| table.names.iter().position(|n| n == c);
         let bad = |reason: String| Error::Malformed {
-            quantity: "centre positions",
+            quantity: Quantity::CentrePositions,
             text: name.to_string(),
             reason,
         };

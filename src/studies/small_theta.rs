@@ -17,6 +17,7 @@ use crate::kernel::frame::{grad2, seed2, Jet2};
 use crate::model::field::ScalarField;
 use crate::model::foliation::{AngleField, Foliation};
 use crate::numerics::ode::integrate_until;
+use crate::quantity::Quantity;
 use num_dual::DualNum;
 
 /// The characteristic solution `eq:res` as an angle field theta(x, z).
@@ -39,14 +40,19 @@ impl ScalarField for ResField {
 /// The quadratic friction law `eq:28` as a formula in theta, with mu0 = 1
 /// (mu0 drops out of d ln mu). Fails for a non-finite q.
 pub fn quadratic_mu(q: f64) -> crate::error::Result<Expr> {
-    crate::error::ensure("q", q, q > -1.0, "needs q > -1 (the exponent is 1/(1+q))")?;
+    crate::error::ensure(
+        Quantity::Q,
+        q,
+        q > -1.0,
+        "needs q > -1 (the exponent is 1/(1+q))",
+    )?;
     Expr::parse(
         &format!("1 - 0.5*({q})*theta^2"),
         &["theta"],
         &Default::default(),
     )
     .map_err(|e| crate::error::Error::Formula {
-        quantity: "the quadratic friction law",
+        quantity: Quantity::QuadraticFrictionLaw,
         source: e,
     })
 }
@@ -237,29 +243,34 @@ impl SmallThetaOptions {
     pub fn validate(&self) -> crate::error::Result<()> {
         use crate::error::ensure;
         ensure(
-            "q",
+            Quantity::Q,
             self.q,
             self.q > -1.0,
             "needs q > -1 (the exponent is 1/(1+q))",
         )?;
-        ensure("height", self.height, self.height > 0.0, "must be positive")?;
+        ensure(
+            Quantity::Height,
+            self.height,
+            self.height > 0.0,
+            "must be positive",
+        )?;
         let [lo, hi] = self.fit_range;
         ensure(
-            "fit range start",
+            Quantity::FitRangeStart,
             lo,
             lo > 0.0 && lo < hi,
             "needs 0 < start < end",
         )?;
         ensure(
-            "fit range end",
+            Quantity::FitRangeEnd,
             hi,
             hi < 1.0,
             "needs end < 1 (a fraction of H)",
         )?;
         for &t in &self.fit_theta {
-            ensure("fit angle", t, t > 0.0, "must be positive")?;
+            ensure(Quantity::FitAngle, t, t > 0.0, "must be positive")?;
         }
-        ensure("tol", self.tol, self.tol > 0.0, "must be positive")?;
+        ensure(Quantity::Tol, self.tol, self.tol > 0.0, "must be positive")?;
         Ok(())
     }
 }

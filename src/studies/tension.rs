@@ -8,6 +8,7 @@ use crate::error::ensure;
 use crate::kernel::frame::ShearFreeFrame;
 use crate::model::foliation::CurveFamily;
 use crate::model::geometry::Geometry;
+use crate::quantity::Quantity;
 use crate::scalar_field;
 
 /// The test for one alpha.
@@ -49,13 +50,13 @@ pub fn tension_test(
     nz: usize,
 ) -> crate::error::Result<TensionResult> {
     ensure(
-        "alpha",
+        Quantity::Alpha,
         alpha,
         alpha > 0.0,
         "sheets x = A z^alpha need alpha > 0",
     )?;
-    ensure("height", height, height > 0.0, "must be positive")?;
-    ensure("rho_g", rho_g, true, "must be a finite number")?;
+    ensure(Quantity::Height, height, height > 0.0, "must be positive")?;
+    ensure(Quantity::RhoG, rho_g, true, "must be a finite number")?;
     if nz < 2 || amplitudes.is_empty() {
         return Err(crate::error::Error::Invalid(
             "the tension test needs at least one amplitude and two heights".into(),

@@ -14,6 +14,7 @@
 use crate::ad::DualF64;
 use crate::error::ensure;
 use crate::numerics::ode::integrate;
+use crate::quantity::Quantity;
 use num_dual::{Dual, Dual2_64, Dual64};
 
 /// Right-hand side of `eq:alpha`, r'' as a function of (z, r, r'), generic.
@@ -328,10 +329,10 @@ pub(crate) fn shooting_roots(gap: &dyn Fn(f64) -> Option<f64>, rs: f64) -> (Vec<
 }
 
 pub(crate) fn check_inputs(height: f64, rs: f64, opt: &UngerOptions) -> Result<(), UngerError> {
-    ensure("height", height, height > 0.0, "must be positive")?;
-    ensure("rs", rs, rs > 0.0, "must be positive")?;
+    ensure(Quantity::Height, height, height > 0.0, "must be positive")?;
+    ensure(Quantity::Rs, rs, rs > 0.0, "must be positive")?;
     ensure(
-        "tol",
+        Quantity::Tol,
         opt.tol,
         opt.tol > 0.0 && opt.tol < 1e-2,
         "the integrator tolerance must lie in (0, 1e-2)",

@@ -13,6 +13,7 @@
 use crate::error::{Error, Result};
 use crate::model::table::Table;
 use crate::numerics::chi2::chi2_sf;
+use crate::quantity::Quantity;
 
 /// A fitted width exponent.
 #[derive(Clone, Debug, PartialEq)]
@@ -98,7 +99,7 @@ impl Widths {
     pub fn from_table(table: &Table, name: &str) -> Result<Widths> {
         let col = |c: &[&str]| table.names.iter().position(|n| c.contains(&n.as_str()));
         let bad = |reason: String| Error::Malformed {
-            quantity: "widths",
+            quantity: Quantity::Widths,
             text: name.to_string(),
             reason,
         };
@@ -153,7 +154,7 @@ pub fn fit_width_exponent(z: &[f64], w: &[f64], w_std: Option<&[f64]>) -> Result
     }
     if n < 3 {
         return Err(Error::OutOfRange {
-            quantity: "widths",
+            quantity: Quantity::Widths,
             value: n as f64,
             expected: "the width exponent needs three or more heights (a line and its scatter)",
         });

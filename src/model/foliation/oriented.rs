@@ -1,5 +1,6 @@
 //! Orientation: a foliation's e1 and e3 reversed where the reference's
 //! convention asks for it, and the survey that decides it.
+use crate::quantity::Quantity;
 
 use super::*;
 
@@ -203,7 +204,7 @@ impl std::str::FromStr for OrientationMode {
             "auto" => Ok(OrientationMode::Auto),
             "as-given" | "as_given" => Ok(OrientationMode::AsGiven),
             other => Err(crate::error::Error::Malformed {
-                quantity: "orientation",
+                quantity: Quantity::Orientation,
                 text: other.to_string(),
                 reason: "expected auto or as-given".into(),
             }),

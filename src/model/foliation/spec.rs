@@ -1,5 +1,6 @@
 //! The foliation kinds the command line, the scene files and Python give
 //! (formulas or data), as one type.
+use crate::quantity::Quantity;
 
 use super::*;
 
@@ -154,10 +155,21 @@ impl std::str::FromStr for FoliationKind {
             .into_iter()
             .find(|k| k.name() == s)
             .ok_or_else(|| crate::error::Error::Malformed {
-                quantity: "foliation kind",
+                quantity: Quantity::FoliationKind,
                 text: s.to_string(),
                 reason: "expected omega, theta or family".into(),
             })
+    }
+}
+
+impl From<FoliationKind> for crate::quantity::Quantity {
+    fn from(kind: FoliationKind) -> crate::quantity::Quantity {
+        use crate::quantity::Quantity;
+        match kind {
+            FoliationKind::Omega => Quantity::Omega,
+            FoliationKind::Theta => Quantity::Theta,
+            FoliationKind::Family => Quantity::Family,
+        }
     }
 }
 
@@ -165,7 +177,7 @@ impl std::str::FromStr for FoliationKind {
 pub(crate) fn check_label(label: &str, geometry: Geometry) -> crate::error::Result<()> {
     if label == "z" || label == geometry.horizontal() || label == "pi" {
         return Err(crate::error::Error::Malformed {
-            quantity: "label",
+            quantity: Quantity::Label,
             text: label.to_string(),
             reason: "clashes with a coordinate or constant".into(),
         });
@@ -209,7 +221,7 @@ impl FoliationSpec {
         let formula =
             Expr::parse(source, &kind.variables(geometry, label), params).map_err(|e| {
                 crate::error::Error::Formula {
-                    quantity: kind.name(),
+                    quantity: kind.into(),
                     source: e,
                 }
             })?;

@@ -1,5 +1,6 @@
 //! Free parameters and the parametric scene built from formulas or given
 //! parts: the names, their starts and bounds, and the validation.
+use crate::quantity::Quantity;
 
 use super::*;
 use crate::model::foliation::{check_label, FoliationKind};
@@ -36,7 +37,7 @@ impl FreeParameter {
 /// files give them. A bound for a name that is not free is an error.
 pub fn parse_free(items: &[String], bounds: &[String]) -> crate::error::Result<Vec<FreeParameter>> {
     use crate::error::Error;
-    let malformed = |quantity: &'static str, text: &str, reason: &str| Error::Malformed {
+    let malformed = |quantity: Quantity, text: &str, reason: &str| Error::Malformed {
         quantity,
         text: text.to_string(),
         reason: reason.to_string(),
@@ -45,7 +46,7 @@ pub fn parse_free(items: &[String], bounds: &[String]) -> crate::error::Result<V
     for item in items {
         let Some((name, start)) = item.split_once('=') else {
             return Err(malformed(
-                "free parameter",
+                Quantity::FreeParameter,
                 item,
                 "expected NAME=START, e.g. q=1.5",
             ));
@@ -53,7 +54,7 @@ pub fn parse_free(items: &[String], bounds: &[String]) -> crate::error::Result<V
         let start: f64 = start
             .trim()
             .parse()
-            .map_err(|_| malformed("free parameter", item, "the start is not a number"))?;
+            .map_err(|_| malformed(Quantity::FreeParameter, item, "the start is not a number"))?;
         free.push(FreeParameter::new(name.trim(), start));
     }
     for item in bounds {
@@ -75,13 +76,13 @@ pub fn parse_free(items: &[String], bounds: &[String]) -> crate::error::Result<V
         });
         let Some((name, lo, hi)) = parsed else {
             return Err(malformed(
-                "bound",
+                Quantity::Bound,
                 item,
                 "expected NAME=LO:HI, e.g. q=0:5 or m=0.1:",
             ));
         };
         let Some(f) = free.iter_mut().find(|f| f.name == name) else {
-            return Err(malformed("bound", item, "names no free parameter"));
+            return Err(malformed(Quantity::Bound, item, "names no free parameter"));
         };
         f.lower = lo;
         f.upper = hi;
@@ -198,7 +199,7 @@ impl ParametricScene {
     ) -> crate::error::Result<Self> {
         use crate::error::Error;
         let bad = |name: &str, reason: String| Error::Malformed {
-            quantity: "free parameter",
+            quantity: Quantity::FreeParameter,
             text: name.to_string(),
             reason,
         };
@@ -268,7 +269,7 @@ impl ParametricScene {
         };
         let stress_again = stress;
         let names: Vec<&str> = free.iter().map(|f| f.name.as_str()).collect();
-        let parse = |src: &str, own: &[&str], quantity: &'static str| {
+        let parse = |src: &str, own: &[&str], quantity: Quantity| {
             let mut vars = own.to_vec();
             vars.extend(&names);
             Expr::parse(src, &vars, params).map_err(|e| Error::Formula {
@@ -301,7 +302,7 @@ impl ParametricScene {
                 if kind == FoliationKind::Family {
                     check_label(label, geometry)?;
                 }
-                let e = parse(source, &kind.variables(geometry, label), kind.name())?;
+                let e = parse(source, &kind.variables(geometry, label), kind.into())?;
                 mark(&e, 2);
                 match kind {
                     // The same sheets through the argument of a monotone
@@ -346,13 +347,13 @@ impl ParametricScene {
                 let pressure = if law.pressure.trim() == "hydrostatic" {
                     ParamPressure::Hydrostatic
                 } else {
-                    let e = parse(law.pressure, &coords, "pressure")?;
+                    let e = parse(law.pressure, &coords, Quantity::Pressure)?;
                     mark(&e, 2);
                     ParamPressure::Field(e)
                 };
                 let law_vars = ["theta", geometry.horizontal(), "z"];
-                let mu = parse(law.mu, &law_vars, "mu")?;
-                let nu = parse(law.nu, &law_vars, "nu")?;
+                let mu = parse(law.mu, &law_vars, Quantity::Mu)?;
+                let nu = parse(law.nu, &law_vars, Quantity::Nu)?;
                 let pressure_constant = match &pressure {
                     ParamPressure::Field(e) => e.as_constant(),
                     ParamPressure::Hydrostatic => None,
@@ -374,9 +375,9 @@ impl ParametricScene {
             }
             StressInput::Fields { pp, p, tau } => {
                 let f = StressFields {
-                    pp: parse(pp, &coords, "P'")?,
-                    p: parse(p, &coords, "P")?,
-                    tau: parse(tau, &coords, "tau")?,
+                    pp: parse(pp, &coords, Quantity::PPrime)?,
+                    p: parse(p, &coords, Quantity::P)?,
+                    tau: parse(tau, &coords, Quantity::Tau)?,
                 };
                 for e in [&f.pp, &f.p, &f.tau] {
                     mark(e, 2);

@@ -27,6 +27,7 @@ use super::variance::{whitened_jet, JetWeights, JET_ORDERS};
 use super::{basis_matrix, PSpline, Whitening};
 use crate::error::{Error, Result};
 use crate::numerics::bspline::UniformBasis;
+use crate::quantity::Quantity;
 use nalgebra::DMatrix;
 
 /// The per-node errors a grid fit's error budget is propagated from.
@@ -118,7 +119,7 @@ impl Correlated {
         super::grid_shape("per-node errors", std, xs, zs)?;
         if !(l.is_finite() && l >= 0.0) {
             return Err(Error::OutOfRange {
-                quantity: "correlation length",
+                quantity: Quantity::CorrelationLength,
                 value: l,
                 expected: "finite and >= 0",
             });

@@ -27,6 +27,7 @@ pub use variance::{BiasAware, FunctionalError, JetWeights, SumBudget, Variance, 
 use crate::ad::DualF64;
 use crate::error::{Error, Result};
 use crate::numerics::bspline::{UniformBasis, MAX_DEGREE};
+use crate::quantity::Quantity;
 use nalgebra::DMatrix;
 
 /// Most basis functions along one direction (keeps the per-point
@@ -258,7 +259,7 @@ fn difference_penalty(k: usize, order: usize) -> DMatrix<f64> {
 /// direction the data hardly see has small g and a large penalty, and its
 /// errors stay in it.
 fn direction(
-    quantity: &'static str,
+    quantity: Quantity,
     coords: &[f64],
     segments: usize,
     opt: &PSplineOptions,
@@ -383,14 +384,14 @@ impl Whitened<'_> {
 fn validate_options(opt: &PSplineOptions) -> Result<()> {
     if !(1..=MAX_DEGREE).contains(&opt.degree) {
         return Err(Error::OutOfRange {
-            quantity: "spline degree",
+            quantity: Quantity::SplineDegree,
             value: opt.degree as f64,
             expected: "must lie in 1..=7",
         });
     }
     if opt.penalty_order == 0 || opt.penalty_order > opt.degree + 1 {
         return Err(Error::OutOfRange {
-            quantity: "penalty order",
+            quantity: Quantity::PenaltyOrder,
             value: opt.penalty_order as f64,
             expected: "must lie in 1..=degree+1",
         });
@@ -399,7 +400,7 @@ fn validate_options(opt: &PSplineOptions) -> Result<()> {
         for v in l {
             if !(v.is_finite() && v >= 0.0) {
                 return Err(Error::OutOfRange {
-                    quantity: "smoothing",
+                    quantity: Quantity::Smoothing,
                     value: v,
                     expected: "must be a finite number >= 0",
                 });
@@ -473,8 +474,8 @@ fn fit_grid_as(
 ) -> Result<PSpline> {
     validate_options(opt)?;
     for (quantity, n) in [
-        ("grid lines along h", xs.len()),
-        ("grid lines along z", zs.len()),
+        (Quantity::GridLinesAlongH, xs.len()),
+        (Quantity::GridLinesAlongZ, zs.len()),
     ] {
         if n < opt.degree + 2 {
             return Err(Error::OutOfRange {
@@ -490,8 +491,8 @@ fn fit_grid_as(
         auto_segments(zs.len(), opt.degree),
     ]);
     for (quantity, m) in [
-        ("spline segments along h", mx),
-        ("spline segments along z", mz),
+        (Quantity::SegmentsAlongH, mx),
+        (Quantity::SegmentsAlongZ, mz),
     ] {
         if m == 0 || m + opt.degree > MAX_BASIS {
             return Err(Error::OutOfRange {
@@ -501,8 +502,8 @@ fn fit_grid_as(
             });
         }
     }
-    let (dx, bx) = direction("spline segments along h", xs, mx, opt)?;
-    let (dz, bz) = direction("spline segments along z", zs, mz, opt)?;
+    let (dx, bx) = direction(Quantity::SegmentsAlongH, xs, mx, opt)?;
+    let (dz, bz) = direction(Quantity::SegmentsAlongZ, zs, mz, opt)?;
     let correlated = errors
         .map(|(std, l)| {
             given::Correlated::new((&dx.basis, &dx.t), (&dz.basis, &dz.t), xs, zs, std, l)

@@ -7,6 +7,7 @@ use super::{
 };
 use crate::error::{Error, Result};
 use crate::numerics::bspline::{UniformBasis, MAX_DEGREE};
+use crate::quantity::Quantity;
 use nalgebra::DMatrix;
 use rayon::prelude::*;
 
@@ -230,7 +231,7 @@ fn scattered_basis(
     }
     if opt.smoothing.is_none() && opt.criterion == Criterion::Reml {
         return Err(Error::Malformed {
-            quantity: "smoothing criterion",
+            quantity: Quantity::SmoothingCriterion,
             text: "reml".into(),
             reason: "REML is implemented for grid data only; scattered data use GCV".into(),
         });
@@ -239,7 +240,7 @@ fn scattered_basis(
     let need = (p + 2) * (p + 2);
     if n < need {
         return Err(Error::OutOfRange {
-            quantity: "scattered points",
+            quantity: Quantity::ScatteredPoints,
             value: n as f64,
             expected: "a spline fit of scattered data needs at least (degree + 2)^2 points (49 for the default quintic)",
         });
@@ -260,8 +261,8 @@ fn scattered_basis(
         .segments
         .unwrap_or_else(|| auto_segments(n, [x1 - x0, z1 - z0], p));
     for (quantity, m) in [
-        ("spline segments along h", mx),
-        ("spline segments along z", mz),
+        (Quantity::SegmentsAlongH, mx),
+        (Quantity::SegmentsAlongZ, mz),
     ] {
         if m == 0 {
             return Err(Error::OutOfRange {
@@ -274,7 +275,7 @@ fn scattered_basis(
     let (kx, kz) = (mx + p, mz + p);
     if kx * kz > MAX_SCATTERED_BASIS {
         return Err(Error::OutOfRange {
-            quantity: "spline coefficients",
+            quantity: Quantity::SplineCoefficients,
             value: (kx * kz) as f64,
             expected: "a scattered-data fit takes at most 625 coefficients ((segments along h + degree) x (segments along z + degree))",
         });

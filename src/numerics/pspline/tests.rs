@@ -138,7 +138,7 @@ fn the_fit_does_not_hang_on_the_coordinates_last_digit() {
     // And the whitening is one: T^T G T = I, T^T P T = diag(s), to
     // rounding scaled by the directions' penalties (a direction the data
     // hardly see has a large s, and f = 1/(1 + lambda s) ~ 0 in the fit).
-    let (d, bm) = direction("z", &zs, auto_segments(41, 5), &opt).unwrap();
+    let (d, bm) = direction(Quantity::SegmentsAlongZ, &zs, auto_segments(41, 5), &opt).unwrap();
     let g = d.t.transpose() * bm.transpose() * &bm * &d.t;
     let p = d.t.transpose() * difference_penalty(d.t.nrows(), 3) * &d.t;
     let mut worst = [0.0f64; 2];

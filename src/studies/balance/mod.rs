@@ -42,6 +42,7 @@ use crate::kernel::jacobian::{residual_jacobian_into, ResidualJacobian};
 use crate::model::constitutive::BodyForce;
 use crate::model::geometry::Geometry;
 use crate::model::parametric::{FreeParameter, ParametricFoliation, ParametricStress, MAX_FREE};
+use crate::quantity::Quantity;
 use levenberg_marquardt::{LeastSquaresProblem, LevenbergMarquardt, TerminationReason};
 use nalgebra_lm::{storage::Owned, DMatrix as LmMatrix, DVector as LmVector, Dyn};
 
@@ -576,13 +577,13 @@ fn check_options(options: &BalanceOptions) -> Result<()> {
     let w = options.weights;
     if w.iter().any(|v| !(v.is_finite() && *v >= 0.0)) || w.iter().all(|v| *v == 0.0) {
         return Err(Error::Malformed {
-            quantity: "weights",
+            quantity: Quantity::Weights,
             text: format!("{},{},{}", w[0], w[1], w[2]),
             reason: "must be three finite non-negative numbers, not all 0".into(),
         });
     }
     crate::error::ensure(
-        "tolerance",
+        Quantity::Tolerance,
         options.tolerance,
         options.tolerance > 0.0 && options.tolerance < 1.0,
         "must lie in (0, 1)",

@@ -33,6 +33,7 @@ use crate::model::geometry::Geometry;
 use crate::model::sampled::SampledField;
 use crate::model::table::{GridSamples, Table};
 use crate::numerics::pspline::PSplineOptions;
+use crate::quantity::Quantity;
 use num_dual::DualSVec64;
 
 pub use crate::studies::theta_bins::Binning;
@@ -504,7 +505,7 @@ fn binned_points<'a>(
 ) -> Result<Vec<&'a MeasuredPoint>> {
     if let Some([lo, hi]) = opt.theta_range {
         crate::error::ensure(
-            "theta range",
+            Quantity::ThetaRange,
             hi - lo,
             lo.is_finite() && hi.is_finite() && lo < hi,
             "must be LO:HI with finite LO < HI (radians)",
@@ -559,7 +560,7 @@ fn departure(values: &[f64], stds: &[f64], correlated: f64) -> Departure {
 /// bin mu and nu in theta, and check the balance of the measured stress.
 pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureReport> {
     crate::error::ensure(
-        "bins",
+        Quantity::Bins,
         opt.bins as f64,
         (1..=1000).contains(&opt.bins),
         "must be a whole number in 1..=1000",
@@ -600,7 +601,7 @@ pub fn measure(fields: &MeasuredFields, opt: &MeasureOptions) -> Result<MeasureR
         }
     };
     crate::error::ensure(
-        "correlated nodes",
+        Quantity::CorrelatedNodes,
         opt.correlated_nodes,
         opt.correlated_nodes.is_finite() && opt.correlated_nodes >= 1.0,
         "must be at least 1 (nodes per independent value)",

@@ -1,5 +1,6 @@
 //! The measured fields read from a table: the stress columns by their
 //! names, the given error columns, and the correlation length in nodes.
+use crate::quantity::Quantity;
 
 use super::*;
 
@@ -72,7 +73,7 @@ pub fn read_fields(
             .collect::<Vec<_>>()
             .join(", ");
         return Err(Error::Malformed {
-            quantity: "stress sign",
+            quantity: Quantity::StressSign,
             text: name.to_string(),
             reason: format!(
                 "the mean normal stress (s11 + s22 + s33)/3 is negative at {negative} of {n} nodes (e.g. lines {example}) as read {}: a granular material is compressed, so the file's stress has the other sign; give it as {}",
@@ -111,7 +112,7 @@ pub(super) fn given_errors(
     }
     if present.len() < 6 {
         return Err(Error::Malformed {
-            quantity: "data",
+            quantity: Quantity::Data,
             text: present
                 .iter()
                 .map(|s| s.as_str())
@@ -128,7 +129,7 @@ pub(super) fn given_errors(
         let g = table.grid_column(geometry, n)?;
         if let Some(k) = g.omega.iter().position(|v| !(v.is_finite() && *v > 0.0)) {
             return Err(Error::Malformed {
-                quantity: "data",
+                quantity: Quantity::Data,
                 text: n.clone(),
                 reason: format!(
                     "the error {} at node {k} is not a positive number (per-node errors must be > 0 everywhere)",

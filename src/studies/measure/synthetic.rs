@@ -28,16 +28,16 @@ pub fn synthetic(
     use crate::model::foliation::LevelSet;
     let params = Params::new();
     let coords = geometry.coordinate_names();
-    let parse = |src: &str, vars: &[&str], q: &'static str| {
+    let parse = |src: &str, vars: &[&str], q: crate::quantity::Quantity| {
         Expr::parse(src, vars, &params).map_err(|e| Error::Formula {
             quantity: q,
             source: e,
         })
     };
-    let w = parse(omega, &coords, "omega")?;
+    let w = parse(omega, &coords, Quantity::Omega)?;
     let law_vars = ["theta", geometry.horizontal(), "z"];
-    let mu = parse(mu, &law_vars, "mu")?;
-    let nu = parse(nu, &law_vars, "nu")?;
+    let mu = parse(mu, &law_vars, Quantity::Mu)?;
+    let nu = parse(nu, &law_vars, Quantity::Nu)?;
     let ([h0, h1], nh, [z0, z1], nz) = grid;
     let nodes: Vec<[f64; 2]> = (0..nh)
         .flat_map(|i| {
