@@ -1,6 +1,7 @@
 //! The command line's arguments (clap definitions and help texts).
 
 pub use crate::cli::gridout::GridOutputArgs;
+use crate::cli::input::DataModel;
 use clap::{ArgGroup, Args, Parser, Subcommand};
 use shearfree::model::constitutive::{DEFAULT_MU, DEFAULT_NU};
 use shearfree::model::geometry::Geometry;
@@ -130,8 +131,8 @@ pub struct MeasureArgs {
     /// the data's edges) or erfc (Fenistein's erfc profile at each height, Rc(z) and W(z)
     /// smoothed by polynomials: no edge band, so the sheets reach the bottom rows; theta's
     /// errors from the tables; masked where the profile is flat within its noise).
-    #[arg(long, value_name = "MODEL", default_value = "spline", value_parser = ["spline", "erfc"])]
-    pub data_model: String,
+    #[arg(long, value_name = "MODEL", value_enum, default_value_t = DataModel::Spline)]
+    pub data_model: DataModel,
     /// Smoothing parameters LH,LZ (or one value for both) instead of choosing them.
     #[arg(long, value_name = "LH,LZ", allow_hyphen_values = true)]
     pub smoothing: Option<String>,
@@ -228,8 +229,8 @@ pub struct FitArgs {
     #[arg(long, value_enum, default_value_t = crate::cli::input::OrientationChoice::Auto)]
     pub orientation: crate::cli::input::OrientationChoice,
     /// The model: spline (a P-spline of omega) or erfc (Fenistein's per-height fit: the tables Rc(z), W(z) with errors, their polynomials, and the foliation as an --omega formula).
-    #[arg(long, value_name = "MODEL", default_value = "spline", value_parser = ["spline", "erfc"])]
-    pub data_model: String,
+    #[arg(long, value_name = "MODEL", value_enum, default_value_t = DataModel::Spline)]
+    pub data_model: DataModel,
     /// How the smoothing is chosen: gcv or reml.
     #[arg(long, value_name = "NAME", default_value = "gcv")]
     pub criterion: String,
@@ -422,8 +423,8 @@ pub struct SceneArgs {
     #[arg(long, value_name = "NH,NZ", requires = "data")]
     pub segments: Option<String>,
     /// With --data: the model of the samples: spline (a P-spline of omega, with error bars) or erfc (Fenistein's per-height fit of 1/2 erfc((r - Rc(z))/W(z)), Rc and W smoothed by polynomials: an analytic foliation, without error bars).
-    #[arg(long, value_name = "MODEL", default_value = "spline", value_parser = ["spline", "erfc"], requires = "data")]
-    pub data_model: String,
+    #[arg(long, value_name = "MODEL", value_enum, default_value_t = DataModel::Spline, requires = "data")]
+    pub data_model: DataModel,
     /// A named parameter for the formulas (repeatable).
     #[arg(long = "param", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     pub params: Vec<String>,

@@ -16,7 +16,7 @@ pub fn fit_cmd(a: FitArgs) -> Result<ExitCode, Error> {
     crate::cli::gridout::check(&a.grid_out)?;
     let mut table = crate::cli::input::read_data(&a.data, a.geometry, a.window.as_deref())?;
     crate::cli::input::override_correlation_length(&mut table, a.correlation_length)?;
-    if a.data_model == "erfc" {
+    if a.data_model == crate::cli::input::DataModel::Erfc {
         if a.grid_out.netcdf.is_some() || a.grid_out.vtk.is_some() {
             return Err(Error::Invalid(
                 "--netcdf and --vtk write the spline fit on the data's grid; with --data-model erfc use --csv for the table of heights".into(),

@@ -33,6 +33,15 @@ pub enum OrientationChoice {
     AsGiven,
 }
 
+/// How `--data-model` models omega to find the sheets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DataModel {
+    /// A P-spline of omega, with error bars.
+    Spline,
+    /// Fenistein's per-height erfc fit: an analytic foliation.
+    Erfc,
+}
+
 impl OrientationChoice {
     /// The library's mode.
     pub fn mode(self) -> OrientationMode {
@@ -549,7 +558,7 @@ pub fn data_foliation(
 > {
     let mut table = read_data(path, a.geometry, a.window.as_deref())?;
     override_correlation_length(&mut table, a.correlation_length)?;
-    if a.data_model == "erfc" {
+    if a.data_model == DataModel::Erfc {
         let name = path.display().to_string();
         let model = shearfree::studies::fenistein::erfc_model_of_table(
             &table,

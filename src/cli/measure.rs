@@ -170,7 +170,7 @@ fn measure_options(
             .as_deref()
             .map(parse_theta_range)
             .transpose()?,
-        sheets: if a.data_model == "erfc" {
+        sheets: if a.data_model == crate::cli::input::DataModel::Erfc {
             shearfree::studies::measure::SheetModel::Erfc
         } else {
             shearfree::studies::measure::SheetModel::Spline
