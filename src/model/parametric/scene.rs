@@ -223,44 +223,7 @@ impl ParametricScene {
             }
             _ => None,
         };
-        for (i, f) in free.iter().enumerate() {
-            let n = f.name.as_str();
-            let valid = n
-                .chars()
-                .next()
-                .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
-                && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-            if !valid {
-                return Err(bad(n, "is not a name (letters, digits, _)".into()));
-            }
-            if coords.contains(&n) || n == "theta" || n == "pi" || label == Some(n) {
-                return Err(bad(
-                    n,
-                    "clashes with a coordinate, theta, pi or the label".into(),
-                ));
-            }
-            if params.contains_key(n) {
-                return Err(bad(
-                    n,
-                    "is also given a fixed value (--param); give it one role".into(),
-                ));
-            }
-            if free[..i].iter().any(|g| g.name == f.name) {
-                return Err(bad(n, "is named twice".into()));
-            }
-            if f.lower.is_nan() || f.upper.is_nan() || f.lower > f.upper {
-                return Err(bad(n, format!("bounds {}..{} are empty", f.lower, f.upper)));
-            }
-            if !f.start.is_finite() || f.start < f.lower || f.start > f.upper {
-                return Err(bad(
-                    n,
-                    format!(
-                        "start {} lies outside its bounds {}..{}",
-                        f.start, f.lower, f.upper
-                    ),
-                ));
-            }
-        }
+        check_free(&free, params, &coords, label)?;
         // For a second pass without the unused names (a given foliation is
         // moved back out of the parsed one instead of cloned).
         let formula_again = match &foliation {
@@ -269,20 +232,10 @@ impl ParametricScene {
         };
         let stress_again = stress;
         let names: Vec<&str> = free.iter().map(|f| f.name.as_str()).collect();
-        let parse = |src: &str, own: &[&str], quantity: Quantity| {
-            let mut vars = own.to_vec();
-            vars.extend(&names);
-            Expr::parse(src, &vars, params).map_err(|e| Error::Formula {
-                quantity,
-                source: e,
-            })
-        };
-        // used[j]: some formula reads free parameter j.
-        let mut used = vec![false; free.len()];
-        let mut mark = |e: &Expr, own: usize| {
-            for (j, u) in used.iter_mut().enumerate() {
-                *u |= e.uses_var(own + j);
-            }
+        let mut parser = Parser {
+            names: &names,
+            params,
+            used: vec![false; free.len()],
         };
         let foliation_formula = match &foliation {
             FoliationInput::Formula {
@@ -292,99 +245,9 @@ impl ParametricScene {
             } => Some((kind.parse::<FoliationKind>()?, *source, *label)),
             FoliationInput::Given(_) => None,
         };
-        let fol = match foliation {
-            FoliationInput::Formula {
-                kind,
-                source,
-                label,
-            } => {
-                let kind: FoliationKind = kind.parse()?;
-                if kind == FoliationKind::Family {
-                    check_label(label, geometry)?;
-                }
-                let e = parse(source, &kind.variables(geometry, label), kind.into())?;
-                mark(&e, 2);
-                match kind {
-                    // The same sheets through the argument of a monotone
-                    // outer function (FoliationSpec::of_kind does the
-                    // same): no erfc of nested parameter duals.
-                    FoliationKind::Omega => {
-                        FormulaFoliation::Level(ParamLevelSet(e.level_core().unwrap_or(e)))
-                    }
-                    FoliationKind::Theta => FormulaFoliation::Angle(ParamAngleField(e)),
-                    FoliationKind::Family => {
-                        FormulaFoliation::Family(ParamCurveFamily { f: e, guess: 0.0 })
-                    }
-                }
-            }
-            FoliationInput::Given(spec) => FormulaFoliation::Fixed(Fixed(spec)),
-        };
-        // Sheets that no free parameter moves take the plain fast path (theta
-        // in f64, lifted), so that a law's parameters do not pay for a
-        // parameter dual inside omega's second-order jet.
-        let fol = match (&fol, &foliation_formula) {
-            (FormulaFoliation::Level(ParamLevelSet(e)), Some((kind, src, label)))
-            | (FormulaFoliation::Angle(ParamAngleField(e)), Some((kind, src, label)))
-            | (FormulaFoliation::Family(ParamCurveFamily { f: e, .. }), Some((kind, src, label)))
-                if (0..free.len()).all(|j| !e.uses_var(2 + j)) =>
-            {
-                FormulaFoliation::Fixed(Fixed(crate::model::foliation::FoliationSpec::of_kind(
-                    *kind, src, geometry, label, params,
-                )?))
-            }
-            _ => fol,
-        };
-        match stress {
-            StressInput::Law { height, .. } => {
-                crate::model::constitutive::validate_scene_numbers(geometry, height, body)?
-            }
-            StressInput::Fields { .. } => {
-                crate::model::constitutive::validate_body(geometry, body)?
-            }
-        }
-        let stress = match stress {
-            StressInput::Law { law, height } => {
-                let pressure = if law.pressure.trim() == "hydrostatic" {
-                    ParamPressure::Hydrostatic
-                } else {
-                    let e = parse(law.pressure, &coords, Quantity::Pressure)?;
-                    mark(&e, 2);
-                    ParamPressure::Field(e)
-                };
-                let law_vars = ["theta", geometry.horizontal(), "z"];
-                let mu = parse(law.mu, &law_vars, Quantity::Mu)?;
-                let nu = parse(law.nu, &law_vars, Quantity::Nu)?;
-                let pressure_constant = match &pressure {
-                    ParamPressure::Field(e) => e.as_constant(),
-                    ParamPressure::Hydrostatic => None,
-                };
-                crate::model::constitutive::validate_constants(
-                    mu.as_constant(),
-                    nu.as_constant(),
-                    pressure_constant,
-                )?;
-                mark(&mu, 3);
-                mark(&nu, 3);
-                FormulaStress::Law(ParametricLaw {
-                    mu,
-                    nu,
-                    pressure,
-                    height,
-                    body,
-                })
-            }
-            StressInput::Fields { pp, p, tau } => {
-                let f = StressFields {
-                    pp: parse(pp, &coords, Quantity::PPrime)?,
-                    p: parse(p, &coords, Quantity::P)?,
-                    tau: parse(tau, &coords, Quantity::Tau)?,
-                };
-                for e in [&f.pp, &f.p, &f.tau] {
-                    mark(e, 2);
-                }
-                FormulaStress::Fields(f)
-            }
-        };
+        let fol = parametric_foliation(&mut parser, foliation, foliation_formula, geometry)?;
+        let stress = parametric_stress(&mut parser, stress, geometry, body)?;
+        let used = parser.used;
         if options.drop_unused && used.iter().any(|u| !u) {
             let kept = free
                 .into_iter()
@@ -434,4 +297,204 @@ impl ParametricScene {
     pub fn start(&self) -> Vec<f64> {
         self.free.iter().map(|f| f.start).collect()
     }
+}
+
+/// The formulas' parser of a parametric scene: the free names bound after
+/// each formula's own variables, and which of them some formula reads.
+struct Parser<'a> {
+    names: &'a [&'a str],
+    params: &'a crate::expr::Params,
+    /// used[j]: some formula reads free parameter j.
+    used: Vec<bool>,
+}
+
+impl Parser<'_> {
+    /// `src` with `own` variables and then the free names.
+    fn parse(&self, src: &str, own: &[&str], quantity: Quantity) -> crate::error::Result<Expr> {
+        let mut vars = own.to_vec();
+        vars.extend(self.names);
+        Expr::parse(src, &vars, self.params).map_err(|e| crate::error::Error::Formula {
+            quantity,
+            source: e,
+        })
+    }
+
+    /// Note the free names `e` reads (its own variables come first).
+    fn mark(&mut self, e: &Expr, own: usize) {
+        for (j, u) in self.used.iter_mut().enumerate() {
+            *u |= e.uses_var(own + j);
+        }
+    }
+}
+
+/// The free parameters checked: names (letters, digits, _), no clash with
+/// a coordinate, theta, pi, the label or a fixed parameter, each once, a
+/// start inside non-empty bounds.
+fn check_free(
+    free: &[FreeParameter],
+    params: &crate::expr::Params,
+    coords: &[&str],
+    label: Option<&str>,
+) -> crate::error::Result<()> {
+    let bad = |name: &str, reason: String| crate::error::Error::Malformed {
+        quantity: Quantity::FreeParameter,
+        text: name.to_string(),
+        reason,
+    };
+    for (i, f) in free.iter().enumerate() {
+        let n = f.name.as_str();
+        let valid = n
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic() || c == '_')
+            && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !valid {
+            return Err(bad(n, "is not a name (letters, digits, _)".into()));
+        }
+        if coords.contains(&n) || n == "theta" || n == "pi" || label == Some(n) {
+            return Err(bad(
+                n,
+                "clashes with a coordinate, theta, pi or the label".into(),
+            ));
+        }
+        if params.contains_key(n) {
+            return Err(bad(
+                n,
+                "is also given a fixed value (a parameter); give it one role".into(),
+            ));
+        }
+        if free[..i].iter().any(|g| g.name == f.name) {
+            return Err(bad(n, "is named twice".into()));
+        }
+        if f.lower.is_nan() || f.upper.is_nan() || f.lower > f.upper {
+            return Err(bad(n, format!("bounds {}..{} are empty", f.lower, f.upper)));
+        }
+        if !f.start.is_finite() || f.start < f.lower || f.start > f.upper {
+            return Err(bad(
+                n,
+                format!(
+                    "start {} lies outside its bounds {}..{}",
+                    f.start, f.lower, f.upper
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The parametric foliation of `foliation`; sheets that no free parameter
+/// moves take the plain fast path (theta in f64, lifted), so that a law's
+/// parameters do not pay for a parameter dual inside omega's jet.
+fn parametric_foliation(
+    parser: &mut Parser<'_>,
+    foliation: FoliationInput<'_>,
+    foliation_formula: Option<(FoliationKind, &str, &str)>,
+    geometry: crate::model::geometry::Geometry,
+) -> crate::error::Result<FormulaFoliation> {
+    let fol = match foliation {
+        FoliationInput::Formula {
+            kind,
+            source,
+            label,
+        } => {
+            let kind: FoliationKind = kind.parse()?;
+            if kind == FoliationKind::Family {
+                check_label(label, geometry)?;
+            }
+            let e = parser.parse(source, &kind.variables(geometry, label), kind.into())?;
+            parser.mark(&e, 2);
+            match kind {
+                // The same sheets through the argument of a monotone
+                // outer function (FoliationSpec::of_kind does the
+                // same): no erfc of nested parameter duals.
+                FoliationKind::Omega => {
+                    FormulaFoliation::Level(ParamLevelSet(e.level_core().unwrap_or(e)))
+                }
+                FoliationKind::Theta => FormulaFoliation::Angle(ParamAngleField(e)),
+                FoliationKind::Family => {
+                    FormulaFoliation::Family(ParamCurveFamily { f: e, guess: 0.0 })
+                }
+            }
+        }
+        FoliationInput::Given(spec) => FormulaFoliation::Fixed(Fixed(spec)),
+    };
+    // Sheets that no free parameter moves take the plain fast path (theta
+    // in f64, lifted), so that a law's parameters do not pay for a
+    // parameter dual inside omega's second-order jet.
+    let fol = match (&fol, &foliation_formula) {
+        (FormulaFoliation::Level(ParamLevelSet(e)), Some((kind, src, label)))
+        | (FormulaFoliation::Angle(ParamAngleField(e)), Some((kind, src, label)))
+        | (FormulaFoliation::Family(ParamCurveFamily { f: e, .. }), Some((kind, src, label)))
+            if (0..parser.names.len()).all(|j| !e.uses_var(2 + j)) =>
+        {
+            FormulaFoliation::Fixed(Fixed(crate::model::foliation::FoliationSpec::of_kind(
+                *kind,
+                src,
+                geometry,
+                label,
+                parser.params,
+            )?))
+        }
+        _ => fol,
+    };
+    Ok(fol)
+}
+
+/// The parametric stress of `stress`, its scene numbers validated.
+fn parametric_stress(
+    parser: &mut Parser<'_>,
+    stress: StressInput<'_>,
+    geometry: crate::model::geometry::Geometry,
+    body: BodyForce,
+) -> crate::error::Result<FormulaStress> {
+    let coords = geometry.coordinate_names();
+    match stress {
+        StressInput::Law { height, .. } => {
+            crate::model::constitutive::validate_scene_numbers(geometry, height, body)?
+        }
+        StressInput::Fields { .. } => crate::model::constitutive::validate_body(geometry, body)?,
+    }
+    Ok(match stress {
+        StressInput::Law { law, height } => {
+            let pressure = if law.pressure.trim() == "hydrostatic" {
+                ParamPressure::Hydrostatic
+            } else {
+                let e = parser.parse(law.pressure, &coords, Quantity::Pressure)?;
+                parser.mark(&e, 2);
+                ParamPressure::Field(e)
+            };
+            let law_vars = ["theta", geometry.horizontal(), "z"];
+            let mu = parser.parse(law.mu, &law_vars, Quantity::Mu)?;
+            let nu = parser.parse(law.nu, &law_vars, Quantity::Nu)?;
+            let pressure_constant = match &pressure {
+                ParamPressure::Field(e) => e.as_constant(),
+                ParamPressure::Hydrostatic => None,
+            };
+            crate::model::constitutive::validate_constants(
+                mu.as_constant(),
+                nu.as_constant(),
+                pressure_constant,
+            )?;
+            parser.mark(&mu, 3);
+            parser.mark(&nu, 3);
+            FormulaStress::Law(ParametricLaw {
+                mu,
+                nu,
+                pressure,
+                height,
+                body,
+            })
+        }
+        StressInput::Fields { pp, p, tau } => {
+            let f = StressFields {
+                pp: parser.parse(pp, &coords, Quantity::PPrime)?,
+                p: parser.parse(p, &coords, Quantity::P)?,
+                tau: parser.parse(tau, &coords, Quantity::Tau)?,
+            };
+            for e in [&f.pp, &f.p, &f.tau] {
+                parser.mark(e, 2);
+            }
+            FormulaStress::Fields(f)
+        }
+    })
 }
