@@ -25,7 +25,7 @@ mod steps;
 
 pub use checks::figure;
 use checks::*;
-pub use steps::STEPS;
+pub use steps::{Step, STEPS};
 
 /// One printed equation.
 #[derive(Clone, Debug, Serialize, PartialEq)]
@@ -114,7 +114,6 @@ struct Derived {
 }
 
 fn run_steps(scene: &Scene) -> Result<Derived> {
-    let name = &scene.path;
     let incline = scene.law.as_ref().is_some_and(|l| l.body.incline != 0.0);
     let mut eqs: Vec<Equation> = derive::balance(scene.geometry, incline).to_vec();
     let gravity = if incline {
@@ -128,143 +127,163 @@ fn run_steps(scene: &Scene) -> Result<Derived> {
         eqs.clone(),
         true,
     )];
-    let need_law = |step: &str| {
+    for st in &scene.file.steps {
+        let name = st.get_ref().as_str();
+        let fail = |what: &str| Error::Invalid(format!("{}: step `{name}`: {what}", scene.path));
+        let step = Step::named(name).ok_or_else(|| fail(&format!("unknown step `{name}`")))?;
+        let (desc, exact) = apply_step(step, &mut eqs, scene, incline, &fail)?;
+        steps.push((name.to_string(), desc, eqs.clone(), exact));
+    }
+    Ok(Derived { steps })
+}
+
+/// Apply `step` to the equations: its description and whether it is exact.
+fn apply_step(
+    step: Step,
+    eqs: &mut Vec<Equation>,
+    scene: &Scene,
+    incline: bool,
+    fail: &dyn Fn(&str) -> Error,
+) -> Result<(String, bool)> {
+    let need_law = || {
         scene.law.as_ref().ok_or_else(|| {
             Error::Invalid(format!(
-                "{name}: step `{step}` needs a constitutive law (`stress.mu`)"
+                "{}: step `{}` needs a constitutive law (`stress.mu`)",
+                scene.path,
+                step.name()
             ))
         })
     };
-    for st in &scene.file.steps {
-        let st = st.get_ref().as_str();
-        let fail = |what: &str| Error::Invalid(format!("{name}: step `{st}`: {what}"));
-        let e2 = |eqs: &Vec<Equation>| {
-            eqs.iter()
-                .find(|e| e.component == 1)
+    let three = |eqs: &Vec<Equation>| -> Result<[Equation; 3]> {
+        eqs.clone()
+            .try_into()
+            .map_err(|_| fail("needs the three balance equations"))
+    };
+    let e2 = |eqs: &Vec<Equation>| {
+        eqs.iter()
+            .find(|e| e.component == 1)
+            .cloned()
+            .ok_or_else(|| fail("no e2 equation left"))
+    };
+    let replace_e2 = |eqs: &mut Vec<Equation>, e: Equation| {
+        if let Some(slot) = eqs.iter_mut().find(|x| x.component == 1) {
+            *slot = e;
+        }
+    };
+    Ok(match step {
+        Step::Constitutive | Step::Hydrostatic => {
+            law_step(step, eqs, need_law()?, incline, &three, fail)?
+        }
+        Step::HorizontalSheets => {
+            *eqs = derive::horizontal_sheets(&three(eqs)?).to_vec();
+            (
+                "straight sheets z = const: theta = pi/2, kappa1 = kappa3 = 0".into(),
+                true,
+            )
+        }
+        Step::NoGravity => {
+            *eqs = eqs
+                .iter()
+                .map(|e| e.subst(Atom::RhoG, &Poly::zero()))
+                .collect();
+            ("no gravity: rho g = 0".into(), true)
+        }
+        Step::SolveKappa1 => {
+            let e = derive::solve_for(&e2(eqs)?, Atom::Kappa1)
+                .ok_or_else(|| fail("e2 is not linear in kappa1 with a monomial coefficient"))?;
+            replace_e2(eqs, e);
+            (
+                "e2 solved for the curvature kappa1 of the sheets".into(),
+                true,
+            )
+        }
+        Step::Curve => {
+            let c = derive::curve_form(&e2(eqs)?);
+            let e = derive::solve_for(&c, Atom::Rpp)
+                .ok_or_else(|| fail("the curve form is not linear in r''"))?;
+            replace_e2(eqs, e);
+            ("a sheet as a curve r(z): sin(theta) = r'/W, cos(theta) = 1/W, kappa1 = r''/W^3, W = sqrt(1 + r'^2) (eq:25)".into(), true)
+        }
+        Step::EliminateDp3 => {
+            let src = e2(eqs)?;
+            let tgt = eqs
+                .iter()
+                .find(|e| e.component == 2)
                 .cloned()
-                .ok_or_else(|| fail("no e2 equation left"))
-        };
-        let replace_e2 = |eqs: &mut Vec<Equation>, e: Equation| {
-            if let Some(slot) = eqs.iter_mut().find(|x| x.component == 1) {
-                *slot = e;
+                .ok_or_else(|| fail("no e3 equation"))?;
+            let e = derive::eliminate(&src, &tgt, Atom::D(3, Field::P))
+                .ok_or_else(|| fail("cannot solve e2 for dP/dx^3"))?;
+            *eqs = vec![e];
+            ("dP/dx^3 from e2 substituted into e3".into(), true)
+        }
+        Step::DivideByTau => {
+            let m = Monomial::atom(Atom::F(Field::Mu), 1)
+                .mul(&Monomial::atom(Atom::RhoG, 1))
+                .mul(&Monomial::atom(Atom::Hz, 1));
+            let e = derive::divide(&e2(eqs)?, &m, 1);
+            replace_e2(eqs, e);
+            eqs.retain(|e| e.component == 1 || !e.is_identity());
+            ("e2 divided by tau = mu rho g (H - z): mu' kappa3/mu = d ln mu/dx^3, kappa1 = d theta/dx^1".into(), true)
+        }
+        Step::SolveMu => {
+            let e = derive::solve_for(&e2(eqs)?, Atom::F(Field::Mu))
+                .ok_or_else(|| fail("e2 is not linear in mu"))?;
+            replace_e2(eqs, e);
+            ("e2 solved for the friction mu".into(), true)
+        }
+        Step::SmallAngle => {
+            let e = derive::small_angle(&e2(eqs)?);
+            *eqs = vec![e];
+            (
+                "small theta with mu = mu0 (1 - q theta^2/2) (eq:28): mu'/mu = -q theta + O(theta^3), lowest order with theta ~ d_z theta ~ eps, d_x theta ~ 1".into(),
+                false,
+            )
+        }
+    })
+}
+
+/// The steps that need the scene's law: the constitutive relation and the
+/// hydrostatic pressure.
+fn law_step(
+    step: Step,
+    eqs: &mut Vec<Equation>,
+    law: &crate::model::constitutive::Constitutive,
+    incline: bool,
+    three: &dyn Fn(&Vec<Equation>) -> Result<[Equation; 3]>,
+    fail: &dyn Fn(&str) -> Error,
+) -> Result<(String, bool)> {
+    Ok(match step {
+        Step::Constitutive => {
+            let nu_one = law.nu.as_constant() == Some(1.0);
+            let mu_c = law.mu.as_constant().is_some();
+            *eqs = derive::constitutive(&three(eqs)?, nu_one, mu_c).to_vec();
+            let mut d = String::from("tau = mu(theta) P (eq:23)");
+            if nu_one {
+                d.push_str(", P' = P (nu = 1)");
             }
-        };
-        let (desc, exact) = match st {
-            "constitutive" => {
-                let law = need_law(st)?;
-                let nu_one = law.nu.as_constant() == Some(1.0);
-                let mu_c = law.mu.as_constant().is_some();
-                let arr: [Equation; 3] = eqs
-                    .clone()
-                    .try_into()
-                    .map_err(|_| fail("needs the three balance equations"))?;
-                eqs = derive::constitutive(&arr, nu_one, mu_c).to_vec();
-                let mut d = String::from("tau = mu(theta) P (eq:23)");
-                if nu_one {
-                    d.push_str(", P' = P (nu = 1)");
-                }
-                d.push_str(if mu_c {
-                    ", mu constant"
+            d.push_str(if mu_c {
+                ", mu constant"
+            } else {
+                ", mu depends on theta: dmu/dx^a = mu' kappa_a"
+            });
+            (d, true)
+        }
+        Step::Hydrostatic => {
+            if !matches!(law.pressure, Pressure::Hydrostatic) {
+                return Err(fail("the stress section's pressure is not `hydrostatic`"));
+            }
+            *eqs = derive::hydrostatic(&three(eqs)?, incline).to_vec();
+            (
+                if incline {
+                    "hydrostatic overburden P = rho g cos(beta) (H - z)".to_string()
                 } else {
-                    ", mu depends on theta: dmu/dx^a = mu' kappa_a"
-                });
-                (d, true)
-            }
-            "hydrostatic" => {
-                let law = need_law(st)?;
-                if !matches!(law.pressure, Pressure::Hydrostatic) {
-                    return Err(fail("the stress section's pressure is not `hydrostatic`"));
-                }
-                let arr: [Equation; 3] = eqs
-                    .clone()
-                    .try_into()
-                    .map_err(|_| fail("needs the three balance equations"))?;
-                eqs = derive::hydrostatic(&arr, incline).to_vec();
-                (
-                    if incline {
-                        "hydrostatic overburden P = rho g cos(beta) (H - z)".to_string()
-                    } else {
-                        "hydrostatic pressure P = rho g (H - z): dP/dx^a = -rho g e_a . e_z"
-                            .to_string()
-                    },
-                    true,
-                )
-            }
-            "horizontal-sheets" => {
-                let arr: [Equation; 3] = eqs
-                    .clone()
-                    .try_into()
-                    .map_err(|_| fail("needs the three balance equations"))?;
-                eqs = derive::horizontal_sheets(&arr).to_vec();
-                (
-                    "straight sheets z = const: theta = pi/2, kappa1 = kappa3 = 0".into(),
-                    true,
-                )
-            }
-            "no-gravity" => {
-                eqs = eqs
-                    .iter()
-                    .map(|e| e.subst(Atom::RhoG, &Poly::zero()))
-                    .collect();
-                ("no gravity: rho g = 0".into(), true)
-            }
-            "solve-kappa1" => {
-                let e = derive::solve_for(&e2(&eqs)?, Atom::Kappa1).ok_or_else(|| {
-                    fail("e2 is not linear in kappa1 with a monomial coefficient")
-                })?;
-                replace_e2(&mut eqs, e);
-                (
-                    "e2 solved for the curvature kappa1 of the sheets".into(),
-                    true,
-                )
-            }
-            "curve" => {
-                let c = derive::curve_form(&e2(&eqs)?);
-                let e = derive::solve_for(&c, Atom::Rpp)
-                    .ok_or_else(|| fail("the curve form is not linear in r''"))?;
-                replace_e2(&mut eqs, e);
-                ("a sheet as a curve r(z): sin(theta) = r'/W, cos(theta) = 1/W, kappa1 = r''/W^3, W = sqrt(1 + r'^2) (eq:25)".into(), true)
-            }
-            "eliminate-dP/dx3" => {
-                let src = e2(&eqs)?;
-                let tgt = eqs
-                    .iter()
-                    .find(|e| e.component == 2)
-                    .cloned()
-                    .ok_or_else(|| fail("no e3 equation"))?;
-                let e = derive::eliminate(&src, &tgt, Atom::D(3, Field::P))
-                    .ok_or_else(|| fail("cannot solve e2 for dP/dx^3"))?;
-                eqs = vec![e];
-                ("dP/dx^3 from e2 substituted into e3".into(), true)
-            }
-            "divide-by-tau" => {
-                let m = Monomial::atom(Atom::F(Field::Mu), 1)
-                    .mul(&Monomial::atom(Atom::RhoG, 1))
-                    .mul(&Monomial::atom(Atom::Hz, 1));
-                let e = derive::divide(&e2(&eqs)?, &m, 1);
-                replace_e2(&mut eqs, e);
-                eqs.retain(|e| e.component == 1 || !e.is_identity());
-                ("e2 divided by tau = mu rho g (H - z): mu' kappa3/mu = d ln mu/dx^3, kappa1 = d theta/dx^1".into(), true)
-            }
-            "solve-mu" => {
-                let e = derive::solve_for(&e2(&eqs)?, Atom::F(Field::Mu))
-                    .ok_or_else(|| fail("e2 is not linear in mu"))?;
-                replace_e2(&mut eqs, e);
-                ("e2 solved for the friction mu".into(), true)
-            }
-            "small-angle" => {
-                let e = derive::small_angle(&e2(&eqs)?);
-                eqs = vec![e];
-                (
-                    "small theta with mu = mu0 (1 - q theta^2/2) (eq:28): mu'/mu = -q theta + O(theta^3), lowest order with theta ~ d_z theta ~ eps, d_x theta ~ 1".into(),
-                    false,
-                )
-            }
-            other => return Err(fail(&format!("unknown step `{other}`"))),
-        };
-        steps.push((st.to_string(), desc, eqs.clone(), exact));
-    }
-    Ok(Derived { steps })
+                    "hydrostatic pressure P = rho g (H - z): dP/dx^a = -rho g e_a . e_z".to_string()
+                },
+                true,
+            )
+        }
+        _ => return Err(fail("needs no constitutive law")),
+    })
 }
 
 /// Run a scene: derive, check, judge.

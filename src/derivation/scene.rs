@@ -318,7 +318,7 @@ impl Scene {
             Error::Invalid(format!("{name}:{}: key `grid`: {e}", at(file.grid.span())))
         })?;
         for st in &file.steps {
-            if !super::steps::STEPS.contains(&st.get_ref().as_str()) {
+            if super::steps::Step::named(st.get_ref()).is_none() {
                 return Err(Error::Invalid(format!(
                     "{name}:{}: key `steps`: unknown step `{}` (known: {})",
                     at(st.span()),
