@@ -90,7 +90,6 @@ pub fn parse_ave_chunk(text: &str, name: &str, geometry: Geometry) -> Result<Col
             "the chunks have no Coord1 and Coord2: only 2-d spatial bins (compute chunk/atom bin/2d) make a grid".into(),
         ));
     };
-    let per_volume = |c: &str| matches!(c, "density/mass" | "density/number" | "Ncount");
     let icount = cols.iter().position(|c| *c == "Ncount");
     let mut chunks: Vec<Acc> = Vec::new();
     let mut k = 3.min(lines.len());
@@ -128,28 +127,7 @@ pub fn parse_ave_chunk(text: &str, name: &str, geometry: Geometry) -> Result<Col
         }
         for c in 0..n {
             let (line, row) = lines[k + 1 + c];
-            let v: Vec<f64> = row
-                .split_whitespace()
-                .map(|w| w.parse().unwrap_or(f64::NAN))
-                .collect();
-            if v.len() != cols.len() {
-                return Err(malformed(
-                    name,
-                    line,
-                    format!(
-                        "{} fields where the header has {} columns",
-                        v.len(),
-                        cols.len()
-                    ),
-                ));
-            }
-            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(malformed(
-                    name,
-                    line,
-                    format!("the column `{}` is not a finite number", cols[i]),
-                ));
-            }
+            let v = chunk_values(name, line, row, &cols)?;
             if blocks == 0 {
                 chunks.push(Acc {
                     line,
@@ -175,20 +153,7 @@ pub fn parse_ave_chunk(text: &str, name: &str, geometry: Geometry) -> Result<Col
                     ),
                 ));
             }
-            let count = icount.map_or(1.0, |i| v[i]);
-            for (j, x) in v.iter().enumerate() {
-                let w = if per_volume(cols[j]) || j == i1 || j == i2 {
-                    1.0
-                } else {
-                    count
-                };
-                if w > 0.0 {
-                    acc.sum[j] += w * x;
-                    acc.sq[j] += w * x * x;
-                    acc.weight[j] += w;
-                    acc.blocks[j] += 1;
-                }
-            }
+            acc.add(&v, &cols, icount, [i1, i2]);
         }
         blocks += 1;
         k += n + 1;
@@ -201,6 +166,57 @@ pub fn parse_ave_chunk(text: &str, name: &str, geometry: Geometry) -> Result<Col
         ));
     }
     Ok(averaged(&cols, &chunks, blocks, geometry))
+}
+
+/// The numbers of one chunk row: as many as the header has columns, each
+/// finite.
+fn chunk_values(name: &str, line: usize, row: &str, cols: &[&str]) -> Result<Vec<f64>> {
+    let v: Vec<f64> = row
+        .split_whitespace()
+        .map(|w| w.parse().unwrap_or(f64::NAN))
+        .collect();
+    if v.len() != cols.len() {
+        return Err(malformed(
+            name,
+            line,
+            format!(
+                "{} fields where the header has {} columns",
+                v.len(),
+                cols.len()
+            ),
+        ));
+    }
+    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+        return Err(malformed(
+            name,
+            line,
+            format!("the column `{}` is not a finite number", cols[i]),
+        ));
+    }
+    Ok(v)
+}
+
+impl Acc {
+    /// Add one block's row: per-volume columns (densities, the count) and
+    /// the coordinates with weight 1, the others weighted by the chunk's
+    /// count (a chunk with no atoms adds nothing).
+    fn add(&mut self, v: &[f64], cols: &[&str], icount: Option<usize>, coords: [usize; 2]) {
+        let per_volume = |c: &str| matches!(c, "density/mass" | "density/number" | "Ncount");
+        let count = icount.map_or(1.0, |i| v[i]);
+        for (j, x) in v.iter().enumerate() {
+            let w = if per_volume(cols[j]) || coords.contains(&j) {
+                1.0
+            } else {
+                count
+            };
+            if w > 0.0 {
+                self.sum[j] += w * x;
+                self.sq[j] += w * x * x;
+                self.weight[j] += w;
+                self.blocks[j] += 1;
+            }
+        }
+    }
 }
 
 /// The time averages (and their standard errors with two blocks or more).

@@ -472,36 +472,7 @@ fn fit_grid_as(
     opt: &PSplineOptions,
     errors: Option<(&DMatrix<f64>, f64)>,
 ) -> Result<PSpline> {
-    validate_options(opt)?;
-    for (quantity, n) in [
-        (Quantity::GridLinesAlongH, xs.len()),
-        (Quantity::GridLinesAlongZ, zs.len()),
-    ] {
-        if n < opt.degree + 2 {
-            return Err(Error::OutOfRange {
-                quantity,
-                value: n as f64,
-                expected: "a spline fit needs at least degree + 2 (7 for the default quintic) distinct coordinates in each direction",
-            });
-        }
-    }
-    grid_shape("values", y, xs, zs)?;
-    let [mx, mz] = opt.segments.unwrap_or([
-        auto_segments(xs.len(), opt.degree),
-        auto_segments(zs.len(), opt.degree),
-    ]);
-    for (quantity, m) in [
-        (Quantity::SegmentsAlongH, mx),
-        (Quantity::SegmentsAlongZ, mz),
-    ] {
-        if m == 0 || m + opt.degree > MAX_BASIS {
-            return Err(Error::OutOfRange {
-                quantity,
-                value: m as f64,
-                expected: "must lie in 1..=120",
-            });
-        }
-    }
+    let [mx, mz] = grid_segments(xs, zs, y, opt)?;
     let (dx, bx) = direction(Quantity::SegmentsAlongH, xs, mx, opt)?;
     let (dz, bz) = direction(Quantity::SegmentsAlongZ, zs, mz, opt)?;
     let correlated = errors
@@ -604,6 +575,48 @@ fn fit_grid_as(
         spline.apply_node_errors(xs, zs, std, c);
     }
     Ok(spline)
+}
+
+/// The options, the grid's lines and the values' shape checked, and the
+/// segments of a grid fit: `opt.segments`, or [`auto_segments`] in each
+/// direction.
+fn grid_segments(
+    xs: &[f64],
+    zs: &[f64],
+    y: &DMatrix<f64>,
+    opt: &PSplineOptions,
+) -> Result<[usize; 2]> {
+    validate_options(opt)?;
+    for (quantity, n) in [
+        (Quantity::GridLinesAlongH, xs.len()),
+        (Quantity::GridLinesAlongZ, zs.len()),
+    ] {
+        if n < opt.degree + 2 {
+            return Err(Error::OutOfRange {
+                quantity,
+                value: n as f64,
+                expected: "a spline fit needs at least degree + 2 (7 for the default quintic) distinct coordinates in each direction",
+            });
+        }
+    }
+    grid_shape("values", y, xs, zs)?;
+    let [mx, mz] = opt.segments.unwrap_or([
+        auto_segments(xs.len(), opt.degree),
+        auto_segments(zs.len(), opt.degree),
+    ]);
+    for (quantity, m) in [
+        (Quantity::SegmentsAlongH, mx),
+        (Quantity::SegmentsAlongZ, mz),
+    ] {
+        if m == 0 || m + opt.degree > MAX_BASIS {
+            return Err(Error::OutOfRange {
+                quantity,
+                value: m as f64,
+                expected: "must lie in 1..=120",
+            });
+        }
+    }
+    Ok([mx, mz])
 }
 
 /// An error naming `what` unless `m` has a row per x and a column per z.
