@@ -115,28 +115,7 @@ pub fn parse_stat(text: &str, name: &str, geometry: Geometry) -> Result<Columns>
     let flux = tensor("MomentumFlux")?;
     let normal = tensor("NormalStress")?;
     let tangential = tensor("TangentialStress")?;
-    let time: Vec<f64> = lines[2]
-        .1
-        .split_whitespace()
-        .map(str::parse)
-        .collect::<std::result::Result<_, _>>()
-        .map_err(|_| {
-            malformed(
-                name,
-                lines[2].0,
-                "line 3 must be the time interval `t_min t_max`".into(),
-            )
-        })?;
-    if time.len() != 2 {
-        return Err(malformed(
-            name,
-            lines[2].0,
-            format!(
-                "line 3 must be the time interval `t_min t_max`, not {} numbers",
-                time.len()
-            ),
-        ));
-    }
+    check_time_line(name, lines[2])?;
     let width = 3 + names.len();
     let [hname, zname] = geometry.coordinate_names();
     let velocity = if geometry == Geometry::Axisymmetric {
@@ -193,6 +172,32 @@ pub fn parse_stat(text: &str, name: &str, geometry: Geometry) -> Result<Columns>
         rows.push((n, row));
     }
     Ok((out_names, rows))
+}
+
+/// Line 3 of a `.stat` file: the time interval `t_min t_max`.
+fn check_time_line(name: &str, (line, text): (usize, &str)) -> Result<()> {
+    let time: Vec<f64> = text
+        .split_whitespace()
+        .map(str::parse)
+        .collect::<std::result::Result<_, _>>()
+        .map_err(|_| {
+            malformed(
+                name,
+                line,
+                "line 3 must be the time interval `t_min t_max`".into(),
+            )
+        })?;
+    if time.len() != 2 {
+        return Err(malformed(
+            name,
+            line,
+            format!(
+                "line 3 must be the time interval `t_min t_max`, not {} numbers",
+                time.len()
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// Write a `.stat` file in the layout [`parse_stat`] reads (for tests and
