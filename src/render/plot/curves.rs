@@ -27,117 +27,139 @@ pub fn small_theta_figure_svg(
             )
             .map_err(plot_err)?;
         let (left, right) = root.split_horizontally(560);
-        let xmax = curves
-            .iter()
-            .flat_map(|c| c.points.iter().map(|p| p[0].abs()))
-            .fold(0.0f64, f64::max)
-            .max(1e-9)
-            * 1.05;
-        let mut ch = ChartBuilder::on(&left)
-            .margin(14)
-            .x_label_area_size(45)
-            .y_label_area_size(55)
-            .caption(
-                "x(z): sheets (lines), full eq:full (dotted)",
-                ("sans-serif", 15),
-            )
-            .build_cartesian_2d(-xmax..xmax, 0.0..height)
-            .map_err(plot_err)?;
-        ch.configure_mesh()
-            .x_desc("x (distance from the centre plane)")
-            .y_desc("z")
-            .label_style(("sans-serif", 14))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(plot_err)?;
-        for c in curves {
-            ch.draw_series(LineSeries::new(
-                c.points.iter().map(|p| (p[0], p[1])),
-                BLUE.stroke_width(2),
-            ))
-            .map_err(plot_err)?;
-        }
-        for f in full {
-            ch.draw_series(
-                f.iter()
-                    .step_by(12)
-                    .map(|p| Circle::new((p[0], p[1]), 3, RED.filled())),
-            )
-            .map_err(plot_err)?;
-        }
-        // Right: log-log of |x| against z for the x > 0 curves, and the power 1/(1+q).
-        let pos: Vec<&crate::studies::small_theta::LevelCurve> =
-            curves.iter().filter(|c| c.start[0] > 0.0).collect();
-        let pts: Vec<(f64, f64)> = pos
-            .iter()
-            .flat_map(|c| {
-                c.points
-                    .iter()
-                    .filter(|p| p[0] > 0.0 && p[1] > 0.0)
-                    .map(|p| (p[1], p[0]))
-            })
-            .collect();
-        let (zmin, zmax) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
-            (a.min(p.0), b.max(p.0))
-        });
-        let (xmin, xmx) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
-            (a.min(p.1), b.max(p.1))
-        });
-        if pts.is_empty() {
-            return Err(Error::Invalid("no level curve to draw".into()));
-        }
-        let mut lg = ChartBuilder::on(&right)
-            .margin(14)
-            .x_label_area_size(45)
-            .y_label_area_size(65)
-            .caption(
-                format!("log-log, dashed: z^{:.3} = z^(1/(1+q))", 1.0 / (1.0 + q)),
-                ("sans-serif", 15),
-            )
-            .build_cartesian_2d(
-                (zmin..zmax).log_scale(),
-                (xmin * 0.8..xmx * 1.25).log_scale(),
-            )
-            .map_err(plot_err)?;
-        lg.configure_mesh()
-            .x_desc("z")
-            .y_desc("x")
-            .label_style(("sans-serif", 14))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(plot_err)?;
-        for c in &pos {
-            lg.draw_series(LineSeries::new(
-                c.points
-                    .iter()
-                    .filter(|p| p[0] > 0.0 && p[1] > 0.0)
-                    .map(|p| (p[1], p[0])),
-                BLUE.stroke_width(2),
-            ))
-            .map_err(plot_err)?;
-        }
-        // The reference power through the middle curve's lowest point, dashed.
-        if let Some(mid) = pos.get(pos.len() / 2)
-            && let Some(p0) = mid.points.iter().find(|p| p[0] > 0.0 && p[1] > 0.0)
-        {
-            let a = 1.0 / (1.0 + q);
-            let n = 60;
-            let line: Vec<(f64, f64)> = (0..=n)
-                .map(|i| {
-                    let z = zmin * (zmax / zmin).powf(i as f64 / n as f64);
-                    (z, p0[0] * (z / p0[1]).powf(a) * 0.7)
-                })
-                .collect();
-            for seg in line.chunks(2) {
-                if seg.len() == 2 {
-                    lg.draw_series(LineSeries::new(seg.to_vec(), BLACK.stroke_width(2)))
-                        .map_err(plot_err)?;
-                }
-            }
-        }
+        sheets_panel(&left, curves, full, height)?;
+        power_panel(&right, curves, q)?;
         root.present().map_err(plot_err)?;
     }
     Ok(svg)
+}
+
+/// The left panel of [`small_theta_figure_svg`]: the sheets x(z) and the
+/// full solution's points.
+fn sheets_panel(
+    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    curves: &[crate::studies::small_theta::LevelCurve],
+    full: &[Vec<[f64; 2]>],
+    height: f64,
+) -> Result<()> {
+    let xmax = curves
+        .iter()
+        .flat_map(|c| c.points.iter().map(|p| p[0].abs()))
+        .fold(0.0f64, f64::max)
+        .max(1e-9)
+        * 1.05;
+    let mut ch = ChartBuilder::on(area)
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(55)
+        .caption(
+            "x(z): sheets (lines), full eq:full (dotted)",
+            ("sans-serif", 15),
+        )
+        .build_cartesian_2d(-xmax..xmax, 0.0..height)
+        .map_err(plot_err)?;
+    ch.configure_mesh()
+        .x_desc("x (distance from the centre plane)")
+        .y_desc("z")
+        .label_style(("sans-serif", 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(plot_err)?;
+    for c in curves {
+        ch.draw_series(LineSeries::new(
+            c.points.iter().map(|p| (p[0], p[1])),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(plot_err)?;
+    }
+    for f in full {
+        ch.draw_series(
+            f.iter()
+                .step_by(12)
+                .map(|p| Circle::new((p[0], p[1]), 3, RED.filled())),
+        )
+        .map_err(plot_err)?;
+    }
+    Ok(())
+}
+
+/// The right panel of [`small_theta_figure_svg`]: log-log of |x| against z
+/// for the x > 0 curves, and the power 1/(1+q).
+fn power_panel(
+    area: &DrawingArea<SVGBackend, plotters::coord::Shift>,
+    curves: &[crate::studies::small_theta::LevelCurve],
+    q: f64,
+) -> Result<()> {
+    let pos: Vec<&crate::studies::small_theta::LevelCurve> =
+        curves.iter().filter(|c| c.start[0] > 0.0).collect();
+    let pts: Vec<(f64, f64)> = pos
+        .iter()
+        .flat_map(|c| {
+            c.points
+                .iter()
+                .filter(|p| p[0] > 0.0 && p[1] > 0.0)
+                .map(|p| (p[1], p[0]))
+        })
+        .collect();
+    let (zmin, zmax) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+        (a.min(p.0), b.max(p.0))
+    });
+    let (xmin, xmx) = pts.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
+        (a.min(p.1), b.max(p.1))
+    });
+    if pts.is_empty() {
+        return Err(Error::Invalid("no level curve to draw".into()));
+    }
+    let mut lg = ChartBuilder::on(area)
+        .margin(14)
+        .x_label_area_size(45)
+        .y_label_area_size(65)
+        .caption(
+            format!("log-log, dashed: z^{:.3} = z^(1/(1+q))", 1.0 / (1.0 + q)),
+            ("sans-serif", 15),
+        )
+        .build_cartesian_2d(
+            (zmin..zmax).log_scale(),
+            (xmin * 0.8..xmx * 1.25).log_scale(),
+        )
+        .map_err(plot_err)?;
+    lg.configure_mesh()
+        .x_desc("z")
+        .y_desc("x")
+        .label_style(("sans-serif", 14))
+        .light_line_style(RGBColor(235, 235, 235))
+        .draw()
+        .map_err(plot_err)?;
+    for c in &pos {
+        lg.draw_series(LineSeries::new(
+            c.points
+                .iter()
+                .filter(|p| p[0] > 0.0 && p[1] > 0.0)
+                .map(|p| (p[1], p[0])),
+            BLUE.stroke_width(2),
+        ))
+        .map_err(plot_err)?;
+    }
+    // The reference power through the middle curve's lowest point, dashed.
+    if let Some(mid) = pos.get(pos.len() / 2)
+        && let Some(p0) = mid.points.iter().find(|p| p[0] > 0.0 && p[1] > 0.0)
+    {
+        let a = 1.0 / (1.0 + q);
+        let n = 60;
+        let line: Vec<(f64, f64)> = (0..=n)
+            .map(|i| {
+                let z = zmin * (zmax / zmin).powf(i as f64 / n as f64);
+                (z, p0[0] * (z / p0[1]).powf(a) * 0.7)
+            })
+            .collect();
+        for seg in line.chunks(2) {
+            if seg.len() == 2 {
+                lg.draw_series(LineSeries::new(seg.to_vec(), BLACK.stroke_width(2)))
+                    .map_err(plot_err)?;
+            }
+        }
+    }
+    Ok(())
 }
 
 /// One height of an Unger sweep for [`unger_branches_svg`]: H/Rs, the open
@@ -271,16 +293,7 @@ pub fn measure_svg(
     }
     let pts: Vec<&crate::studies::measure::MeasuredPoint> =
         r.points.iter().filter_map(|p| p.outcome.values()).collect();
-    let tmin = r
-        .bins
-        .iter()
-        .map(|b| b.theta_range[0])
-        .fold(f64::INFINITY, f64::min);
-    let tmax = r
-        .bins
-        .iter()
-        .map(|b| b.theta_range[1])
-        .fold(f64::NEG_INFINITY, f64::max);
+    let (tmin, tmax) = theta_span(&r.bins);
     let pad = 0.03 * (tmax - tmin).max(1e-9);
     let (t0, t1) = (tmin - pad, tmax + pad);
     let range = |f: &dyn Fn(&crate::studies::measure::Bin) -> (f64, f64)| {
@@ -386,6 +399,14 @@ pub fn measure_svg(
         root.present().map_err(plot_err)?;
     }
     Ok(svg)
+}
+
+/// The theta range the bins cover, (smallest, largest).
+fn theta_span(bins: &[crate::studies::measure::Bin]) -> (f64, f64) {
+    bins.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x.theta_range[0]), b.max(x.theta_range[1]))
+        })
 }
 
 /// The centre's surface position against the filling height for several
