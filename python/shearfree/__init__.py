@@ -304,7 +304,8 @@ def residual(
     warning, else 0.6); ``incline`` in radians, or a string such as
     ``"30deg"``. Formulas may use ``H`` and ``rho_g`` by name.
 
-    Returns ``R`` (S + (3,)), ``norm`` (|R|), ``theta``, ``kappa1``,
+    Returns ``R`` (S + (3,)), ``norm`` (|R|), ``relative`` (|R| / rho_g, the
+    command line's column; NaN with rho_g = 0), ``theta``, ``kappa1``,
     ``kappa3``, the stress ``P_prime``, ``P``, ``tau``, ``status``,
     ``reason``, ``orientation``; with ``data=`` also ``R_std`` (S + (3,)),
     ``theta_std``, ``kappa1_std``, ``kappa3_std``. ``outputs``: the names

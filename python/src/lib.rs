@@ -449,6 +449,7 @@ fn residual<'py>(
         ("P_prime", 1),
         ("P", 1),
         ("tau", 1),
+        ("relative", 1),
     ];
     let bar_names = ["R_std", "theta_std", "kappa1_std", "kappa3_std"];
     if sampled {
@@ -460,7 +461,7 @@ fn residual<'py>(
         ]);
     }
     let sel = Selection::new(&all, outputs.as_deref(), "residual", &bar_names)?;
-    let (want_r_std, want_frame_std) = (sel.any(8..9), sel.any(9..12));
+    let (want_r_std, want_frame_std) = (sel.any(9..10), sel.any(10..13));
     type Bars = Option<([f64; 3], FrameStd)>;
     let (cols, found, _) = py.detach(|| {
         oriented_columns(
@@ -517,11 +518,12 @@ fn residual<'py>(
                 sel.put(c, 5, i, [v.stress[0]]);
                 sel.put(c, 6, i, [v.stress[1]]);
                 sel.put(c, 7, i, [v.stress[2]]);
+                sel.put(c, 8, i, [v.relative.unwrap_or(f64::NAN)]);
                 if let Some((r, f)) = bars {
-                    sel.put(c, 8, i, *r);
-                    sel.put(c, 9, i, [f.theta]);
-                    sel.put(c, 10, i, [f.kappa1]);
-                    sel.put(c, 11, i, [f.kappa3]);
+                    sel.put(c, 9, i, *r);
+                    sel.put(c, 10, i, [f.theta]);
+                    sel.put(c, 11, i, [f.kappa1]);
+                    sel.put(c, 12, i, [f.kappa3]);
                 }
             },
         )

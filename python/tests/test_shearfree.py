@@ -85,6 +85,7 @@ def test_residual_equals_the_cli(flags, kw, points):
         assert pt["status"] == "ok"
         assert close(res["R"][i], pt["residual"])
         assert close(res["norm"][i], pt["norm"])
+        assert close(res["relative"][i], pt["relative"])
         assert close([res["P_prime"][i], res["P"][i], res["tau"][i]], pt["stress"])
         assert close(res["theta"][i], pt["theta"])
 
