@@ -175,55 +175,10 @@ pub(crate) fn measure<'py>(
             )))
         }
     };
-    let errors = match &stress_std {
-        Some(e) if e.as_slice()?.len() != s.len() => {
-            return Err(PyValueError::new_err(format!(
-                "argument `stress_std`: {} values where the stress has {}",
-                e.as_slice()?.len(),
-                s.len()
-            )))
-        }
-        Some(e) => Some(e.as_slice()?),
-        None => None,
-    };
-    let omega_errors = match &omega_std {
-        Some(e) if e.as_slice()?.len() != w.len() => {
-            return Err(PyValueError::new_err(format!(
-                "argument `omega_std`: {} values where omega has {}",
-                e.as_slice()?.len(),
-                w.len()
-            )))
-        }
-        Some(e) => Some(e.as_slice()?),
-        None => None,
-    };
+    let errors = same_length(stress_std.as_ref(), s.len(), "stress_std", "the stress")?;
+    let omega_errors = same_length(omega_std.as_ref(), w.len(), "omega_std", "omega")?;
     let cols = stress_columns(g);
-    let [hn, zn] = g.coordinate_names();
-    let mut names = vec![hn.to_string(), zn.to_string(), "omega".to_string()];
-    names.extend(cols.iter().map(|c| c.to_string()));
-    if errors.is_some() {
-        names.extend(cols.iter().map(|c| format!("{c}_std")));
-    }
-    if omega_errors.is_some() {
-        names.push("omega_std".to_string());
-    }
-    let mut table = Table {
-        correlation_length: None,
-        names,
-        rows: (0..hs.len())
-            .map(|i| {
-                let mut row = vec![hs[i], zs[i], w[i]];
-                row.extend_from_slice(&s[6 * i..6 * i + 6]);
-                if let Some(e) = errors {
-                    row.extend_from_slice(&e[6 * i..6 * i + 6]);
-                }
-                if let Some(e) = omega_errors {
-                    row.push(e[i]);
-                }
-                (i, row)
-            })
-            .collect(),
-    };
+    let mut table = measure_table(g, (hs, zs, w, s), errors, omega_errors);
     if let Some(l) = correlation_length {
         table.set_correlation_length(l).map_err(value_error)?;
     }
@@ -262,10 +217,75 @@ pub(crate) fn measure<'py>(
             run(&fields, &opt)
         })
         .map_err(value_error)?;
+    measure_dict(py, &rep)
+}
+
+/// `arr` where given, checked to hold `len` values (`name` and `what` for
+/// the message).
+fn same_length<'a>(
+    arr: Option<&'a PyReadonlyArray1<'_, f64>>,
+    len: usize,
+    name: &str,
+    what: &str,
+) -> PyResult<Option<&'a [f64]>> {
+    let Some(e) = arr else { return Ok(None) };
+    let e = e.as_slice()?;
+    if e.len() != len {
+        return Err(PyValueError::new_err(format!(
+            "argument `{name}`: {} values where {what} has {len}",
+            e.len()
+        )));
+    }
+    Ok(Some(e))
+}
+
+/// The table `measure` reads: coordinates, omega, the six stress
+/// components, and their errors where given.
+fn measure_table(
+    g: shearfree::model::geometry::Geometry,
+    (hs, zs, w, s): (&[f64], &[f64], &[f64], &[f64]),
+    errors: Option<&[f64]>,
+    omega_errors: Option<&[f64]>,
+) -> Table {
+    let cols = shearfree::studies::measure::stress_columns(g);
+    let [hn, zn] = g.coordinate_names();
+    let mut names = vec![hn.to_string(), zn.to_string(), "omega".to_string()];
+    names.extend(cols.iter().map(|c| c.to_string()));
+    if errors.is_some() {
+        names.extend(cols.iter().map(|c| format!("{c}_std")));
+    }
+    if omega_errors.is_some() {
+        names.push("omega_std".to_string());
+    }
+    Table {
+        correlation_length: None,
+        names,
+        rows: (0..hs.len())
+            .map(|i| {
+                let mut row = vec![hs[i], zs[i], w[i]];
+                row.extend_from_slice(&s[6 * i..6 * i + 6]);
+                if let Some(e) = errors {
+                    row.extend_from_slice(&e[6 * i..6 * i + 6]);
+                }
+                if let Some(e) = omega_errors {
+                    row.push(e[i]);
+                }
+                (i, row)
+            })
+            .collect(),
+    }
+}
+
+/// `measure`'s report as the Python layer takes it: the JSON text and the
+/// per-node columns.
+fn measure_dict<'py>(
+    py: Python<'py>,
+    rep: &shearfree::studies::measure::MeasureReport,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item(
         "json",
-        shearfree::render::json::measure_json(&rep).to_string(),
+        shearfree::render::json::measure_json(rep).to_string(),
     )?;
     let out: Vec<Result<shearfree::studies::measure::MeasuredPoint, Undefined>> = rep
         .points

@@ -440,26 +440,8 @@ fn residual<'py>(
         .law
         .ok_or_else(|| PyRuntimeError::new_err("residual: the scene has no law"))?;
     let sampled = matches!(spec, FoliationSpec::Data(_));
-    let mut all = vec![
-        ("theta", 1),
-        ("kappa1", 1),
-        ("kappa3", 1),
-        ("R", 3),
-        ("norm", 1),
-        ("P_prime", 1),
-        ("P", 1),
-        ("tau", 1),
-        ("relative", 1),
-    ];
     let bar_names = ["R_std", "theta_std", "kappa1_std", "kappa3_std"];
-    if sampled {
-        all.extend([
-            ("R_std", 3),
-            ("theta_std", 1),
-            ("kappa1_std", 1),
-            ("kappa3_std", 1),
-        ]);
-    }
+    let all = residual_outputs(sampled);
     let sel = Selection::new(&all, outputs.as_deref(), "residual", &bar_names)?;
     let (want_r_std, want_frame_std) = (sel.any(9..10), sel.any(10..13));
     type Bars = Option<([f64; 3], FrameStd)>;
@@ -474,35 +456,21 @@ fn residual<'py>(
                 let mut values = vec![Err(Undefined::DegenerateGradient); pts.len()];
                 // The lengths match by construction.
                 let _ = bulk_residual(g, fol, &law, law.body, pts, &mut values);
-                let nan = FrameStd {
-                    theta: f64::NAN,
-                    kappa1: f64::NAN,
-                    kappa3: f64::NAN,
-                    grad_omega: f64::NAN,
-                    theta_noise: f64::NAN,
-                };
                 values
                     .into_iter()
                     .zip(pts)
                     .map(|(v, p)| {
                         let bars = match &fol.inner {
-                            // Undefined bars (either) leave them all NaN.
-                            FoliationSpec::Data(d) if want_r_std || want_frame_std => Some(
-                                (|| -> Result<_, Undefined> {
-                                    let r = match want_r_std {
-                                        true => residual_std(
-                                            d, fol.flip, &law, law.body, g, p[0], p[1],
-                                        )?,
-                                        false => [f64::NAN; 3],
-                                    };
-                                    let f = match want_frame_std {
-                                        true => frame_std(d, p[0], p[1])?,
-                                        false => nan,
-                                    };
-                                    Ok((r, f))
-                                })()
-                                .unwrap_or(([f64::NAN; 3], nan)),
-                            ),
+                            FoliationSpec::Data(d) if want_r_std || want_frame_std => {
+                                Some(residual_bars(
+                                    d,
+                                    fol.flip,
+                                    &law,
+                                    g,
+                                    *p,
+                                    [want_r_std, want_frame_std],
+                                ))
+                            }
                             _ => None,
                         };
                         Ok((v?, bars))
@@ -534,6 +502,63 @@ fn residual<'py>(
     d.set_item("notes", scene_notes)?;
     d.set_item("height", height)?;
     Ok(d)
+}
+
+/// The residual's output columns (name, numbers a point), with the error
+/// bars' where the sheets come from data.
+fn residual_outputs(sampled: bool) -> Vec<(&'static str, usize)> {
+    let mut all = vec![
+        ("theta", 1),
+        ("kappa1", 1),
+        ("kappa3", 1),
+        ("R", 3),
+        ("norm", 1),
+        ("P_prime", 1),
+        ("P", 1),
+        ("tau", 1),
+        ("relative", 1),
+    ];
+    if sampled {
+        all.extend([
+            ("R_std", 3),
+            ("theta_std", 1),
+            ("kappa1_std", 1),
+            ("kappa3_std", 1),
+        ]);
+    }
+    all
+}
+
+/// The residual's and the frame's error bars at `p` from the fitted
+/// sheets, each only where `want` = [R, frame] asks for it; NaN where
+/// either is undefined.
+fn residual_bars(
+    d: &SampledFoliation,
+    flip: bool,
+    law: &shearfree::model::constitutive::Constitutive,
+    g: shearfree::model::geometry::Geometry,
+    p: [f64; 2],
+    [want_r, want_frame]: [bool; 2],
+) -> ([f64; 3], FrameStd) {
+    let nan = FrameStd {
+        theta: f64::NAN,
+        kappa1: f64::NAN,
+        kappa3: f64::NAN,
+        grad_omega: f64::NAN,
+        theta_noise: f64::NAN,
+    };
+    let bars = || -> Result<_, Undefined> {
+        let r = match want_r {
+            true => residual_std(d, flip, law, law.body, g, p[0], p[1])?,
+            false => [f64::NAN; 3],
+        };
+        let f = match want_frame {
+            true => frame_std(d, p[0], p[1])?,
+            false => nan,
+        };
+        Ok((r, f))
+    };
+    bars().unwrap_or(([f64::NAN; 3], nan))
 }
 
 /// eq. (18) against the moving-frame formula and the Cartesian divergence.

@@ -242,12 +242,7 @@ pub fn run_check<F: Foliation + Sync, S: StressModel + Sync>(
     points: &[[f64; 2]],
     tol: f64,
 ) -> crate::error::Result<CheckReport> {
-    crate::error::ensure(
-        Quantity::Tol,
-        tol,
-        tol > 0.0,
-        "the tolerance must be positive",
-    )?;
+    check_tolerance(tol)?;
     // Points are independent: evaluated on all cores, collected in order, and
     // summarised sequentially, so the report does not depend on the thread count.
     let points: Vec<PointCheck> = points
@@ -356,12 +351,7 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
     tol: f64,
     progress: &mut dyn FnMut(usize, usize),
 ) -> crate::error::Result<CheckSummary> {
-    crate::error::ensure(
-        Quantity::Tol,
-        tol,
-        tol > 0.0,
-        "the tolerance must be positive",
-    )?;
+    check_tolerance(tol)?;
     let total = grid.a.n * grid.b.n;
     let mut acc = summarise(&[], tol);
     let mut line: Vec<PointCheck> = Vec::with_capacity(grid.b.n);
@@ -375,6 +365,16 @@ pub fn summarise_grid<F: Foliation + Sync, S: StressModel + Sync>(
         progress((i + 1) * grid.b.n, total);
     }
     Ok(acc)
+}
+
+/// A check's relative tolerance: positive.
+fn check_tolerance(tol: f64) -> crate::error::Result<f64> {
+    crate::error::ensure(
+        Quantity::Tol,
+        tol,
+        tol > 0.0,
+        "the tolerance must be positive",
+    )
 }
 
 #[cfg(test)]
