@@ -166,9 +166,9 @@ def _angle(incline: Any) -> float:
     return v
 
 
-def _say_notes(d: Dict[str, Any]) -> None:
+def _say_notes(notes: Sequence[Tuple[str, float]]) -> None:
     """Say the scene's notes (the library's rules: H from the data's top)."""
-    for kind, value in d.pop("notes", []):
+    for kind, value in notes:
         if kind == "height_from_data":
             _warnings.warn(
                 f"height not given: H = {value} is the top of the data (their largest z), taken "
@@ -320,7 +320,7 @@ def residual(
         # P is asked for too, to check its sign.
         _outputs(outputs if outputs is None else [*_outputs(outputs), "P"]),
     )
-    _say_notes(d)
+    _say_notes(d.pop("notes"))
     height = d.pop("height")
     _note_orientation(d)
     out = _shape_result(d, shape)
@@ -747,7 +747,7 @@ def balance(
         float(rho_g), _angle(incline),
         fields, items, w, scale, float(tol), int(max_evaluations), noise_draws,
     )
-    _say_notes({"notes": notes})
+    _say_notes(notes)
     return _json.loads(text)
 
 

@@ -21,7 +21,7 @@ mod scene;
 use fits::{balance, measure};
 use sampled::{fit, PySampled};
 use scene::{
-    body, coordinate_slices, foliation, geometry, notes, orientation_mode, params_of, points,
+    body, coordinate_slices, foliation, geometry, note_pairs, orientation_mode, params_of, points,
     scene, value_error, FoliationArgs,
 };
 
@@ -434,7 +434,7 @@ fn residual<'py>(
         incline,
     };
     let built = scene(g, &args, params_of(params), Some(law))?;
-    let (scene_notes, height) = (notes(&built), built.height);
+    let (scene_notes, height) = (note_pairs(&built.notes), built.height);
     let spec = built.foliation;
     let law = built
         .law

@@ -211,16 +211,11 @@ pub(crate) fn orientation_mode(orientation: &str) -> PyResult<OrientationMode> {
     })
 }
 
-/// The scene's notes as (kind, value) pairs; the Python layer says them in
-/// its own words.
-pub(crate) fn notes(scene: &Scene) -> Vec<NotePair> {
-    note_pairs(&scene.notes)
-}
-
 /// A note as Python receives it: (kind, value).
 pub(crate) type NotePair = (&'static str, f64);
 
-/// Notes as (kind, value) pairs.
+/// The scene's notes as (kind, value) pairs; the Python layer says them
+/// in its own words.
 pub(crate) fn note_pairs(notes: &[Note]) -> Vec<NotePair> {
     notes
         .iter()

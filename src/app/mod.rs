@@ -12,5 +12,5 @@ mod scene;
 pub use crate::model::foliation::OrientationMode;
 pub use scene::{
     add_law_names, filling_height, parse_angle, FoliationSource, LawSpec, Note, Scene, SceneSpec,
-    DEFAULT_HEIGHT,
+    DEFAULT_HEIGHT, LAW_NAMES,
 };

@@ -15,6 +15,10 @@ use crate::quantity::Quantity;
 /// reference's demo cell (Rs = 1).
 pub const DEFAULT_HEIGHT: f64 = 0.6;
 
+/// The names a law scene gives every formula: the filling height H and
+/// rho g ([`add_law_names`]).
+pub const LAW_NAMES: [&str; 2] = ["H", "rho_g"];
+
 /// Where the sheets come from.
 #[derive(Clone, Debug)]
 pub enum FoliationSource {
@@ -30,6 +34,26 @@ pub enum FoliationSource {
     /// The level sets of samples already fitted (a front end reads and fits
     /// its data files with its own options).
     Fitted(Box<SampledFoliation>),
+}
+
+impl FoliationSource {
+    /// The foliation in `geometry`: the formula parsed by its kind with
+    /// `params` ([`FoliationSpec::of_kind`]), or the fitted data, which
+    /// must belong to `geometry`.
+    pub fn into_spec(self, geometry: Geometry, params: &Params) -> Result<FoliationSpec> {
+        match self {
+            FoliationSource::Formula { kind, text, label } => {
+                FoliationSpec::of_kind(kind, &text, geometry, &label, params)
+            }
+            FoliationSource::Fitted(d) if d.field.geometry != geometry => {
+                Err(Error::Invalid(format!(
+                    "data: the samples were fitted in the {} scene, not the {geometry} one",
+                    d.field.geometry
+                )))
+            }
+            FoliationSource::Fitted(d) => Ok(FoliationSpec::Data(d)),
+        }
+    }
 }
 
 /// A constitutive law (`eq:23`) as text, with the filling and gravity.
@@ -100,7 +124,8 @@ pub struct SceneSpec {
 pub struct Scene {
     /// The geometry.
     pub geometry: Geometry,
-    /// The sheets, not yet oriented (see [`OrientationMode::orient`]).
+    /// The sheets, not yet oriented (see
+    /// [`OrientationMode::orient`](crate::model::foliation::OrientationMode::orient)).
     pub foliation: FoliationSpec,
     /// The parameters, with H and rho g by name when a law is given.
     pub params: Params,
@@ -129,61 +154,49 @@ impl SceneSpec {
             mut params,
             law,
         } = self;
-        for (name, v) in params.iter() {
-            if !v.is_finite() {
-                return Err(Error::OutOfRange {
-                    quantity: Quantity::Parameter,
-                    value: *v,
-                    expected: "must be finite",
-                })
-                .map_err(|e| e.context(format!("parameter `{name}`")));
+        if let Some((name, v)) = params.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(Error::OutOfRange {
+                quantity: Quantity::Parameter,
+                value: *v,
+                expected: "must be finite",
             }
+            .context(format!("parameter `{name}`")));
         }
         let mut notes = Vec::new();
         let data_top = match &foliation {
             FoliationSource::Fitted(d) => Some(d.field.range[1][1]),
             FoliationSource::Formula { .. } => None,
         };
-        let height = match &law {
+        // The law with its filling height.
+        let law = match law {
             Some(l) => {
                 let (h, note) = filling_height(l.height, data_top);
                 notes.extend(note);
                 add_law_names(&mut params, h, l.rho_g, &[])?;
-                Some(h)
+                Some((l, h))
             }
             None => None,
         };
-        let foliation = match foliation {
-            FoliationSource::Formula { kind, text, label } => {
-                FoliationSpec::of_kind(kind, &text, geometry, &label, &params)?
-            }
-            FoliationSource::Fitted(d) => {
-                if d.field.geometry != geometry {
-                    return Err(Error::Invalid(format!(
-                        "data: the samples were fitted in the {} scene, not the {geometry} one",
-                        d.field.geometry
-                    )));
-                }
-                FoliationSpec::Data(d)
-            }
-        };
-        let law = match (&law, height) {
-            (Some(l), Some(h)) => Some(Constitutive::from_formulas(
-                geometry,
-                LawFormulas {
-                    mu: &l.mu,
-                    nu: &l.nu,
-                    pressure: &l.pressure,
-                },
-                h,
-                BodyForce {
-                    rho_g: l.rho_g,
-                    incline: l.incline,
-                },
-                &params,
-            )?),
-            _ => None,
-        };
+        let foliation = foliation.into_spec(geometry, &params)?;
+        let height = law.as_ref().map(|(_, h)| *h);
+        let law = law
+            .map(|(l, h)| {
+                Constitutive::from_formulas(
+                    geometry,
+                    LawFormulas {
+                        mu: &l.mu,
+                        nu: &l.nu,
+                        pressure: &l.pressure,
+                    },
+                    h,
+                    BodyForce {
+                        rho_g: l.rho_g,
+                        incline: l.incline,
+                    },
+                    &params,
+                )
+            })
+            .transpose()?;
         Ok(Scene {
             geometry,
             foliation,
@@ -211,10 +224,8 @@ pub fn filling_height(given: Option<f64>, data_top: Option<f64>) -> (f64, Option
 /// those that are `free` (fitted) parameters; a name also given as a
 /// parameter with another value is [`Error::GivenTwice`].
 pub fn add_law_names(params: &mut Params, height: f64, rho_g: f64, free: &[&str]) -> Result<()> {
-    for (name, value, quantity) in [
-        ("H", height, Quantity::Height),
-        ("rho_g", rho_g, Quantity::RhoG),
-    ] {
+    let [h, g] = LAW_NAMES;
+    for (name, value, quantity) in [(h, height, Quantity::Height), (g, rho_g, Quantity::RhoG)] {
         if free.contains(&name) {
             continue;
         }

@@ -46,8 +46,7 @@ pub fn check(a: CheckArgs) -> Result<ExitCode, Error> {
     .collect();
     let unused = crate::cli::input::unused_params(&sc.params, &sources, &[]);
     sc.notes.extend(unused);
-    let scene_notes = std::mem::take(&mut sc.scene_notes);
-    sc.notes.extend(scene_notes);
+    sc.notes.append(&mut sc.scene_notes);
     let stress = FormulaStress::from_formulas(
         g,
         a.pp.as_deref(),
@@ -176,20 +175,15 @@ pub fn residual(mut a: ResidualArgs) -> Result<ExitCode, Error> {
     let law = crate::cli::input::law_spec(&a.constitutive);
     let mut sc = crate::cli::input::scene_core(&a.scene, Some(law), a.summary)?;
     a.constitutive.height = sc.height;
-    let implied = [
-        ("H", a.constitutive.height(), "--height"),
-        ("rho_g", a.constitutive.rho_g, "--rho-g"),
-    ];
     let sources = [
         sc.source.as_str(),
         &a.constitutive.mu,
         &a.constitutive.nu,
         &a.constitutive.pressure,
     ];
-    let unused = crate::cli::input::unused_params(&sc.params, &sources, &implied);
+    let unused = crate::cli::input::unused_params(&sc.params, &sources, &shearfree::app::LAW_NAMES);
     sc.notes.extend(unused);
-    let scene_notes = std::mem::take(&mut sc.scene_notes);
-    sc.notes.extend(scene_notes);
+    sc.notes.append(&mut sc.scene_notes);
     let law = sc
         .law
         .take()

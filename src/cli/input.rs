@@ -7,6 +7,7 @@
 use crate::cli::args::{BalanceArgs, LawArgs, SceneArgs};
 use shearfree::app::{
     add_law_names, filling_height, FoliationSource, LawSpec, Note, OrientationMode, SceneSpec,
+    LAW_NAMES,
 };
 use shearfree::error::Error;
 use shearfree::model::constitutive::{BodyForce, LawFormulas};
@@ -181,15 +182,12 @@ pub struct Scene {
     pub height: Option<f64>,
 }
 
-/// Values that flags give and formulas may use by name, e.g. H from
-/// --height: (name, value, flag).
-pub type Implied<'a> = [(&'a str, f64, &'a str)];
-
-/// The notes for --param names that no formula mentions.
+/// The notes for --param names that no formula mentions (`implied`: the
+/// names the scene gives itself, e.g. [`shearfree::app::LAW_NAMES`]).
 pub fn unused_params(
     params: &shearfree::expr::Params,
     sources: &[&str],
-    implied: &Implied<'_>,
+    implied: &[&str],
 ) -> Vec<String> {
     let used: Vec<String> = sources
         .iter()
@@ -197,7 +195,7 @@ pub fn unused_params(
         .collect();
     params
         .iter()
-        .filter(|(k, _)| !used.contains(k) && !implied.iter().any(|(n, ..)| n == k))
+        .filter(|(k, _)| !used.contains(k) && !implied.contains(&k.as_str()))
         .map(|(k, v)| format!("note: --param {k}={v} is not used by any formula"))
         .collect()
 }
@@ -246,11 +244,7 @@ pub fn scene_core(a: &SceneArgs, law: Option<LawSpec>, summary_only: bool) -> Re
         (_, _, _, Some(path)) => {
             let (fol, model) = data_foliation(a, path)?;
             erfc = model;
-            match fol {
-                FoliationSpec::Data(d) => FoliationSource::Fitted(d),
-                // The erfc model's analytic sheets.
-                other => formula(FoliationKind::Omega, other.source(), a),
-            }
+            fol
         }
         (Some(s), _, _, _) => formula(FoliationKind::Omega, s, a),
         (_, Some(s), _, _) => formula(FoliationKind::Theta, s, a),
@@ -451,13 +445,6 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     }
     let mut params = parse_params(&s.params, &reserved)?;
     let free = parse_free(&a.free, &a.bounds)?;
-    let implied: Vec<(&str, f64, &str)> = [
-        ("H", a.constitutive.height(), "--height"),
-        ("rho_g", a.constitutive.rho_g, "--rho-g"),
-    ]
-    .into_iter()
-    .filter(|(n, ..)| !free.iter().any(|f| f.name == *n))
-    .collect();
     let free_names: Vec<&str> = free.iter().map(|f| f.name.as_str()).collect();
     add_law_names(
         &mut params,
@@ -467,7 +454,11 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
     )?;
     let (points, _) = scene_points(s)?;
     let foliation = match (&s.omega, &s.theta, &s.family, &s.data) {
-        (_, _, _, Some(path)) => FoliationInput::Given(data_foliation(s, path)?.0),
+        (_, _, _, Some(path)) => FoliationInput::Given(
+            data_foliation(s, path)?
+                .0
+                .into_spec(s.geometry, &Default::default())?,
+        ),
         (Some(src), _, _, _) => FoliationInput::Formula {
             kind: "omega",
             source: src,
@@ -532,7 +523,7 @@ pub fn balance_scene(a: &BalanceArgs, mu: &str, drop_unused: bool) -> Result<Bal
             .flatten()
             .map(|x| x.as_str()),
     );
-    notes.extend(unused_params(&params, &sources, &implied));
+    notes.extend(unused_params(&params, &sources, &LAW_NAMES));
     Ok((scene, points, notes))
 }
 
@@ -544,14 +535,15 @@ fn formula(kind: FoliationKind, text: &str, a: &SceneArgs) -> FoliationSource {
     }
 }
 
-/// Read and fit `--data FILE` with the smoothing options and the model;
-/// the erfc model comes back too (for its error bars).
+/// Read and fit `--data FILE` with the smoothing options and the model:
+/// the fitted sheets, or the erfc model's analytic sheets as a formula
+/// (the model comes back too, for its error bars).
 pub fn data_foliation(
     a: &SceneArgs,
     path: &std::path::Path,
 ) -> Result<
     (
-        FoliationSpec,
+        FoliationSource,
         Option<shearfree::studies::fenistein::ErfcModel>,
     ),
     Error,
@@ -566,13 +558,7 @@ pub fn data_foliation(
             a.geometry,
             a.column.as_deref(),
         )?;
-        let fol = FoliationSpec::of_kind(
-            FoliationKind::Omega,
-            &model.omega,
-            a.geometry,
-            &a.label,
-            &Default::default(),
-        )?;
+        let fol = formula(FoliationKind::Omega, &model.omega, a);
         return Ok((fol, Some(model)));
     }
     let opt = spline_options(a.smoothing.as_deref(), a.segments.as_deref(), None)?;
@@ -588,7 +574,7 @@ pub fn data_foliation(
         spline.noise,
         spline.node_errors(),
     );
-    Ok((FoliationSpec::Data(Box::new(fol)), None))
+    Ok((FoliationSource::Fitted(Box::new(fol)), None))
 }
 
 /// P-spline options from `--smoothing`, `--segments` and `--criterion`.

@@ -356,9 +356,8 @@ impl Place<'_> {
     /// A build error with the key (and the line, where the key has one)
     /// of the quantity it names.
     fn key_error(&self, e: Error, fol: &FoliationSection, stress: &StressSection) -> Error {
-        let formula = |key: &str, sp: &Option<Spanned<String>>| match sp {
-            Some(sp) => self.at(sp, key, &e),
-            None => Error::Invalid(format!("{}: key `{key}`: {e}", self.name)),
+        let Some(key) = e.about().and_then(scene_key) else {
+            return e.context(format!("{}: key `stress`", self.name));
         };
         let span = match e.about() {
             Some(Quantity::Omega) => &fol.omega,
@@ -369,10 +368,9 @@ impl Place<'_> {
             Some(Quantity::Pressure) => &stress.pressure,
             _ => &None,
         };
-        match (e.about().and_then(scene_key), span) {
-            (Some(key), Some(_)) => formula(key, span),
-            (Some(key), None) => e.context(format!("{}: key `{key}`", self.name)),
-            (None, _) => e.context(format!("{}: key `stress`", self.name)),
+        match span {
+            Some(sp) => self.at(sp, key, &e),
+            None => e.context(format!("{}: key `{key}`", self.name)),
         }
     }
 }

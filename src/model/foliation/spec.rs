@@ -162,9 +162,8 @@ impl std::str::FromStr for FoliationKind {
     }
 }
 
-impl From<FoliationKind> for crate::quantity::Quantity {
-    fn from(kind: FoliationKind) -> crate::quantity::Quantity {
-        use crate::quantity::Quantity;
+impl From<FoliationKind> for Quantity {
+    fn from(kind: FoliationKind) -> Quantity {
         match kind {
             FoliationKind::Omega => Quantity::Omega,
             FoliationKind::Theta => Quantity::Theta,

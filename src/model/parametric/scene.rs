@@ -237,15 +237,7 @@ impl ParametricScene {
             params,
             used: vec![false; free.len()],
         };
-        let foliation_formula = match &foliation {
-            FoliationInput::Formula {
-                kind,
-                source,
-                label,
-            } => Some((kind.parse::<FoliationKind>()?, *source, *label)),
-            FoliationInput::Given(_) => None,
-        };
-        let fol = parametric_foliation(&mut parser, foliation, foliation_formula, geometry)?;
+        let fol = parametric_foliation(&mut parser, foliation, geometry)?;
         let stress = parametric_stress(&mut parser, stress, geometry, body)?;
         let used = parser.used;
         if options.drop_unused && used.iter().any(|u| !u) {
@@ -388,56 +380,44 @@ fn check_free(
 fn parametric_foliation(
     parser: &mut Parser<'_>,
     foliation: FoliationInput<'_>,
-    foliation_formula: Option<(FoliationKind, &str, &str)>,
     geometry: crate::model::geometry::Geometry,
 ) -> crate::error::Result<FormulaFoliation> {
-    let fol = match foliation {
+    let (kind, source, label) = match foliation {
         FoliationInput::Formula {
             kind,
             source,
             label,
-        } => {
-            let kind: FoliationKind = kind.parse()?;
-            if kind == FoliationKind::Family {
-                check_label(label, geometry)?;
-            }
-            let e = parser.parse(source, &kind.variables(geometry, label), kind.into())?;
-            parser.mark(&e, 2);
-            match kind {
-                // The same sheets through the argument of a monotone
-                // outer function (FoliationSpec::of_kind does the
-                // same): no erfc of nested parameter duals.
-                FoliationKind::Omega => {
-                    FormulaFoliation::Level(ParamLevelSet(e.level_core().unwrap_or(e)))
-                }
-                FoliationKind::Theta => FormulaFoliation::Angle(ParamAngleField(e)),
-                FoliationKind::Family => {
-                    FormulaFoliation::Family(ParamCurveFamily { f: e, guess: 0.0 })
-                }
-            }
-        }
-        FoliationInput::Given(spec) => FormulaFoliation::Fixed(Fixed(spec)),
+        } => (kind.parse::<FoliationKind>()?, source, label),
+        FoliationInput::Given(spec) => return Ok(FormulaFoliation::Fixed(Fixed(spec))),
     };
-    // Sheets that no free parameter moves take the plain fast path (theta
-    // in f64, lifted), so that a law's parameters do not pay for a
-    // parameter dual inside omega's second-order jet.
-    let fol = match (&fol, &foliation_formula) {
-        (FormulaFoliation::Level(ParamLevelSet(e)), Some((kind, src, label)))
-        | (FormulaFoliation::Angle(ParamAngleField(e)), Some((kind, src, label)))
-        | (FormulaFoliation::Family(ParamCurveFamily { f: e, .. }), Some((kind, src, label)))
-            if (0..parser.names.len()).all(|j| !e.uses_var(2 + j)) =>
-        {
-            FormulaFoliation::Fixed(Fixed(crate::model::foliation::FoliationSpec::of_kind(
-                *kind,
-                src,
+    if kind == FoliationKind::Family {
+        check_label(label, geometry)?;
+    }
+    let e = parser.parse(source, &kind.variables(geometry, label), kind.into())?;
+    parser.mark(&e, 2);
+    // The same sheets through the argument of a monotone outer function
+    // (FoliationSpec::of_kind does the same): no erfc of nested parameter
+    // duals.
+    let e = match kind {
+        FoliationKind::Omega => e.level_core().unwrap_or(e),
+        _ => e,
+    };
+    if (0..parser.names.len()).all(|j| !e.uses_var(2 + j)) {
+        return Ok(FormulaFoliation::Fixed(Fixed(
+            crate::model::foliation::FoliationSpec::of_kind(
+                kind,
+                source,
                 geometry,
                 label,
                 parser.params,
-            )?))
-        }
-        _ => fol,
-    };
-    Ok(fol)
+            )?,
+        )));
+    }
+    Ok(match kind {
+        FoliationKind::Omega => FormulaFoliation::Level(ParamLevelSet(e)),
+        FoliationKind::Theta => FormulaFoliation::Angle(ParamAngleField(e)),
+        FoliationKind::Family => FormulaFoliation::Family(ParamCurveFamily { f: e, guess: 0.0 }),
+    })
 }
 
 /// The parametric stress of `stress`, its scene numbers validated.
